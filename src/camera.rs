@@ -1,0 +1,213 @@
+//! Cameras: pinhole [`Intrinsics`] and camera-to-world [`Pose`]s (SPEC §1).
+//!
+//! Conventions: OpenCV camera frame (x right, y down, z forward), pixel `(c, r)` has its centre at
+//! `(c, r)`, poses map camera coordinates to world coordinates (`world_from_camera`), metres.
+
+use glam::{DMat3, DMat4, DQuat, DVec3, DVec4};
+
+/// Pinhole intrinsics in pixels plus the image size. No distortion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Intrinsics {
+    /// Focal length along x, pixels.
+    pub fx: f64,
+    /// Focal length along y, pixels.
+    pub fy: f64,
+    /// Principal point x (column), pixels; pixel centres are at integers.
+    pub cx: f64,
+    /// Principal point y (row), pixels.
+    pub cy: f64,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+impl Intrinsics {
+    /// Typical RIO10 intrinsics: portrait 540×960, `fx=756.0 fy=756.8 cx=270.4 cy=492.9`.
+    pub const RIO10: Intrinsics =
+        Intrinsics { fx: 756.0, fy: 756.8, cx: 270.4, cy: 492.9, width: 540, height: 960 };
+
+    /// Intrinsics from the four pinhole parameters and a size.
+    pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: u32, height: u32) -> Self {
+        Intrinsics { fx, fy, cx, cy, width, height }
+    }
+
+    /// Image diagonal `√(w²+h²)` in pixels, the DCRE normaliser.
+    pub fn diagonal(&self) -> f64 {
+        (self.width as f64).hypot(self.height as f64)
+    }
+
+    /// Number of pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Back-projects pixel `(c, r)` with z-depth `z` into the camera frame.
+    pub fn back_project(&self, c: f64, r: f64, z: f64) -> DVec3 {
+        DVec3::new((c - self.cx) / self.fx * z, (r - self.cy) / self.fy * z, z)
+    }
+
+    /// Projects a camera-frame point to pixel coordinates (pixel centres at integers).
+    pub fn project(&self, p: DVec3) -> (f64, f64) {
+        (self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy)
+    }
+
+    /// The intrinsics of the sub-window `[x0, x0+width) × [y0, y0+height)` of this image.
+    pub fn crop(&self, x0: u32, y0: u32, width: u32, height: u32) -> Self {
+        Intrinsics { cx: self.cx - x0 as f64, cy: self.cy - y0 as f64, width, height, ..*self }
+    }
+
+    /// Scales the intrinsics to an image resized by `s` (e.g. 0.5 for half resolution), keeping the
+    /// pixel-centre convention: `c' = (c + 0.5)·s − 0.5`.
+    pub fn scaled(&self, s: f64) -> Self {
+        Intrinsics {
+            fx: self.fx * s,
+            fy: self.fy * s,
+            cx: (self.cx + 0.5) * s - 0.5,
+            cy: (self.cy + 0.5) * s - 0.5,
+            width: ((self.width as f64) * s).round().max(1.0) as u32,
+            height: ((self.height as f64) * s).round().max(1.0) as u32,
+        }
+    }
+}
+
+/// A camera pose: the 4×4 camera-to-world transform `world_from_camera`, metres, f64.
+///
+/// The camera centre is the translation column. Poses read from RIO10 files are rigid; the type does
+/// not enforce it (3RScan transforms can carry scale), but [`Pose::quat`] assumes a rotation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Maps camera coordinates (OpenCV frame) to world coordinates.
+    pub world_from_camera: DMat4,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Pose::IDENTITY
+    }
+}
+
+impl Pose {
+    /// The identity pose: camera at the world origin looking along +z.
+    pub const IDENTITY: Pose = Pose { world_from_camera: DMat4::IDENTITY };
+
+    /// Wraps a camera-to-world matrix.
+    pub fn new(world_from_camera: DMat4) -> Self {
+        Pose { world_from_camera }
+    }
+
+    /// From a rotation quaternion and a translation (camera centre). The quaternion is normalised.
+    pub fn from_quat_translation(q: DQuat, t: DVec3) -> Self {
+        Pose { world_from_camera: DMat4::from_rotation_translation(q.normalize(), t) }
+    }
+
+    /// From RIO10's `qw qx qy qz tx ty tz` (scalar first). The quaternion is normalised.
+    pub fn from_wxyz_t(v: [f64; 7]) -> Self {
+        Self::from_quat_translation(DQuat::from_xyzw(v[1], v[2], v[3], v[0]), DVec3::new(v[4], v[5], v[6]))
+    }
+
+    /// From 16 numbers in row-major order (as in `pose.txt`).
+    pub fn from_rows(m: [f64; 16]) -> Self {
+        Pose { world_from_camera: DMat4::from_cols_array(&m).transpose() }
+    }
+
+    /// The 16 numbers in row-major order.
+    pub fn to_rows(&self) -> [f64; 16] {
+        self.world_from_camera.transpose().to_cols_array()
+    }
+
+    /// A camera at `eye` looking at `target`, with image-up roughly along `up` (world frame).
+    /// Returns `None` when the view direction is (nearly) parallel to `up` or zero.
+    pub fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> Option<Self> {
+        let z = (target - eye).try_normalize()?;
+        // OpenCV: y points down in the image, so x = y × z with y ≈ -up.
+        let x = (-up).cross(z).try_normalize()?;
+        let y = z.cross(x);
+        let r = DMat3::from_cols(x, y, z);
+        Some(Pose {
+            world_from_camera: DMat4::from_cols(
+                r.x_axis.extend(0.0),
+                r.y_axis.extend(0.0),
+                r.z_axis.extend(0.0),
+                eye.extend(1.0),
+            ),
+        })
+    }
+
+    /// The camera centre (world frame).
+    pub fn center(&self) -> DVec3 {
+        self.world_from_camera.w_axis.truncate()
+    }
+
+    /// The rotation part (upper-left 3×3).
+    pub fn rotation(&self) -> DMat3 {
+        DMat3::from_mat4(self.world_from_camera)
+    }
+
+    /// The rotation as a unit quaternion (assumes an orthonormal rotation part).
+    pub fn quat(&self) -> DQuat {
+        DQuat::from_mat3(&self.rotation()).normalize()
+    }
+
+    /// RIO10's `qw qx qy qz tx ty tz`.
+    pub fn to_wxyz_t(&self) -> [f64; 7] {
+        let q = self.quat();
+        let t = self.center();
+        [q.w, q.x, q.y, q.z, t.x, t.y, t.z]
+    }
+
+    /// `camera_from_world`. For a rigid pose this is the exact rigid inverse.
+    pub fn camera_from_world(&self) -> DMat4 {
+        self.world_from_camera.inverse()
+    }
+
+    /// True when every entry is finite and the matrix is invertible (|det| > 1e-12).
+    pub fn is_valid(&self) -> bool {
+        self.world_from_camera.is_finite() && self.world_from_camera.determinant().abs() > 1e-12
+    }
+
+    /// Transforms a camera-frame point to the world frame.
+    pub fn transform_point(&self, p: DVec3) -> DVec3 {
+        (self.world_from_camera * DVec4::new(p.x, p.y, p.z, 1.0)).truncate()
+    }
+
+    /// The pose moved by the world-frame transform `m`: `m · P`.
+    pub fn transformed(&self, m: DMat4) -> Pose {
+        Pose { world_from_camera: m * self.world_from_camera }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quat_round_trip_and_rows() {
+        let p = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
+        let q = Pose::from_wxyz_t(p.to_wxyz_t());
+        assert!((p.world_from_camera - q.world_from_camera).abs().to_cols_array().iter().all(|v| *v < 1e-12));
+        let r = Pose::from_rows(p.to_rows());
+        assert_eq!(r, p);
+        assert_eq!(p.center(), DVec3::new(1.0, 2.0, 3.0));
+    }
+
+    #[test]
+    fn project_back_project() {
+        let k = Intrinsics::RIO10;
+        let x = k.back_project(10.0, 20.0, 2.5);
+        let (c, r) = k.project(x);
+        assert!((c - 10.0).abs() < 1e-12 && (r - 20.0).abs() < 1e-12);
+        assert!((k.diagonal() - 1101.4535).abs() < 1e-3);
+    }
+
+    #[test]
+    fn look_at_axes() {
+        let p = Pose::look_at(DVec3::ZERO, DVec3::new(1.0, 0.0, 0.0), DVec3::Z).unwrap();
+        // forward = +x, image down = -z (world), image right = x × ... = -y.
+        let r = p.rotation();
+        assert!((r.z_axis - DVec3::X).length() < 1e-12);
+        assert!((r.y_axis - DVec3::NEG_Z).length() < 1e-12);
+        assert!((r.x_axis - DVec3::NEG_Y).length() < 1e-12);
+        assert!(Pose::look_at(DVec3::ZERO, DVec3::Z, DVec3::Z).is_none());
+    }
+}

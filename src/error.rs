@@ -1,0 +1,79 @@
+//! The crate's one error type.
+//!
+//! Variants are grouped by who is at fault: the input files ([`Error::Parse`], [`Error::Invalid`],
+//! [`Error::Io`]), the machine ([`Error::NoAdapter`], [`Error::Gpu`]), or a request that exceeds
+//! what the device can do ([`Error::TooLarge`]). Every variant carries the context a user needs to
+//! fix the problem: the path, the line, the sizes.
+
+use std::path::{Path, PathBuf};
+
+/// Everything that can go wrong in relocbench.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A text or binary file is malformed at a known place.
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number, when the format has lines.
+        line: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
+    /// The input is well-formed but unusable (empty mesh, NaN positions, index out of range, …).
+    #[error("{what}: {message}")]
+    Invalid {
+        /// What was checked: usually a path, or a description of an in-memory input.
+        what: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A request exceeds a device limit and cannot be split.
+    #[error("{what} is too large: {size} exceeds the device limit {limit}")]
+    TooLarge {
+        /// What was too large.
+        what: String,
+        /// Its size (in the unit of `limit`).
+        size: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// No GPU adapter could be found.
+    #[error("no suitable GPU adapter found.\n{report}\nInstall a Vulkan driver, e.g. on Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers libvulkan1` (software Vulkan, lavapipe).")]
+    NoAdapter {
+        /// The adapters that were found and why each was rejected.
+        report: String,
+    },
+    /// The GPU reported an error (device lost, out of memory, validation, map failure…).
+    #[error("GPU error: {0}")]
+    Gpu(String),
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        Error::Io { path: path.as_ref().to_path_buf(), source }
+    }
+
+    /// An [`Error::Parse`] for `path` at 1-based `line`.
+    pub fn parse(path: impl AsRef<Path>, line: Option<usize>, message: impl Into<String>) -> Self {
+        Error::Parse { path: path.as_ref().to_path_buf(), line, message: message.into() }
+    }
+
+    /// An [`Error::Invalid`].
+    pub fn invalid(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Invalid { what: what.into(), message: message.into() }
+    }
+}

@@ -1,0 +1,162 @@
+//! The GPU context: a `wgpu` device and queue, created headlessly or wrapped around a caller's.
+
+use std::time::Duration;
+
+use crate::error::{Error, Result};
+
+/// Which adapter [`Gpu::new`] picks when several exist.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AdapterPreference {
+    /// A discrete GPU, else integrated, else virtual, else a CPU (software) adapter.
+    #[default]
+    HighPerformance,
+    /// A CPU (software) adapter such as lavapipe: deterministic, what the tests use.
+    Cpu,
+}
+
+/// Options for creating a headless [`Gpu`].
+#[derive(Clone, Debug)]
+pub struct GpuOptions {
+    /// Which adapter to prefer.
+    pub preference: AdapterPreference,
+    /// Backends to consider. Vulkan by default (the GL fallback cannot render to `R32Float`).
+    pub backends: wgpu::Backends,
+    /// How long one wait for the GPU may take before it is reported as an error.
+    pub poll_timeout: Duration,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        let preference = match std::env::var("RELOCBENCH_ADAPTER").as_deref() {
+            Ok("cpu") => AdapterPreference::Cpu,
+            _ => AdapterPreference::HighPerformance,
+        };
+        GpuOptions { preference, backends: wgpu::Backends::VULKAN, poll_timeout: Duration::from_secs(120) }
+    }
+}
+
+impl GpuOptions {
+    /// The options the tests use: the CPU adapter when present.
+    pub fn cpu() -> Self {
+        GpuOptions { preference: AdapterPreference::Cpu, ..Default::default() }
+    }
+}
+
+/// A device and queue plus what relocbench needs to know about them.
+///
+/// Cheap to clone (wgpu handles are reference counted). Every relocbench pipeline takes a `&Gpu`.
+#[derive(Clone, Debug)]
+pub struct Gpu {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// The adapter's description (name, backend, device type).
+    pub info: wgpu::AdapterInfo,
+    poll_timeout: Duration,
+}
+
+fn rank(info: &wgpu::AdapterInfo, pref: AdapterPreference) -> u32 {
+    use wgpu::DeviceType::*;
+    match (pref, info.device_type) {
+        (AdapterPreference::Cpu, Cpu) => 0,
+        (AdapterPreference::HighPerformance, DiscreteGpu) => 0,
+        (_, DiscreteGpu) => 1,
+        (_, IntegratedGpu) => 2,
+        (_, VirtualGpu) => 3,
+        (_, Cpu) => 4,
+        (_, Other) => 5,
+    }
+}
+
+impl Gpu {
+    /// A headless device on the preferred adapter (see [`GpuOptions`]; the environment variable
+    /// `RELOCBENCH_ADAPTER=cpu` selects the software adapter by default).
+    ///
+    /// When no adapter exists, the error lists what the instance found and how to get a driver.
+    pub fn new(options: &GpuOptions) -> Result<Gpu> {
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+            // Mesa warns on stderr without it; a private directory silences the harmless warning.
+            let dir = std::env::temp_dir().join(format!("relocbench-xdg-{}", std::process::id()));
+            if std::fs::create_dir_all(&dir).is_ok() {
+                // SAFETY-free: single call before any thread of ours reads the environment.
+                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+            }
+        }
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = options.backends;
+        let instance = wgpu::Instance::new(desc);
+        let adapters = pollster::block_on(instance.enumerate_adapters(options.backends));
+        let mut report = String::new();
+        if adapters.is_empty() {
+            report.push_str(&format!("No adapters on backends {:?}.", options.backends));
+        }
+        let mut candidates: Vec<(u32, wgpu::Adapter)> = Vec::new();
+        for a in adapters {
+            let info = a.get_info();
+            let f = a.get_downlevel_capabilities();
+            let ok = f.flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS);
+            report.push_str(&format!(
+                "found: {} ({:?}, {:?}, driver {} {}){}\n",
+                info.name,
+                info.backend,
+                info.device_type,
+                info.driver,
+                info.driver_info,
+                if ok { "" } else { " — rejected: no compute shaders" }
+            ));
+            if ok {
+                candidates.push((rank(&info, options.preference), a));
+            }
+        }
+        candidates.sort_by_key(|(r, _)| *r);
+        let Some((_, adapter)) = candidates.into_iter().next() else {
+            return Err(Error::NoAdapter { report });
+        };
+        let info = adapter.get_info();
+        let device_desc = wgpu::DeviceDescriptor {
+            label: Some("relocbench"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter.limits(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&device_desc))
+            .map_err(|e| Error::Gpu(format!("request_device on {}: {e}", info.name)))?;
+        Ok(Gpu { device, queue, info, poll_timeout: options.poll_timeout })
+    }
+
+    /// [`Gpu::new`] with default options.
+    pub fn headless() -> Result<Gpu> {
+        Gpu::new(&GpuOptions::default())
+    }
+
+    /// Wraps a device the caller already owns (e.g. an application's renderer).
+    pub fn from_existing(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Gpu {
+        Gpu { device, queue, info, poll_timeout: GpuOptions::default().poll_timeout }
+    }
+
+    /// The device's limits.
+    pub fn limits(&self) -> wgpu::Limits {
+        self.device.limits()
+    }
+
+    /// A one-line description: adapter name, backend, type.
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+
+    /// True for a software (CPU) adapter such as lavapipe.
+    pub fn is_cpu(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Blocks until the GPU finished all submitted work (bounded by the poll timeout).
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::Wait { submission_index: None, timeout: Some(self.poll_timeout) })
+            .map(|_| ())
+            .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))
+    }
+}

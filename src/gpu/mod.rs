@@ -1,0 +1,9 @@
+//! GPU plumbing: the context, the shader registry, host↔shader structs and readback.
+
+mod context;
+pub(crate) mod readback;
+pub(crate) mod shaders;
+pub(crate) mod types;
+
+pub use context::{AdapterPreference, Gpu, GpuOptions};
+pub use shaders::{Shader, ALL_SHADERS};

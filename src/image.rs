@@ -1,0 +1,277 @@
+//! Images: a plain `width × height` row-major buffer, and the PNG formats of SPEC §1.
+//!
+//! * colour: RGBA8 ([`ColorImage`]),
+//! * depth: `f32` metres, 0 = no surface ([`DepthImage`]); on disk 16-bit PNG in millimetres,
+//! * instance id: `u32`, 0 = none ([`IdImage`]); on disk 16-bit PNG.
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// A row-major image: pixel `(c, r)` is `data[r * width + c]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image<T> {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height` pixels, row by row.
+    pub data: Vec<T>,
+}
+
+/// RGBA8 colour image.
+pub type ColorImage = Image<[u8; 4]>;
+/// Linear z-depth in metres, 0 = no surface.
+pub type DepthImage = Image<f32>;
+/// Instance ids, 0 = none.
+pub type IdImage = Image<u32>;
+
+impl<T: Clone> Image<T> {
+    /// An image filled with `value`.
+    pub fn filled(width: u32, height: u32, value: T) -> Self {
+        Image { width, height, data: vec![value; width as usize * height as usize] }
+    }
+}
+
+impl<T> Image<T> {
+    /// Wraps `data`; panics when its length is not `width × height` (a programmer error).
+    pub fn from_vec(width: u32, height: u32, data: Vec<T>) -> Self {
+        assert_eq!(data.len(), width as usize * height as usize, "image data length must be width × height");
+        Image { width, height, data }
+    }
+
+    /// The pixel at column `c`, row `r`.
+    pub fn get(&self, c: u32, r: u32) -> &T {
+        &self.data[r as usize * self.width as usize + c as usize]
+    }
+
+    /// The pixel at column `c`, row `r`, mutably.
+    pub fn get_mut(&mut self, c: u32, r: u32) -> &mut T {
+        &mut self.data[r as usize * self.width as usize + c as usize]
+    }
+
+    /// Number of pixels.
+    pub fn len(&self) -> usize {
+        self.data.len()
+    }
+
+    /// True for a 0-pixel image.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+}
+
+/// Metres → the 16-bit millimetre value of SPEC §1 (round to nearest, 0 for invalid or ≥ 65.535 m).
+pub fn depth_to_mm(z: f32) -> u16 {
+    if z.is_nan() || z <= 0.0 || !z.is_finite() {
+        return 0;
+    }
+    let mm = (z as f64 * 1000.0).round();
+    if mm >= 65535.0 {
+        0
+    } else {
+        mm as u16
+    }
+}
+
+fn save_err(path: &Path, e: image::ImageError) -> Error {
+    match e {
+        image::ImageError::IoError(io) => Error::io(path, io),
+        other => Error::invalid(path.display().to_string(), other.to_string()),
+    }
+}
+
+fn load_err(path: &Path, e: image::ImageError) -> Error {
+    match e {
+        image::ImageError::IoError(io) => Error::io(path, io),
+        other => Error::parse(path, None, other.to_string()),
+    }
+}
+
+impl ColorImage {
+    /// Writes an RGBA8 PNG.
+    pub fn save_png(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        image::save_buffer(
+            path,
+            bytemuck::cast_slice(&self.data),
+            self.width,
+            self.height,
+            image::ColorType::Rgba8,
+        )
+        .map_err(|e| save_err(path, e))
+    }
+
+    /// Writes an RGB8 PNG or JPEG (by extension), dropping alpha.
+    pub fn save_rgb(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let rgb: Vec<u8> = self.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
+        image::save_buffer(path, &rgb, self.width, self.height, image::ColorType::Rgb8)
+            .map_err(|e| save_err(path, e))
+    }
+
+    /// Reads any colour image `image` can decode (PNG, JPEG) as RGBA8.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let img = image::open(path).map_err(|e| load_err(path, e))?.into_rgba8();
+        let (w, h) = img.dimensions();
+        Ok(Image::from_vec(w, h, bytemuck::cast_slice(img.as_raw()).to_vec()))
+    }
+}
+
+fn save_u16(path: &Path, w: u32, h: u32, v: Vec<u16>) -> Result<()> {
+    let buf = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(w, h, v).expect("size checked");
+    buf.save(path).map_err(|e| save_err(path, e))
+}
+
+fn load_u16(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
+    let img = image::open(path).map_err(|e| load_err(path, e))?;
+    if !matches!(img.color(), image::ColorType::L16 | image::ColorType::L8) {
+        return Err(Error::parse(
+            path,
+            None,
+            format!("expected a 16-bit grayscale PNG, found {:?}", img.color()),
+        ));
+    }
+    let img = img.into_luma16();
+    let (w, h) = img.dimensions();
+    Ok((w, h, img.into_raw()))
+}
+
+impl DepthImage {
+    /// Writes the 16-bit millimetre PNG of SPEC §1.
+    pub fn save_png_mm(&self, path: impl AsRef<Path>) -> Result<()> {
+        save_u16(path.as_ref(), self.width, self.height, self.data.iter().map(|&z| depth_to_mm(z)).collect())
+    }
+
+    /// Reads a 16-bit millimetre depth PNG into metres (0 stays 0).
+    pub fn load_png_mm(path: impl AsRef<Path>) -> Result<Self> {
+        let (w, h, v) = load_u16(path.as_ref())?;
+        Ok(Image::from_vec(w, h, v.into_iter().map(|mm| mm as f32 / 1000.0).collect()))
+    }
+
+    /// The depth quantised to millimetres, as it would read back from [`DepthImage::save_png_mm`].
+    pub fn quantized_mm(&self) -> Self {
+        Image::from_vec(
+            self.width,
+            self.height,
+            self.data.iter().map(|&z| depth_to_mm(z) as f32 / 1000.0).collect(),
+        )
+    }
+}
+
+impl IdImage {
+    /// Writes a 16-bit PNG of the ids. Fails when an id exceeds 65535.
+    pub fn save_png16(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        if let Some(&id) = self.data.iter().find(|&&id| id > u16::MAX as u32) {
+            return Err(Error::invalid(
+                path.display().to_string(),
+                format!("instance id {id} does not fit 16 bits"),
+            ));
+        }
+        save_u16(path, self.width, self.height, self.data.iter().map(|&id| id as u16).collect())
+    }
+
+    /// Reads a 16-bit instance PNG.
+    pub fn load_png16(path: impl AsRef<Path>) -> Result<Self> {
+        let (w, h, v) = load_u16(path.as_ref())?;
+        Ok(Image::from_vec(w, h, v.into_iter().map(u32::from).collect()))
+    }
+}
+
+/// Colour maps for looking at depth and ids (previews, not data).
+pub mod preview {
+    use super::*;
+
+    fn turbo(t: f64) -> [u8; 4] {
+        // Polynomial fit of Google's Turbo colour map.
+        let t = t.clamp(0.0, 1.0);
+        let r = 0.13572138
+            + t * (4.6153926
+                + t * (-42.66032258 + t * (132.13108234 + t * (-152.94239396 + t * 59.28637943))));
+        let g = 0.09140261
+            + t * (2.19418839 + t * (4.84296658 + t * (-14.18503333 + t * (4.27729857 + t * 2.82956604))));
+        let b = 0.1066733
+            + t * (12.64194608
+                + t * (-60.58204836 + t * (110.36276771 + t * (-89.90310912 + t * 27.34824973))));
+        let q = |v: f64| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+        [q(r), q(g), q(b), 255]
+    }
+
+    /// Depth as a Turbo colour map between the image's valid min and max; invalid pixels black.
+    pub fn depth(d: &DepthImage) -> ColorImage {
+        let valid = d.data.iter().copied().filter(|z| *z > 0.0 && z.is_finite());
+        let (lo, hi) = valid.fold((f32::INFINITY, 0.0f32), |(lo, hi), z| (lo.min(z), hi.max(z)));
+        let span = (hi - lo).max(1e-6) as f64;
+        Image::from_vec(
+            d.width,
+            d.height,
+            d.data
+                .iter()
+                .map(
+                    |&z| {
+                        if z > 0.0 && z.is_finite() {
+                            turbo((z - lo) as f64 / span)
+                        } else {
+                            [0, 0, 0, 255]
+                        }
+                    },
+                )
+                .collect(),
+        )
+    }
+
+    /// Instance ids as distinct hashed colours; id 0 black.
+    pub fn ids(l: &IdImage) -> ColorImage {
+        Image::from_vec(
+            l.width,
+            l.height,
+            l.data
+                .iter()
+                .map(|&id| {
+                    if id == 0 {
+                        return [0, 0, 0, 255];
+                    }
+                    let h = id.wrapping_mul(0x9E37_79B1).rotate_left(13).wrapping_mul(0x85EB_CA6B);
+                    [(h >> 24) as u8 | 0x30, (h >> 16) as u8 | 0x30, (h >> 8) as u8 | 0x30, 255]
+                })
+                .collect(),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mm_rounding() {
+        assert_eq!(depth_to_mm(0.0), 0);
+        assert_eq!(depth_to_mm(f32::NAN), 0);
+        assert_eq!(depth_to_mm(-1.0), 0);
+        assert_eq!(depth_to_mm(1.2344), 1234);
+        assert_eq!(depth_to_mm(1.2346), 1235);
+        assert_eq!(depth_to_mm(65.534), 65534);
+        assert_eq!(depth_to_mm(65.535), 0);
+        assert_eq!(depth_to_mm(100.0), 0);
+    }
+
+    #[test]
+    fn png_round_trips() {
+        let dir = std::env::temp_dir().join(format!("relocbench-img-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let d = Image::from_vec(3, 2, vec![0.0, 1.0, 2.0006, 0.0014, 70.0, 3.2]);
+        d.save_png_mm(dir.join("d.png")).unwrap();
+        let back = DepthImage::load_png_mm(dir.join("d.png")).unwrap();
+        assert_eq!(back.data, vec![0.0, 1.0, 2.001, 0.001, 0.0, 3.2]);
+        let l = Image::from_vec(2, 2, vec![0, 1, 65535, 7]);
+        l.save_png16(dir.join("l.png")).unwrap();
+        assert_eq!(IdImage::load_png16(dir.join("l.png")).unwrap(), l);
+        assert!(Image::from_vec(1, 1, vec![70000u32]).save_png16(dir.join("x.png")).is_err());
+        let c = Image::from_vec(2, 1, vec![[1, 2, 3, 255], [250, 128, 0, 255]]);
+        c.save_png(dir.join("c.png")).unwrap();
+        assert_eq!(ColorImage::load(dir.join("c.png")).unwrap(), c);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

@@ -1,0 +1,177 @@
+//! Models: triangle meshes with optional UVs + texture, vertex colours and instance ids (SPEC §3).
+//!
+//! A [`Model`] is a plain CPU mesh with one index space: every vertex has a position and, when the
+//! model has them, a UV, a colour and an instance id. Loaders that read formats with separate
+//! position and UV indices (OBJ) split vertices as needed and keep, per vertex, the index of the
+//! position in the source file ([`Model::source_index`]) so per-position labels can be joined.
+//!
+//! UVs are stored in image convention: `(0, 0)` is the top-left corner of the texture (OBJ's `v`
+//! is flipped on load; glTF already uses this convention).
+
+use glam::{Affine3A, Vec2, Vec3};
+
+use crate::error::{Error, Result};
+use crate::image::ColorImage;
+
+/// A triangle mesh ready to be validated and uploaded.
+#[derive(Clone, Debug, Default)]
+pub struct Model {
+    /// A name for messages (usually the file path).
+    pub name: String,
+    /// Vertex positions, metres, world frame.
+    pub positions: Vec<Vec3>,
+    /// Triangles as vertex indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// Per-vertex texture coordinates (top-left origin), when the model is textured.
+    pub uvs: Option<Vec<Vec2>>,
+    /// The texture sampled at [`Model::uvs`].
+    pub texture: Option<ColorImage>,
+    /// Per-vertex RGBA8 colours.
+    pub colors: Option<Vec<[u8; 4]>>,
+    /// Per-vertex instance ids (0 = none). A triangle takes the id of its first vertex.
+    pub instance_ids: Option<Vec<u32>>,
+    /// Per-vertex index of the position in the source file (OBJ `v` lines), when it differs from
+    /// the vertex index.
+    pub source_index: Option<Vec<u32>>,
+}
+
+impl Model {
+    /// An empty model with a name.
+    pub fn named(name: impl Into<String>) -> Self {
+        Model { name: name.into(), ..Default::default() }
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Checks what the renderer relies on: non-empty, finite positions, indices in range, attribute
+    /// arrays of the vertex count, a texture when there are UVs. The error names the model.
+    pub fn validate(&self) -> Result<()> {
+        let what = || if self.name.is_empty() { "model".to_string() } else { self.name.clone() };
+        let n = self.positions.len();
+        if n == 0 || self.triangles.is_empty() {
+            return Err(Error::invalid(
+                what(),
+                format!("empty mesh ({n} vertices, {} triangles)", self.triangles.len()),
+            ));
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return Err(Error::invalid(
+                what(),
+                format!("vertex {i} has a non-finite position {:?}", self.positions[i]),
+            ));
+        }
+        if let Some((t, tri)) =
+            self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+        {
+            return Err(Error::invalid(
+                what(),
+                format!("triangle {t} has index out of range: {tri:?} with {n} vertices"),
+            ));
+        }
+        let check_len = |name: &str, len: Option<usize>| match len {
+            Some(l) if l != n => {
+                Err(Error::invalid(what(), format!("{name} has {l} entries but the mesh has {n} vertices")))
+            }
+            _ => Ok(()),
+        };
+        check_len("uvs", self.uvs.as_ref().map(Vec::len))?;
+        check_len("colors", self.colors.as_ref().map(Vec::len))?;
+        check_len("instance_ids", self.instance_ids.as_ref().map(Vec::len))?;
+        check_len("source_index", self.source_index.as_ref().map(Vec::len))?;
+        if let Some(uvs) = &self.uvs {
+            if let Some(i) = uvs.iter().position(|uv| !uv.is_finite()) {
+                return Err(Error::invalid(what(), format!("vertex {i} has a non-finite uv")));
+            }
+        }
+        if let Some(tex) = &self.texture {
+            if tex.width == 0 || tex.height == 0 || tex.data.len() != tex.width as usize * tex.height as usize
+            {
+                return Err(Error::invalid(
+                    what(),
+                    format!("texture has a bad size {}×{}", tex.width, tex.height),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Axis-aligned bounds `(min, max)`; `None` for an empty model.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let first = *self.positions.first()?;
+        Some(self.positions.iter().fold((first, first), |(lo, hi), p| (lo.min(*p), hi.max(*p))))
+    }
+
+    /// The model with every position transformed by `m`.
+    pub fn transformed(&self, m: Affine3A) -> Model {
+        let mut out = self.clone();
+        for p in &mut out.positions {
+            *p = m.transform_point3(*p);
+        }
+        out
+    }
+
+    /// Appends `other`'s triangles. Attributes present in only one of the two get defaults on the
+    /// other side (uv (0,0), colour mid grey, id 0). Textures cannot be merged: `self`'s is kept and
+    /// `other` must have none, or the same dimensions (a shared atlas).
+    pub fn append(&mut self, other: &Model) {
+        let n0 = self.positions.len();
+        let n1 = other.positions.len();
+        fn merge<T: Clone>(a: &mut Option<Vec<T>>, b: &Option<Vec<T>>, n0: usize, n1: usize, d: T) {
+            if a.is_none() && b.is_none() {
+                return;
+            }
+            let av = a.get_or_insert_with(|| vec![d.clone(); n0]);
+            match b {
+                Some(bv) => av.extend_from_slice(bv),
+                None => av.extend(std::iter::repeat_n(d, n1)),
+            }
+        }
+        merge(&mut self.uvs, &other.uvs, n0, n1, Vec2::ZERO);
+        merge(&mut self.colors, &other.colors, n0, n1, [128, 128, 128, 255]);
+        merge(&mut self.instance_ids, &other.instance_ids, n0, n1, 0);
+        self.source_index = None;
+        if self.texture.is_none() {
+            self.texture = other.texture.clone();
+        }
+        self.positions.extend_from_slice(&other.positions);
+        self.triangles.extend(other.triangles.iter().map(|t| t.map(|i| i + n0 as u32)));
+    }
+}
+
+mod gltf;
+mod labels;
+mod obj;
+mod ply;
+
+pub use labels::{join_labels, LabelJoin};
+pub use ply::{load_ply, PlyMesh};
+
+impl Model {
+    /// Loads a model by extension: `.obj` (with its MTL and texture, and `labels.ply` /
+    /// `labels.instances.annotated.v2.ply` beside it when present), `.ply`, `.gltf`/`.glb`.
+    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Model> {
+        let path = path.as_ref();
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let model = match ext.as_deref() {
+            Some("obj") => obj::load_obj_with_labels(path)?,
+            Some("ply") => ply::load_ply(path)?.into_model(),
+            Some("gltf") | Some("glb") => gltf::load_gltf(path)?,
+            _ => {
+                return Err(Error::invalid(
+                    path.display().to_string(),
+                    "unknown model format (expected .obj, .ply, .gltf or .glb)",
+                ))
+            }
+        };
+        model.validate()?;
+        Ok(model)
+    }
+}

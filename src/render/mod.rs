@@ -1,0 +1,703 @@
+//! The renderers `R_C`, `R_D`, `R_S` of SPEC §2.
+//!
+//! Upload a [`Model`] once ([`Renderer::upload`] → [`GpuModel`]), then render it from many poses.
+//! One pass writes colour (RGBA8), linear z-depth (`R32Float`, metres, 0 = no surface) and the
+//! instance id (`R32Uint`, 0 = none); [`Targets`] picks a subset. Rendered [`Frame`]s stay on the GPU
+//! (for the measures) until [`Renderer::read`] copies them back through the one readback module.
+//!
+//! ```no_run
+//! use relocbench::{Gpu, Intrinsics, Model, Pose, Renderer, Targets};
+//! # fn main() -> relocbench::Result<()> {
+//! let gpu = Gpu::headless()?;
+//! let renderer = Renderer::new(&gpu, Default::default());
+//! let model = Model::load("scan/mesh.obj")?;
+//! let scene = renderer.upload(&model)?;
+//! let images = renderer.render_images(&scene, &Pose::IDENTITY, &Intrinsics::RIO10, Targets::ALL)?;
+//! images.depth.unwrap().save_png_mm("depth.png")?;
+//! # Ok(()) }
+//! ```
+
+pub mod cpu;
+
+use std::collections::HashMap;
+use std::sync::Mutex;
+
+use glam::DMat4;
+
+use crate::camera::{Intrinsics, Pose};
+use crate::error::{Error, Result};
+use crate::gpu::readback;
+use crate::gpu::shaders;
+use crate::gpu::types::{GpuVertex, RenderUniforms};
+use crate::gpu::Gpu;
+use crate::image::{ColorImage, DepthImage, IdImage, Image};
+use crate::model::Model;
+
+/// Format of the colour target.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Format of the linear depth target (metres).
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+/// Format of the instance-id target.
+pub const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Which images one render pass writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Targets {
+    /// `R_C`: RGBA8 colour.
+    pub color: bool,
+    /// `R_D`: linear z-depth in metres.
+    pub depth: bool,
+    /// `R_S`: instance ids.
+    pub ids: bool,
+}
+
+impl Targets {
+    /// Colour, depth and ids.
+    pub const ALL: Targets = Targets { color: true, depth: true, ids: true };
+    /// Depth only (the cheap case: no texture sampling).
+    pub const DEPTH: Targets = Targets { color: false, depth: true, ids: false };
+    /// Depth and ids.
+    pub const DEPTH_IDS: Targets = Targets { color: false, depth: true, ids: true };
+    /// Colour only.
+    pub const COLOR: Targets = Targets { color: true, depth: false, ids: false };
+
+    fn key(self) -> u8 {
+        self.color as u8 | (self.depth as u8) << 1 | (self.ids as u8) << 2
+    }
+
+    fn is_empty(self) -> bool {
+        self.key() == 0
+    }
+}
+
+/// Build-time options of a [`Renderer`].
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Near clip plane, metres (default 0.05).
+    pub near: f32,
+    /// Far clip plane, metres (default 100).
+    pub far: f32,
+    /// Largest buffer the renderer creates for one model chunk; `None` = the device's
+    /// `max_buffer_size`. Models larger than this are split into several draw calls.
+    pub max_buffer_bytes: Option<u64>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { near: 0.05, far: 100.0, max_buffer_bytes: None }
+    }
+}
+
+/// A model uploaded to the GPU, ready to render from any pose.
+#[derive(Debug)]
+pub struct GpuModel {
+    chunks: Vec<Chunk>,
+    texture_bind_group: wgpu::BindGroup,
+    flags: [u32; 4],
+    triangles: usize,
+}
+
+#[derive(Debug)]
+struct Chunk {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+impl GpuModel {
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles
+    }
+
+    /// Number of buffer chunks the model was split into (1 unless it exceeded the buffer limit).
+    pub fn chunk_count(&self) -> usize {
+        self.chunks.len()
+    }
+}
+
+/// A rendered frame whose images are still on the GPU.
+#[derive(Debug)]
+pub struct Frame {
+    /// The intrinsics it was rendered with.
+    pub intrinsics: Intrinsics,
+    /// The pose it was rendered from.
+    pub pose: Pose,
+    color: Option<wgpu::Texture>,
+    depth: Option<wgpu::Texture>,
+    ids: Option<wgpu::Texture>,
+}
+
+impl Frame {
+    /// The RGBA8 colour texture, when rendered.
+    pub fn color_texture(&self) -> Option<&wgpu::Texture> {
+        self.color.as_ref()
+    }
+    /// The `R32Float` linear depth texture (metres, 0 = none), when rendered.
+    pub fn depth_texture(&self) -> Option<&wgpu::Texture> {
+        self.depth.as_ref()
+    }
+    /// The `R32Uint` instance-id texture, when rendered.
+    pub fn id_texture(&self) -> Option<&wgpu::Texture> {
+        self.ids.as_ref()
+    }
+}
+
+/// The images of a frame, copied back to the CPU.
+#[derive(Clone, Debug, Default)]
+pub struct FrameImages {
+    /// `R_C`.
+    pub color: Option<ColorImage>,
+    /// `R_D`.
+    pub depth: Option<DepthImage>,
+    /// `R_S`.
+    pub ids: Option<IdImage>,
+}
+
+/// Renders uploaded models from camera poses. Build once, reuse.
+#[derive(Debug)]
+pub struct Renderer {
+    gpu: Gpu,
+    options: RenderOptions,
+    layout: wgpu::PipelineLayout,
+    module: wgpu::ShaderModule,
+    uniform_layout: wgpu::BindGroupLayout,
+    texture_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    pipelines: Mutex<HashMap<u8, wgpu::RenderPipeline>>,
+    uniform_stride: u64,
+}
+
+/// `clip_from_camera` for OpenCV intrinsics: pixel centre `(c, r)` lands on framebuffer coordinate
+/// `(c + 0.5, r + 0.5)`, y flips, depth maps `[near, far]` to `[0, 1]`.
+pub fn clip_from_camera(k: &Intrinsics, near: f64, far: f64) -> DMat4 {
+    let (w, h) = (k.width as f64, k.height as f64);
+    let a = 2.0 * k.fx / w;
+    let b = 2.0 * (k.cx + 0.5) / w - 1.0;
+    let c = -2.0 * k.fy / h;
+    let d = 1.0 - 2.0 * (k.cy + 0.5) / h;
+    let e = far / (far - near);
+    let f = -far * near / (far - near);
+    DMat4::from_cols_array(&[a, 0.0, 0.0, 0.0, 0.0, c, 0.0, 0.0, b, d, e, 1.0, 0.0, 0.0, f, 0.0])
+}
+
+/// Splits a model into chunks whose vertex and index buffers each fit `max_bytes`.
+/// Returns `(vertices, indices)` per chunk, indices local to the chunk.
+fn chunk_model(model: &Model, max_bytes: u64) -> Result<Vec<(Vec<GpuVertex>, Vec<u32>)>> {
+    let vsize = std::mem::size_of::<GpuVertex>() as u64;
+    let to_vertex = |i: usize| GpuVertex {
+        position: model.positions[i].to_array(),
+        uv: model.uvs.as_ref().map_or([0.0; 2], |u| u[i].to_array()),
+        color: model.colors.as_ref().map_or([128, 128, 128, 255], |c| c[i]),
+        id: model.instance_ids.as_ref().map_or(0, |ids| ids[i]),
+    };
+    let n = model.positions.len() as u64;
+    if n * vsize <= max_bytes && model.triangles.len() as u64 * 12 <= max_bytes {
+        let vertices = (0..model.positions.len()).map(to_vertex).collect();
+        let indices = model.triangles.iter().flatten().copied().collect();
+        return Ok(vec![(vertices, indices)]);
+    }
+    // At worst every triangle brings three new vertices.
+    let tris_per_chunk = (max_bytes / (3 * vsize)).min(max_bytes / 12);
+    if tris_per_chunk == 0 {
+        return Err(Error::TooLarge { what: "one triangle".into(), size: 3 * vsize, limit: max_bytes });
+    }
+    let mut chunks = Vec::new();
+    let mut remap: HashMap<u32, u32> = HashMap::new();
+    for group in model.triangles.chunks(tris_per_chunk as usize) {
+        remap.clear();
+        let mut vertices = Vec::new();
+        let mut indices = Vec::with_capacity(group.len() * 3);
+        for &i in group.iter().flatten() {
+            let local = *remap.entry(i).or_insert_with(|| {
+                vertices.push(to_vertex(i as usize));
+                vertices.len() as u32 - 1
+            });
+            indices.push(local);
+        }
+        chunks.push((vertices, indices));
+    }
+    Ok(chunks)
+}
+
+impl Renderer {
+    /// Builds the renderer's shader, layouts and sampler on `gpu`.
+    pub fn new(gpu: &Gpu, options: RenderOptions) -> Renderer {
+        let device = &gpu.device;
+        let module = shaders::RENDER.module(device);
+        let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("relocbench::render::uniforms"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<RenderUniforms>() as u64),
+                },
+                count: None,
+            }],
+        });
+        let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("relocbench::render::texture"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("relocbench::render"),
+            bind_group_layouts: &[Some(&uniform_layout), Some(&texture_layout)],
+            immediate_size: 0,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("relocbench::render::bilinear"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            address_mode_w: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let align = device.limits().min_uniform_buffer_offset_alignment as u64;
+        let uniform_stride = (std::mem::size_of::<RenderUniforms>() as u64).div_ceil(align) * align;
+        Renderer {
+            gpu: gpu.clone(),
+            options,
+            layout,
+            module,
+            uniform_layout,
+            texture_layout,
+            sampler,
+            pipelines: Mutex::new(HashMap::new()),
+            uniform_stride,
+        }
+    }
+
+    /// The context this renderer runs on.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// The options it was built with.
+    pub fn options(&self) -> &RenderOptions {
+        &self.options
+    }
+
+    fn pipeline(&self, targets: Targets) -> wgpu::RenderPipeline {
+        let mut cache = self.pipelines.lock().expect("pipeline cache poisoned");
+        cache
+            .entry(targets.key())
+            .or_insert_with(|| {
+                let attrs =
+                    wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Unorm8x4, 3 => Uint32];
+                let target = |on: bool, format| {
+                    on.then_some(wgpu::ColorTargetState {
+                        format,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })
+                };
+                let constants = [("WRITE_COLOR", if targets.color { 1.0 } else { 0.0 })];
+                self.gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(&format!("relocbench::render::{:?}", targets)),
+                    layout: Some(&self.layout),
+                    vertex: wgpu::VertexState {
+                        module: &self.module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(wgpu::VertexBufferLayout {
+                            array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                            step_mode: wgpu::VertexStepMode::Vertex,
+                            attributes: &attrs,
+                        })],
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        topology: wgpu::PrimitiveTopology::TriangleList,
+                        cull_mode: None,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: ZBUFFER_FORMAT,
+                        depth_write_enabled: Some(true),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &self.module,
+                        entry_point: Some("fs_main"),
+                        compilation_options: wgpu::PipelineCompilationOptions {
+                            constants: &constants,
+                            ..Default::default()
+                        },
+                        targets: &[
+                            target(targets.color, COLOR_FORMAT),
+                            target(targets.depth, DEPTH_FORMAT),
+                            target(targets.ids, ID_FORMAT),
+                        ],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            })
+            .clone()
+    }
+
+    /// Validates `model` and uploads it once. Models larger than one buffer are split into chunks;
+    /// a texture larger than the device's 2D limit is refused with its size and the limit.
+    pub fn upload(&self, model: &Model) -> Result<GpuModel> {
+        model.validate()?;
+        let device = &self.gpu.device;
+        let limits = device.limits();
+        let max_bytes =
+            self.options.max_buffer_bytes.unwrap_or(limits.max_buffer_size).min(limits.max_buffer_size);
+        let chunks = chunk_model(model, max_bytes)?
+            .into_iter()
+            .map(|(vertices, indices)| {
+                use wgpu::util::DeviceExt;
+                Chunk {
+                    vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("relocbench::render::vertices"),
+                        contents: bytemuck::cast_slice(&vertices),
+                        usage: wgpu::BufferUsages::VERTEX,
+                    }),
+                    indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("relocbench::render::indices"),
+                        contents: bytemuck::cast_slice(&indices),
+                        usage: wgpu::BufferUsages::INDEX,
+                    }),
+                    index_count: indices.len() as u32,
+                }
+            })
+            .collect();
+        let textured = model.texture.is_some() && model.uvs.is_some();
+        let fallback = Image::filled(1, 1, [128u8, 128, 128, 255]);
+        let tex_image = if textured { model.texture.as_ref().expect("checked") } else { &fallback };
+        let max_dim = limits.max_texture_dimension_2d;
+        if tex_image.width > max_dim || tex_image.height > max_dim {
+            return Err(Error::TooLarge {
+                what: format!("texture of {} ({}×{})", model.name, tex_image.width, tex_image.height),
+                size: tex_image.width.max(tex_image.height) as u64,
+                limit: max_dim as u64,
+            });
+        }
+        let size =
+            wgpu::Extent3d { width: tex_image.width, height: tex_image.height, depth_or_array_layers: 1 };
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("relocbench::render::model_texture"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        self.gpu.queue.write_texture(
+            texture.as_image_copy(),
+            bytemuck::cast_slice(&tex_image.data),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * tex_image.width),
+                rows_per_image: None,
+            },
+            size,
+        );
+        let view = texture.create_view(&Default::default());
+        let texture_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("relocbench::render::texture"),
+            layout: &self.texture_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+            ],
+        });
+        let flags = [textured as u32, model.colors.is_some() as u32, 0, 0];
+        Ok(GpuModel { chunks, texture_bind_group, flags, triangles: model.triangles.len() })
+    }
+
+    fn target_texture(
+        &self,
+        k: &Intrinsics,
+        format: wgpu::TextureFormat,
+        usage: wgpu::TextureUsages,
+    ) -> wgpu::Texture {
+        self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("relocbench::render::target"),
+            size: wgpu::Extent3d { width: k.width, height: k.height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage,
+            view_formats: &[],
+        })
+    }
+
+    fn check_size(&self, k: &Intrinsics) -> Result<()> {
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        if k.width == 0 || k.height == 0 {
+            return Err(Error::invalid(
+                "intrinsics",
+                format!("image size {}×{} is empty", k.width, k.height),
+            ));
+        }
+        if k.width > max || k.height > max {
+            return Err(Error::TooLarge {
+                what: format!("a {}×{} render target", k.width, k.height),
+                size: k.width.max(k.height) as u64,
+                limit: max as u64,
+            });
+        }
+        Ok(())
+    }
+
+    /// Renders one pose; the frame stays on the GPU. Submits without waiting.
+    pub fn render(&self, model: &GpuModel, pose: &Pose, k: &Intrinsics, targets: Targets) -> Result<Frame> {
+        Ok(self.render_batch(model, std::slice::from_ref(pose), k, targets)?.pop().expect("one frame"))
+    }
+
+    /// Renders many poses with one command buffer and one submission (no wait per frame).
+    pub fn render_batch(
+        &self,
+        model: &GpuModel,
+        poses: &[Pose],
+        k: &Intrinsics,
+        targets: Targets,
+    ) -> Result<Vec<Frame>> {
+        if targets.is_empty() {
+            return Err(Error::invalid("targets", "no render target requested"));
+        }
+        self.check_size(k)?;
+        if poses.is_empty() {
+            return Ok(Vec::new());
+        }
+        let device = &self.gpu.device;
+        let pipeline = self.pipeline(targets);
+        let proj = clip_from_camera(k, self.options.near as f64, self.options.far as f64).as_mat4();
+        let mut uniforms = vec![0u8; self.uniform_stride as usize * poses.len()];
+        for (i, pose) in poses.iter().enumerate() {
+            if !pose.is_valid() {
+                return Err(Error::invalid(format!("pose {i}"), "not finite or not invertible"));
+            }
+            let u = RenderUniforms {
+                camera_from_world: pose.camera_from_world().as_mat4().to_cols_array_2d(),
+                clip_from_camera: proj.to_cols_array_2d(),
+                flags: model.flags,
+            };
+            let at = i * self.uniform_stride as usize;
+            uniforms[at..at + std::mem::size_of::<RenderUniforms>()].copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        let uniform_buffer = {
+            use wgpu::util::DeviceExt;
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("relocbench::render::uniforms"),
+                contents: &uniforms,
+                usage: wgpu::BufferUsages::UNIFORM,
+            })
+        };
+        let uniform_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("relocbench::render::uniforms"),
+            layout: &self.uniform_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &uniform_buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<RenderUniforms>() as u64),
+                }),
+            }],
+        });
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::TEXTURE_BINDING;
+        let zbuffer = self.target_texture(k, ZBUFFER_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
+        let zview = zbuffer.create_view(&Default::default());
+        let mut encoder = device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::render") });
+        let mut frames = Vec::with_capacity(poses.len());
+        for (i, pose) in poses.iter().enumerate() {
+            let frame = Frame {
+                intrinsics: *k,
+                pose: *pose,
+                color: targets.color.then(|| self.target_texture(k, COLOR_FORMAT, usage)),
+                depth: targets.depth.then(|| self.target_texture(k, DEPTH_FORMAT, usage)),
+                ids: targets.ids.then(|| self.target_texture(k, ID_FORMAT, usage)),
+            };
+            let views: Vec<Option<wgpu::TextureView>> = [&frame.color, &frame.depth, &frame.ids]
+                .iter()
+                .map(|t| t.as_ref().map(|t| t.create_view(&Default::default())))
+                .collect();
+            let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+                .iter()
+                .map(|v| {
+                    v.as_ref().map(|view| wgpu::RenderPassColorAttachment {
+                        view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })
+                })
+                .collect();
+            {
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("relocbench::render::pass"),
+                    color_attachments: &attachments,
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: &zview,
+                        depth_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(1.0),
+                            store: wgpu::StoreOp::Discard,
+                        }),
+                        stencil_ops: None,
+                    }),
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, &uniform_bind_group, &[(i as u64 * self.uniform_stride) as u32]);
+                pass.set_bind_group(1, &model.texture_bind_group, &[]);
+                for chunk in &model.chunks {
+                    pass.set_vertex_buffer(0, chunk.vertices.slice(..));
+                    pass.set_index_buffer(chunk.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..chunk.index_count, 0, 0..1);
+                }
+            }
+            frames.push(frame);
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        Ok(frames)
+    }
+
+    /// Copies a frame's images back to the CPU.
+    pub fn read(&self, frame: &Frame) -> Result<FrameImages> {
+        Ok(self.read_batch(std::slice::from_ref(frame))?.pop().expect("one frame"))
+    }
+
+    /// Copies many frames back with one submission and one wait.
+    pub fn read_batch(&self, frames: &[Frame]) -> Result<Vec<FrameImages>> {
+        let textures: Vec<&wgpu::Texture> =
+            frames.iter().flat_map(|f| [&f.color, &f.depth, &f.ids]).flatten().collect();
+        let mut data = readback::read_textures(&self.gpu, &textures)?.into_iter();
+        Ok(frames
+            .iter()
+            .map(|f| {
+                let (w, h) = (f.intrinsics.width, f.intrinsics.height);
+                let mut next = |present: bool| if present { data.next() } else { None };
+                FrameImages {
+                    color: next(f.color.is_some())
+                        .map(|d| Image::from_vec(w, h, bytemuck::cast_slice(&d).to_vec())),
+                    depth: next(f.depth.is_some())
+                        .map(|d| Image::from_vec(w, h, bytemuck::cast_slice(&d).to_vec())),
+                    ids: next(f.ids.is_some())
+                        .map(|d| Image::from_vec(w, h, bytemuck::cast_slice(&d).to_vec())),
+                }
+            })
+            .collect())
+    }
+
+    /// Renders and reads back one pose. Images larger than the device's texture limit are rendered
+    /// in tiles (cropped intrinsics) and stitched.
+    pub fn render_images(
+        &self,
+        model: &GpuModel,
+        pose: &Pose,
+        k: &Intrinsics,
+        targets: Targets,
+    ) -> Result<FrameImages> {
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        if k.width <= max && k.height <= max {
+            let frame = self.render(model, pose, k, targets)?;
+            return self.read(&frame);
+        }
+        let mut out = FrameImages {
+            color: targets.color.then(|| Image::filled(k.width, k.height, [0u8; 4])),
+            depth: targets.depth.then(|| Image::filled(k.width, k.height, 0.0f32)),
+            ids: targets.ids.then(|| Image::filled(k.width, k.height, 0u32)),
+        };
+        for y0 in (0..k.height).step_by(max as usize) {
+            for x0 in (0..k.width).step_by(max as usize) {
+                let tile = k.crop(x0, y0, max.min(k.width - x0), max.min(k.height - y0));
+                let part = self.read(&self.render(model, pose, &tile, targets)?)?;
+                fn paste<T: Copy>(dst: &mut Option<Image<T>>, src: Option<Image<T>>, x0: u32, y0: u32) {
+                    if let (Some(dst), Some(src)) = (dst.as_mut(), src) {
+                        for r in 0..src.height {
+                            for c in 0..src.width {
+                                *dst.get_mut(x0 + c, y0 + r) = *src.get(c, r);
+                            }
+                        }
+                    }
+                }
+                paste(&mut out.color, part.color, x0, y0);
+                paste(&mut out.depth, part.depth, x0, y0);
+                paste(&mut out.ids, part.ids, x0, y0);
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec4;
+
+    #[test]
+    fn projection_pins_pixel_centres() {
+        let k = Intrinsics::new(500.0, 400.0, 10.0, 20.0, 64, 48);
+        let m = clip_from_camera(&k, 0.05, 100.0);
+        // A point on pixel centre (c, r) at z = 3 must land on framebuffer (c + 0.5, r + 0.5).
+        for (c, r) in [(0.0, 0.0), (10.0, 20.0), (63.0, 47.0)] {
+            let x = k.back_project(c, r, 3.0);
+            let clip = m * DVec4::new(x.x, x.y, x.z, 1.0);
+            let fx = (clip.x / clip.w + 1.0) / 2.0 * 64.0;
+            let fy = (1.0 - clip.y / clip.w) / 2.0 * 48.0;
+            assert!((fx - (c + 0.5)).abs() < 1e-9 && (fy - (r + 0.5)).abs() < 1e-9, "{c},{r} → {fx},{fy}");
+            assert!((clip.w - 3.0).abs() < 1e-12);
+        }
+        let near = m * DVec4::new(0.0, 0.0, 0.05, 1.0);
+        let far = m * DVec4::new(0.0, 0.0, 100.0, 1.0);
+        assert!((near.z / near.w).abs() < 1e-12 && (far.z / far.w - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn chunking_keeps_every_triangle() {
+        let mut m = Model::named("grid");
+        for i in 0..30 {
+            m.positions.push(glam::Vec3::new(i as f32, 0.0, 1.0));
+        }
+        for i in 0..28u32 {
+            m.triangles.push([i, i + 1, i + 2]);
+        }
+        let chunks = chunk_model(&m, 28 * 3 * 4).unwrap();
+        assert!(chunks.len() > 1);
+        let total: usize = chunks.iter().map(|(_, idx)| idx.len()).sum();
+        assert_eq!(total, 28 * 3);
+        for (v, idx) in &chunks {
+            assert!(v.len() as u64 * 28 <= 28 * 3 * 4);
+            assert!(idx.iter().all(|&i| (i as usize) < v.len()));
+        }
+        assert!(chunk_model(&m, 10).is_err());
+    }
+}

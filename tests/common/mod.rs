@@ -1,0 +1,68 @@
+//! Shared test helpers: one device per test binary (the CPU adapter when present), small meshes.
+#![allow(dead_code)]
+
+use std::sync::OnceLock;
+
+use relocbench::glam::{Vec2, Vec3};
+use relocbench::{Gpu, GpuOptions, Model};
+
+/// The test device: lavapipe when present (deterministic), else whatever adapter exists.
+pub fn gpu() -> &'static Gpu {
+    static GPU: OnceLock<Gpu> = OnceLock::new();
+    GPU.get_or_init(|| match Gpu::new(&GpuOptions::cpu()) {
+        Ok(g) => g,
+        Err(e) => panic!("tests need a Vulkan adapter: {e}"),
+    })
+}
+
+/// A quad (two triangles) with corners `a, b, c, d` (in order around the quad), uvs on the unit
+/// square (a = (0,0), b = (1,0), c = (1,1), d = (0,1)), instance id `id`.
+pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3, id: u32) -> Model {
+    Model {
+        name: format!("quad{id}"),
+        positions: vec![a, b, c, d],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        uvs: Some(vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)]),
+        instance_ids: Some(vec![id; 4]),
+        ..Default::default()
+    }
+}
+
+/// An axis-aligned box `[lo, hi]` with 12 triangles, instance id `id`, vertex colour `color`.
+pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
+    let p = |x: bool, y: bool, z: bool| {
+        Vec3::new(if x { hi.x } else { lo.x }, if y { hi.y } else { lo.y }, if z { hi.z } else { lo.z })
+    };
+    let positions = vec![
+        p(false, false, false),
+        p(true, false, false),
+        p(true, true, false),
+        p(false, true, false),
+        p(false, false, true),
+        p(true, false, true),
+        p(true, true, true),
+        p(false, true, true),
+    ];
+    let triangles = vec![
+        [0, 1, 2],
+        [0, 2, 3],
+        [4, 6, 5],
+        [4, 7, 6],
+        [0, 4, 5],
+        [0, 5, 1],
+        [3, 2, 6],
+        [3, 6, 7],
+        [0, 3, 7],
+        [0, 7, 4],
+        [1, 5, 6],
+        [1, 6, 2],
+    ];
+    Model {
+        name: format!("cuboid{id}"),
+        positions,
+        triangles,
+        colors: Some(vec![color; 8]),
+        instance_ids: Some(vec![id; 8]),
+        ..Default::default()
+    }
+}
