@@ -37,7 +37,13 @@ fn random_scene(rng: &mut Rng) -> Model {
         m.append(&b.transformed(rot));
     }
     // A back wall.
-    m.append(&quad(Vec3::new(-6., -6., 5.), Vec3::new(6., -6., 5.5), Vec3::new(6., 6., 5.5), Vec3::new(-6., 6., 5.), 20));
+    m.append(&quad(
+        Vec3::new(-6., -6., 5.),
+        Vec3::new(6., -6., 5.5),
+        Vec3::new(6., 6., 5.5),
+        Vec3::new(-6., 6., 5.),
+        20,
+    ));
     m
 }
 
@@ -79,8 +85,10 @@ struct Agreement {
 fn compare(gpu_img: &FrameImages, reference: &FrameImages) -> Agreement {
     let (gd, rd) = (gpu_img.depth.as_ref().unwrap(), reference.depth.as_ref().unwrap());
     let (gi, ri) = (gpu_img.ids.as_ref().unwrap(), reference.ids.as_ref().unwrap());
-    let depth_max_err =
-        interior(reference).iter().map(|&i| (gd.data[i] as f64 - rd.data[i] as f64).abs()).fold(0.0, f64::max);
+    let depth_max_err = interior(reference)
+        .iter()
+        .map(|&i| (gd.data[i] as f64 - rd.data[i] as f64).abs())
+        .fold(0.0, f64::max);
     let same = gi.data.iter().zip(&ri.data).filter(|(a, b)| a == b).count();
     Agreement { depth_max_err, id_fraction: same as f64 / gi.data.len() as f64 }
 }
@@ -90,7 +98,8 @@ fn gpu_matches_ray_casting_on_random_scenes() {
     let r = Renderer::new(gpu(), RenderOptions::default());
     let mut rng = Rng(0x5EED_1234);
     // Awkward sizes: odd widths, not multiples of anything.
-    let ks = [Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47), Intrinsics::new(45.0, 45.0, 18.0, 33.0, 37, 67)];
+    let ks =
+        [Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47), Intrinsics::new(45.0, 45.0, 18.0, 33.0, 37, 67)];
     for (case, k) in ks.iter().cycle().take(4).enumerate() {
         let model = random_scene(&mut rng);
         let pose = random_pose(&mut rng);
@@ -114,8 +123,18 @@ fn gpu_matches_ray_casting_on_random_scenes() {
 fn textured_quad_matches_bilinear_reference() {
     let r = Renderer::new(gpu(), RenderOptions::default());
     // An 8×6 texture with distinct texels; the quad is seen at an angle so samples fall between texels.
-    let tex = Image::from_vec(8, 6, (0..48u32).map(|i| [(i * 5) as u8, (255 - i * 5) as u8, ((i * 37) % 256) as u8, 255]).collect());
-    let mut m = quad(Vec3::new(-1.0, -0.8, 2.0), Vec3::new(1.0, -0.8, 2.6), Vec3::new(1.0, 0.8, 2.6), Vec3::new(-1.0, 0.8, 2.0), 1);
+    let tex = Image::from_vec(
+        8,
+        6,
+        (0..48u32).map(|i| [(i * 5) as u8, (255 - i * 5) as u8, ((i * 37) % 256) as u8, 255]).collect(),
+    );
+    let mut m = quad(
+        Vec3::new(-1.0, -0.8, 2.0),
+        Vec3::new(1.0, -0.8, 2.6),
+        Vec3::new(1.0, 0.8, 2.6),
+        Vec3::new(-1.0, 0.8, 2.0),
+        1,
+    );
     m.texture = Some(tex);
     let k = Intrinsics::new(40.0, 40.0, 27.0, 21.0, 55, 43);
     let scene = r.upload(&m).unwrap();

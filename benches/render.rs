@@ -1,0 +1,113 @@
+//! Rendering throughput at 540×960 for models of ≈10k, 100k and 500k triangles:
+//! all targets with readback, depth only kept on the GPU, and batches of poses.
+//!
+//! `RELOCBENCH_BENCH_QUICK=1` runs a small mode (10k only, few samples) so CI can prove it still runs.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use relocbench::glam::{DVec3, Vec2, Vec3};
+use relocbench::{Gpu, GpuOptions, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
+
+/// A wavy textured height field in front of the camera with `2·n²` triangles, filling the view.
+fn wavy_wall(n: u32) -> Model {
+    let mut m = Model::named(format!("wall{n}"));
+    let mut uvs = Vec::new();
+    let mut ids = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
+            let z = 3.0 + 0.2 * (u * 40.0).sin() * (v * 30.0).cos();
+            m.positions.push(Vec3::new((u - 0.5) * 4.0, (v - 0.5) * 6.0, z));
+            uvs.push(Vec2::new(u, v));
+            ids.push(1 + (i / 8 + j / 8) % 50);
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            m.triangles.push([a, a + 1, a + n + 2]);
+            m.triangles.push([a, a + n + 2, a + n + 1]);
+        }
+    }
+    m.uvs = Some(uvs);
+    m.instance_ids = Some(ids);
+    m.texture = Some(Image::from_vec(
+        1024,
+        1024,
+        (0..1024 * 1024u32)
+            .map(|i| [(i % 251) as u8, (i / 1024 % 239) as u8, ((i * 7) % 256) as u8, 255])
+            .collect(),
+    ));
+    m
+}
+
+fn poses(count: usize) -> Vec<Pose> {
+    (0..count)
+        .map(|i| {
+            let a = i as f64 * 0.01;
+            Pose::look_at(DVec3::new(a, -a, 0.0), DVec3::new(0.0, 0.0, 3.0), DVec3::NEG_Y).unwrap()
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
+    let gpu = Gpu::new(&GpuOptions::default()).expect("a Vulkan adapter");
+    eprintln!("render bench on {}", gpu.describe());
+    let renderer = Renderer::new(&gpu, RenderOptions::default());
+    let k = Intrinsics::RIO10;
+    let sizes: &[(u32, &str)] =
+        if quick { &[(71, "10k")] } else { &[(71, "10k"), (224, "100k"), (500, "500k")] };
+    let mut group = c.benchmark_group("render");
+    group.sample_size(if quick { 10 } else { 15 });
+    for &(n, label) in sizes {
+        let model = wavy_wall(n);
+        let scene = renderer.upload(&model).unwrap();
+        let pose = poses(1)[0];
+        // Warm up: compile every pipeline once outside the measurement.
+        for t in [Targets::ALL, Targets::DEPTH] {
+            renderer.render_images(&scene, &pose, &k, t).unwrap();
+        }
+        group.throughput(Throughput::Elements(1));
+        group.bench_function(BenchmarkId::new("all_targets_readback", label), |b| {
+            b.iter(|| renderer.render_images(&scene, &pose, &k, Targets::ALL).unwrap())
+        });
+        group.bench_function(BenchmarkId::new("depth_on_gpu", label), |b| {
+            b.iter(|| {
+                let f = renderer.render(&scene, &pose, &k, Targets::DEPTH).unwrap();
+                gpu.wait().unwrap();
+                f
+            })
+        });
+        let batch = poses(8);
+        group.throughput(Throughput::Elements(batch.len() as u64));
+        group.bench_function(BenchmarkId::new("depth_batch8_on_gpu", label), |b| {
+            b.iter(|| {
+                let f = renderer.render_batch(&scene, &batch, &k, Targets::DEPTH).unwrap();
+                gpu.wait().unwrap();
+                f
+            })
+        });
+        group.bench_function(BenchmarkId::new("depth_one_at_a_time8_on_gpu", label), |b| {
+            b.iter(|| {
+                batch
+                    .iter()
+                    .map(|p| {
+                        let f = renderer.render(&scene, p, &k, Targets::DEPTH).unwrap();
+                        gpu.wait().unwrap();
+                        f
+                    })
+                    .collect::<Vec<_>>()
+            })
+        });
+        group.bench_function(BenchmarkId::new("all_batch8_readback", label), |b| {
+            b.iter(|| {
+                let f = renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap();
+                renderer.read_batch(&f).unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
