@@ -150,9 +150,11 @@ mod gltf;
 mod labels;
 mod obj;
 mod ply;
+mod write;
 
 pub use labels::{join_labels, LabelJoin};
 pub use ply::{load_ply, PlyMesh};
+pub use write::{MTL_NAME, OBJ_NAME, TEXTURE_NAME};
 
 impl Model {
     /// Loads a model by extension: `.obj` (with its MTL and texture, and `labels.ply` /
