@@ -1,7 +1,280 @@
-//! OBJ + MTL + texture loader (placeholder until the loaders land).
+//! OBJ + MTL + texture loader (SPEC §3).
+//!
+//! The OBJ geometry is parsed here rather than with `tobj`'s mesh export: with separate position
+//! and UV indices `tobj` renumbers positions per mesh (first use order), which loses the OBJ
+//! position index that per-position labels are keyed by. `tobj` parses the MTL files.
+//!
+//! * `v x y z [w]` or `v x y z r g b` (colours 0–1), `vt u v [w]`, `f a b c …` with `p`, `p/t`,
+//!   `p//n`, `p/t/n` and negative (relative) indices; polygons are fan-triangulated. `vn`, `o`,
+//!   `g`, `s`, `l`, `p` and unknown statements are ignored.
+//! * Model vertices are the distinct `(position index, uv index)` pairs of the faces, numbered in
+//!   first-use order; [`Model::source_index`] is the 0-based OBJ position index of each.
+//! * UVs are flipped to top-left origin (`v → 1 − v`).
+//! * `mtllib` files are resolved relative to the OBJ's folder, `map_Kd` relative to the MTL's
+//!   folder, and decoded with [`ColorImage::load`]. A model carries one texture: if the materials
+//!   used by faces name more than one different `map_Kd`, loading fails. Without a texture the
+//!   UVs are dropped.
+//! * [`load_obj_with_labels`] also joins the `objectId` of a `labels.ply` or
+//!   `labels.instances.annotated.v2.ply` beside the OBJ (see [`crate::model::join_labels`]).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::{Vec2, Vec3};
+
 use crate::error::{Error, Result};
+use crate::image::ColorImage;
+use crate::model::labels::{join_labels_counted, LabelJoin};
+use crate::model::ply::load_ply;
 use crate::model::Model;
-use std::path::Path;
+
+/// The label files looked for beside an OBJ, in order.
+pub(crate) const LABEL_FILES: [&str; 2] = ["labels.ply", "labels.instances.annotated.v2.ply"];
+
+/// An OBJ as loaded, before labels.
+pub(crate) struct ObjFile {
+    pub(crate) model: Model,
+    /// Number of `v` lines (positions), referenced or not.
+    pub(crate) position_count: usize,
+}
+
+/// Loads an OBJ and its labels PLY, if one sits beside it.
 pub(crate) fn load_obj_with_labels(path: &Path) -> Result<Model> {
-    Err(Error::invalid(path.display().to_string(), "OBJ loading is not implemented yet"))
+    let (model, _) = load_obj_join(path)?;
+    Ok(model)
+}
+
+/// [`load_obj_with_labels`], also saying how labels were joined (`None`: no label file).
+pub(crate) fn load_obj_join(path: &Path) -> Result<(Model, Option<LabelJoin>)> {
+    let ObjFile { mut model, position_count } = load_obj(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for name in LABEL_FILES {
+        let ply = dir.join(name);
+        if ply.is_file() {
+            let labels = load_ply(&ply)?;
+            let join = join_labels_counted(&mut model, position_count, &labels);
+            log::info!("{}: joined objectId from {} ({join:?})", path.display(), ply.display());
+            return Ok((model, Some(join)));
+        }
+    }
+    Ok((model, None))
+}
+
+/// Parses `s` as `f32`, or a parse error at `line`.
+fn num(path: &Path, line: usize, s: Option<&str>, what: &str) -> Result<f32> {
+    let s = s.ok_or_else(|| Error::parse(path, Some(line), format!("missing {what}")))?;
+    s.parse::<f32>().map_err(|_| Error::parse(path, Some(line), format!("bad number \"{s}\" for {what}")))
+}
+
+/// Resolves a 1-based (or negative, relative) OBJ index against `count` entries.
+fn resolve(path: &Path, line: usize, s: &str, count: usize, what: &str) -> Result<u32> {
+    let i: i64 =
+        s.parse().map_err(|_| Error::parse(path, Some(line), format!("bad {what} index \"{s}\"")))?;
+    let k = if i > 0 { i - 1 } else { count as i64 + i };
+    if i == 0 || k < 0 || k >= count as i64 {
+        return Err(Error::parse(
+            path,
+            Some(line),
+            format!("{what} index {i} out of range ({count} {what}s defined so far)"),
+        ));
+    }
+    Ok(k as u32)
+}
+
+struct Material {
+    texture: Option<PathBuf>,
+}
+
+/// Loads the MTL at `mtl` (the error names it when it is missing).
+fn load_mtl(obj: &Path, line: usize, mtl: &Path, out: &mut HashMap<String, Material>) -> Result<()> {
+    if !mtl.is_file() {
+        return Err(Error::parse(
+            obj,
+            Some(line),
+            format!("mtllib: material file {} does not exist", mtl.display()),
+        ));
+    }
+    let (materials, _) =
+        tobj::load_mtl(mtl).map_err(|e| Error::parse(mtl, None, format!("bad MTL file: {e}")))?;
+    let dir = mtl.parent().unwrap_or(Path::new("."));
+    for m in materials {
+        let texture = m.diffuse_texture.as_deref().map(str::trim).filter(|t| !t.is_empty()).map(|t| {
+            // `map_Kd -o u v -s … file.png`: the file name is the last token after options.
+            let file = if t.starts_with('-') { t.split_ascii_whitespace().last().unwrap_or(t) } else { t };
+            dir.join(file.replace('\\', "/"))
+        });
+        out.insert(m.name.clone(), Material { texture });
+    }
+    Ok(())
+}
+
+/// Loads an OBJ with its MTL and texture (no labels).
+pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut colors: Vec<[u8; 4]> = Vec::new();
+    let mut has_colors = false;
+    let mut uvs: Vec<Vec2> = Vec::new();
+    let mut materials: HashMap<String, Material> = HashMap::new();
+    let mut current_material: Option<String> = None;
+    let mut used_materials: Vec<String> = Vec::new();
+    // Model vertices: per position, the first (uv, vertex) pair inline and the rest in a map.
+    let mut first: Vec<(u32, u32)> = Vec::new();
+    let mut more: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut v_src: Vec<u32> = Vec::new();
+    let mut v_uv: Vec<u32> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut any_uv = false;
+    let mut poly: Vec<u32> = Vec::with_capacity(8);
+    const NONE: u32 = u32::MAX;
+    for (ln, raw) in text.lines().enumerate() {
+        let line = ln + 1;
+        let l = raw.trim();
+        let (key, rest) = l.split_once(|c: char| c.is_ascii_whitespace()).unwrap_or((l, ""));
+        match key {
+            "v" => {
+                let mut t = rest.split_ascii_whitespace();
+                let p = Vec3::new(
+                    num(path, line, t.next(), "x")?,
+                    num(path, line, t.next(), "y")?,
+                    num(path, line, t.next(), "z")?,
+                );
+                if !p.is_finite() {
+                    return Err(Error::parse(
+                        path,
+                        Some(line),
+                        format!("vertex {} has a non-finite position {p}", positions.len() + 1),
+                    ));
+                }
+                let extra: Vec<&str> = t.collect();
+                let mut c = [128, 128, 128, 255];
+                if extra.len() >= 3 {
+                    has_colors = true;
+                    for k in 0..3 {
+                        let v = num(path, line, Some(extra[k]), "vertex colour")?;
+                        c[k] = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                    }
+                }
+                positions.push(p);
+                colors.push(c);
+                first.push((NONE, NONE));
+            }
+            "vt" => {
+                let mut t = rest.split_ascii_whitespace();
+                let u = num(path, line, t.next(), "u")?;
+                let v = match t.next() {
+                    Some(s) => num(path, line, Some(s), "v")?,
+                    None => 0.0,
+                };
+                if !(u.is_finite() && v.is_finite()) {
+                    return Err(Error::parse(path, Some(line), "non-finite texture coordinate"));
+                }
+                uvs.push(Vec2::new(u, 1.0 - v));
+            }
+            "f" => {
+                poly.clear();
+                for corner in rest.split_ascii_whitespace() {
+                    let mut parts = corner.split('/');
+                    let p = resolve(path, line, parts.next().unwrap_or(""), positions.len(), "position")?;
+                    let t = match parts.next() {
+                        Some(s) if !s.is_empty() => {
+                            any_uv = true;
+                            resolve(path, line, s, uvs.len(), "texture coordinate")?
+                        }
+                        _ => NONE,
+                    };
+                    let slot = &mut first[p as usize];
+                    let v = if slot.1 == NONE {
+                        *slot = (t, v_src.len() as u32);
+                        v_src.push(p);
+                        v_uv.push(t);
+                        slot.1
+                    } else if slot.0 == t {
+                        slot.1
+                    } else {
+                        *more.entry((p, t)).or_insert_with(|| {
+                            v_src.push(p);
+                            v_uv.push(t);
+                            v_src.len() as u32 - 1
+                        })
+                    };
+                    poly.push(v);
+                }
+                if poly.len() < 3 {
+                    return Err(Error::parse(path, Some(line), format!("face with {} vertices", poly.len())));
+                }
+                if let Some(m) = &current_material {
+                    if !used_materials.contains(m) {
+                        used_materials.push(m.clone());
+                    }
+                }
+                for j in 2..poly.len() {
+                    triangles.push([poly[0], poly[j - 1], poly[j]]);
+                }
+            }
+            "mtllib" => {
+                // The rest of the line may name several files; a name with spaces is tried whole.
+                let whole = dir.join(rest.trim());
+                if whole.is_file() || !rest.trim().contains(' ') {
+                    load_mtl(path, line, &whole, &mut materials)?;
+                } else {
+                    for name in rest.split_ascii_whitespace() {
+                        load_mtl(path, line, &dir.join(name), &mut materials)?;
+                    }
+                }
+            }
+            "usemtl" => {
+                let name = rest.trim().to_string();
+                if !materials.contains_key(&name) {
+                    log::warn!("{}:{line}: usemtl {name}: no such material", path.display());
+                }
+                current_material = Some(name);
+            }
+            _ => {}
+        }
+    }
+    let mut textures: Vec<&Path> = Vec::new();
+    for m in &used_materials {
+        if let Some(t) = materials.get(m).and_then(|m| m.texture.as_deref()) {
+            if !textures.contains(&t) {
+                textures.push(t);
+            }
+        }
+    }
+    if textures.len() > 1 {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            format!(
+                "the materials use {} different textures ({}); a model carries one texture",
+                textures.len(),
+                textures.iter().map(|t| t.display().to_string()).collect::<Vec<_>>().join(", ")
+            ),
+        ));
+    }
+    let texture = match textures.first() {
+        Some(t) if any_uv => {
+            if !t.is_file() {
+                return Err(Error::invalid(
+                    path.display().to_string(),
+                    format!("texture file {} (map_Kd) does not exist", t.display()),
+                ));
+            }
+            Some(ColorImage::load(t)?)
+        }
+        _ => None,
+    };
+    let model = Model {
+        name: path.display().to_string(),
+        positions: v_src.iter().map(|&p| positions[p as usize]).collect(),
+        triangles,
+        uvs: texture
+            .is_some()
+            .then(|| v_uv.iter().map(|&t| if t == NONE { Vec2::ZERO } else { uvs[t as usize] }).collect()),
+        texture,
+        colors: has_colors.then(|| v_src.iter().map(|&p| colors[p as usize]).collect()),
+        instance_ids: None,
+        source_index: Some(v_src),
+    };
+    Ok(ObjFile { model, position_count: positions.len() })
 }

@@ -1,20 +1,634 @@
-//! PLY loader (placeholder until the loaders land).
+//! PLY reader (SPEC §3): ASCII, binary little-endian and binary big-endian.
+//!
+//! The header is parsed into elements and typed properties. Vertex properties are read **by name**:
+//! `x y z` (any numeric type), `red green blue [alpha]` (integer types as 0–255, float types as
+//! 0–1), and the 3RScan/RIO10 label properties `objectId`, `globalId`, `NYU40`, `Eigen13`,
+//! `RIO27`; every other property, scalar or list, is skipped. Faces are the list property
+//! `vertex_indices` (or `vertex_index`) of the `face` element, with any integer count and index
+//! types; polygons are fan-triangulated. Other elements are skipped.
+//!
+//! Errors name the file and what is wrong; for ASCII files also the line.
+
+use std::path::Path;
+
+use glam::Vec3;
+
 use crate::error::{Error, Result};
 use crate::model::Model;
-use std::path::Path;
-/// A PLY mesh with its per-vertex labels.
+
+/// A PLY mesh with its per-vertex labels, as read from the file.
 #[derive(Clone, Debug, Default)]
 pub struct PlyMesh {
-    /// The mesh.
-    pub model: Model,
+    /// The file, for messages.
+    pub name: String,
+    /// Vertex positions (`x y z`).
+    pub positions: Vec<Vec3>,
+    /// Vertex colours (`red green blue`, `alpha` = 255 unless present), when the file has them.
+    pub colors: Option<Vec<[u8; 4]>>,
+    /// `objectId` per vertex (the instance id; 0 = none).
+    pub object_ids: Option<Vec<u32>>,
+    /// `globalId` per vertex.
+    pub global_ids: Option<Vec<u32>>,
+    /// `NYU40` class per vertex.
+    pub nyu40: Option<Vec<u32>>,
+    /// `Eigen13` class per vertex.
+    pub eigen13: Option<Vec<u32>>,
+    /// `RIO27` class per vertex.
+    pub rio27: Option<Vec<u32>>,
+    /// Faces, fan-triangulated (a face with `n ≥ 3` indices gives `n − 2` triangles; faces with
+    /// fewer than 3 indices are dropped).
+    pub triangles: Vec<[u32; 3]>,
+    /// Number of `face` records in the file.
+    pub face_count: usize,
 }
+
 impl PlyMesh {
-    /// The mesh as a model.
+    /// The mesh as a model: positions, triangles, colours, instance ids = `objectId`.
     pub fn into_model(self) -> Model {
-        self.model
+        Model {
+            name: self.name,
+            positions: self.positions,
+            triangles: self.triangles,
+            colors: self.colors,
+            instance_ids: self.object_ids,
+            ..Default::default()
+        }
     }
 }
-/// Loads a PLY file.
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Ascii,
+    BinaryLe,
+    BinaryBe,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(s: &str) -> Option<Scalar> {
+        Some(match s {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+
+    fn is_float(self) -> bool {
+        matches!(self, Scalar::F32 | Scalar::F64)
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Kind {
+    Scalar(Scalar),
+    List { count: Scalar, item: Scalar },
+}
+
+#[derive(Clone, Debug)]
+struct Property {
+    name: String,
+    kind: Kind,
+}
+
+#[derive(Clone, Debug)]
+struct Element {
+    name: String,
+    count: usize,
+    properties: Vec<Property>,
+}
+
+struct Header {
+    format: Format,
+    elements: Vec<Element>,
+    /// Byte offset of the body.
+    body: usize,
+    /// 1-based line number of the first body line.
+    body_line: usize,
+}
+
+fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
+    let err = |line: usize, msg: String| Error::parse(path, Some(line), msg);
+    let mut pos = 0;
+    let mut line_no = 0;
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        if pos >= data.len() {
+            return Err(err(line_no.max(1), "PLY header has no end_header line".into()));
+        }
+        let end = data[pos..].iter().position(|&b| b == b'\n').map_or(data.len(), |e| pos + e);
+        line_no += 1;
+        let raw = &data[pos..end];
+        pos = (end + 1).min(data.len());
+        let line = std::str::from_utf8(raw)
+            .map_err(|_| err(line_no, "PLY header line is not valid text".into()))?
+            .trim_end_matches('\r');
+        if line_no == 1 {
+            if line.trim() != "ply" {
+                return Err(err(1, "not a PLY file: the first line is not \"ply\"".into()));
+            }
+            continue;
+        }
+        let mut tok = line.split_ascii_whitespace();
+        match tok.next() {
+            None | Some("comment") | Some("obj_info") => {}
+            Some("format") => {
+                let f = tok.next().unwrap_or("");
+                format = Some(match f {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::BinaryLe,
+                    "binary_big_endian" => Format::BinaryBe,
+                    _ => return Err(err(line_no, format!("unsupported PLY format \"{f}\""))),
+                });
+                if let Some(v) = tok.next() {
+                    if v != "1.0" {
+                        return Err(err(line_no, format!("unsupported PLY version \"{v}\"")));
+                    }
+                }
+            }
+            Some("element") => {
+                let (Some(name), Some(count)) = (tok.next(), tok.next()) else {
+                    return Err(err(line_no, "element line needs a name and a count".into()));
+                };
+                let count = count
+                    .parse::<usize>()
+                    .map_err(|_| err(line_no, format!("bad element count \"{count}\"")))?;
+                elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
+            }
+            Some("property") => {
+                let Some(el) = elements.last_mut() else {
+                    return Err(err(line_no, "property before any element".into()));
+                };
+                let t = tok.next().unwrap_or("");
+                let bad_type = |t: &str| err(line_no, format!("unknown property type \"{t}\""));
+                let kind = if t == "list" {
+                    let c = tok.next().unwrap_or("");
+                    let i = tok.next().unwrap_or("");
+                    let count = Scalar::parse(c).ok_or_else(|| bad_type(c))?;
+                    let item = Scalar::parse(i).ok_or_else(|| bad_type(i))?;
+                    if count.is_float() {
+                        return Err(err(line_no, format!("list count type \"{c}\" is not an integer type")));
+                    }
+                    Kind::List { count, item }
+                } else {
+                    Kind::Scalar(Scalar::parse(t).ok_or_else(|| bad_type(t))?)
+                };
+                let Some(name) = tok.next() else {
+                    return Err(err(line_no, "property has no name".into()));
+                };
+                el.properties.push(Property { name: name.to_string(), kind });
+            }
+            Some("end_header") => break,
+            Some(other) => return Err(err(line_no, format!("unexpected PLY header keyword \"{other}\""))),
+        }
+    }
+    let format = format.ok_or_else(|| err(line_no, "PLY header has no format line".into()))?;
+    Ok(Header { format, elements, body: pos, body_line: line_no + 1 })
+}
+
+/// Where a vertex property goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slot {
+    X,
+    Y,
+    Z,
+    Red,
+    Green,
+    Blue,
+    Alpha,
+    ObjectId,
+    GlobalId,
+    Nyu40,
+    Eigen13,
+    Rio27,
+    Skip,
+}
+
+fn slot_of(name: &str) -> Slot {
+    match name {
+        "x" => Slot::X,
+        "y" => Slot::Y,
+        "z" => Slot::Z,
+        "red" | "r" | "diffuse_red" => Slot::Red,
+        "green" | "g" | "diffuse_green" => Slot::Green,
+        "blue" | "b" | "diffuse_blue" => Slot::Blue,
+        "alpha" | "a" | "diffuse_alpha" => Slot::Alpha,
+        "objectId" => Slot::ObjectId,
+        "globalId" => Slot::GlobalId,
+        "NYU40" => Slot::Nyu40,
+        "Eigen13" => Slot::Eigen13,
+        "RIO27" => Slot::Rio27,
+        _ => Slot::Skip,
+    }
+}
+
+/// Reads the body values one at a time: ASCII tokens or binary scalars.
+struct Body<'a> {
+    path: &'a Path,
+    data: &'a [u8],
+    pos: usize,
+    format: Format,
+    /// Current line (ASCII).
+    line: usize,
+}
+
+impl<'a> Body<'a> {
+    fn location(&self) -> Option<usize> {
+        (self.format == Format::Ascii).then_some(self.line)
+    }
+
+    fn truncated(&self, what: &dyn Fn() -> String) -> Error {
+        let at = if self.format == Format::Ascii {
+            String::new()
+        } else {
+            format!(" (byte {} of {})", self.pos, self.data.len())
+        };
+        Error::parse(
+            self.path,
+            self.location(),
+            format!("file is truncated: unexpected end of data in {}{at}", what()),
+        )
+    }
+
+    /// Next ASCII token, skipping whitespace and counting lines.
+    fn token(&mut self) -> Option<&'a str> {
+        let d = self.data;
+        while self.pos < d.len() && d[self.pos].is_ascii_whitespace() {
+            if d[self.pos] == b'\n' {
+                self.line += 1;
+            }
+            self.pos += 1;
+        }
+        if self.pos >= d.len() {
+            return None;
+        }
+        let start = self.pos;
+        while self.pos < d.len() && !d[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        // Non-UTF-8 bytes are reported as a bad number by the caller.
+        Some(std::str::from_utf8(&d[start..self.pos]).unwrap_or("\u{FFFD}"))
+    }
+
+    /// Reads one value of type `t` as f64 (every PLY scalar type is exact in f64).
+    fn value(&mut self, t: Scalar, what: &dyn Fn() -> String) -> Result<f64> {
+        if self.format == Format::Ascii {
+            let Some(tok) = self.token() else { return Err(self.truncated(what)) };
+            let v = if t.is_float() {
+                tok.parse::<f64>().ok()
+            } else {
+                tok.parse::<i64>().ok().map(|v| v as f64)
+            };
+            let (lo, hi) = match t {
+                Scalar::I8 => (i8::MIN as f64, i8::MAX as f64),
+                Scalar::U8 => (0.0, u8::MAX as f64),
+                Scalar::I16 => (i16::MIN as f64, i16::MAX as f64),
+                Scalar::U16 => (0.0, u16::MAX as f64),
+                Scalar::I32 => (i32::MIN as f64, i32::MAX as f64),
+                Scalar::U32 => (0.0, u32::MAX as f64),
+                Scalar::F32 | Scalar::F64 => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            return match v {
+                Some(v) if t.is_float() || (lo..=hi).contains(&v) => Ok(v),
+                _ => Err(Error::parse(
+                    self.path,
+                    Some(self.line),
+                    format!("bad number \"{tok}\" for a {t:?} value in {}", what()),
+                )),
+            };
+        }
+        let n = t.size();
+        if self.pos + n > self.data.len() {
+            return Err(self.truncated(what));
+        }
+        let b = &self.data[self.pos..self.pos + n];
+        self.pos += n;
+        let le = self.format == Format::BinaryLe;
+        macro_rules! rd {
+            ($ty:ty) => {{
+                let a = b.try_into().expect("sized");
+                (if le { <$ty>::from_le_bytes(a) } else { <$ty>::from_be_bytes(a) }) as f64
+            }};
+        }
+        Ok(match t {
+            Scalar::I8 => b[0] as i8 as f64,
+            Scalar::U8 => b[0] as f64,
+            Scalar::I16 => rd!(i16),
+            Scalar::U16 => rd!(u16),
+            Scalar::I32 => rd!(i32),
+            Scalar::U32 => rd!(u32),
+            Scalar::F32 => rd!(f32),
+            Scalar::F64 => rd!(f64),
+        })
+    }
+
+    /// Skips one binary value without converting it.
+    fn skip_binary(&mut self, bytes: usize, what: &dyn Fn() -> String) -> Result<()> {
+        if self.pos + bytes > self.data.len() {
+            return Err(self.truncated(what));
+        }
+        self.pos += bytes;
+        Ok(())
+    }
+
+    fn skip_property(&mut self, kind: &Kind, what: &dyn Fn() -> String) -> Result<()> {
+        match *kind {
+            Kind::Scalar(t) => {
+                if self.format == Format::Ascii {
+                    self.value(t, what)?;
+                } else {
+                    self.skip_binary(t.size(), what)?;
+                }
+            }
+            Kind::List { count, item } => {
+                let n = self.list_len(count, what)?;
+                if self.format == Format::Ascii {
+                    for _ in 0..n {
+                        self.value(item, what)?;
+                    }
+                } else {
+                    self.skip_binary(n * item.size(), what)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn list_len(&mut self, count: Scalar, what: &dyn Fn() -> String) -> Result<usize> {
+        let line = self.line;
+        let n = self.value(count, what)?;
+        if n < 0.0 {
+            return Err(Error::parse(
+                self.path,
+                self.location().map(|_| line),
+                format!("negative list length in {}", what()),
+            ));
+        }
+        Ok(n as usize)
+    }
+}
+
+/// Loads a PLY file (see the module docs for what is read).
 pub fn load_ply(path: impl AsRef<Path>) -> Result<PlyMesh> {
-    Err(Error::invalid(path.as_ref().display().to_string(), "PLY loading is not implemented yet"))
+    let path = path.as_ref();
+    let data = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    parse_ply(path, &data)
+}
+
+fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyMesh> {
+    let header = parse_header(path, data)?;
+    let hdr_err = |msg: String| Error::parse(path, None, msg);
+    let vertex_el = header
+        .elements
+        .iter()
+        .find(|e| e.name == "vertex")
+        .ok_or_else(|| hdr_err("PLY header has no \"vertex\" element".into()))?;
+    for axis in ["x", "y", "z"] {
+        if !vertex_el.properties.iter().any(|p| p.name == axis && matches!(p.kind, Kind::Scalar(_))) {
+            return Err(hdr_err(format!("vertex element has no scalar property \"{axis}\"")));
+        }
+    }
+    let n_vertices = vertex_el.count;
+    let slots: Vec<Slot> = vertex_el
+        .properties
+        .iter()
+        .map(|p| if matches!(p.kind, Kind::Scalar(_)) { slot_of(&p.name) } else { Slot::Skip })
+        .collect();
+    let has = |s: Slot| slots.contains(&s);
+    // Guard allocations against absurd counts in a corrupt header: every vertex needs ≥ 1 byte.
+    let reserve = |n: usize| n.min(data.len());
+    let mut mesh = PlyMesh {
+        name: path.display().to_string(),
+        positions: Vec::with_capacity(reserve(n_vertices)),
+        colors: (has(Slot::Red) || has(Slot::Green) || has(Slot::Blue))
+            .then(|| Vec::with_capacity(reserve(n_vertices))),
+        object_ids: has(Slot::ObjectId).then(|| Vec::with_capacity(reserve(n_vertices))),
+        global_ids: has(Slot::GlobalId).then(|| Vec::with_capacity(reserve(n_vertices))),
+        nyu40: has(Slot::Nyu40).then(|| Vec::with_capacity(reserve(n_vertices))),
+        eigen13: has(Slot::Eigen13).then(|| Vec::with_capacity(reserve(n_vertices))),
+        rio27: has(Slot::Rio27).then(|| Vec::with_capacity(reserve(n_vertices))),
+        ..Default::default()
+    };
+    let mut body = Body { path, data, pos: header.body, format: header.format, line: header.body_line };
+    // Index validation happens after all elements are read (faces may precede vertices).
+    let mut face_lines: Vec<(usize, usize)> = Vec::new(); // (first triangle, line) per face, ASCII
+    for el in &header.elements {
+        if el.name == "vertex" {
+            read_vertices(&mut body, el, &slots, &mut mesh)?;
+        } else if el.name == "face" {
+            read_faces(&mut body, el, &mut mesh, &mut face_lines)?;
+        } else {
+            for i in 0..el.count {
+                for p in &el.properties {
+                    body.skip_property(&p.kind, &|| format!("{} {i} of {}", el.name, el.count))?;
+                }
+            }
+        }
+    }
+    if let Some((t, tri)) =
+        mesh.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n_vertices))
+    {
+        let bad = tri.iter().find(|&&i| i as usize >= n_vertices).expect("found");
+        // Triangle t comes from the face with the largest first triangle ≤ t.
+        let (face, line) = match face_lines.partition_point(|&(first, _)| first <= t) {
+            0 => (0, None),
+            k => (k - 1, (header.format == Format::Ascii).then_some(face_lines[k - 1].1)),
+        };
+        return Err(Error::parse(
+            path,
+            line,
+            format!("face {face}: vertex index {bad} out of range ({n_vertices} vertices)"),
+        ));
+    }
+    Ok(mesh)
+}
+
+fn read_vertices(body: &mut Body, el: &Element, slots: &[Slot], mesh: &mut PlyMesh) -> Result<()> {
+    let color_scale: Vec<f64> = el
+        .properties
+        .iter()
+        .map(|p| match p.kind {
+            Kind::Scalar(t) if t.is_float() => 255.0,
+            _ => 1.0,
+        })
+        .collect();
+    let n = el.count;
+    for v in 0..n {
+        let what = || format!("vertex {v} of {n}");
+        let mut xyz = [0.0f64; 3];
+        let mut rgba = [0u8, 0, 0, 255];
+        let mut labels = [0u32; 5];
+        for (k, p) in el.properties.iter().enumerate() {
+            let slot = slots[k];
+            let t = match (&p.kind, slot) {
+                (Kind::Scalar(t), s) if s != Slot::Skip => *t,
+                (kind, _) => {
+                    body.skip_property(kind, &what)?;
+                    continue;
+                }
+            };
+            let val = body.value(t, &what)?;
+            let label = |x: f64| -> Result<u32> {
+                if x >= 0.0 && x <= u32::MAX as f64 && x.fract() == 0.0 {
+                    Ok(x as u32)
+                } else {
+                    Err(Error::parse(
+                        body.path,
+                        body.location(),
+                        format!("bad label value {x} for \"{}\" in vertex {v}", p.name),
+                    ))
+                }
+            };
+            match slot {
+                Slot::X => xyz[0] = val,
+                Slot::Y => xyz[1] = val,
+                Slot::Z => xyz[2] = val,
+                Slot::Red | Slot::Green | Slot::Blue | Slot::Alpha => {
+                    let c = (val * color_scale[k]).round().clamp(0.0, 255.0) as u8;
+                    let i = match slot {
+                        Slot::Red => 0,
+                        Slot::Green => 1,
+                        Slot::Blue => 2,
+                        _ => 3,
+                    };
+                    rgba[i] = c;
+                }
+                Slot::ObjectId => labels[0] = label(val)?,
+                Slot::GlobalId => labels[1] = label(val)?,
+                Slot::Nyu40 => labels[2] = label(val)?,
+                Slot::Eigen13 => labels[3] = label(val)?,
+                Slot::Rio27 => labels[4] = label(val)?,
+                Slot::Skip => unreachable!("skipped above"),
+            }
+        }
+        mesh.positions.push(Vec3::new(xyz[0] as f32, xyz[1] as f32, xyz[2] as f32));
+        if let Some(c) = &mut mesh.colors {
+            c.push(rgba);
+        }
+        let arrays =
+            [&mut mesh.object_ids, &mut mesh.global_ids, &mut mesh.nyu40, &mut mesh.eigen13, &mut mesh.rio27];
+        for (a, l) in arrays.into_iter().zip(labels) {
+            if let Some(a) = a {
+                a.push(l);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_faces(
+    body: &mut Body,
+    el: &Element,
+    mesh: &mut PlyMesh,
+    face_lines: &mut Vec<(usize, usize)>,
+) -> Result<()> {
+    let idx = el
+        .properties
+        .iter()
+        .position(|p| {
+            matches!(p.kind, Kind::List { .. }) && (p.name == "vertex_indices" || p.name == "vertex_index")
+        })
+        .ok_or_else(|| {
+            Error::parse(body.path, None, "face element has no list property \"vertex_indices\"")
+        })?;
+    let Kind::List { count, item } = el.properties[idx].kind else { unreachable!("checked") };
+    if item.is_float() {
+        return Err(Error::parse(body.path, None, "face vertex_indices has a float item type"));
+    }
+    let n = el.count;
+    mesh.face_count += n;
+    mesh.triangles.reserve(n.min(body.data.len()));
+    let mut poly: Vec<u32> = Vec::with_capacity(8);
+    for f in 0..n {
+        let what = || format!("face {f} of {n}");
+        for (k, p) in el.properties.iter().enumerate() {
+            if k != idx {
+                body.skip_property(&p.kind, &what)?;
+                continue;
+            }
+            let len = body.list_len(count, &what)?;
+            poly.clear();
+            for _ in 0..len {
+                let line = body.line;
+                let i = body.value(item, &what)?;
+                if i < 0.0 {
+                    return Err(Error::parse(
+                        body.path,
+                        body.location().map(|_| line),
+                        format!("face {f}: negative vertex index {i}"),
+                    ));
+                }
+                poly.push(i as u32);
+            }
+            if body.format == Format::Ascii {
+                face_lines.push((mesh.triangles.len(), body.line));
+            }
+            for j in 2..poly.len() {
+                mesh.triangles.push([poly[0], poly[j - 1], poly[j]]);
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &[u8]) -> Result<PlyMesh> {
+        parse_ply(Path::new("t.ply"), s)
+    }
+
+    #[test]
+    fn ascii_with_unknown_properties_and_lists() {
+        let s = b"ply\r\nformat ascii 1.0\r\ncomment hi\r\nelement vertex 4\r\nproperty float x\r\n\
+property double y\r\nproperty list uchar int junk\r\nproperty float z\r\nproperty short w\r\n\
+property ushort objectId\r\nelement face 1\r\nproperty list uchar uint vertex_index\r\n\
+property float q\r\nelement edge 1\r\nproperty int a\r\nend_header\r\n\
+0 0 2 5 6 0 -1 7\r\n1 0 0 0 0 9\r\n1 1 1 9 0 0 11\r\n0 1 0 0 -3 2\r\n4 0 1 2 3 0.5\r\n42\r\n";
+        let m = parse(s).unwrap();
+        assert_eq!(m.positions[0], Vec3::new(0.0, 0.0, 0.0));
+        assert_eq!(m.positions[2], Vec3::new(1.0, 1.0, 0.0));
+        assert_eq!(m.object_ids, Some(vec![7, 9, 11, 2]));
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert!(m.colors.is_none());
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let s = b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+property float z\nend_header\n0 0 0\n1 x 0\n";
+        let e = parse(s).unwrap_err().to_string();
+        assert!(e.contains("t.ply:9") && e.contains("bad number \"x\""), "{e}");
+        let s = b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+property float z\nend_header\n0 0 0\n1 0\n";
+        let e = parse(s).unwrap_err().to_string();
+        assert!(e.contains("truncated") && e.contains("vertex 1 of 2"), "{e}");
+    }
 }
