@@ -7,8 +7,10 @@
 //! * `v x y z [w]` or `v x y z r g b` (colours 0–1), `vt u v [w]`, `f a b c …` with `p`, `p/t`,
 //!   `p//n`, `p/t/n` and negative (relative) indices; polygons are fan-triangulated. `vn`, `o`,
 //!   `g`, `s`, `l`, `p` and unknown statements are ignored.
-//! * Model vertices are the distinct `(position index, uv index)` pairs of the faces, numbered in
-//!   first-use order; [`Model::source_index`] is the 0-based OBJ position index of each.
+//! * Model vertices: vertex `i < P` is OBJ position `i` (all `P` positions, referenced or not)
+//!   with the UV of its first use in a face; every further `(position, uv)` pair of the faces (a
+//!   UV seam) is appended after them, in first-use order. [`Model::source_index`] is the 0-based
+//!   OBJ position index of each vertex (the identity on the first `P`).
 //! * UVs are flipped to top-left origin (`v → 1 − v`).
 //! * `mtllib` files are resolved relative to the OBJ's folder, `map_Kd` relative to the MTL's
 //!   folder, and decoded with [`ColorImage::load`]. A model carries one texture: if the materials
@@ -119,11 +121,14 @@ pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
     let mut materials: HashMap<String, Material> = HashMap::new();
     let mut current_material: Option<String> = None;
     let mut used_materials: Vec<String> = Vec::new();
-    // Model vertices: per position, the first (uv, vertex) pair inline and the rest in a map.
-    let mut first: Vec<(u32, u32)> = Vec::new();
+    // Per position, the uv of its first use (vertex = position index); further (position, uv)
+    // pairs are extra vertices, numbered `EXTRA | k` until the position count is known.
+    let mut first_uv: Vec<u32> = Vec::new();
     let mut more: HashMap<(u32, u32), u32> = HashMap::new();
-    let mut v_src: Vec<u32> = Vec::new();
-    let mut v_uv: Vec<u32> = Vec::new();
+    let mut extra_src: Vec<u32> = Vec::new();
+    let mut extra_uv: Vec<u32> = Vec::new();
+    const UNUSED: u32 = u32::MAX - 1;
+    const EXTRA: u32 = 1 << 31;
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut any_uv = false;
     let mut poly: Vec<u32> = Vec::with_capacity(8);
@@ -158,7 +163,7 @@ pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
                 }
                 positions.push(p);
                 colors.push(c);
-                first.push((NONE, NONE));
+                first_uv.push(UNUSED);
             }
             "vt" => {
                 let mut t = rest.split_ascii_whitespace();
@@ -184,19 +189,17 @@ pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
                         }
                         _ => NONE,
                     };
-                    let slot = &mut first[p as usize];
-                    let v = if slot.1 == NONE {
-                        *slot = (t, v_src.len() as u32);
-                        v_src.push(p);
-                        v_uv.push(t);
-                        slot.1
-                    } else if slot.0 == t {
-                        slot.1
+                    let slot = &mut first_uv[p as usize];
+                    let v = if *slot == UNUSED {
+                        *slot = t;
+                        p
+                    } else if *slot == t {
+                        p
                     } else {
                         *more.entry((p, t)).or_insert_with(|| {
-                            v_src.push(p);
-                            v_uv.push(t);
-                            v_src.len() as u32 - 1
+                            extra_src.push(p);
+                            extra_uv.push(t);
+                            EXTRA | (extra_src.len() as u32 - 1)
                         })
                     };
                     poly.push(v);
@@ -264,17 +267,30 @@ pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
         }
         _ => None,
     };
+    if positions.len() + extra_src.len() >= EXTRA as usize {
+        return Err(Error::invalid(path.display().to_string(), "too many vertices"));
+    }
+    let n_pos = positions.len() as u32;
+    for t in &mut triangles {
+        for v in t {
+            if *v & EXTRA != 0 {
+                *v = n_pos + (*v & !EXTRA);
+            }
+        }
+    }
+    let src: Vec<u32> = (0..n_pos).chain(extra_src.iter().copied()).collect();
+    let uv_index = first_uv.iter().chain(&extra_uv);
     let model = Model {
         name: path.display().to_string(),
-        positions: v_src.iter().map(|&p| positions[p as usize]).collect(),
+        positions: src.iter().map(|&p| positions[p as usize]).collect(),
         triangles,
-        uvs: texture
-            .is_some()
-            .then(|| v_uv.iter().map(|&t| if t == NONE { Vec2::ZERO } else { uvs[t as usize] }).collect()),
+        uvs: texture.is_some().then(|| {
+            uv_index.map(|&t| if t == NONE || t == UNUSED { Vec2::ZERO } else { uvs[t as usize] }).collect()
+        }),
         texture,
-        colors: has_colors.then(|| v_src.iter().map(|&p| colors[p as usize]).collect()),
+        colors: has_colors.then(|| src.iter().map(|&p| colors[p as usize]).collect()),
         instance_ids: None,
-        source_index: Some(v_src),
+        source_index: Some(src),
     };
     Ok(ObjFile { model, position_count: positions.len() })
 }

@@ -146,15 +146,15 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
         line_no += 1;
         let raw = &data[pos..end];
         pos = (end + 1).min(data.len());
-        let line = std::str::from_utf8(raw)
-            .map_err(|_| err(line_no, "PLY header line is not valid text".into()))?
-            .trim_end_matches('\r');
         if line_no == 1 {
-            if line.trim() != "ply" {
+            if raw.trim_ascii() != b"ply" {
                 return Err(err(1, "not a PLY file: the first line is not \"ply\"".into()));
             }
             continue;
         }
+        let line = std::str::from_utf8(raw)
+            .map_err(|_| err(line_no, "PLY header line is not valid text".into()))?
+            .trim_end_matches('\r');
         let mut tok = line.split_ascii_whitespace();
         match tok.next() {
             None | Some("comment") | Some("obj_info") => {}
