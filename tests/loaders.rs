@@ -249,9 +249,9 @@ fn ply_unknown_properties_and_elements_are_skipped() {
                 }
             };
         }
-        for e in 0..2 {
+        for e in 0..2i32 {
             b.push(2);
-            put!(e as i32);
+            put!(e);
             put!(7i32);
         }
         for (i, p) in [[0.5f64, 1.0, 2.0], [3.0, 4.0, 5.0], [6.0, 7.0, 8.0]].iter().enumerate() {
@@ -408,7 +408,7 @@ fn gltf_doc(png: Option<&[u8]>, buffer_uri: Option<String>) -> (String, Vec<u8>)
         Some(png) => {
             let off = b.len();
             b.extend(png);
-            while b.len() % 4 != 0 {
+            while !b.len().is_multiple_of(4) {
                 b.push(0);
             }
             (
@@ -502,10 +502,10 @@ fn gltf_with_data_uri_buffer_and_glb() {
     // GLB: the image lives in the binary chunk.
     let png = std::fs::read(dir.join("tex.png")).unwrap();
     let (mut json, mut bin) = gltf_doc(Some(&png), None);
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut glb = Vec::new();

@@ -136,7 +136,7 @@ impl Walk<'_> {
         };
         let triangles: Vec<[u32; 3]> = match prim.mode() {
             Mode::Triangles => {
-                if idx.len() % 3 != 0 {
+                if !idx.len().is_multiple_of(3) {
                     return Err(invalid(
                         path,
                         format!("{}: {} indices is not a multiple of 3", what(), idx.len()),
