@@ -2,7 +2,7 @@
 //!
 //! In 3RScan v2 the OBJ and the PLY have the same vertices in the same order, so the id is taken by
 //! position index ([`LabelJoin::ByIndex`]). Where the counts differ, every OBJ position takes the id
-//! of the nearest PLY vertex ([`LabelJoin::NearestVertex`], Euclidean distance, a uniform grid
+//! of the nearest PLY vertex ([`LabelJoin::NearestVertex`], Euclidean distance, a k-d tree
 //! search; ties go to the lower PLY index), and a warning with both counts is logged.
 
 use glam::Vec3;
@@ -57,69 +57,34 @@ pub(crate) fn join_labels_counted(model: &mut Model, n_src: usize, labels: &PlyM
         labels.name,
         ids.len()
     );
-    let grid = Grid::new(&labels.positions);
+    let tree = KdTree::new(&labels.positions);
     model.instance_ids =
-        Some(model.positions.par_iter().map(|p| grid.nearest(*p).map_or(0, |k| ids[k as usize])).collect());
+        Some(model.positions.par_iter().map(|p| tree.nearest(*p).map_or(0, |k| ids[k as usize])).collect());
     LabelJoin::NearestVertex { obj_vertices: n_src, ply_vertices: ids.len() }
 }
 
-/// A uniform grid over points for exact nearest-neighbour queries.
-pub(crate) struct Grid<'a> {
+/// Leaf size of the k-d tree.
+const LEAF: usize = 8;
+
+/// A balanced k-d tree over points for exact nearest-neighbour queries (implicit layout: the
+/// node of the index range `lo..hi` is its median `mid = (lo + hi) / 2`, split on `axis[mid]`;
+/// ranges of at most [`LEAF`] points are scanned). Non-finite points are left out.
+pub(crate) struct KdTree<'a> {
     points: &'a [Vec3],
-    lo: Vec3,
-    cell: f32,
-    dims: [i64; 3],
-    /// `start[c]..start[c + 1]` indexes `order` for cell `c`.
-    start: Vec<u32>,
+    /// Point indices, permuted by the build.
     order: Vec<u32>,
+    /// Split axis of the node at each median position.
+    axis: Vec<u8>,
 }
 
-impl<'a> Grid<'a> {
-    /// Builds the grid over the finite points (about 2 points per cell for volume-filling data,
-    /// more for surfaces).
+impl<'a> KdTree<'a> {
+    /// Builds the tree (`O(n log n)`), splitting each node on the axis of largest extent.
     pub(crate) fn new(points: &'a [Vec3]) -> Self {
-        let finite = || points.iter().filter(|p| p.is_finite());
-        let (lo, hi) = finite()
-            .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-        let n = finite().count().max(1);
-        let ext = if lo.x <= hi.x { (hi - lo).max(Vec3::splat(1e-6)) } else { Vec3::ONE };
-        let lo = if lo.x <= hi.x { lo } else { Vec3::ZERO };
-        let target_cells = (n as f64 / 2.0).max(1.0);
-        let mut cell = ((ext.x as f64 * ext.y as f64 * ext.z as f64) / target_cells).cbrt() as f32;
-        // Flat or thin clouds: do not let one axis have more cells than points.
-        cell = cell.max(ext.max_element() / (n as f32).max(1.0)).max(1e-6);
-        let dims = [0, 1, 2].map(|a| ((ext[a] / cell).floor() as i64 + 1).clamp(1, 1 << 20));
-        let ncells = (dims[0] * dims[1] * dims[2]) as usize;
-        let mut grid = Grid { points, lo, cell, dims, start: vec![0; ncells + 1], order: Vec::new() };
-        let cells: Vec<u32> = points
-            .iter()
-            .map(|p| if p.is_finite() { grid.cell_index(grid.coords(*p)) as u32 } else { u32::MAX })
-            .collect();
-        for &c in &cells {
-            if c != u32::MAX {
-                grid.start[c as usize + 1] += 1;
-            }
-        }
-        for c in 0..ncells {
-            grid.start[c + 1] += grid.start[c];
-        }
-        let mut fill = grid.start.clone();
-        grid.order = vec![0; grid.start[ncells] as usize];
-        for (i, &c) in cells.iter().enumerate() {
-            if c != u32::MAX {
-                grid.order[fill[c as usize] as usize] = i as u32;
-                fill[c as usize] += 1;
-            }
-        }
-        grid
-    }
-
-    fn coords(&self, p: Vec3) -> [i64; 3] {
-        [0, 1, 2].map(|a| (((p[a] - self.lo[a]) / self.cell).floor() as i64).clamp(0, self.dims[a] - 1))
-    }
-
-    fn cell_index(&self, c: [i64; 3]) -> usize {
-        ((c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]) as usize
+        let mut order: Vec<u32> =
+            (0..points.len() as u32).filter(|&i| points[i as usize].is_finite()).collect();
+        let mut axis = vec![0u8; order.len()];
+        build(points, &mut order, &mut axis);
+        KdTree { points, order, axis }
     }
 
     /// Index of the point nearest to `q` (ties: lowest index); `None` when there are no finite
@@ -128,45 +93,65 @@ impl<'a> Grid<'a> {
         if self.order.is_empty() || !q.is_finite() {
             return None;
         }
-        let c = self.coords(q);
-        // After rings 0..=r, an unvisited point is r + 1 cells away from c along some axis a, so at
-        // least r·cell away from q along a, and at least the distance from q to the grid box along
-        // the other axes: its distance² ≥ (r·cell)² + outside².
-        let outside = {
-            let lo = self.lo;
-            let hi = self.lo
-                + Vec3::new(self.dims[0] as f32, self.dims[1] as f32, self.dims[2] as f32) * self.cell;
-            (q - q.clamp(lo, hi)).length()
+        let mut best = (f32::INFINITY, u32::MAX);
+        self.search(0, self.order.len(), q, &mut best);
+        Some(best.1)
+    }
+
+    fn search(&self, lo: usize, hi: usize, q: Vec3, best: &mut (f32, u32)) {
+        let mut visit = |i: u32, best: &mut (f32, u32)| {
+            let d = self.points[i as usize].distance_squared(q);
+            if d < best.0 || (d == best.0 && i < best.1) {
+                *best = (d, i);
+            }
         };
-        let max_ring = self.dims.iter().copied().max().unwrap_or(1);
-        let mut best: Option<(f32, u32)> = None;
-        for r in 0..=max_ring {
-            for z in (c[2] - r).max(0)..=(c[2] + r).min(self.dims[2] - 1) {
-                for y in (c[1] - r).max(0)..=(c[1] + r).min(self.dims[1] - 1) {
-                    let on_shell_yz = (z - c[2]).abs() == r || (y - c[1]).abs() == r;
-                    // Inside the shell only the two x ends of the row are new cells.
-                    let step = if on_shell_yz || r == 0 { 1 } else { 2 * r as usize };
-                    let xs = (c[0] - r..=c[0] + r).step_by(step).filter(|&x| x >= 0 && x < self.dims[0]);
-                    for x in xs {
-                        let ci = self.cell_index([x, y, z]);
-                        for &i in &self.order[self.start[ci] as usize..self.start[ci + 1] as usize] {
-                            let d = self.points[i as usize].distance_squared(q);
-                            if best.is_none_or(|(bd, bi)| d < bd || (d == bd && i < bi)) {
-                                best = Some((d, i));
-                            }
-                        }
-                    }
-                }
+        if hi - lo <= LEAF {
+            for &i in &self.order[lo..hi] {
+                visit(i, best);
             }
-            if let Some((bd, _)) = best {
-                // Unvisited points are ≥ sqrt((r·cell)² + outside²) away (module docs of nearest).
-                let reach = (r as f32 * self.cell).powi(2) + outside * outside;
-                if bd < reach {
-                    break;
-                }
-            }
+            return;
         }
-        best.map(|(_, i)| i)
+        let mid = (lo + hi) / 2;
+        let a = self.axis[mid] as usize;
+        let i = self.order[mid];
+        visit(i, best);
+        let diff = q[a] - self.points[i as usize][a];
+        let (near, far) = if diff < 0.0 { ((lo, mid), (mid + 1, hi)) } else { ((mid + 1, hi), (lo, mid)) };
+        self.search(near.0, near.1, q, best);
+        // `<=` so that a point at exactly the best distance with a lower index is still found.
+        if diff * diff <= best.0 {
+            self.search(far.0, far.1, q, best);
+        }
+    }
+}
+
+fn build(points: &[Vec3], order: &mut [u32], axis: &mut [u8]) {
+    if order.len() <= LEAF {
+        return;
+    }
+    let (lo, hi) = order.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &i| {
+        let p = points[i as usize];
+        (lo.min(p), hi.max(p))
+    });
+    let ext = hi - lo;
+    let a = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&i, &j| points[i as usize][a].total_cmp(&points[j as usize][a]));
+    axis[mid] = a as u8;
+    let (ol, or) = order.split_at_mut(mid);
+    let (al, ar) = axis.split_at_mut(mid);
+    let (or, ar) = (&mut or[1..], &mut ar[1..]);
+    if ol.len() > 4096 {
+        rayon::join(|| build(points, ol, al), || build(points, or, ar));
+    } else {
+        build(points, ol, al);
+        build(points, or, ar);
     }
 }
 
@@ -186,7 +171,7 @@ mod tests {
     }
 
     #[test]
-    fn grid_matches_brute_force() {
+    fn kd_tree_matches_brute_force() {
         // A deterministic LCG: clustered points on two planes plus a few far outliers.
         let mut s = 0x1234_5678u64;
         let mut rnd = || {
@@ -200,16 +185,26 @@ mod tests {
         }
         pts.push(Vec3::new(40.0, -7.0, 3.0));
         pts.push(Vec3::NAN);
-        let grid = Grid::new(&pts);
+        let grid = KdTree::new(&pts);
         for _ in 0..500 {
             let q = Vec3::new(rnd() * 10.0 - 3.0, rnd() * 10.0 - 3.0, rnd() * 6.0 - 2.0);
             let g = grid.nearest(q).unwrap();
             let b = brute(&pts, q);
-            assert_eq!(pts[g as usize].distance(q), pts[b as usize].distance(q), "query {q}");
+            assert_eq!(g, b, "query {q}");
         }
         assert_eq!(grid.nearest(Vec3::new(100.0, 0.0, 0.0)), Some(4000));
         assert_eq!(grid.nearest(Vec3::NAN), None);
-        assert_eq!(Grid::new(&[]).nearest(Vec3::ZERO), None);
-        assert_eq!(Grid::new(&[Vec3::ONE]).nearest(Vec3::ZERO), Some(0));
+        assert_eq!(KdTree::new(&[]).nearest(Vec3::ZERO), None);
+        assert_eq!(KdTree::new(&[Vec3::ONE]).nearest(Vec3::ZERO), Some(0));
+        // Ties go to the lowest index, also across a split and among many duplicates.
+        let two = [Vec3::X, -Vec3::X];
+        assert_eq!(KdTree::new(&two).nearest(Vec3::ZERO), Some(0));
+        let mut dups = vec![Vec3::ONE; 100];
+        dups.extend(vec![Vec3::ZERO; 100]);
+        dups.push(Vec3::ONE);
+        assert_eq!(KdTree::new(&dups).nearest(Vec3::splat(0.9)), Some(0));
+        assert_eq!(KdTree::new(&dups).nearest(Vec3::splat(0.1)), Some(100));
+        // Negative control: the brute force is not trivially satisfied.
+        assert_ne!(brute(&dups, Vec3::splat(0.1)), brute(&dups, Vec3::splat(0.9)));
     }
 }
