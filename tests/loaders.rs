@@ -132,6 +132,14 @@ fn obj_mtl_png_labels_round_trip() {
         again.instance_ids = None;
         assert_eq!(join_labels(&mut again, &labels), LabelJoin::ByIndex);
         assert_eq!(again.instance_ids, back.instance_ids);
+        // One more (far) label vertex: the nearest-vertex join gives the same ids, seams included.
+        let mut more = labels.clone();
+        more.positions.push(Vec3::splat(50.0));
+        more.object_ids.as_mut().unwrap().push(99);
+        again.instance_ids = None;
+        let join = join_labels(&mut again, &more);
+        assert_eq!(join, LabelJoin::NearestVertex { obj_vertices: 6, ply_vertices: 7 });
+        assert_eq!(again.instance_ids, back.instance_ids);
     }
 }
 

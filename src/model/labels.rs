@@ -58,8 +58,21 @@ pub(crate) fn join_labels_counted(model: &mut Model, n_src: usize, labels: &PlyM
         ids.len()
     );
     let tree = KdTree::new(&labels.positions);
-    model.instance_ids =
-        Some(model.positions.par_iter().map(|p| tree.nearest(*p).map_or(0, |k| ids[k as usize])).collect());
+    // One query per source position (seam copies share it): the first vertex of each.
+    let n = model.positions.len();
+    let mut query_of = vec![u32::MAX; n_src.max(src.iter().map(|&s| s as usize + 1).max().unwrap_or(0))];
+    let mut queries: Vec<u32> = Vec::with_capacity(n);
+    for (v, &s) in src.iter().enumerate() {
+        if query_of[s as usize] == u32::MAX {
+            query_of[s as usize] = queries.len() as u32;
+            queries.push(v as u32);
+        }
+    }
+    let found: Vec<u32> = queries
+        .par_iter()
+        .map(|&v| tree.nearest(model.positions[v as usize]).map_or(0, |k| ids[k as usize]))
+        .collect();
+    model.instance_ids = Some(src.iter().map(|&s| found[query_of[s as usize] as usize]).collect());
     LabelJoin::NearestVertex { obj_vertices: n_src, ply_vertices: ids.len() }
 }
 
@@ -69,21 +82,23 @@ const LEAF: usize = 8;
 /// A balanced k-d tree over points for exact nearest-neighbour queries (implicit layout: the
 /// node of the index range `lo..hi` is its median `mid = (lo + hi) / 2`, split on `axis[mid]`;
 /// ranges of at most [`LEAF`] points are scanned). Non-finite points are left out.
-pub(crate) struct KdTree<'a> {
-    points: &'a [Vec3],
-    /// Point indices, permuted by the build.
+pub(crate) struct KdTree {
+    /// The finite points in tree order (contiguous leaves, no indirection while searching).
+    points: Vec<Vec3>,
+    /// Original index of each point in tree order.
     order: Vec<u32>,
     /// Split axis of the node at each median position.
     axis: Vec<u8>,
 }
 
-impl<'a> KdTree<'a> {
+impl KdTree {
     /// Builds the tree (`O(n log n)`), splitting each node on the axis of largest extent.
-    pub(crate) fn new(points: &'a [Vec3]) -> Self {
+    pub(crate) fn new(points: &[Vec3]) -> Self {
         let mut order: Vec<u32> =
             (0..points.len() as u32).filter(|&i| points[i as usize].is_finite()).collect();
         let mut axis = vec![0u8; order.len()];
         build(points, &mut order, &mut axis);
+        let points = order.iter().map(|&i| points[i as usize]).collect();
         KdTree { points, order, axis }
     }
 
@@ -99,23 +114,22 @@ impl<'a> KdTree<'a> {
     }
 
     fn search(&self, lo: usize, hi: usize, q: Vec3, best: &mut (f32, u32)) {
-        let mut visit = |i: u32, best: &mut (f32, u32)| {
-            let d = self.points[i as usize].distance_squared(q);
-            if d < best.0 || (d == best.0 && i < best.1) {
-                *best = (d, i);
+        let visit = |k: usize, best: &mut (f32, u32)| {
+            let d = self.points[k].distance_squared(q);
+            if d < best.0 || (d == best.0 && self.order[k] < best.1) {
+                *best = (d, self.order[k]);
             }
         };
         if hi - lo <= LEAF {
-            for &i in &self.order[lo..hi] {
-                visit(i, best);
+            for k in lo..hi {
+                visit(k, best);
             }
             return;
         }
         let mid = (lo + hi) / 2;
         let a = self.axis[mid] as usize;
-        let i = self.order[mid];
-        visit(i, best);
-        let diff = q[a] - self.points[i as usize][a];
+        visit(mid, best);
+        let diff = q[a] - self.points[mid][a];
         let (near, far) = if diff < 0.0 { ((lo, mid), (mid + 1, hi)) } else { ((mid + 1, hi), (lo, mid)) };
         self.search(near.0, near.1, q, best);
         // `<=` so that a point at exactly the best distance with a lower index is still found.
