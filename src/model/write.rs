@@ -136,7 +136,8 @@ impl Model {
     /// instance id, 0 when the model has none), `globalId` ushort (= `objectId`), `NYU40 Eigen13
     /// RIO27` uchar (0: the model carries no semantic classes), and faces as
     /// `list uchar int vertex_indices`. Vertices are in the order of [`Model::save_obj`]'s `v`
-    /// lines. Fails when an instance id exceeds 65535.
+    /// lines; a source position shared by several vertices (a UV seam) takes the id of the first.
+    /// Fails when an instance id exceeds 65535.
     pub fn save_labels_ply(&self, path: &Path, binary: bool) -> Result<()> {
         self.validate()?;
         let (pos, src, first) = source_positions(self);
