@@ -534,6 +534,25 @@ fn gltf_with_data_uri_buffer_and_glb() {
     let (json, _) = gltf_doc(None, Some("nothere.bin".into()));
     write(&dir.join("broken.gltf"), &json);
     load_err(&dir.join("broken.gltf"), &[]);
+    // Two different base-colour textures cannot be carried by one model.
+    let (json, _) = gltf_doc(None, Some(format!("data:application/octet-stream;base64,{}", base64(&bin))));
+    let two = json
+        .replace(r#""_INSTANCE_ID": 5}}"#, r#""_INSTANCE_ID": 5, "TEXCOORD_0": 1}, "material": 1}"#)
+        .replace(
+            r#""materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]"#,
+            r#""materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
+                {"pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}}]"#,
+        )
+        .replace(r#""textures": [{"source": 0}]"#, r#""textures": [{"source": 0}, {"source": 1}]"#)
+        .replace(
+            r#""images": [{"uri": "tex.png"}]"#,
+            r#""images": [{"uri": "tex.png"}, {"uri": "tex2.png"}]"#,
+        );
+    assert_ne!(two, json);
+    block_texture().save_png(dir.join("tex.png")).unwrap();
+    block_texture().save_png(dir.join("tex2.png")).unwrap();
+    write(&dir.join("two.gltf"), &two);
+    load_err(&dir.join("two.gltf"), &["more than one base-colour texture"]);
     write(&dir.join("garbage.gltf"), "{ not json");
     load_err(&dir.join("garbage.gltf"), &["bad glTF"]);
 }
