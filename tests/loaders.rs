@@ -227,7 +227,7 @@ fn ply_uint_and_int_face_indices_and_vertex_index_name() {
         write(&path, &b);
         let e = load_ply(&path).unwrap_err().to_string();
         let expect = if ty == "int" { "negative vertex index" } else { "out of range" };
-        assert!(e.contains(expect) && e.contains(&format!("{ty}-{name}.ply")), "{e}");
+        assert!(e.contains(expect) && e.contains("face 0") && e.contains(&format!("{ty}-{name}.ply")), "{e}");
     }
 }
 

@@ -381,12 +381,11 @@ impl<'a> Body<'a> {
     }
 
     fn list_len(&mut self, count: Scalar, what: &dyn Fn() -> String) -> Result<usize> {
-        let line = self.line;
         let n = self.value(count, what)?;
         if n < 0.0 {
             return Err(Error::parse(
                 self.path,
-                self.location().map(|_| line),
+                self.location(),
                 format!("negative list length in {}", what()),
             ));
         }
@@ -436,13 +435,11 @@ fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyMesh> {
         ..Default::default()
     };
     let mut body = Body { path, data, pos: header.body, format: header.format, line: header.body_line };
-    // Index validation happens after all elements are read (faces may precede vertices).
-    let mut face_lines: Vec<(usize, usize)> = Vec::new(); // (first triangle, line) per face, ASCII
     for el in &header.elements {
         if el.name == "vertex" {
             read_vertices(&mut body, el, &slots, &mut mesh)?;
         } else if el.name == "face" {
-            read_faces(&mut body, el, &mut mesh, &mut face_lines)?;
+            read_faces(&mut body, el, n_vertices, &mut mesh)?;
         } else {
             for i in 0..el.count {
                 for p in &el.properties {
@@ -450,21 +447,6 @@ fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyMesh> {
                 }
             }
         }
-    }
-    if let Some((t, tri)) =
-        mesh.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n_vertices))
-    {
-        let bad = tri.iter().find(|&&i| i as usize >= n_vertices).expect("found");
-        // Triangle t comes from the face with the largest first triangle ≤ t.
-        let (face, line) = match face_lines.partition_point(|&(first, _)| first <= t) {
-            0 => (0, None),
-            k => (k - 1, (header.format == Format::Ascii).then_some(face_lines[k - 1].1)),
-        };
-        return Err(Error::parse(
-            path,
-            line,
-            format!("face {face}: vertex index {bad} out of range ({n_vertices} vertices)"),
-        ));
     }
     Ok(mesh)
 }
@@ -542,12 +524,7 @@ fn read_vertices(body: &mut Body, el: &Element, slots: &[Slot], mesh: &mut PlyMe
     Ok(())
 }
 
-fn read_faces(
-    body: &mut Body,
-    el: &Element,
-    mesh: &mut PlyMesh,
-    face_lines: &mut Vec<(usize, usize)>,
-) -> Result<()> {
+fn read_faces(body: &mut Body, el: &Element, n_vertices: usize, mesh: &mut PlyMesh) -> Result<()> {
     let idx = el
         .properties
         .iter()
@@ -575,19 +552,17 @@ fn read_faces(
             let len = body.list_len(count, &what)?;
             poly.clear();
             for _ in 0..len {
-                let line = body.line;
+                // The header gives the vertex count, so indices are checked as they are read.
                 let i = body.value(item, &what)?;
-                if i < 0.0 {
+                if i < 0.0 || i >= n_vertices as f64 {
+                    let problem = if i < 0.0 { "negative vertex index" } else { "vertex index" };
                     return Err(Error::parse(
                         body.path,
-                        body.location().map(|_| line),
-                        format!("face {f}: negative vertex index {i}"),
+                        body.location(),
+                        format!("face {f}: {problem} {i} out of range ({n_vertices} vertices)"),
                     ));
                 }
                 poly.push(i as u32);
-            }
-            if body.format == Format::Ascii {
-                face_lines.push((mesh.triangles.len(), body.line));
             }
             for j in 2..poly.len() {
                 mesh.triangles.push([poly[0], poly[j - 1], poly[j]]);
