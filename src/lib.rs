@@ -10,6 +10,7 @@
 //! in metres with 0 = no surface, instance id 0 = none.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod camera;
 pub mod error;
 pub mod gpu;

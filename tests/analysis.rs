@@ -1,0 +1,775 @@
+//! Tests of `relocbench::analysis`: statistics file, filters (Table 7), change correlation (Fig. 7),
+//! sequence-based re-localization (SPEC §10) and the plots.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use relocbench::analysis::filters::{Constraint, E_F_THRESHOLD};
+use relocbench::analysis::sequence::CLUSTER_TRANSLATION_M;
+use relocbench::analysis::*;
+use relocbench::glam::{DQuat, DVec3};
+use relocbench::Pose;
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("relocbench-analysis-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A frame every filter with the "default" column constraints keeps, with easy changes.
+fn base_row(frame: &str) -> StatsRow {
+    StatsRow {
+        frame: frame.to_string(),
+        nssd: 0.2,
+        nccoeff: 0.9,
+        semantic_change: 0.05,
+        geometric_change: 10.0,
+        vol: 20.0,
+        context: 1.0,
+        pose_novelty: 300.0,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Statistics file
+
+#[test]
+fn stats_round_trip_bit_exact() {
+    let dir = tmp_dir("roundtrip");
+    let path = dir.join("stats.txt");
+    let mut a = base_row("seq09_02/frame-000000");
+    a.nssd = 0.1 + 0.2; // not exactly representable in short decimal
+    a.geometric_change = 296.868;
+    a.context = 1e-300;
+    let mut b = base_row("seq09_02/frame-000001");
+    b.semantic_change = f64::NAN;
+    b.geometric_change = f64::INFINITY;
+    b.nccoeff = -0.0;
+    b.pose_novelty = f64::NEG_INFINITY;
+    write_stats(&path, &[a.clone(), b.clone()]).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text
+        .starts_with("frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"));
+    assert!(text.lines().nth(2).unwrap().contains("\tnan\tinf\t"), "{text}");
+    let back = read_stats(&path).unwrap();
+    assert_eq!(back.len(), 2);
+    assert_eq!(back[0], a);
+    assert_eq!(back[0].nssd.to_bits(), a.nssd.to_bits());
+    assert!(back[1].semantic_change.is_nan());
+    assert_eq!(back[1].geometric_change, f64::INFINITY);
+    assert_eq!(back[1].pose_novelty, f64::NEG_INFINITY);
+    assert_eq!(back[1].nccoeff.to_bits(), (-0.0f64).to_bits());
+    assert_eq!(back[1].frame, b.frame);
+}
+
+#[test]
+fn stats_reordered_columns_and_undefined_spellings() {
+    let dir = tmp_dir("reorder");
+    let path = dir.join("stats.txt");
+    std::fs::write(
+        &path,
+        "PoseNovelity\tVoL\tframe\tContext\tGeometricChange\tSemanticChange\tNCCOEFF\tNSSD\r\n\
+         316.253\t72.369\tseq09_02/frame-000000\t1.58\t296.868\t0.312\t0.531\t0.571\r\n\
+         \n\
+         NaN\t-nan\tseq09_02/frame-000001\tinf\tnan\tNone\t-Infinity\t1e-3\n",
+    )
+    .unwrap();
+    let rows = read_stats(&path).unwrap();
+    assert_eq!(rows.len(), 2);
+    let r = &rows[0];
+    assert_eq!(r.frame, "seq09_02/frame-000000");
+    assert_eq!(
+        [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty],
+        [0.571, 0.531, 0.312, 296.868, 72.369, 1.58, 316.253]
+    );
+    let r = &rows[1];
+    assert!(r.pose_novelty.is_nan() && r.vol.is_nan() && r.geometric_change.is_nan());
+    assert!(r.semantic_change.is_nan());
+    assert_eq!(r.context, f64::INFINITY);
+    assert_eq!(r.nccoeff, f64::NEG_INFINITY);
+    assert_eq!(r.nssd, 1e-3);
+}
+
+#[track_caller]
+fn expect_error(name: &str, text: &str, line: Option<usize>, what: &str) {
+    let dir = tmp_dir("malformed");
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    let msg = read_stats(&path).unwrap_err().to_string();
+    let place = match line {
+        Some(l) => format!("{}:{l}:", path.display()),
+        None => format!("{}:", path.display()),
+    };
+    assert!(msg.starts_with(&place), "{msg:?} should start with {place:?}");
+    assert!(msg.contains(what), "{msg:?} should mention {what:?}");
+}
+
+const HEADER: &str = "frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n";
+
+#[test]
+fn stats_malformed_files_name_file_and_line() {
+    let good = "seq01_02/frame-000000\t0.5\t0.5\t0.1\t10\t20\t1\t300\n";
+    expect_error(
+        "columns.txt",
+        &format!("{HEADER}{good}seq01_02/frame-000001\t0.5\t0.5\n"),
+        Some(3),
+        "expected 8 fields, found 3",
+    );
+    expect_error(
+        "number.txt",
+        &format!("{HEADER}seq01_02/frame-000000\t0.5\tabc\t0.1\t10\t20\t1\t300\n"),
+        Some(2),
+        "column NCCOEFF: \"abc\" is not a number",
+    );
+    expect_error(
+        "empty_field.txt",
+        &format!("{HEADER}seq01_02/frame-000000\t0.5\t\t0.1\t10\t20\t1\t300\n"),
+        Some(2),
+        "column NCCOEFF",
+    );
+    expect_error(
+        "missing.txt",
+        "frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\nx\t1\t1\t1\t1\t1\t1\n",
+        Some(1),
+        "missing the column(s) PoseNovelity",
+    );
+    expect_error(
+        "unknown.txt",
+        "frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\tExtra\n",
+        Some(1),
+        "unknown header column \"Extra\"",
+    );
+    expect_error("no_header.txt", good, Some(1), "unknown header column \"seq01_02/frame-000000\"");
+    expect_error("duplicate.txt", &format!("{HEADER}{good}{good}"), Some(3), "already appeared on line 2");
+    expect_error("empty.txt", "\n\n", None, "no header line");
+    // A missing file is an I/O error naming the path.
+    let missing = tmp_dir("malformed").join("does-not-exist.txt");
+    let msg = read_stats(&missing).unwrap_err().to_string();
+    assert!(msg.contains("does-not-exist.txt"), "{msg}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Filters
+
+fn keeps(id: u8, row: &StatsRow) -> bool {
+    Filter::by_id(id).unwrap().keeps(row)
+}
+
+/// `f(v)` applied to copies of the base row at `v`, just below and just above.
+fn at(v: f64, set: impl Fn(&mut StatsRow, f64)) -> [StatsRow; 3] {
+    [v.next_down(), v, v.next_up()].map(|x| {
+        let mut r = base_row("f");
+        set(&mut r, x);
+        r
+    })
+}
+
+#[test]
+fn filter_table_is_spec_table() {
+    assert_eq!(FILTERS.len(), 11);
+    let names: Vec<&str> = FILTERS.iter().map(|f| f.name).collect();
+    assert_eq!(
+        names,
+        [
+            "no filter",
+            "default",
+            "well-textured",
+            "texture-less",
+            "high context",
+            "medium context",
+            "low context",
+            "novel poses",
+            "not novel poses",
+            "easy changes",
+            "hard changes"
+        ]
+    );
+    for (i, f) in FILTERS.iter().enumerate() {
+        assert_eq!(f.id as usize, i + 1);
+    }
+    assert_eq!(FILTERS[0].vol, Constraint::Any);
+    assert_eq!(FILTERS[10].nccoeff, Constraint::Le(0.7));
+}
+
+#[test]
+fn filter_vol_boundaries() {
+    // σ > 7.2 (default), > 33 (well-textured), ≤ 33 (texture-less).
+    let [below, on, above] = at(7.2, |r, v| r.vol = v);
+    assert!(!keeps(2, &below) && !keeps(2, &on) && keeps(2, &above));
+    for id in [5, 6, 7, 8, 10] {
+        assert!(!keeps(id, &on) && !keeps(id, &on), "filter {id}");
+    }
+    let [below, on, above] = at(33.0, |r, v| r.vol = v);
+    assert!(!keeps(3, &below) && !keeps(3, &on) && keeps(3, &above));
+    assert!(keeps(4, &below) && keeps(4, &on) && !keeps(4, &above));
+    assert!(keeps(4, &at(7.2, |r, v| r.vol = v)[1]), "texture-less has no lower bound");
+}
+
+#[test]
+fn filter_context_boundaries() {
+    // ν ∈ [0.2, 8] (default), > 2.4 (high), [0.9, 2.4] (medium), ≤ 0.9 (low).
+    let [below, on, above] = at(0.2, |r, v| r.context = v);
+    assert!(!keeps(2, &below) && keeps(2, &on) && keeps(2, &above));
+    let [below, on, above] = at(8.0, |r, v| r.context = v);
+    assert!(keeps(2, &below) && keeps(2, &on) && !keeps(2, &above));
+    assert!(keeps(5, &above), "high context has no upper bound");
+    let [below, on, above] = at(2.4, |r, v| r.context = v);
+    assert!(!keeps(5, &below) && !keeps(5, &on) && keeps(5, &above));
+    assert!(keeps(6, &below) && keeps(6, &on) && !keeps(6, &above));
+    let [below, on, above] = at(0.9, |r, v| r.context = v);
+    assert!(!keeps(6, &below) && keeps(6, &on) && keeps(6, &above));
+    assert!(keeps(7, &below) && keeps(7, &on) && !keeps(7, &above));
+    assert!(keeps(7, &at(0.0, |r, v| r.context = v)[1]), "low context has no lower bound");
+}
+
+#[test]
+fn filter_novelty_boundaries() {
+    // η ≤ 650 (default), > 500 (novel), ≤ 150 (not novel).
+    let [below, on, above] = at(650.0, |r, v| r.pose_novelty = v);
+    assert!(keeps(2, &below) && keeps(2, &on) && !keeps(2, &above));
+    for id in [3, 4, 5, 6, 7, 10, 11] {
+        let mut r = above.clone();
+        r.vol = 40.0;
+        r.nccoeff = 0.5;
+        r.semantic_change = 0.5;
+        r.geometric_change = 50.0;
+        r.vol = if id == 4 { 20.0 } else { 40.0 };
+        r.context = if id == 5 {
+            3.0
+        } else if id == 7 {
+            0.5
+        } else {
+            1.0
+        };
+        assert!(!keeps(id, &r), "filter {id} bounds η ≤ 650");
+    }
+    let [below, on, above] = at(500.0, |r, v| r.pose_novelty = v);
+    assert!(!keeps(8, &below) && !keeps(8, &on) && keeps(8, &above));
+    assert!(keeps(8, &at(1000.0, |r, v| r.pose_novelty = v)[1]), "novel poses has no upper bound");
+    let [below, on, above] = at(150.0, |r, v| r.pose_novelty = v);
+    assert!(keeps(9, &below) && keeps(9, &on) && !keeps(9, &above));
+}
+
+#[test]
+fn filter_change_boundaries() {
+    // easy: ρ_v > 0.8, ζ_s ≤ 0.1, ζ_g ≤ 30. hard: ρ_v ≤ 0.7, ζ_s > 0.4, ζ_g > 30.
+    let hard = |r: &mut StatsRow| {
+        r.nccoeff = 0.5;
+        r.semantic_change = 0.5;
+        r.geometric_change = 50.0;
+    };
+    let [below, on, above] = at(0.8, |r, v| r.nccoeff = v);
+    assert!(!keeps(10, &below) && !keeps(10, &on) && keeps(10, &above));
+    let [below, on, above] = at(0.1, |r, v| r.semantic_change = v);
+    assert!(keeps(10, &below) && keeps(10, &on) && !keeps(10, &above));
+    let [below, on, above] = at(30.0, |r, v| r.geometric_change = v);
+    assert!(keeps(10, &below) && keeps(10, &on) && !keeps(10, &above));
+
+    let [below, on, above] = at(0.7, |r, v| {
+        hard(r);
+        r.nccoeff = v
+    });
+    assert!(keeps(11, &below) && keeps(11, &on) && !keeps(11, &above));
+    let [below, on, above] = at(0.4, |r, v| {
+        hard(r);
+        r.semantic_change = v
+    });
+    assert!(!keeps(11, &below) && !keeps(11, &on) && keeps(11, &above));
+    let [below, on, above] = at(30.0, |r, v| {
+        hard(r);
+        r.geometric_change = v
+    });
+    assert!(!keeps(11, &below) && !keeps(11, &on) && keeps(11, &above));
+    // Change filters also apply the default difficulty constraints.
+    let mut r = base_row("f");
+    r.vol = 7.0;
+    assert!(!keeps(10, &r));
+    hard(&mut r);
+    assert!(!keeps(11, &r));
+    r.vol = 20.0;
+    assert!(keeps(11, &r) && !keeps(10, &r));
+}
+
+#[test]
+fn filter_nan_policy() {
+    let mut r = base_row("f");
+    r.vol = f64::NAN;
+    assert!(keeps(1, &r), "no filter keeps everything");
+    assert!((2..=11).all(|id| !keeps(id, &r)), "NaN in a constrained column is not kept");
+    let mut r = base_row("f");
+    r.semantic_change = f64::NAN;
+    r.nssd = f64::NAN;
+    assert!(keeps(2, &r), "NaN in an unconstrained column does not matter");
+    assert!(!keeps(10, &r) && !keeps(11, &r));
+    let nan_row = StatsRow {
+        frame: "n".into(),
+        nssd: f64::NAN,
+        nccoeff: f64::NAN,
+        semantic_change: f64::NAN,
+        geometric_change: f64::NAN,
+        vol: f64::NAN,
+        context: f64::NAN,
+        pose_novelty: f64::NAN,
+    };
+    assert!(keeps(1, &nan_row));
+}
+
+fn dcre_map(entries: &[(&str, Option<f64>)]) -> HashMap<String, Option<f64>> {
+    entries.iter().map(|(k, v)| (k.to_string(), *v)).collect()
+}
+
+#[test]
+fn filter_table_hand_made() {
+    // a: default, well-textured, medium context; b: texture-less (σ = 20), low context (ν = 0.5);
+    // c: σ = 5 (no filter, texture-less); d: well-textured, novel (η = 600), hard changes.
+    let a = StatsRow { vol: 50.0, context: 1.0, ..base_row("a") };
+    let b = StatsRow { vol: 20.0, context: 0.5, ..base_row("b") };
+    let c = StatsRow { vol: 5.0, ..base_row("c") };
+    let d = StatsRow {
+        vol: 40.0,
+        pose_novelty: 600.0,
+        nccoeff: 0.3,
+        semantic_change: 0.6,
+        geometric_change: 80.0,
+        ..base_row("d")
+    };
+    let stats = [a, b, c, d];
+    let m1 =
+        dcre_map(&[("a", Some(0.01)), ("b", Some(0.2)), ("c", Some(0.149)), ("d", None), ("zz", Some(0.0))]);
+    // m2 has no entry for c (failure), and exactly the threshold for a (failure: < 0.15 is strict).
+    let m2 = dcre_map(&[("a", Some(E_F_THRESHOLD)), ("b", Some(0.0)), ("d", Some(0.1))]);
+    let table = filter_table(&stats, &[("M1".into(), m1), ("M2".into(), m2)]);
+    assert_eq!(table.methods, ["M1", "M2"]);
+    assert_eq!(table.total, 4);
+    // M1 succeeds on a, c; M2 on b, d.
+    let expect: [(usize, [Option<f64>; 2]); 11] = [
+        (4, [Some(0.5), Some(0.5)]),             // 1 no filter: a, b, c, d
+        (3, [Some(1.0 / 3.0), Some(2.0 / 3.0)]), // 2 default: a, b, d
+        (2, [Some(0.5), Some(0.5)]),             // 3 well-textured (σ > 33): a, d
+        (2, [Some(0.5), Some(0.5)]),             // 4 texture-less (σ ≤ 33): b, c
+        (0, [None, None]),                       // 5 high context
+        (2, [Some(0.5), Some(0.5)]),             // 6 medium context: a, d
+        (1, [Some(0.0), Some(1.0)]),             // 7 low context: b
+        (1, [Some(0.0), Some(1.0)]),             // 8 novel poses: d
+        (0, [None, None]),                       // 9 not novel poses (η = 300 > 150)
+        (2, [Some(0.5), Some(0.5)]),             // 10 easy changes: a, b
+        (1, [Some(0.0), Some(1.0)]),             // 11 hard changes: d
+    ];
+    for (row, (kept, e_f)) in table.rows.iter().zip(expect) {
+        assert_eq!(row.kept, kept, "filter {} {}", row.filter.id, row.filter.name);
+        for (got, want) in row.e_f.iter().zip(e_f) {
+            match (got, want) {
+                (Some(g), Some(w)) => assert!((g - w).abs() < 1e-12, "filter {}: {g} vs {w}", row.filter.id),
+                (None, None) => {}
+                _ => panic!("filter {}: {got:?} vs {want:?}", row.filter.id),
+            }
+        }
+    }
+    let md = table.to_markdown();
+    assert!(md.starts_with("| # | filter | frames | M1 | M2 |\n|---|---|---:|---:|---:|\n"), "{md}");
+    assert!(md.contains("| 2 | default | 3 | 0.333 | 0.667 |"), "{md}");
+    assert!(md.contains("| 5 | high context | 0 | – | – |"), "{md}");
+    let csv = table.to_csv();
+    assert_eq!(csv.lines().count(), 12);
+    assert!(csv.starts_with("id,filter,frames,M1,M2\n1,no filter,4,0.5,0.5\n"), "{csv}");
+    assert!(csv.contains("\n5,high context,0,,\n"), "{csv}");
+    let shown = table.to_string();
+    let lines: Vec<&str> = shown.lines().collect();
+    assert_eq!(lines.len(), 1 + 1 + 1 + 11);
+    // Aligned: every data line has the same width as the header.
+    let w = lines[1].chars().count();
+    assert!(lines[3..].iter().all(|l| l.chars().count() == w), "{shown}");
+    assert!(shown.contains("not novel poses"), "{shown}");
+}
+
+#[test]
+fn change_correlation_bins() {
+    // Measure values 0..=9 (SemanticChange scaled), 5 bins of width 1.8 over [0, 9].
+    let stats: Vec<StatsRow> = (0..10)
+        .map(|i| StatsRow { geometric_change: i as f64, ..base_row(&format!("f{i}")) })
+        .chain([StatsRow { geometric_change: f64::NAN, ..base_row("nan") }])
+        .collect();
+    // Success on even frames; f9 absent (failure), nan frame would be a success but is skipped.
+    let dcre: HashMap<String, Option<f64>> = (0..9)
+        .map(|i| (format!("f{i}"), Some(if i % 2 == 0 { 0.01 } else { 0.5 })))
+        .chain([("nan".to_string(), Some(0.0))])
+        .collect();
+    let bins = change_correlation(&stats, &dcre, Measure::GeometricChange, 5);
+    assert_eq!(bins.len(), 5);
+    // Bin b holds values in [1.8 b, 1.8 (b+1)): {0,1}, {2,3}, {4,5}, {6,7}, {8,9}.
+    let counts: Vec<usize> = bins.iter().map(|b| b.count).collect();
+    assert_eq!(counts, [2, 2, 2, 2, 2]);
+    for (b, p) in bins.iter().enumerate() {
+        assert!((p.center - 1.8 * (b as f64 + 0.5)).abs() < 1e-12);
+        assert_eq!(p.e_f, Some(0.5));
+    }
+    // Last bin: f8 success, f9 absent → 0.5. Running average over ±2 bins: all 0.5.
+    assert!(bins.iter().all(|b| b.running_avg == Some(0.5)));
+
+    // Uneven case: 3 bins over [0, 9] (width 3): {0,1,2}, {3,4,5}, {6,7,8,9}.
+    let bins = change_correlation(&stats, &dcre, Measure::GeometricChange, 3);
+    assert_eq!(bins.iter().map(|b| b.count).collect::<Vec<_>>(), [3, 3, 4]);
+    assert_eq!(bins[0].e_f, Some(2.0 / 3.0));
+    assert_eq!(bins[1].e_f, Some(1.0 / 3.0));
+    assert_eq!(bins[2].e_f, Some(2.0 / 4.0));
+    // Window ±2 covers all three bins: 5 successes / 10 frames.
+    assert_eq!(bins[0].running_avg, Some(0.5));
+
+    // Empty bins: values 0 and 9 only, 4 bins.
+    let two = [stats[0].clone(), stats[9].clone()];
+    let bins = change_correlation(&two, &dcre, Measure::GeometricChange, 4);
+    assert_eq!(bins.iter().map(|b| b.count).collect::<Vec<_>>(), [1, 0, 0, 1]);
+    assert_eq!(bins[1].e_f, None);
+    assert_eq!(bins[1].running_avg, Some(0.5), "window of bin 1 holds bins 0..=3");
+    assert_eq!(bins[0].running_avg, Some(1.0), "window of bin 0 holds bins 0..=2 (f0 succeeds)");
+
+    // All values equal → one populated bin; no finite value → nothing.
+    let same = [stats[0].clone(), stats[2].clone()].map(|r| StatsRow { geometric_change: 3.0, ..r });
+    let bins = change_correlation(&same, &dcre, Measure::GeometricChange, 3);
+    assert_eq!(bins[0].count, 2);
+    assert_eq!(bins[0].e_f, Some(1.0));
+    assert!(change_correlation(&stats[10..], &dcre, Measure::GeometricChange, 3).is_empty());
+    // Measure selects the column.
+    assert_eq!(Measure::Vol.value(&stats[0]), 20.0);
+    assert_eq!(Measure::PoseNovelty.column(), "PoseNovelity");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sequence-based re-localization
+
+fn pose(rx: f64, ry: f64, rz: f64, t: [f64; 3]) -> Pose {
+    Pose::from_quat_translation(
+        DQuat::from_rotation_z(rz) * DQuat::from_rotation_y(ry) * DQuat::from_rotation_x(rx),
+        DVec3::from_array(t),
+    )
+}
+
+#[track_caller]
+fn assert_pose_near(a: &Pose, b: &Pose, tol: f64) {
+    let d = (a.world_from_camera - b.world_from_camera).abs().to_cols_array().into_iter().fold(0.0, f64::max);
+    assert!(d < tol, "poses differ by {d}:\n{a:?}\n{b:?}");
+}
+
+#[test]
+fn blend_identical_and_symmetric() {
+    let p = pose(0.3, -1.2, 2.9, [1.0, 2.0, -3.0]);
+    assert_pose_near(&blend_poses(&[p, p, p]).unwrap(), &p, 1e-12);
+    assert!(blend_poses(&[]).is_none());
+    // Two poses symmetric about a mean: rotations mean·R(±a) about one axis, translations ±d.
+    let mean_q = DQuat::from_rotation_y(0.7) * DQuat::from_rotation_x(-0.4);
+    let mean_t = DVec3::new(0.5, -1.0, 2.0);
+    let d = DVec3::new(0.03, -0.01, 0.02);
+    let axis = DVec3::new(1.0, 2.0, -0.5).normalize();
+    let p1 = Pose::from_quat_translation(mean_q * DQuat::from_axis_angle(axis, 0.05), mean_t + d);
+    let p2 = Pose::from_quat_translation(mean_q * DQuat::from_axis_angle(axis, -0.05), mean_t - d);
+    let blended = blend_poses(&[p1, p2]).unwrap();
+    assert!((blended.quat().dot(mean_q).abs() - 1.0).abs() < 1e-12);
+    // Rotation is exactly the mean. The DLB translation of the pair is the vector part of
+    // t + d·tan(a/2)·u (a = 0.05 rad, u the rotated axis, products of pure quaternions), so it
+    // deviates from the arithmetic mean by |d × u|·tan(a/2) ≤ |d|·tan(0.025) (screw interpolation).
+    let dev = (blended.center() - mean_t).length();
+    let bound = (mean_q * axis).cross(d).length() * 0.025f64.tan();
+    assert!((dev - bound).abs() < 1e-12, "deviation {dev} vs {bound}");
+    // Pure translations blend to the exact mean.
+    let a = Pose::from_quat_translation(mean_q, mean_t + d);
+    let b = Pose::from_quat_translation(mean_q, mean_t - d);
+    assert!((blend_poses(&[a, b]).unwrap().center() - mean_t).length() < 1e-12);
+}
+
+#[test]
+fn blend_is_sign_invariant() {
+    let q1 = DQuat::from_rotation_z(3.1);
+    let q2 = DQuat::from_rotation_z(-3.1); // 2π − 6.2 rad ≈ 4.6° from q1, opposite hemisphere
+    assert!(q1.dot(q2) < 0.0);
+    let t1 = DVec3::new(1.0, 0.0, 0.0);
+    let t2 = DVec3::new(1.02, 0.0, 0.0);
+    let a = DualQuat::from_rotation_translation(q1, t1);
+    let b = DualQuat::from_rotation_translation(q2, t2);
+    let b_flipped = DualQuat::from_rotation_translation(-q2, t2);
+    let r1 = DualQuat::blend(&[a, b]).unwrap().to_pose();
+    let r2 = DualQuat::blend(&[a, b_flipped]).unwrap().to_pose();
+    let r3 = DualQuat::blend(&[DualQuat::from_rotation_translation(-q1, t1), b]).unwrap().to_pose();
+    assert_pose_near(&r1, &r2, 1e-12);
+    assert_pose_near(&r1, &r3, 1e-12);
+    // The blend is the rotation by π about z (halfway), not a near-identity cancellation.
+    assert!((r1.quat().dot(DQuat::from_rotation_z(std::f64::consts::PI)).abs() - 1.0).abs() < 1e-12);
+    assert!((r1.center() - DVec3::new(1.01, 0.0, 0.0)).length() < 1e-3);
+    // Negative control: without sign alignment the real parts nearly cancel.
+    let naive = DualQuat { real: a.real + b.real, dual: a.dual + b.dual };
+    assert!(naive.real.length() < 0.1);
+}
+
+/// A straight, slowly turning ground-truth trajectory of `n` frames.
+fn trajectory(n: usize) -> Vec<Pose> {
+    (0..n).map(|i| pose(0.01 * i as f64, 0.2, 0.03 * i as f64, [0.1 * i as f64, 0.0, 1.0])).collect()
+}
+
+#[test]
+fn window_one_returns_input() {
+    let gt = trajectory(6);
+    let mut pred: Vec<Option<Pose>> = gt
+        .iter()
+        .map(|p| Some(p.transformed(pose(0.0, 0.0, 0.5, [1.0, 0.0, 0.0]).world_from_camera)))
+        .collect();
+    pred[2] = None;
+    pred[4] = Some(Pose::new(relocbench::glam::DMat4::from_cols_array(&[f64::NAN; 16])));
+    let out = sequence_predictions(&gt, &pred, 1);
+    assert_eq!(out.len(), 6);
+    for (o, p) in out.iter().zip(&pred) {
+        match (o, p) {
+            (Some(o), Some(p)) if p.is_valid() => assert_pose_near(o, p, 1e-12),
+            (Some(o), Some(p)) => assert_eq!(o.to_rows().map(f64::to_bits), p.to_rows().map(f64::to_bits)),
+            (None, None) => {}
+            _ => panic!("{o:?} vs {p:?}"),
+        }
+    }
+}
+
+#[test]
+fn outlier_minority_rejected() {
+    let gt = trajectory(8);
+    // Every prediction is the ground truth except frames 2 and 5, which are 1 m off.
+    let off = pose(0.0, 0.0, 0.0, [1.0, 0.0, 0.0]).world_from_camera;
+    let pred: Vec<Option<Pose>> = gt
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Some(if i == 2 || i == 5 { p.transformed(off) } else { *p }))
+        .collect();
+    let out = sequence_predictions(&gt, &pred, 4);
+    for i in 0..8 {
+        // Frame 2's window {0,1,2}: 2 inliers vs 1 outlier; frame 5's {2,3,4,5}: 2 vs 2 offsets, but
+        // 2 and 5 form one cluster (same offset after moving) and 3, 4 the other: tie → earlier (2's).
+        let expected = if i == 5 { gt[5].transformed(off) } else { gt[i] };
+        assert_pose_near(out[i].as_ref().unwrap(), &expected, 1e-9);
+    }
+    // Negative control: the single-frame prediction at 2 is the outlier.
+    assert!((pred[2].unwrap().center() - gt[2].center()).length() > 0.9);
+}
+
+#[test]
+fn missing_predictions_filled_from_window() {
+    let gt = trajectory(5);
+    let pred = vec![Some(gt[0]), None, None, None, None];
+    let out = sequence_predictions(&gt, &pred, 3);
+    assert_pose_near(out[1].as_ref().unwrap(), &gt[1], 1e-9);
+    assert_pose_near(out[2].as_ref().unwrap(), &gt[2], 1e-9);
+    assert!(out[3].is_none() && out[4].is_none(), "frame 0 is outside the windows of frames 3 and 4");
+}
+
+#[test]
+fn hand_computed_three_poses() {
+    // Identity ground truth for all frames (no motion), so P̂_k→i = P̂_k.
+    // Predictions: A = (rot_z 0°, t=(0,0,0)), B = (rot_z 4°, t=(0.04,0,0)), C = (rot_z 8°, t=(0.08,0,0)).
+    // Clustering: A starts cluster 1; B is within 5°/5 cm of A → joins; C is 8° from A but 4° and
+    // 4 cm from B → joins (ANY member). Blend of 3: rotation = rot_z 4° exactly (equal-weight DLB of
+    // rotations about one axis symmetric around 4°). Translation: DLB of screw motions; compute by
+    // hand: t = 2·q_d·q_r*, q_d = ½ Σ t_k q_k / ‖Σ q_k‖ with q_k = (cos(θ_k/2), 0, 0, sin(θ_k/2)),
+    // t_k along x: t_k q_k = (0,t_k,0,0)·(c_k,0,0,s_k) = (x: t_k c_k, y: −t_k s_k, z: 0, w: 0).
+    let gt = vec![Pose::IDENTITY; 3];
+    let angles = [0.0f64, 4.0, 8.0].map(f64::to_radians);
+    let ts = [0.0, 0.04, 0.08];
+    let pred: Vec<Option<Pose>> = angles
+        .iter()
+        .zip(ts)
+        .map(|(a, t)| Some(Pose::from_quat_translation(DQuat::from_rotation_z(*a), DVec3::new(t, 0.0, 0.0))))
+        .collect();
+    let out = sequence_predictions(&gt, &pred, 3);
+    let got = out[2].unwrap();
+    // Hand computation.
+    let (c, s): (Vec<f64>, Vec<f64>) = angles.iter().map(|a| ((a / 2.0).cos(), (a / 2.0).sin())).unzip();
+    let rw: f64 = c.iter().sum();
+    let rz: f64 = s.iter().sum();
+    let n = (rw * rw + rz * rz).sqrt();
+    let (rw, rz) = (rw / n, rz / n);
+    let dx: f64 = (0..3).map(|k| 0.5 * ts[k] * c[k]).sum::<f64>() / n;
+    let dy: f64 = (0..3).map(|k| -0.5 * ts[k] * s[k]).sum::<f64>() / n;
+    // t = 2 · (dx, dy, 0, 0) · (rw, 0, 0, −rz) → x = 2(dx·rw − dy·rz)… expand the Hamilton product:
+    // (a: w=0,x=dx,y=dy,z=0)·(b: w=rw, x=0,y=0,z=−rz):
+    // x = a.w b.x + a.x b.w + a.y b.z − a.z b.y = dx·rw − dy·rz
+    // y = a.w b.y − a.x b.z + a.y b.w + a.z b.x = dx·rz + dy·rw
+    let tx = 2.0 * (dx * rw - dy * rz);
+    let ty = 2.0 * (dx * rz + dy * rw);
+    assert!((rz.atan2(rw) * 2.0 - 4f64.to_radians()).abs() < 1e-12);
+    let expected =
+        Pose::from_quat_translation(DQuat::from_rotation_z(4f64.to_radians()), DVec3::new(tx, ty, 0.0));
+    assert_pose_near(&got, &expected, 1e-12);
+    assert!((tx - 0.04).abs() < 1e-3 && ty.abs() < 1e-3, "close to the arithmetic mean: {tx} {ty}");
+    // Frame 1 (window {0,1,2} ∩ [0,1] = {0,1}): A and B → blend of two.
+    let expected1 = blend_poses(&[pred[0].unwrap(), pred[1].unwrap()]).unwrap();
+    assert_pose_near(out[1].as_ref().unwrap(), &expected1, 1e-12);
+    // With C 6 cm from B, C starts its own cluster and the output is the blend of A and B.
+    let mut pred2 = pred.clone();
+    pred2[2] = Some(Pose::from_quat_translation(
+        DQuat::from_rotation_z(angles[2]),
+        DVec3::new(0.04 + CLUSTER_TRANSLATION_M + 0.01, 0.0, 0.0),
+    ));
+    let out2 = sequence_predictions(&gt, &pred2, 3);
+    assert_pose_near(out2[2].as_ref().unwrap(), &expected1, 1e-12);
+}
+
+#[test]
+fn moving_to_frame_uses_relative_motion() {
+    // Predictions that are the ground truth offset by a fixed world transform W stay consistent
+    // when moved: P̂_k→i = W·P_k·P_k⁻¹·P_i = W·P_i.
+    let gt = trajectory(10);
+    let w = pose(0.02, -0.01, 0.03, [0.01, 0.02, -0.01]).world_from_camera;
+    let pred: Vec<Option<Pose>> = gt.iter().map(|p| Some(p.transformed(w))).collect();
+    let out = sequence_predictions(&gt, &pred, 10);
+    for i in 0..10 {
+        assert_pose_near(out[i].as_ref().unwrap(), &gt[i].transformed(w), 1e-9);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plots
+
+fn svg_attr(svg: &str, name: &str) -> u32 {
+    let start = svg.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+    svg[start..].split('"').next().unwrap().parse().unwrap()
+}
+
+/// Checks the PNG decodes at the SVG's size, is not blank, and contains each method colour.
+#[track_caller]
+fn check_png(png: &std::path::Path, svg: &str, colors: &[[u8; 3]]) {
+    let img = image::open(png).unwrap().into_rgb8();
+    assert_eq!(img.dimensions(), (svg_attr(svg, "width"), svg_attr(svg, "height")));
+    let white = img.pixels().filter(|p| p.0 == [255, 255, 255]).count();
+    let total = img.pixels().count();
+    assert!(white < total * 98 / 100 && white > total / 2, "{white} of {total} pixels white");
+    let dark = img.pixels().filter(|p| p.0.iter().all(|c| *c < 80)).count();
+    assert!(dark > 2000, "axes and text are drawn: {dark} dark pixels");
+    for c in colors {
+        let n = img.pixels().filter(|p| p.0.iter().zip(c).all(|(a, b)| a.abs_diff(*b) <= 8)).count();
+        assert!(n > 50, "colour {c:?} appears in {n} pixels");
+    }
+}
+
+#[test]
+fn cumulative_plot_svg_and_png() {
+    let dir = tmp_dir("plots");
+    let stem = dir.join("fig6.cumulative");
+    let n = 400;
+    let a = MethodCurves {
+        name: "Grove v2 & <friends>".into(),
+        dcre: (0..300).map(|i| i as f64 / 1000.0).collect(),
+        translation_m: (0..300).map(|i| i as f64 / 500.0).collect(),
+        rotation_deg: (0..300).map(|i| i as f64 / 10.0).collect(),
+        total_frames: n,
+    };
+    let b = MethodCurves {
+        name: "D2-Net".into(),
+        dcre: (0..n).map(|i| (i as f64 / n as f64).powi(2)).collect(),
+        translation_m: (0..n).map(|i| i as f64 / n as f64).collect(),
+        rotation_deg: vec![f64::NAN; n],
+        total_frames: n,
+    };
+    let c = MethodCurves {
+        name: "Active Search".into(),
+        dcre: vec![0.01; 50],
+        translation_m: vec![0.01; 50],
+        rotation_deg: vec![1.0; 50],
+        total_frames: n,
+    };
+    let paths = plot_cumulative(&stem, &[a, b, c]).unwrap();
+    assert_eq!(paths, [dir.join("fig6.cumulative.svg"), dir.join("fig6.cumulative.png")]);
+    let svg = std::fs::read_to_string(&paths[0]).unwrap();
+    assert!(
+        svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\"") && svg.trim_end().ends_with("</svg>")
+    );
+    assert_eq!(svg.matches("class=\"curve\"").count(), 9, "3 methods × 3 panels");
+    assert_eq!(svg.matches("class=\"legend-entry\"").count(), 3);
+    assert_eq!(svg.matches("class=\"marker\"").count(), 4, "0.05, 0.15, 0.05 m, 5°");
+    assert!(svg.contains("Grove v2 &amp; &lt;friends&gt;"), "names are escaped");
+    assert!(svg.contains(">Δθ [°]</text>"));
+    // Every tag is closed: as many '<' as '>' outside text, and no raw '&' left unescaped.
+    assert_eq!(svg.matches('<').count(), svg.matches('>').count());
+    check_png(&paths[1], &svg, &[[31, 119, 180], [255, 127, 14], [44, 160, 44]]);
+    // Errors.
+    assert!(plot_cumulative(&stem, &[]).is_err());
+    let bad = MethodCurves {
+        name: "x".into(),
+        dcre: vec![],
+        translation_m: vec![],
+        rotation_deg: vec![],
+        total_frames: 0,
+    };
+    assert!(plot_cumulative(&stem, std::slice::from_ref(&bad)).is_err());
+    let one = MethodCurves { total_frames: 1, ..bad };
+    let msg = plot_cumulative(&dir.join("no/such/dir/fig"), &[one]).unwrap_err().to_string();
+    assert!(msg.contains("no/such/dir/fig.svg"), "{msg}");
+}
+
+#[test]
+fn cumulative_curve_plateaus_at_predicted_fraction() {
+    // One method, half of the frames predicted with zero error: the curve's right end sits at
+    // y = 0.5, i.e. halfway up the panel; the full method reaches the top.
+    let dir = tmp_dir("plots");
+    let half = MethodCurves {
+        name: "half".into(),
+        dcre: vec![0.0; 10],
+        translation_m: vec![0.0; 10],
+        rotation_deg: vec![0.0; 10],
+        total_frames: 20,
+    };
+    let full = MethodCurves { name: "full".into(), total_frames: 10, ..half.clone() };
+    let paths = plot_cumulative(&dir.join("plateau"), &[half, full]).unwrap();
+    let svg = std::fs::read_to_string(&paths[0]).unwrap();
+    let curves: Vec<&str> = svg.lines().filter(|l| l.contains("class=\"curve\"")).collect();
+    let last_y = |l: &str| -> f64 {
+        let pts = l.split("points=\"").nth(1).unwrap().split('"').next().unwrap();
+        pts.split(' ').next_back().unwrap().split(',').nth(1).unwrap().parse().unwrap()
+    };
+    let first_y = |l: &str| -> f64 {
+        let pts = l.split("points=\"").nth(1).unwrap().split('"').next().unwrap();
+        pts.split(' ').next().unwrap().split(',').nth(1).unwrap().parse().unwrap()
+    };
+    // Panel 1: curves[0] = half, curves[1] = full.
+    let bottom = first_y(curves[0]); // y = 0 at x = 0 (nothing is below 0)
+    let top_full = last_y(curves[1]);
+    let mid = last_y(curves[0]);
+    assert!(bottom > top_full);
+    assert!((mid - (bottom + top_full) / 2.0).abs() < 0.01, "{bottom} {mid} {top_full}");
+}
+
+#[test]
+fn change_correlation_plot_svg_and_png() {
+    let dir = tmp_dir("plots");
+    let stats: Vec<StatsRow> = (0..200)
+        .map(|i| {
+            let x = i as f64 / 200.0;
+            StatsRow {
+                semantic_change: x,
+                geometric_change: 400.0 * x,
+                nssd: x,
+                nccoeff: 1.0 - 2.0 * x,
+                ..base_row(&format!("f{i}"))
+            }
+        })
+        .collect();
+    let methods: Vec<MethodBins> = [0.8, 0.5]
+        .iter()
+        .enumerate()
+        .map(|(k, scale)| {
+            let dcre: HashMap<String, Option<f64>> = (0..200)
+                .map(|i| {
+                    let ok = (i * 7 + k * 3) % 10 + 3 * k < 10 - i / 20;
+                    (format!("f{i}"), ok.then_some(0.1 * scale))
+                })
+                .collect();
+            let per =
+                Measure::CHANGE.iter().map(|m| (*m, change_correlation(&stats, &dcre, *m, 10))).collect();
+            (format!("method {k}"), per)
+        })
+        .collect();
+    let paths = plot_change_correlation(&dir.join("fig7"), &methods).unwrap();
+    let svg = std::fs::read_to_string(&paths[0]).unwrap();
+    assert_eq!(svg.matches("class=\"running-average\"").count(), 8, "2 methods × 4 panels");
+    assert_eq!(svg.matches("class=\"bin\"").count(), 2 * 4 * 10);
+    assert_eq!(svg.matches("class=\"legend-entry\"").count(), 2);
+    for m in Measure::CHANGE {
+        assert!(svg.contains(&format!(">{}</text>", m.column())), "panel for {m:?}");
+    }
+    check_png(&paths[1], &svg, &[[31, 119, 180], [255, 127, 14]]);
+    assert!(plot_change_correlation(&dir.join("fig7"), &[]).is_err());
+    assert!(plot_change_correlation(&dir.join("fig7"), &[("m".into(), vec![])]).is_err());
+}
