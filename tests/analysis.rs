@@ -432,6 +432,10 @@ fn change_correlation_bins() {
     // Measure selects the column.
     assert_eq!(Measure::Vol.value(&stats[0]), 20.0);
     assert_eq!(Measure::PoseNovelty.column(), "PoseNovelity");
+    for m in Measure::ALL {
+        assert_eq!(Measure::from_column(m.column()), Some(m));
+    }
+    assert_eq!(Measure::from_column("nope"), None);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -334,6 +334,14 @@ impl Measure {
         }
     }
 
+    /// The measure with this statistics-file column name (`PoseNovelty` accepted as an alias).
+    pub fn from_column(name: &str) -> Option<Measure> {
+        if name == "PoseNovelty" {
+            return Some(Measure::PoseNovelty);
+        }
+        Measure::ALL.into_iter().find(|m| m.column() == name)
+    }
+
     /// An axis label with the paper's symbol and unit, e.g. `"ζ_g geometric change [mm]"`.
     pub fn label(&self) -> &'static str {
         match self {

@@ -105,29 +105,45 @@ pub fn blend_poses(poses: &[Pose]) -> Option<Pose> {
     DualQuat::blend(&dq).map(|d| d.to_pose())
 }
 
-/// Rotation angle of `R₂R₁ᵀ` in degrees, from the trace (clamped to the valid range).
+/// Rotation angle of `R₂R₁ᵀ` in degrees, from the trace (clamped to the valid range). The
+/// reference for the quaternion test in [`Candidate::close`].
+#[cfg(test)]
 fn rotation_angle_deg(a: &Pose, b: &Pose) -> f64 {
     let r = b.rotation() * a.rotation().transpose();
     let c = ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0);
     c.acos().to_degrees()
 }
 
-/// Whether two poses are within the clustering thresholds (both inclusive).
-fn close(a: &Pose, b: &Pose) -> bool {
-    (a.center() - b.center()).length() <= CLUSTER_TRANSLATION_M
-        && rotation_angle_deg(a, b) <= CLUSTER_ROTATION_DEG
+/// A moved prediction with its rotation quaternion and centre, extracted once.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    q: DQuat,
+    c: DVec3,
+}
+
+impl Candidate {
+    fn new(pose: &Pose) -> Self {
+        Candidate { q: pose.quat(), c: pose.center() }
+    }
+
+    /// Within both clustering thresholds (inclusive). The rotation angle of `R₂R₁ᵀ` is
+    /// `2·acos(|q₁·q₂|)`, so `angle ≤ θ ⇔ |q₁·q₂| ≥ cos(θ/2)`; distances are compared squared.
+    fn close(&self, other: &Candidate) -> bool {
+        (self.c - other.c).length_squared() <= CLUSTER_TRANSLATION_M * CLUSTER_TRANSLATION_M
+            && self.q.dot(other.q).abs() >= (CLUSTER_ROTATION_DEG.to_radians() * 0.5).cos()
+    }
 }
 
 /// Greedy clustering in order; returns the members of the largest cluster (ties: earliest).
-fn largest_cluster(poses: &[Pose]) -> Vec<Pose> {
-    let mut clusters: Vec<Vec<Pose>> = Vec::new();
+fn largest_cluster(poses: &[Candidate]) -> Vec<Candidate> {
+    let mut clusters: Vec<Vec<Candidate>> = Vec::new();
     for p in poses {
-        match clusters.iter_mut().find(|c| c.iter().any(|m| close(m, p))) {
+        match clusters.iter_mut().find(|c| c.iter().any(|m| m.close(p))) {
             Some(c) => c.push(*p),
             None => clusters.push(vec![*p]),
         }
     }
-    let mut best: Option<Vec<Pose>> = None;
+    let mut best: Option<Vec<Candidate>> = None;
     for c in clusters {
         if best.as_ref().is_none_or(|b| c.len() > b.len()) {
             best = Some(c);
@@ -143,32 +159,45 @@ fn largest_cluster(poses: &[Pose]) -> Vec<Pose> {
 /// ground truth is not valid contributes nothing, and its own output is its own prediction. When the
 /// window of frame i holds no valid prediction, the output is `pred[i]` unchanged (possibly `None`).
 /// `window == 1` returns the valid predictions unchanged up to the rounding of a blend of one pose.
+/// Frames are processed in parallel (rayon); the result does not depend on the thread count.
+///
+/// Cost: `O(n · N)` pose products plus, per frame, `O(N · m)` pose comparisons for `m` clusters
+/// (`O(N²)` when every prediction disagrees).
 ///
 /// # Panics
 /// If `gt.len() != pred.len()` or `window == 0`.
 pub fn sequence_predictions(gt: &[Pose], pred: &[Option<Pose>], window: usize) -> Vec<Option<Pose>> {
+    use rayon::prelude::*;
     assert_eq!(gt.len(), pred.len(), "sequence_predictions: one ground-truth pose per prediction");
     assert!(window > 0, "sequence_predictions: window must be at least 1");
-    let valid = |k: usize| -> Option<Pose> {
-        let p = pred[k]?;
-        (p.is_valid() && gt[k].is_valid()).then_some(p)
-    };
-    // P_k⁻¹ once per frame.
-    let gt_inv: Vec<_> = gt.iter().map(|p| p.camera_from_world()).collect();
+    // W_k = P̂_k · P_k⁻¹ for every valid k, so that P̂_k→i = W_k · P_i.
+    let correction: Vec<Option<glam::DMat4>> = gt
+        .iter()
+        .zip(pred)
+        .map(|(g, p)| {
+            let p = (*p)?;
+            (p.is_valid() && g.is_valid()).then(|| p.world_from_camera * g.camera_from_world())
+        })
+        .collect();
     (0..gt.len())
+        .into_par_iter()
         .map(|i| {
             if !gt[i].is_valid() {
                 return pred[i];
             }
-            let moved: Vec<Pose> = (i.saturating_sub(window - 1)..=i)
-                .filter_map(|k| {
-                    valid(k).map(|p| Pose::new(p.world_from_camera * gt_inv[k] * gt[i].world_from_camera))
-                })
+            let moved: Vec<Candidate> = correction[i.saturating_sub(window - 1)..=i]
+                .iter()
+                .flatten()
+                .map(|w| Candidate::new(&Pose::new(*w * gt[i].world_from_camera)))
                 .collect();
             if moved.is_empty() {
                 return pred[i];
             }
-            blend_poses(&largest_cluster(&moved)).or(pred[i])
+            let members: Vec<DualQuat> = largest_cluster(&moved)
+                .iter()
+                .map(|m| DualQuat::from_rotation_translation(m.q, m.c))
+                .collect();
+            DualQuat::blend(&members).map(|d| d.to_pose()).or(pred[i])
         })
         .collect()
 }
@@ -184,6 +213,38 @@ mod tests {
         let (q2, t2) = DualQuat::from_rotation_translation(q, t).rotation_translation();
         assert!((q2.dot(q).abs() - 1.0).abs() < 1e-12);
         assert!((t2 - t).length() < 1e-12);
+    }
+
+    #[test]
+    fn quaternion_threshold_matches_trace_angle() {
+        // Pairs straddling both thresholds: the quaternion test agrees with the trace angle and
+        // the centre distance wherever they are not within 1e-9 of a threshold.
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut both = [0usize; 2];
+        for _ in 0..2000 {
+            let axis = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let base = DQuat::from_axis_angle(axis, 6.0 * rnd());
+            let a = Pose::from_quat_translation(base, DVec3::new(rnd(), rnd(), rnd()));
+            let turn = DQuat::from_axis_angle(
+                DVec3::new(rnd(), rnd() - 0.5, 1.0).normalize(),
+                (10.0 * rnd()).to_radians(),
+            );
+            let shift = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize() * 0.1 * rnd();
+            let b = Pose::from_quat_translation(turn * base, a.center() + shift);
+            let angle = rotation_angle_deg(&a, &b);
+            let dist = (a.center() - b.center()).length();
+            if (angle - CLUSTER_ROTATION_DEG).abs() < 1e-9 || (dist - CLUSTER_TRANSLATION_M).abs() < 1e-9 {
+                continue;
+            }
+            let expected = angle <= CLUSTER_ROTATION_DEG && dist <= CLUSTER_TRANSLATION_M;
+            assert_eq!(Candidate::new(&a).close(&Candidate::new(&b)), expected, "{angle}° {dist} m");
+            both[expected as usize] += 1;
+        }
+        assert!(both[0] > 100 && both[1] > 100, "{both:?}");
     }
 
     #[test]
