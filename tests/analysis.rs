@@ -196,9 +196,6 @@ fn filter_vol_boundaries() {
     // σ > 7.2 (default), > 33 (well-textured), ≤ 33 (texture-less).
     let [below, on, above] = at(7.2, |r, v| r.vol = v);
     assert!(!keeps(2, &below) && !keeps(2, &on) && keeps(2, &above));
-    for id in [5, 6, 7, 8, 10] {
-        assert!(!keeps(id, &on) && !keeps(id, &on), "filter {id}");
-    }
     let [below, on, above] = at(33.0, |r, v| r.vol = v);
     assert!(!keeps(3, &below) && !keeps(3, &on) && keeps(3, &above));
     assert!(keeps(4, &below) && keeps(4, &on) && !keeps(4, &above));
@@ -288,6 +285,87 @@ fn filter_change_boundaries() {
     assert!(!keeps(11, &r));
     r.vol = 20.0;
     assert!(keeps(11, &r) && !keeps(10, &r));
+}
+
+/// A row the filter keeps (each filter's other constraints satisfied with margin).
+fn passing_row(id: u8) -> StatsRow {
+    let mut r = base_row("p");
+    match id {
+        3 => r.vol = 40.0,
+        5 => r.context = 3.0,
+        7 => r.context = 0.5,
+        8 => r.pose_novelty = 600.0,
+        9 => r.pose_novelty = 100.0,
+        11 => {
+            r.nccoeff = 0.5;
+            r.semantic_change = 0.5;
+            r.geometric_change = 50.0;
+        }
+        _ => {}
+    }
+    assert!(keeps(id, &r), "passing row of filter {id}");
+    r
+}
+
+type Setter = fn(&mut StatsRow, f64);
+
+#[test]
+fn every_filter_boundary_from_spec_table() {
+    // (filter, column, threshold, kept just below / at / just above), transcribed from SPEC §8.
+    let vol: Setter = |r, v| r.vol = v;
+    let ctx: Setter = |r, v| r.context = v;
+    let nov: Setter = |r, v| r.pose_novelty = v;
+    let ncc: Setter = |r, v| r.nccoeff = v;
+    let sem: Setter = |r, v| r.semantic_change = v;
+    let geo: Setter = |r, v| r.geometric_change = v;
+    const GT: [bool; 3] = [false, false, true]; // "> x"
+    const LE: [bool; 3] = [true, true, false]; // "≤ x"
+    const LO: [bool; 3] = [false, true, true]; // lower end of "[lo, hi]"
+    let mut cases: Vec<(u8, Setter, f64, [bool; 3])> = Vec::new();
+    for id in [2, 5, 6, 7, 8, 9, 10, 11] {
+        cases.push((id, vol, 7.2, GT));
+    }
+    cases.push((3, vol, 33.0, GT));
+    cases.push((4, vol, 33.0, LE));
+    for id in [2, 3, 4, 8, 9, 10, 11] {
+        cases.push((id, ctx, 0.2, LO));
+        cases.push((id, ctx, 8.0, LE));
+    }
+    cases.push((5, ctx, 2.4, GT));
+    cases.push((6, ctx, 0.9, LO));
+    cases.push((6, ctx, 2.4, LE));
+    cases.push((7, ctx, 0.9, LE));
+    for id in [2, 3, 4, 5, 6, 7, 10, 11] {
+        cases.push((id, nov, 650.0, LE));
+    }
+    cases.push((8, nov, 500.0, GT));
+    cases.push((9, nov, 150.0, LE));
+    cases.push((10, ncc, 0.8, GT));
+    cases.push((10, sem, 0.1, LE));
+    cases.push((10, geo, 30.0, LE));
+    cases.push((11, ncc, 0.7, LE));
+    cases.push((11, sem, 0.4, GT));
+    cases.push((11, geo, 30.0, GT));
+    for (id, set, x, expected) in cases {
+        let got = [x.next_down(), x, x.next_up()].map(|v| {
+            let mut r = passing_row(id);
+            set(&mut r, v);
+            keeps(id, &r)
+        });
+        assert_eq!(got, expected, "filter {id} at {x}");
+        // NaN in the constrained column is never kept.
+        let mut r = passing_row(id);
+        set(&mut r, f64::NAN);
+        assert!(!keeps(id, &r), "filter {id}: NaN at the column bounded by {x}");
+    }
+    // "no filter" keeps every value of every column.
+    for set in [vol, ctx, nov, ncc, sem, geo] {
+        for v in [f64::NAN, -1e9, 0.0, 1e9] {
+            let mut r = base_row("x");
+            set(&mut r, v);
+            assert!(keeps(1, &r));
+        }
+    }
 }
 
 #[test]
