@@ -155,16 +155,18 @@ pub struct FilterTable {
 /// failures). `E_f(0.15) = #{kept frames with DCRE < 0.15} / #kept`. Frames in a method's map that
 /// are not in `stats` are ignored.
 pub fn filter_table(stats: &[StatsRow], methods: &[(String, HashMap<String, Option<f64>>)]) -> FilterTable {
+    // One lookup per (method, frame), shared by the 11 filters.
+    let ok: Vec<Vec<bool>> =
+        methods.iter().map(|(_, dcre)| stats.iter().map(|r| success(dcre.get(&r.frame))).collect()).collect();
     let rows = FILTERS
         .iter()
         .map(|f| {
-            let kept: Vec<&StatsRow> = stats.iter().filter(|r| f.keeps(r)).collect();
-            let e_f = methods
+            let kept: Vec<usize> = (0..stats.len()).filter(|&i| f.keeps(&stats[i])).collect();
+            let e_f = ok
                 .iter()
-                .map(|(_, dcre)| {
-                    (!kept.is_empty()).then(|| {
-                        kept.iter().filter(|r| success(dcre.get(&r.frame))).count() as f64 / kept.len() as f64
-                    })
+                .map(|ok| {
+                    (!kept.is_empty())
+                        .then(|| kept.iter().filter(|&&i| ok[i]).count() as f64 / kept.len() as f64)
                 })
                 .collect();
             FilterRow { filter: *f, kept: kept.len(), e_f }

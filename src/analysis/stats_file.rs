@@ -73,6 +73,16 @@ fn parse_value(token: &str) -> Option<f64> {
     }
 }
 
+/// Splits a line into `out`: on tabs (fields trimmed) or, for a tab-less file, on whitespace.
+fn split_fields<'a>(line: &'a str, tabs: bool, out: &mut Vec<&'a str>) {
+    out.clear();
+    if tabs {
+        out.extend(line.split('\t').map(str::trim));
+    } else {
+        out.extend(line.split_whitespace());
+    }
+}
+
 /// Reads a statistics file. Errors ([`Error::Parse`]) name the file, the 1-based line and the
 /// problem: missing, duplicate or unknown header column, wrong field count, a field that is not a
 /// number, a repeated frame id.
@@ -93,14 +103,8 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
         }
     };
     let tabs = header.contains('\t');
-    let split = |l: &str| -> Vec<String> {
-        if tabs {
-            l.split('\t').map(|f| f.trim().to_string()).collect()
-        } else {
-            l.split_whitespace().map(str::to_string).collect()
-        }
-    };
-    let names = split(header);
+    let mut names = Vec::new();
+    split_fields(header, tabs, &mut names);
     // field_of[c] = index of the field holding column c of STATS_COLUMNS.
     let mut field_of: [Option<usize>; 8] = [None; 8];
     for (f, name) in names.iter().enumerate() {
@@ -132,12 +136,13 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
     let field_of = field_of.map(|f| f.expect("checked above"));
 
     let mut rows = Vec::new();
-    let mut seen: HashMap<String, usize> = HashMap::new();
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    let mut fields = Vec::with_capacity(names.len());
     for (line_no, line) in lines {
         if line.trim().is_empty() {
             continue;
         }
-        let fields = split(line);
+        split_fields(line, tabs, &mut fields);
         if fields.len() != names.len() {
             return Err(Error::parse(
                 path,
@@ -145,13 +150,13 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
                 format!("expected {} fields, found {}", names.len(), fields.len()),
             ));
         }
-        let frame = fields[field_of[0]].clone();
+        let frame = fields[field_of[0]];
         if frame.is_empty() {
             return Err(Error::parse(path, Some(line_no), "empty frame id"));
         }
         let mut v = [0.0f64; 7];
         for (c, slot) in v.iter_mut().enumerate() {
-            let token = &fields[field_of[c + 1]];
+            let token = fields[field_of[c + 1]];
             *slot = parse_value(token).ok_or_else(|| {
                 Error::parse(
                     path,
@@ -163,7 +168,7 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
                 )
             })?;
         }
-        if let Some(first) = seen.insert(frame.clone(), line_no) {
+        if let Some(first) = seen.insert(frame, line_no) {
             return Err(Error::parse(
                 path,
                 Some(line_no),
@@ -171,7 +176,7 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
             ));
         }
         rows.push(StatsRow {
-            frame,
+            frame: frame.to_string(),
             nssd: v[0],
             nccoeff: v[1],
             semantic_change: v[2],

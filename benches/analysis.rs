@@ -1,0 +1,140 @@
+//! Benchmarks of `relocbench::analysis` at the paper's scale: Table 7 and the statistics file
+//! over 165,744 frames, sequence blending of one 3,000-frame sequence at N = 10/30/100, and the
+//! Fig. 6 plot of five methods. Run `cargo bench --bench analysis -- --quick` for a short run.
+
+use std::collections::HashMap;
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use relocbench::analysis::*;
+use relocbench::glam::{DQuat, DVec3};
+use relocbench::Pose;
+
+const FRAMES: usize = 165_744;
+
+/// Deterministic pseudo-random numbers in [0, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn stats(n: usize) -> Vec<StatsRow> {
+    let mut r = Lcg(1);
+    (0..n)
+        .map(|i| StatsRow {
+            frame: format!("seq{:02}_{:02}/frame-{:06}", i % 10 + 1, i % 7 + 3, i),
+            nssd: r.next(),
+            nccoeff: 2.0 * r.next() - 1.0,
+            semantic_change: r.next(),
+            geometric_change: 500.0 * r.next(),
+            vol: 100.0 * r.next(),
+            context: 10.0 * r.next(),
+            pose_novelty: 19.0 + 1000.0 * r.next(),
+        })
+        .collect()
+}
+
+fn dcre_maps(rows: &[StatsRow], methods: usize) -> Vec<(String, HashMap<String, Option<f64>>)> {
+    let mut r = Lcg(2);
+    (0..methods)
+        .map(|m| {
+            let map = rows
+                .iter()
+                .map(|row| (row.frame.clone(), (r.next() > 0.2).then(|| 0.5 * r.next())))
+                .collect();
+            (format!("method {m}"), map)
+        })
+        .collect()
+}
+
+fn bench_tables(c: &mut Criterion) {
+    let rows = stats(FRAMES);
+    let methods = dcre_maps(&rows, 5);
+    let mut g = c.benchmark_group("analysis/table7");
+    g.throughput(Throughput::Elements(FRAMES as u64));
+    g.sample_size(10);
+    g.bench_function("filter_table 5 methods", |b| b.iter(|| black_box(filter_table(&rows, &methods))));
+    g.bench_function("change_correlation 4 measures", |b| {
+        b.iter(|| {
+            for m in Measure::CHANGE {
+                black_box(change_correlation(&rows, &methods[0].1, m, 20));
+            }
+        })
+    });
+    let dir = std::env::temp_dir().join(format!("relocbench-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("stats.txt");
+    write_stats(&path, &rows).unwrap();
+    g.bench_function("read_stats", |b| b.iter(|| black_box(read_stats(&path).unwrap())));
+    g.finish();
+
+    let mut g = c.benchmark_group("analysis/plot");
+    g.sample_size(10);
+    let mut r = Lcg(3);
+    let curves: Vec<MethodCurves> = (0..5)
+        .map(|m| {
+            let n = FRAMES * (5 - m) / 5;
+            MethodCurves {
+                name: format!("method {m}"),
+                dcre: (0..n).map(|_| 0.3 * r.next().powi(2)).collect(),
+                translation_m: (0..n).map(|_| 0.6 * r.next().powi(2)).collect(),
+                rotation_deg: (0..n).map(|_| 25.0 * r.next().powi(2)).collect(),
+                total_frames: FRAMES,
+            }
+        })
+        .collect();
+    g.bench_function("plot_cumulative 5 methods (svg + png)", |b| {
+        b.iter(|| black_box(plot_cumulative(&dir.join("fig6"), &curves).unwrap()))
+    });
+    g.finish();
+}
+
+fn bench_sequence(c: &mut Criterion) {
+    const N: usize = 3000;
+    let mut r = Lcg(4);
+    let gt: Vec<Pose> = (0..N)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            Pose::from_quat_translation(
+                DQuat::from_rotation_z(t) * DQuat::from_rotation_x(0.3),
+                DVec3::new(t.cos(), t.sin(), 1.5),
+            )
+        })
+        .collect();
+    // 60 % near the truth (≤ 1 cm, ≤ 1°), 30 % scattered outliers, 10 % missing.
+    let pred: Vec<Option<Pose>> = gt
+        .iter()
+        .map(|p| {
+            let u = r.next();
+            if u < 0.6 {
+                let q = DQuat::from_rotation_y((r.next() - 0.5).to_radians());
+                Some(Pose::from_quat_translation(
+                    p.quat() * q,
+                    p.center() + DVec3::splat(0.01 * (r.next() - 0.5)),
+                ))
+            } else if u < 0.9 {
+                Some(Pose::from_quat_translation(
+                    DQuat::from_rotation_z(6.0 * r.next()),
+                    DVec3::new(r.next(), r.next(), r.next()) * 3.0,
+                ))
+            } else {
+                None
+            }
+        })
+        .collect();
+    let mut g = c.benchmark_group("analysis/sequence");
+    g.throughput(Throughput::Elements(N as u64));
+    g.sample_size(10);
+    for window in [10, 30, 100] {
+        g.bench_with_input(BenchmarkId::new("sequence_predictions", window), &window, |b, &w| {
+            b.iter(|| black_box(sequence_predictions(&gt, &pred, w)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_tables, bench_sequence);
+criterion_main!(benches);
