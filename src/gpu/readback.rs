@@ -78,7 +78,6 @@ pub(crate) fn read_textures(gpu: &Gpu, textures: &[&wgpu::Texture]) -> Result<Ve
 }
 
 /// Copies `size` bytes from the start of `source` (which needs `COPY_SRC`) back to the CPU.
-#[allow(dead_code)] // used by the measures
 pub(crate) fn read_buffer(gpu: &Gpu, source: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
     let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("relocbench::readback::staging"),

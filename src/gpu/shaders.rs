@@ -29,6 +29,9 @@ macro_rules! shader {
 }
 
 shader!(RENDER, "render.wgsl");
+shader!(DCRE, "dcre.wgsl");
+shader!(CHANGE, "change.wgsl");
+shader!(LAPLACIAN, "laplacian.wgsl");
 
 /// All shaders, for validation (`tests/shader_validation.rs`).
-pub const ALL_SHADERS: &[Shader] = &[RENDER];
+pub const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN];

@@ -22,3 +22,36 @@ pub(crate) struct GpuVertex {
     pub id: u32,
 }
 const _: () = assert!(std::mem::size_of::<GpuVertex>() == 28);
+
+/// One DCRE item (depth, intrinsics, pose pair). Keep in sync with `shaders/dcre.wgsl` (`Item`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(crate) struct DcreItemGpu {
+    /// Rows of `[A | b]` (see `measures::cpu::dcre_rows`).
+    pub m: [[f32; 4]; 3],
+    /// Depth offset and row pitch (f32 elements), width, height.
+    pub dims: [u32; 4],
+    /// `1 / diagonal`, strict (1.0 / 0.0), unused, unused.
+    pub extra: [f32; 4],
+}
+const _: () = assert!(std::mem::size_of::<DcreItemGpu>() == 80);
+
+/// Per-dispatch counts of the reduction shaders. Keep in sync with `shaders/dcre.wgsl`,
+/// `shaders/change.wgsl`, `shaders/laplacian.wgsl` (`Params`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(crate) struct ReduceParams {
+    pub counts: [u32; 4],
+}
+const _: () = assert!(std::mem::size_of::<ReduceParams>() == 16);
+
+/// One DCRE result. Keep in sync with `shaders/dcre.wgsl` (`Out`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(crate) struct DcreOut {
+    pub sum: f32,
+    pub comp: f32,
+    pub count: u32,
+    pub pad: u32,
+}
+const _: () = assert!(std::mem::size_of::<DcreOut>() == 16);

@@ -4,3 +4,20 @@
 pub mod pose_error;
 
 pub use pose_error::{pose_error, PoseError};
+
+pub mod change;
+pub mod cpu;
+pub mod dcre;
+pub mod difficulty;
+pub mod hull;
+mod kernels;
+pub mod novelty;
+pub mod object_reloc;
+
+pub use change::{Change, ChangeMeasures};
+pub use cpu::ApproxOptions;
+pub use dcre::{Dcre, DcreItem, DcreOptions, DepthSource, ReduceStrategy};
+pub use difficulty::VarianceOfLaplacian;
+pub use hull::{context_volume, convex_hull_volume};
+pub use novelty::PoseNovelty;
+pub use object_reloc::object_relocalization;

@@ -1,0 +1,222 @@
+//! Scene change measures (SPEC §6) between a rescan render and a reference render from one pose,
+//! on the GPU (`shaders/change.wgsl`); the f64 reference is [`crate::measures::cpu::change`].
+//!
+//! With `I, I'` the colour images (R, G, B as integers 0–255, alpha ignored), `N` pixels, `μ_c`
+//! per-channel means, sums over all pixels and the three channels:
+//!
+//! * `ρ_v = Σ (I−μ)(I'−μ') / √(Σ (I−μ)² · Σ (I'−μ')²)` — OpenCV `TM_CCOEFF_NORMED`, with OpenCV's
+//!   guard (`|num| ≥ den` → ±1 when within 12.5%, else 0) and 0 when either image has zero
+//!   variance (SPEC §6; OpenCV itself returns 1 for a constant template);
+//! * `ζ_v = Σ (I−I')² / √(Σ I² · Σ I'²)` — `TM_SQDIFF_NORMED`, clipped to 1; 1 when either image
+//!   is all black;
+//! * `ζ_s` = fraction of pixels with both ids ≠ 0 whose ids differ (`None` if no such pixel);
+//! * `ζ_g` = mean `|D − D'|` over pixels with both depths > 0, in millimetres (`None` if none).
+//!
+//! The colour and id sums are exact integers on the GPU (64-bit, as two u32 words), so `ρ_v`, `ζ_v`,
+//! `ζ_s` match the CPU to rounding of the final f64 formula; `ζ_g` is an f32 sum (compensated).
+
+use crate::camera::{Intrinsics, Pose};
+use crate::error::{Error, Result};
+use crate::gpu::readback;
+use crate::gpu::shaders;
+use crate::gpu::types::ReduceParams;
+use crate::gpu::Gpu;
+use crate::measures::kernels;
+use crate::render::{Frame, GpuModel, Renderer, Targets};
+
+/// The four change measures of one pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChangeMeasures {
+    /// `ρ_v` ("NCCOEFF"), in `[−1, 1]`; 1 = identical up to brightness/contrast.
+    pub rho_v: f64,
+    /// `ζ_v` ("NSSD"), in `[0, 1]`; 0 = identical.
+    pub zeta_v: f64,
+    /// `ζ_s` ("SemanticChange"), fraction in `[0, 1]`; `None` when no pixel has both ids.
+    pub zeta_s: Option<f64>,
+    /// `ζ_g` ("GeometricChange"), millimetres; `None` when no pixel has both depths.
+    pub zeta_g_mm: Option<f64>,
+}
+
+/// OpenCV's normalisation of `TM_CCOEFF_NORMED`: `num / √(var_a · var_b)` with its guard; 0 when
+/// either variance is 0 (SPEC §6).
+pub(crate) fn cc_normed(num: f64, var_a: f64, var_b: f64) -> f64 {
+    let t = var_a.max(0.0).sqrt() * var_b.max(0.0).sqrt();
+    if !(t > 0.0) {
+        0.0
+    } else if num.abs() < t {
+        num / t
+    } else if num.abs() < t * 1.125 {
+        num.signum()
+    } else {
+        0.0
+    }
+}
+
+/// OpenCV's normalisation of `TM_SQDIFF_NORMED`: `num / √(sq_a · sq_b)`, 1 when that reaches 1
+/// or the denominator is 0.
+pub(crate) fn sqdiff_normed(num: f64, sq_a: f64, sq_b: f64) -> f64 {
+    let t = sq_a.sqrt() * sq_b.sqrt();
+    if num < t {
+        num / t
+    } else {
+        1.0
+    }
+}
+
+/// Exact integer colour sums of two images (channels R, G, B).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct ChangeSums {
+    pub pixels: u64,
+    pub sum_a: [u64; 3],
+    pub sum_b: [u64; 3],
+    pub sq_a: u64,
+    pub sq_b: u64,
+    pub cross: u64,
+    pub sqdiff: u64,
+}
+
+impl ChangeSums {
+    /// `(ρ_v, ζ_v)` from the sums, in f64.
+    pub(crate) fn colour_measures(&self) -> (f64, f64) {
+        let n = self.pixels as f64;
+        let (mut num, mut var_a, mut var_b) = (self.cross as f64, self.sq_a as f64, self.sq_b as f64);
+        for c in 0..3 {
+            let (a, b) = (self.sum_a[c] as f64, self.sum_b[c] as f64);
+            num -= a * b / n;
+            var_a -= a * a / n;
+            var_b -= b * b / n;
+        }
+        (cc_normed(num, var_a, var_b), sqdiff_normed(self.sqdiff as f64, self.sq_a as f64, self.sq_b as f64))
+    }
+}
+
+const FIELDS: usize = 14;
+
+/// The GPU change-measure pipelines. Build once with [`Change::new`].
+#[derive(Debug)]
+pub struct Change {
+    gpu: Gpu,
+    layout: wgpu::BindGroupLayout,
+    rows: wgpu::ComputePipeline,
+    finish: wgpu::ComputePipeline,
+}
+
+impl Change {
+    /// Builds the pipelines of `shaders/change.wgsl`.
+    pub fn new(gpu: &Gpu) -> Change {
+        let module = shaders::CHANGE.module(&gpu.device);
+        let entries = [
+            kernels::texture(0, kernels::FLOAT),
+            kernels::texture(1, kernels::FLOAT),
+            kernels::texture(2, kernels::FLOAT),
+            kernels::texture(3, kernels::FLOAT),
+            kernels::texture(4, kernels::UINT),
+            kernels::texture(5, kernels::UINT),
+            kernels::storage(6, false),
+            kernels::storage(7, false),
+            kernels::uniform(8),
+        ];
+        let (layout, mut pipes) =
+            kernels::pipelines(gpu, "change", &module, &entries, &["row_main", "finish_main"]);
+        let finish = pipes.pop().expect("two pipelines");
+        let rows = pipes.pop().expect("two pipelines");
+        Change { gpu: gpu.clone(), layout, rows, finish }
+    }
+
+    /// Renders `rescan` (`M`) and `reference` (`M'`) from `pose` with all targets and reduces the
+    /// two frames on the GPU ([`Change::from_frames`]). Only the sums come back.
+    pub fn measure(
+        &self,
+        renderer: &Renderer,
+        rescan: &GpuModel,
+        reference: &GpuModel,
+        pose: &Pose,
+        k: &Intrinsics,
+    ) -> Result<ChangeMeasures> {
+        let a = renderer.render(rescan, pose, k, Targets::ALL)?;
+        let b = renderer.render(reference, pose, k, Targets::ALL)?;
+        self.from_frames(&a, &b)
+    }
+
+    /// The change measures of two frames rendered with [`Targets::ALL`] at one size.
+    pub fn from_frames(&self, rescan: &Frame, reference: &Frame) -> Result<ChangeMeasures> {
+        let get = |f: &Frame, what: &str| -> Result<[wgpu::TextureView; 3]> {
+            let missing = || Error::invalid(what, "change measures need a frame rendered with Targets::ALL");
+            let view =
+                |t: Option<&wgpu::Texture>| t.map(|t| t.create_view(&Default::default())).ok_or_else(missing);
+            Ok([view(f.color_texture())?, view(f.depth_texture())?, view(f.id_texture())?])
+        };
+        let (w, h) = (rescan.intrinsics.width, rescan.intrinsics.height);
+        let sizes =
+            [rescan.color_texture(), reference.color_texture()].map(|t| t.map(|t| (t.width(), t.height())));
+        if sizes[0] != sizes[1] {
+            return Err(Error::invalid(
+                "change measures",
+                format!("frames differ in size: {:?} vs {:?}", sizes[0], sizes[1]),
+            ));
+        }
+        let [ca, da, la] = get(rescan, "rescan frame")?;
+        let [cb, db, lb] = get(reference, "reference frame")?;
+        use wgpu::BufferUsages as U;
+        let gpu = &self.gpu;
+        let partials = kernels::buffer(
+            gpu,
+            "relocbench::change::partials",
+            (h as usize * FIELDS * 4) as u64,
+            U::STORAGE,
+        );
+        let out_size = (FIELDS * 8) as u64;
+        let results = kernels::buffer(gpu, "relocbench::change::results", out_size, U::STORAGE | U::COPY_SRC);
+        let params = ReduceParams { counts: [w, h, 0, 0] };
+        let params_buf =
+            kernels::buffer_init(gpu, "relocbench::change::params", bytemuck::bytes_of(&params), U::UNIFORM);
+        fn tex(binding: u32, v: &wgpu::TextureView) -> wgpu::BindGroupEntry<'_> {
+            wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(v) }
+        }
+        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("relocbench::change"),
+            layout: &self.layout,
+            entries: &[
+                tex(0, &ca),
+                tex(1, &cb),
+                tex(2, &da),
+                tex(3, &db),
+                tex(4, &la),
+                tex(5, &lb),
+                wgpu::BindGroupEntry { binding: 6, resource: partials.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 7, resource: results.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 8, resource: params_buf.as_entire_binding() },
+            ],
+        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::change") });
+        kernels::dispatch(
+            &mut encoder,
+            &bind_group,
+            &[(&self.rows, [h.div_ceil(64), 1, 1]), (&self.finish, [1, 1, 1])],
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = readback::read_buffer(gpu, &results, out_size)?;
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        let f = |i: usize| kernels::u64_of(&words[2 * i..2 * i + 2]);
+        let sums = ChangeSums {
+            pixels: w as u64 * h as u64,
+            sum_a: [f(0), f(1), f(2)],
+            sum_b: [f(3), f(4), f(5)],
+            sq_a: f(6),
+            sq_b: f(7),
+            cross: f(8),
+            sqdiff: f(9),
+        };
+        let (rho_v, zeta_v) = sums.colour_measures();
+        let (both_ids, diff_ids, both_depth) = (f(10), f(11), f(12));
+        let dsum = f32::from_bits(words[26]) as f64 + f32::from_bits(words[27]) as f64;
+        Ok(ChangeMeasures {
+            rho_v,
+            zeta_v,
+            zeta_s: (both_ids > 0).then(|| diff_ids as f64 / both_ids as f64),
+            zeta_g_mm: (both_depth > 0).then(|| dsum / both_depth as f64 * 1000.0),
+        })
+    }
+}

@@ -1,0 +1,406 @@
+//! CPU versions of every measure: straightforward f64 references (the ground truth the GPU
+//! pipelines are tested against) and the fast production path [`dcre_f32`].
+//!
+//! Each reference is a plain loop written to be read against SPEC §4, §6, §7; see the GPU types in
+//! [`crate::measures`] for the same formulas.
+
+use glam::{DMat3, DMat4, DVec3};
+use rayon::prelude::*;
+
+use crate::camera::{Intrinsics, Pose};
+use crate::image::{ColorImage, DepthImage};
+use crate::measures::change::{cc_normed, sqdiff_normed, ChangeMeasures, ChangeSums};
+use crate::render::FrameImages;
+
+/// Per-pixel re-projection error of SPEC §4 in f64, for a pixel `(c, r)` with z-depth `z` and
+/// `pred_from_gt = P̂⁻¹·P`. Returns `e(u) ∈ [0, 1]` (NaN or ±inf → 1; strict: `X̂z ≤ 0` → 1).
+fn pixel_error_f64(k: &Intrinsics, pred_from_gt: &DMat4, c: f64, r: f64, z: f64, strict: bool) -> f64 {
+    let x = k.back_project(c, r, z);
+    let xh = pred_from_gt.transform_point3(x);
+    if strict && xh.z <= 0.0 {
+        return 1.0;
+    }
+    let (uc, ur) = k.project(xh);
+    let e = (uc - c).hypot(ur - r) / k.diagonal();
+    if e < 1.0 {
+        e
+    } else {
+        1.0 // also NaN and ±inf
+    }
+}
+
+/// DCRE (SPEC §4), the f64 reference: the mean over pixels with `D(u) ≠ 0` of
+/// `min(‖û − u‖ / √(w²+h²), 1)` where `û` projects `P̂⁻¹·P·X(u)`. Dimensionless, in `[0, 1]`.
+///
+/// `strict`: points landing at or behind the predicted camera (`X̂z ≤ 0`) count as 1 (the official
+/// evaluation does not special-case them; `false` reproduces it). `None` when no pixel has depth.
+/// Panics when the depth image's size differs from `k`'s (a programmer error).
+pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+    dcre_masked(depth, k, gt, pred, strict, |_| true)
+}
+
+/// [`dcre`] over the pixels `i` (row-major index) with `keep(i)` only.
+pub(crate) fn dcre_masked(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    strict: bool,
+    keep: impl Fn(usize) -> bool,
+) -> Option<f64> {
+    check_size(depth.width, depth.height, k);
+    let m = pred.camera_from_world() * gt.world_from_camera;
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for r in 0..depth.height {
+        for c in 0..depth.width {
+            let i = r as usize * depth.width as usize + c as usize;
+            let z = depth.data[i];
+            if z == 0.0 || !keep(i) {
+                continue;
+            }
+            sum += pixel_error_f64(k, &m, c as f64, r as f64, z as f64, strict);
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
+fn check_size(width: u32, height: u32, k: &Intrinsics) {
+    assert!(
+        width == k.width && height == k.height,
+        "image is {width}×{height} but the intrinsics are {}×{}",
+        k.width,
+        k.height
+    );
+}
+
+/// The per-frame constants of the f32 DCRE kernel, shared with `shaders/dcre.wgsl`: the rows of
+/// `[A | b]` with `A = K·R·K⁻¹`, `b = K·t` for `P̂⁻¹·P = [R t; 0 1]`, so that for pixel `(c, r)` with
+/// depth `z` the predicted homogeneous pixel is `p = z·A·(c, r, 1) + b`, `û = (p.x/p.z, p.y/p.z)`,
+/// and `p.z = X̂z`.
+pub(crate) fn dcre_rows(k: &Intrinsics, gt: &Pose, pred: &Pose) -> [[f32; 4]; 3] {
+    let m = pred.camera_from_world() * gt.world_from_camera;
+    let kk =
+        DMat3::from_cols(DVec3::new(k.fx, 0.0, 0.0), DVec3::new(0.0, k.fy, 0.0), DVec3::new(k.cx, k.cy, 1.0));
+    let r = DMat3::from_mat4(m);
+    let t = m.w_axis.truncate();
+    let a = kk * r * kk.inverse();
+    let b = kk * t;
+    let row = |i: usize| [a.col(0)[i] as f32, a.col(1)[i] as f32, a.col(2)[i] as f32, b[i] as f32];
+    [row(0), row(1), row(2)]
+}
+
+/// Sum of `e(u)` (f32) and count of valid pixels of one row: the f32 kernel of `dcre.wgsl`.
+#[inline]
+fn dcre_row_f32(row: &[f32], r: u32, m: &[[f32; 4]; 3], inv_diag: f32, strict: bool) -> (f32, u32) {
+    let rf = r as f32;
+    // A·(c, r, 1) = A·(0, r, 1) + c·A[:,0]: hoisted per row.
+    let base = [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]];
+    let mut sum = 0.0f32;
+    let mut n = 0u32;
+    for (c, &z) in row.iter().enumerate() {
+        if z == 0.0 {
+            continue;
+        }
+        let cf = c as f32;
+        let px = z * (m[0][0] * cf + base[0]) + m[0][3];
+        let py = z * (m[1][0] * cf + base[1]) + m[1][3];
+        let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+        let du = px / pz - cf;
+        let dv = py / pz - rf;
+        let e = (du * du + dv * dv).sqrt() * inv_diag;
+        let e = if e < 1.0 && !(strict && pz <= 0.0) { e } else { 1.0 };
+        sum += e;
+        n += 1;
+    }
+    (sum, n)
+}
+
+/// DCRE (SPEC §4) with the official evaluation's `f32` arithmetic: the fast production CPU path,
+/// parallel over rows with rayon (per-row `f32` sums combined in `f64`), no allocation. Same
+/// semantics and arguments as [`dcre`]; agrees with it to ~1e-6.
+pub fn dcre_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+    check_size(depth.width, depth.height, k);
+    let m = dcre_rows(k, gt, pred);
+    let inv_diag = (1.0 / k.diagonal()) as f32;
+    let w = depth.width as usize;
+    if w == 0 {
+        return None;
+    }
+    let (sum, n) = depth
+        .data
+        .par_chunks(w)
+        .enumerate()
+        .with_min_len(16)
+        .map(|(r, row)| {
+            let (s, n) = dcre_row_f32(row, r as u32, &m, inv_diag, strict);
+            (s as f64, n as u64)
+        })
+        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// [`dcre_f32`] on a subset of pixels (every `stride`-th row and column), single-threaded; used by
+/// the approximate pose novelty.
+fn dcre_f32_strided(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    stride: usize,
+) -> Option<f64> {
+    let m = dcre_rows(k, gt, pred);
+    let inv_diag = (1.0 / k.diagonal()) as f32;
+    let w = depth.width as usize;
+    let (mut sum, mut n) = (0.0f64, 0u64);
+    for r in (0..depth.height as usize).step_by(stride) {
+        let row = &depth.data[r * w..(r + 1) * w];
+        let rf = r as f32;
+        let base = [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]];
+        for c in (0..w).step_by(stride) {
+            let z = row[c];
+            if z == 0.0 {
+                continue;
+            }
+            let cf = c as f32;
+            let px = z * (m[0][0] * cf + base[0]) + m[0][3];
+            let py = z * (m[1][0] * cf + base[1]) + m[1][3];
+            let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+            let (du, dv) = (px / pz - cf, py / pz - rf);
+            let e = (du * du + dv * dv).sqrt() * inv_diag;
+            sum += if e < 1.0 { e as f64 } else { 1.0 };
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Scene change measures (SPEC §6) of two renders from one pose, in f64 (the reference of
+/// [`crate::measures::Change`]). All three images of both frames are required; panics when one is
+/// missing or the sizes differ (a programmer error).
+pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
+    fn get(f: &FrameImages) -> (&ColorImage, &DepthImage, &crate::image::IdImage) {
+        (
+            f.color.as_ref().expect("change needs colour"),
+            f.depth.as_ref().expect("change needs depth"),
+            f.ids.as_ref().expect("change needs ids"),
+        )
+    }
+    let (ca, da, la) = get(rescan);
+    let (cb, db, lb) = get(reference);
+    assert!(
+        ca.width == cb.width && ca.height == cb.height && da.len() == ca.len() && db.len() == ca.len(),
+        "change needs images of one size"
+    );
+    let n = ca.len() as f64;
+    // Colour: means per channel, then the sums of OpenCV's TM_CCOEFF_NORMED and TM_SQDIFF_NORMED.
+    let mut mean_a = [0.0f64; 3];
+    let mut mean_b = [0.0f64; 3];
+    for (pa, pb) in ca.data.iter().zip(&cb.data) {
+        for ch in 0..3 {
+            mean_a[ch] += pa[ch] as f64;
+            mean_b[ch] += pb[ch] as f64;
+        }
+    }
+    for ch in 0..3 {
+        mean_a[ch] /= n;
+        mean_b[ch] /= n;
+    }
+    let (mut cross, mut var_a, mut var_b) = (0.0, 0.0, 0.0);
+    let (mut sq_a, mut sq_b, mut sqdiff) = (0.0, 0.0, 0.0);
+    for (pa, pb) in ca.data.iter().zip(&cb.data) {
+        for ch in 0..3 {
+            let (a, b) = (pa[ch] as f64, pb[ch] as f64);
+            cross += (a - mean_a[ch]) * (b - mean_b[ch]);
+            var_a += (a - mean_a[ch]).powi(2);
+            var_b += (b - mean_b[ch]).powi(2);
+            sq_a += a * a;
+            sq_b += b * b;
+            sqdiff += (a - b).powi(2);
+        }
+    }
+    let rho_v = cc_normed(cross, var_a, var_b);
+    let zeta_v = sqdiff_normed(sqdiff, sq_a, sq_b);
+    let (mut both_ids, mut diff_ids) = (0u64, 0u64);
+    for (&a, &b) in la.data.iter().zip(&lb.data) {
+        if a != 0 && b != 0 {
+            both_ids += 1;
+            diff_ids += (a != b) as u64;
+        }
+    }
+    let (mut both_depth, mut depth_sum) = (0u64, 0.0f64);
+    for (&a, &b) in da.data.iter().zip(&db.data) {
+        if a > 0.0 && b > 0.0 {
+            both_depth += 1;
+            depth_sum += (a as f64 - b as f64).abs();
+        }
+    }
+    ChangeMeasures {
+        rho_v,
+        zeta_v,
+        zeta_s: (both_ids > 0).then(|| diff_ids as f64 / both_ids as f64),
+        zeta_g_mm: (both_depth > 0).then(|| depth_sum / both_depth as f64 * 1000.0),
+    }
+}
+
+/// Exact (integer) sums of SPEC §6 on the CPU, in the GPU's layout; used by tests of the change
+/// shader's integer path.
+#[allow(dead_code)]
+pub(crate) fn change_sums(rescan: &FrameImages, reference: &FrameImages) -> ChangeSums {
+    let ca = rescan.color.as_ref().expect("colour");
+    let cb = reference.color.as_ref().expect("colour");
+    let mut s = ChangeSums { pixels: ca.len() as u64, ..Default::default() };
+    for (pa, pb) in ca.data.iter().zip(&cb.data) {
+        for ch in 0..3 {
+            let (a, b) = (pa[ch] as u64, pb[ch] as u64);
+            s.sum_a[ch] += a;
+            s.sum_b[ch] += b;
+            s.sq_a += a * a;
+            s.sq_b += b * b;
+            s.cross += a * b;
+            s.sqdiff += a.abs_diff(b).pow(2);
+        }
+    }
+    s
+}
+
+/// Grayscale value of SPEC §7: `round(0.299 R + 0.587 G + 0.114 B)` computed exactly in integers,
+/// ties rounded up (`(299 R + 587 G + 114 B + 500) / 1000`). Shared with `shaders/laplacian.wgsl`.
+#[inline]
+pub(crate) fn gray(p: [u8; 4]) -> i32 {
+    ((299 * p[0] as u32 + 587 * p[1] as u32 + 114 * p[2] as u32 + 500) / 1000) as i32
+}
+
+/// OpenCV `BORDER_REFLECT_101` index: `-1 → 1`, `n → n-2`; a length-1 axis always reads index 0.
+#[inline]
+fn reflect101(i: i64, n: i64) -> usize {
+    if n == 1 {
+        return 0;
+    }
+    let j = if i < 0 {
+        -i
+    } else if i >= n {
+        2 * n - 2 - i
+    } else {
+        i
+    };
+    j as usize
+}
+
+/// σ ("VoL", SPEC §7): population variance of the 3×3 Laplacian `[0 1 0; 1 −4 1; 0 1 0]` of the
+/// grayscale image ([`gray`]), borders `BORDER_REFLECT_101`, in f64 (two-pass: mean, then mean
+/// squared deviation). Units: gray levels². Equals OpenCV's `Laplacian(gray, CV_64F).var()` up to
+/// OpenCV's fixed-point gray conversion. 0 for an empty image.
+pub fn variance_of_laplacian(image: &ColorImage) -> f64 {
+    let (w, h) = (image.width as i64, image.height as i64);
+    if w == 0 || h == 0 {
+        return 0.0;
+    }
+    let g: Vec<i32> = image.data.iter().map(|&p| gray(p)).collect();
+    let at = |c: i64, r: i64| g[reflect101(r, h) * w as usize + reflect101(c, w)] as f64;
+    let mut lap = Vec::with_capacity(g.len());
+    for r in 0..h {
+        for c in 0..w {
+            lap.push(at(c - 1, r) + at(c + 1, r) + at(c, r - 1) + at(c, r + 1) - 4.0 * at(c, r));
+        }
+    }
+    let n = lap.len() as f64;
+    let mean = lap.iter().sum::<f64>() / n;
+    lap.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n
+}
+
+/// η ("PoseNovelity", SPEC §7), the exact f64 reference: `min_j DCRE(D, P, P'_j) · √(w²+h²)` in
+/// pixels over all training poses (non-strict DCRE). Slow (one full f64 DCRE per pose): meant for
+/// tests on small images. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
+pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+    train.iter().filter_map(|p| dcre(depth, k, gt, p, false)).fold(f64::INFINITY, f64::min) * k.diagonal()
+}
+
+/// Options of [`pose_novelty_approx`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ApproxOptions {
+    /// Evaluate DCRE on every `pixel_stride`-th row and column only while ranking candidates
+    /// (1 = all pixels). Default 4 (1/16 of the pixels).
+    pub pixel_stride: usize,
+    /// Keep only this many training poses, the closest by the pruning score
+    /// `‖c_j − c‖ / z̄ + angle(view_j, view)` (camera-centre distance relative to the mean depth
+    /// `z̄`, plus the angle between the optical axes in radians). Default 64.
+    pub max_candidates: usize,
+    /// Recompute the best candidate's DCRE on all pixels (default true). The result is then a true
+    /// DCRE of one training pose, hence never below the exact minimum.
+    pub refine: bool,
+}
+
+impl Default for ApproxOptions {
+    fn default() -> Self {
+        ApproxOptions { pixel_stride: 4, max_candidates: 64, refine: true }
+    }
+}
+
+/// η approximated on the CPU (SPEC §7 allows it when labelled as such): prune the training poses to
+/// the `max_candidates` closest by camera distance and viewing direction, rank them by DCRE on a
+/// `pixel_stride` subsample, and (with `refine`) recompute the winner on all pixels. Pixels.
+///
+/// Error against the exact value is measured in `tests/measures_difficulty.rs`
+/// (`approximate_pose_novelty_error`) and reported in BENCHMARKS/the report. With `refine` the
+/// result is `≥` the exact [`pose_novelty`]; it is larger when pruning dropped the true minimum.
+/// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
+pub fn pose_novelty_approx(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    train: &[Pose],
+    options: &ApproxOptions,
+) -> f64 {
+    check_size(depth.width, depth.height, k);
+    let stride = options.pixel_stride.max(1);
+    let (mut zsum, mut zn) = (0.0f64, 0u64);
+    for &z in depth.data.iter().step_by(7) {
+        if z > 0.0 && z.is_finite() {
+            zsum += z as f64;
+            zn += 1;
+        }
+    }
+    let zbar = if zn > 0 { (zsum / zn as f64).max(1e-3) } else { 1.0 };
+    let (c0, v0) = (gt.center(), gt.rotation().z_axis);
+    let mut scored: Vec<(f64, usize)> = train
+        .iter()
+        .enumerate()
+        .map(|(j, p)| {
+            let angle =
+                p.rotation().z_axis.normalize_or_zero().dot(v0.normalize_or_zero()).clamp(-1.0, 1.0).acos();
+            ((p.center() - c0).length() / zbar + angle, j)
+        })
+        .collect();
+    let keep = options.max_candidates.max(1).min(scored.len());
+    if keep < scored.len() {
+        scored.select_nth_unstable_by(keep - 1, |a, b| a.0.total_cmp(&b.0));
+        scored.truncate(keep);
+    }
+    let best = scored
+        .par_iter()
+        .filter_map(|&(_, j)| dcre_f32_strided(depth, k, gt, &train[j], stride).map(|e| (e, j)))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((e, j)) = best else { return f64::INFINITY };
+    let e =
+        if options.refine && stride > 1 { dcre_f32(depth, k, gt, &train[j], false).unwrap_or(e) } else { e };
+    e * k.diagonal()
+}
+
+/// Back-projects the valid depth pixels (`z > 0`, finite) on every `stride`-th row and column into
+/// the camera frame (metres).
+pub fn back_project_points(depth: &DepthImage, k: &Intrinsics, stride: usize) -> Vec<DVec3> {
+    check_size(depth.width, depth.height, k);
+    let stride = stride.max(1);
+    let mut out = Vec::new();
+    for r in (0..depth.height).step_by(stride) {
+        for c in (0..depth.width).step_by(stride) {
+            let z = *depth.get(c, r);
+            if z > 0.0 && z.is_finite() {
+                out.push(k.back_project(c as f64, r as f64, z as f64));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,123 @@
+//! Frame difficulty (SPEC §7): σ, the variance of the Laplacian, on the GPU
+//! (`shaders/laplacian.wgsl`; f64 reference [`crate::measures::cpu::variance_of_laplacian`]).
+//! The context volume ν is [`crate::measures::context_volume`], the pose novelty η
+//! [`crate::measures::PoseNovelty`].
+
+use crate::error::{Error, Result};
+use crate::gpu::readback;
+use crate::gpu::shaders;
+use crate::gpu::types::ReduceParams;
+use crate::gpu::Gpu;
+use crate::image::ColorImage;
+use crate::measures::kernels;
+
+/// Widest image whose per-row sums of `L²` fit the shader's u32 partials (`w · 1020² < 2³²`).
+pub const MAX_LAPLACIAN_WIDTH: u32 = 4128;
+
+/// σ ("VoL") on the GPU: `Var(L)` (population, ÷N) of the 3×3 Laplacian `[0 1 0; 1 −4 1; 0 1 0]`
+/// of the grayscale image `gray = round(0.299 R + 0.587 G + 0.114 B)` (exact integer rounding, ties
+/// up), borders `BORDER_REFLECT_101`. Gray levels². The integer sums are exact on the GPU, the
+/// variance is formed in f64, so it equals the CPU reference to f64 rounding.
+#[derive(Debug)]
+pub struct VarianceOfLaplacian {
+    gpu: Gpu,
+    layout: wgpu::BindGroupLayout,
+    rows: wgpu::ComputePipeline,
+    finish: wgpu::ComputePipeline,
+}
+
+impl VarianceOfLaplacian {
+    /// Builds the pipelines.
+    pub fn new(gpu: &Gpu) -> Self {
+        let module = shaders::LAPLACIAN.module(&gpu.device);
+        let entries = [
+            kernels::texture(0, kernels::FLOAT),
+            kernels::storage(1, false),
+            kernels::storage(2, false),
+            kernels::uniform(3),
+        ];
+        let (layout, mut pipes) =
+            kernels::pipelines(gpu, "laplacian", &module, &entries, &["row_main", "finish_main"]);
+        let finish = pipes.pop().expect("two pipelines");
+        let rows = pipes.pop().expect("two pipelines");
+        VarianceOfLaplacian { gpu: gpu.clone(), layout, rows, finish }
+    }
+
+    /// σ of an RGBA8 texture with `TEXTURE_BINDING` usage (e.g. [`crate::Frame::color_texture`]).
+    pub fn of_texture(&self, texture: &wgpu::Texture) -> Result<f64> {
+        let (w, h) = (texture.width(), texture.height());
+        if w > MAX_LAPLACIAN_WIDTH {
+            return Err(Error::TooLarge {
+                what: format!("a {w}×{h} image for the Laplacian"),
+                size: w as u64,
+                limit: MAX_LAPLACIAN_WIDTH as u64,
+            });
+        }
+        use wgpu::BufferUsages as U;
+        let gpu = &self.gpu;
+        let view = texture.create_view(&Default::default());
+        let partials = kernels::buffer(gpu, "relocbench::laplacian::partials", h as u64 * 8, U::STORAGE);
+        let results = kernels::buffer(gpu, "relocbench::laplacian::results", 16, U::STORAGE | U::COPY_SRC);
+        let params = ReduceParams { counts: [w, h, 0, 0] };
+        let params_buf = kernels::buffer_init(
+            gpu,
+            "relocbench::laplacian::params",
+            bytemuck::bytes_of(&params),
+            U::UNIFORM,
+        );
+        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("relocbench::laplacian"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
+                wgpu::BindGroupEntry { binding: 1, resource: partials.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: results.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: params_buf.as_entire_binding() },
+            ],
+        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::laplacian") });
+        kernels::dispatch(
+            &mut encoder,
+            &bind_group,
+            &[(&self.rows, [h.div_ceil(64), 1, 1]), (&self.finish, [1, 1, 1])],
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&readback::read_buffer(gpu, &results, 16)?);
+        let n = w as f64 * h as f64;
+        let sum = kernels::u64_of(&words[0..2]) as f64 - 1020.0 * n;
+        let sq = kernels::u64_of(&words[2..4]) as f64;
+        let mean = sum / n;
+        Ok((sq / n - mean * mean).max(0.0))
+    }
+
+    /// σ of an image on the CPU, uploaded to a texture first.
+    pub fn of_image(&self, image: &ColorImage) -> Result<f64> {
+        if image.width == 0 || image.height == 0 {
+            return Err(Error::invalid("variance of Laplacian", "empty image"));
+        }
+        let size = wgpu::Extent3d { width: image.width, height: image.height, depth_or_array_layers: 1 };
+        let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("relocbench::laplacian::image"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        self.gpu.queue.write_texture(
+            texture.as_image_copy(),
+            bytemuck::cast_slice(&image.data),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * image.width),
+                rows_per_image: None,
+            },
+            size,
+        );
+        self.of_texture(&texture)
+    }
+}
