@@ -34,13 +34,21 @@ impl Rng {
         Pose::from_quat_translation(DQuat::from_axis_angle(axis, self.range(-rot, rot)), self.vec(trans))
     }
     fn depth(&mut self, w: u32, h: u32, holes: f64) -> DepthImage {
-        let data = (0..w * h).map(|_| if self.next() < holes { 0.0 } else { self.range(0.4, 6.0) as f32 }).collect();
+        let data =
+            (0..w * h).map(|_| if self.next() < holes { 0.0 } else { self.range(0.4, 6.0) as f32 }).collect();
         Image::from_vec(w, h, data)
     }
 }
 
 fn intrinsics(w: u32, h: u32) -> Intrinsics {
-    Intrinsics::new(0.9 * w.max(h) as f64 + 1.0, 0.92 * w.max(h) as f64 + 1.0, w as f64 * 0.47, h as f64 * 0.53, w, h)
+    Intrinsics::new(
+        0.9 * w.max(h) as f64 + 1.0,
+        0.92 * w.max(h) as f64 + 1.0,
+        w as f64 * 0.47,
+        h as f64 * 0.53,
+        w,
+        h,
+    )
 }
 
 /// Ok when every pair agrees within `tol` (both `None` counts as agreement).
@@ -92,7 +100,12 @@ fn identity_pose_is_zero_and_a_camera_shift_of_k_pixels_is_k_over_the_diagonal()
         let dx = shift_px * z_cam / k.fx;
         let pred = Pose::new(gt.world_from_camera * DMat4::from_translation(DVec3::new(dx, 0.0, 0.0)));
         let items = [
-            DcreItem { depth: DepthSource::Texture(frame.depth_texture().unwrap()), intrinsics: k, gt, pred: gt },
+            DcreItem {
+                depth: DepthSource::Texture(frame.depth_texture().unwrap()),
+                intrinsics: k,
+                gt,
+                pred: gt,
+            },
             DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred: gt },
             DcreItem { depth: DepthSource::Texture(frame.depth_texture().unwrap()), intrinsics: k, gt, pred },
             DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred },
@@ -122,14 +135,17 @@ fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
         for j in 0..6 {
             let gt = rng.pose(3.0, 2.0);
             // Small, medium and large errors; the last ones send points behind the camera.
-            let (rot, trans) = [(0.01, 0.01), (0.05, 0.05), (0.2, 0.3), (0.5, 1.0), (2.5, 1.0), (3.1, 3.0)][j];
+            let (rot, trans) =
+                [(0.01, 0.01), (0.05, 0.05), (0.2, 0.3), (0.5, 1.0), (2.5, 1.0), (3.1, 3.0)][j];
             let pred = Pose::new(gt.world_from_camera * rng.pose(rot, trans).world_from_camera);
             items.push(DcreItem { depth: DepthSource::Image(d), intrinsics: *k, gt, pred });
         }
     }
     for strict in [false, true] {
-        let reference: Vec<Option<f64>> =
-            items.iter().map(|it| cpu::dcre(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict)).collect();
+        let reference: Vec<Option<f64>> = items
+            .iter()
+            .map(|it| cpu::dcre(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict))
+            .collect();
         let fast: Vec<Option<f64>> = items
             .iter()
             .map(|it| cpu::dcre_f32(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict))
@@ -138,7 +154,8 @@ fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
         println!("strict={strict}: f32 CPU vs f64 worst {worst:.2e}");
         for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
             let got = dcre(strategy, strict).frames(&items).unwrap();
-            let worst = compare(&got, &reference, TOL).unwrap_or_else(|e| panic!("{strategy:?} strict={strict}: {e}"));
+            let worst = compare(&got, &reference, TOL)
+                .unwrap_or_else(|e| panic!("{strategy:?} strict={strict}: {e}"));
             println!("strict={strict} {strategy:?}: GPU vs f64 worst {worst:.2e}");
         }
     }
@@ -177,11 +194,13 @@ fn one_depth_against_many_poses() {
     let k = intrinsics(64, 48);
     let depth = rng.depth(64, 48, 0.3);
     let gt = rng.pose(1.0, 1.0);
-    let poses: Vec<Pose> =
-        (0..300).map(|i| Pose::new(gt.world_from_camera * rng.pose(0.02 * (i % 20) as f64, 0.5).world_from_camera)).collect();
+    let poses: Vec<Pose> = (0..300)
+        .map(|i| Pose::new(gt.world_from_camera * rng.pose(0.02 * (i % 20) as f64, 0.5).world_from_camera))
+        .collect();
     let reference: Vec<Option<f64>> = poses.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
     for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
-        let got = dcre(strategy, false).one_depth_many_poses(DepthSource::Image(&depth), &k, &gt, &poses).unwrap();
+        let got =
+            dcre(strategy, false).one_depth_many_poses(DepthSource::Image(&depth), &k, &gt, &poses).unwrap();
         compare(&got, &reference, TOL).unwrap_or_else(|e| panic!("{strategy:?}: {e}"));
     }
 }
@@ -198,9 +217,12 @@ fn rendered_scene_texture_image_and_png_agree() {
     let depth = r.read(&frame).unwrap().depth.unwrap();
     let png = depth.quantized_mm();
     let mut rng = Rng(9);
-    let preds: Vec<Pose> = (0..3).map(|_| Pose::new(gt.world_from_camera * rng.pose(0.1, 0.2).world_from_camera)).collect();
+    let preds: Vec<Pose> =
+        (0..3).map(|_| Pose::new(gt.world_from_camera * rng.pose(0.1, 0.2).world_from_camera)).collect();
     let d = dcre(ReduceStrategy::Auto, false);
-    let tex = d.one_depth_many_poses(DepthSource::Texture(frame.depth_texture().unwrap()), &k, &gt, &preds).unwrap();
+    let tex = d
+        .one_depth_many_poses(DepthSource::Texture(frame.depth_texture().unwrap()), &k, &gt, &preds)
+        .unwrap();
     let img = d.one_depth_many_poses(DepthSource::Image(&depth), &k, &gt, &preds).unwrap();
     let reference: Vec<Option<f64>> = preds.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
     compare(&tex, &reference, TOL).unwrap();
@@ -244,6 +266,7 @@ fn negative_control_wrong_inputs_fail_the_comparison() {
     assert!(compare(&bad, &reference, TOL).is_err(), "shifted depth passed: {bad:?} vs {reference:?}");
     // The prediction moved by 1 mm.
     let nudged = Pose::new(DMat4::from_translation(DVec3::new(0.001, 0.0, 0.0)) * pred.world_from_camera);
-    let bad = d.frames(&[DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred: nudged }]).unwrap();
+    let bad =
+        d.frames(&[DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred: nudged }]).unwrap();
     assert!(compare(&bad, &reference, TOL).is_err(), "nudged pose passed: {bad:?} vs {reference:?}");
 }
