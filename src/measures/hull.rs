@@ -12,34 +12,78 @@ use crate::camera::Intrinsics;
 use crate::image::DepthImage;
 use crate::measures::cpu::back_project_points;
 
+/// Grid of the exact predicates: points are snapped to `2^GRID_BITS` steps across their extent.
+const GRID_BITS: u32 = 26;
+
+type P = [i64; 3];
+
+fn sub(a: P, b: P) -> [i128; 3] {
+    [(a[0] - b[0]) as i128, (a[1] - b[1]) as i128, (a[2] - b[2]) as i128]
+}
+
+fn cross(u: [i128; 3], v: [i128; 3]) -> [i128; 3] {
+    [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+}
+
+fn dot(u: [i128; 3], v: [i128; 3]) -> i128 {
+    u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+}
+
+/// `6 × signed volume` of the tetrahedron `(a, b, c, p)`: positive when `p` lies on the side the
+/// normal `(b − a) × (c − a)` points to. Exact: coordinates < 2^27, so every product fits i128.
+fn orient(a: P, b: P, c: P, p: P) -> i128 {
+    dot(cross(sub(b, a), sub(c, a)), sub(p, a))
+}
+
 struct Face {
     v: [usize; 3],
-    normal: DVec3,
-    offset: f64,
+    /// `(b − a) × (c − a)`, exact.
+    normal: [i128; 3],
     outside: Vec<usize>,
     alive: bool,
 }
 
 impl Face {
-    fn new(points: &[DVec3], v: [usize; 3]) -> Face {
-        let (a, b, c) = (points[v[0]], points[v[1]], points[v[2]]);
-        let normal = (b - a).cross(c - a).normalize_or_zero();
-        Face { v, normal, offset: normal.dot(a), outside: Vec::new(), alive: true }
-    }
-
-    fn distance(&self, p: DVec3) -> f64 {
-        self.normal.dot(p) - self.offset
+    fn new(pts: &[P], v: [usize; 3]) -> Face {
+        Face {
+            v,
+            normal: cross(sub(pts[v[1]], pts[v[0]]), sub(pts[v[2]], pts[v[0]])),
+            outside: Vec::new(),
+            alive: true,
+        }
     }
 }
 
-/// Volume (cubic units of the input) of the convex hull of `points`. 0 for degenerate input.
+/// Volume (cubic units of the input) of the convex hull of `points`; 0 for degenerate input.
+///
+/// Quickhull with exact integer predicates: points are snapped to a grid of `2^26` steps across
+/// their bounding box (relative quantisation ~1.5e-8 of the extent, far below the 1% the context
+/// volume needs), after which every orientation test and the volume sum are exact in `i128`, so
+/// coplanar, collinear and duplicate points cannot break the hull. Non-finite points are ignored.
 pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
-    let pts: Vec<DVec3> = points.iter().copied().filter(|p| p.is_finite()).collect();
-    if pts.len() < 4 {
+    let finite: Vec<DVec3> = points.iter().copied().filter(|p| p.is_finite()).collect();
+    if finite.len() < 4 {
         return 0.0;
     }
-    // Initial simplex: the extreme pair among the axis extremes, then the farthest from that line,
-    // then the farthest from that plane.
+    let lo = finite.iter().fold(DVec3::INFINITY, |m, p| m.min(*p));
+    let hi = finite.iter().fold(DVec3::NEG_INFINITY, |m, p| m.max(*p));
+    let extent = (hi - lo).max_element();
+    if !(extent > 0.0) || !extent.is_finite() {
+        return 0.0;
+    }
+    let step = extent / (1u64 << GRID_BITS) as f64;
+    if !(step > 0.0) {
+        return 0.0;
+    }
+    let pts: Vec<P> = finite
+        .iter()
+        .map(|p| {
+            let q = ((*p - lo) / step).round();
+            [q.x as i64, q.y as i64, q.z as i64]
+        })
+        .collect();
+    // Initial simplex: the farthest pair among the axis extremes, the farthest point from that
+    // line, the farthest from that plane. Any of them zero: degenerate.
     let mut ext = [0usize; 6];
     for (i, p) in pts.iter().enumerate() {
         for axis in 0..3 {
@@ -51,60 +95,47 @@ pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
             }
         }
     }
-    let extent = (0..3).map(|a| pts[ext[2 * a + 1]][a] - pts[ext[2 * a]][a]).fold(0.0, f64::max);
-    let max_abs = pts.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
-    let eps = 1e-12 * max_abs.max(extent) + 1e-9 * extent;
-    if !(extent > 0.0) || extent <= eps {
-        return 0.0;
-    }
-    let (mut i0, mut i1, mut best) = (0, 0, -1.0);
+    let (mut i0, mut i1, mut best) = (0, 0, 0i128);
     for &a in &ext {
         for &b in &ext {
-            let d = pts[a].distance_squared(pts[b]);
-            if d > best {
-                (i0, i1, best) = (a, b, d);
+            let d = sub(pts[a], pts[b]);
+            if dot(d, d) > best {
+                (i0, i1, best) = (a, b, dot(d, d));
             }
         }
     }
-    let dir = (pts[i1] - pts[i0]).normalize();
-    let line_dist = |p: DVec3| (p - pts[i0]).reject_from_normalized(dir).length();
-    let i2 =
-        (0..pts.len()).max_by(|&a, &b| line_dist(pts[a]).total_cmp(&line_dist(pts[b]))).expect("non-empty");
-    if line_dist(pts[i2]) <= eps {
+    if best == 0 {
         return 0.0;
     }
-    let n = (pts[i1] - pts[i0]).cross(pts[i2] - pts[i0]).normalize();
-    let plane_dist = |p: DVec3| n.dot(p - pts[i0]);
-    let i3 = (0..pts.len())
-        .max_by(|&a, &b| plane_dist(pts[a]).abs().total_cmp(&plane_dist(pts[b]).abs()))
-        .expect("non-empty");
-    if plane_dist(pts[i3]).abs() <= eps {
+    let line = sub(pts[i1], pts[i0]);
+    let off_line = |i: usize| {
+        let c = cross(line, sub(pts[i], pts[i0]));
+        dot(c, c)
+    };
+    let i2 = (0..pts.len()).max_by_key(|&i| off_line(i)).expect("non-empty");
+    if off_line(i2) == 0 {
         return 0.0;
     }
-    let centre = (pts[i0] + pts[i1] + pts[i2] + pts[i3]) / 4.0;
+    let i3 =
+        (0..pts.len()).max_by_key(|&i| orient(pts[i0], pts[i1], pts[i2], pts[i]).abs()).expect("non-empty");
+    if orient(pts[i0], pts[i1], pts[i2], pts[i3]) == 0 {
+        return 0.0;
+    }
     let mut faces: Vec<Face> = Vec::new();
     let mut edges: HashMap<(usize, usize), usize> = HashMap::new();
-    let add_face = |faces: &mut Vec<Face>, edges: &mut HashMap<(usize, usize), usize>, v: [usize; 3]| {
-        let mut f = Face::new(&pts, v);
-        if f.distance(centre) > 0.0 {
-            f = Face::new(&pts, [v[0], v[2], v[1]]);
-        }
+    for (v, opposite) in [([i0, i1, i2], i3), ([i0, i1, i3], i2), ([i0, i2, i3], i1), ([i1, i2, i3], i0)] {
+        // Outward: the opposite vertex lies below.
+        let v =
+            if orient(pts[v[0]], pts[v[1]], pts[v[2]], pts[opposite]) > 0 { [v[0], v[2], v[1]] } else { v };
         let id = faces.len();
-        let w = f.v;
         for e in 0..3 {
-            edges.insert((w[e], w[(e + 1) % 3]), id);
+            edges.insert((v[e], v[(e + 1) % 3]), id);
         }
-        faces.push(f);
-        id
-    };
-    for v in [[i0, i1, i2], [i0, i1, i3], [i0, i2, i3], [i1, i2, i3]] {
-        add_face(&mut faces, &mut edges, v);
+        faces.push(Face::new(&pts, v));
     }
-    for (i, &p) in pts.iter().enumerate() {
-        if [i0, i1, i2, i3].contains(&i) {
-            continue;
-        }
-        if let Some(f) = faces.iter_mut().find(|f| f.distance(p) > eps) {
+    let above = |f: &Face, p: usize| dot(f.normal, sub(pts[p], pts[f.v[0]]));
+    for i in 0..pts.len() {
+        if let Some(f) = faces.iter_mut().find(|f| above(f, i) > 0) {
             f.outside.push(i);
         }
     }
@@ -116,13 +147,8 @@ pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
             continue;
         }
         let face = &faces[fi];
-        let apex = *face
-            .outside
-            .iter()
-            .max_by(|&&a, &&b| face.distance(pts[a]).total_cmp(&face.distance(pts[b])))
-            .expect("non-empty");
-        let p = pts[apex];
-        // Visible faces: connected region around fi (flood fill across edges).
+        let apex = *face.outside.iter().max_by_key(|&&i| above(face, i)).expect("non-empty");
+        // Visible faces: the connected region around fi (exact predicates keep it a disc).
         visible.clear();
         is_visible.clear();
         let mut todo = vec![fi];
@@ -135,14 +161,13 @@ pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
                 if is_visible.contains_key(&nb) {
                     continue;
                 }
-                let vis = faces[nb].alive && faces[nb].distance(p) > eps;
+                let vis = above(&faces[nb], apex) > 0;
                 is_visible.insert(nb, vis);
                 if vis {
                     todo.push(nb);
                 }
             }
         }
-        // Horizon: edges of visible faces whose neighbour is not visible.
         let mut horizon: Vec<(usize, usize)> = Vec::new();
         for &f in &visible {
             let v = faces[f].v;
@@ -167,33 +192,27 @@ pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
         }
         let first_new = faces.len();
         for &(a, b) in &horizon {
-            let f = Face::new(&pts, [a, b, apex]);
             let id = faces.len();
             edges.insert((a, b), id);
             edges.insert((b, apex), id);
             edges.insert((apex, a), id);
-            faces.push(f);
+            faces.push(Face::new(&pts, [a, b, apex]));
         }
         for i in orphans {
             if i == apex {
                 continue;
             }
-            let q = pts[i];
-            if let Some(f) = faces[first_new..].iter_mut().find(|f| f.distance(q) > eps) {
+            if let Some(f) = faces[first_new..].iter_mut().find(|f| above(f, i) > 0) {
                 f.outside.push(i);
             }
         }
         stack.extend(first_new..faces.len());
     }
-    let volume: f64 = faces
-        .iter()
-        .filter(|f| f.alive)
-        .map(|f| {
-            let (a, b, c) = (pts[f.v[0]] - centre, pts[f.v[1]] - centre, pts[f.v[2]] - centre);
-            a.dot(b.cross(c)) / 6.0
-        })
-        .sum();
-    volume.abs()
+    // 6 × volume, exactly: signed tetrahedra from a hull vertex to every face.
+    let o = pts[i0];
+    let six_volume: i128 =
+        faces.iter().filter(|f| f.alive).map(|f| orient(pts[f.v[0]], pts[f.v[1]], pts[f.v[2]], o)).sum();
+    six_volume.unsigned_abs() as f64 / 6.0 * step * step * step
 }
 
 /// ν ("Context", SPEC §7): volume in m³ of the convex hull of the frame's back-projected valid
@@ -264,5 +283,29 @@ mod tests {
         assert!(v < ball && v > 0.97 * ball, "{v} vs {ball}");
         let tet = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z];
         assert!((convex_hull_volume(&tet) - 1.0 / 6.0).abs() < 1e-15);
+    }
+}
+
+#[cfg(test)]
+mod coplanar_tests {
+    use super::*;
+
+    #[test]
+    fn grid_on_box_surface() {
+        let mut pts = Vec::new();
+        let n = 40;
+        for i in 0..=n {
+            for j in 0..=n {
+                let (u, v) = (i as f64 / n as f64 * 2.0 - 1.0, j as f64 / n as f64 * 3.0 - 1.5);
+                pts.push(DVec3::new(u, v, 2.0));
+                pts.push(DVec3::new(u, -1.5, 0.5 + 1.5 * (j as f64 / n as f64)));
+                pts.push(DVec3::new(1.0, v, 0.5 + 1.5 * (i as f64 / n as f64)));
+            }
+        }
+        pts.push(DVec3::ZERO);
+        let v = convex_hull_volume(&pts);
+        let sub: Vec<DVec3> = pts.iter().copied().step_by(3).collect();
+        let vs = convex_hull_volume(&sub);
+        assert!(vs <= v * (1.0 + 1e-6), "{vs} vs {v}");
     }
 }
