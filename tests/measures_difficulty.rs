@@ -220,24 +220,38 @@ fn approximate_pose_novelty_error() {
     };
     let train: Vec<Pose> = (0..400).map(|i| pose_at(i as f64 * 0.017, 0.0)).collect();
     let nov = PoseNovelty::new(gpu(), ReduceStrategy::Auto);
-    let (mut worst, mut mean) = (0.0f64, 0.0f64);
+    let modes = [
+        ("default (stride 4, 64 candidates, refine)", ApproxOptions::default()),
+        (
+            "stride 8, 8 candidates, refine",
+            ApproxOptions { pixel_stride: 8, max_candidates: 8, refine: true },
+        ),
+        (
+            "stride 8, 64 candidates, no refine",
+            ApproxOptions { pixel_stride: 8, max_candidates: 64, refine: false },
+        ),
+    ];
     let queries = 8;
+    let mut stats = vec![(0.0f64, 0.0f64); modes.len()]; // (worst |rel|, mean |rel|)
     for q in 0..queries {
         let gt = pose_at(0.3 + q as f64 * 0.8, 0.25);
         let depth = r.render_images(&g, &gt, &k, Targets::DEPTH).unwrap().depth.unwrap();
         let exact = nov.exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
-        let approx = cpu::pose_novelty_approx(&depth, &k, &gt, &train, &ApproxOptions::default());
-        // With `refine` the value is a true DCRE of one training pose: never below the minimum.
-        assert!(approx >= exact - 1e-4, "query {q}: approx {approx} < exact {exact}");
-        let rel = (approx - exact) / exact;
-        worst = worst.max(rel);
-        mean += rel / queries as f64;
-        println!("query {q}: exact η = {exact:.3} px, approx {approx:.3} px ({:+.3}%)", rel * 100.0);
+        for (m, (_, options)) in modes.iter().enumerate() {
+            let approx = cpu::pose_novelty_approx(&depth, &k, &gt, &train, options);
+            if options.refine {
+                // With `refine` the value is a true DCRE of one training pose: never below the minimum.
+                assert!(approx >= exact - 1e-4, "query {q}: approx {approx} < exact {exact}");
+            }
+            let rel = ((approx - exact) / exact).abs();
+            stats[m].0 = stats[m].0.max(rel);
+            stats[m].1 += rel / queries as f64;
+        }
+        println!("query {q}: exact η = {exact:.3} px");
     }
-    println!(
-        "approximate η (stride 4, 64 candidates): mean {:.3}%, worst {:.3}% above exact",
-        mean * 100.0,
-        worst * 100.0
-    );
+    for ((name, _), (worst, mean)) in modes.iter().zip(&stats) {
+        println!("approximate η, {name}: mean |error| {:.3}%, worst {:.3}%", mean * 100.0, worst * 100.0);
+    }
+    let worst = stats[0].0;
     assert!(worst < 0.05, "approximate pose novelty {:.2}% above exact", worst * 100.0);
 }

@@ -26,7 +26,8 @@ fn prediction_localized_against_a_moved_object() {
     let img = r.render_images(&model, &gt, &k, Targets::DEPTH_IDS).unwrap();
     let (depth, ids) = (img.depth.unwrap(), img.ids.unwrap());
     let valid = depth.data.iter().filter(|&&z| z != 0.0).count() as f64;
-    let cover = |id| depth.data.iter().zip(&ids.data).filter(|(&z, &l)| z != 0.0 && l == id).count() as f64 / valid;
+    let cover =
+        |id| depth.data.iter().zip(&ids.data).filter(|(&z, &l)| z != 0.0 && l == id).count() as f64 / valid;
     assert!(cover(5) >= 0.1 && cover(6) > 0.0 && cover(6) < 0.1, "setup: {} {}", cover(5), cover(6));
     let motions = [(5, t_big), (6, t_small)];
     // The pose a method outputs when it localized against object 5's reference placement.

@@ -220,3 +220,56 @@ impl Change {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Image;
+    use crate::measures::cpu;
+    use crate::render::FrameImages;
+
+    fn frame(seed: &mut u64, w: u32, h: u32, constant: bool) -> FrameImages {
+        let mut next = || {
+            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (*seed >> 33) as u32
+        };
+        let color = (0..w * h)
+            .map(|_| if constant { [7, 7, 7, 255] } else { [next() as u8, next() as u8, next() as u8, 255] })
+            .collect();
+        let depth = (0..w * h).map(|_| (next() % 4) as f32 * 0.7).collect();
+        let ids = (0..w * h).map(|_| next() % 3).collect();
+        FrameImages {
+            color: Some(Image::from_vec(w, h, color)),
+            depth: Some(Image::from_vec(w, h, depth)),
+            ids: Some(Image::from_vec(w, h, ids)),
+        }
+    }
+
+    /// The GPU's integer-sum formulation of ρ_v and ζ_v equals the two-pass f64 reference.
+    #[test]
+    fn integer_sums_match_the_two_pass_reference() {
+        let mut seed = 3;
+        for (w, h, constant) in [(1, 1, false), (13, 7, false), (64, 48, false), (9, 9, true)] {
+            let a = frame(&mut seed, w, h, false);
+            let b = frame(&mut seed, w, h, constant);
+            let (rho, zeta) = cpu::change_sums(&a, &b).colour_measures();
+            let reference = cpu::change(&a, &b);
+            assert!((rho - reference.rho_v).abs() < 1e-12, "{rho} vs {}", reference.rho_v);
+            assert!((zeta - reference.zeta_v).abs() < 1e-12, "{zeta} vs {}", reference.zeta_v);
+            if constant {
+                assert_eq!(rho, 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn opencv_guards() {
+        assert_eq!(cc_normed(1.0, 0.0, 4.0), 0.0);
+        assert_eq!(cc_normed(2.1, 2.0, 2.0), 1.0); // within 12.5% above the denominator: ±1
+        assert_eq!(cc_normed(-2.1, 2.0, 2.0), -1.0);
+        assert_eq!(cc_normed(3.0, 2.0, 2.0), 0.0);
+        assert_eq!(sqdiff_normed(5.0, 0.0, 3.0), 1.0);
+        assert_eq!(sqdiff_normed(5.0, 2.0, 2.0), 1.0);
+        assert_eq!(sqdiff_normed(2.0, 4.0, 4.0), 0.5);
+    }
+}

@@ -246,7 +246,7 @@ pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
 
 /// Exact (integer) sums of SPEC §6 on the CPU, in the GPU's layout; used by tests of the change
 /// shader's integer path.
-#[allow(dead_code)]
+#[cfg(test)]
 pub(crate) fn change_sums(rescan: &FrameImages, reference: &FrameImages) -> ChangeSums {
     let ca = rescan.color.as_ref().expect("colour");
     let cb = reference.color.as_ref().expect("colour");
