@@ -33,7 +33,7 @@ impl Rng {
 
 fn checkerboard(w: u32, h: u32) -> ColorImage {
     let data = (0..w * h)
-        .map(|i| if ((i % w) + (i / w)) % 2 == 0 { [255, 255, 255, 255] } else { [0, 0, 0, 255] })
+        .map(|i| if ((i % w) + (i / w)).is_multiple_of(2) { [255, 255, 255, 255] } else { [0, 0, 0, 255] })
         .collect();
     Image::from_vec(w, h, data)
 }

@@ -41,7 +41,7 @@ pub struct ChangeMeasures {
 /// either variance is 0 (SPEC §6).
 pub(crate) fn cc_normed(num: f64, var_a: f64, var_b: f64) -> f64 {
     let t = var_a.max(0.0).sqrt() * var_b.max(0.0).sqrt();
-    if !(t > 0.0) {
+    if t.is_nan() || t <= 0.0 {
         0.0
     } else if num.abs() < t {
         num / t

@@ -9,7 +9,9 @@ use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::image::{ColorImage, DepthImage};
-use crate::measures::change::{cc_normed, sqdiff_normed, ChangeMeasures, ChangeSums};
+#[cfg(test)]
+use crate::measures::change::ChangeSums;
+use crate::measures::change::{cc_normed, sqdiff_normed, ChangeMeasures};
 use crate::render::FrameImages;
 
 /// Per-pixel re-projection error of SPEC §4 in f64, for a pixel `(c, r)` with z-depth `z` and

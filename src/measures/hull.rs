@@ -68,11 +68,11 @@ pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
     let lo = finite.iter().fold(DVec3::INFINITY, |m, p| m.min(*p));
     let hi = finite.iter().fold(DVec3::NEG_INFINITY, |m, p| m.max(*p));
     let extent = (hi - lo).max_element();
-    if !(extent > 0.0) || !extent.is_finite() {
+    if extent <= 0.0 || !extent.is_finite() {
         return 0.0;
     }
     let step = extent / (1u64 << GRID_BITS) as f64;
-    if !(step > 0.0) {
+    if step <= 0.0 {
         return 0.0;
     }
     let pts: Vec<P> = finite
