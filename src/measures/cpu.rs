@@ -93,34 +93,68 @@ pub(crate) fn dcre_rows(k: &Intrinsics, gt: &Pose, pred: &Pose) -> [[f32; 4]; 3]
     [row(0), row(1), row(2)]
 }
 
-/// Sum of `e(u)` (f32) and count of valid pixels of one row: the f32 kernel of `dcre.wgsl`.
+/// `e(u)` of one pixel in f32 (the arithmetic of `dcre.wgsl`'s `pixel_error`), for column `cf`
+/// with the row's hoisted `base = A·(0, r, 1)`.
+#[inline(always)]
+fn pixel_error_f32(
+    m: &[[f32; 4]; 3],
+    base: &[f32; 3],
+    cf: f32,
+    rf: f32,
+    z: f32,
+    inv_diag: f32,
+    strict: bool,
+) -> f32 {
+    let px = z * (m[0][0] * cf + base[0]) + m[0][3];
+    let py = z * (m[1][0] * cf + base[1]) + m[1][3];
+    let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+    let du = px / pz - cf;
+    let dv = py / pz - rf;
+    let e = (du * du + dv * dv).sqrt() * inv_diag;
+    // `e < 1` is false for NaN and +inf: those count as 1, as does X̂z ≤ 0 in strict mode.
+    if e < 1.0 && !(strict && pz <= 0.0) {
+        e
+    } else {
+        1.0
+    }
+}
+
+const LANES: usize = 8;
+
+/// Sum of `e(u)` (f32) and count of valid pixels of one row. Branch-free over 8 interleaved
+/// accumulators so that the compiler vectorizes it (the lanes are added at the end of the row).
 #[inline]
 fn dcre_row_f32(row: &[f32], r: u32, m: &[[f32; 4]; 3], inv_diag: f32, strict: bool) -> (f32, u32) {
     let rf = r as f32;
     // A·(c, r, 1) = A·(0, r, 1) + c·A[:,0]: hoisted per row.
     let base = [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]];
-    let mut sum = 0.0f32;
-    let mut n = 0u32;
-    for (c, &z) in row.iter().enumerate() {
-        if z == 0.0 {
-            continue;
+    let mut sum = [0.0f32; LANES];
+    let mut n = [0u32; LANES];
+    let chunks = row.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for (ci, chunk) in chunks.enumerate() {
+        for l in 0..LANES {
+            let z = chunk[l];
+            let cf = (ci * LANES + l) as f32;
+            let e = pixel_error_f32(m, &base, cf, rf, z, inv_diag, strict);
+            let valid = z != 0.0;
+            sum[l] += if valid { e } else { 0.0 };
+            n[l] += valid as u32;
         }
-        let cf = c as f32;
-        let px = z * (m[0][0] * cf + base[0]) + m[0][3];
-        let py = z * (m[1][0] * cf + base[1]) + m[1][3];
-        let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
-        let du = px / pz - cf;
-        let dv = py / pz - rf;
-        let e = (du * du + dv * dv).sqrt() * inv_diag;
-        let e = if e < 1.0 && !(strict && pz <= 0.0) { e } else { 1.0 };
-        sum += e;
-        n += 1;
     }
-    (sum, n)
+    let start = row.len() - tail.len();
+    for (i, &z) in tail.iter().enumerate() {
+        if z != 0.0 {
+            sum[i] += pixel_error_f32(m, &base, (start + i) as f32, rf, z, inv_diag, strict);
+            n[i] += 1;
+        }
+    }
+    (sum.iter().sum(), n.iter().sum())
 }
 
 /// DCRE (SPEC §4) with the official evaluation's `f32` arithmetic: the fast production CPU path,
-/// parallel over rows with rayon (per-row `f32` sums combined in `f64`), no allocation. Same
+/// parallel over rows with rayon (per-row `f32` sums in 8 lanes, rows combined in `f64`), no
+/// allocation, vectorizable inner loop. Same
 /// semantics and arguments as [`dcre`]; agrees with it to ~1e-6.
 pub fn dcre_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
     check_size(depth.width, depth.height, k);
@@ -162,17 +196,10 @@ fn dcre_f32_strided(
         let base = [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]];
         for c in (0..w).step_by(stride) {
             let z = row[c];
-            if z == 0.0 {
-                continue;
+            if z != 0.0 {
+                sum += pixel_error_f32(&m, &base, c as f32, rf, z, inv_diag, false) as f64;
+                n += 1;
             }
-            let cf = c as f32;
-            let px = z * (m[0][0] * cf + base[0]) + m[0][3];
-            let py = z * (m[1][0] * cf + base[1]) + m[1][3];
-            let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
-            let (du, dv) = (px / pz - cf, py / pz - rf);
-            let e = (du * du + dv * dv).sqrt() * inv_diag;
-            sum += if e < 1.0 { e as f64 } else { 1.0 };
-            n += 1;
         }
     }
     (n > 0).then(|| sum / n as f64)
