@@ -84,6 +84,9 @@ impl DepthSource<'_> {
             if t.format() != wgpu::TextureFormat::R32Float {
                 return Err(Error::invalid(what, format!("depth texture is {:?}, not R32Float", t.format())));
             }
+            if !t.usage().contains(wgpu::TextureUsages::COPY_SRC) {
+                return Err(Error::invalid(what, "depth texture lacks COPY_SRC usage"));
+            }
         }
         let (w, h) = self.size();
         if (w, h) != (k.width, k.height) || w == 0 || h == 0 {

@@ -46,6 +46,12 @@ impl VarianceOfLaplacian {
     /// σ of an RGBA8 texture with `TEXTURE_BINDING` usage (e.g. [`crate::Frame::color_texture`]).
     pub fn of_texture(&self, texture: &wgpu::Texture) -> Result<f64> {
         let (w, h) = (texture.width(), texture.height());
+        if texture.format() != wgpu::TextureFormat::Rgba8Unorm {
+            return Err(Error::invalid(
+                "variance of Laplacian",
+                format!("colour texture is {:?}, not Rgba8Unorm", texture.format()),
+            ));
+        }
         if w > MAX_LAPLACIAN_WIDTH {
             return Err(Error::TooLarge {
                 what: format!("a {w}×{h} image for the Laplacian"),

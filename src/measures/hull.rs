@@ -1,8 +1,10 @@
 //! Convex hull volume in 3D (quickhull, f64), for the context volume ν of SPEC §7.
 //!
-//! Robust by construction for this use: degenerate inputs (fewer than 4 points, duplicates,
-//! collinear or coplanar points, or a spread below the tolerance) give volume 0 instead of a
-//! panic; non-finite points are ignored. The tolerance is relative to the points' extent.
+//! Robust by construction: points are snapped to an integer grid (2^26 steps across their extent)
+//! and every predicate is exact in `i128`, so degenerate inputs (fewer than 4 points, duplicates,
+//! collinear or coplanar points) give volume 0 and many coplanar points (walls in depth images)
+//! cannot corrupt the hull. Non-finite points are ignored. (A float-epsilon version of this code
+//! lost up to 20% of the volume on rendered room depth; see the subsampling test.)
 
 use std::collections::HashMap;
 
