@@ -177,11 +177,12 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
 
-    let n_poses = 256;
     let mut g = c.benchmark_group("dcre_one_depth_many_poses");
     configure(&mut g, true);
-    g.throughput(Throughput::Elements(pixels * n_poses as u64));
     for (s, d) in strategies.iter().zip(&dcres) {
+        // The tree reduction is ~18x slower on lavapipe: fewer poses keep its run short.
+        let n_poses = if *s == ReduceStrategy::Tree && f.gpu.is_cpu() { 16 } else { 256 };
+        g.throughput(Throughput::Elements(pixels * n_poses as u64));
         g.bench_function(format!("gpu_{n_poses}_poses_{s:?}"), |b| {
             b.iter(|| {
                 black_box(
@@ -239,7 +240,7 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
 
-    let train = &f.preds[..1024];
+    let train = &f.preds[..512];
     let exact_nov = PoseNovelty::new(&f.gpu, ReduceStrategy::Auto);
     let exact = exact_nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap();
     let approx = cpu::pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default());
@@ -249,11 +250,12 @@ fn benches(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for s in strategies {
         let nov = PoseNovelty::new(&f.gpu, s);
-        g.bench_function(format!("gpu_exact_1024_poses_{s:?}"), |b| {
+        let train = if s == ReduceStrategy::Tree && f.gpu.is_cpu() { &train[..16] } else { train };
+        g.bench_function(format!("gpu_exact_{}_poses_{s:?}", train.len()), |b| {
             b.iter(|| black_box(nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap()))
         });
     }
-    g.bench_function("cpu_approx_1024_poses", |b| {
+    g.bench_function("cpu_approx_512_poses", |b| {
         b.iter(|| {
             black_box(cpu::pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default()))
         })
