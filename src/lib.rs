@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod dataset;
 pub mod error;
 pub mod gpu;
 pub mod image;

@@ -1,0 +1,422 @@
+//! Readers and writers of RIO10's small text files (SPEC §11).
+//!
+//! Every reader reports errors as [`Error::Parse`] with the file, the 1-based line (where the format
+//! has lines) and what is wrong. Writers produce exactly what the readers accept; numbers are
+//! written with Rust's shortest round-trip formatting, so `f64` values survive a round trip exactly.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::camera::{Intrinsics, Pose};
+use crate::dataset::{scene_name, FrameEntry, SceneInfo, Split};
+use crate::error::{Error, Result};
+
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+pub(crate) fn write_text(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
+/// 1-based line of the first occurrence of `needle` in `text`.
+fn line_of(text: &str, needle: &str) -> Option<usize> {
+    text.find(needle).map(|at| text[..at].matches('\n').count() + 1)
+}
+
+fn parse_f64(path: &Path, line: usize, tok: &str, what: &str) -> Result<f64> {
+    tok.parse::<f64>().map_err(|_| Error::parse(path, Some(line), format!("{what}: `{tok}` is not a number")))
+}
+
+/// Reads `metadata.json`: a JSON array of `{"train": name, "val": name, "test": [names]}`.
+///
+/// Errors: invalid JSON (with serde's line), an entry that is not an object or lacks `"train"`, a
+/// name that is not `<scene>_<n>`, sequences of one entry from different scenes, a sequence named
+/// twice.
+pub fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
+    let text = read_text(path)?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| Error::parse(path, Some(e.line()), format!("invalid JSON: {e}")))?;
+    let entries = value
+        .as_array()
+        .ok_or_else(|| Error::parse(path, Some(1), "expected a JSON array of {train, val, test} objects"))?;
+    let mut scenes: Vec<SceneInfo> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for (i, entry) in entries.iter().enumerate() {
+        let obj = entry
+            .as_object()
+            .ok_or_else(|| Error::parse(path, None, format!("entry {i} is not an object: {entry}")))?;
+        let mut name_at = |v: &serde_json::Value, key: &str| -> Result<String> {
+            let s = v.as_str().ok_or_else(|| {
+                Error::parse(
+                    path,
+                    line_of(&text, &format!("\"{key}\"")),
+                    format!("entry {i}: \"{key}\" must be a sequence name string, found {v}"),
+                )
+            })?;
+            if scene_name(s).is_none() {
+                return Err(Error::parse(
+                    path,
+                    line_of(&text, &format!("\"{s}\"")),
+                    format!("entry {i}: `{s}` is not a sequence name of the form seqXX_YY"),
+                ));
+            }
+            if !seen.insert(s.to_string()) {
+                return Err(Error::parse(
+                    path,
+                    line_of(&text, &format!("\"{s}\"")),
+                    format!("entry {i}: sequence {s} is named twice"),
+                ));
+            }
+            Ok(s.to_string())
+        };
+        let train = obj.get("train").ok_or_else(|| {
+            Error::parse(path, None, format!("entry {i} has no \"train\" sequence: {entry}"))
+        })?;
+        let train = name_at(train, "train")?;
+        let val = match obj.get("val") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(v) => Some(name_at(v, "val")?),
+        };
+        let test = match obj.get("test") {
+            None | Some(serde_json::Value::Null) => Vec::new(),
+            Some(serde_json::Value::Array(a)) => {
+                a.iter().map(|v| name_at(v, "test")).collect::<Result<Vec<_>>>()?
+            }
+            Some(serde_json::Value::String(s)) => {
+                vec![name_at(&serde_json::Value::String(s.clone()), "test")?]
+            }
+            Some(v) => {
+                return Err(Error::parse(
+                    path,
+                    line_of(&text, "\"test\""),
+                    format!("entry {i}: \"test\" must be an array of sequence names, found {v}"),
+                ))
+            }
+        };
+        let scene = scene_name(&train).expect("checked").to_string();
+        for other in val.iter().chain(&test) {
+            if scene_name(other) != Some(scene.as_str()) {
+                return Err(Error::parse(
+                    path,
+                    line_of(&text, &format!("\"{other}\"")),
+                    format!("entry {i}: sequence {other} is not of scene {scene} (train {train})"),
+                ));
+            }
+        }
+        scenes.push(SceneInfo { name: scene, train, val, test });
+    }
+    Ok(scenes)
+}
+
+/// Writes `metadata.json` (pretty-printed).
+pub fn write_metadata(path: &Path, scenes: &[SceneInfo]) -> Result<()> {
+    let v: Vec<serde_json::Value> = scenes
+        .iter()
+        .map(|s| {
+            let mut m = serde_json::Map::new();
+            m.insert("train".into(), s.train.clone().into());
+            if let Some(v) = &s.val {
+                m.insert("val".into(), v.clone().into());
+            }
+            m.insert("test".into(), s.test.clone().into());
+            serde_json::Value::Object(m)
+        })
+        .collect();
+    let text = serde_json::to_string_pretty(&v).expect("JSON of strings");
+    write_text(path, &(text + "\n"))
+}
+
+/// Reads `intrinsics.txt`: `seqXX_YY fx fy cx cy` per line (blank and `#` lines skipped). The
+/// image size is RIO10's portrait 540×960 (a `camera.yaml` may override it). Returns the
+/// intrinsics and the 1-based line of each sequence.
+pub fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsics, usize)>> {
+    let text = read_text(path)?;
+    let mut out = BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let toks: Vec<&str> = t.split_whitespace().collect();
+        if toks.len() != 5 {
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!("expected `seqXX_YY fx fy cx cy` (5 fields), found {} fields: `{t}`", toks.len()),
+            ));
+        }
+        if scene_name(toks[0]).is_none() {
+            return Err(Error::parse(path, Some(n), format!("`{}` is not a sequence name", toks[0])));
+        }
+        let mut v = [0.0; 4];
+        for (j, name) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
+            v[j] = parse_f64(path, n, toks[j + 1], name)?;
+            if !v[j].is_finite() {
+                return Err(Error::parse(path, Some(n), format!("{name} = {} is not finite", toks[j + 1])));
+            }
+        }
+        if v[0] <= 0.0 || v[1] <= 0.0 {
+            return Err(Error::parse(path, Some(n), format!("focal lengths must be positive: `{t}`")));
+        }
+        let k = Intrinsics { fx: v[0], fy: v[1], cx: v[2], cy: v[3], ..Intrinsics::RIO10 };
+        if out.insert(toks[0].to_string(), (k, n)).is_some() {
+            return Err(Error::parse(path, Some(n), format!("sequence {} is listed twice", toks[0])));
+        }
+    }
+    Ok(out)
+}
+
+/// Writes `intrinsics.txt` (sequence order as given).
+pub fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Result<()> {
+    let mut s = String::new();
+    for (name, k) in seqs {
+        writeln!(s, "{name} {} {} {} {}", k.fx, k.fy, k.cx, k.cy).expect("string");
+    }
+    write_text(path, &s)
+}
+
+/// Reads a `camera.yaml`: `camera_intrinsics: {width: W, height: H, model: [fx, fy, cx, cy]}` in
+/// flow or block style. Only these three keys are read.
+pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
+    let text = read_text(path)?;
+    let find = |key: &str| -> Option<(usize, &str)> {
+        let mut from = 0;
+        while let Some(at) = text[from..].find(key) {
+            let at = from + at;
+            let before = text[..at].chars().next_back();
+            let after = &text[at + key.len()..];
+            if before.is_none_or(|c| !c.is_ascii_alphanumeric() && c != '_')
+                && after.trim_start().starts_with(':')
+            {
+                let rest = after.trim_start()[1..].trim_start();
+                return Some((text[..at].matches('\n').count() + 1, rest));
+            }
+            from = at + key.len();
+        }
+        None
+    };
+    let number = |key: &str| -> Result<f64> {
+        let (line, rest) =
+            find(key).ok_or_else(|| Error::parse(path, None, format!("camera.yaml has no `{key}:`")))?;
+        let tok: String = rest.chars().take_while(|c| !matches!(c, ',' | '}' | '\n' | '\r' | '#')).collect();
+        parse_f64(path, line, tok.trim(), key)
+    };
+    let (w, h) = (number("width")?, number("height")?);
+    let (line, rest) = find("model")
+        .ok_or_else(|| Error::parse(path, None, "camera.yaml has no `model: [fx, fy, cx, cy]`"))?;
+    let list = rest
+        .strip_prefix('[')
+        .and_then(|r| r.split_once(']'))
+        .map(|(l, _)| l)
+        .ok_or_else(|| Error::parse(path, Some(line), "`model:` must be a list [fx, fy, cx, cy]"))?;
+    let vals: Vec<f64> =
+        list.split(',').map(|t| parse_f64(path, line, t.trim(), "model")).collect::<Result<_>>()?;
+    if vals.len() != 4 {
+        return Err(Error::parse(
+            path,
+            Some(line),
+            format!("`model:` has {} numbers, expected 4", vals.len()),
+        ));
+    }
+    if !(w >= 1.0 && h >= 1.0 && w.fract() == 0.0 && h.fract() == 0.0) {
+        return Err(Error::parse(path, None, format!("bad image size {w}×{h}")));
+    }
+    Ok(Intrinsics::new(vals[0], vals[1], vals[2], vals[3], w as u32, h as u32))
+}
+
+/// Writes a `camera.yaml` that [`read_camera_yaml`] reads back.
+pub fn write_camera_yaml(path: &Path, k: &Intrinsics) -> Result<()> {
+    let s = format!(
+        "camera_intrinsics:\n  width: {}\n  height: {}\n  model: [{}, {}, {}, {}]\n",
+        k.width, k.height, k.fx, k.fy, k.cx, k.cy
+    );
+    write_text(path, &s)
+}
+
+/// Reads a `pose.txt`: 4 non-empty lines of 4 numbers, row-major camera-to-world.
+pub fn read_pose_txt(path: &Path) -> Result<Pose> {
+    let text = read_text(path)?;
+    let mut m = [0.0f64; 16];
+    let mut rows = 0;
+    let mut last_line = 0;
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        last_line = n;
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        if rows == 4 {
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!("expected 4 rows of 4 numbers, found a 5th: `{t}`"),
+            ));
+        }
+        let toks: Vec<&str> = t.split_whitespace().collect();
+        if toks.len() != 4 {
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!("row {} has {} numbers, expected 4: `{t}`", rows + 1, toks.len()),
+            ));
+        }
+        for (j, tok) in toks.iter().enumerate() {
+            m[rows * 4 + j] = parse_f64(path, n, tok, "pose entry")?;
+        }
+        rows += 1;
+    }
+    if rows < 4 {
+        return Err(Error::parse(
+            path,
+            Some(last_line + 1),
+            format!("expected 4 rows of 4 numbers, found {rows} rows (row {} missing)", rows + 1),
+        ));
+    }
+    Ok(Pose::from_rows(m))
+}
+
+/// Writes a `pose.txt` (4 rows × 4 numbers, row-major).
+pub fn write_pose_txt(path: &Path, pose: &Pose) -> Result<()> {
+    let r = pose.to_rows();
+    let mut s = String::new();
+    for row in r.chunks(4) {
+        writeln!(s, "{} {} {} {}", row[0], row[1], row[2], row[3]).expect("string");
+    }
+    write_text(path, &s)
+}
+
+/// Reads a pose list in the `GT_RIO10.txt` / prediction format: `seqXX_YY/frame-NNNNNN qw qx qy qz
+/// tx ty tz` per line, any whitespace, `#` comments and blank lines skipped. `NaN` tokens parse
+/// (the pose is then not [`Pose::is_valid`]). A later line for a frame replaces an earlier one.
+pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
+    let text = read_text(path)?;
+    let mut out = BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let toks: Vec<&str> = t.split_whitespace().collect();
+        if toks.len() != 8 {
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!(
+                    "expected `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (8 fields), found {}",
+                    toks.len()
+                ),
+            ));
+        }
+        if !toks[0].contains("/frame-") {
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!("`{}` is not a frame id seqXX_YY/frame-NNNNNN", toks[0]),
+            ));
+        }
+        let mut v = [0.0; 7];
+        for j in 0..7 {
+            v[j] = parse_f64(path, n, toks[j + 1], "pose")?;
+        }
+        out.insert(toks[0].to_string(), Pose::from_wxyz_t(v));
+    }
+    Ok(out)
+}
+
+/// Writes a prediction file (SPEC §11): a `#` header comment, then one line per entry,
+/// `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world), `NaN` tokens for `None` or a
+/// pose that is not [`Pose::is_valid`]. Also the format of `GT_RIO10.txt`.
+pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<Pose>)]) -> Result<()> {
+    let path = path.as_ref();
+    let mut s = String::from("# frame qw qx qy qz tx ty tz (camera-to-world, metres; NaN = no prediction)\n");
+    for (id, p) in predictions {
+        match p {
+            Some(p) if p.world_from_camera.is_finite() => {
+                let v = p.to_wxyz_t();
+                writeln!(s, "{id} {} {} {} {} {} {} {}", v[0], v[1], v[2], v[3], v[4], v[5], v[6])
+                    .expect("string");
+            }
+            _ => writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN").expect("string"),
+        }
+    }
+    write_text(path, &s)
+}
+
+#[derive(Default)]
+struct Files {
+    digits: String,
+    color: Option<PathBuf>,
+    pose: Option<PathBuf>,
+    depth: Option<PathBuf>,
+    instances: Option<PathBuf>,
+}
+
+/// Lists the `frame-NNNNNN.*` files of one sequence directory (file names only, nothing is
+/// opened). Unrecognised `frame-` names and missing per-frame files are added to `problems`:
+/// colour always, pose and depth for train/val sequences (test sequences have no public poses).
+pub(crate) fn list_frames(
+    seq: &str,
+    split: Split,
+    dir: &Path,
+    problems: &mut Vec<String>,
+) -> Result<Vec<FrameEntry>> {
+    let mut frames: BTreeMap<u32, Files> = BTreeMap::new();
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    for entry in rd {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(rest) = name.strip_prefix("frame-") else { continue };
+        let Some((digits, kind)) = rest.split_once('.') else {
+            problems.push(format!("{seq}: unrecognised frame file {name}"));
+            continue;
+        };
+        let Ok(index) = digits.parse::<u32>() else {
+            problems.push(format!("{seq}: unrecognised frame file {name}"));
+            continue;
+        };
+        let f = frames.entry(index).or_default();
+        f.digits = digits.to_string();
+        let path = entry.path();
+        match kind {
+            "color.jpg" | "color.png" => f.color = Some(path),
+            "pose.txt" => f.pose = Some(path),
+            "rendered.depth.png" => f.depth = Some(path),
+            "instances.png" => f.instances = Some(path),
+            _ => {}
+        }
+    }
+    let posed = split != Split::Test;
+    let mut out = Vec::with_capacity(frames.len());
+    for (index, f) in frames {
+        let id = format!("{seq}/frame-{}", f.digits);
+        if f.color.is_none() {
+            problems.push(format!("{id}: color image missing"));
+        }
+        if posed && f.pose.is_none() {
+            problems.push(format!("{id}: pose.txt missing"));
+        }
+        if posed && f.depth.is_none() {
+            problems.push(format!("{id}: rendered.depth.png missing"));
+        }
+        out.push(FrameEntry {
+            id,
+            index,
+            color: f.color,
+            pose: f.pose,
+            depth: f.depth,
+            instances: f.instances,
+        });
+    }
+    Ok(out)
+}
+
+/// The file name stem `frame-NNNNNN` of frame `index` (six digits, as RIO10).
+pub fn frame_stem(index: u32) -> String {
+    format!("frame-{index:06}")
+}

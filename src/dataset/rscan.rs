@@ -1,0 +1,270 @@
+//! 3RScan metadata: `3RScan.json` (rescan alignment and rigid object motions) and the
+//! `sequence.zip/_info.txt` camera description (SPEC §11).
+//!
+//! **Units.** 3RScan stores matrices as 16 numbers in column-major order. The file does not say
+//! whether translations are metres or millimetres, so [`read_rscan_json`] reads it from the data: a
+//! transform whose translation has a component larger than [`MM_THRESHOLD`] (20, far beyond any
+//! room measured in metres, far below any room measured in millimetres) is taken to be in
+//! millimetres and its translation is divided by 1000. The decision is per transform and reported
+//! in [`Transform::millimetres`]. Rotation parts are unit-free and kept as stored.
+//!
+//! **Orientation.** 3RScan images are landscape (960×540); RIO10 ships the same camera rotated to
+//! portrait (540×960). [`portrait_from_landscape`] converts intrinsics and
+//! [`landscape_from_portrait_camera`] the camera frame, for a rotation of the image by 90°
+//! clockwise (the direction that maps 3RScan's `cx ≈ 480` onto RIO10's `cy ≈ 490`).
+
+use std::path::Path;
+
+use glam::{DMat4, DVec4};
+
+use crate::camera::Intrinsics;
+use crate::dataset::rio10::read_text;
+use crate::dataset::ObjectMotion;
+use crate::error::{Error, Result};
+
+/// A translation component above this magnitude means the transform is in millimetres.
+pub const MM_THRESHOLD: f64 = 20.0;
+
+/// A transform read from `3RScan.json`, converted to metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    /// The matrix (column vectors), translation in metres.
+    pub matrix: DMat4,
+    /// True when the stored translation was judged to be in millimetres and divided by 1000.
+    pub millimetres: bool,
+}
+
+/// One rescan entry of `3RScan.json`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RscanScan {
+    /// The rescan's id (`"reference"` field of the scan).
+    pub id: String,
+    /// `scan.transform`: maps rescan coordinates to reference coordinates (metres); identity when
+    /// absent.
+    pub transform: Transform,
+    /// The rigid object motions (`rigid[]`): `instance_reference` and its transform.
+    pub rigid: Vec<ObjectMotion>,
+    /// Instance ids listed under `removed` (numbers, or objects with `instance_reference`).
+    pub removed: Vec<u32>,
+    /// Instance ids listed under `nonrigid`.
+    pub nonrigid: Vec<u32>,
+}
+
+/// One reference scan entry of `3RScan.json` with its rescans.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RscanReference {
+    /// The reference scan's id.
+    pub id: String,
+    /// `"type"` (e.g. `"train"`, `"validation"`, `"test"`), empty when absent.
+    pub kind: String,
+    /// Its rescans.
+    pub scans: Vec<RscanScan>,
+}
+
+/// The parsed `3RScan.json`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RscanDatabase {
+    /// The reference scans in file order.
+    pub references: Vec<RscanReference>,
+}
+
+impl RscanDatabase {
+    /// The rescan with id `id`, in any reference.
+    pub fn scan(&self, id: &str) -> Option<&RscanScan> {
+        self.references.iter().flat_map(|r| &r.scans).find(|s| s.id == id)
+    }
+}
+
+/// A column-major 4×4 from 16 JSON numbers, with the millimetre rule of the module docs.
+pub fn transform_from_column_major(v: &[f64; 16]) -> Transform {
+    let mut m = DMat4::from_cols_array(v);
+    let t = m.w_axis.truncate();
+    let millimetres = t.abs().max_element() > MM_THRESHOLD;
+    if millimetres {
+        m.w_axis = DVec4::new(t.x / 1000.0, t.y / 1000.0, t.z / 1000.0, m.w_axis.w);
+    }
+    Transform { matrix: m, millimetres }
+}
+
+/// Reads `3RScan.json` (schema in SPEC §11). Errors name the file, serde's line for invalid JSON,
+/// and the reference/scan index and field for a malformed entry.
+pub fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
+    use serde_json::Value;
+    let text = read_text(path)?;
+    let v: Value = serde_json::from_str(&text)
+        .map_err(|e| Error::parse(path, Some(e.line()), format!("invalid JSON: {e}")))?;
+    let bad = |msg: String| Error::parse(path, None, msg);
+    let refs = v.as_array().ok_or_else(|| bad("expected a JSON array of reference scans".into()))?;
+    let matrix = |v: Option<&Value>, at: &str| -> Result<Option<Transform>> {
+        let Some(v) = v else { return Ok(None) };
+        if v.is_null() {
+            return Ok(None);
+        }
+        let a = v.as_array().ok_or_else(|| bad(format!("{at}: transform must be an array of 16 numbers")))?;
+        if a.len() != 16 {
+            return Err(bad(format!("{at}: transform has {} numbers, expected 16", a.len())));
+        }
+        let mut m = [0.0; 16];
+        for (i, x) in a.iter().enumerate() {
+            m[i] = x.as_f64().ok_or_else(|| bad(format!("{at}: transform[{i}] = {x} is not a number")))?;
+        }
+        Ok(Some(transform_from_column_major(&m)))
+    };
+    let id_of = |v: &Value, at: &str| -> Result<u32> {
+        let n = match v {
+            Value::Object(o) => o.get("instance_reference").and_then(Value::as_u64),
+            other => other.as_u64(),
+        };
+        n.and_then(|n| u32::try_from(n).ok()).ok_or_else(|| bad(format!("{at}: `{v}` is not an instance id")))
+    };
+    let mut out = RscanDatabase::default();
+    for (i, r) in refs.iter().enumerate() {
+        let at = format!("reference {i}");
+        let id = r
+            .get("reference")
+            .and_then(Value::as_str)
+            .ok_or_else(|| bad(format!("{at}: missing \"reference\" id")))?
+            .to_string();
+        let kind = r.get("type").and_then(Value::as_str).unwrap_or("").to_string();
+        let mut scans = Vec::new();
+        let empty = Vec::new();
+        let list = match r.get("scans") {
+            None | Some(Value::Null) => &empty,
+            Some(Value::Array(a)) => a,
+            Some(_) => return Err(bad(format!("{at} ({id}): \"scans\" must be an array"))),
+        };
+        for (j, s) in list.iter().enumerate() {
+            let at = format!("reference {i} ({id}) scan {j}");
+            let sid = s
+                .get("reference")
+                .and_then(Value::as_str)
+                .ok_or_else(|| bad(format!("{at}: missing \"reference\" id")))?
+                .to_string();
+            let transform = matrix(s.get("transform"), &at)?
+                .unwrap_or(Transform { matrix: DMat4::IDENTITY, millimetres: false });
+            let mut rigid = Vec::new();
+            if let Some(a) = s.get("rigid").and_then(Value::as_array) {
+                for (k, m) in a.iter().enumerate() {
+                    let at = format!("{at} ({sid}) rigid {k}");
+                    let instance = m
+                        .get("instance_reference")
+                        .ok_or_else(|| bad(format!("{at}: missing instance_reference")))
+                        .and_then(|v| id_of(v, &at))?;
+                    let t = matrix(m.get("transform"), &at)?
+                        .ok_or_else(|| bad(format!("{at}: missing transform")))?;
+                    rigid.push(ObjectMotion { instance, reference_to_rescan: t.matrix });
+                }
+            }
+            let ids = |key: &str| -> Result<Vec<u32>> {
+                match s.get(key).and_then(Value::as_array) {
+                    None => Ok(Vec::new()),
+                    Some(a) => a.iter().map(|v| id_of(v, &format!("{at} ({sid}) {key}"))).collect(),
+                }
+            };
+            let removed = ids("removed")?;
+            let nonrigid = ids("nonrigid")?;
+            scans.push(RscanScan { id: sid, transform, rigid, removed, nonrigid });
+        }
+        out.references.push(RscanReference { id, kind, scans });
+    }
+    Ok(out)
+}
+
+/// Writes a `3RScan.json` (matrices column-major, metres) that [`read_rscan_json`] reads back.
+pub fn write_rscan_json(path: &Path, db: &RscanDatabase) -> Result<()> {
+    use serde_json::{json, Value};
+    let cols = |m: &DMat4| -> Value { m.to_cols_array().to_vec().into() };
+    let refs: Vec<Value> = db
+        .references
+        .iter()
+        .map(|r| {
+            json!({
+                "reference": r.id,
+                "type": r.kind,
+                "scans": r.scans.iter().map(|s| json!({
+                    "reference": s.id,
+                    "transform": cols(&s.transform.matrix),
+                    "rigid": s.rigid.iter().map(|m| json!({
+                        "instance_reference": m.instance,
+                        "instance_rescan": m.instance,
+                        "transform": cols(&m.reference_to_rescan),
+                    })).collect::<Vec<_>>(),
+                    "nonrigid": s.nonrigid,
+                    "removed": s.removed,
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let text = serde_json::to_string_pretty(&refs).expect("JSON");
+    crate::dataset::rio10::write_text(path, &(text + "\n"))
+}
+
+/// Reads 3RScan's `_info.txt` colour camera: `m_calibrationColorIntrinsic = fx 0 cx 0 0 fy cy 0 0 0
+/// 1 0 0 0 0 1` (row-major 4×4) and `m_colorWidth`, `m_colorHeight`. Returns the **landscape**
+/// intrinsics as stored; see [`portrait_from_landscape`] for RIO10's orientation.
+pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
+    let text = read_text(path)?;
+    let mut k: Option<[f64; 16]> = None;
+    let (mut w, mut h) = (None, None);
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        let Some((key, value)) = line.split_once('=') else { continue };
+        let (key, value) = (key.trim(), value.trim());
+        match key {
+            "m_calibrationColorIntrinsic" => {
+                let v: Vec<f64> = value
+                    .split_whitespace()
+                    .map(|t| {
+                        t.parse::<f64>()
+                            .map_err(|_| Error::parse(path, Some(n), format!("{key}: `{t}` is not a number")))
+                    })
+                    .collect::<Result<_>>()?;
+                if v.len() != 16 {
+                    return Err(Error::parse(
+                        path,
+                        Some(n),
+                        format!("{key} has {} numbers, expected 16", v.len()),
+                    ));
+                }
+                k = Some(v.try_into().expect("16"));
+            }
+            "m_colorWidth" | "m_colorHeight" => {
+                let x = value.parse::<u32>().map_err(|_| {
+                    Error::parse(path, Some(n), format!("{key}: `{value}` is not a pixel count"))
+                })?;
+                if key == "m_colorWidth" {
+                    w = Some(x)
+                } else {
+                    h = Some(x)
+                }
+            }
+            _ => {}
+        }
+    }
+    let k = k.ok_or_else(|| Error::parse(path, None, "no m_calibrationColorIntrinsic line"))?;
+    let w = w.ok_or_else(|| Error::parse(path, None, "no m_colorWidth line"))?;
+    let h = h.ok_or_else(|| Error::parse(path, None, "no m_colorHeight line"))?;
+    // Row-major: fx = k[0], cx = k[2], fy = k[5], cy = k[6].
+    Ok(Intrinsics::new(k[0], k[5], k[2], k[6], w, h))
+}
+
+/// Intrinsics of a landscape image rotated 90° clockwise into portrait: landscape pixel `(c, r)`
+/// lands on portrait pixel `(H−1−r, c)`, so `fx' = fy`, `fy' = fx`, `cx' = H−1−cy`, `cy' = cx`,
+/// `W' = H`, `H' = W`.
+pub fn portrait_from_landscape(k: &Intrinsics) -> Intrinsics {
+    Intrinsics {
+        fx: k.fy,
+        fy: k.fx,
+        cx: (k.height as f64 - 1.0) - k.cy,
+        cy: k.cx,
+        width: k.height,
+        height: k.width,
+    }
+}
+
+/// `landscape_camera_from_portrait_camera` (the matrix `M`) for the rotation of [`portrait_from_landscape`]: a
+/// landscape camera-to-world pose `P` becomes the portrait pose `P · M` (portrait x = −landscape y,
+/// portrait y = landscape x, z unchanged).
+pub fn landscape_from_portrait_camera() -> DMat4 {
+    DMat4::from_cols(DVec4::new(0.0, -1.0, 0.0, 0.0), DVec4::X, DVec4::Z, DVec4::W)
+}

@@ -1,0 +1,267 @@
+//! RIO10 dataset reading on hand-written tiny datasets: listing, intrinsics, poses, ground truth,
+//! 3RScan metadata, and the errors of malformed files (file + line + what is wrong).
+
+use std::path::{Path, PathBuf};
+
+use relocbench::dataset::{rio10, rscan, Dataset, Split};
+use relocbench::glam::{DMat4, DVec3};
+use relocbench::{DepthImage, Error, Image, Intrinsics, Pose};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("relocbench-ds-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    std::fs::write(path, text).unwrap();
+}
+
+const POSE: &str = "1 0 0 0.5\n0 1 0 -0.25\n0 0 1 1.5\n0 0 0 1\n";
+
+/// seq01_01 (train, 2 frames), seq01_02 (val, 2 frames, the second without pose), seq01_03 (test).
+fn tiny(root: &Path) {
+    write(&root.join("metadata.json"), r#"[{"train": "seq01_01", "val": "seq01_02", "test": ["seq01_03"]}]"#);
+    write(
+        &root.join("intrinsics.txt"),
+        "seq01_01 756.0 756.8 270.4 492.9\nseq01_02 750 751 270 490\nseq01_03 760 761 271 493\n",
+    );
+    for (seq, n) in [("seq01_01", 2), ("seq01_02", 2), ("seq01_03", 1)] {
+        let dir = root.join("seq01").join(seq);
+        for i in 0..n {
+            let stem = dir.join(format!("frame-{i:06}"));
+            write(&stem.with_extension("color.jpg"), "not decoded");
+            if seq != "seq01_03" && !(seq == "seq01_02" && i == 1) {
+                write(&stem.with_extension("pose.txt"), POSE);
+            }
+            write(&stem.with_extension("rendered.depth.png"), "not decoded either");
+        }
+    }
+}
+
+#[test]
+fn lists_without_decoding() {
+    let root = tmp("list");
+    tiny(&root);
+    let ds = Dataset::open(&root).unwrap();
+    assert_eq!(ds.scenes.len(), 1);
+    assert_eq!(ds.scenes[0].name, "seq01");
+    assert_eq!(ds.scenes[0].val.as_deref(), Some("seq01_02"));
+    assert_eq!(ds.sequences().len(), 3);
+    let val = ds.sequence("seq01_02").unwrap();
+    assert_eq!(val.split, Split::Val);
+    assert_eq!(val.scene, "seq01");
+    assert_eq!(val.intrinsics, Intrinsics::new(750.0, 751.0, 270.0, 490.0, 540, 960));
+    assert_eq!(val.frames.len(), 2);
+    assert_eq!(val.frames[1].id, "seq01_02/frame-000001");
+    assert_eq!(val.frames[1].index, 1);
+    assert!(val.frames[1].pose.is_none() && val.frames[1].color.is_some());
+    assert_eq!(ds.split(Split::Test).len(), 1);
+    assert_eq!(ds.scene_of("seq01_03").unwrap().train, "seq01_01");
+    assert_eq!(ds.reference_of("seq01_02").unwrap().name, "seq01_01");
+    // The missing pose is reported; test sequences have no poses and are not reported.
+    assert_eq!(ds.problems(), ["seq01_02/frame-000001: pose.txt missing"]);
+    // The "images" are garbage: listing never decoded them, loading them fails with the path.
+    let err = val.load_depth(&val.frames[0]).unwrap_err().to_string();
+    assert!(err.contains("frame-000000.rendered.depth.png"), "{err}");
+    let gt = ds.ground_truth(&[val]).unwrap();
+    assert_eq!(gt.missing, ["seq01_02/frame-000001"]);
+    let p = gt.poses["seq01_02/frame-000000"];
+    assert_eq!(p.center(), DVec3::new(0.5, -0.25, 1.5));
+}
+
+#[test]
+fn gt_file_wins_and_camera_yaml_sets_size() {
+    let root = tmp("gt");
+    tiny(&root);
+    let q = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
+    rio10::write_predictions(
+        root.join("GT_RIO10.txt"),
+        &[("seq01_02/frame-000001".into(), Some(q)), ("seq01_02/frame-000005".into(), Some(q))],
+    )
+    .unwrap();
+    rio10::write_camera_yaml(
+        &root.join("seq01/seq01_02/camera.yaml"),
+        &Intrinsics::new(750.0, 751.0, 270.0, 490.0, 270, 480),
+    )
+    .unwrap();
+    let ds = Dataset::open(&root).unwrap();
+    let val = ds.sequence("seq01_02").unwrap();
+    assert_eq!((val.intrinsics.width, val.intrinsics.height), (270, 480));
+    let gt = ds.ground_truth(&[val]).unwrap();
+    assert!(gt.missing.is_empty());
+    assert_eq!(gt.poses.len(), 3, "listed frames plus the unlisted GT entry");
+    let d = gt.poses["seq01_02/frame-000001"].world_from_camera - q.world_from_camera;
+    assert!(d.to_cols_array().iter().all(|v| v.abs() < 1e-12));
+}
+
+fn open_err(root: &Path) -> String {
+    match Dataset::open(root) {
+        Ok(_) => panic!("expected an error for {}", root.display()),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn malformed_files_name_file_and_line() {
+    // A bad intrinsics line.
+    let root = tmp("bad-intr");
+    tiny(&root);
+    write(&root.join("intrinsics.txt"), "seq01_01 756.0 756.8 270.4 492.9\nseq01_02 750 751 abc 490\n");
+    let e = open_err(&root);
+    assert!(e.contains("intrinsics.txt:2") && e.contains("`abc` is not a number"), "{e}");
+    write(&root.join("intrinsics.txt"), "seq01_01 756.0 756.8 270.4\n");
+    let e = open_err(&root);
+    assert!(e.contains("intrinsics.txt:1") && e.contains("found 4 fields"), "{e}");
+    // A sequence in the metadata without intrinsics.
+    write(&root.join("intrinsics.txt"), "seq01_01 756.0 756.8 270.4 492.9\nseq01_02 750 751 270 490\n");
+    let e = open_err(&root);
+    assert!(e.contains("no intrinsics for sequence seq01_03"), "{e}");
+    // An intrinsics line for a sequence the metadata does not know: reported, not fatal.
+    write(
+        &root.join("intrinsics.txt"),
+        "seq01_01 756.0 756.8 270.4 492.9\nseq01_02 750 751 270 490\nseq01_03 1 1 1 1\nseq07_01 1 1 1 1\n",
+    );
+    let ds = Dataset::open(&root).unwrap();
+    assert!(ds.problems().iter().any(|p| p.contains("intrinsics.txt:4") && p.contains("seq07_01")));
+
+    // Bad metadata.json: invalid JSON with its line, a bad name, a foreign scene.
+    write(&root.join("metadata.json"), "[\n{\"train\": \"seq01_01\",\n \"val\": }\n]");
+    let e = open_err(&root);
+    assert!(e.contains("metadata.json:3") && e.contains("invalid JSON"), "{e}");
+    write(&root.join("metadata.json"), "[\n{\"train\": \"seq01_01\",\n \"val\": \"seq02_02\"}\n]");
+    let e = open_err(&root);
+    assert!(e.contains("metadata.json:3") && e.contains("not of scene seq01"), "{e}");
+    write(&root.join("metadata.json"), "[{\"val\": \"seq01_02\"}]");
+    let e = open_err(&root);
+    assert!(e.contains("no \"train\""), "{e}");
+    write(&root.join("metadata.json"), "[{\"train\": \"seq01 01\"}]");
+    let e = open_err(&root);
+    assert!(e.contains("not a sequence name"), "{e}");
+    let e = open_err(&tmp("empty"));
+    assert!(e.contains("metadata.json"), "{e}");
+
+    // A pose.txt with 3 rows, and one with a bad number.
+    let p = root.join("p.txt");
+    write(&p, "1 0 0 0\n0 1 0 0\n0 0 1 0\n");
+    let e = rio10::read_pose_txt(&p).unwrap_err();
+    assert!(matches!(e, Error::Parse { line: Some(4), .. }), "{e}");
+    assert!(e.to_string().contains("found 3 rows"), "{e}");
+    write(&p, "1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n");
+    let e = rio10::read_pose_txt(&p).unwrap_err().to_string();
+    assert!(e.contains("p.txt:3") && e.contains("`x`"), "{e}");
+    write(&p, "1 0 0 0\n0 1 0\n");
+    let e = rio10::read_pose_txt(&p).unwrap_err().to_string();
+    assert!(e.contains("p.txt:2") && e.contains("3 numbers"), "{e}");
+
+    // A malformed GT_RIO10.txt line.
+    write(&root.join("metadata.json"), r#"[{"train": "seq01_01", "val": "seq01_02", "test": ["seq01_03"]}]"#);
+    write(&root.join("GT_RIO10.txt"), "# header\nseq01_02/frame-000000 1 0 0 0 1 2\n");
+    let ds = Dataset::open(&root).unwrap();
+    let e = ds.ground_truth(&ds.split(Split::Val)).unwrap_err().to_string();
+    assert!(e.contains("GT_RIO10.txt:2") && e.contains("found 7"), "{e}");
+}
+
+#[test]
+fn missing_sequence_directory_is_reported() {
+    let root = tmp("nodir");
+    tiny(&root);
+    std::fs::remove_dir_all(root.join("seq01/seq01_03")).unwrap();
+    let ds = Dataset::open(&root).unwrap();
+    assert!(ds.sequence("seq01_03").unwrap().frames.is_empty());
+    assert!(
+        ds.problems().iter().any(|p| p.starts_with("seq01_03: sequence directory")),
+        "{:?}",
+        ds.problems()
+    );
+}
+
+#[test]
+fn pose_and_prediction_round_trip() {
+    let root = tmp("rt");
+    let p = Pose::from_wxyz_t([0.3, -0.5, 0.1, 0.8, -1.25, 0.125, 2.0]);
+    rio10::write_pose_txt(&root.join("a.pose.txt"), &p).unwrap();
+    assert_eq!(rio10::read_pose_txt(&root.join("a.pose.txt")).unwrap(), p);
+    let preds =
+        vec![("seq01_02/frame-000003".to_string(), Some(p)), ("seq01_02/frame-000004".to_string(), None)];
+    rio10::write_predictions(root.join("pred.txt"), &preds).unwrap();
+    let text = std::fs::read_to_string(root.join("pred.txt")).unwrap();
+    assert!(text.starts_with('#'));
+    assert!(text.contains("seq01_02/frame-000004 NaN NaN NaN NaN NaN NaN NaN"));
+    let back = rio10::read_pose_list(&root.join("pred.txt")).unwrap();
+    let d = back["seq01_02/frame-000003"].world_from_camera - p.world_from_camera;
+    assert!(d.to_cols_array().iter().all(|v| v.abs() < 1e-12));
+    assert!(!back["seq01_02/frame-000004"].is_valid());
+    // Depth PNG values round trip through the dataset loader.
+    let d = Image::from_vec(2, 1, vec![1.234f32, 0.0]);
+    d.save_png_mm(root.join("d.png")).unwrap();
+    assert_eq!(DepthImage::load_png_mm(root.join("d.png")).unwrap().data, vec![1.234, 0.0]);
+}
+
+#[test]
+fn rscan_json_units_and_motions() {
+    let root = tmp("rscan");
+    tiny(&root);
+    // Column-major: translation is entries 12..15. The first motion is in metres, the second in mm.
+    write(
+        &root.join("3RScan.json"),
+        r#"[{"reference": "seq01_01", "type": "train", "scans": [
+            {"reference": "seq01_02", "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],
+             "rigid": [{"instance_reference": 7, "instance_rescan": 7,
+                        "transform": [0,1,0,0, -1,0,0,0, 0,0,1,0, 0.5,-0.2,0,1]},
+                       {"instance_reference": 9, "instance_rescan": 9,
+                        "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 250,0,-1000,1]}],
+             "nonrigid": [3], "removed": [{"instance_reference": 4}]}]}]"#,
+    );
+    let ds = Dataset::open(&root).unwrap();
+    let m = ds.object_motions("seq01_02").unwrap();
+    assert_eq!(m.len(), 2);
+    assert_eq!(m[0].instance, 7);
+    let x = m[0].reference_to_rescan.transform_point3(DVec3::X);
+    assert!((x - DVec3::new(0.5, 0.8, 0.0)).length() < 1e-12, "column-major rotation + translation: {x}");
+    assert_eq!(m[1].reference_to_rescan.w_axis.truncate(), DVec3::new(0.25, 0.0, -1.0), "mm → m");
+    assert!(ds.object_motions("seq01_01").unwrap().is_empty());
+    let db = rscan::read_rscan_json(&root.join("3RScan.json")).unwrap();
+    let s = db.scan("seq01_02").unwrap();
+    assert_eq!((s.removed.clone(), s.nonrigid.clone()), (vec![4], vec![3]));
+    assert!(!s.transform.millimetres);
+    // Writer round trip.
+    rscan::write_rscan_json(&root.join("out.json"), &db).unwrap();
+    assert_eq!(rscan::read_rscan_json(&root.join("out.json")).unwrap(), db);
+    // Malformed: 15 numbers.
+    write(
+        &root.join("3RScan.json"),
+        r#"[{"reference": "a", "scans": [{"reference": "b", "transform": [1,2,3,4,5,6,7,8,9,10,11,12,13,14,15]}]}]"#,
+    );
+    let e = ds.object_motions("b").unwrap_err().to_string();
+    assert!(e.contains("3RScan.json") && e.contains("15 numbers"), "{e}");
+}
+
+#[test]
+fn info_txt_and_portrait_conversion() {
+    let root = tmp("info");
+    write(
+        &root.join("_info.txt"),
+        "m_versionNumber = 4\nm_colorWidth = 960\nm_colorHeight = 540\n\
+         m_calibrationColorIntrinsic = 756.8 0 492.9 0 0 756.0 268.6 0 0 0 1 0 0 0 0 1\n",
+    );
+    let k = rscan::read_info_txt(&root.join("_info.txt")).unwrap();
+    assert_eq!(k, Intrinsics::new(756.8, 756.0, 492.9, 268.6, 960, 540));
+    let p = rscan::portrait_from_landscape(&k);
+    assert_eq!((p.width, p.height), (540, 960));
+    assert!((p.cx - 270.4).abs() < 1e-9 && (p.cy - 492.9).abs() < 1e-12 && p.fx == 756.0);
+    // A landscape point and its portrait counterpart project to rotated pixels.
+    let m = rscan::landscape_from_portrait_camera();
+    let x_land = DVec3::new(0.3, -0.2, 2.0);
+    let x_port = m.inverse().transform_point3(x_land);
+    let (c, r) = k.project(x_land);
+    let (c2, r2) = p.project(x_port);
+    assert!((c2 - (539.0 - r)).abs() < 1e-9 && (r2 - c).abs() < 1e-9);
+    assert_eq!(m.determinant(), 1.0);
+    let _ = DMat4::IDENTITY;
+    write(&root.join("_info.txt"), "m_colorWidth = 960\nm_colorHeight = x\n");
+    let e = rscan::read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
+    assert!(e.contains("_info.txt:2"), "{e}");
+}
