@@ -18,6 +18,7 @@ pub mod image;
 pub mod measures;
 pub mod model;
 pub mod render;
+pub mod synth;
 
 pub use camera::{Intrinsics, Pose};
 pub use error::{Error, Result};

@@ -21,6 +21,7 @@
 //! [`Dataset::problems`]; anything that makes the dataset unusable (unparsable metadata, a malformed
 //! intrinsics line, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
+pub mod png16;
 pub mod rio10;
 pub mod rscan;
 

@@ -1,0 +1,147 @@
+//! Hand-held scanning trajectories: smooth Catmull-Rom paths through keyframes at 0.5–2 m height,
+//! looking around the room, with close-ups of objects (low context) and fast segments.
+
+use glam::{DMat4, DVec3};
+
+use crate::camera::Pose;
+use crate::synth::rng::Rng;
+use crate::synth::scene::{Scene, ScanState};
+
+/// One camera of a trajectory.
+#[derive(Clone, Copy, Debug)]
+pub struct TrajectoryFrame {
+    /// Camera-to-world pose (OpenCV camera frame).
+    pub pose: Pose,
+    /// The frame lies in a fast segment (motion blur expected).
+    pub fast: bool,
+    /// The frame lies in a close-up segment.
+    pub closeup: bool,
+}
+
+struct Key {
+    eye: DVec3,
+    target: DVec3,
+    closeup: bool,
+}
+
+fn catmull(p0: DVec3, p1: DVec3, p2: DVec3, p3: DVec3, t: f64) -> DVec3 {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    0.5 * ((2.0 * p1) + (-p0 + p2) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 + (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3)
+}
+
+fn free(scene: &Scene, obstacles: &[(DMat4, glam::DVec2, f64)], p: DVec3, margin: f64) -> bool {
+    if p.x < 0.3 || p.y < 0.3 || p.x > scene.size.x - 0.3 || p.y > scene.size.y - 0.3 {
+        return false;
+    }
+    obstacles.iter().all(|(m, half, height)| {
+        let local = m.inverse().transform_point3(p);
+        local.z > height + margin || local.x.abs() > half.x + margin || local.y.abs() > half.y + margin
+    })
+}
+
+/// `n` camera poses for a scan of `scene` in state `scan`. `focus` lists instance ids the
+/// close-ups prefer (e.g. the objects that moved in a rescan).
+pub fn trajectory(rng: &mut Rng, scene: &Scene, scan: &ScanState, n: usize, focus: &[u32]) -> Vec<TrajectoryFrame> {
+    let obstacles = scene.obstacles(scan);
+    let centres = scene.object_centres(scan);
+    let n_keys = (n / 10).clamp(4, 400);
+    let mut keys: Vec<Key> = Vec::with_capacity(n_keys);
+    let free_eye = |rng: &mut Rng| -> DVec3 {
+        for _ in 0..200 {
+            let z = if rng.chance(0.15) { rng.range(0.5, 0.9) } else { rng.range(1.1, 1.8) };
+            let p = DVec3::new(rng.range(0.3, scene.size.x - 0.3), rng.range(0.3, scene.size.y - 0.3), z);
+            if free(scene, &obstacles, p, 0.25) {
+                return p;
+            }
+        }
+        DVec3::new(scene.size.x * 0.5, scene.size.y * 0.5, 1.4)
+    };
+    let mut last_eye = free_eye(rng);
+    while keys.len() < n_keys {
+        if !centres.is_empty() && rng.chance(0.25) {
+            // Close-up of an object: eye 0.5–1.0 m (scaled by the object's size) in front of it.
+            let pool: Vec<_> = centres.iter().filter(|c| focus.contains(&c.0)).collect();
+            let c = if !pool.is_empty() && rng.chance(0.6) { **rng.pick(&pool) } else { *rng.pick(&centres) };
+            let mut placed = false;
+            for _ in 0..40 {
+                let az = rng.range(0.0, std::f64::consts::TAU);
+                let dist = rng.range(0.45, 0.9) + 0.4 * c.2;
+                let eye = c.1 + DVec3::new(az.cos() * dist, az.sin() * dist, rng.range(0.1, 0.6));
+                let eye = DVec3::new(eye.x, eye.y, eye.z.clamp(0.5, 2.0));
+                if free(scene, &obstacles, eye, 0.15) {
+                    keys.push(Key { eye, target: c.1, closeup: true });
+                    last_eye = eye;
+                    placed = true;
+                    break;
+                }
+            }
+            if placed {
+                continue;
+            }
+        }
+        // Look around: a nearby free eye and a target on an object or a wall.
+        let mut eye = free_eye(rng);
+        for _ in 0..10 {
+            if (eye - last_eye).length() < 2.0 {
+                break;
+            }
+            eye = free_eye(rng);
+        }
+        let target = if !centres.is_empty() && rng.chance(0.5) {
+            rng.pick(&centres).1
+        } else {
+            let z = rng.range(0.3, 2.0);
+            match rng.below(4) {
+                0 => DVec3::new(rng.range(0.0, scene.size.x), 0.0, z),
+                1 => DVec3::new(scene.size.x, rng.range(0.0, scene.size.y), z),
+                2 => DVec3::new(rng.range(0.0, scene.size.x), scene.size.y, z),
+                _ => DVec3::new(0.0, rng.range(0.0, scene.size.y), z),
+            }
+        };
+        keys.push(Key { eye, target, closeup: false });
+        last_eye = eye;
+    }
+    // Segment durations: fast segments take 35% of the frames a normal one takes.
+    let weights: Vec<(f64, bool)> = (0..keys.len() - 1)
+        .map(|_| if rng.chance(0.2) { (0.35, true) } else { (1.0, false) })
+        .collect();
+    let total: f64 = weights.iter().map(|w| w.0).sum();
+    let mut bounds = vec![0.0];
+    for w in &weights {
+        bounds.push(bounds.last().unwrap() + w.0 / total);
+    }
+    // Hand-held shake: a few slow sines per axis.
+    let shake: Vec<(f64, f64, f64)> = (0..9)
+        .map(|_| (rng.range(0.004, 0.012), rng.range(0.02, 0.15), rng.range(0.0, std::f64::consts::TAU)))
+        .collect();
+    let roll_amp = rng.range(0.02, 0.07);
+    let roll_f = rng.range(0.01, 0.04);
+    let get = |i: isize| &keys[i.clamp(0, keys.len() as isize - 1) as usize];
+    (0..n)
+        .map(|f| {
+            let u = if n > 1 { f as f64 / (n - 1) as f64 } else { 0.0 };
+            let seg = bounds.partition_point(|&b| b <= u).saturating_sub(1).min(keys.len() - 2);
+            let t = ((u - bounds[seg]) / (bounds[seg + 1] - bounds[seg])).clamp(0.0, 1.0);
+            let t = t * t * (3.0 - 2.0 * t) * 0.5 + t * 0.5; // ease in/out a little
+            let s = seg as isize;
+            let eye = catmull(get(s - 1).eye, get(s).eye, get(s + 1).eye, get(s + 2).eye, t);
+            let target = catmull(get(s - 1).target, get(s).target, get(s + 1).target, get(s + 2).target, t);
+            let ff = f as f64;
+            let wob = |k: usize| shake[k].0 * (shake[k].1 * ff + shake[k].2).sin();
+            let eye = DVec3::new(
+                (eye.x + wob(0)).clamp(0.25, scene.size.x - 0.25),
+                (eye.y + wob(1)).clamp(0.25, scene.size.y - 0.25),
+                (eye.z + wob(2)).clamp(0.45, scene.size.z - 0.3),
+            );
+            let target = target + DVec3::new(wob(3), wob(4), wob(5)) * 8.0;
+            let pose = Pose::look_at(eye, target, DVec3::Z)
+                .or_else(|| Pose::look_at(eye, target + DVec3::X * 0.1, DVec3::Z))
+                .expect("a horizontal offset makes the view direction non-vertical");
+            let roll = roll_amp * (roll_f * ff + shake[6].2).sin() + wob(7) * 2.0;
+            let pose = Pose::new(pose.world_from_camera * DMat4::from_rotation_z(roll));
+            let closeup = get(s).closeup && get(s + 1).closeup || (t < 0.5 && get(s).closeup) || (t >= 0.5 && get(s + 1).closeup);
+            TrajectoryFrame { pose, fast: weights[seg].1, closeup }
+        })
+        .collect()
+}
