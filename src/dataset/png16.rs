@@ -66,11 +66,15 @@ pub fn read_png16(path: &Path) -> Result<Image<u16>> {
     let mut reader = decoder.read_info().map_err(|e| bad(e.to_string()))?;
     let info = reader.info();
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
-        return Err(bad(format!("expected a 16-bit grayscale PNG, found {:?} {:?}", info.color_type, info.bit_depth)));
+        return Err(bad(format!(
+            "expected a 16-bit grayscale PNG, found {:?} {:?}",
+            info.color_type, info.bit_depth
+        )));
     }
     let (w, h) = (info.width, info.height);
     let mut buf = vec![0u8; reader.output_buffer_size().ok_or_else(|| bad("image too large".into()))?];
     reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
-    let data = buf.chunks_exact(2).take(w as usize * h as usize).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
+    let data =
+        buf.chunks_exact(2).take(w as usize * h as usize).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
     Ok(Image::from_vec(w, h, data))
 }

@@ -43,7 +43,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{Gpu, GpuOptions};
 use crate::render::{FrameImages, Renderer, Targets};
 use rng::Rng;
-use scene::{Scene, ScanState};
+use scene::{ScanState, Scene};
 
 /// Preset dataset sizes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -122,9 +122,20 @@ pub struct SynthSummary {
 }
 
 /// Generates the dataset on a headless device chosen by [`GpuOptions::default`].
-pub fn generate(config: &SynthConfig, out: &Path, progress: &mut dyn FnMut(usize, usize)) -> Result<SynthSummary> {
+pub fn generate(
+    config: &SynthConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<SynthSummary> {
     let gpu = Gpu::new(&GpuOptions::default())?;
     generate_on(&gpu, config, out, progress)
+}
+
+/// The scene models of every sequence `config` generates, `(sequence name, model)`, without
+/// rendering anything: what [`generate_on`] writes as `mesh.obj` + texture + `labels.ply`.
+pub fn scene_models(config: &SynthConfig) -> Result<Vec<(String, crate::model::Model)>> {
+    let (scenes, jobs, _, _) = plan(config)?;
+    Ok(jobs.iter().map(|j| (j.state.name.clone(), scenes[j.scene].build_model(&j.state))).collect())
 }
 
 /// One sequence to write.
@@ -147,6 +158,81 @@ pub fn generate_on(
     if frames < 2 {
         return Err(Error::invalid("SynthConfig::frames_per_sequence", format!("{frames} < 2 frames")));
     }
+    let (scenes, jobs, infos, db) = plan(config)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    // Root files first, so a partial dataset is already listable.
+    write_metadata(&out.join("metadata.json"), &infos)?;
+    write_intrinsics(
+        &out.join("intrinsics.txt"),
+        &jobs.iter().map(|j| (j.state.name.clone(), j.intrinsics)).collect::<Vec<_>>(),
+    )?;
+    write_rscan_json(&out.join("3RScan.json"), &db)?;
+    let renderer = Renderer::new(gpu, Default::default());
+    let total = jobs.len() * frames;
+    let mut done = 0;
+    let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
+    progress(0, total);
+    for job in &jobs {
+        let scene = &scenes[job.scene];
+        let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let model = scene.build_model(&job.state);
+        write_model(&dir, &model)?;
+        write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
+        let gpu_model = renderer.upload(&model)?;
+        let mut trng = Rng::stream(config.seed, &format!("trajectory/{}", job.state.name));
+        let focus: Vec<u32> = job.state.moved.iter().map(|m| m.0).collect();
+        let traj = trajectory::trajectory(&mut trng, scene, &job.state, frames, &focus);
+        let exposure = effects::exposures(&mut trng, frames);
+        let poses: Vec<Pose> = traj.iter().map(|t| t.pose).collect();
+        for start in (0..frames).step_by(16) {
+            let end = (start + 16).min(frames);
+            let batch =
+                renderer.render_batch(&gpu_model, &poses[start..end], &job.intrinsics, Targets::ALL)?;
+            let images = renderer.read_batch(&batch)?;
+            images
+                .into_par_iter()
+                .enumerate()
+                .map(|(j, img)| {
+                    let i = start + j;
+                    let ctx = FrameCtx {
+                        dir: &dir,
+                        index: i,
+                        k: &job.intrinsics,
+                        poses: &poses,
+                        gain: exposure[i],
+                        seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
+                        instances: job.split != Split::Test,
+                    };
+                    write_frame(&ctx, img)
+                })
+                .collect::<Result<Vec<()>>>()?;
+            done += end - start;
+            progress(done, total);
+        }
+        if job.split == Split::Val {
+            gt.extend(
+                poses
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (format!("{}/{}", job.state.name, frame_stem(i as u32)), Some(*p))),
+            );
+        }
+    }
+    write_predictions(out.join("GT_RIO10.txt"), &gt)?;
+    Ok(SynthSummary {
+        root: out.to_path_buf(),
+        scenes: scenes.len(),
+        sequences: jobs.len(),
+        frames: total,
+        rigid_motions: db.references.iter().flat_map(|r| &r.scans).map(|s| s.rigid.len()).sum(),
+        removed: db.references.iter().flat_map(|r| &r.scans).map(|s| s.removed.len()).sum(),
+    })
+}
+
+/// Plans the dataset: scenes, their scan states and the sequences to write.
+#[allow(clippy::type_complexity)]
+fn plan(config: &SynthConfig) -> Result<(Vec<Scene>, Vec<Job>, Vec<SceneInfo>, RscanDatabase)> {
     let mut tests = config.size.tests_per_scene();
     if let Some(n) = config.scenes {
         if n == 0 {
@@ -154,12 +240,10 @@ pub fn generate_on(
         }
         tests.resize(n, *tests.last().expect("presets have scenes"));
     }
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let (wh, base_k) = match config.image_size {
-        Some((w, h)) => ((w, h), Intrinsics { width: w, height: h, ..Intrinsics::RIO10.scaled(w as f64 / 540.0) }),
-        None => ((540, 960), Intrinsics::RIO10),
+    let base_k = match config.image_size {
+        Some((w, h)) => Intrinsics { width: w, height: h, ..Intrinsics::RIO10.scaled(w as f64 / 540.0) },
+        None => Intrinsics::RIO10,
     };
-    let _ = wh;
     let (lo, hi) = config.size.objects();
     let mut scenes: Vec<Scene> = Vec::new();
     let mut jobs: Vec<Job> = Vec::new();
@@ -171,7 +255,8 @@ pub fn generate_on(
         let n_obj = lo + rng.below(hi - lo + 1);
         let (mut scene, reference) = Scene::generate(&mut rng, n_obj, &format!("{sname}_01"));
         let mut next_id = scene.objects.iter().map(|o| o.id).max().unwrap_or(scene::FIRST_OBJECT_ID) + 1;
-        let mut info = SceneInfo { name: sname.clone(), train: reference.name.clone(), val: None, test: Vec::new() };
+        let mut info =
+            SceneInfo { name: sname.clone(), train: reference.name.clone(), val: None, test: Vec::new() };
         let mut rref = RscanReference { id: reference.name.clone(), kind: "train".into(), scans: Vec::new() };
         let mut states = vec![(Split::Train, reference.clone())];
         for r in 0..1 + n_tests {
@@ -213,70 +298,7 @@ pub fn generate_on(
         db.references.push(rref);
         scenes.push(scene);
     }
-    // Root files first, so a partial dataset is already listable.
-    write_metadata(&out.join("metadata.json"), &infos)?;
-    write_intrinsics(
-        &out.join("intrinsics.txt"),
-        &jobs.iter().map(|j| (j.state.name.clone(), j.intrinsics)).collect::<Vec<_>>(),
-    )?;
-    write_rscan_json(&out.join("3RScan.json"), &db)?;
-    let renderer = Renderer::new(gpu, Default::default());
-    let total = jobs.len() * frames;
-    let mut done = 0;
-    let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
-    progress(0, total);
-    for job in &jobs {
-        let scene = &scenes[job.scene];
-        let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        let model = scene.build_model(&job.state);
-        write_model(&dir, &model)?;
-        write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
-        let gpu_model = renderer.upload(&model)?;
-        let mut trng = Rng::stream(config.seed, &format!("trajectory/{}", job.state.name));
-        let focus: Vec<u32> = job.state.moved.iter().map(|m| m.0).collect();
-        let traj = trajectory::trajectory(&mut trng, scene, &job.state, frames, &focus);
-        let exposure = effects::exposures(&mut trng, frames);
-        let poses: Vec<Pose> = traj.iter().map(|t| t.pose).collect();
-        for start in (0..frames).step_by(16) {
-            let end = (start + 16).min(frames);
-            let batch = renderer.render_batch(&gpu_model, &poses[start..end], &job.intrinsics, Targets::ALL)?;
-            let images = renderer.read_batch(&batch)?;
-            images
-                .into_par_iter()
-                .enumerate()
-                .map(|(j, img)| {
-                    let i = start + j;
-                    let ctx = FrameCtx {
-                        dir: &dir,
-                        index: i,
-                        k: &job.intrinsics,
-                        poses: &poses,
-                        gain: exposure[i],
-                        seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
-                        instances: job.split != Split::Test,
-                    };
-                    write_frame(&ctx, img)
-                })
-                .collect::<Result<Vec<()>>>()?;
-            done += end - start;
-            progress(done, total);
-        }
-        if job.split == Split::Val {
-            gt.extend(
-                poses.iter().enumerate().map(|(i, p)| (format!("{}/{}", job.state.name, frame_stem(i as u32)), Some(*p))),
-            );
-        }
-    }
-    write_predictions(out.join("GT_RIO10.txt"), &gt)?;
-    Ok(SynthSummary {
-        root: out.to_path_buf(),
-        scenes: scenes.len(),
-        sequences: jobs.len(),
-        frames: total,
-        rigid_motions: db.references.iter().flat_map(|r| &r.scans).map(|s| s.rigid.len()).sum(),
-        removed: db.references.iter().flat_map(|r| &r.scans).map(|s| s.removed.len()).sum(),
-    })
+    Ok((scenes, jobs, infos, db))
 }
 
 struct FrameCtx<'a> {
@@ -322,6 +344,6 @@ fn write_jpeg(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
 /// Writes the sequence's model files (`mesh.obj`, `mesh.refined.mtl`, `mesh.refined_0.png`,
 /// `labels.ply`).
 fn write_model(dir: &Path, model: &crate::model::Model) -> Result<()> {
-    let _ = (dir, model);
-    Ok(())
+    model.save_obj(dir)?;
+    model.save_labels_ply(&dir.join("labels.ply"), true)
 }

@@ -11,14 +11,16 @@
 //! | [`SimKind::Noisy`] | Δt ~ N(0, (8 cm)²) per axis, angle ~ \|N(0, 4°)\|, 5% no prediction |
 //! | [`SimKind::Failing`] | 55% no prediction, 10% all-NaN pose, the rest noisy |
 //! | [`SimKind::Outliers`] | 70% accurate, 30% gross outliers: turned 180° about the vertical axis through the centre of the scene's training cameras (the "wrong room half") |
-//! | [`SimKind::Object`] | on frames where a rigidly moved object covers ≥ 20% of the valid pixels of `instances.png`, the pose relative to that object `P_o = T_o⁻¹·P` (SPEC §9, plus accurate noise); elsewhere accurate |
-//! | [`SimKind::Drift`] | error growing along the sequence: frame i is off by `i·2 mm` along a fixed random direction and `i·0.05°` about a fixed axis, plus accurate noise |
+//! | [`SimKind::Object`] | on frames where a rigidly moved object covers ≥ 20% of the valid pixels of `instances.png` (rendered from `mesh.obj` where the sequence has none, as RIO10 test sequences), the pose relative to that object `P_o = T_o⁻¹·P` (SPEC §9, plus accurate noise); elsewhere accurate |
+//! | [`SimKind::Drift`] | error growing linearly along the sequence: frame i of n is off by `0.3 m · i/(n−1)` along a fixed random direction and `10° · i/(n−1)` about a fixed axis, plus accurate noise |
 
 use glam::{DMat4, DQuat, DVec3};
 
 use crate::camera::Pose;
 use crate::dataset::{Dataset, Sequence};
 use crate::error::Result;
+use crate::gpu::{Gpu, GpuOptions};
+use crate::render::{GpuModel, Renderer, Targets};
 use crate::synth::rng::Rng;
 
 pub use crate::dataset::write_predictions;
@@ -42,8 +44,14 @@ pub enum SimKind {
 
 impl SimKind {
     /// All kinds.
-    pub const ALL: [SimKind; 6] =
-        [SimKind::Accurate, SimKind::Noisy, SimKind::Failing, SimKind::Outliers, SimKind::Object, SimKind::Drift];
+    pub const ALL: [SimKind; 6] = [
+        SimKind::Accurate,
+        SimKind::Noisy,
+        SimKind::Failing,
+        SimKind::Outliers,
+        SimKind::Object,
+        SimKind::Drift,
+    ];
 
     /// Lower-case name (`"accurate"`, …).
     pub fn name(self) -> &'static str {
@@ -90,7 +98,12 @@ fn noise(rng: &mut Rng, p: &Pose, sigma_t: f64, sigma_deg: f64) -> Pose {
 
 /// Runs simulated re-localizer `kind` on every frame of `seqs` with a ground-truth pose.
 /// Frames without ground truth get `None`. Output order: sequences as given, frames in order.
-pub fn simulate(dataset: &Dataset, kind: SimKind, seqs: &[&Sequence], seed: u64) -> Result<Vec<(String, Option<Pose>)>> {
+pub fn simulate(
+    dataset: &Dataset,
+    kind: SimKind,
+    seqs: &[&Sequence],
+    seed: u64,
+) -> Result<Vec<(String, Option<Pose>)>> {
     let gt = dataset.ground_truth(seqs)?;
     let mut out = Vec::new();
     for seq in seqs {
@@ -106,6 +119,7 @@ pub fn simulate(dataset: &Dataset, kind: SimKind, seqs: &[&Sequence], seed: u64)
             }
             _ => DVec3::ZERO,
         };
+        let mut renderer: Option<(Renderer, GpuModel)> = None;
         let motions = if kind == SimKind::Object { dataset.object_motions(&seq.name)? } else { Vec::new() };
         for (i, f) in seq.frames.iter().enumerate() {
             let Some(p) = gt.poses.get(&f.id) else {
@@ -139,11 +153,23 @@ pub fn simulate(dataset: &Dataset, kind: SimKind, seqs: &[&Sequence], seed: u64)
                 }
                 SimKind::Object => {
                     let base = noise(&mut rng, p, 0.01, 0.5);
-                    let dominant = if motions.is_empty() || f.instances.is_none() {
+                    let dominant = if motions.is_empty() {
                         None
                     } else {
-                        let ids = seq.load_instances(f)?;
-                        let depth = seq.load_depth(f).ok();
+                        let (ids, depth) = if f.instances.is_some() {
+                            (seq.load_instances(f)?, seq.load_depth(f).ok())
+                        } else {
+                            // Test sequences have no instances.png: render R_S from the model.
+                            if renderer.is_none() {
+                                let gpu = Gpu::new(&GpuOptions::default())?;
+                                let r = Renderer::new(&gpu, Default::default());
+                                let m = r.upload(&seq.load_model()?)?;
+                                renderer = Some((r, m));
+                            }
+                            let (r, m) = renderer.as_ref().expect("set above");
+                            let im = r.render_images(m, p, &seq.intrinsics, Targets::DEPTH_IDS)?;
+                            (im.ids.expect("ids rendered"), im.depth)
+                        };
                         let mut valid = 0usize;
                         let mut counts = std::collections::HashMap::<u32, usize>::new();
                         for (j, &id) in ids.data.iter().enumerate() {
@@ -165,8 +191,8 @@ pub fn simulate(dataset: &Dataset, kind: SimKind, seqs: &[&Sequence], seed: u64)
                     })
                 }
                 SimKind::Drift => {
-                    let k = i as f64;
-                    let drifted = perturb(p, drift_axis, 0.05 * k, drift_dir * 0.002 * k);
+                    let k = i as f64 / (seq.frames.len().max(2) - 1) as f64;
+                    let drifted = perturb(p, drift_axis, 10.0 * k, drift_dir * 0.3 * k);
                     Some(noise(&mut rng, &drifted, 0.01, 0.5))
                 }
             };

@@ -269,14 +269,22 @@ impl Scene {
             Kind::Cabinet => {
                 let (x, y, h) = (r(rng, 0.3, 0.6), r(rng, 0.2, 0.3), r(rng, 0.5, 0.9));
                 parts.push(part([-x, -y, 0.0], [x, y, h], mat(rng)));
-                parts.push(part([-x + 0.05, y, h * 0.5], [x - 0.05, y + 0.015, h * 0.5 + 0.03], SLOT_OBJ + 21));
+                parts.push(part(
+                    [-x + 0.05, y, h * 0.5],
+                    [x - 0.05, y + 0.015, h * 0.5 + 0.03],
+                    SLOT_OBJ + 21,
+                ));
                 against_wall = rng.chance(0.6);
             }
             Kind::Lamp => {
                 let h = r(rng, 1.3, 1.7);
                 parts.push(part([-0.15, -0.15, 0.0], [0.15, 0.15, 0.03], SLOT_OBJ + 21));
                 parts.push(part([-0.015, -0.015, 0.03], [0.015, 0.015, h], SLOT_OBJ + 21));
-                parts.push(part([-0.18, -0.18, h], [0.18, 0.18, h + 0.3], SLOT_OBJ + 16 + rng.below(4) as u32));
+                parts.push(part(
+                    [-0.18, -0.18, h],
+                    [0.18, 0.18, h + 0.3],
+                    SLOT_OBJ + 16 + rng.below(4) as u32,
+                ));
             }
             Kind::Picture => {
                 let (x, hh) = (r(rng, 0.2, 0.55), r(rng, 0.15, 0.4));
@@ -287,21 +295,27 @@ impl Scene {
             }
             Kind::Blanket => {}
         }
-        let (lo, hi) = parts.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| {
-            (l.min(p.lo), h.max(p.hi))
-        });
+        let (lo, hi) = parts
+            .iter()
+            .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| (l.min(p.lo), h.max(p.hi)));
         let half = DVec2::new((hi.x.max(-lo.x)) as f64, (hi.y.max(-lo.y)) as f64);
         Object { id, kind, parts, half, height: hi.z as f64, against_wall, support: None }
     }
 
     /// A random free placement of object `o` (not colliding with `others`), or `None`.
-    fn find_place(&self, rng: &mut Rng, o: &Object, others: &[(DMat4, DVec2)], tries: usize) -> Option<DMat4> {
+    fn find_place(
+        &self,
+        rng: &mut Rng,
+        o: &Object,
+        others: &[(DMat4, DVec2)],
+        tries: usize,
+    ) -> Option<DMat4> {
         let (w, d, h) = (self.size.x, self.size.y, self.size.z);
         for _ in 0..tries {
             let pose = if o.kind == Kind::Picture {
                 let wall = rng.below(4);
                 let z = rng.range(1.2, 1.75).min(h - 0.5);
-                let (len, _) = if wall % 2 == 0 { (w, d) } else { (d, w) };
+                let (len, _) = if wall.is_multiple_of(2) { (w, d) } else { (d, w) };
                 let s = rng.range(o.half.x + 0.2, len - o.half.x - 0.2);
                 match wall {
                     0 => yaw_pose(s, 0.0, z, 0.0),
@@ -311,7 +325,7 @@ impl Scene {
                 }
             } else if o.against_wall {
                 let wall = rng.below(4);
-                let len = if wall % 2 == 0 { w } else { d };
+                let len = if wall.is_multiple_of(2) { w } else { d };
                 if len < 2.0 * o.half.x + 0.1 {
                     continue;
                 }
@@ -379,13 +393,25 @@ impl Scene {
         for i in 0..N_OBJ_MATERIALS {
             let c = rand_color(rng, 40.0, 230.0);
             let p = match i {
-                0..=4 => Pattern::Wood { color: [rng.range(110.0, 200.0) as f32, rng.range(70.0, 130.0) as f32, rng.range(30.0, 80.0) as f32] },
+                0..=4 => Pattern::Wood {
+                    color: [
+                        rng.range(110.0, 200.0) as f32,
+                        rng.range(70.0, 130.0) as f32,
+                        rng.range(30.0, 80.0) as f32,
+                    ],
+                },
                 5..=9 => Pattern::Fabric { color: c },
                 10 => Pattern::Stripes { a: c, b: rand_color(rng, 30.0, 230.0), count: 8, vertical: false },
                 11 => Pattern::Checker { a: c, b: rand_color(rng, 30.0, 230.0), cells: 8 },
                 12..=14 => Pattern::Plain { color: c, noise: 2.0 },
                 15 => Pattern::Stripes { a: [230.0, 230.0, 225.0], b: c, count: 16, vertical: true },
-                16..=19 => Pattern::Fabric { color: [rng.range(180.0, 250.0) as f32, rng.range(160.0, 240.0) as f32, rng.range(120.0, 200.0) as f32] },
+                16..=19 => Pattern::Fabric {
+                    color: [
+                        rng.range(180.0, 250.0) as f32,
+                        rng.range(160.0, 240.0) as f32,
+                        rng.range(120.0, 200.0) as f32,
+                    ],
+                },
                 20 => Pattern::Plain { color: [30.0, 30.0, 30.0], noise: 2.0 },
                 21 => Pattern::Noise { color: [150.0, 150.0, 155.0], amplitude: 20.0 },
                 22 => Pattern::Noise { color: [170.0, 130.0, 85.0], amplitude: 25.0 },
@@ -500,14 +526,20 @@ impl Scene {
     /// Derives rescan `name` from the reference state: some objects moved rigidly (always at least
     /// one large one when possible), some removed, a few added, the blanket deformed, the lighting
     /// changed and highlights baked into wall cells.
-    pub fn rescan(&mut self, rng: &mut Rng, reference: &ScanState, name: &str, next_id: &mut u32) -> ScanState {
+    pub fn rescan(
+        &mut self,
+        rng: &mut Rng,
+        reference: &ScanState,
+        name: &str,
+        next_id: &mut u32,
+    ) -> ScanState {
         let mut placed = reference.placed.clone();
         let mut moved: Vec<(u32, DMat4)> = Vec::new();
         let mut removed: Vec<u32> = Vec::new();
-        let roots: Vec<usize> = (0..placed.len())
-            .filter(|&i| self.objects[placed[i].object].support.is_none())
-            .collect();
-        let large: Vec<usize> = roots.iter().copied().filter(|&i| self.objects[placed[i].object].kind.is_large()).collect();
+        let roots: Vec<usize> =
+            (0..placed.len()).filter(|&i| self.objects[placed[i].object].support.is_none()).collect();
+        let large: Vec<usize> =
+            roots.iter().copied().filter(|&i| self.objects[placed[i].object].kind.is_large()).collect();
         let forced = if large.is_empty() { None } else { Some(large[rng.below(large.len())]) };
         let mut remove_idx = Vec::new();
         for &i in &roots {
@@ -529,13 +561,17 @@ impl Scene {
                     .collect();
                 let o = o.clone();
                 let new_pose = if o.against_wall || o.kind == Kind::Picture {
-                    self.find_place(rng, &o, &others, 80)
+                    // Somewhere else along a wall, at least 0.6 m away.
+                    let old = placed[i].pose.w_axis.truncate();
+                    (0..20)
+                        .filter_map(|_| self.find_place(rng, &o, &others, 20))
+                        .find(|p| (p.w_axis.truncate() - old).length() > 0.6)
                 } else {
                     // A local shift and turn, like someone pushing furniture around.
                     let mut found = None;
                     for _ in 0..80 {
                         let (dx, dy) = (rng.range(-1.2, 1.2), rng.range(-1.2, 1.2));
-                        if dx.hypot(dy) < 0.3 {
+                        if dx.hypot(dy) < 0.4 {
                             continue;
                         }
                         let old = placed[i].pose;
@@ -548,7 +584,9 @@ impl Scene {
                         let r = o.half.length();
                         let inside = cc.x > r && cc.y > r && cc.x < self.size.x - r && cc.y < self.size.y - r;
                         if inside
-                            && others.iter().all(|(m, hh)| !footprints_overlap((&pose, o.half), (m, *hh), 0.2))
+                            && others
+                                .iter()
+                                .all(|(m, hh)| !footprints_overlap((&pose, o.half), (m, *hh), 0.2))
                         {
                             found = Some(pose);
                             break;
@@ -579,7 +617,8 @@ impl Scene {
         let removed_objects: Vec<usize> = remove_idx.iter().map(|&i| placed[i].object).collect();
         placed.retain(|p| {
             let o = &self.objects[p.object];
-            let gone = removed_objects.contains(&p.object) || o.support.is_some_and(|s| removed_objects.contains(&s));
+            let gone = removed_objects.contains(&p.object)
+                || o.support.is_some_and(|s| removed_objects.contains(&s));
             if gone {
                 removed.push(o.id);
             }
@@ -590,18 +629,26 @@ impl Scene {
             let kind = *rng.pick(&[Kind::Box, Kind::Stack, Kind::Chair, Kind::Picture, Kind::Cabinet]);
             self.add_object(rng, kind, next_id, &mut placed, false);
         }
-        let nonrigid: Vec<u32> =
-            placed.iter().map(|p| &self.objects[p.object]).filter(|o| o.kind == Kind::Blanket).map(|o| o.id).collect();
+        let nonrigid: Vec<u32> = placed
+            .iter()
+            .map(|p| &self.objects[p.object])
+            .filter(|o| o.kind == Kind::Blanket)
+            .map(|o| o.id)
+            .collect();
         let g = rng.range(0.7, 1.3) as f32;
         let lighting = Lighting {
             gain: g,
-            rgb_gain: [rng.range(0.9, 1.1) as f32, rng.range(0.93, 1.07) as f32, rng.range(0.88, 1.12) as f32],
+            rgb_gain: [
+                rng.range(0.9, 1.1) as f32,
+                rng.range(0.93, 1.07) as f32,
+                rng.range(0.88, 1.12) as f32,
+            ],
             offset: [rng.range(-8.0, 8.0) as f32, rng.range(-8.0, 8.0) as f32, rng.range(-8.0, 8.0) as f32],
         };
         let mut highlights = Vec::new();
         for k in 0..1 + rng.below(3) as u32 {
             let wall = rng.below(4) as u32;
-            let len = if wall % 2 == 0 { self.size.x } else { self.size.y };
+            let len = if wall.is_multiple_of(2) { self.size.x } else { self.size.y };
             let col = rng.below(len.ceil() as usize) as u32;
             let row = rng.below(self.size.z.ceil() as usize) as u32;
             highlights.push((wall, col, row, SLOT_HIGHLIGHT + k));
@@ -639,7 +686,12 @@ impl Scene {
             .filter(|(_, o)| o.kind != Kind::Blanket)
             .map(|(m, o)| {
                 let zc = if o.kind == Kind::Picture { 0.0 } else { o.height * 0.5 };
-                (o.id, m.transform_point3(DVec3::new(0.0, 0.0, zc)), o.half.length().max(o.height * 0.5), o.kind.is_large())
+                (
+                    o.id,
+                    m.transform_point3(DVec3::new(0.0, 0.0, zc)),
+                    o.half.length().max(o.height * 0.5),
+                    o.kind.is_large(),
+                )
             })
             .collect()
     }
@@ -649,10 +701,17 @@ impl Scene {
         let mut b = MeshBuilder::default();
         let (w, d, h) = (self.size.x as f32, self.size.y as f32, self.size.z as f32);
         // Floor and ceiling, 1 m cells.
-        b.grid_rect(Vec3::ZERO, Vec3::new(w, 0.0, 0.0), Vec3::new(0.0, d, 0.0), 1.0, FLOOR_ID, &|_, _| SLOT_FLOOR);
-        b.grid_rect(Vec3::new(0.0, 0.0, h), Vec3::new(w, 0.0, 0.0), Vec3::new(0.0, d, 0.0), 1.0, CEILING_ID, &|_, _| {
-            SLOT_CEILING
+        b.grid_rect(Vec3::ZERO, Vec3::new(w, 0.0, 0.0), Vec3::new(0.0, d, 0.0), 1.0, FLOOR_ID, &|_, _| {
+            SLOT_FLOOR
         });
+        b.grid_rect(
+            Vec3::new(0.0, 0.0, h),
+            Vec3::new(w, 0.0, 0.0),
+            Vec3::new(0.0, d, 0.0),
+            1.0,
+            CEILING_ID,
+            &|_, _| SLOT_CEILING,
+        );
         // Walls: origin, along, up. Wall k cells (col, row) may carry a highlight tile.
         let walls = [
             (Vec3::ZERO, Vec3::new(w, 0.0, 0.0)),
@@ -765,7 +824,15 @@ struct MeshBuilder {
 impl MeshBuilder {
     /// A rectangle `origin + s·a + t·b` (s, t ∈ [0, 1]) split into cells of at most `cell` metres,
     /// each cell mapping onto the whole tile `slot(col, row)`.
-    fn grid_rect(&mut self, origin: Vec3, a: Vec3, b: Vec3, cell: f32, id: u32, slot: &dyn Fn(u32, u32) -> u32) {
+    fn grid_rect(
+        &mut self,
+        origin: Vec3,
+        a: Vec3,
+        b: Vec3,
+        cell: f32,
+        id: u32,
+        slot: &dyn Fn(u32, u32) -> u32,
+    ) {
         let na = (a.length() / cell).ceil().max(1.0) as u32;
         let nb = (b.length() / cell).ceil().max(1.0) as u32;
         let (la, lb) = (a.length(), b.length());
@@ -780,7 +847,9 @@ impl MeshBuilder {
                 let fu = (s1 - s0) * la / cell;
                 let fv = (t1 - t0) * lb / cell;
                 let base = self.positions.len() as u32;
-                for (s, t, du, dv) in [(s0, t0, 0.0, 0.0), (s1, t0, fu, 0.0), (s1, t1, fu, fv), (s0, t1, 0.0, fv)] {
+                for (s, t, du, dv) in
+                    [(s0, t0, 0.0, 0.0), (s1, t0, fu, 0.0), (s1, t1, fu, fv), (s0, t1, 0.0, fv)]
+                {
                     self.positions.push(origin + a * s + b * t);
                     // Image convention: v grows downwards, so "up" (t) maps to decreasing v.
                     self.uvs.push(Vec2::new(uv0.x + (uv1.x - uv0.x) * du, uv1.y - (uv1.y - uv0.y) * dv));
@@ -796,12 +865,12 @@ impl MeshBuilder {
     fn cuboid(&mut self, m: &glam::Mat4, lo: Vec3, hi: Vec3, cell: f32, id: u32, slot: u32) {
         let s = hi - lo;
         let faces = [
-            (lo, Vec3::new(s.x, 0.0, 0.0), Vec3::new(0.0, 0.0, s.z)),                      // y = lo
+            (lo, Vec3::new(s.x, 0.0, 0.0), Vec3::new(0.0, 0.0, s.z)), // y = lo
             (Vec3::new(hi.x, hi.y, lo.z), Vec3::new(-s.x, 0.0, 0.0), Vec3::new(0.0, 0.0, s.z)), // y = hi
             (Vec3::new(lo.x, hi.y, lo.z), Vec3::new(0.0, -s.y, 0.0), Vec3::new(0.0, 0.0, s.z)), // x = lo
-            (Vec3::new(hi.x, lo.y, lo.z), Vec3::new(0.0, s.y, 0.0), Vec3::new(0.0, 0.0, s.z)),  // x = hi
-            (Vec3::new(lo.x, lo.y, hi.z), Vec3::new(s.x, 0.0, 0.0), Vec3::new(0.0, s.y, 0.0)),  // top
-            (lo, Vec3::new(0.0, s.y, 0.0), Vec3::new(s.x, 0.0, 0.0)),                      // bottom
+            (Vec3::new(hi.x, lo.y, lo.z), Vec3::new(0.0, s.y, 0.0), Vec3::new(0.0, 0.0, s.z)), // x = hi
+            (Vec3::new(lo.x, lo.y, hi.z), Vec3::new(s.x, 0.0, 0.0), Vec3::new(0.0, s.y, 0.0)), // top
+            (lo, Vec3::new(0.0, s.y, 0.0), Vec3::new(s.x, 0.0, 0.0)), // bottom
         ];
         for (o, a, b) in faces {
             let start = self.positions.len();
@@ -822,6 +891,30 @@ impl MeshBuilder {
             colors: None,
             instance_ids: Some(self.ids),
             source_index: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenes_are_furnished_and_rescans_change() {
+        for seed in 0..4 {
+            let mut rng = Rng::new(seed);
+            let (mut scene, reference) = Scene::generate(&mut rng, 18, "seq01_01");
+            let kinds: Vec<Kind> = reference.placed.iter().map(|p| scene.objects[p.object].kind).collect();
+            assert!(
+                reference.placed.len() >= 15,
+                "seed {seed}: {} placed: {kinds:?}",
+                reference.placed.len()
+            );
+            assert!(kinds.iter().any(|k| k.is_large()));
+            let mut next = scene.objects.iter().map(|o| o.id).max().unwrap() + 1;
+            let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next);
+            assert!(!r.moved.is_empty());
+            assert!(r.moved.len() >= 2, "seed {seed}: moved {:?} removed {:?}", r.moved.len(), r.removed);
         }
     }
 }

@@ -142,7 +142,8 @@ pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
         for _ in 0..rng.below(8) + 6 {
             let (x, y) = (rng.range(0.0, 0.9) as f32, rng.range(0.0, 0.9) as f32);
             let (w, h) = (rng.range(0.05, 0.5) as f32, rng.range(0.05, 0.5) as f32);
-            let c = [rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32];
+            let c =
+                [rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32];
             rects.push(([x, y, x + w, y + h], c));
         }
     }
@@ -158,7 +159,7 @@ pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
                 }
                 Pattern::Checker { a, b, cells } => {
                     let i = (u * cells as f32) as u32 + (v * cells as f32) as u32;
-                    let base = if i % 2 == 0 { a } else { b };
+                    let base = if i.is_multiple_of(2) { a } else { b };
                     let d = 4.0 * fbm(&fine, u, v);
                     [base[0] + d, base[1] + d, base[2] + d]
                 }
@@ -190,7 +191,8 @@ pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
                     [base[0] + d, base[1] + d, base[2] + d]
                 }
                 Pattern::Fabric { color } => {
-                    let weave = ((u * 128.0 * std::f32::consts::TAU).sin() * (v * 128.0 * std::f32::consts::TAU).sin())
+                    let weave = ((u * 128.0 * std::f32::consts::TAU).sin()
+                        * (v * 128.0 * std::f32::consts::TAU).sin())
                         * 10.0;
                     let d = weave + 12.0 * fbm(&coarse, u, v) + 6.0 * fbm(&fine, u, v);
                     [color[0] + d, color[1] + d, color[2] + d]
@@ -290,8 +292,9 @@ impl Atlas {
                 for c in 0..n {
                     let p = tile[r * n + c];
                     let q = |k: usize| {
-                        (lighting.gain * lighting.rgb_gain[k] * p[k] + lighting.offset[k]).round().clamp(0.0, 255.0)
-                            as u8
+                        (lighting.gain * lighting.rgb_gain[k] * p[k] + lighting.offset[k])
+                            .round()
+                            .clamp(0.0, 255.0) as u8
                     };
                     img.data[(ty * n + r) * a + tx * n + c] = [q(0), q(1), q(2), 255];
                 }

@@ -5,7 +5,7 @@ use glam::{DMat4, DVec3};
 
 use crate::camera::Pose;
 use crate::synth::rng::Rng;
-use crate::synth::scene::{Scene, ScanState};
+use crate::synth::scene::{ScanState, Scene};
 
 /// One camera of a trajectory.
 #[derive(Clone, Copy, Debug)]
@@ -27,7 +27,10 @@ struct Key {
 fn catmull(p0: DVec3, p1: DVec3, p2: DVec3, p3: DVec3, t: f64) -> DVec3 {
     let t2 = t * t;
     let t3 = t2 * t;
-    0.5 * ((2.0 * p1) + (-p0 + p2) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 + (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3)
+    0.5 * ((2.0 * p1)
+        + (-p0 + p2) * t
+        + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2
+        + (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3)
 }
 
 fn free(scene: &Scene, obstacles: &[(DMat4, glam::DVec2, f64)], p: DVec3, margin: f64) -> bool {
@@ -42,7 +45,13 @@ fn free(scene: &Scene, obstacles: &[(DMat4, glam::DVec2, f64)], p: DVec3, margin
 
 /// `n` camera poses for a scan of `scene` in state `scan`. `focus` lists instance ids the
 /// close-ups prefer (e.g. the objects that moved in a rescan).
-pub fn trajectory(rng: &mut Rng, scene: &Scene, scan: &ScanState, n: usize, focus: &[u32]) -> Vec<TrajectoryFrame> {
+pub fn trajectory(
+    rng: &mut Rng,
+    scene: &Scene,
+    scan: &ScanState,
+    n: usize,
+    focus: &[u32],
+) -> Vec<TrajectoryFrame> {
     let obstacles = scene.obstacles(scan);
     let centres = scene.object_centres(scan);
     let n_keys = (n / 10).clamp(4, 400);
@@ -103,9 +112,8 @@ pub fn trajectory(rng: &mut Rng, scene: &Scene, scan: &ScanState, n: usize, focu
         last_eye = eye;
     }
     // Segment durations: fast segments take 35% of the frames a normal one takes.
-    let weights: Vec<(f64, bool)> = (0..keys.len() - 1)
-        .map(|_| if rng.chance(0.2) { (0.35, true) } else { (1.0, false) })
-        .collect();
+    let weights: Vec<(f64, bool)> =
+        (0..keys.len() - 1).map(|_| if rng.chance(0.2) { (0.35, true) } else { (1.0, false) }).collect();
     let total: f64 = weights.iter().map(|w| w.0).sum();
     let mut bounds = vec![0.0];
     for w in &weights {
@@ -140,7 +148,9 @@ pub fn trajectory(rng: &mut Rng, scene: &Scene, scan: &ScanState, n: usize, focu
                 .expect("a horizontal offset makes the view direction non-vertical");
             let roll = roll_amp * (roll_f * ff + shake[6].2).sin() + wob(7) * 2.0;
             let pose = Pose::new(pose.world_from_camera * DMat4::from_rotation_z(roll));
-            let closeup = get(s).closeup && get(s + 1).closeup || (t < 0.5 && get(s).closeup) || (t >= 0.5 && get(s + 1).closeup);
+            let closeup = get(s).closeup && get(s + 1).closeup
+                || (t < 0.5 && get(s).closeup)
+                || (t >= 0.5 && get(s + 1).closeup);
             TrajectoryFrame { pose, fast: weights[seg].1, closeup }
         })
         .collect()

@@ -1,0 +1,337 @@
+//! The synthetic dataset generator on a tiny configuration (1 scene, 4 sequences, 4 frames of
+//! 180×320): write → read round trip, exact depth files, moved objects where 3RScan.json says,
+//! determinism, and the simulated re-localizers.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use relocbench::dataset::{rio10, Dataset, Split};
+use relocbench::glam::{DMat4, DVec3, Vec3};
+use relocbench::synth::relocalizers::{simulate, write_predictions, SimKind};
+use relocbench::synth::{self, SynthConfig, SynthSize};
+use relocbench::{DepthImage, IdImage, Model, Pose, Renderer, Targets};
+
+fn config(seed: u64) -> SynthConfig {
+    SynthConfig {
+        seed,
+        size: SynthSize::Small,
+        frames_per_sequence: Some(4),
+        scenes: Some(1),
+        image_size: Some((180, 320)),
+    }
+}
+
+fn generate(seed: u64, tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("relocbench-synth-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut calls = 0;
+    let s = synth::generate_on(common::gpu(), &config(seed), &dir, &mut |d, t| {
+        calls += 1;
+        assert!(d <= t);
+    })
+    .unwrap();
+    assert_eq!((s.scenes, s.sequences, s.frames), (1, 4, 16));
+    assert!(s.rigid_motions >= 3, "every rescan moves at least one large object: {s:?}");
+    assert!(calls >= 2);
+    dir
+}
+
+/// The dataset of seed 7, generated once per test binary.
+fn dataset() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| generate(7, "a"))
+}
+
+fn models() -> &'static BTreeMap<String, Model> {
+    static M: OnceLock<BTreeMap<String, Model>> = OnceLock::new();
+    M.get_or_init(|| synth::scene_models(&config(7)).unwrap().into_iter().collect())
+}
+
+#[test]
+fn write_read_round_trip() {
+    let ds = Dataset::open(dataset()).unwrap();
+    assert!(ds.problems().is_empty(), "{:?}", ds.problems());
+    assert_eq!(ds.scenes.len(), 1);
+    let sc = &ds.scenes[0];
+    assert_eq!((sc.train.as_str(), sc.val.as_deref()), ("seq01_01", Some("seq01_02")));
+    assert_eq!(sc.test, ["seq01_03", "seq01_04"]);
+    assert_eq!(ds.split(Split::Test).len(), 2);
+    for seq in ds.sequences() {
+        assert_eq!(seq.frames.len(), 4);
+        assert_eq!(seq.frames[3].id, format!("{}/frame-000003", seq.name));
+        let k = seq.intrinsics;
+        assert_eq!((k.width, k.height), (180, 320));
+        assert!((k.fx / 252.0 - 1.0).abs() < 0.01 && (k.cy - 164.3).abs() < 1.0, "{k:?}");
+        let f = &seq.frames[0];
+        assert!(f.color.is_some() && f.pose.is_some() && f.depth.is_some());
+        assert_eq!(f.instances.is_some(), seq.split != Split::Test, "instances only for train/val");
+        assert!(seq.model_path().is_some() && seq.dir.join("labels.ply").is_file());
+    }
+    // Validation ground truth: GT_RIO10.txt and pose.txt agree to 1e-6.
+    let val = ds.sequence("seq01_02").unwrap();
+    let gt_file = rio10::read_pose_list(&ds.root.join("GT_RIO10.txt")).unwrap();
+    assert_eq!(gt_file.len(), 4);
+    for f in &val.frames {
+        let a = val.load_pose(f).unwrap().world_from_camera;
+        let b = gt_file[&f.id].world_from_camera;
+        assert!((a - b).abs().to_cols_array().iter().all(|v| *v < 1e-6), "{}", f.id);
+        let c = val.load_pose(f).unwrap().center();
+        assert!(c.z > 0.4 && c.z < 2.1, "camera height {c}");
+    }
+    let gt = ds.ground_truth(&ds.split(Split::Test)).unwrap();
+    assert_eq!((gt.poses.len(), gt.missing.len()), (8, 0));
+}
+
+#[test]
+fn depth_and_instance_files_equal_the_render() {
+    let ds = Dataset::open(dataset()).unwrap();
+    let gpu = common::gpu();
+    let renderer = Renderer::new(gpu, Default::default());
+    for name in ["seq01_01", "seq01_03"] {
+        let seq = ds.sequence(name).unwrap();
+        // The generator's in-memory model and the written mesh.obj (+ labels.ply) both.
+        let written = seq.load_model().unwrap();
+        for (label, model) in [("generator", &models()[name]), ("mesh.obj", &written)] {
+            let up = renderer.upload(model).unwrap();
+            for f in &seq.frames[..2] {
+                let pose = seq.load_pose(f).unwrap();
+                let img = renderer.render_images(&up, &pose, &seq.intrinsics, Targets::DEPTH_IDS).unwrap();
+                let want = img.depth.unwrap().quantized_mm();
+                let got = seq.load_depth(f).unwrap();
+                let off = want.data.iter().zip(&got.data).filter(|(a, b)| (*a - *b).abs() > 0.0011).count();
+                let exact = want.data.iter().zip(&got.data).filter(|(a, b)| a == b).count();
+                assert!(got.data.iter().all(|z| *z > 0.0), "closed room: every pixel has depth");
+                if label == "generator" {
+                    assert_eq!(exact, want.len(), "{}: depth PNG = render rounded to mm", f.id);
+                } else {
+                    assert!(off <= want.len() / 1000, "{} ({label}): {off} pixels off by > 1 mm", f.id);
+                }
+                if let Some(p) = &f.instances {
+                    let ids = IdImage::load_png16(p).unwrap();
+                    let same = ids.data.iter().zip(&img.ids.unwrap().data).filter(|(a, b)| a == b).count();
+                    assert!(
+                        same >= ids.len() * 999 / 1000,
+                        "{} ({label}): ids differ on {} px",
+                        f.id,
+                        ids.len() - same
+                    );
+                }
+            }
+        }
+        // Negative control: a pose moved 5 cm forward does not reproduce the depth file.
+        let f = &seq.frames[0];
+        let p0 = seq.load_pose(f).unwrap();
+        let pose = Pose::new(p0.world_from_camera * DMat4::from_translation(DVec3::new(0.0, 0.0, 0.05)));
+        let up = renderer.upload(&models()[name]).unwrap();
+        let img = renderer.render_images(&up, &pose, &seq.intrinsics, Targets::DEPTH).unwrap();
+        let want = img.depth.unwrap().quantized_mm();
+        let got = seq.load_depth(f).unwrap();
+        let exact = want.data.iter().zip(&got.data).filter(|(a, b)| a == b).count();
+        assert!(exact < want.len() / 2, "shifted pose must not match ({exact} equal)");
+    }
+}
+
+/// Renders `model` at `pose`, returns (depth, ids).
+fn render(
+    renderer: &Renderer,
+    model: &Model,
+    pose: &Pose,
+    k: &relocbench::Intrinsics,
+) -> (DepthImage, IdImage) {
+    let up = renderer.upload(model).unwrap();
+    let img = renderer.render_images(&up, pose, k, Targets::DEPTH_IDS).unwrap();
+    (img.depth.unwrap(), img.ids.unwrap())
+}
+
+#[test]
+fn moved_objects_sit_where_their_transform_says() {
+    let ds = Dataset::open(dataset()).unwrap();
+    let renderer = Renderer::new(common::gpu(), Default::default());
+    let reference = &models()["seq01_01"];
+    let k = relocbench::Intrinsics::RIO10.scaled(1.0 / 3.0);
+    let mut checked = 0;
+    for name in ["seq01_02", "seq01_03", "seq01_04"] {
+        let rescan = &models()[name];
+        for m in ds.object_motions(name).unwrap() {
+            // Look at the moved object from the best of 8 directions.
+            let pts: Vec<Vec3> = rescan
+                .positions
+                .iter()
+                .zip(rescan.instance_ids.as_ref().unwrap())
+                .filter(|(_, id)| **id == m.instance)
+                .map(|(p, _)| *p)
+                .collect();
+            assert!(!pts.is_empty(), "moved instance {} is in the {name} model", m.instance);
+            let c = (pts.iter().copied().sum::<Vec3>() / pts.len() as f32).as_dvec3();
+
+            let mut best: Option<(usize, Pose, IdImage, DepthImage)> = None;
+            for a in 0..8 {
+                let az = a as f64 * std::f64::consts::FRAC_PI_4;
+                let eye = c + DVec3::new(az.cos() * 1.6, az.sin() * 1.6, 0.6);
+                let pose = Pose::look_at(eye, c, DVec3::Z).unwrap();
+                let (d, ids) = render(&renderer, rescan, &pose, &k);
+                let n = ids.data.iter().filter(|&&i| i == m.instance).count();
+                if best.as_ref().is_none_or(|b| n > b.0) {
+                    best = Some((n, pose, ids, d));
+                }
+            }
+            let (n, pose, ids, depth) = best.unwrap();
+            if n < 300 {
+                continue;
+            }
+            // Rendering the reference from P_o = T_o⁻¹·P shows the object at the same pixels and depths.
+            let p_o = pose.transformed(m.reference_to_rescan.inverse());
+            // Only the object's reference triangles: the rest of the reference scene may occlude it
+            // from P_o (the camera relative to the object is the same, the room is not).
+            let alone = only_instance(reference, m.instance);
+            let score = |p: &Pose| {
+                let (d2, ids2) = render(&renderer, &alone, p, &k);
+                let hits = (0..ids.len())
+                    .filter(|&i| {
+                        ids.data[i] == m.instance
+                            && ids2.data[i] == m.instance
+                            && (depth.data[i] - d2.data[i]).abs() < 0.003
+                    })
+                    .count();
+                hits as f64 / n as f64
+            };
+            let s = score(&p_o);
+            assert!(s > 0.95, "{name} instance {}: only {s:.3} of its pixels match", m.instance);
+            // Negative control: the untransformed pose does not.
+            let s0 = score(&pose);
+            eprintln!("{name} instance {}: {n} px, P_o {s:.3}, P {s0:.3}", m.instance);
+            assert!(s0 < 0.75, "{name} instance {}: identity matched {s0:.3}", m.instance);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 3, "checked {checked} moved objects");
+}
+
+/// The triangles of `model` with instance `id`.
+fn only_instance(model: &Model, id: u32) -> Model {
+    let ids = model.instance_ids.as_ref().unwrap();
+    let mut m = model.clone();
+    m.triangles.retain(|t| ids[t[0] as usize] == id);
+    assert!(!m.triangles.is_empty(), "instance {id} has triangles in the reference");
+    m
+}
+
+fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn deterministic_for_a_seed() {
+    let a = files(dataset());
+    let b_dir = generate(7, "b");
+    let b = files(&b_dir);
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() > 16 * 4);
+    for (path, bytes) in &a {
+        assert!(b.get(path) == Some(bytes), "{} differs between two runs of seed 7", path.display());
+    }
+    let c_dir = generate(8, "c");
+    let c = files(&c_dir);
+    let pose = PathBuf::from("seq01/seq01_02/frame-000001.pose.txt");
+    assert_ne!(a[&pose], c[&pose]);
+    assert_ne!(a[&PathBuf::from("3RScan.json")], c[&PathBuf::from("3RScan.json")]);
+    std::fs::remove_dir_all(b_dir).ok();
+    std::fs::remove_dir_all(c_dir).ok();
+}
+
+#[test]
+fn listing_never_decodes_images() {
+    // A copy of the generated dataset with every image replaced by garbage.
+    let dir = std::env::temp_dir().join(format!("relocbench-synth-{}-corrupt", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for (path, bytes) in files(dataset()) {
+        std::fs::create_dir_all(dir.join(&path).parent().unwrap()).unwrap();
+        std::fs::write(dir.join(&path), bytes).unwrap();
+    }
+    for e in std::fs::read_dir(dir.join("seq01/seq01_02")).unwrap() {
+        let p = e.unwrap().path();
+        let n = p.file_name().unwrap().to_str().unwrap().to_string();
+        if n.ends_with(".png") || n.ends_with(".jpg") {
+            std::fs::write(&p, b"garbage").unwrap();
+        }
+    }
+    let ds = Dataset::open(&dir).unwrap();
+    assert!(ds.problems().is_empty());
+    let seq = ds.sequence("seq01_02").unwrap();
+    assert_eq!(seq.frames.len(), 4);
+    assert!(seq.load_depth(&seq.frames[0]).is_err());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn simulated_relocalizers() {
+    let ds = Dataset::open(dataset()).unwrap();
+    let seqs = ds.split(Split::Test);
+    let gt = ds.ground_truth(&seqs).unwrap();
+    let err = |p: &Pose, id: &str| {
+        let g = gt.poses[id];
+        let dt = (p.center() - g.center()).length();
+        let dq = p.quat().dot(g.quat()).abs().min(1.0);
+        (dt, 2.0 * dq.acos().to_degrees())
+    };
+    let acc = simulate(&ds, SimKind::Accurate, &seqs, 1).unwrap();
+    assert_eq!(acc.len(), 8);
+    assert_eq!(acc, simulate(&ds, SimKind::Accurate, &seqs, 1).unwrap(), "deterministic");
+    assert_ne!(acc, simulate(&ds, SimKind::Accurate, &seqs, 2).unwrap());
+    for (id, p) in &acc {
+        let (dt, dr) = err(p.as_ref().unwrap(), id);
+        assert!(dt < 0.08 && dr < 2.5, "{id}: {dt} m {dr}°");
+    }
+    let out = std::env::temp_dir().join(format!("relocbench-sim-{}.txt", std::process::id()));
+    for kind in SimKind::ALL {
+        let preds = simulate(&ds, kind, &seqs, 3).unwrap();
+        assert_eq!(preds.len(), 8, "{kind:?}");
+        write_predictions(&out, &preds).unwrap();
+        let back = rio10::read_pose_list(&out).unwrap();
+        assert_eq!(back.len(), 8);
+        for (id, p) in &preds {
+            match p {
+                Some(p) if p.is_valid() => {
+                    let d = (back[id].world_from_camera - p.world_from_camera).abs().to_cols_array();
+                    assert!(d.iter().all(|v| *v < 1e-9), "{kind:?} {id}");
+                }
+                _ => assert!(!back[id].is_valid()),
+            }
+        }
+    }
+    std::fs::remove_file(&out).ok();
+    // Drift grows: the last frame of a sequence is further off than the first on average.
+    let drift = simulate(&ds, SimKind::Drift, &seqs, 4).unwrap();
+    let first: f64 = drift.iter().step_by(4).map(|(id, p)| err(p.as_ref().unwrap(), id).1).sum();
+    let last: f64 = drift.iter().skip(3).step_by(4).map(|(id, p)| err(p.as_ref().unwrap(), id).1).sum();
+    assert!(last > first, "drift: {first} → {last}");
+    // Object: wherever it deviates from the scene pose, it equals T_o⁻¹·P for a moved object.
+    let obj = simulate(&ds, SimKind::Object, &seqs, 5).unwrap();
+    for (id, p) in &obj {
+        let p = p.unwrap();
+        if err(&p, id).0 < 0.1 {
+            continue;
+        }
+        let seq = id.split('/').next().unwrap();
+        let ok = ds.object_motions(seq).unwrap().iter().any(|m| {
+            let po = gt.poses[id.as_str()].transformed(m.reference_to_rescan.inverse());
+            (po.center() - p.center()).length() < 0.08
+        });
+        assert!(ok, "{id}: object prediction is not T_o⁻¹·P for any moved object");
+    }
+}
