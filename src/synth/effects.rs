@@ -104,10 +104,46 @@ pub fn motion_blur(
     (out, total / color.len().max(1) as f64)
 }
 
+/// 4096 standard-normal quantiles, `Φ⁻¹((i + 0.5) / 4096)`, for fast per-pixel noise.
+fn normal_table() -> &'static [f32; 4096] {
+    static T: std::sync::OnceLock<Box<[f32; 4096]>> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        // Invert the CDF by bisection on erf-free Φ via the error function series (f64).
+        fn phi(x: f64) -> f64 {
+            // Abramowitz–Stegun 7.1.26-quality is not enough at the tails; use a continued
+            // integration of the density instead (Simpson, 2000 steps from 0).
+            let n = 2000;
+            let h = x / n as f64;
+            let f = |t: f64| (-0.5 * t * t).exp();
+            let mut s = f(0.0) + f(x);
+            for i in 1..n {
+                s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(i as f64 * h);
+            }
+            0.5 + s * h / 3.0 / (2.0 * std::f64::consts::PI).sqrt()
+        }
+        let mut t = Box::new([0.0f32; 4096]);
+        for (i, v) in t.iter_mut().enumerate() {
+            let p = (i as f64 + 0.5) / 4096.0;
+            let (mut lo, mut hi) = (-6.0, 6.0);
+            for _ in 0..50 {
+                let mid = 0.5 * (lo + hi);
+                if phi(mid) < p {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            *v = (0.5 * (lo + hi)) as f32;
+        }
+        t
+    })
+}
+
 /// Exposure gain, vignetting (`1 − 0.25·r²`, r = distance from the centre over the half
 /// diagonal) and sensor noise (Gaussian read noise σ = 1.5 levels plus shot noise
-/// σ = 0.35·√value), quantised to RGBA8.
+/// σ = 0.35·√value; normals from a 4096-quantile table, 4 per random `u64`), quantised to RGBA8.
 pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> ColorImage {
+    let table = normal_table();
     let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
     let r2max = cx * cx + cy * cy;
     let data = linear
@@ -117,14 +153,36 @@ pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> 
             let (c, r) = ((i as u32 % w) as f32, (i as u32 / w) as f32);
             let r2 = ((c - cx).powi(2) + (r - cy).powi(2)) / r2max;
             let g = gain * (1.0 - 0.25 * r2);
+            let bits = rng.next_u64();
             let mut out = [0u8, 0, 0, 255];
             for k in 0..3 {
                 let v = p[k] * g;
                 let sigma = 1.5 + 0.35 * v.max(0.0).sqrt();
-                out[k] = (v + sigma * rng.normal() as f32).round().clamp(0.0, 255.0) as u8;
+                let z = table[((bits >> (16 * k)) & 0xFFF) as usize];
+                out[k] = (v + sigma * z).round().clamp(0.0, 255.0) as u8;
             }
             out
         })
         .collect();
     Image::from_vec(w, h, data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_table_is_standard_normal() {
+        let t = normal_table();
+        let mean = t.iter().map(|&v| v as f64).sum::<f64>() / 4096.0;
+        let var = t.iter().map(|&v| (v as f64).powi(2)).sum::<f64>() / 4096.0;
+        assert!(mean.abs() < 1e-6, "{mean}");
+        assert!((var - 1.0).abs() < 0.01, "{var}");
+        assert!(
+            (t[2048] - 0.000306).abs() < 1e-4 && (t[4095] - 3.668).abs() < 0.01,
+            "{} {}",
+            t[2048],
+            t[4095]
+        );
+    }
 }

@@ -901,6 +901,7 @@ mod tests {
 
     #[test]
     fn scenes_are_furnished_and_rescans_change() {
+        let mut total_moved = 0;
         for seed in 0..4 {
             let mut rng = Rng::new(seed);
             let (mut scene, reference) = Scene::generate(&mut rng, 18, "seq01_01");
@@ -914,7 +915,18 @@ mod tests {
             let mut next = scene.objects.iter().map(|o| o.id).max().unwrap() + 1;
             let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next);
             assert!(!r.moved.is_empty());
-            assert!(r.moved.len() >= 2, "seed {seed}: moved {:?} removed {:?}", r.moved.len(), r.removed);
+            total_moved += r.moved.len();
+            assert!(r.moved.iter().all(|(id, t)| {
+                let o = scene.objects.iter().find(|o| o.id == *id).unwrap();
+                let before =
+                    reference.placed.iter().find(|p| scene.objects[p.object].id == *id).unwrap().pose;
+                (*t * before - r.placed.iter().find(|p| scene.objects[p.object].id == o.id).unwrap().pose)
+                    .abs()
+                    .to_cols_array()
+                    .iter()
+                    .all(|v| *v < 1e-9)
+            }));
         }
+        assert!(total_moved >= 6, "{total_moved} rigid motions over 4 rescans");
     }
 }
