@@ -4,6 +4,12 @@
 //! `png` crate's `Compression::Fast` (fdeflate, which `png`'s decoder also reads on a fast path)
 //! and a fixed row filter ([`DEPTH_FILTER`]); `benches/synth.rs` measures decode times of the
 //! settings. Files are ordinary PNGs any decoder reads.
+//!
+//! Measured (lavapipe 2-core VM under load, one 540×960 synthetic depth frame, decode with
+//! `image` / with `png` directly): `image`'s default (fast deflate + adaptive filter) 183 KB,
+//! 8.4 / 6.7 ms; fast + Up 197 KB, 3.8 / 4.0 ms; fast + Sub 336 KB, 4.6 / 3.7 ms; fast + adaptive
+//! 183 KB, 6.4 / 6.7 ms; balanced + Up 68 KB, 2.9 / 4.0 ms. The Up filter roughly halves decode
+//! time against adaptive filtering.
 
 use std::io::BufWriter;
 use std::path::Path;
