@@ -43,7 +43,7 @@ fn sample(img: &ColorImage, x: f32, y: f32) -> [f32; 3] {
 }
 
 /// Motion blur: each pixel averages the image along its own motion during the exposure
-/// (30% of the interval, centred on the frame), `s = 0.15 (u_next − u_prev)`, at most 30 px, where `u_prev`, `u_next` are the pixel's surface point (from the exact
+/// (16% of the interval, centred on the frame), `s = 0.08 (u_next − u_prev)`, at most 16 px, where `u_prev`, `u_next` are the pixel's surface point (from the exact
 /// depth) projected into the neighbouring frames. Pixels moving less than a pixel are unchanged.
 /// Returns the blurred image and the mean blur length in pixels.
 pub fn motion_blur(
@@ -76,18 +76,18 @@ pub fn motion_blur(
             let (s_x, s_y) = if a.z > 0.05 && b.z > 0.05 {
                 let (ua, va) = k.project(a);
                 let (ub, vb) = k.project(b);
-                (0.15 * (ub - ua), 0.15 * (vb - va))
+                (0.08 * (ub - ua), 0.08 * (vb - va))
             } else {
                 (0.0, 0.0)
             };
-            let len = s_x.hypot(s_y).min(30.0);
+            let len = s_x.hypot(s_y).min(16.0);
             total += len;
             if len < 1.0 {
                 let p = color.data[i];
                 out[i] = [p[0] as f32, p[1] as f32, p[2] as f32];
                 continue;
             }
-            let n = len.ceil() as usize + 1;
+            let n = (len * 0.5).ceil() as usize + 2; // a bilinear sample every ≤ 2 px
             let scale = len / s_x.hypot(s_y);
             let (dx, dy) = ((s_x * scale) as f32, (s_y * scale) as f32);
             let mut acc = [0.0f32; 3];
@@ -108,32 +108,21 @@ pub fn motion_blur(
 fn normal_table() -> &'static [f32; 4096] {
     static T: std::sync::OnceLock<Box<[f32; 4096]>> = std::sync::OnceLock::new();
     T.get_or_init(|| {
-        // Invert the CDF by bisection on erf-free Φ via the error function series (f64).
-        fn phi(x: f64) -> f64 {
-            // Abramowitz–Stegun 7.1.26-quality is not enough at the tails; use a continued
-            // integration of the density instead (Simpson, 2000 steps from 0).
-            let n = 2000;
-            let h = x / n as f64;
-            let f = |t: f64| (-0.5 * t * t).exp();
-            let mut s = f(0.0) + f(x);
-            for i in 1..n {
-                s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(i as f64 * h);
-            }
-            0.5 + s * h / 3.0 / (2.0 * std::f64::consts::PI).sqrt()
-        }
+        // Integrate the density once (trapezoid, step 1e-4 on [-7, 7]) and read the quantiles off
+        // the running CDF.
         let mut t = Box::new([0.0f32; 4096]);
-        for (i, v) in t.iter_mut().enumerate() {
-            let p = (i as f64 + 0.5) / 4096.0;
-            let (mut lo, mut hi) = (-6.0, 6.0);
-            for _ in 0..50 {
-                let mid = 0.5 * (lo + hi);
-                if phi(mid) < p {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
+        let f = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+        let h = 1e-4;
+        let (mut x, mut cdf, mut i) = (-7.0f64, 0.0f64, 0usize);
+        while i < 4096 && x < 7.0 {
+            let next = cdf + 0.5 * h * (f(x) + f(x + h));
+            while i < 4096 && next >= (i as f64 + 0.5) / 4096.0 {
+                let target = (i as f64 + 0.5) / 4096.0;
+                t[i] = (x + h * (target - cdf) / (next - cdf)) as f32;
+                i += 1;
             }
-            *v = (0.5 * (lo + hi)) as f32;
+            cdf = next;
+            x += h;
         }
         t
     })
