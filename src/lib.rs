@@ -12,12 +12,14 @@
 
 pub mod analysis;
 pub mod camera;
+pub mod dataset;
 pub mod error;
 pub mod gpu;
 pub mod image;
 pub mod measures;
 pub mod model;
 pub mod render;
+pub mod synth;
 
 pub use camera::{Intrinsics, Pose};
 pub use error::{Error, Result};
