@@ -12,6 +12,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod eval;
 pub mod gpu;
 pub mod image;
 pub mod measures;

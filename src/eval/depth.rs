@@ -1,0 +1,209 @@
+//! Per-frame depth for the evaluation: fast 16-bit PNG decode and the f32 DCRE kernel used on it.
+
+use std::path::Path;
+
+use crate::camera::{Intrinsics, Pose};
+use crate::error::{Error, Result};
+use crate::image::{DepthImage, Image};
+
+/// Decodes a 16-bit millimetre depth PNG (SPEC §1) into metres with `zune-png`, which decodes
+/// these files faster than the `image` crate's decoder (see `benches/eval.rs`).
+///
+/// Accepts 16-bit and 8-bit single-channel PNGs, like [`DepthImage::load_png_mm`]; the result is
+/// identical to it.
+pub fn load_depth_png(path: &Path) -> Result<DepthImage> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_depth_png(&bytes, path)
+}
+
+/// [`load_depth_png`] on bytes already in memory; `path` is used in messages.
+pub fn decode_depth_png(bytes: &[u8], path: &Path) -> Result<DepthImage> {
+    use zune_png::zune_core::bit_depth::BitDepth;
+    use zune_png::zune_core::colorspace::ColorSpace;
+    use zune_png::zune_core::result::DecodingResult;
+    let mut dec = zune_png::PngDecoder::new(zune_png::zune_core::bytestream::ZCursor::new(bytes));
+    dec.decode_headers().map_err(|e| Error::parse(path, None, format!("PNG: {e:?}")))?;
+    let (w, h) = dec.dimensions().ok_or_else(|| Error::parse(path, None, "PNG without dimensions"))?;
+    let colorspace = dec.colorspace();
+    if !matches!(colorspace, Some(ColorSpace::Luma)) {
+        return Err(Error::parse(
+            path,
+            None,
+            format!("expected a 16-bit grayscale PNG, found colour space {colorspace:?}"),
+        ));
+    }
+    let depth_bits = dec.depth();
+    let data: Vec<f32> = match dec.decode().map_err(|e| Error::parse(path, None, format!("PNG: {e:?}")))? {
+        DecodingResult::U16(v) => v.into_iter().map(|mm| mm as f32 / 1000.0).collect(),
+        DecodingResult::U8(v) if depth_bits == Some(BitDepth::Eight) => {
+            // 8-bit grayscale: the `image` crate widens to 16 bits by v·257.
+            v.into_iter().map(|x| (x as u16 * 257) as f32 / 1000.0).collect()
+        }
+        _ => return Err(Error::parse(path, None, "unsupported PNG sample format for depth")),
+    };
+    if data.len() != w * h {
+        return Err(Error::parse(path, None, format!("decoded {} samples for a {w}×{h} image", data.len())));
+    }
+    Ok(Image::from_vec(w as u32, h as u32, data))
+}
+
+/// DCRE (SPEC §4) of one frame in f32 with per-row f64 partial sums, single-threaded (the
+/// evaluation parallelises over frames). `None` when no pixel has depth > 0.
+///
+/// For every pixel `(c, r)` with `D > 0`: `X = back-project((c, r), D)`, `X̂ = P̂⁻¹·P·X`,
+/// `e = min(‖project(X̂) − (c, r)‖ / √(w²+h²), 1)` with NaN/inf → 1; with `strict`, `X̂z ≤ 0` → 1.
+pub(crate) fn dcre_frame(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    strict: bool,
+) -> Option<f64> {
+    let m = (pred.camera_from_world() * gt.world_from_camera).as_mat4();
+    let (w, h) = (depth.width as usize, depth.height as usize);
+    let (fx, fy, cx, cy) = (k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32);
+    let inv_diag = (1.0 / (depth.width as f64).hypot(depth.height as f64)) as f32;
+    let a: Vec<f32> = (0..w).map(|c| (c as f32 - cx) / fx).collect();
+    let (m0, m1, m2, t) = (m.x_axis, m.y_axis, m.z_axis, m.w_axis);
+    let mut sum = 0.0f64;
+    let mut count = 0usize;
+    for r in 0..h {
+        let b = (r as f32 - cy) / fy;
+        let base = m1 * b + m2; // M·[0, b, 1]
+        let row = &depth.data[r * w..(r + 1) * w];
+        let mut row_sum = 0.0f32;
+        let mut row_n = 0usize;
+        let rf = r as f32;
+        for (c, &z) in row.iter().enumerate() {
+            if z <= 0.0 || z.is_nan() {
+                continue;
+            }
+            let v = (base + m0 * a[c]) * z + t;
+            let u = fx * v.x / v.z + cx;
+            let vv = fy * v.y / v.z + cy;
+            let du = u - c as f32;
+            let dv = vv - rf;
+            let mut e = (du * du + dv * dv).sqrt() * inv_diag;
+            if !(e <= 1.0) || (strict && v.z <= 0.0) {
+                e = 1.0; // also catches NaN
+            }
+            row_sum += e;
+            row_n += 1;
+        }
+        sum += row_sum as f64;
+        count += row_n;
+    }
+    (count > 0).then(|| sum / count as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DQuat, DVec3};
+
+    /// Plain f64 DCRE straight from SPEC §4 (independent of the kernel above).
+    fn dcre_f64(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+        let m = pred.camera_from_world() * gt.world_from_camera;
+        let (mut s, mut n) = (0.0, 0usize);
+        for r in 0..depth.height {
+            for c in 0..depth.width {
+                let z = *depth.get(c, r) as f64;
+                if z <= 0.0 {
+                    continue;
+                }
+                let x = m.transform_point3(k.back_project(c as f64, r as f64, z));
+                let (u, v) = k.project(x);
+                let mut e = ((u - c as f64).hypot(v - r as f64) / k.diagonal()).min(1.0);
+                if !e.is_finite() || (strict && x.z <= 0.0) {
+                    e = 1.0;
+                }
+                s += e;
+                n += 1;
+            }
+        }
+        (n > 0).then(|| s / n as f64)
+    }
+
+    fn random_depth(w: u32, h: u32, seed: u64) -> DepthImage {
+        let mut x = seed;
+        Image::from_vec(
+            w,
+            h,
+            (0..w * h)
+                .map(|_| {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let u = (x >> 33) as f32 / (1u64 << 31) as f32;
+                    if u < 0.1 {
+                        0.0
+                    } else {
+                        0.3 + 4.0 * u
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn matches_f64_reference() {
+        for (w, h) in [(1, 1), (7, 5), (54, 96)] {
+            let k = Intrinsics::new(60.0, 61.0, w as f64 / 2.0 - 0.3, h as f64 / 2.0 + 0.2, w, h);
+            let d = random_depth(w, h, w as u64 * 31 + h as u64);
+            let gt = Pose::from_quat_translation(DQuat::from_rotation_y(0.2), DVec3::new(0.5, 0.1, -0.2));
+            for (i, pred) in [
+                gt,
+                gt.transformed(glam::DMat4::from_translation(DVec3::new(0.03, 0.0, 0.01))),
+                gt.transformed(glam::DMat4::from_rotation_z(0.3)),
+                gt.transformed(glam::DMat4::from_rotation_y(2.5)),
+            ]
+            .iter()
+            .enumerate()
+            {
+                for strict in [false, true] {
+                    let a = dcre_frame(&d, &k, &gt, pred, strict);
+                    let b = dcre_f64(&d, &k, &gt, pred, strict);
+                    match (a, b) {
+                        (Some(a), Some(b)) => assert!((a - b).abs() < 1e-4, "{w}×{h} case {i}: {a} vs {b}"),
+                        (None, None) => {}
+                        other => panic!("{other:?}"),
+                    }
+                }
+            }
+        }
+        // Negative control: a different prediction gives a clearly different value.
+        let k = Intrinsics::new(60.0, 61.0, 27.0, 48.0, 54, 96);
+        let d = random_depth(54, 96, 3);
+        let gt = Pose::IDENTITY;
+        let p = gt.transformed(glam::DMat4::from_translation(DVec3::new(0.05, 0.0, 0.0)));
+        assert!(dcre_frame(&d, &k, &gt, &p, false).unwrap() > 1e-3);
+        assert!(dcre_frame(&d, &k, &gt, &gt, false).unwrap() < 1e-6);
+    }
+
+    #[test]
+    fn empty_depth_is_none() {
+        let d = Image::filled(4, 3, 0.0f32);
+        let k = Intrinsics::new(10.0, 10.0, 2.0, 1.0, 4, 3);
+        assert_eq!(dcre_frame(&d, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
+    }
+
+    #[test]
+    fn png_decode_matches_image_crate() {
+        let dir = std::env::temp_dir().join(format!("relocbench-evdepth-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let d = random_depth(37, 21, 9).quantized_mm();
+        let path = dir.join("d.png");
+        d.save_png_mm(&path).unwrap();
+        let a = load_depth_png(&path).unwrap();
+        let b = DepthImage::load_png_mm(&path).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a, d);
+        // Not a grayscale PNG: a named parse error.
+        let c = Image::filled(3, 3, [1u8, 2, 3, 255]);
+        c.save_png(dir.join("c.png")).unwrap();
+        let e = load_depth_png(&dir.join("c.png")).unwrap_err().to_string();
+        assert!(e.contains("c.png") && e.contains("grayscale"), "{e}");
+        assert!(load_depth_png(&dir.join("missing.png")).is_err());
+        std::fs::write(dir.join("junk.png"), b"not a png").unwrap();
+        assert!(load_depth_png(&dir.join("junk.png")).unwrap_err().to_string().contains("junk.png"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

@@ -1,0 +1,358 @@
+//! The evaluation (SPEC §4, §5, §9, §11): score prediction files against a dataset's ground truth.
+//!
+//! ```no_run
+//! use relocbench::dataset::{Dataset, Split};
+//! use relocbench::eval::{EvalOptions, Evaluation, ParseOptions, Predictions, Selection};
+//! # fn main() -> relocbench::Result<()> {
+//! let data = Dataset::open("data/rio10")?;
+//! let eval = Evaluation::new(&data, &Selection::Split(Split::Val), EvalOptions::default())?;
+//! let preds = Predictions::read("grove.txt", ParseOptions::default())?;
+//! let report = eval.run(&[preds], &())?;
+//! print!("{}", report.table_text());
+//! report.write("out".as_ref())?;
+//! # Ok(()) }
+//! ```
+//!
+//! Per ground-truth frame, the depth is read once (decoded in parallel with rayon) and shared by
+//! every method; each predicted frame gets `Δt`, `Δθ` (f64, [`crate::measures::pose_error`]) and its
+//! DCRE (f32 kernel with f64 sums). Frames whose depth is missing or empty get no DCRE: they are
+//! counted (`missing_depth`) and never count as successes.
+
+mod depth;
+pub mod predictions;
+pub mod report;
+pub mod summary;
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use glam::DMat4;
+use rayon::prelude::*;
+
+pub use depth::{decode_depth_png, load_depth_png};
+pub use predictions::{write_predictions, ParseIssues, ParseOptions, Predictions};
+pub use report::{MethodReport, ProblemList, Report};
+pub use summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
+
+use crate::camera::{Intrinsics, Pose};
+use crate::error::{Error, Result};
+use crate::gpu::{Gpu, GpuOptions};
+use crate::image::DepthImage;
+use crate::measures::pose_error;
+use crate::model::Model;
+use crate::render::{GpuModel, Renderer, Targets};
+
+/// Where the depth `D` of a ground-truth frame comes from (SPEC §4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DepthMode {
+    /// The dataset's `rendered.depth.png` when it exists, else rendered from the sequence's model.
+    #[default]
+    Auto,
+    /// Only the dataset's depth PNGs; a missing file is an error for that frame (counted).
+    Png,
+    /// Always render `R_D(M_s, P, K)` from the sequence's model on the GPU.
+    Render,
+}
+
+/// Options of an [`Evaluation`].
+#[derive(Clone, Debug, Default)]
+pub struct EvalOptions {
+    /// Where depth comes from.
+    pub depth: DepthMode,
+    /// Strict DCRE: points behind the predicted camera (`X̂z ≤ 0`) count as error 1 (SPEC §4; the
+    /// public evaluation does not special-case them, the default).
+    pub strict_dcre: bool,
+    /// The GPU to render with (created on first need when `None`).
+    pub gpu: Option<Gpu>,
+}
+
+/// Progress reporting for long evaluations (the CLI shows a progress bar). `()` reports nothing.
+pub trait Progress: Sync {
+    /// A stage with `total` steps begins.
+    fn start(&self, _stage: &str, _total: u64) {}
+    /// `n` more steps are done.
+    fn advance(&self, _n: u64) {}
+    /// The stage is done.
+    fn finish(&self) {}
+}
+
+impl Progress for () {}
+
+/// One ground-truth frame to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvalFrame {
+    /// `seqXX_YY/frame-NNNNNN`.
+    pub id: String,
+    /// The sequence (`seqXX_YY`).
+    pub sequence: String,
+    /// The frame's intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Ground-truth camera-to-world pose.
+    pub ground_truth: Pose,
+    /// The depth PNG (16-bit mm), when the dataset has the file.
+    pub depth: Option<PathBuf>,
+    /// The instance PNG (16-bit ids), when the dataset has the file.
+    pub instances: Option<PathBuf>,
+}
+
+/// Loads the model of a sequence (for rendering depth): called at most once per sequence and run.
+pub type ModelLoader<'a> = Box<dyn Fn(&str) -> Result<Model> + Sync + 'a>;
+
+/// A prepared evaluation: the ground-truth frames of a selection and how to get their depth.
+pub struct Evaluation<'a> {
+    frames: Vec<EvalFrame>,
+    sequences: Vec<String>,
+    /// Sequence → rigid object motions `(instance, reference→rescan)`.
+    motions: BTreeMap<String, Vec<(u32, DMat4)>>,
+    load_model: ModelLoader<'a>,
+    options: EvalOptions,
+    dataset_problems: Vec<String>,
+    gpu: OnceLock<std::result::Result<Gpu, String>>,
+}
+
+impl std::fmt::Debug for Evaluation<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Evaluation")
+            .field("frames", &self.frames.len())
+            .field("sequences", &self.sequences)
+            .field("options", &self.options)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Depth (and, when needed, instance ids) of one frame, or why there is none.
+type DepthResult = std::result::Result<DepthImage, String>;
+
+impl<'a> Evaluation<'a> {
+    /// An evaluation over explicit frames (no [`crate::dataset::Dataset`] needed): `motions` maps a
+    /// sequence to its moved objects (for `Obj.`), `load_model` gives a sequence's model when depth
+    /// must be rendered. Frames are sorted by id; duplicate ids are an error.
+    pub fn from_frames(
+        mut frames: Vec<EvalFrame>,
+        motions: BTreeMap<String, Vec<(u32, DMat4)>>,
+        load_model: ModelLoader<'a>,
+        options: EvalOptions,
+    ) -> Result<Self> {
+        frames.sort_by(|a, b| a.id.cmp(&b.id));
+        if let Some(w) = frames.windows(2).find(|w| w[0].id == w[1].id) {
+            return Err(Error::invalid("ground truth", format!("frame {} appears twice", w[0].id)));
+        }
+        let mut sequences: Vec<String> = frames.iter().map(|f| f.sequence.clone()).collect();
+        sequences.dedup();
+        let gpu = OnceLock::new();
+        if let Some(g) = &options.gpu {
+            let _ = gpu.set(Ok(g.clone()));
+        }
+        Ok(Evaluation { frames, sequences, motions, load_model, options, dataset_problems: Vec::new(), gpu })
+    }
+
+    /// The ground-truth frames (`p` of SPEC §5), sorted by id.
+    pub fn frames(&self) -> &[EvalFrame] {
+        &self.frames
+    }
+
+    /// Problems found while preparing (frames without ground truth, dataset warnings).
+    pub fn dataset_problems(&self) -> &[String] {
+        &self.dataset_problems
+    }
+
+    /// Whether `Obj.` is computed: some evaluated sequence has a moved object.
+    pub fn with_objects(&self) -> bool {
+        self.sequences.iter().any(|s| self.motions.get(s).is_some_and(|m| !m.is_empty()))
+    }
+
+    fn gpu(&self) -> Result<&Gpu> {
+        self.gpu
+            .get_or_init(|| Gpu::new(&GpuOptions::default()).map_err(|e| e.to_string()))
+            .as_ref()
+            .map_err(|e| Error::Gpu(e.clone()))
+    }
+
+    /// Evaluates every method against the prepared frames.
+    pub fn run(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
+        let index: HashMap<&str, usize> =
+            self.frames.iter().enumerate().map(|(i, f)| (f.id.as_str(), i)).collect();
+        // Per method: frame index → valid pose, and the problem lists.
+        let mut per_method: Vec<(Vec<Option<Pose>>, Vec<(String, ProblemList)>)> = Vec::new();
+        for pred in predictions {
+            let mut poses = vec![None; self.frames.len()];
+            let mut unknown = ProblemList::default();
+            for (id, pose) in &pred.poses {
+                match index.get(id.as_str()) {
+                    Some(&i) => poses[i] = *pose,
+                    None => unknown.push(|| {
+                        format!("{}: {id}: not a ground-truth frame of the selection", pred.path.display())
+                    }),
+                }
+            }
+            let list = |issues: &[predictions::LineIssue]| {
+                let mut l = ProblemList::default();
+                for i in issues {
+                    l.push(|| format!("{}:{}: {}: {}", pred.path.display(), i.line, i.frame, i.message));
+                }
+                l
+            };
+            let problems = vec![
+                ("unknown_frames".to_string(), unknown),
+                ("duplicates".to_string(), list(&pred.issues.duplicates)),
+                ("nan_predictions".to_string(), list(&pred.issues.no_prediction)),
+                ("non_unit_quaternions".to_string(), list(&pred.issues.non_unit_quaternions)),
+                ("skipped_lines".to_string(), list(&pred.issues.skipped)),
+                ("missing_depth".to_string(), ProblemList::default()),
+            ];
+            per_method.push((poses, problems));
+        }
+
+        let mut errors: Vec<Vec<FrameError>> = vec![Vec::new(); predictions.len()];
+        let mut used_png = false;
+        let mut used_render = false;
+        progress.start("evaluating", self.frames.len() as u64);
+        let mut current_model: Option<(String, std::result::Result<GpuModel, String>)> = None;
+        let mut renderer: Option<Renderer> = None;
+        const CHUNK: usize = 64;
+        let mut start = 0;
+        while start < self.frames.len() {
+            // A chunk never spans two sequences (one model at a time).
+            let seq = &self.frames[start].sequence;
+            let end = (start..self.frames.len().min(start + CHUNK))
+                .find(|&i| &self.frames[i].sequence != seq)
+                .unwrap_or(self.frames.len().min(start + CHUNK));
+            let chunk = &self.frames[start..end];
+            let wanted: Vec<bool> =
+                (start..end).map(|i| per_method.iter().any(|(p, _)| p[i].is_some())).collect();
+            // Depth: PNG files in parallel; the rest rendered on the GPU in one batch.
+            let mut depths: Vec<Option<DepthResult>> = chunk
+                .par_iter()
+                .zip(wanted.par_iter())
+                .map(|(f, &want)| {
+                    if !want {
+                        return None;
+                    }
+                    match (self.options.depth, &f.depth) {
+                        (DepthMode::Render, _) => None,
+                        (_, Some(path)) => Some(load_depth_png(path).map_err(|e| e.to_string())),
+                        (DepthMode::Png, None) => Some(Err("no depth PNG for this frame".to_string())),
+                        (DepthMode::Auto, None) => None,
+                    }
+                })
+                .collect();
+            used_png |= depths.iter().any(|d| d.is_some());
+            let to_render: Vec<usize> =
+                (0..chunk.len()).filter(|&i| wanted[i] && depths[i].is_none()).collect();
+            if !to_render.is_empty() {
+                used_render = true;
+                if current_model.as_ref().is_none_or(|(s, _)| s != seq) {
+                    if renderer.is_none() {
+                        renderer = Some(Renderer::new(self.gpu()?, Default::default()));
+                    }
+                    let r = renderer.as_ref().expect("created");
+                    let model = (self.load_model)(seq).and_then(|m| r.upload(&m)).map_err(|e| e.to_string());
+                    current_model = Some((seq.clone(), model));
+                }
+                let (_, model) = current_model.as_ref().expect("set");
+                let r = renderer.as_ref().expect("created");
+                match model {
+                    Err(e) => {
+                        for &i in &to_render {
+                            depths[i] = Some(Err(format!("cannot render depth: {e}")));
+                        }
+                    }
+                    Ok(model) => {
+                        // Frames of one sequence share intrinsics in RIO10, but do not rely on it.
+                        for &i in &to_render {
+                            let f = &chunk[i];
+                            let frame = r.render(model, &f.ground_truth, &f.intrinsics, Targets::DEPTH)?;
+                            let img = r.read(&frame)?;
+                            depths[i] = Some(Ok(img.depth.expect("depth rendered")));
+                        }
+                    }
+                }
+            }
+            // Errors of every method on every frame of the chunk, in parallel over frames.
+            let strict = self.options.strict_dcre;
+            let results: Vec<Vec<Option<(FrameError, Option<String>)>>> = chunk
+                .par_iter()
+                .enumerate()
+                .map(|(i, f)| {
+                    per_method
+                        .iter()
+                        .map(|(poses, _)| {
+                            let pred = poses[start + i]?;
+                            let pe = pose_error(&f.ground_truth, &pred);
+                            let (dcre, problem) = match &depths[i] {
+                                Some(Ok(d)) => {
+                                    match depth::dcre_frame(d, &f.intrinsics, &f.ground_truth, &pred, strict)
+                                    {
+                                        Some(v) => (Some(v), None),
+                                        None => (None, Some("depth has no valid pixel".to_string())),
+                                    }
+                                }
+                                Some(Err(e)) => (None, Some(e.clone())),
+                                None => (None, Some("no depth".to_string())),
+                            };
+                            Some((
+                                FrameError {
+                                    frame: f.id.clone(),
+                                    translation_m: pe.translation_m,
+                                    rotation_deg: pe.rotation_deg,
+                                    dcre,
+                                    object_relocalized: false,
+                                },
+                                problem,
+                            ))
+                        })
+                        .collect()
+                })
+                .collect();
+            for (i, per_frame) in results.into_iter().enumerate() {
+                for (m, r) in per_frame.into_iter().enumerate() {
+                    if let Some((fe, problem)) = r {
+                        if let Some(p) = problem {
+                            let list = &mut per_method[m].1[5].1;
+                            list.push(|| format!("{}: {p}", chunk[i].id));
+                        }
+                        errors[m].push(fe);
+                    }
+                }
+            }
+            progress.advance((end - start) as u64);
+            start = end;
+        }
+        progress.finish();
+
+        let with_objects = self.with_objects();
+        let methods = predictions
+            .iter()
+            .zip(per_method)
+            .zip(errors)
+            .map(|((pred, (_, problems)), errors)| {
+                let count = |k: &str| problems.iter().find(|(n, _)| n == k).map_or(0, |(_, l)| l.count);
+                let counts = ProblemCounts {
+                    unknown_frames: count("unknown_frames"),
+                    duplicates: count("duplicates"),
+                    nan_predictions: count("nan_predictions"),
+                    non_unit_quaternions: count("non_unit_quaternions"),
+                    skipped_lines: count("skipped_lines"),
+                    missing_depth: count("missing_depth"),
+                };
+                let summary =
+                    Summary::compute(&pred.method, self.frames.len(), &errors, with_objects, counts);
+                MethodReport { summary, errors, problems }
+            })
+            .collect();
+        let depth_source = match (used_png, used_render) {
+            (true, true) => "png+render",
+            (false, true) => "render",
+            _ => "png",
+        };
+        Ok(Report {
+            sequences: self.sequences.clone(),
+            frames: self.frames.len(),
+            with_objects,
+            depth_source: depth_source.to_string(),
+            dataset_problems: self.dataset_problems.clone(),
+            methods,
+        })
+    }
+}

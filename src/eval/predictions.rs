@@ -1,0 +1,356 @@
+//! Prediction files (SPEC §5, §11): one line per frame,
+//! `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world, scalar-first quaternion),
+//! separated by any whitespace.
+//!
+//! * Lines whose first non-blank character is `#` and blank lines are ignored.
+//! * `NaN` (any case) or infinite tokens mean "no prediction" for that frame, as does a zero
+//!   quaternion (the pose matrix would not be invertible).
+//! * Non-unit quaternions are normalised; a warning is recorded when `|‖q‖ − 1| > 1e-3`.
+//! * A later line for the same frame replaces an earlier one (recorded as a duplicate).
+//! * A malformed line (wrong number of fields, a token that is not a number, a frame id that is not
+//!   `<sequence>/frame-<digits>`) is an [`Error::Parse`] naming the file and the 1-based line, or —
+//!   with `lenient` — a skipped line that is counted and listed.
+//!
+//! Frames absent from the ground truth are detected later, by the evaluation (they are counted
+//! and reported there).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+
+use crate::camera::Pose;
+use crate::error::{Error, Result};
+
+/// Tolerance on `|‖q‖ − 1|` above which a non-unit quaternion is reported.
+pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
+
+/// A problem found on one line of a prediction file.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LineIssue {
+    /// 1-based line number.
+    pub line: usize,
+    /// The frame id of the line (empty when the line could not be split).
+    pub frame: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Everything the parser noticed but accepted (or, when lenient, skipped).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ParseIssues {
+    /// Lines that repeat an earlier frame id (the later line wins).
+    pub duplicates: Vec<LineIssue>,
+    /// Lines with NaN/infinite tokens or a zero quaternion: recorded as "no prediction".
+    pub no_prediction: Vec<LineIssue>,
+    /// Lines whose quaternion norm differs from 1 by more than [`QUATERNION_NORM_TOLERANCE`]
+    /// (normalised and used).
+    pub non_unit_quaternions: Vec<LineIssue>,
+    /// Malformed lines skipped in lenient mode.
+    pub skipped: Vec<LineIssue>,
+}
+
+/// The parsed predictions of one method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Predictions {
+    /// The method's name: the file stem (`results/grove.txt` → `grove`).
+    pub method: String,
+    /// Where the predictions came from (for messages).
+    pub path: PathBuf,
+    /// Frame id → predicted pose; `None` = the file says "no prediction" (NaN tokens).
+    pub poses: BTreeMap<String, Option<Pose>>,
+    /// Accepted problems.
+    pub issues: ParseIssues,
+}
+
+/// Parser options.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ParseOptions {
+    /// Skip malformed lines (counted in [`ParseIssues::skipped`]) instead of failing.
+    pub lenient: bool,
+}
+
+impl Predictions {
+    /// Reads and parses a prediction file; the method name is the file stem.
+    pub fn read(path: impl AsRef<Path>, options: ParseOptions) -> Result<Predictions> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+            Error::parse(path, Some(line), "not valid UTF-8 text")
+        })?;
+        let method = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Self::parse(&text, path, method, options)
+    }
+
+    /// Parses prediction text; `path` is used in messages only.
+    pub fn parse(
+        text: &str,
+        path: impl AsRef<Path>,
+        method: impl Into<String>,
+        options: ParseOptions,
+    ) -> Result<Predictions> {
+        let path = path.as_ref();
+        let mut poses = BTreeMap::new();
+        let mut issues = ParseIssues::default();
+        for (i, raw) in text.lines().enumerate() {
+            let line_no = i + 1;
+            let line = raw.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            match parse_line(line) {
+                Ok(parsed) => {
+                    let issue =
+                        |message: String| LineIssue { line: line_no, frame: parsed.id.clone(), message };
+                    if let Some(norm) = parsed.non_unit_norm {
+                        issues
+                            .non_unit_quaternions
+                            .push(issue(format!("quaternion norm {norm:.6}, normalised")));
+                    }
+                    if let Some(why) = &parsed.no_prediction {
+                        issues.no_prediction.push(issue(why.clone()));
+                    }
+                    if poses.insert(parsed.id.clone(), parsed.pose).is_some() {
+                        issues
+                            .duplicates
+                            .push(issue("frame predicted again; this line replaces the earlier one".into()));
+                    }
+                }
+                Err((frame, message)) => {
+                    if !options.lenient {
+                        return Err(Error::parse(path, Some(line_no), message));
+                    }
+                    issues.skipped.push(LineIssue { line: line_no, frame, message });
+                }
+            }
+        }
+        Ok(Predictions { method: method.into(), path: path.to_path_buf(), poses, issues })
+    }
+
+    /// Number of frame ids with a valid predicted pose.
+    pub fn valid_count(&self) -> usize {
+        self.poses.values().filter(|p| p.is_some()).count()
+    }
+}
+
+struct ParsedLine {
+    id: String,
+    pose: Option<Pose>,
+    no_prediction: Option<String>,
+    non_unit_norm: Option<f64>,
+}
+
+/// True for `<sequence>/frame-<digits>` with a non-empty sequence name without whitespace.
+pub fn is_frame_id(id: &str) -> bool {
+    let Some((seq, frame)) = id.split_once('/') else { return false };
+    let Some(digits) = frame.strip_prefix("frame-") else { return false };
+    !seq.is_empty() && !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
+}
+
+fn parse_number(token: &str) -> Option<f64> {
+    // Rust's parser accepts "NaN", "nan", "inf", "-inf", "infinity" and ordinary decimals.
+    token.parse::<f64>().ok()
+}
+
+fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
+    let tokens: Vec<&str> = line.split_whitespace().collect();
+    let id = tokens[0].to_string();
+    if !is_frame_id(&id) {
+        return Err((
+            String::new(),
+            format!(
+                "expected a frame id like `seq01_02/frame-000123` as the first field, found `{}`",
+                tokens[0]
+            ),
+        ));
+    }
+    if tokens.len() != 8 {
+        return Err((id, format!("expected 8 fields (frame qw qx qy qz tx ty tz), found {}", tokens.len())));
+    }
+    let mut v = [0.0f64; 7];
+    for (k, token) in tokens[1..].iter().enumerate() {
+        v[k] = parse_number(token).ok_or_else(|| {
+            let field = ["qw", "qx", "qy", "qz", "tx", "ty", "tz"][k];
+            (id.clone(), format!("field {field} is not a number: `{token}`"))
+        })?;
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Ok(ParsedLine {
+            id,
+            pose: None,
+            no_prediction: Some("NaN or infinite value: no prediction".into()),
+            non_unit_norm: None,
+        });
+    }
+    let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
+    let norm = q.length();
+    if !(norm > 1e-12) {
+        return Ok(ParsedLine {
+            id,
+            pose: None,
+            no_prediction: Some("zero quaternion: no prediction".into()),
+            non_unit_norm: None,
+        });
+    }
+    let non_unit_norm = ((norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE).then_some(norm);
+    let pose = Pose::from_quat_translation(q / norm, DVec3::new(v[4], v[5], v[6]));
+    Ok(ParsedLine { id, pose: Some(pose), no_prediction: None, non_unit_norm })
+}
+
+/// Writes predictions in the format [`Predictions::parse`] reads (`NaN` for "no prediction").
+pub fn write_predictions(path: impl AsRef<Path>, poses: &[(String, Option<Pose>)]) -> Result<()> {
+    use std::fmt::Write as _;
+    let path = path.as_ref();
+    let mut s = String::new();
+    for (id, pose) in poses {
+        match pose {
+            Some(p) => {
+                let v = p.to_wxyz_t();
+                let _ = writeln!(s, "{id} {} {} {} {} {} {} {}", v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
+            }
+            None => {
+                let _ = writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN");
+            }
+        }
+    }
+    std::fs::write(path, s).map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Predictions> {
+        Predictions::parse(text, "p.txt", "p", ParseOptions::default())
+    }
+
+    fn line_of(e: Error) -> (Option<usize>, String) {
+        match e {
+            Error::Parse { line, message, path } => {
+                assert_eq!(path, Path::new("p.txt"));
+                (line, message)
+            }
+            other => panic!("expected a parse error, got {other}"),
+        }
+    }
+
+    #[test]
+    fn good_file_with_comments_and_blank_lines() {
+        let p = parse(
+            "# header\n\nseq01_02/frame-000000 1 0 0 0 1 2 3\n  seq01_02/frame-000001\t0 1 0 0 0 0 0  \n",
+        )
+        .unwrap();
+        assert_eq!(p.poses.len(), 2);
+        let a = p.poses["seq01_02/frame-000000"].unwrap();
+        assert_eq!(a.center(), DVec3::new(1.0, 2.0, 3.0));
+        assert_eq!(p.issues, ParseIssues::default());
+        assert_eq!(p.valid_count(), 2);
+    }
+
+    #[test]
+    fn nan_tokens_are_no_prediction() {
+        let p = parse(
+            "seq01_02/frame-000000 NaN nan NaN NaN NaN NaN NaN\nseq01_02/frame-000001 1 0 0 0 inf 0 0\n",
+        )
+        .unwrap();
+        assert_eq!(p.poses["seq01_02/frame-000000"], None);
+        assert_eq!(p.poses["seq01_02/frame-000001"], None);
+        assert_eq!(p.issues.no_prediction.len(), 2);
+        assert_eq!(p.valid_count(), 0);
+    }
+
+    #[test]
+    fn zero_quaternion_is_no_prediction() {
+        let p = parse("seq01_02/frame-000000 0 0 0 0 1 1 1\n").unwrap();
+        assert_eq!(p.poses["seq01_02/frame-000000"], None);
+        assert_eq!(p.issues.no_prediction[0].line, 1);
+    }
+
+    #[test]
+    fn non_unit_quaternion_is_normalised_and_reported() {
+        let p =
+            parse("seq01_02/frame-000000 2 0 0 0 0 0 0\nseq01_02/frame-000001 1.0005 0 0 0 0 0 0\n").unwrap();
+        let q = p.poses["seq01_02/frame-000000"].unwrap().quat();
+        assert!((q.length() - 1.0).abs() < 1e-12 && (q.w.abs() - 1.0).abs() < 1e-12);
+        // Only the first is off by more than 1e-3.
+        assert_eq!(p.issues.non_unit_quaternions.len(), 1);
+        assert_eq!(p.issues.non_unit_quaternions[0].line, 1);
+    }
+
+    #[test]
+    fn later_duplicate_wins() {
+        let p = parse("seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000000 1 0 0 0 5 0 0\n").unwrap();
+        assert_eq!(p.poses["seq01_02/frame-000000"].unwrap().center().x, 5.0);
+        assert_eq!(p.issues.duplicates.len(), 1);
+        assert_eq!(p.issues.duplicates[0].line, 2);
+    }
+
+    #[test]
+    fn malformed_lines_name_the_line() {
+        let cases = [
+            ("seq01_02/frame-000000 1 0 0 0 0 0\n", "expected 8 fields"),
+            ("seq01_02/frame-000000 1 0 0 0 0 0 0 9\n", "expected 8 fields"),
+            ("seq01_02/frame-000000 1 0 0 zero 0 0 0\n", "field qz is not a number"),
+            ("frame-000000 1 0 0 0 0 0 0\n", "expected a frame id"),
+            ("seq01_02/frame-00a000 1 0 0 0 0 0 0\n", "expected a frame id"),
+            ("seq01_02/image-000000 1 0 0 0 0 0 0\n", "expected a frame id"),
+            ("/frame-000000 1 0 0 0 0 0 0\n", "expected a frame id"),
+            ("1 0 0 0 0 0 0 0\n", "expected a frame id"),
+        ];
+        for (text, needle) in cases {
+            let text = format!("# comment\nseq01_02/frame-000009 1 0 0 0 0 0 0\n{text}");
+            let (line, msg) = line_of(parse(&text).unwrap_err());
+            assert_eq!(line, Some(3), "{text}");
+            assert!(msg.contains(needle), "{msg} should contain {needle}");
+        }
+    }
+
+    #[test]
+    fn error_display_names_file_and_line() {
+        let e = parse("seq01_02/frame-000000 1 0\n").unwrap_err();
+        assert!(e.to_string().starts_with("p.txt:1: "), "{e}");
+    }
+
+    #[test]
+    fn lenient_skips_and_counts() {
+        let text = "seq01_02/frame-000000 1 0 0 0 0 0 0\nbad line\nseq01_02/frame-000001 1 0 0 x 0 0 0\n";
+        let p = Predictions::parse(text, "p.txt", "p", ParseOptions { lenient: true }).unwrap();
+        assert_eq!(p.poses.len(), 1);
+        assert_eq!(p.issues.skipped.iter().map(|i| i.line).collect::<Vec<_>>(), vec![2, 3]);
+        assert_eq!(p.issues.skipped[1].frame, "seq01_02/frame-000001");
+    }
+
+    #[test]
+    fn write_then_read_round_trips() {
+        let dir = std::env::temp_dir().join(format!("relocbench-pred-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pose = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
+        let path = dir.join("m.txt");
+        write_predictions(
+            &path,
+            &[("s_01/frame-000001".into(), Some(pose)), ("s_01/frame-000002".into(), None)],
+        )
+        .unwrap();
+        let p = Predictions::read(&path, ParseOptions::default()).unwrap();
+        assert_eq!(p.method, "m");
+        let back = p.poses["s_01/frame-000001"].unwrap();
+        assert!(back.world_from_camera.abs_diff_eq(pose.world_from_camera, 1e-12));
+        assert_eq!(p.poses["s_01/frame-000002"], None);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn invalid_utf8_names_the_line() {
+        let dir = std::env::temp_dir().join(format!("relocbench-pred8-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.txt");
+        std::fs::write(&path, b"seq01_02/frame-000000 1 0 0 0 0 0 0\nseq\xff\n").unwrap();
+        match Predictions::read(&path, ParseOptions::default()).unwrap_err() {
+            Error::Parse { line, .. } => assert_eq!(line, Some(2)),
+            other => panic!("{other}"),
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
