@@ -1,1 +1,200 @@
-fn main() {}
+//! `relocbench`: the RIO10 re-localization benchmark on the command line.
+//!
+//! Exit codes: 0 = success; 1 = evaluation or runtime error (GPU, rendering, writing outputs
+//! failed); 2 = usage or input error (bad arguments — clap's own usage errors are 2 as well —,
+//! malformed prediction files, unreadable datasets).
+
+mod cli;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use cli::common::Ui;
+
+/// RIO10 camera re-localization benchmark (Wald et al., ECCV 2020) on headless wgpu.
+#[derive(Debug, Parser)]
+#[command(name = "relocbench", version, about, after_help = EXIT_CODES)]
+struct Cli {
+    /// No progress bars or status lines (warnings and errors still go to stderr).
+    #[arg(long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+const EXIT_CODES: &str = "Exit codes: 0 ok, 1 evaluation/runtime error, 2 usage or input error.";
+
+/// Where depth for DCRE comes from.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DepthArg {
+    /// The dataset's depth PNGs when they exist, else rendered.
+    Auto,
+    /// Only the dataset's depth PNGs (a missing file is an error for that frame).
+    Png,
+    /// Render depth from each sequence's model.
+    Render,
+}
+
+/// Dataset size preset for `synth`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum SizeArg {
+    /// A few scenes, short sequences (seconds).
+    Small,
+    /// More scenes and frames.
+    Medium,
+    /// The full RIO10 shape (10 scenes).
+    Full,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots.
+    #[command(after_help = EXIT_CODES)]
+    Eval {
+        /// Dataset root (RIO10 layout, SPEC §11).
+        #[arg(long)]
+        data: PathBuf,
+        /// Prediction files, one per method (method name = file stem).
+        #[arg(long, required = true, num_args = 1..)]
+        predictions: Vec<PathBuf>,
+        /// `train`, `val`, `test`, or sequence names (`seq01_02 …`).
+        #[arg(long, num_args = 1.., default_value = "val")]
+        split: Vec<String>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Depth source for DCRE.
+        #[arg(long, value_enum, default_value_t = DepthArg::Auto)]
+        depth: DepthArg,
+        /// Skip (count and report) malformed prediction lines instead of failing.
+        #[arg(long)]
+        lenient: bool,
+        /// Points behind the predicted camera count as error 1 (SPEC §4).
+        #[arg(long)]
+        strict_dcre: bool,
+        /// Per-frame statistics file (from `relocbench stats`): adds the filter table and the
+        /// change-correlation plots.
+        #[arg(long)]
+        stats: Option<PathBuf>,
+    },
+    /// Per-frame scene-change and difficulty statistics (RIO10 stats.txt) using the GPU measures.
+    #[command(after_help = EXIT_CODES)]
+    Stats {
+        /// Dataset root.
+        #[arg(long)]
+        data: PathBuf,
+        /// `train`, `val`, `test`, or sequence names.
+        #[arg(long, num_args = 1.., default_value = "val")]
+        split: Vec<String>,
+        /// Output stats file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Approximate pose novelty (subsampled pixels, pruned candidates); marked in the output.
+        #[arg(long)]
+        approx_novelty: bool,
+    },
+    /// Sequence-based predictions (SPEC §10) from per-frame predictions.
+    #[command(after_help = EXIT_CODES)]
+    Sequence {
+        /// Dataset root (for the sequences' relative motion).
+        #[arg(long)]
+        data: PathBuf,
+        /// Per-frame prediction file.
+        #[arg(long)]
+        predictions: PathBuf,
+        /// Window size N (10, 30 or 100 in the paper).
+        #[arg(long, default_value_t = 10)]
+        window: usize,
+        /// Output prediction file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The embedded demo: synthetic dataset, simulated methods, stats, evaluation, plots.
+    #[command(after_help = EXIT_CODES)]
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+    },
+    /// Render a model at the poses of a sequence (colour, 16-bit depth mm, 16-bit ids, previews).
+    #[command(after_help = EXIT_CODES)]
+    Render {
+        /// Dataset root.
+        #[arg(long)]
+        data: PathBuf,
+        /// Sequence whose poses and intrinsics are used.
+        #[arg(long)]
+        seq: String,
+        /// Sequence whose model is rendered (default: `--seq`).
+        #[arg(long)]
+        model: Option<String>,
+        /// Frame indices (`0,10,20`) or `all`.
+        #[arg(long, default_value = "all")]
+        frames: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Generate a synthetic RIO10-layout dataset.
+    #[command(after_help = EXIT_CODES)]
+    Synth {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Size preset.
+        #[arg(long, value_enum, default_value_t = SizeArg::Small)]
+        size: SizeArg,
+        /// Frames per sequence (overrides the preset).
+        #[arg(long)]
+        frames: Option<usize>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let ui = Ui::new(cli.quiet);
+    let result = match cli.command {
+        Command::Eval { data, predictions, split, out, depth, lenient, strict_dcre, stats } => {
+            let depth = match depth {
+                DepthArg::Auto => relocbench::eval::DepthMode::Auto,
+                DepthArg::Png => relocbench::eval::DepthMode::Png,
+                DepthArg::Render => relocbench::eval::DepthMode::Render,
+            };
+            cli::eval::run(
+                &ui,
+                &cli::eval::EvalArgs { data, predictions, split, out, depth, lenient, strict_dcre, stats },
+            )
+            .map(|_| ())
+        }
+        Command::Stats { data, split, out, approx_novelty } => {
+            cli::stats::run(&ui, &data, &split, &out, approx_novelty)
+        }
+        Command::Sequence { data, predictions, window, out } => {
+            cli::sequence::run(&ui, &data, &predictions, window, &out)
+        }
+        Command::Demo { out } => cli::demo::run(&ui, &out),
+        Command::Render { data, seq, model, frames, out } => {
+            cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
+        }
+        Command::Synth { out, seed, size, frames } => {
+            let size = match size {
+                SizeArg::Small => relocbench::synth::SynthSize::Small,
+                SizeArg::Medium => relocbench::synth::SynthSize::Medium,
+                SizeArg::Full => relocbench::synth::SynthSize::Full,
+            };
+            cli::synth::run(&ui, &out, seed, size, frames)
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message());
+            ExitCode::from(f.code() as u8)
+        }
+    }
+}

@@ -152,6 +152,11 @@ impl<'a> Evaluation<'a> {
         &self.frames
     }
 
+    /// The evaluated sequences, in id order.
+    pub fn sequences(&self) -> &[String] {
+        &self.sequences
+    }
+
     /// Problems found while preparing (frames without ground truth, dataset warnings).
     pub fn dataset_problems(&self) -> &[String] {
         &self.dataset_problems

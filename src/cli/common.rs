@@ -1,0 +1,105 @@
+//! Shared CLI pieces: exit codes, failure classes, progress bars.
+
+use std::sync::Mutex;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// Why a command failed, and so which exit code it returns.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad arguments or unusable input files: exit code 2.
+    Input(String),
+    /// The evaluation or the machine failed: exit code 1.
+    Runtime(String),
+}
+
+impl Failure {
+    pub fn code(&self) -> i32 {
+        match self {
+            Failure::Input(_) => 2,
+            Failure::Runtime(_) => 1,
+        }
+    }
+    pub fn message(&self) -> &str {
+        match self {
+            Failure::Input(m) | Failure::Runtime(m) => m,
+        }
+    }
+}
+
+pub type CliResult<T = ()> = Result<T, Failure>;
+
+/// Classifies a library error by who is at fault: input files (2) or the machine/GPU (1).
+pub fn classify(e: relocbench::Error) -> Failure {
+    use relocbench::Error as E;
+    match e {
+        E::Parse { .. } | E::Invalid { .. } | E::Io { .. } => Failure::Input(e.to_string()),
+        other => Failure::Runtime(other.to_string()),
+    }
+}
+
+/// Shorthand: an input error (exit 2).
+pub fn input<T>(r: relocbench::Result<T>) -> CliResult<T> {
+    r.map_err(|e| Failure::Input(e.to_string()))
+}
+
+/// Shorthand: a runtime error (exit 1), unless the library says the input is at fault.
+pub fn runtime<T>(r: relocbench::Result<T>) -> CliResult<T> {
+    r.map_err(classify)
+}
+
+/// Output helpers honouring `--quiet`.
+#[derive(Debug)]
+pub struct Ui {
+    pub quiet: bool,
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl Ui {
+    pub fn new(quiet: bool) -> Self {
+        Ui { quiet, bar: Mutex::new(None) }
+    }
+
+    /// A status line on stderr (suppressed by `--quiet`).
+    pub fn note(&self, msg: impl AsRef<str>) {
+        if !self.quiet {
+            match self.bar.lock().unwrap().as_ref() {
+                Some(b) => b.println(msg.as_ref()),
+                None => eprintln!("{}", msg.as_ref()),
+            }
+        }
+    }
+
+    /// A warning on stderr (always shown).
+    pub fn warn(&self, msg: impl AsRef<str>) {
+        eprintln!("warning: {}", msg.as_ref());
+    }
+}
+
+impl relocbench::eval::Progress for Ui {
+    fn start(&self, stage: &str, total: u64) {
+        let bar = if self.quiet {
+            ProgressBar::hidden()
+        } else {
+            let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} ({per_sec}, eta {eta})")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            );
+            b.set_message(stage.to_string());
+            b
+        };
+        *self.bar.lock().unwrap() = Some(bar);
+    }
+    fn advance(&self, n: u64) {
+        if let Some(b) = self.bar.lock().unwrap().as_ref() {
+            b.inc(n);
+        }
+    }
+    fn finish(&self) {
+        if let Some(b) = self.bar.lock().unwrap().take() {
+            b.finish_and_clear();
+        }
+    }
+}
