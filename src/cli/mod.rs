@@ -3,6 +3,7 @@
 pub mod common;
 pub mod demo;
 pub mod eval;
+pub mod eval_plots;
 pub mod render;
 pub mod sequence;
 pub mod stats;

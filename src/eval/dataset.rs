@@ -52,22 +52,34 @@ impl<'a> Evaluation<'a> {
             ));
         }
         let mut frames = Vec::with_capacity(gt.poses.len());
+        for (id, pose) in &gt.poses {
+            let (sequence, entry) = match data.frame(id) {
+                Some((seq, f)) => (seq, Some(f)),
+                None => {
+                    let name = id.split_once('/').map_or(id.as_str(), |(s, _)| s);
+                    match seqs.iter().find(|s| s.name == name) {
+                        Some(seq) => (*seq, None),
+                        None => continue,
+                    }
+                }
+            };
+            frames.push(EvalFrame {
+                id: id.clone(),
+                sequence: sequence.name.clone(),
+                intrinsics: sequence.intrinsics,
+                ground_truth: *pose,
+                depth: entry.and_then(|f| f.depth.clone()).filter(|p| p.is_file()),
+                instances: entry.and_then(|f| f.instances.clone()).filter(|p| p.is_file()),
+            });
+        }
         let mut motions = BTreeMap::new();
         for seq in &seqs {
-            for f in &seq.frames {
-                let Some(pose) = gt.poses.get(&f.id) else { continue };
-                frames.push(EvalFrame {
-                    id: f.id.clone(),
-                    sequence: seq.name.clone(),
-                    intrinsics: seq.intrinsics,
-                    ground_truth: *pose,
-                    depth: Some(f.depth.clone()).filter(|p| p.is_file()),
-                    instances: f.instances.clone().filter(|p| p.is_file()),
-                });
-            }
-            let m = data.object_motions(seq)?;
+            let m = data.object_motions(&seq.name)?;
             if !m.is_empty() {
-                motions.insert(seq.name.clone(), m.iter().map(|o| (o.instance, o.reference_to_rescan)).collect());
+                motions.insert(
+                    seq.name.clone(),
+                    m.iter().map(|o| (o.instance, o.reference_to_rescan)).collect(),
+                );
             }
         }
         let loader = move |name: &str| -> Result<crate::model::Model> {

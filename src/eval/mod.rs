@@ -18,6 +18,7 @@
 //! DCRE (f32 kernel with f64 sums). Frames whose depth is missing or empty get no DCRE: they are
 //! counted (`missing_depth`) and never count as successes.
 
+mod dataset;
 mod depth;
 pub mod predictions;
 pub mod report;
@@ -30,6 +31,7 @@ use std::sync::OnceLock;
 use glam::DMat4;
 use rayon::prelude::*;
 
+pub use dataset::Selection;
 pub use depth::{decode_depth_png, load_depth_png};
 pub use predictions::{write_predictions, ParseIssues, ParseOptions, Predictions};
 pub use report::{MethodReport, ProblemList, Report};
