@@ -250,15 +250,20 @@ impl<'a> Evaluation<'a> {
             if !to_render.is_empty() {
                 used_render = true;
                 if current_model.as_ref().is_none_or(|(s, _)| s != seq) {
-                    if renderer.is_none() {
-                        renderer = Some(Renderer::new(self.gpu()?, Default::default()));
-                    }
-                    let r = renderer.as_ref().expect("created");
-                    let model = (self.load_model)(seq).and_then(|m| r.upload(&m)).map_err(|e| e.to_string());
+                    // Load the model before creating a GPU, so a missing model needs no adapter.
+                    let model = match (self.load_model)(seq) {
+                        Ok(m) => {
+                            if renderer.is_none() {
+                                renderer = Some(Renderer::new(self.gpu()?, Default::default()));
+                            }
+                            let r = renderer.as_ref().expect("created");
+                            r.upload(&m).map_err(|e| e.to_string())
+                        }
+                        Err(e) => Err(e.to_string()),
+                    };
                     current_model = Some((seq.clone(), model));
                 }
                 let (_, model) = current_model.as_ref().expect("set");
-                let r = renderer.as_ref().expect("created");
                 match model {
                     Err(e) => {
                         for &i in &to_render {
@@ -266,6 +271,7 @@ impl<'a> Evaluation<'a> {
                         }
                     }
                     Ok(model) => {
+                        let r = renderer.as_ref().expect("created with the model");
                         // Frames of one sequence share intrinsics in RIO10, but do not rely on it.
                         for &i in &to_render {
                             let f = &chunk[i];
