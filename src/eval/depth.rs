@@ -52,7 +52,7 @@ pub fn decode_depth_png(bytes: &[u8], path: &Path) -> Result<DepthImage> {
 ///
 /// For every pixel `(c, r)` with `D > 0`: `X = back-project((c, r), D)`, `X̂ = P̂⁻¹·P·X`,
 /// `e = min(‖project(X̂) − (c, r)‖ / √(w²+h²), 1)` with NaN/inf → 1; with `strict`, `X̂z ≤ 0` → 1.
-pub(crate) fn dcre_frame(
+pub fn dcre(
     depth: &DepthImage,
     k: &Intrinsics,
     gt: &Pose,
@@ -159,7 +159,7 @@ mod tests {
             .enumerate()
             {
                 for strict in [false, true] {
-                    let a = dcre_frame(&d, &k, &gt, pred, strict);
+                    let a = dcre(&d, &k, &gt, pred, strict);
                     let b = dcre_f64(&d, &k, &gt, pred, strict);
                     match (a, b) {
                         (Some(a), Some(b)) => assert!((a - b).abs() < 1e-4, "{w}×{h} case {i}: {a} vs {b}"),
@@ -174,15 +174,15 @@ mod tests {
         let d = random_depth(54, 96, 3);
         let gt = Pose::IDENTITY;
         let p = gt.transformed(glam::DMat4::from_translation(DVec3::new(0.05, 0.0, 0.0)));
-        assert!(dcre_frame(&d, &k, &gt, &p, false).unwrap() > 1e-3);
-        assert!(dcre_frame(&d, &k, &gt, &gt, false).unwrap() < 1e-6);
+        assert!(dcre(&d, &k, &gt, &p, false).unwrap() > 1e-3);
+        assert!(dcre(&d, &k, &gt, &gt, false).unwrap() < 1e-6);
     }
 
     #[test]
     fn empty_depth_is_none() {
         let d = Image::filled(4, 3, 0.0f32);
         let k = Intrinsics::new(10.0, 10.0, 2.0, 1.0, 4, 3);
-        assert_eq!(dcre_frame(&d, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
+        assert_eq!(dcre(&d, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
     }
 
     #[test]

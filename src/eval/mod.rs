@@ -32,7 +32,7 @@ use glam::DMat4;
 use rayon::prelude::*;
 
 pub use dataset::Selection;
-pub use depth::{decode_depth_png, load_depth_png};
+pub use depth::{dcre, decode_depth_png, load_depth_png};
 pub use predictions::{write_predictions, ParseIssues, ParseOptions, Predictions};
 pub use report::{MethodReport, ProblemList, Report};
 pub use summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
@@ -40,10 +40,10 @@ pub use summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
 use crate::gpu::{Gpu, GpuOptions};
-use crate::image::DepthImage;
+use crate::image::{DepthImage, IdImage};
 use crate::measures::pose_error;
 use crate::model::Model;
-use crate::render::{GpuModel, Renderer, Targets};
+use crate::render::{FrameImages, GpuModel, Renderer, Targets};
 
 /// Where the depth `D` of a ground-truth frame comes from (SPEC §4).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -212,11 +212,12 @@ impl<'a> Evaluation<'a> {
         }
 
         let mut errors: Vec<Vec<FrameError>> = vec![Vec::new(); predictions.len()];
+        let mut object_problems = ProblemList::default();
         let mut used_png = false;
         let mut used_render = false;
         progress.start("evaluating", self.frames.len() as u64);
-        let mut current_model: Option<(String, std::result::Result<GpuModel, String>)> = None;
-        let mut renderer: Option<Renderer> = None;
+        let mut gpu_state = GpuState::default();
+        let strict = self.options.strict_dcre;
         const CHUNK: usize = 64;
         let mut start = 0;
         while start < self.frames.len() {
@@ -238,7 +239,11 @@ impl<'a> Evaluation<'a> {
                     }
                     match (self.options.depth, &f.depth) {
                         (DepthMode::Render, _) => None,
-                        (_, Some(path)) => Some(load_depth_png(path).map_err(|e| e.to_string())),
+                        (_, Some(path)) => Some(
+                            load_depth_png(path)
+                                .map_err(|e| e.to_string())
+                                .and_then(|d| check_size(d, &f.intrinsics, path)),
+                        ),
                         (DepthMode::Png, None) => Some(Err("no depth PNG for this frame".to_string())),
                         (DepthMode::Auto, None) => None,
                     }
@@ -249,42 +254,14 @@ impl<'a> Evaluation<'a> {
                 (0..chunk.len()).filter(|&i| wanted[i] && depths[i].is_none()).collect();
             if !to_render.is_empty() {
                 used_render = true;
-                if current_model.as_ref().is_none_or(|(s, _)| s != seq) {
-                    // Load the model before creating a GPU, so a missing model needs no adapter.
-                    let model = match (self.load_model)(seq) {
-                        Ok(m) => {
-                            if renderer.is_none() {
-                                renderer = Some(Renderer::new(self.gpu()?, Default::default()));
-                            }
-                            let r = renderer.as_ref().expect("created");
-                            r.upload(&m).map_err(|e| e.to_string())
-                        }
-                        Err(e) => Err(e.to_string()),
-                    };
-                    current_model = Some((seq.clone(), model));
-                }
-                let (_, model) = current_model.as_ref().expect("set");
-                match model {
-                    Err(e) => {
-                        for &i in &to_render {
-                            depths[i] = Some(Err(format!("cannot render depth: {e}")));
-                        }
-                    }
-                    Ok(model) => {
-                        let r = renderer.as_ref().expect("created with the model");
-                        // Frames of one sequence share intrinsics in RIO10, but do not rely on it.
-                        for &i in &to_render {
-                            let f = &chunk[i];
-                            let frame = r.render(model, &f.ground_truth, &f.intrinsics, Targets::DEPTH)?;
-                            let img = r.read(&frame)?;
-                            depths[i] = Some(Ok(img.depth.expect("depth rendered")));
-                        }
-                    }
+                let frames: Vec<&EvalFrame> = to_render.iter().map(|&i| &chunk[i]).collect();
+                let rendered = gpu_state.render(self, seq, &frames, Targets::DEPTH)?;
+                for (&i, r) in to_render.iter().zip(rendered) {
+                    depths[i] = Some(r.map(|img| img.depth.expect("depth rendered")));
                 }
             }
             // Errors of every method on every frame of the chunk, in parallel over frames.
-            let strict = self.options.strict_dcre;
-            let results: Vec<Vec<Option<(FrameError, Option<String>)>>> = chunk
+            let mut results: Vec<Vec<Option<(FrameError, Option<String>)>>> = chunk
                 .par_iter()
                 .enumerate()
                 .map(|(i, f)| {
@@ -294,13 +271,10 @@ impl<'a> Evaluation<'a> {
                             let pred = poses[start + i]?;
                             let pe = pose_error(&f.ground_truth, &pred);
                             let (dcre, problem) = match &depths[i] {
-                                Some(Ok(d)) => {
-                                    match depth::dcre_frame(d, &f.intrinsics, &f.ground_truth, &pred, strict)
-                                    {
-                                        Some(v) => (Some(v), None),
-                                        None => (None, Some("depth has no valid pixel".to_string())),
-                                    }
-                                }
+                                Some(Ok(d)) => match depth::dcre(d, &f.intrinsics, &f.ground_truth, &pred, strict) {
+                                    Some(v) => (Some(v), None),
+                                    None => (None, Some("depth has no valid pixel".to_string())),
+                                },
                                 Some(Err(e)) => (None, Some(e.clone())),
                                 None => (None, Some("no depth".to_string())),
                             };
@@ -318,6 +292,58 @@ impl<'a> Evaluation<'a> {
                         .collect()
                 })
                 .collect();
+            // SPEC §9: failed predictions in sequences with moved objects need instance ids.
+            if let Some(motions) = self.motions.get(seq).filter(|m| !m.is_empty()) {
+                let failed = |r: &Vec<Option<(FrameError, Option<String>)>>| {
+                    r.iter().flatten().any(|(e, _)| e.dcre.is_some_and(|d| d >= 0.15))
+                };
+                let need: Vec<usize> = (0..chunk.len()).filter(|&i| failed(&results[i])).collect();
+                let mut ids: Vec<Option<std::result::Result<IdImage, String>>> = vec![None; chunk.len()];
+                let mut from_gpu = Vec::new();
+                for &i in &need {
+                    match &chunk[i].instances {
+                        Some(path) if self.options.depth != DepthMode::Render => {
+                            ids[i] = Some(IdImage::load_png16(path).map_err(|e| e.to_string()));
+                        }
+                        _ => from_gpu.push(i),
+                    }
+                }
+                if !from_gpu.is_empty() {
+                    let frames: Vec<&EvalFrame> = from_gpu.iter().map(|&i| &chunk[i]).collect();
+                    let ids_only = Targets { color: false, depth: false, ids: true };
+                    let rendered = gpu_state.render(self, seq, &frames, ids_only)?;
+                    for (&i, r) in from_gpu.iter().zip(rendered) {
+                        ids[i] = Some(r.map(|img| img.ids.expect("ids rendered")));
+                    }
+                }
+                results.par_iter_mut().enumerate().for_each(|(i, per_frame)| {
+                    let (Some(Ok(d)), Some(Ok(l))) = (&depths[i], &ids[i]) else { return };
+                    if (d.width, d.height) != (l.width, l.height) {
+                        return;
+                    }
+                    let f = &chunk[i];
+                    for (m, r) in per_frame.iter_mut().enumerate() {
+                        let Some((e, _)) = r else { continue };
+                        if e.dcre.is_some_and(|v| v >= 0.15) {
+                            let pred = per_method[m].0[start + i].expect("predicted");
+                            e.object_relocalized = crate::measures::object_relocalization(
+                                d,
+                                l,
+                                &f.intrinsics,
+                                &f.ground_truth,
+                                &pred,
+                                motions,
+                            )
+                            .is_some();
+                        }
+                    }
+                });
+                for &i in &need {
+                    if let Some(Err(e)) = &ids[i] {
+                        object_problems.push(|| format!("{}: no instance ids for Obj.: {e}", chunk[i].id));
+                    }
+                }
+            }
             for (i, per_frame) in results.into_iter().enumerate() {
                 for (m, r) in per_frame.into_iter().enumerate() {
                     if let Some((fe, problem)) = r {
@@ -359,13 +385,88 @@ impl<'a> Evaluation<'a> {
             (false, true) => "render",
             _ => "png",
         };
+        let mut dataset_problems = self.dataset_problems.clone();
+        if object_problems.count > 0 {
+            dataset_problems.push(format!(
+                "{} frame(s) without instance ids for Obj. (first: {})",
+                object_problems.count,
+                object_problems.examples.join("; ")
+            ));
+        }
         Ok(Report {
             sequences: self.sequences.clone(),
             frames: self.frames.len(),
             with_objects,
             depth_source: depth_source.to_string(),
-            dataset_problems: self.dataset_problems.clone(),
+            dataset_problems,
             methods,
         })
+    }
+}
+
+/// Rejects a depth image whose size differs from the frame's intrinsics.
+fn check_size(d: DepthImage, k: &Intrinsics, path: &std::path::Path) -> DepthResult {
+    if (d.width, d.height) != (k.width, k.height) {
+        return Err(format!(
+            "{}: depth is {}×{}, the intrinsics say {}×{}",
+            path.display(),
+            d.width,
+            d.height,
+            k.width,
+            k.height
+        ));
+    }
+    Ok(d)
+}
+
+/// The renderer and the one uploaded model of the sequence being evaluated.
+#[derive(Default)]
+struct GpuState {
+    renderer: Option<Renderer>,
+    model: Option<(String, std::result::Result<GpuModel, String>)>,
+}
+
+impl GpuState {
+    /// Renders `frames` (all of sequence `seq`) at their ground-truth poses. A model that cannot
+    /// be loaded is an error for those frames; a GPU failure is an error for the run.
+    fn render(
+        &mut self,
+        eval: &Evaluation<'_>,
+        seq: &str,
+        frames: &[&EvalFrame],
+        targets: Targets,
+    ) -> Result<Vec<std::result::Result<FrameImages, String>>> {
+        if self.model.as_ref().is_none_or(|(s, _)| s != seq) {
+            self.model = None; // free the previous sequence's model first
+            // Load the model before creating a GPU, so a missing model needs no adapter.
+            let model = match (eval.load_model)(seq) {
+                Ok(m) => {
+                    if self.renderer.is_none() {
+                        self.renderer = Some(Renderer::new(eval.gpu()?, Default::default()));
+                    }
+                    self.renderer.as_ref().expect("created").upload(&m).map_err(|e| e.to_string())
+                }
+                Err(e) => Err(e.to_string()),
+            };
+            self.model = Some((seq.to_string(), model));
+        }
+        let (_, model) = self.model.as_ref().expect("set");
+        let model = match model {
+            Ok(m) => m,
+            Err(e) => return Ok(frames.iter().map(|_| Err(format!("cannot render: {e}"))).collect()),
+        };
+        let r = self.renderer.as_ref().expect("created with the model");
+        let mut out = Vec::with_capacity(frames.len());
+        // Batches of frames with equal intrinsics (all of them, in RIO10).
+        let mut i = 0;
+        while i < frames.len() {
+            let k = frames[i].intrinsics;
+            let j = (i..frames.len()).find(|&j| frames[j].intrinsics != k).unwrap_or(frames.len());
+            let poses: Vec<Pose> = frames[i..j].iter().map(|f| f.ground_truth).collect();
+            let rendered = r.render_batch(model, &poses, &k, targets)?;
+            out.extend(r.read_batch(&rendered)?.into_iter().map(Ok));
+            i = j;
+        }
+        Ok(out)
     }
 }
