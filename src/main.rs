@@ -182,7 +182,11 @@ fn main() -> ExitCode {
             cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
         }
         Command::Synth { out, seed, size, frames } => {
-            let size = size as u8;
+            let size = match size {
+                SizeArg::Small => relocbench::synth::SynthSize::Small,
+                SizeArg::Medium => relocbench::synth::SynthSize::Medium,
+                SizeArg::Full => relocbench::synth::SynthSize::Full,
+            };
             cli::synth::run(&ui, &out, seed, size, frames)
         }
     };

@@ -76,6 +76,15 @@ impl Ui {
     }
 }
 
+impl Ui {
+    /// Moves the current bar to `n`.
+    pub fn set_position(&self, n: u64) {
+        if let Some(b) = self.bar.lock().unwrap().as_ref() {
+            b.set_position(n);
+        }
+    }
+}
+
 impl relocbench::eval::Progress for Ui {
     fn start(&self, stage: &str, total: u64) {
         let bar = if self.quiet {

@@ -1,8 +1,65 @@
-//! `relocbench demo`.
+//! `relocbench demo`: the embedded default run (README's first command).
+//!
+//! 1. generates the small synthetic dataset (fixed seed) into `OUT/data`,
+//! 2. runs every simulated re-localizer on the val split → `OUT/predictions/<kind>.txt`,
+//! 3. computes the per-frame statistics → `OUT/stats.txt`,
+//! 4. evaluates all methods single-frame → `OUT/eval/` (tables, errors, plots, filter table),
+//! 5. builds sequence-based predictions (window 10) and evaluates them → `OUT/eval-seq10/`.
+
 use std::path::Path;
 
-use super::common::{CliResult, Failure, Ui};
+use relocbench::dataset::Split;
+use relocbench::eval::{write_predictions, DepthMode, ParseOptions, Predictions};
+use relocbench::synth::relocalizers::{simulate, SimKind};
+use relocbench::synth::{SynthConfig, SynthSize};
 
-pub fn run(_ui: &Ui, _out: &Path) -> CliResult {
-    Err(Failure::Runtime("WIP: demo needs the synth branch".into()))
+use super::common::{input, runtime, CliResult, Failure, Ui};
+use super::eval::EvalArgs;
+
+/// The demo's fixed seed.
+pub const DEMO_SEED: u64 = 2020;
+
+pub fn run(ui: &Ui, out: &Path) -> CliResult {
+    let data_dir = out.join("data");
+    let config = SynthConfig { seed: DEMO_SEED, size: SynthSize::Small, ..Default::default() };
+    super::synth::generate(ui, &data_dir, &config)?;
+    let data = super::open_dataset(ui, &data_dir)?;
+    let seqs = data.split(Split::Val);
+    let pred_dir = out.join("predictions");
+    std::fs::create_dir_all(&pred_dir)
+        .map_err(|e| Failure::Runtime(format!("{}: {e}", pred_dir.display())))?;
+    let mut files = Vec::new();
+    for kind in SimKind::ALL {
+        let lines = runtime(simulate(&data, kind, &seqs, DEMO_SEED))?;
+        let path = pred_dir.join(format!("{}.txt", kind.name()));
+        runtime(write_predictions(&path, &lines))?;
+        files.push(path);
+    }
+    ui.note(format!("simulated {} methods on {} val sequence(s)", files.len(), seqs.len()));
+    let stats = out.join("stats.txt");
+    super::stats::run(ui, &data_dir, &["val".to_string()], &stats, false)?;
+    let args = EvalArgs {
+        data: data_dir.clone(),
+        predictions: files.clone(),
+        split: vec!["val".into()],
+        out: out.join("eval"),
+        depth: DepthMode::Auto,
+        lenient: false,
+        strict_dcre: false,
+        stats: Some(stats.clone()),
+    };
+    println!("\nSingle-frame re-localization (val split):");
+    super::eval::run(ui, &args)?;
+    let mut seq_files = Vec::new();
+    for f in &files {
+        let preds = input(Predictions::read(f, ParseOptions::default()))?;
+        let lines = super::sequence::sequence_lines(&data, &preds, 10)?;
+        let path = pred_dir.join(format!("{}_seq10.txt", preds.method));
+        runtime(write_predictions(&path, &lines))?;
+        seq_files.push(path);
+    }
+    println!("\nSequence-based re-localization (window 10, SPEC §10):");
+    super::eval::run(ui, &EvalArgs { predictions: seq_files, out: out.join("eval-seq10"), ..args })?;
+    ui.note(format!("demo outputs in {}", out.display()));
+    Ok(())
 }

@@ -52,13 +52,7 @@ pub fn decode_depth_png(bytes: &[u8], path: &Path) -> Result<DepthImage> {
 ///
 /// For every pixel `(c, r)` with `D > 0`: `X = back-project((c, r), D)`, `X̂ = P̂⁻¹·P·X`,
 /// `e = min(‖project(X̂) − (c, r)‖ / √(w²+h²), 1)` with NaN/inf → 1; with `strict`, `X̂z ≤ 0` → 1.
-pub fn dcre(
-    depth: &DepthImage,
-    k: &Intrinsics,
-    gt: &Pose,
-    pred: &Pose,
-    strict: bool,
-) -> Option<f64> {
+pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
     let m = (pred.camera_from_world() * gt.world_from_camera).as_mat4();
     let (w, h) = (depth.width as usize, depth.height as usize);
     let (fx, fy, cx, cy) = (k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32);

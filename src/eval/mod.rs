@@ -271,10 +271,12 @@ impl<'a> Evaluation<'a> {
                             let pred = poses[start + i]?;
                             let pe = pose_error(&f.ground_truth, &pred);
                             let (dcre, problem) = match &depths[i] {
-                                Some(Ok(d)) => match depth::dcre(d, &f.intrinsics, &f.ground_truth, &pred, strict) {
-                                    Some(v) => (Some(v), None),
-                                    None => (None, Some("depth has no valid pixel".to_string())),
-                                },
+                                Some(Ok(d)) => {
+                                    match depth::dcre(d, &f.intrinsics, &f.ground_truth, &pred, strict) {
+                                        Some(v) => (Some(v), None),
+                                        None => (None, Some("depth has no valid pixel".to_string())),
+                                    }
+                                }
                                 Some(Err(e)) => (None, Some(e.clone())),
                                 None => (None, Some("no depth".to_string())),
                             };
@@ -438,7 +440,7 @@ impl GpuState {
     ) -> Result<Vec<std::result::Result<FrameImages, String>>> {
         if self.model.as_ref().is_none_or(|(s, _)| s != seq) {
             self.model = None; // free the previous sequence's model first
-            // Load the model before creating a GPU, so a missing model needs no adapter.
+                               // Load the model before creating a GPU, so a missing model needs no adapter.
             let model = match (eval.load_model)(seq) {
                 Ok(m) => {
                     if self.renderer.is_none() {
