@@ -78,7 +78,7 @@ pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: 
             let du = u - c as f32;
             let dv = vv - rf;
             let mut e = (du * du + dv * dv).sqrt() * inv_diag;
-            if !(e <= 1.0) || (strict && v.z <= 0.0) {
+            if e.is_nan() || e > 1.0 || (strict && v.z <= 0.0) {
                 e = 1.0; // also catches NaN
             }
             row_sum += e;

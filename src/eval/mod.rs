@@ -123,6 +123,11 @@ impl std::fmt::Debug for Evaluation<'_> {
     }
 }
 
+/// Per method: frame index → valid pose, and the problem lists by kind.
+type MethodInput = (Vec<Option<Pose>>, Vec<(String, ProblemList)>);
+/// A predicted frame's errors and, when its DCRE is unavailable, why.
+type FrameOutcome = (FrameError, Option<String>);
+
 /// Depth (and, when needed, instance ids) of one frame, or why there is none.
 type DepthResult = std::result::Result<DepthImage, String>;
 
@@ -181,7 +186,7 @@ impl<'a> Evaluation<'a> {
         let index: HashMap<&str, usize> =
             self.frames.iter().enumerate().map(|(i, f)| (f.id.as_str(), i)).collect();
         // Per method: frame index → valid pose, and the problem lists.
-        let mut per_method: Vec<(Vec<Option<Pose>>, Vec<(String, ProblemList)>)> = Vec::new();
+        let mut per_method: Vec<MethodInput> = Vec::new();
         for pred in predictions {
             let mut poses = vec![None; self.frames.len()];
             let mut unknown = ProblemList::default();
@@ -261,7 +266,7 @@ impl<'a> Evaluation<'a> {
                 }
             }
             // Errors of every method on every frame of the chunk, in parallel over frames.
-            let mut results: Vec<Vec<Option<(FrameError, Option<String>)>>> = chunk
+            let mut results: Vec<Vec<Option<FrameOutcome>>> = chunk
                 .par_iter()
                 .enumerate()
                 .map(|(i, f)| {
@@ -296,7 +301,7 @@ impl<'a> Evaluation<'a> {
                 .collect();
             // SPEC §9: failed predictions in sequences with moved objects need instance ids.
             if let Some(motions) = self.motions.get(seq).filter(|m| !m.is_empty()) {
-                let failed = |r: &Vec<Option<(FrameError, Option<String>)>>| {
+                let failed = |r: &Vec<Option<FrameOutcome>>| {
                     r.iter().flatten().any(|(e, _)| e.dcre.is_some_and(|d| d >= 0.15))
                 };
                 let need: Vec<usize> = (0..chunk.len()).filter(|&i| failed(&results[i])).collect();

@@ -186,7 +186,7 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
     }
     let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
     let norm = q.length();
-    if !(norm > 1e-12) {
+    if norm.is_nan() || norm <= 1e-12 {
         return Ok(ParsedLine {
             id,
             pose: None,
