@@ -9,7 +9,7 @@
 //! let preds = Predictions::read("grove.txt", ParseOptions::default())?;
 //! let report = eval.run(&[preds], &())?;
 //! print!("{}", report.table_text());
-//! report.write("out".as_ref())?;
+//! report.write(std::path::Path::new("out"))?;
 //! # Ok(()) }
 //! ```
 //!
