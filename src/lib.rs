@@ -14,6 +14,7 @@ pub mod analysis;
 pub mod camera;
 pub mod dataset;
 pub mod error;
+pub mod eval;
 pub mod gpu;
 pub mod image;
 pub mod measures;

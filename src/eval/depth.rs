@@ -1,0 +1,133 @@
+//! Per-frame depth for the evaluation: 16-bit PNG decode and the f32 DCRE used on it.
+
+use std::path::Path;
+
+use crate::camera::{Intrinsics, Pose};
+use crate::error::Result;
+use crate::image::{DepthImage, Image};
+
+/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres with the `png` decoder
+/// ([`crate::dataset::png16::read_png16`]); equal to [`DepthImage::load_png_mm`], faster (no format
+/// detection, no intermediate dynamic image). See `benches/eval.rs` for the decode timings.
+pub fn load_depth_png(path: &Path) -> Result<DepthImage> {
+    let mm = crate::dataset::png16::read_png16(path)?;
+    Ok(Image::from_vec(mm.width, mm.height, mm.data.iter().map(|&v| v as f32 / 1000.0).collect()))
+}
+
+/// DCRE (SPEC §4) of one frame with the public evaluation's f32 semantics: the shared fast CPU path
+/// [`crate::measures::cpu::dcre_f32`]. `None` when no pixel has depth > 0.
+pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+    crate::measures::cpu::dcre_f32(depth, k, gt, pred, strict)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DQuat, DVec3};
+
+    /// Plain f64 DCRE straight from SPEC §4 (independent of the kernel above).
+    fn dcre_f64(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+        let m = pred.camera_from_world() * gt.world_from_camera;
+        let (mut s, mut n) = (0.0, 0usize);
+        for r in 0..depth.height {
+            for c in 0..depth.width {
+                let z = *depth.get(c, r) as f64;
+                if z <= 0.0 {
+                    continue;
+                }
+                let x = m.transform_point3(k.back_project(c as f64, r as f64, z));
+                let (u, v) = k.project(x);
+                let mut e = ((u - c as f64).hypot(v - r as f64) / k.diagonal()).min(1.0);
+                if !e.is_finite() || (strict && x.z <= 0.0) {
+                    e = 1.0;
+                }
+                s += e;
+                n += 1;
+            }
+        }
+        (n > 0).then(|| s / n as f64)
+    }
+
+    fn random_depth(w: u32, h: u32, seed: u64) -> DepthImage {
+        let mut x = seed;
+        Image::from_vec(
+            w,
+            h,
+            (0..w * h)
+                .map(|_| {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let u = (x >> 33) as f32 / (1u64 << 31) as f32;
+                    if u < 0.1 {
+                        0.0
+                    } else {
+                        0.3 + 4.0 * u
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn matches_f64_reference() {
+        for (w, h) in [(1, 1), (7, 5), (54, 96)] {
+            let k = Intrinsics::new(60.0, 61.0, w as f64 / 2.0 - 0.3, h as f64 / 2.0 + 0.2, w, h);
+            let d = random_depth(w, h, w as u64 * 31 + h as u64);
+            let gt = Pose::from_quat_translation(DQuat::from_rotation_y(0.2), DVec3::new(0.5, 0.1, -0.2));
+            for (i, pred) in [
+                gt,
+                gt.transformed(glam::DMat4::from_translation(DVec3::new(0.03, 0.0, 0.01))),
+                gt.transformed(glam::DMat4::from_rotation_z(0.3)),
+                gt.transformed(glam::DMat4::from_rotation_y(2.5)),
+            ]
+            .iter()
+            .enumerate()
+            {
+                for strict in [false, true] {
+                    let a = dcre(&d, &k, &gt, pred, strict);
+                    let b = dcre_f64(&d, &k, &gt, pred, strict);
+                    match (a, b) {
+                        (Some(a), Some(b)) => assert!((a - b).abs() < 1e-4, "{w}×{h} case {i}: {a} vs {b}"),
+                        (None, None) => {}
+                        other => panic!("{other:?}"),
+                    }
+                }
+            }
+        }
+        // Negative control: a different prediction gives a clearly different value.
+        let k = Intrinsics::new(60.0, 61.0, 27.0, 48.0, 54, 96);
+        let d = random_depth(54, 96, 3);
+        let gt = Pose::IDENTITY;
+        let p = gt.transformed(glam::DMat4::from_translation(DVec3::new(0.05, 0.0, 0.0)));
+        assert!(dcre(&d, &k, &gt, &p, false).unwrap() > 1e-3);
+        assert!(dcre(&d, &k, &gt, &gt, false).unwrap() < 1e-6);
+    }
+
+    #[test]
+    fn empty_depth_is_none() {
+        let d = Image::filled(4, 3, 0.0f32);
+        let k = Intrinsics::new(10.0, 10.0, 2.0, 1.0, 4, 3);
+        assert_eq!(dcre(&d, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
+    }
+
+    #[test]
+    fn png_decode_matches_image_crate() {
+        let dir = std::env::temp_dir().join(format!("relocbench-evdepth-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let d = random_depth(37, 21, 9).quantized_mm();
+        let path = dir.join("d.png");
+        d.save_png_mm(&path).unwrap();
+        let a = load_depth_png(&path).unwrap();
+        let b = DepthImage::load_png_mm(&path).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a, d);
+        // Not a grayscale PNG: a named parse error.
+        let c = Image::filled(3, 3, [1u8, 2, 3, 255]);
+        c.save_png(dir.join("c.png")).unwrap();
+        let e = load_depth_png(&dir.join("c.png")).unwrap_err().to_string();
+        assert!(e.contains("c.png") && e.contains("grayscale"), "{e}");
+        assert!(load_depth_png(&dir.join("missing.png")).is_err());
+        std::fs::write(dir.join("junk.png"), b"not a png").unwrap();
+        assert!(load_depth_png(&dir.join("junk.png")).unwrap_err().to_string().contains("junk.png"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
