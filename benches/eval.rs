@@ -1,8 +1,8 @@
 //! Evaluation throughput: full-resolution (540×960) depth PNGs → DCRE for one method.
 //!
 //! Three measurements, each per frame:
-//! * `decode/png` and `decode/image` — PNG decode alone (the `png` decoder the evaluation uses,
-//!   and the `image` crate's generic loader),
+//! * `decode/png` and `decode/image` — PNG decode alone (the `png` decoder driven directly, and
+//!   the `image` crate's loader, which the evaluation uses),
 //! * `dcre` — the f32 CPU DCRE on already decoded depth (rayon over rows),
 //! * `eval/one-method` — [`Evaluation::run`] over `RELOCBENCH_BENCH_FRAMES` frames (default 256):
 //!   parallel decode + DCRE + pose errors, what `relocbench eval` does per method.
@@ -98,7 +98,7 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("per-frame");
     g.throughput(Throughput::Elements(1));
-    g.bench_function("decode/png", |b| b.iter(|| relocbench::eval::load_depth_png(&one).unwrap()));
+    g.bench_function("decode/png", |b| b.iter(|| relocbench::dataset::png16::read_png16(&one).unwrap()));
     g.bench_function("decode/image", |b| b.iter(|| DepthImage::load_png_mm(&one).unwrap()));
     let depth = relocbench::eval::load_depth_png(&one).unwrap();
     let gt = fx.frames[0].ground_truth;

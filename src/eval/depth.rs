@@ -4,14 +4,14 @@ use std::path::Path;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::Result;
-use crate::image::{DepthImage, Image};
+use crate::image::DepthImage;
 
-/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres with the `png` decoder
-/// ([`crate::dataset::png16::read_png16`]); equal to [`DepthImage::load_png_mm`], faster (no format
-/// detection, no intermediate dynamic image). See `benches/eval.rs` for the decode timings.
+/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres: [`DepthImage::load_png_mm`] (the
+/// `image` crate's decoder). Driving the `png` decoder directly
+/// ([`crate::dataset::png16::read_png16`]) measured the same (≈ 3.7 ms per 540×960 frame) and
+/// `zune-png` slower (4.9 ms); see `benches/eval.rs`.
 pub fn load_depth_png(path: &Path) -> Result<DepthImage> {
-    let mm = crate::dataset::png16::read_png16(path)?;
-    Ok(Image::from_vec(mm.width, mm.height, mm.data.iter().map(|&v| v as f32 / 1000.0).collect()))
+    DepthImage::load_png_mm(path)
 }
 
 /// DCRE (SPEC §4) of one frame with the public evaluation's f32 semantics: the shared fast CPU path
@@ -23,6 +23,7 @@ pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image::Image;
     use glam::{DQuat, DVec3};
 
     /// Plain f64 DCRE straight from SPEC §4 (independent of the kernel above).
