@@ -152,6 +152,32 @@ impl Gpu {
         self.info.device_type == wgpu::DeviceType::Cpu
     }
 
+    /// Uploads an RGBA8 image as a sampled `Rgba8Unorm` texture (values unchanged, no sRGB).
+    pub(crate) fn upload_rgba8(&self, image: &crate::image::ColorImage, label: &str) -> wgpu::Texture {
+        let size = wgpu::Extent3d { width: image.width, height: image.height, depth_or_array_layers: 1 };
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        self.queue.write_texture(
+            texture.as_image_copy(),
+            bytemuck::cast_slice(&image.data),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * image.width),
+                rows_per_image: None,
+            },
+            size,
+        );
+        texture
+    }
+
     /// Blocks until the GPU finished all submitted work (bounded by the poll timeout).
     pub fn wait(&self) -> Result<()> {
         self.device

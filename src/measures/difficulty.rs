@@ -103,27 +103,7 @@ impl VarianceOfLaplacian {
         if image.width == 0 || image.height == 0 {
             return Err(Error::invalid("variance of Laplacian", "empty image"));
         }
-        let size = wgpu::Extent3d { width: image.width, height: image.height, depth_or_array_layers: 1 };
-        let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("relocbench::laplacian::image"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        self.gpu.queue.write_texture(
-            texture.as_image_copy(),
-            bytemuck::cast_slice(&image.data),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(4 * image.width),
-                rows_per_image: None,
-            },
-            size,
-        );
+        let texture = self.gpu.upload_rgba8(image, "relocbench::laplacian::image");
         self.of_texture(&texture)
     }
 }

@@ -398,28 +398,7 @@ impl Renderer {
                 limit: max_dim as u64,
             });
         }
-        let size =
-            wgpu::Extent3d { width: tex_image.width, height: tex_image.height, depth_or_array_layers: 1 };
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("relocbench::render::model_texture"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        self.gpu.queue.write_texture(
-            texture.as_image_copy(),
-            bytemuck::cast_slice(&tex_image.data),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(4 * tex_image.width),
-                rows_per_image: None,
-            },
-            size,
-        );
+        let texture = self.gpu.upload_rgba8(tex_image, "relocbench::render::model_texture");
         let view = texture.create_view(&Default::default());
         let texture_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("relocbench::render::texture"),
