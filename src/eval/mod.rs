@@ -14,7 +14,7 @@
 //! ```
 //!
 //! Per ground-truth frame, the depth is read once (decoded in parallel with rayon) and shared by
-//! every method; each predicted frame gets `Δt`, `Δθ` (f64, [`crate::measures::pose_error`]) and its
+//! every method; each predicted frame gets `Δt`, `Δθ` (f64, [`crate::measures::pose_error()`]) and its
 //! DCRE (f32 kernel with f64 sums). Frames whose depth is missing or empty get no DCRE: they are
 //! counted (`missing_depth`) and never count as successes.
 

@@ -318,7 +318,7 @@ fn reflect101(i: i64, n: i64) -> usize {
 }
 
 /// σ ("VoL", SPEC §7): population variance of the 3×3 Laplacian `[0 1 0; 1 −4 1; 0 1 0]` of the
-/// grayscale image ([`gray`]), borders `BORDER_REFLECT_101`, in f64 (two-pass: mean, then mean
+/// grayscale image (`gray`: round(0.299R + 0.587G + 0.114B)), borders `BORDER_REFLECT_101`, in f64 (two-pass: mean, then mean
 /// squared deviation). Units: gray levels². Equals OpenCV's `Laplacian(gray, CV_64F).var()` up to
 /// OpenCV's fixed-point gray conversion. 0 for an empty image.
 pub fn variance_of_laplacian(image: &ColorImage) -> f64 {
