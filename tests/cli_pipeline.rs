@@ -79,6 +79,35 @@ fn synth_eval_stats_sequence_render() {
         assert!(out.join(f).exists(), "{f} missing");
     }
 
+    // Simulated re-localizers score as they were built: the accurate one ≈ 1 on E_f(0.15), the
+    // failing one gets exactly the N/A of the predictions it withheld (None or NaN poses).
+    use relocbench::synth::relocalizers::{simulate, write_predictions, SimKind};
+    let accurate = simulate(&dataset, SimKind::Accurate, &val, 11).unwrap();
+    let failing = simulate(&dataset, SimKind::Failing, &val, 11).unwrap();
+    let withheld = failing.iter().filter(|(_, p)| !p.is_some_and(|p| p.is_valid())).count();
+    assert!(withheld > 0 && withheld < val_frames, "seed 11 withholds some but not all: {withheld}");
+    let (acc_path, fail_path) = (root.join("accurate.txt"), root.join("failing.txt"));
+    write_predictions(&acc_path, &accurate).unwrap();
+    write_predictions(&fail_path, &failing).unwrap();
+    let out_sim = root.join("eval-sim");
+    run(&[
+        "eval",
+        "--data",
+        d,
+        "--predictions",
+        acc_path.to_str().unwrap(),
+        fail_path.to_str().unwrap(),
+        "--out",
+        out_sim.to_str().unwrap(),
+    ]);
+    assert!(summary_value(&out_sim, "accurate", "e_f_015") >= 0.99);
+    assert!(summary_value(&out_sim, "accurate", "e_a") >= 0.5);
+    let na = summary_value(&out_sim, "failing", "na");
+    assert!(
+        (na - withheld as f64 / val_frames as f64).abs() < 1e-12,
+        "N/A {na}, withheld {withheld}/{val_frames}"
+    );
+
     // Per-frame statistics of the validation frames, then the filter table from them.
     let stats = root.join("stats.txt");
     run(&["stats", "--data", d, "--split", "val", "--out", stats.to_str().unwrap()]);
