@@ -79,6 +79,34 @@ fn synth_eval_stats_sequence_render() {
         assert!(out.join(f).exists(), "{f} missing");
     }
 
+    // Depth rendered from the sequences' models instead of read from the PNGs: the same scores, and
+    // per-frame DCRE equal up to the PNGs' millimetre quantisation.
+    let out_r = root.join("eval-render");
+    run(&[
+        "eval",
+        "--data",
+        d,
+        "--predictions",
+        off.to_str().unwrap(),
+        "--depth",
+        "render",
+        "--out",
+        out_r.to_str().unwrap(),
+    ]);
+    let dcre_of = |dir: &Path| -> Vec<f64> {
+        std::fs::read_to_string(dir.join("off/errors.txt"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.split_whitespace().nth(3).unwrap().parse().unwrap())
+            .collect()
+    };
+    let (png, rendered) = (dcre_of(&out), dcre_of(&out_r));
+    assert_eq!(png.len(), rendered.len());
+    for (a, b) in png.iter().zip(&rendered) {
+        assert!((a - b).abs() < 2e-3, "PNG depth DCRE {a} vs rendered {b}");
+    }
+
     // Simulated re-localizers score as they were built: the accurate one ≈ 1 on E_f(0.15), the
     // failing one gets exactly the N/A of the predictions it withheld (None or NaN poses).
     use relocbench::synth::relocalizers::{simulate, write_predictions, SimKind};
