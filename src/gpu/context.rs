@@ -178,6 +178,11 @@ impl Gpu {
         texture
     }
 
+    /// How long one wait for the GPU may take.
+    pub(crate) fn poll_timeout(&self) -> Duration {
+        self.poll_timeout
+    }
+
     /// Blocks until the GPU finished all submitted work (bounded by the poll timeout).
     pub fn wait(&self) -> Result<()> {
         self.device

@@ -111,11 +111,27 @@ fn map_all(gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> Result<()> {
     }
     drop(tx);
     gpu.wait()?;
+    // The callbacks fire inside *some* poll of the device: with several threads sharing it, another
+    // thread's poll may still be delivering ours after our wait returned. Block on the channel,
+    // polling again now and then, until every buffer reported (bounded by the poll timeout).
+    let deadline = std::time::Instant::now() + gpu.poll_timeout();
     for _ in 0..buffers.len() {
-        match rx.try_recv() {
-            Ok((_, Ok(()))) => {}
-            Ok((i, Err(e))) => return Err(Error::Gpu(format!("mapping readback buffer {i}: {e}"))),
-            Err(_) => return Err(Error::Gpu("readback buffer was not mapped after the wait".into())),
+        loop {
+            match rx.recv_timeout(std::time::Duration::from_millis(5)) {
+                Ok((_, Ok(()))) => break,
+                Ok((i, Err(e))) => return Err(Error::Gpu(format!("mapping readback buffer {i}: {e}"))),
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(Error::Gpu("a readback mapping was dropped without completing".into()))
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if std::time::Instant::now() > deadline {
+                        return Err(Error::Gpu(
+                            "readback buffer was not mapped before the poll timeout".into(),
+                        ));
+                    }
+                    let _ = gpu.device.poll(wgpu::PollType::Poll);
+                }
+            }
         }
     }
     Ok(())
