@@ -6,24 +6,13 @@
 
 mod common;
 
-use common::{cuboid, gpu, quad};
+use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
 use relocbench::measures::{context_volume, cpu, ApproxOptions, DepthSource, PoseNovelty, ReduceStrategy};
 use relocbench::measures::{convex_hull_volume, VarianceOfLaplacian};
 use relocbench::{ColorImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
-struct Rng(u64);
 impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (z ^ (z >> 31)) as f64 / u64::MAX as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
     fn pose(&mut self, rot: f64, trans: f64) -> Pose {
         let axis = DVec3::new(self.range(-1., 1.), self.range(-1., 1.), self.range(-1., 1.)).normalize();
         let t = DVec3::new(self.range(-trans, trans), self.range(-trans, trans), self.range(-trans, trans));

@@ -66,3 +66,23 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
         ..Default::default()
     }
 }
+
+/// A small deterministic PRNG (splitmix64) for seeded "random" test cases. Test files add their own
+/// helpers in `impl Rng` blocks.
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// Uniform in [0, 1].
+    pub fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        (z ^ (z >> 31)) as f64 / u64::MAX as f64
+    }
+
+    /// Uniform in [lo, hi].
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
