@@ -31,9 +31,10 @@ use std::sync::OnceLock;
 use glam::DMat4;
 use rayon::prelude::*;
 
+pub use crate::dataset::write_predictions;
 pub use dataset::Selection;
 pub use depth::{dcre, load_depth_png};
-pub use predictions::{write_predictions, ParseIssues, ParseOptions, Predictions};
+pub use predictions::{ParseIssues, ParseOptions, Predictions};
 pub use report::{MethodReport, ProblemList, Report};
 pub use summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
 

@@ -199,25 +199,6 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
     Ok(ParsedLine { id, pose: Some(pose), no_prediction: None, non_unit_norm })
 }
 
-/// Writes predictions in the format [`Predictions::parse`] reads (`NaN` for "no prediction").
-pub fn write_predictions(path: impl AsRef<Path>, poses: &[(String, Option<Pose>)]) -> Result<()> {
-    use std::fmt::Write as _;
-    let path = path.as_ref();
-    let mut s = String::new();
-    for (id, pose) in poses {
-        match pose {
-            Some(p) => {
-                let v = p.to_wxyz_t();
-                let _ = writeln!(s, "{id} {} {} {} {} {} {} {}", v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
-            }
-            None => {
-                let _ = writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN");
-            }
-        }
-    }
-    std::fs::write(path, s).map_err(|e| Error::io(path, e))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -328,7 +309,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let pose = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
         let path = dir.join("m.txt");
-        write_predictions(
+        crate::dataset::write_predictions(
             &path,
             &[("s_01/frame-000001".into(), Some(pose)), ("s_01/frame-000002".into(), None)],
         )
