@@ -60,10 +60,11 @@ fn decode(c: &mut Criterion) {
     g.sample_size(30);
     let settings = [
         ("image-default(balanced,adaptive)", None),
-        ("fast+up", Some((png::Compression::Fast, png::Filter::Up))),
-        ("fast+sub", Some((png::Compression::Fast, png::Filter::Sub))),
-        ("fast+adaptive", Some((png::Compression::Fast, png::Filter::Adaptive))),
-        ("balanced+up", Some((png::Compression::Balanced, png::Filter::Up))),
+        ("fdeflate-fast+up", Some((png::DeflateCompression::FdeflateUltraFast, png::Filter::Up))),
+        ("fdeflate-fast+adaptive", Some((png::DeflateCompression::FdeflateUltraFast, png::Filter::Adaptive))),
+        ("zlib1+up", Some((png::DeflateCompression::Level(1), png::Filter::Up))),
+        ("zlib3+up (written)", Some((png16::DEPTH_COMPRESSION, png16::DEPTH_FILTER))),
+        ("zlib6+up", Some((png::DeflateCompression::Level(6), png::Filter::Up))),
     ];
     for (name, s) in settings {
         let path = dir.join(format!("{name}.png"));
@@ -77,6 +78,10 @@ fn decode(c: &mut Criterion) {
             b.iter(|| DepthImage::load_png_mm(&path).unwrap())
         });
         g.bench_function(format!("{name}/png-crate"), |b| b.iter(|| png16::read_png16(&path).unwrap()));
+        let mut buf = Vec::new();
+        g.bench_function(format!("{name}/png-into-buffer"), |b| {
+            b.iter(|| png16::decode_png16_into(&path, &mut buf).unwrap())
+        });
     }
     g.finish();
     std::fs::remove_dir_all(&dir).ok();

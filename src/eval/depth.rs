@@ -1,23 +1,89 @@
 //! Per-frame depth for the evaluation: 16-bit PNG decode and the f32 DCRE used on it.
+//!
+//! The hot path of `relocbench eval` is, per frame: decode the depth PNG into a reused buffer and
+//! run the DCRE kernel for every method on the decoded big-endian millimetres directly
+//! ([`FrameDepth::Mm16Be`]), while the buffer is still in cache. No `f32` image is built unless
+//! `Obj.` needs one.
 
 use std::path::Path;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::Result;
-use crate::image::DepthImage;
+use crate::image::{DepthImage, Image};
+use crate::measures::fast::{self, Simd};
 
-/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres: [`DepthImage::load_png_mm`] (the
-/// `image` crate's decoder). Driving the `png` decoder directly
-/// ([`crate::dataset::png16::read_png16`]) measured the same (≈ 3.7 ms per 540×960 frame) and
-/// `zune-png` slower (4.9 ms); see `benches/eval.rs`.
+/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres, with the `png` decoder
+/// ([`crate::dataset::png16::decode_png16_into`]).
 pub fn load_depth_png(path: &Path) -> Result<DepthImage> {
-    DepthImage::load_png_mm(path)
+    let mut buf = Vec::new();
+    let (w, h) = crate::dataset::png16::decode_png16_into(path, &mut buf)?;
+    Ok(Image::from_vec(
+        w,
+        h,
+        buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]]) as f32 / 1000.0).collect(),
+    ))
 }
 
 /// DCRE (SPEC §4) of one frame with the public evaluation's f32 semantics: the shared fast CPU path
 /// [`crate::measures::cpu::dcre_f32`]. `None` when no pixel has depth > 0.
 pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
     crate::measures::cpu::dcre_f32(depth, k, gt, pred, strict)
+}
+
+/// The depth of one frame as the evaluation holds it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum FrameDepth<'a> {
+    /// A decoded 16-bit PNG: `w·h` big-endian millimetre samples.
+    Mm16Be { width: u32, height: u32, data: &'a [[u8; 2]] },
+    /// A rendered depth image in metres.
+    Metres(&'a DepthImage),
+}
+
+impl<'a> FrameDepth<'a> {
+    /// A decoded PNG buffer of `width × height` samples (from `decode_png16_into`).
+    pub(crate) fn from_png_buffer(buf: &'a [u8], width: u32, height: u32) -> Self {
+        let data: &[[u8; 2]] = bytemuck::cast_slice(buf);
+        debug_assert_eq!(data.len(), width as usize * height as usize);
+        FrameDepth::Mm16Be { width, height, data }
+    }
+
+    /// DCRE of this frame for one prediction, single-threaded (the evaluation runs frames in
+    /// parallel); the same values as [`dcre`] up to f32 rounding (≤ 1e-6). `None` when no pixel
+    /// has depth. The size must match `k` (checked by the caller).
+    pub(crate) fn dcre(&self, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+        let inv_diag = (1.0 / k.diagonal()) as f32;
+        let (sum, n) = match *self {
+            FrameDepth::Mm16Be { width, data, .. } => {
+                let m = fast::dcre_rows_scaled(k, gt, pred, 1e-3);
+                fast::sum_mm_be(data, width as usize, 0, &m, inv_diag, strict, Simd::Auto)
+            }
+            FrameDepth::Metres(d) => {
+                let m = fast::dcre_rows(k, gt, pred);
+                fast::sum_metres(&d.data, d.width as usize, 0, &m, inv_diag, strict, Simd::Auto)
+            }
+        };
+        (n > 0).then(|| sum / n as f64)
+    }
+
+    /// The frame's size.
+    pub(crate) fn size(&self) -> (u32, u32) {
+        match *self {
+            FrameDepth::Mm16Be { width, height, .. } => (width, height),
+            FrameDepth::Metres(d) => (d.width, d.height),
+        }
+    }
+
+    /// The depth in metres (as [`load_depth_png`] reads it).
+    pub(crate) fn to_image(self) -> DepthImage {
+        match self {
+            FrameDepth::Mm16Be { width, height, data } => Image::from_vec(
+                width,
+                height,
+                data.iter().map(|&b| u16::from_be_bytes(b) as f32 / 1000.0).collect(),
+            ),
+            FrameDepth::Metres(d) => d.clone(),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -101,6 +167,23 @@ mod tests {
         let p = gt.transformed(glam::DMat4::from_translation(DVec3::new(0.05, 0.0, 0.0)));
         assert!(dcre(&d, &k, &gt, &p, false).unwrap() > 1e-3);
         assert!(dcre(&d, &k, &gt, &gt, false).unwrap() < 1e-6);
+    }
+
+    #[test]
+    fn png_buffer_path_matches_image_path() {
+        let (w, h) = (54u32, 96u32);
+        let k = Intrinsics::new(60.0, 61.0, 27.0, 48.0, w, h);
+        let d = random_depth(w, h, 11).quantized_mm();
+        let be: Vec<u8> = d.data.iter().flat_map(|&z| crate::image::depth_to_mm(z).to_be_bytes()).collect();
+        let fd = FrameDepth::from_png_buffer(&be, w, h);
+        assert_eq!(fd.to_image(), d);
+        let gt = Pose::from_quat_translation(DQuat::from_rotation_x(0.1), DVec3::new(0.1, 0.2, 0.3));
+        for pred in [gt, gt.transformed(glam::DMat4::from_rotation_y(0.2))] {
+            let a = fd.dcre(&k, &gt, &pred, false).unwrap();
+            let b = FrameDepth::Metres(&d).dcre(&k, &gt, &pred, false).unwrap();
+            let c = dcre_f64(&d, &k, &gt, &pred, false).unwrap();
+            assert!((a - c).abs() < 1e-6 && (b - c).abs() < 1e-6, "{a} {b} {c}");
+        }
     }
 
     #[test]

@@ -33,6 +33,7 @@ use rayon::prelude::*;
 
 pub use crate::dataset::write_predictions;
 pub use dataset::Selection;
+use depth::FrameDepth;
 pub use depth::{dcre, load_depth_png};
 pub use predictions::{ParseIssues, ParseOptions, Predictions};
 pub use report::{MethodReport, ProblemList, Report};
@@ -225,6 +226,7 @@ impl<'a> Evaluation<'a> {
         let mut gpu_state = GpuState::default();
         let strict = self.options.strict_dcre;
         const CHUNK: usize = 64;
+        let mut png_buffers: Vec<Vec<u8>> = vec![Vec::new(); CHUNK];
         let mut start = 0;
         while start < self.frames.len() {
             // A chunk never spans two sequences (one model at a time).
@@ -235,55 +237,69 @@ impl<'a> Evaluation<'a> {
             let chunk = &self.frames[start..end];
             let wanted: Vec<bool> =
                 (start..end).map(|i| per_method.iter().any(|(p, _)| p[i].is_some())).collect();
-            // Depth: PNG files in parallel; the rest rendered on the GPU in one batch.
-            let mut depths: Vec<Option<DepthResult>> = chunk
-                .par_iter()
-                .zip(wanted.par_iter())
-                .map(|(f, &want)| {
-                    if !want {
-                        return None;
-                    }
-                    match (self.options.depth, &f.depth) {
-                        (DepthMode::Render, _) => None,
-                        (_, Some(path)) => Some(
-                            load_depth_png(path)
-                                .map_err(|e| e.to_string())
-                                .and_then(|d| check_size(d, &f.intrinsics, path)),
-                        ),
-                        (DepthMode::Png, None) => Some(Err("no depth PNG for this frame".to_string())),
-                        (DepthMode::Auto, None) => None,
-                    }
-                })
-                .collect();
-            used_png |= depths.iter().any(|d| d.is_some());
+            // Depth that must be rendered: on the GPU, in one batch.
+            let render_this = |f: &EvalFrame| match self.options.depth {
+                DepthMode::Render => true,
+                DepthMode::Auto => f.depth.is_none(),
+                DepthMode::Png => false,
+            };
+            let mut rendered: Vec<Option<DepthResult>> = vec![None; chunk.len()];
             let to_render: Vec<usize> =
-                (0..chunk.len()).filter(|&i| wanted[i] && depths[i].is_none()).collect();
+                (0..chunk.len()).filter(|&i| wanted[i] && render_this(&chunk[i])).collect();
             if !to_render.is_empty() {
                 used_render = true;
                 let frames: Vec<&EvalFrame> = to_render.iter().map(|&i| &chunk[i]).collect();
-                let rendered = gpu_state.render(self, seq, &frames, Targets::DEPTH)?;
-                for (&i, r) in to_render.iter().zip(rendered) {
-                    depths[i] = Some(r.map(|img| img.depth.expect("depth rendered")));
+                let images = gpu_state.render(self, seq, &frames, Targets::DEPTH)?;
+                for (&i, r) in to_render.iter().zip(images) {
+                    rendered[i] = Some(r.map(|img| img.depth.expect("depth rendered")));
                 }
             }
+            used_png |= (0..chunk.len()).any(|i| wanted[i] && !render_this(&chunk[i]));
+            // Decode each PNG into its reused buffer and score every method on it while it is in
+            // cache: in parallel over frames, one thread per frame.
+            let bufs = &mut png_buffers[..chunk.len()];
+            let decoded: Vec<Option<std::result::Result<(u32, u32), String>>> = chunk
+                .par_iter()
+                .zip(bufs.par_iter_mut())
+                .enumerate()
+                .map(|(i, (f, buf))| {
+                    if !wanted[i] || rendered[i].is_some() {
+                        return None;
+                    }
+                    Some(match &f.depth {
+                        Some(path) => crate::dataset::png16::decode_png16_into(path, buf)
+                            .map_err(|e| e.to_string())
+                            .and_then(|size| check_size(size, &f.intrinsics, path)),
+                        None => Err("no depth PNG for this frame".to_string()),
+                    })
+                })
+                .collect();
+            let bufs = &png_buffers[..chunk.len()];
+            let depth_of = |i: usize| -> Option<std::result::Result<FrameDepth<'_>, &str>> {
+                match (&rendered[i], &decoded[i]) {
+                    (Some(Ok(d)), _) => Some(Ok(FrameDepth::Metres(d))),
+                    (Some(Err(e)), _) | (None, Some(Err(e))) => Some(Err(e.as_str())),
+                    (None, Some(Ok((w, h)))) => Some(Ok(FrameDepth::from_png_buffer(&bufs[i], *w, *h))),
+                    (None, None) => None,
+                }
+            };
             // Errors of every method on every frame of the chunk, in parallel over frames.
             let mut results: Vec<Vec<Option<FrameOutcome>>> = chunk
                 .par_iter()
                 .enumerate()
                 .map(|(i, f)| {
+                    let depth = depth_of(i);
                     per_method
                         .iter()
                         .map(|(poses, _)| {
                             let pred = poses[start + i]?;
                             let pe = pose_error(&f.ground_truth, &pred);
-                            let (dcre, problem) = match &depths[i] {
-                                Some(Ok(d)) => {
-                                    match depth::dcre(d, &f.intrinsics, &f.ground_truth, &pred, strict) {
-                                        Some(v) => (Some(v), None),
-                                        None => (None, Some("depth has no valid pixel".to_string())),
-                                    }
-                                }
-                                Some(Err(e)) => (None, Some(e.clone())),
+                            let (dcre, problem) = match &depth {
+                                Some(Ok(d)) => match d.dcre(&f.intrinsics, &f.ground_truth, &pred, strict) {
+                                    Some(v) => (Some(v), None),
+                                    None => (None, Some("depth has no valid pixel".to_string())),
+                                },
+                                Some(Err(e)) => (None, Some(e.to_string())),
                                 None => (None, Some("no depth".to_string())),
                             };
                             Some((
@@ -325,10 +341,11 @@ impl<'a> Evaluation<'a> {
                     }
                 }
                 results.par_iter_mut().enumerate().for_each(|(i, per_frame)| {
-                    let (Some(Ok(d)), Some(Ok(l))) = (&depths[i], &ids[i]) else { return };
-                    if (d.width, d.height) != (l.width, l.height) {
+                    let (Some(Ok(d)), Some(Ok(l))) = (depth_of(i), &ids[i]) else { return };
+                    if d.size() != (l.width, l.height) {
                         return;
                     }
+                    let d = &d.to_image();
                     let f = &chunk[i];
                     for (m, r) in per_frame.iter_mut().enumerate() {
                         let Some((e, _)) = r else { continue };
@@ -412,19 +429,21 @@ impl<'a> Evaluation<'a> {
     }
 }
 
-/// Rejects a depth image whose size differs from the frame's intrinsics.
-fn check_size(d: DepthImage, k: &Intrinsics, path: &std::path::Path) -> DepthResult {
-    if (d.width, d.height) != (k.width, k.height) {
+/// Rejects a depth image whose size `(w, h)` differs from the frame's intrinsics.
+fn check_size(
+    (w, h): (u32, u32),
+    k: &Intrinsics,
+    path: &std::path::Path,
+) -> std::result::Result<(u32, u32), String> {
+    if (w, h) != (k.width, k.height) {
         return Err(format!(
-            "{}: depth is {}×{}, the intrinsics say {}×{}",
+            "{}: depth is {w}×{h}, the intrinsics say {}×{}",
             path.display(),
-            d.width,
-            d.height,
             k.width,
             k.height
         ));
     }
-    Ok(d)
+    Ok((w, h))
 }
 
 /// The renderer and the one uploaded model of the sequence being evaluated.

@@ -4,7 +4,7 @@
 //! Each reference is a plain loop written to be read against SPEC §4, §6, §7; see the GPU types in
 //! [`crate::measures`] for the same formulas.
 
-use glam::{DMat3, DMat4, DVec3};
+use glam::{DMat4, DVec3};
 use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
@@ -13,6 +13,8 @@ use crate::image::{ColorImage, DepthImage};
 use crate::measures::change::ChangeSums;
 use crate::measures::change::{cc_normed, sqdiff_normed, ChangeMeasures};
 use crate::render::FrameImages;
+
+use super::fast::{self, dcre_rows, pixel_error_f32, Simd};
 
 /// Per-pixel re-projection error of SPEC §4 in f64, for a pixel `(c, r)` with z-depth `z` and
 /// `pred_from_gt = P̂⁻¹·P`. Returns `e(u) ∈ [0, 1]` (NaN or ±inf → 1; strict: `X̂z ≤ 0` → 1).
@@ -77,85 +79,10 @@ fn check_size(width: u32, height: u32, k: &Intrinsics) {
     );
 }
 
-/// The per-frame constants of the f32 DCRE kernel, shared with `shaders/dcre.wgsl`: the rows of
-/// `[A | b]` with `A = K·R·K⁻¹`, `b = K·t` for `P̂⁻¹·P = [R t; 0 1]`, so that for pixel `(c, r)` with
-/// depth `z` the predicted homogeneous pixel is `p = z·A·(c, r, 1) + b`, `û = (p.x/p.z, p.y/p.z)`,
-/// and `p.z = X̂z`.
-pub(crate) fn dcre_rows(k: &Intrinsics, gt: &Pose, pred: &Pose) -> [[f32; 4]; 3] {
-    let m = pred.camera_from_world() * gt.world_from_camera;
-    let kk =
-        DMat3::from_cols(DVec3::new(k.fx, 0.0, 0.0), DVec3::new(0.0, k.fy, 0.0), DVec3::new(k.cx, k.cy, 1.0));
-    let r = DMat3::from_mat4(m);
-    let t = m.w_axis.truncate();
-    let a = kk * r * kk.inverse();
-    let b = kk * t;
-    let row = |i: usize| [a.col(0)[i] as f32, a.col(1)[i] as f32, a.col(2)[i] as f32, b[i] as f32];
-    [row(0), row(1), row(2)]
-}
-
-/// `e(u)` of one pixel in f32 (the arithmetic of `dcre.wgsl`'s `pixel_error`), for column `cf`
-/// with the row's hoisted `base = A·(0, r, 1)`.
-#[inline(always)]
-fn pixel_error_f32(
-    m: &[[f32; 4]; 3],
-    base: &[f32; 3],
-    cf: f32,
-    rf: f32,
-    z: f32,
-    inv_diag: f32,
-    strict: bool,
-) -> f32 {
-    let px = z * (m[0][0] * cf + base[0]) + m[0][3];
-    let py = z * (m[1][0] * cf + base[1]) + m[1][3];
-    let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
-    let du = px / pz - cf;
-    let dv = py / pz - rf;
-    let e = (du * du + dv * dv).sqrt() * inv_diag;
-    // `e < 1` is false for NaN and +inf: those count as 1, as does X̂z ≤ 0 in strict mode.
-    if e < 1.0 && !(strict && pz <= 0.0) {
-        e
-    } else {
-        1.0
-    }
-}
-
-const LANES: usize = 8;
-
-/// Sum of `e(u)` (f32) and count of valid pixels of one row. Branch-free over 8 interleaved
-/// accumulators so that the compiler vectorizes it (the lanes are added at the end of the row).
-#[inline]
-fn dcre_row_f32(row: &[f32], r: u32, m: &[[f32; 4]; 3], inv_diag: f32, strict: bool) -> (f32, u32) {
-    let rf = r as f32;
-    // A·(c, r, 1) = A·(0, r, 1) + c·A[:,0]: hoisted per row.
-    let base = [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]];
-    let mut sum = [0.0f32; LANES];
-    let mut n = [0u32; LANES];
-    let chunks = row.chunks_exact(LANES);
-    let tail = chunks.remainder();
-    for (ci, chunk) in chunks.enumerate() {
-        for l in 0..LANES {
-            let z = chunk[l];
-            let cf = (ci * LANES + l) as f32;
-            let e = pixel_error_f32(m, &base, cf, rf, z, inv_diag, strict);
-            let valid = z != 0.0;
-            sum[l] += if valid { e } else { 0.0 };
-            n[l] += valid as u32;
-        }
-    }
-    let start = row.len() - tail.len();
-    for (i, &z) in tail.iter().enumerate() {
-        if z != 0.0 {
-            sum[i] += pixel_error_f32(m, &base, (start + i) as f32, rf, z, inv_diag, strict);
-            n[i] += 1;
-        }
-    }
-    (sum.iter().sum(), n.iter().sum())
-}
-
 /// DCRE (SPEC §4) with the official evaluation's `f32` arithmetic: the fast production CPU path,
-/// parallel over rows with rayon (per-row `f32` sums in 8 lanes, rows combined in `f64`), no
-/// allocation, vectorizable inner loop. Same
-/// semantics and arguments as [`dcre`]; agrees with it to ~1e-6.
+/// parallel over bands of rows with rayon (per-row `f32` sums in 16 lanes, rows combined in
+/// `f64`), no allocation, vectorized inner loop (AVX2 when the CPU has it). Same semantics and
+/// arguments as [`dcre`]; agrees with it to ~1e-6.
 pub fn dcre_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
     check_size(depth.width, depth.height, k);
     let m = dcre_rows(k, gt, pred);
@@ -164,15 +91,12 @@ pub fn dcre_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, stri
     if w == 0 {
         return None;
     }
+    const BAND: usize = 64;
     let (sum, n) = depth
         .data
-        .par_chunks(w)
+        .par_chunks(w * BAND)
         .enumerate()
-        .with_min_len(16)
-        .map(|(r, row)| {
-            let (s, n) = dcre_row_f32(row, r as u32, &m, inv_diag, strict);
-            (s as f64, n as u64)
-        })
+        .map(|(b, rows)| fast::sum_metres(rows, w, b * BAND, &m, inv_diag, strict, Simd::Auto))
         .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     (n > 0).then(|| sum / n as f64)
 }
@@ -193,7 +117,7 @@ fn dcre_f32_strided(
     for r in (0..depth.height as usize).step_by(stride) {
         let row = &depth.data[r * w..(r + 1) * w];
         let rf = r as f32;
-        let base = [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]];
+        let base = fast::row_base(&m, rf);
         for c in (0..w).step_by(stride) {
             let z = row[c];
             if z != 0.0 {

@@ -17,7 +17,7 @@ use crate::gpu::shaders;
 use crate::gpu::types::{DcreItemGpu, DcreOut, ReduceParams};
 use crate::gpu::Gpu;
 use crate::image::DepthImage;
-use crate::measures::cpu::dcre_rows;
+use crate::measures::fast::dcre_rows;
 use crate::measures::kernels;
 
 /// How a reduction shader sums pixels (the right choice differs between lavapipe and real GPUs).

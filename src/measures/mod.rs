@@ -9,6 +9,7 @@ pub mod change;
 pub mod cpu;
 pub mod dcre;
 pub mod difficulty;
+pub(crate) mod fast;
 pub mod hull;
 mod kernels;
 pub mod novelty;

@@ -1,0 +1,255 @@
+//! The fast f32 DCRE kernel (SPEC §4 with the public evaluation's `f32` arithmetic), shared by
+//! [`crate::measures::cpu::dcre_f32`] and the evaluation's PNG path.
+//!
+//! One generic row kernel, instantiated for two depth encodings — `f32` metres (a
+//! [`crate::image::DepthImage`]) and big-endian 16-bit millimetres straight out of the PNG decoder
+//! (no conversion pass, no second buffer) — and compiled twice: for the build's baseline target and,
+//! on x86-64, with AVX2 enabled, chosen at run time. Rust never contracts `a·b + c` into an FMA, so
+//! both builds compute the same bits (`tests` checks it).
+//!
+//! Measured on the 2-core Xeon VM, one 540×960 frame, one thread: 1.8 ms baseline (SSE2), 0.60 ms
+//! with AVX2 (the column index is kept as an `f32` vector: converting `usize → f32` per pixel had
+//! kept the loop from vectorizing, 1.5 ms).
+
+use glam::{DMat3, DVec3};
+
+use crate::camera::{Intrinsics, Pose};
+
+/// The rows of `[A | b]` of the kernel (see [`dcre_rows`]).
+pub(crate) type Rows = [[f32; 4]; 3];
+
+/// The per-frame constants of the f32 DCRE kernel, shared with `shaders/dcre.wgsl`: the rows of
+/// `[A | b]` with `A = K·R·K⁻¹·scale`, `b = K·t` for `P̂⁻¹·P = [R t; 0 1]`, so that for pixel
+/// `(c, r)` with stored depth `z` (metres = `z · scale`) the predicted homogeneous pixel is
+/// `p = z·A·(c, r, 1) + b`, `û = (p.x/p.z, p.y/p.z)`, and `p.z = X̂z`.
+pub(crate) fn dcre_rows_scaled(k: &Intrinsics, gt: &Pose, pred: &Pose, scale: f64) -> Rows {
+    let m = pred.camera_from_world() * gt.world_from_camera;
+    let kk =
+        DMat3::from_cols(DVec3::new(k.fx, 0.0, 0.0), DVec3::new(0.0, k.fy, 0.0), DVec3::new(k.cx, k.cy, 1.0));
+    let r = DMat3::from_mat4(m);
+    let t = m.w_axis.truncate();
+    let a = kk * r * kk.inverse() * scale;
+    let b = kk * t;
+    let row = |i: usize| [a.col(0)[i] as f32, a.col(1)[i] as f32, a.col(2)[i] as f32, b[i] as f32];
+    [row(0), row(1), row(2)]
+}
+
+/// [`dcre_rows_scaled`] for depth in metres.
+pub(crate) fn dcre_rows(k: &Intrinsics, gt: &Pose, pred: &Pose) -> Rows {
+    dcre_rows_scaled(k, gt, pred, 1.0)
+}
+
+/// `e(u)` of one pixel in f32 (the arithmetic of `dcre.wgsl`'s `pixel_error`), for column `cf`
+/// with the row's hoisted `base = A·(0, r, 1)`.
+#[inline(always)]
+pub(crate) fn pixel_error_f32(
+    m: &Rows,
+    base: &[f32; 3],
+    cf: f32,
+    rf: f32,
+    z: f32,
+    inv_diag: f32,
+    strict: bool,
+) -> f32 {
+    let px = z * (m[0][0] * cf + base[0]) + m[0][3];
+    let py = z * (m[1][0] * cf + base[1]) + m[1][3];
+    let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+    let du = px / pz - cf;
+    let dv = py / pz - rf;
+    let e = (du * du + dv * dv).sqrt() * inv_diag;
+    // `e < 1` is false for NaN and +inf: those count as 1, as does X̂z ≤ 0 in strict mode.
+    if e < 1.0 && !(strict && pz <= 0.0) {
+        e
+    } else {
+        1.0
+    }
+}
+
+/// `A·(0, r, 1)`: the part of `A·(c, r, 1)` that is constant along a row.
+#[inline(always)]
+pub(crate) fn row_base(m: &Rows, rf: f32) -> [f32; 3] {
+    [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]]
+}
+
+const LANES: usize = 16;
+
+/// Sum of `e(u)` (f32 in 16 interleaved lanes, so that the loop vectorizes) and count of valid
+/// pixels (`depth ≠ 0`) of one row.
+#[inline(always)]
+fn row_sum<T: Copy>(
+    row: &[T],
+    depth: impl Fn(T) -> f32,
+    rf: f32,
+    m: &Rows,
+    inv_diag: f32,
+    strict: bool,
+) -> (f32, u32) {
+    let base = row_base(m, rf);
+    let mut sum = [0.0f32; LANES];
+    let mut n = [0u32; LANES];
+    let mut cf = [0.0f32; LANES];
+    for (l, c) in cf.iter_mut().enumerate() {
+        *c = l as f32;
+    }
+    let chunks = row.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for l in 0..LANES {
+            let z = depth(chunk[l]);
+            let e = pixel_error_f32(m, &base, cf[l], rf, z, inv_diag, strict);
+            let valid = z != 0.0;
+            sum[l] += if valid { e } else { 0.0 };
+            n[l] += valid as u32;
+            cf[l] += LANES as f32;
+        }
+    }
+    let start = row.len() - tail.len();
+    for (i, &t) in tail.iter().enumerate() {
+        let z = depth(t);
+        if z != 0.0 {
+            sum[i] += pixel_error_f32(m, &base, (start + i) as f32, rf, z, inv_diag, strict);
+            n[i] += 1;
+        }
+    }
+    (sum.iter().sum(), n.iter().sum())
+}
+
+/// Sums over the rows of `data` (row-major, width `w`, first row index `r0`): `e(u)` in f64 (rows
+/// added in f64) and the count of valid pixels.
+#[inline(always)]
+fn rows_sum<T: Copy>(
+    data: &[T],
+    w: usize,
+    r0: usize,
+    depth: impl Fn(T) -> f32 + Copy,
+    m: &Rows,
+    inv_diag: f32,
+    strict: bool,
+) -> (f64, u64) {
+    let (mut s, mut n) = (0.0f64, 0u64);
+    for (i, row) in data.chunks_exact(w).enumerate() {
+        let (a, b) = row_sum(row, depth, (r0 + i) as f32, m, inv_diag, strict);
+        s += a as f64;
+        n += b as u64;
+    }
+    (s, n)
+}
+
+fn metres(z: f32) -> f32 {
+    z
+}
+
+fn mm_be(b: [u8; 2]) -> f32 {
+    u16::from_be_bytes(b) as f32
+}
+
+/// Defines a kernel entry point: a baseline build and, on x86-64, an AVX2 build chosen at run time.
+macro_rules! dispatched {
+    ($(#[$doc:meta])* $name:ident, $avx2:ident, $t:ty, $depth:expr) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx2(data: &[$t], w: usize, r0: usize, m: &Rows, inv_diag: f32, strict: bool) -> (f64, u64) {
+            rows_sum(data, w, r0, $depth, m, inv_diag, strict)
+        }
+
+        $(#[$doc])*
+        pub(crate) fn $name(
+            data: &[$t],
+            w: usize,
+            r0: usize,
+            m: &Rows,
+            inv_diag: f32,
+            strict: bool,
+            simd: Simd,
+        ) -> (f64, u64) {
+            #[cfg(target_arch = "x86_64")]
+            if simd == Simd::Auto && std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { $avx2(data, w, r0, m, inv_diag, strict) };
+            }
+            let _ = simd;
+            rows_sum(data, w, r0, $depth, m, inv_diag, strict)
+        }
+    };
+}
+
+/// Which build of the kernel to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Simd {
+    /// The fastest build this CPU supports.
+    Auto,
+    /// The baseline build (tests compare it against `Auto`).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Baseline,
+}
+
+dispatched!(
+    /// Sum of `e(u)` and valid count over rows of f32 depth in metres (`m` from [`dcre_rows`]).
+    sum_metres,
+    sum_metres_avx2,
+    f32,
+    metres
+);
+
+dispatched!(
+    /// Sum of `e(u)` and valid count over rows of big-endian 16-bit millimetre depth, as a 16-bit
+    /// grayscale PNG decodes (`m` from [`dcre_rows_scaled`] with `scale = 1e-3`).
+    sum_mm_be,
+    sum_mm_be_avx2,
+    [u8; 2],
+    mm_be
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DMat4, DQuat};
+
+    fn pixels(n: usize, seed: u64) -> Vec<u16> {
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let u = (x >> 40) as u16;
+                if u % 10 == 0 {
+                    0
+                } else {
+                    300 + u % 5000
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn builds_agree_bit_for_bit_and_encodings_agree() {
+        let k = Intrinsics::new(500.0, 505.0, 270.3, 479.6, 540, 960);
+        let gt = Pose::from_quat_translation(DQuat::from_rotation_y(0.3), DVec3::new(0.2, -0.1, 0.4));
+        let inv = (1.0 / k.diagonal()) as f32;
+        for (w, h) in [(540usize, 960usize), (17, 3), (1, 1), (33, 2)] {
+            let mm = pixels(w * h, (w * 7 + h) as u64);
+            let metres_v: Vec<f32> = mm.iter().map(|&v| v as f32 / 1000.0).collect();
+            let be: Vec<[u8; 2]> = mm.iter().map(|v| v.to_be_bytes()).collect();
+            for pred in [
+                gt,
+                gt.transformed(DMat4::from_translation(DVec3::new(0.03, 0.01, -0.02))),
+                gt.transformed(DMat4::from_rotation_y(2.8)),
+            ] {
+                for strict in [false, true] {
+                    let m = dcre_rows(&k, &gt, &pred);
+                    let a = sum_metres(&metres_v, w, 0, &m, inv, strict, Simd::Auto);
+                    let b = sum_metres(&metres_v, w, 0, &m, inv, strict, Simd::Baseline);
+                    assert_eq!(a.0.to_bits(), b.0.to_bits());
+                    assert_eq!(a.1, b.1);
+                    let ms = dcre_rows_scaled(&k, &gt, &pred, 1e-3);
+                    let c = sum_mm_be(&be, w, 0, &ms, inv, strict, Simd::Auto);
+                    let d = sum_mm_be(&be, w, 0, &ms, inv, strict, Simd::Baseline);
+                    assert_eq!(c.0.to_bits(), d.0.to_bits());
+                    assert_eq!(c.1, a.1);
+                    // The scale folded into `A` changes rounding only: per-pixel mean within 1e-6.
+                    let n = a.1.max(1) as f64;
+                    assert!((a.0 / n - c.0 / n).abs() < 1e-6, "{w}×{h}: {} vs {}", a.0 / n, c.0 / n);
+                }
+            }
+        }
+    }
+}
