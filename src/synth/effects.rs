@@ -28,7 +28,8 @@ fn sample(img: &ColorImage, x: f32, y: f32) -> [f32; 3] {
     let h = img.height as i32;
     let x = x.clamp(0.0, (w - 1) as f32);
     let y = y.clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (x.floor() as i32, y.floor() as i32);
+    // x, y ≥ 0 here, so truncation is floor (and no libm call on baseline x86-64).
+    let (x0, y0) = (x as i32, y as i32);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (fx, fy) = (x - x0 as f32, y - y0 as f32);
     let p = |c: i32, r: i32| img.data[(r * w + c) as usize];
@@ -42,10 +43,20 @@ fn sample(img: &ColorImage, x: f32, y: f32) -> [f32; 3] {
     out
 }
 
-/// Motion blur: each pixel averages the image along its own motion during the exposure
-/// (16% of the interval, centred on the frame), `s = 0.08 (u_next − u_prev)`, at most 16 px, where `u_prev`, `u_next` are the pixel's surface point (from the exact
-/// depth) projected into the neighbouring frames. Pixels moving less than a pixel are unchanged.
-/// Returns the blurred image and the mean blur length in pixels.
+/// Side of the square tiles [`motion_blur`] blurs with one motion vector.
+pub const BLUR_TILE: usize = 8;
+
+/// Motion blur: the image is averaged along the motion during the exposure (16% of the frame
+/// interval, centred on the frame), `s = 0.08 (u_next − u_prev)`, at most 16 px, where `u_prev`,
+/// `u_next` are a surface point (from the exact depth; pixels without depth use the frame's median
+/// depth) projected into the neighbouring frames. The motion is taken per [`BLUR_TILE`]² tile (the
+/// mean of `s` over every second pixel of the tile): camera motion makes it smooth, so the tile's
+/// `n` bilinear samples (one every ≤ 2 px) share their weights and run as vector loops over the
+/// tile's rows. Tiles moving less than a pixel are unchanged. Returns the blurred image and the
+/// mean blur length in pixels.
+///
+/// Measured on the 2-core VM, 540×960, one thread: ≈ 8 ms at a mean blur of 2.5 px; the per-pixel
+/// version this replaced took 110 ms (scalar bilinear samples, ≈ 25 ns each).
 pub fn motion_blur(
     color: &ColorImage,
     depth: &DepthImage,
@@ -54,51 +65,107 @@ pub fn motion_blur(
     prev: &Pose,
     next: &Pose,
 ) -> (Vec<[f32; 3]>, f64) {
-    let (w, h) = (color.width, color.height);
-    let to_prev = prev.camera_from_world() * pose.world_from_camera;
-    let to_next = next.camera_from_world() * pose.world_from_camera;
-    let mut valid: Vec<f32> = depth.data.iter().copied().filter(|z| *z > 0.0).collect();
+    let (w, h) = (color.width as usize, color.height as usize);
+    let to_prev = crate::measures::fast::dcre_rows(k, pose, prev);
+    let to_next = crate::measures::fast::dcre_rows(k, pose, next);
+    // Median depth from every 7th pixel (a fallback for pixels without depth).
+    let mut valid: Vec<f32> = depth.data.iter().step_by(7).copied().filter(|z| *z > 0.0).collect();
     let fallback = if valid.is_empty() {
         2.0
     } else {
         let mid = valid.len() / 2;
         *valid.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
     };
-    let mut out = vec![[0.0f32; 3]; color.len()];
+    let project = |m: &[[f32; 4]; 3], cf: f32, rf: f32, z: f32| {
+        let base = crate::measures::fast::row_base(m, rf);
+        let px = z * (m[0][0] * cf + base[0]) + m[0][3];
+        let py = z * (m[1][0] * cf + base[1]) + m[1][3];
+        let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+        (px / pz, py / pz, pz)
+    };
+    // The motion `s` of one pixel (zero when it leaves the view frustum of a neighbour).
+    let motion = |c: usize, r: usize| -> Option<(f32, f32)> {
+        let d = depth.data[r * w + c];
+        let z = if d > 0.0 { d } else { fallback };
+        let (cf, rf) = (c as f32, r as f32);
+        let (ua, va, za) = project(&to_prev, cf, rf, z);
+        let (ub, vb, zb) = project(&to_next, cf, rf, z);
+        let s = (0.08 * (ub - ua), 0.08 * (vb - va));
+        (za > 0.05 && zb > 0.05 && s.0.is_finite() && s.1.is_finite()).then_some(s)
+    };
+    let src: Vec<f32> = color.data.iter().flat_map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
+    let mut out: Vec<[f32; 3]> = src.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
     let mut total = 0.0f64;
-    for r in 0..h {
-        for c in 0..w {
-            let i = (r * w + c) as usize;
-            let z = if depth.data[i] > 0.0 { depth.data[i] } else { fallback } as f64;
-            let x = k.back_project(c as f64, r as f64, z);
-            let a = to_prev.transform_point3(x);
-            let b = to_next.transform_point3(x);
-            let (s_x, s_y) = if a.z > 0.05 && b.z > 0.05 {
-                let (ua, va) = k.project(a);
-                let (ub, vb) = k.project(b);
-                (0.08 * (ub - ua), 0.08 * (vb - va))
-            } else {
-                (0.0, 0.0)
-            };
-            let len = s_x.hypot(s_y).min(16.0);
-            total += len;
+    let mut acc = vec![0.0f32; 3 * BLUR_TILE];
+    for ty in (0..h).step_by(BLUR_TILE) {
+        let th = BLUR_TILE.min(h - ty);
+        for tx in (0..w).step_by(BLUR_TILE) {
+            let tw = BLUR_TILE.min(w - tx);
+            let (mut sx, mut sy, mut m) = (0.0f32, 0.0f32, 0u32);
+            for r in (ty..ty + th).step_by(2) {
+                for c in (tx..tx + tw).step_by(2) {
+                    if let Some((a, b)) = motion(c, r) {
+                        sx += a;
+                        sy += b;
+                    }
+                    m += 1;
+                }
+            }
+            let (sx, sy) = (sx / m as f32, sy / m as f32);
+            let raw = (sx * sx + sy * sy).sqrt();
+            let len = raw.min(16.0);
+            total += (len * (tw * th) as f32) as f64;
             if len < 1.0 {
-                let p = color.data[i];
-                out[i] = [p[0] as f32, p[1] as f32, p[2] as f32];
                 continue;
             }
             let n = (len * 0.5).ceil() as usize + 2; // a bilinear sample every ≤ 2 px
-            let scale = len / s_x.hypot(s_y);
-            let (dx, dy) = ((s_x * scale) as f32, (s_y * scale) as f32);
-            let mut acc = [0.0f32; 3];
-            for j in 0..n {
-                let t = j as f32 / (n - 1) as f32 - 0.5;
-                let p = sample(color, c as f32 + dx * t, r as f32 + dy * t);
-                for k in 0..3 {
-                    acc[k] += p[k];
+            let (dx, dy) = (sx * len / raw, sy * len / raw);
+            let offsets: Vec<(f32, f32)> = (0..n)
+                .map(|j| {
+                    let t = j as f32 / (n - 1) as f32 - 0.5;
+                    (dx * t, dy * t)
+                })
+                .collect();
+            // Interior: every sample of the tile (and its bilinear neighbour) inside the image.
+            let inside = offsets.iter().all(|&(ox, oy)| {
+                let (x0, y0) = (tx as f32 + ox.floor(), ty as f32 + oy.floor());
+                x0 >= 0.0
+                    && y0 >= 0.0
+                    && x0 + tw as f32 + 1.0 <= (w - 1) as f32
+                    && y0 + th as f32 + 1.0 <= (h - 1) as f32
+            });
+            for r in ty..ty + th {
+                if inside {
+                    let acc = &mut acc[..3 * tw];
+                    acc.fill(0.0);
+                    for &(ox, oy) in &offsets {
+                        let (fx, fy) = (ox - ox.floor(), oy - oy.floor());
+                        let x0 = (tx as isize + ox.floor() as isize) as usize;
+                        let y0 = (r as isize + oy.floor() as isize) as usize;
+                        let top = &src[3 * (y0 * w + x0)..3 * (y0 * w + x0 + tw + 1)];
+                        let bot = &src[3 * ((y0 + 1) * w + x0)..3 * ((y0 + 1) * w + x0 + tw + 1)];
+                        for i in 0..3 * tw {
+                            let t = top[i] + (top[i + 3] - top[i]) * fx;
+                            let b = bot[i] + (bot[i + 3] - bot[i]) * fx;
+                            acc[i] += t + (b - t) * fy;
+                        }
+                    }
+                    for (c, px) in out[r * w + tx..r * w + tx + tw].iter_mut().enumerate() {
+                        *px = [acc[3 * c] / n as f32, acc[3 * c + 1] / n as f32, acc[3 * c + 2] / n as f32];
+                    }
+                } else {
+                    for c in tx..tx + tw {
+                        let mut a = [0.0f32; 3];
+                        for &(ox, oy) in &offsets {
+                            let p = sample(color, c as f32 + ox, r as f32 + oy);
+                            for k in 0..3 {
+                                a[k] += p[k];
+                            }
+                        }
+                        out[r * w + c] = a.map(|v| v / n as f32);
+                    }
                 }
             }
-            out[i] = acc.map(|v| v / n as f32);
         }
     }
     (out, total / color.len().max(1) as f64)
@@ -148,7 +215,8 @@ pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> 
                 let v = p[k] * g;
                 let sigma = 1.5 + 0.35 * v.max(0.0).sqrt();
                 let z = table[((bits >> (16 * k)) & 0xFFF) as usize];
-                out[k] = (v + sigma * z).round().clamp(0.0, 255.0) as u8;
+                // Clamped first, so `+ 0.5` and truncation round like `round()` (no libm call).
+                out[k] = ((v + sigma * z).clamp(0.0, 255.0) + 0.5) as u8;
             }
             out
         })
@@ -159,6 +227,66 @@ pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The tile's vector loop samples exactly as the per-pixel bilinear `sample` would, and a
+    /// still camera leaves the image unchanged.
+    #[test]
+    fn tiled_blur_matches_per_pixel_sampling() {
+        use glam::DMat4;
+        let (w, h) = (64u32, 48u32);
+        let k = Intrinsics::new(50.0, 50.0, 31.5, 23.5, w, h);
+        let mut x = 7u64;
+        let color = Image::from_vec(
+            w,
+            h,
+            (0..w * h)
+                .map(|_| {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    [(x >> 56) as u8, (x >> 48) as u8, (x >> 40) as u8, 255]
+                })
+                .collect(),
+        );
+        let depth = Image::filled(w, h, 2.0f32);
+        let pose = Pose::IDENTITY;
+        let (still, len0) = motion_blur(&color, &depth, &k, &pose, &pose, &pose);
+        assert_eq!(len0, 0.0);
+        assert!(still.iter().zip(&color.data).all(|(a, b)| (0..3).all(|i| a[i] == b[i] as f32)));
+        // A pure sideways translation: the same motion at every pixel (plane at constant depth).
+        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-0.2, 0.0, 0.0)));
+        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(0.2, 0.05, 0.0)));
+        let (blurred, len) = motion_blur(&color, &depth, &k, &pose, &prev, &next);
+        // s = 0.08·f·Δx/z = 0.08·50·0.4/2 = 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
+        assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
+        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-1.0, 0.0, 0.0)));
+        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(1.0, 0.5, 0.0)));
+        let (blurred2, len2) = motion_blur(&color, &depth, &k, &pose, &prev, &next);
+        let (sx, sy) = (-0.08f32 * 50.0 * 2.0 / 2.0, -0.08f32 * 50.0 * 0.5 / 2.0);
+        assert!((len2 - (sx as f64).hypot(sy as f64)).abs() < 1e-3, "{len2}");
+        let n = ((sx.hypot(sy) * 0.5).ceil() as usize) + 2;
+        let mut worst = 0.0f32;
+        for r in 0..h as usize {
+            for c in 0..w as usize {
+                let mut a = [0.0f32; 3];
+                for j in 0..n {
+                    let t = j as f32 / (n - 1) as f32 - 0.5;
+                    let p = sample(&color, c as f32 + sx * t, r as f32 + sy * t);
+                    for i in 0..3 {
+                        a[i] += p[i] / n as f32;
+                    }
+                }
+                for i in 0..3 {
+                    worst = worst.max((a[i] - blurred2[r * w as usize + c][i]).abs());
+                }
+            }
+        }
+        assert!(worst < 1e-3, "tiled blur differs from per-pixel sampling by {worst}");
+        // Negative control: the blurred image is not the sharp one.
+        let diff: f32 =
+            blurred2.iter().zip(&color.data).map(|(a, b)| (a[0] - b[0] as f32).abs()).sum::<f32>()
+                / (w * h) as f32;
+        assert!(diff > 10.0, "{diff}");
+        assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
+    }
 
     #[test]
     fn normal_table_is_standard_normal() {
