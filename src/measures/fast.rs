@@ -211,7 +211,7 @@ mod tests {
             .map(|_| {
                 x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 let u = (x >> 40) as u16;
-                if u % 10 == 0 {
+                if u.is_multiple_of(10) {
                     0
                 } else {
                     300 + u % 5000

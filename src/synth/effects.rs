@@ -96,7 +96,7 @@ pub fn motion_blur(
     let src: Vec<f32> = color.data.iter().flat_map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
     let mut out: Vec<[f32; 3]> = src.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
     let mut total = 0.0f64;
-    let mut acc = vec![0.0f32; 3 * BLUR_TILE];
+    let mut acc = [0.0f32; 3 * BLUR_TILE];
     for ty in (0..h).step_by(BLUR_TILE) {
         let th = BLUR_TILE.min(h - ty);
         for tx in (0..w).step_by(BLUR_TILE) {
