@@ -71,6 +71,35 @@ pub struct ParseOptions {
 }
 
 impl Predictions {
+    /// Predictions made in memory (another Rust tool's output, a simulated method): `(frame id,
+    /// pose)` pairs, `None` = no prediction. A pose with non-finite entries counts as no prediction
+    /// and is listed in [`ParseIssues::no_prediction`] (its `line` is the 1-based entry number);
+    /// a repeated frame id is listed in [`ParseIssues::duplicates`] and the later entry wins.
+    pub fn from_poses(method: &str, poses: impl IntoIterator<Item = (String, Option<Pose>)>) -> Predictions {
+        let mut out = Predictions {
+            method: method.to_string(),
+            path: PathBuf::from(format!("<{method}>")),
+            poses: BTreeMap::new(),
+            issues: ParseIssues::default(),
+        };
+        for (i, (frame, pose)) in poses.into_iter().enumerate() {
+            let issue =
+                |message: &str| LineIssue { line: i + 1, frame: frame.clone(), message: message.into() };
+            let pose = match pose {
+                Some(p) if !p.is_valid() => {
+                    out.issues.no_prediction.push(issue("non-finite pose: no prediction"));
+                    None
+                }
+                other => other,
+            };
+            if out.poses.contains_key(&frame) {
+                out.issues.duplicates.push(issue("frame repeated; the later entry wins"));
+            }
+            out.poses.insert(frame, pose);
+        }
+        out
+    }
+
     /// Reads and parses a prediction file; the method name is the file stem.
     pub fn read(path: impl AsRef<Path>, options: ParseOptions) -> Result<Predictions> {
         let path = path.as_ref();
@@ -215,6 +244,22 @@ mod tests {
             }
             other => panic!("expected a parse error, got {other}"),
         }
+    }
+
+    #[test]
+    fn from_poses_records_invalid_and_repeated_entries() {
+        let a = Pose::from_quat_translation(DQuat::IDENTITY, DVec3::new(1.0, 2.0, 3.0));
+        let nan = Pose::from_quat_translation(DQuat::IDENTITY, DVec3::new(f64::NAN, 0.0, 0.0));
+        let p = Predictions::from_poses(
+            "m",
+            [("s/f0".to_string(), Some(a)), ("s/f1".to_string(), Some(nan)), ("s/f0".to_string(), None)],
+        );
+        assert_eq!(p.poses.len(), 2);
+        assert_eq!(p.poses["s/f0"], None, "the later entry wins");
+        assert_eq!(p.poses["s/f1"], None);
+        assert_eq!(p.issues.no_prediction.len(), 1);
+        assert_eq!((p.issues.duplicates.len(), p.issues.duplicates[0].line), (1, 3));
+        assert_eq!(p.valid_count(), 0);
     }
 
     #[test]

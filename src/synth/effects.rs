@@ -196,8 +196,13 @@ fn normal_table() -> &'static [f32; 4096] {
 }
 
 /// Exposure gain, vignetting (`1 − 0.25·r²`, r = distance from the centre over the half
-/// diagonal) and sensor noise (Gaussian read noise σ = 1.5 levels plus shot noise
-/// σ = 0.35·√value; normals from a 4096-quantile table, 4 per random `u64`), quantised to RGBA8.
+/// diagonal) and sensor noise after the camera's denoising (Gaussian, σ = 0.4 levels plus
+/// 0.08·√value; normals from a 4096-quantile table, 4 per random `u64`), quantised to RGBA8.
+///
+/// The noise level sets the floor of the variance of the Laplacian (SPEC §7): white noise of σ
+/// per channel gives ≈ 20·(0.67σ)² on the grey image. σ ≈ 1.3 at mid-grey keeps that floor near 15,
+/// so plain walls and blurred frames fall under the texture-less threshold (33) as in RIO10;
+/// the previous σ ≈ 5.5 put every frame above 90.
 pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> ColorImage {
     let table = normal_table();
     let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
@@ -213,7 +218,7 @@ pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> 
             let mut out = [0u8, 0, 0, 255];
             for k in 0..3 {
                 let v = p[k] * g;
-                let sigma = 1.5 + 0.35 * v.max(0.0).sqrt();
+                let sigma = 0.6 + 0.12 * v.max(0.0).sqrt();
                 let z = table[((bits >> (16 * k)) & 0xFFF) as usize];
                 // Clamped first, so `+ 0.5` and truncation round like `round()` (no libm call).
                 out[k] = ((v + sigma * z).clamp(0.0, 255.0) + 0.5) as u8;

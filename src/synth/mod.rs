@@ -185,7 +185,21 @@ pub fn generate_on(
         let gpu_model = renderer.upload(&model)?;
         let mut trng = Rng::stream(config.seed, &format!("trajectory/{}", job.state.name));
         let focus: Vec<u32> = job.state.moved.iter().map(|m| m.0).collect();
-        let traj = trajectory::trajectory(&mut trng, scene, &job.state, frames, &focus);
+        // A rescan revisits some of its reference scan's viewpoints: the reference's keyframes,
+        // regenerated from the reference's own random stream.
+        let revisit = match job.split {
+            Split::Train => Vec::new(),
+            _ => {
+                let reference = jobs
+                    .iter()
+                    .find(|j| j.scene == job.scene && j.split == Split::Train)
+                    .expect("every scene has a reference scan");
+                let mut rrng = Rng::stream(config.seed, &format!("trajectory/{}", reference.state.name));
+                let focus: Vec<u32> = reference.state.moved.iter().map(|m| m.0).collect();
+                trajectory::keys(&mut rrng, scene, &reference.state, frames, &focus, &[])
+            }
+        };
+        let traj = trajectory::trajectory(&mut trng, scene, &job.state, frames, &focus, &revisit);
         let exposure = effects::exposures(&mut trng, frames);
         let poses: Vec<Pose> = traj.iter().map(|t| t.pose).collect();
         // Render batch b+1 on a second thread while the CPU applies the camera effects to batch b

@@ -25,6 +25,13 @@ pub fn derive(seed: u64, label: &str) -> u64 {
     splitmix(&mut h)
 }
 
+/// A hash of `(seed, index)`: an independent 64-bit value per index, for per-element noise
+/// without a sequential stream.
+pub fn derive_index(seed: u64, index: u64) -> u64 {
+    let mut x = seed ^ index.wrapping_mul(0xD6E8_FEB8_6659_FD93);
+    splitmix(&mut x)
+}
+
 impl Rng {
     /// A generator for `seed`.
     pub fn new(seed: u64) -> Rng {

@@ -135,6 +135,17 @@ pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
     let n = TILE as usize;
     let fine = octaves(rng, 16, 4);
     let coarse = octaves(rng, 4, 3);
+    // Texel-level grain (uniform, ±`grain` levels) for patterned surfaces: the pixel-scale detail
+    // real surfaces have, which keeps their variance of the Laplacian above the texture-less
+    // threshold while plain surfaces stay under it.
+    let grain = match *pattern {
+        Pattern::Plain { .. } => 0.0,
+        Pattern::Checker { .. } | Pattern::Stripes { .. } | Pattern::Picture => 10.0,
+        Pattern::Noise { amplitude, .. } => 0.8 * amplitude,
+        Pattern::Wood { .. } | Pattern::Tiles { .. } => 18.0,
+        Pattern::Fabric { .. } => 24.0,
+    };
+    let grain_seed = rng.next_u64();
     let mut rects: Vec<([f32; 4], [f32; 3])> = Vec::new();
     let mut bg = [0.0; 3];
     if let Pattern::Picture = pattern {
@@ -208,7 +219,13 @@ pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
                     [p[0] + d, p[1] + d, p[2] + d]
                 }
             };
-            out[r * n + c] = px;
+            let g = if grain > 0.0 {
+                let h = crate::synth::rng::derive_index(grain_seed, (r * n + c) as u64);
+                grain * ((h >> 40) as f32 / (1u64 << 23) as f32 - 1.0)
+            } else {
+                0.0
+            };
+            out[r * n + c] = [px[0] + g, px[1] + g, px[2] + g];
         }
     }
     out

@@ -1,5 +1,8 @@
 //! Hand-held scanning trajectories: smooth Catmull-Rom paths through keyframes at 0.5–2 m height,
-//! looking around the room, with close-ups of objects (low context) and fast segments.
+//! looking around the room at surfaces 1–3 m away (as a person scanning a room does, which keeps
+//! the visible volume in RIO10's range), with close-ups of objects (low context) and fast
+//! segments. A rescan revisits some of the reference scan's viewpoints (perturbed), so that
+//! some query frames have a training pose nearby (low pose novelty) and others do not.
 
 use glam::{DMat4, DVec3};
 
@@ -18,11 +21,16 @@ pub struct TrajectoryFrame {
     pub closeup: bool,
 }
 
-struct Key {
+/// A keyframe of a trajectory: where the camera is and what it looks at.
+#[derive(Clone, Copy, Debug)]
+pub struct Key {
     eye: DVec3,
     target: DVec3,
     closeup: bool,
 }
+
+/// Probability that a rescan keyframe revisits one of the reference scan's keyframes.
+pub const REVISIT: f64 = 0.35;
 
 fn catmull(p0: DVec3, p1: DVec3, p2: DVec3, p3: DVec3, t: f64) -> DVec3 {
     let t2 = t * t;
@@ -44,21 +52,37 @@ fn free(scene: &Scene, obstacles: &[(DMat4, glam::DVec2, f64)], p: DVec3, margin
 }
 
 /// `n` camera poses for a scan of `scene` in state `scan`. `focus` lists instance ids the
-/// close-ups prefer (e.g. the objects that moved in a rescan).
+/// close-ups prefer (e.g. the objects that moved in a rescan). `revisit`: the reference scan's
+/// keyframes ([`keys`]), of which a rescan revisits some ([`REVISIT`]).
 pub fn trajectory(
     rng: &mut Rng,
     scene: &Scene,
     scan: &ScanState,
     n: usize,
     focus: &[u32],
+    revisit: &[Key],
 ) -> Vec<TrajectoryFrame> {
+    let keys = keys(rng, scene, scan, n, focus, revisit);
+    path(rng, scene, &keys, n)
+}
+
+/// The keyframes of an `n`-frame trajectory (see [`trajectory`]).
+pub fn keys(
+    rng: &mut Rng,
+    scene: &Scene,
+    scan: &ScanState,
+    n: usize,
+    focus: &[u32],
+    revisit: &[Key],
+) -> Vec<Key> {
     let obstacles = scene.obstacles(scan);
     let centres = scene.object_centres(scan);
     let n_keys = (n / 10).clamp(4, 400);
     let mut keys: Vec<Key> = Vec::with_capacity(n_keys);
+    let eye_height = |rng: &mut Rng| if rng.chance(0.15) { rng.range(0.5, 0.9) } else { rng.range(1.1, 1.8) };
     let free_eye = |rng: &mut Rng| -> DVec3 {
         for _ in 0..200 {
-            let z = if rng.chance(0.15) { rng.range(0.5, 0.9) } else { rng.range(1.1, 1.8) };
+            let z = eye_height(rng);
             let p = DVec3::new(rng.range(0.3, scene.size.x - 0.3), rng.range(0.3, scene.size.y - 0.3), z);
             if free(scene, &obstacles, p, 0.25) {
                 return p;
@@ -66,8 +90,19 @@ pub fn trajectory(
         }
         DVec3::new(scene.size.x * 0.5, scene.size.y * 0.5, 1.4)
     };
-    let mut last_eye = free_eye(rng);
     while keys.len() < n_keys {
+        if !revisit.is_empty() && rng.chance(REVISIT) {
+            // Revisit a reference viewpoint, as a person rescanning the room would, a little off.
+            let k = *rng.pick(revisit);
+            let eye =
+                k.eye + DVec3::new(rng.range(-0.12, 0.12), rng.range(-0.12, 0.12), rng.range(-0.08, 0.08));
+            if free(scene, &obstacles, eye, 0.15) {
+                let target = k.target
+                    + DVec3::new(rng.range(-0.15, 0.15), rng.range(-0.15, 0.15), rng.range(-0.1, 0.1));
+                keys.push(Key { eye, target, ..k });
+                continue;
+            }
+        }
         if !centres.is_empty() && rng.chance(0.25) {
             // Close-up of an object: eye 0.5–1.0 m (scaled by the object's size) in front of it.
             let pool: Vec<_> = centres.iter().filter(|c| focus.contains(&c.0)).collect();
@@ -80,7 +115,6 @@ pub fn trajectory(
                 let eye = DVec3::new(eye.x, eye.y, eye.z.clamp(0.5, 2.0));
                 if free(scene, &obstacles, eye, 0.15) {
                     keys.push(Key { eye, target: c.1, closeup: true });
-                    last_eye = eye;
                     placed = true;
                     break;
                 }
@@ -89,14 +123,7 @@ pub fn trajectory(
                 continue;
             }
         }
-        // Look around: a nearby free eye and a target on an object or a wall.
-        let mut eye = free_eye(rng);
-        for _ in 0..10 {
-            if (eye - last_eye).length() < 2.0 {
-                break;
-            }
-            eye = free_eye(rng);
-        }
+        // Look around: a target on an object or a wall, seen from a free eye 1–2.8 m away.
         let target = if !centres.is_empty() && rng.chance(0.5) {
             rng.pick(&centres).1
         } else {
@@ -108,9 +135,24 @@ pub fn trajectory(
                 _ => DVec3::new(0.0, rng.range(0.0, scene.size.y), z),
             }
         };
+        let mut eye = None;
+        for _ in 0..60 {
+            let az = rng.range(0.0, std::f64::consts::TAU);
+            let dist = rng.range(1.0, 2.8);
+            let p = DVec3::new(target.x + az.cos() * dist, target.y + az.sin() * dist, eye_height(rng));
+            if free(scene, &obstacles, p, 0.25) {
+                eye = Some(p);
+                break;
+            }
+        }
+        let eye = eye.unwrap_or_else(|| free_eye(rng));
         keys.push(Key { eye, target, closeup: false });
-        last_eye = eye;
     }
+    keys
+}
+
+/// The camera path through `keys`: `n` frames with hand-held shake and fast segments.
+fn path(rng: &mut Rng, scene: &Scene, keys: &[Key], n: usize) -> Vec<TrajectoryFrame> {
     // Segment durations: fast segments take 35% of the frames a normal one takes.
     let weights: Vec<(f64, bool)> =
         (0..keys.len() - 1).map(|_| if rng.chance(0.2) { (0.35, true) } else { (1.0, false) }).collect();
