@@ -78,6 +78,10 @@ enum Command {
         /// change-correlation plots.
         #[arg(long)]
         stats: Option<PathBuf>,
+        /// Sequence → 3RScan scan id map (`seqXX_YY <id>` per line) for the object motions in
+        /// `3RScan.json` (default: the dataset's `scan_ids.txt`, else the sequence names).
+        #[arg(long)]
+        scan_ids: Option<PathBuf>,
     },
     /// Per-frame scene-change and difficulty statistics (RIO10 stats.txt) using the GPU measures.
     #[command(after_help = EXIT_CODES)]
@@ -152,6 +156,10 @@ enum Command {
         /// Frames per sequence (overrides the preset).
         #[arg(long)]
         frames: Option<usize>,
+        /// Write only these splits (comma-separated: train,val,test); the others are planned but
+        /// not written, like a partial download.
+        #[arg(long, value_delimiter = ',')]
+        splits: Vec<String>,
     },
 }
 
@@ -159,7 +167,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let ui = Ui::new(cli.quiet);
     let result = match cli.command {
-        Command::Eval { data, predictions, split, out, depth, lenient, strict_dcre, stats } => {
+        Command::Eval { data, predictions, split, out, depth, lenient, strict_dcre, stats, scan_ids } => {
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
                 DepthArg::Png => relocbench::eval::DepthMode::Png,
@@ -167,7 +175,17 @@ fn main() -> ExitCode {
             };
             cli::eval::run(
                 &ui,
-                &cli::eval::EvalArgs { data, predictions, split, out, depth, lenient, strict_dcre, stats },
+                &cli::eval::EvalArgs {
+                    data,
+                    predictions,
+                    split,
+                    out,
+                    depth,
+                    lenient,
+                    strict_dcre,
+                    stats,
+                    scan_ids,
+                },
             )
             .map(|_| ())
         }
@@ -181,13 +199,13 @@ fn main() -> ExitCode {
         Command::Render { data, seq, model, frames, out } => {
             cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
         }
-        Command::Synth { out, seed, size, frames } => {
+        Command::Synth { out, seed, size, frames, splits } => {
             let size = match size {
                 SizeArg::Small => relocbench::synth::SynthSize::Small,
                 SizeArg::Medium => relocbench::synth::SynthSize::Medium,
                 SizeArg::Full => relocbench::synth::SynthSize::Full,
             };
-            cli::synth::run(&ui, &out, seed, size, frames)
+            cli::synth::run(&ui, &out, seed, size, frames, &splits)
         }
     };
     match result {

@@ -239,6 +239,56 @@ fn rscan_json_units_and_motions() {
     assert!(e.contains("3RScan.json") && e.contains("15 numbers"), "{e}");
 }
 
+/// 3RScan names scans by hash ids: `scan_ids.txt` (or `with_scan_ids`) maps sequences to them.
+#[test]
+fn scan_ids_map_sequences_to_3rscan_hashes() {
+    let root = tmp("scanids");
+    tiny(&root);
+    let hash = "0cac7578-8d6f-2d13-8c2d-bfa7a04f8af3";
+    write(
+        &root.join("3RScan.json"),
+        &format!(
+            r#"[{{"reference": "ffffffff-aaaa", "type": "train", "scans": [
+            {{"reference": "{hash}", "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],
+             "rigid": [{{"instance_reference": 7, "instance_rescan": 7,
+                        "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0.5,0,0,1]}}]}}]}}]"#
+        ),
+    );
+    // Without a map the hash ids match no sequence: no motions (as before).
+    assert!(Dataset::open(&root).unwrap().object_motions("seq01_02").unwrap().is_empty());
+    write(
+        &root.join("scan_ids.txt"),
+        &format!(
+            "# RIO10 → 3RScan
+seq01_01 ffffffff-aaaa
+seq01_02 {hash}
+"
+        ),
+    );
+    let ds = Dataset::open(&root).unwrap();
+    assert_eq!(ds.scan_id("seq01_02"), hash);
+    assert_eq!(ds.scan_id("seq01_03"), "seq01_03", "unmapped: the name itself");
+    let m = ds.object_motions("seq01_02").unwrap();
+    assert_eq!((m.len(), m[0].instance), (1, 7));
+    assert!(ds.object_motions("seq01_01").unwrap().is_empty(), "the reference has no motions");
+    // A map given explicitly replaces the dataset's; an id 3RScan.json lacks is an error.
+    let other = root.join("other_ids.txt");
+    write(&other, "seq01_02 not-a-scan\n");
+    let e = Dataset::open(&root).unwrap().with_scan_ids(&other).unwrap().object_motions("seq01_02");
+    let e = e.unwrap_err().to_string();
+    assert!(e.contains("3RScan.json") && e.contains("not-a-scan") && e.contains("seq01_02"), "{e}");
+    // Malformed map lines name the file and line.
+    write(&other, "seq01_02 a\nseq01_03\n");
+    let e = Dataset::open(&root).unwrap().with_scan_ids(&other).unwrap_err().to_string();
+    assert!(e.contains("other_ids.txt") && e.contains(":2") && e.contains("1 field"), "{e}");
+    write(&other, "seq01_02 a\nseq01_02 b\n");
+    let e = Dataset::open(&root).unwrap().with_scan_ids(&other).unwrap_err().to_string();
+    assert!(e.contains(":2") && e.contains("already mapped on line 1"), "{e}");
+    write(&root.join("scan_ids.txt"), "seq01_02 a b\n");
+    let e = Dataset::open(&root).unwrap_err().to_string();
+    assert!(e.contains("scan_ids.txt") && e.contains("3 field"), "{e}");
+}
+
 #[test]
 fn info_txt_and_portrait_conversion() {
     let root = tmp("info");

@@ -47,6 +47,7 @@ pub fn run(ui: &Ui, out: &Path) -> CliResult {
         lenient: false,
         strict_dcre: false,
         stats: Some(stats.clone()),
+        scan_ids: None,
     };
     println!("\nSingle-frame re-localization (val split):");
     super::eval::run(ui, &args)?;

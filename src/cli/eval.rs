@@ -18,6 +18,7 @@ pub struct EvalArgs {
     pub lenient: bool,
     pub strict_dcre: bool,
     pub stats: Option<PathBuf>,
+    pub scan_ids: Option<PathBuf>,
 }
 
 /// Reads every prediction file; method names (file stems) must be distinct.
@@ -54,7 +55,10 @@ pub fn emit(ui: &Ui, report: &Report, out: &std::path::Path) -> CliResult {
 /// Runs the command; returns the report.
 pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
-    let data = super::open_dataset(ui, &args.data)?;
+    let mut data = super::open_dataset(ui, &args.data)?;
+    if let Some(path) = &args.scan_ids {
+        data = input(data.with_scan_ids(path))?;
+    }
     let preds = read_predictions(ui, &args.predictions, args.lenient)?;
     let options = EvalOptions { depth: args.depth, strict_dcre: args.strict_dcre, gpu: None };
     let eval = input(Evaluation::new(&data, &selection, options))?;

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use relocbench::dataset::Split;
 use relocbench::eval::Progress;
 use relocbench::synth::{self, SynthConfig, SynthSize};
 
@@ -33,7 +34,26 @@ pub fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<synth::S
     Ok(summary)
 }
 
-pub fn run(ui: &Ui, out: &Path, seed: u64, size: SynthSize, frames: Option<usize>) -> CliResult {
-    let config = SynthConfig { seed, size, frames_per_sequence: frames, ..Default::default() };
+/// `relocbench synth`; `splits`: `train`, `val`, `test` names (empty = all).
+pub fn run(
+    ui: &Ui,
+    out: &Path,
+    seed: u64,
+    size: SynthSize,
+    frames: Option<usize>,
+    splits: &[String],
+) -> CliResult {
+    let splits = if splits.is_empty() {
+        None
+    } else {
+        let parse = |s: &String| match s.as_str() {
+            "train" => Ok(Split::Train),
+            "val" => Ok(Split::Val),
+            "test" => Ok(Split::Test),
+            other => Err(Failure::Input(format!("--splits: unknown split {other:?} (train, val, test)"))),
+        };
+        Some(splits.iter().map(parse).collect::<CliResult<Vec<Split>>>()?)
+    };
+    let config = SynthConfig { seed, size, frames_per_sequence: frames, splits, ..Default::default() };
     generate(ui, out, &config).map(|_| ())
 }

@@ -136,6 +136,8 @@ pub struct Dataset {
     sequences: Vec<Sequence>,
     by_name: HashMap<String, usize>,
     problems: Vec<String>,
+    /// Sequence → 3RScan scan id (`scan_ids.txt`), where it differs from the sequence name.
+    scan_ids: BTreeMap<String, String>,
 }
 
 /// Splits `"seq01_02"` into its scene `"seq01"`; `None` for names that are not `<scene>_<n>`.
@@ -227,7 +229,21 @@ impl Dataset {
                 ));
             }
         }
-        Ok(Dataset { root, scenes, sequences, by_name, problems })
+        let ids_path = root.join("scan_ids.txt");
+        let scan_ids = if ids_path.is_file() { rscan::read_scan_ids(&ids_path)? } else { BTreeMap::new() };
+        Ok(Dataset { root, scenes, sequences, by_name, problems, scan_ids })
+    }
+
+    /// Uses the sequence → 3RScan scan id map in `path` (see [`rscan::read_scan_ids`]) instead of
+    /// the dataset's `scan_ids.txt`.
+    pub fn with_scan_ids(mut self, path: impl AsRef<Path>) -> Result<Dataset> {
+        self.scan_ids = rscan::read_scan_ids(path.as_ref())?;
+        Ok(self)
+    }
+
+    /// The 3RScan scan id of sequence `seq`: from the scan id map, else the name itself.
+    pub fn scan_id<'s>(&'s self, seq: &'s str) -> &'s str {
+        self.scan_ids.get(seq).map_or(seq, String::as_str)
     }
 
     /// Every sequence, scene by scene (train, val, test in metadata order).
@@ -310,15 +326,25 @@ impl Dataset {
 
     /// The rigid object motions of rescan `seq` relative to its scene's reference scan, from
     /// `<root>/3RScan.json` (`scans[].rigid[]` of the scan whose `reference` is `seq`; see
-    /// [`rscan::read_rscan_json`] for the units rule). Empty when the file is absent or does not
-    /// mention `seq` (also for reference scans).
+    /// [`rscan::read_rscan_json`] for the units rule), found under the sequence's
+    /// [`Dataset::scan_id`]. Empty when the file is absent or does not mention `seq` (also for
+    /// reference scans); an error when `seq` is mapped to an id the file does not list.
     pub fn object_motions(&self, seq: &str) -> Result<Vec<ObjectMotion>> {
         let path = self.root.join("3RScan.json");
         if !path.is_file() {
             return Ok(Vec::new());
         }
         let db = rscan::read_rscan_json(&path)?;
-        Ok(db.scan(seq).map(|s| s.rigid.clone()).unwrap_or_default())
+        let id = self.scan_id(seq);
+        match db.scan(id) {
+            Some(s) => Ok(s.rigid.clone()),
+            None if db.references.iter().any(|r| r.id == id) => Ok(Vec::new()),
+            None if self.scan_ids.contains_key(seq) => Err(Error::invalid(
+                path.display().to_string(),
+                format!("sequence {seq} maps to 3RScan scan {id}, which this file does not list"),
+            )),
+            None => Ok(Vec::new()),
+        }
     }
 }
 

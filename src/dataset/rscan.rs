@@ -8,6 +8,11 @@
 //! millimetres and its translation is divided by 1000. The decision is per transform and reported
 //! in [`Transform::millimetres`]. Rotation parts are unit-free and kept as stored.
 //!
+//! **Scan ids.** `3RScan.json` names scans by 3RScan's hash ids, RIO10 by `seqXX_YY`. A
+//! two-column file ([`read_scan_ids`], `scan_ids.txt` in the dataset root or given with
+//! `relocbench eval --scan-ids`) maps one to the other; without it the sequence name is the id
+//! (as in the synthetic data).
+//!
 //! **Orientation.** 3RScan images are landscape (960×540); RIO10 ships the same camera rotated to
 //! portrait (540×960). [`portrait_from_landscape`] converts intrinsics and
 //! [`landscape_from_portrait_camera`] the camera frame, for a rotation of the image by 90°
@@ -21,6 +26,39 @@ use crate::camera::Intrinsics;
 use crate::dataset::rio10::read_text;
 use crate::dataset::ObjectMotion;
 use crate::error::{Error, Result};
+
+/// Reads a sequence → 3RScan scan id map: one `seqXX_YY <scan id>` pair per line, separated by
+/// whitespace; `#` starts a comment line. A line without exactly two fields, or a sequence listed
+/// twice, is an error naming the file and line.
+pub fn read_scan_ids(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
+    let text = read_text(path)?;
+    let mut map = std::collections::BTreeMap::new();
+    let mut lines_of = std::collections::BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = t.split_whitespace().collect();
+        let [seq, id] = fields[..] else {
+            return Err(Error::parse(
+                path,
+                Some(line_no),
+                format!("expected `<sequence> <3RScan scan id>`, found {} field(s)", fields.len()),
+            ));
+        };
+        if let Some(first) = lines_of.insert(seq.to_string(), line_no) {
+            return Err(Error::parse(
+                path,
+                Some(line_no),
+                format!("sequence {seq} already mapped on line {first}"),
+            ));
+        }
+        map.insert(seq.to_string(), id.to_string());
+    }
+    Ok(map)
+}
 
 /// A translation component above this magnitude means the transform is in millimetres.
 pub const MM_THRESHOLD: f64 = 20.0;

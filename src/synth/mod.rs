@@ -102,6 +102,12 @@ pub struct SynthConfig {
     /// Image size override `(width, height)` (intrinsics scaled from RIO10's 540×960); `None` =
     /// 540×960.
     pub image_size: Option<(u32, u32)>,
+    /// Write only the sequences of these splits (`None` = all). The root files still describe
+    /// the whole dataset, so the result reads like a partial RIO10 download: the sequences not
+    /// written are reported missing by [`crate::dataset::Dataset::problems`]. Every sequence is
+    /// planned as in the whole dataset, so a written sequence is byte-identical to the same
+    /// sequence of the whole dataset.
+    pub splits: Option<Vec<Split>>,
 }
 
 /// What [`generate`] wrote.
@@ -171,11 +177,12 @@ pub fn generate_on(
     )?;
     write_rscan_json(&out.join("3RScan.json"), &db)?;
     let renderer = Renderer::new(gpu, Default::default());
-    let total = jobs.len() * frames;
+    let wanted = |j: &Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
+    let total = jobs.iter().filter(|j| wanted(j)).count() * frames;
     let mut done = 0;
     let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
     progress(0, total);
-    for job in &jobs {
+    for job in jobs.iter().filter(|j| wanted(j)) {
         let scene = &scenes[job.scene];
         let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -257,7 +264,7 @@ pub fn generate_on(
     Ok(SynthSummary {
         root: out.to_path_buf(),
         scenes: scenes.len(),
-        sequences: jobs.len(),
+        sequences: jobs.iter().filter(|j| wanted(j)).count(),
         frames: total,
         rigid_motions: db.references.iter().flat_map(|r| &r.scans).map(|s| s.rigid.len()).sum(),
         removed: db.references.iter().flat_map(|r| &r.scans).map(|s| s.removed.len()).sum(),
