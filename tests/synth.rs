@@ -21,6 +21,7 @@ fn config(seed: u64) -> SynthConfig {
         frames_per_sequence: Some(4),
         scenes: Some(1),
         image_size: Some((180, 320)),
+        splits: None,
     }
 }
 
@@ -252,6 +253,29 @@ fn deterministic_for_a_seed() {
     assert_ne!(a[&PathBuf::from("3RScan.json")], c[&PathBuf::from("3RScan.json")]);
     std::fs::remove_dir_all(b_dir).ok();
     std::fs::remove_dir_all(c_dir).ok();
+}
+
+/// `splits`: only the validation sequence is written, byte-identical to the whole dataset's, and
+/// the sequences left out are reported missing like a partial download.
+#[test]
+fn writing_one_split_gives_the_same_sequence() {
+    let dir = std::env::temp_dir().join(format!("relocbench-synth-{}-valonly", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = SynthConfig { splits: Some(vec![Split::Val]), ..config(7) };
+    let s = synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+    assert_eq!((s.sequences, s.frames), (1, 4));
+    let whole = files(dataset());
+    let part = files(&dir);
+    let val: Vec<_> = part.keys().filter(|p| p.starts_with("seq01/seq01_02")).collect();
+    assert!(val.len() > 4 * 3, "{val:?}");
+    for p in &val {
+        assert!(whole.get(*p) == Some(&part[*p]), "{} differs from the whole dataset's", p.display());
+    }
+    assert!(part.keys().all(|p| !p.starts_with("seq01/seq01_01") && !p.starts_with("seq01/seq01_03")));
+    assert_eq!(whole[&PathBuf::from("GT_RIO10.txt")], part[&PathBuf::from("GT_RIO10.txt")]);
+    let ds = Dataset::open(&dir).unwrap();
+    assert_eq!(ds.problems().iter().filter(|p| p.contains("is missing")).count(), 3, "{:?}", ds.problems());
+    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]

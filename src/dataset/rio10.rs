@@ -290,42 +290,14 @@ pub fn write_pose_txt(path: &Path, pose: &Pose) -> Result<()> {
 }
 
 /// Reads a pose list in the `GT_RIO10.txt` / prediction format: `seqXX_YY/frame-NNNNNN qw qx qy qz
-/// tx ty tz` per line, any whitespace, `#` comments and blank lines skipped. `NaN` tokens parse
-/// (the pose is then not [`Pose::is_valid`]). A later line for a frame replaces an earlier one.
+/// tx ty tz` per line, any whitespace, `#` comments and blank lines skipped. One parser serves both
+/// files: this is [`crate::eval::Predictions::read`] in strict mode (a malformed line is an error
+/// with file and line). `NaN` tokens give a pose that is not [`Pose::is_valid`]; non-unit
+/// quaternions are normalised; a later line for a frame replaces an earlier one.
 pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
-    let text = read_text(path)?;
-    let mut out = BTreeMap::new();
-    for (i, line) in text.lines().enumerate() {
-        let n = i + 1;
-        let t = line.trim();
-        if t.is_empty() || t.starts_with('#') {
-            continue;
-        }
-        let toks: Vec<&str> = t.split_whitespace().collect();
-        if toks.len() != 8 {
-            return Err(Error::parse(
-                path,
-                Some(n),
-                format!(
-                    "expected `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (8 fields), found {}",
-                    toks.len()
-                ),
-            ));
-        }
-        if !toks[0].contains("/frame-") {
-            return Err(Error::parse(
-                path,
-                Some(n),
-                format!("`{}` is not a frame id seqXX_YY/frame-NNNNNN", toks[0]),
-            ));
-        }
-        let mut v = [0.0; 7];
-        for j in 0..7 {
-            v[j] = parse_f64(path, n, toks[j + 1], "pose")?;
-        }
-        out.insert(toks[0].to_string(), Pose::from_wxyz_t(v));
-    }
-    Ok(out)
+    let parsed = crate::eval::Predictions::read(path, crate::eval::ParseOptions::default())?;
+    let nan = Pose::new(glam::DMat4::from_cols_array(&[f64::NAN; 16]));
+    Ok(parsed.poses.into_iter().map(|(id, p)| (id, p.unwrap_or(nan))).collect())
 }
 
 /// Writes a prediction file (SPEC §11): a `#` header comment, then one line per entry,
