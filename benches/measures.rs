@@ -244,7 +244,11 @@ fn benches(c: &mut Criterion) {
     let exact_nov = PoseNovelty::new(&f.gpu, ReduceStrategy::Auto);
     let exact = exact_nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap();
     let approx = cpu::pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default());
-    eprintln!("pose novelty over {} poses: exact {exact:.3} px, approx {approx:.3} px", train.len());
+    let exact_cpu = cpu::pose_novelty_f32(&f.depth_png, &f.k, &f.gt, train);
+    eprintln!(
+        "pose novelty over {} poses: exact GPU {exact:.3} px, exact CPU f32 {exact_cpu:.3} px, approx {approx:.3} px",
+        train.len()
+    );
     let mut g = c.benchmark_group("pose_novelty");
     configure(&mut g, true);
     g.throughput(Throughput::Elements(1));
@@ -255,6 +259,9 @@ fn benches(c: &mut Criterion) {
             b.iter(|| black_box(nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap()))
         });
     }
+    g.bench_function("cpu_exact_f32_512_poses", |b| {
+        b.iter(|| black_box(cpu::pose_novelty_f32(&f.depth_png, &f.k, &f.gt, train)))
+    });
     g.bench_function("cpu_approx_512_poses", |b| {
         b.iter(|| {
             black_box(cpu::pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default()))

@@ -177,6 +177,9 @@ fn pose_novelty_exact_gpu_matches_cpu() {
     let train: Vec<Pose> =
         (0..257).map(|_| Pose::new(gt.world_from_camera * rng.pose(0.4, 0.6).world_from_camera)).collect();
     let exact = cpu::pose_novelty(&depth, &k, &gt, &train);
+    let f32_brute = cpu::pose_novelty_f32(&depth, &k, &gt, &train);
+    assert!((f32_brute - exact).abs() <= 1e-5 * k.diagonal(), "CPU f32: {f32_brute} vs {exact}");
+    assert_eq!(cpu::pose_novelty_f32(&depth, &k, &gt, &[]), f64::INFINITY);
     for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
         let g = PoseNovelty::new(gpu(), strategy).exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
         assert!((g - exact).abs() <= 1e-5 * k.diagonal(), "{strategy:?}: {g} vs {exact}");

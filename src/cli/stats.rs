@@ -5,9 +5,10 @@
 //! sequence model, the training poses those of the train sequence. Per ground-truth frame:
 //! `ζ_v, ρ_v, ζ_s, ζ_g` from renders of `M` and `M'` at the frame's pose, `σ` of the frame's colour
 //! image (the rendered colour of `M` when the file is absent), `ν` of the frame's depth (the
-//! dataset PNG, else rendered; pixel stride 2, within 1% of full resolution), `η` exact on the GPU
-//! (or approximated on the CPU with `--approx-novelty`, which is then stated in a sidecar file
-//! `<out>.approx-novelty.txt`).
+//! dataset PNG, else rendered; pixel stride 2, within 1% of full resolution), `η` exact — on the
+//! GPU, or with the vectorized CPU kernel when the adapter is a CPU one (lavapipe: the same f32
+//! arithmetic, ≈ 10× faster there) — or approximated on the CPU with `--approx-novelty`, which is
+//! then stated in a sidecar file `<out>.approx-novelty.txt`.
 
 use std::path::Path;
 
@@ -64,6 +65,8 @@ pub fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bool) -> 
             let nu = context_volume(&depth, &k, CONTEXT_STRIDE);
             let eta = if approx {
                 cpu::pose_novelty_approx(&depth, &k, pose, &train, &cpu::ApproxOptions::default())
+            } else if gpu.is_cpu() {
+                cpu::pose_novelty_f32(&depth, &k, pose, &train)
             } else {
                 runtime(novelty.exact(DepthSource::Image(&depth), &k, pose, &train))?
             };

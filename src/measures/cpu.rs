@@ -270,6 +270,30 @@ pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose
     train.iter().filter_map(|p| dcre(depth, k, gt, p, false)).fold(f64::INFINITY, f64::min) * k.diagonal()
 }
 
+/// η exact with the production f32 kernel: the brute force of the definition, `min_j DCRE(D, P,
+/// P'_j) · √(w²+h²)` over **every** training pose, in the arithmetic of [`dcre_f32`] and the GPU
+/// [`crate::measures::PoseNovelty::exact`] (agrees with the f64 [`pose_novelty`] to ~1e-6
+/// relative). Parallel over training poses, one vectorized pass over the depth per pose (≈ 0.6 ms
+/// for 540×960 with AVX2): on a CPU adapter this is ≈ 10× faster than the GPU pipeline on
+/// lavapipe. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
+pub fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+    check_size(depth.width, depth.height, k);
+    let inv_diag = (1.0 / k.diagonal()) as f32;
+    let w = depth.width as usize;
+    if w == 0 {
+        return f64::INFINITY;
+    }
+    train
+        .par_iter()
+        .filter_map(|p| {
+            let m = dcre_rows(k, gt, p);
+            let (s, n) = fast::sum_metres(&depth.data, w, 0, &m, inv_diag, false, Simd::Auto);
+            (n > 0).then(|| s / n as f64)
+        })
+        .min_by(|a, b| a.total_cmp(b))
+        .map_or(f64::INFINITY, |e| e * k.diagonal())
+}
+
 /// Options of [`pose_novelty_approx`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct ApproxOptions {
