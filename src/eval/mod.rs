@@ -255,41 +255,23 @@ impl<'a> Evaluation<'a> {
                 }
             }
             used_png |= (0..chunk.len()).any(|i| wanted[i] && !render_this(&chunk[i]));
-            // Decode each PNG into its reused buffer and score every method on it while it is in
-            // cache: in parallel over frames, one thread per frame.
+            // Decode each PNG into its reused buffer and score every method on it in the same task,
+            // while the buffer is in cache: in parallel over frames, one thread per frame.
             let bufs = &mut png_buffers[..chunk.len()];
-            let decoded: Vec<Option<std::result::Result<(u32, u32), String>>> = chunk
+            type Decoded = Option<std::result::Result<(u32, u32), String>>;
+            let (decoded, mut results): (Vec<Decoded>, Vec<Vec<Option<FrameOutcome>>>) = chunk
                 .par_iter()
                 .zip(bufs.par_iter_mut())
                 .enumerate()
                 .map(|(i, (f, buf))| {
-                    if !wanted[i] || rendered[i].is_some() {
-                        return None;
-                    }
-                    Some(match &f.depth {
+                    let decoded = (wanted[i] && rendered[i].is_none()).then(|| match &f.depth {
                         Some(path) => crate::dataset::png16::decode_png16_into(path, buf)
                             .map_err(|e| e.to_string())
                             .and_then(|size| check_size(size, &f.intrinsics, path)),
                         None => Err("no depth PNG for this frame".to_string()),
-                    })
-                })
-                .collect();
-            let bufs = &png_buffers[..chunk.len()];
-            let depth_of = |i: usize| -> Option<std::result::Result<FrameDepth<'_>, &str>> {
-                match (&rendered[i], &decoded[i]) {
-                    (Some(Ok(d)), _) => Some(Ok(FrameDepth::Metres(d))),
-                    (Some(Err(e)), _) | (None, Some(Err(e))) => Some(Err(e.as_str())),
-                    (None, Some(Ok((w, h)))) => Some(Ok(FrameDepth::from_png_buffer(&bufs[i], *w, *h))),
-                    (None, None) => None,
-                }
-            };
-            // Errors of every method on every frame of the chunk, in parallel over frames.
-            let mut results: Vec<Vec<Option<FrameOutcome>>> = chunk
-                .par_iter()
-                .enumerate()
-                .map(|(i, f)| {
-                    let depth = depth_of(i);
-                    per_method
+                    });
+                    let depth = frame_depth(&rendered[i], &decoded, buf);
+                    let outcomes = per_method
                         .iter()
                         .map(|(poses, _)| {
                             let pred = poses[start + i]?;
@@ -313,9 +295,11 @@ impl<'a> Evaluation<'a> {
                                 problem,
                             ))
                         })
-                        .collect()
+                        .collect();
+                    (decoded, outcomes)
                 })
-                .collect();
+                .unzip();
+            let depth_of = |i: usize| frame_depth(&rendered[i], &decoded[i], &png_buffers[i]);
             // SPEC §9: failed predictions in sequences with moved objects need instance ids.
             if let Some(motions) = self.motions.get(seq).filter(|m| !m.is_empty()) {
                 let failed = |r: &Vec<Option<FrameOutcome>>| {
@@ -426,6 +410,21 @@ impl<'a> Evaluation<'a> {
             dataset_problems,
             methods,
         })
+    }
+}
+
+/// The depth of a frame of a chunk: rendered, or decoded into `buf` (`decoded` = its size), or why
+/// there is none (`None`: not needed).
+fn frame_depth<'b>(
+    rendered: &'b Option<DepthResult>,
+    decoded: &'b Option<std::result::Result<(u32, u32), String>>,
+    buf: &'b [u8],
+) -> Option<std::result::Result<FrameDepth<'b>, &'b str>> {
+    match (rendered, decoded) {
+        (Some(Ok(d)), _) => Some(Ok(FrameDepth::Metres(d))),
+        (Some(Err(e)), _) | (None, Some(Err(e))) => Some(Err(e.as_str())),
+        (None, Some(Ok((w, h)))) => Some(Ok(FrameDepth::from_png_buffer(buf, *w, *h))),
+        (None, None) => None,
     }
 }
 
