@@ -1,5 +1,5 @@
 //! Camera effects on the rendered colour (depth and instance renders stay exact): motion blur from
-//! the true per-pixel motion, auto-exposure changes, vignetting and sensor noise.
+//! the true motion (per 8×8 tile), auto-exposure changes, vignetting and sensor noise.
 
 use crate::camera::{Intrinsics, Pose};
 use crate::image::{ColorImage, DepthImage, Image};
