@@ -184,7 +184,21 @@ impl<'a> Evaluation<'a> {
     }
 
     /// Evaluates every method against the prepared frames.
+    ///
+    /// Runs on a rayon pool of twice the available cores: a frame's task reads its depth PNG, and
+    /// with the page cache cold those reads wait on the disk; the extra threads keep the cores
+    /// busy meanwhile. (Full synthetic val split, 34,410 frames, 2-core VM: 72–90 s with one
+    /// thread per core, 57 s with two.)
     pub fn run(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
+        let threads = 2 * std::thread::available_parallelism().map_or(1, |n| n.get());
+        match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+            Ok(pool) => pool.install(|| self.run_here(predictions, progress)),
+            Err(_) => self.run_here(predictions, progress),
+        }
+    }
+
+    /// [`Evaluation::run`] on the current rayon pool.
+    fn run_here(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
         let index: HashMap<&str, usize> =
             self.frames.iter().enumerate().map(|(i, f)| (f.id.as_str(), i)).collect();
         // Per method: frame index → valid pose, and the problem lists.
@@ -298,6 +312,8 @@ impl<'a> Evaluation<'a> {
                         .collect();
                     (decoded, outcomes)
                 })
+                .collect::<Vec<_>>()
+                .into_iter()
                 .unzip();
             let depth_of = |i: usize| frame_depth(&rendered[i], &decoded[i], &png_buffers[i]);
             // SPEC §9: failed predictions in sequences with moved objects need instance ids.
