@@ -187,8 +187,8 @@ impl<'a> Evaluation<'a> {
     ///
     /// Runs on a rayon pool of twice the available cores: a frame's task reads its depth PNG, and
     /// with the page cache cold those reads wait on the disk; the extra threads keep the cores
-    /// busy meanwhile. (Full synthetic val split, 34,410 frames, 2-core VM: 72–90 s with one
-    /// thread per core, 57 s with two.)
+    /// busy meanwhile. (Full synthetic val split, 34,410 frames, 2-core VM: 72–98 s with one
+    /// thread per core, 62 s with two.)
     pub fn run(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
         let threads = 2 * std::thread::available_parallelism().map_or(1, |n| n.get());
         match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
