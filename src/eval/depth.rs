@@ -17,11 +17,7 @@ use crate::measures::fast::{self, Simd};
 pub fn load_depth_png(path: &Path) -> Result<DepthImage> {
     let mut buf = Vec::new();
     let (w, h) = crate::dataset::png16::decode_png16_into(path, &mut buf)?;
-    Ok(Image::from_vec(
-        w,
-        h,
-        buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]]) as f32 / 1000.0).collect(),
-    ))
+    Ok(FrameDepth::from_png_buffer(&buf, w, h).to_image())
 }
 
 /// DCRE (SPEC §4) of one frame with the public evaluation's f32 semantics: the shared fast CPU path
@@ -57,10 +53,7 @@ impl<'a> FrameDepth<'a> {
                 let m = fast::dcre_rows_scaled(k, gt, pred, 1e-3);
                 fast::sum_mm_be(data, width as usize, 0, &m, inv_diag, strict, Simd::Auto)
             }
-            FrameDepth::Metres(d) => {
-                let m = fast::dcre_rows(k, gt, pred);
-                fast::sum_metres(&d.data, d.width as usize, 0, &m, inv_diag, strict, Simd::Auto)
-            }
+            FrameDepth::Metres(d) => return fast::dcre_metres_serial(d, k, gt, pred, strict),
         };
         (n > 0).then(|| sum / n as f64)
     }

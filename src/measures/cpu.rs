@@ -278,18 +278,9 @@ pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose
 /// lavapipe. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
 pub fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     check_size(depth.width, depth.height, k);
-    let inv_diag = (1.0 / k.diagonal()) as f32;
-    let w = depth.width as usize;
-    if w == 0 {
-        return f64::INFINITY;
-    }
     train
         .par_iter()
-        .filter_map(|p| {
-            let m = dcre_rows(k, gt, p);
-            let (s, n) = fast::sum_metres(&depth.data, w, 0, &m, inv_diag, false, Simd::Auto);
-            (n > 0).then(|| s / n as f64)
-        })
+        .filter_map(|p| fast::dcre_metres_serial(depth, k, gt, p, false))
         .min_by(|a, b| a.total_cmp(b))
         .map_or(f64::INFINITY, |e| e * k.diagonal())
 }

@@ -39,6 +39,17 @@ pub(crate) fn dcre_rows(k: &Intrinsics, gt: &Pose, pred: &Pose) -> Rows {
     dcre_rows_scaled(k, gt, pred, 1.0)
 }
 
+/// `p = z·A·(c, r, 1) + b` for column `cf` with the row's hoisted `base = A·(0, r, 1)`: the pixel
+/// moved into the other camera, homogeneous (`p.z = X̂z`).
+#[inline(always)]
+pub(crate) fn project(m: &Rows, base: &[f32; 3], cf: f32, z: f32) -> [f32; 3] {
+    [
+        z * (m[0][0] * cf + base[0]) + m[0][3],
+        z * (m[1][0] * cf + base[1]) + m[1][3],
+        z * (m[2][0] * cf + base[2]) + m[2][3],
+    ]
+}
+
 /// `e(u)` of one pixel in f32 (the arithmetic of `dcre.wgsl`'s `pixel_error`), for column `cf`
 /// with the row's hoisted `base = A·(0, r, 1)`.
 #[inline(always)]
@@ -51,9 +62,7 @@ pub(crate) fn pixel_error_f32(
     inv_diag: f32,
     strict: bool,
 ) -> f32 {
-    let px = z * (m[0][0] * cf + base[0]) + m[0][3];
-    let py = z * (m[1][0] * cf + base[1]) + m[1][3];
-    let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+    let [px, py, pz] = project(m, base, cf, z);
     let du = px / pz - cf;
     let dv = py / pz - rf;
     let e = (du * du + dv * dv).sqrt() * inv_diag;
@@ -190,6 +199,21 @@ dispatched!(
     f32,
     metres
 );
+
+/// DCRE of one f32-metre depth image in one thread (callers parallelize over frames or poses);
+/// `None` when no pixel has depth. The size must match `k`.
+pub(crate) fn dcre_metres_serial(
+    depth: &crate::image::DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    strict: bool,
+) -> Option<f64> {
+    let m = dcre_rows(k, gt, pred);
+    let inv_diag = (1.0 / k.diagonal()) as f32;
+    let (s, n) = sum_metres(&depth.data, depth.width.max(1) as usize, 0, &m, inv_diag, strict, Simd::Auto);
+    (n > 0).then(|| s / n as f64)
+}
 
 dispatched!(
     /// Sum of `e(u)` and valid count over rows of big-endian 16-bit millimetre depth, as a 16-bit

@@ -77,10 +77,7 @@ pub fn motion_blur(
         *valid.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
     };
     let project = |m: &[[f32; 4]; 3], cf: f32, rf: f32, z: f32| {
-        let base = crate::measures::fast::row_base(m, rf);
-        let px = z * (m[0][0] * cf + base[0]) + m[0][3];
-        let py = z * (m[1][0] * cf + base[1]) + m[1][3];
-        let pz = z * (m[2][0] * cf + base[2]) + m[2][3];
+        let [px, py, pz] = crate::measures::fast::project(m, &crate::measures::fast::row_base(m, rf), cf, z);
         (px / pz, py / pz, pz)
     };
     // The motion `s` of one pixel (zero when it leaves the view frustum of a neighbour).
