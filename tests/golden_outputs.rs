@@ -1,0 +1,152 @@
+//! Byte-identity of the commands' outputs across refactors: a small generated dataset (every file
+//! it writes), `stats.txt`, the per-frame `errors.txt` of two methods and a `sequence` output, each
+//! hashed (FNV-1a 64) and compared with `tests/golden/outputs.txt`.
+//!
+//! A change that alters an output on purpose (the generator's realism, a formula fix) regenerates
+//! the file with `UPDATE_GOLDEN=1 cargo test --release --test golden_outputs` and says why in its
+//! commit. Any other difference is a regression: the test lists every file that changed.
+//!
+//! Bounded by: lavapipe (the renders that make the dataset and the statistics are lavapipe's; a
+//! real GPU's rasterizer may differ in the last bit, so this test is for the CPU adapter only).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn run(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_relocbench"))
+        .arg("--quiet")
+        .args(args)
+        .env("RELOCBENCH_ADAPTER", "cpu")
+        .output()
+        .expect("binary runs");
+    assert!(
+        out.status.success(),
+        "relocbench {args:?} failed ({:?}):\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+fn files_under(root: &Path, dir: &Path, out: &mut Vec<PathBuf>) {
+    let mut entries: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            files_under(root, &p, out);
+        } else {
+            out.push(p.strip_prefix(root).unwrap().to_path_buf());
+        }
+    }
+}
+
+/// Every line of a prediction file with each pose's x translation moved by `dx` metres.
+fn shifted(gt: &str, dx: f64, every: usize) -> String {
+    gt.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let mut f: Vec<String> = l.split_whitespace().map(str::to_string).collect();
+            if f.len() == 8 && !l.starts_with('#') && i % every == 0 {
+                f[5] = format!("{}", f[5].parse::<f64>().unwrap() + dx);
+            }
+            f.join(" ") + "\n"
+        })
+        .collect()
+}
+
+#[test]
+fn outputs_are_byte_identical_to_the_golden_hashes() {
+    let root = std::env::temp_dir().join(format!("relocbench-golden-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let data = root.join("data");
+    let d = data.to_str().unwrap();
+    run(&["synth", "--out", d, "--size", "small", "--frames", "6", "--seed", "5"]);
+
+    let gt = std::fs::read_to_string(data.join("GT_RIO10.txt")).unwrap();
+    let a = root.join("near.txt");
+    let b = root.join("far.txt");
+    std::fs::write(&a, shifted(&gt, 0.02, 2)).unwrap();
+    std::fs::write(&b, shifted(&gt, 0.4, 1)).unwrap();
+    let stats = root.join("stats.txt");
+    run(&["stats", "--data", d, "--split", "val", "--out", stats.to_str().unwrap()]);
+    let eval = root.join("eval");
+    run(&[
+        "eval",
+        "--data",
+        d,
+        "--predictions",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "--out",
+        eval.to_str().unwrap(),
+    ]);
+    let seq = root.join("near_seq10.txt");
+    run(&[
+        "sequence",
+        "--data",
+        d,
+        "--predictions",
+        a.to_str().unwrap(),
+        "--window",
+        "10",
+        "--out",
+        seq.to_str().unwrap(),
+    ]);
+
+    let mut hashes = BTreeMap::new();
+    let mut files = Vec::new();
+    files_under(&data, &data, &mut files);
+    for f in files {
+        let bytes = std::fs::read(data.join(&f)).unwrap();
+        hashes.insert(format!("data/{}", f.display()), fnv1a(&bytes));
+    }
+    for (name, path) in [
+        ("stats.txt", stats.clone()),
+        ("eval/near/errors.txt", eval.join("near/errors.txt")),
+        ("eval/far/errors.txt", eval.join("far/errors.txt")),
+        ("near_seq10.txt", seq.clone()),
+    ] {
+        hashes.insert(name.to_string(), fnv1a(&std::fs::read(&path).unwrap()));
+    }
+    let text: String = hashes.iter().map(|(k, v)| format!("{v:016x} {k}\n")).collect();
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/outputs.txt");
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+        std::fs::write(&golden, &text).unwrap();
+    }
+    let expected =
+        std::fs::read_to_string(&golden).expect("tests/golden/outputs.txt (UPDATE_GOLDEN=1 writes it)");
+    let parse = |t: &str| -> BTreeMap<String, String> {
+        t.lines().filter_map(|l| l.split_once(' ')).map(|(h, p)| (p.to_string(), h.to_string())).collect()
+    };
+    let (want, got) = (parse(&expected), parse(&text));
+    let mut diffs = Vec::new();
+    for (p, h) in &want {
+        match got.get(p) {
+            None => diffs.push(format!("missing: {p}")),
+            Some(g) if g != h => diffs.push(format!("changed: {p}")),
+            _ => {}
+        }
+    }
+    for p in got.keys().filter(|p| !want.contains_key(*p)) {
+        diffs.push(format!("new: {p}"));
+    }
+    let _ = std::fs::remove_dir_all(&root);
+    assert!(
+        diffs.is_empty(),
+        "{} output file(s) differ from the golden hashes:\n{}",
+        diffs.len(),
+        diffs.join("\n")
+    );
+}
