@@ -160,11 +160,11 @@ fn blend_equals_hand_computed_kavan_dlb() {
     let blended = DualQuat::blend(&[dq(qa, ta), dq(qb, tb)]).unwrap();
     let (rq, rt) = blended.rotation_translation();
     let s = if wxyz(rq)[0] * q[0] < 0.0 { -1.0 } else { 1.0 };
-    for j in 0..4 {
-        assert!((s * wxyz(rq)[j] - q[j]).abs() < 1e-12, "rotation component {j}");
+    for (j, (got, want)) in wxyz(rq).iter().zip(&q).enumerate() {
+        assert!((s * got - want).abs() < 1e-12, "rotation component {j}");
     }
-    for j in 0..3 {
-        assert!((rt[j] - t[j]).abs() < 1e-12, "translation component {j}");
+    for (j, (got, want)) in rt.to_array().iter().zip(&t).enumerate() {
+        assert!((got - want).abs() < 1e-12, "translation component {j}");
     }
 
     // The DLB of two different rotations is not the plain average of the centres: the hand
