@@ -1,25 +1,45 @@
 //! RIO10 datasets on disk (SPEC §11): listing, intrinsics, ground truth, object motions.
 //!
 //! [`Dataset::open`] is lazy: it reads the small text files (`metadata.json`, `intrinsics.txt`,
-//! per-sequence `camera.yaml`) and lists the frame files of every sequence, but never opens an
-//! image. Poses, depth images and models are read on demand ([`Sequence::load_pose`],
-//! [`Sequence::load_depth`], [`Sequence::load_model`], [`Dataset::ground_truth`]).
+//! per-sequence `camera.yaml` and `instances.txt`), lists the frame files of every sequence and
+//! finds each sequence's model, but never opens an image or a mesh. Poses, depth images, instance
+//! images and models are read on demand ([`Sequence::load_pose`], [`Sequence::load_depth`],
+//! [`Sequence::load_instances`], [`Sequence::load_model`], [`Dataset::ground_truth`]).
 //!
-//! Layout (as RIO10's per-scene archives extract):
+//! Layout: RIO10 ships three archives per scene, `seqXX.zip` (frames), `modelsXX.zip` (models) and
+//! `semanticsXX.zip` (instance images and lists), each holding `seqXX_YY/` folders at its top
+//! level. The repository's `docs/rio10-layout.md` gives the unpacking commands.
 //!
 //! ```text
 //! <root>/metadata.json    [{"train": "seq01_01", "val": "seq01_02", "test": ["seq01_03", …]}, …]
 //! <root>/intrinsics.txt   seqXX_YY fx fy cx cy
 //! <root>/GT_RIO10.txt     seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz   (optional)
 //! <root>/3RScan.json      rigid object motions (optional, see [`rscan`])
-//! <root>/seqXX/seqXX_YY/frame-NNNNNN.{color.jpg|color.png, pose.txt, rendered.depth.png, instances.png}
-//! <root>/seqXX/seqXX_YY/{mesh.obj, mesh.refined.mtl, mesh.refined_0.png, labels.ply, camera.yaml}
+//! <root>/seqXX/seqXX_YY/  frame-NNNNNN.{color.jpg|color.png, pose.txt, rendered.depth.png}, camera.yaml
+//!                         (seqXX.zip; the folder the public evaluation reads)
+//! models:                 mesh.obj, mesh.refined.mtl, mesh.refined_0.png, labels.ply (modelsXX.zip)
+//! semantics:              instances.txt, frame-NNNNNN.instances.png (semanticsXX.zip)
 //! ```
 //!
+//! Each archive's `seqXX_YY/` folder is looked for in these places, in this order; the first that
+//! holds the archive's files wins, per sequence:
+//!
+//! | archive | 1st (merged) | 2nd (beside) | 3rd (unzipped in `<root>` without `-d`) |
+//! |---|---|---|---|
+//! | frames | `<root>/seqXX/seqXX_YY/` | — | `<root>/seqXX_YY/` |
+//! | models | `<root>/seqXX/seqXX_YY/` | `<root>/modelsXX/seqXX_YY/` | `<root>/seqXX_YY/` |
+//! | semantics | `<root>/seqXX/seqXX_YY/` | `<root>/semanticsXX/seqXX_YY/` | `<root>/seqXX_YY/` |
+//!
+//! (`XX` is the scene name without its `seq` prefix.) The frames folder is the first that exists
+//! ([`Sequence::dir`]); the models folder the first that holds `mesh.obj` (else
+//! `mesh.refined.v2.obj`), with `labels.ply` beside it; the semantics folder the first that holds
+//! `instances.txt` or a `frame-NNNNNN.instances.png`.
+//!
 //! Anything odd that does not prevent listing (a frame without `pose.txt`, a sequence directory
-//! that is missing, an `intrinsics.txt` line for a sequence not in the metadata) is recorded in
-//! [`Dataset::problems`]; anything that makes the dataset unusable (unparsable metadata, a malformed
-//! intrinsics line, a sequence without intrinsics) is an [`Error`] naming the file and line.
+//! that is missing, no model or no instance images for a sequence, an `intrinsics.txt` line for a
+//! sequence not in the metadata) is recorded in [`Dataset::problems`], naming every place looked
+//! in; anything that makes the dataset unusable (unparsable metadata, a malformed intrinsics line
+//! or `instances.txt`, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
 pub mod png16;
 pub mod rio10;
@@ -85,7 +105,8 @@ pub struct FrameEntry {
     pub pose: Option<PathBuf>,
     /// `frame-NNNNNN.rendered.depth.png` (16-bit millimetres).
     pub depth: Option<PathBuf>,
-    /// `frame-NNNNNN.instances.png` (16-bit `objectId`).
+    /// `frame-NNNNNN.instances.png` (16-bit `objectId`), from the sequence's semantics folder
+    /// ([`Sequence::semantics_dir`]).
     pub instances: Option<PathBuf>,
 }
 
@@ -98,13 +119,77 @@ pub struct Sequence {
     pub scene: String,
     /// Train, val or test.
     pub split: Split,
-    /// `<root>/seqXX/seqXX_YY`.
+    /// The frames folder: `<root>/seqXX/seqXX_YY`, else `<root>/seqXX_YY` when only that exists
+    /// (the first when neither does).
     pub dir: PathBuf,
     /// From `intrinsics.txt` (`fx fy cx cy`) and the image size from `camera.yaml` when present,
     /// else RIO10's portrait 540×960.
     pub intrinsics: Intrinsics,
     /// The frames in increasing index order.
     pub frames: Vec<FrameEntry>,
+    files: SequenceFiles,
+}
+
+/// Where a sequence's model and semantics files were looked for and found (module docs).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct SequenceFiles {
+    /// The mesh file, when found.
+    model: Option<PathBuf>,
+    /// The folders looked in for the model, in order (up to the one that held it).
+    model_looked: Vec<PathBuf>,
+    /// The semantics folder, when found.
+    semantics: Option<PathBuf>,
+    /// The folders looked in for semantics files, in order (up to the one that held them).
+    semantics_looked: Vec<PathBuf>,
+    /// `instances.txt` of the semantics folder, when present.
+    instances: Option<BTreeMap<u32, String>>,
+}
+
+/// One of RIO10's three per-scene archives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Archive {
+    /// `seqXX.zip`: colour, pose and rendered depth per frame.
+    Frames,
+    /// `modelsXX.zip`: `mesh.obj`, its material and texture, `labels.ply`.
+    Models,
+    /// `semanticsXX.zip`: `instances.txt` and `frame-NNNNNN.instances.png`.
+    Semantics,
+}
+
+impl Archive {
+    /// The places where this archive's `seq/` folder may lie under `root`, in lookup order (the
+    /// table of the module docs).
+    fn places(self, root: &Path, scene: &str, seq: &str) -> Vec<PathBuf> {
+        let merged = root.join(scene).join(seq);
+        let flat = root.join(seq);
+        let number = scene.strip_prefix("seq").unwrap_or(scene);
+        match self {
+            Archive::Frames => vec![merged, flat],
+            Archive::Models => vec![merged, root.join(format!("models{number}")).join(seq), flat],
+            Archive::Semantics => vec![merged, root.join(format!("semantics{number}")).join(seq), flat],
+        }
+    }
+}
+
+/// The model file names looked for in a models folder, in order.
+const MODEL_FILES: [&str; 2] = ["mesh.obj", "mesh.refined.v2.obj"];
+
+/// `"A, B, C"`: the places of a problem or error message.
+fn places_text(places: &[PathBuf]) -> String {
+    places.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// Finds a sequence's model among `places` (the first folder holding one of [`MODEL_FILES`]).
+/// Returns the mesh and the folders looked in.
+fn find_model(places: Vec<PathBuf>) -> (Option<PathBuf>, Vec<PathBuf>) {
+    for (i, dir) in places.iter().enumerate() {
+        if let Some(mesh) = MODEL_FILES.iter().map(|n| dir.join(n)).find(|p| p.is_file()) {
+            let mut looked = places;
+            looked.truncate(i + 1);
+            return (Some(mesh), looked);
+        }
+    }
+    (None, places)
 }
 
 /// Ground-truth poses of some sequences.
@@ -149,6 +234,34 @@ pub(crate) fn scene_name(seq: &str) -> Option<&str> {
     ok.then_some(scene)
 }
 
+/// The problems of a listed sequence's model and semantics files: no model, no labels beside it,
+/// no instance images for a train/val sequence (test sequences have no public instance images).
+fn sequence_problems(name: &str, split: Split, files: &SequenceFiles, problems: &mut Vec<String>) {
+    match &files.model {
+        None => problems.push(format!(
+            "{name}: no model ({}) in any of {}",
+            MODEL_FILES.join(" or "),
+            places_text(&files.model_looked)
+        )),
+        Some(mesh) => {
+            let dir = mesh.parent().unwrap_or(Path::new("."));
+            if !crate::model::LABEL_FILES.iter().any(|n| dir.join(n).is_file()) {
+                problems.push(format!(
+                    "{name}: no instance labels ({}) beside {}; the model loads without objectId",
+                    crate::model::LABEL_FILES.join(" or "),
+                    mesh.display()
+                ));
+            }
+        }
+    }
+    if split != Split::Test && files.semantics.is_none() {
+        problems.push(format!(
+            "{name}: no instance images (frame-NNNNNN.instances.png) or instances.txt in any of {}",
+            places_text(&files.semantics_looked)
+        ));
+    }
+}
+
 impl Dataset {
     /// Opens a dataset: reads `metadata.json`, `intrinsics.txt` (and `camera.yaml` per sequence
     /// where present) and lists the frame files. Never decodes an image.
@@ -170,10 +283,8 @@ impl Dataset {
                 .chain(scene.val.iter().map(|v| (v.as_str(), Split::Val)))
                 .chain(scene.test.iter().map(|t| (t.as_str(), Split::Test)));
             for (name, split) in named {
-                let mut dir = root.join(&scene.name).join(name);
-                if !dir.is_dir() && root.join(name).is_dir() {
-                    dir = root.join(name);
-                }
+                let frame_places = Archive::Frames.places(&root, &scene.name, name);
+                let dir = frame_places.iter().find(|d| d.is_dir()).unwrap_or(&frame_places[0]).clone();
                 let yaml = dir.join("camera.yaml");
                 let from_yaml = if yaml.is_file() { Some(rio10::read_camera_yaml(&yaml)?) } else { None };
                 let k = match (intrinsics.get(name), from_yaml) {
@@ -204,10 +315,28 @@ impl Dataset {
                         ))
                     }
                 };
+                let semantics_places = Archive::Semantics.places(&root, &scene.name, name);
+                let (model, model_looked) = find_model(Archive::Models.places(&root, &scene.name, name));
+                let mut files = SequenceFiles { model, model_looked, ..SequenceFiles::default() };
                 let frames = if dir.is_dir() {
-                    rio10::list_frames(name, split, &dir, &mut problems)?
+                    let listing = rio10::list_frames(name, split, &dir, &semantics_places, &mut problems)?;
+                    files.semantics_looked = match listing.semantics {
+                        Some(i) => semantics_places[..=i].to_vec(),
+                        None => semantics_places.clone(),
+                    };
+                    files.semantics = listing.semantics.map(|i| semantics_places[i].clone());
+                    let list = files.semantics.as_ref().map(|d| d.join("instances.txt"));
+                    if let Some(list) = list.filter(|p| p.is_file()) {
+                        files.instances = Some(rio10::read_instances_txt(&list)?);
+                    }
+                    sequence_problems(name, split, &files, &mut problems);
+                    listing.frames
                 } else {
-                    problems.push(format!("{name}: sequence directory {} is missing", dir.display()));
+                    problems.push(format!(
+                        "{name}: sequence directory is missing (looked for {})",
+                        places_text(&frame_places)
+                    ));
+                    files.semantics_looked = semantics_places;
                     Vec::new()
                 };
                 by_name.insert(name.to_string(), sequences.len());
@@ -218,6 +347,7 @@ impl Dataset {
                     dir,
                     intrinsics: k,
                     frames,
+                    files,
                 });
             }
         }
@@ -367,22 +497,55 @@ impl Sequence {
         DepthImage::load_png_mm(path)
     }
 
-    /// Reads the frame's `instances.png` (16-bit ids).
+    /// Reads the frame's `instances.png` (16-bit ids). Without one, the error names every folder
+    /// looked in.
     pub fn load_instances(&self, f: &FrameEntry) -> Result<crate::image::IdImage> {
-        let path = f.instances.as_ref().ok_or_else(|| Error::invalid(&f.id, "instances.png missing"))?;
+        let path = f.instances.as_ref().ok_or_else(|| {
+            let stem = f.id.rsplit_once('/').map_or(f.id.as_str(), |(_, s)| s);
+            Error::invalid(
+                &f.id,
+                format!(
+                    "{stem}.instances.png missing (looked in {})",
+                    places_text(&self.files.semantics_looked)
+                ),
+            )
+        })?;
         crate::image::IdImage::load_png16(path)
     }
 
-    /// `<dir>/mesh.obj` (else `mesh.refined.v2.obj`) when it exists.
+    /// The sequence's mesh: `mesh.obj` (else `mesh.refined.v2.obj`) in the first models folder
+    /// that holds one (merged, `modelsXX/`, then `<root>/seqXX_YY/`; module docs), found by
+    /// [`Dataset::open`].
     pub fn model_path(&self) -> Option<PathBuf> {
-        ["mesh.obj", "mesh.refined.v2.obj"].iter().map(|n| self.dir.join(n)).find(|p| p.is_file())
+        self.files.model.clone()
     }
 
-    /// Loads the sequence's model (`mesh.obj` with its texture and `labels.ply`, see [`Model::load`]).
+    /// Loads the sequence's model ([`Sequence::model_path`] with its texture and the `labels.ply`
+    /// beside it, see [`Model::load`]). Without a model, the error names every folder looked in.
     pub fn load_model(&self) -> Result<Model> {
-        let path = self.model_path().ok_or_else(|| {
-            Error::invalid(self.dir.display().to_string(), format!("{}: no mesh.obj", self.name))
+        let path = self.files.model.as_ref().ok_or_else(|| {
+            Error::invalid(
+                format!("sequence {}", self.name),
+                format!(
+                    "no model ({}) in any of {}",
+                    MODEL_FILES.join(" or "),
+                    places_text(&self.files.model_looked)
+                ),
+            )
         })?;
         Model::load(path)
+    }
+
+    /// The semantics folder: the first of `<root>/seqXX/seqXX_YY`, `<root>/semanticsXX/seqXX_YY`,
+    /// `<root>/seqXX_YY` that holds `instances.txt` or a `frame-NNNNNN.instances.png`; the frames'
+    /// [`FrameEntry::instances`] come from it.
+    pub fn semantics_dir(&self) -> Option<&Path> {
+        self.files.semantics.as_deref()
+    }
+
+    /// The sequence's instance list (`instances.txt` in [`Sequence::semantics_dir`]: instance id
+    /// → label, see [`rio10::read_instances_txt`]); `None` when the file is absent.
+    pub fn instances(&self) -> Option<&BTreeMap<u32, String>> {
+        self.files.instances.as_ref()
     }
 }

@@ -236,6 +236,60 @@ pub fn write_camera_yaml(path: &Path, k: &Intrinsics) -> Result<()> {
     write_text(path, &s)
 }
 
+/// Reads a sequence's `instances.txt` (from `semanticsXX.zip`): one instance per line, its id
+/// (the `objectId` of `labels.ply` and the instance images, a decimal `u32`), whitespace, then its
+/// label, the rest of the line (it may hold spaces, e.g. `kitchen cabinet`; surrounding whitespace
+/// is trimmed). Blank lines and lines starting with `#` are skipped.
+///
+/// Errors name the file and line: an id that is not a `u32`, a line without a label, an id listed
+/// twice.
+pub fn read_instances_txt(path: &Path) -> Result<BTreeMap<u32, String>> {
+    let text = read_text(path)?;
+    let mut out = BTreeMap::new();
+    let mut lines_of = BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let n = i + 1;
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let (id, label) = t.split_once(char::is_whitespace).unwrap_or((t, ""));
+        let id: u32 = id.parse().map_err(|_| {
+            Error::parse(path, Some(n), format!("`{id}` is not an instance id (expected `<id> <label>`)"))
+        })?;
+        let label = label.trim();
+        if label.is_empty() {
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!("instance {id} has no label (expected `<id> <label>`)"),
+            ));
+        }
+        if let Some(first) = lines_of.insert(id, n) {
+            return Err(Error::parse(path, Some(n), format!("instance {id} already listed on line {first}")));
+        }
+        out.insert(id, label.to_string());
+    }
+    Ok(out)
+}
+
+/// Writes an `instances.txt` that [`read_instances_txt`] reads back (a `#` header, then
+/// `<id> <label>` in id order). A label that would not read back (empty, with surrounding
+/// whitespace or a line break) is an [`Error::Invalid`].
+pub fn write_instances_txt(path: &Path, instances: &BTreeMap<u32, String>) -> Result<()> {
+    let mut s = String::from("# instance id, label\n");
+    for (id, label) in instances {
+        if label.is_empty() || label.trim() != label || label.contains(['\n', '\r']) {
+            return Err(Error::invalid(
+                path.display().to_string(),
+                format!("instance {id}: label {label:?} cannot be written on one line"),
+            ));
+        }
+        writeln!(s, "{id} {label}").expect("string");
+    }
+    write_text(path, &s)
+}
+
 /// Reads a `pose.txt`: 4 non-empty lines of 4 numbers, row-major camera-to-world.
 pub fn read_pose_txt(path: &Path) -> Result<Pose> {
     let text = read_text(path)?;
@@ -328,30 +382,42 @@ struct Files {
     instances: Option<PathBuf>,
 }
 
-/// Lists the `frame-NNNNNN.*` files of one sequence directory (file names only, nothing is
-/// opened). Unrecognised `frame-` names and missing per-frame files are added to `problems`:
-/// colour always, pose and depth for train/val sequences (test sequences have no public poses).
-pub(crate) fn list_frames(
+/// What [`list_frames`] found in a sequence's folders.
+pub(crate) struct Listing {
+    /// The frames in increasing index order.
+    pub(crate) frames: Vec<FrameEntry>,
+    /// Index into the semantics places of the folder the instance images were taken from.
+    pub(crate) semantics: Option<usize>,
+}
+
+/// Adds the `frame-NNNNNN.*` files of `dir` to `frames` (file names only, nothing is opened).
+/// With `instances_only` (a semantics folder apart from the frames), only
+/// `frame-NNNNNN.instances.png` is taken and other names are ignored; else unrecognised `frame-`
+/// names are added to `problems`. Returns the number of instance images seen.
+fn scan_frames(
     seq: &str,
-    split: Split,
     dir: &Path,
+    instances_only: bool,
+    frames: &mut BTreeMap<u32, Files>,
     problems: &mut Vec<String>,
-) -> Result<Vec<FrameEntry>> {
-    let mut frames: BTreeMap<u32, Files> = BTreeMap::new();
+) -> Result<usize> {
+    let mut instance_images = 0;
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
     for entry in rd {
         let entry = entry.map_err(|e| Error::io(dir, e))?;
         let name = entry.file_name();
         let Some(name) = name.to_str() else { continue };
         let Some(rest) = name.strip_prefix("frame-") else { continue };
-        let Some((digits, kind)) = rest.split_once('.') else {
-            problems.push(format!("{seq}: unrecognised frame file {name}"));
+        let parsed = rest.split_once('.').and_then(|(d, kind)| Some((d, kind, d.parse::<u32>().ok()?)));
+        let Some((digits, kind, index)) = parsed else {
+            if !instances_only {
+                problems.push(format!("{seq}: unrecognised frame file {name}"));
+            }
             continue;
         };
-        let Ok(index) = digits.parse::<u32>() else {
-            problems.push(format!("{seq}: unrecognised frame file {name}"));
+        if instances_only && kind != "instances.png" {
             continue;
-        };
+        }
         let f = frames.entry(index).or_default();
         f.digits = digits.to_string();
         let path = entry.path();
@@ -359,8 +425,59 @@ pub(crate) fn list_frames(
             "color.jpg" | "color.png" => f.color = Some(path),
             "pose.txt" => f.pose = Some(path),
             "rendered.depth.png" => f.depth = Some(path),
-            "instances.png" => f.instances = Some(path),
+            "instances.png" => {
+                f.instances = Some(path);
+                instance_images += 1;
+            }
             _ => {}
+        }
+    }
+    Ok(instance_images)
+}
+
+/// Lists the frames of one sequence: the `frame-NNNNNN.*` files of its frames folder `dir`, with
+/// the instance images of the first of `semantics` (the semantics places, in lookup order) that
+/// holds `instances.txt` or a `frame-NNNNNN.instances.png` (`dir` itself when it is one of them).
+/// Unrecognised `frame-` names and missing per-frame files are added to `problems`: colour always;
+/// pose, depth (and instance images, when a semantics folder was found) for train/val sequences
+/// (test sequences have no public poses).
+pub(crate) fn list_frames(
+    seq: &str,
+    split: Split,
+    dir: &Path,
+    semantics: &[PathBuf],
+    problems: &mut Vec<String>,
+) -> Result<Listing> {
+    let mut frames: BTreeMap<u32, Files> = BTreeMap::new();
+    let in_frames_dir = scan_frames(seq, dir, false, &mut frames, problems)?;
+    // `dir` is itself one of the semantics places (merged or flat), so the search ends there at
+    // the latest when the frames folder holds instance images.
+    let mut found = None;
+    for (i, place) in semantics.iter().enumerate() {
+        let list = place.join("instances.txt").is_file();
+        if place == dir {
+            if in_frames_dir > 0 || list {
+                found = Some(i);
+                break;
+            }
+            continue;
+        }
+        if !place.is_dir() {
+            continue;
+        }
+        let mut images: BTreeMap<u32, Files> = BTreeMap::new();
+        if scan_frames(seq, place, true, &mut images, problems)? > 0 || list {
+            // A frames folder later in the order keeps no instance images of its own.
+            frames.values_mut().for_each(|f| f.instances = None);
+            for (index, img) in images {
+                let f = frames.entry(index).or_default();
+                if f.digits.is_empty() {
+                    f.digits = img.digits;
+                }
+                f.instances = img.instances;
+            }
+            found = Some(i);
+            break;
         }
     }
     let posed = split != Split::Test;
@@ -376,6 +493,9 @@ pub(crate) fn list_frames(
         if posed && f.depth.is_none() {
             problems.push(format!("{id}: rendered.depth.png missing"));
         }
+        if posed && found.is_some() && f.instances.is_none() {
+            problems.push(format!("{id}: instances.png missing"));
+        }
         out.push(FrameEntry {
             id,
             index,
@@ -385,7 +505,7 @@ pub(crate) fn list_frames(
             instances: f.instances,
         });
     }
-    Ok(out)
+    Ok(Listing { frames: out, semantics: found })
 }
 
 /// The file name stem `frame-NNNNNN` of frame `index` (six digits, as RIO10).

@@ -153,6 +153,7 @@ mod ply;
 mod write;
 
 pub use labels::{join_labels, LabelJoin};
+pub(crate) use obj::LABEL_FILES;
 pub use ply::{load_ply, PlyMesh};
 pub use write::{MTL_NAME, OBJ_NAME, TEXTURE_NAME};
 
