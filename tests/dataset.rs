@@ -1,10 +1,16 @@
 //! RIO10 dataset reading on hand-written tiny datasets: listing, intrinsics, poses, ground truth,
-//! 3RScan metadata, and the errors of malformed files (file + line + what is wrong).
+//! 3RScan metadata, and the errors of malformed files (file + line + what is wrong); and a
+//! generated dataset rearranged into each accepted layout of RIO10's three per-scene archives.
 
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use relocbench::dataset::{rio10, rscan, Dataset, Split};
 use relocbench::glam::{DMat4, DVec3};
+use relocbench::synth::{self, SynthConfig, SynthSize};
 use relocbench::{DepthImage, Error, Image, Intrinsics, Pose};
 
 fn tmp(name: &str) -> PathBuf {
@@ -62,7 +68,14 @@ fn lists_without_decoding() {
     assert_eq!(ds.scene_of("seq01_03").unwrap().train, "seq01_01");
     assert_eq!(ds.reference_of("seq01_02").unwrap().name, "seq01_01");
     // The missing pose is reported; test sequences have no poses and are not reported.
-    assert_eq!(ds.problems(), ["seq01_02/frame-000001: pose.txt missing"]);
+    let (frame, sequence): (Vec<&String>, Vec<&String>) =
+        ds.problems().iter().partition(|p| p.contains("/frame-0"));
+    assert_eq!(frame, ["seq01_02/frame-000001: pose.txt missing"]);
+    // No models anywhere (every sequence), no instance images (train and val only).
+    let no_model =
+        sequence.iter().filter(|p| p.contains(": no model (mesh.obj or mesh.refined.v2.obj)")).count();
+    let no_ids = sequence.iter().filter(|p| p.contains(": no instance images")).count();
+    assert_eq!((no_model, no_ids, sequence.len()), (3, 2, 5), "{sequence:?}");
     // The "images" are garbage: listing never decoded them, loading them fails with the path.
     let err = val.load_depth(&val.frames[0]).unwrap_err().to_string();
     assert!(err.contains("frame-000000.rendered.depth.png"), "{err}");
@@ -314,4 +327,250 @@ fn info_txt_and_portrait_conversion() {
     write(&root.join("_info.txt"), "m_colorWidth = 960\nm_colorHeight = x\n");
     let e = rscan::read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
     assert!(e.contains("_info.txt:2"), "{e}");
+}
+
+#[test]
+fn instances_txt_round_trip_and_errors() {
+    let root = tmp("instances");
+    let p = root.join("instances.txt");
+    write(&p, "# id label\n1 wall\n\n7\tkitchen cabinet  \n42 chair\n");
+    let list = rio10::read_instances_txt(&p).unwrap();
+    let want: BTreeMap<u32, String> = [(1, "wall"), (7, "kitchen cabinet"), (42, "chair")]
+        .into_iter()
+        .map(|(i, l)| (i, l.to_string()))
+        .collect();
+    assert_eq!(list, want);
+    rio10::write_instances_txt(&p, &list).unwrap();
+    assert_eq!(rio10::read_instances_txt(&p).unwrap(), want);
+    for (text, line, needle) in [
+        ("1 wall\nx chair\n", 2, "`x` is not an instance id"),
+        ("1 wall\n-3 chair\n", 2, "`-3` is not an instance id"),
+        ("# c\n5\n", 2, "instance 5 has no label"),
+        ("1 wall\n2 floor\n1 door\n", 3, "already listed on line 1"),
+    ] {
+        write(&p, text);
+        let e = rio10::read_instances_txt(&p).unwrap_err();
+        assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{e}");
+        assert!(e.to_string().contains(needle), "{e}");
+    }
+    let bad: BTreeMap<u32, String> = [(3, "two\nlines".to_string())].into_iter().collect();
+    assert!(rio10::write_instances_txt(&p, &bad).is_err());
+    // A malformed instances.txt of a sequence stops Dataset::open with its file and line.
+    let root = tmp("instances-open");
+    tiny(&root);
+    write(&root.join("semantics01/seq01_02/instances.txt"), "3 lamp\nlamp 3\n");
+    let e = open_err(&root);
+    assert!(e.contains("semantics01/seq01_02/instances.txt:2") && e.contains("`lamp`"), "{e}");
+}
+
+/// The files of one sequence folder, by the archive that ships them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Archive {
+    Frames,
+    Models,
+    Semantics,
+}
+
+fn archive_of(file: &str) -> Archive {
+    if file == "instances.txt" || file.ends_with(".instances.png") {
+        Archive::Semantics
+    } else if ["mesh.obj", "mesh.refined.mtl", "mesh.refined_0.png", "labels.ply"].contains(&file) {
+        Archive::Models
+    } else {
+        Archive::Frames
+    }
+}
+
+/// How the three archives of a scene were unpacked under `<data>` (docs/rio10-layout.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Layout {
+    /// All three with `-d data/seqXX`: what the public evaluation reads.
+    Merged,
+    /// `seqXX.zip -d data/seqXX`, `modelsXX.zip -d data/modelsXX`, `semanticsXX.zip -d data/semanticsXX`.
+    Beside,
+    /// Frames with `-d data/seqXX`, models and semantics unzipped in `data/` without `-d`.
+    ModelsFlat,
+    /// All three unzipped in `data/` without `-d`.
+    AllFlat,
+}
+
+impl Layout {
+    /// The folder, relative to the root, that holds `archive`'s files of `seq` (scene `scene`).
+    fn folder(self, archive: Archive, scene: &str, seq: &str) -> PathBuf {
+        let number = scene.strip_prefix("seq").unwrap();
+        let merged = Path::new(scene).join(seq);
+        match (self, archive) {
+            (Layout::Merged, _) => merged,
+            (Layout::Beside, Archive::Frames) | (Layout::ModelsFlat, Archive::Frames) => merged,
+            (Layout::Beside, Archive::Models) => Path::new(&format!("models{number}")).join(seq),
+            (Layout::Beside, Archive::Semantics) => Path::new(&format!("semantics{number}")).join(seq),
+            (Layout::ModelsFlat, _) | (Layout::AllFlat, _) => PathBuf::from(seq),
+        }
+    }
+}
+
+/// A generated dataset (1 scene, 4 sequences, 2 frames of 90×160 each) in the merged layout, with
+/// an `instances.txt` written per train/val sequence from its model's object ids. Once per binary.
+fn generated() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = tmp("synth");
+        let config = SynthConfig {
+            seed: 11,
+            size: SynthSize::Small,
+            frames_per_sequence: Some(2),
+            scenes: Some(1),
+            image_size: Some((90, 160)),
+            splits: None,
+        };
+        synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+        let ds = Dataset::open(&dir).unwrap();
+        assert!(ds.problems().is_empty(), "{:?}", ds.problems());
+        for seq in ds.sequences().iter().filter(|s| s.split != Split::Test) {
+            let ids: BTreeSet<u32> = seq.load_model().unwrap().instance_ids.unwrap().into_iter().collect();
+            let list = ids.into_iter().map(|id| (id, format!("object {id}"))).collect();
+            rio10::write_instances_txt(&seq.dir.join("instances.txt"), &list).unwrap();
+        }
+        dir
+    })
+}
+
+/// A copy of [`generated`] rearranged into `layout`.
+fn arranged(layout: Layout) -> PathBuf {
+    let src = generated();
+    let dst = tmp(&format!("layout-{layout:?}"));
+    for e in std::fs::read_dir(src).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_str().unwrap().to_string();
+        if p.is_file() {
+            std::fs::copy(&p, dst.join(&name)).unwrap();
+            continue;
+        }
+        for seq in std::fs::read_dir(&p).unwrap() {
+            let seq = seq.unwrap().path();
+            let seq_name = seq.file_name().unwrap().to_str().unwrap().to_string();
+            for f in std::fs::read_dir(&seq).unwrap() {
+                let f = f.unwrap().path();
+                let file = f.file_name().unwrap().to_str().unwrap();
+                let to = dst.join(layout.folder(archive_of(file), &name, &seq_name)).join(file);
+                std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+                std::fs::copy(&f, &to).unwrap();
+            }
+        }
+    }
+    dst
+}
+
+fn bytes(p: &Option<PathBuf>) -> Option<Vec<u8>> {
+    p.as_ref().map(|p| std::fs::read(p).unwrap())
+}
+
+/// Every layout gives the reader the same frames (same files, byte for byte), the same model,
+/// instance images and instance lists, found in the layout's folders, with no problems.
+#[test]
+fn every_layout_reads_the_same_dataset() {
+    let reference = Dataset::open(generated()).unwrap();
+    let mut checked = 0;
+    for layout in [Layout::Merged, Layout::Beside, Layout::ModelsFlat, Layout::AllFlat] {
+        let root = arranged(layout);
+        let ds = Dataset::open(&root).unwrap();
+        assert!(ds.problems().is_empty(), "{layout:?}: {:?}", ds.problems());
+        assert_eq!(ds.sequences().len(), reference.sequences().len());
+        for (seq, want) in ds.sequences().iter().zip(reference.sequences()) {
+            let at = |a: Archive| root.join(layout.folder(a, &seq.scene, &seq.name));
+            assert_eq!((&seq.name, seq.split, seq.intrinsics), (&want.name, want.split, want.intrinsics));
+            assert_eq!(seq.dir, at(Archive::Frames), "{layout:?}");
+            assert_eq!(seq.frames.len(), 2);
+            for (f, w) in seq.frames.iter().zip(&want.frames) {
+                assert_eq!((&f.id, f.index), (&w.id, w.index));
+                for (got, exp) in [(&f.color, &w.color), (&f.pose, &w.pose), (&f.depth, &w.depth)] {
+                    assert_eq!(
+                        got.as_ref().map(|p| p.parent().unwrap()),
+                        Some(at(Archive::Frames).as_path())
+                    );
+                    assert_eq!(bytes(got), bytes(exp), "{layout:?} {}", f.id);
+                }
+                assert_eq!(bytes(&f.instances), bytes(&w.instances), "{layout:?} {}", f.id);
+                if seq.split != Split::Test {
+                    assert_eq!(
+                        f.instances.as_ref().unwrap().parent(),
+                        Some(at(Archive::Semantics).as_path())
+                    );
+                    assert_eq!(seq.load_instances(f).unwrap().data, want.load_instances(w).unwrap().data);
+                }
+            }
+            assert_eq!(seq.model_path(), Some(at(Archive::Models).join("mesh.obj")), "{layout:?}");
+            let (m, w) = (seq.load_model().unwrap(), want.load_model().unwrap());
+            assert_eq!(
+                (&m.positions, &m.triangles, &m.instance_ids),
+                (&w.positions, &w.triangles, &w.instance_ids)
+            );
+            assert!(
+                m.texture.is_some() && m.instance_ids.is_some(),
+                "texture and labels.ply found beside the mesh"
+            );
+            assert_eq!(seq.instances(), want.instances(), "{layout:?} {}", seq.name);
+            if seq.split == Split::Test {
+                assert!(seq.semantics_dir().is_none() && seq.instances().is_none());
+            } else {
+                assert_eq!(seq.semantics_dir(), Some(at(Archive::Semantics).as_path()));
+                assert!(seq
+                    .instances()
+                    .is_some_and(|l| l.len() >= 3 && l.values().all(|v| v.starts_with("object "))));
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 4 * 4);
+}
+
+/// A merged folder without models defers to `modelsXX/`; where neither has one, the problem and
+/// the load error name every folder looked in (likewise for instance images and labels).
+#[test]
+fn missing_files_name_every_place_looked_in() {
+    let root = arranged(Layout::Beside);
+    std::fs::remove_dir_all(root.join("models01/seq01_02")).unwrap();
+    std::fs::remove_dir_all(root.join("semantics01/seq01_02")).unwrap();
+    std::fs::remove_file(root.join("models01/seq01_01/labels.ply")).unwrap();
+    std::fs::remove_dir_all(root.join("seq01/seq01_03")).unwrap();
+    let ds = Dataset::open(&root).unwrap();
+    let problems = ds.problems();
+    let r = |p: &str| root.join(p).display().to_string();
+    let model_places = [r("seq01/seq01_02"), r("models01/seq01_02"), r("seq01_02")];
+    let id_places = [r("seq01/seq01_02"), r("semantics01/seq01_02"), r("seq01_02")];
+
+    let no_model = problems.iter().find(|p| p.starts_with("seq01_02: no model")).expect("no-model problem");
+    assert!(model_places.iter().all(|p| no_model.contains(p.as_str())), "{no_model}");
+    let seq = ds.sequence("seq01_02").unwrap();
+    assert_eq!(seq.model_path(), None);
+    let e = seq.load_model().unwrap_err().to_string();
+    assert!(e.contains("seq01_02") && model_places.iter().all(|p| e.contains(p.as_str())), "{e}");
+
+    let no_ids = problems.iter().find(|p| p.starts_with("seq01_02: no instance images")).expect("problem");
+    assert!(id_places.iter().all(|p| no_ids.contains(p.as_str())), "{no_ids}");
+    assert!(seq.semantics_dir().is_none() && seq.instances().is_none());
+    let e = seq.load_instances(&seq.frames[0]).unwrap_err().to_string();
+    assert!(
+        e.contains("frame-000000.instances.png") && id_places.iter().all(|p| e.contains(p.as_str())),
+        "{e}"
+    );
+
+    let no_labels = problems.iter().find(|p| p.starts_with("seq01_01: no instance labels")).expect("problem");
+    assert!(
+        no_labels.contains(&r("models01/seq01_01/mesh.obj")) && no_labels.contains("labels.ply"),
+        "{no_labels}"
+    );
+    assert!(ds.sequence("seq01_01").unwrap().load_model().unwrap().instance_ids.is_none());
+
+    let no_dir =
+        problems.iter().find(|p| p.starts_with("seq01_03: sequence directory is missing")).expect("problem");
+    assert!(no_dir.contains(&r("seq01/seq01_03")) && no_dir.contains(&r("seq01_03")), "{no_dir}");
+    // Exactly these four: the sequence without frames reports nothing else.
+    assert_eq!(problems.len(), 4, "{problems:?}");
+
+    // A model in both the merged folder and modelsXX/: the merged one is read.
+    let merged = root.join("seq01/seq01_01/mesh.obj");
+    std::fs::copy(root.join("models01/seq01_01/mesh.obj"), &merged).unwrap();
+    let ds = Dataset::open(&root).unwrap();
+    assert_eq!(ds.sequence("seq01_01").unwrap().model_path(), Some(merged));
 }
