@@ -263,12 +263,14 @@ fn sequence_problems(name: &str, split: Split, files: &SequenceFiles, problems: 
 }
 
 impl Dataset {
-    /// Opens a dataset: reads `metadata.json`, `intrinsics.txt` (and `camera.yaml` per sequence
-    /// where present) and lists the frame files. Never decodes an image.
+    /// Opens a dataset: reads `metadata.json`, `intrinsics.txt` (and `camera.yaml` and
+    /// `instances.txt` per sequence where present), lists the frame files and finds each
+    /// sequence's frames, models and semantics folders (module docs). Never decodes an image or a
+    /// mesh. What is missing goes to [`Dataset::problems`], naming every place looked in.
     ///
     /// Errors: a missing or malformed `metadata.json` (file, line and what is wrong), a malformed
-    /// `intrinsics.txt` line, a malformed `camera.yaml`, a sequence named in the metadata that has
-    /// neither an `intrinsics.txt` line nor a `camera.yaml`.
+    /// `intrinsics.txt` line, a malformed `camera.yaml` or `instances.txt`, a sequence named in the
+    /// metadata that has neither an `intrinsics.txt` line nor a `camera.yaml`.
     pub fn open(root: impl AsRef<Path>) -> Result<Dataset> {
         let root = root.as_ref().to_path_buf();
         let mut problems = Vec::new();
