@@ -1,6 +1,6 @@
 // Scene change sums (SPEC §6) of two renders from one pose: colour a/b (Rgba8Unorm), depth a/b
-// (R32Float), ids a/b (R32Uint). Keep in sync with src/measures/change.rs (FIELDS and the order
-// below) and src/gpu/types.rs (ReduceParams).
+// (R32Float), ids a/b (R32Uint). Keep in sync with src/gpu/types.rs (ReduceParams, ChangeOut,
+// CHANGE_FIELDS, CHANGE_*_WORKGROUP) and src/gpu/shaders.rs; tests/shader_validation.rs checks them.
 //
 // Pass 1 (`row_main`, one invocation per row, barrier-free) writes FIELDS u32 per row:
 //   0..2  Σ a_c        3..5  Σ b_c        6  Σ a²      7  Σ b²      8  Σ a·b     9  Σ (a − b)²
@@ -9,7 +9,7 @@
 //   12 #pixels with both depths > 0  13 Σ |D_a − D_b| over those (f32 bits)
 // All integer row sums are exact for widths up to 16384 (3·w·255² < 2³²). Pass 2 (`finish_main`, one invocation
 // per field) adds the rows exactly as 64-bit integers (two u32 words with carry), field 13 with a
-// compensated f32 sum.
+// compensated f32 sum, into the named fields of ChangeOut.
 
 const FIELDS: u32 = 14u;
 
@@ -25,7 +25,22 @@ struct Params {
 @group(0) @binding(4) var ids_a: texture_2d<u32>;
 @group(0) @binding(5) var ids_b: texture_2d<u32>;
 @group(0) @binding(6) var<storage, read_write> partials: array<u32>;
-@group(0) @binding(7) var<storage, read_write> results: array<vec2<u32>>;
+// Integer sums are u64 as (lo, hi) u32 words.
+struct ChangeOut {
+    sum_a: array<vec2<u32>, 3>,
+    sum_b: array<vec2<u32>, 3>,
+    sq_a: vec2<u32>,
+    sq_b: vec2<u32>,
+    cross: vec2<u32>,
+    sqdiff: vec2<u32>,
+    both_ids: vec2<u32>,
+    diff_ids: vec2<u32>,
+    both_depth: vec2<u32>,
+    // Σ |D_a − D_b| (metres) as a compensated pair hi, lo.
+    depth_sum: vec2<f32>,
+}
+
+@group(0) @binding(7) var<storage, read_write> results: ChangeOut;
 @group(0) @binding(8) var<uniform> params: Params;
 
 fn rgb(t: texture_2d<f32>, p: vec2<u32>) -> vec3<u32> {
@@ -89,32 +104,43 @@ fn row_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     partials[at + 13u] = bitcast<u32>(dsum);
 }
 
-@compute @workgroup_size(16)
-fn finish_main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let f = gid.x;
-    if (f >= FIELDS) {
-        return;
-    }
-    let rows = params.counts.y;
-    if (f == FIELDS - 1u) {
-        var s = 0.0;
-        var comp = 0.0;
-        for (var r = 0u; r < rows; r++) {
-            let y = bitcast<f32>(partials[r * FIELDS + f]) - comp;
-            let t = s + y;
-            comp = (t - s) - y;
-            s = t;
-        }
-        results[f] = vec2<u32>(bitcast<u32>(s), bitcast<u32>(-comp));
-        return;
-    }
+// Field `f` of the partials summed over the rows as a 64-bit integer (lo, hi).
+fn sum_u64(f: u32) -> vec2<u32> {
     var lo = 0u;
     var hi = 0u;
-    for (var r = 0u; r < rows; r++) {
+    for (var r = 0u; r < params.counts.y; r++) {
         let v = partials[r * FIELDS + f];
         let next = lo + v;
         hi += select(0u, 1u, next < lo);
         lo = next;
     }
-    results[f] = vec2<u32>(lo, hi);
+    return vec2<u32>(lo, hi);
+}
+
+@compute @workgroup_size(16)
+fn finish_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let f = gid.x;
+    switch f {
+        case 0u, 1u, 2u: { results.sum_a[f] = sum_u64(f); }
+        case 3u, 4u, 5u: { results.sum_b[f - 3u] = sum_u64(f); }
+        case 6u: { results.sq_a = sum_u64(f); }
+        case 7u: { results.sq_b = sum_u64(f); }
+        case 8u: { results.cross = sum_u64(f); }
+        case 9u: { results.sqdiff = sum_u64(f); }
+        case 10u: { results.both_ids = sum_u64(f); }
+        case 11u: { results.diff_ids = sum_u64(f); }
+        case 12u: { results.both_depth = sum_u64(f); }
+        case 13u: {
+            var s = 0.0;
+            var comp = 0.0;
+            for (var r = 0u; r < params.counts.y; r++) {
+                let y = bitcast<f32>(partials[r * FIELDS + f]) - comp;
+                let t = s + y;
+                comp = (t - s) - y;
+                s = t;
+            }
+            results.depth_sum = vec2<f32>(s, -comp);
+        }
+        default: {}
+    }
 }

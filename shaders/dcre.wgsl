@@ -1,6 +1,7 @@
 // DCRE (SPEC §4), f32 with the official evaluation's semantics, batched over items.
-// Keep in sync with src/gpu/types.rs (DcreItemGpu, ReduceParams) and src/measures/cpu.rs
-// (dcre_rows, dcre_row_f32: the same per-pixel arithmetic).
+// Keep in sync with src/gpu/types.rs (DcreItemGpu, ReduceParams, DcreOut, DCRE_*_WORKGROUP; checked
+// by tests/shader_validation.rs) and src/measures/fast.rs (pixel_error_f32: the same per-pixel
+// arithmetic on the rows of crate::camera::pixel_transfer).
 //
 // Pass 1 writes one (sum, count) partial per (item, row): `row_main` has one invocation per row
 // looping over its columns (barrier-free; fast on lavapipe), `tree_main` one 256-wide workgroup per

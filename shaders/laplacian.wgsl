@@ -1,5 +1,6 @@
-// σ, variance of the Laplacian (SPEC §7). Keep in sync with src/measures/cpu.rs (gray, reflect101,
-// variance_of_laplacian) and src/gpu/types.rs (ReduceParams).
+// σ, variance of the Laplacian (SPEC §7). Keep in sync with src/gpu/types.rs (ReduceParams,
+// LaplacianOut, LAPLACIAN_*_WORKGROUP; checked by tests/shader_validation.rs). Its CPU mirror is
+// variance_of_laplacian in src/measures/cpu.rs (the same gray and reflect101).
 //
 // gray = (299 R + 587 G + 114 B + 500) / 1000 (exact integers); L = 3×3 [0 1 0; 1 −4 1; 0 1 0],
 // BORDER_REFLECT_101. Pass 1 (`row_main`, one invocation per row, barrier-free) writes per row
@@ -13,7 +14,13 @@ struct Params {
 
 @group(0) @binding(0) var color: texture_2d<f32>;
 @group(0) @binding(1) var<storage, read_write> partials: array<u32>;
-@group(0) @binding(2) var<storage, read_write> results: array<vec2<u32>>;
+// u64 sums as (lo, hi) u32 words.
+struct LaplacianOut {
+    sum: vec2<u32>,
+    sq: vec2<u32>,
+}
+
+@group(0) @binding(2) var<storage, read_write> results: LaplacianOut;
 @group(0) @binding(3) var<uniform> params: Params;
 
 fn reflect101(i: i32, n: i32) -> i32 {
@@ -68,5 +75,9 @@ fn finish_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         hi += select(0u, 1u, next < lo);
         lo = next;
     }
-    results[f] = vec2<u32>(lo, hi);
+    if (f == 0u) {
+        results.sum = vec2<u32>(lo, hi);
+    } else {
+        results.sq = vec2<u32>(lo, hi);
+    }
 }

@@ -71,6 +71,47 @@ impl Intrinsics {
     }
 }
 
+/// The f32 pixel transfer between two poses of one pinhole camera: the rows of `[A | b]` with
+/// `A = K·R·K⁻¹·scale` and `b = K·t` for `to⁻¹·from = [R t; 0 1]`. For pixel `(c, r)` of the camera
+/// at `from` with stored depth `z` (metres = `z · scale`), the homogeneous pixel in the camera at
+/// `to` is `p = z·A·(c, r, 1) + b`, i.e. `(p.x/p.z, p.y/p.z)` with `p.z` the point's z-depth there.
+///
+/// One helper owned here for its two users: the DCRE kernels (CPU and `shaders/dcre.wgsl`, which
+/// receives these rows) and the synthetic motion blur.
+pub(crate) type PixelTransfer = [[f32; 4]; 3];
+
+/// The [`PixelTransfer`] rows from the camera at `from` to the camera at `to` (f64, rounded once to
+/// f32), for depth stored in units of `scale` metres.
+pub(crate) fn pixel_transfer(k: &Intrinsics, from: &Pose, to: &Pose, scale: f64) -> PixelTransfer {
+    let m = to.camera_from_world() * from.world_from_camera;
+    let kk =
+        DMat3::from_cols(DVec3::new(k.fx, 0.0, 0.0), DVec3::new(0.0, k.fy, 0.0), DVec3::new(k.cx, k.cy, 1.0));
+    let r = DMat3::from_mat4(m);
+    let t = m.w_axis.truncate();
+    let a = kk * r * kk.inverse() * scale;
+    let b = kk * t;
+    let row = |i: usize| [a.col(0)[i] as f32, a.col(1)[i] as f32, a.col(2)[i] as f32, b[i] as f32];
+    [row(0), row(1), row(2)]
+}
+
+/// `A·(0, r, 1)`: the part of `A·(c, r, 1)` that is constant along row `rf` (hoisted by the
+/// kernels' row loops).
+#[inline(always)]
+pub(crate) fn transfer_row_base(m: &PixelTransfer, rf: f32) -> [f32; 3] {
+    [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]]
+}
+
+/// `p = z·A·(c, r, 1) + b` for column `cf` with the row's `base` from [`transfer_row_base`]: the
+/// pixel moved into the other camera, homogeneous (`p.z` = its z-depth there). f32, no FMA.
+#[inline(always)]
+pub(crate) fn transfer_pixel(m: &PixelTransfer, base: &[f32; 3], cf: f32, z: f32) -> [f32; 3] {
+    [
+        z * (m[0][0] * cf + base[0]) + m[0][3],
+        z * (m[1][0] * cf + base[1]) + m[1][3],
+        z * (m[2][0] * cf + base[2]) + m[2][3],
+    ]
+}
+
 /// A camera pose: the 4×4 camera-to-world transform `world_from_camera`, metres, f64.
 ///
 /// The camera centre is the translation column. Poses read from RIO10 files are rigid; the type does

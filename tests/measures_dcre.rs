@@ -1,15 +1,20 @@
-//! DCRE (SPEC §4) on the GPU against the f64 CPU reference and the f32 production CPU path:
-//! analytic cases, random depths and poses at awkward sizes, both reduction strategies, strict
-//! mode, one depth against many poses, and a negative control.
+//! DCRE (SPEC §4) through its front door [`DcreScorer`] on each [`DcreBackend`] forced in turn
+//! (f64 reference, f32 CPU kernel, GPU shader with both reduction strategies), and the GPU's
+//! batched [`Dcre`]: analytic cases, random depths and poses at awkward sizes, every depth source
+//! (image, texture, 16-bit PNG samples), strict mode, one depth against many poses, and negative
+//! controls.
 //!
-//! Tolerance: |GPU − f64 reference| ≤ 1e-5 and |f32 CPU − f64 reference| ≤ 1e-5 (absolute; DCRE is
-//! in [0, 1]).
+//! Tolerance: |backend − f64 reference| ≤ 1e-5 absolute (DCRE is in [0, 1]), per frame. The f32
+//! backends' error is f32 rounding of `e(u)` and of the per-item matrix; the GPU's is bounded by
+//! lavapipe here (observed worst ≈ 1e-7, printed by the tests).
 
 mod common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
-use relocbench::measures::{cpu, Dcre, DcreItem, DcreOptions, DepthSource, ReduceStrategy};
+use relocbench::measures::{
+    cpu, Dcre, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource, ReduceStrategy,
+};
 use relocbench::{DepthImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
 const TOL: f64 = 1e-5;
@@ -58,6 +63,33 @@ fn compare(gpu: &[Option<f64>], cpu: &[Option<f64>], tol: f64) -> Result<f64, St
 
 fn dcre(strategy: ReduceStrategy, strict: bool) -> Dcre {
     Dcre::new(gpu(), DcreOptions { strict, strategy })
+}
+
+/// The f32 CPU kernel through the front door, built without a GPU.
+fn fast(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+    let scorer =
+        DcreScorer::new(None, DcreBackend::Fast, DcreOptions { strict, ..Default::default() }).unwrap();
+    scorer.score(DepthSource::Image(depth), k, gt, &[*pred]).unwrap()[0]
+}
+
+/// Every backend forced in turn, the GPU one with both reduction strategies.
+fn scorers(strict: bool) -> Vec<(String, DcreScorer)> {
+    let mut out = Vec::new();
+    for backend in [DcreBackend::Reference, DcreBackend::Fast] {
+        let s = DcreScorer::new(Some(gpu()), backend, DcreOptions { strict, ..Default::default() }).unwrap();
+        out.push((backend.name().to_string(), s));
+    }
+    for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
+        let s = DcreScorer::new(Some(gpu()), DcreBackend::Gpu, DcreOptions { strict, strategy }).unwrap();
+        out.push((format!("gpu/{strategy:?}"), s));
+    }
+    out
+}
+
+/// Big-endian u16 millimetres (as a 16-bit PNG decodes) and the same depth in metres.
+fn mm_be(mm: &[u16], w: u32, h: u32) -> (Vec<u8>, DepthImage) {
+    let bytes = mm.iter().flat_map(|v| v.to_be_bytes()).collect();
+    (bytes, Image::from_vec(w, h, mm.iter().map(|&v| v as f32 / 1000.0).collect()))
 }
 
 fn plane_renderer(z: f32) -> (Renderer, relocbench::GpuModel) {
@@ -109,7 +141,7 @@ fn identity_pose_is_zero_and_a_camera_shift_of_k_pixels_is_k_over_the_diagonal()
         }
         assert!(cpu::dcre(&depth, &k, &gt, &gt, false).unwrap().abs() <= 1e-12);
         assert!((cpu::dcre(&depth, &k, &gt, &pred, false).unwrap() - expected).abs() <= TOL);
-        assert!((cpu::dcre_f32(&depth, &k, &gt, &pred, false).unwrap() - expected).abs() <= TOL);
+        assert!((fast(&depth, &k, &gt, &pred, false).unwrap() - expected).abs() <= TOL);
     }
 }
 
@@ -137,7 +169,7 @@ fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
             .collect();
         let fast: Vec<Option<f64>> = items
             .iter()
-            .map(|it| cpu::dcre_f32(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict))
+            .map(|it| fast(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict))
             .collect();
         let worst = compare(&fast, &reference, TOL).unwrap();
         println!("strict={strict}: f32 CPU vs f64 worst {worst:.2e}");
@@ -157,7 +189,7 @@ fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
 fn depth_of<'a>(s: &DepthSource<'a>) -> &'a DepthImage {
     match s {
         DepthSource::Image(d) => d,
-        DepthSource::Texture(_) => unreachable!("CPU tests use images"),
+        _ => unreachable!("CPU tests use images"),
     }
 }
 
@@ -217,7 +249,7 @@ fn rendered_scene_texture_image_and_png_agree() {
     compare(&tex, &reference, TOL).unwrap();
     compare(&img, &reference, TOL).unwrap();
     // The PNG's mm quantisation moves DCRE only slightly (SPEC §4).
-    let from_png: Vec<Option<f64>> = preds.iter().map(|p| cpu::dcre_f32(&png, &k, &gt, p, false)).collect();
+    let from_png: Vec<Option<f64>> = preds.iter().map(|p| fast(&png, &k, &gt, p, false)).collect();
     compare(&from_png, &reference, 1e-3).unwrap();
 }
 
@@ -226,7 +258,7 @@ fn no_valid_pixel_is_none_and_bad_sizes_are_errors() {
     let k = intrinsics(5, 4);
     let empty = Image::filled(5, 4, 0.0f32);
     assert_eq!(cpu::dcre(&empty, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
-    assert_eq!(cpu::dcre_f32(&empty, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
+    assert_eq!(fast(&empty, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
     let d = dcre(ReduceStrategy::RowLoop, false);
     let it = |depth| DcreItem { depth, intrinsics: k, gt: Pose::IDENTITY, pred: Pose::IDENTITY };
     assert_eq!(d.frames(&[it(DepthSource::Image(&empty))]).unwrap(), vec![None]);
@@ -258,4 +290,129 @@ fn negative_control_wrong_inputs_fail_the_comparison() {
     let bad =
         d.frames(&[DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred: nudged }]).unwrap();
     assert!(compare(&bad, &reference, TOL).is_err(), "nudged pose passed: {bad:?} vs {reference:?}");
+}
+
+#[test]
+fn auto_picks_the_cpu_kernel_on_lavapipe_and_the_gpu_backend_needs_a_gpu() {
+    assert!(gpu().is_cpu(), "the tests run on a CPU adapter");
+    assert_eq!(DcreBackend::auto(gpu()), DcreBackend::Fast);
+    let err = DcreScorer::new(None, DcreBackend::Gpu, DcreOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("gpu backend"), "{err}");
+    for b in [DcreBackend::Reference, DcreBackend::Fast, DcreBackend::Gpu] {
+        assert_eq!(DcreScorer::new(Some(gpu()), b, DcreOptions::default()).unwrap().backend(), b);
+    }
+    assert_eq!(
+        [DcreBackend::Reference, DcreBackend::Fast, DcreBackend::Gpu].map(DcreBackend::name),
+        ["reference", "fast", "gpu"]
+    );
+    // A CPU backend reads a texture back through its Gpu; built without one it says so.
+    let (r, model) = plane_renderer(2.0);
+    let k = intrinsics(9, 7);
+    let frame = r.render(&model, &Pose::IDENTITY, &k, Targets::DEPTH).unwrap();
+    let no_gpu = DcreScorer::new(None, DcreBackend::Fast, DcreOptions::default()).unwrap();
+    let tex = DepthSource::Texture(frame.depth_texture().unwrap());
+    let err = no_gpu.score(tex, &k, &Pose::IDENTITY, &[Pose::IDENTITY]).unwrap_err();
+    assert!(err.to_string().contains("Gpu"), "{err}");
+    // Sizes are checked on every backend, PNG samples included.
+    for (name, s) in scorers(false) {
+        let short = DepthSource::MillimetresBe { bytes: &[0u8; 10], width: 9, height: 7 };
+        assert!(s.score(short, &k, &Pose::IDENTITY, &[Pose::IDENTITY]).is_err(), "{name}");
+        let wrong = Image::filled(7, 9, 1.0f32);
+        assert!(
+            s.score(DepthSource::Image(&wrong), &k, &Pose::IDENTITY, &[Pose::IDENTITY]).is_err(),
+            "{name}"
+        );
+        assert!(s
+            .score(DepthSource::Image(&Image::filled(9, 7, 1.0f32)), &k, &Pose::IDENTITY, &[])
+            .unwrap()
+            .is_empty());
+    }
+}
+
+/// Each backend forced in turn agrees with the f64 reference per frame, on an analytic case (a
+/// rendered plane and a sideways shift of 3 pixels: DCRE = 3 / diagonal), on random depths and
+/// poses, and from every depth source.
+#[test]
+fn every_backend_agrees_per_frame_from_every_depth_source() {
+    // Analytic: a rendered plane, read as a texture, as an image and as PNG samples.
+    let z = 2.0;
+    let (r, model) = plane_renderer(z as f32);
+    let k = Intrinsics::new(60.0, 61.0, 31.7, 22.2, 67, 45);
+    let gt = Pose::new(DMat4::from_translation(DVec3::new(0.2, -0.1, 0.3)));
+    let frame = r.render(&model, &gt, &k, Targets::DEPTH).unwrap();
+    let depth = r.read(&frame).unwrap().depth.unwrap();
+    let shift_px = 3.0;
+    let dx = shift_px * (z - gt.center().z) / k.fx;
+    let pred = Pose::new(gt.world_from_camera * DMat4::from_translation(DVec3::new(dx, 0.0, 0.0)));
+    let expected = [Some(0.0), Some(shift_px / k.diagonal())];
+    let mm: Vec<u16> = depth.data.iter().map(|&d| (d as f64 * 1000.0).round() as u16).collect();
+    let (bytes, _) = mm_be(&mm, k.width, k.height);
+    let sources = [
+        ("texture", DepthSource::Texture(frame.depth_texture().unwrap())),
+        ("image", DepthSource::Image(&depth)),
+        ("png", DepthSource::MillimetresBe { bytes: &bytes, width: k.width, height: k.height }),
+    ];
+    for (name, s) in scorers(false) {
+        for (src_name, src) in sources {
+            let got = s.score(src, &k, &gt, &[gt, pred]).unwrap();
+            let worst = compare(&got, &expected, TOL).unwrap_or_else(|e| panic!("{name} {src_name}: {e}"));
+            println!("analytic {name} {src_name}: worst {worst:.2e}");
+        }
+    }
+
+    // Random: awkward sizes, holes, small to huge errors (points behind the camera), both modes.
+    let mut rng = Rng(11);
+    for (w, h) in [(1, 1), (37, 23), (65, 3), (3, 65), (257, 2), (96, 64)] {
+        let k = intrinsics(w, h);
+        let mm: Vec<u16> =
+            (0..w * h).map(|_| if rng.next() < 0.2 { 0 } else { rng.range(400.0, 6000.0) as u16 }).collect();
+        let (bytes, depth) = mm_be(&mm, w, h);
+        let gt = rng.pose(3.0, 2.0);
+        let preds: Vec<Pose> = [(0.01, 0.01), (0.05, 0.05), (0.2, 0.3), (0.5, 1.0), (2.5, 1.0), (3.1, 3.0)]
+            .iter()
+            .map(|&(rot, trans)| Pose::new(gt.world_from_camera * rng.pose(rot, trans).world_from_camera))
+            .collect();
+        for strict in [false, true] {
+            let reference: Vec<Option<f64>> =
+                preds.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, strict)).collect();
+            for (name, s) in scorers(strict) {
+                for (src_name, src) in [
+                    ("image", DepthSource::Image(&depth)),
+                    ("png", DepthSource::MillimetresBe { bytes: &bytes, width: w, height: h }),
+                ] {
+                    let got = s.score(src, &k, &gt, &preds).unwrap();
+                    let worst = compare(&got, &reference, TOL)
+                        .unwrap_or_else(|e| panic!("{w}×{h} strict={strict} {name} {src_name}: {e}"));
+                    println!("{w}×{h} strict={strict} {name} {src_name}: worst {worst:.2e}");
+                }
+            }
+        }
+    }
+}
+
+/// Negative control of the backend comparison: a one-pixel shift of the PNG samples, or a
+/// millimetre on the prediction, makes each backend disagree with the reference beyond the
+/// tolerance.
+#[test]
+fn negative_control_every_backend_fails_on_a_wrong_input() {
+    let mut rng = Rng(21);
+    let (w, h) = (37, 23);
+    let k = intrinsics(w, h);
+    let mm: Vec<u16> = (0..w * h).map(|_| rng.range(400.0, 6000.0) as u16).collect();
+    let (bytes, depth) = mm_be(&mm, w, h);
+    let gt = rng.pose(1.0, 1.0);
+    let pred = Pose::new(gt.world_from_camera * rng.pose(0.1, 0.1).world_from_camera);
+    let reference = vec![cpu::dcre(&depth, &k, &gt, &pred, false)];
+    let mut shifted = bytes.clone();
+    shifted.rotate_right(2);
+    let nudged = Pose::new(DMat4::from_translation(DVec3::new(0.001, 0.0, 0.0)) * pred.world_from_camera);
+    for (name, s) in scorers(false) {
+        let src = DepthSource::MillimetresBe { bytes: &bytes, width: w, height: h };
+        compare(&s.score(src, &k, &gt, &[pred]).unwrap(), &reference, TOL).unwrap();
+        let bad_src = DepthSource::MillimetresBe { bytes: &shifted, width: w, height: h };
+        let bad = s.score(bad_src, &k, &gt, &[pred]).unwrap();
+        assert!(compare(&bad, &reference, TOL).is_err(), "{name}: shifted depth passed: {bad:?}");
+        let bad = s.score(src, &k, &gt, &[nudged]).unwrap();
+        assert!(compare(&bad, &reference, TOL).is_err(), "{name}: nudged pose passed: {bad:?}");
+    }
 }

@@ -14,6 +14,20 @@ pub enum AdapterPreference {
     Cpu,
 }
 
+impl AdapterPreference {
+    /// The preference a value of the environment variable `RELOCBENCH_ADAPTER` names: `cpu` →
+    /// [`AdapterPreference::Cpu`], `gpu` or `high-performance` →
+    /// [`AdapterPreference::HighPerformance`] (ASCII case ignored); `None` for anything else. Pure:
+    /// the caller reads the environment.
+    pub fn from_env_value(value: &str) -> Option<AdapterPreference> {
+        match value.trim().to_ascii_lowercase().as_str() {
+            "cpu" => Some(AdapterPreference::Cpu),
+            "gpu" | "high-performance" | "highperformance" => Some(AdapterPreference::HighPerformance),
+            _ => None,
+        }
+    }
+}
+
 /// Options for creating a headless [`Gpu`].
 #[derive(Clone, Debug)]
 pub struct GpuOptions {
@@ -25,13 +39,15 @@ pub struct GpuOptions {
     pub poll_timeout: Duration,
 }
 
+/// High-performance adapter, Vulkan, a 120 s poll timeout. Pure: the environment is not read (see
+/// [`GpuOptions::from_env`]).
 impl Default for GpuOptions {
     fn default() -> Self {
-        let preference = match std::env::var("RELOCBENCH_ADAPTER").as_deref() {
-            Ok("cpu") => AdapterPreference::Cpu,
-            _ => AdapterPreference::HighPerformance,
-        };
-        GpuOptions { preference, backends: wgpu::Backends::VULKAN, poll_timeout: Duration::from_secs(120) }
+        GpuOptions {
+            preference: AdapterPreference::HighPerformance,
+            backends: wgpu::Backends::VULKAN,
+            poll_timeout: Duration::from_secs(120),
+        }
     }
 }
 
@@ -39,6 +55,17 @@ impl GpuOptions {
     /// The options the tests use: the CPU adapter when present.
     pub fn cpu() -> Self {
         GpuOptions { preference: AdapterPreference::Cpu, ..Default::default() }
+    }
+
+    /// The defaults with the preference the environment variable `RELOCBENCH_ADAPTER` names
+    /// ([`AdapterPreference::from_env_value`]; unset or unknown values keep the default). For
+    /// programs such as the CLI; the library itself never reads the environment.
+    pub fn from_env() -> Self {
+        let preference = std::env::var("RELOCBENCH_ADAPTER")
+            .ok()
+            .and_then(|v| AdapterPreference::from_env_value(&v))
+            .unwrap_or_default();
+        GpuOptions { preference, ..Default::default() }
     }
 }
 
@@ -70,19 +97,12 @@ fn rank(info: &wgpu::AdapterInfo, pref: AdapterPreference) -> u32 {
 }
 
 impl Gpu {
-    /// A headless device on the preferred adapter (see [`GpuOptions`]; the environment variable
-    /// `RELOCBENCH_ADAPTER=cpu` selects the software adapter by default).
+    /// A headless device on the preferred adapter (see [`GpuOptions`]).
     ///
     /// When no adapter exists, the error lists what the instance found and how to get a driver.
+    /// Nothing process-wide is changed (Mesa may warn on stderr when `XDG_RUNTIME_DIR` is unset; a
+    /// program that minds sets it at start, before it has threads).
     pub fn new(options: &GpuOptions) -> Result<Gpu> {
-        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-            // Mesa warns on stderr without it; a private directory silences the harmless warning.
-            let dir = std::env::temp_dir().join(format!("relocbench-xdg-{}", std::process::id()));
-            if std::fs::create_dir_all(&dir).is_ok() {
-                // SAFETY-free: single call before any thread of ours reads the environment.
-                unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-            }
-        }
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = options.backends;
         let instance = wgpu::Instance::new(desc);

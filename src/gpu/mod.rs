@@ -6,4 +6,5 @@ pub(crate) mod shaders;
 pub(crate) mod types;
 
 pub use context::{AdapterPreference, Gpu, GpuOptions};
+#[doc(hidden)]
 pub use shaders::{Shader, ALL_SHADERS};

@@ -1,37 +1,91 @@
-//! Every WGSL file of the crate, named once. Each pipeline's module is labelled with its file name.
+//! Every WGSL file of the crate, named once, with what the host assumes of it: the workgroup size
+//! of each compute entry point and the size of each struct shared with Rust (`src/gpu/types.rs`).
+//! Each module is labelled `relocbench::<file name>`.
 
-/// One embedded WGSL source file.
+use std::mem::size_of;
+
+use crate::gpu::types::*;
+
+/// One embedded WGSL source file and the host's view of it. Public only for
+/// `tests/shader_validation.rs`, which checks the view against the WGSL with naga; not part of the
+/// designed API.
+#[doc(hidden)]
 #[derive(Clone, Copy, Debug)]
 pub struct Shader {
     /// The file name under `shaders/`.
     pub name: &'static str,
     /// The WGSL source.
     pub source: &'static str,
+    /// Every compute entry point and the workgroup size the host dispatches it with.
+    pub workgroup_sizes: &'static [(&'static str, [u32; 3])],
+    /// WGSL struct name → size in bytes of its `#[repr(C)]` Rust twin.
+    pub struct_sizes: &'static [(&'static str, usize)],
+    /// WGSL `u32` constant name → the value the host assumes.
+    pub u32_constants: &'static [(&'static str, u32)],
 }
 
 impl Shader {
     /// Compiles the module on `device`, labelled `relocbench::<file name>`.
     pub(crate) fn module(&self, device: &wgpu::Device) -> wgpu::ShaderModule {
         device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(self.name),
+            label: Some(&format!("relocbench::{}", self.name)),
             source: wgpu::ShaderSource::Wgsl(self.source.into()),
         })
     }
 }
 
-macro_rules! shader {
-    ($ident:ident, $file:literal) => {
-        pub(crate) const $ident: Shader = Shader {
-            name: $file,
-            source: include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/", $file)),
-        };
+macro_rules! source {
+    ($file:literal) => {
+        include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/", $file))
     };
 }
 
-shader!(RENDER, "render.wgsl");
-shader!(DCRE, "dcre.wgsl");
-shader!(CHANGE, "change.wgsl");
-shader!(LAPLACIAN, "laplacian.wgsl");
+pub(crate) const RENDER: Shader = Shader {
+    name: "render.wgsl",
+    source: source!("render.wgsl"),
+    workgroup_sizes: &[],
+    struct_sizes: &[("Uniforms", size_of::<RenderUniforms>())],
+    u32_constants: &[],
+};
+
+pub(crate) const DCRE: Shader = Shader {
+    name: "dcre.wgsl",
+    source: source!("dcre.wgsl"),
+    workgroup_sizes: &[
+        ("row_main", [DCRE_ROW_WORKGROUP, 1, 1]),
+        ("tree_main", [DCRE_TREE_WORKGROUP, 1, 1]),
+        ("finish_main", [DCRE_FINISH_WORKGROUP, 1, 1]),
+    ],
+    struct_sizes: &[
+        ("Item", size_of::<DcreItemGpu>()),
+        ("Params", size_of::<ReduceParams>()),
+        ("Out", size_of::<DcreOut>()),
+    ],
+    u32_constants: &[("TREE", DCRE_TREE_WORKGROUP)],
+};
+
+pub(crate) const CHANGE: Shader = Shader {
+    name: "change.wgsl",
+    source: source!("change.wgsl"),
+    workgroup_sizes: &[
+        ("row_main", [CHANGE_ROW_WORKGROUP, 1, 1]),
+        ("finish_main", [CHANGE_FINISH_WORKGROUP, 1, 1]),
+    ],
+    struct_sizes: &[("Params", size_of::<ReduceParams>()), ("ChangeOut", size_of::<ChangeOut>())],
+    u32_constants: &[("FIELDS", CHANGE_FIELDS)],
+};
+
+pub(crate) const LAPLACIAN: Shader = Shader {
+    name: "laplacian.wgsl",
+    source: source!("laplacian.wgsl"),
+    workgroup_sizes: &[
+        ("row_main", [LAPLACIAN_ROW_WORKGROUP, 1, 1]),
+        ("finish_main", [LAPLACIAN_FINISH_WORKGROUP, 1, 1]),
+    ],
+    struct_sizes: &[("Params", size_of::<ReduceParams>()), ("LaplacianOut", size_of::<LaplacianOut>())],
+    u32_constants: &[],
+};
 
 /// All shaders, for validation (`tests/shader_validation.rs`).
+#[doc(hidden)]
 pub const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN];

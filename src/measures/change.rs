@@ -19,7 +19,9 @@ use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
 use crate::gpu::readback;
 use crate::gpu::shaders;
-use crate::gpu::types::ReduceParams;
+use crate::gpu::types::{
+    u64_of, ChangeOut, ReduceParams, CHANGE_FIELDS, CHANGE_FINISH_WORKGROUP, CHANGE_ROW_WORKGROUP,
+};
 use crate::gpu::Gpu;
 use crate::measures::kernels;
 use crate::render::{Frame, GpuModel, Renderer, Targets};
@@ -89,8 +91,6 @@ impl ChangeSums {
         (cc_normed(num, var_a, var_b), sqdiff_normed(self.sqdiff as f64, self.sq_a as f64, self.sq_b as f64))
     }
 }
-
-const FIELDS: usize = 14;
 
 /// The GPU change-measure pipelines. Build once with [`Change::new`].
 #[derive(Debug)]
@@ -162,10 +162,10 @@ impl Change {
         let partials = kernels::buffer(
             gpu,
             "relocbench::change::partials",
-            (h as usize * FIELDS * 4) as u64,
+            h as u64 * CHANGE_FIELDS as u64 * 4,
             U::STORAGE,
         );
-        let out_size = (FIELDS * 8) as u64;
+        let out_size = std::mem::size_of::<ChangeOut>() as u64;
         let results = kernels::buffer(gpu, "relocbench::change::results", out_size, U::STORAGE | U::COPY_SRC);
         let params = ReduceParams { counts: [w, h, 0, 0] };
         let params_buf =
@@ -194,24 +194,26 @@ impl Change {
         kernels::dispatch(
             &mut encoder,
             &bind_group,
-            &[(&self.rows, [h.div_ceil(64), 1, 1]), (&self.finish, [1, 1, 1])],
+            &[
+                (&self.rows, [h.div_ceil(CHANGE_ROW_WORKGROUP), 1, 1]),
+                (&self.finish, [CHANGE_FIELDS.div_ceil(CHANGE_FINISH_WORKGROUP), 1, 1]),
+            ],
         );
         gpu.queue.submit([encoder.finish()]);
         let bytes = readback::read_buffer(gpu, &results, out_size)?;
-        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
-        let f = |i: usize| kernels::u64_of(&words[2 * i..2 * i + 2]);
+        let o: ChangeOut = bytemuck::pod_read_unaligned(&bytes);
         let sums = ChangeSums {
             pixels: w as u64 * h as u64,
-            sum_a: [f(0), f(1), f(2)],
-            sum_b: [f(3), f(4), f(5)],
-            sq_a: f(6),
-            sq_b: f(7),
-            cross: f(8),
-            sqdiff: f(9),
+            sum_a: o.sum_a.map(u64_of),
+            sum_b: o.sum_b.map(u64_of),
+            sq_a: u64_of(o.sq_a),
+            sq_b: u64_of(o.sq_b),
+            cross: u64_of(o.cross),
+            sqdiff: u64_of(o.sqdiff),
         };
         let (rho_v, zeta_v) = sums.colour_measures();
-        let (both_ids, diff_ids, both_depth) = (f(10), f(11), f(12));
-        let dsum = f32::from_bits(words[26]) as f64 + f32::from_bits(words[27]) as f64;
+        let (both_ids, diff_ids, both_depth) = (u64_of(o.both_ids), u64_of(o.diff_ids), u64_of(o.both_depth));
+        let dsum = o.depth_sum[0] as f64 + o.depth_sum[1] as f64;
         Ok(ChangeMeasures {
             rho_v,
             zeta_v,

@@ -1,17 +1,19 @@
 //! CPU versions of every measure: straightforward f64 references (the ground truth the GPU
-//! pipelines are tested against) and the fast production path [`dcre_f32`].
+//! pipelines and the fast f32 kernel are tested against) and the CPU modes of pose novelty.
 //!
-//! Each reference is a plain loop written to be read against SPEC §4, §6, §7; see the GPU types in
-//! [`crate::measures`] for the same formulas.
+//! Each reference is a plain loop written to be read against SPEC §4, §6, §7, with its own
+//! formulas: nothing here is imported from the shaders' host code it checks (`change.rs`,
+//! `difficulty.rs`, `dcre.rs`). The mirror of each shader is named after it: [`dcre`] for
+//! `dcre.wgsl`, [`change`] for `change.wgsl`, [`variance_of_laplacian`] for `laplacian.wgsl`.
 
 use glam::{DMat4, DVec3};
 use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::image::{ColorImage, DepthImage};
+use crate::measures::change::ChangeMeasures;
 #[cfg(test)]
 use crate::measures::change::ChangeSums;
-use crate::measures::change::{cc_normed, sqdiff_normed, ChangeMeasures};
 use crate::render::FrameImages;
 
 use super::fast::{self, dcre_rows, pixel_error_f32, Simd};
@@ -79,11 +81,17 @@ fn check_size(width: u32, height: u32, k: &Intrinsics) {
     );
 }
 
-/// DCRE (SPEC §4) with the official evaluation's `f32` arithmetic: the fast production CPU path,
-/// parallel over bands of rows with rayon (per-row `f32` sums in 16 lanes, rows combined in
-/// `f64`), no allocation, vectorized inner loop (AVX2 when the CPU has it). Same semantics and
-/// arguments as [`dcre`]; agrees with it to ~1e-6.
-pub fn dcre_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+/// DCRE (SPEC §4) with the official evaluation's `f32` arithmetic, parallel over bands of rows
+/// with rayon (per-row `f32` sums in 16 lanes, rows combined in `f64`), no allocation, vectorized
+/// inner loop (AVX2 when the CPU has it). Same semantics and arguments as [`dcre`]; agrees with it
+/// to ~1e-6. Callers outside the crate use [`crate::measures::DcreScorer`].
+pub(crate) fn dcre_f32(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    strict: bool,
+) -> Option<f64> {
     check_size(depth.width, depth.height, k);
     let m = dcre_rows(k, gt, pred);
     let inv_diag = (1.0 / k.diagonal()) as f32;
@@ -173,8 +181,10 @@ pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
             sqdiff += (a - b).powi(2);
         }
     }
-    let rho_v = cc_normed(cross, var_a, var_b);
-    let zeta_v = sqdiff_normed(sqdiff, sq_a, sq_b);
+    // TM_CCOEFF_NORMED: zero variance leaves the correlation undefined; SPEC §6 makes it 0.
+    let rho_v = opencv_normalise(cross, var_a.sqrt() * var_b.sqrt(), 0.0);
+    // TM_SQDIFF_NORMED: an all-black image gives 0 / 0, which OpenCV's guard turns into 1.
+    let zeta_v = opencv_normalise(sqdiff, sq_a.sqrt() * sq_b.sqrt(), 1.0);
     let (mut both_ids, mut diff_ids) = (0u64, 0u64);
     for (&a, &b) in la.data.iter().zip(&lb.data) {
         if a != 0 && b != 0 {
@@ -194,6 +204,19 @@ pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
         zeta_v,
         zeta_s: (both_ids > 0).then(|| diff_ids as f64 / both_ids as f64),
         zeta_g_mm: (both_depth > 0).then(|| depth_sum / both_depth as f64 * 1000.0),
+    }
+}
+
+/// OpenCV's normalisation of a `*_NORMED` template match (`templmatch.cpp`): `num / t` when
+/// `|num| < t`, `±1` when `|num|` exceeds `t` by less than 12.5% (rounding), else `beyond` (0 for
+/// `TM_CCOEFF_NORMED`, 1 for `TM_SQDIFF_NORMED`, which it thereby clips to 1).
+fn opencv_normalise(num: f64, t: f64, beyond: f64) -> f64 {
+    if num.abs() < t {
+        num / t
+    } else if num.abs() < t * 1.125 {
+        num.signum()
+    } else {
+        beyond
     }
 }
 
@@ -273,9 +296,10 @@ pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose
 /// η exact with the production f32 kernel: the brute force of the definition, `min_j DCRE(D, P,
 /// P'_j) · √(w²+h²)` over **every** training pose, in the arithmetic of [`dcre_f32`] and the GPU
 /// [`crate::measures::PoseNovelty::exact`] (agrees with the f64 [`pose_novelty`] to ~1e-6
-/// relative). Parallel over training poses, one vectorized pass over the depth per pose (≈ 0.6 ms
-/// for 540×960 with AVX2): on a CPU adapter this is ≈ 10× faster than the GPU pipeline on
-/// lavapipe. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
+/// relative). Parallel over training poses, one vectorized pass over the depth per pose: on a CPU
+/// adapter much faster than the GPU pipeline on lavapipe (BENCHMARKS.md). The same as
+/// [`crate::measures::PoseNovelty`] on [`crate::measures::DcreBackend::Fast`].
+/// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
 pub fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     check_size(depth.width, depth.height, k);
     train

@@ -6,7 +6,8 @@
 //! and ±inf → 1 (and, in strict mode, `X̂z ≤ 0` → 1). `DCRE = mean e(u)`, dimensionless in
 //! `[0, 1]`; `None` when no pixel has depth. Rows are summed in f32, an item's rows with a
 //! compensated f32 sum, the two words added in f64 on the host. The f64 reference is
-//! [`crate::measures::cpu::dcre`].
+//! [`crate::measures::cpu::dcre`]; the front door over all backends is
+//! [`crate::measures::DcreScorer`].
 
 use std::collections::HashMap;
 
@@ -14,10 +15,10 @@ use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
 use crate::gpu::readback::{self, padded_bytes_per_row};
 use crate::gpu::shaders;
-use crate::gpu::types::{DcreItemGpu, DcreOut, ReduceParams};
+use crate::gpu::types::{DcreItemGpu, DcreOut, ReduceParams, DCRE_FINISH_WORKGROUP, DCRE_ROW_WORKGROUP};
 use crate::gpu::Gpu;
 use crate::image::DepthImage;
-use crate::measures::fast::dcre_rows;
+use crate::measures::fast::dcre_rows_scaled;
 use crate::measures::kernels;
 
 /// How a reduction shader sums pixels (the right choice differs between lavapipe and real GPUs).
@@ -58,17 +59,30 @@ pub struct DcreOptions {
 /// Where a depth image lives.
 #[derive(Clone, Copy, Debug)]
 pub enum DepthSource<'a> {
-    /// An `R32Float` texture with `COPY_SRC` usage, e.g. [`crate::Frame::depth_texture`].
+    /// An `R32Float` texture of metres with `COPY_SRC` usage, e.g. [`crate::Frame::depth_texture`].
     Texture(&'a wgpu::Texture),
-    /// A depth image on the CPU (e.g. read from a 16-bit PNG); uploaded per call.
+    /// A depth image in metres on the CPU; uploaded per call on the GPU backend.
     Image(&'a DepthImage),
+    /// The samples of a decoded 16-bit grayscale PNG as they come out of the decoder: `width ×
+    /// height` big-endian `u16` millimetres, row-major, `bytes.len() == 2 · width · height`, 0 = no
+    /// depth (SPEC §1). The CPU kernel reads them in place; the GPU backend uploads them as f32
+    /// millimetres and folds the 1/1000 into its per-item matrix.
+    MillimetresBe {
+        /// `2 · width · height` bytes.
+        bytes: &'a [u8],
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+    },
 }
 
 impl DepthSource<'_> {
-    fn size(&self) -> (u32, u32) {
+    pub(crate) fn size(&self) -> (u32, u32) {
         match self {
             DepthSource::Texture(t) => (t.width(), t.height()),
             DepthSource::Image(d) => (d.width, d.height),
+            DepthSource::MillimetresBe { width, height, .. } => (*width, *height),
         }
     }
 
@@ -76,16 +90,43 @@ impl DepthSource<'_> {
         match self {
             DepthSource::Texture(t) => *t as *const wgpu::Texture as usize,
             DepthSource::Image(d) => *d as *const DepthImage as usize,
+            DepthSource::MillimetresBe { bytes, .. } => bytes.as_ptr() as usize,
         }
     }
 
-    fn check(&self, k: &Intrinsics, what: &str) -> Result<()> {
-        if let DepthSource::Texture(t) = self {
-            if t.format() != wgpu::TextureFormat::R32Float {
-                return Err(Error::invalid(what, format!("depth texture is {:?}, not R32Float", t.format())));
+    /// Metres per stored unit.
+    pub(crate) fn scale(&self) -> f64 {
+        match self {
+            DepthSource::MillimetresBe { .. } => 1e-3,
+            _ => 1.0,
+        }
+    }
+
+    pub(crate) fn check(&self, k: &Intrinsics, what: &str) -> Result<()> {
+        match self {
+            DepthSource::Texture(t) => {
+                if t.format() != wgpu::TextureFormat::R32Float {
+                    return Err(Error::invalid(
+                        what,
+                        format!("depth texture is {:?}, not R32Float", t.format()),
+                    ));
+                }
+                if !t.usage().contains(wgpu::TextureUsages::COPY_SRC) {
+                    return Err(Error::invalid(what, "depth texture lacks COPY_SRC usage"));
+                }
             }
-            if !t.usage().contains(wgpu::TextureUsages::COPY_SRC) {
-                return Err(Error::invalid(what, "depth texture lacks COPY_SRC usage"));
+            DepthSource::Image(d) => {
+                if d.data.len() != d.width as usize * d.height as usize {
+                    return Err(Error::invalid(what, "depth image data does not match its size"));
+                }
+            }
+            DepthSource::MillimetresBe { bytes, width, height } => {
+                if bytes.len() != 2 * *width as usize * *height as usize {
+                    return Err(Error::invalid(
+                        what,
+                        format!("{} bytes are not 2 per pixel of {width}×{height}", bytes.len()),
+                    ));
+                }
             }
         }
         let (w, h) = self.size();
@@ -160,8 +201,10 @@ impl Dcre {
         for (i, it) in items.iter().enumerate() {
             it.depth.check(&it.intrinsics, &format!("DCRE item {i}"))?;
         }
-        let jobs: Vec<(DepthSource, DcreItemGpu)> =
-            items.iter().map(|it| (it.depth, self.item(&it.intrinsics, &it.gt, &it.pred))).collect();
+        let jobs: Vec<(DepthSource, DcreItemGpu)> = items
+            .iter()
+            .map(|it| (it.depth, self.item(&it.intrinsics, &it.gt, &it.pred, it.depth.scale())))
+            .collect();
         self.run(&jobs)
     }
 
@@ -176,13 +219,13 @@ impl Dcre {
     ) -> Result<Vec<Option<f64>>> {
         depth.check(k, "DCRE depth")?;
         let jobs: Vec<(DepthSource, DcreItemGpu)> =
-            poses.iter().map(|p| (depth, self.item(k, gt, p))).collect();
+            poses.iter().map(|p| (depth, self.item(k, gt, p, depth.scale()))).collect();
         self.run(&jobs)
     }
 
-    fn item(&self, k: &Intrinsics, gt: &Pose, pred: &Pose) -> DcreItemGpu {
+    fn item(&self, k: &Intrinsics, gt: &Pose, pred: &Pose, scale: f64) -> DcreItemGpu {
         DcreItemGpu {
-            m: dcre_rows(k, gt, pred),
+            m: dcre_rows_scaled(k, gt, pred, scale),
             dims: [0, 0, k.width, k.height],
             extra: [(1.0 / k.diagonal()) as f32, if self.options.strict { 1.0 } else { 0.0 }, 0.0, 0.0],
         }
@@ -262,17 +305,11 @@ impl Dcre {
                     },
                     t.size(),
                 ),
-                DepthSource::Image(d) => {
-                    let pitch = padded_bytes_per_row(d.width, 4) as usize / 4;
-                    if pitch == d.width as usize {
-                        gpu.queue.write_buffer(&depth_buf, at * 4, bytemuck::cast_slice(&d.data));
-                    } else {
-                        let mut padded = vec![0f32; pitch * d.height as usize];
-                        for (dst, row) in padded.chunks_mut(pitch).zip(d.data.chunks(d.width as usize)) {
-                            dst[..row.len()].copy_from_slice(row);
-                        }
-                        gpu.queue.write_buffer(&depth_buf, at * 4, bytemuck::cast_slice(&padded));
-                    }
+                DepthSource::Image(d) => upload_rows(gpu, &depth_buf, *at, d.width, &d.data),
+                DepthSource::MillimetresBe { bytes, width, .. } => {
+                    let mm: Vec<f32> =
+                        bytes.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]]) as f32).collect();
+                    upload_rows(gpu, &depth_buf, *at, *width, &mm)
                 }
             }
         }
@@ -309,12 +346,12 @@ impl Dcre {
         });
         let grid1 = match self.strategy {
             ReduceStrategy::Tree => [max_h, n, 1],
-            _ => [max_h.div_ceil(64), n, 1],
+            _ => [max_h.div_ceil(DCRE_ROW_WORKGROUP), n, 1],
         };
         kernels::dispatch(
             &mut encoder,
             &bind_group,
-            &[(&self.pass1, grid1), (&self.finish, [n.div_ceil(64), 1, 1])],
+            &[(&self.pass1, grid1), (&self.finish, [n.div_ceil(DCRE_FINISH_WORKGROUP), 1, 1])],
         );
         gpu.queue.submit([encoder.finish()]);
         let bytes = readback::read_buffer(gpu, &results, out_size)?;
@@ -323,5 +360,20 @@ impl Dcre {
             .iter()
             .map(|o| (o.count > 0).then(|| (o.sum as f64 + o.comp as f64) / o.count as f64))
             .collect())
+    }
+}
+
+/// Writes rows of `width` f32 values to `buffer` at element offset `at`, each row padded to the
+/// texture-copy pitch the shader indexes with.
+fn upload_rows(gpu: &Gpu, buffer: &wgpu::Buffer, at: u64, width: u32, data: &[f32]) {
+    let pitch = padded_bytes_per_row(width, 4) as usize / 4;
+    if pitch == width as usize {
+        gpu.queue.write_buffer(buffer, at * 4, bytemuck::cast_slice(data));
+    } else {
+        let mut padded = vec![0f32; pitch * (data.len() / width.max(1) as usize)];
+        for (dst, row) in padded.chunks_mut(pitch).zip(data.chunks(width as usize)) {
+            dst[..row.len()].copy_from_slice(row);
+        }
+        gpu.queue.write_buffer(buffer, at * 4, bytemuck::cast_slice(&padded));
     }
 }

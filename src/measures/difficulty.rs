@@ -6,7 +6,9 @@
 use crate::error::{Error, Result};
 use crate::gpu::readback;
 use crate::gpu::shaders;
-use crate::gpu::types::ReduceParams;
+use crate::gpu::types::{
+    u64_of, LaplacianOut, ReduceParams, LAPLACIAN_FINISH_WORKGROUP, LAPLACIAN_ROW_WORKGROUP,
+};
 use crate::gpu::Gpu;
 use crate::image::ColorImage;
 use crate::measures::kernels;
@@ -63,7 +65,9 @@ impl VarianceOfLaplacian {
         let gpu = &self.gpu;
         let view = texture.create_view(&Default::default());
         let partials = kernels::buffer(gpu, "relocbench::laplacian::partials", h as u64 * 8, U::STORAGE);
-        let results = kernels::buffer(gpu, "relocbench::laplacian::results", 16, U::STORAGE | U::COPY_SRC);
+        let out_size = std::mem::size_of::<LaplacianOut>() as u64;
+        let results =
+            kernels::buffer(gpu, "relocbench::laplacian::results", out_size, U::STORAGE | U::COPY_SRC);
         let params = ReduceParams { counts: [w, h, 0, 0] };
         let params_buf = kernels::buffer_init(
             gpu,
@@ -87,13 +91,16 @@ impl VarianceOfLaplacian {
         kernels::dispatch(
             &mut encoder,
             &bind_group,
-            &[(&self.rows, [h.div_ceil(64), 1, 1]), (&self.finish, [1, 1, 1])],
+            &[
+                (&self.rows, [h.div_ceil(LAPLACIAN_ROW_WORKGROUP), 1, 1]),
+                (&self.finish, [2u32.div_ceil(LAPLACIAN_FINISH_WORKGROUP), 1, 1]),
+            ],
         );
         gpu.queue.submit([encoder.finish()]);
-        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&readback::read_buffer(gpu, &results, 16)?);
+        let o: LaplacianOut = bytemuck::pod_read_unaligned(&readback::read_buffer(gpu, &results, out_size)?);
         let n = w as f64 * h as f64;
-        let sum = kernels::u64_of(&words[0..2]) as f64 - 1020.0 * n;
-        let sq = kernels::u64_of(&words[2..4]) as f64;
+        let sum = u64_of(o.sum) as f64 - 1020.0 * n;
+        let sq = u64_of(o.sq) as f64;
         let mean = sum / n;
         Ok((sq / n - mean * mean).max(0.0))
     }

@@ -1,37 +1,24 @@
-//! The fast f32 DCRE kernel (SPEC §4 with the public evaluation's `f32` arithmetic), shared by
-//! [`crate::measures::cpu::dcre_f32`] and the evaluation's PNG path.
+//! The fast f32 DCRE kernel (SPEC §4 with the public evaluation's `f32` arithmetic): the
+//! [`crate::measures::DcreBackend::Fast`] backend of [`crate::measures::DcreScorer`], also run by
+//! the evaluation's PNG path.
 //!
 //! One generic row kernel, instantiated for two depth encodings — `f32` metres (a
 //! [`crate::image::DepthImage`]) and big-endian 16-bit millimetres straight out of the PNG decoder
 //! (no conversion pass, no second buffer) — and compiled twice: for the build's baseline target and,
 //! on x86-64, with AVX2 enabled, chosen at run time. Rust never contracts `a·b + c` into an FMA, so
 //! both builds compute the same bits (`tests` checks it).
-//!
-//! Measured on the 2-core Xeon VM, one 540×960 frame, one thread: 1.8 ms baseline (SSE2), 0.60 ms
-//! with AVX2 (the column index is kept as an `f32` vector: converting `usize → f32` per pixel had
-//! kept the loop from vectorizing, 1.5 ms).
-
-use glam::{DMat3, DVec3};
+//! Its timings are in BENCHMARKS.md.
 
 use crate::camera::{Intrinsics, Pose};
 
-/// The rows of `[A | b]` of the kernel (see [`dcre_rows`]).
-pub(crate) type Rows = [[f32; 4]; 3];
+/// The rows of `[A | b]` of the kernel (see [`crate::camera::PixelTransfer`]).
+pub(crate) use crate::camera::PixelTransfer as Rows;
 
-/// The per-frame constants of the f32 DCRE kernel, shared with `shaders/dcre.wgsl`: the rows of
-/// `[A | b]` with `A = K·R·K⁻¹·scale`, `b = K·t` for `P̂⁻¹·P = [R t; 0 1]`, so that for pixel
-/// `(c, r)` with stored depth `z` (metres = `z · scale`) the predicted homogeneous pixel is
-/// `p = z·A·(c, r, 1) + b`, `û = (p.x/p.z, p.y/p.z)`, and `p.z = X̂z`.
+/// The per-frame constants of the f32 DCRE kernel, shared with `shaders/dcre.wgsl`: the
+/// [`crate::camera::pixel_transfer`] rows from the ground-truth camera to the predicted one, for
+/// depth stored in units of `scale` metres (`p.z = X̂z`).
 pub(crate) fn dcre_rows_scaled(k: &Intrinsics, gt: &Pose, pred: &Pose, scale: f64) -> Rows {
-    let m = pred.camera_from_world() * gt.world_from_camera;
-    let kk =
-        DMat3::from_cols(DVec3::new(k.fx, 0.0, 0.0), DVec3::new(0.0, k.fy, 0.0), DVec3::new(k.cx, k.cy, 1.0));
-    let r = DMat3::from_mat4(m);
-    let t = m.w_axis.truncate();
-    let a = kk * r * kk.inverse() * scale;
-    let b = kk * t;
-    let row = |i: usize| [a.col(0)[i] as f32, a.col(1)[i] as f32, a.col(2)[i] as f32, b[i] as f32];
-    [row(0), row(1), row(2)]
+    crate::camera::pixel_transfer(k, gt, pred, scale)
 }
 
 /// [`dcre_rows_scaled`] for depth in metres.
@@ -39,16 +26,8 @@ pub(crate) fn dcre_rows(k: &Intrinsics, gt: &Pose, pred: &Pose) -> Rows {
     dcre_rows_scaled(k, gt, pred, 1.0)
 }
 
-/// `p = z·A·(c, r, 1) + b` for column `cf` with the row's hoisted `base = A·(0, r, 1)`: the pixel
-/// moved into the other camera, homogeneous (`p.z = X̂z`).
-#[inline(always)]
-pub(crate) fn project(m: &Rows, base: &[f32; 3], cf: f32, z: f32) -> [f32; 3] {
-    [
-        z * (m[0][0] * cf + base[0]) + m[0][3],
-        z * (m[1][0] * cf + base[1]) + m[1][3],
-        z * (m[2][0] * cf + base[2]) + m[2][3],
-    ]
-}
+use crate::camera::transfer_pixel as project;
+pub(crate) use crate::camera::transfer_row_base as row_base;
 
 /// `e(u)` of one pixel in f32 (the arithmetic of `dcre.wgsl`'s `pixel_error`), for column `cf`
 /// with the row's hoisted `base = A·(0, r, 1)`.
@@ -72,12 +51,6 @@ pub(crate) fn pixel_error_f32(
     } else {
         1.0
     }
-}
-
-/// `A·(0, r, 1)`: the part of `A·(c, r, 1)` that is constant along a row.
-#[inline(always)]
-pub(crate) fn row_base(m: &Rows, rf: f32) -> [f32; 3] {
-    [m[0][1] * rf + m[0][2], m[1][1] * rf + m[1][2], m[2][1] * rf + m[2][2]]
 }
 
 const LANES: usize = 16;
@@ -227,7 +200,7 @@ dispatched!(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{DMat4, DQuat};
+    use glam::{DMat4, DQuat, DVec3};
 
     fn pixels(n: usize, seed: u64) -> Vec<u16> {
         let mut x = seed;

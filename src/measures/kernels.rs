@@ -123,8 +123,3 @@ pub(crate) fn dispatch(
         pass.dispatch_workgroups(*x, *y, *z);
     }
 }
-
-/// Combines a u64 stored as `(lo, hi)` u32 words.
-pub(crate) fn u64_of(words: &[u32]) -> u64 {
-    words[0] as u64 | (words[1] as u64) << 32
-}

@@ -1,5 +1,11 @@
 //! The benchmark's measures (SPEC §4–§7, §9): DCRE, pose errors, scene change, frame difficulty,
-//! object re-localization. Each GPU measure has an f64 CPU reference.
+//! object re-localization. Each GPU measure has an f64 CPU reference computed from its own formulas
+//! in [`cpu`].
+//!
+//! DCRE has one front door, [`DcreScorer`], with a [`DcreBackend`] (f64 reference, f32 CPU kernel,
+//! GPU shader); [`DcreBackend::auto`] picks the shader on a real GPU and the CPU kernel on a CPU
+//! adapter. [`Dcre`] is the shader's batched interface, [`PoseNovelty`] the exact η on any
+//! backend.
 
 pub mod pose_error;
 
@@ -14,6 +20,7 @@ pub mod hull;
 mod kernels;
 pub mod novelty;
 pub mod object_reloc;
+mod scorer;
 
 pub use change::{Change, ChangeMeasures};
 pub use cpu::ApproxOptions;
@@ -22,3 +29,4 @@ pub use difficulty::VarianceOfLaplacian;
 pub use hull::{context_volume, convex_hull_volume};
 pub use novelty::PoseNovelty;
 pub use object_reloc::object_relocalization;
+pub use scorer::{DcreBackend, DcreScorer};

@@ -66,8 +66,8 @@ pub fn motion_blur(
     next: &Pose,
 ) -> (Vec<[f32; 3]>, f64) {
     let (w, h) = (color.width as usize, color.height as usize);
-    let to_prev = crate::measures::fast::dcre_rows(k, pose, prev);
-    let to_next = crate::measures::fast::dcre_rows(k, pose, next);
+    let to_prev = crate::camera::pixel_transfer(k, pose, prev, 1.0);
+    let to_next = crate::camera::pixel_transfer(k, pose, next, 1.0);
     // Median depth from every 7th pixel (a fallback for pixels without depth).
     let mut valid: Vec<f32> = depth.data.iter().step_by(7).copied().filter(|z| *z > 0.0).collect();
     let fallback = if valid.is_empty() {
@@ -77,7 +77,7 @@ pub fn motion_blur(
         *valid.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
     };
     let project = |m: &[[f32; 4]; 3], cf: f32, rf: f32, z: f32| {
-        let [px, py, pz] = crate::measures::fast::project(m, &crate::measures::fast::row_base(m, rf), cf, z);
+        let [px, py, pz] = crate::camera::transfer_pixel(m, &crate::camera::transfer_row_base(m, rf), cf, z);
         (px / pz, py / pz, pz)
     };
     // The motion `s` of one pixel (zero when it leaves the view frustum of a neighbour).
