@@ -1,10 +1,11 @@
 //! Measures at RIO10 size (540×960, `Intrinsics::RIO10`): DCRE per frame (GPU from a rendered depth
-//! texture, GPU and multi-threaded CPU from a PNG-decoded depth), DCRE of one depth against many
+//! texture, GPU and the f32 CPU kernel from a PNG-decoded depth, each through `DcreScorer` on its
+//! backend), DCRE of one depth against many
 //! poses, change measures per pose, σ (VoL), the hull volume ν, pose novelty per query. Both GPU
 //! reduction strategies are measured where they apply.
 //!
 //! `RELOCBENCH_BENCH_QUICK=1` selects a small mode (10 samples, short warm-up and measurement).
-//! The device is the default adapter (`RELOCBENCH_ADAPTER=cpu` for lavapipe).
+//! The device is `GpuOptions::from_env()` (`RELOCBENCH_ADAPTER=cpu` for lavapipe).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -12,8 +13,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, SamplingMode, Throughput};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
 use relocbench::measures::{
-    context_volume, cpu, ApproxOptions, Change, Dcre, DcreItem, DcreOptions, DepthSource, PoseNovelty,
-    ReduceStrategy, VarianceOfLaplacian,
+    context_volume, cpu, ApproxOptions, Change, Dcre, DcreBackend, DcreItem, DcreOptions, DcreScorer,
+    DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
 use relocbench::{
     DepthImage, Gpu, GpuModel, GpuOptions, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets,
@@ -98,7 +99,7 @@ struct Fixture {
 }
 
 fn fixture() -> Fixture {
-    let gpu = Gpu::new(&GpuOptions::default()).expect("a GPU adapter");
+    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a GPU adapter");
     eprintln!("device: {}", gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let reference = renderer.upload(&room(Vec3::ZERO)).unwrap();
@@ -153,9 +154,14 @@ fn benches(c: &mut Criterion) {
         }];
         g.bench_function(format!("gpu_png_depth_{s:?}"), |b| b.iter(|| black_box(d.frames(&item).unwrap())));
     }
-    g.bench_function("cpu_f32_rayon_png_depth", |b| {
-        b.iter(|| black_box(cpu::dcre_f32(&f.depth_png, &f.k, &f.gt, &f.preds[0], false)))
-    });
+    // The front door on each backend, one prediction; the CPU kernel runs in one thread per pose.
+    for backend in [DcreBackend::Fast, DcreBackend::Gpu] {
+        let scorer = DcreScorer::new(Some(&f.gpu), backend, DcreOptions::default()).unwrap();
+        let src = DepthSource::Image(&f.depth_png);
+        g.bench_function(format!("scorer_{}_png_depth", backend.name()), |b| {
+            b.iter(|| black_box(scorer.score(src, &f.k, &f.gt, &f.preds[..1]).unwrap()))
+        });
+    }
     g.finish();
 
     // 16 different rendered frames per call: the batched per-frame cost.

@@ -51,7 +51,7 @@ fn poses(count: usize) -> Vec<Pose> {
 
 fn bench(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&GpuOptions::default()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
     eprintln!("render bench on {}", gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let k = Intrinsics::RIO10;

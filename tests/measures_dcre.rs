@@ -398,10 +398,12 @@ fn negative_control_every_backend_fails_on_a_wrong_input() {
     let mut rng = Rng(21);
     let (w, h) = (37, 23);
     let k = intrinsics(w, h);
-    let mm: Vec<u16> = (0..w * h).map(|_| rng.range(400.0, 6000.0) as u16).collect();
+    // Holes and a translation in the error, so that the depth (and its shift) matters.
+    let mm: Vec<u16> =
+        (0..w * h).map(|_| if rng.next() < 0.1 { 0 } else { rng.range(400.0, 6000.0) as u16 }).collect();
     let (bytes, depth) = mm_be(&mm, w, h);
     let gt = rng.pose(1.0, 1.0);
-    let pred = Pose::new(gt.world_from_camera * rng.pose(0.1, 0.1).world_from_camera);
+    let pred = Pose::new(gt.world_from_camera * rng.pose(0.05, 0.3).world_from_camera);
     let reference = vec![cpu::dcre(&depth, &k, &gt, &pred, false)];
     let mut shifted = bytes.clone();
     shifted.rotate_right(2);

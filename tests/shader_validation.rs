@@ -44,78 +44,78 @@ fn every_shader_file_is_registered() {
 /// be listed, so a new one cannot go unchecked.
 #[test]
 fn host_workgroup_sizes_struct_sizes_and_constants_match_the_wgsl() {
+    let failures: Vec<String> = ALL_SHADERS.iter().flat_map(|s| disagreements(s, s.source)).collect();
+    assert!(failures.is_empty(), "host and WGSL disagree:\n{}", failures.join("\n"));
+}
+
+/// Negative control of the reflection test: drifted copies of a shader (a workgroup size, a struct
+/// member, a constant) each make the same check fail.
+#[test]
+fn reflection_catches_a_drifted_shader() {
+    let dcre = ALL_SHADERS.iter().find(|s| s.name == "dcre.wgsl").unwrap();
+    assert!(disagreements(dcre, dcre.source).is_empty());
+    for (from, to) in [
+        ("@workgroup_size(64)", "@workgroup_size(32)"),
+        ("    pad: u32,\n", "    pad: u32,\n    extra_word: u32,\n"),
+        ("const TREE: u32 = 256u;", "const TREE: u32 = 128u;"),
+    ] {
+        let drifted = dcre.source.replacen(from, to, 1);
+        assert_ne!(drifted, dcre.source, "{from} was not found");
+        let found = disagreements(dcre, &drifted);
+        assert_eq!(found.len(), 1, "{from} → {to}: {found:?}");
+    }
+}
+
+/// The host's listed assumptions about `shader` that `source` contradicts.
+fn disagreements(shader: &relocbench::gpu::Shader, source: &str) -> Vec<String> {
     let mut failures = Vec::new();
-    for shader in ALL_SHADERS {
-        let module = naga::front::wgsl::parse_str(shader.source).expect("validated above");
-        let mut compute = 0;
-        for ep in &module.entry_points {
-            if ep.stage != naga::ShaderStage::Compute {
-                continue;
-            }
-            compute += 1;
-            match shader.workgroup_sizes.iter().find(|(name, _)| *name == ep.name) {
-                None => failures.push(format!("{}: entry point {} is not listed", shader.name, ep.name)),
-                Some((_, rust)) if *rust != ep.workgroup_size => failures.push(format!(
-                    "{} {}: WGSL @workgroup_size {:?}, Rust {:?}",
-                    shader.name, ep.name, ep.workgroup_size, rust
-                )),
-                Some(_) => {}
-            }
+    let module = naga::front::wgsl::parse_str(source).expect("parses");
+    let mut compute = 0;
+    for ep in &module.entry_points {
+        if ep.stage != naga::ShaderStage::Compute {
+            continue;
         }
-        if compute != shader.workgroup_sizes.len() {
-            failures.push(format!(
-                "{}: {} compute entry points in the WGSL, {} listed",
-                shader.name,
-                compute,
-                shader.workgroup_sizes.len()
-            ));
+        compute += 1;
+        match shader.workgroup_sizes.iter().find(|(name, _)| *name == ep.name) {
+            None => failures.push(format!("{}: entry point {} is not listed", shader.name, ep.name)),
+            Some((_, rust)) if *rust != ep.workgroup_size => failures.push(format!(
+                "{} {}: WGSL @workgroup_size {:?}, Rust {:?}",
+                shader.name, ep.name, ep.workgroup_size, rust
+            )),
+            Some(_) => {}
         }
-        for (name, rust_size) in shader.struct_sizes {
-            let found = module.types.iter().find(|(_, ty)| {
-                ty.name.as_deref() == Some(*name) && matches!(ty.inner, naga::TypeInner::Struct { .. })
-            });
-            match found {
-                None => failures.push(format!("{}: no struct {name}", shader.name)),
-                Some((_, ty)) => {
-                    let wgsl_size = ty.inner.size(module.to_ctx()) as usize;
-                    if wgsl_size != *rust_size {
-                        failures.push(format!(
-                            "{}: struct {name} is {wgsl_size} bytes in WGSL, {rust_size} in Rust",
-                            shader.name
-                        ));
-                    }
-                }
-            }
-        }
-        for (name, rust_value) in shader.u32_constants {
-            let found = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(*name));
-            match found.map(|(_, c)| &module.global_expressions[c.init]) {
-                Some(naga::Expression::Literal(naga::Literal::U32(v))) if v == rust_value => {}
-                other => {
-                    failures.push(format!("{}: const {name} is {other:?}, Rust {rust_value}", shader.name))
+    }
+    if compute != shader.workgroup_sizes.len() {
+        failures.push(format!(
+            "{}: {} compute entry points in the WGSL, {} listed",
+            shader.name,
+            compute,
+            shader.workgroup_sizes.len()
+        ));
+    }
+    for (name, rust_size) in shader.struct_sizes {
+        let found = module.types.iter().find(|(_, ty)| {
+            ty.name.as_deref() == Some(*name) && matches!(ty.inner, naga::TypeInner::Struct { .. })
+        });
+        match found {
+            None => failures.push(format!("{}: no struct {name}", shader.name)),
+            Some((_, ty)) => {
+                let wgsl_size = ty.inner.size(module.to_ctx()) as usize;
+                if wgsl_size != *rust_size {
+                    failures.push(format!(
+                        "{}: struct {name} is {wgsl_size} bytes in WGSL, {rust_size} in Rust",
+                        shader.name
+                    ));
                 }
             }
         }
     }
-    assert!(failures.is_empty(), "host and WGSL disagree:\n{}", failures.join("\n"));
-}
-
-/// Negative control of the reflection test: a drifted copy of a shader (one workgroup size, one
-/// struct member) is caught by the same checks.
-#[test]
-fn reflection_catches_a_drifted_shader() {
-    let dcre = ALL_SHADERS.iter().find(|s| s.name == "dcre.wgsl").unwrap();
-    let drifted = dcre.source.replacen("@workgroup_size(64)", "@workgroup_size(32)", 1).replacen(
-        "    pad: u32,\n",
-        "    pad: u32,\n    extra_word: u32,\n",
-        1,
-    );
-    assert_ne!(drifted, dcre.source, "the drift was applied");
-    let module = naga::front::wgsl::parse_str(&drifted).unwrap();
-    let row = module.entry_points.iter().find(|ep| ep.name == "row_main").unwrap();
-    let rust_row = dcre.workgroup_sizes.iter().find(|(n, _)| *n == "row_main").unwrap().1;
-    assert_ne!(row.workgroup_size, rust_row);
-    let (_, out) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("Out")).unwrap();
-    let rust_out = dcre.struct_sizes.iter().find(|(n, _)| *n == "Out").unwrap().1;
-    assert_ne!(out.inner.size(module.to_ctx()) as usize, rust_out);
+    for (name, rust_value) in shader.u32_constants {
+        let found = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(*name));
+        match found.map(|(_, c)| &module.global_expressions[c.init]) {
+            Some(naga::Expression::Literal(naga::Literal::U32(v))) if v == rust_value => {}
+            other => failures.push(format!("{}: const {name} is {other:?}, Rust {rust_value}", shader.name)),
+        }
+    }
+    failures
 }

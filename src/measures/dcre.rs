@@ -28,7 +28,7 @@ pub enum ReduceStrategy {
     #[default]
     Auto,
     /// One invocation per image row looping over its columns, workgroups of 64 rows, no barriers
-    /// (10–30× faster than a tree on lavapipe), then a small per-item pass.
+    /// (much faster than a tree on lavapipe: BENCHMARKS.md), then a small per-item pass.
     RowLoop,
     /// One 256-invocation workgroup per row, grid-stride over the columns, shared-memory tree
     /// reduction with barriers (the usual shape on a real GPU), then the same per-item pass.
