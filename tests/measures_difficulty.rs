@@ -8,7 +8,9 @@ mod common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
-use relocbench::measures::{context_volume, cpu, ApproxOptions, DepthSource, PoseNovelty, ReduceStrategy};
+use relocbench::measures::{
+    context_volume, cpu, ApproxOptions, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy,
+};
 use relocbench::measures::{convex_hull_volume, VarianceOfLaplacian};
 use relocbench::{ColorImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
@@ -183,6 +185,16 @@ fn pose_novelty_exact_gpu_matches_cpu() {
     for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
         let g = PoseNovelty::new(gpu(), strategy).exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
         assert!((g - exact).abs() <= 1e-5 * k.diagonal(), "{strategy:?}: {g} vs {exact}");
+    }
+    // The same through each DCRE backend (tolerance 1e-5 · diagonal, bounded by lavapipe for gpu).
+    for backend in [DcreBackend::Reference, DcreBackend::Fast, DcreBackend::Gpu] {
+        let nov = PoseNovelty::with_backend(Some(gpu()), backend, ReduceStrategy::Auto).unwrap();
+        assert_eq!(nov.backend(), backend);
+        let g = nov.exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
+        assert!((g - exact).abs() <= 1e-5 * k.diagonal(), "{backend:?}: {g} vs {exact}");
+        if backend == DcreBackend::Fast {
+            assert_eq!(g, f32_brute, "the fast backend is cpu::pose_novelty_f32");
+        }
     }
     // The training pose equal to the query gives 0; no training pose gives infinity.
     let mut with_gt = train.clone();
