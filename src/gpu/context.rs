@@ -211,3 +211,23 @@ impl Gpu {
             .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adapter_preference_from_env_values_and_a_pure_default() {
+        assert_eq!(AdapterPreference::from_env_value("cpu"), Some(AdapterPreference::Cpu));
+        assert_eq!(AdapterPreference::from_env_value(" CPU "), Some(AdapterPreference::Cpu));
+        assert_eq!(AdapterPreference::from_env_value("gpu"), Some(AdapterPreference::HighPerformance));
+        assert_eq!(
+            AdapterPreference::from_env_value("high-performance"),
+            Some(AdapterPreference::HighPerformance)
+        );
+        assert_eq!(AdapterPreference::from_env_value("lavapipe"), None);
+        assert_eq!(AdapterPreference::from_env_value(""), None);
+        assert_eq!(GpuOptions::default().preference, AdapterPreference::HighPerformance);
+        assert_eq!(GpuOptions::cpu().preference, AdapterPreference::Cpu);
+    }
+}

@@ -294,12 +294,13 @@ pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose
 }
 
 /// η exact with the production f32 kernel: the brute force of the definition, `min_j DCRE(D, P,
-/// P'_j) · √(w²+h²)` over **every** training pose, in the arithmetic of [`dcre_f32`] and the GPU
-/// [`crate::measures::PoseNovelty::exact`] (agrees with the f64 [`pose_novelty`] to ~1e-6
-/// relative). Parallel over training poses, one vectorized pass over the depth per pose: on a CPU
-/// adapter much faster than the GPU pipeline on lavapipe (BENCHMARKS.md). The same as
-/// [`crate::measures::PoseNovelty`] on [`crate::measures::DcreBackend::Fast`].
-/// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
+/// P'_j) · √(w²+h²)` over **every** training pose, in the arithmetic of
+/// [`crate::measures::DcreBackend::Fast`] and the GPU [`crate::measures::PoseNovelty::exact`]
+/// (agrees with the f64 [`pose_novelty`] to ~1e-6 relative). Parallel over training poses, one
+/// vectorized pass over the depth per pose: on a CPU adapter much faster than the GPU pipeline on
+/// lavapipe (BENCHMARKS.md). The same value as [`crate::measures::PoseNovelty`] on
+/// [`crate::measures::DcreBackend::Fast`]. `f64::INFINITY` when `train` is empty or the depth has
+/// no valid pixel.
 pub fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     check_size(depth.width, depth.height, k);
     train
