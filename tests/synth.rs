@@ -4,14 +4,13 @@
 
 mod common;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{rio10, Dataset, Split};
+use relocbench::dataset::{rio10, write_predictions, Dataset, Split};
 use relocbench::glam::{DMat4, DVec3, Vec3};
-use relocbench::synth::relocalizers::{simulate, write_predictions, SimKind};
-use relocbench::synth::{self, SynthConfig, SynthSize};
+use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::{DepthImage, IdImage, Model, Pose, Renderer, Targets};
 
 fn config(seed: u64) -> SynthConfig {
@@ -49,6 +48,24 @@ fn dataset() -> &'static Path {
 fn models() -> &'static BTreeMap<String, Model> {
     static M: OnceLock<BTreeMap<String, Model>> = OnceLock::new();
     M.get_or_init(|| synth::scene_models(&config(7)).unwrap().into_iter().collect())
+}
+
+/// `room_model(seed)` is the reference scan's model of the dataset of that seed, built without the
+/// rest of the dataset: floor, ceiling, four walls and the furniture, textured and labelled.
+#[test]
+fn room_model_is_the_reference_scan() {
+    let room = synth::room_model(7);
+    let reference = &models()["seq01_01"];
+    assert_eq!(room.positions, reference.positions);
+    assert_eq!(room.triangles, reference.triangles);
+    assert_eq!(room.uvs, reference.uvs);
+    assert_eq!(room.instance_ids, reference.instance_ids);
+    assert!(room.texture.is_some() && room.texture == reference.texture);
+    let ids: BTreeSet<u32> = room.instance_ids.as_ref().unwrap().iter().copied().collect();
+    let objects = ids.iter().filter(|&&id| id >= 10).count();
+    assert!((1..=6).all(|id| ids.contains(&id)), "floor 1, ceiling 2, walls 3–6: {ids:?}");
+    assert!(objects >= 12, "{objects} objects: {ids:?}");
+    assert_ne!(synth::room_model(8).positions, room.positions, "another seed, another room");
 }
 
 #[test]

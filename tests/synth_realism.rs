@@ -14,8 +14,7 @@ use std::sync::OnceLock;
 use relocbench::dataset::{Dataset, Split};
 use relocbench::eval::{EvalOptions, Evaluation, Predictions, Selection};
 use relocbench::measures::{context_volume, cpu};
-use relocbench::synth::relocalizers::{simulate, SimKind};
-use relocbench::synth::{self, SynthConfig, SynthSize};
+use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::ColorImage;
 
 fn dataset() -> &'static Path {

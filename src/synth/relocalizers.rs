@@ -1,4 +1,6 @@
 //! Simulated re-localizers: deterministic stand-ins for real methods, to exercise the evaluation.
+//! [`simulate`] and [`SimKind`] are re-exported as `synth::simulate` and `synth::SimKind`, the
+//! front door; this module's path stays public for existing callers.
 //!
 //! Every kind starts from the ground-truth pose `P` of each frame ([`Dataset::ground_truth`](crate::dataset::Dataset::ground_truth)) and
 //! perturbs it; randomness comes from a stream per (kind, seed, frame id), so results do not depend
@@ -7,12 +9,12 @@
 //!
 //! | kind | behaviour |
 //! |---|---|
-//! | [`SimKind::Accurate`](crate::synth::relocalizers::SimKind::Accurate) | Δt ~ N(0, (1 cm)²) per axis (≈1.6 cm), angle ~ \|N(0, 0.5°)\| |
-//! | [`SimKind::Noisy`](crate::synth::relocalizers::SimKind::Noisy) | Δt ~ N(0, (8 cm)²) per axis, angle ~ \|N(0, 4°)\|, 5% no prediction |
-//! | [`SimKind::Failing`](crate::synth::relocalizers::SimKind::Failing) | 55% no prediction, 10% all-NaN pose, the rest noisy |
-//! | [`SimKind::Outliers`](crate::synth::relocalizers::SimKind::Outliers) | 70% accurate, 30% gross outliers: turned 180° about the vertical axis through the centre of the scene's training cameras (the "wrong room half") |
-//! | [`SimKind::Object`](crate::synth::relocalizers::SimKind::Object) | on frames where a rigidly moved object covers ≥ 20% of the valid pixels of `instances.png` (rendered from `mesh.obj` where the sequence has none, as RIO10 test sequences), the pose relative to that object `P_o = T_o⁻¹·P` (SPEC §9, plus accurate noise); elsewhere accurate |
-//! | [`SimKind::Drift`](crate::synth::relocalizers::SimKind::Drift) | error growing linearly along the sequence: frame i of n is off by `0.3 m · i/(n−1)` along a fixed random direction and `10° · i/(n−1)` about a fixed axis, plus accurate noise |
+//! | [`SimKind::Accurate`](crate::synth::SimKind::Accurate) | Δt ~ N(0, (1 cm)²) per axis (≈1.6 cm), angle ~ \|N(0, 0.5°)\| |
+//! | [`SimKind::Noisy`](crate::synth::SimKind::Noisy) | Δt ~ N(0, (8 cm)²) per axis, angle ~ \|N(0, 4°)\|, 5% no prediction |
+//! | [`SimKind::Failing`](crate::synth::SimKind::Failing) | 55% no prediction, 10% all-NaN pose, the rest noisy |
+//! | [`SimKind::Outliers`](crate::synth::SimKind::Outliers) | 70% accurate, 30% gross outliers: turned 180° about the vertical axis through the centre of the scene's training cameras (the "wrong room half") |
+//! | [`SimKind::Object`](crate::synth::SimKind::Object) | on frames where a rigidly moved object covers ≥ 20% of the valid pixels of `instances.png` (rendered from `mesh.obj` where the sequence has none, as RIO10 test sequences), the pose relative to that object `P_o = T_o⁻¹·P` (SPEC §9, plus accurate noise); elsewhere accurate |
+//! | [`SimKind::Drift`](crate::synth::SimKind::Drift) | error growing linearly along the sequence: frame i of n is off by `0.3 m · i/(n−1)` along a fixed random direction and `10° · i/(n−1)` about a fixed axis, plus accurate noise |
 
 use glam::{DMat4, DQuat, DVec3};
 
@@ -23,6 +25,8 @@ use crate::gpu::{Gpu, GpuOptions};
 use crate::render::{GpuModel, Renderer, Targets};
 use crate::synth::rng::Rng;
 
+/// The prediction-file writer, re-exported for existing callers: its home is
+/// [`crate::dataset::write_predictions`].
 pub use crate::dataset::write_predictions;
 
 /// Which simulated re-localizer.

@@ -1,7 +1,26 @@
-//! A small seeded PRNG (SplitMix64-seeded xoshiro256**), so generated datasets depend only on the
-//! seed and not on a crate's version.
+//! The crate's seeded PRNG: SplitMix64-seeded xoshiro256**, written out here so that generated
+//! datasets and seeded test cases depend only on the seed, not on a dependency's version.
 
-/// xoshiro256** (Blackman & Vigna), seeded through SplitMix64. Not cryptographic.
+/// The crate's seeded pseudo-random number generator: xoshiro256** (Blackman & Vigna), seeded
+/// through SplitMix64. Not cryptographic.
+///
+/// Every random stream of the generator is an `Rng`: [`Rng::stream`] derives independent streams
+/// from one seed by label (`"scene/seq01"`, `"trajectory/seq01_02"`, …), so adding a stream never
+/// shifts another. The same seed gives the same sequence on every platform.
+///
+/// ```
+/// use relocbench::synth::Rng;
+///
+/// let mut rng = Rng::new(7);
+/// let u = rng.f64(); // uniform in [0, 1)
+/// let x = rng.range(-2.0, 2.0); // uniform in [-2, 2)
+/// let z = rng.normal(); // standard normal
+/// let bits = rng.next_u64(); // 64 random bits
+/// assert!((0.0..1.0).contains(&u) && (-2.0..2.0).contains(&x) && z.is_finite());
+/// assert_eq!(Rng::new(7).next_u64(), Rng::new(7).next_u64());
+/// assert_ne!(Rng::stream(7, "a").next_u64(), Rng::stream(7, "b").next_u64());
+/// # let _ = bits;
+/// ```
 #[derive(Clone, Debug)]
 pub struct Rng {
     s: [u64; 4],
@@ -16,7 +35,7 @@ fn splitmix(x: &mut u64) -> u64 {
 }
 
 /// Mixes a seed with a stream label into a new seed (FNV-1a over the label, then SplitMix).
-pub fn derive(seed: u64, label: &str) -> u64 {
+pub(crate) fn derive(seed: u64, label: &str) -> u64 {
     let mut h = 0xCBF2_9CE4_8422_2325u64 ^ seed;
     for b in label.bytes() {
         h ^= b as u64;
@@ -27,7 +46,7 @@ pub fn derive(seed: u64, label: &str) -> u64 {
 
 /// A hash of `(seed, index)`: an independent 64-bit value per index, for per-element noise
 /// without a sequential stream.
-pub fn derive_index(seed: u64, index: u64) -> u64 {
+pub(crate) fn derive_index(seed: u64, index: u64) -> u64 {
     let mut x = seed ^ index.wrapping_mul(0xD6E8_FEB8_6659_FD93);
     splitmix(&mut x)
 }
@@ -67,7 +86,7 @@ impl Rng {
         lo + (hi - lo) * self.f64()
     }
 
-    /// Uniform integer in `[0, n)`; `n > 0`.
+    /// Uniform integer in `[0, n)`, for `0 < n ≤ 2³²`.
     pub fn below(&mut self, n: usize) -> usize {
         (((self.next_u64() >> 32) * n as u64) >> 32) as usize
     }

@@ -255,7 +255,7 @@ impl Lighting {
 
 impl Default for Atlas {
     fn default() -> Self {
-        Atlas { tiles: vec![None; (ATLAS_TILES * ATLAS_TILES) as usize] }
+        Atlas { tiles: vec![None; Atlas::SLOTS as usize] }
     }
 }
 

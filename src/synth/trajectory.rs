@@ -10,8 +10,10 @@ use crate::camera::Pose;
 use crate::synth::rng::Rng;
 use crate::synth::scene::{ScanState, Scene};
 
-/// One camera of a trajectory.
+/// One camera of a trajectory. The segment labels describe the path for the tests; the writer
+/// uses only the pose.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(not(test), allow(dead_code))]
 pub struct TrajectoryFrame {
     /// Camera-to-world pose (OpenCV camera frame).
     pub pose: Pose,
@@ -196,4 +198,47 @@ fn path(rng: &mut Rng, scene: &Scene, keys: &[Key], n: usize) -> Vec<TrajectoryF
             TrajectoryFrame { pose, fast: weights[seg].1, closeup }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Over a few rooms: the camera stays inside the room at hand-held height, fast segments move
+    /// further per frame than the others, and close-up frames are nearer an object than the rest.
+    #[test]
+    fn trajectories_stay_in_the_room_with_fast_and_closeup_segments() {
+        let (mut fast_step, mut slow_step) = (Vec::new(), Vec::new());
+        let (mut near_close, mut near_other) = (Vec::new(), Vec::new());
+        for seed in 0..4 {
+            let mut rng = Rng::new(seed);
+            let (scene, scan) = Scene::generate(&mut rng, 16, "seq01_01");
+            let frames = trajectory(&mut rng, &scene, &scan, 300, &[], &[]);
+            assert_eq!(frames.len(), 300);
+            let centres = scene.object_centres(&scan);
+            for (i, f) in frames.iter().enumerate() {
+                let c = f.pose.center();
+                assert!(c.x >= 0.25 && c.y >= 0.25 && c.x <= scene.size.x - 0.25, "seed {seed}: {c}");
+                assert!(c.y <= scene.size.y - 0.25 && c.z >= 0.45 && c.z <= scene.size.z - 0.3, "{c}");
+                let nearest = centres.iter().map(|o| (o.1 - c).length()).fold(f64::INFINITY, f64::min);
+                if f.closeup {
+                    near_close.push(nearest)
+                } else {
+                    near_other.push(nearest)
+                }
+                if i > 0 {
+                    let step = (c - frames[i - 1].pose.center()).length();
+                    if f.fast && frames[i - 1].fast {
+                        fast_step.push(step)
+                    } else {
+                        slow_step.push(step)
+                    }
+                }
+            }
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        assert!(!fast_step.is_empty() && !near_close.is_empty(), "fast and close-up segments exist");
+        assert!(mean(&fast_step) > mean(&slow_step), "{} vs {}", mean(&fast_step), mean(&slow_step));
+        assert!(mean(&near_close) < mean(&near_other), "{} vs {}", mean(&near_close), mean(&near_other));
+    }
 }

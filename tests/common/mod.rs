@@ -67,22 +67,37 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
     }
 }
 
-/// A small deterministic PRNG (splitmix64) for seeded "random" test cases. Test files add their own
-/// helpers in `impl Rng` blocks.
-pub struct Rng(pub u64);
+/// The crate's seeded PRNG ([`relocbench::synth::Rng`]) for seeded "random" test cases, wrapped so
+/// that test files can add their own helpers in `impl Rng` blocks. Build one with `Rng(seed)`;
+/// every method of the crate's generator (`f64`, `range`, `normal`, `next_u64`, `below`, …) is
+/// reachable through `Deref`.
+pub struct Rng {
+    inner: relocbench::synth::Rng,
+}
+
+/// The test PRNG for `seed`: `relocbench::synth::Rng::new(seed)`, spelled like the tuple
+/// constructor the test files use.
+#[allow(non_snake_case)]
+pub fn Rng(seed: u64) -> Rng {
+    Rng { inner: relocbench::synth::Rng::new(seed) }
+}
 
 impl Rng {
-    /// Uniform in [0, 1].
+    /// Uniform in [0, 1) (the crate's `Rng::f64`).
     pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (z ^ (z >> 31)) as f64 / u64::MAX as f64
+        self.inner.f64()
     }
+}
 
-    /// Uniform in [lo, hi].
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
+impl std::ops::Deref for Rng {
+    type Target = relocbench::synth::Rng;
+    fn deref(&self) -> &Self::Target {
+        &self.inner
+    }
+}
+
+impl std::ops::DerefMut for Rng {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.inner
     }
 }

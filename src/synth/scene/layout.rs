@@ -1,0 +1,350 @@
+//! Placing objects in a room: the reference scan's furniture (free footprints, objects against
+//! walls, pictures on walls, a blanket on each bed, boxes on tables) and the changes of each rescan
+//! (rigid motions, removals, additions, lighting, baked highlights).
+
+use glam::{DMat4, DVec2, DVec3};
+
+use super::catalogue::{materials, Kind, Object, SLOT_HIGHLIGHT};
+use super::{Placed, ScanState, Scene, FIRST_OBJECT_ID};
+use crate::synth::rng::Rng;
+use crate::synth::textures::Lighting;
+
+fn yaw_pose(x: f64, y: f64, z: f64, yaw: f64) -> DMat4 {
+    DMat4::from_translation(DVec3::new(x, y, z)) * DMat4::from_rotation_z(yaw)
+}
+
+/// 2D oriented-rectangle overlap by separating axes (footprints with `margin` added).
+fn footprints_overlap(a: (&DMat4, DVec2), b: (&DMat4, DVec2), margin: f64) -> bool {
+    let corners = |m: &DMat4, h: DVec2| -> [DVec2; 4] {
+        let h = h + DVec2::splat(margin * 0.5);
+        [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            .map(|(sx, sy)| m.transform_point3(DVec3::new(sx * h.x, sy * h.y, 0.0)).truncate())
+    };
+    let ca = corners(a.0, a.1);
+    let cb = corners(b.0, b.1);
+    let axes = [
+        (ca[1] - ca[0]).normalize(),
+        (ca[3] - ca[0]).normalize(),
+        (cb[1] - cb[0]).normalize(),
+        (cb[3] - cb[0]).normalize(),
+    ];
+    for ax in axes {
+        let pa = ca.iter().map(|p| p.dot(ax));
+        let pb = cb.iter().map(|p| p.dot(ax));
+        let (amin, amax) = pa.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+        let (bmin, bmax) = pb.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+        if amax < bmin || bmax < amin {
+            return false;
+        }
+    }
+    true
+}
+
+impl Scene {
+    /// A random free placement of object `o` (not colliding with `others`), or `None`.
+    fn find_place(
+        &self,
+        rng: &mut Rng,
+        o: &Object,
+        others: &[(DMat4, DVec2)],
+        tries: usize,
+    ) -> Option<DMat4> {
+        let (w, d, h) = (self.size.x, self.size.y, self.size.z);
+        for _ in 0..tries {
+            let pose = if o.kind == Kind::Picture {
+                let wall = rng.below(4);
+                let z = rng.range(1.2, 1.75).min(h - 0.5);
+                let (len, _) = if wall.is_multiple_of(2) { (w, d) } else { (d, w) };
+                let s = rng.range(o.half.x + 0.2, len - o.half.x - 0.2);
+                match wall {
+                    0 => yaw_pose(s, 0.0, z, 0.0),
+                    1 => yaw_pose(w, s, z, std::f64::consts::FRAC_PI_2),
+                    2 => yaw_pose(w - s, d, z, std::f64::consts::PI),
+                    _ => yaw_pose(0.0, d - s, z, -std::f64::consts::FRAC_PI_2),
+                }
+            } else if o.against_wall {
+                let wall = rng.below(4);
+                let len = if wall.is_multiple_of(2) { w } else { d };
+                if len < 2.0 * o.half.x + 0.1 {
+                    continue;
+                }
+                let s = rng.range(o.half.x + 0.02, len - o.half.x - 0.02);
+                let off = o.half.y + 0.02;
+                match wall {
+                    0 => yaw_pose(s, off, 0.0, 0.0),
+                    1 => yaw_pose(w - off, s, 0.0, std::f64::consts::FRAC_PI_2),
+                    2 => yaw_pose(w - s, d - off, 0.0, std::f64::consts::PI),
+                    _ => yaw_pose(off, d - s, 0.0, -std::f64::consts::FRAC_PI_2),
+                }
+            } else {
+                let yaw = rng.below(4) as f64 * std::f64::consts::FRAC_PI_2 + rng.range(-0.3, 0.3);
+                let r = o.half.length() + 0.05;
+                if w < 2.0 * r || d < 2.0 * r {
+                    continue;
+                }
+                yaw_pose(rng.range(r, w - r), rng.range(r, d - r), 0.0, yaw)
+            };
+            if o.kind == Kind::Picture {
+                return Some(pose);
+            }
+            let margin = if o.against_wall { 0.05 } else { 0.25 };
+            if others.iter().all(|(m, hh)| !footprints_overlap((&pose, o.half), (m, *hh), margin)) {
+                return Some(pose);
+            }
+        }
+        None
+    }
+
+    /// Generates a scene with about `n_objects` objects and its reference state.
+    pub fn generate(rng: &mut Rng, n_objects: usize, name: &str) -> (Scene, ScanState) {
+        let size = DVec3::new(rng.range(4.5, 7.0), rng.range(4.0, 6.0), rng.range(2.5, 2.9));
+        let atlas = materials(rng);
+        let mut scene = Scene { size, objects: Vec::new(), atlas };
+        let mut placed: Vec<Placed> = Vec::new();
+        let large = [Kind::Bed, Kind::Sofa, Kind::Wardrobe];
+        let mut plan: Vec<Kind> = Vec::new();
+        let n_large = 2 + rng.below(2);
+        for i in 0..n_large {
+            plan.push(if i < 3 { large[(i + rng.below(3)) % 3] } else { *rng.pick(&large) });
+        }
+        let others = [
+            Kind::Table,
+            Kind::Chair,
+            Kind::Chair,
+            Kind::Shelf,
+            Kind::Box,
+            Kind::Box,
+            Kind::Stack,
+            Kind::Cabinet,
+            Kind::Lamp,
+            Kind::Picture,
+            Kind::Picture,
+        ];
+        while plan.len() < n_objects {
+            plan.push(*rng.pick(&others));
+        }
+        let mut next_id = FIRST_OBJECT_ID;
+        for kind in plan {
+            scene.add_object(rng, kind, &mut next_id, &mut placed, true);
+        }
+        let reference = ScanState {
+            name: name.to_string(),
+            placed,
+            moved: Vec::new(),
+            removed: Vec::new(),
+            nonrigid: Vec::new(),
+            lighting: Lighting::NEUTRAL,
+            deform_seed: rng.next_u64(),
+            highlights: Vec::new(),
+        };
+        (scene, reference)
+    }
+
+    fn footprints(&self, placed: &[Placed]) -> Vec<(DMat4, DVec2)> {
+        placed
+            .iter()
+            .filter(|p| {
+                let o = &self.objects[p.object];
+                o.kind != Kind::Picture && o.kind != Kind::Blanket && o.support.is_none()
+            })
+            .map(|p| (p.pose, self.objects[p.object].half))
+            .collect()
+    }
+
+    /// Adds an object of `kind` (plus a blanket on a bed, and sometimes a box on a table) where it
+    /// fits. Returns whether it was placed.
+    fn add_object(
+        &mut self,
+        rng: &mut Rng,
+        kind: Kind,
+        next_id: &mut u32,
+        placed: &mut Vec<Placed>,
+        extras: bool,
+    ) -> bool {
+        let o = Object::generate(rng, kind, *next_id);
+        let fp = self.footprints(placed);
+        let Some(pose) = self.find_place(rng, &o, &fp, 60) else { return false };
+        *next_id += 1;
+        let idx = self.objects.len();
+        let top = o.height;
+        let half = o.half;
+        self.objects.push(o);
+        placed.push(Placed { object: idx, pose });
+        if extras && kind == Kind::Bed {
+            let b = Object {
+                id: *next_id,
+                kind: Kind::Blanket,
+                parts: Vec::new(),
+                half: DVec2::new(half.x, half.y * 0.6),
+                height: 0.5,
+                against_wall: false,
+                support: Some(idx),
+            };
+            *next_id += 1;
+            self.objects.push(b);
+            placed.push(Placed { object: self.objects.len() - 1, pose });
+        }
+        if extras && kind == Kind::Table && rng.chance(0.7) {
+            let k = if rng.chance(0.5) { Kind::Box } else { Kind::Stack };
+            let mut b = Object::generate(rng, k, *next_id);
+            if b.half.x < half.x && b.half.y < half.y {
+                b.support = Some(idx);
+                *next_id += 1;
+                let dx = rng.range(-(half.x - b.half.x), half.x - b.half.x);
+                let dy = rng.range(-(half.y - b.half.y), half.y - b.half.y);
+                let local = yaw_pose(dx, dy, top, rng.range(-0.5, 0.5));
+                self.objects.push(b);
+                placed.push(Placed { object: self.objects.len() - 1, pose: pose * local });
+            }
+        }
+        true
+    }
+
+    /// Derives rescan `name` from the reference state: some objects moved rigidly (always at least
+    /// one large one when possible), some removed, a few added, the blanket deformed, the lighting
+    /// changed and highlights baked into wall cells.
+    pub fn rescan(
+        &mut self,
+        rng: &mut Rng,
+        reference: &ScanState,
+        name: &str,
+        next_id: &mut u32,
+    ) -> ScanState {
+        let mut placed = reference.placed.clone();
+        let mut moved: Vec<(u32, DMat4)> = Vec::new();
+        let mut removed: Vec<u32> = Vec::new();
+        let roots: Vec<usize> =
+            (0..placed.len()).filter(|&i| self.objects[placed[i].object].support.is_none()).collect();
+        let large: Vec<usize> =
+            roots.iter().copied().filter(|&i| self.objects[placed[i].object].kind.is_large()).collect();
+        let forced = if large.is_empty() { None } else { Some(large[rng.below(large.len())]) };
+        let mut remove_idx = Vec::new();
+        for &i in &roots {
+            let o = &self.objects[placed[i].object];
+            let roll = rng.f64();
+            if Some(i) != forced && roll < 0.08 && !o.kind.is_large() {
+                remove_idx.push(i);
+                continue;
+            }
+            if Some(i) == forced || roll < 0.3 {
+                let others: Vec<(DMat4, DVec2)> = placed
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, p)| {
+                        let q = &self.objects[p.object];
+                        *j != i && q.kind != Kind::Picture && q.kind != Kind::Blanket && q.support.is_none()
+                    })
+                    .map(|(_, p)| (p.pose, self.objects[p.object].half))
+                    .collect();
+                let o = o.clone();
+                let new_pose = if o.against_wall || o.kind == Kind::Picture {
+                    // Somewhere else along a wall, at least 0.6 m away.
+                    let old = placed[i].pose.w_axis.truncate();
+                    (0..20)
+                        .filter_map(|_| self.find_place(rng, &o, &others, 20))
+                        .find(|p| (p.w_axis.truncate() - old).length() > 0.6)
+                } else {
+                    // A local shift and turn, like someone pushing furniture around.
+                    let mut found = None;
+                    for _ in 0..80 {
+                        let (dx, dy) = (rng.range(-1.2, 1.2), rng.range(-1.2, 1.2));
+                        if dx.hypot(dy) < 0.4 {
+                            continue;
+                        }
+                        let old = placed[i].pose;
+                        let c = old.w_axis.truncate();
+                        let pose = DMat4::from_translation(DVec3::new(c.x + dx, c.y + dy, 0.0))
+                            * DMat4::from_rotation_z(rng.range(-1.2, 1.2))
+                            * DMat4::from_translation(-c)
+                            * old;
+                        let cc = pose.w_axis.truncate();
+                        let r = o.half.length();
+                        let inside = cc.x > r && cc.y > r && cc.x < self.size.x - r && cc.y < self.size.y - r;
+                        if inside
+                            && others
+                                .iter()
+                                .all(|(m, hh)| !footprints_overlap((&pose, o.half), (m, *hh), 0.2))
+                        {
+                            found = Some(pose);
+                            break;
+                        }
+                    }
+                    found
+                };
+                if let Some(new_pose) = new_pose {
+                    let t = new_pose * placed[i].pose.inverse();
+                    moved.push((o.id, t));
+                    let old = placed[i].pose;
+                    placed[i].pose = new_pose;
+                    // Children move with their support.
+                    for p in placed.iter_mut() {
+                        if self.objects[p.object].support == Some(placed_obj(&reference.placed, i)) {
+                            p.pose = t * p.pose;
+                            let id = self.objects[p.object].id;
+                            if self.objects[p.object].kind != Kind::Blanket {
+                                moved.push((id, t));
+                            }
+                        }
+                    }
+                    let _ = old;
+                }
+            }
+        }
+        // Remove (with children).
+        let removed_objects: Vec<usize> = remove_idx.iter().map(|&i| placed[i].object).collect();
+        placed.retain(|p| {
+            let o = &self.objects[p.object];
+            let gone = removed_objects.contains(&p.object)
+                || o.support.is_some_and(|s| removed_objects.contains(&s));
+            if gone {
+                removed.push(o.id);
+            }
+            !gone
+        });
+        // Add a few new objects.
+        for _ in 0..1 + rng.below(3) {
+            let kind = *rng.pick(&[Kind::Box, Kind::Stack, Kind::Chair, Kind::Picture, Kind::Cabinet]);
+            self.add_object(rng, kind, next_id, &mut placed, false);
+        }
+        let nonrigid: Vec<u32> = placed
+            .iter()
+            .map(|p| &self.objects[p.object])
+            .filter(|o| o.kind == Kind::Blanket)
+            .map(|o| o.id)
+            .collect();
+        let g = rng.range(0.7, 1.3) as f32;
+        let lighting = Lighting {
+            gain: g,
+            rgb_gain: [
+                rng.range(0.9, 1.1) as f32,
+                rng.range(0.93, 1.07) as f32,
+                rng.range(0.88, 1.12) as f32,
+            ],
+            offset: [rng.range(-8.0, 8.0) as f32, rng.range(-8.0, 8.0) as f32, rng.range(-8.0, 8.0) as f32],
+        };
+        let mut highlights = Vec::new();
+        for k in 0..1 + rng.below(3) as u32 {
+            let wall = rng.below(4) as u32;
+            let len = if wall.is_multiple_of(2) { self.size.x } else { self.size.y };
+            let col = rng.below(len.ceil() as usize) as u32;
+            let row = rng.below(self.size.z.ceil() as usize) as u32;
+            highlights.push((wall, col, row, SLOT_HIGHLIGHT + k));
+        }
+        moved.sort_by_key(|m| m.0);
+        removed.sort();
+        ScanState {
+            name: name.to_string(),
+            placed,
+            moved,
+            removed,
+            nonrigid,
+            lighting,
+            deform_seed: rng.next_u64(),
+            highlights,
+        }
+    }
+}
+
+fn placed_obj(placed: &[Placed], i: usize) -> usize {
+    placed[i].object
+}

@@ -1,0 +1,136 @@
+//! Procedural rooms: structure, furniture-like objects, and their state in each scan.
+//!
+//! World frame: z up (like 3RScan), metres, the room spans `[0, w] × [0, d] × [0, h]`. Instance
+//! ids: floor [`FLOOR_ID`], ceiling [`CEILING_ID`], walls `WALL_ID..WALL_ID+4`, objects from
+//! [`FIRST_OBJECT_ID`] on (ids are kept across the scans of a scene, like 3RScan's `objectId`).
+//!
+//! A scene is built in three steps, one file each: the catalogue of materials and object kinds
+//! (`catalogue.rs`), their placement in the reference scan and the changes of every rescan
+//! (`layout.rs`), and the meshing of one scan into a [`Model`](crate::model::Model) (`mesh.rs`).
+
+mod catalogue;
+mod layout;
+mod mesh;
+
+use glam::{DMat4, DVec2, DVec3};
+
+use crate::synth::textures::{Atlas, Lighting};
+pub use catalogue::{Kind, Object};
+
+/// Instance id of the floor.
+pub const FLOOR_ID: u32 = 1;
+/// Instance id of the ceiling.
+pub const CEILING_ID: u32 = 2;
+/// Instance id of the first wall (the four walls are `3..=6`: y=0, x=w, y=d, x=0).
+pub const WALL_ID: u32 = 3;
+/// The first object instance id.
+pub const FIRST_OBJECT_ID: u32 = 10;
+
+/// An object's placement in one scan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placed {
+    /// Index into [`Scene::objects`].
+    pub object: usize,
+    /// `world_from_object`.
+    pub pose: DMat4,
+}
+
+/// The state of the scene in one scan.
+#[derive(Clone, Debug)]
+pub struct ScanState {
+    /// Sequence name, e.g. `seq01_02`.
+    pub name: String,
+    /// Present objects.
+    pub placed: Vec<Placed>,
+    /// Rigid motions `(instance, T_o)` relative to the reference scan.
+    pub moved: Vec<(u32, DMat4)>,
+    /// Instances of the reference that are absent here.
+    pub removed: Vec<u32>,
+    /// Instances deformed non-rigidly.
+    pub nonrigid: Vec<u32>,
+    /// Illumination.
+    pub lighting: Lighting,
+    /// Seed of the non-rigid deformation.
+    pub deform_seed: u64,
+    /// Wall cells `(wall, column, row)` carrying a baked highlight, with the highlight's slot.
+    pub highlights: Vec<(u32, u32, u32, u32)>,
+}
+
+/// A generated scene: room, materials, every object that appears in any scan.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Room size `(w, d, h)`, metres.
+    pub size: DVec3,
+    /// Every object of any scan.
+    pub objects: Vec<Object>,
+    /// The material atlas (unlit).
+    pub atlas: Atlas,
+}
+
+impl Scene {
+    /// The footprints (pose, half-extents, height) of the floor objects of a scan, for keeping the
+    /// camera out of furniture.
+    pub fn obstacles(&self, scan: &ScanState) -> Vec<(DMat4, DVec2, f64)> {
+        scan.placed
+            .iter()
+            .map(|p| (p.pose, &self.objects[p.object]))
+            .filter(|(_, o)| o.kind != Kind::Picture && o.kind != Kind::Blanket && o.support.is_none())
+            .map(|(m, o)| (m, o.half, o.height))
+            .collect()
+    }
+
+    /// Object centres (world) with their id and whether they are large, for aiming the camera.
+    pub fn object_centres(&self, scan: &ScanState) -> Vec<(u32, DVec3, f64, bool)> {
+        scan.placed
+            .iter()
+            .map(|p| (p.pose, &self.objects[p.object]))
+            .filter(|(_, o)| o.kind != Kind::Blanket)
+            .map(|(m, o)| {
+                let zc = if o.kind == Kind::Picture { 0.0 } else { o.height * 0.5 };
+                (
+                    o.id,
+                    m.transform_point3(DVec3::new(0.0, 0.0, zc)),
+                    o.half.length().max(o.height * 0.5),
+                    o.kind.is_large(),
+                )
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::rng::Rng;
+
+    #[test]
+    fn scenes_are_furnished_and_rescans_change() {
+        let mut total_moved = 0;
+        for seed in 0..4 {
+            let mut rng = Rng::new(seed);
+            let (mut scene, reference) = Scene::generate(&mut rng, 18, "seq01_01");
+            let kinds: Vec<Kind> = reference.placed.iter().map(|p| scene.objects[p.object].kind).collect();
+            assert!(
+                reference.placed.len() >= 15,
+                "seed {seed}: {} placed: {kinds:?}",
+                reference.placed.len()
+            );
+            assert!(kinds.iter().any(|k| k.is_large()));
+            let mut next = scene.objects.iter().map(|o| o.id).max().unwrap() + 1;
+            let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next);
+            assert!(!r.moved.is_empty());
+            total_moved += r.moved.len();
+            assert!(r.moved.iter().all(|(id, t)| {
+                let o = scene.objects.iter().find(|o| o.id == *id).unwrap();
+                let before =
+                    reference.placed.iter().find(|p| scene.objects[p.object].id == *id).unwrap().pose;
+                (*t * before - r.placed.iter().find(|p| scene.objects[p.object].id == o.id).unwrap().pose)
+                    .abs()
+                    .to_cols_array()
+                    .iter()
+                    .all(|v| *v < 1e-9)
+            }));
+        }
+        assert!(total_moved >= 6, "{total_moved} rigid motions over 4 rescans");
+    }
+}

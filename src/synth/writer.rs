@@ -1,0 +1,192 @@
+//! Writing a planned dataset: root files, then per sequence the model files and the frames,
+//! rendered in batches on the GPU while the CPU applies the camera effects and encodes the
+//! previous batch.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use crate::camera::{Intrinsics, Pose};
+use crate::dataset::png16;
+use crate::dataset::rio10::{
+    frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt, write_predictions,
+};
+use crate::dataset::rscan::write_rscan_json;
+use crate::dataset::Split;
+use crate::error::{Error, Result};
+use crate::gpu::Gpu;
+use crate::render::{FrameImages, Renderer, Targets};
+use crate::synth::plan::{plan, Job, Plan};
+use crate::synth::rng::{self, Rng};
+use crate::synth::{effects, trajectory, SynthConfig, SynthSummary};
+
+/// Frames rendered per GPU batch.
+const BATCH: usize = 16;
+
+/// Generates the dataset into `out` (created if needed; existing files are overwritten) on `gpu`.
+/// `progress(done, total)` is called after every batch of frames.
+pub fn generate_on(
+    gpu: &Gpu,
+    config: &SynthConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<SynthSummary> {
+    let frames = config.frames_per_sequence.unwrap_or(config.size.frames_per_sequence());
+    if frames < 2 {
+        return Err(Error::invalid("SynthConfig::frames_per_sequence", format!("{frames} < 2 frames")));
+    }
+    let Plan { scenes, jobs, infos, db } = plan(config)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    // Root files first, so a partial dataset is already listable.
+    write_metadata(&out.join("metadata.json"), &infos)?;
+    write_intrinsics(
+        &out.join("intrinsics.txt"),
+        &jobs.iter().map(|j| (j.state.name.clone(), j.intrinsics)).collect::<Vec<_>>(),
+    )?;
+    write_rscan_json(&out.join("3RScan.json"), &db)?;
+    let renderer = Renderer::new(gpu, Default::default());
+    let wanted = |j: &Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
+    let total = jobs.iter().filter(|j| wanted(j)).count() * frames;
+    let mut done = 0;
+    let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
+    progress(0, total);
+    for job in jobs.iter().filter(|j| wanted(j)) {
+        let scene = &scenes[job.scene];
+        let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let model = scene.build_model(&job.state);
+        write_model(&dir, &model)?;
+        write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
+        let gpu_model = renderer.upload(&model)?;
+        let mut trng = Rng::stream(config.seed, &format!("trajectory/{}", job.state.name));
+        let focus: Vec<u32> = job.state.moved.iter().map(|m| m.0).collect();
+        // A rescan revisits some of its reference scan's viewpoints: the reference's keyframes,
+        // regenerated from the reference's own random stream.
+        let revisit = match job.split {
+            Split::Train => Vec::new(),
+            _ => {
+                let reference = jobs
+                    .iter()
+                    .find(|j| j.scene == job.scene && j.split == Split::Train)
+                    .expect("every scene has a reference scan");
+                let mut rrng = Rng::stream(config.seed, &format!("trajectory/{}", reference.state.name));
+                let focus: Vec<u32> = reference.state.moved.iter().map(|m| m.0).collect();
+                trajectory::keys(&mut rrng, scene, &reference.state, frames, &focus, &[])
+            }
+        };
+        let traj = trajectory::trajectory(&mut trng, scene, &job.state, frames, &focus, &revisit);
+        let exposure = effects::exposures(&mut trng, frames);
+        let poses: Vec<Pose> = traj.iter().map(|t| t.pose).collect();
+        // Render batch b+1 on a second thread while the CPU applies the camera effects to batch b
+        // and encodes it (on lavapipe both are CPU work; overlapping them fills the idle gaps).
+        std::thread::scope(|scope| -> Result<()> {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(usize, Vec<FrameImages>)>>(1);
+            let (renderer, gpu_model, poses, k) = (&renderer, &gpu_model, &poses, &job.intrinsics);
+            scope.spawn(move || {
+                for start in (0..frames).step_by(BATCH) {
+                    let end = (start + BATCH).min(frames);
+                    let images = renderer
+                        .render_batch(gpu_model, &poses[start..end], k, Targets::ALL)
+                        .and_then(|batch| renderer.read_batch(&batch));
+                    // A closed channel means the writer failed: stop rendering.
+                    if tx.send(images.map(|im| (start, im))).is_err() {
+                        break;
+                    }
+                }
+            });
+            for msg in rx {
+                let (start, images) = msg?;
+                let n = images.len();
+                images
+                    .into_par_iter()
+                    .enumerate()
+                    .map(|(j, img)| {
+                        let i = start + j;
+                        let ctx = FrameCtx {
+                            dir: &dir,
+                            index: i,
+                            k,
+                            poses,
+                            gain: exposure[i],
+                            seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
+                            instances: job.split != Split::Test,
+                        };
+                        write_frame(&ctx, img)
+                    })
+                    .collect::<Result<Vec<()>>>()?;
+                done += n;
+                progress(done, total);
+            }
+            Ok(())
+        })?;
+        if job.split == Split::Val {
+            gt.extend(
+                poses
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (format!("{}/{}", job.state.name, frame_stem(i as u32)), Some(*p))),
+            );
+        }
+    }
+    write_predictions(out.join("GT_RIO10.txt"), &gt)?;
+    Ok(SynthSummary {
+        root: out.to_path_buf(),
+        scenes: scenes.len(),
+        sequences: jobs.iter().filter(|j| wanted(j)).count(),
+        frames: total,
+        rigid_motions: db.references.iter().flat_map(|r| &r.scans).map(|s| s.rigid.len()).sum(),
+        removed: db.references.iter().flat_map(|r| &r.scans).map(|s| s.removed.len()).sum(),
+    })
+}
+
+struct FrameCtx<'a> {
+    dir: &'a Path,
+    index: usize,
+    k: &'a Intrinsics,
+    poses: &'a [Pose],
+    gain: f32,
+    seed: u64,
+    instances: bool,
+}
+
+fn write_frame(ctx: &FrameCtx, img: FrameImages) -> Result<()> {
+    let i = ctx.index;
+    let stem = ctx.dir.join(frame_stem(i as u32));
+    let color = img.color.ok_or_else(|| Error::Gpu("colour target missing".into()))?;
+    let depth = img.depth.ok_or_else(|| Error::Gpu("depth target missing".into()))?;
+    let ids = img.ids.ok_or_else(|| Error::Gpu("id target missing".into()))?;
+    let prev = ctx.poses[i.saturating_sub(1)];
+    let next = ctx.poses[(i + 1).min(ctx.poses.len() - 1)];
+    let (blurred, _) = effects::motion_blur(&color, &depth, ctx.k, &ctx.poses[i], &prev, &next);
+    let mut rng = Rng::new(ctx.seed);
+    let shot = effects::expose(&blurred, color.width, color.height, ctx.gain, &mut rng);
+    write_jpeg(&stem.with_extension("color.jpg"), &shot)?;
+    write_pose_txt(&stem.with_extension("pose.txt"), &ctx.poses[i])?;
+    png16::write_depth_png(&stem.with_extension("rendered.depth.png"), &depth)?;
+    if ctx.instances {
+        png16::write_ids_png(&stem.with_extension("instances.png"), &ids)?;
+    }
+    Ok(())
+}
+
+/// Writes the colour frame as a quality-92 JPEG with `jpeg-encoder` (SIMD; 15 ms per 540×960
+/// frame on the 2-core VM against 29 ms with the `image` crate's encoder).
+fn write_jpeg(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
+    let (w, h) = (u16::try_from(img.width), u16::try_from(img.height));
+    let (Ok(w), Ok(h)) = (w, h) else {
+        return Err(Error::invalid(path.display().to_string(), "image too large for JPEG (> 65535 px)"));
+    };
+    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let enc = jpeg_encoder::Encoder::new(std::io::BufWriter::new(file), 92);
+    enc.encode(bytemuck::cast_slice(&img.data), w, h, jpeg_encoder::ColorType::Rgba).map_err(|e| match e {
+        jpeg_encoder::EncodingError::IoError(io) => Error::io(path, io),
+        other => Error::invalid(path.display().to_string(), other.to_string()),
+    })
+}
+
+/// Writes the sequence's model files (`mesh.obj`, `mesh.refined.mtl`, `mesh.refined_0.png`,
+/// `labels.ply`).
+fn write_model(dir: &Path, model: &crate::model::Model) -> Result<()> {
+    model.save_obj(dir)?;
+    model.save_labels_ply(&dir.join("labels.ply"), true)
+}
