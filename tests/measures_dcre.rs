@@ -115,7 +115,7 @@ fn identity_pose_is_zero_and_a_camera_shift_of_k_pixels_is_k_over_the_diagonal()
 
 #[test]
 fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
-    let mut rng = Rng(1);
+    let mut rng = Rng(3);
     let sizes = [(1, 1), (37, 23), (64, 48), (65, 3), (3, 65), (257, 2)];
     let depths: Vec<(DepthImage, Intrinsics)> =
         sizes.iter().map(|&(w, h)| (rng.depth(w, h, 0.2), intrinsics(w, h))).collect();

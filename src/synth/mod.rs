@@ -26,7 +26,8 @@
 //! every rescan some objects moved rigidly (the motions are written to `3RScan.json`, scan ids =
 //! sequence names, column-major, metres), some were removed or added, a blanket is deformed
 //! non-rigidly, and the illumination changed (global gain and colour shift, highlights baked into
-//! the texture). Hand-held trajectories are rendered with the crate's [`Renderer`]; colour frames
+//! the texture). Hand-held trajectories are rendered with the crate's
+//! [`Renderer`](crate::render::Renderer); colour frames
 //! get camera effects (motion blur from the true motion, auto-exposure, vignetting, sensor noise);
 //! depth and instance images are the exact renders (depth rounded to millimetres).
 //!
@@ -69,8 +70,6 @@ use std::path::Path;
 use crate::error::Result;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::model::Model;
-#[cfg(doc)]
-use crate::render::Renderer;
 
 pub use config::{SynthConfig, SynthSize, SynthSummary};
 pub use relocalizers::{simulate, SimKind};
