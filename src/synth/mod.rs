@@ -27,9 +27,9 @@
 //! sequence names, column-major, metres), some were removed or added, a blanket is deformed
 //! non-rigidly, and the illumination changed (global gain and colour shift, highlights baked into
 //! the texture). Hand-held trajectories are rendered with the crate's
-//! [`Renderer`](crate::render::Renderer); colour frames
-//! get camera effects (motion blur from the true motion, auto-exposure, vignetting, sensor noise);
-//! depth and instance images are the exact renders (depth rounded to millimetres).
+//! [`Renderer`](crate::render::Renderer); colour frames get camera effects (motion blur from the
+//! true motion, auto-exposure, vignetting, sensor noise); depth and instance images are the exact
+//! renders (depth rounded to millimetres).
 //!
 //! Output per frame: `frame-NNNNNN.color.jpg`, `.pose.txt` (all splits: synthetic ground truth is
 //! public), `.rendered.depth.png` (16-bit mm, written to decode fast, see
