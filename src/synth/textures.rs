@@ -11,17 +11,17 @@ use crate::image::ColorImage;
 use crate::synth::rng::Rng;
 
 /// Tile edge in pixels.
-pub const TILE: u32 = 256;
+pub(crate) const TILE: u32 = 256;
 /// Tiles per atlas row/column.
-pub const ATLAS_TILES: u32 = 8;
+pub(crate) const ATLAS_TILES: u32 = 8;
 /// Atlas edge in pixels.
-pub const ATLAS: u32 = TILE * ATLAS_TILES;
+pub(crate) const ATLAS: u32 = TILE * ATLAS_TILES;
 /// UV inset from a tile's border, pixels.
-pub const INSET: f32 = 2.0;
+pub(crate) const INSET: f32 = 2.0;
 
 /// A procedural pattern.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Pattern {
+pub(crate) enum Pattern {
     /// One colour with faint noise (amplitude in 8-bit levels): texture-less surfaces.
     Plain {
         /// Base colour.
@@ -131,7 +131,7 @@ fn mix(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
 }
 
 /// Renders one `TILE × TILE` tile as linear float RGB in 8-bit levels (0–255, unclamped).
-pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
+pub(crate) fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
     let n = TILE as usize;
     let fine = octaves(rng, 16, 4);
     let coarse = octaves(rng, 4, 3);
@@ -233,24 +233,24 @@ pub fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
 
 /// The atlas of one scene under one illumination: tiles as float RGB plus a lighting transform.
 #[derive(Clone, Debug)]
-pub struct Atlas {
+pub(crate) struct Atlas {
     tiles: Vec<Option<Vec<[f32; 3]>>>,
 }
 
 /// How a scan is lit, applied to every texel: `out = clamp(gain · rgb_gain ⊙ in + offset)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Lighting {
+pub(crate) struct Lighting {
     /// Global brightness factor.
-    pub gain: f32,
+    pub(crate) gain: f32,
     /// Per-channel colour balance.
-    pub rgb_gain: [f32; 3],
+    pub(crate) rgb_gain: [f32; 3],
     /// Per-channel additive shift, levels.
-    pub offset: [f32; 3],
+    pub(crate) offset: [f32; 3],
 }
 
 impl Lighting {
     /// No change.
-    pub const NEUTRAL: Lighting = Lighting { gain: 1.0, rgb_gain: [1.0; 3], offset: [0.0; 3] };
+    pub(crate) const NEUTRAL: Lighting = Lighting { gain: 1.0, rgb_gain: [1.0; 3], offset: [0.0; 3] };
 }
 
 impl Default for Atlas {
@@ -261,16 +261,16 @@ impl Default for Atlas {
 
 impl Atlas {
     /// Number of tile slots.
-    pub const SLOTS: u32 = ATLAS_TILES * ATLAS_TILES;
+    pub(crate) const SLOTS: u32 = ATLAS_TILES * ATLAS_TILES;
 
     /// Sets tile `slot` to `pattern` rendered with `rng`.
-    pub fn set(&mut self, slot: u32, pattern: &Pattern, rng: &mut Rng) {
+    pub(crate) fn set(&mut self, slot: u32, pattern: &Pattern, rng: &mut Rng) {
         self.tiles[slot as usize] = Some(render_tile(pattern, rng));
     }
 
     /// Sets tile `slot` to a copy of tile `from` brightened by a Gaussian highlight of peak
     /// `strength` (fraction) centred at `(u, v)` with radius `sigma` (tile units), warm tinted.
-    pub fn set_highlight(&mut self, slot: u32, from: u32, u: f32, v: f32, sigma: f32, strength: f32) {
+    pub(crate) fn set_highlight(&mut self, slot: u32, from: u32, u: f32, v: f32, sigma: f32, strength: f32) {
         let Some(base) = self.tiles[from as usize].clone() else { return };
         let n = TILE as usize;
         let tile = base
@@ -287,7 +287,7 @@ impl Atlas {
     }
 
     /// The UV rectangle `(min, max)` of tile `slot`, inset by [`INSET`] pixels, top-left origin.
-    pub fn uv_rect(slot: u32) -> (Vec2, Vec2) {
+    pub(crate) fn uv_rect(slot: u32) -> (Vec2, Vec2) {
         let (tx, ty) = ((slot % ATLAS_TILES) as f32, (slot / ATLAS_TILES) as f32);
         let a = ATLAS as f32;
         let t = TILE as f32;
@@ -298,7 +298,7 @@ impl Atlas {
     }
 
     /// The atlas image under `lighting` (unset tiles mid grey).
-    pub fn image(&self, lighting: &Lighting) -> ColorImage {
+    pub(crate) fn image(&self, lighting: &Lighting) -> ColorImage {
         let n = TILE as usize;
         let a = ATLAS as usize;
         let mut img = ColorImage::filled(ATLAS, ATLAS, [128, 128, 128, 255]);

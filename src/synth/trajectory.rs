@@ -14,25 +14,25 @@ use crate::synth::scene::{ScanState, Scene};
 /// uses only the pose.
 #[derive(Clone, Copy, Debug)]
 #[cfg_attr(not(test), allow(dead_code))]
-pub struct TrajectoryFrame {
+pub(crate) struct TrajectoryFrame {
     /// Camera-to-world pose (OpenCV camera frame).
-    pub pose: Pose,
+    pub(crate) pose: Pose,
     /// The frame lies in a fast segment (motion blur expected).
-    pub fast: bool,
+    pub(crate) fast: bool,
     /// The frame lies in a close-up segment.
-    pub closeup: bool,
+    pub(crate) closeup: bool,
 }
 
 /// A keyframe of a trajectory: where the camera is and what it looks at.
 #[derive(Clone, Copy, Debug)]
-pub struct Key {
+pub(crate) struct Key {
     eye: DVec3,
     target: DVec3,
     closeup: bool,
 }
 
 /// Probability that a rescan keyframe revisits one of the reference scan's keyframes.
-pub const REVISIT: f64 = 0.35;
+pub(crate) const REVISIT: f64 = 0.35;
 
 fn catmull(p0: DVec3, p1: DVec3, p2: DVec3, p3: DVec3, t: f64) -> DVec3 {
     let t2 = t * t;
@@ -56,7 +56,7 @@ fn free(scene: &Scene, obstacles: &[(DMat4, glam::DVec2, f64)], p: DVec3, margin
 /// `n` camera poses for a scan of `scene` in state `scan`. `focus` lists instance ids the
 /// close-ups prefer (e.g. the objects that moved in a rescan). `revisit`: the reference scan's
 /// keyframes ([`keys`]), of which a rescan revisits some ([`REVISIT`]).
-pub fn trajectory(
+pub(crate) fn trajectory(
     rng: &mut Rng,
     scene: &Scene,
     scan: &ScanState,
@@ -69,7 +69,7 @@ pub fn trajectory(
 }
 
 /// The keyframes of an `n`-frame trajectory (see [`trajectory`]).
-pub fn keys(
+pub(crate) fn keys(
     rng: &mut Rng,
     scene: &Scene,
     scan: &ScanState,

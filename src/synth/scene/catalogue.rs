@@ -17,7 +17,7 @@ pub(super) const SLOT_HIGHLIGHT: u32 = 48; // 48..64
 
 /// What an object looks like.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
+pub(crate) enum Kind {
     /// A box or crate.
     Box,
     /// Two or three stacked boxes (one instance).
@@ -46,7 +46,7 @@ pub enum Kind {
 
 impl Kind {
     /// Large objects, which can dominate a view.
-    pub fn is_large(self) -> bool {
+    pub(crate) fn is_large(self) -> bool {
         matches!(self, Kind::Bed | Kind::Sofa | Kind::Wardrobe)
     }
 }
@@ -62,20 +62,20 @@ pub(super) struct Part {
 /// An object definition (shape in its own frame: origin on the floor at the footprint centre,
 /// z up, front towards +y).
 #[derive(Clone, Debug)]
-pub struct Object {
+pub(crate) struct Object {
     /// Instance id.
-    pub id: u32,
+    pub(crate) id: u32,
     /// Kind.
-    pub kind: Kind,
+    pub(crate) kind: Kind,
     pub(super) parts: Vec<Part>,
     /// Footprint half-extents (x, y) in the object frame.
-    pub half: DVec2,
+    pub(crate) half: DVec2,
     /// Height, metres.
-    pub height: f64,
+    pub(crate) height: f64,
     /// Stands against a wall (its back at local y = −half.y).
-    pub against_wall: bool,
+    pub(crate) against_wall: bool,
     /// Index (in the scene's object list) of the object it stands on.
-    pub support: Option<usize>,
+    pub(crate) support: Option<usize>,
 }
 
 fn rand_color(rng: &mut Rng, lo: f64, hi: f64) -> [f32; 3] {
@@ -157,7 +157,7 @@ pub(super) fn materials(rng: &mut Rng) -> Atlas {
 
 impl Object {
     /// Builds the object definition of `kind` with id `id` (its shape drawn from `rng`).
-    pub fn generate(rng: &mut Rng, kind: Kind, id: u32) -> Object {
+    pub(crate) fn generate(rng: &mut Rng, kind: Kind, id: u32) -> Object {
         let mat = |rng: &mut Rng| SLOT_OBJ + rng.below(N_OBJ_MATERIALS as usize) as u32;
         let wood = |rng: &mut Rng| SLOT_OBJ + rng.below(5) as u32; // slots 6..11 are woods
         let fabric = |rng: &mut Rng| SLOT_OBJ + 5 + rng.below(5) as u32; // 11..16 fabrics

@@ -96,7 +96,7 @@ impl Scene {
     }
 
     /// Generates a scene with about `n_objects` objects and its reference state.
-    pub fn generate(rng: &mut Rng, n_objects: usize, name: &str) -> (Scene, ScanState) {
+    pub(crate) fn generate(rng: &mut Rng, n_objects: usize, name: &str) -> (Scene, ScanState) {
         let size = DVec3::new(rng.range(4.5, 7.0), rng.range(4.0, 6.0), rng.range(2.5, 2.9));
         let atlas = materials(rng);
         let mut scene = Scene { size, objects: Vec::new(), atlas };
@@ -203,7 +203,7 @@ impl Scene {
     /// Derives rescan `name` from the reference state: some objects moved rigidly (always at least
     /// one large one when possible), some removed, a few added, the blanket deformed, the lighting
     /// changed and highlights baked into wall cells.
-    pub fn rescan(
+    pub(crate) fn rescan(
         &mut self,
         rng: &mut Rng,
         reference: &ScanState,

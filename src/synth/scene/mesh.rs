@@ -12,7 +12,7 @@ use crate::synth::textures::Atlas;
 
 impl Scene {
     /// The textured, instance-labelled mesh of the scene in `scan` (one atlas texture).
-    pub fn build_model(&self, scan: &ScanState) -> Model {
+    pub(crate) fn build_model(&self, scan: &ScanState) -> Model {
         let mut b = MeshBuilder::default();
         let (w, d, h) = (self.size.x as f32, self.size.y as f32, self.size.z as f32);
         // Floor and ceiling, 1 m cells.

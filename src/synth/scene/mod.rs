@@ -15,62 +15,62 @@ mod mesh;
 use glam::{DMat4, DVec2, DVec3};
 
 use crate::synth::textures::{Atlas, Lighting};
-pub use catalogue::{Kind, Object};
+pub(crate) use catalogue::{Kind, Object};
 
 /// Instance id of the floor.
-pub const FLOOR_ID: u32 = 1;
+pub(crate) const FLOOR_ID: u32 = 1;
 /// Instance id of the ceiling.
-pub const CEILING_ID: u32 = 2;
+pub(crate) const CEILING_ID: u32 = 2;
 /// Instance id of the first wall (the four walls are `3..=6`: y=0, x=w, y=d, x=0).
-pub const WALL_ID: u32 = 3;
+pub(crate) const WALL_ID: u32 = 3;
 /// The first object instance id.
-pub const FIRST_OBJECT_ID: u32 = 10;
+pub(crate) const FIRST_OBJECT_ID: u32 = 10;
 
 /// An object's placement in one scan.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Placed {
+pub(crate) struct Placed {
     /// Index into [`Scene::objects`].
-    pub object: usize,
+    pub(crate) object: usize,
     /// `world_from_object`.
-    pub pose: DMat4,
+    pub(crate) pose: DMat4,
 }
 
 /// The state of the scene in one scan.
 #[derive(Clone, Debug)]
-pub struct ScanState {
+pub(crate) struct ScanState {
     /// Sequence name, e.g. `seq01_02`.
-    pub name: String,
+    pub(crate) name: String,
     /// Present objects.
-    pub placed: Vec<Placed>,
+    pub(crate) placed: Vec<Placed>,
     /// Rigid motions `(instance, T_o)` relative to the reference scan.
-    pub moved: Vec<(u32, DMat4)>,
+    pub(crate) moved: Vec<(u32, DMat4)>,
     /// Instances of the reference that are absent here.
-    pub removed: Vec<u32>,
+    pub(crate) removed: Vec<u32>,
     /// Instances deformed non-rigidly.
-    pub nonrigid: Vec<u32>,
+    pub(crate) nonrigid: Vec<u32>,
     /// Illumination.
-    pub lighting: Lighting,
+    pub(crate) lighting: Lighting,
     /// Seed of the non-rigid deformation.
-    pub deform_seed: u64,
+    pub(crate) deform_seed: u64,
     /// Wall cells `(wall, column, row)` carrying a baked highlight, with the highlight's slot.
-    pub highlights: Vec<(u32, u32, u32, u32)>,
+    pub(crate) highlights: Vec<(u32, u32, u32, u32)>,
 }
 
 /// A generated scene: room, materials, every object that appears in any scan.
 #[derive(Clone, Debug)]
-pub struct Scene {
+pub(crate) struct Scene {
     /// Room size `(w, d, h)`, metres.
-    pub size: DVec3,
+    pub(crate) size: DVec3,
     /// Every object of any scan.
-    pub objects: Vec<Object>,
+    pub(crate) objects: Vec<Object>,
     /// The material atlas (unlit).
-    pub atlas: Atlas,
+    pub(crate) atlas: Atlas,
 }
 
 impl Scene {
     /// The footprints (pose, half-extents, height) of the floor objects of a scan, for keeping the
     /// camera out of furniture.
-    pub fn obstacles(&self, scan: &ScanState) -> Vec<(DMat4, DVec2, f64)> {
+    pub(crate) fn obstacles(&self, scan: &ScanState) -> Vec<(DMat4, DVec2, f64)> {
         scan.placed
             .iter()
             .map(|p| (p.pose, &self.objects[p.object]))
@@ -80,7 +80,7 @@ impl Scene {
     }
 
     /// Object centres (world) with their id and whether they are large, for aiming the camera.
-    pub fn object_centres(&self, scan: &ScanState) -> Vec<(u32, DVec3, f64, bool)> {
+    pub(crate) fn object_centres(&self, scan: &ScanState) -> Vec<(u32, DVec3, f64, bool)> {
         scan.placed
             .iter()
             .map(|p| (p.pose, &self.objects[p.object]))
