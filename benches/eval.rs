@@ -4,9 +4,11 @@
 //! * `decode/png-into-buffer`, `decode/png` and `decode/image` — PNG decode alone (into a reused
 //!   buffer, as the evaluation does; into a new `u16` image; the `image` crate's loader), files
 //!   written as the generator writes them ([`relocbench::dataset::png16::write_depth_png`]),
-//! * `dcre` — the f32 CPU DCRE on already decoded depth (rayon over rows),
+//! * `dcre` — the f32 CPU DCRE on already decoded depth (`measures::cpu::dcre_f32`, rayon over
+//!   rows),
 //! * `eval/one-method` — [`Evaluation::run`] over `RELOCBENCH_BENCH_FRAMES` frames (default 256):
-//!   parallel decode + DCRE + pose errors, what `relocbench eval` does per method.
+//!   parallel decode + DCRE + pose errors, what `relocbench eval` does per method, on a pool of
+//!   twice the cores as the CLI passes it (`EvalOptions::threads`).
 //!
 //! Run: `cargo bench --bench eval` (`RELOCBENCH_BENCH_FRAMES=64` for a quick check).
 
@@ -14,7 +16,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use relocbench::eval::{DepthMode, EvalFrame, EvalOptions, Evaluation, ParseOptions, Predictions};
+use relocbench::dataset::{ParseOptions, Predictions};
+use relocbench::eval::{DepthMode, EvalFrame, EvalOptions, Evaluation};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::{DepthImage, Image, Intrinsics, Pose};
 
@@ -105,11 +108,11 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("decode/png", |b| b.iter(|| relocbench::dataset::png16::read_png16(&one).unwrap()));
     g.bench_function("decode/image", |b| b.iter(|| DepthImage::load_png_mm(&one).unwrap()));
-    let depth = relocbench::eval::load_depth_png(&one).unwrap();
+    let depth = relocbench::dataset::png16::read_depth_png(&one).unwrap();
     let gt = fx.frames[0].ground_truth;
     let pred = fx.preds.poses[&fx.frames[0].id].unwrap();
     g.bench_function("dcre", |b| {
-        b.iter(|| relocbench::eval::dcre(&depth, &Intrinsics::RIO10, &gt, &pred, false).unwrap())
+        b.iter(|| relocbench::measures::cpu::dcre_f32(&depth, &Intrinsics::RIO10, &gt, &pred, false).unwrap())
     });
     g.finish();
 
@@ -117,7 +120,11 @@ fn bench(c: &mut Criterion) {
         fx.frames.clone(),
         BTreeMap::new(),
         Box::new(|_| unreachable!("PNG depth only")),
-        EvalOptions { depth: DepthMode::Png, ..Default::default() },
+        EvalOptions {
+            depth: DepthMode::Png,
+            threads: Some(2 * std::thread::available_parallelism().map_or(1, |n| n.get())),
+            ..Default::default()
+        },
     )
     .unwrap();
     let mut g = c.benchmark_group("eval");

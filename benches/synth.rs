@@ -60,11 +60,11 @@ fn decode(c: &mut Criterion) {
     g.sample_size(30);
     let settings = [
         ("image-default(balanced,adaptive)", None),
-        ("fdeflate-fast+up", Some((png::DeflateCompression::FdeflateUltraFast, png::Filter::Up))),
-        ("fdeflate-fast+adaptive", Some((png::DeflateCompression::FdeflateUltraFast, png::Filter::Adaptive))),
-        ("zlib1+up", Some((png::DeflateCompression::Level(1), png::Filter::Up))),
+        ("fdeflate-fast+up", Some((png16::Deflate::FastLiterals, png16::RowFilter::Up))),
+        ("fdeflate-fast+adaptive", Some((png16::Deflate::FastLiterals, png16::RowFilter::Adaptive))),
+        ("zlib1+up", Some((png16::Deflate::Level(1), png16::RowFilter::Up))),
         ("zlib3+up (written)", Some((png16::DEPTH_COMPRESSION, png16::DEPTH_FILTER))),
-        ("zlib6+up", Some((png::DeflateCompression::Level(6), png::Filter::Up))),
+        ("zlib6+up", Some((png16::Deflate::Level(6), png16::RowFilter::Up))),
     ];
     for (name, s) in settings {
         let path = dir.join(format!("{name}.png"));

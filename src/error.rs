@@ -1,9 +1,11 @@
 //! The crate's one error type.
 //!
 //! Variants are grouped by who is at fault: the input files ([`Error::Parse`], [`Error::Invalid`],
-//! [`Error::Io`]), the machine ([`Error::NoAdapter`], [`Error::Gpu`]), or a request that exceeds
-//! what the device can do ([`Error::TooLarge`]). Every variant carries the context a user needs to
-//! fix the problem: the path, the line, the sizes.
+//! [`Error::Io`]), the place outputs go to ([`Error::Output`]), the machine ([`Error::NoAdapter`],
+//! [`Error::Gpu`]), or a request that exceeds what the device can do ([`Error::TooLarge`]).
+//! [`Error::is_input`] tells the first group from the others (the CLI exits with 2 for it, 1 for
+//! the rest). Every variant carries the context a user needs to fix the problem: the path, the
+//! line, the sizes.
 
 use std::path::{Path, PathBuf};
 
@@ -11,10 +13,18 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// Reading or writing a file failed.
+    /// Reading an input file (or listing an input folder) failed.
     #[error("{}: {source}", path.display())]
     Io {
         /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Writing an output file (or creating its folder) failed.
+    #[error("cannot write {}: {source}", path.display())]
+    Output {
+        /// The file or folder being written.
         path: PathBuf,
         /// The underlying error.
         source: std::io::Error,
@@ -65,6 +75,18 @@ impl Error {
     /// An [`Error::Io`] for `path`.
     pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
         Error::Io { path: path.as_ref().to_path_buf(), source }
+    }
+
+    /// An [`Error::Output`] for `path` (a file being written or a folder being created).
+    pub fn output(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        Error::Output { path: path.as_ref().to_path_buf(), source }
+    }
+
+    /// Whether the input is at fault ([`Error::Parse`], [`Error::Invalid`], [`Error::Io`]) rather
+    /// than the outputs, the machine or the device ([`Error::Output`], [`Error::NoAdapter`],
+    /// [`Error::Gpu`], [`Error::TooLarge`]).
+    pub fn is_input(&self) -> bool {
+        matches!(self, Error::Parse { .. } | Error::Invalid { .. } | Error::Io { .. })
     }
 
     /// An [`Error::Parse`] for `path` at 1-based `line`.

@@ -76,7 +76,7 @@ pub fn depth_to_mm(z: f32) -> u16 {
 
 fn save_err(path: &Path, e: image::ImageError) -> Error {
     match e {
-        image::ImageError::IoError(io) => Error::io(path, io),
+        image::ImageError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
     }
 }
@@ -124,30 +124,17 @@ fn save_u16(path: &Path, w: u32, h: u32, v: Vec<u16>) -> Result<()> {
     buf.save(path).map_err(|e| save_err(path, e))
 }
 
-fn load_u16(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
-    let img = image::open(path).map_err(|e| load_err(path, e))?;
-    if !matches!(img.color(), image::ColorType::L16 | image::ColorType::L8) {
-        return Err(Error::parse(
-            path,
-            None,
-            format!("expected a 16-bit grayscale PNG, found {:?}", img.color()),
-        ));
-    }
-    let img = img.into_luma16();
-    let (w, h) = img.dimensions();
-    Ok((w, h, img.into_raw()))
-}
-
 impl DepthImage {
     /// Writes the 16-bit millimetre PNG of SPEC §1.
     pub fn save_png_mm(&self, path: impl AsRef<Path>) -> Result<()> {
         save_u16(path.as_ref(), self.width, self.height, self.data.iter().map(|&z| depth_to_mm(z)).collect())
     }
 
-    /// Reads a 16-bit millimetre depth PNG into metres (0 stays 0).
+    /// Reads a 16-bit millimetre depth PNG into metres (0 stays 0), through the crate's one 16-bit
+    /// PNG reader ([`crate::dataset::png16::read_depth_png`]): an 8-bit file is refused with an
+    /// [`Error::Parse`] naming it.
     pub fn load_png_mm(path: impl AsRef<Path>) -> Result<Self> {
-        let (w, h, v) = load_u16(path.as_ref())?;
-        Ok(Image::from_vec(w, h, v.into_iter().map(|mm| mm as f32 / 1000.0).collect()))
+        crate::dataset::png16::read_depth_png(path.as_ref())
     }
 
     /// The depth quantised to millimetres, as it would read back from [`DepthImage::save_png_mm`].
@@ -173,10 +160,10 @@ impl IdImage {
         save_u16(path, self.width, self.height, self.data.iter().map(|&id| id as u16).collect())
     }
 
-    /// Reads a 16-bit instance PNG.
+    /// Reads a 16-bit instance PNG through [`crate::dataset::png16::read_ids_png`] (8-bit files
+    /// are refused, as for depth).
     pub fn load_png16(path: impl AsRef<Path>) -> Result<Self> {
-        let (w, h, v) = load_u16(path.as_ref())?;
-        Ok(Image::from_vec(w, h, v.into_iter().map(u32::from).collect()))
+        crate::dataset::png16::read_ids_png(path.as_ref())
     }
 }
 

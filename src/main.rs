@@ -1,8 +1,10 @@
 //! `relocbench`: the RIO10 re-localization benchmark on the command line.
 //!
-//! Exit codes: 0 = success; 1 = evaluation or runtime error (GPU, rendering, writing outputs
-//! failed); 2 = usage or input error (bad arguments — clap's own usage errors are 2 as well —,
-//! malformed prediction files, unreadable datasets).
+//! Exit codes: 0 = success; 2 = usage or input error: bad arguments (clap's own usage errors are 2
+//! as well), a malformed or unreadable input file (prediction file, dataset, statistics file),
+//! i.e. every library error for which `relocbench::Error::is_input` holds (`Parse`, `Invalid`,
+//! `Io`); 1 = any other error: the GPU (`NoAdapter`, `Gpu`, `TooLarge`) or an output that cannot
+//! be written (`Output`). A writer that still reports its failure as `Io` exits with 2.
 
 mod cli;
 
@@ -24,7 +26,8 @@ struct Cli {
     command: Command,
 }
 
-const EXIT_CODES: &str = "Exit codes: 0 ok, 1 evaluation/runtime error, 2 usage or input error.";
+const EXIT_CODES: &str =
+    "Exit codes: 0 ok, 1 runtime error (GPU, writing outputs), 2 usage or input error (arguments, input files).";
 
 /// Where depth for DCRE comes from.
 #[derive(Clone, Copy, Debug, ValueEnum)]

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use relocbench::dataset::{rio10, rscan, Dataset, Split};
+use relocbench::dataset::{read_pose_list, rio10, rscan, write_predictions, Dataset, Split};
 use relocbench::glam::{DMat4, DVec3};
 use relocbench::{DepthImage, Error, Image, Intrinsics, Pose};
 
@@ -77,7 +77,7 @@ fn gt_file_wins_and_camera_yaml_sets_size() {
     let root = tmp("gt");
     tiny(&root);
     let q = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
-    rio10::write_predictions(
+    write_predictions(
         root.join("GT_RIO10.txt"),
         &[("seq01_02/frame-000001".into(), Some(q)), ("seq01_02/frame-000005".into(), Some(q))],
     )
@@ -186,11 +186,11 @@ fn pose_and_prediction_round_trip() {
     assert_eq!(rio10::read_pose_txt(&root.join("a.pose.txt")).unwrap(), p);
     let preds =
         vec![("seq01_02/frame-000003".to_string(), Some(p)), ("seq01_02/frame-000004".to_string(), None)];
-    rio10::write_predictions(root.join("pred.txt"), &preds).unwrap();
+    write_predictions(root.join("pred.txt"), &preds).unwrap();
     let text = std::fs::read_to_string(root.join("pred.txt")).unwrap();
     assert!(text.starts_with('#'));
     assert!(text.contains("seq01_02/frame-000004 NaN NaN NaN NaN NaN NaN NaN"));
-    let back = rio10::read_pose_list(&root.join("pred.txt")).unwrap();
+    let back = read_pose_list(&root.join("pred.txt")).unwrap();
     let d = back["seq01_02/frame-000003"].world_from_camera - p.world_from_camera;
     assert!(d.to_cols_array().iter().all(|v| v.abs() < 1e-12));
     assert!(!back["seq01_02/frame-000004"].is_valid());

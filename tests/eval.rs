@@ -4,7 +4,8 @@ mod eval_data;
 
 use eval_data::*;
 use relocbench::dataset::{Dataset, Split};
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, ParseOptions, Predictions, Selection};
+use relocbench::dataset::{ParseOptions, Predictions};
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Selection};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::measures::pose_error;
 use relocbench::{DepthImage, Pose};
@@ -110,7 +111,8 @@ fn simulated_methods_score_as_built() {
 
     // Outputs.
     let out = dir.join("out");
-    report.write(&out).unwrap();
+    let written = report.write_to(&out, None).unwrap();
+    assert!(written.filters.is_none() && written.plots.iter().any(|p| p.ends_with("cumulative.svg")));
     let errors = std::fs::read_to_string(out.join("noisy/errors.txt")).unwrap();
     assert_eq!(errors.lines().count(), N as usize);
     let missing = format!("seq01_02/frame-{NO_DEPTH_FRAME:06}");

@@ -8,9 +8,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{rio10, Dataset, Split};
+use relocbench::dataset::{read_pose_list, write_predictions, Dataset, Split};
 use relocbench::glam::{DMat4, DVec3, Vec3};
-use relocbench::synth::relocalizers::{simulate, write_predictions, SimKind};
+use relocbench::synth::relocalizers::{simulate, SimKind};
 use relocbench::synth::{self, SynthConfig, SynthSize};
 use relocbench::{DepthImage, IdImage, Model, Pose, Renderer, Targets};
 
@@ -73,7 +73,7 @@ fn write_read_round_trip() {
     }
     // Validation ground truth: GT_RIO10.txt and pose.txt agree to 1e-6.
     let val = ds.sequence("seq01_02").unwrap();
-    let gt_file = rio10::read_pose_list(&ds.root.join("GT_RIO10.txt")).unwrap();
+    let gt_file = read_pose_list(&ds.root.join("GT_RIO10.txt")).unwrap();
     assert_eq!(gt_file.len(), 4);
     for f in &val.frames {
         let a = val.load_pose(f).unwrap().world_from_camera;
@@ -326,7 +326,7 @@ fn simulated_relocalizers() {
         let preds = simulate(&ds, kind, &seqs, 3).unwrap();
         assert_eq!(preds.len(), 8, "{kind:?}");
         write_predictions(&out, &preds).unwrap();
-        let back = rio10::read_pose_list(&out).unwrap();
+        let back = read_pose_list(&out).unwrap();
         assert_eq!(back.len(), 8);
         for (id, p) in &preds {
             match p {

@@ -29,13 +29,29 @@ impl Failure {
 
 pub type CliResult<T = ()> = Result<T, Failure>;
 
-/// Classifies a library error by who is at fault: input files (2) or the machine/GPU (1).
+/// Classifies a library error by who is at fault ([`relocbench::Error::is_input`]): the input
+/// files (exit 2), or the outputs, the machine or the GPU (exit 1).
 pub fn classify(e: relocbench::Error) -> Failure {
-    use relocbench::Error as E;
-    match e {
-        E::Parse { .. } | E::Invalid { .. } | E::Io { .. } => Failure::Input(e.to_string()),
-        other => Failure::Runtime(other.to_string()),
+    if e.is_input() {
+        Failure::Input(e.to_string())
+    } else {
+        Failure::Runtime(e.to_string())
     }
+}
+
+/// The GPU options of every command: `RELOCBENCH_ADAPTER=cpu` asks for the CPU (software)
+/// adapter, anything else for the default choice.
+pub fn gpu_options() -> relocbench::GpuOptions {
+    match std::env::var("RELOCBENCH_ADAPTER").as_deref() {
+        Ok("cpu") => relocbench::GpuOptions::cpu(),
+        _ => relocbench::GpuOptions::default(),
+    }
+}
+
+/// Worker threads of `eval`: twice the available cores (a frame's task waits on its depth PNG
+/// when the page cache is cold; the figure measured best, see BENCHMARKS.md).
+pub fn eval_threads() -> usize {
+    2 * std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// Shorthand: an input error (exit 2).

@@ -8,8 +8,8 @@
 
 use std::path::Path;
 
-use relocbench::dataset::Split;
-use relocbench::eval::{write_predictions, DepthMode, ParseOptions, Predictions};
+use relocbench::dataset::{write_predictions, ParseOptions, Predictions, Split};
+use relocbench::eval::DepthMode;
 use relocbench::synth::relocalizers::{simulate, SimKind};
 use relocbench::synth::{SynthConfig, SynthSize};
 

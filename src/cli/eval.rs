@@ -1,11 +1,12 @@
-//! `relocbench eval`.
+//! `relocbench eval`: parses the arguments, calls [`relocbench::eval`], prints.
 
-use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, ParseOptions, Predictions, Report};
+use relocbench::analysis;
+use relocbench::dataset::{ParseOptions, Predictions};
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
 
-use super::common::{input, runtime, CliResult, Failure, Ui};
+use super::common::{eval_threads, gpu_options, input, runtime, CliResult, Failure, Ui};
 
 /// Arguments of `eval`.
 #[derive(Debug, Clone)]
@@ -21,37 +22,6 @@ pub struct EvalArgs {
     pub scan_ids: Option<PathBuf>,
 }
 
-/// Reads every prediction file; method names (file stems) must be distinct.
-pub fn read_predictions(ui: &Ui, paths: &[PathBuf], lenient: bool) -> CliResult<Vec<Predictions>> {
-    let mut out = Vec::new();
-    let mut names = BTreeSet::new();
-    for path in paths {
-        let p = input(Predictions::read(path, ParseOptions { lenient }))?;
-        if !names.insert(p.method.clone()) {
-            return Err(Failure::Input(format!(
-                "{}: method name `{}` (the file stem) is used by two prediction files; rename one",
-                path.display(),
-                p.method
-            )));
-        }
-        ui.note(format!("{}: {} predictions ({} valid)", path.display(), p.poses.len(), p.valid_count()));
-        out.push(p);
-    }
-    Ok(out)
-}
-
-/// Prints the report's table (stdout) and problems (stderr), writes all outputs.
-pub fn emit(ui: &Ui, report: &Report, out: &std::path::Path) -> CliResult {
-    print!("{}", report.table_text());
-    let problems = report.problems_text();
-    if !problems.is_empty() {
-        eprint!("{problems}");
-    }
-    runtime(report.write(out))?;
-    ui.note(format!("wrote {}", out.display()));
-    Ok(())
-}
-
 /// Runs the command; returns the report.
 pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
@@ -59,15 +29,44 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     if let Some(path) = &args.scan_ids {
         data = input(data.with_scan_ids(path))?;
     }
-    let preds = read_predictions(ui, &args.predictions, args.lenient)?;
-    let options = EvalOptions { depth: args.depth, strict_dcre: args.strict_dcre, gpu: None };
+    let preds = input(Predictions::read_all(&args.predictions, ParseOptions { lenient: args.lenient }))?;
+    for (path, p) in args.predictions.iter().zip(&preds) {
+        ui.note(format!("{}: {} predictions ({} valid)", path.display(), p.poses.len(), p.valid_count()));
+    }
+    let stats = args.stats.as_deref().map(|p| input(analysis::read_stats(p))).transpose()?;
+    let options = EvalOptions {
+        depth: args.depth,
+        strict_dcre: args.strict_dcre,
+        gpu: None,
+        gpu_options: gpu_options(),
+        threads: Some(eval_threads()),
+    };
     let eval = input(Evaluation::new(&data, &selection, options))?;
     if eval.frames().is_empty() {
         return Err(Failure::Input("the selection has no ground-truth frames".into()));
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
     let report = runtime(eval.run(&preds, ui))?;
-    emit(ui, &report, &args.out)?;
-    super::eval_plots::write(ui, &report, args.stats.as_deref(), &args.out)?;
+    print!("{}", report.table_text());
+    let problems = report.problems_text();
+    if !problems.is_empty() {
+        eprint!("{problems}");
+    }
+    let written = runtime(report.write_to(&args.out, stats.as_deref()))?;
+    ui.note(format!("wrote {}", args.out.display()));
+    for f in &written.plots {
+        ui.note(format!("wrote {}", f.display()));
+    }
+    match (&args.stats, &written.filters) {
+        (Some(_), Some(table)) => print!(
+            "\nE_f(0.15) per filter (supplementary Table 7, {} frames with statistics):\n{}",
+            written.stats_frames,
+            table.to_markdown()
+        ),
+        (Some(path), None) => {
+            ui.warn(format!("{}: no statistics for the evaluated sequences; no filter table", path.display()))
+        }
+        (None, _) => {}
+    }
     Ok(report)
 }

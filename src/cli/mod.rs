@@ -3,7 +3,6 @@
 pub mod common;
 pub mod demo;
 pub mod eval;
-pub mod eval_plots;
 pub mod render;
 pub mod sequence;
 pub mod stats;

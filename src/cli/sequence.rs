@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use relocbench::analysis;
-use relocbench::eval::{write_predictions, ParseOptions, Predictions};
+use relocbench::dataset::{write_predictions, ParseOptions, Predictions};
 
 use super::common::{input, runtime, CliResult, Failure, Ui};
 

@@ -79,7 +79,7 @@ pub fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bool) -> 
                     None => Some(runtime(vol.of_texture(a.color_texture().expect("colour rendered")))?),
                 };
                 let depth = match entry.and_then(|f| f.depth.as_ref()) {
-                    Some(path) => input(relocbench::eval::load_depth_png(path))?,
+                    Some(path) => input(relocbench::dataset::png16::read_depth_png(path))?,
                     None => runtime(renderer.read(&a))?.depth.expect("depth rendered"),
                 };
                 let eta = if approx || cpu_adapter {

@@ -22,6 +22,7 @@
 //! intrinsics line, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
 pub mod png16;
+mod poses;
 pub mod rio10;
 pub mod rscan;
 
@@ -35,7 +36,10 @@ use crate::error::{Error, Result};
 use crate::image::DepthImage;
 use crate::model::Model;
 
-pub use rio10::write_predictions;
+pub use poses::{
+    is_frame_id, read_pose_list, write_predictions, LineIssue, ParseIssues, ParseOptions, Predictions,
+    QUATERNION_NORM_TOLERANCE,
+};
 
 /// Which part of the benchmark a sequence belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -291,7 +295,7 @@ impl Dataset {
     /// for frames that are not listed are included too. A malformed `GT_RIO10.txt` is an error.
     pub fn ground_truth(&self, seqs: &[&Sequence]) -> Result<GroundTruth> {
         let gt_path = self.root.join("GT_RIO10.txt");
-        let gt = if gt_path.is_file() { rio10::read_pose_list(&gt_path)? } else { BTreeMap::new() };
+        let gt = if gt_path.is_file() { read_pose_list(&gt_path)? } else { BTreeMap::new() };
         let mut out = GroundTruth::default();
         for seq in seqs {
             for f in &seq.frames {

@@ -1,28 +1,19 @@
-//! Fast 16-bit grayscale PNG writing and reading for depth (mm) and instance images.
+//! The one 16-bit grayscale PNG path of the crate: depth (millimetres, SPEC §1) and instance ids.
+//!
+//! Every 16-bit PNG the crate reads goes through [`decode_png16_into`] (the evaluation's hot
+//! loop, into a reused buffer) or the readers built on it ([`read_png16`], [`read_depth_png`],
+//! [`read_ids_png`], and so [`DepthImage::load_png_mm`] and [`IdImage::load_png16`]). One rule
+//! holds for all of them: the file must be 16-bit grayscale. An 8-bit file is refused with an
+//! [`Error::Parse`] naming the file: 8-bit samples cannot be millimetres of a room-sized scene
+//! (at most 0.255 m), so such a file is almost certainly a preview or a mask saved by mistake.
 //!
 //! The evaluation decodes tens of thousands of depth PNGs, and decode time depends mostly on how
-//! the file was compressed: long deflate matches decode fast, `fdeflate`'s literal-heavy
-//! "fast" streams slowly. The generator therefore writes depth with zlib level 3 and the Up
-//! filter ([`DEPTH_COMPRESSION`], [`DEPTH_FILTER`]): encoding costs more once, decoding costs less
-//! on every evaluation. Files are ordinary PNGs any decoder reads; `benches/synth.rs` measures the
-//! settings.
-//!
-//! Measured on the 2-core VM (one 540×960 synthetic depth frame; encode / decode into a reused
-//! buffer with the `png` crate, one thread):
-//!
-//! | settings | size | encode | decode |
-//! |---|---|---|---|
-//! | fdeflate fast + Up (before) | 409 KB | 4–5 ms | 2.7–3.1 ms |
-//! | fdeflate fast + adaptive | 166 KB | 4.3 ms | 4.8–5.5 ms |
-//! | zlib 1 + Up | 118 KB | 4.7 ms | 2.8 ms |
-//! | zlib 3 + Up (chosen) | 60 KB | 14.6 ms | 1.4 ms |
-//! | zlib 6 + Up | 49 KB | 28 ms | 1.1 ms |
-//! | zlib 6 + Paeth | 46 KB | 29 ms | 4.3 ms |
-//! | no compression | 1038 KB | 1.2 ms | 0.2 ms |
-//!
-//! Paeth and adaptive filtering cost 3 ms of decode (the Paeth un-filter is serial per byte), so
-//! the filter is fixed. Instance images are decoded only for `Obj.`, so they are written with the
-//! cheaper [`IDS_COMPRESSION`].
+//! the file was compressed: long deflate matches decode fast, literal-heavy "fast" streams slowly.
+//! The generator therefore writes depth with zlib level 3 and the Up filter
+//! ([`DEPTH_COMPRESSION`], [`DEPTH_FILTER`]): encoding costs more once, decoding costs less on
+//! every evaluation. Files are ordinary PNGs any decoder reads; `benches/synth.rs` measures the
+//! settings and BENCHMARKS.md lists the figures. Instance images are decoded only for `Obj.`, so
+//! they are written with the cheaper [`IDS_COMPRESSION`].
 
 use std::io::BufWriter;
 use std::path::Path;
@@ -30,34 +21,83 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::image::{depth_to_mm, DepthImage, IdImage, Image};
 
+/// How the deflate stream of a written PNG is compressed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Deflate {
+    /// `fdeflate`'s fastest mode: quick to write, slow to decode (literal-heavy streams).
+    FastLiterals,
+    /// zlib level 0–9 (0 = stored, 9 = smallest).
+    Level(u8),
+}
+
+/// The PNG row filter of a written file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowFilter {
+    /// No filter.
+    None,
+    /// Difference to the left sample.
+    Sub,
+    /// Difference to the sample above.
+    Up,
+    /// Difference to the mean of left and above.
+    Avg,
+    /// Paeth predictor.
+    Paeth,
+    /// Chosen per row by the encoder.
+    Adaptive,
+}
+
 /// The row filter used for depth and instance PNGs.
-pub const DEPTH_FILTER: png::Filter = png::Filter::Up;
+pub const DEPTH_FILTER: RowFilter = RowFilter::Up;
 
 /// The deflate setting of depth PNGs.
-pub const DEPTH_COMPRESSION: png::DeflateCompression = png::DeflateCompression::Level(3);
+pub const DEPTH_COMPRESSION: Deflate = Deflate::Level(3);
 
 /// The deflate setting of instance PNGs (11 KB, 1.6 ms to encode, 0.5 ms to decode).
-pub const IDS_COMPRESSION: png::DeflateCompression = png::DeflateCompression::Level(1);
+pub const IDS_COMPRESSION: Deflate = Deflate::Level(1);
+
+impl Deflate {
+    fn to_png(self) -> png::DeflateCompression {
+        match self {
+            Deflate::FastLiterals => png::DeflateCompression::FdeflateUltraFast,
+            Deflate::Level(0) => png::DeflateCompression::NoCompression,
+            Deflate::Level(l) => png::DeflateCompression::Level(l.min(9)),
+        }
+    }
+}
+
+impl RowFilter {
+    fn to_png(self) -> png::Filter {
+        match self {
+            RowFilter::None => png::Filter::NoFilter,
+            RowFilter::Sub => png::Filter::Sub,
+            RowFilter::Up => png::Filter::Up,
+            RowFilter::Avg => png::Filter::Avg,
+            RowFilter::Paeth => png::Filter::Paeth,
+            RowFilter::Adaptive => png::Filter::Adaptive,
+        }
+    }
+}
 
 /// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with `compression` and
-/// `filter`.
+/// `filter`. Errors: [`Error::Output`] when the file cannot be written.
 pub fn write_png16_with(
     path: &Path,
     w: u32,
     h: u32,
     data: &[u16],
-    compression: png::DeflateCompression,
-    filter: png::Filter,
+    compression: Deflate,
+    filter: RowFilter,
 ) -> Result<()> {
     assert_eq!(data.len(), w as usize * h as usize, "png16 data length must be w × h");
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let file = std::fs::File::create(path).map_err(|e| Error::output(path, e))?;
     let mut enc = png::Encoder::new(BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Sixteen);
-    enc.set_deflate_compression(compression);
-    enc.set_filter(filter);
+    enc.set_deflate_compression(compression.to_png());
+    enc.set_filter(filter.to_png());
     let to_err = |e: png::EncodingError| match e {
-        png::EncodingError::IoError(io) => Error::io(path, io),
+        png::EncodingError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
     };
     let mut writer = enc.write_header().map_err(to_err)?;
@@ -86,6 +126,9 @@ pub fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
 /// Decodes a 16-bit grayscale PNG into `buf` (resized to `2·w·h` bytes: the samples big-endian,
 /// as PNG stores them) and returns `(w, h)`. `buf` is reused across calls, so a loop over frames
 /// allocates once.
+///
+/// Errors: [`Error::Io`] when the file cannot be read; [`Error::Parse`] naming the file when it is
+/// not a PNG or not 16-bit grayscale (8-bit files included, see the module docs).
 pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
     let bad = |m: String| Error::parse(path, None, m);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -93,9 +136,15 @@ pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
     let mut reader = decoder.read_info().map_err(|e| bad(e.to_string()))?;
     let info = reader.info();
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
+        let bits = info.bit_depth as u8;
+        let hint = if info.color_type == png::ColorType::Grayscale {
+            " (an 8-bit or smaller grayscale file cannot hold millimetre depth or 16-bit ids; refused)"
+        } else {
+            ""
+        };
         return Err(bad(format!(
-            "expected a 16-bit grayscale PNG, found {:?} {:?}",
-            info.color_type, info.bit_depth
+            "expected a 16-bit grayscale PNG, found {bits}-bit {:?}{hint}",
+            info.color_type
         )));
     }
     let (w, h) = (info.width, info.height);
@@ -106,10 +155,63 @@ pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
     Ok((w, h))
 }
 
-/// Reads a 16-bit grayscale PNG with the `png` crate directly (no conversion layer).
+/// Reads a 16-bit grayscale PNG's samples ([`decode_png16_into`]'s rule).
 pub fn read_png16(path: &Path) -> Result<Image<u16>> {
     let mut buf = Vec::new();
     let (w, h) = decode_png16_into(path, &mut buf)?;
-    let data = buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
-    Ok(Image::from_vec(w, h, data))
+    Ok(Image::from_vec(w, h, be_samples(&buf).collect()))
+}
+
+/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres (0 stays 0).
+pub fn read_depth_png(path: &Path) -> Result<DepthImage> {
+    let mut buf = Vec::new();
+    let (w, h) = decode_png16_into(path, &mut buf)?;
+    Ok(depth_from_be(&buf, w, h))
+}
+
+/// Reads a 16-bit instance-id PNG.
+pub fn read_ids_png(path: &Path) -> Result<IdImage> {
+    let mut buf = Vec::new();
+    let (w, h) = decode_png16_into(path, &mut buf)?;
+    Ok(Image::from_vec(w, h, be_samples(&buf).map(u32::from).collect()))
+}
+
+/// The samples of a [`decode_png16_into`] buffer.
+fn be_samples(buf: &[u8]) -> impl Iterator<Item = u16> + '_ {
+    buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]]))
+}
+
+/// A [`decode_png16_into`] buffer of `w × h` millimetre samples as metres.
+pub(crate) fn depth_from_be(buf: &[u8], w: u32, h: u32) -> DepthImage {
+    Image::from_vec(w, h, be_samples(buf).map(|mm| mm as f32 / 1000.0).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eight_bit_grayscale_is_refused_with_the_path() {
+        let dir = std::env::temp_dir().join(format!("relocbench-png8-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("d8.png");
+        image::save_buffer(&path, &[10u8, 20, 30, 40], 2, 2, image::ColorType::L8).unwrap();
+        for e in [
+            read_depth_png(&path).unwrap_err(),
+            read_ids_png(&path).unwrap_err(),
+            DepthImage::load_png_mm(&path).unwrap_err(),
+            IdImage::load_png16(&path).unwrap_err(),
+        ] {
+            let msg = e.to_string();
+            assert!(matches!(e, Error::Parse { .. }), "{msg}");
+            assert!(msg.contains("d8.png") && msg.contains("found 8-bit Grayscale"), "{msg}");
+        }
+        // The same samples as a 16-bit file read back exactly.
+        let ok = dir.join("d16.png");
+        write_png16_with(&ok, 2, 2, &[10, 20, 30, 40], Deflate::Level(0), RowFilter::Paeth).unwrap();
+        assert_eq!(read_png16(&ok).unwrap().data, vec![10, 20, 30, 40]);
+        assert_eq!(read_ids_png(&ok).unwrap().data, vec![10, 20, 30, 40]);
+        assert_eq!(read_depth_png(&ok).unwrap().data, vec![0.01, 0.02, 0.03, 0.04]);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -289,36 +289,6 @@ pub fn write_pose_txt(path: &Path, pose: &Pose) -> Result<()> {
     write_text(path, &s)
 }
 
-/// Reads a pose list in the `GT_RIO10.txt` / prediction format: `seqXX_YY/frame-NNNNNN qw qx qy qz
-/// tx ty tz` per line, any whitespace, `#` comments and blank lines skipped. One parser serves both
-/// files: this is [`crate::eval::Predictions::read`] in strict mode (a malformed line is an error
-/// with file and line). `NaN` tokens give a pose that is not [`Pose::is_valid`]; non-unit
-/// quaternions are normalised; a later line for a frame replaces an earlier one.
-pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
-    let parsed = crate::eval::Predictions::read(path, crate::eval::ParseOptions::default())?;
-    let nan = Pose::new(glam::DMat4::from_cols_array(&[f64::NAN; 16]));
-    Ok(parsed.poses.into_iter().map(|(id, p)| (id, p.unwrap_or(nan))).collect())
-}
-
-/// Writes a prediction file (SPEC §11): a `#` header comment, then one line per entry,
-/// `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world), `NaN` tokens for `None` or a
-/// pose that is not [`Pose::is_valid`]. Also the format of `GT_RIO10.txt`.
-pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<Pose>)]) -> Result<()> {
-    let path = path.as_ref();
-    let mut s = String::from("# frame qw qx qy qz tx ty tz (camera-to-world, metres; NaN = no prediction)\n");
-    for (id, p) in predictions {
-        match p {
-            Some(p) if p.world_from_camera.is_finite() => {
-                let v = p.to_wxyz_t();
-                writeln!(s, "{id} {} {} {} {} {} {} {}", v[0], v[1], v[2], v[3], v[4], v[5], v[6])
-                    .expect("string");
-            }
-            _ => writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN").expect("string"),
-        }
-    }
-    write_text(path, &s)
-}
-
 #[derive(Default)]
 struct Files {
     digits: String,

@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use super::{EvalFrame, EvalOptions, Evaluation};
+use super::{DatasetProblems, EvalFrame, EvalOptions, Evaluation};
 use crate::dataset::{Dataset, Sequence, Split};
 use crate::error::{Error, Result};
 
@@ -43,13 +43,9 @@ impl<'a> Evaluation<'a> {
     pub fn new(data: &'a Dataset, selection: &Selection, options: EvalOptions) -> Result<Self> {
         let seqs = selection.sequences(data)?;
         let gt = data.ground_truth(&seqs)?;
-        let mut problems: Vec<String> = Vec::new();
-        if !gt.missing.is_empty() {
-            problems.push(format!(
-                "{} frame(s) have no ground-truth pose and are not evaluated (first: {})",
-                gt.missing.len(),
-                gt.missing.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
-            ));
+        let mut problems = DatasetProblems::default();
+        for id in &gt.missing {
+            problems.no_ground_truth.push(|| id.clone());
         }
         let mut frames = Vec::with_capacity(gt.poses.len());
         for (id, pose) in &gt.poses {

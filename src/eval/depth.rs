@@ -1,30 +1,13 @@
-//! Per-frame depth for the evaluation: 16-bit PNG decode and the f32 DCRE used on it.
+//! Per-frame depth for the evaluation, as decoded or rendered, and the f32 DCRE kernel run on it.
 //!
-//! The hot path of `relocbench eval` is, per frame: decode the depth PNG into a reused buffer and
-//! run the DCRE kernel for every method on the decoded big-endian millimetres directly
-//! ([`FrameDepth::Mm16Be`]), while the buffer is still in cache. No `f32` image is built unless
-//! `Obj.` needs one.
-
-use std::path::Path;
+//! The hot path of `relocbench eval` is, per frame: decode the depth PNG into a reused buffer
+//! ([`crate::dataset::png16::decode_png16_into`]) and run the DCRE kernel for every method on the
+//! decoded big-endian millimetres directly ([`FrameDepth::Mm16Be`]), while the buffer is still in
+//! cache. No `f32` image is built unless `Obj.` needs one.
 
 use crate::camera::{Intrinsics, Pose};
-use crate::error::Result;
 use crate::image::{DepthImage, Image};
 use crate::measures::fast::{self, Simd};
-
-/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres, with the `png` decoder
-/// ([`crate::dataset::png16::decode_png16_into`]).
-pub fn load_depth_png(path: &Path) -> Result<DepthImage> {
-    let mut buf = Vec::new();
-    let (w, h) = crate::dataset::png16::decode_png16_into(path, &mut buf)?;
-    Ok(FrameDepth::from_png_buffer(&buf, w, h).to_image())
-}
-
-/// DCRE (SPEC §4) of one frame with the public evaluation's f32 semantics: the shared fast CPU path
-/// [`crate::measures::cpu::dcre_f32`]. `None` when no pixel has depth > 0.
-pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
-    crate::measures::cpu::dcre_f32(depth, k, gt, pred, strict)
-}
 
 /// The depth of one frame as the evaluation holds it.
 #[derive(Clone, Copy, Debug)]
@@ -44,7 +27,8 @@ impl<'a> FrameDepth<'a> {
     }
 
     /// DCRE of this frame for one prediction, single-threaded (the evaluation runs frames in
-    /// parallel); the same values as [`dcre`] up to f32 rounding (≤ 1e-6). `None` when no pixel
+    /// parallel); the same values as [`crate::measures::cpu::dcre_f32`] up to f32 rounding
+    /// (≤ 1e-6). `None` when no pixel
     /// has depth. The size must match `k` (checked by the caller).
     pub(crate) fn dcre(&self, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
         let inv_diag = (1.0 / k.diagonal()) as f32;
@@ -66,7 +50,7 @@ impl<'a> FrameDepth<'a> {
         }
     }
 
-    /// The depth in metres (as [`load_depth_png`] reads it).
+    /// The depth in metres (as [`crate::dataset::png16::read_depth_png`] reads it).
     pub(crate) fn to_image(self) -> DepthImage {
         match self {
             FrameDepth::Mm16Be { width, height, data } => Image::from_vec(
@@ -82,7 +66,9 @@ impl<'a> FrameDepth<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dataset::png16::read_depth_png as load_depth_png;
     use crate::image::Image;
+    use crate::measures::cpu::dcre_f32 as dcre;
     use glam::{DQuat, DVec3};
 
     /// Plain f64 DCRE straight from SPEC §4 (independent of the kernel above).
@@ -194,9 +180,10 @@ mod tests {
         let path = dir.join("d.png");
         d.save_png_mm(&path).unwrap();
         let a = load_depth_png(&path).unwrap();
-        let b = DepthImage::load_png_mm(&path).unwrap();
-        assert_eq!(a, b);
         assert_eq!(a, d);
+        let mut buf = Vec::new();
+        let (w, h) = crate::dataset::png16::decode_png16_into(&path, &mut buf).unwrap();
+        assert_eq!(FrameDepth::from_png_buffer(&buf, w, h).to_image(), d);
         // Not a grayscale PNG: a named parse error.
         let c = Image::filled(3, 3, [1u8, 2, 3, 255]);
         c.save_png(dir.join("c.png")).unwrap();

@@ -1,45 +1,52 @@
 //! The evaluation (SPEC §4, §5, §9, §11): score prediction files against a dataset's ground truth.
 //!
+//! Front doors: [`Evaluation`] (prepared from a [`crate::dataset::Dataset`] and a [`Selection`],
+//! or from explicit [`EvalFrame`]s), [`Evaluation::run`] → [`Report`], and
+//! [`Report::write_to`] for every file `relocbench eval` writes. Predictions are read with
+//! [`crate::dataset::Predictions`] (the pose-line format lives in `dataset`).
+//!
 //! ```no_run
-//! use relocbench::dataset::{Dataset, Split};
-//! use relocbench::eval::{EvalOptions, Evaluation, ParseOptions, Predictions, Selection};
+//! use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
+//! use relocbench::eval::{EvalOptions, Evaluation, Selection};
 //! # fn main() -> relocbench::Result<()> {
 //! let data = Dataset::open("data/rio10")?;
 //! let eval = Evaluation::new(&data, &Selection::Split(Split::Val), EvalOptions::default())?;
 //! let preds = Predictions::read("grove.txt", ParseOptions::default())?;
 //! let report = eval.run(&[preds], &())?;
 //! print!("{}", report.table_text());
-//! report.write(std::path::Path::new("out"))?;
+//! report.write_to(std::path::Path::new("out"), None)?;
 //! # Ok(()) }
 //! ```
 //!
-//! Per ground-truth frame, the depth is read once (decoded in parallel with rayon) and shared by
-//! every method; each predicted frame gets `Δt`, `Δθ` (f64, [`crate::measures::pose_error()`]) and its
-//! DCRE (f32 kernel with f64 sums). Frames whose depth is missing or empty get no DCRE: they are
-//! counted (`missing_depth`) and never count as successes.
+//! A run goes in stages, chunk by chunk of at most 64 frames of one sequence: select the frames
+//! each method predicted; prepare each frame's depth (rendered on the GPU in one batch, or its PNG
+//! decoded into a reused buffer) and score every method on it in the same parallel task, while the
+//! buffer is in cache (`Δt`, `Δθ` in f64, [`crate::measures::pose_error()`], and DCRE with the f32
+//! kernel and f64 sums); look for object re-localizations among the failed frames (SPEC §9); then
+//! assemble the report. Frames whose depth is missing or empty get no DCRE: they are counted
+//! (`missing_depth`) and never count as successes.
 
 mod dataset;
 mod depth;
-pub mod predictions;
-pub mod report;
-pub mod summary;
+mod outputs;
+mod report;
+mod summary;
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use glam::DMat4;
 use rayon::prelude::*;
 
-pub use crate::dataset::write_predictions;
 pub use dataset::Selection;
 use depth::FrameDepth;
-pub use depth::{dcre, load_depth_png};
-pub use predictions::{ParseIssues, ParseOptions, Predictions};
-pub use report::{MethodReport, ProblemList, Report};
-pub use summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
+pub use outputs::Written;
+pub use report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report, LISTED_EXAMPLES};
+pub use summary::{FrameError, ProblemCounts, Summary, FAILURE_THRESHOLD, TABLE3_COLUMNS};
 
 use crate::camera::{Intrinsics, Pose};
+use crate::dataset::{png16, LineIssue, Predictions};
 use crate::error::{Error, Result};
 use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{DepthImage, IdImage};
@@ -67,8 +74,16 @@ pub struct EvalOptions {
     /// Strict DCRE: points behind the predicted camera (`X̂z ≤ 0`) count as error 1 (SPEC §4; the
     /// public evaluation does not special-case them, the default).
     pub strict_dcre: bool,
-    /// The GPU to render with (created on first need when `None`).
+    /// The GPU to render with; when `None`, one is created from [`EvalOptions::gpu_options`] on
+    /// first need (an evaluation from depth PNGs needs none).
     pub gpu: Option<Gpu>,
+    /// How to create the GPU when [`EvalOptions::gpu`] is `None`.
+    pub gpu_options: GpuOptions,
+    /// Worker threads of the run: `None` runs on the caller's current rayon pool; `Some(n)` builds
+    /// a pool of `n` threads for each [`Evaluation::run`]. The CLI passes twice the cores: a
+    /// frame's task reads its depth PNG, and with the page cache cold those reads wait on the disk
+    /// while the extra threads keep the cores busy (BENCHMARKS.md, "Evaluation").
+    pub threads: Option<usize>,
 }
 
 /// Progress reporting for long evaluations (the CLI shows a progress bar). `()` reports nothing.
@@ -111,8 +126,8 @@ pub struct Evaluation<'a> {
     motions: BTreeMap<String, Vec<(u32, DMat4)>>,
     load_model: ModelLoader<'a>,
     options: EvalOptions,
-    dataset_problems: Vec<String>,
-    gpu: OnceLock<std::result::Result<Gpu, String>>,
+    dataset_problems: DatasetProblems,
+    gpu: OnceLock<Gpu>,
 }
 
 impl std::fmt::Debug for Evaluation<'_> {
@@ -125,13 +140,75 @@ impl std::fmt::Debug for Evaluation<'_> {
     }
 }
 
-/// Per method: frame index → valid pose, and the problem lists by kind.
-type MethodInput = (Vec<Option<Pose>>, Vec<(String, ProblemList)>);
-/// A predicted frame's errors and, when its DCRE is unavailable, why.
-type FrameOutcome = (FrameError, Option<String>);
+/// Why a frame has no depth (its predictions get no DCRE, listed under `missing_depth`) or no
+/// instance ids (no `Obj.` for it).
+#[derive(Debug, thiserror::Error)]
+enum FrameProblem {
+    /// The dataset has no depth PNG for the frame (and it is not rendered).
+    #[error("no depth PNG for this frame")]
+    NoDepthPng,
+    /// The frame's file could not be read or does not fit the frame.
+    #[error("{0}")]
+    Read(Error),
+    /// The sequence's model could not be loaded or uploaded (shared by its frames).
+    #[error("cannot render: {0}")]
+    Render(Arc<Error>),
+    /// The depth has no pixel with depth > 0.
+    #[error("depth has no valid pixel")]
+    NoValidPixel,
+    /// The frame's depth was not prepared (no method predicted it).
+    #[error("no depth")]
+    NotPrepared,
+}
 
-/// Depth (and, when needed, instance ids) of one frame, or why there is none.
-type DepthResult = std::result::Result<DepthImage, String>;
+/// A frame's rendered images, or why there are none.
+type Rendered<T> = std::result::Result<T, FrameProblem>;
+/// A frame's depth PNG decoded into its chunk buffer (the size), or why not; `None`: not needed.
+type Decoded = Option<std::result::Result<(u32, u32), FrameProblem>>;
+
+/// Per method during a run: frame index → valid pose, the problems, the errors so far.
+struct MethodRun {
+    poses: Vec<Option<Pose>>,
+    problems: MethodProblems,
+    errors: Vec<FrameError>,
+}
+
+/// What a run gathers besides the methods' errors.
+#[derive(Default)]
+struct RunState {
+    gpu: GpuState,
+    used_png: bool,
+    used_render: bool,
+    no_instance_ids: ProblemList,
+}
+
+/// One chunk of frames: consecutive, of one sequence.
+struct Chunk<'e> {
+    /// Index of the chunk's first frame in [`Evaluation::frames`].
+    start: usize,
+    /// The sequence.
+    sequence: &'e str,
+    frames: &'e [EvalFrame],
+    /// Per frame: whether some method predicted it.
+    wanted: Vec<bool>,
+}
+
+/// The frames of a chunk with depth: rendered, or decoded into the chunk's buffers.
+struct ChunkDepth<'b> {
+    rendered: Vec<Option<Rendered<DepthImage>>>,
+    decoded: Vec<Decoded>,
+    buffers: &'b [Vec<u8>],
+}
+
+impl ChunkDepth<'_> {
+    /// Frame `i`'s depth, or why there is none (`None`: not prepared).
+    fn get(&self, i: usize) -> Option<std::result::Result<FrameDepth<'_>, &FrameProblem>> {
+        frame_depth(&self.rendered[i], &self.decoded[i], &self.buffers[i])
+    }
+}
+
+/// Frames per chunk (at most; a chunk never spans two sequences).
+const CHUNK: usize = 64;
 
 impl<'a> Evaluation<'a> {
     /// An evaluation over explicit frames (no [`crate::dataset::Dataset`] needed): `motions` maps a
@@ -151,9 +228,17 @@ impl<'a> Evaluation<'a> {
         sequences.dedup();
         let gpu = OnceLock::new();
         if let Some(g) = &options.gpu {
-            let _ = gpu.set(Ok(g.clone()));
+            let _ = gpu.set(g.clone());
         }
-        Ok(Evaluation { frames, sequences, motions, load_model, options, dataset_problems: Vec::new(), gpu })
+        Ok(Evaluation {
+            frames,
+            sequences,
+            motions,
+            load_model,
+            options,
+            dataset_problems: DatasetProblems::default(),
+            gpu,
+        })
     }
 
     /// The ground-truth frames (`p` of SPEC §5), sorted by id.
@@ -166,8 +251,8 @@ impl<'a> Evaluation<'a> {
         &self.sequences
     }
 
-    /// Problems found while preparing (frames without ground truth, dataset warnings).
-    pub fn dataset_problems(&self) -> &[String] {
+    /// Problems found while preparing (frames without ground truth).
+    pub fn dataset_problems(&self) -> &DatasetProblems {
         &self.dataset_problems
     }
 
@@ -176,308 +261,368 @@ impl<'a> Evaluation<'a> {
         self.sequences.iter().any(|s| self.motions.get(s).is_some_and(|m| !m.is_empty()))
     }
 
+    /// The GPU: the one passed in [`EvalOptions::gpu`], else created once from
+    /// [`EvalOptions::gpu_options`] (a failure is the run's error, with its variant).
     fn gpu(&self) -> Result<&Gpu> {
-        self.gpu
-            .get_or_init(|| Gpu::new(&GpuOptions::default()).map_err(|e| e.to_string()))
-            .as_ref()
-            .map_err(|e| Error::Gpu(e.clone()))
+        if let Some(g) = self.gpu.get() {
+            return Ok(g);
+        }
+        let g = Gpu::new(&self.options.gpu_options)?;
+        Ok(self.gpu.get_or_init(|| g))
     }
 
-    /// Evaluates every method against the prepared frames.
+    /// Evaluates every method against the prepared frames, on the caller's rayon pool or on a pool
+    /// of [`EvalOptions::threads`] threads (built for this call; when it cannot be built, the
+    /// caller's pool is used).
     ///
-    /// Runs on a rayon pool of twice the available cores: a frame's task reads its depth PNG, and
-    /// with the page cache cold those reads wait on the disk; the extra threads keep the cores
-    /// busy meanwhile. (Full synthetic val split, 34,410 frames, 2-core VM: 72–98 s with one
-    /// thread per core, 62 s with two.)
+    /// Errors: a GPU failure while rendering depth or instance ids ([`Error::Gpu`],
+    /// [`Error::NoAdapter`]). Problems of single frames (an unreadable depth PNG, a model that
+    /// cannot be loaded) are not errors: they are counted and listed in the report.
     pub fn run(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
-        let threads = 2 * std::thread::available_parallelism().map_or(1, |n| n.get());
-        match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-            Ok(pool) => pool.install(|| self.run_here(predictions, progress)),
-            Err(_) => self.run_here(predictions, progress),
+        let pool =
+            self.options.threads.and_then(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().ok());
+        match pool {
+            Some(pool) => pool.install(|| self.run_here(predictions, progress)),
+            None => self.run_here(predictions, progress),
         }
     }
 
-    /// [`Evaluation::run`] on the current rayon pool.
+    /// [`Evaluation::run`] on the current rayon pool: the stages, chunk by chunk.
     fn run_here(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
-        let index: HashMap<&str, usize> =
-            self.frames.iter().enumerate().map(|(i, f)| (f.id.as_str(), i)).collect();
-        // Per method: frame index → valid pose, and the problem lists.
-        let mut per_method: Vec<MethodInput> = Vec::new();
-        for pred in predictions {
-            let mut poses = vec![None; self.frames.len()];
-            let mut unknown = ProblemList::default();
-            for (id, pose) in &pred.poses {
-                match index.get(id.as_str()) {
-                    Some(&i) => poses[i] = *pose,
-                    None => unknown.push(|| {
-                        format!("{}: {id}: not a ground-truth frame of the selection", pred.path.display())
-                    }),
-                }
-            }
-            let list = |issues: &[predictions::LineIssue]| {
-                let mut l = ProblemList::default();
-                for i in issues {
-                    l.push(|| format!("{}:{}: {}: {}", pred.path.display(), i.line, i.frame, i.message));
-                }
-                l
-            };
-            let problems = vec![
-                ("unknown_frames".to_string(), unknown),
-                ("duplicates".to_string(), list(&pred.issues.duplicates)),
-                ("nan_predictions".to_string(), list(&pred.issues.no_prediction)),
-                ("non_unit_quaternions".to_string(), list(&pred.issues.non_unit_quaternions)),
-                ("skipped_lines".to_string(), list(&pred.issues.skipped)),
-                ("missing_depth".to_string(), ProblemList::default()),
-            ];
-            per_method.push((poses, problems));
-        }
-
-        let mut errors: Vec<Vec<FrameError>> = vec![Vec::new(); predictions.len()];
-        let mut object_problems = ProblemList::default();
-        let mut used_png = false;
-        let mut used_render = false;
+        let mut methods = self.select_frames(predictions);
+        let mut state = RunState::default();
+        let mut buffers: Vec<Vec<u8>> = vec![Vec::new(); CHUNK];
         progress.start("evaluating", self.frames.len() as u64);
-        let mut gpu_state = GpuState::default();
-        let strict = self.options.strict_dcre;
-        const CHUNK: usize = 64;
-        let mut png_buffers: Vec<Vec<u8>> = vec![Vec::new(); CHUNK];
         let mut start = 0;
         while start < self.frames.len() {
-            // A chunk never spans two sequences (one model at a time).
-            let seq = &self.frames[start].sequence;
-            let end = (start..self.frames.len().min(start + CHUNK))
-                .find(|&i| &self.frames[i].sequence != seq)
-                .unwrap_or(self.frames.len().min(start + CHUNK));
-            let chunk = &self.frames[start..end];
-            let wanted: Vec<bool> =
-                (start..end).map(|i| per_method.iter().any(|(p, _)| p[i].is_some())).collect();
-            // Depth that must be rendered: on the GPU, in one batch.
-            let render_this = |f: &EvalFrame| match self.options.depth {
-                DepthMode::Render => true,
-                DepthMode::Auto => f.depth.is_none(),
-                DepthMode::Png => false,
-            };
-            let mut rendered: Vec<Option<DepthResult>> = vec![None; chunk.len()];
-            let to_render: Vec<usize> =
-                (0..chunk.len()).filter(|&i| wanted[i] && render_this(&chunk[i])).collect();
-            if !to_render.is_empty() {
-                used_render = true;
-                let frames: Vec<&EvalFrame> = to_render.iter().map(|&i| &chunk[i]).collect();
-                let images = gpu_state.render(self, seq, &frames, Targets::DEPTH)?;
-                for (&i, r) in to_render.iter().zip(images) {
-                    rendered[i] = Some(r.map(|img| img.depth.expect("depth rendered")));
-                }
-            }
-            used_png |= (0..chunk.len()).any(|i| wanted[i] && !render_this(&chunk[i]));
-            // Decode each PNG into its reused buffer and score every method on it in the same task,
-            // while the buffer is in cache: in parallel over frames, one thread per frame.
-            let bufs = &mut png_buffers[..chunk.len()];
-            type Decoded = Option<std::result::Result<(u32, u32), String>>;
-            let (decoded, mut results): (Vec<Decoded>, Vec<Vec<Option<FrameOutcome>>>) = chunk
-                .par_iter()
-                .zip(bufs.par_iter_mut())
-                .enumerate()
-                .map(|(i, (f, buf))| {
-                    let decoded = (wanted[i] && rendered[i].is_none()).then(|| match &f.depth {
-                        Some(path) => crate::dataset::png16::decode_png16_into(path, buf)
-                            .map_err(|e| e.to_string())
-                            .and_then(|size| check_size(size, &f.intrinsics, path)),
-                        None => Err("no depth PNG for this frame".to_string()),
-                    });
-                    let depth = frame_depth(&rendered[i], &decoded, buf);
-                    let outcomes = per_method
-                        .iter()
-                        .map(|(poses, _)| {
-                            let pred = poses[start + i]?;
-                            let pe = pose_error(&f.ground_truth, &pred);
-                            let (dcre, problem) = match &depth {
-                                Some(Ok(d)) => match d.dcre(&f.intrinsics, &f.ground_truth, &pred, strict) {
-                                    Some(v) => (Some(v), None),
-                                    None => (None, Some("depth has no valid pixel".to_string())),
-                                },
-                                Some(Err(e)) => (None, Some(e.to_string())),
-                                None => (None, Some("no depth".to_string())),
-                            };
-                            Some((
-                                FrameError {
-                                    frame: f.id.clone(),
-                                    translation_m: pe.translation_m,
-                                    rotation_deg: pe.rotation_deg,
-                                    dcre,
-                                    object_relocalized: false,
-                                },
-                                problem,
-                            ))
-                        })
-                        .collect();
-                    (decoded, outcomes)
-                })
-                .collect::<Vec<_>>()
-                .into_iter()
-                .unzip();
-            let depth_of = |i: usize| frame_depth(&rendered[i], &decoded[i], &png_buffers[i]);
-            // SPEC §9: failed predictions in sequences with moved objects need instance ids.
-            if let Some(motions) = self.motions.get(seq).filter(|m| !m.is_empty()) {
-                let failed = |r: &Vec<Option<FrameOutcome>>| {
-                    r.iter().flatten().any(|(e, _)| e.dcre.is_some_and(|d| d >= 0.15))
-                };
-                let need: Vec<usize> = (0..chunk.len()).filter(|&i| failed(&results[i])).collect();
-                let mut ids: Vec<Option<std::result::Result<IdImage, String>>> = vec![None; chunk.len()];
-                let mut from_gpu = Vec::new();
-                for &i in &need {
-                    match &chunk[i].instances {
-                        Some(path) if self.options.depth != DepthMode::Render => {
-                            ids[i] = Some(IdImage::load_png16(path).map_err(|e| e.to_string()));
-                        }
-                        _ => from_gpu.push(i),
-                    }
-                }
-                if !from_gpu.is_empty() {
-                    let frames: Vec<&EvalFrame> = from_gpu.iter().map(|&i| &chunk[i]).collect();
-                    let ids_only = Targets { color: false, depth: false, ids: true };
-                    let rendered = gpu_state.render(self, seq, &frames, ids_only)?;
-                    for (&i, r) in from_gpu.iter().zip(rendered) {
-                        ids[i] = Some(r.map(|img| img.ids.expect("ids rendered")));
-                    }
-                }
-                results.par_iter_mut().enumerate().for_each(|(i, per_frame)| {
-                    let (Some(Ok(d)), Some(Ok(l))) = (depth_of(i), &ids[i]) else { return };
-                    if d.size() != (l.width, l.height) {
-                        return;
-                    }
-                    let d = &d.to_image();
-                    let f = &chunk[i];
-                    for (m, r) in per_frame.iter_mut().enumerate() {
-                        let Some((e, _)) = r else { continue };
-                        if e.dcre.is_some_and(|v| v >= 0.15) {
-                            let pred = per_method[m].0[start + i].expect("predicted");
-                            e.object_relocalized = crate::measures::object_relocalization(
-                                d,
-                                l,
-                                &f.intrinsics,
-                                &f.ground_truth,
-                                &pred,
-                                motions,
-                            )
-                            .is_some();
-                        }
-                    }
-                });
-                for &i in &need {
-                    if let Some(Err(e)) = &ids[i] {
-                        object_problems.push(|| format!("{}: no instance ids for Obj.: {e}", chunk[i].id));
-                    }
-                }
-            }
-            for (i, per_frame) in results.into_iter().enumerate() {
-                for (m, r) in per_frame.into_iter().enumerate() {
-                    if let Some((fe, problem)) = r {
-                        if let Some(p) = problem {
-                            let list = &mut per_method[m].1[5].1;
-                            list.push(|| format!("{}: {p}", chunk[i].id));
-                        }
-                        errors[m].push(fe);
-                    }
-                }
-            }
-            progress.advance((end - start) as u64);
-            start = end;
+            let chunk = self.chunk_at(start, &methods);
+            let n = chunk.frames.len();
+            let rendered = self.render_depth(&chunk, &mut state)?;
+            let (decoded, mut results) = self.score_chunk(&chunk, &rendered, &mut buffers[..n], &methods);
+            let depth = ChunkDepth { rendered, decoded, buffers: &buffers[..n] };
+            self.relocalize_objects(&chunk, &depth, &methods, &mut results, &mut state)?;
+            collect_chunk(&chunk, &depth, results, &mut methods);
+            progress.advance(n as u64);
+            start += n;
         }
         progress.finish();
+        Ok(self.assemble(predictions, methods, state))
+    }
 
+    /// Stage 1, select frames: per method, the valid predicted pose of each ground-truth frame,
+    /// and the input problems of its file (predicted frames outside the selection included).
+    fn select_frames(&self, predictions: &[Predictions]) -> Vec<MethodRun> {
+        let index: HashMap<&str, usize> =
+            self.frames.iter().enumerate().map(|(i, f)| (f.id.as_str(), i)).collect();
+        predictions
+            .iter()
+            .map(|pred| {
+                let mut poses = vec![None; self.frames.len()];
+                let mut problems = MethodProblems::default();
+                for (id, pose) in &pred.poses {
+                    match index.get(id.as_str()) {
+                        Some(&i) => poses[i] = *pose,
+                        None => problems.unknown_frames.push(|| {
+                            format!(
+                                "{}: {id}: not a ground-truth frame of the selection",
+                                pred.path.display()
+                            )
+                        }),
+                    }
+                }
+                let list = |issues: &[LineIssue]| {
+                    let mut l = ProblemList::default();
+                    for i in issues {
+                        l.push(|| format!("{}:{}: {}: {}", pred.path.display(), i.line, i.frame, i.message));
+                    }
+                    l
+                };
+                problems.duplicates = list(&pred.issues.duplicates);
+                problems.nan_predictions = list(&pred.issues.no_prediction);
+                problems.non_unit_quaternions = list(&pred.issues.non_unit_quaternions);
+                problems.skipped_lines = list(&pred.issues.skipped);
+                MethodRun { poses, problems, errors: Vec::new() }
+            })
+            .collect()
+    }
+
+    /// The chunk starting at frame `start`: at most [`CHUNK`] frames, never two sequences (one
+    /// model at a time).
+    fn chunk_at(&self, start: usize, methods: &[MethodRun]) -> Chunk<'_> {
+        let sequence = self.frames[start].sequence.as_str();
+        let limit = self.frames.len().min(start + CHUNK);
+        let end = (start..limit).find(|&i| self.frames[i].sequence != sequence).unwrap_or(limit);
+        let wanted = (start..end).map(|i| methods.iter().any(|m| m.poses[i].is_some())).collect();
+        Chunk { start, sequence, frames: &self.frames[start..end], wanted }
+    }
+
+    /// Whether frame `f`'s depth is rendered (else read from its PNG).
+    fn renders(&self, f: &EvalFrame) -> bool {
+        match self.options.depth {
+            DepthMode::Render => true,
+            DepthMode::Auto => f.depth.is_none(),
+            DepthMode::Png => false,
+        }
+    }
+
+    /// Stage 2a, depth that must be rendered: the predicted frames of the chunk that
+    /// [`Evaluation::renders`], on the GPU in one batch. The other frames get `None`.
+    fn render_depth(
+        &self,
+        chunk: &Chunk<'_>,
+        state: &mut RunState,
+    ) -> Result<Vec<Option<Rendered<DepthImage>>>> {
+        let n = chunk.frames.len();
+        let mut rendered: Vec<Option<Rendered<DepthImage>>> = (0..n).map(|_| None).collect();
+        let to_render: Vec<usize> =
+            (0..n).filter(|&i| chunk.wanted[i] && self.renders(&chunk.frames[i])).collect();
+        if !to_render.is_empty() {
+            state.used_render = true;
+            let frames: Vec<&EvalFrame> = to_render.iter().map(|&i| &chunk.frames[i]).collect();
+            let images = state.gpu.render(self, chunk.sequence, &frames, Targets::DEPTH)?;
+            for (&i, r) in to_render.iter().zip(images) {
+                rendered[i] = Some(r.map(|img| img.depth.expect("depth rendered")));
+            }
+        }
+        state.used_png |= (0..n).any(|i| chunk.wanted[i] && !self.renders(&chunk.frames[i]));
+        Ok(rendered)
+    }
+
+    /// Stages 2b and 3, in one parallel task per frame: decode the frame's depth PNG into its
+    /// reused buffer (unless rendered) and score every method on it while the buffer is in cache.
+    /// Returns per frame what was decoded, and per frame and method the errors (`None`: no
+    /// valid prediction).
+    fn score_chunk(
+        &self,
+        chunk: &Chunk<'_>,
+        rendered: &[Option<Rendered<DepthImage>>],
+        buffers: &mut [Vec<u8>],
+        methods: &[MethodRun],
+    ) -> (Vec<Decoded>, Vec<Vec<Option<FrameError>>>) {
+        let strict = self.options.strict_dcre;
+        chunk
+            .frames
+            .par_iter()
+            .zip(buffers.par_iter_mut())
+            .enumerate()
+            .map(|(i, (f, buf))| {
+                let decoded = (chunk.wanted[i] && rendered[i].is_none()).then(|| decode_depth(f, buf));
+                let depth = frame_depth(&rendered[i], &decoded, buf);
+                let errors = methods
+                    .iter()
+                    .map(|m| m.poses[chunk.start + i].map(|pred| score_frame(f, &pred, &depth, strict)))
+                    .collect();
+                (decoded, errors)
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .unzip()
+    }
+
+    /// Stage 4, object re-localization (SPEC §9): in sequences with moved objects, each failed
+    /// prediction is checked against the camera pose relative to each moved object; the frame's
+    /// instance ids come from its PNG or are rendered.
+    fn relocalize_objects(
+        &self,
+        chunk: &Chunk<'_>,
+        depth: &ChunkDepth<'_>,
+        methods: &[MethodRun],
+        results: &mut [Vec<Option<FrameError>>],
+        state: &mut RunState,
+    ) -> Result<()> {
+        let Some(motions) = self.motions.get(chunk.sequence).filter(|m| !m.is_empty()) else {
+            return Ok(());
+        };
+        let n = chunk.frames.len();
+        let need: Vec<usize> =
+            (0..n).filter(|&i| results[i].iter().flatten().any(FrameError::failed)).collect();
+        let mut ids: Vec<Option<Rendered<IdImage>>> = (0..n).map(|_| None).collect();
+        let mut from_gpu = Vec::new();
+        for &i in &need {
+            match &chunk.frames[i].instances {
+                Some(path) if self.options.depth != DepthMode::Render => {
+                    ids[i] = Some(IdImage::load_png16(path).map_err(FrameProblem::Read));
+                }
+                _ => from_gpu.push(i),
+            }
+        }
+        if !from_gpu.is_empty() {
+            let frames: Vec<&EvalFrame> = from_gpu.iter().map(|&i| &chunk.frames[i]).collect();
+            let ids_only = Targets { color: false, depth: false, ids: true };
+            let rendered = state.gpu.render(self, chunk.sequence, &frames, ids_only)?;
+            for (&i, r) in from_gpu.iter().zip(rendered) {
+                ids[i] = Some(r.map(|img| img.ids.expect("ids rendered")));
+            }
+        }
+        results.par_iter_mut().enumerate().for_each(|(i, per_frame)| {
+            let (Some(Ok(d)), Some(Ok(l))) = (depth.get(i), &ids[i]) else { return };
+            if d.size() != (l.width, l.height) {
+                return;
+            }
+            let d = &d.to_image();
+            let f = &chunk.frames[i];
+            for (m, r) in per_frame.iter_mut().enumerate() {
+                let Some(e) = r else { continue };
+                if e.failed() {
+                    let pred = methods[m].poses[chunk.start + i].expect("predicted");
+                    e.object_relocalized = crate::measures::object_relocalization(
+                        d,
+                        l,
+                        &f.intrinsics,
+                        &f.ground_truth,
+                        &pred,
+                        motions,
+                    )
+                    .is_some();
+                }
+            }
+        });
+        for &i in &need {
+            if let Some(Err(e)) = &ids[i] {
+                state
+                    .no_instance_ids
+                    .push(|| format!("{}: no instance ids for Obj.: {e}", chunk.frames[i].id));
+            }
+        }
+        Ok(())
+    }
+
+    /// Stage 5, assemble the report: the summaries, the depth source, the dataset problems.
+    fn assemble(&self, predictions: &[Predictions], methods: Vec<MethodRun>, state: RunState) -> Report {
         let with_objects = self.with_objects();
         let methods = predictions
             .iter()
-            .zip(per_method)
-            .zip(errors)
-            .map(|((pred, (_, problems)), errors)| {
-                let count = |k: &str| problems.iter().find(|(n, _)| n == k).map_or(0, |(_, l)| l.count);
-                let counts = ProblemCounts {
-                    unknown_frames: count("unknown_frames"),
-                    duplicates: count("duplicates"),
-                    nan_predictions: count("nan_predictions"),
-                    non_unit_quaternions: count("non_unit_quaternions"),
-                    skipped_lines: count("skipped_lines"),
-                    missing_depth: count("missing_depth"),
-                };
-                let summary =
-                    Summary::compute(&pred.method, self.frames.len(), &errors, with_objects, counts);
-                MethodReport { summary, errors, problems }
+            .zip(methods)
+            .map(|(pred, m)| {
+                let summary = Summary::compute(
+                    &pred.method,
+                    self.frames.len(),
+                    &m.errors,
+                    with_objects,
+                    m.problems.counts(),
+                );
+                MethodReport { summary, errors: m.errors, problems: m.problems }
             })
             .collect();
-        let depth_source = match (used_png, used_render) {
+        let depth_source = match (state.used_png, state.used_render) {
             (true, true) => "png+render",
             (false, true) => "render",
             _ => "png",
         };
-        let mut dataset_problems = self.dataset_problems.clone();
-        if object_problems.count > 0 {
-            dataset_problems.push(format!(
-                "{} frame(s) without instance ids for Obj. (first: {})",
-                object_problems.count,
-                object_problems.examples.join("; ")
-            ));
-        }
-        Ok(Report {
+        let dataset_problems =
+            DatasetProblems { no_instance_ids: state.no_instance_ids, ..self.dataset_problems.clone() };
+        Report {
             sequences: self.sequences.clone(),
             frames: self.frames.len(),
             with_objects,
             depth_source: depth_source.to_string(),
             dataset_problems,
             methods,
-        })
+        }
     }
+}
+
+/// Moves a chunk's errors into the methods, listing each frame without DCRE under
+/// `missing_depth` with the reason.
+fn collect_chunk(
+    chunk: &Chunk<'_>,
+    depth: &ChunkDepth<'_>,
+    results: Vec<Vec<Option<FrameError>>>,
+    methods: &mut [MethodRun],
+) {
+    for (i, per_frame) in results.into_iter().enumerate() {
+        for (m, r) in per_frame.into_iter().enumerate() {
+            let Some(e) = r else { continue };
+            if e.dcre.is_none() {
+                methods[m].problems.missing_depth.push(|| {
+                    let why = match depth.get(i) {
+                        Some(Err(p)) => p.to_string(),
+                        Some(Ok(_)) => FrameProblem::NoValidPixel.to_string(),
+                        None => FrameProblem::NotPrepared.to_string(),
+                    };
+                    format!("{}: {why}", chunk.frames[i].id)
+                });
+            }
+            methods[m].errors.push(e);
+        }
+    }
+}
+
+/// Decodes frame `f`'s depth PNG into `buf`; its size must match the frame's intrinsics.
+fn decode_depth(f: &EvalFrame, buf: &mut Vec<u8>) -> std::result::Result<(u32, u32), FrameProblem> {
+    let path = f.depth.as_ref().ok_or(FrameProblem::NoDepthPng)?;
+    let (w, h) = png16::decode_png16_into(path, buf).map_err(FrameProblem::Read)?;
+    let k = &f.intrinsics;
+    if (w, h) != (k.width, k.height) {
+        return Err(FrameProblem::Read(Error::invalid(
+            path.display().to_string(),
+            format!("depth is {w}×{h}, the intrinsics say {}×{}", k.width, k.height),
+        )));
+    }
+    Ok((w, h))
+}
+
+/// `Δt`, `Δθ` and DCRE of one prediction on one frame (DCRE `None` when the depth is unavailable
+/// or has no valid pixel).
+fn score_frame(
+    f: &EvalFrame,
+    pred: &Pose,
+    depth: &Option<std::result::Result<FrameDepth<'_>, &FrameProblem>>,
+    strict: bool,
+) -> FrameError {
+    let pe = pose_error(&f.ground_truth, pred);
+    let dcre = match depth {
+        Some(Ok(d)) => frame_dcre(d, &f.intrinsics, &f.ground_truth, pred, strict),
+        _ => None,
+    };
+    FrameError {
+        frame: f.id.clone(),
+        translation_m: pe.translation_m,
+        rotation_deg: pe.rotation_deg,
+        dcre,
+        object_relocalized: false,
+    }
+}
+
+/// The evaluation's one per-frame DCRE call (SPEC §4), single-threaded (frames run in parallel).
+/// Today the fast CPU kernel on the decoded millimetres or the rendered metres
+/// ([`FrameDepth::dcre`]); the one place to re-point at a `measures` DCRE front door with a backend.
+fn frame_dcre(depth: &FrameDepth<'_>, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+    depth.dcre(k, gt, pred, strict)
 }
 
 /// The depth of a frame of a chunk: rendered, or decoded into `buf` (`decoded` = its size), or why
 /// there is none (`None`: not needed).
 fn frame_depth<'b>(
-    rendered: &'b Option<DepthResult>,
-    decoded: &'b Option<std::result::Result<(u32, u32), String>>,
+    rendered: &'b Option<Rendered<DepthImage>>,
+    decoded: &'b Decoded,
     buf: &'b [u8],
-) -> Option<std::result::Result<FrameDepth<'b>, &'b str>> {
+) -> Option<std::result::Result<FrameDepth<'b>, &'b FrameProblem>> {
     match (rendered, decoded) {
         (Some(Ok(d)), _) => Some(Ok(FrameDepth::Metres(d))),
-        (Some(Err(e)), _) | (None, Some(Err(e))) => Some(Err(e.as_str())),
+        (Some(Err(e)), _) | (None, Some(Err(e))) => Some(Err(e)),
         (None, Some(Ok((w, h)))) => Some(Ok(FrameDepth::from_png_buffer(buf, *w, *h))),
         (None, None) => None,
     }
-}
-
-/// Rejects a depth image whose size `(w, h)` differs from the frame's intrinsics.
-fn check_size(
-    (w, h): (u32, u32),
-    k: &Intrinsics,
-    path: &std::path::Path,
-) -> std::result::Result<(u32, u32), String> {
-    if (w, h) != (k.width, k.height) {
-        return Err(format!(
-            "{}: depth is {w}×{h}, the intrinsics say {}×{}",
-            path.display(),
-            k.width,
-            k.height
-        ));
-    }
-    Ok((w, h))
 }
 
 /// The renderer and the one uploaded model of the sequence being evaluated.
 #[derive(Default)]
 struct GpuState {
     renderer: Option<Renderer>,
-    model: Option<(String, std::result::Result<GpuModel, String>)>,
+    model: Option<(String, std::result::Result<GpuModel, Arc<Error>>)>,
 }
 
 impl GpuState {
     /// Renders `frames` (all of sequence `seq`) at their ground-truth poses. A model that cannot
-    /// be loaded is an error for those frames; a GPU failure is an error for the run.
+    /// be loaded or uploaded is a problem of those frames; a GPU failure is an error for the run.
     fn render(
         &mut self,
         eval: &Evaluation<'_>,
         seq: &str,
         frames: &[&EvalFrame],
         targets: Targets,
-    ) -> Result<Vec<std::result::Result<FrameImages, String>>> {
+    ) -> Result<Vec<Rendered<FrameImages>>> {
         if self.model.as_ref().is_none_or(|(s, _)| s != seq) {
             self.model = None; // free the previous sequence's model first
                                // Load the model before creating a GPU, so a missing model needs no adapter.
@@ -486,16 +631,16 @@ impl GpuState {
                     if self.renderer.is_none() {
                         self.renderer = Some(Renderer::new(eval.gpu()?, Default::default()));
                     }
-                    self.renderer.as_ref().expect("created").upload(&m).map_err(|e| e.to_string())
+                    self.renderer.as_ref().expect("created").upload(&m).map_err(Arc::new)
                 }
-                Err(e) => Err(e.to_string()),
+                Err(e) => Err(Arc::new(e)),
             };
             self.model = Some((seq.to_string(), model));
         }
         let (_, model) = self.model.as_ref().expect("set");
         let model = match model {
             Ok(m) => m,
-            Err(e) => return Ok(frames.iter().map(|_| Err(format!("cannot render: {e}"))).collect()),
+            Err(e) => return Ok(frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect()),
         };
         let r = self.renderer.as_ref().expect("created with the model");
         let mut out = Vec::with_capacity(frames.len());

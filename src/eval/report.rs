@@ -4,9 +4,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use serde::Serialize;
+use serde::ser::SerializeSeq;
+use serde::{Serialize, Serializer};
 
-use super::summary::{FrameError, Summary, TABLE3_COLUMNS};
+use super::summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
 use crate::error::{Error, Result};
 
 /// How many examples of each problem kind a report lists.
@@ -31,6 +32,118 @@ impl ProblemList {
     }
 }
 
+/// The input problems of one method, by kind, with examples.
+///
+/// Serialised (in `summary.json`) as a list of `[kind, {count, examples}]` pairs in the order of
+/// [`MethodProblems::KINDS`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct MethodProblems {
+    /// Predicted frame ids that are not ground-truth frames of the selection (ignored).
+    pub unknown_frames: ProblemList,
+    /// Lines repeating an earlier frame (the later one was used).
+    pub duplicates: ProblemList,
+    /// Lines with NaN/infinite values or a zero quaternion ("no prediction").
+    pub nan_predictions: ProblemList,
+    /// Quaternions with `|‖q‖ − 1| > 1e-3` (normalised and used).
+    pub non_unit_quaternions: ProblemList,
+    /// Malformed lines skipped in lenient mode.
+    pub skipped_lines: ProblemList,
+    /// Predicted frames whose depth was missing or had no valid pixel (DCRE unavailable).
+    pub missing_depth: ProblemList,
+}
+
+impl MethodProblems {
+    /// The kinds, in report order (the keys of `summary.json` and `summary.csv`).
+    pub const KINDS: [&'static str; 6] = [
+        "unknown_frames",
+        "duplicates",
+        "nan_predictions",
+        "non_unit_quaternions",
+        "skipped_lines",
+        "missing_depth",
+    ];
+
+    /// `(kind, list)` in the order of [`MethodProblems::KINDS`].
+    pub fn by_kind(&self) -> [(&'static str, &ProblemList); 6] {
+        let k = Self::KINDS;
+        [
+            (k[0], &self.unknown_frames),
+            (k[1], &self.duplicates),
+            (k[2], &self.nan_predictions),
+            (k[3], &self.non_unit_quaternions),
+            (k[4], &self.skipped_lines),
+            (k[5], &self.missing_depth),
+        ]
+    }
+
+    /// The counts alone (as the summary carries them).
+    pub fn counts(&self) -> ProblemCounts {
+        ProblemCounts {
+            unknown_frames: self.unknown_frames.count,
+            duplicates: self.duplicates.count,
+            nan_predictions: self.nan_predictions.count,
+            non_unit_quaternions: self.non_unit_quaternions.count,
+            skipped_lines: self.skipped_lines.count,
+            missing_depth: self.missing_depth.count,
+        }
+    }
+}
+
+impl Serialize for MethodProblems {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        let mut seq = serializer.serialize_seq(Some(Self::KINDS.len()))?;
+        for kind in self.by_kind() {
+            seq.serialize_element(&kind)?;
+        }
+        seq.end()
+    }
+}
+
+/// Problems of the dataset side of an evaluation (not of one method).
+///
+/// Serialised (in `summary.json`) as the list of [`DatasetProblems::lines`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct DatasetProblems {
+    /// Listed frames without a ground-truth pose (not evaluated); the examples are frame ids.
+    pub no_ground_truth: ProblemList,
+    /// Failed predicted frames of sequences with moved objects whose instance ids could not be
+    /// read or rendered (no `Obj.` for them); examples are `frame: no instance ids for Obj.: why`.
+    pub no_instance_ids: ProblemList,
+}
+
+impl DatasetProblems {
+    /// One human-readable line per kind that occurred.
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.no_ground_truth.count > 0 {
+            out.push(format!(
+                "{} frame(s) have no ground-truth pose and are not evaluated (first: {})",
+                self.no_ground_truth.count,
+                self.no_ground_truth.examples.join(", ")
+            ));
+        }
+        if self.no_instance_ids.count > 0 {
+            out.push(format!(
+                "{} frame(s) without instance ids for Obj. (first: {})",
+                self.no_instance_ids.count,
+                self.no_instance_ids.examples.join("; ")
+            ));
+        }
+        out
+    }
+
+    /// Whether nothing was found.
+    pub fn is_empty(&self) -> bool {
+        self.no_ground_truth.count == 0 && self.no_instance_ids.count == 0
+    }
+}
+
+impl Serialize for DatasetProblems {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        self.lines().serialize(serializer)
+    }
+}
+
 /// The evaluation of one method.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MethodReport {
@@ -38,9 +151,8 @@ pub struct MethodReport {
     pub summary: Summary,
     /// Per predicted frame errors, in frame-id order (the contents of `errors.txt`).
     pub errors: Vec<FrameError>,
-    /// Input problems by kind, with examples: `unknown_frames`, `duplicates`, `nan_predictions`,
-    /// `non_unit_quaternions`, `skipped_lines`, `missing_depth`.
-    pub problems: Vec<(String, ProblemList)>,
+    /// Input problems by kind, with examples.
+    pub problems: MethodProblems,
 }
 
 /// The result of [`crate::eval::Evaluation::run`].
@@ -54,8 +166,8 @@ pub struct Report {
     pub with_objects: bool,
     /// How depth was obtained (`png`, `render`, `png+render`).
     pub depth_source: String,
-    /// Dataset-level problems (frames without ground truth, dataset reader warnings).
-    pub dataset_problems: Vec<String>,
+    /// Dataset-level problems (frames without ground truth, missing instance ids).
+    pub dataset_problems: DatasetProblems,
     /// One entry per method, in input order.
     pub methods: Vec<MethodReport>,
 }
@@ -202,11 +314,11 @@ impl Report {
     /// Human-readable problem report: counts and the first few occurrences, per method.
     pub fn problems_text(&self) -> String {
         let mut s = String::new();
-        for p in &self.dataset_problems {
+        for p in self.dataset_problems.lines() {
             let _ = writeln!(s, "dataset: {p}");
         }
         for m in &self.methods {
-            for (kind, list) in &m.problems {
+            for (kind, list) in m.problems.by_kind() {
                 if list.count == 0 {
                     continue;
                 }
@@ -222,15 +334,17 @@ impl Report {
         s
     }
 
-    /// Writes `OUT/<method>/errors.txt`, `OUT/<method>/summary.json`, `OUT/summary.md`,
-    /// `OUT/summary.csv`, `OUT/summary.json` (the whole report without per-frame errors) and
-    /// `OUT/problems.txt`.
-    pub fn write(&self, out: &Path) -> Result<()> {
+    /// Writes the text outputs: `OUT/<method>/errors.txt`, `OUT/<method>/summary.json`,
+    /// `OUT/summary.md`, `OUT/summary.csv`, `OUT/summary.json` (the whole report without per-frame
+    /// errors) and `OUT/problems.txt`. [`Report::write_to`] writes these and the plots.
+    ///
+    /// Errors: [`Error::Output`] naming the file or folder that could not be written.
+    pub fn write_text_files(&self, out: &Path) -> Result<()> {
         let write = |path: &Path, text: &str| -> Result<()> {
             if let Some(dir) = path.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+                std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
             }
-            std::fs::write(path, text).map_err(|e| Error::io(path, e))
+            std::fs::write(path, text).map_err(|e| Error::output(path, e))
         };
         for m in &self.methods {
             let dir = out.join(&m.summary.method);

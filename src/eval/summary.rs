@@ -19,6 +19,13 @@ pub struct FrameError {
     pub object_relocalized: bool,
 }
 
+impl FrameError {
+    /// Whether the prediction failed: its DCRE is available and at least [`FAILURE_THRESHOLD`].
+    pub fn failed(&self) -> bool {
+        self.dcre.is_some_and(|d| d >= FAILURE_THRESHOLD)
+    }
+}
+
 /// Counts of input problems, per method (first few of each are listed in the report).
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct ProblemCounts {
@@ -77,6 +84,11 @@ pub struct Summary {
     pub problems: ProblemCounts,
 }
 
+/// The DCRE at and above which a predicted frame has failed (SPEC §5, §9): `E_f(0.15)` counts the
+/// frames below it, `Obj.` looks at the frames at or above it. The one constant for the crate (the
+/// filter table of [`crate::analysis`] uses the same value).
+pub use crate::analysis::filters::E_F_THRESHOLD as FAILURE_THRESHOLD;
+
 /// The column headers of [`Summary::row`], in the paper's order.
 pub const TABLE3_COLUMNS: [&str; 8] =
     ["E_a(0.05m,5°)", "(Δt̃, Δθ̃)", "E_f(0.05)", "E_f(0.15)", "N/A", "Ē_a(0.5m,25°)", "Ē_f(0.5)", "Obj."];
@@ -106,10 +118,10 @@ impl Summary {
         let inliers_a = count(&|e| e.translation_m < 0.05 && e.rotation_deg < 5.0);
         let outliers_a = count(&|e| e.translation_m >= 0.5 || e.rotation_deg >= 25.0);
         let f005 = count(&|e| e.dcre.is_some_and(|d| d < 0.05));
-        let f015 = count(&|e| e.dcre.is_some_and(|d| d < 0.15));
+        let f015 = count(&|e| e.dcre.is_some_and(|d| d < FAILURE_THRESHOLD));
         let outliers_f = count(&|e| e.dcre.is_some_and(|d| d >= 0.5));
-        let failed = count(&|e| e.dcre.is_some_and(|d| d >= 0.15));
-        let object_relocalized = count(&|e| e.object_relocalized && e.dcre.is_some_and(|d| d >= 0.15));
+        let failed = count(&|e| e.failed());
+        let object_relocalized = count(&|e| e.object_relocalized && e.failed());
         let mut t: Vec<f64> = errors.iter().map(|e| e.translation_m).collect();
         let mut r: Vec<f64> = errors.iter().map(|e| e.rotation_deg).collect();
         Summary {

@@ -35,10 +35,10 @@ use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::dataset::rio10::{
-    frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt, write_predictions,
+    frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt,
 };
 use crate::dataset::rscan::{write_rscan_json, RscanDatabase, RscanReference, RscanScan, Transform};
-use crate::dataset::{png16, ObjectMotion, SceneInfo, Split};
+use crate::dataset::{png16, write_predictions, ObjectMotion, SceneInfo, Split};
 use crate::error::{Error, Result};
 use crate::gpu::{Gpu, GpuOptions};
 use crate::render::{FrameImages, Renderer, Targets};

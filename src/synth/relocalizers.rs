@@ -23,8 +23,6 @@ use crate::gpu::{Gpu, GpuOptions};
 use crate::render::{GpuModel, Renderer, Targets};
 use crate::synth::rng::Rng;
 
-pub use crate::dataset::write_predictions;
-
 /// Which simulated re-localizer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SimKind {

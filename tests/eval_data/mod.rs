@@ -132,7 +132,7 @@ pub fn object_pose(p: &Pose) -> Pose {
 
 /// Writes a prediction file.
 pub fn write_preds(path: &Path, lines: &[(String, Option<Pose>)]) {
-    relocbench::eval::write_predictions(path, lines).unwrap();
+    relocbench::dataset::write_predictions(path, lines).unwrap();
 }
 
 /// A unique scratch directory for one test.

@@ -1,6 +1,7 @@
-//! Prediction files (SPEC §5, §11): one line per frame,
-//! `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world, scalar-first quaternion),
-//! separated by any whitespace.
+//! The pose-line format of ground-truth and prediction files (SPEC §5, §11): one line per frame,
+//! `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world, scalar-first quaternion,
+//! metres), separated by any whitespace. `GT_RIO10.txt` and every method's prediction file use it;
+//! this module is its one reader ([`Predictions`]) and its one writer ([`write_predictions`]).
 //!
 //! * Lines whose first non-blank character is `#` and blank lines are ignored.
 //! * `NaN` (any case) or infinite tokens mean "no prediction" for that frame, as does a zero
@@ -11,10 +12,10 @@
 //!   `<sequence>/frame-<digits>`) is an [`Error::Parse`] naming the file and the 1-based line, or —
 //!   with `lenient` — a skipped line that is counted and listed.
 //!
-//! Frames absent from the ground truth are detected later, by the evaluation (they are counted
-//! and reported there).
+//! Problems that are accepted are recorded in [`ParseIssues`] and reported by the evaluation.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
@@ -113,6 +114,30 @@ impl Predictions {
         Self::parse(&text, path, method, options)
     }
 
+    /// Reads one prediction file per method ([`Predictions::read`]); the method names (file stems)
+    /// must be distinct, since they name the methods' outputs.
+    ///
+    /// Errors: the first file that cannot be read or parsed; [`Error::Invalid`] naming the second
+    /// file whose stem repeats an earlier one.
+    pub fn read_all<P: AsRef<Path>>(paths: &[P], options: ParseOptions) -> Result<Vec<Predictions>> {
+        let mut out: Vec<Predictions> = Vec::with_capacity(paths.len());
+        for path in paths {
+            let path = path.as_ref();
+            let p = Predictions::read(path, options)?;
+            if out.iter().any(|q| q.method == p.method) {
+                return Err(Error::invalid(
+                    path.display().to_string(),
+                    format!(
+                        "method name `{}` (the file stem) is used by two prediction files; rename one",
+                        p.method
+                    ),
+                ));
+            }
+            out.push(p);
+        }
+        Ok(out)
+    }
+
     /// Parses prediction text; `path` is used in messages only.
     pub fn parse(
         text: &str,
@@ -162,6 +187,38 @@ impl Predictions {
     pub fn valid_count(&self) -> usize {
         self.poses.values().filter(|p| p.is_some()).count()
     }
+}
+
+/// Writes a pose-line file (SPEC §11): a `#` header comment, then one line per entry,
+/// `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world), `NaN` tokens for `None` or a
+/// pose that is not finite. The format of prediction files and of `GT_RIO10.txt`; numbers use
+/// Rust's shortest round-trip formatting, so [`Predictions::read`] gives the same `f64` values back.
+///
+/// Errors: [`Error::Output`] when the file cannot be written.
+pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<Pose>)]) -> Result<()> {
+    let path = path.as_ref();
+    let mut s = String::from("# frame qw qx qy qz tx ty tz (camera-to-world, metres; NaN = no prediction)\n");
+    for (id, p) in predictions {
+        match p {
+            Some(p) if p.world_from_camera.is_finite() => {
+                let v = p.to_wxyz_t();
+                writeln!(s, "{id} {} {} {} {} {} {} {}", v[0], v[1], v[2], v[3], v[4], v[5], v[6])
+                    .expect("string");
+            }
+            _ => writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN").expect("string"),
+        }
+    }
+    std::fs::write(path, s).map_err(|e| Error::output(path, e))
+}
+
+/// Reads a pose list (`GT_RIO10.txt`) strictly: [`Predictions::read`] without leniency (a malformed
+/// line is an error with file and line). A line without a prediction (`NaN` tokens, zero
+/// quaternion) gives a pose that is not [`Pose::is_valid`]; non-unit quaternions are normalised; a
+/// later line for a frame replaces an earlier one.
+pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
+    let parsed = Predictions::read(path, ParseOptions::default())?;
+    let nan = Pose::new(glam::DMat4::from_cols_array(&[f64::NAN; 16]));
+    Ok(parsed.poses.into_iter().map(|(id, p)| (id, p.unwrap_or(nan))).collect())
 }
 
 struct ParsedLine {
@@ -354,7 +411,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let pose = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
         let path = dir.join("m.txt");
-        crate::dataset::write_predictions(
+        write_predictions(
             &path,
             &[("s_01/frame-000001".into(), Some(pose)), ("s_01/frame-000002".into(), None)],
         )
