@@ -194,5 +194,31 @@ fn usage_and_input_errors_exit_2() {
     assert!(text(&o).1.contains("metadata.json"), "{}", text(&o).1);
     // Help documents the exit codes.
     let (help, _) = text(&relocbench(&["eval", "--help"]));
-    assert!(help.contains("Exit codes: 0 ok, 1 evaluation/runtime error, 2 usage or input error"));
+    assert!(help.contains("Exit codes: 0 ok, 1 runtime error (GPU, writing outputs), 2 usage or input error"));
+}
+
+#[test]
+fn unwritable_output_exits_1_and_names_it() {
+    let s = setup("output");
+    let a = s.file("a.txt", &s.good_lines());
+    // The output folder would have to be created inside a regular file.
+    let blocker = s.file("blocker", "not a folder");
+    let out = blocker.join("out");
+    let o = relocbench(&[
+        "eval",
+        "--quiet",
+        "--data",
+        s.tiny.root.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--depth",
+        "png",
+        "--predictions",
+        a.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot write") && stderr.contains("blocker"), "{stderr}");
+    // The evaluation itself ran: its table was printed before the write failed.
+    assert!(stdout.contains("E_f(0.15)"), "{stdout}");
 }

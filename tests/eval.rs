@@ -65,8 +65,19 @@ fn simulated_methods_score_as_built() {
     let object =
         preds("object", tiny.val.iter().map(|(id, p)| (id.clone(), Some(object_pose(p)))).collect(), &dir);
 
-    let report = eval.run(&[accurate, failing, noisy_m.clone(), object], &()).unwrap();
+    let methods = [accurate, failing, noisy_m.clone(), object];
+    let report = eval.run(&methods, &()).unwrap();
     let s: Vec<_> = report.summaries();
+    // Typed problems: the two frames without usable depth, each with its reason.
+    let missing = &report.methods[0].problems.missing_depth;
+    assert_eq!(missing.count, 2);
+    assert!(missing.examples.iter().any(|e| e.ends_with("no depth PNG for this frame")), "{missing:?}");
+    assert!(missing.examples.iter().any(|e| e.ends_with("depth has no valid pixel")), "{missing:?}");
+    assert_eq!(report.methods[0].problems.counts(), s[0].problems);
+    // The pool is the caller's choice and does not change the result.
+    let opts1 = EvalOptions { depth: DepthMode::Png, threads: Some(1), ..Default::default() };
+    let one_thread = Evaluation::new(&data, &Selection::Split(Split::Val), opts1).unwrap();
+    assert_eq!(one_thread.run(&methods, &()).unwrap(), report);
     let usable = (N - 2) as f64 / N as f64; // one frame without depth PNG, one with empty depth
 
     // accurate: every frame with usable depth is a DCRE success; the two others never are.
@@ -120,6 +131,13 @@ fn simulated_methods_score_as_built() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json["methods"][1]["summary"]["na"], 0.5);
+    // Problems keep their serialised shape: `[kind, {count, examples}]` pairs in a fixed order.
+    let problems = &json["methods"][0]["problems"];
+    assert_eq!(problems.as_array().map(Vec::len), Some(6));
+    assert_eq!(problems[5][0], "missing_depth");
+    assert_eq!(problems[5][1]["count"], 2);
+    assert_eq!(json["methods"][2]["problems"][0][0], "unknown_frames");
+    assert_eq!(json["methods"][2]["problems"][0][1]["count"], 1);
     assert!(std::fs::read_to_string(out.join("summary.md")).unwrap().contains("| failing |"));
     std::fs::remove_dir_all(&dir).ok();
 }
