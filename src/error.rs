@@ -13,7 +13,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// Reading an input file (or listing an input folder) failed.
+    /// Reading an input file (or listing an input folder) failed. (Writers not yet moved to
+    /// [`Error::Output`] — `stats.txt`, the generated dataset's text files, model writers — still
+    /// report a failed write here.)
     #[error("{}: {source}", path.display())]
     Io {
         /// The file.

@@ -11,8 +11,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{Dataset, Split};
-use relocbench::eval::{EvalOptions, Evaluation, Predictions, Selection};
+use relocbench::dataset::{Dataset, Predictions, Split};
+use relocbench::eval::{EvalOptions, Evaluation, Selection};
 use relocbench::measures::{context_volume, cpu};
 use relocbench::synth::relocalizers::{simulate, SimKind};
 use relocbench::synth::{self, SynthConfig, SynthSize};
