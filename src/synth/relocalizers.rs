@@ -25,10 +25,6 @@ use crate::gpu::{Gpu, GpuOptions};
 use crate::render::{GpuModel, Renderer, Targets};
 use crate::synth::rng::Rng;
 
-/// The prediction-file writer, re-exported for existing callers: its home is
-/// [`crate::dataset::write_predictions`].
-pub use crate::dataset::write_predictions;
-
 /// Which simulated re-localizer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SimKind {

@@ -8,9 +8,8 @@ use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::dataset::png16;
-use crate::dataset::rio10::{
-    frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt, write_predictions,
-};
+use crate::dataset::rio10::{frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt};
+use crate::dataset::write_predictions;
 use crate::dataset::rscan::write_rscan_json;
 use crate::dataset::Split;
 use crate::error::{Error, Result};
