@@ -20,6 +20,7 @@ pub mod image;
 pub mod measures;
 pub mod model;
 pub mod render;
+pub mod stats;
 pub mod synth;
 
 pub use camera::{Intrinsics, Pose};
@@ -28,6 +29,7 @@ pub use gpu::{Gpu, GpuOptions};
 pub use image::{ColorImage, DepthImage, IdImage, Image};
 pub use model::Model;
 pub use render::{Frame, FrameImages, GpuModel, RenderOptions, Renderer, Targets};
+pub use stats::{Statistics, StatsOptions, StatsRow};
 
 pub use glam;
 pub use wgpu;

@@ -1,0 +1,245 @@
+//! The RIO10 per-frame statistics file `stats.txt` (SPEC §8): parse, format, read and write.
+//!
+//! Tab-separated text (shown here with spaces), one header line, one row per frame:
+//!
+//! ```text
+//! frame  NSSD  NCCOEFF  SemanticChange  GeometricChange  VoL  Context  PoseNovelity
+//! seq09_02/frame-000000  0.571  0.531  0.312  296.868  72.369  1.58  316.253
+//! ```
+//!
+//! - Columns are located by their header **name**, so files with reordered columns read the same.
+//!   Every one of the eight names must be present exactly once; an unknown name is an error
+//!   (`PoseNovelty`, the correct spelling, is accepted as an alias of the released `PoseNovelity`).
+//! - Undefined values (e.g. `ζ_s` of a frame where no pixel has an instance id in both renders) are
+//!   `f64::NAN` in memory and are **written as `nan`**. Reading accepts any spelling Rust's `f64`
+//!   parser accepts (`nan`, `NaN`, `-nan`, `inf`, `-Infinity`, …, case-insensitive) plus the tokens
+//!   `none`, `na` and `n/a` (case-insensitive) as NaN. An empty field is an error.
+//! - Fields are separated by tabs; a file without a tab in its header is split on any whitespace
+//!   (frame ids contain no spaces). A trailing `\r` is ignored; blank lines are skipped.
+//! - A frame id that appears twice is an error naming both lines.
+//! - Numbers are written with Rust's shortest round-trip formatting, so `write_stats` then
+//!   [`read_stats`] returns bit-identical values.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// One frame's statistics: scene change (SPEC §6) and frame difficulty (SPEC §7). NaN = undefined.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StatsRow {
+    /// Frame id, `seqXX_YY/frame-NNNNNN`.
+    pub frame: String,
+    /// `ζ_v`, OpenCV `TM_SQDIFF_NORMED` of the two colour renders, in `[0, 1]` (column `NSSD`).
+    pub nssd: f64,
+    /// `ρ_v`, OpenCV `TM_CCOEFF_NORMED` of the two colour renders, in `[−1, 1]` (column `NCCOEFF`).
+    pub nccoeff: f64,
+    /// `ζ_s`, fraction of co-labelled pixels whose instance ids differ, in `[0, 1]`
+    /// (column `SemanticChange`).
+    pub semantic_change: f64,
+    /// `ζ_g`, mean absolute depth difference over pixels valid in both renders, **millimetres**
+    /// (column `GeometricChange`).
+    pub geometric_change: f64,
+    /// `σ`, variance of the Laplacian of the grayscale query image (column `VoL`).
+    pub vol: f64,
+    /// `ν`, convex-hull volume of the back-projected depth plus the camera centre, m³
+    /// (column `Context`).
+    pub context: f64,
+    /// `η`, minimum DCRE in pixels against the training poses (column `PoseNovelity`, sic).
+    pub pose_novelty: f64,
+}
+
+/// The header names, in the order [`write_stats`] writes them.
+pub const STATS_COLUMNS: [&str; 8] =
+    ["frame", "NSSD", "NCCOEFF", "SemanticChange", "GeometricChange", "VoL", "Context", "PoseNovelity"];
+
+/// Column index in [`STATS_COLUMNS`] of a header name, with the `PoseNovelty` alias.
+fn column_of(name: &str) -> Option<usize> {
+    if name == "PoseNovelty" {
+        return Some(7);
+    }
+    STATS_COLUMNS.iter().position(|c| *c == name)
+}
+
+/// Parses one numeric field; see the module docs for the accepted spellings of "undefined".
+fn parse_value(token: &str) -> Option<f64> {
+    if let Ok(v) = token.parse::<f64>() {
+        return Some(v);
+    }
+    match token.to_ascii_lowercase().as_str() {
+        "none" | "na" | "n/a" | "+nan" | "-nan" => Some(f64::NAN),
+        _ => None,
+    }
+}
+
+/// Splits a line into `out`: on tabs (fields trimmed) or, for a tab-less file, on whitespace.
+fn split_fields<'a>(line: &'a str, tabs: bool, out: &mut Vec<&'a str>) {
+    out.clear();
+    if tabs {
+        out.extend(line.split('\t').map(str::trim));
+    } else {
+        out.extend(line.split_whitespace());
+    }
+}
+
+/// Reads a statistics file. Errors ([`Error::Parse`]) name the file, the 1-based line and the
+/// problem: missing, duplicate or unknown header column, wrong field count, a field that is not a
+/// number, a repeated frame id.
+pub fn read_stats(path: impl AsRef<Path>) -> Result<Vec<StatsRow>> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_stats(path, &text)
+}
+
+/// [`read_stats`] on text already in memory; `path` is only used in error messages.
+pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
+    let (header_line, header) = loop {
+        match lines.next() {
+            None => return Err(Error::parse(path, None, "empty statistics file: no header line")),
+            Some((_, l)) if l.trim().is_empty() => continue,
+            Some(h) => break h,
+        }
+    };
+    let tabs = header.contains('\t');
+    let mut names = Vec::new();
+    split_fields(header, tabs, &mut names);
+    // field_of[c] = index of the field holding column c of STATS_COLUMNS.
+    let mut field_of: [Option<usize>; 8] = [None; 8];
+    for (f, name) in names.iter().enumerate() {
+        let Some(c) = column_of(name) else {
+            return Err(Error::parse(
+                path,
+                Some(header_line),
+                format!("unknown header column {name:?} (expected the columns {})", STATS_COLUMNS.join(", ")),
+            ));
+        };
+        if field_of[c].is_some() {
+            return Err(Error::parse(
+                path,
+                Some(header_line),
+                format!("header column {name:?} appears twice"),
+            ));
+        }
+        field_of[c] = Some(f);
+    }
+    let missing: Vec<&str> =
+        STATS_COLUMNS.iter().zip(&field_of).filter(|(_, f)| f.is_none()).map(|(n, _)| *n).collect();
+    if !missing.is_empty() {
+        return Err(Error::parse(
+            path,
+            Some(header_line),
+            format!("header is missing the column(s) {}", missing.join(", ")),
+        ));
+    }
+    let field_of = field_of.map(|f| f.expect("checked above"));
+
+    let mut rows = Vec::new();
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    let mut fields = Vec::with_capacity(names.len());
+    for (line_no, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        split_fields(line, tabs, &mut fields);
+        if fields.len() != names.len() {
+            return Err(Error::parse(
+                path,
+                Some(line_no),
+                format!("expected {} fields, found {}", names.len(), fields.len()),
+            ));
+        }
+        let frame = fields[field_of[0]];
+        if frame.is_empty() {
+            return Err(Error::parse(path, Some(line_no), "empty frame id"));
+        }
+        let mut v = [0.0f64; 7];
+        for (c, slot) in v.iter_mut().enumerate() {
+            let token = fields[field_of[c + 1]];
+            *slot = parse_value(token).ok_or_else(|| {
+                Error::parse(
+                    path,
+                    Some(line_no),
+                    format!(
+                        "column {}: {token:?} is not a number (undefined is written nan)",
+                        STATS_COLUMNS[c + 1]
+                    ),
+                )
+            })?;
+        }
+        if let Some(first) = seen.insert(frame, line_no) {
+            return Err(Error::parse(
+                path,
+                Some(line_no),
+                format!("frame {frame:?} already appeared on line {first}"),
+            ));
+        }
+        rows.push(StatsRow {
+            frame: frame.to_string(),
+            nssd: v[0],
+            nccoeff: v[1],
+            semantic_change: v[2],
+            geometric_change: v[3],
+            vol: v[4],
+            context: v[5],
+            pose_novelty: v[6],
+        });
+    }
+    Ok(rows)
+}
+
+/// Formats one value: shortest round-trip decimal, `nan` for NaN, `inf`/`-inf` for infinities.
+fn fmt_value(out: &mut String, v: f64) {
+    if v.is_nan() {
+        out.push_str("nan");
+    } else {
+        let _ = write!(out, "{v}");
+    }
+}
+
+/// The file's text for `rows` (header plus one line per row, `\n` line ends).
+pub fn format_stats(rows: &[StatsRow]) -> String {
+    let mut out = STATS_COLUMNS.join("\t");
+    out.push('\n');
+    for r in rows {
+        out.push_str(&r.frame);
+        for v in [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty]
+        {
+            out.push('\t');
+            fmt_value(&mut out, v);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Writes `rows` as a statistics file (columns in [`STATS_COLUMNS`] order, NaN as `nan`).
+/// Frame ids must not contain tabs or line breaks ([`Error::Invalid`] otherwise).
+pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
+    let path = path.as_ref();
+    if let Some(r) = rows.iter().find(|r| r.frame.is_empty() || r.frame.contains(['\t', '\n', '\r'])) {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            format!("frame id {:?} is empty or contains a tab or line break", r.frame),
+        ));
+    }
+    std::fs::write(path, format_stats(rows)).map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn undefined_spellings() {
+        for t in ["nan", "NaN", "-nan", "+nan", "NAN", "none", "N/A"] {
+            assert!(parse_value(t).unwrap().is_nan(), "{t}");
+        }
+        assert_eq!(parse_value("inf"), Some(f64::INFINITY));
+        assert_eq!(parse_value("-Infinity"), Some(f64::NEG_INFINITY));
+        assert_eq!(parse_value("1e-3"), Some(1e-3));
+        assert_eq!(parse_value(""), None);
+        assert_eq!(parse_value("0.3.1"), None);
+    }
+}

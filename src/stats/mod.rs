@@ -1,0 +1,387 @@
+//! Per-frame scene-change and difficulty statistics (SPEC §6–§8) of a dataset, and the RIO10
+//! `stats.txt` file that holds them.
+//!
+//! Front doors:
+//! - [`Statistics`]: prepared from a [`Dataset`] and a [`Selection`] with [`StatsOptions`]; yields
+//!   one typed [`StatsRow`] per ground-truth frame as a stream ([`Statistics::rows`]), collects
+//!   them ([`Statistics::collect`]) or writes `stats.txt` ([`Statistics::write`]), reporting
+//!   progress through [`Progress`];
+//! - the file format: [`read_stats`], [`parse_stats`], [`write_stats`], [`format_stats`],
+//!   [`STATS_COLUMNS`].
+//!
+//! Per sequence: the rescan model `M` is the sequence's own, the reference `M'` the scene's train
+//! sequence model, the training poses those of the train sequence. Per ground-truth frame:
+//! `ζ_v, ρ_v, ζ_s, ζ_g` from renders of `M` and `M'` at the frame's pose, `σ` of the frame's colour
+//! image (the rendered colour of `M` when the file is absent), `ν` of the frame's depth (the
+//! dataset PNG, else rendered; pixel stride [`StatsOptions::context_stride`]), `η` exact — on the
+//! GPU, or with the vectorized CPU kernel when the adapter is a CPU one (lavapipe: the same f32
+//! arithmetic, ≈ 10× faster there) — or approximated on the CPU
+//! ([`StatsOptions::approx_novelty`]), which [`Statistics::write`] then states in a sidecar file
+//! `<out>.approx-novelty.txt`.
+//!
+//! Frames go in chunks of [`StatsOptions::chunk`]: a GPU stage in order (renders, change measures,
+//! and the GPU σ/η on a real GPU), then a CPU stage in parallel over the chunk on the current rayon
+//! pool (σ of the colour file and η on CPU adapters, ν always). Rows come out in frame-id order
+//! within each sequence, sequences in selection order, whatever the chunk size.
+//!
+//! ```no_run
+//! use relocbench::dataset::{Dataset, Split};
+//! use relocbench::eval::Selection;
+//! use relocbench::stats::{Statistics, StatsOptions};
+//!
+//! let data = Dataset::open("rio10")?;
+//! let stats = Statistics::new(&data, &Selection::Split(Split::Val), StatsOptions::default())?;
+//! for row in stats.rows(&()) {
+//!     let row = row?;
+//!     println!("{} ζ_g = {:.1} mm, η = {:.1} px", row.frame, row.geometric_change, row.pose_novelty);
+//! }
+//! # Ok::<(), relocbench::Error>(())
+//! ```
+
+mod file;
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+pub use file::{format_stats, parse_stats, read_stats, write_stats, StatsRow, STATS_COLUMNS};
+
+use crate::camera::Pose;
+use crate::dataset::{Dataset, Sequence};
+use crate::error::{Error, Result};
+use crate::eval::{Progress, Selection};
+use crate::gpu::{Gpu, GpuOptions};
+use crate::image::{ColorImage, DepthImage};
+use crate::measures::cpu::{self, ApproxOptions};
+use crate::measures::{context_volume, Change, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian};
+use crate::render::{GpuModel, Renderer, Targets};
+
+/// Options of [`Statistics`].
+#[derive(Clone, Debug)]
+pub struct StatsOptions {
+    /// Approximate pose novelty `η` on the CPU with these options
+    /// ([`cpu::pose_novelty_approx`], never below the exact value) instead of computing it
+    /// exactly. `None` (the default): exact.
+    pub approx_novelty: Option<ApproxOptions>,
+    /// Pixel stride of the context volume `ν` (default 2; strides 2 and 4 stay within 1% of the
+    /// full resolution, measured in `tests/measures_difficulty.rs`). At least 1.
+    pub context_stride: usize,
+    /// Frames per GPU stage; the CPU stage then runs them in parallel (default 16). At least 1.
+    pub chunk: usize,
+    /// The device to render and measure on. `None`: a headless device chosen by
+    /// [`GpuOptions::default`], created by [`Statistics::new`].
+    pub gpu: Option<Gpu>,
+}
+
+impl Default for StatsOptions {
+    fn default() -> Self {
+        StatsOptions { approx_novelty: None, context_stride: 2, chunk: 16, gpu: None }
+    }
+}
+
+/// One selected sequence, ready to measure.
+#[derive(Debug)]
+struct SequencePlan<'d> {
+    seq: &'d Sequence,
+    reference: &'d Sequence,
+    /// Ground-truth frames in id order.
+    frames: Vec<(String, Pose)>,
+    /// The reference (training) sequence's ground-truth poses, in id order.
+    train: Vec<Pose>,
+}
+
+/// The per-frame statistics of a selection of a dataset, prepared (ground truth read, devices and
+/// pipelines created) and ready to run.
+#[derive(Debug)]
+pub struct Statistics<'d> {
+    data: &'d Dataset,
+    plan: Vec<SequencePlan<'d>>,
+    problems: Vec<String>,
+    options: StatsOptions,
+    gpu: Gpu,
+    renderer: Renderer,
+    change: Change,
+    vol: VarianceOfLaplacian,
+    novelty: PoseNovelty,
+}
+
+/// What [`Statistics::write`] wrote.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StatsWritten {
+    /// Rows written to the statistics file.
+    pub rows: usize,
+    /// The sidecar note stating that `η` is approximate, when [`StatsOptions::approx_novelty`]
+    /// was set.
+    pub approx_note: Option<PathBuf>,
+}
+
+impl<'d> Statistics<'d> {
+    /// Prepares the statistics of `selection` in `data`: reads the ground truth of every selected
+    /// sequence and of its scene's train (reference) sequence, and creates the render and measure
+    /// pipelines on the options' device. Frames without ground truth are skipped and listed in
+    /// [`Statistics::problems`].
+    ///
+    /// Errors: an unknown sequence, a sequence without a reference sequence or a zero stride or
+    /// chunk ([`Error::Invalid`]), an unreadable ground truth, no GPU adapter.
+    pub fn new(data: &'d Dataset, selection: &Selection, options: StatsOptions) -> Result<Self> {
+        if options.context_stride == 0 || options.chunk == 0 {
+            return Err(Error::invalid(
+                "StatsOptions",
+                format!("context_stride {} and chunk {} must be at least 1", options.context_stride, options.chunk),
+            ));
+        }
+        let mut plan = Vec::new();
+        let mut problems = Vec::new();
+        for seq in selection.sequences(data)? {
+            let reference = data
+                .reference_of(&seq.name)
+                .ok_or_else(|| Error::invalid(seq.name.clone(), "no training (reference) sequence"))?;
+            let gt = data.ground_truth(&[seq])?;
+            if !gt.missing.is_empty() {
+                problems.push(format!("{}: {} frame(s) without ground truth skipped", seq.name, gt.missing.len()));
+            }
+            let train = data.ground_truth(&[reference])?.poses.into_values().collect();
+            plan.push(SequencePlan { seq, reference, frames: gt.poses.into_iter().collect(), train });
+        }
+        let gpu = match &options.gpu {
+            Some(g) => g.clone(),
+            None => Gpu::new(&GpuOptions::default())?,
+        };
+        Ok(Statistics {
+            data,
+            plan,
+            problems,
+            renderer: Renderer::new(&gpu, Default::default()),
+            change: Change::new(&gpu),
+            vol: VarianceOfLaplacian::new(&gpu),
+            novelty: PoseNovelty::new(&gpu, ReduceStrategy::Auto),
+            gpu,
+            options,
+        })
+    }
+
+    /// Problems found while preparing (frames without ground truth, per sequence).
+    pub fn problems(&self) -> &[String] {
+        &self.problems
+    }
+
+    /// The number of rows the statistics will have: the selection's ground-truth frames.
+    pub fn frame_count(&self) -> usize {
+        self.plan.iter().map(|p| p.frames.len()).sum()
+    }
+
+    /// The device the statistics run on.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// The rows as a stream, one per ground-truth frame, computed a chunk at a time.
+    /// `progress` sees one stage `"stats"` of [`Statistics::frame_count`] steps. After an error
+    /// the stream ends.
+    pub fn rows<'s>(&'s self, progress: &'s dyn Progress) -> StatsRows<'s, 'd> {
+        StatsRows {
+            stats: self,
+            progress,
+            seq: 0,
+            pos: 0,
+            models: None,
+            ready: VecDeque::new(),
+            started: false,
+            done: false,
+        }
+    }
+
+    /// Every row, in [`Statistics::rows`] order.
+    pub fn collect(&self, progress: &dyn Progress) -> Result<Vec<StatsRow>> {
+        self.rows(progress).collect()
+    }
+
+    /// Computes every row and writes them to `out` as a statistics file ([`write_stats`]). With
+    /// [`StatsOptions::approx_novelty`] it also writes the sidecar note
+    /// `<out>.approx-novelty.txt` naming the approximation and its options.
+    pub fn write(&self, out: &Path, progress: &dyn Progress) -> Result<StatsWritten> {
+        let rows = self.collect(progress)?;
+        write_stats(out, &rows)?;
+        let approx_note = match &self.options.approx_novelty {
+            None => None,
+            Some(o) => {
+                let note = out.with_extension("approx-novelty.txt");
+                let text = format!(
+                    "PoseNovelity in {} is APPROXIMATE: {o:?} (relocbench::measures::cpu::pose_novelty_approx; never below the exact value)\n",
+                    out.display(),
+                );
+                std::fs::write(&note, text).map_err(|e| Error::io(&note, e))?;
+                Some(note)
+            }
+        };
+        Ok(StatsWritten { rows: rows.len(), approx_note })
+    }
+
+    /// The rows of `frames` of one sequence: the GPU stage in order, then the CPU stage in
+    /// parallel.
+    fn chunk(&self, p: &SequencePlan, m: &GpuModel, m_ref: &GpuModel, frames: &[(String, Pose)]) -> Result<Vec<StatsRow>> {
+        // On a CPU adapter (lavapipe) the CPU measures are faster and run in parallel over frames:
+        // σ on the colour file (the f64 reference; agrees with the GPU's exact integer sums to
+        // ~1e-11 relative) and exact η with the vectorized kernel.
+        let cpu_adapter = self.gpu.is_cpu();
+        let approx = self.options.approx_novelty.as_ref();
+        let k = p.seq.intrinsics;
+        let mut staged = Vec::with_capacity(frames.len());
+        for (id, pose) in frames {
+            let entry = self.data.frame(id).map(|(_, f)| f);
+            let a = self.renderer.render(m, pose, &k, Targets::ALL)?;
+            let b = self.renderer.render(m_ref, pose, &k, Targets::ALL)?;
+            let change = self.change.from_frames(&a, &b)?;
+            let sigma = match entry.and_then(|f| f.color.clone()) {
+                Some(path) if cpu_adapter => Sigma::FromFile(path),
+                Some(path) => Sigma::Done(self.vol.of_image(&ColorImage::load(&path)?)?),
+                None => Sigma::Done(self.vol.of_texture(a.color_texture().expect("colour rendered"))?),
+            };
+            let depth = match entry.and_then(|f| f.depth.as_ref()) {
+                Some(path) => crate::eval::load_depth_png(path)?,
+                None => self.renderer.read(&a)?.depth.expect("depth rendered"),
+            };
+            let eta = match approx {
+                Some(o) => Eta::Approx(o),
+                None if cpu_adapter => Eta::ExactCpu,
+                None => Eta::Done(self.novelty.exact(DepthSource::Image(&depth), &k, pose, &p.train)?),
+            };
+            staged.push(Staged { id, pose, change, sigma, depth, eta });
+        }
+        staged
+            .into_par_iter()
+            .map(|s| {
+                let sigma = match s.sigma {
+                    Sigma::Done(v) => v,
+                    Sigma::FromFile(path) => cpu::variance_of_laplacian(&ColorImage::load(&path)?),
+                };
+                let nu = context_volume(&s.depth, &k, self.options.context_stride);
+                let eta = match s.eta {
+                    Eta::Done(v) => v,
+                    Eta::Approx(o) => cpu::pose_novelty_approx(&s.depth, &k, s.pose, &p.train, o),
+                    Eta::ExactCpu => cpu::pose_novelty_f32(&s.depth, &k, s.pose, &p.train),
+                };
+                Ok(StatsRow {
+                    frame: s.id.clone(),
+                    nssd: s.change.zeta_v,
+                    nccoeff: s.change.rho_v,
+                    semantic_change: s.change.zeta_s.unwrap_or(f64::NAN),
+                    geometric_change: s.change.zeta_g_mm.unwrap_or(f64::NAN),
+                    vol: sigma,
+                    context: nu,
+                    pose_novelty: if eta.is_finite() { eta } else { f64::NAN },
+                })
+            })
+            .collect()
+    }
+}
+
+/// `σ` after the GPU stage.
+enum Sigma {
+    Done(f64),
+    /// From the colour file, on the CPU stage.
+    FromFile(PathBuf),
+}
+
+/// `η` after the GPU stage.
+enum Eta<'o> {
+    Done(f64),
+    Approx(&'o ApproxOptions),
+    /// Exact with the vectorized CPU kernel, on the CPU stage.
+    ExactCpu,
+}
+
+/// One frame between the GPU stage and the CPU stage.
+struct Staged<'f, 'o> {
+    id: &'f String,
+    pose: &'f Pose,
+    change: crate::measures::ChangeMeasures,
+    sigma: Sigma,
+    depth: DepthImage,
+    eta: Eta<'o>,
+}
+
+/// The stream of [`Statistics::rows`]: `Result<StatsRow>` items, one per ground-truth frame.
+pub struct StatsRows<'s, 'd> {
+    stats: &'s Statistics<'d>,
+    progress: &'s dyn Progress,
+    /// Index of the current sequence in the plan.
+    seq: usize,
+    /// Next frame of the current sequence.
+    pos: usize,
+    /// The current sequence's uploaded rescan and reference models.
+    models: Option<(GpuModel, GpuModel)>,
+    ready: VecDeque<StatsRow>,
+    started: bool,
+    done: bool,
+}
+
+impl std::fmt::Debug for StatsRows<'_, '_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StatsRows")
+            .field("sequence", &self.stats.plan.get(self.seq).map(|p| &p.seq.name))
+            .field("next_frame", &self.pos)
+            .field("ready", &self.ready.len())
+            .field("done", &self.done)
+            .finish()
+    }
+}
+
+impl StatsRows<'_, '_> {
+    /// Computes the next chunk into `ready`; `false` when every frame is done.
+    fn fill(&mut self) -> Result<bool> {
+        let plan = &self.stats.plan;
+        while self.seq < plan.len() && self.pos >= plan[self.seq].frames.len() {
+            self.seq += 1;
+            self.pos = 0;
+            self.models = None;
+        }
+        let Some(p) = plan.get(self.seq) else { return Ok(false) };
+        if self.models.is_none() {
+            let renderer = &self.stats.renderer;
+            let m = renderer.upload(&p.seq.load_model()?)?;
+            let m_ref = renderer.upload(&p.reference.load_model()?)?;
+            self.models = Some((m, m_ref));
+        }
+        let (m, m_ref) = self.models.as_ref().expect("uploaded above");
+        let end = (self.pos + self.stats.options.chunk).min(p.frames.len());
+        let rows = self.stats.chunk(p, m, m_ref, &p.frames[self.pos..end])?;
+        self.ready.extend(rows);
+        self.progress.advance((end - self.pos) as u64);
+        self.pos = end;
+        Ok(true)
+    }
+}
+
+impl Iterator for StatsRows<'_, '_> {
+    type Item = Result<StatsRow>;
+
+    fn next(&mut self) -> Option<Result<StatsRow>> {
+        loop {
+            if let Some(row) = self.ready.pop_front() {
+                return Some(Ok(row));
+            }
+            if self.done {
+                return None;
+            }
+            if !self.started {
+                self.progress.start("stats", self.stats.frame_count() as u64);
+                self.started = true;
+            }
+            match self.fill() {
+                Ok(true) => {}
+                Ok(false) => {
+                    self.done = true;
+                    self.progress.finish();
+                    return None;
+                }
+                Err(e) => {
+                    self.done = true;
+                    self.progress.finish();
+                    return Some(Err(e));
+                }
+            }
+        }
+    }
+}
