@@ -1,6 +1,7 @@
 //! Benchmarks of `relocbench::analysis` at the paper's scale: Table 7 and the statistics file
-//! over 165,744 frames, sequence blending of one 3,000-frame sequence at N = 10/30/100, and the
-//! Fig. 6 plot of five methods. Run `cargo bench --bench analysis -- --quick` for a short run.
+//! (`relocbench::stats`) over 165,744 frames, sequence blending of one 3,000-frame sequence at
+//! N = 10/30/100, and the Fig. 6 plot of five methods. Run
+//! `cargo bench --bench analysis -- --quick` for a short run.
 
 use std::collections::HashMap;
 use std::hint::black_box;
@@ -8,6 +9,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use relocbench::analysis::*;
 use relocbench::glam::{DQuat, DVec3};
+use relocbench::stats::{read_stats, write_stats, StatsRow};
 use relocbench::Pose;
 
 const FRAMES: usize = 165_744;

@@ -1,35 +1,56 @@
-//! The README's library example (kept compiling by `cargo test`, which builds examples).
+//! The README's library example: render a textured, instance-labelled room and score a predicted
+//! pose with DCRE on the GPU and with the f64 CPU reference.
 //!
-//! `cargo run --release --example quickstart` expects `scan/mesh.obj`.
+//! ```text
+//! cargo run --release --example quickstart
+//! ```
+//!
+//! The room is generated in memory by the synthetic-dataset module; with a RIO10 scan you would
+//! write `Model::load("seq01/seq01_01/mesh.obj")?` instead (it reads `mesh.refined.mtl`, the
+//! texture and `labels.ply` beside it).
 
 use relocbench::glam::DVec3;
 use relocbench::measures::{cpu, Dcre, DcreItem, DcreOptions, DepthSource};
-use relocbench::{Gpu, Intrinsics, Model, Pose, Renderer, Targets};
+use relocbench::synth::{self, SynthConfig};
+use relocbench::{Gpu, Intrinsics, Pose, Renderer, Targets};
 
 fn main() -> relocbench::Result<()> {
     let gpu = Gpu::headless()?; // or Gpu::from_existing(device, queue, info)
     let renderer = Renderer::new(&gpu, Default::default());
-    let model = Model::load("scan/mesh.obj")?; // + mesh.refined.mtl, texture, labels.ply
+    // The first scene's training scan of the small synthetic dataset, built without rendering.
+    let (name, model) = synth::scene_models(&SynthConfig { scenes: Some(1), ..Default::default() })?
+        .into_iter()
+        .next()
+        .expect("one scene has sequences");
     let scene = renderer.upload(&model)?; // upload once, render many poses
     let k = Intrinsics::RIO10;
-    let gt = Pose::look_at(DVec3::new(0.0, 0.0, 1.5), DVec3::new(2.0, 0.0, 1.0), DVec3::Z).unwrap();
-    let pred = Pose::look_at(DVec3::new(0.05, 0.0, 1.5), DVec3::new(2.0, 0.0, 1.0), DVec3::Z).unwrap();
+    // Stand inside the room, looking across it; the prediction is 5 cm off to the side.
+    let (lo, hi) = model.bounds().expect("a valid model has bounds");
+    let (centre, half) = (((lo + hi) * 0.5).as_dvec3(), ((hi - lo) * 0.5).as_dvec3());
+    let eye = centre + DVec3::new(-0.6 * half.x, -0.3 * half.y, 0.0);
+    let target = centre + DVec3::new(0.5 * half.x, 0.2 * half.y, -0.2 * half.z);
+    let gt = Pose::look_at(eye, target, DVec3::Z).expect("eye differs from target");
+    let pred = Pose::look_at(eye + DVec3::new(0.0, 0.05, 0.0), target, DVec3::Z).expect("eye differs");
 
     // R_C, R_D, R_S read back to the CPU …
     let images = renderer.render_images(&scene, &gt, &k, Targets::ALL)?;
-    images.depth.as_ref().unwrap().save_png_mm("depth.png")?;
+    let depth = images.depth.as_ref().expect("depth rendered");
+    let path = std::env::temp_dir().join(format!("relocbench-quickstart-{}.depth.png", std::process::id()));
+    depth.save_png_mm(&path)?; // 16-bit millimetres, as RIO10 ships it
+    std::fs::remove_file(&path).map_err(|e| relocbench::Error::io(&path, e))?;
 
     // … or kept on the GPU and reduced there: DCRE of a prediction, only a scalar comes back.
     let frame = renderer.render(&scene, &gt, &k, Targets::DEPTH)?;
     let dcre = Dcre::new(&gpu, DcreOptions::default());
     let gpu_value = dcre.frames(&[DcreItem {
-        depth: DepthSource::Texture(frame.depth_texture().unwrap()),
+        depth: DepthSource::Texture(frame.depth_texture().expect("depth rendered")),
         intrinsics: k,
         gt,
         pred,
     }])?[0];
     // The f64 CPU reference of the same number.
-    let cpu_value = cpu::dcre(images.depth.as_ref().unwrap(), &k, &gt, &pred, false);
+    let cpu_value = cpu::dcre(depth, &k, &gt, &pred, false);
+    println!("{name} on {}: {} triangles", gpu.describe(), model.triangle_count());
     println!("DCRE {gpu_value:?} (GPU) vs {cpu_value:?} (CPU)");
     Ok(())
 }

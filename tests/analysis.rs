@@ -1,5 +1,6 @@
-//! Tests of `relocbench::analysis`: statistics file, filters (Table 7), change correlation (Fig. 7),
-//! sequence-based re-localization (SPEC §10) and the plots.
+//! Tests of `relocbench::analysis` and of the `stats.txt` format (`relocbench::stats`): statistics
+//! file, filters (Table 7), change correlation (Fig. 7), sequence-based re-localization (SPEC §10)
+//! and the plots.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -8,6 +9,7 @@ use relocbench::analysis::filters::{Constraint, E_F_THRESHOLD};
 use relocbench::analysis::sequence::CLUSTER_TRANSLATION_M;
 use relocbench::analysis::*;
 use relocbench::glam::{DQuat, DVec3};
+use relocbench::stats::{read_stats, write_stats, StatsRow};
 use relocbench::Pose;
 
 fn tmp_dir(name: &str) -> PathBuf {

@@ -13,6 +13,9 @@
 use glam::{DQuat, DVec3};
 
 use crate::camera::Pose;
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::eval::Predictions;
 
 /// Rotation threshold of the greedy clustering, degrees.
 pub const CLUSTER_ROTATION_DEG: f64 = 5.0;
@@ -200,6 +203,45 @@ pub fn sequence_predictions(gt: &[Pose], pred: &[Option<Pose>], window: usize) -
             DualQuat::blend(&members).map(|d| d.to_pose()).or(pred[i])
         })
         .collect()
+}
+
+/// Sequence-based predictions (SPEC §10) of every sequence of `data` that `predictions`
+/// mentions: per sequence, its ground-truth frames in frame order (ids sort by index:
+/// `frame-NNNNNN` is zero-padded) with the relative motion taken from the ground truth and each
+/// frame's single-frame prediction (`None` where `predictions` has none), blended by
+/// [`sequence_predictions`] over `window` frames. Output: `(frame id, pose)` in sequence-name and
+/// frame order, ready for [`crate::dataset::write_predictions`].
+///
+/// Errors: `window == 0` or a sequence that is not in `data` ([`Error::Invalid`]), an unreadable
+/// ground truth.
+pub fn dataset_sequence_predictions(
+    data: &Dataset,
+    predictions: &Predictions,
+    window: usize,
+) -> Result<Vec<(String, Option<Pose>)>> {
+    if window == 0 {
+        return Err(Error::invalid("sequence window", "must be at least 1"));
+    }
+    let mut seqs: Vec<&str> =
+        predictions.poses.keys().filter_map(|id| id.split_once('/').map(|(s, _)| s)).collect();
+    seqs.dedup();
+    let mut out = Vec::new();
+    for name in seqs {
+        let Some(seq) = data.sequence(name) else {
+            return Err(Error::invalid(
+                predictions.path.display().to_string(),
+                format!("sequence {name} is not in the dataset"),
+            ));
+        };
+        let gt = data.ground_truth(&[seq])?;
+        let frames: Vec<(&String, &Pose)> = gt.poses.iter().collect();
+        let gt_poses: Vec<Pose> = frames.iter().map(|(_, p)| **p).collect();
+        let pred: Vec<Option<Pose>> =
+            frames.iter().map(|(id, _)| predictions.poses.get(*id).copied().flatten()).collect();
+        let blended = sequence_predictions(&gt_poses, &pred, window);
+        out.extend(frames.iter().map(|(id, _)| (*id).clone()).zip(blended));
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@
 
 use std::path::Path;
 
+use relocbench::analysis::sequence::dataset_sequence_predictions;
 use relocbench::dataset::Split;
 use relocbench::eval::{write_predictions, DepthMode, ParseOptions, Predictions};
 use relocbench::synth::relocalizers::{simulate, SimKind};
@@ -54,7 +55,7 @@ pub fn run(ui: &Ui, out: &Path) -> CliResult {
     let mut seq_files = Vec::new();
     for f in &files {
         let preds = input(Predictions::read(f, ParseOptions::default()))?;
-        let lines = super::sequence::sequence_lines(&data, &preds, 10)?;
+        let lines = input(dataset_sequence_predictions(&data, &preds, 10))?;
         let path = pred_dir.join(format!("{}_seq10.txt", preds.method));
         runtime(write_predictions(&path, &lines))?;
         seq_files.push(path);

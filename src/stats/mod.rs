@@ -54,7 +54,9 @@ use crate::eval::{Progress, Selection};
 use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
 use crate::measures::cpu::{self, ApproxOptions};
-use crate::measures::{context_volume, Change, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian};
+use crate::measures::{
+    context_volume, Change, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
+};
 use crate::render::{GpuModel, Renderer, Targets};
 
 /// Options of [`Statistics`].
@@ -128,7 +130,10 @@ impl<'d> Statistics<'d> {
         if options.context_stride == 0 || options.chunk == 0 {
             return Err(Error::invalid(
                 "StatsOptions",
-                format!("context_stride {} and chunk {} must be at least 1", options.context_stride, options.chunk),
+                format!(
+                    "context_stride {} and chunk {} must be at least 1",
+                    options.context_stride, options.chunk
+                ),
             ));
         }
         let mut plan = Vec::new();
@@ -139,7 +144,11 @@ impl<'d> Statistics<'d> {
                 .ok_or_else(|| Error::invalid(seq.name.clone(), "no training (reference) sequence"))?;
             let gt = data.ground_truth(&[seq])?;
             if !gt.missing.is_empty() {
-                problems.push(format!("{}: {} frame(s) without ground truth skipped", seq.name, gt.missing.len()));
+                problems.push(format!(
+                    "{}: {} frame(s) without ground truth skipped",
+                    seq.name,
+                    gt.missing.len()
+                ));
             }
             let train = data.ground_truth(&[reference])?.poses.into_values().collect();
             plan.push(SequencePlan { seq, reference, frames: gt.poses.into_iter().collect(), train });
@@ -220,7 +229,13 @@ impl<'d> Statistics<'d> {
 
     /// The rows of `frames` of one sequence: the GPU stage in order, then the CPU stage in
     /// parallel.
-    fn chunk(&self, p: &SequencePlan, m: &GpuModel, m_ref: &GpuModel, frames: &[(String, Pose)]) -> Result<Vec<StatsRow>> {
+    fn chunk(
+        &self,
+        p: &SequencePlan,
+        m: &GpuModel,
+        m_ref: &GpuModel,
+        frames: &[(String, Pose)],
+    ) -> Result<Vec<StatsRow>> {
         // On a CPU adapter (lavapipe) the CPU measures are faster and run in parallel over frames:
         // σ on the colour file (the f64 reference; agrees with the GPU's exact integer sums to
         // ~1e-11 relative) and exact η with the vectorized kernel.

@@ -1,0 +1,103 @@
+//! Every example runs as shipped, with no external files: each is built and run through
+//! `cargo run --release --example NAME` on the CPU adapter, and its output is checked for the line
+//! that shows it did its work (a number where a number belongs).
+//!
+//! Bounded by: lavapipe for the GPU-vs-CPU agreements the examples print; this test only checks
+//! that each example succeeds and that its values are finite and in range.
+
+use std::process::Command;
+
+/// Runs example `name` and returns its stdout; fails with its stderr when it does not succeed.
+fn run_example(name: &str) -> String {
+    let out = Command::new(env!("CARGO"))
+        .args(["run", "--release", "--quiet", "--example", name])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("RELOCBENCH_ADAPTER", "cpu")
+        .output()
+        .expect("cargo runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "example {name} failed ({:?}):\n{stdout}\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// The line of `text` that starts with `prefix` (after leading spaces).
+fn line<'a>(text: &'a str, prefix: &str) -> &'a str {
+    text.lines()
+        .find(|l| l.trim_start().starts_with(prefix))
+        .unwrap_or_else(|| panic!("no line {prefix:?} in:\n{text}"))
+}
+
+/// The numbers of a whitespace-separated line that parse as `f64`.
+fn numbers(l: &str) -> Vec<f64> {
+    l.split_whitespace()
+        .filter_map(|t| t.trim_matches(|c| c == '(' || c == ')' || c == ',').parse().ok())
+        .collect()
+}
+
+#[test]
+fn quickstart() {
+    let out = run_example("quickstart");
+    // DCRE Some(0.0123) (GPU) vs Some(0.0123) (CPU): both defined, in [0, 1], within 1e-4
+    // (GPU f32 vs f64 reference; bounded by lavapipe).
+    let l = line(&out, "DCRE");
+    let v: Vec<f64> =
+        l.split("Some(").skip(1).map(|s| s.split(')').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(v.len(), 2, "{l}");
+    assert!(v.iter().all(|d| (0.0..=1.0).contains(d)) && v[0] > 0.0, "{l}");
+    assert!((v[0] - v[1]).abs() < 1e-4, "{l}");
+}
+
+#[test]
+fn render_views() {
+    let out = run_example("render_views");
+    assert!(line(&out, "wrote 4 views").contains("out/render_views"), "{out}");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("out/render_views");
+    for f in ["view0.color.png", "view3.depth.png", "view2.instances.preview.png"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+}
+
+#[test]
+fn evaluate() {
+    let out = run_example("evaluate");
+    // The method's Table 3 row: its name, then its numbers.
+    let row = line(&out, "in_memory");
+    let v = numbers(row);
+    assert!(!v.is_empty() && v.iter().all(|x| x.is_finite()), "{out}");
+    // Frame 0 is 3 cm off (a success), frame 1 exact, frame 2 unpredicted: E_a = 2/3.
+    let l = line(&out, "2 of 3 frames predicted");
+    let e_a: f64 = l.rsplit(' ').next().unwrap().parse().unwrap();
+    assert!((e_a - 2.0 / 3.0).abs() < 1e-6, "{l}");
+}
+
+#[test]
+fn change_measures() {
+    let out = run_example("change_measures");
+    // ρ_v and ζ_v from the GPU and the f64 CPU reference agree to 1e-6 (bounded by lavapipe; the
+    // GPU sums are exact integers, the normalisation f32/f64).
+    for (name, range) in [("rho_v", -1.0..=1.0), ("zeta_v", 0.0..=1.0)] {
+        let v = numbers(line(&out, name));
+        assert_eq!(v.len(), 2, "{out}");
+        assert!(range.contains(&v[0]) && (v[0] - v[1]).abs() < 1e-6, "{name}: {v:?}");
+    }
+    for name in ["zeta_s", "zeta_g"] {
+        assert!(line(&out, name).split_whitespace().count() >= 3, "{out}");
+    }
+}
+
+#[test]
+fn statistics() {
+    let out = run_example("statistics");
+    // Three validation frames, each a row whose frame id is followed by seven values.
+    let rows: Vec<&str> = out.lines().filter(|l| l.starts_with("seq01_02/frame-")).collect();
+    assert_eq!(rows.len(), 3, "{out}");
+    for r in rows {
+        assert_eq!(numbers(r).len(), 7, "{r}");
+    }
+    assert!(line(&out, "3 rows written").contains("read back"), "{out}");
+}
