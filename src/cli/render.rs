@@ -1,10 +1,14 @@
 //! `relocbench render`: a model rendered at the poses of a sequence.
+//!
+//! [`render_frames`] and [`save_frame_images`] are library-shaped (they return
+//! [`relocbench::Result`] and print nothing); they live here until `relocbench::render` takes them.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use relocbench::dataset::FrameEntry;
 use relocbench::eval::Progress;
 use relocbench::image::preview;
-use relocbench::{Gpu, GpuOptions, Renderer, Targets};
+use relocbench::{FrameImages, Gpu, GpuOptions, Intrinsics, Model, Pose, Renderer, Targets};
 
 use super::common::{input, runtime, CliResult, Failure, Ui};
 
@@ -23,6 +27,52 @@ pub fn parse_frames(spec: &str) -> CliResult<Option<Vec<u32>>> {
         .map(Some)
 }
 
+/// Writes the images of frame `index` into `dir` under RIO10's names: `frame-NNNNNN.color.png`,
+/// `.rendered.depth.png` (16-bit millimetres), `.instances.png` (16-bit ids), plus the
+/// colour-mapped `.depth.preview.png` and `.instances.preview.png`. Returns the paths written.
+/// A target missing from `images` is an error ([`relocbench::Error::Invalid`]).
+pub fn save_frame_images(images: &FrameImages, dir: &Path, index: u32) -> relocbench::Result<Vec<PathBuf>> {
+    let missing =
+        |what: &str| relocbench::Error::invalid(format!("frame {index}"), format!("no {what} image"));
+    let color = images.color.as_ref().ok_or_else(|| missing("colour"))?;
+    let depth = images.depth.as_ref().ok_or_else(|| missing("depth"))?;
+    let ids = images.ids.as_ref().ok_or_else(|| missing("instance"))?;
+    let path = |suffix: &str| dir.join(format!("frame-{index:06}.{suffix}"));
+    let paths =
+        ["color.png", "rendered.depth.png", "instances.png", "depth.preview.png", "instances.preview.png"]
+            .map(path);
+    color.save_png(&paths[0])?;
+    depth.save_png_mm(&paths[1])?;
+    ids.save_png16(&paths[2])?;
+    preview::depth(depth).save_png(&paths[3])?;
+    preview::ids(ids).save_png(&paths[4])?;
+    Ok(paths.into())
+}
+
+/// Renders `model` with intrinsics `k` at every `(frame index, pose)` of `frames` on `gpu` and
+/// writes each frame's images into `out` (created if needed) with [`save_frame_images`].
+/// `progress` sees one stage `"rendering"` of one step per frame.
+pub fn render_frames(
+    gpu: &Gpu,
+    model: &Model,
+    k: &Intrinsics,
+    frames: &[(u32, Pose)],
+    out: &Path,
+    progress: &dyn Progress,
+) -> relocbench::Result<()> {
+    let renderer = Renderer::new(gpu, Default::default());
+    let gm = renderer.upload(model)?;
+    std::fs::create_dir_all(out).map_err(|e| relocbench::Error::io(out, e))?;
+    progress.start("rendering", frames.len() as u64);
+    for (index, pose) in frames {
+        let images = renderer.render_images(&gm, pose, k, Targets::ALL)?;
+        save_frame_images(&images, out, *index)?;
+        progress.advance(1);
+    }
+    progress.finish();
+    Ok(())
+}
+
 pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, out: &Path) -> CliResult {
     let wanted = parse_frames(frames)?;
     let data = super::open_dataset(ui, data)?;
@@ -35,7 +85,7 @@ pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, o
             .ok_or_else(|| Failure::Input(format!("--model: no sequence `{m}` in the dataset")))?,
         None => sequence,
     };
-    let entries: Vec<_> = match &wanted {
+    let entries: Vec<&FrameEntry> = match &wanted {
         None => sequence.frames.iter().collect(),
         Some(idx) => idx
             .iter()
@@ -48,7 +98,7 @@ pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, o
     let mut poses = Vec::new();
     for f in &entries {
         match gt.poses.get(&f.id) {
-            Some(p) => poses.push((f, *p)),
+            Some(p) => poses.push((f.index, *p)),
             None => ui.warn(format!("{}: no ground-truth pose, skipped", f.id)),
         }
     }
@@ -58,24 +108,9 @@ pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, o
     let m = input(model_seq.load_model())?;
     let gpu = runtime(Gpu::new(&GpuOptions::default()))?;
     ui.note(format!("rendering {} on {}", m.name, gpu.describe()));
-    let renderer = Renderer::new(&gpu, Default::default());
-    let gm = runtime(renderer.upload(&m))?;
+    // An unusable output directory is a runtime failure (exit 1), as before the library call.
     std::fs::create_dir_all(out).map_err(|e| Failure::Runtime(format!("{}: {e}", out.display())))?;
-    ui.start("rendering", poses.len() as u64);
-    for (f, pose) in &poses {
-        let img = runtime(renderer.render_images(&gm, pose, &sequence.intrinsics, Targets::ALL))?;
-        let stem = out.join(format!("frame-{:06}", f.index));
-        let path = |suffix: &str| stem.with_file_name(format!("frame-{:06}.{suffix}", f.index));
-        let (color, depth, ids) =
-            (img.color.expect("colour"), img.depth.expect("depth"), img.ids.expect("ids"));
-        runtime(color.save_png(path("color.png")))?;
-        runtime(depth.save_png_mm(path("rendered.depth.png")))?;
-        runtime(ids.save_png16(path("instances.png")))?;
-        runtime(preview::depth(&depth).save_png(path("depth.preview.png")))?;
-        runtime(preview::ids(&ids).save_png(path("instances.preview.png")))?;
-        ui.advance(1);
-    }
-    ui.finish();
+    runtime(render_frames(&gpu, &m, &sequence.intrinsics, &poses, out, ui))?;
     ui.note(format!("wrote {} frame(s) to {}", poses.len(), out.display()));
     Ok(())
 }

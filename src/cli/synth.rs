@@ -1,15 +1,31 @@
-//! `relocbench synth`: a synthetic RIO10-layout dataset.
+//! `relocbench synth`: a synthetic RIO10-layout dataset ([`relocbench::synth`]).
+//!
+//! [`summary_line`] is library-shaped (it prints nothing); it lives here until
+//! `relocbench::synth::SynthSummary` takes it (as its `Display`).
 
 use std::path::Path;
 
 use relocbench::dataset::Split;
 use relocbench::eval::Progress;
-use relocbench::synth::{self, SynthConfig, SynthSize};
+use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 
 use super::common::{runtime, CliResult, Failure, Ui};
 
-/// Generates the dataset and returns its summary line.
-pub fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<synth::SynthSummary> {
+/// The one-line description of what [`synth::generate`] wrote.
+pub fn summary_line(s: &SynthSummary) -> String {
+    format!(
+        "wrote {}: {} scenes, {} sequences, {} frames, {} moved objects, {} removed",
+        s.root.display(),
+        s.scenes,
+        s.sequences,
+        s.frames,
+        s.rigid_motions,
+        s.removed
+    )
+}
+
+/// Generates the dataset with a progress bar, prints its summary line and returns the summary.
+pub fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<SynthSummary> {
     if config.frames_per_sequence.is_some_and(|f| f < 2) {
         return Err(Failure::Input("--frames must be at least 2".into()));
     }
@@ -22,15 +38,7 @@ pub fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<synth::S
         ui.set_position(done as u64);
     }))?;
     ui.finish();
-    ui.note(format!(
-        "wrote {}: {} scenes, {} sequences, {} frames, {} moved objects, {} removed",
-        summary.root.display(),
-        summary.scenes,
-        summary.sequences,
-        summary.frames,
-        summary.rigid_motions,
-        summary.removed
-    ));
+    ui.note(summary_line(&summary));
     Ok(summary)
 }
 

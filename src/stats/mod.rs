@@ -264,6 +264,7 @@ impl<'d> Statistics<'d> {
             };
             staged.push(Staged { id, pose, change, sigma, depth, eta });
         }
+        let (stride, train) = (self.options.context_stride, &p.train);
         staged
             .into_par_iter()
             .map(|s| {
@@ -271,11 +272,11 @@ impl<'d> Statistics<'d> {
                     Sigma::Done(v) => v,
                     Sigma::FromFile(path) => cpu::variance_of_laplacian(&ColorImage::load(&path)?),
                 };
-                let nu = context_volume(&s.depth, &k, self.options.context_stride);
+                let nu = context_volume(&s.depth, &k, stride);
                 let eta = match s.eta {
                     Eta::Done(v) => v,
-                    Eta::Approx(o) => cpu::pose_novelty_approx(&s.depth, &k, s.pose, &p.train, o),
-                    Eta::ExactCpu => cpu::pose_novelty_f32(&s.depth, &k, s.pose, &p.train),
+                    Eta::Approx(o) => cpu::pose_novelty_approx(&s.depth, &k, s.pose, train, o),
+                    Eta::ExactCpu => cpu::pose_novelty_f32(&s.depth, &k, s.pose, train),
                 };
                 Ok(StatsRow {
                     frame: s.id.clone(),
