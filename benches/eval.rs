@@ -111,8 +111,18 @@ fn bench(c: &mut Criterion) {
     let depth = relocbench::dataset::png16::read_depth_png(&one).unwrap();
     let gt = fx.frames[0].ground_truth;
     let pred = fx.preds.poses[&fx.frames[0].id].unwrap();
+    let fast = relocbench::measures::DcreScorer::new(
+        None,
+        relocbench::measures::DcreBackend::Fast,
+        Default::default(),
+    )
+    .unwrap();
     g.bench_function("dcre", |b| {
-        b.iter(|| relocbench::measures::cpu::dcre_f32(&depth, &Intrinsics::RIO10, &gt, &pred, false).unwrap())
+        b.iter(|| {
+            fast.score(relocbench::measures::DepthSource::Image(&depth), &Intrinsics::RIO10, &gt, &[pred])
+                .unwrap()[0]
+                .unwrap()
+        })
     });
     g.finish();
 
