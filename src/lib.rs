@@ -19,6 +19,7 @@ pub mod gpu;
 pub mod image;
 pub mod measures;
 pub mod model;
+mod output;
 pub mod render;
 pub mod stats;
 pub mod synth;
