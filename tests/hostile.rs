@@ -1,0 +1,1359 @@
+//! Hostile input and faults fed through the `relocbench` binary (issue 10, cases 1–15): each test
+//! takes a tiny generated dataset (`synth --size small --frames 3`), breaks one thing, and asserts
+//! the located error, the right number, or the warning reaching stderr.
+//!
+//! Everything goes through the command line (whose arguments are stable) and nothing through the
+//! library API. The dataset is generated once per test binary run; each test works on its own
+//! hard-linked copy, and replaces a file by unlinking it first, so the shared copy never changes.
+//! `tests/hostile_data/README.md` records what each test gets from the binary as it is today.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+use std::time::Instant;
+
+// ---------------------------------------------------------------------------------------------
+// Running the binary
+// ---------------------------------------------------------------------------------------------
+
+/// A finished run: exit code (None when killed by a signal), stdout, stderr.
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+impl Run {
+    fn from(o: Output) -> Run {
+        Run {
+            code: o.status.code(),
+            stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+            stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+        }
+    }
+
+    /// No panic (101), no abort (134 or a signal), no Rust panic message.
+    fn assert_no_crash(&self, what: &str) {
+        assert!(
+            matches!(self.code, Some(c) if c != 101 && c != 134) && !self.stderr.contains("panicked"),
+            "{what}: crashed (exit {:?}) instead of a clear error:\n{}",
+            self.code,
+            tail(&self.stderr)
+        );
+    }
+
+    fn assert_code(&self, code: i32, what: &str) {
+        self.assert_no_crash(what);
+        assert_eq!(
+            self.code,
+            Some(code),
+            "{what}: exit code\nstdout:\n{}\nstderr:\n{}",
+            self.stdout,
+            tail(&self.stderr)
+        );
+    }
+
+    /// stderr contains every needle.
+    fn assert_stderr(&self, needles: &[&str], what: &str) {
+        for n in needles {
+            assert!(self.stderr.contains(n), "{what}: stderr should contain `{n}`:\n{}", tail(&self.stderr));
+        }
+    }
+}
+
+fn tail(s: &str) -> String {
+    let lines: Vec<&str> = s.lines().collect();
+    lines[lines.len().saturating_sub(40)..].join("\n")
+}
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_relocbench")
+}
+
+/// `relocbench --quiet ARGS…`.
+fn relocbench(args: &[&str]) -> Run {
+    Run::from(Command::new(bin()).arg("--quiet").args(args).output().expect("binary runs"))
+}
+
+/// `relocbench --quiet ARGS…` under an address-space limit of 3 GB (`prlimit --as`), the limit
+/// the issue's real-dataset runs fit in. None when `prlimit` is not available.
+fn relocbench_limited(args: &[&str]) -> Option<Run> {
+    let o = Command::new("prlimit").arg("--as=3000000000").arg(bin()).arg("--quiet").args(args).output();
+    match o {
+        Ok(o) => Some(Run::from(o)),
+        Err(e) => {
+            eprintln!("note: prlimit not available ({e}); memory-limit case skipped");
+            None
+        }
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 temp path")
+}
+
+// ---------------------------------------------------------------------------------------------
+// The generated datasets and per-test copies
+// ---------------------------------------------------------------------------------------------
+
+/// This run's scratch root: `<target>/tmp/hostile-<pid>` (older runs' roots are removed).
+fn root() -> &'static Path {
+    static ROOT: OnceLock<PathBuf> = OnceLock::new();
+    ROOT.get_or_init(|| {
+        let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+        let mine = format!("hostile-{}", std::process::id());
+        if let Ok(rd) = std::fs::read_dir(&tmp) {
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with("hostile-") && name != mine {
+                    std::fs::remove_dir_all(e.path()).ok();
+                }
+            }
+        }
+        let r = tmp.join(mine);
+        std::fs::create_dir_all(&r).unwrap();
+        r
+    })
+}
+
+fn synth(out: &Path, seed: &str, extra: &[&str]) {
+    let mut args = vec!["synth", "--out", s(out), "--size", "small", "--frames", "3", "--seed", seed];
+    args.extend_from_slice(extra);
+    let r = relocbench(&args);
+    assert_eq!(r.code, Some(0), "synth failed:\n{}", r.stderr);
+}
+
+/// The full small dataset (train, val, test sequences of two scenes; 3 frames each).
+fn base() -> &'static Path {
+    static BASE: OnceLock<PathBuf> = OnceLock::new();
+    BASE.get_or_init(|| {
+        let d = root().join("base");
+        synth(&d, "5", &[]);
+        d
+    })
+}
+
+/// The same generator with `--splits val`: only the validation sequences written.
+fn base_val_only() -> &'static Path {
+    static BASE: OnceLock<PathBuf> = OnceLock::new();
+    BASE.get_or_init(|| {
+        let d = root().join("base-val");
+        synth(&d, "5", &["--splits", "val"]);
+        d
+    })
+}
+
+fn link_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let (src, dst) = (e.path(), to.join(e.file_name()));
+        if e.file_type().unwrap().is_dir() {
+            link_tree(&src, &dst);
+        } else if std::fs::hard_link(&src, &dst).is_err() {
+            std::fs::copy(&src, &dst).unwrap();
+        }
+    }
+}
+
+/// One test's folder: `data/` (a hard-linked copy of a generated dataset) and room for
+/// predictions and outputs. Removed when the test ends.
+struct Case {
+    dir: PathBuf,
+}
+
+impl Case {
+    fn new(name: &str) -> Case {
+        Case::from(name, base())
+    }
+
+    fn from(name: &str, dataset: &Path) -> Case {
+        let dir = root().join(name);
+        std::fs::remove_dir_all(&dir).ok();
+        link_tree(dataset, &dir.join("data"));
+        Case { dir }
+    }
+
+    fn data(&self) -> PathBuf {
+        self.dir.join("data")
+    }
+
+    /// A path inside the dataset.
+    fn at(&self, rel: &str) -> PathBuf {
+        self.data().join(rel)
+    }
+
+    fn read(&self, rel: &str) -> Vec<u8> {
+        std::fs::read(self.at(rel)).unwrap()
+    }
+
+    fn read_text(&self, rel: &str) -> String {
+        String::from_utf8(self.read(rel)).unwrap()
+    }
+
+    /// Replaces a dataset file (unlinks first: the shared original stays as it is).
+    fn replace(&self, rel: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+        let p = self.at(rel);
+        std::fs::remove_file(&p).ok();
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    fn remove(&self, rel: &str) {
+        std::fs::remove_file(self.at(rel)).unwrap();
+    }
+
+    /// A file beside the dataset (predictions, stats).
+    fn file(&self, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+        let p = self.dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    fn out(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// `eval --data data --out OUT --predictions P…` + extra arguments.
+    fn eval(&self, preds: &[&Path], out: &Path, extra: &[&str]) -> Run {
+        let data = self.data();
+        let mut args = vec!["eval", "--data", s(&data), "--out", s(out)];
+        args.extend_from_slice(extra);
+        args.push("--predictions");
+        args.extend(preds.iter().map(|p| s(p)));
+        relocbench(&args)
+    }
+
+    /// The ground truth of the val split as a prediction file (comment header included).
+    fn perfect(&self) -> PathBuf {
+        let text = self.read_text("GT_RIO10.txt");
+        self.file("perfect.txt", text)
+    }
+
+    /// The val ground truth with every pose moved 1 m along x: every frame a DCRE failure.
+    fn shifted(&self) -> PathBuf {
+        let text = self.read_text("GT_RIO10.txt");
+        let lines: String = pose_lines(&text)
+            .map(|f| {
+                let tx: f64 = f[5].parse().unwrap();
+                format!("{} {} {} {} {} {} {} {}\n", f[0], f[1], f[2], f[3], f[4], tx + 1.0, f[6], f[7])
+            })
+            .collect();
+        self.file("shifted.txt", lines)
+    }
+
+    fn stats(&self, out: &Path, extra: &[&str]) -> Run {
+        let data = self.data();
+        let mut args = vec!["stats", "--data", s(&data), "--split", "val", "--out", s(out)];
+        args.extend_from_slice(extra);
+        relocbench(&args)
+    }
+}
+
+impl Drop for Case {
+    fn drop(&mut self) {
+        std::fs::remove_dir_all(&self.dir).ok();
+    }
+}
+
+/// The pose lines (8 fields, not comments) of a pose-list text.
+fn pose_lines(text: &str) -> impl Iterator<Item = Vec<&str>> {
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .filter(|f| f.len() == 8)
+}
+
+/// A method's `summary.json` field (`OUT/METHOD/summary.json`, `summary.FIELD`).
+fn summary(out: &Path, method: &str, field: &str) -> f64 {
+    let text = std::fs::read_to_string(out.join(method).join("summary.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["summary"][field].as_f64().unwrap_or_else(|| panic!("{field} in {text}"))
+}
+
+/// Files under `dir`, relative, sorted.
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    fn walk(base: &Path, d: &Path, out: &mut Vec<PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(d) else { return };
+        for e in rd.flatten() {
+            let p = e.path();
+            if e.file_type().map(|t| t.is_dir()).unwrap_or(false) {
+                walk(base, &p, out);
+            } else {
+                out.push(p.strip_prefix(base).unwrap().to_path_buf());
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(dir, dir, &mut v);
+    v.sort();
+    v
+}
+
+/// `(file, line number, line)` of every text output under `dir` holding a `nan` token (a word
+/// `nan`, any case: `nan_predictions` is a key, not a value).
+fn nan_tokens(dir: &Path) -> Vec<String> {
+    let mut found = Vec::new();
+    for rel in files_under(dir) {
+        let ext = rel.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !["txt", "json", "csv", "md", "svg"].contains(&ext) {
+            continue;
+        }
+        let text = std::fs::read_to_string(dir.join(&rel)).unwrap_or_default();
+        for (i, line) in text.lines().enumerate() {
+            if line
+                .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                .any(|t| t.eq_ignore_ascii_case("nan"))
+            {
+                found.push(format!("{}:{}: {line}", rel.display(), i + 1));
+            }
+        }
+    }
+    found
+}
+
+// ---------------------------------------------------------------------------------------------
+// Crafted images
+// ---------------------------------------------------------------------------------------------
+
+/// A valid 16-bit greyscale PNG of `w × h`, every pixel `value` (millimetres for depth).
+fn png16(w: u32, h: u32, value: u16) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, w, h);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Sixteen);
+        let mut wr = enc.write_header().unwrap();
+        let data: Vec<u8> = (0..w as usize * h as usize).flat_map(|_| value.to_be_bytes()).collect();
+        wr.write_image_data(&data).unwrap();
+    }
+    bytes
+}
+
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+    out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+    let mut body = kind.to_vec();
+    body.extend_from_slice(data);
+    out.extend_from_slice(&body);
+    out.extend_from_slice(&crc32(&body).to_be_bytes());
+}
+
+/// A PNG of a few hundred bytes whose IHDR claims `w × h` (16-bit greyscale): a valid IHDR, one
+/// IDAT with a stored zlib block of 256 zero bytes (the first scan line's start), IEND.
+fn png_bomb(w: u32, h: u32) -> Vec<u8> {
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&w.to_be_bytes());
+    ihdr.extend_from_slice(&h.to_be_bytes());
+    ihdr.extend_from_slice(&[16, 0, 0, 0, 0]); // 16-bit, greyscale, deflate, adaptive, no interlace
+    chunk(&mut out, b"IHDR", &ihdr);
+    let raw = [0u8; 256];
+    let mut z = vec![0x78, 0x01, 0x01]; // zlib header; final stored block
+    z.extend_from_slice(&(raw.len() as u16).to_le_bytes());
+    z.extend_from_slice(&(!(raw.len() as u16)).to_le_bytes());
+    z.extend_from_slice(&raw);
+    let (mut a, mut b) = (1u32, 0u32);
+    for &x in &raw {
+        a = (a + x as u32) % 65521;
+        b = (b + a) % 65521;
+    }
+    z.extend_from_slice(&((b << 16) | a).to_be_bytes());
+    chunk(&mut out, b"IDAT", &z);
+    chunk(&mut out, b"IEND", &[]);
+    out
+}
+
+// The val sequence whose files the tests break, and its first frame.
+const VAL: &str = "seq01/seq01_02";
+const DEPTH0: &str = "seq01/seq01_02/frame-000000.rendered.depth.png";
+const INST0: &str = "seq01/seq01_02/frame-000000.instances.png";
+const YAML: &str = "seq01/seq01_02/camera.yaml";
+
+// ---------------------------------------------------------------------------------------------
+// Case 1: `stats` on a depth PNG whose size differs from the intrinsics
+// ---------------------------------------------------------------------------------------------
+
+fn case01(name: &str, w: u32, h: u32) {
+    let c = Case::new(name);
+    let p = c.replace(DEPTH0, png16(w, h, 2000));
+    let r = c.stats(&c.out("stats.txt"), &[]);
+    r.assert_code(2, &format!("stats on a {w}×{h} depth PNG (intrinsics 540×960)"));
+    r.assert_stderr(
+        &[s(&p), &w.to_string(), &h.to_string(), "540", "960"],
+        "stats names the file and both sizes",
+    );
+}
+
+#[test]
+fn case01_stats_refuses_depth_png_100x100() {
+    case01("c01a", 100, 100);
+}
+
+#[test]
+fn case01_stats_refuses_depth_png_960x540() {
+    case01("c01b", 960, 540);
+}
+
+#[test]
+fn case01_stats_refuses_depth_png_1x1() {
+    case01("c01c", 1, 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 2: an image header claiming 50000 × 50000 (a few hundred bytes of file)
+// ---------------------------------------------------------------------------------------------
+
+/// Runs `args` under the 3 GB limit on an intact copy (must succeed: the limit is fair) and on a
+/// copy with `rel` replaced by a 50000×50000 bomb: a clear error naming the file, never an abort.
+fn case02(name: &str, rel: &str, args: impl Fn(&Case) -> Vec<String>) {
+    let c = Case::new(name);
+    let a = args(&c);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let Some(control) = relocbench_limited(&a) else { return };
+    assert_eq!(
+        control.code,
+        Some(0),
+        "the intact dataset must run under the 3 GB limit:\n{}",
+        tail(&control.stderr)
+    );
+    let p = c.replace(rel, png_bomb(50_000, 50_000));
+    std::fs::remove_dir_all(c.out("out")).ok();
+    let r = relocbench_limited(&a).unwrap();
+    r.assert_no_crash(&format!("{rel} claiming 50000×50000 under a 3 GB limit"));
+    assert!(matches!(r.code, Some(0) | Some(2)), "exit {:?}:\n{}", r.code, tail(&r.stderr));
+    r.assert_stderr(&[s(&p)], "the error names the file");
+    let lower = r.stderr.to_lowercase();
+    assert!(
+        r.stderr.contains("50000") || lower.contains("limit") || lower.contains("too large"),
+        "the error says what is wrong (the claimed size, or the bound it exceeds):\n{}",
+        tail(&r.stderr)
+    );
+}
+
+#[test]
+fn case02_depth_png_bomb_is_refused_before_allocating() {
+    case02("c02a", DEPTH0, |c| {
+        let (p, d, o) = (c.perfect(), c.data(), c.out("out"));
+        ["eval", "--data", s(&d), "--depth", "png", "--out", s(&o), "--predictions", s(&p)]
+            .map(String::from)
+            .to_vec()
+    });
+}
+
+#[test]
+fn case02_instances_png_bomb_is_refused_before_allocating() {
+    // Every prediction fails, so Obj. reads the instance PNGs of sequences with moved objects.
+    case02("c02b", INST0, |c| {
+        let (p, d, o) = (c.shifted(), c.data(), c.out("out"));
+        ["eval", "--data", s(&d), "--depth", "png", "--out", s(&o), "--predictions", s(&p)]
+            .map(String::from)
+            .to_vec()
+    });
+}
+
+#[test]
+fn case02_texture_png_bomb_is_refused_before_allocating() {
+    case02("c02c", "seq01/seq01_02/mesh.refined_0.png", |c| {
+        let (d, o) = (c.data(), c.out("out"));
+        ["render", "--data", s(&d), "--seq", "seq01_02", "--frames", "0", "--out", s(&o)]
+            .map(String::from)
+            .to_vec()
+    });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 3: camera.yaml sizes
+// ---------------------------------------------------------------------------------------------
+
+fn with_size(yaml: &str, w: &str, h: &str) -> String {
+    yaml.lines()
+        .map(|l| match l.trim_start() {
+            t if t.starts_with("width:") => format!("  width: {w}\n"),
+            t if t.starts_with("height:") => format!("  height: {h}\n"),
+            _ => format!("{l}\n"),
+        })
+        .collect()
+}
+
+#[test]
+fn case03_camera_yaml_width_1e10_is_refused() {
+    let c = Case::new("c03a");
+    let y = c.replace(YAML, with_size(&c.read_text(YAML), "1e10", "960"));
+    let r = relocbench(&[
+        "render",
+        "--data",
+        s(&c.data()),
+        "--seq",
+        "seq01_02",
+        "--frames",
+        "0",
+        "--out",
+        s(&c.out("v")),
+    ]);
+    r.assert_code(2, "render with camera.yaml width 1e10");
+    r.assert_stderr(&[s(&y), "width"], "names camera.yaml and the key");
+}
+
+#[test]
+fn case03_camera_yaml_20000x20000_is_refused_against_device_limits() {
+    let c = Case::new("c03b");
+    let args = |c: &Case| {
+        ["render", "--data", s(&c.data()), "--seq", "seq01_02", "--frames", "0", "--out", s(&c.out("v"))]
+            .map(String::from)
+            .to_vec()
+    };
+    let a = args(&c);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let Some(control) = relocbench_limited(&a) else { return };
+    assert_eq!(control.code, Some(0), "540×960 renders under the 3 GB limit:\n{}", tail(&control.stderr));
+    let y = c.replace(YAML, with_size(&c.read_text(YAML), "20000", "20000"));
+    // Under the memory limit a 20000×20000 render cannot hang for minutes: today it aborts.
+    let r = relocbench_limited(&a).unwrap();
+    r.assert_no_crash("render with camera.yaml 20000×20000");
+    assert!(matches!(r.code, Some(1) | Some(2)), "exit {:?}:\n{}", r.code, tail(&r.stderr));
+    r.assert_stderr(&[s(&y), "20000"], "names camera.yaml and the size it refuses");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 4: focal lengths 0, NaN, 1e-300 (one validation for every source of intrinsics)
+// ---------------------------------------------------------------------------------------------
+
+fn with_fx(yaml: &str, fx: &str) -> String {
+    yaml.lines()
+        .map(|l| match l.trim_start().strip_prefix("model: [") {
+            Some(rest) => {
+                let tail = rest.split_once(',').expect("model: [fx, fy, cx, cy]").1;
+                format!("  model: [{fx},{tail}\n")
+            }
+            None => format!("{l}\n"),
+        })
+        .collect()
+}
+
+fn case04_yaml(name: &str, fx: &str, stats: bool) {
+    let c = Case::new(name);
+    c.remove("intrinsics.txt"); // camera.yaml is then the only source of intrinsics
+    let y = c.replace(YAML, with_fx(&c.read_text(YAML), fx));
+    let r = if stats {
+        c.stats(&c.out("stats.txt"), &[])
+    } else {
+        let p = c.perfect();
+        c.eval(&[&p], &c.out("out"), &[])
+    };
+    r.assert_code(2, &format!("camera.yaml fx = {fx}"));
+    r.assert_stderr(&[s(&y)], "names camera.yaml");
+    assert!(r.stderr.contains("fx") || r.stderr.contains("focal"), "says what is wrong:\n{}", r.stderr);
+}
+
+#[test]
+fn case04_camera_yaml_fx_zero_is_refused_by_eval() {
+    case04_yaml("c04a", "0", false);
+}
+
+#[test]
+fn case04_camera_yaml_fx_nan_is_refused_by_eval() {
+    case04_yaml("c04b", "NaN", false);
+}
+
+#[test]
+fn case04_camera_yaml_fx_zero_is_refused_by_stats() {
+    case04_yaml("c04c", "0", true);
+}
+
+#[test]
+fn case04_intrinsics_txt_fx_1e_300_is_refused() {
+    let c = Case::new("c04d");
+    let text = c.read_text("intrinsics.txt");
+    let (n, line) =
+        text.lines().enumerate().find(|(_, l)| l.starts_with("seq01_02 ")).expect("seq01_02 line");
+    let mut f: Vec<&str> = line.split_whitespace().collect();
+    f[1] = "1e-300";
+    let bad = f.join(" ");
+    let new: String =
+        text.lines().map(|l| if l == line { format!("{bad}\n") } else { format!("{l}\n") }).collect();
+    let k = c.replace("intrinsics.txt", new);
+    let p = c.perfect();
+    let r = c.eval(&[&p], &c.out("out"), &[]);
+    r.assert_code(2, "intrinsics.txt fx = 1e-300");
+    r.assert_stderr(&[&format!("{}:{}", k.display(), n + 1)], "names intrinsics.txt and the line");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 5: pose.txt not rigid, or malformed (test sequence seq01_03: its ground truth is pose.txt)
+// ---------------------------------------------------------------------------------------------
+
+const TEST_SEQ: &str = "seq01/seq01_03";
+const POSE0: &str = "seq01/seq01_03/frame-000000.pose.txt";
+
+/// The poses of seq01_03's pose.txt files as a prediction file (exact: a perfect method).
+fn pose_txt_predictions(c: &Case) -> PathBuf {
+    let mut lines = String::new();
+    let mut frames: Vec<String> = std::fs::read_dir(c.at(TEST_SEQ))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".pose.txt"))
+        .collect();
+    frames.sort();
+    for f in frames {
+        let text = c.read_text(&format!("{TEST_SEQ}/{f}"));
+        let v: Vec<f64> = text.split_whitespace().map(|t| t.parse().unwrap()).collect();
+        assert_eq!(v.len(), 16);
+        let m = glam::DMat3::from_cols_array(&[v[0], v[4], v[8], v[1], v[5], v[9], v[2], v[6], v[10]]);
+        let q = glam::DQuat::from_mat3(&m).normalize();
+        let id = f.trim_end_matches(".pose.txt");
+        lines.push_str(&format!(
+            "seq01_03/{id} {} {} {} {} {} {} {}\n",
+            q.w, q.x, q.y, q.z, v[3], v[7], v[11]
+        ));
+    }
+    c.file("from_pose_txt.txt", lines)
+}
+
+#[test]
+fn case05_control_pose_txt_predictions_score_perfect() {
+    let c = Case::new("c05o");
+    let p = pose_txt_predictions(&c);
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &["--split", "seq01_03"]);
+    r.assert_code(0, "the intact test sequence");
+    assert_eq!(summary(&out, "from_pose_txt", "e_f_015"), 1.0, "{}", r.stderr);
+    assert_eq!(summary(&out, "from_pose_txt", "na"), 0.0);
+}
+
+fn case05(name: &str, edit: impl Fn(&str) -> String, want_line: bool) {
+    let c = Case::new(name);
+    let preds = pose_txt_predictions(&c);
+    let bad = c.replace(POSE0, edit(&c.read_text(POSE0)));
+    let out = c.out("out");
+    let r = c.eval(&[&preds], &out, &["--split", "seq01_03"]);
+    assert!(
+        !r.stderr.contains("not a ground-truth frame"),
+        "the prediction is blamed for the bad pose.txt:\n{}",
+        r.stderr
+    );
+    r.assert_code(2, "a bad pose.txt");
+    r.assert_stderr(&[s(&bad)], "names the pose.txt");
+    if want_line {
+        r.assert_stderr(&[&format!("{}:2", bad.display())], "names the line");
+    }
+}
+
+fn edit_line(text: &str, n: usize, f: impl Fn(&str) -> String) -> String {
+    text.lines().enumerate().map(|(i, l)| if i + 1 == n { f(l) + "\n" } else { format!("{l}\n") }).collect()
+}
+
+#[test]
+fn case05_pose_txt_bottom_row_0002_is_refused() {
+    case05("c05a", |t| edit_line(t, 4, |_| "0 0 0 2".into()), false);
+}
+
+#[test]
+fn case05_pose_txt_rotation_not_orthonormal_is_refused() {
+    // The first row's rotation part scaled by 1.2.
+    let scale = |l: &str| {
+        let v: Vec<f64> = l.split_whitespace().map(|t| t.parse().unwrap()).collect();
+        format!("{} {} {} {}", v[0] * 1.2, v[1] * 1.2, v[2] * 1.2, v[3])
+    };
+    case05("c05b", move |t| edit_line(t, 1, scale), false);
+}
+
+#[test]
+fn case05_pose_txt_with_3_rows_is_refused() {
+    case05("c05c", |t| t.lines().take(3).map(|l| format!("{l}\n")).collect(), false);
+}
+
+#[test]
+fn case05_pose_txt_with_nan_is_refused_with_line() {
+    case05("c05d", |t| edit_line(t, 2, |l| l.replacen(l.split_whitespace().next().unwrap(), "NaN", 1)), true);
+}
+
+#[test]
+fn case05_pose_txt_with_text_is_refused_with_line() {
+    case05("c05e", |t| edit_line(t, 2, |l| l.replacen(l.split_whitespace().next().unwrap(), "abc", 1)), true);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 6: GT_RIO10.txt duplicates and non-unit quaternions
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn case06_gt_duplicate_frame_with_another_pose_is_refused() {
+    let c = Case::new("c06a");
+    let text = c.read_text("GT_RIO10.txt");
+    let first = pose_lines(&text).next().unwrap()[0].to_string();
+    let n = text.lines().count() + 1;
+    let gt = c.replace("GT_RIO10.txt", format!("{text}{first} 1 0 0 0 0 0 0\n"));
+    let p = c.file("p.txt", &text);
+    let r = c.eval(&[&p], &c.out("out"), &[]);
+    r.assert_code(2, "GT_RIO10.txt with a duplicate frame");
+    r.assert_stderr(&[&format!("{}:{n}", gt.display()), &first], "names the file, the line and the frame");
+}
+
+#[test]
+fn case06_gt_non_unit_quaternion_is_refused() {
+    let c = Case::new("c06b");
+    let text = c.read_text("GT_RIO10.txt");
+    let (n, line) = text.lines().enumerate().find(|(_, l)| !l.starts_with('#')).unwrap();
+    let f: Vec<&str> = line.split_whitespace().collect();
+    let w: f64 = f[1].parse().unwrap();
+    let bad = format!("{} {} {}", f[0], 2.0 * w, f[2..].join(" "));
+    let gt = c.replace("GT_RIO10.txt", edit_line(&text, n + 1, |_| bad.clone()));
+    let p = c.file("p.txt", &text);
+    let r = c.eval(&[&p], &c.out("out"), &[]);
+    r.assert_code(2, "GT_RIO10.txt with a non-unit quaternion");
+    r.assert_stderr(&[&format!("{}:{}", gt.display(), n + 1)], "names the file and the line");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 7: a UTF-8 byte-order mark at the start of a prediction file
+// ---------------------------------------------------------------------------------------------
+
+fn case07(name: &str, with_comment: bool) {
+    let c = Case::new(name);
+    let text = c.read_text("GT_RIO10.txt");
+    let body: String = if with_comment {
+        text.clone()
+    } else {
+        text.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect()
+    };
+    assert_eq!(body.starts_with('#'), with_comment);
+    let p = c.file("bom.txt", format!("\u{feff}{body}"));
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "a perfect prediction file starting with a BOM");
+    assert!(!r.stderr.contains('\u{feff}'), "an invisible BOM in a message:\n{}", r.stderr);
+    assert_eq!(summary(&out, "bom", "na"), 0.0, "the first prediction was dropped:\n{}", r.stderr);
+    assert_eq!(summary(&out, "bom", "e_f_015"), 1.0, "{}", r.stderr);
+}
+
+#[test]
+fn case07_bom_before_first_prediction_keeps_it() {
+    case07("c07a", false);
+}
+
+#[test]
+fn case07_bom_before_comment_line_keeps_it_a_comment() {
+    case07("c07b", true);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 8: labels.ply without objectId, or with another vertex count: the warning reaches stderr
+// ---------------------------------------------------------------------------------------------
+
+/// The `(x, y, z, objectId)` of a binary little-endian labels.ply as synth writes it.
+fn ply_vertices(bytes: &[u8]) -> Vec<([f32; 3], u16)> {
+    let end = bytes.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let header = std::str::from_utf8(&bytes[..end]).unwrap();
+    assert!(header.contains("binary_little_endian"), "{header}");
+    let n: usize =
+        header.lines().find_map(|l| l.strip_prefix("element vertex ")).unwrap().trim().parse().unwrap();
+    // The vertex properties in order, with their sizes.
+    let mut props = Vec::new();
+    let mut in_vertex = false;
+    for l in header.lines() {
+        if l.starts_with("element ") {
+            in_vertex = l.starts_with("element vertex");
+        } else if in_vertex && l.starts_with("property ") {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            let size = match f[1] {
+                "float" | "float32" | "int" | "uint" | "int32" | "uint32" => 4,
+                "double" => 8,
+                "ushort" | "short" | "uint16" | "int16" => 2,
+                "uchar" | "char" | "uint8" | "int8" => 1,
+                t => panic!("property type {t}"),
+            };
+            props.push((f[2].to_string(), size));
+        }
+    }
+    let stride: usize = props.iter().map(|p| p.1).sum();
+    let off = |name: &str| props.iter().take_while(|p| p.0 != name).map(|p| p.1).sum::<usize>();
+    let (ox, oid) = (off("x"), off("objectId"));
+    (0..n)
+        .map(|i| {
+            let r = &bytes[end + i * stride..end + (i + 1) * stride];
+            let f = |o: usize| f32::from_le_bytes(r[o..o + 4].try_into().unwrap());
+            ([f(ox), f(ox + 4), f(ox + 8)], u16::from_le_bytes([r[oid], r[oid + 1]]))
+        })
+        .collect()
+}
+
+#[test]
+fn case08_labels_ply_without_object_id_warns() {
+    let c = Case::new("c08a");
+    let rel = format!("{VAL}/labels.ply");
+    let bytes = c.read(&rel);
+    let needle = b"property ushort objectId\n";
+    let at = bytes.windows(needle.len()).position(|w| w == needle).expect("objectId property");
+    let mut renamed = bytes.clone();
+    renamed[at..at + needle.len()].copy_from_slice(b"property ushort objectJd\n"); // same layout
+    let ply = c.replace(&rel, renamed);
+    let p = c.shifted(); // every frame fails: Obj. needs the rendered instance ids
+    let r = c.eval(&[&p], &c.out("out"), &["--depth", "render"]);
+    r.assert_no_crash("labels.ply without objectId");
+    r.assert_stderr(&[s(&ply), "objectId"], "the missing objectId reaches the user");
+}
+
+#[test]
+fn case08_labels_ply_nearest_vertex_fallback_warns() {
+    let c = Case::new("c08b");
+    let rel = format!("{VAL}/labels.ply");
+    let mut v = ply_vertices(&c.read(&rel));
+    v.pop(); // one vertex fewer than the OBJ: labels joined by nearest vertex
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n\
+         property ushort objectId\nend_header\n",
+        v.len()
+    );
+    for (p, id) in &v {
+        text.push_str(&format!("{} {} {} {id}\n", p[0], p[1], p[2]));
+    }
+    let ply = c.replace(&rel, text);
+    let p = c.shifted();
+    let r = c.eval(&[&p], &c.out("out"), &["--depth", "render"]);
+    r.assert_code(0, "labels.ply with another vertex count");
+    r.assert_stderr(&[s(&ply), "nearest"], "the nearest-vertex warning reaches the user");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 9: wrong types and singular transforms in 3RScan.json
+// ---------------------------------------------------------------------------------------------
+
+fn case09(name: &str, edit: impl Fn(&mut serde_json::Value)) {
+    let c = Case::new(name);
+    let mut v: serde_json::Value = serde_json::from_str(&c.read_text("3RScan.json")).unwrap();
+    let scan = v[0]["scans"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|s| s["reference"] == "seq01_02")
+        .expect("seq01_02 in 3RScan.json");
+    edit(scan);
+    let j = c.replace("3RScan.json", serde_json::to_string_pretty(&v).unwrap());
+    let p = c.shifted(); // every frame fails: Obj. uses the rigid motions
+    let r = c.eval(&[&p], &c.out("out"), &[]);
+    r.assert_no_crash("a bad 3RScan.json");
+    let warned = r.stderr.lines().any(|l| l.starts_with("warning") && l.contains(s(&j)));
+    assert!(
+        (r.code == Some(2) && r.stderr.contains(s(&j))) || (r.code == Some(0) && warned),
+        "a bad 3RScan.json must be an error or a warning naming it (exit {:?}):\n{}",
+        r.code,
+        tail(&r.stderr)
+    );
+}
+
+#[test]
+fn case09_3rscan_rigid_a_number() {
+    case09("c09a", |s| s["rigid"] = serde_json::json!(5));
+}
+
+#[test]
+fn case09_3rscan_rigid_an_object() {
+    case09("c09b", |s| s["rigid"] = serde_json::json!({"instance_reference": 10}));
+}
+
+#[test]
+fn case09_3rscan_removed_a_string() {
+    case09("c09c", |s| s["removed"] = serde_json::json!("22"));
+}
+
+#[test]
+fn case09_3rscan_singular_rigid_transform() {
+    case09("c09d", |s| s["rigid"][0]["transform"] = serde_json::Value::from(vec![0.0f64; 16]));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 10: broken model under --depth render; all-zero depth; a translation of 1e308
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn case10_render_depth_with_broken_model_fails() {
+    let c = Case::new("c10a");
+    let rel = format!("{VAL}/mesh.obj");
+    let mut obj = c.read(&rel);
+    obj.truncate(obj.len() / 2);
+    obj.extend_from_slice(b"\nf 1/");
+    let m = c.replace(&rel, obj);
+    let p = c.perfect();
+    let r = c.eval(&[&p], &c.out("out"), &["--depth", "render"]);
+    r.assert_code(2, "eval --depth render with a broken mesh.obj (half the frames cannot be scored)");
+    r.assert_stderr(&[s(&m)], "names the model");
+}
+
+#[test]
+fn case10_all_zero_depth_gives_no_nan_in_stats() {
+    let c = Case::new("c10b");
+    let d = c.replace(DEPTH0, png16(540, 960, 0));
+    let out = c.out("st");
+    std::fs::create_dir_all(&out).unwrap();
+    let r = c.stats(&out.join("stats.txt"), &[]);
+    r.assert_no_crash("stats on an all-zero depth PNG");
+    if r.code == Some(0) {
+        let nan = nan_tokens(&out);
+        assert!(nan.is_empty(), "nan in stats.txt:\n{}", nan.join("\n"));
+        r.assert_stderr(&[s(&d)], "a frame without valid depth is warned about");
+    } else {
+        r.assert_code(2, "stats on an all-zero depth PNG");
+        r.assert_stderr(&[s(&d)], "names the depth file");
+    }
+}
+
+#[test]
+fn case10_translation_1e308_gives_no_nan_in_outputs() {
+    let c = Case::new("c10c");
+    let text = c.read_text("GT_RIO10.txt");
+    let (n, line) = text.lines().enumerate().find(|(_, l)| !l.starts_with('#')).unwrap();
+    let mut f: Vec<&str> = line.split_whitespace().collect();
+    f[5] = "1e308";
+    let bad = f.join(" ");
+    let p = c.file("huge.txt", edit_line(&text, n + 1, |_| bad.clone()));
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "a prediction 1e308 m away");
+    let nan = nan_tokens(&out);
+    assert!(nan.is_empty(), "nan in the outputs:\n{}", nan.join("\n"));
+    let frames = pose_lines(&text).count() as f64;
+    assert_eq!(summary(&out, "huge", "e_f_015"), (frames - 1.0) / frames, "that frame is a failure");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 11: method names from file stems stay inside --out and never collide
+// ---------------------------------------------------------------------------------------------
+
+fn case11(name: &str, file: &str) {
+    let c = Case::new(name);
+    let gt = c.read_text("GT_RIO10.txt");
+    let bad = c.file(file, &gt);
+    let other = c.file("other.txt", &gt);
+    let out = c.out("out");
+    let before: Vec<PathBuf> = files_under(&c.dir);
+    let r = c.eval(&[&other, &bad], &out, &[]);
+    r.assert_no_crash(&format!("a prediction file named `{file}`"));
+    let outside: Vec<PathBuf> =
+        files_under(&c.dir).into_iter().filter(|p| !p.starts_with("out") && !before.contains(p)).collect();
+    assert!(outside.is_empty(), "`{file}` wrote outside --out: {outside:?}");
+    match r.code {
+        Some(2) => r.assert_stderr(&[file], "the refusal names the file"),
+        Some(0) => {
+            // Renamed: said so, and the report's files are its own, one folder per method.
+            r.assert_stderr(&[file], "the rename names the file");
+            let files = files_under(&out);
+            let count =
+                |leaf: &str| files.iter().filter(|p| p.file_name().is_some_and(|n| n == leaf)).count();
+            assert_eq!(count("errors.txt"), 2, "{files:?}");
+            assert_eq!(count("summary.json"), 3, "two methods' and the report's: {files:?}");
+            for f in ["summary.md", "summary.csv", "summary.json", "cumulative.png", "cumulative.svg"] {
+                assert!(out.join(f).is_file(), "{f} is not the report's file: {files:?}");
+            }
+            let top: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+            assert_eq!(top["methods"].as_array().map(Vec::len), Some(2), "summary.json is the report's");
+        }
+        other => panic!("`{file}`: exit {other:?}:\n{}", tail(&r.stderr)),
+    }
+}
+
+#[test]
+fn case11_stem_dotdot_from_triple_dot_txt() {
+    case11("c11a", "...txt");
+}
+
+#[test]
+fn case11_stem_dot_from_double_dot_txt() {
+    case11("c11b", "..txt");
+}
+
+#[test]
+fn case11_stem_summary() {
+    case11("c11c", "summary.txt");
+}
+
+#[test]
+fn case11_stem_cumulative() {
+    case11("c11d", "cumulative.txt");
+}
+
+#[test]
+fn case11_stem_summary_md() {
+    case11("c11e", "summary.md.txt");
+}
+
+#[test]
+fn case11_stem_cumulative_png() {
+    case11("c11f", "cumulative.png.txt");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 12: atomic writes on a full disk; truncated stats.txt and prediction files are refused
+// ---------------------------------------------------------------------------------------------
+
+/// A tmpfs of `kib` KiB mounted at `dir`, unmounted on drop. None (and a printed note) where
+/// mounting is not permitted.
+struct Tmpfs(PathBuf);
+
+impl Tmpfs {
+    fn mount(dir: &Path, kib: u32) -> Option<Tmpfs> {
+        std::fs::create_dir_all(dir).unwrap();
+        let o = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs", s(dir)])
+            .output();
+        match o {
+            Ok(o) if o.status.success() => Some(Tmpfs(dir.to_path_buf())),
+            Ok(o) => {
+                eprintln!(
+                    "note: cannot mount a tmpfs ({}); full-disk case skipped",
+                    String::from_utf8_lossy(&o.stderr).trim()
+                );
+                None
+            }
+            Err(e) => {
+                eprintln!("note: no mount command ({e}); full-disk case skipped");
+                None
+            }
+        }
+    }
+
+    /// Writes a filler file leaving about `free` bytes (all of it when 0: until the disk is full).
+    fn fill(&self, kib: u32, free: u64) {
+        use std::io::Write;
+        let mut f = std::fs::File::create(self.0.join("filler")).unwrap();
+        let mut left = (kib as u64 * 1024).saturating_sub(free);
+        let block = [0xa5u8; 4096];
+        while free == 0 || left > 0 {
+            let n = if free == 0 { 4096 } else { left.min(4096) as usize };
+            if f.write_all(&block[..n]).and_then(|_| f.flush()).is_err() {
+                break;
+            }
+            left = left.saturating_sub(n as u64);
+        }
+        f.sync_all().ok();
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        Command::new("umount").arg(&self.0).status().ok();
+    }
+}
+
+/// Every file left in `out` is complete: byte-identical to the same file of a run that had room.
+fn assert_only_complete_files(out: &Path, reference: &Path, what: &str) {
+    for rel in files_under(out) {
+        let got = std::fs::read(out.join(&rel)).unwrap();
+        match std::fs::read(reference.join(&rel)) {
+            Ok(want) => assert!(
+                got == want,
+                "{what}: partial file {} left ({} of {} bytes)",
+                rel.display(),
+                got.len(),
+                want.len()
+            ),
+            Err(_) => panic!("{what}: {} left behind (not an output of a complete run)", rel.display()),
+        }
+    }
+}
+
+#[test]
+fn case12_eval_on_a_full_disk_leaves_no_partial_file() {
+    let c = Case::new("c12a");
+    let p = c.perfect();
+    let reference = c.out("reference");
+    c.eval(&[&p], &reference, &[]).assert_code(0, "eval with room");
+    let total: u64 =
+        files_under(&reference).iter().map(|f| std::fs::metadata(reference.join(f)).unwrap().len()).sum();
+    let Some(fs) = Tmpfs::mount(&c.out("disk"), 512) else { return };
+    fs.fill(512, total / 2); // room for about half of the outputs
+    let out = c.out("disk/out");
+    let r = c.eval(&[&p], &out, &[]);
+    assert_only_complete_files(&out, &reference, "eval on a full disk");
+    r.assert_code(1, "eval on a full disk (an output error)");
+}
+
+#[test]
+fn case12_stats_on_a_full_disk_leaves_no_partial_file() {
+    let c = Case::new("c12b");
+    let Some(fs) = Tmpfs::mount(&c.out("disk"), 64) else { return };
+    fs.fill(64, 0);
+    let out = c.out("disk/stats.txt");
+    let r = c.stats(&out, &[]);
+    r.assert_code(1, "stats on a full disk (an output error)");
+    let left: Vec<PathBuf> =
+        files_under(&c.out("disk")).into_iter().filter(|f| f != Path::new("filler")).collect();
+    assert!(left.is_empty(), "stats on a full disk left {left:?}");
+}
+
+#[test]
+fn case12_sequence_on_a_full_disk_leaves_no_partial_file() {
+    let c = Case::new("c12c");
+    let p = c.perfect();
+    let Some(fs) = Tmpfs::mount(&c.out("disk"), 64) else { return };
+    fs.fill(64, 0);
+    let out = c.out("disk/seq.txt");
+    let r = relocbench(&[
+        "sequence",
+        "--data",
+        s(&c.data()),
+        "--predictions",
+        s(&p),
+        "--window",
+        "10",
+        "--out",
+        s(&out),
+    ]);
+    r.assert_code(1, "sequence on a full disk (an output error)");
+    let left: Vec<PathBuf> =
+        files_under(&c.out("disk")).into_iter().filter(|f| f != Path::new("filler")).collect();
+    assert!(left.is_empty(), "sequence on a full disk left {left:?}");
+}
+
+/// `stats` once, then `eval --stats` on the file cut by `cut`: refused, naming the stats file.
+fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String) {
+    let c = Case::new(name);
+    let full = c.out("full-stats.txt");
+    c.stats(&full, &[]).assert_code(0, "stats");
+    let text = std::fs::read_to_string(&full).unwrap();
+    let cut_text = cut(&text);
+    assert!(cut_text.len() < text.len());
+    let st = c.file("stats.txt", cut_text);
+    let p = c.perfect();
+    let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
+    r.assert_code(2, "eval --stats with a truncated stats.txt");
+    r.assert_stderr(&[s(&st)], "names the stats file");
+}
+
+#[test]
+fn case12_eval_refuses_stats_txt_cut_at_a_line_end() {
+    // Header and the first half of the rows: complete-looking.
+    case12_truncated_stats("c12d", |t| {
+        let lines: Vec<&str> = t.lines().collect();
+        lines[..1 + (lines.len() - 1) / 2].iter().map(|l| format!("{l}\n")).collect()
+    });
+}
+
+#[test]
+fn case12_eval_refuses_stats_txt_cut_mid_number() {
+    // Cut in the middle of the last number of a middle row (what a full disk leaves).
+    case12_truncated_stats("c12e", |t| {
+        let lines: Vec<&str> = t.lines().collect();
+        let keep = 1 + (lines.len() - 1) / 2;
+        let mut s: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
+        let last = lines[keep];
+        s.push_str(&last[..last.len() - 4]);
+        s
+    });
+}
+
+#[test]
+fn case12_eval_refuses_truncated_sequence_output() {
+    let c = Case::new("c12f");
+    let p = c.perfect();
+    let seq = c.out("seq.txt");
+    relocbench(&[
+        "sequence",
+        "--data",
+        s(&c.data()),
+        "--predictions",
+        s(&p),
+        "--window",
+        "10",
+        "--out",
+        s(&seq),
+    ])
+    .assert_code(0, "sequence");
+    let text = std::fs::read_to_string(&seq).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let cut: String = lines[..lines.len() - 2].iter().map(|l| format!("{l}\n")).collect();
+    let t = c.file("seq_cut.txt", cut);
+    let r = c.eval(&[&t], &c.out("out"), &[]);
+    r.assert_code(2, "eval of a prediction file written by relocbench and cut at a line end");
+    r.assert_stderr(&[s(&t)], "names the file");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 13: exit code 1 for output errors, and outputs checked before the work
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn case13_stats_out_existing_dir_exit_1() {
+    let c = Case::new("c13a");
+    let out = c.out("a-folder");
+    std::fs::create_dir_all(&out).unwrap();
+    let t = Instant::now();
+    let r = c.stats(&out, &[]);
+    eprintln!("stats --out EXISTING_DIR failed after {:.2} s", t.elapsed().as_secs_f64());
+    r.assert_code(1, "stats --out EXISTING_DIR");
+    r.assert_stderr(&[s(&out)], "names the output");
+    assert!(r.stderr.to_lowercase().contains("directory"), "says it is a directory:\n{}", r.stderr);
+}
+
+#[test]
+fn case13_stats_checks_out_before_reading_any_frame() {
+    // A depth PNG that is not a PNG: computing would fail on it. A run that checks --out first
+    // reports the output error and never reaches the frame.
+    let c = Case::new("c13b");
+    c.replace(DEPTH0, b"not a png");
+    let out = c.out("a-folder");
+    std::fs::create_dir_all(&out).unwrap();
+    let r = c.stats(&out, &[]);
+    r.assert_code(1, "stats --out EXISTING_DIR on a dataset with a bad frame");
+    r.assert_stderr(&[s(&out)], "the output error comes first");
+}
+
+#[test]
+fn case13_eval_out_is_a_file_exit_1() {
+    let c = Case::new("c13c");
+    let p = c.perfect();
+    let out = c.file("a-file", "x");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(1, "eval --out A_FILE");
+    r.assert_stderr(&[s(&out)], "names the output");
+}
+
+#[test]
+fn case13_sequence_out_existing_dir_exit_1() {
+    let c = Case::new("c13d");
+    let p = c.perfect();
+    let out = c.out("a-folder");
+    std::fs::create_dir_all(&out).unwrap();
+    let r = relocbench(&[
+        "sequence",
+        "--data",
+        s(&c.data()),
+        "--predictions",
+        s(&p),
+        "--window",
+        "10",
+        "--out",
+        s(&out),
+    ]);
+    r.assert_code(1, "sequence --out EXISTING_DIR");
+    r.assert_stderr(&[s(&out)], "names the output");
+}
+
+#[test]
+fn case13_synth_out_is_a_file_exit_1() {
+    let dir = root().join("c13e");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("a-file");
+    std::fs::write(&out, "x").unwrap();
+    let r = relocbench(&["synth", "--out", s(&out), "--size", "small", "--frames", "2"]);
+    std::fs::remove_dir_all(&dir).ok();
+    r.assert_code(1, "synth --out A_FILE");
+    r.assert_stderr(&[s(&out)], "names the output");
+}
+
+#[test]
+fn case13_render_out_is_a_file_exit_1() {
+    let c = Case::new("c13f");
+    let out = c.file("a-file", "x");
+    let r = relocbench(&[
+        "render",
+        "--data",
+        s(&c.data()),
+        "--seq",
+        "seq01_02",
+        "--frames",
+        "0",
+        "--out",
+        s(&out),
+    ]);
+    r.assert_code(1, "render --out A_FILE");
+    r.assert_stderr(&[s(&out)], "names the output");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 14: camera.yaml keys inside comments
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn case14_commented_width_in_camera_yaml_is_ignored() {
+    let c = Case::new("c14");
+    c.remove("intrinsics.txt"); // camera.yaml is the only source
+    let yaml = c.read_text(YAML);
+    let commented: String = yaml
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("width:") {
+                format!("  # width: 7\n{l}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert!(commented.contains("# width: 7"));
+    c.replace(YAML, commented);
+    let p = c.perfect();
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "camera.yaml with `# width: 7`");
+    assert!(!r.stderr.contains("7×960"), "the comment set the width:\n{}", r.stderr);
+    assert_eq!(summary(&out, "perfect", "e_f_015"), 1.0, "{}", r.stderr);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Case 15: warnings about sequences the run does not need
+// ---------------------------------------------------------------------------------------------
+
+/// The sequences of `metadata.json`, by split.
+fn sequences_by_split(data: &Path) -> BTreeMap<&'static str, Vec<String>> {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("metadata.json")).unwrap()).unwrap();
+    let mut m: BTreeMap<&'static str, Vec<String>> = BTreeMap::new();
+    for scene in v.as_array().unwrap() {
+        for split in ["train", "val", "test"] {
+            match &scene[split] {
+                serde_json::Value::String(s) => m.entry(split).or_default().push(s.clone()),
+                serde_json::Value::Array(a) => {
+                    m.entry(split).or_default().extend(a.iter().map(|s| s.as_str().unwrap().to_string()))
+                }
+                _ => {}
+            }
+        }
+    }
+    m
+}
+
+#[test]
+fn case15_val_only_dataset_summarises_unneeded_sequences_in_one_line() {
+    let c = Case::from("c15a", base_val_only());
+    let p = c.perfect();
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "eval --split val of a `synth --splits val` dataset");
+    let by = sequences_by_split(&c.data());
+    let unneeded: Vec<&String> = by["train"].iter().chain(&by["test"]).collect();
+    assert!(!unneeded.is_empty());
+    let lines: Vec<&str> =
+        r.stderr.lines().filter(|l| unneeded.iter().any(|s| l.contains(s.as_str()))).collect();
+    assert!(
+        lines.len() <= 1,
+        "{} lines about sequences the run does not need:\n{}",
+        lines.len(),
+        lines.join("\n")
+    );
+    assert_eq!(summary(&out, "perfect", "e_f_015"), 1.0);
+}
+
+#[test]
+fn case15_a_missing_val_sequence_is_still_named() {
+    let c = Case::new("c15b");
+    let by = sequences_by_split(&c.data());
+    let gone = by["val"].last().unwrap().clone();
+    let scene = &gone[..5];
+    std::fs::remove_dir_all(c.at(&format!("{scene}/{gone}"))).unwrap();
+    let p = c.perfect();
+    let r = c.eval(&[&p], &c.out("out"), &[]);
+    r.assert_no_crash("eval with a val sequence missing");
+    r.assert_stderr(&[&gone], "the missing val sequence is named");
+}
