@@ -430,6 +430,7 @@ fn case02(name: &str, rel: &str, args: impl Fn(&Case) -> Vec<String>) {
     );
     let p = c.replace(rel, png_bomb(50_000, 50_000));
     std::fs::remove_dir_all(c.out("out")).ok();
+    std::fs::remove_file(c.out("stats.txt")).ok();
     let r = relocbench_limited(&a).unwrap();
     r.assert_no_crash(&format!("{rel} claiming 50000×50000 under a 3 GB limit"));
     assert!(matches!(r.code, Some(0) | Some(2)), "exit {:?}:\n{}", r.code, tail(&r.stderr));
@@ -449,6 +450,14 @@ fn case02_depth_png_bomb_is_refused_before_allocating() {
         ["eval", "--data", s(&d), "--depth", "png", "--out", s(&o), "--predictions", s(&p)]
             .map(String::from)
             .to_vec()
+    });
+}
+
+#[test]
+fn case02_depth_png_bomb_is_refused_by_stats_before_allocating() {
+    case02("c02d", DEPTH0, |c| {
+        let (d, o) = (c.data(), c.out("stats.txt"));
+        ["stats", "--data", s(&d), "--split", "val", "--out", s(&o)].map(String::from).to_vec()
     });
 }
 
@@ -1047,21 +1056,34 @@ impl Drop for Tmpfs {
     }
 }
 
-/// Every file left in `out` is complete: byte-identical to the same file of a run that had room.
-fn assert_only_complete_files(out: &Path, reference: &Path, what: &str) {
+/// What is wrong with `out` after a failed run: every file left must be complete (byte-identical
+/// to the same file of a run that had room), and no other file may be left.
+fn partial_files(out: &Path, reference: Option<&Path>) -> Vec<String> {
+    let mut wrong = Vec::new();
     for rel in files_under(out) {
         let got = std::fs::read(out.join(&rel)).unwrap();
-        match std::fs::read(reference.join(&rel)) {
-            Ok(want) => assert!(
-                got == want,
-                "{what}: partial file {} left ({} of {} bytes)",
+        match reference.map(|r| std::fs::read(r.join(&rel))) {
+            Some(Ok(want)) if got == want => {}
+            Some(Ok(want)) => wrong.push(format!(
+                "partial file {} left ({} of {} bytes)",
                 rel.display(),
                 got.len(),
                 want.len()
-            ),
-            Err(_) => panic!("{what}: {} left behind (not an output of a complete run)", rel.display()),
+            )),
+            _ => wrong.push(format!("{} left behind ({} bytes)", rel.display(), got.len())),
         }
     }
+    wrong
+}
+
+/// A full-disk run: no crash, no partial file, and exit code 1 (an output error); all that is
+/// wrong is reported together.
+fn assert_full_disk(r: &Run, mut wrong: Vec<String>, what: &str) {
+    r.assert_no_crash(what);
+    if r.code != Some(1) {
+        wrong.push(format!("exit code {:?}, not 1 (an output error)", r.code));
+    }
+    assert!(wrong.is_empty(), "{what}:\n  {}\nstderr:\n{}", wrong.join("\n  "), tail(&r.stderr));
 }
 
 #[test]
@@ -1076,8 +1098,7 @@ fn case12_eval_on_a_full_disk_leaves_no_partial_file() {
     fs.fill(512, total / 2); // room for about half of the outputs
     let out = c.out("disk/out");
     let r = c.eval(&[&p], &out, &[]);
-    assert_only_complete_files(&out, &reference, "eval on a full disk");
-    r.assert_code(1, "eval on a full disk (an output error)");
+    assert_full_disk(&r, partial_files(&out, Some(&reference)), "eval on a full disk");
 }
 
 #[test]
@@ -1087,10 +1108,8 @@ fn case12_stats_on_a_full_disk_leaves_no_partial_file() {
     fs.fill(64, 0);
     let out = c.out("disk/stats.txt");
     let r = c.stats(&out, &[]);
-    r.assert_code(1, "stats on a full disk (an output error)");
-    let left: Vec<PathBuf> =
-        files_under(&c.out("disk")).into_iter().filter(|f| f != Path::new("filler")).collect();
-    assert!(left.is_empty(), "stats on a full disk left {left:?}");
+    std::fs::remove_file(c.out("disk/filler")).unwrap();
+    assert_full_disk(&r, partial_files(&c.out("disk"), None), "stats on a full disk");
 }
 
 #[test]
@@ -1111,22 +1130,31 @@ fn case12_sequence_on_a_full_disk_leaves_no_partial_file() {
         "--out",
         s(&out),
     ]);
-    r.assert_code(1, "sequence on a full disk (an output error)");
-    let left: Vec<PathBuf> =
-        files_under(&c.out("disk")).into_iter().filter(|f| f != Path::new("filler")).collect();
-    assert!(left.is_empty(), "sequence on a full disk left {left:?}");
+    std::fs::remove_file(c.out("disk/filler")).unwrap();
+    assert_full_disk(&r, partial_files(&c.out("disk"), None), "sequence on a full disk");
 }
 
-/// `stats` once, then `eval --stats` on the file cut by `cut`: refused, naming the stats file.
+/// `stats.txt` of the val split of [`base`], computed once.
+fn base_stats() -> &'static Path {
+    static STATS: OnceLock<PathBuf> = OnceLock::new();
+    STATS.get_or_init(|| {
+        let out = root().join("base-stats.txt");
+        relocbench(&["stats", "--data", s(base()), "--split", "val", "--out", s(&out)])
+            .assert_code(0, "stats");
+        out
+    })
+}
+
+/// `eval --stats` on the val split's `stats.txt` cut by `cut`: refused, naming the stats file.
 fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String) {
     let c = Case::new(name);
-    let full = c.out("full-stats.txt");
-    c.stats(&full, &[]).assert_code(0, "stats");
-    let text = std::fs::read_to_string(&full).unwrap();
+    let full = base_stats();
+    let text = std::fs::read_to_string(full).unwrap();
+    let p = c.perfect();
+    c.eval(&[&p], &c.out("control"), &["--stats", s(full)]).assert_code(0, "eval --stats, the whole file");
     let cut_text = cut(&text);
     assert!(cut_text.len() < text.len());
     let st = c.file("stats.txt", cut_text);
-    let p = c.perfect();
     let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
     r.assert_code(2, "eval --stats with a truncated stats.txt");
     r.assert_stderr(&[s(&st)], "names the stats file");
