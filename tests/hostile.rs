@@ -955,13 +955,23 @@ fn case11(name: &str, file: &str) {
     match r.code {
         Some(2) => r.assert_stderr(&[file], "the refusal names the file"),
         Some(0) => {
-            // Renamed: said so, and the report's files are its own, one folder per method.
-            r.assert_stderr(&[file], "the rename names the file");
+            // Accepted: the report's files are its own, one folder per method, and a method
+            // whose folder is not its file stem was renamed, which stderr must say.
             let files = files_under(&out);
             let count =
                 |leaf: &str| files.iter().filter(|p| p.file_name().is_some_and(|n| n == leaf)).count();
             assert_eq!(count("errors.txt"), 2, "{files:?}");
             assert_eq!(count("summary.json"), 3, "two methods' and the report's: {files:?}");
+            let stem = file.strip_suffix(".txt").unwrap();
+            let folder = files
+                .iter()
+                .filter(|p| p.file_name().is_some_and(|n| n == "errors.txt"))
+                .map(|p| p.parent().unwrap().to_string_lossy().into_owned())
+                .find(|d| d != "other")
+                .expect("the method's errors.txt");
+            if folder != stem {
+                r.assert_stderr(&[file], &format!("`{file}` was renamed to `{folder}`: stderr says so"));
+            }
             for f in ["summary.md", "summary.csv", "summary.json", "cumulative.png", "cumulative.svg"] {
                 assert!(out.join(f).is_file(), "{f} is not the report's file: {files:?}");
             }
