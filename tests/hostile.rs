@@ -77,9 +77,16 @@ fn relocbench(args: &[&str]) -> Run {
 }
 
 /// `relocbench --quiet ARGS…` under an address-space limit of 3 GB (`prlimit --as`), the limit
-/// the real-dataset runs fit in. None when `prlimit` is not available.
+/// the real-dataset runs fit in. None when `prlimit` is not available. The software
+/// adapter is forced: a GPU driver may reserve more address space than the limit by itself.
 fn relocbench_limited(args: &[&str]) -> Option<Run> {
-    let o = Command::new("prlimit").arg("--as=3000000000").arg(bin()).arg("--quiet").args(args).output();
+    let o = Command::new("prlimit")
+        .arg("--as=3000000000")
+        .arg(bin())
+        .arg("--quiet")
+        .args(args)
+        .env("RELOCBENCH_ADAPTER", "cpu")
+        .output();
     match o {
         Ok(o) => Some(Run::from(o)),
         Err(e) => {
