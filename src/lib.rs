@@ -13,7 +13,7 @@
 pub mod analysis;
 pub mod camera;
 pub mod dataset;
-pub mod error;
+mod error;
 pub mod eval;
 pub mod gpu;
 pub mod image;

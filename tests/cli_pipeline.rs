@@ -110,7 +110,7 @@ fn synth_eval_stats_sequence_render() {
     // Simulated re-localizers score as they were built: the accurate one ≈ 1 on E_f(0.15), the
     // failing one gets exactly the N/A of the predictions it withheld (None or NaN poses).
     use relocbench::dataset::write_predictions;
-    use relocbench::synth::relocalizers::{simulate, SimKind};
+    use relocbench::synth::{simulate, SimKind};
     let accurate = simulate(&dataset, SimKind::Accurate, &val, 11).unwrap();
     let failing = simulate(&dataset, SimKind::Failing, &val, 11).unwrap();
     let withheld = failing.iter().filter(|(_, p)| !p.is_some_and(|p| p.is_valid())).count();

@@ -11,7 +11,7 @@ use std::path::Path;
 use relocbench::analysis::sequence::dataset_sequence_predictions;
 use relocbench::dataset::{write_predictions, ParseOptions, Predictions, Split};
 use relocbench::eval::DepthMode;
-use relocbench::synth::relocalizers::{simulate, SimKind};
+use relocbench::synth::{simulate, SimKind};
 use relocbench::synth::{SynthConfig, SynthSize};
 
 use super::common::{input, runtime, CliResult, Failure, Ui};

@@ -19,7 +19,7 @@ impl AdapterPreference {
     /// [`AdapterPreference::Cpu`], `gpu` or `high-performance` →
     /// [`AdapterPreference::HighPerformance`] (ASCII case ignored); `None` for anything else. Pure:
     /// the caller reads the environment.
-    pub fn from_env_value(value: &str) -> Option<AdapterPreference> {
+    pub(crate) fn from_env_value(value: &str) -> Option<AdapterPreference> {
         match value.trim().to_ascii_lowercase().as_str() {
             "cpu" => Some(AdapterPreference::Cpu),
             "gpu" | "high-performance" | "highperformance" => Some(AdapterPreference::HighPerformance),
@@ -158,7 +158,7 @@ impl Gpu {
     }
 
     /// The device's limits.
-    pub fn limits(&self) -> wgpu::Limits {
+    pub(crate) fn limits(&self) -> wgpu::Limits {
         self.device.limits()
     }
 

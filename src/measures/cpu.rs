@@ -325,7 +325,7 @@ pub struct ApproxOptions {
 }
 
 /// The pixel stride of [`pose_novelty_approx`]'s pruning pass.
-pub const PRUNE_STRIDE: usize = 16;
+pub(crate) const PRUNE_STRIDE: usize = 16;
 
 impl Default for ApproxOptions {
     fn default() -> Self {
@@ -376,7 +376,7 @@ pub fn pose_novelty_approx(
 
 /// Back-projects the valid depth pixels (`z > 0`, finite) on every `stride`-th row and column into
 /// the camera frame (metres).
-pub fn back_project_points(depth: &DepthImage, k: &Intrinsics, stride: usize) -> Vec<DVec3> {
+pub(crate) fn back_project_points(depth: &DepthImage, k: &Intrinsics, stride: usize) -> Vec<DVec3> {
     check_size(depth.width, depth.height, k);
     let stride = stride.max(1);
     let mut out = Vec::new();

@@ -37,7 +37,7 @@ pub enum ReduceStrategy {
 
 impl ReduceStrategy {
     /// The concrete strategy on `gpu` (resolves [`ReduceStrategy::Auto`]).
-    pub fn resolve(self, gpu: &Gpu) -> ReduceStrategy {
+    pub(crate) fn resolve(self, gpu: &Gpu) -> ReduceStrategy {
         match self {
             ReduceStrategy::Auto if gpu.is_cpu() => ReduceStrategy::RowLoop,
             ReduceStrategy::Auto => ReduceStrategy::Tree,
@@ -187,11 +187,6 @@ impl Dcre {
         let finish = pipes.pop().expect("two pipelines");
         let pass1 = pipes.pop().expect("two pipelines");
         Dcre { gpu: gpu.clone(), options, strategy, layout, pass1, finish }
-    }
-
-    /// The strategy in use (never `Auto`).
-    pub fn strategy(&self) -> ReduceStrategy {
-        self.strategy
     }
 
     /// DCRE of each item, in order (`None` where the depth has no valid pixel). All items go to

@@ -14,7 +14,7 @@ use crate::image::ColorImage;
 use crate::measures::kernels;
 
 /// Widest image whose per-row sums of `L²` fit the shader's u32 partials (`w · 1020² < 2³²`).
-pub const MAX_LAPLACIAN_WIDTH: u32 = 4128;
+pub(crate) const MAX_LAPLACIAN_WIDTH: u32 = 4128;
 
 /// σ ("VoL") on the GPU: `Var(L)` (population, ÷N) of the 3×3 Laplacian `[0 1 0; 1 −4 1; 0 1 0]`
 /// of the grayscale image `gray = round(0.299 R + 0.587 G + 0.114 B)` (exact integer rounding, ties

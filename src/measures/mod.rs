@@ -7,19 +7,19 @@
 //! adapter. [`Dcre`] is the shader's batched interface, [`PoseNovelty`] the exact η on any
 //! backend.
 
-pub mod pose_error;
+mod pose_error;
 
 pub use pose_error::{pose_error, PoseError};
 
-pub mod change;
+mod change;
 pub mod cpu;
-pub mod dcre;
-pub mod difficulty;
+mod dcre;
+mod difficulty;
 pub(crate) mod fast;
-pub mod hull;
+mod hull;
 mod kernels;
-pub mod novelty;
-pub mod object_reloc;
+mod novelty;
+mod object_reloc;
 mod scorer;
 
 pub use change::{Change, ChangeMeasures};

@@ -7,9 +7,9 @@ use crate::image::{DepthImage, IdImage};
 use crate::measures::cpu::dcre_masked;
 
 /// Smallest share of the frame's valid pixels a moved object must cover.
-pub const MIN_OBJECT_COVERAGE: f64 = 0.10;
+pub(crate) const MIN_OBJECT_COVERAGE: f64 = 0.10;
 /// DCRE below which a prediction counts as localized against the object.
-pub const OBJECT_DCRE_THRESHOLD: f64 = 0.05;
+pub(crate) const OBJECT_DCRE_THRESHOLD: f64 = 0.05;
 
 /// For a failed prediction `pred` of a frame with ground truth `gt`, depth `D = R_D(M_s, P)` and ids
 /// `L = R_S(M_s, P)`: the instance id of a rigidly moved object the prediction localized against,

@@ -109,11 +109,6 @@ impl DcreScorer {
         self.backend
     }
 
-    /// Its options.
-    pub fn options(&self) -> DcreOptions {
-        self.options
-    }
-
     /// DCRE of `depth` (rendered or read at the ground-truth pose `gt`, intrinsics `k`) with each
     /// pose of `preds` as the prediction, in order; `None` where no pixel has depth. Errors when
     /// the depth's size differs from `k`, when a texture is not `R32Float` with `COPY_SRC`, or when

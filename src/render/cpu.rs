@@ -12,7 +12,7 @@ use crate::render::FrameImages;
 
 /// Bilinear lookup with repeat addressing, as the GPU sampler does: texel `(i, j)` has its centre at
 /// `((i + 0.5)/w, (j + 0.5)/h)` in UV space (top-left origin).
-pub fn sample_bilinear(tex: &ColorImage, uv: DVec2) -> [f64; 4] {
+pub(crate) fn sample_bilinear(tex: &ColorImage, uv: DVec2) -> [f64; 4] {
     let (w, h) = (tex.width as i64, tex.height as i64);
     let x = uv.x * w as f64 - 0.5;
     let y = uv.y * h as f64 - 0.5;

@@ -34,11 +34,11 @@ use crate::image::{ColorImage, DepthImage, IdImage, Image};
 use crate::model::Model;
 
 /// Format of the colour target.
-pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+pub(crate) const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 /// Format of the linear depth target (metres).
-pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+pub(crate) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 /// Format of the instance-id target.
-pub const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+pub(crate) const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Which images one render pass writes.
@@ -171,7 +171,7 @@ pub struct Renderer {
 
 /// `clip_from_camera` for OpenCV intrinsics: pixel centre `(c, r)` lands on framebuffer coordinate
 /// `(c + 0.5, r + 0.5)`, y flips, depth maps `[near, far]` to `[0, 1]`.
-pub fn clip_from_camera(k: &Intrinsics, near: f64, far: f64) -> DMat4 {
+pub(crate) fn clip_from_camera(k: &Intrinsics, near: f64, far: f64) -> DMat4 {
     let (w, h) = (k.width as f64, k.height as f64);
     let a = 2.0 * k.fx / w;
     let b = 2.0 * (k.cx + 0.5) / w - 1.0;
@@ -287,16 +287,6 @@ impl Renderer {
             pipelines: Mutex::new(HashMap::new()),
             uniform_stride,
         }
-    }
-
-    /// The context this renderer runs on.
-    pub fn gpu(&self) -> &Gpu {
-        &self.gpu
-    }
-
-    /// The options it was built with.
-    pub fn options(&self) -> &RenderOptions {
-        &self.options
     }
 
     fn pipeline(&self, targets: Targets) -> wgpu::RenderPipeline {

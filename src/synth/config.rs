@@ -20,7 +20,7 @@ pub enum SynthSize {
 
 impl SynthSize {
     /// Test sequences per scene.
-    pub fn tests_per_scene(self) -> Vec<usize> {
+    pub(crate) fn tests_per_scene(self) -> Vec<usize> {
         match self {
             SynthSize::Small => vec![2, 1],
             SynthSize::Medium => vec![3; 4],
@@ -30,7 +30,7 @@ impl SynthSize {
     }
 
     /// Default frames per sequence.
-    pub fn frames_per_sequence(self) -> usize {
+    pub(crate) fn frames_per_sequence(self) -> usize {
         match self {
             SynthSize::Small => 64,
             SynthSize::Medium => 200,
@@ -39,7 +39,7 @@ impl SynthSize {
     }
 
     /// Object count range per scene.
-    pub fn objects(self) -> (usize, usize) {
+    pub(crate) fn objects(self) -> (usize, usize) {
         match self {
             SynthSize::Small => (15, 18),
             SynthSize::Medium => (15, 30),

@@ -7,7 +7,7 @@ use crate::synth::rng::Rng;
 
 /// Per-frame exposure gains of a sequence: a slow random walk around a per-sequence level with
 /// occasional auto-exposure jumps that decay over ~10 frames.
-pub fn exposures(rng: &mut Rng, n: usize) -> Vec<f32> {
+pub(crate) fn exposures(rng: &mut Rng, n: usize) -> Vec<f32> {
     let base = rng.range(0.85, 1.15);
     let mut walk = 0.0f64;
     let mut jump = 0.0f64;
@@ -44,7 +44,7 @@ fn sample(img: &ColorImage, x: f32, y: f32) -> [f32; 3] {
 }
 
 /// Side of the square tiles [`motion_blur`] blurs with one motion vector.
-pub const BLUR_TILE: usize = 8;
+pub(crate) const BLUR_TILE: usize = 8;
 
 /// Motion blur: the image is averaged along the motion during the exposure (16% of the frame
 /// interval, centred on the frame), `s = 0.08 (u_next − u_prev)`, at most 16 px, where `u_prev`,
@@ -57,7 +57,7 @@ pub const BLUR_TILE: usize = 8;
 ///
 /// Measured on the 2-core VM, 540×960, one thread: ≈ 8 ms at a mean blur of 2.5 px; the per-pixel
 /// version this replaced took 110 ms (scalar bilinear samples, ≈ 25 ns each).
-pub fn motion_blur(
+pub(crate) fn motion_blur(
     color: &ColorImage,
     depth: &DepthImage,
     k: &Intrinsics,
@@ -200,7 +200,7 @@ fn normal_table() -> &'static [f32; 4096] {
 /// per channel gives ≈ 20·(0.67σ)² on the grey image. σ ≈ 1.3 at mid-grey keeps that floor near 15,
 /// so plain walls and blurred frames fall under the texture-less threshold (33) as in RIO10;
 /// the previous σ ≈ 5.5 put every frame above 90.
-pub fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> ColorImage {
+pub(crate) fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> ColorImage {
     let table = normal_table();
     let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
     let r2max = cx * cx + cy * cy;

@@ -58,7 +58,7 @@
 mod config;
 pub(crate) mod effects;
 mod plan;
-pub mod relocalizers;
+mod relocalizers;
 mod rng;
 pub(crate) mod scene;
 pub(crate) mod textures;
