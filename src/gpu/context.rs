@@ -158,7 +158,7 @@ impl Gpu {
     }
 
     /// The device's limits.
-    pub(crate) fn limits(&self) -> wgpu::Limits {
+    pub fn limits(&self) -> wgpu::Limits {
         self.device.limits()
     }
 
