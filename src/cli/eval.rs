@@ -40,6 +40,7 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         gpu: None,
         gpu_options: gpu_options(),
         threads: Some(eval_threads()),
+        dcre_backend: None,
     };
     let eval = input(Evaluation::new(&data, &selection, options))?;
     if eval.frames().is_empty() {
@@ -47,6 +48,7 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
     let report = runtime(eval.run(&preds, ui))?;
+    ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
     print!("{}", report.table_text());
     let problems = report.problems_text();
     if !problems.is_empty() {

@@ -1,13 +1,14 @@
-//! Per-frame depth for the evaluation, as decoded or rendered, and the f32 DCRE kernel run on it.
+//! Per-frame depth for the evaluation, as decoded or rendered, handed to the DCRE scorer.
 //!
 //! The hot path of `relocbench eval` is, per frame: decode the depth PNG into a reused buffer
-//! ([`crate::dataset::png16::decode_png16_into`]) and run the DCRE kernel for every method on the
-//! decoded big-endian millimetres directly ([`FrameDepth::Mm16Be`]), while the buffer is still in
-//! cache. No `f32` image is built unless `Obj.` needs one.
+//! ([`crate::dataset::png16::decode_png16_into`]) and score every method on the decoded
+//! big-endian millimetres directly ([`FrameDepth::Mm16Be`] as
+//! [`DepthSource::MillimetresBe`]), while the buffer is still in cache. Rendered depth is an
+//! image (CPU backends) or stays a texture (the GPU backend). No `f32` image is built unless
+//! `Obj.` needs one.
 
-use crate::camera::{Intrinsics, Pose};
 use crate::image::{DepthImage, Image};
-use crate::measures::fast::{self, Simd};
+use crate::measures::DepthSource;
 
 /// The depth of one frame as the evaluation holds it.
 #[derive(Clone, Copy, Debug)]
@@ -16,6 +17,8 @@ pub(crate) enum FrameDepth<'a> {
     Mm16Be { width: u32, height: u32, data: &'a [[u8; 2]] },
     /// A rendered depth image in metres.
     Metres(&'a DepthImage),
+    /// A rendered `R32Float` depth texture in metres, on the GPU.
+    Texture(&'a wgpu::Texture),
 }
 
 impl<'a> FrameDepth<'a> {
@@ -26,20 +29,15 @@ impl<'a> FrameDepth<'a> {
         FrameDepth::Mm16Be { width, height, data }
     }
 
-    /// DCRE of this frame for one prediction, single-threaded (the evaluation runs frames in
-    /// parallel); the same values as [`crate::measures::cpu::dcre_f32`] up to f32 rounding
-    /// (≤ 1e-6). `None` when no pixel
-    /// has depth. The size must match `k` (checked by the caller).
-    pub(crate) fn dcre(&self, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
-        let inv_diag = (1.0 / k.diagonal()) as f32;
-        let (sum, n) = match *self {
-            FrameDepth::Mm16Be { width, data, .. } => {
-                let m = fast::dcre_rows_scaled(k, gt, pred, 1e-3);
-                fast::sum_mm_be(data, width as usize, 0, &m, inv_diag, strict, Simd::Auto)
+    /// The depth as the DCRE scorer takes it.
+    pub(crate) fn source(&self) -> DepthSource<'a> {
+        match *self {
+            FrameDepth::Mm16Be { width, height, data } => {
+                DepthSource::MillimetresBe { bytes: bytemuck::cast_slice(data), width, height }
             }
-            FrameDepth::Metres(d) => return fast::dcre_metres_serial(d, k, gt, pred, strict),
-        };
-        (n > 0).then(|| sum / n as f64)
+            FrameDepth::Metres(d) => DepthSource::Image(d),
+            FrameDepth::Texture(t) => DepthSource::Texture(t),
+        }
     }
 
     /// The frame's size.
@@ -47,18 +45,21 @@ impl<'a> FrameDepth<'a> {
         match *self {
             FrameDepth::Mm16Be { width, height, .. } => (width, height),
             FrameDepth::Metres(d) => (d.width, d.height),
+            FrameDepth::Texture(t) => (t.width(), t.height()),
         }
     }
 
-    /// The depth in metres (as [`crate::dataset::png16::read_depth_png`] reads it).
-    pub(crate) fn to_image(self) -> DepthImage {
+    /// The depth in metres (as [`crate::dataset::png16::read_depth_png`] reads it); `None` for a
+    /// texture (read it back).
+    pub(crate) fn to_image(self) -> Option<DepthImage> {
         match self {
-            FrameDepth::Mm16Be { width, height, data } => Image::from_vec(
+            FrameDepth::Mm16Be { width, height, data } => Some(Image::from_vec(
                 width,
                 height,
                 data.iter().map(|&b| u16::from_be_bytes(b) as f32 / 1000.0).collect(),
-            ),
-            FrameDepth::Metres(d) => d.clone(),
+            )),
+            FrameDepth::Metres(d) => Some(d.clone()),
+            FrameDepth::Texture(_) => None,
         }
     }
 }
@@ -66,9 +67,11 @@ impl<'a> FrameDepth<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::{Intrinsics, Pose};
     use crate::dataset::png16::read_depth_png as load_depth_png;
     use crate::image::Image;
     use crate::measures::cpu::dcre_f32 as dcre;
+    use crate::measures::{DcreBackend, DcreOptions, DcreScorer};
     use glam::{DQuat, DVec3};
 
     /// Plain f64 DCRE straight from SPEC §4 (independent of the kernel above).
@@ -155,11 +158,12 @@ mod tests {
         let d = random_depth(w, h, 11).quantized_mm();
         let be: Vec<u8> = d.data.iter().flat_map(|&z| crate::image::depth_to_mm(z).to_be_bytes()).collect();
         let fd = FrameDepth::from_png_buffer(&be, w, h);
-        assert_eq!(fd.to_image(), d);
+        assert_eq!(fd.to_image(), Some(d.clone()));
+        let fast = DcreScorer::new(None, DcreBackend::Fast, DcreOptions::default()).unwrap();
         let gt = Pose::from_quat_translation(DQuat::from_rotation_x(0.1), DVec3::new(0.1, 0.2, 0.3));
         for pred in [gt, gt.transformed(glam::DMat4::from_rotation_y(0.2))] {
-            let a = fd.dcre(&k, &gt, &pred, false).unwrap();
-            let b = FrameDepth::Metres(&d).dcre(&k, &gt, &pred, false).unwrap();
+            let a = fast.score(fd.source(), &k, &gt, &[pred]).unwrap()[0].unwrap();
+            let b = fast.score(FrameDepth::Metres(&d).source(), &k, &gt, &[pred]).unwrap()[0].unwrap();
             let c = dcre_f64(&d, &k, &gt, &pred, false).unwrap();
             assert!((a - c).abs() < 1e-6 && (b - c).abs() < 1e-6, "{a} {b} {c}");
         }
@@ -183,7 +187,7 @@ mod tests {
         assert_eq!(a, d);
         let mut buf = Vec::new();
         let (w, h) = crate::dataset::png16::decode_png16_into(&path, &mut buf).unwrap();
-        assert_eq!(FrameDepth::from_png_buffer(&buf, w, h).to_image(), d);
+        assert_eq!(FrameDepth::from_png_buffer(&buf, w, h).to_image(), Some(d));
         // Not a grayscale PNG: a named parse error.
         let c = Image::filled(3, 3, [1u8, 2, 3, 255]);
         c.save_png(dir.join("c.png")).unwrap();

@@ -48,11 +48,12 @@ pub use summary::{FrameError, ProblemCounts, Summary, FAILURE_THRESHOLD, TABLE3_
 use crate::camera::{Intrinsics, Pose};
 use crate::dataset::{png16, LineIssue, Predictions};
 use crate::error::{Error, Result};
+use crate::gpu::readback;
 use crate::gpu::{Gpu, GpuOptions};
-use crate::image::{DepthImage, IdImage};
-use crate::measures::pose_error;
+use crate::image::{DepthImage, IdImage, Image};
+use crate::measures::{pose_error, DcreBackend, DcreOptions, DcreScorer, ReduceStrategy};
 use crate::model::Model;
-use crate::render::{FrameImages, GpuModel, Renderer, Targets};
+use crate::render::{Frame, FrameImages, GpuModel, Renderer, Targets};
 
 /// Where the depth `D` of a ground-truth frame comes from (SPEC §4).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -84,6 +85,12 @@ pub struct EvalOptions {
     /// frame's task reads its depth PNG, and with the page cache cold those reads wait on the disk
     /// while the extra threads keep the cores busy (BENCHMARKS.md, "Evaluation").
     pub threads: Option<usize>,
+    /// Which DCRE implementation scores ([`DcreScorer`]). `None`: [`DcreBackend::auto`] on the
+    /// evaluation's GPU — the shader on a real GPU (rendered depth then stays on the GPU and only
+    /// scalars come back), the f32 CPU kernel on a CPU adapter; when no adapter can be created and
+    /// no depth must be rendered, [`DcreBackend::Fast`] (with a warning). The report says which
+    /// one scored ([`Report::dcre_backend`]).
+    pub dcre_backend: Option<DcreBackend>,
 }
 
 /// Progress reporting for long evaluations (the CLI shows a progress bar). `()` reports nothing.
@@ -163,6 +170,14 @@ enum FrameProblem {
 
 /// A frame's rendered images, or why there are none.
 type Rendered<T> = std::result::Result<T, FrameProblem>;
+
+/// A rendered depth: read back (CPU backends), or still on the GPU (the GPU backend).
+enum RenderedDepth {
+    /// Read back to the CPU, metres.
+    Image(DepthImage),
+    /// The rendered frame, its depth texture on the GPU.
+    Texture(Frame),
+}
 /// A frame's depth PNG decoded into its chunk buffer (the size), or why not; `None`: not needed.
 type Decoded = Option<std::result::Result<(u32, u32), FrameProblem>>;
 
@@ -195,7 +210,7 @@ struct Chunk<'e> {
 
 /// The frames of a chunk with depth: rendered, or decoded into the chunk's buffers.
 struct ChunkDepth<'b> {
-    rendered: Vec<Option<Rendered<DepthImage>>>,
+    rendered: Vec<Option<Rendered<RenderedDepth>>>,
     decoded: Vec<Decoded>,
     buffers: &'b [Vec<u8>],
 }
@@ -291,14 +306,16 @@ impl<'a> Evaluation<'a> {
     fn run_here(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
         let mut methods = self.select_frames(predictions);
         let mut state = RunState::default();
+        let scorer = self.scorer()?;
         let mut buffers: Vec<Vec<u8>> = vec![Vec::new(); CHUNK];
         progress.start("evaluating", self.frames.len() as u64);
         let mut start = 0;
         while start < self.frames.len() {
             let chunk = self.chunk_at(start, &methods);
             let n = chunk.frames.len();
-            let rendered = self.render_depth(&chunk, &mut state)?;
-            let (decoded, mut results) = self.score_chunk(&chunk, &rendered, &mut buffers[..n], &methods);
+            let rendered = self.render_depth(&chunk, &scorer, &mut state)?;
+            let (decoded, mut results) =
+                self.score_chunk(&chunk, &rendered, &mut buffers[..n], &methods, &scorer)?;
             let depth = ChunkDepth { rendered, decoded, buffers: &buffers[..n] };
             self.relocalize_objects(&chunk, &depth, &methods, &mut results, &mut state)?;
             collect_chunk(&chunk, &depth, results, &mut methods);
@@ -306,7 +323,33 @@ impl<'a> Evaluation<'a> {
             start += n;
         }
         progress.finish();
-        Ok(self.assemble(predictions, methods, state))
+        Ok(self.assemble(predictions, methods, state, scorer.backend()))
+    }
+
+    /// Whether some frame's depth must be rendered.
+    fn needs_render(&self) -> bool {
+        self.frames.iter().any(|f| self.renders(f))
+    }
+
+    /// The DCRE scorer of a run, on [`EvalOptions::dcre_backend`] or [`DcreBackend::auto`].
+    fn scorer(&self) -> Result<DcreScorer> {
+        let options = DcreOptions { strict: self.options.strict_dcre, strategy: ReduceStrategy::Auto };
+        let backend = match self.options.dcre_backend {
+            Some(b) => b,
+            None => match self.gpu() {
+                Ok(g) => DcreBackend::auto(g),
+                Err(e) if !self.needs_render() => {
+                    log::warn!("no GPU for DCRE ({e}); scoring with the CPU kernel");
+                    DcreBackend::Fast
+                }
+                Err(e) => return Err(e),
+            },
+        };
+        let gpu = match backend {
+            DcreBackend::Gpu => Some(self.gpu()?),
+            _ => self.gpu.get(),
+        };
+        DcreScorer::new(gpu, backend, options)
     }
 
     /// Stage 1, select frames: per method, the valid predicted pose of each ground-truth frame,
@@ -367,56 +410,89 @@ impl<'a> Evaluation<'a> {
 
     /// Stage 2a, depth that must be rendered: the predicted frames of the chunk that
     /// [`Evaluation::renders`], on the GPU in one batch. The other frames get `None`.
+    /// On the GPU backend the depth stays on the GPU (a texture per frame); the CPU backends read
+    /// it back.
     fn render_depth(
         &self,
         chunk: &Chunk<'_>,
+        scorer: &DcreScorer,
         state: &mut RunState,
-    ) -> Result<Vec<Option<Rendered<DepthImage>>>> {
+    ) -> Result<Vec<Option<Rendered<RenderedDepth>>>> {
         let n = chunk.frames.len();
-        let mut rendered: Vec<Option<Rendered<DepthImage>>> = (0..n).map(|_| None).collect();
+        let mut rendered: Vec<Option<Rendered<RenderedDepth>>> = (0..n).map(|_| None).collect();
         let to_render: Vec<usize> =
             (0..n).filter(|&i| chunk.wanted[i] && self.renders(&chunk.frames[i])).collect();
         if !to_render.is_empty() {
             state.used_render = true;
             let frames: Vec<&EvalFrame> = to_render.iter().map(|&i| &chunk.frames[i]).collect();
-            let images = state.gpu.render(self, chunk.sequence, &frames, Targets::DEPTH)?;
-            for (&i, r) in to_render.iter().zip(images) {
-                rendered[i] = Some(r.map(|img| img.depth.expect("depth rendered")));
+            let depth: Vec<Rendered<RenderedDepth>> = if scorer.backend() == DcreBackend::Gpu {
+                match state.gpu.render_frames(self, chunk.sequence, &frames, Targets::DEPTH)? {
+                    Ok(frames) => frames.into_iter().map(|f| Ok(RenderedDepth::Texture(f))).collect(),
+                    Err(e) => frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect(),
+                }
+            } else {
+                let images = state.gpu.render(self, chunk.sequence, &frames, Targets::DEPTH)?;
+                images
+                    .into_iter()
+                    .map(|r| r.map(|img| RenderedDepth::Image(img.depth.expect("depth rendered"))))
+                    .collect()
+            };
+            for (&i, r) in to_render.iter().zip(depth) {
+                rendered[i] = Some(r);
             }
         }
         state.used_png |= (0..n).any(|i| chunk.wanted[i] && !self.renders(&chunk.frames[i]));
         Ok(rendered)
     }
 
-    /// Stages 2b and 3, in one parallel task per frame: decode the frame's depth PNG into its
-    /// reused buffer (unless rendered) and score every method on it while the buffer is in cache.
+    /// Stages 2b and 3: decode each frame's depth PNG into its reused buffer (unless rendered)
+    /// and score every method's prediction of the frame with one [`DcreScorer::score`] call. On
+    /// the CPU backends both run in one parallel task per frame, while the buffer is in cache; on
+    /// the GPU backend the frames are decoded in parallel, then scored one dispatch per frame.
     /// Returns per frame what was decoded, and per frame and method the errors (`None`: no
-    /// valid prediction).
+    /// valid prediction). Errors: a GPU failure while scoring.
     fn score_chunk(
         &self,
         chunk: &Chunk<'_>,
-        rendered: &[Option<Rendered<DepthImage>>],
+        rendered: &[Option<Rendered<RenderedDepth>>],
         buffers: &mut [Vec<u8>],
         methods: &[MethodRun],
-    ) -> (Vec<Decoded>, Vec<Vec<Option<FrameError>>>) {
-        let strict = self.options.strict_dcre;
-        chunk
+        scorer: &DcreScorer,
+    ) -> Result<(Vec<Decoded>, Vec<Vec<Option<FrameError>>>)> {
+        let decode = |i: usize, f: &EvalFrame, buf: &mut Vec<u8>| -> Decoded {
+            (chunk.wanted[i] && rendered[i].is_none()).then(|| decode_depth(f, buf))
+        };
+        let score = |i: usize, decoded: &Decoded, buf: &[u8]| -> Result<Vec<Option<FrameError>>> {
+            let depth = frame_depth(&rendered[i], decoded, buf);
+            let preds: Vec<Option<Pose>> = methods.iter().map(|m| m.poses[chunk.start + i]).collect();
+            score_frame(&chunk.frames[i], &preds, &depth, scorer)
+        };
+        if scorer.backend() == DcreBackend::Gpu {
+            let decoded: Vec<Decoded> = chunk
+                .frames
+                .par_iter()
+                .zip(buffers.par_iter_mut())
+                .enumerate()
+                .map(|(i, (f, buf))| decode(i, f, buf))
+                .collect();
+            let results =
+                (0..chunk.frames.len()).map(|i| score(i, &decoded[i], &buffers[i])).collect::<Result<_>>()?;
+            return Ok((decoded, results));
+        }
+        let (decoded, results): (Vec<Decoded>, Vec<Result<Vec<Option<FrameError>>>>) = chunk
             .frames
             .par_iter()
             .zip(buffers.par_iter_mut())
             .enumerate()
             .map(|(i, (f, buf))| {
-                let decoded = (chunk.wanted[i] && rendered[i].is_none()).then(|| decode_depth(f, buf));
-                let depth = frame_depth(&rendered[i], &decoded, buf);
-                let errors = methods
-                    .iter()
-                    .map(|m| m.poses[chunk.start + i].map(|pred| score_frame(f, &pred, &depth, strict)))
-                    .collect();
+                let decoded = decode(i, f, buf);
+                let errors = score(i, &decoded, buf);
                 (decoded, errors)
             })
             .collect::<Vec<_>>()
             .into_iter()
-            .unzip()
+            .unzip();
+        Ok((decoded, results.into_iter().collect::<Result<_>>()?))
     }
 
     /// Stage 4, object re-localization (SPEC §9): in sequences with moved objects, each failed
@@ -454,12 +530,29 @@ impl<'a> Evaluation<'a> {
                 ids[i] = Some(r.map(|img| img.ids.expect("ids rendered")));
             }
         }
+        // Depth still on the GPU is read back for these frames only.
+        let on_gpu: Vec<(usize, &wgpu::Texture)> = need
+            .iter()
+            .filter_map(|&i| match depth.get(i) {
+                Some(Ok(FrameDepth::Texture(t))) if matches!(ids[i], Some(Ok(_))) => Some((i, t)),
+                _ => None,
+            })
+            .collect();
+        let mut read_back: Vec<Option<DepthImage>> = (0..n).map(|_| None).collect();
+        if !on_gpu.is_empty() {
+            let textures: Vec<&wgpu::Texture> = on_gpu.iter().map(|&(_, t)| t).collect();
+            let data = readback::read_textures(self.gpu()?, &textures)?;
+            for (&(i, t), bytes) in on_gpu.iter().zip(data) {
+                read_back[i] =
+                    Some(Image::from_vec(t.width(), t.height(), bytemuck::pod_collect_to_vec(&bytes)));
+            }
+        }
         results.par_iter_mut().enumerate().for_each(|(i, per_frame)| {
             let (Some(Ok(d)), Some(Ok(l))) = (depth.get(i), &ids[i]) else { return };
             if d.size() != (l.width, l.height) {
                 return;
             }
-            let d = &d.to_image();
+            let Some(d) = &d.to_image().or_else(|| read_back[i].clone()) else { return };
             let f = &chunk.frames[i];
             for (m, r) in per_frame.iter_mut().enumerate() {
                 let Some(e) = r else { continue };
@@ -488,7 +581,13 @@ impl<'a> Evaluation<'a> {
     }
 
     /// Stage 5, assemble the report: the summaries, the depth source, the dataset problems.
-    fn assemble(&self, predictions: &[Predictions], methods: Vec<MethodRun>, state: RunState) -> Report {
+    fn assemble(
+        &self,
+        predictions: &[Predictions],
+        methods: Vec<MethodRun>,
+        state: RunState,
+        dcre_backend: DcreBackend,
+    ) -> Report {
         let with_objects = self.with_objects();
         let methods = predictions
             .iter()
@@ -516,6 +615,7 @@ impl<'a> Evaluation<'a> {
             frames: self.frames.len(),
             with_objects,
             depth_source: depth_source.to_string(),
+            dcre_backend,
             dataset_problems,
             methods,
         }
@@ -562,44 +662,50 @@ fn decode_depth(f: &EvalFrame, buf: &mut Vec<u8>) -> std::result::Result<(u32, u
     Ok((w, h))
 }
 
-/// `Δt`, `Δθ` and DCRE of one prediction on one frame (DCRE `None` when the depth is unavailable
-/// or has no valid pixel).
+/// `Δt`, `Δθ` and DCRE of every method's prediction (`preds`, per method; `None`: no valid
+/// prediction) on one frame, the DCRE of all of them with one [`DcreScorer::score`] call (DCRE
+/// `None` when the depth is unavailable or has no valid pixel).
 fn score_frame(
     f: &EvalFrame,
-    pred: &Pose,
+    preds: &[Option<Pose>],
     depth: &Option<std::result::Result<FrameDepth<'_>, &FrameProblem>>,
-    strict: bool,
-) -> FrameError {
-    let pe = pose_error(&f.ground_truth, pred);
-    let dcre = match depth {
-        Some(Ok(d)) => frame_dcre(d, &f.intrinsics, &f.ground_truth, pred, strict),
-        _ => None,
+    scorer: &DcreScorer,
+) -> Result<Vec<Option<FrameError>>> {
+    let poses: Vec<Pose> = preds.iter().flatten().copied().collect();
+    let mut dcre = match depth {
+        Some(Ok(d)) if !poses.is_empty() => {
+            scorer.score(d.source(), &f.intrinsics, &f.ground_truth, &poses)?.into_iter()
+        }
+        _ => vec![None; poses.len()].into_iter(),
     };
-    FrameError {
-        frame: f.id.clone(),
-        translation_m: pe.translation_m,
-        rotation_deg: pe.rotation_deg,
-        dcre,
-        object_relocalized: false,
-    }
-}
-
-/// The evaluation's one per-frame DCRE call (SPEC §4), single-threaded (frames run in parallel).
-/// Today the fast CPU kernel on the decoded millimetres or the rendered metres
-/// ([`FrameDepth::dcre`]); the one place to re-point at a `measures` DCRE front door with a backend.
-fn frame_dcre(depth: &FrameDepth<'_>, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
-    depth.dcre(k, gt, pred, strict)
+    Ok(preds
+        .iter()
+        .map(|pred| {
+            let pred = (*pred)?;
+            let pe = pose_error(&f.ground_truth, &pred);
+            Some(FrameError {
+                frame: f.id.clone(),
+                translation_m: pe.translation_m,
+                rotation_deg: pe.rotation_deg,
+                dcre: dcre.next().expect("one score per pose"),
+                object_relocalized: false,
+            })
+        })
+        .collect())
 }
 
 /// The depth of a frame of a chunk: rendered, or decoded into `buf` (`decoded` = its size), or why
 /// there is none (`None`: not needed).
 fn frame_depth<'b>(
-    rendered: &'b Option<Rendered<DepthImage>>,
+    rendered: &'b Option<Rendered<RenderedDepth>>,
     decoded: &'b Decoded,
     buf: &'b [u8],
 ) -> Option<std::result::Result<FrameDepth<'b>, &'b FrameProblem>> {
     match (rendered, decoded) {
-        (Some(Ok(d)), _) => Some(Ok(FrameDepth::Metres(d))),
+        (Some(Ok(RenderedDepth::Image(d))), _) => Some(Ok(FrameDepth::Metres(d))),
+        (Some(Ok(RenderedDepth::Texture(f))), _) => {
+            Some(Ok(FrameDepth::Texture(f.depth_texture().expect("depth rendered"))))
+        }
         (Some(Err(e)), _) | (None, Some(Err(e))) => Some(Err(e)),
         (None, Some(Ok((w, h)))) => Some(Ok(FrameDepth::from_png_buffer(buf, *w, *h))),
         (None, None) => None,
@@ -623,6 +729,24 @@ impl GpuState {
         frames: &[&EvalFrame],
         targets: Targets,
     ) -> Result<Vec<Rendered<FrameImages>>> {
+        Ok(match self.render_frames(eval, seq, frames, targets)? {
+            Ok(rendered) => {
+                let r = self.renderer.as_ref().expect("created with the model");
+                r.read_batch(&rendered)?.into_iter().map(Ok).collect()
+            }
+            Err(e) => frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect(),
+        })
+    }
+
+    /// [`GpuState::render`] without the readback: the frames stay on the GPU, or all of them
+    /// share the model's problem.
+    fn render_frames(
+        &mut self,
+        eval: &Evaluation<'_>,
+        seq: &str,
+        frames: &[&EvalFrame],
+        targets: Targets,
+    ) -> Result<std::result::Result<Vec<Frame>, Arc<Error>>> {
         if self.model.as_ref().is_none_or(|(s, _)| s != seq) {
             self.model = None; // free the previous sequence's model first
                                // Load the model before creating a GPU, so a missing model needs no adapter.
@@ -640,7 +764,7 @@ impl GpuState {
         let (_, model) = self.model.as_ref().expect("set");
         let model = match model {
             Ok(m) => m,
-            Err(e) => return Ok(frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect()),
+            Err(e) => return Ok(Err(e.clone())),
         };
         let r = self.renderer.as_ref().expect("created with the model");
         let mut out = Vec::with_capacity(frames.len());
@@ -650,10 +774,9 @@ impl GpuState {
             let k = frames[i].intrinsics;
             let j = (i..frames.len()).find(|&j| frames[j].intrinsics != k).unwrap_or(frames.len());
             let poses: Vec<Pose> = frames[i..j].iter().map(|f| f.ground_truth).collect();
-            let rendered = r.render_batch(model, &poses, &k, targets)?;
-            out.extend(r.read_batch(&rendered)?.into_iter().map(Ok));
+            out.extend(r.render_batch(model, &poses, &k, targets)?);
             i = j;
         }
-        Ok(out)
+        Ok(Ok(out))
     }
 }

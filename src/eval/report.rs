@@ -166,6 +166,10 @@ pub struct Report {
     pub with_objects: bool,
     /// How depth was obtained (`png`, `render`, `png+render`).
     pub depth_source: String,
+    /// The DCRE implementation that scored ([`crate::eval::EvalOptions::dcre_backend`]); not
+    /// written to `summary.json`.
+    #[serde(skip)]
+    pub dcre_backend: crate::measures::DcreBackend,
     /// Dataset-level problems (frames without ground truth, missing instance ids).
     pub dataset_problems: DatasetProblems,
     /// One entry per method, in input order.
