@@ -25,6 +25,7 @@ pub struct EvalArgs {
 /// Runs the command; returns the report.
 pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
+    runtime(Report::check_out(&args.out))?;
     let mut data = super::open_dataset(ui, &args.data)?;
     if let Some(path) = &args.scan_ids {
         data = input(data.with_scan_ids(path))?;

@@ -290,9 +290,11 @@ impl<'a> Evaluation<'a> {
     /// of [`EvalOptions::threads`] threads (built for this call; when it cannot be built, the
     /// caller's pool is used).
     ///
-    /// Errors: a GPU failure while rendering depth or instance ids ([`Error::Gpu`],
-    /// [`Error::NoAdapter`]). Problems of single frames (an unreadable depth PNG, a model that
-    /// cannot be loaded) are not errors: they are counted and listed in the report.
+    /// Errors: a GPU failure while rendering depth or instance ids or scoring ([`Error::Gpu`],
+    /// [`Error::NoAdapter`]); a sequence's model that cannot be loaded or uploaded when depth must
+    /// be rendered from it (the model's error: its frames could not be scored). Problems of single
+    /// frames (an unreadable depth PNG, a model missing only for the instance ids of `Obj.`) are
+    /// not errors: they are counted and listed in the report.
     pub fn run(&self, predictions: &[Predictions], progress: &dyn Progress) -> Result<Report> {
         let pool =
             self.options.threads.and_then(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().ok());
@@ -428,14 +430,17 @@ impl<'a> Evaluation<'a> {
             let depth: Vec<Rendered<RenderedDepth>> = if scorer.backend() == DcreBackend::Gpu {
                 match state.gpu.render_frames(self, chunk.sequence, &frames, Targets::DEPTH)? {
                     Ok(frames) => frames.into_iter().map(|f| Ok(RenderedDepth::Texture(f))).collect(),
-                    Err(e) => frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect(),
+                    Err(_) => return Err(state.gpu.take_model_error(chunk.sequence)),
                 }
             } else {
-                let images = state.gpu.render(self, chunk.sequence, &frames, Targets::DEPTH)?;
-                images
-                    .into_iter()
-                    .map(|r| r.map(|img| RenderedDepth::Image(img.depth.expect("depth rendered"))))
-                    .collect()
+                let mut depth = Vec::with_capacity(frames.len());
+                for r in state.gpu.render(self, chunk.sequence, &frames, Targets::DEPTH)? {
+                    match r {
+                        Ok(img) => depth.push(Ok(RenderedDepth::Image(img.depth.expect("depth rendered")))),
+                        Err(_) => return Err(state.gpu.take_model_error(chunk.sequence)),
+                    }
+                }
+                depth
             };
             for (&i, r) in to_render.iter().zip(depth) {
                 rendered[i] = Some(r);
@@ -589,17 +594,14 @@ impl<'a> Evaluation<'a> {
         dcre_backend: DcreBackend,
     ) -> Report {
         let with_objects = self.with_objects();
-        let methods = predictions
+        let mut renamed = ProblemList::default();
+        let names = method_names(predictions, &mut renamed);
+        let methods = names
             .iter()
             .zip(methods)
-            .map(|(pred, m)| {
-                let summary = Summary::compute(
-                    &pred.method,
-                    self.frames.len(),
-                    &m.errors,
-                    with_objects,
-                    m.problems.counts(),
-                );
+            .map(|(name, m)| {
+                let summary =
+                    Summary::compute(name, self.frames.len(), &m.errors, with_objects, m.problems.counts());
                 MethodReport { summary, errors: m.errors, problems: m.problems }
             })
             .collect();
@@ -608,8 +610,11 @@ impl<'a> Evaluation<'a> {
             (false, true) => "render",
             _ => "png",
         };
-        let dataset_problems =
-            DatasetProblems { no_instance_ids: state.no_instance_ids, ..self.dataset_problems.clone() };
+        let dataset_problems = DatasetProblems {
+            no_instance_ids: state.no_instance_ids,
+            renamed_methods: renamed,
+            ..self.dataset_problems.clone()
+        };
         Report {
             sequences: self.sequences.clone(),
             frames: self.frames.len(),
@@ -620,6 +625,44 @@ impl<'a> Evaluation<'a> {
             methods,
         }
     }
+}
+
+/// The report's own files and folders in `--out`, which a method's folder must not be or shadow.
+const RESERVED: [&str; 5] = ["summary", "cumulative", "problems", "filters", "change_correlation"];
+
+/// The methods' names (their folders in `--out`): the file stems, except that a name that would
+/// escape `--out` or collide with the report's files (empty, `.`, `..`, a path separator, a
+/// leading `.`, a name starting with one of [`RESERVED`]) is prefixed with `method-`
+/// (separators become `_`), and a repeated name gets `-2`, `-3`, …. Each rename is warned about
+/// and listed in `renamed`, naming the file.
+fn method_names(predictions: &[Predictions], renamed: &mut ProblemList) -> Vec<String> {
+    let mut used: std::collections::HashSet<String> = std::collections::HashSet::new();
+    predictions
+        .iter()
+        .map(|p| {
+            let stem = p.method.as_str();
+            let bad = stem.is_empty()
+                || stem.starts_with('.')
+                || stem.contains(['/', '\\'])
+                || RESERVED.iter().any(|r| stem.starts_with(r));
+            let base =
+                if bad { format!("method-{}", stem.replace(['/', '\\'], "_")) } else { stem.to_string() };
+            let mut name = base.clone();
+            let mut n = 1;
+            while !used.insert(name.clone()) {
+                n += 1;
+                name = format!("{base}-{n}");
+            }
+            if name != stem {
+                let why =
+                    if bad { "would escape --out or collide with the report's files" } else { "is taken" };
+                let msg = format!("{}: method name {stem:?} {why}; written as {name:?}", p.path.display());
+                log::warn!("{msg}");
+                renamed.push(|| msg);
+            }
+            name
+        })
+        .collect()
 }
 
 /// Moves a chunk's errors into the methods, listing each frame without DCRE under
@@ -685,13 +728,28 @@ fn score_frame(
             let pe = pose_error(&f.ground_truth, &pred);
             Some(FrameError {
                 frame: f.id.clone(),
-                translation_m: pe.translation_m,
+                translation_m: translation_error(&f.ground_truth, &pred, pe.translation_m),
                 rotation_deg: pe.rotation_deg,
                 dcre: dcre.next().expect("one score per pose"),
                 object_relocalized: false,
             })
         })
         .collect())
+}
+
+/// `Δt`: `plain` (`‖t̂ − t‖`) unless it overflowed (a prediction ~1e308 m away), then the norm
+/// computed scaled, so that it stays finite whenever `t̂ − t` is.
+fn translation_error(gt: &Pose, pred: &Pose, plain: f64) -> f64 {
+    if plain.is_finite() {
+        return plain;
+    }
+    let d = pred.center() - gt.center();
+    let m = d.abs().max_element();
+    if m.is_finite() && m > 0.0 {
+        m * (d / m).length()
+    } else {
+        f64::MAX
+    }
 }
 
 /// The depth of a frame of a chunk: rendered, or decoded into `buf` (`decoded` = its size), or why
@@ -720,6 +778,17 @@ struct GpuState {
 }
 
 impl GpuState {
+    /// The error of the sequence's model that could not be loaded or uploaded (taken from the
+    /// cache: the run ends with it).
+    fn take_model_error(&mut self, seq: &str) -> Error {
+        match self.model.take() {
+            Some((_, Err(e))) => Arc::try_unwrap(e).unwrap_or_else(|e| {
+                Error::invalid(format!("sequence {seq}"), format!("cannot render depth: {e}"))
+            }),
+            _ => Error::invalid(format!("sequence {seq}"), "cannot render depth"),
+        }
+    }
+
     /// Renders `frames` (all of sequence `seq`) at their ground-truth poses. A model that cannot
     /// be loaded or uploaded is a problem of those frames; a GPU failure is an error for the run.
     fn render(

@@ -38,6 +38,12 @@ fn as_output(e: Error) -> Error {
 }
 
 impl Report {
+    /// Checks, before the work, that `out` is (or can be created as) a folder that accepts files:
+    /// [`Error::Output`] naming it otherwise. `relocbench eval` calls it before evaluating.
+    pub fn check_out(out: &Path) -> Result<()> {
+        crate::output::check_writable_dir(out)
+    }
+
     /// Writes every output of `relocbench eval` into `out`: the text files of
     /// [`Report::write_text_files`], `cumulative.{png,svg}`, and, when `stats` (rows of a
     /// `stats.txt`, see [`analysis::read_stats`]) has frames of the evaluated sequences,
@@ -62,8 +68,7 @@ impl Report {
             self.methods.iter().map(|m| (m.summary.method.clone(), dcre_map(m))).collect();
         let table = analysis::filter_table(&rows, &methods);
         for (name, text) in [("filters.md", table.to_markdown()), ("filters.csv", table.to_csv())] {
-            let p = out.join(name);
-            std::fs::write(&p, text).map_err(|e| Error::output(&p, e))?;
+            crate::output::write_atomic_bytes(&out.join(name), text.as_bytes())?;
         }
         written.filters = Some(table);
         let bins: Vec<analysis::MethodBins> = methods

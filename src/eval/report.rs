@@ -8,7 +8,7 @@ use serde::ser::SerializeSeq;
 use serde::{Serialize, Serializer};
 
 use super::summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// How many examples of each problem kind a report lists.
 pub const LISTED_EXAMPLES: usize = 5;
@@ -109,6 +109,10 @@ pub struct DatasetProblems {
     /// Failed predicted frames of sequences with moved objects whose instance ids could not be
     /// read or rendered (no `Obj.` for them); examples are `frame: no instance ids for Obj.: why`.
     pub no_instance_ids: ProblemList,
+    /// Methods whose file stem could not be their folder in `--out` (it would escape it, collide
+    /// with the report's files, or repeat another method's name) and were renamed; examples are
+    /// `file: method name "..": …; written as "method-.."`.
+    pub renamed_methods: ProblemList,
 }
 
 impl DatasetProblems {
@@ -129,12 +133,19 @@ impl DatasetProblems {
                 self.no_instance_ids.examples.join("; ")
             ));
         }
+        if self.renamed_methods.count > 0 {
+            out.push(format!(
+                "{} method(s) renamed (first: {})",
+                self.renamed_methods.count,
+                self.renamed_methods.examples.join("; ")
+            ));
+        }
         out
     }
 
     /// Whether nothing was found.
     pub fn is_empty(&self) -> bool {
-        self.no_ground_truth.count == 0 && self.no_instance_ids.count == 0
+        self.no_ground_truth.count == 0 && self.no_instance_ids.count == 0 && self.renamed_methods.count == 0
     }
 }
 
@@ -342,14 +353,10 @@ impl Report {
     /// `OUT/summary.md`, `OUT/summary.csv`, `OUT/summary.json` (the whole report without per-frame
     /// errors) and `OUT/problems.txt`. [`Report::write_to`] writes these and the plots.
     ///
-    /// Errors: [`Error::Output`] naming the file or folder that could not be written.
+    /// Each file is written atomically (complete or absent). Errors: [`Error::Output`] naming the
+    /// file or folder that could not be written.
     pub fn write_text_files(&self, out: &Path) -> Result<()> {
-        let write = |path: &Path, text: &str| -> Result<()> {
-            if let Some(dir) = path.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
-            }
-            std::fs::write(path, text).map_err(|e| Error::output(path, e))
-        };
+        let write = |path: &Path, text: &str| crate::output::write_atomic_bytes(path, text.as_bytes());
         for m in &self.methods {
             let dir = out.join(&m.summary.method);
             write(&dir.join("errors.txt"), &m.errors_text())?;

@@ -1,12 +1,18 @@
 //! The RIO10 per-frame statistics file `stats.txt` (SPEC §8): parse, format, read and write.
 //!
-//! Tab-separated text (shown here with spaces), one header line, one row per frame:
+//! Tab-separated text (shown here with spaces), one header line, one row per frame; the files
+//! [`write_stats`] writes start with a comment line giving the number of rows:
 //!
 //! ```text
+//! # rows: 1
 //! frame  NSSD  NCCOEFF  SemanticChange  GeometricChange  VoL  Context  PoseNovelity
 //! seq09_02/frame-000000  0.571  0.531  0.312  296.868  72.369  1.58  316.253
 //! ```
 //!
+//! - Lines starting with `#` are comments (pandas reads the file with
+//!   `read_csv(path, sep='\t', comment='#')`). A comment `# rows: N` before the header states the
+//!   row count: a file with another number of rows is refused as truncated ([`Error::Parse`]
+//!   naming the file). Files without it (the released RIO10 `stats.txt`) are read as they are.
 //! - Columns are located by their header **name**, so files with reordered columns read the same.
 //!   Every one of the eight names must be present exactly once; an unknown name is an error
 //!   (`PoseNovelty`, the correct spelling, is accepted as an alias of the released `PoseNovelity`).
@@ -95,10 +101,19 @@ pub fn read_stats(path: impl AsRef<Path>) -> Result<Vec<StatsRow>> {
 /// [`read_stats`] on text already in memory; `path` is only used in error messages.
 pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
+    let mut declared: Option<(usize, usize)> = None;
     let (header_line, header) = loop {
         match lines.next() {
             None => return Err(Error::parse(path, None, "empty statistics file: no header line")),
             Some((_, l)) if l.trim().is_empty() => continue,
+            Some((n, l)) if l.starts_with('#') => {
+                if let Some(count) = l[1..].trim().strip_prefix("rows:") {
+                    let count = count.trim().parse::<usize>().map_err(|_| {
+                        Error::parse(path, Some(n), format!("row count {:?} is not a number", count.trim()))
+                    })?;
+                    declared = Some((n, count));
+                }
+            }
             Some(h) => break h,
         }
     };
@@ -139,7 +154,7 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
     let mut seen: HashMap<&str, usize> = HashMap::new();
     let mut fields = Vec::with_capacity(names.len());
     for (line_no, line) in lines {
-        if line.trim().is_empty() {
+        if line.trim().is_empty() || line.starts_with('#') {
             continue;
         }
         split_fields(line, tabs, &mut fields);
@@ -186,6 +201,15 @@ pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
             pose_novelty: v[6],
         });
     }
+    if let Some((line, count)) = declared {
+        if count != rows.len() {
+            return Err(Error::parse(
+                path,
+                Some(line),
+                format!("the file declares {count} rows but has {}: truncated or edited", rows.len()),
+            ));
+        }
+    }
     Ok(rows)
 }
 
@@ -198,9 +222,11 @@ fn fmt_value(out: &mut String, v: f64) {
     }
 }
 
-/// The file's text for `rows` (header plus one line per row, `\n` line ends).
+/// The file's text for `rows` (the `# rows: N` comment, the header, one line per row, `\n` line
+/// ends).
 pub fn format_stats(rows: &[StatsRow]) -> String {
-    let mut out = STATS_COLUMNS.join("\t");
+    let mut out = format!("# rows: {}\n", rows.len());
+    out.push_str(&STATS_COLUMNS.join("\t"));
     out.push('\n');
     for r in rows {
         out.push_str(&r.frame);
@@ -214,17 +240,21 @@ pub fn format_stats(rows: &[StatsRow]) -> String {
     out
 }
 
-/// Writes `rows` as a statistics file (columns in [`STATS_COLUMNS`] order, NaN as `nan`).
-/// Frame ids must not contain tabs or line breaks ([`Error::Invalid`] otherwise).
+/// Writes `rows` as a statistics file (columns in [`STATS_COLUMNS`] order, NaN as `nan`),
+/// atomically: complete or absent ([`Error::Output`] naming the file on failure). Frame ids must
+/// not be empty, start with `#` or contain tabs or line breaks ([`Error::Invalid`] otherwise).
 pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
     let path = path.as_ref();
-    if let Some(r) = rows.iter().find(|r| r.frame.is_empty() || r.frame.contains(['\t', '\n', '\r'])) {
+    if let Some(r) = rows
+        .iter()
+        .find(|r| r.frame.is_empty() || r.frame.starts_with('#') || r.frame.contains(['\t', '\n', '\r']))
+    {
         return Err(Error::invalid(
             path.display().to_string(),
-            format!("frame id {:?} is empty or contains a tab or line break", r.frame),
+            format!("frame id {:?} is empty, starts with # or contains a tab or line break", r.frame),
         ));
     }
-    std::fs::write(path, format_stats(rows)).map_err(|e| Error::io(path, e))
+    crate::output::write_atomic_bytes(path, format_stats(rows).as_bytes())
 }
 
 #[cfg(test)]
@@ -241,5 +271,31 @@ mod tests {
         assert_eq!(parse_value("1e-3"), Some(1e-3));
         assert_eq!(parse_value(""), None);
         assert_eq!(parse_value("0.3.1"), None);
+    }
+
+    #[test]
+    fn row_count_comment_is_checked() {
+        let row = |f: &str| StatsRow {
+            frame: f.into(),
+            nssd: 0.5,
+            nccoeff: 0.25,
+            semantic_change: f64::NAN,
+            geometric_change: 3.0,
+            vol: 1.0,
+            context: 2.0,
+            pose_novelty: 4.0,
+        };
+        let text = format_stats(&[row("s/frame-0"), row("s/frame-1")]);
+        assert!(text.starts_with("# rows: 2\nframe\t"), "{text}");
+        let p = Path::new("st.txt");
+        assert_eq!(parse_stats(p, &text).unwrap().len(), 2);
+        // One row cut off: refused, naming the file and the comment's line.
+        let cut: String = text.lines().take(3).map(|l| format!("{l}\n")).collect();
+        let e = parse_stats(p, &cut).unwrap_err().to_string();
+        assert!(e.contains("st.txt") && e.contains("declares 2 rows but has 1"), "{e}");
+        // Without the comment (the released file's form) any count is read.
+        let released: String = text.lines().skip(1).map(|l| format!("{l}\n")).collect();
+        assert_eq!(parse_stats(p, &released).unwrap().len(), 2);
+        assert!(parse_stats(p, "# rows: x\nframe").is_err());
     }
 }

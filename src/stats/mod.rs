@@ -13,11 +13,17 @@
 //! sequence model, the training poses those of the train sequence. Per ground-truth frame:
 //! `ζ_v, ρ_v, ζ_s, ζ_g` from renders of `M` and `M'` at the frame's pose, `σ` of the frame's colour
 //! image (the rendered colour of `M` when the file is absent), `ν` of the frame's depth (the
-//! dataset PNG, else rendered; pixel stride [`StatsOptions::context_stride`]), `η` exact — on the
-//! GPU, or with the vectorized CPU kernel when the adapter is a CPU one (lavapipe: the same f32
-//! arithmetic, ≈ 10× faster there) — or approximated on the CPU
-//! ([`StatsOptions::approx_novelty`]), which [`Statistics::write`] then states in a sidecar file
-//! `<out>.approx-novelty.txt`.
+//! dataset PNG, else rendered; pixel stride [`StatsOptions::context_stride`]), `η` exact through
+//! [`PoseNovelty`] on [`DcreBackend::auto`] — the shader on a real GPU, the vectorized CPU kernel
+//! on a CPU adapter (lavapipe: the same f32 arithmetic, ≈ 10× faster there) — or approximated on
+//! the CPU ([`StatsOptions::approx_novelty`]), which [`Statistics::write`] then states in a
+//! sidecar file `<out>.approx-novelty.txt`.
+//!
+//! Hostile input: a depth PNG whose size differs from the sequence's intrinsics is an
+//! [`Error::Invalid`] naming the file and both sizes. A frame whose depth has no valid pixel (all
+//! zero) has no `ν` and no `η`: it is **skipped** (no row) with a warning naming the file, so
+//! `stats.txt` never carries a `nan` for it. [`Statistics::write`] checks that the output can be
+//! written before the first frame is read.
 //!
 //! Frames go in chunks of [`StatsOptions::chunk`]: a GPU stage in order (renders, change measures,
 //! and the GPU σ/η on a real GPU), then a CPU stage in parallel over the chunk on the current rayon
@@ -55,7 +61,7 @@ use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
 use crate::measures::cpu::{self, ApproxOptions};
 use crate::measures::{
-    context_volume, Change, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
+    context_volume, Change, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
 use crate::render::{GpuModel, Renderer, Targets};
 
@@ -157,6 +163,7 @@ impl<'d> Statistics<'d> {
             Some(g) => g.clone(),
             None => Gpu::new(&GpuOptions::default())?,
         };
+        let novelty = PoseNovelty::with_backend(Some(&gpu), DcreBackend::auto(&gpu), ReduceStrategy::Auto)?;
         Ok(Statistics {
             data,
             plan,
@@ -164,7 +171,7 @@ impl<'d> Statistics<'d> {
             renderer: Renderer::new(&gpu, Default::default()),
             change: Change::new(&gpu),
             vol: VarianceOfLaplacian::new(&gpu),
-            novelty: PoseNovelty::new(&gpu, ReduceStrategy::Auto),
+            novelty,
             gpu,
             options,
         })
@@ -175,7 +182,8 @@ impl<'d> Statistics<'d> {
         &self.problems
     }
 
-    /// The number of rows the statistics will have: the selection's ground-truth frames.
+    /// The selection's ground-truth frames: the number of rows, less the frames skipped because
+    /// their depth has no valid pixel.
     pub fn frame_count(&self) -> usize {
         self.plan.iter().map(|p| p.frames.len()).sum()
     }
@@ -208,8 +216,10 @@ impl<'d> Statistics<'d> {
 
     /// Computes every row and writes them to `out` as a statistics file ([`write_stats`]). With
     /// [`StatsOptions::approx_novelty`] it also writes the sidecar note
-    /// `<out>.approx-novelty.txt` naming the approximation and its options.
+    /// `<out>.approx-novelty.txt` naming the approximation and its options. `out` is checked to
+    /// be writable before any frame is read ([`Error::Output`] naming it).
     pub fn write(&self, out: &Path, progress: &dyn Progress) -> Result<StatsWritten> {
+        crate::output::check_writable(out)?;
         let rows = self.collect(progress)?;
         write_stats(out, &rows)?;
         let approx_note = match &self.options.approx_novelty {
@@ -220,7 +230,7 @@ impl<'d> Statistics<'d> {
                     "PoseNovelity in {} is APPROXIMATE: {o:?} (relocbench::measures::cpu::pose_novelty_approx; never below the exact value)\n",
                     out.display(),
                 );
-                std::fs::write(&note, text).map_err(|e| Error::io(&note, e))?;
+                crate::output::write_atomic_bytes(&note, text.as_bytes())?;
                 Some(note)
             }
         };
@@ -240,6 +250,7 @@ impl<'d> Statistics<'d> {
         // σ on the colour file (the f64 reference; agrees with the GPU's exact integer sums to
         // ~1e-11 relative) and exact η with the vectorized kernel.
         let cpu_adapter = self.gpu.is_cpu();
+        let exact_on_gpu = self.novelty.backend() == DcreBackend::Gpu;
         let approx = self.options.approx_novelty.as_ref();
         let k = p.seq.intrinsics;
         let mut staged = Vec::with_capacity(frames.len());
@@ -253,13 +264,32 @@ impl<'d> Statistics<'d> {
                 Some(path) => Sigma::Done(self.vol.of_image(&ColorImage::load(&path)?)?),
                 None => Sigma::Done(self.vol.of_texture(a.color_texture().expect("colour rendered"))?),
             };
-            let depth = match entry.and_then(|f| f.depth.as_ref()) {
-                Some(path) => crate::dataset::png16::read_depth_png(path)?,
+            let depth_png = entry.and_then(|f| f.depth.as_ref());
+            let depth = match depth_png {
+                Some(path) => {
+                    let d = crate::dataset::png16::read_depth_png(path)?;
+                    if (d.width, d.height) != (k.width, k.height) {
+                        return Err(Error::invalid(
+                            path.display().to_string(),
+                            format!(
+                                "depth is {}×{}, the intrinsics say {}×{}",
+                                d.width, d.height, k.width, k.height
+                            ),
+                        ));
+                    }
+                    d
+                }
                 None => self.renderer.read(&a)?.depth.expect("depth rendered"),
             };
+            if !depth.data.iter().any(|&z| z > 0.0) {
+                let what =
+                    depth_png.map_or_else(|| format!("{id}: rendered depth"), |p| p.display().to_string());
+                log::warn!("{what}: no valid depth pixel; frame {id} skipped (no Context, no PoseNovelity)");
+                continue;
+            }
             let eta = match approx {
                 Some(o) => Eta::Approx(o),
-                None if cpu_adapter => Eta::ExactCpu,
+                None if !exact_on_gpu => Eta::ExactCpu,
                 None => Eta::Done(self.novelty.exact(DepthSource::Image(&depth), &k, pose, &p.train)?),
             };
             staged.push(Staged { id, pose, change, sigma, depth, eta });
@@ -276,7 +306,7 @@ impl<'d> Statistics<'d> {
                 let eta = match s.eta {
                     Eta::Done(v) => v,
                     Eta::Approx(o) => cpu::pose_novelty_approx(&s.depth, &k, s.pose, train, o),
-                    Eta::ExactCpu => cpu::pose_novelty_f32(&s.depth, &k, s.pose, train),
+                    Eta::ExactCpu => self.novelty.exact(DepthSource::Image(&s.depth), &k, s.pose, train)?,
                 };
                 Ok(StatsRow {
                     frame: s.id.clone(),
@@ -304,7 +334,7 @@ enum Sigma {
 enum Eta<'o> {
     Done(f64),
     Approx(&'o ApproxOptions),
-    /// Exact with the vectorized CPU kernel, on the CPU stage.
+    /// Exact on a CPU backend of [`PoseNovelty`], on the CPU stage.
     ExactCpu,
 }
 
