@@ -97,15 +97,15 @@ fn backends_agree_per_frame_for_png_and_rendered_depth() {
             }
         }
         let [reference, fast, gpu] = &reports[..] else { unreachable!() };
-        for m in 0..preds.len() {
+        for (m, method) in preds.iter().enumerate() {
             let f = worst(reference, fast, m);
             let g = worst(reference, gpu, m);
             eprintln!(
                 "{depth:?} {}: |fast − reference| ≤ {f:.2e}, |gpu − reference| ≤ {g:.2e}",
-                preds[m].method
+                method.method
             );
-            assert!(f <= 1e-6, "{depth:?} {}: fast vs reference {f}", preds[m].method);
-            assert!(g <= 1e-5, "{depth:?} {}: gpu vs reference {g}", preds[m].method);
+            assert!(f <= 1e-6, "{depth:?} {}: fast vs reference {f}", method.method);
+            assert!(g <= 1e-5, "{depth:?} {}: gpu vs reference {g}", method.method);
             // The same failures, hence the same Obj. decisions.
             let objs =
                 |r: &Report| r.methods[m].errors.iter().map(|e| e.object_relocalized).collect::<Vec<_>>();

@@ -39,11 +39,13 @@ use std::sync::{Arc, OnceLock};
 use glam::DMat4;
 use rayon::prelude::*;
 
-pub use dataset::Selection;
+pub use self::{
+    dataset::Selection,
+    outputs::Written,
+    report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report},
+    summary::{FrameError, ProblemCounts, Summary},
+};
 use depth::FrameDepth;
-pub use outputs::Written;
-pub use report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report, LISTED_EXAMPLES};
-pub use summary::{FrameError, ProblemCounts, Summary, FAILURE_THRESHOLD, TABLE3_COLUMNS};
 
 use crate::camera::{Intrinsics, Pose};
 use crate::dataset::{png16, LineIssue, Predictions};
@@ -176,10 +178,15 @@ enum RenderedDepth {
     /// Read back to the CPU, metres.
     Image(DepthImage),
     /// The rendered frame, its depth texture on the GPU.
-    Texture(Frame),
+    Texture(Box<Frame>),
 }
 /// A frame's depth PNG decoded into its chunk buffer (the size), or why not; `None`: not needed.
 type Decoded = Option<std::result::Result<(u32, u32), FrameProblem>>;
+
+/// Per method, the errors of one frame (`None`: no valid prediction).
+type FrameScores = Vec<Option<FrameError>>;
+/// Per frame of a chunk, [`FrameScores`].
+type Scored = Vec<FrameScores>;
 
 /// Per method during a run: frame index → valid pose, the problems, the errors so far.
 struct MethodRun {
@@ -264,11 +271,6 @@ impl<'a> Evaluation<'a> {
     /// The evaluated sequences, in id order.
     pub fn sequences(&self) -> &[String] {
         &self.sequences
-    }
-
-    /// Problems found while preparing (frames without ground truth).
-    pub fn dataset_problems(&self) -> &DatasetProblems {
-        &self.dataset_problems
     }
 
     /// Whether `Obj.` is computed: some evaluated sequence has a moved object.
@@ -429,7 +431,9 @@ impl<'a> Evaluation<'a> {
             let frames: Vec<&EvalFrame> = to_render.iter().map(|&i| &chunk.frames[i]).collect();
             let depth: Vec<Rendered<RenderedDepth>> = if scorer.backend() == DcreBackend::Gpu {
                 match state.gpu.render_frames(self, chunk.sequence, &frames, Targets::DEPTH)? {
-                    Ok(frames) => frames.into_iter().map(|f| Ok(RenderedDepth::Texture(f))).collect(),
+                    Ok(frames) => {
+                        frames.into_iter().map(|f| Ok(RenderedDepth::Texture(Box::new(f)))).collect()
+                    }
                     Err(_) => return Err(state.gpu.take_model_error(chunk.sequence)),
                 }
             } else {
@@ -463,7 +467,7 @@ impl<'a> Evaluation<'a> {
         buffers: &mut [Vec<u8>],
         methods: &[MethodRun],
         scorer: &DcreScorer,
-    ) -> Result<(Vec<Decoded>, Vec<Vec<Option<FrameError>>>)> {
+    ) -> Result<(Vec<Decoded>, Scored)> {
         let decode = |i: usize, f: &EvalFrame, buf: &mut Vec<u8>| -> Decoded {
             (chunk.wanted[i] && rendered[i].is_none()).then(|| decode_depth(f, buf))
         };
@@ -484,7 +488,7 @@ impl<'a> Evaluation<'a> {
                 (0..chunk.frames.len()).map(|i| score(i, &decoded[i], &buffers[i])).collect::<Result<_>>()?;
             return Ok((decoded, results));
         }
-        let (decoded, results): (Vec<Decoded>, Vec<Result<Vec<Option<FrameError>>>>) = chunk
+        let (decoded, results): (Vec<Decoded>, Vec<Result<FrameScores>>) = chunk
             .frames
             .par_iter()
             .zip(buffers.par_iter_mut())

@@ -11,7 +11,7 @@ use super::summary::{FrameError, ProblemCounts, Summary, TABLE3_COLUMNS};
 use crate::error::Result;
 
 /// How many examples of each problem kind a report lists.
-pub const LISTED_EXAMPLES: usize = 5;
+pub(crate) const LISTED_EXAMPLES: usize = 5;
 
 /// One kind of input problem: how often it occurred and the first few occurrences.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
@@ -24,7 +24,7 @@ pub struct ProblemList {
 
 impl ProblemList {
     /// Records one occurrence.
-    pub fn push(&mut self, example: impl FnOnce() -> String) {
+    pub(crate) fn push(&mut self, example: impl FnOnce() -> String) {
         self.count += 1;
         if self.examples.len() < LISTED_EXAMPLES {
             self.examples.push(example());
@@ -54,7 +54,7 @@ pub struct MethodProblems {
 
 impl MethodProblems {
     /// The kinds, in report order (the keys of `summary.json` and `summary.csv`).
-    pub const KINDS: [&'static str; 6] = [
+    pub(crate) const KINDS: [&'static str; 6] = [
         "unknown_frames",
         "duplicates",
         "nan_predictions",
@@ -64,7 +64,7 @@ impl MethodProblems {
     ];
 
     /// `(kind, list)` in the order of [`MethodProblems::KINDS`].
-    pub fn by_kind(&self) -> [(&'static str, &ProblemList); 6] {
+    pub(crate) fn by_kind(&self) -> [(&'static str, &ProblemList); 6] {
         let k = Self::KINDS;
         [
             (k[0], &self.unknown_frames),
@@ -117,7 +117,7 @@ pub struct DatasetProblems {
 
 impl DatasetProblems {
     /// One human-readable line per kind that occurred.
-    pub fn lines(&self) -> Vec<String> {
+    pub(crate) fn lines(&self) -> Vec<String> {
         let mut out = Vec::new();
         if self.no_ground_truth.count > 0 {
             out.push(format!(
@@ -141,11 +141,6 @@ impl DatasetProblems {
             ));
         }
         out
-    }
-
-    /// Whether nothing was found.
-    pub fn is_empty(&self) -> bool {
-        self.no_ground_truth.count == 0 && self.no_instance_ids.count == 0 && self.renamed_methods.count == 0
     }
 }
 
@@ -198,7 +193,7 @@ fn fmt_err(v: f64) -> String {
 impl MethodReport {
     /// `errors.txt` text: `seqXX_YY/frame-NNNNNN trans_err rot_err DCRE` per predicted frame
     /// (metres, degrees, fraction of the diagonal). An unavailable DCRE is written as `nan`.
-    pub fn errors_text(&self) -> String {
+    pub(crate) fn errors_text(&self) -> String {
         let mut s = String::with_capacity(self.errors.len() * 48);
         for e in &self.errors {
             let _ = writeln!(
@@ -255,7 +250,7 @@ impl Report {
     }
 
     /// The Table 3 rows as a Markdown table.
-    pub fn table_markdown(&self) -> String {
+    pub(crate) fn table_markdown(&self) -> String {
         let mut s = format!("| method | {} |\n", TABLE3_COLUMNS.join(" | "));
         let _ = writeln!(s, "|---{}|", "|---:".repeat(TABLE3_COLUMNS.len()));
         for m in &self.methods {
@@ -266,7 +261,7 @@ impl Report {
 
     /// The summaries as CSV: a header with the Table 3 columns (medians split into two columns),
     /// full-precision values, then the frame and problem counts. Empty cells for undefined values.
-    pub fn table_csv(&self) -> String {
+    pub(crate) fn table_csv(&self) -> String {
         let header = [
             "method",
             "E_a(0.05m;5deg)",
@@ -355,7 +350,7 @@ impl Report {
     ///
     /// Each file is written atomically (complete or absent). Errors: [`Error::Output`] naming the
     /// file or folder that could not be written.
-    pub fn write_text_files(&self, out: &Path) -> Result<()> {
+    pub(crate) fn write_text_files(&self, out: &Path) -> Result<()> {
         let write = |path: &Path, text: &str| crate::output::write_atomic_bytes(path, text.as_bytes());
         for m in &self.methods {
             let dir = out.join(&m.summary.method);

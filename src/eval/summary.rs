@@ -21,7 +21,7 @@ pub struct FrameError {
 
 impl FrameError {
     /// Whether the prediction failed: its DCRE is available and at least [`FAILURE_THRESHOLD`].
-    pub fn failed(&self) -> bool {
+    pub(crate) fn failed(&self) -> bool {
         self.dcre.is_some_and(|d| d >= FAILURE_THRESHOLD)
     }
 }
@@ -87,14 +87,14 @@ pub struct Summary {
 /// The DCRE at and above which a predicted frame has failed (SPEC §5, §9): `E_f(0.15)` counts the
 /// frames below it, `Obj.` looks at the frames at or above it. The one constant for the crate (the
 /// filter table of [`crate::analysis`] uses the same value).
-pub use crate::analysis::filters::E_F_THRESHOLD as FAILURE_THRESHOLD;
+pub(crate) use crate::analysis::filters::E_F_THRESHOLD as FAILURE_THRESHOLD;
 
 /// The column headers of [`Summary::row`], in the paper's order.
-pub const TABLE3_COLUMNS: [&str; 8] =
+pub(crate) const TABLE3_COLUMNS: [&str; 8] =
     ["E_a(0.05m,5°)", "(Δt̃, Δθ̃)", "E_f(0.05)", "E_f(0.15)", "N/A", "Ē_a(0.5m,25°)", "Ē_f(0.5)", "Obj."];
 
 /// Median of `v` (mean of the two middle values for an even count); `None` for an empty slice.
-pub fn median(v: &mut [f64]) -> Option<f64> {
+pub(crate) fn median(v: &mut [f64]) -> Option<f64> {
     if v.is_empty() {
         return None;
     }
@@ -106,7 +106,7 @@ pub fn median(v: &mut [f64]) -> Option<f64> {
 impl Summary {
     /// Computes the summary of `errors` (the predicted frames among the `p` ground-truth frames).
     /// `with_objects`: whether the dataset has object motions (else `Obj.` is `None`).
-    pub fn compute(
+    pub(crate) fn compute(
         method: impl Into<String>,
         p: usize,
         errors: &[FrameError],
@@ -144,7 +144,7 @@ impl Summary {
     }
 
     /// The eight Table 3 cells, formatted as in the paper (see [`TABLE3_COLUMNS`]).
-    pub fn row(&self) -> [String; 8] {
+    pub(crate) fn row(&self) -> [String; 8] {
         let medians = match (self.median_translation_m, self.median_rotation_deg) {
             (Some(t), Some(r)) => format!("({t:.2}, {r:.2})"),
             _ => "(–, –)".to_string(),

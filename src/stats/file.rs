@@ -57,7 +57,7 @@ pub struct StatsRow {
 }
 
 /// The header names, in the order [`write_stats`] writes them.
-pub const STATS_COLUMNS: [&str; 8] =
+pub(crate) const STATS_COLUMNS: [&str; 8] =
     ["frame", "NSSD", "NCCOEFF", "SemanticChange", "GeometricChange", "VoL", "Context", "PoseNovelity"];
 
 /// Column index in [`STATS_COLUMNS`] of a header name, with the `PoseNovelty` alias.
@@ -99,7 +99,7 @@ pub fn read_stats(path: impl AsRef<Path>) -> Result<Vec<StatsRow>> {
 }
 
 /// [`read_stats`] on text already in memory; `path` is only used in error messages.
-pub fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
+pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
     let mut declared: Option<(usize, usize)> = None;
     let (header_line, header) = loop {

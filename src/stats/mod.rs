@@ -3,11 +3,10 @@
 //!
 //! Front doors:
 //! - [`Statistics`]: prepared from a [`Dataset`] and a [`Selection`] with [`StatsOptions`]; yields
-//!   one typed [`StatsRow`] per ground-truth frame as a stream ([`Statistics::rows`]), collects
-//!   them ([`Statistics::collect`]) or writes `stats.txt` ([`Statistics::write`]), reporting
-//!   progress through [`Progress`];
-//! - the file format: [`read_stats`], [`parse_stats`], [`write_stats`], [`format_stats`],
-//!   [`STATS_COLUMNS`].
+//!   one typed [`StatsRow`] per ground-truth frame as a stream ([`Statistics::rows`]) or writes
+//!   `stats.txt` ([`Statistics::write`] → [`StatsWritten`]), reporting progress through
+//!   [`Progress`];
+//! - the file format: [`read_stats`], [`write_stats`], [`format_stats`].
 //!
 //! Per sequence: the rescan model `M` is the sequence's own, the reference `M'` the scene's train
 //! sequence model, the training poses those of the train sequence. Per ground-truth frame:
@@ -51,7 +50,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-pub use file::{format_stats, parse_stats, read_stats, write_stats, StatsRow, STATS_COLUMNS};
+pub use file::{format_stats, read_stats, write_stats, StatsRow};
 
 use crate::camera::Pose;
 use crate::dataset::{Dataset, Sequence};
@@ -184,19 +183,14 @@ impl<'d> Statistics<'d> {
 
     /// The selection's ground-truth frames: the number of rows, less the frames skipped because
     /// their depth has no valid pixel.
-    pub fn frame_count(&self) -> usize {
+    pub(crate) fn frame_count(&self) -> usize {
         self.plan.iter().map(|p| p.frames.len()).sum()
     }
 
-    /// The device the statistics run on.
-    pub fn gpu(&self) -> &Gpu {
-        &self.gpu
-    }
-
     /// The rows as a stream, one per ground-truth frame, computed a chunk at a time.
-    /// `progress` sees one stage `"stats"` of [`Statistics::frame_count`] steps. After an error
+    /// `progress` sees one stage `"stats"` with one step per ground-truth frame. After an error
     /// the stream ends.
-    pub fn rows<'s>(&'s self, progress: &'s dyn Progress) -> StatsRows<'s, 'd> {
+    pub fn rows<'s>(&'s self, progress: &'s dyn Progress) -> impl Iterator<Item = Result<StatsRow>> + 's {
         StatsRows {
             stats: self,
             progress,
@@ -210,7 +204,7 @@ impl<'d> Statistics<'d> {
     }
 
     /// Every row, in [`Statistics::rows`] order.
-    pub fn collect(&self, progress: &dyn Progress) -> Result<Vec<StatsRow>> {
+    pub(crate) fn collect(&self, progress: &dyn Progress) -> Result<Vec<StatsRow>> {
         self.rows(progress).collect()
     }
 
@@ -349,7 +343,7 @@ struct Staged<'f, 'o> {
 }
 
 /// The stream of [`Statistics::rows`]: `Result<StatsRow>` items, one per ground-truth frame.
-pub struct StatsRows<'s, 'd> {
+struct StatsRows<'s, 'd> {
     stats: &'s Statistics<'d>,
     progress: &'s dyn Progress,
     /// Index of the current sequence in the plan.
