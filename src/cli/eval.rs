@@ -25,6 +25,7 @@ pub struct EvalArgs {
 /// Runs the command; returns the report.
 pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
+    runtime(Report::check_out(&args.out))?;
     let mut data = super::open_dataset(ui, &args.data)?;
     if let Some(path) = &args.scan_ids {
         data = input(data.with_scan_ids(path))?;
@@ -40,6 +41,7 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         gpu: None,
         gpu_options: gpu_options(),
         threads: Some(eval_threads()),
+        dcre_backend: None,
     };
     let eval = input(Evaluation::new(&data, &selection, options))?;
     if eval.frames().is_empty() {
@@ -47,6 +49,7 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
     let report = runtime(eval.run(&preds, ui))?;
+    ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
     print!("{}", report.table_text());
     let problems = report.problems_text();
     if !problems.is_empty() {
