@@ -5,6 +5,13 @@
 
 use glam::{DMat3, DMat4, DQuat, DVec3, DVec4};
 
+/// The accepted focal lengths, pixels ([`Intrinsics::checked`]).
+pub(crate) const FOCAL_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=1e7;
+
+/// The largest accepted image side, pixels: 16384, the 2D texture limit of lavapipe and most GPUs
+/// ([`Intrinsics::checked`]; also the bound on the size a PNG header may claim).
+pub(crate) const MAX_IMAGE_SIDE: u32 = 16384;
+
 /// Pinhole intrinsics in pixels plus the image size. No distortion.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Intrinsics {
@@ -30,6 +37,44 @@ impl Intrinsics {
     /// Intrinsics from the four pinhole parameters and a size.
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: u32, height: u32) -> Self {
         Intrinsics { fx, fy, cx, cy, width, height }
+    }
+
+    /// Checks the intrinsics before anything is allocated or rendered with them: the one
+    /// validation of every source of intrinsics (`camera.yaml`, `intrinsics.txt`, 3RScan's
+    /// `_info.txt`, intrinsics made in memory). The rules:
+    ///
+    /// * `fx`, `fy` finite and in `1e-3 ..= 1e7` pixels: anything outside is a
+    ///   unit mistake or garbage, not a camera;
+    /// * `cx`, `cy` finite (a principal point outside the image is allowed: crops move it there);
+    /// * `width`, `height` in `1 ..= 16384` (the largest 2D texture lavapipe
+    ///   and most GPUs allow, so every accepted size can be rendered).
+    ///
+    /// Returns the intrinsics, or a message naming the first field that breaks a rule and its
+    /// value; a file reader wraps it into an [`crate::Error::Parse`] with the file and line.
+    pub fn checked(self) -> Result<Intrinsics, String> {
+        let (lo, hi) = (*FOCAL_RANGE.start(), *FOCAL_RANGE.end());
+        for (name, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(format!(
+                    "focal length {name} = {v} is outside {lo:e}..={hi:e} pixels (or not finite)"
+                ));
+            }
+        }
+        for (name, v) in [("cx", self.cx), ("cy", self.cy)] {
+            if !v.is_finite() {
+                return Err(format!("principal point {name} = {v} is not finite"));
+            }
+        }
+        for (name, v) in [("width", self.width), ("height", self.height)] {
+            if !(1..=MAX_IMAGE_SIDE).contains(&v) {
+                return Err(format!(
+                    "image {name} = {v} (size {}×{}) is outside 1..={MAX_IMAGE_SIDE} pixels, the largest \
+                     texture lavapipe and most GPUs render",
+                    self.width, self.height
+                ));
+            }
+        }
+        Ok(self)
     }
 
     /// Image diagonal `√(w²+h²)` in pixels, the DCRE normaliser.

@@ -74,6 +74,18 @@ pub fn depth_to_mm(z: f32) -> u16 {
     }
 }
 
+/// The most bytes a decoded colour image may take (RGBA8): 1 GiB, a 16384×16384 image.
+pub(crate) const MAX_DECODE_BYTES: u64 = 1 << 30;
+
+/// Encodes `bytes` (`w × h` pixels of `color`) in the format of `path`'s extension in memory and
+/// writes the file atomically ([`crate::output::write_atomic_bytes`]: on failure nothing is left).
+fn save_encoded(path: &Path, bytes: &[u8], w: u32, h: u32, color: image::ExtendedColorType) -> Result<()> {
+    let format = image::ImageFormat::from_path(path).map_err(|e| save_err(path, e))?;
+    let mut encoded = std::io::Cursor::new(Vec::new());
+    image::write_buffer_with_format(&mut encoded, bytes, w, h, color, format).map_err(|e| save_err(path, e))?;
+    crate::output::write_atomic_bytes(path, encoded.get_ref())
+}
+
 fn save_err(path: &Path, e: image::ImageError) -> Error {
     match e {
         image::ImageError::IoError(io) => Error::output(path, io),
@@ -92,36 +104,55 @@ impl ColorImage {
     /// Writes an RGBA8 PNG.
     pub fn save_png(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        image::save_buffer(
-            path,
-            bytemuck::cast_slice(&self.data),
-            self.width,
-            self.height,
-            image::ColorType::Rgba8,
-        )
-        .map_err(|e| save_err(path, e))
+        save_encoded(path, bytemuck::cast_slice(&self.data), self.width, self.height, image::ExtendedColorType::Rgba8)
     }
 
     /// Writes an RGB8 PNG or JPEG (by extension), dropping alpha.
     pub fn save_rgb(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
         let rgb: Vec<u8> = self.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
-        image::save_buffer(path, &rgb, self.width, self.height, image::ColorType::Rgb8)
-            .map_err(|e| save_err(path, e))
+        save_encoded(path, &rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
     }
 
-    /// Reads any colour image `image` can decode (PNG, JPEG) as RGBA8.
+    /// Reads any colour image `image` can decode (PNG, JPEG) as RGBA8: colour frames and model
+    /// textures. The header's size is bounded before anything is allocated: at most 16384 pixels
+    /// per side (the bound of [`crate::camera::Intrinsics::checked`]) and 1 GiB of decoded
+    /// pixels (the `image` crate's `Limits`); a larger claim is an [`Error::Parse`] naming
+    /// the file and the claimed size.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let img = image::open(path).map_err(|e| load_err(path, e))?.into_rgba8();
+        use image::ImageDecoder as _;
+        let reader = image::ImageReader::open(path)
+            .map_err(|e| Error::io(path, e))?
+            .with_guessed_format()
+            .map_err(|e| Error::io(path, e))?;
+        let mut decoder = reader.into_decoder().map_err(|e| load_err(path, e))?;
+        let (w, h) = decoder.dimensions();
+        let max = crate::camera::MAX_IMAGE_SIDE;
+        let bytes = w as u64 * h as u64 * 4;
+        if w > max || h > max || bytes > MAX_DECODE_BYTES {
+            return Err(Error::parse(
+                path,
+                None,
+                format!(
+                    "the image header claims {w}×{h} pixels, beyond the limit of {max} per side and \
+                     {MAX_DECODE_BYTES} bytes of RGBA; refused before decoding"
+                ),
+            ));
+        }
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(max);
+        limits.max_image_height = Some(max);
+        limits.max_alloc = Some(MAX_DECODE_BYTES);
+        decoder.set_limits(limits).map_err(|e| load_err(path, e))?;
+        let img = image::DynamicImage::from_decoder(decoder).map_err(|e| load_err(path, e))?.into_rgba8();
         let (w, h) = img.dimensions();
         Ok(Image::from_vec(w, h, bytemuck::cast_slice(img.as_raw()).to_vec()))
     }
 }
 
 fn save_u16(path: &Path, w: u32, h: u32, v: Vec<u16>) -> Result<()> {
-    let buf = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(w, h, v).expect("size checked");
-    buf.save(path).map_err(|e| save_err(path, e))
+    save_encoded(path, bytemuck::cast_slice(&v), w, h, image::ExtendedColorType::L16)
 }
 
 impl DepthImage {

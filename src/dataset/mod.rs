@@ -196,13 +196,37 @@ fn find_model(places: Vec<PathBuf>) -> (Option<PathBuf>, Vec<PathBuf>) {
     (None, places)
 }
 
+/// Something found by [`Dataset::open`] that did not stop it (a missing file or folder, a
+/// disagreement between two sources), with the sequence it concerns, so that a caller can warn
+/// about what its selection needs and summarise the rest.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DatasetProblem {
+    /// The sequence the problem concerns (`"seq01_02"`), `None` for the dataset as a whole.
+    pub sequence: Option<String>,
+    /// The whole message, naming the sequence or frame itself, e.g.
+    /// `"seq01_02/frame-000007: pose.txt missing"`.
+    pub message: String,
+}
+
+impl DatasetProblem {
+    fn new(sequence: &str, message: String) -> Self {
+        DatasetProblem { sequence: Some(sequence.to_string()), message }
+    }
+}
+
+impl std::fmt::Display for DatasetProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
 /// Ground-truth poses of some sequences.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct GroundTruth {
     /// Frame id → camera-to-world pose.
     pub poses: BTreeMap<String, Pose>,
-    /// Frames listed in the dataset without a readable, valid pose (missing or malformed
-    /// `pose.txt`, non-finite or singular matrix), in listing order.
+    /// Frames listed in the dataset without a ground-truth pose (no `pose.txt` and no
+    /// `GT_RIO10.txt` line, or a `GT_RIO10.txt` line of `NaN` tokens), in listing order.
     pub missing: Vec<String>,
 }
 
@@ -224,7 +248,7 @@ pub struct Dataset {
     pub scenes: Vec<SceneInfo>,
     sequences: Vec<Sequence>,
     by_name: HashMap<String, usize>,
-    problems: Vec<String>,
+    problems: Vec<DatasetProblem>,
     /// Sequence → 3RScan scan id (`scan_ids.txt`), where it differs from the sequence name.
     scan_ids: BTreeMap<String, String>,
 }
@@ -240,28 +264,37 @@ pub(crate) fn scene_name(seq: &str) -> Option<&str> {
 
 /// The problems of a listed sequence's model and semantics files: no model, no labels beside it,
 /// no instance images for a train/val sequence (test sequences have no public instance images).
-fn sequence_problems(name: &str, split: Split, files: &SequenceFiles, problems: &mut Vec<String>) {
+fn sequence_problems(name: &str, split: Split, files: &SequenceFiles, problems: &mut Vec<DatasetProblem>) {
     match &files.model {
-        None => problems.push(format!(
-            "{name}: no model ({}) in any of {}",
-            MODEL_FILES.join(" or "),
-            places_text(&files.model_looked)
+        None => problems.push(DatasetProblem::new(
+            name,
+            format!(
+                "{name}: no model ({}) in any of {}",
+                MODEL_FILES.join(" or "),
+                places_text(&files.model_looked)
+            ),
         )),
         Some(mesh) => {
             let dir = mesh.parent().unwrap_or(Path::new("."));
             if !crate::model::LABEL_FILES.iter().any(|n| dir.join(n).is_file()) {
-                problems.push(format!(
-                    "{name}: no instance labels ({}) beside {}; the model loads without objectId",
-                    crate::model::LABEL_FILES.join(" or "),
-                    mesh.display()
+                problems.push(DatasetProblem::new(
+                    name,
+                    format!(
+                        "{name}: no instance labels ({}) beside {}; the model loads without objectId",
+                        crate::model::LABEL_FILES.join(" or "),
+                        mesh.display()
+                    ),
                 ));
             }
         }
     }
     if split != Split::Test && files.semantics.is_none() {
-        problems.push(format!(
-            "{name}: no instance images (frame-NNNNNN.instances.png) or instances.txt in any of {}",
-            places_text(&files.semantics_looked)
+        problems.push(DatasetProblem::new(
+            name,
+            format!(
+                "{name}: no instance images (frame-NNNNNN.instances.png) or instances.txt in any of {}",
+                places_text(&files.semantics_looked)
+            ),
         ));
     }
 }
@@ -300,9 +333,12 @@ impl Dataset {
                             || (k.cx - y.cx).abs() > 1e-3
                             || (k.cy - y.cy).abs() > 1e-3
                         {
-                            problems.push(format!(
-                                "{name}: intrinsics.txt ({} {} {} {}) and camera.yaml ({} {} {} {}) disagree; using intrinsics.txt",
-                                k.fx, k.fy, k.cx, k.cy, y.fx, y.fy, y.cx, y.cy
+                            problems.push(DatasetProblem::new(
+                                name,
+                                format!(
+                                    "{name}: intrinsics.txt ({} {} {} {}) and camera.yaml ({} {} {} {}) disagree; using intrinsics.txt",
+                                    k.fx, k.fy, k.cx, k.cy, y.fx, y.fy, y.cx, y.cy
+                                ),
                             ));
                         }
                         Intrinsics { width: y.width, height: y.height, ..k }
@@ -338,9 +374,9 @@ impl Dataset {
                     sequence_problems(name, split, &files, &mut problems);
                     listing.frames
                 } else {
-                    problems.push(format!(
-                        "{name}: sequence directory is missing (looked for {})",
-                        places_text(&frame_places)
+                    problems.push(DatasetProblem::new(
+                        name,
+                        format!("{name}: sequence directory is missing (looked for {})", places_text(&frame_places)),
                     ));
                     files.semantics_looked = semantics_places;
                     Vec::new()
@@ -359,9 +395,9 @@ impl Dataset {
         }
         for (name, (_, line)) in &intrinsics {
             if !by_name.contains_key(name) {
-                problems.push(format!(
-                    "{}:{line}: sequence {name} is not in metadata.json (ignored)",
-                    intr_path.display()
+                problems.push(DatasetProblem::new(
+                    name,
+                    format!("{}:{line}: sequence {name} is not in metadata.json (ignored)", intr_path.display()),
                 ));
             }
         }
@@ -415,16 +451,22 @@ impl Dataset {
         s.frames.iter().find(|f| f.id == id).map(|f| (s, f))
     }
 
-    /// Things found while listing that did not stop it, one line each, e.g.
-    /// `"seq01_02/frame-000007: pose.txt missing"`.
-    pub fn problems(&self) -> &[String] {
+    /// Things found while listing that did not stop it, one per problem, each with the sequence it
+    /// concerns ([`DatasetProblem`]; its `Display` is the message, e.g.
+    /// `"seq01_02/frame-000007: pose.txt missing"`).
+    pub fn problems(&self) -> &[DatasetProblem] {
         &self.problems
     }
 
     /// Ground-truth poses of `seqs`: the `GT_RIO10.txt` entry where present (and the file exists),
-    /// else each listed frame's `pose.txt`. Frames with neither, or whose pose is unreadable or not
-    /// a valid matrix, go to [`GroundTruth::missing`]. `GT_RIO10.txt` entries of these sequences
-    /// for frames that are not listed are included too. A malformed `GT_RIO10.txt` is an error.
+    /// else each listed frame's `pose.txt`. Frames with neither, or whose `GT_RIO10.txt` line says
+    /// "no pose" (`NaN` tokens), go to [`GroundTruth::missing`]. `GT_RIO10.txt` entries of these
+    /// sequences for frames that are not listed are included too.
+    ///
+    /// Errors: a malformed `GT_RIO10.txt` (read strictly: a malformed line, a frame listed twice,
+    /// a non-unit quaternion; see [`read_pose_list`]) or a malformed or non-rigid `pose.txt`
+    /// ([`rio10::read_pose_txt`]), naming the file and line: ground truth is never dropped
+    /// silently.
     pub fn ground_truth(&self, seqs: &[&Sequence]) -> Result<GroundTruth> {
         let gt_path = self.root.join("GT_RIO10.txt");
         let gt = if gt_path.is_file() { read_pose_list(&gt_path)? } else { BTreeMap::new() };
@@ -439,11 +481,10 @@ impl Dataset {
                     }
                     continue;
                 }
-                match seq.load_pose(f) {
-                    Ok(p) if p.is_valid() => {
-                        out.poses.insert(f.id.clone(), p);
-                    }
-                    _ => out.missing.push(f.id.clone()),
+                if f.pose.is_some() {
+                    out.poses.insert(f.id.clone(), seq.load_pose(f)?);
+                } else {
+                    out.missing.push(f.id.clone());
                 }
             }
             let prefix = format!("{}/", seq.name);

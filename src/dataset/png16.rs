@@ -15,7 +15,6 @@
 //! settings and BENCHMARKS.md lists the figures. Instance images are decoded only for `Obj.`, so
 //! they are written with the cheaper [`IDS_COMPRESSION`].
 
-use std::io::BufWriter;
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -80,7 +79,8 @@ impl RowFilter {
 }
 
 /// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with `compression` and
-/// `filter`. Errors: [`Error::Output`] when the file cannot be written.
+/// `filter`, atomically ([`crate::output`]: on failure nothing is left). Errors: [`Error::Output`]
+/// when the file cannot be written.
 pub fn write_png16_with(
     path: &Path,
     w: u32,
@@ -90,8 +90,8 @@ pub fn write_png16_with(
     filter: RowFilter,
 ) -> Result<()> {
     assert_eq!(data.len(), w as usize * h as usize, "png16 data length must be w × h");
-    let file = std::fs::File::create(path).map_err(|e| Error::output(path, e))?;
-    let mut enc = png::Encoder::new(BufWriter::new(file), w, h);
+    let mut encoded = Vec::new();
+    let mut enc = png::Encoder::new(&mut encoded, w, h);
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Sixteen);
     enc.set_deflate_compression(compression.to_png());
@@ -103,7 +103,8 @@ pub fn write_png16_with(
     let mut writer = enc.write_header().map_err(to_err)?;
     let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_be_bytes()).collect();
     writer.write_image_data(&bytes).map_err(to_err)?;
-    writer.finish().map_err(to_err)
+    writer.finish().map_err(to_err)?;
+    crate::output::write_atomic_bytes(path, &encoded)
 }
 
 /// Writes a depth image as the 16-bit millimetre PNG of SPEC §1 with the settings above.
@@ -128,7 +129,8 @@ pub fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
 /// allocates once.
 ///
 /// Errors: [`Error::Io`] when the file cannot be read; [`Error::Parse`] naming the file when it is
-/// not a PNG or not 16-bit grayscale (8-bit files included, see the module docs).
+/// not a PNG or not 16-bit grayscale (8-bit files included, see the module docs), or when its
+/// header claims a side above 16384 pixels (checked before the buffer is allocated).
 pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
     let bad = |m: String| Error::parse(path, None, m);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -148,11 +150,27 @@ pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
         )));
     }
     let (w, h) = (info.width, info.height);
+    check_claimed_size(path, w, h)?;
     let size = reader.output_buffer_size().ok_or_else(|| bad("image too large".into()))?;
     buf.resize(size, 0);
     reader.next_frame(buf).map_err(|e| bad(e.to_string()))?;
     buf.truncate(2 * w as usize * h as usize);
     Ok((w, h))
+}
+
+/// Refuses a PNG whose header claims a side above 16384 pixels (the bound of
+/// [`crate::camera::Intrinsics::checked`]) before anything is allocated for it: a few hundred
+/// bytes of file can claim gigabytes of pixels.
+pub(crate) fn check_claimed_size(path: &Path, w: u32, h: u32) -> Result<()> {
+    let max = crate::camera::MAX_IMAGE_SIDE;
+    if w == 0 || h == 0 || w > max || h > max {
+        return Err(Error::parse(
+            path,
+            None,
+            format!("the PNG header claims {w}×{h} pixels, beyond the limit of 1..={max} per side; refused before decoding"),
+        ));
+    }
+    Ok(())
 }
 
 /// Reads a 16-bit grayscale PNG's samples ([`decode_png16_into`]'s rule).

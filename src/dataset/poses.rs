@@ -103,15 +103,7 @@ impl Predictions {
 
     /// Reads and parses a prediction file; the method name is the file stem.
     pub fn read(path: impl AsRef<Path>, options: ParseOptions) -> Result<Predictions> {
-        let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
-            let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
-            Error::parse(path, Some(line), "not valid UTF-8 text")
-        })?;
-        let method = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        Self::parse(&text, path, method, options)
+        read_pose_lines(path.as_ref(), options, false)
     }
 
     /// Reads one prediction file per method ([`Predictions::read`]); the method names (file stems)
@@ -145,42 +137,7 @@ impl Predictions {
         method: impl Into<String>,
         options: ParseOptions,
     ) -> Result<Predictions> {
-        let path = path.as_ref();
-        let mut poses = BTreeMap::new();
-        let mut issues = ParseIssues::default();
-        for (i, raw) in text.lines().enumerate() {
-            let line_no = i + 1;
-            let line = raw.trim();
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            match parse_line(line) {
-                Ok(parsed) => {
-                    let issue =
-                        |message: String| LineIssue { line: line_no, frame: parsed.id.clone(), message };
-                    if let Some(norm) = parsed.non_unit_norm {
-                        issues
-                            .non_unit_quaternions
-                            .push(issue(format!("quaternion norm {norm:.6}, normalised")));
-                    }
-                    if let Some(why) = &parsed.no_prediction {
-                        issues.no_prediction.push(issue(why.clone()));
-                    }
-                    if poses.insert(parsed.id.clone(), parsed.pose).is_some() {
-                        issues
-                            .duplicates
-                            .push(issue("frame predicted again; this line replaces the earlier one".into()));
-                    }
-                }
-                Err((frame, message)) => {
-                    if !options.lenient {
-                        return Err(Error::parse(path, Some(line_no), message));
-                    }
-                    issues.skipped.push(LineIssue { line: line_no, frame, message });
-                }
-            }
-        }
-        Ok(Predictions { method: method.into(), path: path.to_path_buf(), poses, issues })
+        parse_pose_lines(text, path.as_ref(), method.into(), options, false)
     }
 
     /// Number of frame ids with a valid predicted pose.
@@ -189,15 +146,141 @@ impl Predictions {
     }
 }
 
-/// Writes a pose-line file (SPEC §11): a `#` header comment, then one line per entry,
+/// The header comment that [`write_predictions`] writes: `# frames: N`, the number of pose lines
+/// that follow. A reader that finds it refuses a file with another number of lines (a truncated
+/// or appended file).
+const FRAMES_HEADER: &str = "# frames:";
+
+/// Parses pose lines (module docs). With `strict` (`GT_RIO10.txt`), a frame listed twice and a
+/// quaternion whose norm is off by more than [`QUATERNION_NORM_TOLERANCE`] are errors too.
+fn parse_pose_lines(
+    text: &str,
+    path: &Path,
+    method: String,
+    options: ParseOptions,
+    strict: bool,
+) -> Result<Predictions> {
+    // A UTF-8 byte-order mark (Windows editors) is not part of the first line.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut poses = BTreeMap::new();
+    let mut lines_of: BTreeMap<String, usize> = BTreeMap::new();
+    let mut issues = ParseIssues::default();
+    let mut header: Option<(usize, usize)> = None;
+    let mut pose_lines = 0;
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = raw.trim();
+        if line.is_empty() {
+            continue;
+        }
+        if line.starts_with('#') {
+            if let Some(n) = line.strip_prefix(FRAMES_HEADER) {
+                let n = n.trim().parse::<usize>().map_err(|_| {
+                    Error::parse(path, Some(line_no), format!("`{FRAMES_HEADER} N` header with a bad count: `{}`", escaped(line)))
+                })?;
+                if let Some((first, _)) = header {
+                    return Err(Error::parse(path, Some(line_no), format!("second `{FRAMES_HEADER}` header (first on line {first})")));
+                }
+                header = Some((line_no, n));
+            }
+            continue;
+        }
+        pose_lines += 1;
+        match parse_line(line) {
+            Ok(parsed) => {
+                let issue = |message: String| LineIssue { line: line_no, frame: parsed.id.clone(), message };
+                if let Some(norm) = parsed.non_unit_norm {
+                    if strict {
+                        return Err(Error::parse(
+                            path,
+                            Some(line_no),
+                            format!(
+                                "frame {}: quaternion norm {norm:.6} is not 1 (tolerance {QUATERNION_NORM_TOLERANCE:e}); ground truth must be exact",
+                                parsed.id
+                            ),
+                        ));
+                    }
+                    issues.non_unit_quaternions.push(issue(format!("quaternion norm {norm:.6}, normalised")));
+                }
+                if let Some(why) = &parsed.no_prediction {
+                    issues.no_prediction.push(issue(why.clone()));
+                }
+                if let Some(first) = lines_of.insert(parsed.id.clone(), line_no) {
+                    if strict {
+                        return Err(Error::parse(
+                            path,
+                            Some(line_no),
+                            format!("frame {} is listed twice (lines {first} and {line_no})", parsed.id),
+                        ));
+                    }
+                    issues.duplicates.push(issue(format!(
+                        "frame predicted again (first on line {first}); this line replaces the earlier one"
+                    )));
+                }
+                poses.insert(parsed.id.clone(), parsed.pose);
+            }
+            Err((frame, message)) => {
+                if !options.lenient {
+                    return Err(Error::parse(path, Some(line_no), message));
+                }
+                issues.skipped.push(LineIssue { line: line_no, frame, message });
+            }
+        }
+    }
+    if let Some((line, n)) = header {
+        if n != pose_lines {
+            return Err(Error::parse(
+                path,
+                Some(line),
+                format!("the header says {n} frames but the file has {pose_lines} pose lines: truncated or edited"),
+            ));
+        }
+    }
+    Ok(Predictions { method, path: path.to_path_buf(), poses, issues })
+}
+
+/// `s` with control and invisible characters (a BOM, zero-width spaces, direction marks) written
+/// as `\u{…}` escapes, for messages that quote input.
+pub(crate) fn escaped(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        let invisible = c.is_control()
+            || (c.is_whitespace() && c != ' ')
+            || matches!(c, '\u{200b}'..='\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2060}'..='\u{2064}' | '\u{feff}' | '\u{ad}');
+        if invisible {
+            write!(out, "\\u{{{:04x}}}", c as u32).expect("string");
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Reads a pose-line file: [`Predictions::read`], or with `strict` the rules of `GT_RIO10.txt`.
+fn read_pose_lines(path: &Path, options: ParseOptions, strict: bool) -> Result<Predictions> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+        Error::parse(path, Some(line), "not valid UTF-8 text")
+    })?;
+    let method = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    parse_pose_lines(&text, path, method, options, strict)
+}
+
+/// Writes a pose-line file (SPEC §11): a `#` header comment, a `# frames: N` line with the number
+/// of entries (readers refuse a file whose line count disagrees: a truncated file), then one line per entry,
 /// `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world), `NaN` tokens for `None` or a
 /// pose that is not finite. The format of prediction files and of `GT_RIO10.txt`; numbers use
 /// Rust's shortest round-trip formatting, so [`Predictions::read`] gives the same `f64` values back.
+///
+/// The file is written atomically ([`crate::output`]): on failure nothing is left.
 ///
 /// Errors: [`Error::Output`] when the file cannot be written.
 pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<Pose>)]) -> Result<()> {
     let path = path.as_ref();
     let mut s = String::from("# frame qw qx qy qz tx ty tz (camera-to-world, metres; NaN = no prediction)\n");
+    writeln!(s, "{FRAMES_HEADER} {}", predictions.len()).expect("string");
     for (id, p) in predictions {
         match p {
             Some(p) if p.world_from_camera.is_finite() => {
@@ -208,15 +291,16 @@ pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<
             _ => writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN").expect("string"),
         }
     }
-    std::fs::write(path, s).map_err(|e| Error::output(path, e))
+    crate::output::write_atomic_bytes(path, s.as_bytes())
 }
 
-/// Reads a pose list (`GT_RIO10.txt`) strictly: [`Predictions::read`] without leniency (a malformed
-/// line is an error with file and line). A line without a prediction (`NaN` tokens, zero
-/// quaternion) gives a pose that is not [`Pose::is_valid`]; non-unit quaternions are normalised; a
-/// later line for a frame replaces an earlier one.
+/// Reads a pose list (`GT_RIO10.txt`) strictly: [`Predictions::read`] without leniency, and a frame
+/// listed twice (the error names both lines) or a quaternion whose norm is off by more than
+/// [`QUATERNION_NORM_TOLERANCE`] is an [`Error::Parse`] with file and line too (predictions stay
+/// lenient: normalised and recorded). A line without a pose (`NaN` tokens, zero quaternion) gives
+/// a pose that is not [`Pose::is_valid`].
 pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
-    let parsed = Predictions::read(path, ParseOptions::default())?;
+    let parsed = read_pose_lines(path, ParseOptions::default(), true)?;
     let nan = Pose::new(glam::DMat4::from_cols_array(&[f64::NAN; 16]));
     Ok(parsed.poses.into_iter().map(|(id, p)| (id, p.unwrap_or(nan))).collect())
 }
@@ -228,11 +312,15 @@ struct ParsedLine {
     non_unit_norm: Option<f64>,
 }
 
-/// True for `<sequence>/frame-<digits>` with a non-empty sequence name without whitespace.
+/// True for `<sequence>/frame-<digits>` with a non-empty sequence name of ASCII letters, digits,
+/// `_` and `-` (as `metadata.json` requires).
 pub fn is_frame_id(id: &str) -> bool {
     let Some((seq, frame)) = id.split_once('/') else { return false };
     let Some(digits) = frame.strip_prefix("frame-") else { return false };
-    !seq.is_empty() && !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
+    !seq.is_empty()
+        && seq.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+        && !digits.is_empty()
+        && digits.bytes().all(|b| b.is_ascii_digit())
 }
 
 fn parse_number(token: &str) -> Option<f64> {
@@ -248,7 +336,7 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
             String::new(),
             format!(
                 "expected a frame id like `seq01_02/frame-000123` as the first field, found `{}`",
-                tokens[0]
+                escaped(tokens[0])
             ),
         ));
     }

@@ -9,15 +9,16 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::camera::{Intrinsics, Pose};
-use crate::dataset::{scene_name, FrameEntry, SceneInfo, Split};
+use crate::dataset::{scene_name, DatasetProblem, FrameEntry, SceneInfo, Split};
 use crate::error::{Error, Result};
 
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
 }
 
+/// Writes a whole text file atomically ([`crate::output::write_atomic_bytes`]).
 pub(crate) fn write_text(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+    crate::output::write_atomic_bytes(path, text.as_bytes())
 }
 
 /// 1-based line of the first occurrence of `needle` in `text`.
@@ -154,14 +155,10 @@ pub fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsics, usiz
         let mut v = [0.0; 4];
         for (j, name) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
             v[j] = parse_f64(path, n, toks[j + 1], name)?;
-            if !v[j].is_finite() {
-                return Err(Error::parse(path, Some(n), format!("{name} = {} is not finite", toks[j + 1])));
-            }
         }
-        if v[0] <= 0.0 || v[1] <= 0.0 {
-            return Err(Error::parse(path, Some(n), format!("focal lengths must be positive: `{t}`")));
-        }
-        let k = Intrinsics { fx: v[0], fy: v[1], cx: v[2], cy: v[3], ..Intrinsics::RIO10 };
+        let k = Intrinsics { fx: v[0], fy: v[1], cx: v[2], cy: v[3], ..Intrinsics::RIO10 }
+            .checked()
+            .map_err(|m| Error::parse(path, Some(n), format!("sequence {}: {m}", toks[0])))?;
         if out.insert(toks[0].to_string(), (k, n)).is_some() {
             return Err(Error::parse(path, Some(n), format!("sequence {} is listed twice", toks[0])));
         }
@@ -179,52 +176,134 @@ pub fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Result<()
 }
 
 /// Reads a `camera.yaml`: `camera_intrinsics: {width: W, height: H, model: [fx, fy, cx, cy]}` in
-/// flow or block style. Only these three keys are read.
+/// block style (one `key: value` per line) or flow style (on one line).
+///
+/// The grammar is strict and line-based: `#` at the start of a line or after whitespace starts a
+/// comment (never a key); a line is blank, `key:` (opens a block mapping), `key: value` or
+/// `key: {k: v, …}` (a flow mapping on one line). `width`, `height` and `model` are read wherever
+/// they are; other keys are ignored. Errors name the file and line: a line of another shape, a
+/// duplicate `width`/`height`/`model`/`camera_intrinsics`, a missing key, a size that is not an
+/// integer, a `model` that is not 4 numbers, intrinsics that fail [`Intrinsics::checked`].
 pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
     let text = read_text(path)?;
-    let find = |key: &str| -> Option<(usize, &str)> {
-        let mut from = 0;
-        while let Some(at) = text[from..].find(key) {
-            let at = from + at;
-            let before = text[..at].chars().next_back();
-            let after = &text[at + key.len()..];
-            if before.is_none_or(|c| !c.is_ascii_alphanumeric() && c != '_')
-                && after.trim_start().starts_with(':')
-            {
-                let rest = after.trim_start()[1..].trim_start();
-                return Some((text[..at].matches('\n').count() + 1, rest));
-            }
-            from = at + key.len();
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    // (line, key, value) of every `key: value` pair, flow items included.
+    let mut pairs: Vec<(usize, String, String)> = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let n = i + 1;
+        let line = strip_yaml_comment(raw).trim_end();
+        if line.trim().is_empty() {
+            continue;
         }
-        None
+        let (key, value) = split_yaml_pair(line.trim_start())
+            .ok_or_else(|| Error::parse(path, Some(n), format!("expected `key: value`, found `{}`", line.trim())))?;
+        if let Some(inner) = value.strip_prefix('{') {
+            let inner = inner.strip_suffix('}').ok_or_else(|| {
+                Error::parse(path, Some(n), format!("`{key}:` flow mapping must close with `}}` on its line"))
+            })?;
+            pairs.push((n, key.to_string(), String::new()));
+            for item in split_flow_items(inner) {
+                let item = item.trim();
+                if item.is_empty() {
+                    continue;
+                }
+                let (k, v) = split_yaml_pair(item).ok_or_else(|| {
+                    Error::parse(path, Some(n), format!("expected `key: value` in `{key}: {{…}}`, found `{item}`"))
+                })?;
+                pairs.push((n, k.to_string(), v.to_string()));
+            }
+        } else {
+            pairs.push((n, key.to_string(), value.to_string()));
+        }
+    }
+    let mut found: BTreeMap<&str, (usize, &str)> = BTreeMap::new();
+    for (n, k, v) in &pairs {
+        if let key @ ("camera_intrinsics" | "width" | "height" | "model") = k.as_str() {
+            if let Some((first, _)) = found.insert(key, (*n, v.as_str())) {
+                return Err(Error::parse(path, Some(*n), format!("duplicate key `{key}` (first on line {first})")));
+            }
+        }
+    }
+    let get = |key: &str| -> Result<(usize, &str)> {
+        found.get(key).copied().ok_or_else(|| Error::parse(path, None, format!("camera.yaml has no `{key}:`")))
     };
-    let number = |key: &str| -> Result<f64> {
-        let (line, rest) =
-            find(key).ok_or_else(|| Error::parse(path, None, format!("camera.yaml has no `{key}:`")))?;
-        let tok: String = rest.chars().take_while(|c| !matches!(c, ',' | '}' | '\n' | '\r' | '#')).collect();
-        parse_f64(path, line, tok.trim(), key)
+    let size = |key: &str| -> Result<(u32, usize)> {
+        let (n, v) = get(key)?;
+        v.parse::<u32>()
+            .ok()
+            .filter(|x| (1..=crate::camera::MAX_IMAGE_SIDE).contains(x))
+            .map(|x| (x, n))
+            .ok_or_else(|| {
+                Error::parse(
+                    path,
+                    Some(n),
+                    format!(
+                        "{key}: `{v}` is not a pixel count in 1..={} (the largest texture lavapipe and most GPUs render)",
+                        crate::camera::MAX_IMAGE_SIDE
+                    ),
+                )
+            })
     };
-    let (w, h) = (number("width")?, number("height")?);
-    let (line, rest) = find("model")
-        .ok_or_else(|| Error::parse(path, None, "camera.yaml has no `model: [fx, fy, cx, cy]`"))?;
-    let list = rest
+    let (w, _) = size("width")?;
+    let (h, _) = size("height")?;
+    let (line, list) = get("model")?;
+    let list = list
         .strip_prefix('[')
-        .and_then(|r| r.split_once(']'))
-        .map(|(l, _)| l)
+        .and_then(|r| r.strip_suffix(']'))
         .ok_or_else(|| Error::parse(path, Some(line), "`model:` must be a list [fx, fy, cx, cy]"))?;
-    let vals: Vec<f64> =
-        list.split(',').map(|t| parse_f64(path, line, t.trim(), "model")).collect::<Result<_>>()?;
-    if vals.len() != 4 {
-        return Err(Error::parse(
-            path,
-            Some(line),
-            format!("`model:` has {} numbers, expected 4", vals.len()),
-        ));
+    let names = ["fx", "fy", "cx", "cy"];
+    let toks: Vec<&str> = list.split(',').map(str::trim).collect();
+    if toks.len() != 4 {
+        return Err(Error::parse(path, Some(line), format!("`model:` has {} numbers, expected 4 (fx, fy, cx, cy)", toks.len())));
     }
-    if !(w >= 1.0 && h >= 1.0 && w.fract() == 0.0 && h.fract() == 0.0) {
-        return Err(Error::parse(path, None, format!("bad image size {w}×{h}")));
+    let mut v = [0.0; 4];
+    for (j, tok) in toks.iter().enumerate() {
+        v[j] = parse_f64(path, line, tok, &format!("model {}", names[j]))?;
     }
-    Ok(Intrinsics::new(vals[0], vals[1], vals[2], vals[3], w as u32, h as u32))
+    Intrinsics::new(v[0], v[1], v[2], v[3], w, h).checked().map_err(|m| Error::parse(path, Some(line), m))
+}
+
+/// The line without its YAML comment (`#` at the start or after whitespace, outside quotes).
+fn strip_yaml_comment(line: &str) -> &str {
+    let mut quote = None;
+    let mut prev_space = true;
+    for (i, c) in line.char_indices() {
+        match (quote, c) {
+            (None, '"' | '\'') => quote = Some(c),
+            (Some(q), c) if c == q => quote = None,
+            (None, '#') if prev_space => return &line[..i],
+            _ => {}
+        }
+        prev_space = c.is_whitespace();
+    }
+    line
+}
+
+/// `key: value` → `(key, value)` with a plain key (letters, digits, `_`, `-`); the value may be
+/// empty (`key:` opens a block mapping).
+fn split_yaml_pair(s: &str) -> Option<(&str, &str)> {
+    let (key, value) = s.split_once(':')?;
+    let key = key.trim();
+    let plain = !key.is_empty() && key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    (plain && (value.is_empty() || value.starts_with([' ', '\t']))).then(|| (key, value.trim()))
+}
+
+/// Splits a flow mapping's inside at the commas outside `[…]`.
+fn split_flow_items(s: &str) -> Vec<&str> {
+    let (mut depth, mut start, mut out) = (0i32, 0, Vec::new());
+    for (i, c) in s.char_indices() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            ',' if depth == 0 => {
+                out.push(&s[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(&s[start..]);
+    out
 }
 
 /// Writes a `camera.yaml` that [`read_camera_yaml`] reads back.
@@ -290,12 +369,16 @@ pub fn write_instances_txt(path: &Path, instances: &BTreeMap<u32, String>) -> Re
     write_text(path, &s)
 }
 
-/// Reads a `pose.txt`: 4 non-empty lines of 4 numbers, row-major camera-to-world.
+/// Reads a `pose.txt`: 4 non-empty lines of 4 finite numbers, row-major camera-to-world, and a
+/// rigid transform: bottom row `0 0 0 1` within 1e-6, rotation orthonormal with determinant +1
+/// within 1e-4 (real RIO10 poses are printed from `f32`). Anything else is an [`Error::Parse`]
+/// naming the file and the line.
 pub fn read_pose_txt(path: &Path) -> Result<Pose> {
     let text = read_text(path)?;
     let mut m = [0.0f64; 16];
     let mut rows = 0;
     let mut last_line = 0;
+    let mut row_lines = [0usize; 4];
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;
         last_line = n;
@@ -319,8 +402,17 @@ pub fn read_pose_txt(path: &Path) -> Result<Pose> {
             ));
         }
         for (j, tok) in toks.iter().enumerate() {
-            m[rows * 4 + j] = parse_f64(path, n, tok, "pose entry")?;
+            let x = parse_f64(path, n, tok, "pose entry")?;
+            if !x.is_finite() {
+                return Err(Error::parse(
+                    path,
+                    Some(n),
+                    format!("row {} entry {}: `{tok}` is not a finite number", rows + 1, j + 1),
+                ));
+            }
+            m[rows * 4 + j] = x;
         }
+        row_lines[rows] = n;
         rows += 1;
     }
     if rows < 4 {
@@ -330,7 +422,43 @@ pub fn read_pose_txt(path: &Path) -> Result<Pose> {
             format!("expected 4 rows of 4 numbers, found {rows} rows (row {} missing)", rows + 1),
         ));
     }
-    Ok(Pose::from_rows(m))
+    let bottom = &m[12..16];
+    if bottom.iter().zip([0.0, 0.0, 0.0, 1.0]).any(|(a, b)| (a - b).abs() > POSE_BOTTOM_TOLERANCE) {
+        return Err(Error::parse(
+            path,
+            Some(row_lines[3]),
+            format!(
+                "bottom row must be `0 0 0 1` (within {POSE_BOTTOM_TOLERANCE:e}), found `{} {} {} {}`: not a rigid pose",
+                bottom[0], bottom[1], bottom[2], bottom[3]
+            ),
+        ));
+    }
+    let pose = Pose::from_rows(m);
+    if let Some(why) = rigid_rotation_error(pose.rotation(), POSE_ROTATION_TOLERANCE) {
+        return Err(Error::parse(path, Some(row_lines[0]), format!("the rotation part (rows 1-3) {why}: not a rigid pose")));
+    }
+    Ok(pose)
+}
+
+/// Tolerance of `pose.txt`'s bottom row against `0 0 0 1`.
+const POSE_BOTTOM_TOLERANCE: f64 = 1e-6;
+
+/// Tolerance of `pose.txt`'s rotation on `‖RᵀR − I‖` (largest entry) and `|det R − 1|`: real
+/// RIO10 poses are printed from `f32`, so their rotations are orthonormal to about 1e-6.
+const POSE_ROTATION_TOLERANCE: f64 = 1e-4;
+
+/// Why `r` is not a rotation within `tol` (orthonormal columns, determinant +1), or `None`.
+pub(crate) fn rigid_rotation_error(r: glam::DMat3, tol: f64) -> Option<String> {
+    let e = r.transpose() * r - glam::DMat3::IDENTITY;
+    let off = e.to_cols_array().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let det = r.determinant();
+    if off.is_nan() || off > tol {
+        Some(format!("is not orthonormal (largest entry of RᵀR − I is {off:.3e}, tolerance {tol:e})"))
+    } else if det.is_nan() || (det - 1.0).abs() > tol {
+        Some(format!("has determinant {det:.6}, not +1 (tolerance {tol:e})"))
+    } else {
+        None
+    }
 }
 
 /// Writes a `pose.txt` (4 rows × 4 numbers, row-major).
@@ -369,7 +497,7 @@ fn scan_frames(
     dir: &Path,
     instances_only: bool,
     frames: &mut BTreeMap<u32, Files>,
-    problems: &mut Vec<String>,
+    problems: &mut Vec<DatasetProblem>,
 ) -> Result<usize> {
     let mut instance_images = 0;
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
@@ -381,7 +509,7 @@ fn scan_frames(
         let parsed = rest.split_once('.').and_then(|(d, kind)| Some((d, kind, d.parse::<u32>().ok()?)));
         let Some((digits, kind, index)) = parsed else {
             if !instances_only {
-                problems.push(format!("{seq}: unrecognised frame file {name}"));
+                problems.push(DatasetProblem::new(seq, format!("{seq}: unrecognised frame file {name}")));
             }
             continue;
         };
@@ -416,7 +544,7 @@ pub(crate) fn list_frames(
     split: Split,
     dir: &Path,
     semantics: &[PathBuf],
-    problems: &mut Vec<String>,
+    problems: &mut Vec<DatasetProblem>,
 ) -> Result<Listing> {
     let mut frames: BTreeMap<u32, Files> = BTreeMap::new();
     let in_frames_dir = scan_frames(seq, dir, false, &mut frames, problems)?;
@@ -455,16 +583,16 @@ pub(crate) fn list_frames(
     for (index, f) in frames {
         let id = format!("{seq}/frame-{}", f.digits);
         if f.color.is_none() {
-            problems.push(format!("{id}: color image missing"));
+            problems.push(DatasetProblem::new(seq, format!("{id}: color image missing")));
         }
         if posed && f.pose.is_none() {
-            problems.push(format!("{id}: pose.txt missing"));
+            problems.push(DatasetProblem::new(seq, format!("{id}: pose.txt missing")));
         }
         if posed && f.depth.is_none() {
-            problems.push(format!("{id}: rendered.depth.png missing"));
+            problems.push(DatasetProblem::new(seq, format!("{id}: rendered.depth.png missing")));
         }
         if posed && found.is_some() && f.instances.is_none() {
-            problems.push(format!("{id}: instances.png missing"));
+            problems.push(DatasetProblem::new(seq, format!("{id}: instances.png missing")));
         }
         out.push(FrameEntry {
             id,

@@ -124,80 +124,97 @@ pub fn transform_from_column_major(v: &[f64; 16]) -> Transform {
     Transform { matrix: m, millimetres }
 }
 
-/// Reads `3RScan.json` (schema in SPEC §11). Errors name the file, serde's line for invalid JSON,
-/// and the reference/scan index and field for a malformed entry.
+/// Tolerance of a rigid object motion's rotation part (orthonormal, determinant +1), on the
+/// largest entry of `RᵀR − I` and on `|det R − 1|`.
+const RIGID_TOLERANCE: f64 = 1e-3;
+
+/// Reads `3RScan.json` (schema in SPEC §11). Every error is an [`Error::Parse`] naming the file,
+/// serde's line for invalid JSON, and else the JSON location of the bad value, e.g.
+/// `[0].scans[3].rigid`: a field of the wrong type (`rigid`, `removed`, `nonrigid` not arrays,
+/// a transform not 16 numbers, an id not an integer), a missing field, a scan transform that is
+/// not finite and invertible, a rigid motion that is not rigid (rotation orthonormal with
+/// determinant +1 within 1e-3, bottom row `0 0 0 1`). Nothing malformed is skipped.
 pub fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
     use serde_json::Value;
     let text = read_text(path)?;
     let v: Value = serde_json::from_str(&text)
         .map_err(|e| Error::parse(path, Some(e.line()), format!("invalid JSON: {e}")))?;
-    let bad = |msg: String| Error::parse(path, None, msg);
-    let refs = v.as_array().ok_or_else(|| bad("expected a JSON array of reference scans".into()))?;
+    let bad = |at: &str, msg: String| Error::parse(path, None, format!("{at}: {msg}"));
+    let refs = v.as_array().ok_or_else(|| bad("(top level)", "expected a JSON array of reference scans".into()))?;
     let matrix = |v: Option<&Value>, at: &str| -> Result<Option<Transform>> {
         let Some(v) = v else { return Ok(None) };
         if v.is_null() {
             return Ok(None);
         }
-        let a = v.as_array().ok_or_else(|| bad(format!("{at}: transform must be an array of 16 numbers")))?;
+        let a = v.as_array().ok_or_else(|| bad(at, format!("must be an array of 16 numbers, found {v}")))?;
         if a.len() != 16 {
-            return Err(bad(format!("{at}: transform has {} numbers, expected 16", a.len())));
+            return Err(bad(at, format!("has {} numbers, expected 16", a.len())));
         }
         let mut m = [0.0; 16];
         for (i, x) in a.iter().enumerate() {
-            m[i] = x.as_f64().ok_or_else(|| bad(format!("{at}: transform[{i}] = {x} is not a number")))?;
+            m[i] = x.as_f64().ok_or_else(|| bad(&format!("{at}[{i}]"), format!("`{x}` is not a number")))?;
         }
-        Ok(Some(transform_from_column_major(&m)))
+        let t = transform_from_column_major(&m);
+        if !(t.matrix.is_finite() && t.matrix.determinant().abs() > 1e-12) {
+            return Err(bad(at, "is not an invertible matrix (singular or not finite)".into()));
+        }
+        Ok(Some(t))
     };
     let id_of = |v: &Value, at: &str| -> Result<u32> {
         let n = match v {
             Value::Object(o) => o.get("instance_reference").and_then(Value::as_u64),
             other => other.as_u64(),
         };
-        n.and_then(|n| u32::try_from(n).ok()).ok_or_else(|| bad(format!("{at}: `{v}` is not an instance id")))
+        n.and_then(|n| u32::try_from(n).ok()).ok_or_else(|| bad(at, format!("`{v}` is not an instance id")))
+    };
+    let array = |v: Option<&'_ Value>, at: &str| -> Result<Vec<Value>> {
+        match v {
+            None | Some(Value::Null) => Ok(Vec::new()),
+            Some(Value::Array(a)) => Ok(a.clone()),
+            Some(other) => Err(bad(at, format!("must be an array, found {other}"))),
+        }
     };
     let mut out = RscanDatabase::default();
     for (i, r) in refs.iter().enumerate() {
-        let at = format!("reference {i}");
+        let at = format!("[{i}]");
         let id = r
             .get("reference")
             .and_then(Value::as_str)
-            .ok_or_else(|| bad(format!("{at}: missing \"reference\" id")))?
+            .ok_or_else(|| bad(&format!("{at}.reference"), "missing or not a string id".into()))?
             .to_string();
         let kind = r.get("type").and_then(Value::as_str).unwrap_or("").to_string();
         let mut scans = Vec::new();
-        let empty = Vec::new();
-        let list = match r.get("scans") {
-            None | Some(Value::Null) => &empty,
-            Some(Value::Array(a)) => a,
-            Some(_) => return Err(bad(format!("{at} ({id}): \"scans\" must be an array"))),
-        };
-        for (j, s) in list.iter().enumerate() {
-            let at = format!("reference {i} ({id}) scan {j}");
+        for (j, s) in array(r.get("scans"), &format!("{at}.scans"))?.iter().enumerate() {
+            let at = format!("[{i}].scans[{j}]");
             let sid = s
                 .get("reference")
                 .and_then(Value::as_str)
-                .ok_or_else(|| bad(format!("{at}: missing \"reference\" id")))?
+                .ok_or_else(|| bad(&format!("{at}.reference"), "missing or not a string id".into()))?
                 .to_string();
-            let transform = matrix(s.get("transform"), &at)?
+            let transform = matrix(s.get("transform"), &format!("{at}.transform"))?
                 .unwrap_or(Transform { matrix: DMat4::IDENTITY, millimetres: false });
             let mut rigid = Vec::new();
-            if let Some(a) = s.get("rigid").and_then(Value::as_array) {
-                for (k, m) in a.iter().enumerate() {
-                    let at = format!("{at} ({sid}) rigid {k}");
-                    let instance = m
-                        .get("instance_reference")
-                        .ok_or_else(|| bad(format!("{at}: missing instance_reference")))
-                        .and_then(|v| id_of(v, &at))?;
-                    let t = matrix(m.get("transform"), &at)?
-                        .ok_or_else(|| bad(format!("{at}: missing transform")))?;
-                    rigid.push(ObjectMotion { instance, reference_to_rescan: t.matrix });
+            for (k, m) in array(s.get("rigid"), &format!("{at}.rigid"))?.iter().enumerate() {
+                let at = format!("{at}.rigid[{k}]");
+                let instance = m
+                    .get("instance_reference")
+                    .ok_or_else(|| bad(&at, "missing instance_reference".into()))
+                    .and_then(|v| id_of(v, &format!("{at}.instance_reference")))?;
+                let t_at = format!("{at}.transform");
+                let t = matrix(m.get("transform"), &t_at)?.ok_or_else(|| bad(&t_at, "missing".into()))?;
+                let rows = t.matrix.row(3);
+                if let Some(why) = crate::dataset::rio10::rigid_rotation_error(glam::DMat3::from_mat4(t.matrix), RIGID_TOLERANCE)
+                {
+                    return Err(bad(&t_at, format!("is not a rigid motion: its rotation {why}")));
                 }
+                if (rows - DVec4::W).abs().max_element() > 1e-6 {
+                    return Err(bad(&t_at, format!("is not a rigid motion: bottom row {rows} is not 0 0 0 1")));
+                }
+                rigid.push(ObjectMotion { instance, reference_to_rescan: t.matrix });
             }
             let ids = |key: &str| -> Result<Vec<u32>> {
-                match s.get(key).and_then(Value::as_array) {
-                    None => Ok(Vec::new()),
-                    Some(a) => a.iter().map(|v| id_of(v, &format!("{at} ({sid}) {key}"))).collect(),
-                }
+                let at = format!("{at}.{key}");
+                array(s.get(key), &at)?.iter().enumerate().map(|(k, v)| id_of(v, &format!("{at}[{k}]"))).collect()
             };
             let removed = ids("removed")?;
             let nonrigid = ids("nonrigid")?;
@@ -239,10 +256,12 @@ pub fn write_rscan_json(path: &Path, db: &RscanDatabase) -> Result<()> {
 
 /// Reads 3RScan's `_info.txt` colour camera: `m_calibrationColorIntrinsic = fx 0 cx 0 0 fy cy 0 0 0
 /// 1 0 0 0 0 1` (row-major 4×4) and `m_colorWidth`, `m_colorHeight`. Returns the **landscape**
-/// intrinsics as stored; see [`portrait_from_landscape`] for RIO10's orientation.
+/// intrinsics as stored; see [`portrait_from_landscape`] for RIO10's orientation. The intrinsics
+/// must pass [`Intrinsics::checked`] (errors name the file and line).
 pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
     let text = read_text(path)?;
     let mut k: Option<[f64; 16]> = None;
+    let mut k_line = 0;
     let (mut w, mut h) = (None, None);
     for (i, line) in text.lines().enumerate() {
         let n = i + 1;
@@ -265,15 +284,16 @@ pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
                     ));
                 }
                 k = Some(v.try_into().expect("16"));
+                k_line = n;
             }
             "m_colorWidth" | "m_colorHeight" => {
                 let x = value.parse::<u32>().map_err(|_| {
                     Error::parse(path, Some(n), format!("{key}: `{value}` is not a pixel count"))
                 })?;
                 if key == "m_colorWidth" {
-                    w = Some(x)
+                    w = Some((x, n))
                 } else {
-                    h = Some(x)
+                    h = Some((x, n))
                 }
             }
             _ => {}
@@ -283,7 +303,10 @@ pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
     let w = w.ok_or_else(|| Error::parse(path, None, "no m_colorWidth line"))?;
     let h = h.ok_or_else(|| Error::parse(path, None, "no m_colorHeight line"))?;
     // Row-major: fx = k[0], cx = k[2], fy = k[5], cy = k[6].
-    Ok(Intrinsics::new(k[0], k[5], k[2], k[6], w, h))
+    Intrinsics::new(k[0], k[5], k[2], k[6], w.0, h.0).checked().map_err(|m| {
+        let line = if m.contains("width") { w.1 } else if m.contains("height") { h.1 } else { k_line };
+        Error::parse(path, Some(line), m)
+    })
 }
 
 /// Intrinsics of a landscape image rotated 90° clockwise into portrait: landscape pixel `(c, r)`
