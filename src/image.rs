@@ -82,7 +82,8 @@ pub(crate) const MAX_DECODE_BYTES: u64 = 1 << 30;
 fn save_encoded(path: &Path, bytes: &[u8], w: u32, h: u32, color: image::ExtendedColorType) -> Result<()> {
     let format = image::ImageFormat::from_path(path).map_err(|e| save_err(path, e))?;
     let mut encoded = std::io::Cursor::new(Vec::new());
-    image::write_buffer_with_format(&mut encoded, bytes, w, h, color, format).map_err(|e| save_err(path, e))?;
+    image::write_buffer_with_format(&mut encoded, bytes, w, h, color, format)
+        .map_err(|e| save_err(path, e))?;
     crate::output::write_atomic_bytes(path, encoded.get_ref())
 }
 
@@ -104,7 +105,13 @@ impl ColorImage {
     /// Writes an RGBA8 PNG.
     pub fn save_png(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        save_encoded(path, bytemuck::cast_slice(&self.data), self.width, self.height, image::ExtendedColorType::Rgba8)
+        save_encoded(
+            path,
+            bytemuck::cast_slice(&self.data),
+            self.width,
+            self.height,
+            image::ExtendedColorType::Rgba8,
+        )
     }
 
     /// Writes an RGB8 PNG or JPEG (by extension), dropping alpha.

@@ -291,7 +291,12 @@ fn writing_one_split_gives_the_same_sequence() {
     assert!(part.keys().all(|p| !p.starts_with("seq01/seq01_01") && !p.starts_with("seq01/seq01_03")));
     assert_eq!(whole[&PathBuf::from("GT_RIO10.txt")], part[&PathBuf::from("GT_RIO10.txt")]);
     let ds = Dataset::open(&dir).unwrap();
-    assert_eq!(ds.problems().iter().filter(|p| p.message.contains("is missing")).count(), 3, "{:?}", ds.problems());
+    assert_eq!(
+        ds.problems().iter().filter(|p| p.message.contains("is missing")).count(),
+        3,
+        "{:?}",
+        ds.problems()
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 

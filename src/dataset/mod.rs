@@ -376,7 +376,10 @@ impl Dataset {
                 } else {
                     problems.push(DatasetProblem::new(
                         name,
-                        format!("{name}: sequence directory is missing (looked for {})", places_text(&frame_places)),
+                        format!(
+                            "{name}: sequence directory is missing (looked for {})",
+                            places_text(&frame_places)
+                        ),
                     ));
                     files.semantics_looked = semantics_places;
                     Vec::new()
@@ -397,7 +400,10 @@ impl Dataset {
             if !by_name.contains_key(name) {
                 problems.push(DatasetProblem::new(
                     name,
-                    format!("{}:{line}: sequence {name} is not in metadata.json (ignored)", intr_path.display()),
+                    format!(
+                        "{}:{line}: sequence {name} is not in metadata.json (ignored)",
+                        intr_path.display()
+                    ),
                 ));
             }
         }

@@ -176,10 +176,18 @@ fn parse_pose_lines(
         if line.starts_with('#') {
             if let Some(n) = line.strip_prefix(FRAMES_HEADER) {
                 let n = n.trim().parse::<usize>().map_err(|_| {
-                    Error::parse(path, Some(line_no), format!("`{FRAMES_HEADER} N` header with a bad count: `{}`", escaped(line)))
+                    Error::parse(
+                        path,
+                        Some(line_no),
+                        format!("`{FRAMES_HEADER} N` header with a bad count: `{}`", escaped(line)),
+                    )
                 })?;
                 if let Some((first, _)) = header {
-                    return Err(Error::parse(path, Some(line_no), format!("second `{FRAMES_HEADER}` header (first on line {first})")));
+                    return Err(Error::parse(
+                        path,
+                        Some(line_no),
+                        format!("second `{FRAMES_HEADER}` header (first on line {first})"),
+                    ));
                 }
                 header = Some((line_no, n));
             }

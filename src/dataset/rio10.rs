@@ -195,8 +195,9 @@ pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
         if line.trim().is_empty() {
             continue;
         }
-        let (key, value) = split_yaml_pair(line.trim_start())
-            .ok_or_else(|| Error::parse(path, Some(n), format!("expected `key: value`, found `{}`", line.trim())))?;
+        let (key, value) = split_yaml_pair(line.trim_start()).ok_or_else(|| {
+            Error::parse(path, Some(n), format!("expected `key: value`, found `{}`", line.trim()))
+        })?;
         if let Some(inner) = value.strip_prefix('{') {
             let inner = inner.strip_suffix('}').ok_or_else(|| {
                 Error::parse(path, Some(n), format!("`{key}:` flow mapping must close with `}}` on its line"))
@@ -208,7 +209,11 @@ pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
                     continue;
                 }
                 let (k, v) = split_yaml_pair(item).ok_or_else(|| {
-                    Error::parse(path, Some(n), format!("expected `key: value` in `{key}: {{…}}`, found `{item}`"))
+                    Error::parse(
+                        path,
+                        Some(n),
+                        format!("expected `key: value` in `{key}: {{…}}`, found `{item}`"),
+                    )
                 })?;
                 pairs.push((n, k.to_string(), v.to_string()));
             }
@@ -220,12 +225,19 @@ pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
     for (n, k, v) in &pairs {
         if let key @ ("camera_intrinsics" | "width" | "height" | "model") = k.as_str() {
             if let Some((first, _)) = found.insert(key, (*n, v.as_str())) {
-                return Err(Error::parse(path, Some(*n), format!("duplicate key `{key}` (first on line {first})")));
+                return Err(Error::parse(
+                    path,
+                    Some(*n),
+                    format!("duplicate key `{key}` (first on line {first})"),
+                ));
             }
         }
     }
     let get = |key: &str| -> Result<(usize, &str)> {
-        found.get(key).copied().ok_or_else(|| Error::parse(path, None, format!("camera.yaml has no `{key}:`")))
+        found
+            .get(key)
+            .copied()
+            .ok_or_else(|| Error::parse(path, None, format!("camera.yaml has no `{key}:`")))
     };
     let size = |key: &str| -> Result<(u32, usize)> {
         let (n, v) = get(key)?;
@@ -254,7 +266,11 @@ pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
     let names = ["fx", "fy", "cx", "cy"];
     let toks: Vec<&str> = list.split(',').map(str::trim).collect();
     if toks.len() != 4 {
-        return Err(Error::parse(path, Some(line), format!("`model:` has {} numbers, expected 4 (fx, fy, cx, cy)", toks.len())));
+        return Err(Error::parse(
+            path,
+            Some(line),
+            format!("`model:` has {} numbers, expected 4 (fx, fy, cx, cy)", toks.len()),
+        ));
     }
     let mut v = [0.0; 4];
     for (j, tok) in toks.iter().enumerate() {
@@ -435,7 +451,11 @@ pub fn read_pose_txt(path: &Path) -> Result<Pose> {
     }
     let pose = Pose::from_rows(m);
     if let Some(why) = rigid_rotation_error(pose.rotation(), POSE_ROTATION_TOLERANCE) {
-        return Err(Error::parse(path, Some(row_lines[0]), format!("the rotation part (rows 1-3) {why}: not a rigid pose")));
+        return Err(Error::parse(
+            path,
+            Some(row_lines[0]),
+            format!("the rotation part (rows 1-3) {why}: not a rigid pose"),
+        ));
     }
     Ok(pose)
 }

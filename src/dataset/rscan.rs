@@ -140,7 +140,8 @@ pub fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
     let v: Value = serde_json::from_str(&text)
         .map_err(|e| Error::parse(path, Some(e.line()), format!("invalid JSON: {e}")))?;
     let bad = |at: &str, msg: String| Error::parse(path, None, format!("{at}: {msg}"));
-    let refs = v.as_array().ok_or_else(|| bad("(top level)", "expected a JSON array of reference scans".into()))?;
+    let refs =
+        v.as_array().ok_or_else(|| bad("(top level)", "expected a JSON array of reference scans".into()))?;
     let matrix = |v: Option<&Value>, at: &str| -> Result<Option<Transform>> {
         let Some(v) = v else { return Ok(None) };
         if v.is_null() {
@@ -203,18 +204,27 @@ pub fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
                 let t_at = format!("{at}.transform");
                 let t = matrix(m.get("transform"), &t_at)?.ok_or_else(|| bad(&t_at, "missing".into()))?;
                 let rows = t.matrix.row(3);
-                if let Some(why) = crate::dataset::rio10::rigid_rotation_error(glam::DMat3::from_mat4(t.matrix), RIGID_TOLERANCE)
-                {
+                if let Some(why) = crate::dataset::rio10::rigid_rotation_error(
+                    glam::DMat3::from_mat4(t.matrix),
+                    RIGID_TOLERANCE,
+                ) {
                     return Err(bad(&t_at, format!("is not a rigid motion: its rotation {why}")));
                 }
                 if (rows - DVec4::W).abs().max_element() > 1e-6 {
-                    return Err(bad(&t_at, format!("is not a rigid motion: bottom row {rows} is not 0 0 0 1")));
+                    return Err(bad(
+                        &t_at,
+                        format!("is not a rigid motion: bottom row {rows} is not 0 0 0 1"),
+                    ));
                 }
                 rigid.push(ObjectMotion { instance, reference_to_rescan: t.matrix });
             }
             let ids = |key: &str| -> Result<Vec<u32>> {
                 let at = format!("{at}.{key}");
-                array(s.get(key), &at)?.iter().enumerate().map(|(k, v)| id_of(v, &format!("{at}[{k}]"))).collect()
+                array(s.get(key), &at)?
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| id_of(v, &format!("{at}[{k}]")))
+                    .collect()
             };
             let removed = ids("removed")?;
             let nonrigid = ids("nonrigid")?;
@@ -304,7 +314,13 @@ pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
     let h = h.ok_or_else(|| Error::parse(path, None, "no m_colorHeight line"))?;
     // Row-major: fx = k[0], cx = k[2], fy = k[5], cy = k[6].
     Intrinsics::new(k[0], k[5], k[2], k[6], w.0, h.0).checked().map_err(|m| {
-        let line = if m.contains("width") { w.1 } else if m.contains("height") { h.1 } else { k_line };
+        let line = if m.contains("width") {
+            w.1
+        } else if m.contains("height") {
+            h.1
+        } else {
+            k_line
+        };
         Error::parse(path, Some(line), m)
     })
 }
