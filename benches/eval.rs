@@ -78,8 +78,8 @@ fn fixture(n: usize) -> Fixture {
         relocbench::dataset::png16::write_depth_png(&path, &images[i % 16]).unwrap();
         let gt = pose((i % 16) * 7);
         let pred = gt.transformed(DMat4::from_translation(DVec3::new(0.02, -0.01, 0.03)));
-        let v = pred.to_wxyz_t();
-        lines += &format!("{id} {} {} {} {} {} {} {}\n", v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
+        let (q, t) = (pred.quat(), pred.center());
+        lines += &format!("{id} {} {} {} {} {} {} {}\n", q.w, q.x, q.y, q.z, t.x, t.y, t.z);
         frames.push(EvalFrame {
             id,
             sequence: "seq01_02".into(),

@@ -132,7 +132,7 @@ fn fixture() -> Fixture {
 
 fn benches(c: &mut Criterion) {
     let f = fixture();
-    let pixels = f.k.pixel_count() as u64;
+    let pixels = f.k.width as u64 * f.k.height as u64;
     let frame = f.renderer.render(&f.rescan, &f.gt, &f.k, Targets::ALL).unwrap();
     let tex = frame.depth_texture().unwrap();
     let strategies = [ReduceStrategy::RowLoop, ReduceStrategy::Tree];

@@ -3,7 +3,7 @@
 //! Conventions: OpenCV camera frame (x right, y down, z forward), pixel `(c, r)` has its centre at
 //! `(c, r)`, poses map camera coordinates to world coordinates (`world_from_camera`), metres.
 
-use glam::{DMat3, DMat4, DQuat, DVec3, DVec4};
+use glam::{DMat3, DMat4, DQuat, DVec3};
 
 /// The accepted focal lengths, pixels ([`Intrinsics::checked`]).
 pub(crate) const FOCAL_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=1e7;
@@ -82,11 +82,6 @@ impl Intrinsics {
         (self.width as f64).hypot(self.height as f64)
     }
 
-    /// Number of pixels.
-    pub fn pixel_count(&self) -> usize {
-        self.width as usize * self.height as usize
-    }
-
     /// Back-projects pixel `(c, r)` with z-depth `z` into the camera frame.
     pub fn back_project(&self, c: f64, r: f64, z: f64) -> DVec3 {
         DVec3::new((c - self.cx) / self.fx * z, (r - self.cy) / self.fy * z, z)
@@ -98,7 +93,7 @@ impl Intrinsics {
     }
 
     /// The intrinsics of the sub-window `[x0, x0+width) × [y0, y0+height)` of this image.
-    pub fn crop(&self, x0: u32, y0: u32, width: u32, height: u32) -> Self {
+    pub(crate) fn crop(&self, x0: u32, y0: u32, width: u32, height: u32) -> Self {
         Intrinsics { cx: self.cx - x0 as f64, cy: self.cy - y0 as f64, width, height, ..*self }
     }
 
@@ -187,18 +182,13 @@ impl Pose {
         Pose { world_from_camera: DMat4::from_rotation_translation(q.normalize(), t) }
     }
 
-    /// From RIO10's `qw qx qy qz tx ty tz` (scalar first). The quaternion is normalised.
-    pub fn from_wxyz_t(v: [f64; 7]) -> Self {
-        Self::from_quat_translation(DQuat::from_xyzw(v[1], v[2], v[3], v[0]), DVec3::new(v[4], v[5], v[6]))
-    }
-
     /// From 16 numbers in row-major order (as in `pose.txt`).
-    pub fn from_rows(m: [f64; 16]) -> Self {
+    pub(crate) fn from_rows(m: [f64; 16]) -> Self {
         Pose { world_from_camera: DMat4::from_cols_array(&m).transpose() }
     }
 
     /// The 16 numbers in row-major order.
-    pub fn to_rows(&self) -> [f64; 16] {
+    pub(crate) fn to_rows(self) -> [f64; 16] {
         self.world_from_camera.transpose().to_cols_array()
     }
 
@@ -236,25 +226,20 @@ impl Pose {
     }
 
     /// RIO10's `qw qx qy qz tx ty tz`.
-    pub fn to_wxyz_t(&self) -> [f64; 7] {
+    pub(crate) fn to_wxyz_t(self) -> [f64; 7] {
         let q = self.quat();
         let t = self.center();
         [q.w, q.x, q.y, q.z, t.x, t.y, t.z]
     }
 
     /// `camera_from_world`. For a rigid pose this is the exact rigid inverse.
-    pub fn camera_from_world(&self) -> DMat4 {
+    pub(crate) fn camera_from_world(&self) -> DMat4 {
         self.world_from_camera.inverse()
     }
 
     /// True when every entry is finite and the matrix is invertible (|det| > 1e-12).
     pub fn is_valid(&self) -> bool {
         self.world_from_camera.is_finite() && self.world_from_camera.determinant().abs() > 1e-12
-    }
-
-    /// Transforms a camera-frame point to the world frame.
-    pub fn transform_point(&self, p: DVec3) -> DVec3 {
-        (self.world_from_camera * DVec4::new(p.x, p.y, p.z, 1.0)).truncate()
     }
 
     /// The pose moved by the world-frame transform `m`: `m · P`.
@@ -269,8 +254,12 @@ mod tests {
 
     #[test]
     fn quat_round_trip_and_rows() {
-        let p = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
-        let q = Pose::from_wxyz_t(p.to_wxyz_t());
+        let p = Pose::from_quat_translation(DQuat::from_xyzw(0.1, -0.3, 0.2, 0.9), DVec3::new(1.0, 2.0, 3.0));
+        let v = p.to_wxyz_t();
+        let q = Pose::from_quat_translation(
+            DQuat::from_xyzw(v[1], v[2], v[3], v[0]),
+            DVec3::new(v[4], v[5], v[6]),
+        );
         assert!((p.world_from_camera - q.world_from_camera).abs().to_cols_array().iter().all(|v| *v < 1e-12));
         let r = Pose::from_rows(p.to_rows());
         assert_eq!(r, p);

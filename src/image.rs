@@ -115,7 +115,7 @@ impl ColorImage {
     }
 
     /// Writes an RGB8 PNG or JPEG (by extension), dropping alpha.
-    pub fn save_rgb(&self, path: impl AsRef<Path>) -> Result<()> {
+    pub(crate) fn save_rgb(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
         let rgb: Vec<u8> = self.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
         save_encoded(path, &rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
@@ -200,7 +200,7 @@ impl IdImage {
 
     /// Reads a 16-bit instance PNG through [`crate::dataset::png16::read_ids_png`] (8-bit files
     /// are refused, as for depth).
-    pub fn load_png16(path: impl AsRef<Path>) -> Result<Self> {
+    pub(crate) fn load_png16(path: impl AsRef<Path>) -> Result<Self> {
         crate::dataset::png16::read_ids_png(path.as_ref())
     }
 }

@@ -602,7 +602,10 @@ fn window_one_returns_input() {
     for (o, p) in out.iter().zip(&pred) {
         match (o, p) {
             (Some(o), Some(p)) if p.is_valid() => assert_pose_near(o, p, 1e-12),
-            (Some(o), Some(p)) => assert_eq!(o.to_rows().map(f64::to_bits), p.to_rows().map(f64::to_bits)),
+            (Some(o), Some(p)) => assert_eq!(
+                o.world_from_camera.to_cols_array().map(f64::to_bits),
+                p.world_from_camera.to_cols_array().map(f64::to_bits)
+            ),
             (None, None) => {}
             _ => panic!("{o:?} vs {p:?}"),
         }

@@ -32,8 +32,8 @@ impl Setup {
             .val
             .iter()
             .map(|(id, p)| {
-                let v = p.to_wxyz_t();
-                format!("{id} {} {} {} {} {} {} {}\n", v[0], v[1], v[2], v[3], v[4], v[5], v[6])
+                let (q, t) = (p.quat(), p.center());
+                format!("{id} {} {} {} {} {} {} {}\n", q.w, q.x, q.y, q.z, t.x, t.y, t.z)
             })
             .collect()
     }

@@ -8,8 +8,10 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{read_pose_list, rio10, rscan, write_predictions, Dataset, Split};
-use relocbench::glam::{DMat4, DVec3};
+use relocbench::dataset::{
+    png16, read_pose_list, rio10, rscan, write_predictions, Dataset, ParseOptions, Predictions, Split,
+};
+use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::synth::{self, SynthConfig, SynthSize};
 use relocbench::{DepthImage, Error, Image, Intrinsics, Pose};
 
@@ -65,11 +67,11 @@ fn lists_without_decoding() {
     assert_eq!(val.frames[1].index, 1);
     assert!(val.frames[1].pose.is_none() && val.frames[1].color.is_some());
     assert_eq!(ds.split(Split::Test).len(), 1);
-    assert_eq!(ds.scene_of("seq01_03").unwrap().train, "seq01_01");
+    assert_eq!(ds.reference_of("seq01_03").unwrap().name, "seq01_01");
     assert_eq!(ds.reference_of("seq01_02").unwrap().name, "seq01_01");
     // The missing pose is reported; test sequences have no poses and are not reported.
     let (frame, sequence): (Vec<&String>, Vec<&String>) =
-        ds.problems().iter().partition(|p| p.contains("/frame-0"));
+        ds.problems().iter().map(|p| &p.message).partition(|p| p.contains("/frame-0"));
     assert_eq!(frame, ["seq01_02/frame-000001: pose.txt missing"]);
     // No models anywhere (every sequence), no instance images (train and val only).
     let no_model =
@@ -89,17 +91,16 @@ fn lists_without_decoding() {
 fn gt_file_wins_and_camera_yaml_sets_size() {
     let root = tmp("gt");
     tiny(&root);
-    let q = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
+    let q = Pose::from_quat_translation(DQuat::from_xyzw(0.1, -0.3, 0.2, 0.9), DVec3::new(1.0, 2.0, 3.0));
     write_predictions(
         root.join("GT_RIO10.txt"),
         &[("seq01_02/frame-000001".into(), Some(q)), ("seq01_02/frame-000005".into(), Some(q))],
     )
     .unwrap();
-    rio10::write_camera_yaml(
+    write(
         &root.join("seq01/seq01_02/camera.yaml"),
-        &Intrinsics::new(750.0, 751.0, 270.0, 490.0, 270, 480),
-    )
-    .unwrap();
+        "camera_intrinsics:\n  width: 270\n  height: 480\n  model: [750, 751, 270, 490]\n",
+    );
     let ds = Dataset::open(&root).unwrap();
     let val = ds.sequence("seq01_02").unwrap();
     assert_eq!((val.intrinsics.width, val.intrinsics.height), (270, 480));
@@ -138,7 +139,10 @@ fn malformed_files_name_file_and_line() {
         "seq01_01 756.0 756.8 270.4 492.9\nseq01_02 750 751 270 490\nseq01_03 1 1 1 1\nseq07_01 1 1 1 1\n",
     );
     let ds = Dataset::open(&root).unwrap();
-    assert!(ds.problems().iter().any(|p| p.contains("intrinsics.txt:4") && p.contains("seq07_01")));
+    assert!(ds
+        .problems()
+        .iter()
+        .any(|p| p.message.contains("intrinsics.txt:4") && p.sequence.as_deref() == Some("seq07_01")));
 
     // Bad metadata.json: invalid JSON with its line, a bad name, a foreign scene.
     write(&root.join("metadata.json"), "[\n{\"train\": \"seq01_01\",\n \"val\": }\n]");
@@ -185,7 +189,8 @@ fn missing_sequence_directory_is_reported() {
     let ds = Dataset::open(&root).unwrap();
     assert!(ds.sequence("seq01_03").unwrap().frames.is_empty());
     assert!(
-        ds.problems().iter().any(|p| p.starts_with("seq01_03: sequence directory")),
+        ds.problems().iter().any(|p| p.message.starts_with("seq01_03: sequence directory")
+            && p.sequence.as_deref() == Some("seq01_03")),
         "{:?}",
         ds.problems()
     );
@@ -194,8 +199,10 @@ fn missing_sequence_directory_is_reported() {
 #[test]
 fn pose_and_prediction_round_trip() {
     let root = tmp("rt");
-    let p = Pose::from_wxyz_t([0.3, -0.5, 0.1, 0.8, -1.25, 0.125, 2.0]);
-    rio10::write_pose_txt(&root.join("a.pose.txt"), &p).unwrap();
+    let p = Pose::from_quat_translation(DQuat::from_xyzw(-0.5, 0.1, 0.8, 0.3), DVec3::new(-1.25, 0.125, 2.0));
+    let r = p.world_from_camera.transpose().to_cols_array();
+    let rows: String = r.chunks(4).map(|w| format!("{} {} {} {}\n", w[0], w[1], w[2], w[3])).collect();
+    write(&root.join("a.pose.txt"), &rows);
     assert_eq!(rio10::read_pose_txt(&root.join("a.pose.txt")).unwrap(), p);
     let preds =
         vec![("seq01_02/frame-000003".to_string(), Some(p)), ("seq01_02/frame-000004".to_string(), None)];
@@ -240,9 +247,6 @@ fn rscan_json_units_and_motions() {
     let s = db.scan("seq01_02").unwrap();
     assert_eq!((s.removed.clone(), s.nonrigid.clone()), (vec![4], vec![3]));
     assert!(!s.transform.millimetres);
-    // Writer round trip.
-    rscan::write_rscan_json(&root.join("out.json"), &db).unwrap();
-    assert_eq!(rscan::read_rscan_json(&root.join("out.json")).unwrap(), db);
     // Malformed: 15 numbers.
     write(
         &root.join("3RScan.json"),
@@ -279,8 +283,6 @@ seq01_02 {hash}
         ),
     );
     let ds = Dataset::open(&root).unwrap();
-    assert_eq!(ds.scan_id("seq01_02"), hash);
-    assert_eq!(ds.scan_id("seq01_03"), "seq01_03", "unmapped: the name itself");
     let m = ds.object_motions("seq01_02").unwrap();
     assert_eq!((m.len(), m[0].instance), (1, 7));
     assert!(ds.object_motions("seq01_01").unwrap().is_empty(), "the reference has no motions");
@@ -330,37 +332,30 @@ fn info_txt_and_portrait_conversion() {
 }
 
 #[test]
-fn instances_txt_round_trip_and_errors() {
+fn instances_txt_is_read_and_its_errors_name_file_and_line() {
     let root = tmp("instances");
-    let p = root.join("instances.txt");
+    tiny(&root);
+    let p = root.join("semantics01/seq01_02/instances.txt");
     write(&p, "# id label\n1 wall\n\n7\tkitchen cabinet  \n42 chair\n");
-    let list = rio10::read_instances_txt(&p).unwrap();
+    let ds = Dataset::open(&root).unwrap();
     let want: BTreeMap<u32, String> = [(1, "wall"), (7, "kitchen cabinet"), (42, "chair")]
         .into_iter()
         .map(|(i, l)| (i, l.to_string()))
         .collect();
-    assert_eq!(list, want);
-    rio10::write_instances_txt(&p, &list).unwrap();
-    assert_eq!(rio10::read_instances_txt(&p).unwrap(), want);
+    assert_eq!(ds.sequence("seq01_02").unwrap().instances(), Some(&want));
     for (text, line, needle) in [
         ("1 wall\nx chair\n", 2, "`x` is not an instance id"),
         ("1 wall\n-3 chair\n", 2, "`-3` is not an instance id"),
         ("# c\n5\n", 2, "instance 5 has no label"),
         ("1 wall\n2 floor\n1 door\n", 3, "already listed on line 1"),
+        ("3 lamp\nlamp 3\n", 2, "`lamp`"),
     ] {
         write(&p, text);
-        let e = rio10::read_instances_txt(&p).unwrap_err();
+        let e = Dataset::open(&root).unwrap_err();
         assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{e}");
-        assert!(e.to_string().contains(needle), "{e}");
+        let e = e.to_string();
+        assert!(e.contains("semantics01/seq01_02/instances.txt") && e.contains(needle), "{e}");
     }
-    let bad: BTreeMap<u32, String> = [(3, "two\nlines".to_string())].into_iter().collect();
-    assert!(rio10::write_instances_txt(&p, &bad).is_err());
-    // A malformed instances.txt of a sequence stops Dataset::open with its file and line.
-    let root = tmp("instances-open");
-    tiny(&root);
-    write(&root.join("semantics01/seq01_02/instances.txt"), "3 lamp\nlamp 3\n");
-    let e = open_err(&root);
-    assert!(e.contains("semantics01/seq01_02/instances.txt:2") && e.contains("`lamp`"), "{e}");
 }
 
 /// The files of one sequence folder, by the archive that ships them.
@@ -428,8 +423,8 @@ fn generated() -> &'static Path {
         assert!(ds.problems().is_empty(), "{:?}", ds.problems());
         for seq in ds.sequences().iter().filter(|s| s.split != Split::Test) {
             let ids: BTreeSet<u32> = seq.load_model().unwrap().instance_ids.unwrap().into_iter().collect();
-            let list = ids.into_iter().map(|id| (id, format!("object {id}"))).collect();
-            rio10::write_instances_txt(&seq.dir.join("instances.txt"), &list).unwrap();
+            let list: String = ids.into_iter().map(|id| format!("{id} object {id}\n")).collect();
+            write(&seq.dir.join("instances.txt"), &format!("# instance id, label\n{list}"));
         }
         dir
     })
@@ -511,9 +506,8 @@ fn every_layout_reads_the_same_dataset() {
             );
             assert_eq!(seq.instances(), want.instances(), "{layout:?} {}", seq.name);
             if seq.split == Split::Test {
-                assert!(seq.semantics_dir().is_none() && seq.instances().is_none());
+                assert!(seq.instances().is_none());
             } else {
-                assert_eq!(seq.semantics_dir(), Some(at(Archive::Semantics).as_path()));
                 assert!(seq
                     .instances()
                     .is_some_and(|l| l.len() >= 3 && l.values().all(|v| v.starts_with("object "))));
@@ -539,31 +533,46 @@ fn missing_files_name_every_place_looked_in() {
     let model_places = [r("seq01/seq01_02"), r("models01/seq01_02"), r("seq01_02")];
     let id_places = [r("seq01/seq01_02"), r("semantics01/seq01_02"), r("seq01_02")];
 
-    let no_model = problems.iter().find(|p| p.starts_with("seq01_02: no model")).expect("no-model problem");
+    let no_model = problems
+        .iter()
+        .map(|p| p.message.as_str())
+        .find(|p| p.starts_with("seq01_02: no model"))
+        .expect("no-model problem");
     assert!(model_places.iter().all(|p| no_model.contains(p.as_str())), "{no_model}");
     let seq = ds.sequence("seq01_02").unwrap();
     assert_eq!(seq.model_path(), None);
     let e = seq.load_model().unwrap_err().to_string();
     assert!(e.contains("seq01_02") && model_places.iter().all(|p| e.contains(p.as_str())), "{e}");
 
-    let no_ids = problems.iter().find(|p| p.starts_with("seq01_02: no instance images")).expect("problem");
+    let no_ids = problems
+        .iter()
+        .map(|p| p.message.as_str())
+        .find(|p| p.starts_with("seq01_02: no instance images"))
+        .expect("problem");
     assert!(id_places.iter().all(|p| no_ids.contains(p.as_str())), "{no_ids}");
-    assert!(seq.semantics_dir().is_none() && seq.instances().is_none());
+    assert!(seq.instances().is_none());
     let e = seq.load_instances(&seq.frames[0]).unwrap_err().to_string();
     assert!(
         e.contains("frame-000000.instances.png") && id_places.iter().all(|p| e.contains(p.as_str())),
         "{e}"
     );
 
-    let no_labels = problems.iter().find(|p| p.starts_with("seq01_01: no instance labels")).expect("problem");
+    let no_labels = problems
+        .iter()
+        .map(|p| p.message.as_str())
+        .find(|p| p.starts_with("seq01_01: no instance labels"))
+        .expect("problem");
     assert!(
         no_labels.contains(&r("models01/seq01_01/mesh.obj")) && no_labels.contains("labels.ply"),
         "{no_labels}"
     );
     assert!(ds.sequence("seq01_01").unwrap().load_model().unwrap().instance_ids.is_none());
 
-    let no_dir =
-        problems.iter().find(|p| p.starts_with("seq01_03: sequence directory is missing")).expect("problem");
+    let no_dir = problems
+        .iter()
+        .map(|p| p.message.as_str())
+        .find(|p| p.starts_with("seq01_03: sequence directory is missing"))
+        .expect("problem");
     assert!(no_dir.contains(&r("seq01/seq01_03")) && no_dir.contains(&r("seq01_03")), "{no_dir}");
     // Exactly these four: the sequence without frames reports nothing else.
     assert_eq!(problems.len(), 4, "{problems:?}");
@@ -573,4 +582,230 @@ fn missing_files_name_every_place_looked_in() {
     std::fs::copy(root.join("models01/seq01_01/mesh.obj"), &merged).unwrap();
     let ds = Dataset::open(&root).unwrap();
     assert_eq!(ds.sequence("seq01_01").unwrap().model_path(), Some(merged));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hostile input (issue 10): every malformed or implausible file is refused with file and line.
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn intrinsics_are_validated_from_every_source() {
+    // In memory.
+    assert!(Intrinsics::RIO10.checked().is_ok());
+    for (k, needle) in [
+        (Intrinsics { fx: 0.0, ..Intrinsics::RIO10 }, "fx = 0"),
+        (Intrinsics { fy: f64::NAN, ..Intrinsics::RIO10 }, "fy = NaN"),
+        (Intrinsics { fx: 1e-300, ..Intrinsics::RIO10 }, "fx"),
+        (Intrinsics { fx: 2e7, ..Intrinsics::RIO10 }, "fx"),
+        (Intrinsics { cx: f64::INFINITY, ..Intrinsics::RIO10 }, "cx"),
+        (Intrinsics { width: 0, ..Intrinsics::RIO10 }, "width = 0"),
+        (Intrinsics { height: 16385, ..Intrinsics::RIO10 }, "height = 16385"),
+    ] {
+        let e = k.checked().unwrap_err();
+        assert!(e.contains(needle), "{e} should contain {needle}");
+    }
+    assert!(Intrinsics { width: 16384, height: 16384, ..Intrinsics::RIO10 }.checked().is_ok());
+    // intrinsics.txt: file and line.
+    let root = tmp("checked-intr");
+    tiny(&root);
+    write(&root.join("intrinsics.txt"), "seq01_01 756.0 756.8 270.4 492.9\nseq01_02 1e-300 751 270 490\n");
+    let e = open_err(&root);
+    assert!(e.contains("intrinsics.txt:2") && e.contains("fx"), "{e}");
+    // camera.yaml.
+    let y = root.join("c.yaml");
+    for (text, line, needle) in [
+        ("camera_intrinsics:\n  width: 1e10\n  height: 960\n  model: [1, 1, 1, 1]\n", 2, "width"),
+        ("camera_intrinsics:\n  width: 20000\n  height: 20000\n  model: [1, 1, 1, 1]\n", 2, "20000"),
+        ("camera_intrinsics:\n  width: 540\n  height: 960\n  model: [0, 1, 1, 1]\n", 4, "fx"),
+        ("camera_intrinsics:\n  width: 540\n  height: 960\n  model: [NaN, 1, 1, 1]\n", 4, "fx"),
+        ("camera_intrinsics:\n  width: 540\n  height: 960\n  model: [1, 1, 1]\n", 4, "3 numbers"),
+    ] {
+        write(&y, text);
+        let e = rio10::read_camera_yaml(&y).unwrap_err();
+        assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{text}: {e}");
+        assert!(e.to_string().contains(needle), "{e} should contain {needle}");
+    }
+    // _info.txt.
+    write(
+        &root.join("_info.txt"),
+        "m_colorWidth = 960\nm_colorHeight = 540\n\
+         m_calibrationColorIntrinsic = 0 0 492.9 0 0 756.0 268.6 0 0 0 1 0 0 0 0 1\n",
+    );
+    let e = rscan::read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
+    assert!(e.contains("_info.txt:3") && e.contains("fx"), "{e}");
+}
+
+#[test]
+fn camera_yaml_grammar_is_strict_and_ignores_comments() {
+    let root = tmp("yaml");
+    let y = root.join("camera.yaml");
+    let good = Intrinsics::new(750.0, 751.0, 270.0, 490.0, 540, 960);
+    for text in [
+        "camera_intrinsics:\n  # width: 7\n  width: 540 # portrait\n  height: 960\n  model: [750, 751, 270, 490]\n",
+        "# a comment\ncamera_intrinsics: {width: 540, height: 960, model: [750, 751, 270, 490]}  # flow\n",
+        "\u{feff}camera_intrinsics:\n  model: [750,751,270,490]\n  height: 960\n\n  width: 540\n",
+    ] {
+        write(&y, text);
+        assert_eq!(rio10::read_camera_yaml(&y).unwrap(), good, "{text}");
+    }
+    for (text, line, needle) in [
+        (
+            "camera_intrinsics:\n  width: 540\n  width: 541\n  height: 960\n  model: [1, 1, 1, 1]\n",
+            3,
+            "duplicate key `width` (first on line 2)",
+        ),
+        ("camera_intrinsics:\n  width 540\n", 2, "expected `key: value`"),
+        ("camera_intrinsics: {width: 540, height: 960\n", 1, "close"),
+    ] {
+        write(&y, text);
+        let e = rio10::read_camera_yaml(&y).unwrap_err();
+        assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{text}: {e}");
+        assert!(e.to_string().contains(needle), "{e} should contain {needle}");
+    }
+    write(&y, "camera_intrinsics:\n  # width: 540\n  height: 960\n  model: [1, 1, 1, 1]\n");
+    assert!(rio10::read_camera_yaml(&y).unwrap_err().to_string().contains("no `width:`"));
+}
+
+#[test]
+fn pose_txt_must_be_finite_and_rigid() {
+    let root = tmp("rigid");
+    let p = root.join("frame-000000.pose.txt");
+    // f32-printed rotation (orthonormal to ~1e-7) is accepted.
+    write(&p, "0.70710677 -0.70710677 0 1\n0.70710677 0.70710677 0 2\n0 0 1 3\n0 0 0 1\n");
+    assert!(rio10::read_pose_txt(&p).is_ok());
+    for (text, line, needle) in [
+        ("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 2\n", 4, "bottom row"),
+        ("1.2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", 1, "not orthonormal"),
+        ("-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", 1, "determinant"),
+        ("1 0 0 0\nNaN 1 0 0\n0 0 1 0\n0 0 0 1\n", 2, "not a finite number"),
+        ("1 0 0 0\n0 1 0 inf\n0 0 1 0\n0 0 0 1\n", 2, "not a finite number"),
+    ] {
+        write(&p, text);
+        let e = rio10::read_pose_txt(&p).unwrap_err();
+        assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{text}: {e}");
+        assert!(e.to_string().contains(needle), "{e} should contain {needle}");
+    }
+    // The ground truth does not drop a bad pose.txt silently: the error reaches the caller.
+    let root = tmp("rigid-gt");
+    tiny(&root);
+    let bad = root.join("seq01/seq01_02/frame-000000.pose.txt");
+    write(&bad, "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 2\n");
+    let ds = Dataset::open(&root).unwrap();
+    let e = ds.ground_truth(&ds.split(Split::Val)).unwrap_err().to_string();
+    assert!(e.contains(&format!("{}:4", bad.display())), "{e}");
+}
+
+#[test]
+fn gt_file_is_strict_and_predictions_stay_lenient() {
+    let root = tmp("gt-strict");
+    let gt = root.join("GT_RIO10.txt");
+    write(&gt, "# gt\nseq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000001 1 0 0 0 1 0 0\nseq01_02/frame-000000 1 0 0 0 5 0 0\n");
+    let e = read_pose_list(&gt).unwrap_err().to_string();
+    assert!(
+        e.contains("GT_RIO10.txt:4") && e.contains("seq01_02/frame-000000") && e.contains("lines 2 and 4"),
+        "{e}"
+    );
+    write(&gt, "seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000001 2 0 0 0 0 0 0\n");
+    let e = read_pose_list(&gt).unwrap_err().to_string();
+    assert!(e.contains("GT_RIO10.txt:2") && e.contains("quaternion norm"), "{e}");
+    // The same lines as predictions: normalised, recorded, the later duplicate wins.
+    let text = "seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000000 2 0 0 0 5 0 0\n";
+    let p = Predictions::parse(text, "p.txt", "p", ParseOptions::default()).unwrap();
+    assert_eq!(p.poses["seq01_02/frame-000000"].unwrap().center().x, 5.0);
+}
+
+#[test]
+fn bom_header_count_and_invisible_characters() {
+    let opts = ParseOptions::default();
+    // A BOM before the first line: the line (or comment) is kept as it is.
+    for text in [
+        "\u{feff}seq01_02/frame-000000 1 0 0 0 0 0 0\n",
+        "\u{feff}# c\nseq01_02/frame-000000 1 0 0 0 0 0 0\n",
+    ] {
+        let p = Predictions::parse(text, "p.txt", "p", opts).unwrap();
+        assert_eq!(p.poses.keys().collect::<Vec<_>>(), ["seq01_02/frame-000000"], "{text:?}");
+    }
+    // Any other invisible character in a frame id is refused and shown escaped.
+    let e = Predictions::parse(
+        "seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_\u{200b}02/frame-000001 1 0 0 0 0 0 0\n",
+        "p.txt",
+        "p",
+        opts,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("p.txt:2") && e.contains("\\u{200b}") && !e.contains('\u{200b}'), "{e}");
+    // write_predictions states the frame count; a truncated file is refused.
+    let root = tmp("header");
+    let f = root.join("m.txt");
+    let poses: Vec<(String, Option<Pose>)> =
+        (0..3).map(|i| (format!("seq01_02/frame-{i:06}"), Some(Pose::IDENTITY))).collect();
+    write_predictions(&f, &poses).unwrap();
+    let text = std::fs::read_to_string(&f).unwrap();
+    assert!(text.lines().any(|l| l == "# frames: 3"), "{text}");
+    assert_eq!(Predictions::read(&f, opts).unwrap().poses.len(), 3);
+    let cut: String = text.lines().take(text.lines().count() - 1).map(|l| format!("{l}\n")).collect();
+    write(&f, &cut);
+    let e = Predictions::read(&f, opts).unwrap_err().to_string();
+    assert!(e.contains("m.txt:2") && e.contains("says 3 frames") && e.contains("2 pose lines"), "{e}");
+    assert!(read_pose_list(&f).is_err());
+}
+
+#[test]
+fn rscan_json_wrong_types_are_located_errors() {
+    let root = tmp("rscan-types");
+    let j = root.join("3RScan.json");
+    let scan = |extra: &str| {
+        format!(r#"[{{"reference": "a", "scans": [{{"reference": "b"}}, {{"reference": "c", {extra}}}]}}]"#)
+    };
+    for (extra, needle) in [
+        (r#""rigid": 5"#, "[0].scans[1].rigid: must be an array"),
+        (r#""rigid": {"instance_reference": 10}"#, "[0].scans[1].rigid: must be an array"),
+        (r#""removed": "22""#, "[0].scans[1].removed: must be an array"),
+        (r#""nonrigid": [1.5]"#, "[0].scans[1].nonrigid[0]"),
+        (
+            r#""rigid": [{"instance_reference": 3, "transform": [0,0,0,0, 0,0,0,0, 0,0,0,0, 0,0,0,0]}]"#,
+            "[0].scans[1].rigid[0].transform: is not an invertible matrix",
+        ),
+        (
+            r#""rigid": [{"instance_reference": 3, "transform": [2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}]"#,
+            "[0].scans[1].rigid[0].transform: is not a rigid motion",
+        ),
+    ] {
+        write(&j, &scan(extra));
+        let e = rscan::read_rscan_json(&j).unwrap_err();
+        assert!(matches!(e, Error::Parse { .. }), "{e}");
+        let e = e.to_string();
+        assert!(e.contains("3RScan.json") && e.contains(needle), "{e} should contain {needle}");
+    }
+}
+
+#[test]
+fn png_headers_claiming_too_many_pixels_are_refused() {
+    let root = tmp("png-bound");
+    let p = root.join("wide.png");
+    png16::write_png16_with(&p, 16385, 1, &vec![0u16; 16385], png16::Deflate::Level(1), png16::RowFilter::Up)
+        .unwrap();
+    let e = png16::read_depth_png(&p).unwrap_err().to_string();
+    assert!(e.contains("wide.png") && e.contains("16385×1") && e.contains("16384"), "{e}");
+    let c = root.join("wide-rgba.png");
+    Image::from_vec(16385, 1, vec![[0u8, 0, 0, 255]; 16385]).save_png(&c).unwrap();
+    let e = relocbench::ColorImage::load(&c).unwrap_err().to_string();
+    assert!(e.contains("wide-rgba.png") && e.contains("16385×1"), "{e}");
+    // A depth PNG of another size than its sequence's intrinsics: refused by load_depth.
+    let data = tmp("png-size");
+    tiny(&data);
+    let d = data.join("seq01/seq01_02/frame-000000.rendered.depth.png");
+    png16::write_png16_with(&d, 2, 1, &[1000, 0], png16::Deflate::Level(1), png16::RowFilter::Up).unwrap();
+    let ds = Dataset::open(&data).unwrap();
+    let seq = ds.sequence("seq01_02").unwrap();
+    let e = seq.load_depth(&seq.frames[0]).unwrap_err().to_string();
+    assert!(
+        e.contains("frame-000000.rendered.depth.png") && e.contains("2×1") && e.contains("540×960"),
+        "{e}"
+    );
+    // At the limit it reads.
+    png16::write_png16_with(&p, 16384, 1, &vec![7u16; 16384], png16::Deflate::Level(1), png16::RowFilter::Up)
+        .unwrap();
+    assert_eq!(png16::read_depth_png(&p).unwrap().width, 16384);
 }

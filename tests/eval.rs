@@ -14,7 +14,7 @@ const N: u32 = 12;
 
 /// Independent f64 DCRE straight from SPEC §4.
 fn dcre_reference(depth: &DepthImage, gt: &Pose, pred: &Pose) -> Option<f64> {
-    let m = pred.camera_from_world() * gt.world_from_camera;
+    let m = pred.world_from_camera.inverse() * gt.world_from_camera;
     let (mut s, mut n) = (0.0, 0usize);
     for r in 0..depth.height {
         for c in 0..depth.width {

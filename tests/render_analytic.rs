@@ -57,7 +57,7 @@ fn tilted_plane_back_projects_onto_the_plane() {
         for col in 0..k.width {
             let z = *depth.get(col, row) as f64;
             assert!(z > 0.0, "hole at ({col}, {row})");
-            let world = pose.transform_point(k.back_project(col as f64, row as f64, z));
+            let world = pose.world_from_camera.transform_point3(k.back_project(col as f64, row as f64, z));
             worst = worst.max((world - p0).dot(n).abs());
         }
     }

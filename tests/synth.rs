@@ -127,8 +127,8 @@ fn depth_and_instance_files_equal_the_render() {
                 } else {
                     assert!(off <= want.len() / 1000, "{} ({label}): {off} pixels off by > 1 mm", f.id);
                 }
-                if let Some(p) = &f.instances {
-                    let ids = IdImage::load_png16(p).unwrap();
+                if f.instances.is_some() {
+                    let ids = seq.load_instances(f).unwrap();
                     let same = ids.data.iter().zip(&img.ids.unwrap().data).filter(|(a, b)| a == b).count();
                     assert!(
                         same >= ids.len() * 999 / 1000,

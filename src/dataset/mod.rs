@@ -56,10 +56,8 @@ use crate::error::{Error, Result};
 use crate::image::DepthImage;
 use crate::model::Model;
 
-pub use poses::{
-    is_frame_id, read_pose_list, write_predictions, LineIssue, ParseIssues, ParseOptions, Predictions,
-    QUATERNION_NORM_TOLERANCE,
-};
+pub(crate) use poses::LineIssue;
+pub use poses::{read_pose_list, write_predictions, ParseOptions, Predictions};
 
 /// Which part of the benchmark a sequence belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -110,7 +108,7 @@ pub struct FrameEntry {
     /// `frame-NNNNNN.rendered.depth.png` (16-bit millimetres).
     pub depth: Option<PathBuf>,
     /// `frame-NNNNNN.instances.png` (16-bit `objectId`), from the sequence's semantics folder
-    /// ([`Sequence::semantics_dir`]).
+    /// (module docs).
     pub instances: Option<PathBuf>,
 }
 
@@ -420,7 +418,7 @@ impl Dataset {
     }
 
     /// The 3RScan scan id of sequence `seq`: from the scan id map, else the name itself.
-    pub fn scan_id<'s>(&'s self, seq: &'s str) -> &'s str {
+    pub(crate) fn scan_id<'s>(&'s self, seq: &'s str) -> &'s str {
         self.scan_ids.get(seq).map_or(seq, String::as_str)
     }
 
@@ -440,7 +438,7 @@ impl Dataset {
     }
 
     /// The scene a sequence belongs to.
-    pub fn scene_of(&self, seq: &str) -> Option<&SceneInfo> {
+    pub(crate) fn scene_of(&self, seq: &str) -> Option<&SceneInfo> {
         let s = self.sequence(seq)?;
         self.scenes.iter().find(|sc| sc.name == s.scene)
     }
@@ -544,10 +542,15 @@ impl Sequence {
         rio10::read_pose_txt(path)
     }
 
-    /// Reads the frame's `rendered.depth.png` (16-bit millimetres) into metres.
+    /// Reads the frame's `rendered.depth.png` (16-bit millimetres) into metres. The PNG header's
+    /// size must be the sequence's intrinsics size (checked before anything is allocated; an
+    /// [`Error::Parse`] naming the file and both sizes otherwise).
     pub fn load_depth(&self, f: &FrameEntry) -> Result<DepthImage> {
         let path = f.depth.as_ref().ok_or_else(|| Error::invalid(&f.id, "rendered.depth.png missing"))?;
-        DepthImage::load_png_mm(path)
+        let mut buf = Vec::new();
+        let k = &self.intrinsics;
+        let (w, h) = png16::decode_png16_sized(path, &mut buf, Some((k.width, k.height)))?;
+        Ok(png16::depth_from_be(&buf, w, h))
     }
 
     /// Reads the frame's `instances.png` (16-bit ids). Without one, the error names every folder
@@ -589,15 +592,8 @@ impl Sequence {
         Model::load(path)
     }
 
-    /// The semantics folder: the first of `<root>/seqXX/seqXX_YY`, `<root>/semanticsXX/seqXX_YY`,
-    /// `<root>/seqXX_YY` that holds `instances.txt` or a `frame-NNNNNN.instances.png`; the frames'
-    /// [`FrameEntry::instances`] come from it.
-    pub fn semantics_dir(&self) -> Option<&Path> {
-        self.files.semantics.as_deref()
-    }
-
-    /// The sequence's instance list (`instances.txt` in [`Sequence::semantics_dir`]: instance id
-    /// → label, see [`rio10::read_instances_txt`]); `None` when the file is absent.
+    /// The sequence's instance list (`instances.txt` in the sequence's semantics folder: instance id
+    /// → label, see the module docs); `None` when the file is absent.
     pub fn instances(&self) -> Option<&BTreeMap<u32, String>> {
         self.files.instances.as_ref()
     }

@@ -53,7 +53,7 @@ pub const DEPTH_FILTER: RowFilter = RowFilter::Up;
 pub const DEPTH_COMPRESSION: Deflate = Deflate::Level(3);
 
 /// The deflate setting of instance PNGs (11 KB, 1.6 ms to encode, 0.5 ms to decode).
-pub const IDS_COMPRESSION: Deflate = Deflate::Level(1);
+pub(crate) const IDS_COMPRESSION: Deflate = Deflate::Level(1);
 
 impl Deflate {
     fn to_png(self) -> png::DeflateCompression {
@@ -114,7 +114,7 @@ pub fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
 }
 
 /// Writes an instance image as a 16-bit PNG with [`IDS_COMPRESSION`]; ids above 65535 are an error.
-pub fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
+pub(crate) fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
     let mut v = Vec::with_capacity(ids.len());
     for &id in &ids.data {
         v.push(u16::try_from(id).map_err(|_| {
@@ -132,6 +132,16 @@ pub fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
 /// not a PNG or not 16-bit grayscale (8-bit files included, see the module docs), or when its
 /// header claims a side above 16384 pixels (checked before the buffer is allocated).
 pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
+    decode_png16_sized(path, buf, None)
+}
+
+/// [`decode_png16_into`], and with `expect` the header's size must be `expect` (the intrinsics of
+/// the image's sequence), checked before the buffer is allocated.
+pub(crate) fn decode_png16_sized(
+    path: &Path,
+    buf: &mut Vec<u8>,
+    expect: Option<(u32, u32)>,
+) -> Result<(u32, u32)> {
     let bad = |m: String| Error::parse(path, None, m);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let decoder = png::Decoder::new(std::io::BufReader::with_capacity(1 << 16, file));
@@ -151,6 +161,11 @@ pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
     }
     let (w, h) = (info.width, info.height);
     check_claimed_size(path, w, h)?;
+    if let Some((ew, eh)) = expect.filter(|&e| e != (w, h)) {
+        return Err(bad(format!(
+            "the PNG is {w}×{h} pixels but its sequence's intrinsics are {ew}×{eh}; refused before decoding"
+        )));
+    }
     let size = reader.output_buffer_size().ok_or_else(|| bad("image too large".into()))?;
     buf.resize(size, 0);
     reader.next_frame(buf).map_err(|e| bad(e.to_string()))?;
@@ -188,7 +203,7 @@ pub fn read_depth_png(path: &Path) -> Result<DepthImage> {
 }
 
 /// Reads a 16-bit instance-id PNG.
-pub fn read_ids_png(path: &Path) -> Result<IdImage> {
+pub(crate) fn read_ids_png(path: &Path) -> Result<IdImage> {
     let mut buf = Vec::new();
     let (w, h) = decode_png16_into(path, &mut buf)?;
     Ok(Image::from_vec(w, h, be_samples(&buf).map(u32::from).collect()))

@@ -24,11 +24,11 @@ use crate::camera::Pose;
 use crate::error::{Error, Result};
 
 /// Tolerance on `|‖q‖ − 1|` above which a non-unit quaternion is reported.
-pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
+pub(crate) const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
 
 /// A problem found on one line of a prediction file.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct LineIssue {
+pub(crate) struct LineIssue {
     /// 1-based line number.
     pub line: usize,
     /// The frame id of the line (empty when the line could not be split).
@@ -39,7 +39,7 @@ pub struct LineIssue {
 
 /// Everything the parser noticed but accepted (or, when lenient, skipped).
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
-pub struct ParseIssues {
+pub(crate) struct ParseIssues {
     /// Lines that repeat an earlier frame id (the later line wins).
     pub duplicates: Vec<LineIssue>,
     /// Lines with NaN/infinite tokens or a zero quaternion: recorded as "no prediction".
@@ -60,8 +60,8 @@ pub struct Predictions {
     pub path: PathBuf,
     /// Frame id → predicted pose; `None` = the file says "no prediction" (NaN tokens).
     pub poses: BTreeMap<String, Option<Pose>>,
-    /// Accepted problems.
-    pub issues: ParseIssues,
+    /// Accepted problems (reported by the evaluation).
+    pub(crate) issues: ParseIssues,
 }
 
 /// Parser options.
@@ -322,7 +322,7 @@ struct ParsedLine {
 
 /// True for `<sequence>/frame-<digits>` with a non-empty sequence name of ASCII letters, digits,
 /// `_` and `-` (as `metadata.json` requires).
-pub fn is_frame_id(id: &str) -> bool {
+pub(crate) fn is_frame_id(id: &str) -> bool {
     let Some((seq, frame)) = id.split_once('/') else { return false };
     let Some(digits) = frame.strip_prefix("frame-") else { return false };
     !seq.is_empty()
@@ -505,7 +505,8 @@ mod tests {
     fn write_then_read_round_trips() {
         let dir = std::env::temp_dir().join(format!("relocbench-pred-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let pose = Pose::from_wxyz_t([0.9, 0.1, -0.3, 0.2, 1.0, 2.0, 3.0]);
+        let pose =
+            Pose::from_quat_translation(DQuat::from_xyzw(0.1, -0.3, 0.2, 0.9), DVec3::new(1.0, 2.0, 3.0));
         let path = dir.join("m.txt");
         write_predictions(
             &path,

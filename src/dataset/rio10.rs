@@ -1,5 +1,8 @@
 //! Readers and writers of RIO10's small text files (SPEC §11).
 //!
+//! Front doors: [`read_camera_yaml`] and [`read_pose_txt`] (the per-sequence and per-frame files);
+//! the rest is read through [`crate::dataset::Dataset::open`].
+//!
 //! Every reader reports errors as [`Error::Parse`] with the file, the 1-based line (where the format
 //! has lines) and what is wrong. Writers produce exactly what the readers accept; numbers are
 //! written with Rust's shortest round-trip formatting, so `f64` values survive a round trip exactly.
@@ -35,7 +38,7 @@ fn parse_f64(path: &Path, line: usize, tok: &str, what: &str) -> Result<f64> {
 /// Errors: invalid JSON (with serde's line), an entry that is not an object or lacks `"train"`, a
 /// name that is not `<scene>_<n>`, sequences of one entry from different scenes, a sequence named
 /// twice.
-pub fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
+pub(crate) fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
     let text = read_text(path)?;
     let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| Error::parse(path, Some(e.line()), format!("invalid JSON: {e}")))?;
@@ -112,7 +115,7 @@ pub fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
 }
 
 /// Writes `metadata.json` (pretty-printed).
-pub fn write_metadata(path: &Path, scenes: &[SceneInfo]) -> Result<()> {
+pub(crate) fn write_metadata(path: &Path, scenes: &[SceneInfo]) -> Result<()> {
     let v: Vec<serde_json::Value> = scenes
         .iter()
         .map(|s| {
@@ -132,7 +135,7 @@ pub fn write_metadata(path: &Path, scenes: &[SceneInfo]) -> Result<()> {
 /// Reads `intrinsics.txt`: `seqXX_YY fx fy cx cy` per line (blank and `#` lines skipped). The
 /// image size is RIO10's portrait 540×960 (a `camera.yaml` may override it). Returns the
 /// intrinsics and the 1-based line of each sequence.
-pub fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsics, usize)>> {
+pub(crate) fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsics, usize)>> {
     let text = read_text(path)?;
     let mut out = BTreeMap::new();
     for (i, line) in text.lines().enumerate() {
@@ -167,7 +170,7 @@ pub fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsics, usiz
 }
 
 /// Writes `intrinsics.txt` (sequence order as given).
-pub fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Result<()> {
+pub(crate) fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Result<()> {
     let mut s = String::new();
     for (name, k) in seqs {
         writeln!(s, "{name} {} {} {} {}", k.fx, k.fy, k.cx, k.cy).expect("string");
@@ -179,8 +182,8 @@ pub fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Result<()
 /// block style (one `key: value` per line) or flow style (on one line).
 ///
 /// The grammar is strict and line-based: `#` at the start of a line or after whitespace starts a
-/// comment (never a key); a line is blank, `key:` (opens a block mapping), `key: value` or
-/// `key: {k: v, …}` (a flow mapping on one line). `width`, `height` and `model` are read wherever
+/// comment (never a key); a line is blank, `key:` (opens a block mapping), `key: value`,
+/// `key: {k: v, …}` (a flow mapping on one line) or `- item` (a block sequence item, skipped). `width`, `height` and `model` are read wherever
 /// they are; other keys are ignored. Errors name the file and line: a line of another shape, a
 /// duplicate `width`/`height`/`model`/`camera_intrinsics`, a missing key, a size that is not an
 /// integer, a `model` that is not 4 numbers, intrinsics that fail [`Intrinsics::checked`].
@@ -192,7 +195,8 @@ pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
     for (i, raw) in text.lines().enumerate() {
         let n = i + 1;
         let line = strip_yaml_comment(raw).trim_end();
-        if line.trim().is_empty() {
+        if line.trim().is_empty() || line.trim_start().starts_with("- ") || line.trim() == "-" {
+            // Blank, or an item of a block sequence (of a key this reader does not read).
             continue;
         }
         let (key, value) = split_yaml_pair(line.trim_start()).ok_or_else(|| {
@@ -323,7 +327,7 @@ fn split_flow_items(s: &str) -> Vec<&str> {
 }
 
 /// Writes a `camera.yaml` that [`read_camera_yaml`] reads back.
-pub fn write_camera_yaml(path: &Path, k: &Intrinsics) -> Result<()> {
+pub(crate) fn write_camera_yaml(path: &Path, k: &Intrinsics) -> Result<()> {
     let s = format!(
         "camera_intrinsics:\n  width: {}\n  height: {}\n  model: [{}, {}, {}, {}]\n",
         k.width, k.height, k.fx, k.fy, k.cx, k.cy
@@ -338,7 +342,7 @@ pub fn write_camera_yaml(path: &Path, k: &Intrinsics) -> Result<()> {
 ///
 /// Errors name the file and line: an id that is not a `u32`, a line without a label, an id listed
 /// twice.
-pub fn read_instances_txt(path: &Path) -> Result<BTreeMap<u32, String>> {
+pub(crate) fn read_instances_txt(path: &Path) -> Result<BTreeMap<u32, String>> {
     let text = read_text(path)?;
     let mut out = BTreeMap::new();
     let mut lines_of = BTreeMap::new();
@@ -366,23 +370,6 @@ pub fn read_instances_txt(path: &Path) -> Result<BTreeMap<u32, String>> {
         out.insert(id, label.to_string());
     }
     Ok(out)
-}
-
-/// Writes an `instances.txt` that [`read_instances_txt`] reads back (a `#` header, then
-/// `<id> <label>` in id order). A label that would not read back (empty, with surrounding
-/// whitespace or a line break) is an [`Error::Invalid`].
-pub fn write_instances_txt(path: &Path, instances: &BTreeMap<u32, String>) -> Result<()> {
-    let mut s = String::from("# instance id, label\n");
-    for (id, label) in instances {
-        if label.is_empty() || label.trim() != label || label.contains(['\n', '\r']) {
-            return Err(Error::invalid(
-                path.display().to_string(),
-                format!("instance {id}: label {label:?} cannot be written on one line"),
-            ));
-        }
-        writeln!(s, "{id} {label}").expect("string");
-    }
-    write_text(path, &s)
 }
 
 /// Reads a `pose.txt`: 4 non-empty lines of 4 finite numbers, row-major camera-to-world, and a
@@ -482,7 +469,7 @@ pub(crate) fn rigid_rotation_error(r: glam::DMat3, tol: f64) -> Option<String> {
 }
 
 /// Writes a `pose.txt` (4 rows × 4 numbers, row-major).
-pub fn write_pose_txt(path: &Path, pose: &Pose) -> Result<()> {
+pub(crate) fn write_pose_txt(path: &Path, pose: &Pose) -> Result<()> {
     let r = pose.to_rows();
     let mut s = String::new();
     for row in r.chunks(4) {
@@ -627,6 +614,6 @@ pub(crate) fn list_frames(
 }
 
 /// The file name stem `frame-NNNNNN` of frame `index` (six digits, as RIO10).
-pub fn frame_stem(index: u32) -> String {
+pub(crate) fn frame_stem(index: u32) -> String {
     format!("frame-{index:06}")
 }

@@ -30,7 +30,7 @@ use crate::error::{Error, Result};
 /// Reads a sequence → 3RScan scan id map: one `seqXX_YY <scan id>` pair per line, separated by
 /// whitespace; `#` starts a comment line. A line without exactly two fields, or a sequence listed
 /// twice, is an error naming the file and line.
-pub fn read_scan_ids(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
+pub(crate) fn read_scan_ids(path: &Path) -> Result<std::collections::BTreeMap<String, String>> {
     let text = read_text(path)?;
     let mut map = std::collections::BTreeMap::new();
     let mut lines_of = std::collections::BTreeMap::new();
@@ -61,7 +61,7 @@ pub fn read_scan_ids(path: &Path) -> Result<std::collections::BTreeMap<String, S
 }
 
 /// A translation component above this magnitude means the transform is in millimetres.
-pub const MM_THRESHOLD: f64 = 20.0;
+pub(crate) const MM_THRESHOLD: f64 = 20.0;
 
 /// A transform read from `3RScan.json`, converted to metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -114,7 +114,7 @@ impl RscanDatabase {
 }
 
 /// A column-major 4×4 from 16 JSON numbers, with the millimetre rule of the module docs.
-pub fn transform_from_column_major(v: &[f64; 16]) -> Transform {
+pub(crate) fn transform_from_column_major(v: &[f64; 16]) -> Transform {
     let mut m = DMat4::from_cols_array(v);
     let t = m.w_axis.truncate();
     let millimetres = t.abs().max_element() > MM_THRESHOLD;
@@ -236,7 +236,7 @@ pub fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
 }
 
 /// Writes a `3RScan.json` (matrices column-major, metres) that [`read_rscan_json`] reads back.
-pub fn write_rscan_json(path: &Path, db: &RscanDatabase) -> Result<()> {
+pub(crate) fn write_rscan_json(path: &Path, db: &RscanDatabase) -> Result<()> {
     use serde_json::{json, Value};
     let cols = |m: &DMat4| -> Value { m.to_cols_array().to_vec().into() };
     let refs: Vec<Value> = db

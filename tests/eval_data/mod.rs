@@ -64,7 +64,7 @@ fn write(path: &Path, s: &str) {
 }
 
 fn pose_txt(p: &Pose) -> String {
-    let m = p.to_rows();
+    let m = p.world_from_camera.transpose().to_cols_array();
     (0..4).map(|r| format!("{} {} {} {}\n", m[4 * r], m[4 * r + 1], m[4 * r + 2], m[4 * r + 3])).collect()
 }
 
