@@ -127,8 +127,8 @@ fn depth_and_instance_files_equal_the_render() {
                 } else {
                     assert!(off <= want.len() / 1000, "{} ({label}): {off} pixels off by > 1 mm", f.id);
                 }
-                if let Some(p) = &f.instances {
-                    let ids = IdImage::load_png16(p).unwrap();
+                if f.instances.is_some() {
+                    let ids = seq.load_instances(f).unwrap();
                     let same = ids.data.iter().zip(&img.ids.unwrap().data).filter(|(a, b)| a == b).count();
                     assert!(
                         same >= ids.len() * 999 / 1000,
@@ -291,7 +291,12 @@ fn writing_one_split_gives_the_same_sequence() {
     assert!(part.keys().all(|p| !p.starts_with("seq01/seq01_01") && !p.starts_with("seq01/seq01_03")));
     assert_eq!(whole[&PathBuf::from("GT_RIO10.txt")], part[&PathBuf::from("GT_RIO10.txt")]);
     let ds = Dataset::open(&dir).unwrap();
-    assert_eq!(ds.problems().iter().filter(|p| p.contains("is missing")).count(), 3, "{:?}", ds.problems());
+    assert_eq!(
+        ds.problems().iter().filter(|p| p.message.contains("is missing")).count(),
+        3,
+        "{:?}",
+        ds.problems()
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
