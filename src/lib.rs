@@ -34,3 +34,21 @@ pub use stats::{Statistics, StatsOptions, StatsRow};
 
 pub use glam;
 pub use wgpu;
+
+/// Checks, before long work starts, that `path` can be written as an output file: it is not a
+/// folder, and its folder exists (or is created) and accepts a new file. Writes and removes a
+/// probe file beside it; never touches `path` itself. For programs that write where a user says
+/// (the CLI checks every `--out` with this or [`check_output_dir`] first).
+///
+/// Errors: [`Error::Output`] naming the path and why.
+pub fn check_output_file(path: impl AsRef<std::path::Path>) -> Result<()> {
+    output::check_writable(path.as_ref())
+}
+
+/// Checks, before long work starts, that `dir` is (or is created as) a folder that accepts new
+/// files, with a probe file written and removed.
+///
+/// Errors: [`Error::Output`] naming the folder and why.
+pub fn check_output_dir(dir: impl AsRef<std::path::Path>) -> Result<()> {
+    output::check_writable_dir(dir.as_ref())
+}

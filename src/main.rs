@@ -1,10 +1,14 @@
 //! `relocbench`: the RIO10 re-localization benchmark on the command line.
 //!
-//! Exit codes: 0 = success; 2 = usage or input error: bad arguments (clap's own usage errors are 2
-//! as well), a malformed or unreadable input file (prediction file, dataset, statistics file),
-//! i.e. every library error for which `relocbench::Error::is_input` holds (`Parse`, `Invalid`,
-//! `Io`); 1 = any other error: the GPU (`NoAdapter`, `Gpu`, `TooLarge`) or an output that cannot
-//! be written (`Output`). A writer that still reports its failure as `Io` exits with 2.
+//! Exit codes, the same for every command (eval, stats, sequence, synth, render, demo): 0 =
+//! success; 2 = usage or input error: bad arguments (clap's own usage errors are 2 as well), a
+//! malformed or unreadable input file (prediction file, dataset, statistics file), i.e. every
+//! library error for which `relocbench::Error::is_input` holds (`Parse`, `Invalid`, `Io`); 1 = an
+//! output that cannot be written (`Output`; every `--out` is checked before the work starts, so
+//! this comes first) or the GPU (`NoAdapter`, `Gpu`, `TooLarge`).
+//!
+//! Every warning the library raises (`log::warn!`) is printed on stderr as `warning: …`, with or
+//! without `--quiet` (which hides progress bars and status lines only).
 
 mod cli;
 
@@ -26,8 +30,9 @@ struct Cli {
     command: Command,
 }
 
-const EXIT_CODES: &str =
-    "Exit codes: 0 ok, 1 runtime error (GPU, writing outputs), 2 usage or input error (arguments, input files).";
+const EXIT_CODES: &str = "Exit codes: 0 ok, 1 runtime error (GPU, writing outputs; every --out is checked \
+                          before the work starts), 2 usage or input error (arguments, input files).\n\
+                          Warnings go to stderr as `warning: …`, also with --quiet.";
 
 /// Where depth for DCRE comes from.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -167,7 +172,23 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // First, while the process has one thread (before clap, the logger or any GPU work).
+    let runtime_dir = cli::common::set_runtime_dir();
+    cli::common::install_logger();
+    let code = run();
+    cli::common::remove_runtime_dir(runtime_dir);
+    code
+}
+
+fn run() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // --help and --version print and succeed; usage errors exit 2.
+            let _ = e.print();
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
     let ui = Ui::new(cli.quiet);
     let result = match cli.command {
         Command::Eval { data, predictions, split, out, depth, lenient, strict_dcre, stats, scan_ids } => {
@@ -215,7 +236,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
             eprintln!("error: {}", f.message());
-            ExitCode::from(f.code() as u8)
+            ExitCode::from(f.code())
         }
     }
 }

@@ -14,5 +14,5 @@ pub use filters::{
     change_correlation, filter_table, BinPoint, Constraint, Filter, FilterRow, FilterTable, Measure, FILTERS,
 };
 pub use plot::{plot_change_correlation, plot_cumulative, MethodBins, MethodCurves};
-pub use sequence::{blend_poses, sequence_predictions, DualQuat};
+pub use sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions, DualQuat};
 pub use stats_file::{read_stats, write_stats, StatsRow};

@@ -17,7 +17,9 @@ use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, Stroke, StrokeDash, Transf
 
 use super::filters::{BinPoint, Measure, E_F_THRESHOLD};
 use crate::error::{Error, Result};
-use crate::image::{ColorImage, Image};
+use crate::output::{write_atomic, write_atomic_bytes};
+use image::codecs::png::PngEncoder;
+use image::{ExtendedColorType, ImageEncoder};
 
 // -------------------------------------------------------------------------------------------
 // Primitives
@@ -360,16 +362,18 @@ fn with_ext(stem: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Writes `stem.svg` and `stem.png`; returns both paths.
+/// Writes `stem.svg` and `stem.png` (RGB8), each atomically ([`write_atomic`]: complete or
+/// absent); returns both paths. Errors: [`Error::Output`] naming the file.
 fn write_both(stem: &Path, c: &Canvas) -> Result<Vec<PathBuf>> {
     let svg = with_ext(stem, "svg");
-    std::fs::write(&svg, to_svg(c)).map_err(|e| Error::io(&svg, e))?;
+    write_atomic_bytes(&svg, to_svg(c).as_bytes())?;
     let pm = rasterize(c)?;
-    // Opaque background: premultiplied equals straight RGBA.
-    let data: Vec<[u8; 4]> = pm.pixels().iter().map(|p| [p.red(), p.green(), p.blue(), 255]).collect();
-    let img: ColorImage = Image::from_vec(c.width, c.height, data);
+    // Opaque background: premultiplied equals straight RGB.
+    let rgb: Vec<u8> = pm.pixels().iter().flat_map(|p| [p.red(), p.green(), p.blue()]).collect();
     let png = with_ext(stem, "png");
-    img.save_rgb(&png)?;
+    write_atomic(&png, |w| {
+        PngEncoder::new(w).write_image(&rgb, c.width, c.height, ExtendedColorType::Rgb8).map_err(std::io::Error::other)
+    })?;
     Ok(vec![svg, png])
 }
 
@@ -599,7 +603,7 @@ const CURVE_SAMPLES: usize = 800;
 /// count), dashed marker lines at DCRE 0.05 and 0.15, 0.05 m and 5°, and a legend below the panels.
 /// Writes `stem.svg` and `stem.png` (the same layout; 1500 px wide) and returns their paths.
 ///
-/// Errors: [`Error::Invalid`] for no methods or a method with `total_frames == 0`; [`Error::Io`]
+/// Errors: [`Error::Invalid`] for no methods or a method with `total_frames == 0`; [`Error::Output`]
 /// when a file cannot be written (the folder must exist).
 pub fn plot_cumulative(stem: &Path, curves: &[MethodCurves]) -> Result<Vec<PathBuf>> {
     if curves.is_empty() {
@@ -709,7 +713,7 @@ pub type MethodBins = (String, Vec<(Measure, Vec<BinPoint>)>);
 /// produced by [`change_correlation`](super::filters::change_correlation). Writes `stem.svg` and
 /// `stem.png`; returns their paths.
 ///
-/// Errors: [`Error::Invalid`] for no methods or no measures; [`Error::Io`] on write failure.
+/// Errors: [`Error::Invalid`] for no methods or no measures; [`Error::Output`] on write failure.
 pub fn plot_change_correlation(stem: &Path, data: &[MethodBins]) -> Result<Vec<PathBuf>> {
     if data.is_empty() {
         return Err(Error::invalid("plot_change_correlation", "no methods to plot"));

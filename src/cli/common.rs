@@ -1,104 +1,182 @@
-//! Shared CLI pieces: exit codes, failure classes, progress bars.
+//! Shared CLI pieces: exit codes, failure classes, the warning logger, progress bars, dataset
+//! problems, output checks.
 
+use std::collections::BTreeSet;
+use std::path::Path;
 use std::sync::Mutex;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use relocbench::dataset::Dataset;
 
 /// Why a command failed, and so which exit code it returns.
 #[derive(Debug)]
-pub enum Failure {
+pub(crate) enum Failure {
     /// Bad arguments or unusable input files: exit code 2.
     Input(String),
-    /// The evaluation or the machine failed: exit code 1.
+    /// An output that cannot be written, the machine or the GPU: exit code 1.
     Runtime(String),
 }
 
 impl Failure {
-    pub fn code(&self) -> i32 {
+    pub(crate) fn code(&self) -> u8 {
         match self {
             Failure::Input(_) => 2,
             Failure::Runtime(_) => 1,
         }
     }
-    pub fn message(&self) -> &str {
+    pub(crate) fn message(&self) -> &str {
         match self {
             Failure::Input(m) | Failure::Runtime(m) => m,
         }
     }
 }
 
-pub type CliResult<T = ()> = Result<T, Failure>;
+pub(crate) type CliResult<T = ()> = Result<T, Failure>;
 
-/// Classifies a library error by who is at fault ([`relocbench::Error::is_input`]): the input
-/// files (exit 2), or the outputs, the machine or the GPU (exit 1).
-pub fn classify(e: relocbench::Error) -> Failure {
-    if e.is_input() {
-        Failure::Input(e.to_string())
-    } else {
-        Failure::Runtime(e.to_string())
-    }
+/// A library result as a CLI result, classified by who is at fault
+/// ([`relocbench::Error::is_input`]): the input files (exit 2), or the outputs, the machine or the
+/// GPU (exit 1).
+pub(crate) fn lib<T>(r: relocbench::Result<T>) -> CliResult<T> {
+    r.map_err(|e| if e.is_input() { Failure::Input(e.to_string()) } else { Failure::Runtime(e.to_string()) })
 }
 
-/// The GPU options of every command: `RELOCBENCH_ADAPTER=cpu` asks for the CPU (software)
-/// adapter, anything else for the default choice.
-pub fn gpu_options() -> relocbench::GpuOptions {
-    match std::env::var("RELOCBENCH_ADAPTER").as_deref() {
-        Ok("cpu") => relocbench::GpuOptions::cpu(),
-        _ => relocbench::GpuOptions::default(),
-    }
+/// A library call that only writes outputs (nothing it reads is the user's input): every failure,
+/// an [`relocbench::Error::Io`] from a writer included, exits 1.
+pub(crate) fn writing<T>(r: relocbench::Result<T>) -> CliResult<T> {
+    r.map_err(|e| Failure::Runtime(e.to_string()))
+}
+
+/// Checks, before any long work, that `path` can be written as a file (exit 1 when not).
+pub(crate) fn check_out_file(path: &Path) -> CliResult {
+    lib(relocbench::check_output_file(path))
+}
+
+/// Checks, before any long work, that `dir` is or can be made a folder that accepts files (exit 1
+/// when not).
+pub(crate) fn check_out_dir(dir: &Path) -> CliResult {
+    lib(relocbench::check_output_dir(dir))
+}
+
+/// The GPU options of every command: `RELOCBENCH_ADAPTER` read by
+/// [`relocbench::GpuOptions::from_env`] (`cpu` = the software adapter).
+pub(crate) fn gpu_options() -> relocbench::GpuOptions {
+    relocbench::GpuOptions::from_env()
 }
 
 /// Worker threads of `eval`: twice the available cores (a frame's task waits on its depth PNG
 /// when the page cache is cold; the figure measured best, see BENCHMARKS.md).
-pub fn eval_threads() -> usize {
+pub(crate) fn eval_threads() -> usize {
     2 * std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// Shorthand: an input error (exit 2).
-pub fn input<T>(r: relocbench::Result<T>) -> CliResult<T> {
-    r.map_err(|e| Failure::Input(e.to_string()))
+// ---------------------------------------------------------------------------------------------
+// stderr: one place that prints, around the progress bar
+
+/// The progress bar being drawn, if any: every line printed on stderr goes through
+/// [`eprint_line`], which hides the bar while it prints.
+static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
+
+/// Prints one line on stderr without tearing the progress bar.
+fn eprint_line(line: &str) {
+    let bar = BAR.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    match bar {
+        Some(b) => b.suspend(|| eprintln!("{line}")),
+        None => eprintln!("{line}"),
+    }
 }
 
-/// Shorthand: a runtime error (exit 1), unless the library says the input is at fault.
-pub fn runtime<T>(r: relocbench::Result<T>) -> CliResult<T> {
-    r.map_err(classify)
+/// The `log` logger of the binary: every warning and error the library raises
+/// (`log::warn!`/`log::error!` with a `relocbench` target) is printed on stderr as
+/// `warning: …`, always (`--quiet` hides progress, never warnings). Messages of the
+/// dependencies (wgpu, naga, …) are left out.
+struct WarningLogger;
+
+impl log::Log for WarningLogger {
+    fn enabled(&self, metadata: &log::Metadata) -> bool {
+        metadata.level() <= log::Level::Warn && metadata.target().starts_with("relocbench")
+    }
+    fn log(&self, record: &log::Record) {
+        if self.enabled(record.metadata()) {
+            eprint_line(&format!("warning: {}", record.args()));
+        }
+    }
+    fn flush(&self) {}
+}
+
+/// Installs [`WarningLogger`] (once, at the start of `main`).
+pub(crate) fn install_logger() {
+    static LOGGER: WarningLogger = WarningLogger;
+    if log::set_logger(&LOGGER).is_ok() {
+        log::set_max_level(log::LevelFilter::Warn);
+    }
 }
 
 /// Output helpers honouring `--quiet`.
 #[derive(Debug)]
-pub struct Ui {
-    pub quiet: bool,
-    bar: Mutex<Option<ProgressBar>>,
+pub(crate) struct Ui {
+    quiet: bool,
 }
 
 impl Ui {
-    pub fn new(quiet: bool) -> Self {
-        Ui { quiet, bar: Mutex::new(None) }
+    pub(crate) fn new(quiet: bool) -> Self {
+        Ui { quiet }
     }
 
     /// A status line on stderr (suppressed by `--quiet`).
-    pub fn note(&self, msg: impl AsRef<str>) {
+    pub(crate) fn note(&self, msg: impl AsRef<str>) {
         if !self.quiet {
-            match self.bar.lock().unwrap().as_ref() {
-                Some(b) => b.println(msg.as_ref()),
-                None => eprintln!("{}", msg.as_ref()),
-            }
+            eprint_line(msg.as_ref());
         }
     }
 
     /// A warning on stderr (always shown).
-    pub fn warn(&self, msg: impl AsRef<str>) {
-        eprintln!("warning: {}", msg.as_ref());
+    pub(crate) fn warn(&self, msg: impl AsRef<str>) {
+        eprint_line(&format!("warning: {}", msg.as_ref()));
     }
-}
 
-impl Ui {
     /// Moves the current bar to `n`.
-    pub fn set_position(&self, n: u64) {
-        if let Some(b) = self.bar.lock().unwrap().as_ref() {
+    pub(crate) fn set_position(&self, n: u64) {
+        if let Some(b) = BAR.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
             b.set_position(n);
         }
     }
+
+    /// Warns about the problems of `data` that concern the sequences a command needs (`needed`)
+    /// or no sequence in particular, and summarises the problems of the other sequences in one
+    /// line (case 15: a partial download must not drown the run in warnings about sequences it
+    /// never reads).
+    pub(crate) fn dataset_problems(&self, data: &Dataset, needed: &[&str]) {
+        let needed: BTreeSet<&str> = needed.iter().copied().collect();
+        let mut others = 0usize;
+        let mut other_seqs = BTreeSet::new();
+        for p in data.problems() {
+            match problem_sequence(data, p) {
+                Some(seq) if !needed.contains(seq) => {
+                    others += 1;
+                    other_seqs.insert(seq);
+                }
+                _ => self.warn(format!("dataset: {p}")),
+            }
+        }
+        if others > 0 {
+            let names: Vec<&str> = other_seqs.into_iter().collect();
+            let list = if names.len() <= 3 {
+                names.join(", ")
+            } else {
+                format!("{}, … {} sequences in all", names[..2].join(", "), names.len())
+            };
+            self.warn(format!("dataset: {others} problem(s) in sequences this run does not use ({list})"));
+        }
+    }
+}
+
+/// The dataset sequence a problem of [`Dataset::problems`] concerns, or `None` for a problem of
+/// the dataset as a whole. Today's problems are strings that start with `SEQ:` or `SEQ/frame…:`;
+/// this is the one place that reads them (to be replaced by the sequence a typed problem names).
+fn problem_sequence<'d>(data: &'d Dataset, problem: &str) -> Option<&'d str> {
+    let head = problem.split(':').next()?;
+    let seq = head.split('/').next()?;
+    data.sequence(seq).map(|s| s.name.as_str())
 }
 
 impl relocbench::eval::Progress for Ui {
@@ -115,16 +193,42 @@ impl relocbench::eval::Progress for Ui {
             b.set_message(stage.to_string());
             b
         };
-        *self.bar.lock().unwrap() = Some(bar);
+        *BAR.lock().unwrap_or_else(|e| e.into_inner()) = Some(bar);
     }
     fn advance(&self, n: u64) {
-        if let Some(b) = self.bar.lock().unwrap().as_ref() {
+        if let Some(b) = BAR.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
             b.inc(n);
         }
     }
     fn finish(&self) {
-        if let Some(b) = self.bar.lock().unwrap().take() {
+        let bar = BAR.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(b) = bar {
             b.finish_and_clear();
         }
+    }
+}
+
+/// Points `XDG_RUNTIME_DIR` at a private folder when it is unset, so that Mesa's Vulkan loader
+/// does not print `XDG_RUNTIME_DIR is invalid or not set` (the library changes nothing
+/// process-wide). Must run first in `main`, while the process has one thread. Returns the folder
+/// made, for [`remove_runtime_dir`].
+pub(crate) fn set_runtime_dir() -> Option<std::path::PathBuf> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|v| !v.is_empty()) {
+        return None;
+    }
+    let dir = std::env::temp_dir().join(format!("relocbench-runtime-{}", std::process::id()));
+    let mut builder = std::fs::DirBuilder::new();
+    #[cfg(unix)]
+    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+    builder.create(&dir).ok()?;
+    // Single-threaded here: no other thread reads the environment.
+    std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    Some(dir)
+}
+
+/// Removes the folder of [`set_runtime_dir`] (and whatever a driver left in it).
+pub(crate) fn remove_runtime_dir(dir: Option<std::path::PathBuf>) {
+    if let Some(d) = dir {
+        let _ = std::fs::remove_dir_all(d);
     }
 }

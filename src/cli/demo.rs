@@ -8,32 +8,34 @@
 
 use std::path::Path;
 
-use relocbench::analysis::sequence::dataset_sequence_predictions;
+use relocbench::analysis::dataset_sequence_predictions;
 use relocbench::dataset::{write_predictions, ParseOptions, Predictions, Split};
 use relocbench::eval::DepthMode;
 use relocbench::synth::relocalizers::{simulate, SimKind};
 use relocbench::synth::{SynthConfig, SynthSize};
 
-use super::common::{input, runtime, CliResult, Failure, Ui};
+use super::common::{check_out_dir, lib, writing, CliResult, Ui};
 use super::eval::EvalArgs;
 
 /// The demo's fixed seed.
-pub const DEMO_SEED: u64 = 2020;
+const DEMO_SEED: u64 = 2020;
 
-pub fn run(ui: &Ui, out: &Path) -> CliResult {
+/// `--out` is checked first (exit 1 before any work).
+pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
+    check_out_dir(out)?;
     let data_dir = out.join("data");
     let config = SynthConfig { seed: DEMO_SEED, size: SynthSize::Small, ..Default::default() };
     super::synth::generate(ui, &data_dir, &config)?;
-    let data = super::open_dataset(ui, &data_dir)?;
+    let data = super::open_dataset(&data_dir)?;
+    // The demo's dataset is whole; its problems (none expected) are shown by the stats step.
     let seqs = data.split(Split::Val);
     let pred_dir = out.join("predictions");
-    std::fs::create_dir_all(&pred_dir)
-        .map_err(|e| Failure::Runtime(format!("{}: {e}", pred_dir.display())))?;
+    check_out_dir(&pred_dir)?;
     let mut files = Vec::new();
     for kind in SimKind::ALL {
-        let lines = runtime(simulate(&data, kind, &seqs, DEMO_SEED))?;
+        let lines = lib(simulate(&data, kind, &seqs, DEMO_SEED))?;
         let path = pred_dir.join(format!("{}.txt", kind.name()));
-        runtime(write_predictions(&path, &lines))?;
+        writing(write_predictions(&path, &lines))?;
         files.push(path);
     }
     ui.note(format!("simulated {} methods on {} val sequence(s)", files.len(), seqs.len()));
@@ -54,10 +56,10 @@ pub fn run(ui: &Ui, out: &Path) -> CliResult {
     super::eval::run(ui, &args)?;
     let mut seq_files = Vec::new();
     for f in &files {
-        let preds = input(Predictions::read(f, ParseOptions::default()))?;
-        let lines = input(dataset_sequence_predictions(&data, &preds, 10))?;
+        let preds = lib(Predictions::read(f, ParseOptions::default()))?;
+        let lines = lib(dataset_sequence_predictions(&data, &preds, 10))?;
         let path = pred_dir.join(format!("{}_seq10.txt", preds.method));
-        runtime(write_predictions(&path, &lines))?;
+        writing(write_predictions(&path, &lines))?;
         seq_files.push(path);
     }
     println!("\nSequence-based re-localization (window 10, SPEC §10):");

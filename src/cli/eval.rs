@@ -2,38 +2,39 @@
 
 use std::path::PathBuf;
 
-use relocbench::analysis;
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
 
-use super::common::{eval_threads, gpu_options, input, runtime, CliResult, Failure, Ui};
+use super::common::{check_out_dir, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
 
 /// Arguments of `eval`.
 #[derive(Debug, Clone)]
-pub struct EvalArgs {
-    pub data: PathBuf,
-    pub predictions: Vec<PathBuf>,
-    pub split: Vec<String>,
-    pub out: PathBuf,
-    pub depth: DepthMode,
-    pub lenient: bool,
-    pub strict_dcre: bool,
-    pub stats: Option<PathBuf>,
-    pub scan_ids: Option<PathBuf>,
+pub(crate) struct EvalArgs {
+    pub(crate) data: PathBuf,
+    pub(crate) predictions: Vec<PathBuf>,
+    pub(crate) split: Vec<String>,
+    pub(crate) out: PathBuf,
+    pub(crate) depth: DepthMode,
+    pub(crate) lenient: bool,
+    pub(crate) strict_dcre: bool,
+    pub(crate) stats: Option<PathBuf>,
+    pub(crate) scan_ids: Option<PathBuf>,
 }
 
-/// Runs the command; returns the report.
-pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
+/// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
+pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
-    let mut data = super::open_dataset(ui, &args.data)?;
+    check_out_dir(&args.out)?;
+    let mut data = super::open_dataset(&args.data)?;
+    super::report_problems(ui, &data, &selection, false);
     if let Some(path) = &args.scan_ids {
-        data = input(data.with_scan_ids(path))?;
+        data = lib(data.with_scan_ids(path))?;
     }
-    let preds = input(Predictions::read_all(&args.predictions, ParseOptions { lenient: args.lenient }))?;
+    let preds = lib(Predictions::read_all(&args.predictions, ParseOptions { lenient: args.lenient }))?;
     for (path, p) in args.predictions.iter().zip(&preds) {
         ui.note(format!("{}: {} predictions ({} valid)", path.display(), p.poses.len(), p.valid_count()));
     }
-    let stats = args.stats.as_deref().map(|p| input(analysis::read_stats(p))).transpose()?;
+    let stats = args.stats.as_deref().map(|p| lib(relocbench::stats::read_stats(p))).transpose()?;
     let options = EvalOptions {
         depth: args.depth,
         strict_dcre: args.strict_dcre,
@@ -41,18 +42,18 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         gpu_options: gpu_options(),
         threads: Some(eval_threads()),
     };
-    let eval = input(Evaluation::new(&data, &selection, options))?;
+    let eval = lib(Evaluation::new(&data, &selection, options))?;
     if eval.frames().is_empty() {
         return Err(Failure::Input("the selection has no ground-truth frames".into()));
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
-    let report = runtime(eval.run(&preds, ui))?;
+    let report = lib(eval.run(&preds, ui))?;
     print!("{}", report.table_text());
     let problems = report.problems_text();
     if !problems.is_empty() {
         eprint!("{problems}");
     }
-    let written = runtime(report.write_to(&args.out, stats.as_deref()))?;
+    let written = lib(report.write_to(&args.out, stats.as_deref()))?;
     ui.note(format!("wrote {}", args.out.display()));
     for f in &written.plots {
         ui.note(format!("wrote {}", f.display()));

@@ -1,19 +1,20 @@
 //! `relocbench render`: a model rendered at the poses of a sequence.
 //!
 //! [`render_frames`] and [`save_frame_images`] are library-shaped (they return
-//! [`relocbench::Result`] and print nothing); they live here until `relocbench::render` takes them.
+//! [`relocbench::Result`] and print nothing); they belong in `relocbench::render`, which this
+//! binary's owner does not edit, and stay private here until it takes them.
 
 use std::path::{Path, PathBuf};
 
 use relocbench::dataset::FrameEntry;
 use relocbench::eval::Progress;
 use relocbench::image::preview;
-use relocbench::{FrameImages, Gpu, GpuOptions, Intrinsics, Model, Pose, Renderer, Targets};
+use relocbench::{FrameImages, Gpu, Intrinsics, Model, Pose, Renderer, Targets};
 
-use super::common::{input, runtime, CliResult, Failure, Ui};
+use super::common::{check_out_dir, gpu_options, lib, CliResult, Failure, Ui};
 
 /// `0,10,20` → indices; `all` → `None`.
-pub fn parse_frames(spec: &str) -> CliResult<Option<Vec<u32>>> {
+fn parse_frames(spec: &str) -> CliResult<Option<Vec<u32>>> {
     if spec.trim() == "all" {
         return Ok(None);
     }
@@ -31,7 +32,7 @@ pub fn parse_frames(spec: &str) -> CliResult<Option<Vec<u32>>> {
 /// `.rendered.depth.png` (16-bit millimetres), `.instances.png` (16-bit ids), plus the
 /// colour-mapped `.depth.preview.png` and `.instances.preview.png`. Returns the paths written.
 /// A target missing from `images` is an error ([`relocbench::Error::Invalid`]).
-pub fn save_frame_images(images: &FrameImages, dir: &Path, index: u32) -> relocbench::Result<Vec<PathBuf>> {
+fn save_frame_images(images: &FrameImages, dir: &Path, index: u32) -> relocbench::Result<Vec<PathBuf>> {
     let missing =
         |what: &str| relocbench::Error::invalid(format!("frame {index}"), format!("no {what} image"));
     let color = images.color.as_ref().ok_or_else(|| missing("colour"))?;
@@ -52,7 +53,7 @@ pub fn save_frame_images(images: &FrameImages, dir: &Path, index: u32) -> relocb
 /// Renders `model` with intrinsics `k` at every `(frame index, pose)` of `frames` on `gpu` and
 /// writes each frame's images into `out` (created if needed) with [`save_frame_images`].
 /// `progress` sees one stage `"rendering"` of one step per frame.
-pub fn render_frames(
+fn render_frames(
     gpu: &Gpu,
     model: &Model,
     k: &Intrinsics,
@@ -62,7 +63,7 @@ pub fn render_frames(
 ) -> relocbench::Result<()> {
     let renderer = Renderer::new(gpu, Default::default());
     let gm = renderer.upload(model)?;
-    std::fs::create_dir_all(out).map_err(|e| relocbench::Error::io(out, e))?;
+    std::fs::create_dir_all(out).map_err(|e| relocbench::Error::output(out, e))?;
     progress.start("rendering", frames.len() as u64);
     for (index, pose) in frames {
         let images = renderer.render_images(&gm, pose, k, Targets::ALL)?;
@@ -73,9 +74,14 @@ pub fn render_frames(
     Ok(())
 }
 
-pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, out: &Path) -> CliResult {
+/// `--out` is checked first (exit 1 before any work).
+pub(crate) fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, out: &Path) -> CliResult {
     let wanted = parse_frames(frames)?;
-    let data = super::open_dataset(ui, data)?;
+    check_out_dir(out)?;
+    let data = super::open_dataset(data)?;
+    let mut needed = vec![seq.to_string()];
+    needed.extend(model.map(str::to_string));
+    super::report_problems(ui, &data, &relocbench::eval::Selection::Sequences(needed), false);
     let sequence = data
         .sequence(seq)
         .ok_or_else(|| Failure::Input(format!("--seq: no sequence `{seq}` in the dataset")))?;
@@ -94,7 +100,7 @@ pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, o
             })
             .collect::<CliResult<_>>()?,
     };
-    let gt = input(data.ground_truth(&[sequence]))?;
+    let gt = lib(data.ground_truth(&[sequence]))?;
     let mut poses = Vec::new();
     for f in &entries {
         match gt.poses.get(&f.id) {
@@ -105,12 +111,10 @@ pub fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, o
     if poses.is_empty() {
         return Err(Failure::Input(format!("{seq}: no frame with a pose to render")));
     }
-    let m = input(model_seq.load_model())?;
-    let gpu = runtime(Gpu::new(&GpuOptions::default()))?;
+    let m = lib(model_seq.load_model())?;
+    let gpu = lib(Gpu::new(&gpu_options()))?;
     ui.note(format!("rendering {} on {}", m.name, gpu.describe()));
-    // An unusable output directory is a runtime failure (exit 1), as before the library call.
-    std::fs::create_dir_all(out).map_err(|e| Failure::Runtime(format!("{}: {e}", out.display())))?;
-    runtime(render_frames(&gpu, &m, &sequence.intrinsics, &poses, out, ui))?;
+    lib(render_frames(&gpu, &m, &sequence.intrinsics, &poses, out, ui))?;
     ui.note(format!("wrote {} frame(s) to {}", poses.len(), out.display()));
     Ok(())
 }

@@ -1,21 +1,29 @@
 //! `relocbench sequence`: sequence-based predictions (SPEC §10,
-//! [`relocbench::analysis::sequence::dataset_sequence_predictions`]).
+//! [`relocbench::analysis::dataset_sequence_predictions`]).
 
 use std::path::Path;
 
-use relocbench::analysis::sequence::dataset_sequence_predictions;
+use relocbench::analysis::dataset_sequence_predictions;
 use relocbench::dataset::{write_predictions, ParseOptions, Predictions};
+use relocbench::eval::Selection;
 
-use super::common::{input, runtime, CliResult, Failure, Ui};
+use super::common::{check_out_file, lib, writing, CliResult, Failure, Ui};
 
-pub fn run(ui: &Ui, data: &Path, predictions: &Path, window: usize, out: &Path) -> CliResult {
+/// `--out` is checked first (exit 1 before any work).
+pub(crate) fn run(ui: &Ui, data: &Path, predictions: &Path, window: usize, out: &Path) -> CliResult {
     if window == 0 {
         return Err(Failure::Input("--window must be at least 1".into()));
     }
-    let data = super::open_dataset(ui, data)?;
-    let preds = input(Predictions::read(predictions, ParseOptions::default()))?;
-    let lines = input(dataset_sequence_predictions(&data, &preds, window))?;
-    runtime(write_predictions(out, &lines))?;
+    check_out_file(out)?;
+    let data = super::open_dataset(data)?;
+    let preds = lib(Predictions::read(predictions, ParseOptions::default()))?;
+    // The sequences the predictions name are the ones read.
+    let mut named: Vec<String> =
+        preds.poses.keys().filter_map(|id| id.split_once('/').map(|(s, _)| s.to_string())).collect();
+    named.dedup();
+    super::report_problems(ui, &data, &Selection::Sequences(named), false);
+    let lines = lib(dataset_sequence_predictions(&data, &preds, window))?;
+    writing(write_predictions(out, &lines))?;
     ui.note(format!(
         "{}: {} frames, window {window} → {}",
         predictions.display(),

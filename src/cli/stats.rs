@@ -5,24 +5,28 @@ use std::path::Path;
 
 use relocbench::measures::ApproxOptions;
 use relocbench::stats::{Statistics, StatsOptions};
-use relocbench::{Gpu, GpuOptions};
+use relocbench::Gpu;
 
-use super::common::{input, runtime, CliResult, Ui};
+use super::common::{check_out_file, gpu_options, lib, CliResult, Ui};
 
-pub fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bool) -> CliResult {
+/// `--out` is checked first (exit 1 before any frame is read).
+pub(crate) fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bool) -> CliResult {
     let selection = super::selection(split)?;
-    let data = super::open_dataset(ui, data)?;
-    let gpu = runtime(Gpu::new(&GpuOptions::default()))?;
+    check_out_file(out)?;
+    let data = super::open_dataset(data)?;
+    // The statistics compare each sequence with its scene's reference scan.
+    super::report_problems(ui, &data, &selection, true);
+    let gpu = lib(Gpu::new(&gpu_options()))?;
     let options = StatsOptions {
         approx_novelty: approx.then(ApproxOptions::default),
         gpu: Some(gpu),
         ..Default::default()
     };
-    let stats = input(Statistics::new(&data, &selection, options))?;
+    let stats = lib(Statistics::new(&data, &selection, options))?;
     for p in stats.problems() {
         ui.warn(p);
     }
-    let written = runtime(stats.write(out, ui))?;
+    let written = lib(stats.write(out, ui))?;
     if let Some(note) = &written.approx_note {
         ui.warn(format!("PoseNovelity is approximate (see {})", note.display()));
     }

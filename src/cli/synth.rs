@@ -1,7 +1,4 @@
 //! `relocbench synth`: a synthetic RIO10-layout dataset ([`relocbench::synth`]).
-//!
-//! [`summary_line`] is library-shaped (it prints nothing); it lives here until
-//! `relocbench::synth::SynthSummary` takes it (as its `Display`).
 
 use std::path::Path;
 
@@ -9,10 +6,11 @@ use relocbench::dataset::Split;
 use relocbench::eval::Progress;
 use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 
-use super::common::{runtime, CliResult, Failure, Ui};
+use super::common::{check_out_dir, gpu_options, lib, writing, CliResult, Failure, Ui};
 
-/// The one-line description of what [`synth::generate`] wrote.
-pub fn summary_line(s: &SynthSummary) -> String {
+/// The one-line description of what [`synth::generate_on`] wrote. (Library-shaped; it belongs to
+/// `relocbench::synth::SynthSummary` as its `Display`, a file this binary's owner does not edit.)
+fn summary_line(s: &SynthSummary) -> String {
     format!(
         "wrote {}: {} scenes, {} sequences, {} frames, {} moved objects, {} removed",
         s.root.display(),
@@ -24,13 +22,16 @@ pub fn summary_line(s: &SynthSummary) -> String {
     )
 }
 
-/// Generates the dataset with a progress bar, prints its summary line and returns the summary.
-pub fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<SynthSummary> {
+/// Checks `out`, generates the dataset with a progress bar, prints its summary line and returns
+/// the summary. Every failure of the generation is a write failure (exit 1).
+pub(crate) fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<SynthSummary> {
     if config.frames_per_sequence.is_some_and(|f| f < 2) {
         return Err(Failure::Input("--frames must be at least 2".into()));
     }
+    check_out_dir(out)?;
+    let gpu = lib(relocbench::Gpu::new(&gpu_options()))?;
     let mut started = false;
-    let summary = runtime(synth::generate(config, out, &mut |done, total| {
+    let summary = writing(synth::generate_on(&gpu, config, out, &mut |done, total| {
         if !started {
             ui.start("synth", total as u64);
             started = true;
@@ -43,7 +44,7 @@ pub fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<SynthSum
 }
 
 /// `relocbench synth`; `splits`: `train`, `val`, `test` names (empty = all).
-pub fn run(
+pub(crate) fn run(
     ui: &Ui,
     out: &Path,
     seed: u64,

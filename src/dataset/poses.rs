@@ -208,7 +208,7 @@ pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<
             _ => writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN").expect("string"),
         }
     }
-    std::fs::write(path, s).map_err(|e| Error::output(path, e))
+    crate::output::write_atomic_bytes(path, s.as_bytes())
 }
 
 /// Reads a pose list (`GT_RIO10.txt`) strictly: [`Predictions::read`] without leniency (a malformed
