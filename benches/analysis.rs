@@ -61,7 +61,8 @@ fn bench_tables(c: &mut Criterion) {
     g.bench_function("filter_table 5 methods", |b| b.iter(|| black_box(filter_table(&rows, &methods))));
     g.bench_function("change_correlation 4 measures", |b| {
         b.iter(|| {
-            for m in Measure::CHANGE {
+            // The four change measures of Fig. 7.
+            for m in [Measure::SemanticChange, Measure::GeometricChange, Measure::Nssd, Measure::Nccoeff] {
                 black_box(change_correlation(&rows, &methods[0].1, m, 20));
             }
         })

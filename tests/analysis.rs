@@ -1,12 +1,11 @@
-//! Tests of `relocbench::analysis` and of the `stats.txt` format (`relocbench::stats`): statistics
-//! file, filters (Table 7), change correlation (Fig. 7), sequence-based re-localization (SPEC §10)
-//! and the plots.
+//! Tests of the front doors of `relocbench::analysis` and of the `stats.txt` format
+//! (`relocbench::stats`): statistics file, sequence-based re-localization (SPEC §10) and the Fig. 6
+//! plot. The filters, Table 7, change correlation and the Fig. 7 plot are tested inside the crate
+//! (`src/analysis/tests.rs`).
 
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use relocbench::analysis::filters::{Constraint, E_F_THRESHOLD};
-use relocbench::analysis::sequence::CLUSTER_TRANSLATION_M;
 use relocbench::analysis::*;
 use relocbench::glam::{DQuat, DVec3};
 use relocbench::stats::{read_stats, write_stats, StatsRow};
@@ -148,374 +147,6 @@ fn stats_malformed_files_name_file_and_line() {
     let missing = tmp_dir("malformed").join("does-not-exist.txt");
     let msg = read_stats(&missing).unwrap_err().to_string();
     assert!(msg.contains("does-not-exist.txt"), "{msg}");
-}
-
-// ---------------------------------------------------------------------------------------------
-// Filters
-
-fn keeps(id: u8, row: &StatsRow) -> bool {
-    Filter::by_id(id).unwrap().keeps(row)
-}
-
-/// `f(v)` applied to copies of the base row at `v`, just below and just above.
-fn at(v: f64, set: impl Fn(&mut StatsRow, f64)) -> [StatsRow; 3] {
-    [v.next_down(), v, v.next_up()].map(|x| {
-        let mut r = base_row("f");
-        set(&mut r, x);
-        r
-    })
-}
-
-#[test]
-fn filter_table_is_spec_table() {
-    assert_eq!(FILTERS.len(), 11);
-    let names: Vec<&str> = FILTERS.iter().map(|f| f.name).collect();
-    assert_eq!(
-        names,
-        [
-            "no filter",
-            "default",
-            "well-textured",
-            "texture-less",
-            "high context",
-            "medium context",
-            "low context",
-            "novel poses",
-            "not novel poses",
-            "easy changes",
-            "hard changes"
-        ]
-    );
-    for (i, f) in FILTERS.iter().enumerate() {
-        assert_eq!(f.id as usize, i + 1);
-    }
-    assert_eq!(FILTERS[0].vol, Constraint::Any);
-    assert_eq!(FILTERS[10].nccoeff, Constraint::Le(0.7));
-}
-
-#[test]
-fn filter_vol_boundaries() {
-    // σ > 7.2 (default), > 33 (well-textured), ≤ 33 (texture-less).
-    let [below, on, above] = at(7.2, |r, v| r.vol = v);
-    assert!(!keeps(2, &below) && !keeps(2, &on) && keeps(2, &above));
-    let [below, on, above] = at(33.0, |r, v| r.vol = v);
-    assert!(!keeps(3, &below) && !keeps(3, &on) && keeps(3, &above));
-    assert!(keeps(4, &below) && keeps(4, &on) && !keeps(4, &above));
-    assert!(keeps(4, &at(7.2, |r, v| r.vol = v)[1]), "texture-less has no lower bound");
-}
-
-#[test]
-fn filter_context_boundaries() {
-    // ν ∈ [0.2, 8] (default), > 2.4 (high), [0.9, 2.4] (medium), ≤ 0.9 (low).
-    let [below, on, above] = at(0.2, |r, v| r.context = v);
-    assert!(!keeps(2, &below) && keeps(2, &on) && keeps(2, &above));
-    let [below, on, above] = at(8.0, |r, v| r.context = v);
-    assert!(keeps(2, &below) && keeps(2, &on) && !keeps(2, &above));
-    assert!(keeps(5, &above), "high context has no upper bound");
-    let [below, on, above] = at(2.4, |r, v| r.context = v);
-    assert!(!keeps(5, &below) && !keeps(5, &on) && keeps(5, &above));
-    assert!(keeps(6, &below) && keeps(6, &on) && !keeps(6, &above));
-    let [below, on, above] = at(0.9, |r, v| r.context = v);
-    assert!(!keeps(6, &below) && keeps(6, &on) && keeps(6, &above));
-    assert!(keeps(7, &below) && keeps(7, &on) && !keeps(7, &above));
-    assert!(keeps(7, &at(0.0, |r, v| r.context = v)[1]), "low context has no lower bound");
-}
-
-#[test]
-fn filter_novelty_boundaries() {
-    // η ≤ 650 (default), > 500 (novel), ≤ 150 (not novel).
-    let [below, on, above] = at(650.0, |r, v| r.pose_novelty = v);
-    assert!(keeps(2, &below) && keeps(2, &on) && !keeps(2, &above));
-    for id in [3, 4, 5, 6, 7, 10, 11] {
-        let mut r = above.clone();
-        r.vol = 40.0;
-        r.nccoeff = 0.5;
-        r.semantic_change = 0.5;
-        r.geometric_change = 50.0;
-        r.vol = if id == 4 { 20.0 } else { 40.0 };
-        r.context = if id == 5 {
-            3.0
-        } else if id == 7 {
-            0.5
-        } else {
-            1.0
-        };
-        assert!(!keeps(id, &r), "filter {id} bounds η ≤ 650");
-    }
-    let [below, on, above] = at(500.0, |r, v| r.pose_novelty = v);
-    assert!(!keeps(8, &below) && !keeps(8, &on) && keeps(8, &above));
-    assert!(keeps(8, &at(1000.0, |r, v| r.pose_novelty = v)[1]), "novel poses has no upper bound");
-    let [below, on, above] = at(150.0, |r, v| r.pose_novelty = v);
-    assert!(keeps(9, &below) && keeps(9, &on) && !keeps(9, &above));
-}
-
-#[test]
-fn filter_change_boundaries() {
-    // easy: ρ_v > 0.8, ζ_s ≤ 0.1, ζ_g ≤ 30. hard: ρ_v ≤ 0.7, ζ_s > 0.4, ζ_g > 30.
-    let hard = |r: &mut StatsRow| {
-        r.nccoeff = 0.5;
-        r.semantic_change = 0.5;
-        r.geometric_change = 50.0;
-    };
-    let [below, on, above] = at(0.8, |r, v| r.nccoeff = v);
-    assert!(!keeps(10, &below) && !keeps(10, &on) && keeps(10, &above));
-    let [below, on, above] = at(0.1, |r, v| r.semantic_change = v);
-    assert!(keeps(10, &below) && keeps(10, &on) && !keeps(10, &above));
-    let [below, on, above] = at(30.0, |r, v| r.geometric_change = v);
-    assert!(keeps(10, &below) && keeps(10, &on) && !keeps(10, &above));
-
-    let [below, on, above] = at(0.7, |r, v| {
-        hard(r);
-        r.nccoeff = v
-    });
-    assert!(keeps(11, &below) && keeps(11, &on) && !keeps(11, &above));
-    let [below, on, above] = at(0.4, |r, v| {
-        hard(r);
-        r.semantic_change = v
-    });
-    assert!(!keeps(11, &below) && !keeps(11, &on) && keeps(11, &above));
-    let [below, on, above] = at(30.0, |r, v| {
-        hard(r);
-        r.geometric_change = v
-    });
-    assert!(!keeps(11, &below) && !keeps(11, &on) && keeps(11, &above));
-    // Change filters also apply the default difficulty constraints.
-    let mut r = base_row("f");
-    r.vol = 7.0;
-    assert!(!keeps(10, &r));
-    hard(&mut r);
-    assert!(!keeps(11, &r));
-    r.vol = 20.0;
-    assert!(keeps(11, &r) && !keeps(10, &r));
-}
-
-/// A row the filter keeps (each filter's other constraints satisfied with margin).
-fn passing_row(id: u8) -> StatsRow {
-    let mut r = base_row("p");
-    match id {
-        3 => r.vol = 40.0,
-        5 => r.context = 3.0,
-        7 => r.context = 0.5,
-        8 => r.pose_novelty = 600.0,
-        9 => r.pose_novelty = 100.0,
-        11 => {
-            r.nccoeff = 0.5;
-            r.semantic_change = 0.5;
-            r.geometric_change = 50.0;
-        }
-        _ => {}
-    }
-    assert!(keeps(id, &r), "passing row of filter {id}");
-    r
-}
-
-type Setter = fn(&mut StatsRow, f64);
-
-#[test]
-fn every_filter_boundary_from_spec_table() {
-    // (filter, column, threshold, kept just below / at / just above), transcribed from SPEC §8.
-    let vol: Setter = |r, v| r.vol = v;
-    let ctx: Setter = |r, v| r.context = v;
-    let nov: Setter = |r, v| r.pose_novelty = v;
-    let ncc: Setter = |r, v| r.nccoeff = v;
-    let sem: Setter = |r, v| r.semantic_change = v;
-    let geo: Setter = |r, v| r.geometric_change = v;
-    const GT: [bool; 3] = [false, false, true]; // "> x"
-    const LE: [bool; 3] = [true, true, false]; // "≤ x"
-    const LO: [bool; 3] = [false, true, true]; // lower end of "[lo, hi]"
-    let mut cases: Vec<(u8, Setter, f64, [bool; 3])> = Vec::new();
-    for id in [2, 5, 6, 7, 8, 9, 10, 11] {
-        cases.push((id, vol, 7.2, GT));
-    }
-    cases.push((3, vol, 33.0, GT));
-    cases.push((4, vol, 33.0, LE));
-    for id in [2, 3, 4, 8, 9, 10, 11] {
-        cases.push((id, ctx, 0.2, LO));
-        cases.push((id, ctx, 8.0, LE));
-    }
-    cases.push((5, ctx, 2.4, GT));
-    cases.push((6, ctx, 0.9, LO));
-    cases.push((6, ctx, 2.4, LE));
-    cases.push((7, ctx, 0.9, LE));
-    for id in [2, 3, 4, 5, 6, 7, 10, 11] {
-        cases.push((id, nov, 650.0, LE));
-    }
-    cases.push((8, nov, 500.0, GT));
-    cases.push((9, nov, 150.0, LE));
-    cases.push((10, ncc, 0.8, GT));
-    cases.push((10, sem, 0.1, LE));
-    cases.push((10, geo, 30.0, LE));
-    cases.push((11, ncc, 0.7, LE));
-    cases.push((11, sem, 0.4, GT));
-    cases.push((11, geo, 30.0, GT));
-    for (id, set, x, expected) in cases {
-        let got = [x.next_down(), x, x.next_up()].map(|v| {
-            let mut r = passing_row(id);
-            set(&mut r, v);
-            keeps(id, &r)
-        });
-        assert_eq!(got, expected, "filter {id} at {x}");
-        // NaN in the constrained column is never kept.
-        let mut r = passing_row(id);
-        set(&mut r, f64::NAN);
-        assert!(!keeps(id, &r), "filter {id}: NaN at the column bounded by {x}");
-    }
-    // "no filter" keeps every value of every column.
-    for set in [vol, ctx, nov, ncc, sem, geo] {
-        for v in [f64::NAN, -1e9, 0.0, 1e9] {
-            let mut r = base_row("x");
-            set(&mut r, v);
-            assert!(keeps(1, &r));
-        }
-    }
-}
-
-#[test]
-fn filter_nan_policy() {
-    let mut r = base_row("f");
-    r.vol = f64::NAN;
-    assert!(keeps(1, &r), "no filter keeps everything");
-    assert!((2..=11).all(|id| !keeps(id, &r)), "NaN in a constrained column is not kept");
-    let mut r = base_row("f");
-    r.semantic_change = f64::NAN;
-    r.nssd = f64::NAN;
-    assert!(keeps(2, &r), "NaN in an unconstrained column does not matter");
-    assert!(!keeps(10, &r) && !keeps(11, &r));
-    let nan_row = StatsRow {
-        frame: "n".into(),
-        nssd: f64::NAN,
-        nccoeff: f64::NAN,
-        semantic_change: f64::NAN,
-        geometric_change: f64::NAN,
-        vol: f64::NAN,
-        context: f64::NAN,
-        pose_novelty: f64::NAN,
-    };
-    assert!(keeps(1, &nan_row));
-}
-
-fn dcre_map(entries: &[(&str, Option<f64>)]) -> HashMap<String, Option<f64>> {
-    entries.iter().map(|(k, v)| (k.to_string(), *v)).collect()
-}
-
-#[test]
-fn filter_table_hand_made() {
-    // a: default, well-textured, medium context; b: texture-less (σ = 20), low context (ν = 0.5);
-    // c: σ = 5 (no filter, texture-less); d: well-textured, novel (η = 600), hard changes.
-    let a = StatsRow { vol: 50.0, context: 1.0, ..base_row("a") };
-    let b = StatsRow { vol: 20.0, context: 0.5, ..base_row("b") };
-    let c = StatsRow { vol: 5.0, ..base_row("c") };
-    let d = StatsRow {
-        vol: 40.0,
-        pose_novelty: 600.0,
-        nccoeff: 0.3,
-        semantic_change: 0.6,
-        geometric_change: 80.0,
-        ..base_row("d")
-    };
-    let stats = [a, b, c, d];
-    let m1 =
-        dcre_map(&[("a", Some(0.01)), ("b", Some(0.2)), ("c", Some(0.149)), ("d", None), ("zz", Some(0.0))]);
-    // m2 has no entry for c (failure), and exactly the threshold for a (failure: < 0.15 is strict).
-    let m2 = dcre_map(&[("a", Some(E_F_THRESHOLD)), ("b", Some(0.0)), ("d", Some(0.1))]);
-    let table = filter_table(&stats, &[("M1".into(), m1), ("M2".into(), m2)]);
-    assert_eq!(table.methods, ["M1", "M2"]);
-    assert_eq!(table.total, 4);
-    // M1 succeeds on a, c; M2 on b, d.
-    let expect: [(usize, [Option<f64>; 2]); 11] = [
-        (4, [Some(0.5), Some(0.5)]),             // 1 no filter: a, b, c, d
-        (3, [Some(1.0 / 3.0), Some(2.0 / 3.0)]), // 2 default: a, b, d
-        (2, [Some(0.5), Some(0.5)]),             // 3 well-textured (σ > 33): a, d
-        (2, [Some(0.5), Some(0.5)]),             // 4 texture-less (σ ≤ 33): b, c
-        (0, [None, None]),                       // 5 high context
-        (2, [Some(0.5), Some(0.5)]),             // 6 medium context: a, d
-        (1, [Some(0.0), Some(1.0)]),             // 7 low context: b
-        (1, [Some(0.0), Some(1.0)]),             // 8 novel poses: d
-        (0, [None, None]),                       // 9 not novel poses (η = 300 > 150)
-        (2, [Some(0.5), Some(0.5)]),             // 10 easy changes: a, b
-        (1, [Some(0.0), Some(1.0)]),             // 11 hard changes: d
-    ];
-    for (row, (kept, e_f)) in table.rows.iter().zip(expect) {
-        assert_eq!(row.kept, kept, "filter {} {}", row.filter.id, row.filter.name);
-        for (got, want) in row.e_f.iter().zip(e_f) {
-            match (got, want) {
-                (Some(g), Some(w)) => assert!((g - w).abs() < 1e-12, "filter {}: {g} vs {w}", row.filter.id),
-                (None, None) => {}
-                _ => panic!("filter {}: {got:?} vs {want:?}", row.filter.id),
-            }
-        }
-    }
-    let md = table.to_markdown();
-    assert!(md.starts_with("| # | filter | frames | M1 | M2 |\n|---|---|---:|---:|---:|\n"), "{md}");
-    assert!(md.contains("| 2 | default | 3 | 0.333 | 0.667 |"), "{md}");
-    assert!(md.contains("| 5 | high context | 0 | – | – |"), "{md}");
-    let csv = table.to_csv();
-    assert_eq!(csv.lines().count(), 12);
-    assert!(csv.starts_with("id,filter,frames,M1,M2\n1,no filter,4,0.5,0.5\n"), "{csv}");
-    assert!(csv.contains("\n5,high context,0,,\n"), "{csv}");
-    let shown = table.to_string();
-    let lines: Vec<&str> = shown.lines().collect();
-    assert_eq!(lines.len(), 1 + 1 + 1 + 11);
-    // Aligned: every data line has the same width as the header.
-    let w = lines[1].chars().count();
-    assert!(lines[3..].iter().all(|l| l.chars().count() == w), "{shown}");
-    assert!(shown.contains("not novel poses"), "{shown}");
-}
-
-#[test]
-fn change_correlation_bins() {
-    // Measure values 0..=9 (SemanticChange scaled), 5 bins of width 1.8 over [0, 9].
-    let stats: Vec<StatsRow> = (0..10)
-        .map(|i| StatsRow { geometric_change: i as f64, ..base_row(&format!("f{i}")) })
-        .chain([StatsRow { geometric_change: f64::NAN, ..base_row("nan") }])
-        .collect();
-    // Success on even frames; f9 absent (failure), nan frame would be a success but is skipped.
-    let dcre: HashMap<String, Option<f64>> = (0..9)
-        .map(|i| (format!("f{i}"), Some(if i % 2 == 0 { 0.01 } else { 0.5 })))
-        .chain([("nan".to_string(), Some(0.0))])
-        .collect();
-    let bins = change_correlation(&stats, &dcre, Measure::GeometricChange, 5);
-    assert_eq!(bins.len(), 5);
-    // Bin b holds values in [1.8 b, 1.8 (b+1)): {0,1}, {2,3}, {4,5}, {6,7}, {8,9}.
-    let counts: Vec<usize> = bins.iter().map(|b| b.count).collect();
-    assert_eq!(counts, [2, 2, 2, 2, 2]);
-    for (b, p) in bins.iter().enumerate() {
-        assert!((p.center - 1.8 * (b as f64 + 0.5)).abs() < 1e-12);
-        assert_eq!(p.e_f, Some(0.5));
-    }
-    // Last bin: f8 success, f9 absent → 0.5. Running average over ±2 bins: all 0.5.
-    assert!(bins.iter().all(|b| b.running_avg == Some(0.5)));
-
-    // Uneven case: 3 bins over [0, 9] (width 3): {0,1,2}, {3,4,5}, {6,7,8,9}.
-    let bins = change_correlation(&stats, &dcre, Measure::GeometricChange, 3);
-    assert_eq!(bins.iter().map(|b| b.count).collect::<Vec<_>>(), [3, 3, 4]);
-    assert_eq!(bins[0].e_f, Some(2.0 / 3.0));
-    assert_eq!(bins[1].e_f, Some(1.0 / 3.0));
-    assert_eq!(bins[2].e_f, Some(2.0 / 4.0));
-    // Window ±2 covers all three bins: 5 successes / 10 frames.
-    assert_eq!(bins[0].running_avg, Some(0.5));
-
-    // Empty bins: values 0 and 9 only, 4 bins.
-    let two = [stats[0].clone(), stats[9].clone()];
-    let bins = change_correlation(&two, &dcre, Measure::GeometricChange, 4);
-    assert_eq!(bins.iter().map(|b| b.count).collect::<Vec<_>>(), [1, 0, 0, 1]);
-    assert_eq!(bins[1].e_f, None);
-    assert_eq!(bins[1].running_avg, Some(0.5), "window of bin 1 holds bins 0..=3");
-    assert_eq!(bins[0].running_avg, Some(1.0), "window of bin 0 holds bins 0..=2 (f0 succeeds)");
-
-    // All values equal → one populated bin; no finite value → nothing.
-    let same = [stats[0].clone(), stats[2].clone()].map(|r| StatsRow { geometric_change: 3.0, ..r });
-    let bins = change_correlation(&same, &dcre, Measure::GeometricChange, 3);
-    assert_eq!(bins[0].count, 2);
-    assert_eq!(bins[0].e_f, Some(1.0));
-    assert!(change_correlation(&stats[10..], &dcre, Measure::GeometricChange, 3).is_empty());
-    // Measure selects the column.
-    assert_eq!(Measure::Vol.value(&stats[0]), 20.0);
-    assert_eq!(Measure::PoseNovelty.column(), "PoseNovelity");
-    for m in Measure::ALL {
-        assert_eq!(Measure::from_column(m.column()), Some(m));
-    }
-    assert_eq!(Measure::from_column("nope"), None);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -685,7 +316,8 @@ fn hand_computed_three_poses() {
     let mut pred2 = pred.clone();
     pred2[2] = Some(Pose::from_quat_translation(
         DQuat::from_rotation_z(angles[2]),
-        DVec3::new(0.04 + CLUSTER_TRANSLATION_M + 0.01, 0.0, 0.0),
+        // 0.05 m: the clustering threshold (SPEC §10).
+        DVec3::new(0.04 + 0.05 + 0.01, 0.0, 0.0),
     ));
     let out2 = sequence_predictions(&gt, &pred2, 3);
     assert_pose_near(out2[2].as_ref().unwrap(), &expected1, 1e-12);
@@ -779,8 +411,15 @@ fn cumulative_plot_svg_and_png() {
     };
     assert!(plot_cumulative(&stem, std::slice::from_ref(&bad)).is_err());
     let one = MethodCurves { total_frames: 1, ..bad };
-    let msg = plot_cumulative(&dir.join("no/such/dir/fig"), &[one]).unwrap_err().to_string();
-    assert!(msg.contains("no/such/dir/fig.svg"), "{msg}");
+    // Missing folders are created; a regular file where the folder should be is an output error
+    // naming it, and nothing is written.
+    let blocker = dir.join("blocker");
+    std::fs::write(&blocker, "not a folder").unwrap();
+    let err = plot_cumulative(&blocker.join("fig"), &[one.clone()]).unwrap_err();
+    assert!(matches!(err, relocbench::Error::Output { .. }), "{err}");
+    assert!(err.to_string().contains("blocker"), "{err}");
+    let made = plot_cumulative(&dir.join("no/such/dir/fig"), &[one]).unwrap();
+    assert!(made.iter().all(|p| p.is_file()), "{made:?}");
 }
 
 #[test]
@@ -813,47 +452,4 @@ fn cumulative_curve_plateaus_at_predicted_fraction() {
     let mid = last_y(curves[0]);
     assert!(bottom > top_full);
     assert!((mid - (bottom + top_full) / 2.0).abs() < 0.01, "{bottom} {mid} {top_full}");
-}
-
-#[test]
-fn change_correlation_plot_svg_and_png() {
-    let dir = tmp_dir("plots");
-    let stats: Vec<StatsRow> = (0..200)
-        .map(|i| {
-            let x = i as f64 / 200.0;
-            StatsRow {
-                semantic_change: x,
-                geometric_change: 400.0 * x,
-                nssd: x,
-                nccoeff: 1.0 - 2.0 * x,
-                ..base_row(&format!("f{i}"))
-            }
-        })
-        .collect();
-    let methods: Vec<MethodBins> = [0.8, 0.5]
-        .iter()
-        .enumerate()
-        .map(|(k, scale)| {
-            let dcre: HashMap<String, Option<f64>> = (0..200)
-                .map(|i| {
-                    let ok = (i * 7 + k * 3) % 10 + 3 * k < 10 - i / 20;
-                    (format!("f{i}"), ok.then_some(0.1 * scale))
-                })
-                .collect();
-            let per =
-                Measure::CHANGE.iter().map(|m| (*m, change_correlation(&stats, &dcre, *m, 10))).collect();
-            (format!("method {k}"), per)
-        })
-        .collect();
-    let paths = plot_change_correlation(&dir.join("fig7"), &methods).unwrap();
-    let svg = std::fs::read_to_string(&paths[0]).unwrap();
-    assert_eq!(svg.matches("class=\"running-average\"").count(), 8, "2 methods × 4 panels");
-    assert_eq!(svg.matches("class=\"bin\"").count(), 2 * 4 * 10);
-    assert_eq!(svg.matches("class=\"legend-entry\"").count(), 2);
-    for m in Measure::CHANGE {
-        assert!(svg.contains(&format!(">{}</text>", m.column())), "panel for {m:?}");
-    }
-    check_png(&paths[1], &svg, &[[31, 119, 180], [255, 127, 14]]);
-    assert!(plot_change_correlation(&dir.join("fig7"), &[]).is_err());
-    assert!(plot_change_correlation(&dir.join("fig7"), &[("m".into(), vec![])]).is_err());
 }

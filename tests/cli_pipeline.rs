@@ -140,7 +140,7 @@ fn synth_eval_stats_sequence_render() {
     // Per-frame statistics of the validation frames, then the filter table from them.
     let stats = root.join("stats.txt");
     run(&["stats", "--data", d, "--split", "val", "--out", stats.to_str().unwrap()]);
-    let rows = relocbench::analysis::read_stats(&stats).unwrap();
+    let rows = relocbench::stats::read_stats(&stats).unwrap();
     assert_eq!(rows.len(), val_frames);
     for r in &rows {
         assert!((0.0..=1.0).contains(&r.nssd) && (-1.0..=1.0).contains(&r.nccoeff), "{r:?}");

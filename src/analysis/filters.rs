@@ -13,14 +13,14 @@
 use std::collections::HashMap;
 use std::fmt;
 
-use super::stats_file::StatsRow;
+use crate::stats::StatsRow;
 
 /// The DCRE threshold of Table 7 and Fig. 7: a frame is re-localized when `DCRE < 0.15`.
-pub const E_F_THRESHOLD: f64 = 0.15;
+pub(crate) const E_F_THRESHOLD: f64 = 0.15;
 
 /// One column constraint of a filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Constraint {
+pub(crate) enum Constraint {
     /// No constraint: every value (NaN included) passes.
     Any,
     /// `v > x` (strict).
@@ -33,7 +33,7 @@ pub enum Constraint {
 
 impl Constraint {
     /// Whether `v` satisfies the constraint. NaN satisfies only [`Constraint::Any`].
-    pub fn accepts(&self, v: f64) -> bool {
+    pub(crate) fn accepts(&self, v: f64) -> bool {
         match *self {
             Constraint::Any => true,
             Constraint::Gt(x) => v > x,
@@ -56,7 +56,7 @@ impl fmt::Display for Constraint {
 
 /// One row of SPEC §8's filter table.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Filter {
+pub(crate) struct Filter {
     /// Row number, 1–11.
     pub id: u8,
     /// Name as in the paper's Table 6 (`"default"`, `"texture-less"`, …).
@@ -77,18 +77,13 @@ pub struct Filter {
 
 impl Filter {
     /// Whether the filter keeps the frame: every constraint holds (NaN fails any real constraint).
-    pub fn keeps(&self, row: &StatsRow) -> bool {
+    pub(crate) fn keeps(&self, row: &StatsRow) -> bool {
         self.nccoeff.accepts(row.nccoeff)
             && self.semantic_change.accepts(row.semantic_change)
             && self.geometric_change.accepts(row.geometric_change)
             && self.vol.accepts(row.vol)
             && self.context.accepts(row.context)
             && self.pose_novelty.accepts(row.pose_novelty)
-    }
-
-    /// The filter with this table row number (1–11).
-    pub fn by_id(id: u8) -> Option<&'static Filter> {
-        FILTERS.iter().find(|f| f.id == id)
     }
 }
 
@@ -109,7 +104,7 @@ const NO_CHANGE: [Constraint; 3] = [Any, Any, Any];
 const DEFAULT_CONTEXT: Constraint = Closed(0.2, 8.0);
 
 /// The 11 filters of SPEC §8, in table order.
-pub const FILTERS: [Filter; 11] = [
+pub(crate) const FILTERS: [Filter; 11] = [
     filter(1, "no filter", NO_CHANGE, Any, Any, Any),
     filter(2, "default", NO_CHANGE, Gt(7.2), DEFAULT_CONTEXT, Le(650.0)),
     filter(3, "well-textured", NO_CHANGE, Gt(33.0), DEFAULT_CONTEXT, Le(650.0)),
@@ -130,7 +125,7 @@ fn success(dcre: Option<&Option<f64>>) -> bool {
 
 /// One row of [`FilterTable`].
 #[derive(Clone, Debug, PartialEq)]
-pub struct FilterRow {
+pub(crate) struct FilterRow {
     /// The filter.
     pub filter: Filter,
     /// Number of frames of the statistics the filter keeps.
@@ -143,11 +138,11 @@ pub struct FilterRow {
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilterTable {
     /// Method names, in input order.
-    pub methods: Vec<String>,
+    pub(crate) methods: Vec<String>,
     /// Number of frames in the statistics (what "no filter" keeps).
-    pub total: usize,
+    pub(crate) total: usize,
     /// One row per filter of [`FILTERS`], in order.
-    pub rows: Vec<FilterRow>,
+    pub(crate) rows: Vec<FilterRow>,
 }
 
 /// Computes Table 7 over the frames of `stats`. `methods` holds, per method, its name and a map
@@ -199,7 +194,7 @@ impl FilterTable {
 
     /// A GitHub-flavoured Markdown table: `# | filter | frames | <method>…`, `E_f(0.15)` with three
     /// decimals, `–` where a filter keeps no frame.
-    pub fn to_markdown(&self) -> String {
+    pub(crate) fn to_markdown(&self) -> String {
         let mut out = format!("| {} |\n", self.header().join(" | "));
         out.push_str(&format!("|---|---|---:|{}\n", "---:|".repeat(self.methods.len())));
         for c in self.cells() {
@@ -210,7 +205,7 @@ impl FilterTable {
 
     /// CSV (RFC 4180 quoting): `id,filter,frames,<method>…`, full-precision `E_f(0.15)`, empty
     /// where a filter keeps no frame.
-    pub fn to_csv(&self) -> String {
+    pub(crate) fn to_csv(&self) -> String {
         fn q(s: &str) -> String {
             if s.contains([',', '"', '\n', '\r']) {
                 format!("\"{}\"", s.replace('"', "\"\""))
@@ -238,40 +233,11 @@ impl FilterTable {
     }
 }
 
-/// An aligned plain-text table for a terminal (text left-aligned, numbers right-aligned).
+/// The Markdown table of [`FilterTable::to_markdown`] (what `filters.md` holds and
+/// `relocbench eval --stats` prints).
 impl fmt::Display for FilterTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let header = self.header();
-        let cells = self.cells();
-        let widths: Vec<usize> = (0..header.len())
-            .map(|j| {
-                cells
-                    .iter()
-                    .map(|c| c[j].chars().count())
-                    .chain([header[j].chars().count()])
-                    .max()
-                    .unwrap_or(0)
-            })
-            .collect();
-        let line = |f: &mut fmt::Formatter<'_>, row: &[String]| -> fmt::Result {
-            for (j, (cell, w)) in row.iter().zip(&widths).enumerate() {
-                let sep = if j == 0 { "" } else { "  " };
-                if j == 1 {
-                    write!(f, "{sep}{cell:<w$}")?;
-                } else {
-                    write!(f, "{sep}{cell:>w$}")?;
-                }
-            }
-            writeln!(f)
-        };
-        writeln!(f, "E_f(0.15) per filter ({} frames)", self.total)?;
-        line(f, &header)?;
-        let total: usize = widths.iter().sum::<usize>() + 2 * (widths.len() - 1);
-        writeln!(f, "{}", "-".repeat(total))?;
-        for c in &cells {
-            line(f, c)?;
-        }
-        Ok(())
+        f.write_str(&self.to_markdown())
     }
 }
 
@@ -295,23 +261,12 @@ pub enum Measure {
 }
 
 impl Measure {
-    /// All seven, in file column order.
-    pub const ALL: [Measure; 7] = [
-        Measure::Nssd,
-        Measure::Nccoeff,
-        Measure::SemanticChange,
-        Measure::GeometricChange,
-        Measure::Vol,
-        Measure::Context,
-        Measure::PoseNovelty,
-    ];
-
     /// The four change measures of Fig. 7, in the paper's order (`ζ_s`, `ζ_g`, `ζ_v`, `ρ_v`).
-    pub const CHANGE: [Measure; 4] =
+    pub(crate) const CHANGE: [Measure; 4] =
         [Measure::SemanticChange, Measure::GeometricChange, Measure::Nssd, Measure::Nccoeff];
 
     /// The measure's value for a frame.
-    pub fn value(&self, row: &StatsRow) -> f64 {
+    pub(crate) fn value(&self, row: &StatsRow) -> f64 {
         match self {
             Measure::Nssd => row.nssd,
             Measure::Nccoeff => row.nccoeff,
@@ -324,7 +279,7 @@ impl Measure {
     }
 
     /// The statistics-file column name (`"NSSD"`, …, `"PoseNovelity"`).
-    pub fn column(&self) -> &'static str {
+    pub(crate) fn column(&self) -> &'static str {
         match self {
             Measure::Nssd => "NSSD",
             Measure::Nccoeff => "NCCOEFF",
@@ -336,16 +291,8 @@ impl Measure {
         }
     }
 
-    /// The measure with this statistics-file column name (`PoseNovelty` accepted as an alias).
-    pub fn from_column(name: &str) -> Option<Measure> {
-        if name == "PoseNovelty" {
-            return Some(Measure::PoseNovelty);
-        }
-        Measure::ALL.into_iter().find(|m| m.column() == name)
-    }
-
     /// An axis label with the paper's symbol and unit, e.g. `"ζ_g geometric change [mm]"`.
-    pub fn label(&self) -> &'static str {
+    pub(crate) fn label(&self) -> &'static str {
         match self {
             Measure::Nssd => "ζv  visual change (NSSD)",
             Measure::Nccoeff => "ρv  visual correlation (NCCOEFF)",
@@ -367,13 +314,13 @@ pub struct BinPoint {
     pub e_f: Option<f64>,
     /// Number of frames in the bin.
     pub count: usize,
-    /// `E_f(0.15)` over the frames of this bin and its [`RUNNING_AVERAGE_RADIUS`] neighbours on each
-    /// side (i.e. the count-weighted moving average of `e_f`); `None` when those bins are empty.
+    /// `E_f(0.15)` over the frames of this bin and its 2 neighbours on each side (i.e. the
+    /// count-weighted moving average of `e_f`); `None` when those bins are empty.
     pub running_avg: Option<f64>,
 }
 
 /// Half-width, in bins, of the moving window of [`BinPoint::running_avg`] (window = 2·2+1 bins).
-pub const RUNNING_AVERAGE_RADIUS: usize = 2;
+pub(crate) const RUNNING_AVERAGE_RADIUS: usize = 2;
 
 /// Bins the frames of `stats` with a finite value of `measure` into `bins` equal-width bins over
 /// `[min, max]` of those values (the last bin includes `max`; all values equal → every frame in

@@ -1,18 +1,30 @@
-//! Analysis under the evaluation tool: the per-frame statistics file and its filters (SPEC §8,
+//! Analysis under the evaluation tool: the filters of the per-frame statistics (SPEC §8,
 //! supplementary Tables 6/7), change-correlation data (paper Fig. 7), sequence-based
 //! re-localization (SPEC §10) and plots (paper Figs. 6 and 7, SVG + PNG).
 //!
-//! Everything here is plain CPU code over plain inputs (rows, maps frame id → DCRE, pose lists),
-//! independent of how the evaluation produced them.
+//! Everything here is plain CPU code over plain inputs (rows of [`crate::stats`], maps frame id →
+//! DCRE, pose lists), independent of how the evaluation produced them. The front doors:
+//!
+//! - Table 7: [`filter_table`] → [`FilterTable`] (its `Display` is the Markdown table);
+//! - Fig. 7 data: [`change_correlation`] of a [`Measure`] → [`BinPoint`]s;
+//! - Fig. 6: [`plot_cumulative`] of [`MethodCurves`] (the Fig. 7 plot is drawn by
+//!   [`crate::eval::Report::write_to`]);
+//! - SPEC §10: [`dataset_sequence_predictions`] (a dataset and a prediction file),
+//!   [`sequence_predictions`] (one sequence's poses), [`blend_poses`] and [`DualQuat`] (the blend).
+//!
+//! Every file written here goes through the crate's atomic writer: complete or absent.
 
-pub mod filters;
-pub mod plot;
-pub mod sequence;
-pub mod stats_file;
+pub(crate) mod filters;
+mod plot;
+pub(crate) mod sequence;
+#[cfg(test)]
+mod tests;
 
-pub use filters::{
-    change_correlation, filter_table, BinPoint, Constraint, Filter, FilterRow, FilterTable, Measure, FILTERS,
+pub use self::{
+    filters::{change_correlation, filter_table, BinPoint, FilterTable, Measure},
+    plot::{plot_cumulative, MethodCurves},
+    sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions, DualQuat},
 };
-pub use plot::{plot_change_correlation, plot_cumulative, MethodBins, MethodCurves};
-pub use sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions, DualQuat};
-pub use stats_file::{read_stats, write_stats, StatsRow};
+
+pub(crate) use crate::stats::StatsRow;
+pub(crate) use plot::{plot_change_correlation, MethodBins};

@@ -372,7 +372,9 @@ fn write_both(stem: &Path, c: &Canvas) -> Result<Vec<PathBuf>> {
     let rgb: Vec<u8> = pm.pixels().iter().flat_map(|p| [p.red(), p.green(), p.blue()]).collect();
     let png = with_ext(stem, "png");
     write_atomic(&png, |w| {
-        PngEncoder::new(w).write_image(&rgb, c.width, c.height, ExtendedColorType::Rgb8).map_err(std::io::Error::other)
+        PngEncoder::new(w)
+            .write_image(&rgb, c.width, c.height, ExtendedColorType::Rgb8)
+            .map_err(std::io::Error::other)
     })?;
     Ok(vec![svg, png])
 }
@@ -705,7 +707,7 @@ pub fn plot_cumulative(stem: &Path, curves: &[MethodCurves]) -> Result<Vec<PathB
 
 /// One method's change-correlation data for [`plot_change_correlation`]: its name and, per measure,
 /// the bins of [`change_correlation`](super::filters::change_correlation).
-pub type MethodBins = (String, Vec<(Measure, Vec<BinPoint>)>);
+pub(crate) type MethodBins = (String, Vec<(Measure, Vec<BinPoint>)>);
 
 /// Draws the paper's Fig. 7: one panel per measure (in the order of the first method's list, then
 /// any new ones), `E_f(0.15)` per bin as dots and the running average as a dashed line, one colour
@@ -714,7 +716,7 @@ pub type MethodBins = (String, Vec<(Measure, Vec<BinPoint>)>);
 /// `stem.png`; returns their paths.
 ///
 /// Errors: [`Error::Invalid`] for no methods or no measures; [`Error::Output`] on write failure.
-pub fn plot_change_correlation(stem: &Path, data: &[MethodBins]) -> Result<Vec<PathBuf>> {
+pub(crate) fn plot_change_correlation(stem: &Path, data: &[MethodBins]) -> Result<Vec<PathBuf>> {
     if data.is_empty() {
         return Err(Error::invalid("plot_change_correlation", "no methods to plot"));
     }

@@ -18,9 +18,9 @@ use crate::dataset::Predictions;
 use crate::error::{Error, Result};
 
 /// Rotation threshold of the greedy clustering, degrees.
-pub const CLUSTER_ROTATION_DEG: f64 = 5.0;
+pub(crate) const CLUSTER_ROTATION_DEG: f64 = 5.0;
 /// Translation threshold of the greedy clustering, metres.
-pub const CLUSTER_TRANSLATION_M: f64 = 0.05;
+pub(crate) const CLUSTER_TRANSLATION_M: f64 = 0.05;
 
 /// Hamilton product `a·b` of two (not necessarily unit) quaternions, f64.
 fn qmul(a: DQuat, b: DQuat) -> DQuat {
@@ -59,7 +59,7 @@ impl DualQuat {
     }
 
     /// From a rigid camera-to-world pose (rotation from [`Pose::quat`], translation = centre).
-    pub fn from_pose(pose: &Pose) -> Self {
+    pub(crate) fn from_pose(pose: &Pose) -> Self {
         Self::from_rotation_translation(pose.quat(), pose.center())
     }
 

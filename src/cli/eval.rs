@@ -61,8 +61,7 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     match (&args.stats, &written.filters) {
         (Some(_), Some(table)) => print!(
             "\nE_f(0.15) per filter (supplementary Table 7, {} frames with statistics):\n{}",
-            written.stats_frames,
-            table.to_markdown()
+            written.stats_frames, table
         ),
         (Some(path), None) => {
             ui.warn(format!("{}: no statistics for the evaluated sequences; no filter table", path.display()))

@@ -75,7 +75,14 @@ fn render_frames(
 }
 
 /// `--out` is checked first (exit 1 before any work).
-pub(crate) fn run(ui: &Ui, data: &Path, seq: &str, model: Option<&str>, frames: &str, out: &Path) -> CliResult {
+pub(crate) fn run(
+    ui: &Ui,
+    data: &Path,
+    seq: &str,
+    model: Option<&str>,
+    frames: &str,
+    out: &Path,
+) -> CliResult {
     let wanted = parse_frames(frames)?;
     check_out_dir(out)?;
     let data = super::open_dataset(data)?;

@@ -87,7 +87,7 @@ pub struct Summary {
 /// The DCRE at and above which a predicted frame has failed (SPEC §5, §9): `E_f(0.15)` counts the
 /// frames below it, `Obj.` looks at the frames at or above it. The one constant for the crate (the
 /// filter table of [`crate::analysis`] uses the same value).
-pub use crate::analysis::filters::E_F_THRESHOLD as FAILURE_THRESHOLD;
+pub const FAILURE_THRESHOLD: f64 = crate::analysis::filters::E_F_THRESHOLD;
 
 /// The column headers of [`Summary::row`], in the paper's order.
 pub const TABLE3_COLUMNS: [&str; 8] =
