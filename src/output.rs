@@ -25,10 +25,7 @@ fn temp_path(path: &Path) -> PathBuf {
 /// folder, which is synced and renamed over `path` only when everything succeeded. Missing parent
 /// folders are created. A failure is an [`Error::Output`] naming `path`, and leaves no file behind
 /// (neither the temporary one nor a partial `path`).
-pub(crate) fn write_atomic(
-    path: &Path,
-    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| Error::output(parent, e))?;
     }
@@ -104,8 +101,7 @@ mod tests {
         assert!(matches!(err, Error::Output { .. }), "{err}");
         assert!(err.to_string().contains("out.txt") && err.to_string().contains("disk full"), "{err}");
         assert_eq!(std::fs::read(&p).unwrap(), b"first\n");
-        let left: Vec<_> =
-            std::fs::read_dir(d.join("sub")).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let left: Vec<_> = std::fs::read_dir(d.join("sub")).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(left.len(), 1, "{left:?}");
         // A folder in the way is refused, before and at write time.
         assert!(check_writable(&d.join("sub")).is_err());
