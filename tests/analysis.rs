@@ -3,7 +3,6 @@
 //! plot. The filters, Table 7, change correlation and the Fig. 7 plot are tested inside the crate
 //! (`src/analysis/tests.rs`).
 
-use std::collections::HashMap;
 use std::path::PathBuf;
 
 use relocbench::analysis::*;
