@@ -414,7 +414,7 @@ fn cumulative_plot_svg_and_png() {
     // naming it, and nothing is written.
     let blocker = dir.join("blocker");
     std::fs::write(&blocker, "not a folder").unwrap();
-    let err = plot_cumulative(&blocker.join("fig"), &[one.clone()]).unwrap_err();
+    let err = plot_cumulative(&blocker.join("fig"), std::slice::from_ref(&one)).unwrap_err();
     assert!(matches!(err, relocbench::Error::Output { .. }), "{err}");
     assert!(err.to_string().contains("blocker"), "{err}");
     let made = plot_cumulative(&dir.join("no/such/dir/fig"), &[one]).unwrap();
