@@ -2,39 +2,39 @@
 
 use std::path::PathBuf;
 
-use relocbench::analysis;
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
 
-use super::common::{eval_threads, gpu_options, input, runtime, CliResult, Failure, Ui};
+use super::common::{check_out_dir, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
 
 /// Arguments of `eval`.
 #[derive(Debug, Clone)]
-pub struct EvalArgs {
-    pub data: PathBuf,
-    pub predictions: Vec<PathBuf>,
-    pub split: Vec<String>,
-    pub out: PathBuf,
-    pub depth: DepthMode,
-    pub lenient: bool,
-    pub strict_dcre: bool,
-    pub stats: Option<PathBuf>,
-    pub scan_ids: Option<PathBuf>,
+pub(crate) struct EvalArgs {
+    pub(crate) data: PathBuf,
+    pub(crate) predictions: Vec<PathBuf>,
+    pub(crate) split: Vec<String>,
+    pub(crate) out: PathBuf,
+    pub(crate) depth: DepthMode,
+    pub(crate) lenient: bool,
+    pub(crate) strict_dcre: bool,
+    pub(crate) stats: Option<PathBuf>,
+    pub(crate) scan_ids: Option<PathBuf>,
 }
 
-/// Runs the command; returns the report.
-pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
+/// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
+pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
-    runtime(Report::check_out(&args.out))?;
-    let mut data = super::open_dataset(ui, &args.data)?;
+    check_out_dir(&args.out)?;
+    let mut data = super::open_dataset(&args.data)?;
+    super::report_problems(ui, &data, &selection, false);
     if let Some(path) = &args.scan_ids {
-        data = input(data.with_scan_ids(path))?;
+        data = lib(data.with_scan_ids(path))?;
     }
-    let preds = input(Predictions::read_all(&args.predictions, ParseOptions { lenient: args.lenient }))?;
+    let preds = lib(Predictions::read_all(&args.predictions, ParseOptions { lenient: args.lenient }))?;
     for (path, p) in args.predictions.iter().zip(&preds) {
         ui.note(format!("{}: {} predictions ({} valid)", path.display(), p.poses.len(), p.valid_count()));
     }
-    let stats = args.stats.as_deref().map(|p| input(analysis::read_stats(p))).transpose()?;
+    let stats = args.stats.as_deref().map(|p| lib(relocbench::stats::read_stats(p))).transpose()?;
     let options = EvalOptions {
         depth: args.depth,
         strict_dcre: args.strict_dcre,
@@ -43,19 +43,19 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         threads: Some(eval_threads()),
         dcre_backend: None,
     };
-    let eval = input(Evaluation::new(&data, &selection, options))?;
+    let eval = lib(Evaluation::new(&data, &selection, options))?;
     if eval.frames().is_empty() {
         return Err(Failure::Input("the selection has no ground-truth frames".into()));
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
-    let report = runtime(eval.run(&preds, ui))?;
+    let report = lib(eval.run(&preds, ui))?;
     ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
     print!("{}", report.table_text());
     let problems = report.problems_text();
     if !problems.is_empty() {
         eprint!("{problems}");
     }
-    let written = runtime(report.write_to(&args.out, stats.as_deref()))?;
+    let written = lib(report.write_to(&args.out, stats.as_deref()))?;
     ui.note(format!("wrote {}", args.out.display()));
     for f in &written.plots {
         ui.note(format!("wrote {}", f.display()));
@@ -63,8 +63,7 @@ pub fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     match (&args.stats, &written.filters) {
         (Some(_), Some(table)) => print!(
             "\nE_f(0.15) per filter (supplementary Table 7, {} frames with statistics):\n{}",
-            written.stats_frames,
-            table.to_markdown()
+            written.stats_frames, table
         ),
         (Some(path), None) => {
             ui.warn(format!("{}: no statistics for the evaluated sequences; no filter table", path.display()))

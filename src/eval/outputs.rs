@@ -38,12 +38,6 @@ fn as_output(e: Error) -> Error {
 }
 
 impl Report {
-    /// Checks, before the work, that `out` is (or can be created as) a folder that accepts files:
-    /// [`Error::Output`] naming it otherwise. `relocbench eval` calls it before evaluating.
-    pub fn check_out(out: &Path) -> Result<()> {
-        crate::output::check_writable_dir(out)
-    }
-
     /// Writes every output of `relocbench eval` into `out`: the text files of
     /// [`Report::write_text_files`], `cumulative.{png,svg}`, and, when `stats` (rows of a
     /// `stats.txt`, see [`analysis::read_stats`]) has frames of the evaluated sequences,
