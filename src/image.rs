@@ -114,12 +114,6 @@ impl ColorImage {
         )
     }
 
-    /// Writes an RGB8 PNG or JPEG (by extension), dropping alpha.
-    pub(crate) fn save_rgb(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let rgb: Vec<u8> = self.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
-        save_encoded(path, &rgb, self.width, self.height, image::ExtendedColorType::Rgb8)
-    }
 
     /// Reads any colour image `image` can decode (PNG, JPEG) as RGBA8: colour frames and model
     /// textures. The header's size is bounded before anything is allocated: at most 16384 pixels

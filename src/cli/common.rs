@@ -150,7 +150,7 @@ impl Ui {
         let mut others = 0usize;
         let mut other_seqs = BTreeSet::new();
         for p in data.problems() {
-            match problem_sequence(data, p) {
+            match p.sequence.as_deref() {
                 Some(seq) if !needed.contains(seq) => {
                     others += 1;
                     other_seqs.insert(seq);
@@ -168,15 +168,6 @@ impl Ui {
             self.warn(format!("dataset: {others} problem(s) in sequences this run does not use ({list})"));
         }
     }
-}
-
-/// The dataset sequence a problem of [`Dataset::problems`] concerns, or `None` for a problem of
-/// the dataset as a whole. Today's problems are strings that start with `SEQ:` or `SEQ/frame…:`;
-/// this is the one place that reads them (to be replaced by the sequence a typed problem names).
-fn problem_sequence<'d>(data: &'d Dataset, problem: &str) -> Option<&'d str> {
-    let head = problem.split(':').next()?;
-    let seq = head.split('/').next()?;
-    data.sequence(seq).map(|s| s.name.as_str())
 }
 
 impl relocbench::eval::Progress for Ui {
