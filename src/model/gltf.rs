@@ -19,54 +19,10 @@ use glam::{Mat4, Vec2, Vec3};
 
 use crate::error::{Error, Result};
 use crate::image::ColorImage;
-use crate::model::Model;
+use crate::model::{warn, LoadWarning, Model};
 
 fn invalid(path: &Path, msg: impl Into<String>) -> Error {
     Error::invalid(path.display().to_string(), msg)
-}
-
-/// Converts a decoded glTF image to RGBA8 (16-bit channels keep the high byte, floats are clamped
-/// to 0–1).
-fn to_rgba8(img: &gltf::image::Data) -> ColorImage {
-    use gltf::image::Format as F;
-    let (channels, bytes_per_channel) = match img.format {
-        F::R8 => (1, 1),
-        F::R8G8 => (2, 1),
-        F::R8G8B8 => (3, 1),
-        F::R8G8B8A8 => (4, 1),
-        F::R16 => (1, 2),
-        F::R16G16 => (2, 2),
-        F::R16G16B16 => (3, 2),
-        F::R16G16B16A16 => (4, 2),
-        F::R32G32B32FLOAT => (3, 4),
-        F::R32G32B32A32FLOAT => (4, 4),
-    };
-    let px = channels * bytes_per_channel;
-    let chan = |p: &[u8], k: usize| -> u8 {
-        let b = &p[k * bytes_per_channel..(k + 1) * bytes_per_channel];
-        match bytes_per_channel {
-            1 => b[0],
-            2 => (u16::from_ne_bytes([b[0], b[1]]) >> 8) as u8,
-            _ => (f32::from_ne_bytes([b[0], b[1], b[2], b[3]]).clamp(0.0, 1.0) * 255.0).round() as u8,
-        }
-    };
-    let data = img
-        .pixels
-        .chunks_exact(px)
-        .map(|p| match channels {
-            1 => {
-                let g = chan(p, 0);
-                [g, g, g, 255]
-            }
-            2 => {
-                let g = chan(p, 0);
-                [g, g, g, chan(p, 1)]
-            }
-            3 => [chan(p, 0), chan(p, 1), chan(p, 2), 255],
-            _ => [chan(p, 0), chan(p, 1), chan(p, 2), chan(p, 3)],
-        })
-        .collect();
-    ColorImage::from_vec(img.width, img.height, data)
 }
 
 /// Reads a scalar `_INSTANCE_ID` accessor as u32.
@@ -91,25 +47,43 @@ fn read_instance_ids(path: &Path, acc: gltf::Accessor, buffers: &[gltf::buffer::
 
 struct Walk<'a> {
     path: &'a Path,
+    warnings: &'a mut Vec<LoadWarning>,
     buffers: &'a [gltf::buffer::Data],
-    images: &'a [gltf::image::Data],
     model: Model,
     texture_image: Option<usize>,
     next_id: u32,
 }
 
 impl Walk<'_> {
-    fn node(&mut self, node: gltf::Node, parent: Mat4) -> Result<()> {
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        if let Some(mesh) = node.mesh() {
-            let id = self.next_id;
-            self.next_id += 1;
-            for prim in mesh.primitives() {
-                self.primitive(&mesh, &prim, world, id)?;
+    /// Walks the tree under `root` depth-first (children in document order) without recursion, so
+    /// a deep hierarchy cannot overflow the stack. A node reached twice (a cycle, or a node with
+    /// two parents, which glTF forbids: the hierarchy must be disjoint trees) is an error, which
+    /// also bounds the walk by the node count.
+    fn tree(&mut self, root: gltf::Node, visited: &mut [bool]) -> Result<()> {
+        let mut stack = vec![(root, Mat4::IDENTITY)];
+        while let Some((node, parent)) = stack.pop() {
+            let seen = visited
+                .get_mut(node.index())
+                .ok_or_else(|| invalid(self.path, format!("node {} does not exist", node.index())))?;
+            if std::mem::replace(seen, true) {
+                return Err(invalid(
+                    self.path,
+                    format!(
+                        "node {} is reached twice (a cycle, or a node with two parents or listed twice                          in the scene); the node hierarchy must be disjoint trees",
+                        node.index()
+                    ),
+                ));
             }
-        }
-        for child in node.children() {
-            self.node(child, world)?;
+            let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+            if let Some(mesh) = node.mesh() {
+                let id = self.next_id;
+                self.next_id += 1;
+                for prim in mesh.primitives() {
+                    self.primitive(&mesh, &prim, world, id)?;
+                }
+            }
+            let children: Vec<gltf::Node> = node.children().collect();
+            stack.extend(children.into_iter().rev().map(|c| (c, world)));
         }
         Ok(())
     }
@@ -120,7 +94,8 @@ impl Walk<'_> {
         let what =
             || format!("mesh {} ({}) primitive {}", mesh.index(), mesh.name().unwrap_or(""), prim.index());
         if !matches!(prim.mode(), Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
-            log::warn!("{}: {} has mode {:?}; skipped", path.display(), what(), prim.mode());
+            let msg = format!("{}: {} has mode {:?}; skipped", path.display(), what(), prim.mode());
+            warn(self.warnings, LoadWarning::Other(msg));
             return Ok(());
         }
         let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
@@ -130,6 +105,19 @@ impl Walk<'_> {
             .map(|p| world.transform_point3(Vec3::from(p)))
             .collect();
         let n = positions.len();
+        if let Some(acc) = prim.indices() {
+            use gltf::accessor::DataType;
+            if !matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32) {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "{}: indices have component type {:?}, not an unsigned integer",
+                        what(),
+                        acc.data_type()
+                    ),
+                ));
+            }
+        }
         let idx: Vec<u32> = match reader.read_indices() {
             Some(i) => i.into_u32().collect(),
             None => (0..n as u32).collect(),
@@ -171,12 +159,13 @@ impl Walk<'_> {
         let mut texture = None;
         if let Some(info) = prim.material().pbr_metallic_roughness().base_color_texture() {
             if info.tex_coord() != 0 {
-                log::warn!(
+                let msg = format!(
                     "{}: {} uses TEXCOORD_{}; reading TEXCOORD_0",
                     path.display(),
                     what(),
                     info.tex_coord()
                 );
+                warn(self.warnings, LoadWarning::Other(msg));
             }
             let img = info.texture().source().index();
             match self.texture_image {
@@ -231,33 +220,208 @@ impl Walk<'_> {
     }
 }
 
-/// Loads a `.gltf` or `.glb` file (see the module docs).
-pub(crate) fn load_gltf(path: &Path) -> Result<Model> {
-    let (doc, buffers, images) = gltf::import(path).map_err(|e| match e {
-        gltf::Error::Io(io) => Error::io(path, io),
-        other => Error::parse(path, None, format!("bad glTF: {other}")),
-    })?;
+/// The largest texture accepted, per side (the largest 2D texture wgpu devices offer).
+const MAX_TEXTURE_SIDE: u32 = 16384;
+
+/// Decodes percent-escapes of a relative URI (`%20` → space); invalid escapes or text are errors.
+fn percent_decode(path: &Path, uri: &str) -> Result<String> {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = b.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+            let v = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
+            let Some(v) = v else { return Err(invalid(path, format!("URI \"{uri}\" has a bad %-escape"))) };
+            out.push(v);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).map_err(|_| invalid(path, format!("URI \"{uri}\" is not UTF-8 after %-decoding")))
+}
+
+/// Standard base64 (with or without padding).
+fn base64_decode(path: &Path, s: &str) -> Result<Vec<u8>> {
+    let val = |c: u8| -> Option<u32> {
+        Some(match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            _ => return None,
+        } as u32)
+    };
+    let b = s.trim_end_matches('=').as_bytes();
+    let mut out = Vec::with_capacity(b.len() / 4 * 3 + 3);
+    for chunk in b.chunks(4) {
+        let mut acc = 0u32;
+        for (k, &c) in chunk.iter().enumerate() {
+            let v = val(c).ok_or_else(|| invalid(path, "data URI: invalid base64"))?;
+            acc |= v << (18 - 6 * k);
+        }
+        match chunk.len() {
+            4 => out.extend_from_slice(&[(acc >> 16) as u8, (acc >> 8) as u8, acc as u8]),
+            3 => out.extend_from_slice(&[(acc >> 16) as u8, (acc >> 8) as u8]),
+            2 => out.push((acc >> 16) as u8),
+            _ => return Err(invalid(path, "data URI: truncated base64")),
+        }
+    }
+    Ok(out)
+}
+
+/// The bytes a buffer or image URI points to: a `data:` URI, or a file relative to the glTF's
+/// folder that must be a regular file (no devices, no `file:` or other schemes).
+fn read_uri(path: &Path, uri: &str) -> Result<Vec<u8>> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (_, data) = rest
+            .split_once(";base64,")
+            .ok_or_else(|| invalid(path, "data URI is not base64 (\";base64,\" missing)"))?;
+        return base64_decode(path, data);
+    }
+    if uri.contains(':') {
+        return Err(invalid(path, format!("URI \"{uri}\": only data: URIs and relative paths are read")));
+    }
+    let rel = percent_decode(path, uri)?;
+    let file = path.parent().unwrap_or(Path::new(".")).join(&rel);
+    if !file.is_file() {
+        return Err(invalid(path, format!("URI \"{uri}\": {} is not a file", file.display())));
+    }
+    std::fs::read(&file).map_err(|e| Error::io(&file, e))
+}
+
+/// Decodes the texture's encoded bytes, refusing sizes beyond [`MAX_TEXTURE_SIDE`] and headers that
+/// claim more pixels than the data can hold (deflate and JPEG stay below 1100:1) before decoding.
+fn decode_texture(path: &Path, what: &str, bytes: &[u8]) -> Result<ColorImage> {
+    let bad = |e: &dyn std::fmt::Display| invalid(path, format!("{what}: {e}"));
+    let reader =
+        image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| bad(&e))?;
+    let (w, h) = reader.into_dimensions().map_err(|e| bad(&e))?;
+    let pixels = w as u64 * h as u64;
+    if w == 0
+        || h == 0
+        || w > MAX_TEXTURE_SIDE
+        || h > MAX_TEXTURE_SIDE
+        || pixels * 4 > 1100 * bytes.len() as u64 + (1 << 20)
+    {
+        return Err(bad(&format!(
+            "the image claims {w}×{h} pixels in {} bytes; refused (at most {MAX_TEXTURE_SIDE} per side, and no more \
+             pixels than the data can hold)",
+            bytes.len()
+        )));
+    }
+    let mut reader =
+        image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| bad(&e))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    limits.max_alloc = Some(pixels * 16 + (1 << 20));
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| bad(&e))?.into_rgba8();
+    let (w, h) = img.dimensions();
+    Ok(ColorImage::from_vec(w, h, bytemuck::cast_slice(img.as_raw()).to_vec()))
+}
+
+/// The encoded bytes of image `index`.
+fn image_bytes(
+    path: &Path,
+    doc: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    index: usize,
+) -> Result<Vec<u8>> {
+    let img =
+        doc.images().nth(index).ok_or_else(|| invalid(path, format!("image {index} does not exist")))?;
+    match img.source() {
+        gltf::image::Source::Uri { uri, .. } => read_uri(path, uri),
+        gltf::image::Source::View { view, .. } => {
+            let data = buffers.get(view.buffer().index()).map(|d| &d.0[..]).unwrap_or(&[]);
+            let range = view.offset().checked_add(view.length()).map(|end| view.offset()..end);
+            match range.and_then(|r| data.get(r)) {
+                Some(b) => Ok(b.to_vec()),
+                None => Err(invalid(
+                    path,
+                    format!("image {index}: buffer view {} is out of its buffer", view.index()),
+                )),
+            }
+        }
+    }
+}
+
+/// Loads a `.gltf` or `.glb` file (see the module docs). Buffers and the one texture are read
+/// here rather than with `gltf::import`: only `data:` URIs and relative regular files are read,
+/// only the used image is decoded, and its size is bounded before decoding. A panic inside the
+/// `gltf` crate (its validation indexes some arrays unchecked) becomes a parse error naming the
+/// file.
+pub(crate) fn load_gltf(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+    let data = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let mut local = Vec::new();
+    let result =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_gltf_data(path, &data, &mut local)));
+    for w in local {
+        warn(warnings, w);
+    }
+    match result {
+        Ok(r) => r,
+        Err(panic) => {
+            let msg = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(Error::parse(path, None, format!("bad glTF: the glTF reader failed on this file ({msg})")))
+        }
+    }
+}
+
+fn load_gltf_data(path: &Path, data: &[u8], warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+    let gltf::Gltf { document: doc, mut blob } =
+        gltf::Gltf::from_slice(data).map_err(|e| Error::parse(path, None, format!("bad glTF: {e}")))?;
+    let mut buffers = Vec::new();
+    for b in doc.buffers() {
+        let mut bytes = match b.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                invalid(path, format!("buffer {} refers to a missing GLB BIN chunk", b.index()))
+            })?,
+            gltf::buffer::Source::Uri(uri) => read_uri(path, uri)?,
+        };
+        if bytes.len() < b.length() {
+            return Err(invalid(
+                path,
+                format!(
+                    "buffer {} has {} bytes, fewer than its byteLength {}",
+                    b.index(),
+                    bytes.len(),
+                    b.length()
+                ),
+            ));
+        }
+        bytes.resize(bytes.len().next_multiple_of(4), 0);
+        buffers.push(gltf::buffer::Data(bytes));
+    }
     let scene = doc
         .default_scene()
         .or_else(|| doc.scenes().next())
         .ok_or_else(|| invalid(path, "the glTF file has no scene"))?;
     let mut walk = Walk {
         path,
+        warnings,
         buffers: &buffers,
-        images: &images,
         model: Model::named(path.display().to_string()),
         texture_image: None,
         next_id: 1,
     };
+    let mut visited = vec![false; doc.nodes().len()];
     for node in scene.nodes() {
-        walk.node(node, Mat4::IDENTITY)?;
+        walk.tree(node, &mut visited)?;
     }
     let mut model = walk.model;
     match walk.texture_image {
         Some(i) => {
-            let img =
-                walk.images.get(i).ok_or_else(|| invalid(path, format!("image {i} was not decoded")))?;
-            model.texture = Some(to_rgba8(img));
+            let bytes = image_bytes(path, &doc, &buffers, i)?;
+            model.texture = Some(decode_texture(path, &format!("image {i}"), &bytes)?);
         }
         None => model.uvs = None,
     }

@@ -3,7 +3,7 @@
 //! In 3RScan v2 the OBJ and the PLY have the same vertices in the same order, so the id is taken by
 //! position index ([`LabelJoin::ByIndex`]). Where the counts differ, every OBJ position takes the id
 //! of the nearest PLY vertex ([`LabelJoin::NearestVertex`], Euclidean distance, a k-d tree
-//! search; ties go to the lower PLY index), and a warning with both counts is logged.
+//! search; ties go to the lower PLY index), and the loader warns with both counts.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -11,9 +11,9 @@ use rayon::prelude::*;
 use crate::model::ply::PlyMesh;
 use crate::model::Model;
 
-/// How labels were joined by [`join_labels`].
+/// How labels were joined by [`join_labels_counted`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LabelJoin {
+pub(crate) enum LabelJoin {
     /// By position index: the PLY has exactly one vertex per OBJ position.
     ByIndex,
     /// The counts differ: each OBJ position took the id of the nearest PLY vertex.
@@ -28,17 +28,8 @@ pub enum LabelJoin {
 }
 
 /// Sets `model.instance_ids` from the `objectId` of `labels`, through [`Model::source_index`]
-/// when present. The OBJ position count is taken as `max(source_index) + 1` (or the vertex count);
-/// see the module docs for the rule.
-pub fn join_labels(model: &mut Model, labels: &PlyMesh) -> LabelJoin {
-    let n_src = match &model.source_index {
-        Some(s) => s.iter().map(|&i| i as usize + 1).max().unwrap_or(0),
-        None => model.positions.len(),
-    };
-    join_labels_counted(model, n_src, labels)
-}
-
-/// [`join_labels`] with the OBJ's real position count (which counts unreferenced `v` lines too).
+/// when present; `n_src` is the OBJ's real position count (which counts unreferenced `v` lines
+/// too). See the module docs for the rule; the caller reports the outcome.
 pub(crate) fn join_labels_counted(model: &mut Model, n_src: usize, labels: &PlyMesh) -> LabelJoin {
     let Some(ids) = labels.object_ids.as_ref().filter(|ids| !ids.is_empty()) else {
         return LabelJoin::NoObjectIds;
@@ -51,12 +42,6 @@ pub(crate) fn join_labels_counted(model: &mut Model, n_src: usize, labels: &PlyM
         model.instance_ids = Some(src.iter().map(|&s| ids.get(s as usize).copied().unwrap_or(0)).collect());
         return LabelJoin::ByIndex;
     }
-    log::warn!(
-        "{}: the OBJ has {n_src} positions but {} has {} vertices; joining objectId by nearest vertex",
-        model.name,
-        labels.name,
-        ids.len()
-    );
     let tree = KdTree::new(&labels.positions);
     // One query per source position (seam copies share it): the first vertex of each.
     let n = model.positions.len();

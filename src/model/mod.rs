@@ -152,21 +152,83 @@ mod obj;
 mod ply;
 mod write;
 
-pub use labels::{join_labels, LabelJoin};
 pub(crate) use obj::LABEL_FILES;
-pub use ply::{load_ply, PlyMesh};
-pub use write::{MTL_NAME, OBJ_NAME, TEXTURE_NAME};
+
+/// A warning raised while loading a model. Each one is also logged with `log::warn!` when it is
+/// raised; [`Model::load_with_report`] returns them too.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum LoadWarning {
+    /// The labels PLY beside an OBJ has no `objectId` vertex property (or no vertices): every
+    /// instance id of the model is 0, so instance-based measures (`Obj.`) see no objects.
+    NoObjectIds {
+        /// The model file.
+        model: std::path::PathBuf,
+        /// The labels PLY.
+        labels: std::path::PathBuf,
+        /// What the PLY lacks.
+        missing: String,
+    },
+    /// The labels PLY has another vertex count than the OBJ has positions: each OBJ position took
+    /// the `objectId` of the nearest PLY vertex.
+    NearestVertex {
+        /// The model file.
+        model: std::path::PathBuf,
+        /// The labels PLY.
+        labels: std::path::PathBuf,
+        /// Number of OBJ positions (`v` lines).
+        obj_positions: usize,
+        /// Number of PLY vertices.
+        ply_vertices: usize,
+    },
+    /// Any other problem the loader worked around (an unknown material, a skipped primitive…):
+    /// the message names the file.
+    Other(String),
+}
+
+impl std::fmt::Display for LoadWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LoadWarning::NoObjectIds { model, labels, missing } => write!(
+                f,
+                "{}: {missing}; every instance id of {} is 0 (instance measures such as Obj. see no objects)",
+                labels.display(),
+                model.display()
+            ),
+            LoadWarning::NearestVertex { model, labels, obj_positions, ply_vertices } => write!(
+                f,
+                "{}: the OBJ has {obj_positions} positions but {} has {ply_vertices} vertices; joining objectId by nearest vertex",
+                model.display(),
+                labels.display()
+            ),
+            LoadWarning::Other(m) => f.write_str(m),
+        }
+    }
+}
+
+/// Logs `w` with `log::warn!` and keeps it for the caller.
+pub(crate) fn warn(out: &mut Vec<LoadWarning>, w: LoadWarning) {
+    log::warn!("{w}");
+    out.push(w);
+}
 
 impl Model {
     /// Loads a model by extension: `.obj` (with its MTL and texture, and `labels.ply` /
     /// `labels.instances.annotated.v2.ply` beside it when present), `.ply`, `.gltf`/`.glb`.
+    /// Warnings are logged (`log::warn!`); [`Model::load_with_report`] also returns them.
     pub fn load(path: impl AsRef<std::path::Path>) -> Result<Model> {
+        Model::load_with_report(path).map(|(m, _)| m)
+    }
+
+    /// [`Model::load`], also returning the warnings raised while loading (each was logged too).
+    pub fn load_with_report(path: impl AsRef<std::path::Path>) -> Result<(Model, Vec<LoadWarning>)> {
         let path = path.as_ref();
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let mut warnings = Vec::new();
         let model = match ext.as_deref() {
-            Some("obj") => obj::load_obj_with_labels(path)?,
+            Some("obj") => obj::load_obj_with_labels(path, &mut warnings)?,
             Some("ply") => ply::load_ply(path)?.into_model(),
-            Some("gltf") | Some("glb") => gltf::load_gltf(path)?,
+            Some("gltf") | Some("glb") => gltf::load_gltf(path, &mut warnings)?,
             _ => {
                 return Err(Error::invalid(
                     path.display().to_string(),
@@ -175,6 +237,6 @@ impl Model {
             }
         };
         model.validate()?;
-        Ok(model)
+        Ok((model, warnings))
     }
 }

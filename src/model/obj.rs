@@ -2,7 +2,7 @@
 //!
 //! The OBJ geometry is parsed here rather than with `tobj`'s mesh export: with separate position
 //! and UV indices `tobj` renumbers positions per mesh (first use order), which loses the OBJ
-//! position index that per-position labels are keyed by. `tobj` parses the MTL files.
+//! position index that per-position labels are keyed by.
 //!
 //! * `v x y z [w]` or `v x y z r g b` (colours 0–1), `vt u v [w]`, `f a b c …` with `p`, `p/t`,
 //!   `p//n`, `p/t/n` and negative (relative) indices; polygons are fan-triangulated. `vn`, `o`,
@@ -13,11 +13,12 @@
 //!   OBJ position index of each vertex (the identity on the first `P`).
 //! * UVs are flipped to top-left origin (`v → 1 − v`).
 //! * `mtllib` files are resolved relative to the OBJ's folder, `map_Kd` relative to the MTL's
-//!   folder, and decoded with [`ColorImage::load`]. A model carries one texture: if the materials
+//!   folder, and decoded with [`ColorImage::load`]. The MTL is read here too: `newmtl` and
+//!   `map_Kd` only (`tobj`'s MTL reader panics on some malformed files). A model carries one texture: if the materials
 //!   used by faces name more than one different `map_Kd`, loading fails. Without a texture the
 //!   UVs are dropped.
 //! * [`load_obj_with_labels`] also joins the `objectId` of a `labels.ply` or
-//!   `labels.instances.annotated.v2.ply` beside the OBJ (see [`crate::model::join_labels`]).
+//!   `labels.instances.annotated.v2.ply` beside the OBJ (see the `labels` module: by index, or by nearest vertex with a warning).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -28,7 +29,7 @@ use crate::error::{Error, Result};
 use crate::image::ColorImage;
 use crate::model::labels::{join_labels_counted, LabelJoin};
 use crate::model::ply::load_ply;
-use crate::model::Model;
+use crate::model::{warn, LoadWarning, Model};
 
 /// The label files looked for beside an OBJ, in order.
 pub(crate) const LABEL_FILES: [&str; 2] = ["labels.ply", "labels.instances.annotated.v2.ply"];
@@ -40,15 +41,10 @@ pub(crate) struct ObjFile {
     pub(crate) position_count: usize,
 }
 
-/// Loads an OBJ and its labels PLY, if one sits beside it.
-pub(crate) fn load_obj_with_labels(path: &Path) -> Result<Model> {
-    let (model, _) = load_obj_join(path)?;
-    Ok(model)
-}
-
-/// [`load_obj_with_labels`], also saying how labels were joined (`None`: no label file).
-pub(crate) fn load_obj_join(path: &Path) -> Result<(Model, Option<LabelJoin>)> {
-    let ObjFile { mut model, position_count } = load_obj(path)?;
+/// Loads an OBJ and its labels PLY, if one sits beside it; a PLY without `objectId` and a join
+/// by nearest vertex are warnings.
+pub(crate) fn load_obj_with_labels(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+    let ObjFile { mut model, position_count } = load_obj(path, warnings)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     for name in LABEL_FILES {
         let ply = dir.join(name);
@@ -56,10 +52,34 @@ pub(crate) fn load_obj_join(path: &Path) -> Result<(Model, Option<LabelJoin>)> {
             let labels = load_ply(&ply)?;
             let join = join_labels_counted(&mut model, position_count, &labels);
             log::info!("{}: joined objectId from {} ({join:?})", path.display(), ply.display());
-            return Ok((model, Some(join)));
+            let (model_path, labels_path) = (path.to_path_buf(), ply.clone());
+            match join {
+                LabelJoin::ByIndex => {}
+                LabelJoin::NearestVertex { obj_vertices, ply_vertices } => warn(
+                    warnings,
+                    LoadWarning::NearestVertex {
+                        model: model_path,
+                        labels: labels_path,
+                        obj_positions: obj_vertices,
+                        ply_vertices,
+                    },
+                ),
+                LabelJoin::NoObjectIds => {
+                    let missing = if labels.object_ids.is_none() {
+                        "the vertex element has no objectId property".to_string()
+                    } else {
+                        "the PLY has no vertices, so no objectId".to_string()
+                    };
+                    warn(
+                        warnings,
+                        LoadWarning::NoObjectIds { model: model_path, labels: labels_path, missing },
+                    )
+                }
+            }
+            return Ok(model);
         }
     }
-    Ok((model, None))
+    Ok(model)
 }
 
 /// Parses `s` as `f32`, or a parse error at `line`.
@@ -84,10 +104,23 @@ fn resolve(path: &Path, line: usize, s: &str, count: usize, what: &str) -> Resul
 }
 
 struct Material {
-    texture: Option<PathBuf>,
+    /// The `map_Kd` file, with the MTL and line that named it.
+    texture: Option<(PathBuf, PathBuf, usize)>,
 }
 
-/// Loads the MTL at `mtl` (the error names it when it is missing).
+/// Reads a text file; invalid UTF-8 is a parse error at its line.
+fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        Error::parse(path, Some(line), "not valid UTF-8 text")
+    })
+}
+
+/// Loads the MTL at `mtl` (the error names it when it is missing). Only `newmtl NAME` and
+/// `map_Kd [options] FILE` are read (the file name is the last token after options); every other
+/// statement is ignored.
 fn load_mtl(obj: &Path, line: usize, mtl: &Path, out: &mut HashMap<String, Material>) -> Result<()> {
     if !mtl.is_file() {
         return Err(Error::parse(
@@ -96,23 +129,46 @@ fn load_mtl(obj: &Path, line: usize, mtl: &Path, out: &mut HashMap<String, Mater
             format!("mtllib: material file {} does not exist", mtl.display()),
         ));
     }
-    let (materials, _) =
-        tobj::load_mtl(mtl).map_err(|e| Error::parse(mtl, None, format!("bad MTL file: {e}")))?;
+    let text = read_text(mtl)?;
     let dir = mtl.parent().unwrap_or(Path::new("."));
-    for m in materials {
-        let texture = m.diffuse_texture.as_deref().map(str::trim).filter(|t| !t.is_empty()).map(|t| {
-            // `map_Kd -o u v -s … file.png`: the file name is the last token after options.
-            let file = if t.starts_with('-') { t.split_ascii_whitespace().last().unwrap_or(t) } else { t };
-            dir.join(file.replace('\\', "/"))
-        });
-        out.insert(m.name.clone(), Material { texture });
+    let mut current: Option<String> = None;
+    for (i, raw) in text.lines().enumerate() {
+        let n = i + 1;
+        let l = raw.trim();
+        let (key, rest) = l.split_once(|c: char| c.is_ascii_whitespace()).unwrap_or((l, ""));
+        let rest = rest.trim();
+        match key {
+            "newmtl" => {
+                if rest.is_empty() {
+                    return Err(Error::parse(mtl, Some(n), "newmtl without a material name"));
+                }
+                out.insert(rest.to_string(), Material { texture: None });
+                current = Some(rest.to_string());
+            }
+            "map_Kd" => {
+                let Some(name) = &current else {
+                    return Err(Error::parse(mtl, Some(n), "map_Kd before any newmtl"));
+                };
+                let file = if rest.starts_with('-') {
+                    rest.split_ascii_whitespace().last().unwrap_or("")
+                } else {
+                    rest
+                };
+                if file.is_empty() || file.starts_with('-') {
+                    return Err(Error::parse(mtl, Some(n), "map_Kd without a file name"));
+                }
+                let texture = dir.join(file.replace('\\', "/"));
+                out.insert(name.clone(), Material { texture: Some((texture, mtl.to_path_buf(), n)) });
+            }
+            _ => {}
+        }
     }
     Ok(())
 }
 
 /// Loads an OBJ with its MTL and texture (no labels).
-pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+pub(crate) fn load_obj(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<ObjFile> {
+    let text = read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut positions: Vec<Vec3> = Vec::new();
     let mut colors: Vec<[u8; 4]> = Vec::new();
@@ -230,17 +286,18 @@ pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
             "usemtl" => {
                 let name = rest.trim().to_string();
                 if !materials.contains_key(&name) {
-                    log::warn!("{}:{line}: usemtl {name}: no such material", path.display());
+                    let msg = format!("{}:{line}: usemtl {name}: no such material", path.display());
+                    warn(warnings, LoadWarning::Other(msg));
                 }
                 current_material = Some(name);
             }
             _ => {}
         }
     }
-    let mut textures: Vec<&Path> = Vec::new();
+    let mut textures: Vec<&(PathBuf, PathBuf, usize)> = Vec::new();
     for m in &used_materials {
-        if let Some(t) = materials.get(m).and_then(|m| m.texture.as_deref()) {
-            if !textures.contains(&t) {
+        if let Some(t) = materials.get(m).and_then(|m| m.texture.as_ref()) {
+            if !textures.iter().any(|u| u.0 == t.0) {
                 textures.push(t);
             }
         }
@@ -251,16 +308,21 @@ pub(crate) fn load_obj(path: &Path) -> Result<ObjFile> {
             format!(
                 "the materials use {} different textures ({}); a model carries one texture",
                 textures.len(),
-                textures.iter().map(|t| t.display().to_string()).collect::<Vec<_>>().join(", ")
+                textures.iter().map(|t| t.0.display().to_string()).collect::<Vec<_>>().join(", ")
             ),
         ));
     }
     let texture = match textures.first() {
-        Some(t) if any_uv => {
+        Some((t, mtl, line)) if any_uv => {
             if !t.is_file() {
-                return Err(Error::invalid(
-                    path.display().to_string(),
-                    format!("texture file {} (map_Kd) does not exist", t.display()),
+                return Err(Error::parse(
+                    mtl,
+                    Some(*line),
+                    format!(
+                        "map_Kd: texture file {} (used by {}) does not exist",
+                        t.display(),
+                        path.display()
+                    ),
                 ));
             }
             Some(ColorImage::load(t)?)

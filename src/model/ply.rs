@@ -120,6 +120,8 @@ struct Property {
 struct Element {
     name: String,
     count: usize,
+    /// 1-based line of the `element` header line.
+    line: usize,
     properties: Vec<Property>,
 }
 
@@ -179,7 +181,12 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                 let count = count
                     .parse::<usize>()
                     .map_err(|_| err(line_no, format!("bad element count \"{count}\"")))?;
-                elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    line: line_no,
+                    properties: Vec::new(),
+                });
             }
             Some("property") => {
                 let Some(el) = elements.last_mut() else {
@@ -402,15 +409,15 @@ pub fn load_ply(path: impl AsRef<Path>) -> Result<PlyMesh> {
 
 fn parse_ply(path: &Path, data: &[u8]) -> Result<PlyMesh> {
     let header = parse_header(path, data)?;
-    let hdr_err = |msg: String| Error::parse(path, None, msg);
+    let hdr_err = |line: usize, msg: String| Error::parse(path, Some(line), msg);
     let vertex_el = header
         .elements
         .iter()
         .find(|e| e.name == "vertex")
-        .ok_or_else(|| hdr_err("PLY header has no \"vertex\" element".into()))?;
+        .ok_or_else(|| hdr_err(header.body_line - 1, "PLY header has no \"vertex\" element".into()))?;
     for axis in ["x", "y", "z"] {
         if !vertex_el.properties.iter().any(|p| p.name == axis && matches!(p.kind, Kind::Scalar(_))) {
-            return Err(hdr_err(format!("vertex element has no scalar property \"{axis}\"")));
+            return Err(hdr_err(vertex_el.line, format!("vertex element has no scalar property \"{axis}\"")));
         }
     }
     let n_vertices = vertex_el.count;
@@ -532,11 +539,11 @@ fn read_faces(body: &mut Body, el: &Element, n_vertices: usize, mesh: &mut PlyMe
             matches!(p.kind, Kind::List { .. }) && (p.name == "vertex_indices" || p.name == "vertex_index")
         })
         .ok_or_else(|| {
-            Error::parse(body.path, None, "face element has no list property \"vertex_indices\"")
+            Error::parse(body.path, Some(el.line), "face element has no list property \"vertex_indices\"")
         })?;
     let Kind::List { count, item } = el.properties[idx].kind else { unreachable!("checked") };
     if item.is_float() {
-        return Err(Error::parse(body.path, None, "face vertex_indices has a float item type"));
+        return Err(Error::parse(body.path, Some(el.line), "face vertex_indices has a float item type"));
     }
     let n = el.count;
     mesh.face_count += n;

@@ -1,0 +1,4 @@
+camera_intrinsics:
+  width: 540
+  height: 960
+  model: [750, 751, 270, 490]
