@@ -1,12 +1,12 @@
-//! Model I/O speed: writing and reading a ~100k-triangle textured OBJ + labels PLY, and the
-//! nearest-vertex label join at 500k vertices. `RELOCBENCH_BENCH_SMALL=1` shrinks every size 25×
+//! Model I/O speed: writing and reading a ~100k-triangle textured OBJ + labels PLY, and loading a
+//! 500k-vertex OBJ whose labels PLY needs the nearest-vertex join. `RELOCBENCH_BENCH_SMALL=1` shrinks every size 25×
 //! so CI can prove the bench still runs.
 
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use relocbench::glam::{Vec2, Vec3};
-use relocbench::model::{join_labels, load_ply};
+use relocbench::model::load_ply;
 use relocbench::{ColorImage, Model};
 
 fn small() -> bool {
@@ -74,26 +74,24 @@ fn join(c: &mut Criterion) {
     let mut labels_model = grid(n);
     labels_model.positions.truncate(n * (n - 1));
     labels_model.instance_ids.as_mut().unwrap().truncate(n * (n - 1));
-    labels_model.triangles.clear();
+    labels_model.uvs.as_mut().unwrap().truncate(n * (n - 1));
+    let kept = (n * (n - 1)) as u32;
+    labels_model.triangles.retain(|t| t.iter().all(|&i| i < kept));
     for p in &mut labels_model.positions {
         *p += Vec3::new(0.005, 0.005, 0.0);
     }
-    let labels = relocbench::model::PlyMesh {
-        name: "labels".into(),
-        positions: labels_model.positions.clone(),
-        object_ids: labels_model.instance_ids.clone(),
-        ..Default::default()
-    };
+    let d = dir().join("join");
+    m.save_obj(&d).unwrap();
+    labels_model.save_labels_ply(&d.join("labels.ply"), true).unwrap();
     let mut g = c.benchmark_group("label_join");
     g.sample_size(10);
     g.throughput(Throughput::Elements(m.vertex_count() as u64));
-    g.bench_function(format!("nearest_{}k", m.vertex_count() / 1000), |b| {
-        b.iter(|| {
-            let mut mm = m.clone();
-            join_labels(&mut mm, &labels)
-        })
+    // Through the front door: OBJ parse + labels PLY + the nearest-vertex join (counts differ).
+    g.bench_function(format!("load_obj_nearest_{}k", m.vertex_count() / 1000), |b| {
+        b.iter(|| Model::load(d.join("mesh.obj")).unwrap())
     });
     g.finish();
+    std::fs::remove_dir_all(&d).ok();
 }
 
 criterion_group!(benches, io, join);

@@ -6,7 +6,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use relocbench::glam::{Vec2, Vec3};
-use relocbench::model::{join_labels, load_ply, LabelJoin};
+use relocbench::model::{load_ply, LoadWarning};
 use relocbench::{ColorImage, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 /// A fresh, empty temp folder per test.
@@ -128,18 +128,34 @@ fn obj_mtl_png_labels_round_trip() {
         assert_eq!(labels.positions.len(), 6);
         assert_eq!(labels.global_ids, labels.object_ids);
         assert_eq!(labels.nyu40.as_ref().map(Vec::len), Some(6));
-        let mut again = back.clone();
-        again.instance_ids = None;
-        assert_eq!(join_labels(&mut again, &labels), LabelJoin::ByIndex);
-        assert_eq!(again.instance_ids, back.instance_ids);
-        // One more (far) label vertex: the nearest-vertex join gives the same ids, seams included.
-        let mut more = labels.clone();
-        more.positions.push(Vec3::splat(50.0));
-        more.object_ids.as_mut().unwrap().push(99);
-        again.instance_ids = None;
-        let join = join_labels(&mut again, &more);
-        assert_eq!(join, LabelJoin::NearestVertex { obj_vertices: 6, ply_vertices: 7 });
-        assert_eq!(again.instance_ids, back.instance_ids);
+        let (by_index, warnings) = Model::load_with_report(dir.join("mesh.obj")).unwrap();
+        assert!(warnings.is_empty(), "{warnings:?}");
+        assert_eq!(by_index.instance_ids, back.instance_ids);
+        // One more (far) label vertex: the nearest-vertex join gives the same ids, seams included,
+        // and says so with both counts.
+        let ids = labels.object_ids.as_ref().unwrap();
+        let mut text = ply_header(
+            "ascii",
+            &format!("{XYZ}property ushort objectId\n"),
+            7,
+            "property list uchar int vertex_indices",
+            0,
+        );
+        for (p, id) in labels.positions.iter().zip(ids).chain([(&Vec3::splat(50.0), &99)]) {
+            text += &format!("{} {} {} {id}\n", p.x, p.y, p.z);
+        }
+        write(&dir.join("labels.ply"), text);
+        let (nearest, warnings) = Model::load_with_report(dir.join("mesh.obj")).unwrap();
+        assert_eq!(
+            warnings,
+            [LoadWarning::NearestVertex {
+                model: dir.join("mesh.obj"),
+                labels: dir.join("labels.ply"),
+                obj_positions: 6,
+                ply_vertices: 7
+            }]
+        );
+        assert_eq!(nearest.instance_ids, back.instance_ids);
     }
 }
 
@@ -338,23 +354,44 @@ fn label_join_by_nearest_vertex_when_counts_differ() {
     for (p, id) in labels {
         s += &format!("{} {} {} {id}\n", p[0], p[1], p[2]);
     }
-    write(&dir.join("labels.instances.annotated.v2.ply"), s);
-    let m = Model::load(&obj).unwrap();
+    let labels_path = dir.join("labels.instances.annotated.v2.ply");
+    write(&labels_path, &s);
+    let (m, warnings) = Model::load_with_report(&obj).unwrap();
     assert_eq!(m.instance_ids, Some(vec![10, 11, 13, 14]));
-    let ply = load_ply(dir.join("labels.instances.annotated.v2.ply")).unwrap();
-    let mut m2 = m.clone();
-    m2.instance_ids = None;
-    assert_eq!(join_labels(&mut m2, &ply), LabelJoin::NearestVertex { obj_vertices: 4, ply_vertices: 6 });
-    assert_eq!(m2.instance_ids, m.instance_ids);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    let text = warnings[0].to_string();
+    assert!(
+        text.contains("4 positions") && text.contains("6 vertices") && text.contains("nearest"),
+        "{text}"
+    );
+    assert!(text.contains(&labels_path.display().to_string()), "{text}");
     // Same count: by index, even though positions disagree (3RScan v2 guarantees the order).
-    let mut four = ply.clone();
-    four.positions.truncate(4);
-    four.object_ids.as_mut().unwrap().truncate(4);
-    assert_eq!(join_labels(&mut m2, &four), LabelJoin::ByIndex);
+    let four = |props: &str, with_id: bool| {
+        let mut t =
+            ply_header("ascii", &format!("{XYZ}{props}"), 4, "property list uchar int vertex_indices", 0);
+        for (p, id) in &labels[..4] {
+            t += &format!(
+                "{} {} {}{}\n",
+                p[0],
+                p[1],
+                p[2],
+                if with_id { format!(" {id}") } else { String::new() }
+            );
+        }
+        t
+    };
+    write(&labels_path, four("property ushort objectId\n", true));
+    let (m2, warnings) = Model::load_with_report(&obj).unwrap();
     assert_eq!(m2.instance_ids, Some(vec![13, 99, 10, 14]));
-    // No objectId property: nothing joined.
-    four.object_ids = None;
-    assert_eq!(join_labels(&mut m2, &four), LabelJoin::NoObjectIds);
+    assert!(warnings.is_empty(), "{warnings:?}");
+    // No objectId property (issue 10 case 8): no ids, and a warning naming the PLY and objectId.
+    write(&labels_path, four("property ushort objectJd\n", true));
+    let (m3, warnings) = Model::load_with_report(&obj).unwrap();
+    assert_eq!(m3.instance_ids, None);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(matches!(&warnings[0], LoadWarning::NoObjectIds { labels, .. } if *labels == labels_path));
+    let text = warnings[0].to_string();
+    assert!(text.contains(&labels_path.display().to_string()) && text.contains("objectId"), "{text}");
 }
 
 #[test]

@@ -53,7 +53,7 @@ impl Model {
 
     /// Checks what the renderer relies on: non-empty, finite positions, indices in range, attribute
     /// arrays of the vertex count, a texture when there are UVs. The error names the model.
-    pub fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let what = || if self.name.is_empty() { "model".to_string() } else { self.name.clone() };
         let n = self.positions.len();
         if n == 0 || self.triangles.is_empty() {
@@ -153,6 +153,7 @@ mod ply;
 mod write;
 
 pub(crate) use obj::LABEL_FILES;
+pub use ply::{load_ply, PlyMesh};
 
 /// A warning raised while loading a model. Each one is also logged with `log::warn!` when it is
 /// raised; [`Model::load_with_report`] returns them too.

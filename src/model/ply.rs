@@ -44,7 +44,7 @@ pub struct PlyMesh {
 
 impl PlyMesh {
     /// The mesh as a model: positions, triangles, colours, instance ids = `objectId`.
-    pub fn into_model(self) -> Model {
+    pub(crate) fn into_model(self) -> Model {
         Model {
             name: self.name,
             positions: self.positions,

@@ -4,7 +4,7 @@
 //! Vertex order: when the model has [`Model::source_index`] (an OBJ whose vertices were split at
 //! UV seams), the OBJ `v` lines and the PLY vertices are written once per *source position*, in
 //! source order, so the OBJ and the PLY have the same vertices in the same order, as 3RScan v2
-//! guarantees, and [`crate::model::join_labels`] joins them by index. Otherwise one position is
+//! guarantees, and the OBJ loader joins them by index. Otherwise one position is
 //! written per model vertex. UVs are written once per model vertex (`vt`), with `v` flipped back to
 //! OBJ's bottom-left origin.
 
@@ -18,11 +18,11 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 
 /// File name of the OBJ written by [`Model::save_obj`].
-pub const OBJ_NAME: &str = "mesh.obj";
+const OBJ_NAME: &str = "mesh.obj";
 /// File name of the MTL written by [`Model::save_obj`].
-pub const MTL_NAME: &str = "mesh.refined.mtl";
+const MTL_NAME: &str = "mesh.refined.mtl";
 /// File name of the texture written by [`Model::save_obj`].
-pub const TEXTURE_NAME: &str = "mesh.refined_0.png";
+const TEXTURE_NAME: &str = "mesh.refined_0.png";
 
 /// The source positions of a model: `(positions, per-vertex position index)`.
 ///
