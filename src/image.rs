@@ -114,7 +114,6 @@ impl ColorImage {
         )
     }
 
-
     /// Reads any colour image `image` can decode (PNG, JPEG) as RGBA8: colour frames and model
     /// textures. The header's size is bounded before anything is allocated: at most 16384 pixels
     /// per side (the bound of [`crate::camera::Intrinsics::checked`]) and 1 GiB of decoded

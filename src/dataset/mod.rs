@@ -344,9 +344,8 @@ impl Dataset {
                     (Some(&(k, _)), None) => k,
                     (None, Some(y)) => y,
                     (None, None) => {
-                        return Err(Error::parse(
-                            &intr_path,
-                            None,
+                        return Err(Error::invalid(
+                            intr_path.display().to_string(),
                             format!(
                                 "no intrinsics for sequence {name} (named in {}) and no {}",
                                 root.join("metadata.json").display(),

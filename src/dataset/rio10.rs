@@ -238,10 +238,9 @@ pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
         }
     }
     let get = |key: &str| -> Result<(usize, &str)> {
-        found
-            .get(key)
-            .copied()
-            .ok_or_else(|| Error::parse(path, None, format!("camera.yaml has no `{key}:`")))
+        found.get(key).copied().ok_or_else(|| {
+            Error::invalid(path.display().to_string(), format!("camera.yaml has no `{key}:` line"))
+        })
     };
     let size = |key: &str| -> Result<(u32, usize)> {
         let (n, v) = get(key)?;

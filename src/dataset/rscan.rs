@@ -309,9 +309,10 @@ pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
             _ => {}
         }
     }
-    let k = k.ok_or_else(|| Error::parse(path, None, "no m_calibrationColorIntrinsic line"))?;
-    let w = w.ok_or_else(|| Error::parse(path, None, "no m_colorWidth line"))?;
-    let h = h.ok_or_else(|| Error::parse(path, None, "no m_colorHeight line"))?;
+    let k =
+        k.ok_or_else(|| Error::invalid(path.display().to_string(), "no m_calibrationColorIntrinsic line"))?;
+    let w = w.ok_or_else(|| Error::invalid(path.display().to_string(), "no m_colorWidth line"))?;
+    let h = h.ok_or_else(|| Error::invalid(path.display().to_string(), "no m_colorHeight line"))?;
     // Row-major: fx = k[0], cx = k[2], fy = k[5], cy = k[6].
     Intrinsics::new(k[0], k[5], k[2], k[6], w.0, h.0).checked().map_err(|m| {
         let line = if m.contains("width") {

@@ -104,7 +104,12 @@ pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
     let mut declared: Option<(usize, usize)> = None;
     let (header_line, header) = loop {
         match lines.next() {
-            None => return Err(Error::parse(path, None, "empty statistics file: no header line")),
+            None => {
+                return Err(Error::invalid(
+                    path.display().to_string(),
+                    "empty statistics file: no header line",
+                ))
+            }
             Some((_, l)) if l.trim().is_empty() => continue,
             Some((n, l)) if l.starts_with('#') => {
                 if let Some(count) = l[1..].trim().strip_prefix("rows:") {
