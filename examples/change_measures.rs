@@ -1,4 +1,4 @@
-//! The scene-change measures ρ_v, ζ_v, ζ_s and ζ_g (SPEC §6) between a reference scan and a
+//! The scene-change measures ρ_v, ζ_v, ζ_s and ζ_g (docs/measures.md#scene-change (§6)) between a reference scan and a
 //! rescan of the same room at one camera pose: on the GPU (only the sums come back) and with the
 //! f64 CPU reference on read-back renders.
 //!

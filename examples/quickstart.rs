@@ -10,7 +10,7 @@
 //! texture and `labels.ply` beside it).
 
 use relocbench::glam::DVec3;
-use relocbench::measures::{cpu, Dcre, DcreItem, DcreOptions, DepthSource};
+use relocbench::measures::{cpu, DcreBackend, DcreOptions, DcreScorer, DepthSource};
 use relocbench::synth::{self, SynthConfig};
 use relocbench::{Gpu, Intrinsics, Pose, Renderer, Targets};
 
@@ -41,13 +41,9 @@ fn main() -> relocbench::Result<()> {
 
     // … or kept on the GPU and reduced there: DCRE of a prediction, only a scalar comes back.
     let frame = renderer.render(&scene, &gt, &k, Targets::DEPTH)?;
-    let dcre = Dcre::new(&gpu, DcreOptions::default());
-    let gpu_value = dcre.frames(&[DcreItem {
-        depth: DepthSource::Texture(frame.depth_texture().expect("depth rendered")),
-        intrinsics: k,
-        gt,
-        pred,
-    }])?[0];
+    let dcre = DcreScorer::new(Some(&gpu), DcreBackend::Gpu, DcreOptions::default())?;
+    let depth_texture = frame.depth_texture().expect("depth rendered");
+    let gpu_value = dcre.score(DepthSource::Texture(depth_texture), &k, &gt, &[pred])?[0];
     // The f64 CPU reference of the same number.
     let cpu_value = cpu::dcre(depth, &k, &gt, &pred, false);
     println!("{name} on {}: {} triangles", gpu.describe(), model.triangle_count());

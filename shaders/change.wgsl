@@ -1,4 +1,4 @@
-// Scene change sums (SPEC §6) of two renders from one pose: colour a/b (Rgba8Unorm), depth a/b
+// Scene change sums (docs/measures.md#scene-change (§6)) of two renders from one pose: colour a/b (Rgba8Unorm), depth a/b
 // (R32Float), ids a/b (R32Uint). Keep in sync with src/gpu/types.rs (ReduceParams, ChangeOut,
 // CHANGE_FIELDS, CHANGE_*_WORKGROUP) and src/gpu/shaders.rs; tests/shader_validation.rs checks them.
 //

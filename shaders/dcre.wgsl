@@ -1,4 +1,4 @@
-// DCRE (SPEC §4), f32 with the official evaluation's semantics, batched over items.
+// DCRE (docs/measures.md#dcre (§4)), f32 with the official evaluation's semantics, batched over items.
 // Keep in sync with src/gpu/types.rs (DcreItemGpu, ReduceParams, DcreOut, DCRE_*_WORKGROUP; checked
 // by tests/shader_validation.rs) and src/measures/fast.rs (pixel_error_f32: the same per-pixel
 // arithmetic on the rows of crate::camera::pixel_transfer).

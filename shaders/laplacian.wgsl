@@ -1,4 +1,4 @@
-// σ, variance of the Laplacian (SPEC §7). Keep in sync with src/gpu/types.rs (ReduceParams,
+// σ, variance of the Laplacian (docs/measures.md#frame-difficulty (§7)). Keep in sync with src/gpu/types.rs (ReduceParams,
 // LaplacianOut, LAPLACIAN_*_WORKGROUP; checked by tests/shader_validation.rs). Its CPU mirror is
 // variance_of_laplacian in src/measures/cpu.rs (the same gray and reflect101).
 //

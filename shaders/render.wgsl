@@ -1,4 +1,4 @@
-// R_C, R_D, R_S in one pass (SPEC §2): colour (RGBA8), linear z-depth (R32Float, metres) and
+// R_C, R_D, R_S in one pass (docs/rendering.md#renderers (§2)): colour (RGBA8), linear z-depth (R32Float, metres) and
 // instance id (R32Uint), plus a Depth32Float buffer for the "less" test.
 // Keep in sync with src/gpu/types.rs (RenderUniforms) and src/render.rs (vertex layout).
 

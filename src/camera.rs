@@ -1,4 +1,4 @@
-//! Cameras: pinhole [`Intrinsics`] and camera-to-world [`Pose`]s (SPEC §1).
+//! Cameras: pinhole [`Intrinsics`] and camera-to-world [`Pose`]s (docs/conventions.md (§1)).
 //!
 //! Conventions: OpenCV camera frame (x right, y down, z forward), pixel `(c, r)` has its centre at
 //! `(c, r)`, poses map camera coordinates to world coordinates (`world_from_camera`), metres.

@@ -1,4 +1,4 @@
-//! Images: a plain `width × height` row-major buffer, and the PNG formats of SPEC §1.
+//! Images: a plain `width × height` row-major buffer, and the PNG formats of docs/conventions.md (§1).
 //!
 //! * colour: RGBA8 ([`ColorImage`]),
 //! * depth: `f32` metres, 0 = no surface ([`DepthImage`]); on disk 16-bit PNG in millimetres,
@@ -61,7 +61,7 @@ impl<T> Image<T> {
     }
 }
 
-/// Metres → the 16-bit millimetre value of SPEC §1 (round to nearest, 0 for invalid or ≥ 65.535 m).
+/// Metres → the 16-bit millimetre value of docs/conventions.md (§1) (round to nearest, 0 for invalid or ≥ 65.535 m).
 pub fn depth_to_mm(z: f32) -> u16 {
     if z.is_nan() || z <= 0.0 || !z.is_finite() {
         return 0;
@@ -156,7 +156,7 @@ fn save_u16(path: &Path, w: u32, h: u32, v: Vec<u16>) -> Result<()> {
 }
 
 impl DepthImage {
-    /// Writes the 16-bit millimetre PNG of SPEC §1.
+    /// Writes the 16-bit millimetre PNG of docs/conventions.md (§1).
     pub fn save_png_mm(&self, path: impl AsRef<Path>) -> Result<()> {
         save_u16(path.as_ref(), self.width, self.height, self.data.iter().map(|&z| depth_to_mm(z)).collect())
     }

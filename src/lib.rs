@@ -5,7 +5,7 @@
 //! textured, instance-labelled 3D scans from any camera pose, and reduce them with WGSL compute
 //! shaders to the benchmark's numbers.
 //!
-//! Conventions (SPEC §1): poses are camera-to-world ([`Pose::world_from_camera`]), OpenCV camera
+//! Conventions (docs/conventions.md (§1)): poses are camera-to-world ([`Pose::world_from_camera`]), OpenCV camera
 //! frame (x right, y down, z forward), pixel `(c, r)` has its centre at `(c, r)`, depth is z-depth
 //! in metres with 0 = no surface, instance id 0 = none.
 #![warn(missing_docs)]

@@ -61,7 +61,7 @@ enum Command {
     /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots.
     #[command(after_help = EXIT_CODES)]
     Eval {
-        /// Dataset root (RIO10 layout, SPEC §11).
+        /// Dataset root (RIO10 layout, docs/formats.md (§11)).
         #[arg(long)]
         data: PathBuf,
         /// Prediction files, one per method (method name = file stem).
@@ -79,7 +79,7 @@ enum Command {
         /// Skip (count and report) malformed prediction lines instead of failing.
         #[arg(long)]
         lenient: bool,
-        /// Points behind the predicted camera count as error 1 (SPEC §4).
+        /// Points behind the predicted camera count as error 1 (docs/measures.md#dcre (§4)).
         #[arg(long)]
         strict_dcre: bool,
         /// Per-frame statistics file (from `relocbench stats`): adds the filter table and the
@@ -107,7 +107,7 @@ enum Command {
         #[arg(long)]
         approx_novelty: bool,
     },
-    /// Sequence-based predictions (SPEC §10) from per-frame predictions.
+    /// Sequence-based predictions (docs/measures.md#sequence (§10)) from per-frame predictions.
     #[command(after_help = EXIT_CODES)]
     Sequence {
         /// Dataset root (for the sequences' relative motion).

@@ -1,5 +1,5 @@
 //! Tests of the front doors of `relocbench::analysis` and of the `stats.txt` format
-//! (`relocbench::stats`): statistics file, sequence-based re-localization (SPEC §10) and the Fig. 6
+//! (`relocbench::stats`): statistics file, sequence-based re-localization (docs/measures.md#sequence (§10)) and the Fig. 6
 //! plot. The filters, Table 7, change correlation and the Fig. 7 plot are tested inside the crate
 //! (`src/analysis/tests.rs`).
 
@@ -318,7 +318,7 @@ fn hand_computed_three_poses() {
     let mut pred2 = pred.clone();
     pred2[2] = Some(Pose::from_quat_translation(
         DQuat::from_rotation_z(angles[2]),
-        // 0.05 m: the clustering threshold (SPEC §10).
+        // 0.05 m: the clustering threshold (docs/measures.md#sequence (§10)).
         DVec3::new(0.04 + 0.05 + 0.01, 0.0, 0.0),
     ));
     let out2 = sequence_predictions(&gt, &pred2, 3);

@@ -12,7 +12,7 @@ use relocbench::{DepthImage, Pose};
 
 const N: u32 = 12;
 
-/// Independent f64 DCRE straight from SPEC §4.
+/// Independent f64 DCRE straight from docs/measures.md#dcre (§4).
 fn dcre_reference(depth: &DepthImage, gt: &Pose, pred: &Pose) -> Option<f64> {
     let m = pred.world_from_camera.inverse() * gt.world_from_camera;
     let (mut s, mut n) = (0.0, 0usize);

@@ -1,4 +1,4 @@
-//! Scene change measures (SPEC §6) on the GPU against the f64 CPU reference and hand-computed
+//! Scene change measures (docs/measures.md#scene-change (§6)) on the GPU against the f64 CPU reference and hand-computed
 //! values. Tolerances: ρ_v, ζ_v, ζ_s ≤ 1e-12 absolute (exact integer sums on the GPU); ζ_g ≤ 1e-3 mm.
 
 mod common;
@@ -159,7 +159,7 @@ fn gpu_matches_cpu_on_random_views_and_awkward_sizes() {
 fn guards_zero_variance_and_black_images() {
     let s = setup();
     let k = Intrinsics::new(30.0, 30.0, 10.0, 8.0, 21, 17);
-    // A uniform wall filling the view: zero colour variance → ρ_v = 0 (SPEC §6).
+    // A uniform wall filling the view: zero colour variance → ρ_v = 0 (docs/measures.md#scene-change (§6)).
     let flat = s.frame(&wall(2.0, 1, [120, 60, 30, 255]), &Pose::IDENTITY, &k);
     let other = s.frame(&scene(Vec3::ZERO), &Pose::IDENTITY, &k);
     let m = s.both(&flat, &other);

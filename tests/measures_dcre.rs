@@ -1,4 +1,4 @@
-//! DCRE (SPEC §4) through its front door [`DcreScorer`] on each [`DcreBackend`] forced in turn
+//! DCRE (docs/measures.md#dcre (§4)) through its front door [`DcreScorer`] on each [`DcreBackend`] forced in turn
 //! (f64 reference, f32 CPU kernel, GPU shader with both reduction strategies), and the GPU's
 //! batched [`Dcre`]: analytic cases, random depths and poses at awkward sizes, every depth source
 //! (image, texture, 16-bit PNG samples), strict mode, one depth against many poses, and negative
@@ -248,7 +248,7 @@ fn rendered_scene_texture_image_and_png_agree() {
     let reference: Vec<Option<f64>> = preds.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
     compare(&tex, &reference, TOL).unwrap();
     compare(&img, &reference, TOL).unwrap();
-    // The PNG's mm quantisation moves DCRE only slightly (SPEC §4).
+    // The PNG's mm quantisation moves DCRE only slightly (docs/measures.md#dcre (§4)).
     let from_png: Vec<Option<f64>> = preds.iter().map(|p| fast(&png, &k, &gt, p, false)).collect();
     compare(&from_png, &reference, 1e-3).unwrap();
 }

@@ -1,4 +1,4 @@
-//! Frame difficulty (SPEC §7): σ (GPU vs f64 CPU, checkerboard by hand), ν (pyramid by hand,
+//! Frame difficulty (docs/measures.md#frame-difficulty (§7)): σ (GPU vs f64 CPU, checkerboard by hand), ν (pyramid by hand,
 //! subsampling error), η (exact GPU vs f64 CPU; the approximate CPU mode's error, measured).
 //!
 //! Tolerances: σ relative 1e-12 (exact integer sums on the GPU); ν analytic 1e-9 relative; η exact

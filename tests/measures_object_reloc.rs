@@ -1,4 +1,4 @@
-//! Object re-localization (SPEC §9) on a rendered scene with one large moved object and one small
+//! Object re-localization (docs/measures.md#object-relocalization (§9)) on a rendered scene with one large moved object and one small
 //! one: a prediction that agrees with the large object's reference placement counts; the ground
 //! truth itself, a wrong pose, and the small object (under 10% of the pixels) do not.
 

@@ -1,4 +1,4 @@
-//! Analytic scenes that pin SPEC §1's conventions on the GPU renderer: depth of known planes, the
+//! Analytic scenes that pin docs/conventions.md (§1)'s conventions on the GPU renderer: depth of known planes, the
 //! half-pixel convention, axes, ids, and a camera roll.
 
 mod common;

@@ -1,7 +1,7 @@
 //! The generated dataset has what the benchmark measures: frame difficulty on both sides of the
-//! filter thresholds of SPEC §8 (texture-less / well-textured, context range, novel / not novel
+//! filter thresholds of docs/measures.md#filters (§8) (texture-less / well-textured, context range, novel / not novel
 //! poses), and frames dominated by a moved object, on which the object-relocalizing simulated
-//! method shows up in `Obj.` (SPEC §9) while the others do not.
+//! method shows up in `Obj.` (docs/measures.md#object-relocalization (§9)) while the others do not.
 //!
 //! One full-resolution (540×960) small dataset with 24 frames per sequence (seed 5), generated once
 //! per test binary (≈ 10 s on lavapipe).

@@ -1,14 +1,14 @@
-//! Frame filters (SPEC §8, supplementary Tables 6 and 7) and change-correlation data (paper Fig. 7).
+//! Frame filters (docs/measures.md#filters (§8), supplementary Tables 6 and 7) and change-correlation data (paper Fig. 7).
 //!
 //! A [`Filter`] keeps the frames whose statistics ([`StatsRow`]) satisfy every constraint of its
-//! row in SPEC §8's table. Intervals are inclusive at both ends (`[0.2, 8]` keeps 0.2 and 8), `>` is
+//! row in docs/measures.md#filters (§8)'s table. Intervals are inclusive at both ends (`[0.2, 8]` keeps 0.2 and 8), `>` is
 //! strict and `≤` inclusive, exactly as written. **A NaN (undefined) value in a constrained column
 //! means the frame is not kept** by that filter (nothing is known to satisfy the constraint);
 //! unconstrained columns are not looked at, so "no filter" keeps every frame.
 //!
 //! [`filter_table`] computes Table 7: `E_f(0.15)` of each method on the frames each filter keeps,
 //! with the kept count as denominator; a frame the method has no DCRE for (`None` or absent from
-//! its map) counts as a failure (SPEC §4).
+//! its map) counts as a failure (docs/measures.md#dcre (§4)).
 
 use std::collections::HashMap;
 use std::fmt;
@@ -54,7 +54,7 @@ impl fmt::Display for Constraint {
     }
 }
 
-/// One row of SPEC §8's filter table.
+/// One row of docs/measures.md#filters (§8)'s filter table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Filter {
     /// Row number, 1–11.
@@ -103,7 +103,7 @@ const fn filter(
 const NO_CHANGE: [Constraint; 3] = [Any, Any, Any];
 const DEFAULT_CONTEXT: Constraint = Closed(0.2, 8.0);
 
-/// The 11 filters of SPEC §8, in table order.
+/// The 11 filters of docs/measures.md#filters (§8), in table order.
 pub(crate) const FILTERS: [Filter; 11] = [
     filter(1, "no filter", NO_CHANGE, Any, Any, Any),
     filter(2, "default", NO_CHANGE, Gt(7.2), DEFAULT_CONTEXT, Le(650.0)),

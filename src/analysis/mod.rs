@@ -1,6 +1,6 @@
-//! Analysis under the evaluation tool: the filters of the per-frame statistics (SPEC §8,
+//! Analysis under the evaluation tool: the filters of the per-frame statistics (docs/measures.md#filters (§8),
 //! supplementary Tables 6/7), change-correlation data (paper Fig. 7), sequence-based
-//! re-localization (SPEC §10) and plots (paper Figs. 6 and 7, SVG + PNG).
+//! re-localization (docs/measures.md#sequence (§10)) and plots (paper Figs. 6 and 7, SVG + PNG).
 //!
 //! Everything here is plain CPU code over plain inputs (rows of [`crate::stats`], maps frame id →
 //! DCRE, pose lists), independent of how the evaluation produced them. The front doors:
@@ -9,7 +9,7 @@
 //! - Fig. 7 data: [`change_correlation`] of a [`Measure`] → [`BinPoint`]s;
 //! - Fig. 6: [`plot_cumulative`] of [`MethodCurves`] (the Fig. 7 plot is drawn by
 //!   [`crate::eval::Report::write_to`]);
-//! - SPEC §10: [`dataset_sequence_predictions`] (a dataset and a prediction file),
+//! - docs/measures.md#sequence (§10): [`dataset_sequence_predictions`] (a dataset and a prediction file),
 //!   [`sequence_predictions`] (one sequence's poses), [`blend_poses`] and [`DualQuat`] (the blend).
 //!
 //! Every file written here goes through the crate's atomic writer: complete or absent.

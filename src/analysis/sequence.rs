@@ -1,4 +1,4 @@
-//! Sequence-based re-localization, RGB-D variant (SPEC §10, supplementary material).
+//! Sequence-based re-localization, RGB-D variant (docs/measures.md#sequence (§10), supplementary material).
 //!
 //! For frame `i` of one sequence and a window of `N` frames, every valid prediction `P̂_k`,
 //! `k ∈ [max(0, i−N+1), i]`, is moved to frame `i` with the sequence's relative motion (here the
@@ -155,7 +155,7 @@ fn largest_cluster(poses: &[Candidate]) -> Vec<Candidate> {
     best.unwrap_or_default()
 }
 
-/// Sequence-based predictions for ONE sequence, frames in order (SPEC §10, see the module docs).
+/// Sequence-based predictions for ONE sequence, frames in order (docs/measures.md#sequence (§10), see the module docs).
 ///
 /// `gt[k]` is frame k's ground-truth pose (the relative motion), `pred[k]` its single-frame
 /// prediction (`None` = missing). A prediction counts as valid when [`Pose::is_valid`]; a frame whose
@@ -205,7 +205,7 @@ pub fn sequence_predictions(gt: &[Pose], pred: &[Option<Pose>], window: usize) -
         .collect()
 }
 
-/// Sequence-based predictions (SPEC §10) of every sequence of `data` that `predictions`
+/// Sequence-based predictions (docs/measures.md#sequence (§10)) of every sequence of `data` that `predictions`
 /// mentions: per sequence, its ground-truth frames in frame order (ids sort by index:
 /// `frame-NNNNNN` is zero-padded) with the relative motion taken from the ground truth and each
 /// frame's single-frame prediction (`None` where `predictions` has none), blended by

@@ -192,7 +192,7 @@ type Setter = fn(&mut StatsRow, f64);
 
 #[test]
 fn every_filter_boundary_from_spec_table() {
-    // (filter, column, threshold, kept just below / at / just above), transcribed from SPEC §8.
+    // (filter, column, threshold, kept just below / at / just above), transcribed from docs/measures.md#filters (§8).
     let vol: Setter = |r, v| r.vol = v;
     let ctx: Setter = |r, v| r.context = v;
     let nov: Setter = |r, v| r.pose_novelty = v;

@@ -62,7 +62,7 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         writing(write_predictions(&path, &lines))?;
         seq_files.push(path);
     }
-    println!("\nSequence-based re-localization (window 10, SPEC §10):");
+    println!("\nSequence-based re-localization (window 10, docs/measures.md#sequence (§10)):");
     super::eval::run(ui, &EvalArgs { predictions: seq_files, out: out.join("eval-seq10"), ..args })?;
     ui.note(format!("demo outputs in {}", out.display()));
     Ok(())

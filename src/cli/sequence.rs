@@ -1,4 +1,4 @@
-//! `relocbench sequence`: sequence-based predictions (SPEC §10,
+//! `relocbench sequence`: sequence-based predictions (docs/measures.md#sequence (§10),
 //! [`relocbench::analysis::dataset_sequence_predictions`]).
 
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! RIO10 datasets on disk (SPEC §11): listing, intrinsics, ground truth, object motions.
+//! RIO10 datasets on disk (docs/formats.md (§11)): listing, intrinsics, ground truth, object motions.
 //!
 //! [`Dataset::open`] is lazy: it reads the small text files (`metadata.json`, `intrinsics.txt`,
 //! per-sequence `camera.yaml` and `instances.txt`), lists the frame files of every sequence and

@@ -1,4 +1,4 @@
-//! The one 16-bit grayscale PNG path of the crate: depth (millimetres, SPEC §1) and instance ids.
+//! The one 16-bit grayscale PNG path of the crate: depth (millimetres, docs/conventions.md (§1)) and instance ids.
 //!
 //! Every 16-bit PNG the crate reads goes through [`decode_png16_into`] (the evaluation's hot
 //! loop, into a reused buffer) or the readers built on it ([`read_png16`], [`read_depth_png`],
@@ -107,7 +107,7 @@ pub fn write_png16_with(
     crate::output::write_atomic_bytes(path, &encoded)
 }
 
-/// Writes a depth image as the 16-bit millimetre PNG of SPEC §1 with the settings above.
+/// Writes a depth image as the 16-bit millimetre PNG of docs/conventions.md (§1) with the settings above.
 pub fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
     let mm: Vec<u16> = depth.data.iter().map(|&z| depth_to_mm(z)).collect();
     write_png16_with(path, depth.width, depth.height, &mm, DEPTH_COMPRESSION, DEPTH_FILTER)
@@ -195,7 +195,7 @@ pub fn read_png16(path: &Path) -> Result<Image<u16>> {
     Ok(Image::from_vec(w, h, be_samples(&buf).collect()))
 }
 
-/// Reads a 16-bit millimetre depth PNG (SPEC §1) into metres (0 stays 0).
+/// Reads a 16-bit millimetre depth PNG (docs/conventions.md (§1)) into metres (0 stays 0).
 pub fn read_depth_png(path: &Path) -> Result<DepthImage> {
     let mut buf = Vec::new();
     let (w, h) = decode_png16_into(path, &mut buf)?;

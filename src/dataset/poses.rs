@@ -1,4 +1,4 @@
-//! The pose-line format of ground-truth and prediction files (SPEC §5, §11): one line per frame,
+//! The pose-line format of ground-truth and prediction files (docs/README.md §5, §11): one line per frame,
 //! `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world, scalar-first quaternion,
 //! metres), separated by any whitespace. `GT_RIO10.txt` and every method's prediction file use it;
 //! this module is its one reader ([`Predictions`]) and its one writer ([`write_predictions`]).
@@ -276,7 +276,7 @@ fn read_pose_lines(path: &Path, options: ParseOptions, strict: bool) -> Result<P
     parse_pose_lines(&text, path, method, options, strict)
 }
 
-/// Writes a pose-line file (SPEC §11): a `#` header comment, a `# frames: N` line with the number
+/// Writes a pose-line file (docs/formats.md (§11)): a `#` header comment, a `# frames: N` line with the number
 /// of entries (readers refuse a file whose line count disagrees: a truncated file), then one line per entry,
 /// `seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz` (camera-to-world), `NaN` tokens for `None` or a
 /// pose that is not finite. The format of prediction files and of `GT_RIO10.txt`; numbers use

@@ -1,4 +1,4 @@
-//! Readers and writers of RIO10's small text files (SPEC §11).
+//! Readers and writers of RIO10's small text files (docs/formats.md (§11)).
 //!
 //! Front doors: [`read_camera_yaml`] and [`read_pose_txt`] (the per-sequence and per-frame files);
 //! the rest is read through [`crate::dataset::Dataset::open`].

@@ -1,5 +1,5 @@
 //! 3RScan metadata: `3RScan.json` (rescan alignment and rigid object motions) and the
-//! `sequence.zip/_info.txt` camera description (SPEC §11).
+//! `sequence.zip/_info.txt` camera description (docs/formats.md (§11)).
 //!
 //! **Units.** 3RScan stores matrices as 16 numbers in column-major order. The file does not say
 //! whether translations are metres or millimetres, so [`read_rscan_json`] reads it from the data: a
@@ -128,7 +128,7 @@ pub(crate) fn transform_from_column_major(v: &[f64; 16]) -> Transform {
 /// largest entry of `RᵀR − I` and on `|det R − 1|`.
 const RIGID_TOLERANCE: f64 = 1e-3;
 
-/// Reads `3RScan.json` (schema in SPEC §11). Every error is an [`Error::Parse`] naming the file,
+/// Reads `3RScan.json` (schema in docs/formats.md (§11)). Every error is an [`Error::Parse`] naming the file,
 /// serde's line for invalid JSON, and else the JSON location of the bad value, e.g.
 /// `[0].scans[3].rigid`: a field of the wrong type (`rigid`, `removed`, `nonrigid` not arrays,
 /// a transform not 16 numbers, an id not an integer), a missing field, a scan transform that is

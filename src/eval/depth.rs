@@ -74,7 +74,7 @@ mod tests {
     use crate::measures::{DcreBackend, DcreOptions, DcreScorer};
     use glam::{DQuat, DVec3};
 
-    /// Plain f64 DCRE straight from SPEC §4 (independent of the kernel above).
+    /// Plain f64 DCRE straight from docs/measures.md#dcre (§4) (independent of the kernel above).
     fn dcre_f64(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
         let m = pred.camera_from_world() * gt.world_from_camera;
         let (mut s, mut n) = (0.0, 0usize);

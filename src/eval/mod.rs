@@ -1,4 +1,4 @@
-//! The evaluation (SPEC §4, §5, §9, §11): score prediction files against a dataset's ground truth.
+//! The evaluation (docs/README.md §4, §5, §9, §11): score prediction files against a dataset's ground truth.
 //!
 //! Front doors: [`Evaluation`] (prepared from a [`crate::dataset::Dataset`] and a [`Selection`],
 //! or from explicit [`EvalFrame`]s), [`Evaluation::run`] → [`Report`], and
@@ -22,7 +22,7 @@
 //! each method predicted; prepare each frame's depth (rendered on the GPU in one batch, or its PNG
 //! decoded into a reused buffer) and score every method on it in the same parallel task, while the
 //! buffer is in cache (`Δt`, `Δθ` in f64, [`crate::measures::pose_error()`], and DCRE with the f32
-//! kernel and f64 sums); look for object re-localizations among the failed frames (SPEC §9); then
+//! kernel and f64 sums); look for object re-localizations among the failed frames (docs/measures.md#object-relocalization (§9)); then
 //! assemble the report. Frames whose depth is missing or empty get no DCRE: they are counted
 //! (`missing_depth`) and never count as successes.
 
@@ -57,7 +57,7 @@ use crate::measures::{pose_error, DcreBackend, DcreOptions, DcreScorer, ReduceSt
 use crate::model::Model;
 use crate::render::{Frame, FrameImages, GpuModel, Renderer, Targets};
 
-/// Where the depth `D` of a ground-truth frame comes from (SPEC §4).
+/// Where the depth `D` of a ground-truth frame comes from (docs/measures.md#dcre (§4)).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DepthMode {
     /// The dataset's `rendered.depth.png` when it exists, else rendered from the sequence's model.
@@ -74,7 +74,7 @@ pub enum DepthMode {
 pub struct EvalOptions {
     /// Where depth comes from.
     pub depth: DepthMode,
-    /// Strict DCRE: points behind the predicted camera (`X̂z ≤ 0`) count as error 1 (SPEC §4; the
+    /// Strict DCRE: points behind the predicted camera (`X̂z ≤ 0`) count as error 1 (docs/measures.md#dcre (§4); the
     /// public evaluation does not special-case them, the default).
     pub strict_dcre: bool,
     /// The GPU to render with; when `None`, one is created from [`EvalOptions::gpu_options`] on
@@ -263,7 +263,7 @@ impl<'a> Evaluation<'a> {
         })
     }
 
-    /// The ground-truth frames (`p` of SPEC §5), sorted by id.
+    /// The ground-truth frames (`p` of docs/measures.md#pose-errors (§5)), sorted by id.
     pub fn frames(&self) -> &[EvalFrame] {
         &self.frames
     }
@@ -504,7 +504,7 @@ impl<'a> Evaluation<'a> {
         Ok((decoded, results.into_iter().collect::<Result<_>>()?))
     }
 
-    /// Stage 4, object re-localization (SPEC §9): in sequences with moved objects, each failed
+    /// Stage 4, object re-localization (docs/measures.md#object-relocalization (§9)): in sequences with moved objects, each failed
     /// prediction is checked against the camera pose relative to each moved object; the frame's
     /// instance ids come from its PNG or are rendered.
     fn relocalize_objects(

@@ -1,4 +1,4 @@
-//! The summary statistics of one method: the columns of the paper's Table 3 (SPEC §5, §4, §9).
+//! The summary statistics of one method: the columns of the paper's Table 3 (docs/README.md §5, §4, §9).
 
 use serde::Serialize;
 
@@ -11,10 +11,10 @@ pub struct FrameError {
     pub translation_m: f64,
     /// `Δθ = 2·acos(|q·q̂|)`, degrees.
     pub rotation_deg: f64,
-    /// DCRE (SPEC §4, fraction of the image diagonal, in `[0, 1]`); `None` when the frame's depth is
+    /// DCRE (docs/measures.md#dcre (§4), fraction of the image diagonal, in `[0, 1]`); `None` when the frame's depth is
     /// missing or has no valid pixel (an error for that frame: it never counts as a success).
     pub dcre: Option<f64>,
-    /// SPEC §9: the failed prediction (`DCRE ≥ 0.15`) matches the camera pose relative to a moved
+    /// docs/measures.md#object-relocalization (§9): the failed prediction (`DCRE ≥ 0.15`) matches the camera pose relative to a moved
     /// object. `false` when the dataset has no object motions.
     pub object_relocalized: bool,
 }
@@ -84,7 +84,7 @@ pub struct Summary {
     pub problems: ProblemCounts,
 }
 
-/// The DCRE at and above which a predicted frame has failed (SPEC §5, §9): `E_f(0.15)` counts the
+/// The DCRE at and above which a predicted frame has failed (docs/README.md §5, §9): `E_f(0.15)` counts the
 /// frames below it, `Obj.` looks at the frames at or above it. The one constant for the crate (the
 /// filter table of [`crate::analysis`] uses the same value).
 pub(crate) const FAILURE_THRESHOLD: f64 = crate::analysis::filters::E_F_THRESHOLD;

@@ -63,7 +63,7 @@ pub(crate) struct DcreOut {
 }
 const _: () = assert!(std::mem::size_of::<DcreOut>() == 16);
 
-/// The sums of the scene change measures (SPEC §6) of two renders. Keep in sync with
+/// The sums of the scene change measures (docs/measures.md#scene-change (§6)) of two renders. Keep in sync with
 /// `shaders/change.wgsl` (`ChangeOut`). Integer sums are u64 stored as `[lo, hi]` u32 words.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -91,7 +91,7 @@ pub(crate) struct ChangeOut {
 }
 const _: () = assert!(std::mem::size_of::<ChangeOut>() == 112);
 
-/// The sums of the variance of the Laplacian (SPEC §7). Keep in sync with `shaders/laplacian.wgsl`
+/// The sums of the variance of the Laplacian (docs/measures.md#frame-difficulty (§7)). Keep in sync with `shaders/laplacian.wgsl`
 /// (`LaplacianOut`). u64 stored as `[lo, hi]` u32 words.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]

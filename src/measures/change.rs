@@ -1,4 +1,4 @@
-//! Scene change measures (SPEC §6) between a rescan render and a reference render from one pose,
+//! Scene change measures (docs/measures.md#scene-change (§6)) between a rescan render and a reference render from one pose,
 //! on the GPU (`shaders/change.wgsl`); the f64 reference is [`crate::measures::cpu::change`].
 //!
 //! With `I, I'` the colour images (R, G, B as integers 0–255, alpha ignored), `N` pixels, `μ_c`
@@ -6,7 +6,7 @@
 //!
 //! * `ρ_v = Σ (I−μ)(I'−μ') / √(Σ (I−μ)² · Σ (I'−μ')²)` — OpenCV `TM_CCOEFF_NORMED`, with OpenCV's
 //!   guard (`|num| ≥ den` → ±1 when within 12.5%, else 0) and 0 when either image has zero
-//!   variance (SPEC §6; OpenCV itself returns 1 for a constant template);
+//!   variance (docs/measures.md#scene-change (§6); OpenCV itself returns 1 for a constant template);
 //! * `ζ_v = Σ (I−I')² / √(Σ I² · Σ I'²)` — `TM_SQDIFF_NORMED`, clipped to 1; 1 when either image
 //!   is all black;
 //! * `ζ_s` = fraction of pixels with both ids ≠ 0 whose ids differ (`None` if no such pixel);
@@ -40,7 +40,7 @@ pub struct ChangeMeasures {
 }
 
 /// OpenCV's normalisation of `TM_CCOEFF_NORMED`: `num / √(var_a · var_b)` with its guard; 0 when
-/// either variance is 0 (SPEC §6).
+/// either variance is 0 (docs/measures.md#scene-change (§6)).
 pub(crate) fn cc_normed(num: f64, var_a: f64, var_b: f64) -> f64 {
     let t = var_a.max(0.0).sqrt() * var_b.max(0.0).sqrt();
     if t.is_nan() || t <= 0.0 {

@@ -1,7 +1,7 @@
 //! CPU versions of every measure: straightforward f64 references (the ground truth the GPU
 //! pipelines and the fast f32 kernel are tested against) and the CPU modes of pose novelty.
 //!
-//! Each reference is a plain loop written to be read against SPEC §4, §6, §7, with its own
+//! Each reference is a plain loop written to be read against docs/README.md §4, §6, §7, with its own
 //! formulas: nothing here is imported from the shaders' host code it checks (`change.rs`,
 //! `difficulty.rs`, `dcre.rs`). The mirror of each shader is named after it: [`dcre`] for
 //! `dcre.wgsl`, [`change`] for `change.wgsl`, [`variance_of_laplacian`] for `laplacian.wgsl`.
@@ -18,7 +18,7 @@ use crate::render::FrameImages;
 
 use super::fast::{self, dcre_rows, pixel_error_f32, Simd};
 
-/// Per-pixel re-projection error of SPEC §4 in f64, for a pixel `(c, r)` with z-depth `z` and
+/// Per-pixel re-projection error of docs/measures.md#dcre (§4) in f64, for a pixel `(c, r)` with z-depth `z` and
 /// `pred_from_gt = P̂⁻¹·P`. Returns `e(u) ∈ [0, 1]` (NaN or ±inf → 1; strict: `X̂z ≤ 0` → 1).
 fn pixel_error_f64(k: &Intrinsics, pred_from_gt: &DMat4, c: f64, r: f64, z: f64, strict: bool) -> f64 {
     let x = k.back_project(c, r, z);
@@ -35,7 +35,7 @@ fn pixel_error_f64(k: &Intrinsics, pred_from_gt: &DMat4, c: f64, r: f64, z: f64,
     }
 }
 
-/// DCRE (SPEC §4), the f64 reference: the mean over pixels with `D(u) ≠ 0` of
+/// DCRE (docs/measures.md#dcre (§4)), the f64 reference: the mean over pixels with `D(u) ≠ 0` of
 /// `min(‖û − u‖ / √(w²+h²), 1)` where `û` projects `P̂⁻¹·P·X(u)`. Dimensionless, in `[0, 1]`.
 ///
 /// `strict`: points landing at or behind the predicted camera (`X̂z ≤ 0`) count as 1 (the official
@@ -81,7 +81,7 @@ fn check_size(width: u32, height: u32, k: &Intrinsics) {
     );
 }
 
-/// DCRE (SPEC §4) with the official evaluation's `f32` arithmetic, parallel over bands of rows
+/// DCRE (docs/measures.md#dcre (§4)) with the official evaluation's `f32` arithmetic, parallel over bands of rows
 /// with rayon (per-row `f32` sums in 16 lanes, rows combined in `f64`), no allocation, vectorized
 /// inner loop (AVX2 when the CPU has it). Same semantics and arguments as [`dcre`]; agrees with it
 /// to ~1e-6. Callers outside the crate use [`crate::measures::DcreScorer`].
@@ -137,7 +137,7 @@ fn dcre_f32_strided(
     (n > 0).then(|| sum / n as f64)
 }
 
-/// Scene change measures (SPEC §6) of two renders from one pose, in f64 (the reference of
+/// Scene change measures (docs/measures.md#scene-change (§6)) of two renders from one pose, in f64 (the reference of
 /// [`crate::measures::Change`]). All three images of both frames are required; panics when one is
 /// missing or the sizes differ (a programmer error).
 pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
@@ -181,7 +181,7 @@ pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
             sqdiff += (a - b).powi(2);
         }
     }
-    // TM_CCOEFF_NORMED: zero variance leaves the correlation undefined; SPEC §6 makes it 0.
+    // TM_CCOEFF_NORMED: zero variance leaves the correlation undefined; docs/measures.md#scene-change (§6) makes it 0.
     let rho_v = opencv_normalise(cross, var_a.sqrt() * var_b.sqrt(), 0.0);
     // TM_SQDIFF_NORMED: an all-black image gives 0 / 0, which OpenCV's guard turns into 1.
     let zeta_v = opencv_normalise(sqdiff, sq_a.sqrt() * sq_b.sqrt(), 1.0);
@@ -220,7 +220,7 @@ fn opencv_normalise(num: f64, t: f64, beyond: f64) -> f64 {
     }
 }
 
-/// Exact (integer) sums of SPEC §6 on the CPU, in the GPU's layout; used by tests of the change
+/// Exact (integer) sums of docs/measures.md#scene-change (§6) on the CPU, in the GPU's layout; used by tests of the change
 /// shader's integer path.
 #[cfg(test)]
 pub(crate) fn change_sums(rescan: &FrameImages, reference: &FrameImages) -> ChangeSums {
@@ -241,7 +241,7 @@ pub(crate) fn change_sums(rescan: &FrameImages, reference: &FrameImages) -> Chan
     s
 }
 
-/// Grayscale value of SPEC §7: `round(0.299 R + 0.587 G + 0.114 B)` computed exactly in integers,
+/// Grayscale value of docs/measures.md#frame-difficulty (§7): `round(0.299 R + 0.587 G + 0.114 B)` computed exactly in integers,
 /// ties rounded up (`(299 R + 587 G + 114 B + 500) / 1000`). Shared with `shaders/laplacian.wgsl`.
 #[inline]
 pub(crate) fn gray(p: [u8; 4]) -> i32 {
@@ -264,7 +264,7 @@ fn reflect101(i: i64, n: i64) -> usize {
     j as usize
 }
 
-/// σ ("VoL", SPEC §7): population variance of the 3×3 Laplacian `[0 1 0; 1 −4 1; 0 1 0]` of the
+/// σ ("VoL", docs/measures.md#frame-difficulty (§7)): population variance of the 3×3 Laplacian `[0 1 0; 1 −4 1; 0 1 0]` of the
 /// grayscale image (`gray`: round(0.299R + 0.587G + 0.114B)), borders `BORDER_REFLECT_101`, in f64 (two-pass: mean, then mean
 /// squared deviation). Units: gray levels². Equals OpenCV's `Laplacian(gray, CV_64F).var()` up to
 /// OpenCV's fixed-point gray conversion. 0 for an empty image.
@@ -286,7 +286,7 @@ pub fn variance_of_laplacian(image: &ColorImage) -> f64 {
     lap.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n
 }
 
-/// η ("PoseNovelity", SPEC §7), the exact f64 reference: `min_j DCRE(D, P, P'_j) · √(w²+h²)` in
+/// η ("PoseNovelity", docs/measures.md#frame-difficulty (§7)), the exact f64 reference: `min_j DCRE(D, P, P'_j) · √(w²+h²)` in
 /// pixels over all training poses (non-strict DCRE). Slow (one full f64 DCRE per pose): meant for
 /// tests on small images. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
 pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
@@ -333,7 +333,7 @@ impl Default for ApproxOptions {
     }
 }
 
-/// η approximated on the CPU (SPEC §7 allows it when labelled as such): prune the training poses to
+/// η approximated on the CPU (docs/measures.md#frame-difficulty (§7) allows it when labelled as such): prune the training poses to
 /// the `max_candidates` lowest by DCRE on a sparse grid ([`PRUNE_STRIDE`]), rank those by DCRE on
 /// a `pixel_stride` subsample, and (with `refine`) recompute the winner on all pixels. Pixels.
 ///

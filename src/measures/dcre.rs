@@ -1,4 +1,4 @@
-//! DCRE on the GPU (SPEC §4): `shaders/dcre.wgsl`, batched over (depth, ground truth, prediction)
+//! DCRE on the GPU (docs/measures.md#dcre (§4)): `shaders/dcre.wgsl`, batched over (depth, ground truth, prediction)
 //! items and over many poses against one depth. Only one `(sum, count)` per item comes back.
 //!
 //! Per pixel `u = (c, r)` with `D(u) ≠ 0` (integer pixel centres, f32 arithmetic like the official
@@ -65,7 +65,7 @@ pub enum DepthSource<'a> {
     Image(&'a DepthImage),
     /// The samples of a decoded 16-bit grayscale PNG as they come out of the decoder: `width ×
     /// height` big-endian `u16` millimetres, row-major, `bytes.len() == 2 · width · height`, 0 = no
-    /// depth (SPEC §1). The CPU kernel reads them in place; the GPU backend uploads them as f32
+    /// depth (docs/conventions.md (§1)). The CPU kernel reads them in place; the GPU backend uploads them as f32
     /// millimetres and folds the 1/1000 into its per-item matrix.
     MillimetresBe {
         /// `2 · width · height` bytes.
@@ -204,7 +204,7 @@ impl Dcre {
     }
 
     /// DCRE of one depth (rendered or read at `gt`) against every pose of `poses` as the
-    /// prediction: the kernel of pose novelty (SPEC §7). Thousands of poses per dispatch.
+    /// prediction: the kernel of pose novelty (docs/measures.md#frame-difficulty (§7)). Thousands of poses per dispatch.
     pub fn one_depth_many_poses(
         &self,
         depth: DepthSource,

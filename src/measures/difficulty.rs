@@ -1,4 +1,4 @@
-//! Frame difficulty (SPEC §7): σ, the variance of the Laplacian, on the GPU
+//! Frame difficulty (docs/measures.md#frame-difficulty (§7)): σ, the variance of the Laplacian, on the GPU
 //! (`shaders/laplacian.wgsl`; f64 reference [`crate::measures::cpu::variance_of_laplacian`]).
 //! The context volume ν is [`crate::measures::context_volume`], the pose novelty η
 //! [`crate::measures::PoseNovelty`].

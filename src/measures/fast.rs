@@ -1,4 +1,4 @@
-//! The fast f32 DCRE kernel (SPEC §4 with the public evaluation's `f32` arithmetic): the
+//! The fast f32 DCRE kernel (docs/measures.md#dcre (§4) with the public evaluation's `f32` arithmetic): the
 //! [`crate::measures::DcreBackend::Fast`] backend of [`crate::measures::DcreScorer`], also run by
 //! the evaluation's PNG path.
 //!

@@ -1,4 +1,4 @@
-//! Convex hull volume in 3D (quickhull, f64), for the context volume ν of SPEC §7.
+//! Convex hull volume in 3D (quickhull, f64), for the context volume ν of docs/measures.md#frame-difficulty (§7).
 //!
 //! Robust by construction: points are snapped to an integer grid (2^26 steps across their extent)
 //! and every predicate is exact in `i128`, so degenerate inputs (fewer than 4 points, duplicates,
@@ -217,7 +217,7 @@ pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
     six_volume.unsigned_abs() as f64 / 6.0 * step * step * step
 }
 
-/// ν ("Context", SPEC §7): volume in m³ of the convex hull of the frame's back-projected valid
+/// ν ("Context", docs/measures.md#frame-difficulty (§7)): volume in m³ of the convex hull of the frame's back-projected valid
 /// depth points (every `stride`-th row and column; 1 = all pixels) together with the camera centre
 /// (the camera-frame origin). 0 when degenerate (flat, fewer than 4 points).
 ///

@@ -1,4 +1,4 @@
-//! The benchmark's measures (SPEC §4–§7, §9): DCRE, pose errors, scene change, frame difficulty,
+//! The benchmark's measures (docs/README.md §4–§7, §9): DCRE, pose errors, scene change, frame difficulty,
 //! object re-localization. Each GPU measure has an f64 CPU reference computed from its own formulas
 //! in [`cpu`].
 //!

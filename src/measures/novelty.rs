@@ -1,4 +1,4 @@
-//! η ("PoseNovelity", SPEC §7): `min_j DCRE_px(P, P'_j)` over the training poses — the smallest
+//! η ("PoseNovelity", docs/measures.md#frame-difficulty (§7)): `min_j DCRE_px(P, P'_j)` over the training poses — the smallest
 //! DCRE (non-strict, in pixels: DCRE · √(w²+h²)) of the query's depth at its ground-truth pose `P`
 //! with a training pose in place of the prediction. Exact brute force through [`DcreScorer`] on
 //! any [`DcreBackend`]; the approximate CPU mode is [`crate::measures::cpu::pose_novelty_approx`],

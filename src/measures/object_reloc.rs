@@ -1,4 +1,4 @@
-//! Object re-localization (SPEC §9, the "Obj." column), on the CPU.
+//! Object re-localization (docs/measures.md#object-relocalization (§9), the "Obj." column), on the CPU.
 
 use glam::DMat4;
 
@@ -17,7 +17,7 @@ pub(crate) const OBJECT_DCRE_THRESHOLD: f64 = 0.05;
 ///
 /// `motions` holds `(instance id, T_o)` with `T_o` the object's reference→rescan world transform.
 /// An object qualifies when its pixels (`L = id` and `D ≠ 0`) are at least 10% of the valid pixels;
-/// it counts when the DCRE (SPEC §4, f64, non-strict) restricted to its pixels, with
+/// it counts when the DCRE (docs/measures.md#dcre (§4), f64, non-strict) restricted to its pixels, with
 /// `P_o = T_o⁻¹·P` as ground truth and `pred` as prediction, is `< 0.05`. When several count, the
 /// one with the smallest DCRE is returned. Whether the frame failed (`DCRE ≥ 0.15`) is the caller's
 /// test. Panics when the images' sizes differ from `k` (a programmer error).

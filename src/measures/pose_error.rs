@@ -1,4 +1,4 @@
-//! Absolute pose errors (SPEC §5): `Δt = ‖t̂ − t‖` in metres and `Δθ = 2·acos(|q·q̂|)` in degrees.
+//! Absolute pose errors (docs/measures.md#pose-errors (§5)): `Δt = ‖t̂ − t‖` in metres and `Δθ = 2·acos(|q·q̂|)` in degrees.
 
 use crate::camera::Pose;
 

@@ -1,4 +1,4 @@
-//! The one front door of DCRE (SPEC §4): [`DcreScorer`] scores one depth against many predicted
+//! The one front door of DCRE (docs/measures.md#dcre (§4)): [`DcreScorer`] scores one depth against many predicted
 //! poses with the [`DcreBackend`] the caller chose, or the one [`DcreBackend::auto`] picks for the
 //! adapter.
 //!
@@ -25,7 +25,7 @@ use crate::measures::fast::{self, Simd};
 /// Which implementation computes DCRE.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum DcreBackend {
-    /// The f64 CPU reference of SPEC §4 ([`crate::measures::cpu::dcre`]): a plain loop, slow, the
+    /// The f64 CPU reference of docs/measures.md#dcre (§4) ([`crate::measures::cpu::dcre`]): a plain loop, slow, the
     /// ground truth the other two are tested against.
     Reference,
     /// The f32 CPU kernel with the public evaluation's f32 semantics: vectorized (AVX2 when the CPU

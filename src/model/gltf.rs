@@ -1,4 +1,4 @@
-//! glTF 2.0 loader (`.gltf` with external or data-URI buffers, `.glb`) (SPEC §3).
+//! glTF 2.0 loader (`.gltf` with external or data-URI buffers, `.glb`) (docs/rendering.md#models (§3)).
 //!
 //! * The default scene (else the first scene) is walked depth-first in document order of the
 //!   children, composing node transforms (`world = parent · local`); positions are transformed to

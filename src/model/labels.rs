@@ -1,4 +1,4 @@
-//! Joining the `objectId` labels of a 3RScan/RIO10 labels PLY onto an OBJ model (SPEC §3).
+//! Joining the `objectId` labels of a 3RScan/RIO10 labels PLY onto an OBJ model (docs/rendering.md#models (§3)).
 //!
 //! In 3RScan v2 the OBJ and the PLY have the same vertices in the same order, so the id is taken by
 //! position index ([`LabelJoin::ByIndex`]). Where the counts differ, every OBJ position takes the id

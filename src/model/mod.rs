@@ -1,4 +1,4 @@
-//! Models: triangle meshes with optional UVs + texture, vertex colours and instance ids (SPEC §3).
+//! Models: triangle meshes with optional UVs + texture, vertex colours and instance ids (docs/rendering.md#models (§3)).
 //!
 //! A [`Model`] is a plain CPU mesh with one index space: every vertex has a position and, when the
 //! model has them, a UV, a colour and an instance id. Loaders that read formats with separate

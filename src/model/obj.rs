@@ -1,4 +1,4 @@
-//! OBJ + MTL + texture loader (SPEC §3).
+//! OBJ + MTL + texture loader (docs/rendering.md#models (§3)).
 //!
 //! The OBJ geometry is parsed here rather than with `tobj`'s mesh export: with separate position
 //! and UV indices `tobj` renumbers positions per mesh (first use order), which loses the OBJ

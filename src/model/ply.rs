@@ -1,4 +1,4 @@
-//! PLY reader (SPEC §3): ASCII, binary little-endian and binary big-endian.
+//! PLY reader (docs/rendering.md#models (§3)): ASCII, binary little-endian and binary big-endian.
 //!
 //! The header is parsed into elements and typed properties. Vertex properties are read **by name**:
 //! `x y z` (any numeric type), `red green blue [alpha]` (integer types as 0–255, float types as

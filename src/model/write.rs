@@ -1,4 +1,4 @@
-//! Writers for the 3RScan / RIO10 model files (SPEC §3, §11): `mesh.obj` + `mesh.refined.mtl` +
+//! Writers for the 3RScan / RIO10 model files (docs/README.md §3, §11): `mesh.obj` + `mesh.refined.mtl` +
 //! `mesh.refined_0.png`, and the labels PLY (`labels.ply`).
 //!
 //! Vertex order: when the model has [`Model::source_index`] (an OBJ whose vertices were split at

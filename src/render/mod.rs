@@ -1,4 +1,4 @@
-//! The renderers `R_C`, `R_D`, `R_S` of SPEC §2.
+//! The renderers `R_C`, `R_D`, `R_S` of docs/rendering.md#renderers (§2).
 //!
 //! Upload a [`Model`] once ([`Renderer::upload`] → [`GpuModel`]), then render it from many poses.
 //! One pass writes colour (RGBA8), linear z-depth (`R32Float`, metres, 0 = no surface) and the

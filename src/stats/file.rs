@@ -1,4 +1,4 @@
-//! The RIO10 per-frame statistics file `stats.txt` (SPEC §8): parse, format, read and write.
+//! The RIO10 per-frame statistics file `stats.txt` (docs/measures.md#filters (§8)): parse, format, read and write.
 //!
 //! Tab-separated text (shown here with spaces), one header line, one row per frame; the files
 //! [`write_stats`] writes start with a comment line giving the number of rows:
@@ -32,7 +32,7 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// One frame's statistics: scene change (SPEC §6) and frame difficulty (SPEC §7). NaN = undefined.
+/// One frame's statistics: scene change (docs/measures.md#scene-change (§6)) and frame difficulty (docs/measures.md#frame-difficulty (§7)). NaN = undefined.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StatsRow {
     /// Frame id, `seqXX_YY/frame-NNNNNN`.

@@ -1,4 +1,4 @@
-//! Per-frame scene-change and difficulty statistics (SPEC §6–§8) of a dataset, and the RIO10
+//! Per-frame scene-change and difficulty statistics (docs/README.md §6–§8) of a dataset, and the RIO10
 //! `stats.txt` file that holds them.
 //!
 //! Front doors:

@@ -196,7 +196,7 @@ fn normal_table() -> &'static [f32; 4096] {
 /// diagonal) and sensor noise after the camera's denoising (Gaussian, σ = 0.4 levels plus
 /// 0.08·√value; normals from a 4096-quantile table, 4 per random `u64`), quantised to RGBA8.
 ///
-/// The noise level sets the floor of the variance of the Laplacian (SPEC §7): white noise of σ
+/// The noise level sets the floor of the variance of the Laplacian (docs/measures.md#frame-difficulty (§7)): white noise of σ
 /// per channel gives ≈ 20·(0.67σ)² on the grey image. σ ≈ 1.3 at mid-grey keeps that floor near 15,
 /// so plain walls and blurred frames fall under the texture-less threshold (33) as in RIO10;
 /// the previous σ ≈ 5.5 put every frame above 90.

@@ -1,4 +1,4 @@
-//! A synthetic changing-scene dataset in the RIO10 layout (SPEC §11), the crate's embedded
+//! A synthetic changing-scene dataset in the RIO10 layout (docs/formats.md (§11)), the crate's embedded
 //! default dataset, and simulated re-localizers to evaluate on it.
 //!
 //! # Front door

@@ -13,7 +13,7 @@
 //! | [`SimKind::Noisy`] | Δt ~ N(0, (8 cm)²) per axis, angle ~ \|N(0, 4°)\|, 5% no prediction |
 //! | [`SimKind::Failing`] | 55% no prediction, 10% all-NaN pose, the rest noisy |
 //! | [`SimKind::Outliers`] | 70% accurate, 30% gross outliers: turned 180° about the vertical axis through the centre of the scene's training cameras (the "wrong room half") |
-//! | [`SimKind::Object`] | on frames where a rigidly moved object covers ≥ 20% of the valid pixels of `instances.png` (rendered from `mesh.obj` where the sequence has none, as RIO10 test sequences), the pose relative to that object `P_o = T_o⁻¹·P` (SPEC §9, plus accurate noise); elsewhere accurate |
+//! | [`SimKind::Object`] | on frames where a rigidly moved object covers ≥ 20% of the valid pixels of `instances.png` (rendered from `mesh.obj` where the sequence has none, as RIO10 test sequences), the pose relative to that object `P_o = T_o⁻¹·P` (docs/measures.md#object-relocalization (§9), plus accurate noise); elsewhere accurate |
 //! | [`SimKind::Drift`] | error growing linearly along the sequence: frame i of n is off by `0.3 m · i/(n−1)` along a fixed random direction and `10° · i/(n−1)` about a fixed axis, plus accurate noise |
 
 use glam::{DMat4, DQuat, DVec3};

@@ -125,7 +125,7 @@ pub fn write_tiny(dir: &Path, n: u32) -> Tiny {
 }
 
 /// The pose a method outputs when it localizes against object 5's reference placement:
-/// `P_o = T_o⁻¹ · P` (SPEC §9).
+/// `P_o = T_o⁻¹ · P` (docs/measures.md#object-relocalization (§9)).
 pub fn object_pose(p: &Pose) -> Pose {
     p.transformed(object_motion().inverse())
 }
