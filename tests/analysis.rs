@@ -48,9 +48,11 @@ fn stats_round_trip_bit_exact() {
     b.pose_novelty = f64::NEG_INFINITY;
     write_stats(&path, &[a.clone(), b.clone()]).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text
-        .starts_with("frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"));
-    assert!(text.lines().nth(2).unwrap().contains("\tnan\tinf\t"), "{text}");
+    // The row-count comment, then RIO10's one header line.
+    assert!(text.starts_with(
+        "# rows: 2\nframe\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"
+    ));
+    assert!(text.lines().nth(3).unwrap().contains("\tnan\tinf\t"), "{text}");
     let back = read_stats(&path).unwrap();
     assert_eq!(back.len(), 2);
     assert_eq!(back[0], a);
