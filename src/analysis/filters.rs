@@ -233,7 +233,7 @@ impl FilterTable {
     }
 }
 
-/// The Markdown table of [`FilterTable::to_markdown`] (what `filters.md` holds and
+/// The Markdown table of `FilterTable::to_markdown` (what `filters.md` holds and
 /// `relocbench eval --stats` prints).
 impl fmt::Display for FilterTable {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -409,7 +409,7 @@ impl Dataset {
         Ok(Dataset { root, scenes, sequences, by_name, problems, scan_ids })
     }
 
-    /// Uses the sequence → 3RScan scan id map in `path` (see [`rscan::read_scan_ids`]) instead of
+    /// Uses the sequence → 3RScan scan id map in `path` (see `rscan::read_scan_ids`) instead of
     /// the dataset's `scan_ids.txt`.
     pub fn with_scan_ids(mut self, path: impl AsRef<Path>) -> Result<Dataset> {
         self.scan_ids = rscan::read_scan_ids(path.as_ref())?;
@@ -507,7 +507,7 @@ impl Dataset {
     /// The rigid object motions of rescan `seq` relative to its scene's reference scan, from
     /// `<root>/3RScan.json` (`scans[].rigid[]` of the scan whose `reference` is `seq`; see
     /// [`rscan::read_rscan_json`] for the units rule), found under the sequence's
-    /// [`Dataset::scan_id`]. Empty when the file is absent or does not mention `seq` (also for
+    /// `Dataset::scan_id`. Empty when the file is absent or does not mention `seq` (also for
     /// reference scans); an error when `seq` is mapped to an id the file does not list.
     pub fn object_motions(&self, seq: &str) -> Result<Vec<ObjectMotion>> {
         let path = self.root.join("3RScan.json");

@@ -2,7 +2,7 @@
 //!
 //! Every 16-bit PNG the crate reads goes through [`decode_png16_into`] (the evaluation's hot
 //! loop, into a reused buffer) or the readers built on it ([`read_png16`], [`read_depth_png`],
-//! [`read_ids_png`], and so [`DepthImage::load_png_mm`] and [`IdImage::load_png16`]). One rule
+//! `read_ids_png`, and so [`DepthImage::load_png_mm`] and `IdImage::load_png16`). One rule
 //! holds for all of them: the file must be 16-bit grayscale. An 8-bit file is refused with an
 //! [`Error::Parse`] naming the file: 8-bit samples cannot be millimetres of a room-sized scene
 //! (at most 0.255 m), so such a file is almost certainly a preview or a mask saved by mistake.
@@ -13,7 +13,7 @@
 //! ([`DEPTH_COMPRESSION`], [`DEPTH_FILTER`]): encoding costs more once, decoding costs less on
 //! every evaluation. Files are ordinary PNGs any decoder reads; `benches/synth.rs` measures the
 //! settings and BENCHMARKS.md lists the figures. Instance images are decoded only for `Obj.`, so
-//! they are written with the cheaper [`IDS_COMPRESSION`].
+//! they are written with the cheaper `IDS_COMPRESSION`.
 
 use std::path::Path;
 
@@ -79,7 +79,7 @@ impl RowFilter {
 }
 
 /// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with `compression` and
-/// `filter`, atomically ([`crate::output`]: on failure nothing is left). Errors: [`Error::Output`]
+/// `filter`, atomically (`crate::output`: on failure nothing is left). Errors: [`Error::Output`]
 /// when the file cannot be written.
 pub fn write_png16_with(
     path: &Path,

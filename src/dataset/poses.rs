@@ -67,15 +67,15 @@ pub struct Predictions {
 /// Parser options.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ParseOptions {
-    /// Skip malformed lines (counted in [`ParseIssues::skipped`]) instead of failing.
+    /// Skip malformed lines (counted in `ParseIssues::skipped`) instead of failing.
     pub lenient: bool,
 }
 
 impl Predictions {
     /// Predictions made in memory (another Rust tool's output, a simulated method): `(frame id,
     /// pose)` pairs, `None` = no prediction. A pose with non-finite entries counts as no prediction
-    /// and is listed in [`ParseIssues::no_prediction`] (its `line` is the 1-based entry number);
-    /// a repeated frame id is listed in [`ParseIssues::duplicates`] and the later entry wins.
+    /// and is listed in `ParseIssues::no_prediction` (its `line` is the 1-based entry number);
+    /// a repeated frame id is listed in `ParseIssues::duplicates` and the later entry wins.
     pub fn from_poses(method: &str, poses: impl IntoIterator<Item = (String, Option<Pose>)>) -> Predictions {
         let mut out = Predictions {
             method: method.to_string(),
@@ -282,7 +282,7 @@ fn read_pose_lines(path: &Path, options: ParseOptions, strict: bool) -> Result<P
 /// pose that is not finite. The format of prediction files and of `GT_RIO10.txt`; numbers use
 /// Rust's shortest round-trip formatting, so [`Predictions::read`] gives the same `f64` values back.
 ///
-/// The file is written atomically ([`crate::output`]): on failure nothing is left.
+/// The file is written atomically (`crate::output`): on failure nothing is left.
 ///
 /// Errors: [`Error::Output`] when the file cannot be written.
 pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<Pose>)]) -> Result<()> {
@@ -304,7 +304,7 @@ pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<
 
 /// Reads a pose list (`GT_RIO10.txt`) strictly: [`Predictions::read`] without leniency, and a frame
 /// listed twice (the error names both lines) or a quaternion whose norm is off by more than
-/// [`QUATERNION_NORM_TOLERANCE`] is an [`Error::Parse`] with file and line too (predictions stay
+/// `QUATERNION_NORM_TOLERANCE` is an [`Error::Parse`] with file and line too (predictions stay
 /// lenient: normalised and recorded). A line without a pose (`NaN` tokens, zero quaternion) gives
 /// a pose that is not [`Pose::is_valid`].
 pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {

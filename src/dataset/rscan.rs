@@ -3,13 +3,13 @@
 //!
 //! **Units.** 3RScan stores matrices as 16 numbers in column-major order. The file does not say
 //! whether translations are metres or millimetres, so [`read_rscan_json`] reads it from the data: a
-//! transform whose translation has a component larger than [`MM_THRESHOLD`] (20, far beyond any
+//! transform whose translation has a component larger than `MM_THRESHOLD` (20, far beyond any
 //! room measured in metres, far below any room measured in millimetres) is taken to be in
 //! millimetres and its translation is divided by 1000. The decision is per transform and reported
 //! in [`Transform::millimetres`]. Rotation parts are unit-free and kept as stored.
 //!
 //! **Scan ids.** `3RScan.json` names scans by 3RScan's hash ids, RIO10 by `seqXX_YY`. A
-//! two-column file ([`read_scan_ids`], `scan_ids.txt` in the dataset root or given with
+//! two-column file (`read_scan_ids`, `scan_ids.txt` in the dataset root or given with
 //! `relocbench eval --scan-ids`) maps one to the other; without it the sequence name is the id
 //! (as in the synthetic data).
 //!

@@ -38,7 +38,7 @@ impl Selection {
 
 impl<'a> Evaluation<'a> {
     /// Prepares the evaluation of `selection` in `data`: its ground-truth frames (frames without
-    /// ground truth are listed in [`Evaluation::dataset_problems`]), their depth PNGs and instance
+    /// ground truth are listed in `Evaluation::dataset_problems`), their depth PNGs and instance
     /// PNGs where present, the sequences' object motions (for `Obj.`) and model loaders.
     pub fn new(data: &'a Dataset, selection: &Selection, options: EvalOptions) -> Result<Self> {
         let seqs = selection.sequences(data)?;

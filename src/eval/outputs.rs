@@ -39,8 +39,8 @@ fn as_output(e: Error) -> Error {
 
 impl Report {
     /// Writes every output of `relocbench eval` into `out`: the text files of
-    /// [`Report::write_text_files`], `cumulative.{png,svg}`, and, when `stats` (rows of a
-    /// `stats.txt`, see [`analysis::read_stats`]) has frames of the evaluated sequences,
+    /// `Report::write_text_files`, `cumulative.{png,svg}`, and, when `stats` (rows of a
+    /// `stats.txt`, see `analysis::read_stats`) has frames of the evaluated sequences,
     /// `filters.{md,csv}` and `change_correlation.{png,svg}`.
     ///
     /// Errors: [`Error::Output`] naming what could not be written.

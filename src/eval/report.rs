@@ -18,7 +18,7 @@ pub(crate) const LISTED_EXAMPLES: usize = 5;
 pub struct ProblemList {
     /// Number of occurrences.
     pub count: usize,
-    /// The first [`LISTED_EXAMPLES`] occurrences, human-readable (`file:line: frame: message`).
+    /// The first `LISTED_EXAMPLES` occurrences, human-readable (`file:line: frame: message`).
     pub examples: Vec<String>,
 }
 
@@ -35,7 +35,7 @@ impl ProblemList {
 /// The input problems of one method, by kind, with examples.
 ///
 /// Serialised (in `summary.json`) as a list of `[kind, {count, examples}]` pairs in the order of
-/// [`MethodProblems::KINDS`].
+/// `MethodProblems::KINDS`.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct MethodProblems {
     /// Predicted frame ids that are not ground-truth frames of the selection (ignored).
@@ -101,7 +101,7 @@ impl Serialize for MethodProblems {
 
 /// Problems of the dataset side of an evaluation (not of one method).
 ///
-/// Serialised (in `summary.json`) as the list of [`DatasetProblems::lines`].
+/// Serialised (in `summary.json`) as the list of `DatasetProblems::lines`.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct DatasetProblems {
     /// Listed frames without a ground-truth pose (not evaluated); the examples are frame ids.

@@ -58,7 +58,7 @@ impl GpuOptions {
     }
 
     /// The defaults with the preference the environment variable `RELOCBENCH_ADAPTER` names
-    /// ([`AdapterPreference::from_env_value`]; unset or unknown values keep the default). For
+    /// (`AdapterPreference::from_env_value`; unset or unknown values keep the default). For
     /// programs such as the CLI; the library itself never reads the environment.
     pub fn from_env() -> Self {
         let preference = std::env::var("RELOCBENCH_ADAPTER")

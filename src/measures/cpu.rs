@@ -317,7 +317,7 @@ pub struct ApproxOptions {
     /// (1 = all pixels). Default 4 (1/16 of the pixels).
     pub pixel_stride: usize,
     /// Keep only this many training poses, the lowest by DCRE on a sparse pixel grid (every
-    /// [`PRUNE_STRIDE`]-th row and column, ≈ 2,000 pixels of a 540×960 frame). Default 64.
+    /// `PRUNE_STRIDE`-th row and column, ≈ 2,000 pixels of a 540×960 frame). Default 64.
     pub max_candidates: usize,
     /// Recompute the best candidate's DCRE on all pixels (default true). The result is then a true
     /// DCRE of one training pose, hence never below the exact minimum.
@@ -334,7 +334,7 @@ impl Default for ApproxOptions {
 }
 
 /// η approximated on the CPU (docs/measures.md#frame-difficulty (§7) allows it when labelled as such): prune the training poses to
-/// the `max_candidates` lowest by DCRE on a sparse grid ([`PRUNE_STRIDE`]), rank those by DCRE on
+/// the `max_candidates` lowest by DCRE on a sparse grid (`PRUNE_STRIDE`), rank those by DCRE on
 /// a `pixel_stride` subsample, and (with `refine`) recompute the winner on all pixels. Pixels.
 ///
 /// Pruning by the measure itself, rather than by camera distance and viewing angle as before, is

@@ -245,7 +245,7 @@ pub fn format_stats(rows: &[StatsRow]) -> String {
     out
 }
 
-/// Writes `rows` as a statistics file (columns in [`STATS_COLUMNS`] order, NaN as `nan`),
+/// Writes `rows` as a statistics file (columns in `STATS_COLUMNS` order, NaN as `nan`),
 /// atomically: complete or absent ([`Error::Output`] naming the file on failure). Frame ids must
 /// not be empty, start with `#` or contain tabs or line breaks ([`Error::Invalid`] otherwise).
 pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
