@@ -277,14 +277,10 @@ impl Report {
             "predicted",
             "failed",
             "object_relocalized",
-            "unknown_frames",
-            "duplicates",
-            "nan_predictions",
-            "non_unit_quaternions",
-            "skipped_lines",
-            "missing_depth",
         ];
-        let mut s = header.join(",") + "\n";
+        // The problem columns are the problem kinds, in their one listed order.
+        let mut s =
+            header.iter().chain(MethodProblems::KINDS.iter()).copied().collect::<Vec<_>>().join(",") + "\n";
         let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
         for m in &self.methods {
             let x = &m.summary;
