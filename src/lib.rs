@@ -9,6 +9,7 @@
 //! frame (x right, y down, z forward), pixel `(c, r)` has its centre at `(c, r)`, depth is z-depth
 //! in metres with 0 = no surface, instance id 0 = none.
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
 pub mod analysis;
 pub mod camera;
