@@ -10,43 +10,33 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use relocbench::analysis::*;
 use relocbench::glam::{DQuat, DVec3};
 use relocbench::stats::{read_stats, write_stats, StatsRow};
+use relocbench::synth::Rng;
 use relocbench::Pose;
 
 const FRAMES: usize = 165_744;
 
-/// Deterministic pseudo-random numbers in [0, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn stats(n: usize) -> Vec<StatsRow> {
-    let mut r = Lcg(1);
+    let mut r = Rng::new(1);
     (0..n)
         .map(|i| StatsRow {
             frame: format!("seq{:02}_{:02}/frame-{:06}", i % 10 + 1, i % 7 + 3, i),
-            nssd: r.next(),
-            nccoeff: 2.0 * r.next() - 1.0,
-            semantic_change: r.next(),
-            geometric_change: 500.0 * r.next(),
-            vol: 100.0 * r.next(),
-            context: 10.0 * r.next(),
-            pose_novelty: 19.0 + 1000.0 * r.next(),
+            nssd: r.f64(),
+            nccoeff: 2.0 * r.f64() - 1.0,
+            semantic_change: r.f64(),
+            geometric_change: 500.0 * r.f64(),
+            vol: 100.0 * r.f64(),
+            context: 10.0 * r.f64(),
+            pose_novelty: 19.0 + 1000.0 * r.f64(),
         })
         .collect()
 }
 
 fn dcre_maps(rows: &[StatsRow], methods: usize) -> Vec<(String, HashMap<String, Option<f64>>)> {
-    let mut r = Lcg(2);
+    let mut r = Rng::new(2);
     (0..methods)
         .map(|m| {
-            let map = rows
-                .iter()
-                .map(|row| (row.frame.clone(), (r.next() > 0.2).then(|| 0.5 * r.next())))
-                .collect();
+            let map =
+                rows.iter().map(|row| (row.frame.clone(), (r.f64() > 0.2).then(|| 0.5 * r.f64()))).collect();
             (format!("method {m}"), map)
         })
         .collect()
@@ -76,15 +66,15 @@ fn bench_tables(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("analysis/plot");
     g.sample_size(10);
-    let mut r = Lcg(3);
+    let mut r = Rng::new(3);
     let curves: Vec<MethodCurves> = (0..5)
         .map(|m| {
             let n = FRAMES * (5 - m) / 5;
             MethodCurves {
                 name: format!("method {m}"),
-                dcre: (0..n).map(|_| 0.3 * r.next().powi(2)).collect(),
-                translation_m: (0..n).map(|_| 0.6 * r.next().powi(2)).collect(),
-                rotation_deg: (0..n).map(|_| 25.0 * r.next().powi(2)).collect(),
+                dcre: (0..n).map(|_| 0.3 * r.f64().powi(2)).collect(),
+                translation_m: (0..n).map(|_| 0.6 * r.f64().powi(2)).collect(),
+                rotation_deg: (0..n).map(|_| 25.0 * r.f64().powi(2)).collect(),
                 total_frames: FRAMES,
             }
         })
@@ -97,7 +87,7 @@ fn bench_tables(c: &mut Criterion) {
 
 fn bench_sequence(c: &mut Criterion) {
     const N: usize = 3000;
-    let mut r = Lcg(4);
+    let mut r = Rng::new(4);
     let gt: Vec<Pose> = (0..N)
         .map(|i| {
             let t = i as f64 * 0.01;
@@ -111,17 +101,17 @@ fn bench_sequence(c: &mut Criterion) {
     let pred: Vec<Option<Pose>> = gt
         .iter()
         .map(|p| {
-            let u = r.next();
+            let u = r.f64();
             if u < 0.6 {
-                let q = DQuat::from_rotation_y((r.next() - 0.5).to_radians());
+                let q = DQuat::from_rotation_y((r.f64() - 0.5).to_radians());
                 Some(Pose::from_quat_translation(
                     p.quat() * q,
-                    p.center() + DVec3::splat(0.01 * (r.next() - 0.5)),
+                    p.center() + DVec3::splat(0.01 * (r.f64() - 0.5)),
                 ))
             } else if u < 0.9 {
                 Some(Pose::from_quat_translation(
-                    DQuat::from_rotation_z(6.0 * r.next()),
-                    DVec3::new(r.next(), r.next(), r.next()) * 3.0,
+                    DQuat::from_rotation_z(6.0 * r.f64()),
+                    DVec3::new(r.f64(), r.f64(), r.f64()) * 3.0,
                 ))
             } else {
                 None

@@ -7,28 +7,15 @@ mod common;
 use common::{cuboid, gpu, quad};
 use relocbench::glam::{DMat4, DQuat, DVec3, EulerRot, Vec3};
 use relocbench::render::cpu;
+use relocbench::synth::Rng;
 use relocbench::{FrameImages, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
-
-/// A tiny deterministic PRNG (xorshift64*), so the "random" scenes are the same on every run.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
 
 fn random_scene(rng: &mut Rng) -> Model {
     let mut m = Model::named("random");
     for id in 1..=6u32 {
         let c = DVec3::new(rng.range(-1.0, 1.0), rng.range(-0.8, 0.8), rng.range(2.0, 4.0));
         let s = DVec3::new(rng.range(0.1, 0.5), rng.range(0.1, 0.5), rng.range(0.1, 0.5));
-        let col = [(rng.next() * 255.0) as u8, (rng.next() * 255.0) as u8, (rng.next() * 255.0) as u8, 255];
+        let col = [(rng.f64() * 255.0) as u8, (rng.f64() * 255.0) as u8, (rng.f64() * 255.0) as u8, 255];
         let b = cuboid((c - s).as_vec3(), (c + s).as_vec3(), id, col);
         // A random rotation about the box centre.
         let rot = relocbench::glam::Affine3A::from_translation(c.as_vec3())
@@ -96,7 +83,7 @@ fn compare(gpu_img: &FrameImages, reference: &FrameImages) -> Agreement {
 #[test]
 fn gpu_matches_ray_casting_on_random_scenes() {
     let r = Renderer::new(gpu(), RenderOptions::default());
-    let mut rng = Rng(0x5EED_1234);
+    let mut rng = Rng::new(0x5EED_1234);
     // Awkward sizes: odd widths, not multiples of anything.
     let ks =
         [Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47), Intrinsics::new(45.0, 45.0, 18.0, 33.0, 37, 67)];
@@ -158,7 +145,7 @@ fn textured_quad_matches_bilinear_reference() {
 #[test]
 fn one_pixel_pose_shift_fails_the_comparison() {
     let r = Renderer::new(gpu(), RenderOptions::default());
-    let mut rng = Rng(0xBAD_5EED);
+    let mut rng = Rng::new(0xBAD_5EED);
     let k = Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47);
     let model = random_scene(&mut rng);
     let pose = random_pose(&mut rng);

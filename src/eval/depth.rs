@@ -98,14 +98,13 @@ mod tests {
     }
 
     fn random_depth(w: u32, h: u32, seed: u64) -> DepthImage {
-        let mut x = seed;
+        let mut rng = crate::synth::Rng::new(seed);
         Image::from_vec(
             w,
             h,
             (0..w * h)
                 .map(|_| {
-                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                    let u = (x >> 33) as f32 / (1u64 << 31) as f32;
+                    let u = rng.f64() as f32;
                     if u < 0.1 {
                         0.0
                     } else {

@@ -2,9 +2,9 @@
 
 mod context;
 pub(crate) mod readback;
+#[cfg(test)]
+mod shader_tests;
 pub(crate) mod shaders;
 pub(crate) mod types;
 
 pub use context::{AdapterPreference, Gpu, GpuOptions};
-#[doc(hidden)]
-pub use shaders::{Shader, ALL_SHADERS};

@@ -6,22 +6,20 @@ use std::mem::size_of;
 
 use crate::gpu::types::*;
 
-/// One embedded WGSL source file and the host's view of it. Public only for
-/// `tests/shader_validation.rs`, which checks the view against the WGSL with naga; not part of the
-/// designed API.
-#[doc(hidden)]
+/// One embedded WGSL source file and the host's view of it; `src/gpu/shader_tests.rs` checks the
+/// view against the WGSL with naga.
 #[derive(Clone, Copy, Debug)]
-pub struct Shader {
+pub(crate) struct Shader {
     /// The file name under `shaders/`.
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// The WGSL source.
-    pub source: &'static str,
+    pub(crate) source: &'static str,
     /// Every compute entry point and the workgroup size the host dispatches it with.
-    pub workgroup_sizes: &'static [(&'static str, [u32; 3])],
+    pub(crate) workgroup_sizes: &'static [(&'static str, [u32; 3])],
     /// WGSL struct name → size in bytes of its `#[repr(C)]` Rust twin.
-    pub struct_sizes: &'static [(&'static str, usize)],
+    pub(crate) struct_sizes: &'static [(&'static str, usize)],
     /// WGSL `u32` constant name → the value the host assumes.
-    pub u32_constants: &'static [(&'static str, u32)],
+    pub(crate) u32_constants: &'static [(&'static str, u32)],
 }
 
 impl Shader {
@@ -86,6 +84,6 @@ pub(crate) const LAPLACIAN: Shader = Shader {
     u32_constants: &[],
 };
 
-/// All shaders, for validation (`tests/shader_validation.rs`).
+/// All shaders, for validation (`src/gpu/shader_tests.rs`).
 #[doc(hidden)]
-pub const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN];
+pub(crate) const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN];

@@ -1,5 +1,5 @@
 //! `#[repr(C)]` structs shared with WGSL and the workgroup size of every compute entry point. Plain
-//! arrays only, explicit padding, size assertions. `tests/shader_validation.rs` reads each shader
+//! arrays only, explicit padding, size assertions. `src/gpu/shader_tests.rs` reads each shader
 //! with naga and checks every size and workgroup size listed in `src/gpu/shaders.rs` against
 //! these, so a drift on either side fails a CPU-only test.
 
@@ -109,7 +109,7 @@ pub(crate) fn u64_of(words: [u32; 2]) -> u64 {
 }
 
 // Workgroup sizes, one constant per compute entry point. Each WGSL `@workgroup_size` uses the same
-// literal (checked by `tests/shader_validation.rs`); the host's dispatch grids divide by these.
+// literal (checked by `src/gpu/shader_tests.rs`); the host's dispatch grids divide by these.
 
 /// `shaders/dcre.wgsl` `row_main`: rows per workgroup (one invocation per row).
 pub(crate) const DCRE_ROW_WORKGROUP: u32 = 64;

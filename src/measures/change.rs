@@ -230,11 +230,8 @@ mod tests {
     use crate::measures::cpu;
     use crate::render::FrameImages;
 
-    fn frame(seed: &mut u64, w: u32, h: u32, constant: bool) -> FrameImages {
-        let mut next = || {
-            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (*seed >> 33) as u32
-        };
+    fn frame(rng: &mut crate::synth::Rng, w: u32, h: u32, constant: bool) -> FrameImages {
+        let mut next = || (rng.next_u64() >> 33) as u32;
         let color = (0..w * h)
             .map(|_| if constant { [7, 7, 7, 255] } else { [next() as u8, next() as u8, next() as u8, 255] })
             .collect();
@@ -250,10 +247,10 @@ mod tests {
     /// The GPU's integer-sum formulation of ρ_v and ζ_v equals the two-pass f64 reference.
     #[test]
     fn integer_sums_match_the_two_pass_reference() {
-        let mut seed = 3;
+        let mut rng = crate::synth::Rng::new(3);
         for (w, h, constant) in [(1, 1, false), (13, 7, false), (64, 48, false), (9, 9, true)] {
-            let a = frame(&mut seed, w, h, false);
-            let b = frame(&mut seed, w, h, constant);
+            let a = frame(&mut rng, w, h, false);
+            let b = frame(&mut rng, w, h, constant);
             let (rho, zeta) = cpu::change_sums(&a, &b).colour_measures();
             let reference = cpu::change(&a, &b);
             assert!((rho - reference.rho_v).abs() < 1e-12, "{rho} vs {}", reference.rho_v);

@@ -203,11 +203,10 @@ mod tests {
     use glam::{DMat4, DQuat, DVec3};
 
     fn pixels(n: usize, seed: u64) -> Vec<u16> {
-        let mut x = seed;
+        let mut rng = crate::synth::Rng::new(seed);
         (0..n)
             .map(|_| {
-                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                let u = (x >> 40) as u16;
+                let u = (rng.next_u64() >> 40) as u16;
                 if u.is_multiple_of(10) {
                     0
                 } else {

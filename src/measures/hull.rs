@@ -232,10 +232,7 @@ pub fn context_volume(depth: &DepthImage, k: &Intrinsics, stride: usize) -> f64 
 mod tests {
     use super::*;
 
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (*seed >> 11) as f64 / (1u64 << 53) as f64
-    }
+    use crate::synth::Rng;
 
     #[test]
     fn unit_cube_and_interior_points() {
@@ -243,9 +240,9 @@ mod tests {
             .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
             .collect();
         assert!((convex_hull_volume(&pts) - 1.0).abs() < 1e-12);
-        let mut s = 7;
+        let mut s = Rng::new(7);
         for _ in 0..2000 {
-            pts.push(DVec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)));
+            pts.push(DVec3::new(s.f64(), s.f64(), s.f64()));
         }
         // Duplicates and points on faces too.
         pts.extend_from_slice(&pts.clone()[..50]);
@@ -268,10 +265,10 @@ mod tests {
 
     #[test]
     fn random_points_in_a_ball_and_a_tetrahedron() {
-        let mut s = 11;
+        let mut s = Rng::new(11);
         let mut pts = Vec::new();
         while pts.len() < 20000 {
-            let p = DVec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 2.0 - 1.0;
+            let p = DVec3::new(s.f64(), s.f64(), s.f64()) * 2.0 - 1.0;
             if p.length() <= 1.0 {
                 pts.push(p);
             }

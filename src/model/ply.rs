@@ -181,6 +181,14 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                 let count = count
                     .parse::<usize>()
                     .map_err(|_| err(line_no, format!("bad element count \"{count}\"")))?;
+                if matches!(name, "vertex" | "face") {
+                    if let Some(first) = elements.iter().find(|e| e.name == name) {
+                        return Err(err(
+                            line_no,
+                            format!("a second `element {name}` (the first is on line {})", first.line),
+                        ));
+                    }
+                }
                 elements.push(Element {
                     name: name.to_string(),
                     count,
@@ -612,5 +620,19 @@ property float z\nend_header\n0 0 0\n1 x 0\n";
 property float z\nend_header\n0 0 0\n1 0\n";
         let e = parse(s).unwrap_err().to_string();
         assert!(e.contains("truncated") && e.contains("vertex 1 of 2"), "{e}");
+    }
+
+    /// A fuzz finding (ply_ascii, ply_binary_le/be): a second `element vertex` with more
+    /// properties than the first indexed past the first one's property slots (a panic).
+    #[test]
+    fn a_second_vertex_element_is_an_error_at_its_line() {
+        let s = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n\
+property float z\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n\
+property uchar red\nend_header\n0 0 0\n0 0 0 9\n";
+        let e = parse(s).unwrap_err().to_string();
+        assert!(
+            e.contains("t.ply:7") && e.contains("second `element vertex`") && e.contains("line 3"),
+            "{e}"
+        );
     }
 }

@@ -1,8 +1,8 @@
 //! Every WGSL file parses and validates with naga, on the CPU (no adapter needed). All failures are
 //! reported at once.
 
-use relocbench::gpu::ALL_SHADERS;
-use relocbench::wgpu::naga;
+use super::shaders::{Shader, ALL_SHADERS};
+use wgpu::naga;
 
 #[test]
 fn every_shader_validates() {
@@ -67,7 +67,7 @@ fn reflection_catches_a_drifted_shader() {
 }
 
 /// The host's listed assumptions about `shader` that `source` contradicts.
-fn disagreements(shader: &relocbench::gpu::Shader, source: &str) -> Vec<String> {
+fn disagreements(shader: &Shader, source: &str) -> Vec<String> {
     let mut failures = Vec::new();
     let module = naga::front::wgsl::parse_str(source).expect("parses");
     let mut compute = 0;
