@@ -1,15 +1,11 @@
-//! `relocbench render`: a model rendered at the poses of a sequence.
-//!
-//! [`render_frames`] and [`save_frame_images`] are library-shaped (they return
-//! [`relocbench::Result`] and print nothing); they belong in `relocbench::render`, which this
-//! binary's owner does not edit, and stay private here until it takes them.
+//! `relocbench render`: a model rendered at the poses of a sequence
+//! ([`relocbench::render::render_views`]).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use relocbench::dataset::FrameEntry;
-use relocbench::eval::Progress;
-use relocbench::image::preview;
-use relocbench::{FrameImages, Gpu, Intrinsics, Model, Pose, Renderer, Targets};
+use relocbench::render::render_views;
+use relocbench::Gpu;
 
 use super::common::{check_out_dir, gpu_options, lib, CliResult, Failure, Ui};
 
@@ -26,52 +22,6 @@ fn parse_frames(spec: &str) -> CliResult<Option<Vec<u32>>> {
         })
         .collect::<CliResult<Vec<u32>>>()
         .map(Some)
-}
-
-/// Writes the images of frame `index` into `dir` under RIO10's names: `frame-NNNNNN.color.png`,
-/// `.rendered.depth.png` (16-bit millimetres), `.instances.png` (16-bit ids), plus the
-/// colour-mapped `.depth.preview.png` and `.instances.preview.png`. Returns the paths written.
-/// A target missing from `images` is an error ([`relocbench::Error::Invalid`]).
-fn save_frame_images(images: &FrameImages, dir: &Path, index: u32) -> relocbench::Result<Vec<PathBuf>> {
-    let missing =
-        |what: &str| relocbench::Error::invalid(format!("frame {index}"), format!("no {what} image"));
-    let color = images.color.as_ref().ok_or_else(|| missing("colour"))?;
-    let depth = images.depth.as_ref().ok_or_else(|| missing("depth"))?;
-    let ids = images.ids.as_ref().ok_or_else(|| missing("instance"))?;
-    let path = |suffix: &str| dir.join(format!("frame-{index:06}.{suffix}"));
-    let paths =
-        ["color.png", "rendered.depth.png", "instances.png", "depth.preview.png", "instances.preview.png"]
-            .map(path);
-    color.save_png(&paths[0])?;
-    depth.save_png_mm(&paths[1])?;
-    ids.save_png16(&paths[2])?;
-    preview::depth(depth).save_png(&paths[3])?;
-    preview::ids(ids).save_png(&paths[4])?;
-    Ok(paths.into())
-}
-
-/// Renders `model` with intrinsics `k` at every `(frame index, pose)` of `frames` on `gpu` and
-/// writes each frame's images into `out` (created if needed) with [`save_frame_images`].
-/// `progress` sees one stage `"rendering"` of one step per frame.
-fn render_frames(
-    gpu: &Gpu,
-    model: &Model,
-    k: &Intrinsics,
-    frames: &[(u32, Pose)],
-    out: &Path,
-    progress: &dyn Progress,
-) -> relocbench::Result<()> {
-    let renderer = Renderer::new(gpu, Default::default());
-    let gm = renderer.upload(model)?;
-    std::fs::create_dir_all(out).map_err(|e| relocbench::Error::output(out, e))?;
-    progress.start("rendering", frames.len() as u64);
-    for (index, pose) in frames {
-        let images = renderer.render_images(&gm, pose, k, Targets::ALL)?;
-        save_frame_images(&images, out, *index)?;
-        progress.advance(1);
-    }
-    progress.finish();
-    Ok(())
 }
 
 /// `--out` is checked first (exit 1 before any work).
@@ -121,7 +71,7 @@ pub(crate) fn run(
     let m = lib(model_seq.load_model())?;
     let gpu = lib(Gpu::new(&gpu_options()))?;
     ui.note(format!("rendering {} on {}", m.name, gpu.describe()));
-    lib(render_frames(&gpu, &m, &sequence.intrinsics, &poses, out, ui))?;
+    lib(render_views(&gpu, &m, &sequence.intrinsics, &poses, out, ui))?;
     ui.note(format!("wrote {} frame(s) to {}", poses.len(), out.display()));
     Ok(())
 }

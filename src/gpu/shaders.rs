@@ -9,6 +9,7 @@ use crate::gpu::types::*;
 /// One embedded WGSL source file and the host's view of it; `src/gpu/shader_tests.rs` checks the
 /// view against the WGSL with naga.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(not(test), allow(dead_code))] // the host's view is read by the reflection test
 pub(crate) struct Shader {
     /// The file name under `shaders/`.
     pub(crate) name: &'static str,
@@ -85,5 +86,5 @@ pub(crate) const LAPLACIAN: Shader = Shader {
 };
 
 /// All shaders, for validation (`src/gpu/shader_tests.rs`).
-#[doc(hidden)]
+#[cfg(test)]
 pub(crate) const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN];

@@ -18,6 +18,9 @@
 //! ```
 
 pub mod cpu;
+mod views;
+
+pub use views::render_views;
 
 use std::collections::HashMap;
 use std::sync::Mutex;
