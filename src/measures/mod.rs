@@ -20,6 +20,7 @@ mod hull;
 mod kernels;
 mod novelty;
 mod object_reloc;
+mod prune;
 mod scorer;
 
 pub use change::{Change, ChangeMeasures};
@@ -29,4 +30,5 @@ pub use difficulty::VarianceOfLaplacian;
 pub use hull::{context_volume, convex_hull_volume};
 pub use novelty::PoseNovelty;
 pub use object_reloc::object_relocalization;
+pub use prune::NoveltySearch;
 pub use scorer::{DcreBackend, DcreScorer};

@@ -197,6 +197,7 @@ impl<'d> Statistics<'d> {
             seq: 0,
             pos: 0,
             models: None,
+            hint: None,
             ready: VecDeque::new(),
             started: false,
             done: false,
@@ -239,6 +240,7 @@ impl<'d> Statistics<'d> {
         m: &GpuModel,
         m_ref: &GpuModel,
         frames: &[(String, Pose)],
+        hint: &mut Option<usize>,
     ) -> Result<Vec<StatsRow>> {
         // On a CPU adapter (lavapipe) the CPU measures are faster and run in parallel over frames:
         // σ on the colour file (the f64 reference; agrees with the GPU's exact integer sums to
@@ -288,6 +290,13 @@ impl<'d> Statistics<'d> {
             };
             staged.push(Staged { id, pose, change, sigma, depth, eta });
         }
+        // Exact η on the CPU: frame after frame (each search parallel over its candidates), seeded
+        // with the previous frame's winner — consecutive frames are millimetres apart.
+        for s in staged.iter_mut().filter(|s| matches!(s.eta, Eta::ExactCpu)) {
+            let found = self.novelty.search(&s.depth, &k, s.pose, &p.train, *hint)?;
+            *hint = found.best.or(*hint);
+            s.eta = Eta::Done(found.eta);
+        }
         let (stride, train) = (self.options.context_stride, &p.train);
         staged
             .into_par_iter()
@@ -300,7 +309,7 @@ impl<'d> Statistics<'d> {
                 let eta = match s.eta {
                     Eta::Done(v) => v,
                     Eta::Approx(o) => cpu::pose_novelty_approx(&s.depth, &k, s.pose, train, o),
-                    Eta::ExactCpu => self.novelty.exact(DepthSource::Image(&s.depth), &k, s.pose, train)?,
+                    Eta::ExactCpu => unreachable!("computed above"),
                 };
                 Ok(StatsRow {
                     frame: s.id.clone(),
@@ -328,7 +337,7 @@ enum Sigma {
 enum Eta<'o> {
     Done(f64),
     Approx(&'o ApproxOptions),
-    /// Exact on a CPU backend of [`PoseNovelty`], on the CPU stage.
+    /// Exact on a CPU backend of [`PoseNovelty`], after the GPU stage.
     ExactCpu,
 }
 
@@ -352,6 +361,8 @@ struct StatsRows<'s, 'd> {
     pos: usize,
     /// The current sequence's uploaded rescan and reference models.
     models: Option<(GpuModel, GpuModel)>,
+    /// The previous frame's η winner in the current sequence's training poses.
+    hint: Option<usize>,
     ready: VecDeque<StatsRow>,
     started: bool,
     done: bool,
@@ -376,6 +387,7 @@ impl StatsRows<'_, '_> {
             self.seq += 1;
             self.pos = 0;
             self.models = None;
+            self.hint = None;
         }
         let Some(p) = plan.get(self.seq) else { return Ok(false) };
         if self.models.is_none() {
@@ -386,7 +398,7 @@ impl StatsRows<'_, '_> {
         }
         let (m, m_ref) = self.models.as_ref().expect("uploaded above");
         let end = (self.pos + self.stats.options.chunk).min(p.frames.len());
-        let rows = self.stats.chunk(p, m, m_ref, &p.frames[self.pos..end])?;
+        let rows = self.stats.chunk(p, m, m_ref, &p.frames[self.pos..end], &mut self.hint)?;
         self.ready.extend(rows);
         self.progress.advance((end - self.pos) as u64);
         self.pos = end;

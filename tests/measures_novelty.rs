@@ -1,0 +1,140 @@
+//! Exact pose novelty η by lower-bound pruning ([`PoseNovelty::search`] on the fast CPU backend):
+//! bit-identical to the brute force [`cpu::pose_novelty_f32`] on trajectory-shaped and random
+//! training sets of rendered depth, with the previous frame's winner as hint or none, ≥ 10× fewer
+//! pixel evaluations than the brute force at 5,000 trajectory-shaped training poses, and negative
+//! controls (a perturbed value and a wrong winner are told apart by the same comparison).
+//!
+//! Tolerance: none — equality of the f64 bits.
+
+mod common;
+
+use common::{cuboid, gpu, quad, Rng};
+use relocbench::glam::{DQuat, DVec3, Vec3};
+use relocbench::measures::{cpu, DcreBackend, NoveltySearch, PoseNovelty, ReduceStrategy};
+use relocbench::{DepthImage, Intrinsics, Pose, RenderOptions, Renderer, Targets};
+
+fn room() -> relocbench::Model {
+    let mut m = cuboid(Vec3::new(-3., -3., -1.), Vec3::new(3., 3., 2.5), 1, [180, 180, 170, 255]);
+    m.append(&cuboid(Vec3::new(-1., 0.5, -1.), Vec3::new(0.2, 1.5, 0.0), 2, [120, 40, 40, 255]));
+    m.append(&cuboid(Vec3::new(1.0, -2.0, -1.), Vec3::new(2.0, -1.0, 1.2), 3, [40, 40, 160, 255]));
+    m.append(&quad(
+        Vec3::new(-2.5, 2.9, 0.0),
+        Vec3::new(-1.5, 2.9, 0.0),
+        Vec3::new(-1.5, 2.9, 1.0),
+        Vec3::new(-2.5, 2.9, 1.0),
+        4,
+    ));
+    m
+}
+
+/// A hand-held scan around the room: a loop with height and gaze wobble.
+fn pose_at(t: f64, wobble: f64) -> Pose {
+    let eye = DVec3::new(2.0 * (t * 0.9).cos(), 2.0 * (t * 0.9).sin(), 1.0 + 0.3 * (t * 2.3 + wobble).sin());
+    let target = DVec3::new(0.3 * (t * 1.7).sin(), 0.3 * (t * 1.3).cos(), 0.4 + wobble);
+    Pose::look_at(eye, target, DVec3::Z).unwrap()
+}
+
+/// `n` training poses along one loop of the scan (consecutive poses millimetres apart at 5,000).
+fn trajectory(n: usize) -> Vec<Pose> {
+    (0..n).map(|i| pose_at(i as f64 * 7.0 / n as f64, 0.0)).collect()
+}
+
+fn novelty() -> PoseNovelty {
+    PoseNovelty::with_backend(Some(gpu()), DcreBackend::Fast, ReduceStrategy::Auto).unwrap()
+}
+
+fn depth_at(r: &Renderer, g: &relocbench::GpuModel, pose: &Pose, k: &Intrinsics) -> DepthImage {
+    r.render_images(g, pose, k, Targets::DEPTH).unwrap().depth.unwrap()
+}
+
+/// Runs `queries` (consecutive frames of a second pass through the room) against `train`, each
+/// seeded with the previous frame's winner, checks every η against the brute force bit for bit and
+/// returns the searches.
+fn check_against_brute_force(train: &[Pose], queries: &[Pose], k: &Intrinsics) -> Vec<NoveltySearch> {
+    let r = Renderer::new(gpu(), RenderOptions::default());
+    let g = r.upload(&room()).unwrap();
+    let nov = novelty();
+    let mut hint = None;
+    let mut out = Vec::new();
+    for (q, gt) in queries.iter().enumerate() {
+        let depth = depth_at(&r, &g, gt, k);
+        let brute = cpu::pose_novelty_f32(&depth, k, gt, train);
+        let s = nov.search(&depth, k, gt, train, hint).unwrap();
+        assert_eq!(s.eta.to_bits(), brute.to_bits(), "query {q}: pruned {} vs brute force {brute}", s.eta);
+        let unseeded = nov.search(&depth, k, gt, train, None).unwrap();
+        assert_eq!(unseeded.eta.to_bits(), brute.to_bits(), "query {q} without hint");
+        assert_eq!(nov.exact(relocbench::measures::DepthSource::Image(&depth), k, gt, train).unwrap(), brute);
+        hint = s.best;
+        out.push(s);
+    }
+    out
+}
+
+#[test]
+fn pruned_equals_brute_force_on_a_trajectory() {
+    let k = Intrinsics::RIO10.scaled(0.125); // 68×120
+    let train = trajectory(600);
+    let queries: Vec<Pose> = (0..6).map(|i| pose_at(1.0 + i as f64 * 0.004, 0.2)).collect();
+    check_against_brute_force(&train, &queries, &k);
+}
+
+#[test]
+fn pruned_equals_brute_force_on_random_poses() {
+    let k = Intrinsics::RIO10.scaled(0.125);
+    let mut rng = Rng(7);
+    let mut random = || {
+        let eye = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
+        let target = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
+        Pose::look_at(eye, target + DVec3::new(0.01, 0.0, 0.0), DVec3::Z).unwrap()
+    };
+    let train: Vec<Pose> = (0..400).map(|_| random()).collect();
+    // Random queries, and one pose of the set itself (η = 0 exactly), and one pose a hair from it.
+    let mut queries: Vec<Pose> = (0..4).map(|_| random()).collect();
+    queries.push(train[17]);
+    queries.push(train[17].transformed(relocbench::glam::DMat4::from_quat(DQuat::from_rotation_z(1e-4))));
+    let s = check_against_brute_force(&train, &queries, &k);
+    assert!(s[4].eta < 1e-3, "a training pose itself: η = {} px", s[4].eta);
+}
+
+/// At 5,000 trajectory-shaped training poses the pruned search evaluates ≥ 10× fewer pixels than
+/// the brute force, per query (the figure is printed; benches/measures.rs times it). The saving
+/// of any partial-sum bound in an even pixel order is about `n / Σ_j min(1, S*/S_j)` (`S*` the
+/// winner's DCRE): it shrinks as η grows. Here the queries are a rescan 5 cm off the scan
+/// (η ≈ 4 px, the floor 17×); at 15 cm (η ≈ 12.7 px) the floor, and the search, give 6.9×
+/// (docs/scale.md).
+#[test]
+fn pruning_saves_tenfold_at_5000_trajectory_poses() {
+    let k = Intrinsics::RIO10.scaled(0.25); // 135×240
+    let train = trajectory(5000);
+    let queries: Vec<Pose> = (0..4).map(|i| pose_at(3.0 + i as f64 * 0.003, 0.05)).collect();
+    let s = check_against_brute_force(&train, &queries, &k);
+    for (q, s) in s.iter().enumerate() {
+        let ratio = s.brute_force_evaluations as f64 / s.pixel_evaluations as f64;
+        println!(
+            "query {q}: η = {:.3} px, {} of {} pixel evaluations ({ratio:.1}× fewer)",
+            s.eta, s.pixel_evaluations, s.brute_force_evaluations
+        );
+        assert!(ratio >= 10.0, "query {q}: only {ratio:.1}× fewer pixel evaluations");
+    }
+}
+
+/// Negative controls for the comparison itself: a value one ulp off, and the value of the
+/// second-best training pose, both fail the bit equality the tests above rely on.
+#[test]
+fn the_comparison_tells_a_perturbed_value_and_a_wrong_winner() {
+    let k = Intrinsics::RIO10.scaled(0.125);
+    let r = Renderer::new(gpu(), RenderOptions::default());
+    let g = r.upload(&room()).unwrap();
+    let train = trajectory(300);
+    let gt = pose_at(2.0, 0.2);
+    let depth = depth_at(&r, &g, &gt, &k);
+    let brute = cpu::pose_novelty_f32(&depth, &k, &gt, &train);
+    let s = novelty().search(&depth, &k, &gt, &train, None).unwrap();
+    assert_eq!(s.eta.to_bits(), brute.to_bits());
+    assert_ne!(f64::from_bits(s.eta.to_bits() + 1).to_bits(), brute.to_bits());
+    let best = s.best.unwrap();
+    let others: Vec<Pose> = train.iter().enumerate().filter(|&(j, _)| j != best).map(|(_, p)| *p).collect();
+    let second = cpu::pose_novelty_f32(&depth, &k, &gt, &others);
+    assert!(second > brute, "the second best {second} should be above the best {brute}");
+    assert_ne!(second.to_bits(), s.eta.to_bits());
+}
