@@ -274,6 +274,54 @@ fn benches(c: &mut Criterion) {
         })
     });
     g.finish();
+
+    trajectory_novelty(c, &f);
+}
+
+/// A hand-held scan around the room: a loop with height and gaze wobble (as tests/measures_novelty.rs).
+fn scan_pose(t: f64, wobble: f64) -> Pose {
+    let eye = DVec3::new(2.0 * (t * 0.9).cos(), 2.0 * (t * 0.9).sin(), 1.0 + 0.3 * (t * 2.3 + wobble).sin());
+    let target = DVec3::new(0.3 * (t * 1.7).sin(), 0.3 * (t * 1.3).cos(), 0.4 + wobble);
+    Pose::look_at(eye, target, DVec3::Z).unwrap()
+}
+
+/// Exact η per query at 540×960 against trajectory-shaped training sets of 512, 2,000 and 5,000
+/// poses (one loop of the scan), brute force (`cpu::pose_novelty_f32`) vs pruned
+/// (`PoseNovelty::search` on the fast backend, seeded with the previous frame's winner), for a
+/// rescan 5 cm and 15 cm off the scan. Prints the pixel evaluations of each.
+fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
+    let nov = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Fast, ReduceStrategy::Auto).unwrap();
+    let mut g = c.benchmark_group("pose_novelty_trajectory");
+    configure(&mut g, true);
+    g.throughput(Throughput::Elements(1));
+    for wobble in [0.05, 0.15] {
+        let gt = scan_pose(3.0, wobble);
+        let depth = f.renderer.render_images(&f.reference, &gt, &f.k, Targets::DEPTH).unwrap().depth.unwrap();
+        let previous = scan_pose(3.0 - 0.003, wobble);
+        for n in [512usize, 2000, 5000] {
+            let train: Vec<Pose> = (0..n).map(|i| scan_pose(i as f64 * 7.0 / n as f64, 0.0)).collect();
+            let hint = nov.search(&depth, &f.k, &previous, &train, None).unwrap().best;
+            let s = nov.search(&depth, &f.k, &gt, &train, hint).unwrap();
+            let brute = cpu::pose_novelty_f32(&depth, &f.k, &gt, &train);
+            assert_eq!(s.eta.to_bits(), brute.to_bits(), "pruned η differs from the brute force");
+            eprintln!(
+                "η over {n} trajectory poses, rescan {:.0} cm off: {:.3} px; pruned {} of {} pixel evaluations ({:.1}× fewer)",
+                wobble * 100.0,
+                s.eta,
+                s.pixel_evaluations,
+                s.brute_force_evaluations,
+                s.brute_force_evaluations as f64 / s.pixel_evaluations as f64
+            );
+            let cm = (wobble * 100.0).round();
+            g.bench_function(format!("brute_{n}_poses_{cm}cm"), |b| {
+                b.iter(|| black_box(cpu::pose_novelty_f32(&depth, &f.k, &gt, &train)))
+            });
+            g.bench_function(format!("pruned_{n}_poses_{cm}cm"), |b| {
+                b.iter(|| black_box(nov.search(&depth, &f.k, &gt, &train, hint).unwrap()))
+            });
+        }
+    }
+    g.finish();
 }
 
 criterion_group!(measures, benches);

@@ -107,6 +107,26 @@ enum Command {
         #[arg(long)]
         approx_novelty: bool,
     },
+    /// Join per-sequence `stats.txt` or `errors.txt` files into the bytes of one run (docs/scale.md).
+    #[command(after_help = EXIT_CODES)]
+    Merge {
+        /// What the inputs are.
+        #[arg(long, value_enum)]
+        kind: cli::merge::MergeKind,
+        /// The per-sequence files.
+        #[arg(required = true, num_args = 1..)]
+        inputs: Vec<PathBuf>,
+        /// Output file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Dataset root: with `--split`, stats rows go in that selection's sequence order.
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// `train`, `val`, `test`, or sequence names (with `--data`; takes several values, so
+        /// the inputs go before it).
+        #[arg(long, num_args = 1..)]
+        split: Vec<String>,
+    },
     /// Sequence-based predictions (docs/measures.md#sequence (§10)) from per-frame predictions.
     #[command(after_help = EXIT_CODES)]
     Sequence {
@@ -215,6 +235,9 @@ fn run() -> ExitCode {
         }
         Command::Stats { data, split, out, approx_novelty } => {
             cli::stats::run(&ui, &data, &split, &out, approx_novelty)
+        }
+        Command::Merge { kind, inputs, out, data, split } => {
+            cli::merge::run(&ui, kind, &inputs, &out, data.as_deref(), &split)
         }
         Command::Sequence { data, predictions, window, out } => {
             cli::sequence::run(&ui, &data, &predictions, window, &out)

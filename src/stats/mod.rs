@@ -6,7 +6,9 @@
 //!   one typed [`StatsRow`] per ground-truth frame as a stream ([`Statistics::rows`]) or writes
 //!   `stats.txt` ([`Statistics::write`] → [`StatsWritten`]), reporting progress through
 //!   [`Progress`];
-//! - the file format: [`read_stats`], [`write_stats`], [`format_stats`].
+//! - the file format: [`read_stats`], [`write_stats`], [`format_stats`];
+//! - per-sequence runs joined into the bytes of one run: [`merge_stats`], and [`merge_errors`]
+//!   for `eval`'s `errors.txt` (docs/scale.md).
 //!
 //! Per sequence: the rescan model `M` is the sequence's own, the reference `M'` the scene's train
 //! sequence model, the training poses those of the train sequence. Per ground-truth frame:
@@ -44,6 +46,7 @@
 //! ```
 
 mod file;
+mod merge;
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -51,6 +54,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 pub use file::{format_stats, read_stats, write_stats, StatsRow};
+pub use merge::{merge_errors, merge_stats};
 
 use crate::camera::Pose;
 use crate::dataset::{Dataset, Sequence};

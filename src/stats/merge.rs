@@ -1,0 +1,175 @@
+//! Joining per-sequence outputs into the bytes of one run (docs/scale.md): `stats.txt` files
+//! ([`merge_stats`]) and an evaluation method's `errors.txt` files ([`merge_errors`]).
+//!
+//! A run of `relocbench stats` writes its sequences in selection order, each sequence's frames in
+//! id order; [`merge_stats`] keeps the rows of each input in order and puts the inputs' sequences
+//! in the order given (the selection's, e.g. [`crate::eval::Selection::sequences`]), or in input
+//! order without one. `relocbench eval` writes `errors.txt` in frame-id order over all its
+//! sequences; [`merge_errors`] sorts the lines by frame id. Either refuses a frame (or a
+//! sequence) found in two inputs, naming both files.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use super::file::{read_stats, StatsRow};
+use crate::error::{Error, Result};
+
+/// The sequence part of a frame id `seqXX_YY/frame-NNNNNN` (the whole id without a `/`).
+fn sequence_of(frame: &str) -> &str {
+    frame.split_once('/').map_or(frame, |(s, _)| s)
+}
+
+/// The rows of the statistics files `inputs`, joined as one `relocbench stats` run over the same
+/// sequences writes them: each input's rows in their order, sequences in the order of `order`
+/// when given (a sequence not in it is an [`Error::Invalid`]), else in the order they first
+/// appear. Write the result with [`super::write_stats`] for the bytes of one run.
+///
+/// Errors: an unreadable or malformed input ([`read_stats`]'s errors), a sequence found in two
+/// inputs ([`Error::Invalid`] naming both files).
+pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Result<Vec<StatsRow>> {
+    // Sequence → (first input holding it, its rows in order).
+    let mut blocks: Vec<(String, usize, Vec<StatsRow>)> = Vec::new();
+    let mut at: HashMap<String, usize> = HashMap::new();
+    let paths: Vec<&Path> = inputs.iter().map(AsRef::as_ref).collect();
+    for (i, path) in paths.iter().enumerate() {
+        let mut current: Option<String> = None;
+        for row in read_stats(path)? {
+            let seq = sequence_of(&row.frame).to_string();
+            let b = match at.get(&seq) {
+                Some(&b) if blocks[b].1 != i => {
+                    return Err(Error::invalid(
+                        path.display().to_string(),
+                        format!(
+                            "sequence {seq} is also in {}: each sequence must come from one file",
+                            paths[blocks[b].1].display()
+                        ),
+                    ));
+                }
+                Some(_) if current.as_deref() != Some(seq.as_str()) => {
+                    return Err(Error::invalid(
+                        path.display().to_string(),
+                        format!("the rows of sequence {seq} are not contiguous (not a file `relocbench stats` wrote)"),
+                    ));
+                }
+                Some(&b) => b,
+                None => {
+                    at.insert(seq.clone(), blocks.len());
+                    blocks.push((seq.clone(), i, Vec::new()));
+                    blocks.len() - 1
+                }
+            };
+            current = Some(seq);
+            blocks[b].2.push(row);
+        }
+    }
+    if let Some(order) = order {
+        let rank: HashMap<&str, usize> = order.iter().enumerate().map(|(i, s)| (s.as_str(), i)).collect();
+        if let Some((seq, i, _)) = blocks.iter().find(|(s, _, _)| !rank.contains_key(s.as_str())) {
+            return Err(Error::invalid(
+                paths[*i].display().to_string(),
+                format!("sequence {seq} is not in the selection ({})", order.join(", ")),
+            ));
+        }
+        blocks.sort_by_key(|(s, _, _)| rank[s.as_str()]);
+    }
+    Ok(blocks.into_iter().flat_map(|(_, _, rows)| rows).collect())
+}
+
+/// The per-frame error files `inputs` (`OUT/<method>/errors.txt` of `relocbench eval` runs over
+/// disjoint sequences, one method) joined into `out` as one run over all of them writes it: the
+/// lines sorted by frame id. Written atomically; returns the number of lines.
+///
+/// Errors: an unreadable input ([`Error::Io`]), a line without a frame id or a frame id found
+/// twice ([`Error::Parse`] naming the file and line, and the other file), an unwritable `out`
+/// ([`Error::Output`]).
+pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
+    let mut lines: Vec<(String, String)> = Vec::new();
+    let mut seen: HashMap<String, (PathBuf, usize)> = HashMap::new();
+    for path in inputs.iter().map(AsRef::as_ref) {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        for (n, line) in text.lines().enumerate() {
+            let Some(frame) = line.split(' ').next().filter(|f| !f.is_empty() && line.contains(' ')) else {
+                return Err(Error::parse(path, Some(n + 1), format!("not an errors.txt line: {line:?}")));
+            };
+            if let Some((other, m)) = seen.insert(frame.to_string(), (path.to_path_buf(), n + 1)) {
+                return Err(Error::parse(
+                    path,
+                    Some(n + 1),
+                    format!("frame {frame} is also in {} line {m}", other.display()),
+                ));
+            }
+            lines.push((frame.to_string(), line.to_string()));
+        }
+    }
+    lines.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut text = String::with_capacity(lines.iter().map(|(_, l)| l.len() + 1).sum());
+    for (_, l) in &lines {
+        text.push_str(l);
+        text.push('\n');
+    }
+    crate::output::write_atomic_bytes(out, text.as_bytes())?;
+    Ok(lines.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stats::{format_stats, write_stats};
+
+    fn row(frame: &str, v: f64) -> StatsRow {
+        StatsRow {
+            frame: frame.into(),
+            nssd: v,
+            nccoeff: f64::NAN,
+            semantic_change: 0.1 + v,
+            geometric_change: 1.0 / 3.0,
+            vol: 7.0,
+            context: 2.5,
+            pose_novelty: v * 1e-7,
+        }
+    }
+
+    #[test]
+    fn stats_in_selection_order_and_refusals() {
+        let dir = std::env::temp_dir().join(format!("relocbench-merge-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let a = vec![row("seq02_01/frame-000000", 0.5), row("seq02_01/frame-000001", 0.25)];
+        let b = vec![row("seq01_01/frame-000000", 0.75)];
+        let (pa, pb) = (dir.join("a.txt"), dir.join("b.txt"));
+        write_stats(&pa, &a).unwrap();
+        write_stats(&pb, &b).unwrap();
+        let whole: Vec<StatsRow> = a.iter().chain(&b).cloned().collect();
+        let merged = merge_stats(&[&pa, &pb], None).unwrap();
+        assert_eq!(format_stats(&merged), format_stats(&whole));
+        let order = ["seq01_01".to_string(), "seq02_01".to_string()];
+        let merged = merge_stats(&[&pa, &pb], Some(&order)).unwrap();
+        let expected: Vec<StatsRow> = b.iter().chain(&a).cloned().collect();
+        assert_eq!(format_stats(&merged), format_stats(&expected));
+        // A sequence in two files, and one outside the order.
+        let e = merge_stats(&[&pa, &pa], None).unwrap_err().to_string();
+        assert!(e.contains("seq02_01") && e.contains("also in"), "{e}");
+        let e = merge_stats(&[&pa, &pb], Some(&order[..1])).unwrap_err().to_string();
+        assert!(e.contains("seq02_01") && e.contains("not in the selection"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn errors_sorted_by_frame_and_refusals() {
+        let dir = std::env::temp_dir().join(format!("relocbench-merge-errors-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (pa, pb, out) = (dir.join("a.txt"), dir.join("b.txt"), dir.join("out.txt"));
+        std::fs::write(&pa, "seq02_01/frame-000000 0.1 0.2 nan\nseq02_01/frame-000003 1 2 3\n").unwrap();
+        std::fs::write(&pb, "seq01_01/frame-000007 0.5 0.5 0.5\n").unwrap();
+        assert_eq!(merge_errors(&[&pa, &pb], &out).unwrap(), 3);
+        assert_eq!(
+            std::fs::read_to_string(&out).unwrap(),
+            "seq01_01/frame-000007 0.5 0.5 0.5\nseq02_01/frame-000000 0.1 0.2 nan\nseq02_01/frame-000003 1 2 3\n"
+        );
+        let e = merge_errors(&[&pa, &pa], &out).unwrap_err().to_string();
+        assert!(e.contains("also in") && e.contains("seq02_01/frame-000000"), "{e}");
+        std::fs::write(&pb, "garbage\n").unwrap();
+        let e = merge_errors(&[&pb], &out).unwrap_err().to_string();
+        assert!(e.contains("b.txt:1"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
