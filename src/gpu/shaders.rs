@@ -86,6 +86,14 @@ pub(crate) const LAPLACIAN: Shader = Shader {
     u32_constants: &[],
 };
 
+pub(crate) const DCRE_MAP: Shader = Shader {
+    name: "dcre_map.wgsl",
+    source: source!("dcre_map.wgsl"),
+    workgroup_sizes: &[("map_main", [DCRE_MAP_WORKGROUP, 1, 1])],
+    struct_sizes: &[("Item", size_of::<DcreItemGpu>())],
+    u32_constants: &[],
+};
+
 /// All shaders, for validation (`tests/shader_validation.rs`).
 #[doc(hidden)]
-pub const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN];
+pub const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN, DCRE_MAP];

@@ -26,7 +26,8 @@ pub(crate) struct GpuVertex {
 }
 const _: () = assert!(std::mem::size_of::<GpuVertex>() == 28);
 
-/// One DCRE item (depth, intrinsics, pose pair). Keep in sync with `shaders/dcre.wgsl` (`Item`).
+/// One DCRE item (depth, intrinsics, pose pair). Keep in sync with `shaders/dcre.wgsl` and
+/// `shaders/dcre_map.wgsl` (`Item`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub(crate) struct DcreItemGpu {
@@ -117,6 +118,9 @@ pub(crate) const DCRE_ROW_WORKGROUP: u32 = 64;
 pub(crate) const DCRE_TREE_WORKGROUP: u32 = 256;
 /// `shaders/dcre.wgsl` `finish_main`: items per workgroup.
 pub(crate) const DCRE_FINISH_WORKGROUP: u32 = 64;
+/// `shaders/dcre_map.wgsl` `map_main`: columns per workgroup (one invocation per pixel, one
+/// workgroup row per image row).
+pub(crate) const DCRE_MAP_WORKGROUP: u32 = 64;
 /// `shaders/change.wgsl` `row_main`: rows per workgroup.
 pub(crate) const CHANGE_ROW_WORKGROUP: u32 = 64;
 /// `shaders/change.wgsl` `finish_main`: fields per workgroup (one invocation per field).

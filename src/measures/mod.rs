@@ -5,7 +5,7 @@
 //! DCRE has one front door, [`DcreScorer`], with a [`DcreBackend`] (f64 reference, f32 CPU kernel,
 //! GPU shader); [`DcreBackend::auto`] picks the shader on a real GPU and the CPU kernel on a CPU
 //! adapter. [`Dcre`] is the shader's batched interface, [`PoseNovelty`] the exact η on any
-//! backend.
+//! backend. [`DcreMapper`] gives the per-pixel map ([`DcreMap`]) on the same backends.
 
 mod pose_error;
 
@@ -14,6 +14,7 @@ pub use pose_error::{pose_error, PoseError};
 mod change;
 pub mod cpu;
 mod dcre;
+mod dcre_map;
 mod difficulty;
 pub(crate) mod fast;
 mod hull;
@@ -25,6 +26,7 @@ mod scorer;
 pub use change::{Change, ChangeMeasures};
 pub use cpu::ApproxOptions;
 pub use dcre::{Dcre, DcreItem, DcreOptions, DepthSource, ReduceStrategy};
+pub use dcre_map::{DcreMap, DcreMapper};
 pub use difficulty::VarianceOfLaplacian;
 pub use hull::{context_volume, convex_hull_volume};
 pub use novelty::PoseNovelty;
