@@ -90,6 +90,13 @@ enum Command {
         /// `3RScan.json` (default: the dataset's `scan_ids.txt`, else the sequence names).
         #[arg(long)]
         scan_ids: Option<PathBuf>,
+        /// Also write `report.html` into `--out`: one self-contained page with the tables, plots,
+        /// the worst frames' renders and DCRE maps, and a frame browser (docs/report.md).
+        #[arg(long)]
+        report: bool,
+        /// Worst frames per method shown in `report.html`.
+        #[arg(long, default_value_t = 5, value_name = "N")]
+        report_worst: usize,
     },
     /// Per-frame scene-change and difficulty statistics (RIO10 stats.txt) using the GPU measures.
     #[command(after_help = EXIT_CODES)]
@@ -191,7 +198,19 @@ fn run() -> ExitCode {
     };
     let ui = Ui::new(cli.quiet);
     let result = match cli.command {
-        Command::Eval { data, predictions, split, out, depth, lenient, strict_dcre, stats, scan_ids } => {
+        Command::Eval {
+            data,
+            predictions,
+            split,
+            out,
+            depth,
+            lenient,
+            strict_dcre,
+            stats,
+            scan_ids,
+            report,
+            report_worst,
+        } => {
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
                 DepthArg::Png => relocbench::eval::DepthMode::Png,
@@ -209,6 +228,7 @@ fn run() -> ExitCode {
                     strict_dcre,
                     stats,
                     scan_ids,
+                    report: report.then_some(report_worst),
                 },
             )
             .map(|_| ())

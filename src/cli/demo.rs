@@ -3,7 +3,8 @@
 //! 1. generates the small synthetic dataset (fixed seed) into `OUT/data`,
 //! 2. runs every simulated re-localizer on the val split → `OUT/predictions/<kind>.txt`,
 //! 3. computes the per-frame statistics → `OUT/stats.txt`,
-//! 4. evaluates all methods single-frame → `OUT/eval/` (tables, errors, plots, filter table),
+//! 4. evaluates all methods single-frame → `OUT/eval/` (tables, errors, plots, filter table,
+//!    `report.html`),
 //! 5. builds sequence-based predictions (window 10) and evaluates them → `OUT/eval-seq10/`.
 
 use std::path::Path;
@@ -51,6 +52,7 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         strict_dcre: false,
         stats: Some(stats.clone()),
         scan_ids: None,
+        report: Some(5),
     };
     println!("\nSingle-frame re-localization (val split):");
     super::eval::run(ui, &args)?;
@@ -63,7 +65,10 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         seq_files.push(path);
     }
     println!("\nSequence-based re-localization (window 10, docs/measures.md#sequence (§10)):");
-    super::eval::run(ui, &EvalArgs { predictions: seq_files, out: out.join("eval-seq10"), ..args })?;
+    super::eval::run(
+        ui,
+        &EvalArgs { predictions: seq_files, out: out.join("eval-seq10"), report: None, ..args },
+    )?;
     ui.note(format!("demo outputs in {}", out.display()));
     Ok(())
 }

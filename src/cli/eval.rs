@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use relocbench::dataset::{ParseOptions, Predictions};
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, Report};
 
 use super::common::{check_out_dir, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
 
@@ -19,6 +19,8 @@ pub(crate) struct EvalArgs {
     pub(crate) strict_dcre: bool,
     pub(crate) stats: Option<PathBuf>,
     pub(crate) scan_ids: Option<PathBuf>,
+    /// `--report`: write `report.html` with this many worst frames per method (`--report-worst`).
+    pub(crate) report: Option<usize>,
 }
 
 /// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
@@ -69,6 +71,12 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
             ui.warn(format!("{}: no statistics for the evaluated sequences; no filter table", path.display()))
         }
         (None, _) => {}
+    }
+    if let Some(worst) = args.report {
+        let started = std::time::Instant::now();
+        let options = HtmlOptions { worst, dataset: Some(&data), stats: stats.as_deref() };
+        let path = lib(eval.write_html(&report, &preds, &written, &args.out, &options))?;
+        ui.note(format!("wrote {} in {:.2} s", path.display(), started.elapsed().as_secs_f64()));
     }
     Ok(report)
 }

@@ -28,6 +28,7 @@
 
 mod dataset;
 mod depth;
+mod html;
 mod outputs;
 mod report;
 mod summary;
@@ -41,6 +42,7 @@ use rayon::prelude::*;
 
 pub use self::{
     dataset::Selection,
+    html::{moved_objects_map, overlay, HtmlOptions},
     outputs::Written,
     report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report},
     summary::{FrameError, ProblemCounts, Summary},

@@ -1,0 +1,856 @@
+//! `report.html` (docs/report.md): one self-contained page per evaluation — Table 3, the
+//! per-sequence breakdown, the cumulative plots, Table 7 and Fig. 7 when statistics were given, the
+//! worst frames of every method with their renders and DCRE maps, and a frame browser per
+//! sequence. Images are inlined as `data:` URIs, plots as inline SVG, one small inline script;
+//! a Content-Security-Policy forbids any request (`default-src 'none'`), so the page opens
+//! offline and never touches the network.
+//!
+//! Every number of the tables is formatted from the same [`Summary`] values that `summary.json`
+//! serialises ([`Summary::row`]); each cell also carries the full-precision value in `data-v`.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::report::Report;
+use super::summary::{FrameError, Summary, TABLE3_COLUMNS};
+use super::{EvalFrame, Evaluation, Written};
+use crate::camera::Pose;
+use crate::dataset::{Dataset, Predictions};
+use crate::error::{Error, Result};
+use crate::image::{ColorImage, DepthImage, IdImage, Image};
+use crate::measures::{DcreMap, DcreMapper, DcreOptions};
+use crate::render::{FrameImages, Renderer, Targets};
+use crate::stats::StatsRow;
+
+/// Options of [`Evaluation::write_html`].
+#[derive(Clone, Copy, Debug)]
+pub struct HtmlOptions<'d> {
+    /// Worst frames shown per method (by DCRE; frames without DCRE are not ranked). Default 5.
+    pub worst: usize,
+    /// The dataset, for the query colour images of the worst frames (`None`: not shown).
+    pub dataset: Option<&'d Dataset>,
+    /// Per-frame statistics (a `stats.txt`), for the change measures of each frame.
+    pub stats: Option<&'d [StatsRow]>,
+}
+
+impl Default for HtmlOptions<'_> {
+    fn default() -> Self {
+        HtmlOptions { worst: 5, dataset: None, stats: None }
+    }
+}
+
+/// Colour-map maximum of the DCRE maps: `Ē_f`'s outlier threshold; larger errors saturate.
+const MAP_MAX: f64 = 0.5;
+/// Largest width of a displayed image, pixels.
+const DISPLAY_WIDTH: u32 = 160;
+/// Method colours (Tableau 10) in the frame browser.
+const PALETTE: [&str; 10] = [
+    "#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f", "#edc948", "#b07aa1", "#ff9da7", "#9c755f",
+    "#bab0ac",
+];
+
+/// HTML-escapes text and attribute values.
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+        .replace('\'', "&#39;")
+}
+
+/// Standard base64 (RFC 4648, with padding).
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for i in 0..4 {
+            if i <= c.len() {
+                s.push(A[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+/// A `data:image/png` URI of an RGBA image.
+fn png_uri(img: &ColorImage) -> Result<String> {
+    use image::ImageEncoder as _;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(bytemuck::cast_slice(&img.data), img.width, img.height, image::ExtendedColorType::Rgba8)
+        .map_err(|e| Error::invalid("report image", e.to_string()))?;
+    Ok(format!("data:image/png;base64,{}", base64(&bytes)))
+}
+
+/// A `data:image/jpeg` URI (quality 85) of an RGBA image, alpha dropped: photos and renders.
+fn jpeg_uri(img: &ColorImage) -> Result<String> {
+    use image::ImageEncoder as _;
+    let rgb: Vec<u8> = img.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 85)
+        .write_image(&rgb, img.width, img.height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| Error::invalid("report image", e.to_string()))?;
+    Ok(format!("data:image/jpeg;base64,{}", base64(&bytes)))
+}
+
+/// Box-filter downscale of a colour image by an integer factor.
+pub(crate) fn downscale_color(img: &ColorImage, f: u32) -> ColorImage {
+    let f = f.max(1);
+    let (w, h) = (img.width.div_ceil(f), img.height.div_ceil(f));
+    let mut out = Vec::with_capacity((w * h) as usize);
+    for br in 0..h {
+        for bc in 0..w {
+            let mut s = [0u32; 4];
+            let mut n = 0;
+            for r in br * f..((br + 1) * f).min(img.height) {
+                for c in bc * f..((bc + 1) * f).min(img.width) {
+                    let p = img.get(c, r);
+                    for i in 0..4 {
+                        s[i] += p[i] as u32;
+                    }
+                    n += 1;
+                }
+            }
+            out.push([(s[0] / n) as u8, (s[1] / n) as u8, (s[2] / n) as u8, 255]);
+        }
+    }
+    Image::from_vec(w, h, out)
+}
+
+/// Nearest-neighbour resample of any image to `w × h` (ids must not be blended).
+fn resample<T: Copy>(img: &Image<T>, w: u32, h: u32) -> Image<T> {
+    let mut out = Vec::with_capacity((w * h) as usize);
+    for r in 0..h {
+        let sr = ((r as u64 * img.height as u64 + img.height as u64 / (2 * h as u64)) / h as u64) as u32;
+        for c in 0..w {
+            let sc = ((c as u64 * img.width as u64 + img.width as u64 / (2 * w as u64)) / w as u64) as u32;
+            out.push(*img.get(sc.min(img.width - 1), sr.min(img.height - 1)));
+        }
+    }
+    Image::from_vec(w, h, out)
+}
+
+/// Pixels on an instance boundary: the id differs from the right or lower neighbour's.
+fn id_edges(ids: &IdImage) -> Vec<bool> {
+    let (w, h) = (ids.width, ids.height);
+    let mut e = vec![false; (w * h) as usize];
+    for r in 0..h {
+        for c in 0..w {
+            let v = *ids.get(c, r);
+            let right = c + 1 < w && *ids.get(c + 1, r) != v;
+            let down = r + 1 < h && *ids.get(c, r + 1) != v;
+            e[(r * w + c) as usize] = right || down;
+        }
+    }
+    e
+}
+
+/// The overlay of the ground-truth and predicted renders: their 50/50 blend, dimmed, with the
+/// instance boundaries of the ground truth in green and of the prediction in magenta (white where
+/// both agree). All four images must have one size (a programmer error otherwise: panics).
+pub fn overlay(gt: &ColorImage, pred: &ColorImage, gt_ids: &IdImage, pred_ids: &IdImage) -> ColorImage {
+    assert!(
+        gt.width == pred.width
+            && gt.height == pred.height
+            && gt_ids.len() == gt.len()
+            && pred_ids.len() == gt.len(),
+        "overlay needs images of one size"
+    );
+    let (eg, ep) = (id_edges(gt_ids), id_edges(pred_ids));
+    let data = gt
+        .data
+        .iter()
+        .zip(&pred.data)
+        .enumerate()
+        .map(|(i, (a, b))| match (eg[i], ep[i]) {
+            (true, true) => [255, 255, 255, 255],
+            (true, false) => [40, 230, 40, 255],
+            (false, true) => [240, 40, 240, 255],
+            _ => {
+                let m = |k: usize| ((a[k] as u32 + b[k] as u32) * 3 / 10) as u8;
+                [m(0), m(1), m(2), 255]
+            }
+        })
+        .collect();
+    Image::from_vec(gt.width, gt.height, data)
+}
+
+/// The instance map of a frame with the objects that moved between the reference scan and this
+/// rescan (the rigid motions of `3RScan.json`, which `Obj.` tests against): moved objects in
+/// orange with dark outlines, static objects in greys, background (id 0) black.
+pub fn moved_objects_map(ids: &IdImage, moved: &BTreeSet<u32>) -> ColorImage {
+    let edges = id_edges(ids);
+    let data = ids
+        .data
+        .iter()
+        .zip(&edges)
+        .map(|(&id, &edge)| {
+            if id == 0 {
+                [0, 0, 0, 255]
+            } else if moved.contains(&id) {
+                if edge {
+                    [120, 40, 0, 255]
+                } else {
+                    [255, 140, 0, 255]
+                }
+            } else {
+                let g = 80 + (id.wrapping_mul(0x9E37_79B1) >> 26) as u8; // 80..143
+                [g, g, g, 255]
+            }
+        })
+        .collect();
+    Image::from_vec(ids.width, ids.height, data)
+}
+
+/// One worst frame of one method: what its panel shows.
+struct Panel {
+    method: usize,
+    error: FrameError,
+    /// `(caption, data URI)` per image.
+    images: Vec<(String, String)>,
+    /// The DCRE map's mean over valid pixels (equal to `error.dcre` to ~1e-6), when mapped.
+    map_mean: Option<f64>,
+}
+
+impl Evaluation<'_> {
+    /// Writes `out/report.html` (atomically) for `report`, the result of running this evaluation
+    /// on `predictions` (in the same order), whose other outputs [`Report::write_to`] already
+    /// wrote into `out` (`written`: the plots and Table 7 are inlined from there). Renders the
+    /// worst frames of every method at their ground-truth and predicted poses on the GPU, batched
+    /// per sequence, and maps their DCRE on the backend that scored ([`Report::dcre_backend`]).
+    /// Returns the page's path.
+    ///
+    /// A sequence whose model cannot be loaded gets panels without renders (warned); a missing
+    /// query colour image is left out (warned). Errors: `predictions` do not match the report's
+    /// methods, a GPU failure, [`Error::Output`].
+    pub fn write_html(
+        &self,
+        report: &Report,
+        predictions: &[Predictions],
+        written: &Written,
+        out: &Path,
+        options: &HtmlOptions,
+    ) -> Result<PathBuf> {
+        if predictions.len() != report.methods.len() {
+            return Err(Error::invalid(
+                "report.html",
+                format!("{} prediction files for {} methods", predictions.len(), report.methods.len()),
+            ));
+        }
+        let panels = self.worst_panels(report, predictions, options)?;
+        let html = page(self, report, written, options, &panels)?;
+        let path = out.join("report.html");
+        crate::output::write_atomic_bytes(&path, html.as_bytes())?;
+        Ok(path)
+    }
+
+    /// The index in [`Evaluation::frames`] of frame `id`.
+    fn frame_index(&self, id: &str) -> Option<usize> {
+        self.frames.binary_search_by(|f| f.id.as_str().cmp(id)).ok()
+    }
+
+    /// The worst frames of every method, rendered and mapped.
+    fn worst_panels(
+        &self,
+        report: &Report,
+        predictions: &[Predictions],
+        options: &HtmlOptions,
+    ) -> Result<Vec<Panel>> {
+        // (method, frame index, error, predicted pose), worst first per method.
+        let mut picks: Vec<(usize, usize, FrameError, Pose)> = Vec::new();
+        for (mi, m) in report.methods.iter().enumerate() {
+            let mut ranked: Vec<&FrameError> = m.errors.iter().filter(|e| e.dcre.is_some()).collect();
+            ranked.sort_by(|a, b| {
+                b.dcre.unwrap().total_cmp(&a.dcre.unwrap()).then_with(|| a.frame.cmp(&b.frame))
+            });
+            for e in ranked.into_iter().take(options.worst) {
+                let pose = predictions[mi].poses.get(&e.frame).copied().flatten();
+                if let (Some(fi), Some(pose)) = (self.frame_index(&e.frame), pose) {
+                    picks.push((mi, fi, e.clone(), pose));
+                }
+            }
+        }
+        if picks.is_empty() {
+            return Ok(Vec::new());
+        }
+        let mut by_seq: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for (i, p) in picks.iter().enumerate() {
+            by_seq.entry(self.frames[p.1].sequence.as_str()).or_default().push(i);
+        }
+        let gpu = self.gpu()?;
+        let renderer = Renderer::new(gpu, Default::default());
+        let mapper = DcreMapper::new(
+            Some(gpu),
+            report.dcre_backend,
+            DcreOptions { strict: self.options.strict_dcre, ..Default::default() },
+        )?;
+        let mut panels: Vec<Option<Panel>> = (0..picks.len()).map(|_| None).collect();
+        for (seq, idx) in by_seq {
+            let moved: BTreeSet<u32> =
+                self.motions.get(seq).map(|m| m.iter().map(|(id, _)| *id).collect()).unwrap_or_default();
+            // The distinct ground-truth frames of this sequence, then every (method, frame)
+            // prediction: one list of poses, rendered in batches.
+            let frames: Vec<usize> =
+                idx.iter().map(|&i| picks[i].1).collect::<BTreeSet<_>>().into_iter().collect();
+            let jobs: Vec<(Pose, usize)> = frames
+                .iter()
+                .map(|&fi| (self.frames[fi].ground_truth, fi))
+                .chain(idx.iter().map(|&i| (picks[i].3, picks[i].1)))
+                .collect();
+            let images: Vec<Option<FrameImages>> =
+                match (self.load_model)(seq).and_then(|m| renderer.upload(&m)) {
+                    Ok(model) => render_jobs(self, &renderer, &model, &jobs)?.into_iter().map(Some).collect(),
+                    Err(e) => {
+                        log::warn!("report: sequence {seq}: no renders of its worst frames: {e}");
+                        jobs.iter().map(|_| None).collect()
+                    }
+                };
+            let (gt_images, pred_images) = images.split_at(frames.len());
+            let gt_of: HashMap<usize, &Option<FrameImages>> = frames.iter().copied().zip(gt_images).collect();
+            for (j, &i) in idx.iter().enumerate() {
+                let (mi, fi, ref e, pose) = picks[i];
+                let f = &self.frames[fi];
+                panels[i] = Some(self.panel(
+                    mi,
+                    e,
+                    f,
+                    gt_of[&fi].as_ref(),
+                    pred_images[j].as_ref(),
+                    &pose,
+                    &mapper,
+                    &moved,
+                    options,
+                )?);
+            }
+        }
+        Ok(panels.into_iter().flatten().collect())
+    }
+
+    /// The images of one worst frame at display size.
+    #[allow(clippy::too_many_arguments)]
+    fn panel(
+        &self,
+        method: usize,
+        e: &FrameError,
+        f: &EvalFrame,
+        gt: Option<&FrameImages>,
+        pred: Option<&FrameImages>,
+        pose: &Pose,
+        mapper: &DcreMapper,
+        moved: &BTreeSet<u32>,
+        options: &HtmlOptions,
+    ) -> Result<Panel> {
+        let k = &f.intrinsics;
+        let factor = k.width.div_ceil(DISPLAY_WIDTH).max(1);
+        let (dw, dh) = (k.width.div_ceil(factor), k.height.div_ceil(factor));
+        let mut images = Vec::new();
+        if let Some(data) = options.dataset {
+            match data.frame(&f.id).and_then(|(_, fe)| fe.color.clone()) {
+                Some(path) => match ColorImage::load(&path) {
+                    Ok(img) => {
+                        let img = if (img.width, img.height) == (k.width, k.height) {
+                            downscale_color(&img, factor)
+                        } else {
+                            resample(&img, dw, dh)
+                        };
+                        images.push(("query colour".to_string(), jpeg_uri(&img)?));
+                    }
+                    Err(err) => log::warn!("report: {}: query colour not shown: {err}", f.id),
+                },
+                None => log::warn!("report: {}: no query colour image in the dataset", f.id),
+            }
+        }
+        let color =
+            |fi: Option<&FrameImages>| fi.and_then(|x| x.color.as_ref()).map(|c| downscale_color(c, factor));
+        let ids = |fi: Option<&FrameImages>| fi.and_then(|x| x.ids.as_ref()).map(|l| resample(l, dw, dh));
+        if let Some(c) = color(gt) {
+            images.push(("ground-truth render".to_string(), jpeg_uri(&c)?));
+        }
+        if let Some(c) = color(pred) {
+            images.push(("render at the predicted pose".to_string(), jpeg_uri(&c)?));
+        }
+        // The map's depth is the one the evaluation scored with: the PNG unless it renders.
+        let depth: Option<DepthImage> = if self.renders(f) {
+            gt.and_then(|x| x.depth.clone())
+        } else {
+            match f.depth.as_ref().map(DepthImage::load_png_mm) {
+                Some(Ok(d)) => Some(d),
+                Some(Err(err)) => {
+                    log::warn!("report: {}: depth for the DCRE map: {err}", f.id);
+                    None
+                }
+                None => None,
+            }
+        };
+        let mut map_mean = None;
+        if let Some(d) = depth.filter(|d| (d.width, d.height) == (k.width, k.height)) {
+            let map: DcreMap = mapper.map(&d, k, &f.ground_truth, pose)?;
+            map_mean = map.mean();
+            if let (Some(a), Some(b)) = (map_mean, e.dcre) {
+                if (a - b).abs() > 1e-5 {
+                    log::warn!("report: {}: DCRE map mean {a} differs from its DCRE {b}", f.id);
+                }
+            }
+            images.push((
+                format!("DCRE map (0 … {MAP_MAX}+)"),
+                png_uri(&map.downscaled(factor).colorize(MAP_MAX))?,
+            ));
+        }
+        if let (Some(gc), Some(pc), Some(gl), Some(pl)) = (color(gt), color(pred), ids(gt), ids(pred)) {
+            images.push((
+                "overlay: GT edges green, predicted magenta".to_string(),
+                png_uri(&overlay(&gc, &pc, &gl, &pl))?,
+            ));
+        }
+        if let Some(gl) = ids(gt) {
+            let caption = if moved.is_empty() {
+                "instances (no object moved in this scan)".to_string()
+            } else {
+                format!("instances: {} moved object(s) orange", moved.len())
+            };
+            images.push((caption, png_uri(&moved_objects_map(&gl, moved))?));
+        }
+        Ok(Panel { method, error: e.clone(), images, map_mean })
+    }
+}
+
+/// Frames rendered per batch (bounds the GPU memory of the worst-frame renders).
+const RENDER_BATCH: usize = 16;
+
+/// Renders `(pose, frame index)` jobs with all targets: consecutive jobs with equal intrinsics in
+/// one [`Renderer::render_batch`] of at most [`RENDER_BATCH`] poses, read back with one
+/// [`Renderer::read_batch`] each.
+fn render_jobs(
+    eval: &Evaluation<'_>,
+    renderer: &Renderer,
+    model: &crate::render::GpuModel,
+    jobs: &[(Pose, usize)],
+) -> Result<Vec<FrameImages>> {
+    let mut out = Vec::with_capacity(jobs.len());
+    let mut i = 0;
+    while i < jobs.len() {
+        let k = eval.frames[jobs[i].1].intrinsics;
+        let mut j = i + 1;
+        while j < jobs.len() && j - i < RENDER_BATCH && eval.frames[jobs[j].1].intrinsics == k {
+            j += 1;
+        }
+        let poses: Vec<Pose> = jobs[i..j].iter().map(|(p, _)| *p).collect();
+        let frames = renderer.render_batch(model, &poses, &k, Targets::ALL)?;
+        out.extend(renderer.read_batch(&frames)?);
+        i = j;
+    }
+    Ok(out)
+}
+
+fn th(cells: &[&str]) -> String {
+    cells.iter().map(|c| format!("<th>{}</th>", esc(c))).collect()
+}
+
+/// A Table 3 row's cells with `data-key`/`data-v` (the full-precision values of `summary.json`).
+fn table3_cells(s: &Summary) -> String {
+    let row = s.row();
+    let keys: [(&str, Option<f64>); 8] = [
+        ("e_a", Some(s.e_a)),
+        ("median_translation_m", s.median_translation_m),
+        ("e_f_005", Some(s.e_f_005)),
+        ("e_f_015", Some(s.e_f_015)),
+        ("na", Some(s.na)),
+        ("outliers_a", Some(s.outliers_a)),
+        ("outliers_f", Some(s.outliers_f)),
+        ("obj", s.obj),
+    ];
+    let mut out = String::new();
+    for (cell, (key, v)) in row.iter().zip(keys) {
+        let v = v.map_or("null".to_string(), |v| v.to_string());
+        let extra = if key == "median_translation_m" {
+            format!(" data-v2=\"{}\"", s.median_rotation_deg.map_or("null".to_string(), |v| v.to_string()))
+        } else {
+            String::new()
+        };
+        let _ = write!(out, "<td data-key=\"{key}\" data-v=\"{v}\"{extra}>{}</td>", esc(cell));
+    }
+    out
+}
+
+/// An SVG file written by the plots, inlined (its XML prolog, if any, dropped).
+fn inline_svg(path: &Path) -> Result<String> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let start = text.find("<svg").unwrap_or(0);
+    Ok(text[start..].to_string())
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".to_string(), |v| format!("{v:.digits$}"))
+}
+
+fn fmt_num(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "nan".into()
+    }
+}
+
+/// The frame browser of one sequence: DCRE over the frame index, one polyline and clickable
+/// points per method.
+fn browser_svg(seq: &str, frames: &[&EvalFrame], report: &Report) -> String {
+    let (w, h, left, right, top, bottom) = (900.0, 240.0, 46.0, 12.0, 10.0, 30.0);
+    let n = frames.len().max(2) as f64 - 1.0;
+    let x = |i: usize| left + (w - left - right) * i as f64 / n;
+    let y = |d: f64| top + (h - top - bottom) * (1.0 - d.clamp(0.0, 1.0));
+    let mut s = format!(
+        "<svg class=\"browser\" data-seq=\"{}\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {w} {h}\" width=\"{w}\" height=\"{h}\">",
+        esc(seq)
+    );
+    let _ = write!(
+        s,
+        "<rect x=\"{left}\" y=\"{top}\" width=\"{}\" height=\"{}\" fill=\"#fafafa\" stroke=\"#999\"/>",
+        w - left - right,
+        h - top - bottom
+    );
+    for t in [0.0, 0.05, 0.15, 0.5, 1.0] {
+        // 0.05 gets a grid line only: its label would overlap 0's.
+        let label = if t == 0.05 { String::new() } else { t.to_string() };
+        let _ = write!(
+            s,
+            "<line x1=\"{left}\" x2=\"{}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"end\">{label}</text>",
+            w - right,
+            left - 4.0,
+            y(t) + 4.0,
+            y = y(t)
+        );
+    }
+    let _ = write!(s, "<text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">frame index in {} (click a point)</text>", (left + w - right) / 2.0, h - 8.0, esc(seq));
+    let _ = write!(s, "<text x=\"12\" y=\"{}\" font-size=\"11\" transform=\"rotate(-90 12 {})\" text-anchor=\"middle\">DCRE</text>", h / 2.0, h / 2.0);
+    for (mi, m) in report.methods.iter().enumerate() {
+        let color = PALETTE[mi % PALETTE.len()];
+        let errors: HashMap<&str, &FrameError> = m.errors.iter().map(|e| (e.frame.as_str(), e)).collect();
+        let mut pts = String::new();
+        let mut dots = String::new();
+        for (i, f) in frames.iter().enumerate() {
+            let Some(e) = errors.get(f.id.as_str()) else { continue };
+            let Some(d) = e.dcre else { continue };
+            let _ = write!(pts, "{:.1},{:.1} ", x(i), y(d));
+            let _ = write!(
+                dots,
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3.5\" fill=\"{color}\" data-f=\"{}\" data-m=\"{mi}\"><title>{} {}: DCRE {:.4}</title></circle>",
+                x(i),
+                y(d),
+                esc(&f.id),
+                esc(&m.summary.method),
+                esc(&f.id),
+                d
+            );
+        }
+        let _ = write!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"{color}\" stroke-width=\"1.2\" opacity=\"0.7\"/>{dots}", pts.trim_end());
+    }
+    s.push_str("</svg>");
+    s
+}
+
+const STYLE: &str = "body{font-family:DejaVu Sans,Verdana,Arial,sans-serif;margin:16px 24px;color:#222;background:#fff}\
+h1{font-size:22px}h2{font-size:18px;margin-top:28px;border-bottom:1px solid #ccc}h3{font-size:15px}\
+table{border-collapse:collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #ccc;padding:3px 7px}\
+td{text-align:right;font-variant-numeric:tabular-nums}td.l,th.l{text-align:left}th{background:#f0f0f0}\
+.plot svg{max-width:100%;height:auto}.panel{border:1px solid #ccc;margin:10px 0;padding:8px;background:#fcfcfc}\
+.imgs{display:flex;flex-wrap:wrap;gap:8px}figure{margin:0;font-size:11px;max-width:164px}figure img{display:block;border:1px solid #888}\
+.browser circle{cursor:pointer}.browser svg,.browser{max-width:100%;height:auto}.meta{font-size:13px;color:#444}\
+.legend span{display:inline-block;margin-right:14px;font-size:12px}.sw{display:inline-block;width:12px;height:12px;margin-right:4px;vertical-align:middle}\
+#fp{min-height:40px}";
+
+/// The page's script: the frame browser (click a point → the frame's panel) and, for tests, each
+/// image's decoded size written into the DOM (`data-natural-width`) and `data-ready` on `<body>`.
+const SCRIPT: &str = r#"(function(){
+var data=JSON.parse(document.getElementById('frames').textContent);
+function show(seq,frame){
+ var box=document.getElementById('fp-'+seq);var d=data[seq];var fi=d.frames.indexOf(frame);
+ var h='<h4>'+frame+'</h4><table><tr><th class="l">method</th><th>Δt [m]</th><th>Δθ [°]</th><th>DCRE</th><th>Obj.</th></tr>';
+ for(var m=0;m<data.methods.length;m++){var v=d.values[m][fi];
+  h+='<tr><td class="l">'+data.methods[m]+'</td>'+(v?'<td>'+v[0]+'</td><td>'+v[1]+'</td><td>'+v[2]+'</td><td>'+(v[3]?'yes':'no')+'</td>':'<td colspan="4">no prediction</td>')+'</tr>';}
+ h+='</table>';if(d.stats&&d.stats[fi]){h+='<p class="meta">'+d.stats[fi]+'</p>';}
+ box.innerHTML=h;
+ var panels=document.querySelectorAll('.panel[data-f="'+frame+'"]');
+ for(var i=0;i<panels.length;i++){box.appendChild(panels[i].cloneNode(true));}
+}
+var dots=document.querySelectorAll('svg.browser circle');
+for(var i=0;i<dots.length;i++){dots[i].addEventListener('click',function(ev){var c=ev.currentTarget;show(c.closest('svg').getAttribute('data-seq'),c.getAttribute('data-f'));});}
+function sizes(){var imgs=document.images;var ok=0;for(var i=0;i<imgs.length;i++){imgs[i].setAttribute('data-natural-width',imgs[i].naturalWidth);if(imgs[i].naturalWidth>0)ok++;}
+ document.body.setAttribute('data-images-decoded',ok);document.body.setAttribute('data-ready','1');}
+if(document.readyState==='complete'){sizes();}else{window.addEventListener('load',sizes);}
+for(var s in data){if(s!=='methods'&&data[s].first){show(s,data[s].first);}}
+})();"#;
+
+/// The whole page.
+fn page(
+    eval: &Evaluation<'_>,
+    report: &Report,
+    written: &Written,
+    options: &HtmlOptions,
+    panels: &[Panel],
+) -> Result<String> {
+    let mut h = String::with_capacity(1 << 20);
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
+    h.push_str("<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'\">\n");
+    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>relocbench report</title>\n");
+    let _ = write!(h, "<style>{STYLE}</style></head><body>\n<h1>relocbench evaluation report</h1>\n");
+    let _ = writeln!(
+        h,
+        "<p class=\"meta\">{} ground-truth frames in {} sequence(s) ({}); depth: {}; DCRE backend: {}; Obj.: {}.</p>",
+        report.frames,
+        report.sequences.len(),
+        esc(&report.sequences.join(", ")),
+        esc(&report.depth_source),
+        report.dcre_backend,
+        if report.with_objects { "computed" } else { "no object motions" }
+    );
+    // Table 3.
+    h.push_str("<h2 id=\"table3\">Table 3</h2>\n<table id=\"table3-table\"><tr><th class=\"l\">method</th>");
+    h.push_str(&th(&TABLE3_COLUMNS));
+    h.push_str("</tr>\n");
+    for m in &report.methods {
+        let _ = writeln!(
+            h,
+            "<tr data-method=\"{}\"><td class=\"l\">{}</td>{}</tr>",
+            esc(&m.summary.method),
+            esc(&m.summary.method),
+            table3_cells(&m.summary)
+        );
+    }
+    h.push_str("</table>\n");
+    // Per-sequence breakdown.
+    h.push_str("<h2 id=\"sequences\">Per sequence</h2>\n");
+    let frames_of: BTreeMap<&str, Vec<&EvalFrame>> = eval.frames.iter().fold(BTreeMap::new(), |mut m, f| {
+        m.entry(f.sequence.as_str()).or_insert_with(Vec::new).push(f);
+        m
+    });
+    for m in &report.methods {
+        let _ = writeln!(
+            h,
+            "<h3>{}</h3><table class=\"per-seq\"><tr><th class=\"l\">sequence</th><th>frames</th>{}</tr>",
+            esc(&m.summary.method),
+            th(&TABLE3_COLUMNS)
+        );
+        for (seq, frames) in &frames_of {
+            let errors: Vec<FrameError> = m
+                .errors
+                .iter()
+                .filter(|e| e.frame.split_once('/').is_some_and(|(s, _)| s == *seq))
+                .cloned()
+                .collect();
+            let s = Summary::compute(
+                &m.summary.method,
+                frames.len(),
+                &errors,
+                report.with_objects,
+                Default::default(),
+            );
+            let _ = writeln!(
+                h,
+                "<tr><td class=\"l\">{}</td><td>{}</td>{}</tr>",
+                esc(seq),
+                frames.len(),
+                table3_cells(&s)
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    // Plots.
+    let svgs: Vec<&PathBuf> =
+        written.plots.iter().filter(|p| p.extension().is_some_and(|e| e == "svg")).collect();
+    for p in &svgs {
+        let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let title = if name == "cumulative" {
+            "Cumulative error distributions"
+        } else {
+            "Fig. 7: DCRE vs scene change"
+        };
+        let _ =
+            writeln!(h, "<h2 id=\"{}\">{title}</h2><div class=\"plot\">{}</div>", esc(&name), inline_svg(p)?);
+    }
+    // Table 7.
+    if let Some(t) = &written.filters {
+        let _ = writeln!(
+            h,
+            "<h2 id=\"table7\">Table 7: E_f(0.15) per filter ({} frames with statistics)</h2>",
+            t.total
+        );
+        h.push_str("<table id=\"table7-table\"><tr><th>#</th><th class=\"l\">filter</th><th>frames</th>");
+        for name in &t.methods {
+            let _ = write!(h, "<th>{}</th>", esc(name));
+        }
+        h.push_str("</tr>\n");
+        for r in &t.rows {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td class=\"l\">{}</td><td>{}</td>",
+                r.filter.id,
+                esc(&r.filter.name.to_string()),
+                r.kept
+            );
+            for v in &r.e_f {
+                let _ = write!(
+                    h,
+                    "<td data-v=\"{}\">{}</td>",
+                    v.map_or("null".to_string(), |v| v.to_string()),
+                    fmt_opt(*v, 3)
+                );
+            }
+            h.push_str("</tr>\n");
+        }
+        h.push_str("</table>\n");
+    }
+    // Worst frames.
+    let stats: HashMap<&str, &StatsRow> =
+        options.stats.unwrap_or_default().iter().map(|r| (r.frame.as_str(), r)).collect();
+    let change_line = |id: &str| {
+        stats.get(id).map(|r| {
+            format!(
+                "change: ζs {} · ζg {} mm · ζv {} · ρv {} · σ {} · η {} px",
+                fmt_num(r.semantic_change, 3),
+                fmt_num(r.geometric_change, 1),
+                fmt_num(r.nssd, 3),
+                fmt_num(r.nccoeff, 3),
+                fmt_num(r.vol, 1),
+                fmt_num(r.pose_novelty, 1)
+            )
+        })
+    };
+    let _ = writeln!(h, "<h2 id=\"worst\">Worst frames (top {} by DCRE per method)</h2>", options.worst);
+    for (mi, m) in report.methods.iter().enumerate() {
+        let _ = writeln!(h, "<h3>{}</h3>", esc(&m.summary.method));
+        for p in panels.iter().filter(|p| p.method == mi) {
+            let e = &p.error;
+            let _ = write!(
+                h,
+                "<div class=\"panel\" data-f=\"{}\" data-m=\"{mi}\"><b>{}</b> — {}: Δt {} m, Δθ {}°, DCRE {}{}{}",
+                esc(&e.frame),
+                esc(&m.summary.method),
+                esc(&e.frame),
+                fmt_num(e.translation_m, 3),
+                fmt_num(e.rotation_deg, 2),
+                fmt_opt(e.dcre, 4),
+                p.map_mean.map_or(String::new(), |v| format!(" (map mean {v:.4})")),
+                if e.object_relocalized { ", object re-localized" } else { "" }
+            );
+            if let Some(c) = change_line(&e.frame) {
+                let _ = write!(h, "<div class=\"meta\">{}</div>", esc(&c));
+            }
+            h.push_str("<div class=\"imgs\">");
+            for (caption, uri) in &p.images {
+                let _ = write!(
+                    h,
+                    "<figure><img src=\"{uri}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>",
+                    c = esc(caption)
+                );
+            }
+            h.push_str("</div></div>\n");
+        }
+    }
+    // Frame browsers and their data.
+    h.push_str("<h2 id=\"browser\">Frame browser</h2>\n<div class=\"legend\">");
+    for (mi, m) in report.methods.iter().enumerate() {
+        let _ = write!(
+            h,
+            "<span><i class=\"sw\" style=\"background:{}\"></i>{}</span>",
+            PALETTE[mi % PALETTE.len()],
+            esc(&m.summary.method)
+        );
+    }
+    h.push_str("</div>\n");
+    let mut data = serde_json::Map::new();
+    data.insert("methods".into(), report.methods.iter().map(|m| m.summary.method.clone()).collect());
+    let lookup: Vec<HashMap<&str, &FrameError>> =
+        report.methods.iter().map(|m| m.errors.iter().map(|e| (e.frame.as_str(), e)).collect()).collect();
+    for (seq, frames) in &frames_of {
+        let _ = writeln!(
+            h,
+            "<h3>{}</h3>{}<div class=\"fp\" id=\"fp-{}\"></div>",
+            esc(seq),
+            browser_svg(seq, frames, report),
+            esc(seq)
+        );
+        let values: Vec<serde_json::Value> = lookup
+            .iter()
+            .map(|l| {
+                frames
+                    .iter()
+                    .map(|f| match l.get(f.id.as_str()) {
+                        Some(e) => serde_json::json!([
+                            fmt_num(e.translation_m, 3),
+                            fmt_num(e.rotation_deg, 2),
+                            fmt_opt(e.dcre, 4),
+                            e.object_relocalized
+                        ]),
+                        None => serde_json::Value::Null,
+                    })
+                    .collect()
+            })
+            .collect();
+        // The first frame shown: the worst frame of the first method in this sequence, else the first.
+        let first = panels
+            .iter()
+            .find(|p| p.error.frame.split_once('/').is_some_and(|(s, _)| s == *seq))
+            .map_or(frames[0].id.clone(), |p| p.error.frame.clone());
+        data.insert(
+            seq.to_string(),
+            serde_json::json!({
+                "frames": frames.iter().map(|f| f.id.clone()).collect::<Vec<_>>(),
+                "values": values,
+                "stats": frames.iter().map(|f| change_line(&f.id)).collect::<Vec<_>>(),
+                "first": first,
+            }),
+        );
+    }
+    // `</` cannot occur in JSON strings we write except inside ids; escape it anyway.
+    let json = serde_json::Value::Object(data).to_string().replace("</", "<\\/");
+    let _ = writeln!(h, "<script type=\"application/json\" id=\"frames\">{json}</script>");
+    let _ = writeln!(h, "<script>{SCRIPT}</script>\n</body></html>");
+    Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (input, expected) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(input.as_bytes()), expected);
+        }
+        assert_ne!(base64(b"foo"), "Zm9w");
+    }
+
+    #[test]
+    fn overlay_marks_each_edge_set() {
+        let gt_ids: IdImage = Image::from_vec(4, 1, vec![1, 1, 2, 2]);
+        let pred_ids: IdImage = Image::from_vec(4, 1, vec![1, 2, 2, 2]);
+        let c: ColorImage = Image::filled(4, 1, [100, 100, 100, 255]);
+        let o = overlay(&c, &c, &gt_ids, &pred_ids);
+        assert_eq!(o.data[0], [240, 40, 240, 255]); // predicted edge only
+        assert_eq!(o.data[1], [40, 230, 40, 255]); // ground-truth edge only
+        assert_eq!(o.data[3], [60, 60, 60, 255]); // dimmed blend
+    }
+
+    #[test]
+    fn moved_objects_are_orange_and_static_grey() {
+        let ids: IdImage = Image::from_vec(3, 1, vec![0, 5, 7]);
+        let m = moved_objects_map(&ids, &BTreeSet::from([7]));
+        assert_eq!(m.data[0], [0, 0, 0, 255]);
+        assert_eq!(m.data[2], [255, 140, 0, 255]);
+        assert_eq!(m.data[1][0], m.data[1][1]);
+        let none = moved_objects_map(&ids, &BTreeSet::new());
+        assert_ne!(none.data[2], [255, 140, 0, 255]);
+    }
+}
