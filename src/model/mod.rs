@@ -53,7 +53,9 @@ impl Model {
 
     /// Checks what the renderer relies on: non-empty, finite positions, indices in range, attribute
     /// arrays of the vertex count, a texture when there are UVs. The error names the model.
-    pub(crate) fn validate(&self) -> Result<()> {
+    /// [`crate::Renderer::upload`] runs it; a model built in memory (e.g. from another program's
+    /// arrays) can be checked with it before that.
+    pub fn validate(&self) -> Result<()> {
         let what = || if self.name.is_empty() { "model".to_string() } else { self.name.clone() };
         let n = self.positions.len();
         if n == 0 || self.triangles.is_empty() {
