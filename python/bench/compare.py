@@ -45,20 +45,26 @@ def subdivide(v: np.ndarray, f: np.ndarray):
     return verts, faces
 
 
-def dense_room(target: int, seed: int = 1):
-    """The synthetic room of `seed`, subdivided until it has at least ~target triangles."""
+def dense_room(target: int):
+    """A synthetic room subdivided k times (×4 triangles each time), with the seed and k whose
+    triangle count is closest to `target`: returns vertices, faces, the room's bounds, the seed."""
+    best = None
+    for seed in range(1, 41):
+        n = rb.synth.room_model(seed).triangle_count
+        for k in range(0, 8):
+            if best is None or abs(n * 4**k - target) < abs(best[0] - target):
+                best = (n * 4**k, seed, k)
+    _, seed, k = best
     m = rb.synth.room_model(seed)
-    v = m.vertices.astype(np.float64)
-    f = m.faces.astype(np.int64)
-    v = v[f].reshape(-1, 3)  # unshared vertices: each triangle its own three
+    v = m.vertices.astype(np.float64)[m.faces.astype(np.int64)].reshape(-1, 3)  # unshared vertices
     f = np.arange(len(v)).reshape(-1, 3)
-    while len(f) * 4 <= target * 1.6:
+    for _ in range(k):
         v, f = subdivide(v, f)
-        f = f.astype(np.int64)
-    # Trim to the target by dropping a (spatially scattered) remainder of the smallest triangles?
-    # No: the count is reported as is; the sizes are "about" 100k / 500k.
+    # Share vertices again (an indexed mesh, as scans are): midpoints are bit-identical on both sides.
+    v, inverse = np.unique(v.astype(np.float32), axis=0, return_inverse=True)
+    f = inverse.reshape(-1, 3)
     lo, hi = m.vertices.min(0), m.vertices.max(0)
-    return v.astype(np.float32), f.astype(np.uint32), lo, hi
+    return v, f.astype(np.uint32), lo, hi, seed
 
 
 def poses_in(lo, hi, n: int, seed: int = 0):
@@ -155,7 +161,7 @@ def run_trimesh(v, f, poses):
     return out, t, f"trimesh {trimesh.__version__} ({engine})"
 
 
-def run_pyrender(v, f, poses, platform_name):
+def run_pyrender(v, f, poses, platform_name, offset):
     os.environ["PYOPENGL_PLATFORM"] = platform_name
     import pyrender
     import trimesh
@@ -163,9 +169,9 @@ def run_pyrender(v, f, poses, platform_name):
     mesh = pyrender.Mesh.from_trimesh(trimesh.Trimesh(vertices=v, faces=f, process=False))
     scene = pyrender.Scene()
     scene.add(mesh)
-    # pyrender's IntrinsicsCamera puts pixel edges at integers: the OpenCV centre (cx, cy) is at
-    # (cx + 0.5, cy + 0.5) there; y is flipped by its OpenGL projection, not by the principal point.
-    cam = pyrender.IntrinsicsCamera(K[0, 0], K[1, 1], K[0, 2] + 0.5, K[1, 2] + 0.5, znear=0.05, zfar=100.0)
+    # `offset` 0.5: pixel edges at integers in pyrender's IntrinsicsCamera (the OpenCV centre (cx, cy)
+    # is at (cx + 0.5, cy + 0.5) there); 0: the principal point passed as it is.
+    cam = pyrender.IntrinsicsCamera(K[0, 0], K[1, 1], K[0, 2] + offset, K[1, 2] + offset, znear=0.05, zfar=100.0)
     node = scene.add(cam, pose=np.eye(4))
     r = pyrender.OffscreenRenderer(W, H)
     flip = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -176,7 +182,19 @@ def run_pyrender(v, f, poses, platform_name):
 
     out, t = timed(render, poses)
     r.delete()
-    return out, t, f"pyrender {pyrender.__version__} ({platform_name})"
+    return out, t, f"pyrender {pyrender.__version__} ({platform_name}, principal point + {offset})"
+
+
+def probe_osmesa():
+    """PyOpenGL reads PYOPENGL_PLATFORM once per process: OSMesa is tried in a child process."""
+    import subprocess
+
+    code = "import pyrender; pyrender.OffscreenRenderer(8, 8).delete()"
+    env = dict(os.environ, PYOPENGL_PLATFORM="osmesa")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError("pyrender with OSMesa: " + (r.stderr.strip().splitlines() or ["failed"])[-1])
+    raise RuntimeError("pyrender with OSMesa starts; not timed (EGL row above)")
 
 
 def main():
@@ -191,7 +209,8 @@ def main():
     print(f"relocbench on {gpu.name} ({gpu.kind}); {platform.processor() or platform.machine()}, {os.cpu_count()} cores", flush=True)
     rows = []
     for target in map(int, args.sizes.split(",")):
-        v, f, lo, hi = dense_room(target)
+        v, f, lo, hi, seed = dense_room(target)
+        print(f"room seed {seed}: {len(f):,} triangles", flush=True)
         poses = poses_in(lo, hi, args.frames)
         ref, t1, tn = run_relocbench(gpu, v, f, poses)
         n = len(poses)
@@ -201,8 +220,9 @@ def main():
         others = [
             ("open3d", lambda: run_open3d(v, f, poses)),
             ("trimesh", lambda: run_trimesh(v, f, poses)),
-            ("pyrender", lambda: run_pyrender(v, f, poses, "egl")),
-            ("pyrender", lambda: run_pyrender(v, f, poses, "osmesa")),
+            ("pyrender", lambda: run_pyrender(v, f, poses, "egl", 0.0)),
+            ("pyrender", lambda: run_pyrender(v, f, poses, "egl", 0.5)),
+            ("pyrender-osmesa", lambda: probe_osmesa()),
         ]
         for name, fn in others:
             if name in skip:
@@ -216,8 +236,6 @@ def main():
                 rows.append(dict(tool=name, triangles=len(f), fps=None, agreement=None, error=msg))
                 traceback.print_exc(limit=2, file=sys.stderr)
             print(rows[-1], flush=True)
-            if name == "pyrender" and rows[-1].get("error") is None:
-                skip.add("pyrender")  # one platform that works is enough
     print()
     print("| tool | triangles | depth frames/s | pixels within 1 mm of relocbench |")
     print("|---|---:|---:|---:|")
