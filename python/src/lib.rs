@@ -11,7 +11,10 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyUntypedArrayMethods,
+};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -26,8 +29,8 @@ use relocbench::measures::{
 use relocbench::stats::{Statistics, StatsOptions, StatsRow};
 use relocbench::synth::{SimKind, SynthConfig, SynthSize};
 use relocbench::{
-    ColorImage, DepthImage, Error, Gpu, GpuModel, GpuOptions, Image, Intrinsics, Model,
-    Pose, RenderOptions, Renderer, Targets,
+    ColorImage, DepthImage, Error, Gpu, GpuModel, GpuOptions, Image, Intrinsics, Model, Pose, RenderOptions,
+    Renderer, Targets,
 };
 
 create_exception!(
@@ -41,7 +44,9 @@ create_exception!(
 fn to_py(e: Error) -> PyErr {
     let msg = e.to_string();
     match &e {
-        Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
+        Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(msg)
+        }
         Error::Io { .. } | Error::Output { .. } => PyOSError::new_err(msg),
         Error::Parse { .. } | Error::Invalid { .. } => PyValueError::new_err(msg),
         _ => RelocbenchError::new_err(msg),
@@ -97,7 +102,10 @@ fn poses_of(a: &PyReadonlyArray3<f64>) -> PyResult<Vec<Pose>> {
         return Err(value_err(format!("poses: expected shape (N, 4, 4), got {shape:?}")));
     }
     let s = a.as_slice().map_err(|_| value_err("poses: array must be C-contiguous"))?;
-    s.chunks_exact(16).enumerate().map(|(i, c)| pose_of(c).map_err(|e| value_err(format!("pose {i}: {e}")))).collect()
+    s.chunks_exact(16)
+        .enumerate()
+        .map(|(i, c)| pose_of(c).map_err(|e| value_err(format!("pose {i}: {e}"))))
+        .collect()
 }
 
 fn pose1(a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
@@ -132,7 +140,11 @@ fn color_of(a: &PyReadonlyArray3<u8>) -> PyResult<ColorImage> {
         return Err(value_err(format!("colour: expected shape (H, W, 4) uint8, got {s:?}")));
     }
     let data = a.as_slice().map_err(|_| value_err("colour: array must be C-contiguous"))?;
-    Ok(Image::from_vec(s[1] as u32, s[0] as u32, data.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect()))
+    Ok(Image::from_vec(
+        s[1] as u32,
+        s[0] as u32,
+        data.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect(),
+    ))
 }
 
 fn backend_of(name: &str, gpu: Option<&Gpu>) -> PyResult<DcreBackend> {
@@ -141,7 +153,11 @@ fn backend_of(name: &str, gpu: Option<&Gpu>) -> PyResult<DcreBackend> {
         "reference" => DcreBackend::Reference,
         "fast" => DcreBackend::Fast,
         "gpu" => DcreBackend::Gpu,
-        other => return Err(value_err(format!("backend {other:?}: expected 'auto', 'reference', 'fast' or 'gpu'"))),
+        other => {
+            return Err(value_err(format!(
+                "backend {other:?}: expected 'auto', 'reference', 'fast' or 'gpu'"
+            )))
+        }
     })
 }
 
@@ -248,7 +264,13 @@ impl PyModel {
                 if uv.shape()[1] != 2 {
                     return Err(value_err("uv must have shape (N, 2)"));
                 }
-                m.uvs = Some(uv.as_slice().map_err(|_| contig("uv"))?.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect());
+                m.uvs = Some(
+                    uv.as_slice()
+                        .map_err(|_| contig("uv"))?
+                        .chunks_exact(2)
+                        .map(|c| Vec2::new(c[0], c[1]))
+                        .collect(),
+                );
             }
             if let Some(t) = &texture {
                 m.texture = Some(color_of(t)?);
@@ -257,7 +279,13 @@ impl PyModel {
                 if c.shape()[1] != 4 {
                     return Err(value_err("colors must have shape (N, 4) uint8"));
                 }
-                m.colors = Some(c.as_slice().map_err(|_| contig("colors"))?.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect());
+                m.colors = Some(
+                    c.as_slice()
+                        .map_err(|_| contig("colors"))?
+                        .chunks_exact(4)
+                        .map(|c| [c[0], c[1], c[2], c[3]])
+                        .collect(),
+                );
             }
             if let Some(ids) = &instance_ids {
                 m.instance_ids = Some(ids.as_slice().map_err(|_| contig("instance_ids"))?.to_vec());
@@ -373,7 +401,8 @@ impl PyRenderer {
             return Err(value_err(format!("near/far: need 0 < near < far, finite (got {near}, {far})")));
         }
         let gpu = gpu.gpu.clone();
-        let renderer = run(py, || Ok(Renderer::new(&gpu, RenderOptions { near, far, max_buffer_bytes: None })))?;
+        let renderer =
+            run(py, || Ok(Renderer::new(&gpu, RenderOptions { near, far, max_buffer_bytes: None })))?;
         Ok(PyRenderer { inner: Arc::new(RendererInner { gpu, renderer, change: OnceLock::new() }) })
     }
 
@@ -385,8 +414,11 @@ impl PyRenderer {
     }
 }
 
-type Rendered<'py> =
-    (Option<Bound<'py, numpy::PyArrayDyn<u8>>>, Option<Bound<'py, numpy::PyArrayDyn<f32>>>, Option<Bound<'py, numpy::PyArrayDyn<u32>>>);
+type Rendered<'py> = (
+    Option<Bound<'py, numpy::PyArrayDyn<u8>>>,
+    Option<Bound<'py, numpy::PyArrayDyn<f32>>>,
+    Option<Bound<'py, numpy::PyArrayDyn<u32>>>,
+);
 
 /// Frames rendered per submission in `render_many` (bounds the GPU memory held at once).
 const BATCH: usize = 8;
@@ -451,8 +483,12 @@ impl PyScene {
         let dyn_arr = |v, s: Vec<usize>| numpy::ndarray::ArrayD::from_shape_vec(s, v).expect("size");
         Ok((
             color.then(|| dyn_arr(cbuf, shape(Some(4))).into_pyarray(py)),
-            depth.then(|| numpy::ndarray::ArrayD::from_shape_vec(shape(None), dbuf).expect("size").into_pyarray(py)),
-            ids.then(|| numpy::ndarray::ArrayD::from_shape_vec(shape(None), ibuf).expect("size").into_pyarray(py)),
+            depth.then(|| {
+                numpy::ndarray::ArrayD::from_shape_vec(shape(None), dbuf).expect("size").into_pyarray(py)
+            }),
+            ids.then(|| {
+                numpy::ndarray::ArrayD::from_shape_vec(shape(None), ibuf).expect("size").into_pyarray(py)
+            }),
         ))
     }
 
@@ -494,24 +530,37 @@ fn dcre_batch<'py>(
     let (gts, preds) = (poses_of(&gts)?, poses_of(&preds)?);
     let s = depths.shape();
     if s[0] != gts.len() || s[0] != preds.len() {
-        return Err(value_err(format!("{} depths, {} ground-truth poses, {} predictions: need one each", s[0], gts.len(), preds.len())));
+        return Err(value_err(format!(
+            "{} depths, {} ground-truth poses, {} predictions: need one each",
+            s[0],
+            gts.len(),
+            preds.len()
+        )));
     }
     if (s[2] as u32, s[1] as u32) != (k.width, k.height) {
-        return Err(value_err(format!("depth is {}×{} (W×H) but the intrinsics are for {}×{}", s[2], s[1], k.width, k.height)));
+        return Err(value_err(format!(
+            "depth is {}×{} (W×H) but the intrinsics are for {}×{}",
+            s[2], s[1], k.width, k.height
+        )));
     }
     let data = depths.as_slice().map_err(|_| value_err("depths: array must be C-contiguous"))?;
     if data.iter().any(|v| !v.is_finite()) {
         return Err(value_err("depth: contains non-finite values (use 0 for no depth)"));
     }
     let px = s[1] * s[2];
-    let images: Vec<DepthImage> = data.chunks_exact(px.max(1)).map(|c| Image::from_vec(k.width, k.height, c.to_vec())).collect();
+    let images: Vec<DepthImage> =
+        data.chunks_exact(px.max(1)).map(|c| Image::from_vec(k.width, k.height, c.to_vec())).collect();
     let gpu = gpu.map(|g| g.gpu.clone());
     let backend = backend_of(backend, gpu.as_ref())?;
     let out = run(py, move || {
-        let scorer = DcreScorer::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
+        let scorer =
+            DcreScorer::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
         let mut out = Vec::with_capacity(images.len());
         for ((d, gt), pred) in images.iter().zip(&gts).zip(&preds) {
-            out.push(scorer.score(DepthSource::Image(d), &k, gt, std::slice::from_ref(pred))?[0].unwrap_or(f64::NAN));
+            out.push(
+                scorer.score(DepthSource::Image(d), &k, gt, std::slice::from_ref(pred))?[0]
+                    .unwrap_or(f64::NAN),
+            );
         }
         Ok(out)
     })?;
@@ -539,8 +588,13 @@ fn dcre_many<'py>(
     let gpu = gpu.map(|g| g.gpu.clone());
     let backend = backend_of(backend, gpu.as_ref())?;
     let out = run(py, move || {
-        let scorer = DcreScorer::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
-        Ok(scorer.score(DepthSource::Image(&d), &k, &gt, &preds)?.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect::<Vec<_>>())
+        let scorer =
+            DcreScorer::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
+        Ok(scorer
+            .score(DepthSource::Image(&d), &k, &gt, &preds)?
+            .into_iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect::<Vec<_>>())
     })?;
     Ok(PyArray1::from_vec(py, out))
 }
@@ -555,7 +609,11 @@ fn pose_errors<'py>(
     guard(|| {
         let (gts, preds) = (poses_of(&gts)?, poses_of(&preds)?);
         if gts.len() != preds.len() {
-            return Err(value_err(format!("{} ground-truth poses but {} predictions", gts.len(), preds.len())));
+            return Err(value_err(format!(
+                "{} ground-truth poses but {} predictions",
+                gts.len(),
+                preds.len()
+            )));
         }
         let (t, r): (Vec<f64>, Vec<f64>) = gts
             .iter()
@@ -638,7 +696,12 @@ fn pose_novelty(
     let gpu = gpu.map(|g| g.gpu.clone());
     let backend = backend_of(backend, gpu.as_ref())?;
     run(py, move || {
-        PoseNovelty::with_backend(gpu.as_ref(), backend, ReduceStrategy::Auto)?.exact(DepthSource::Image(&d), &k, &gt, &train)
+        PoseNovelty::with_backend(gpu.as_ref(), backend, ReduceStrategy::Auto)?.exact(
+            DepthSource::Image(&d),
+            &k,
+            &gt,
+            &train,
+        )
     })
 }
 
@@ -709,7 +772,13 @@ impl PyReport {
         &self,
         py: Python<'py>,
         i: usize,
-    ) -> PyResult<(Vec<String>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>)> {
+    ) -> PyResult<(
+        Vec<String>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
         let m = self.report.methods.get(i).ok_or_else(|| value_err("no such method"))?;
         let e = &m.errors;
         Ok((
@@ -773,7 +842,10 @@ fn evaluate(
             (None, Some(frames), Some(poses)) => {
                 let s = poses.shape();
                 if s[0] != frames.len() || s[1] != 4 || s[2] != 4 {
-                    return Err(value_err(format!("{method}: {} frame ids but poses of shape {s:?}", frames.len())));
+                    return Err(value_err(format!(
+                        "{method}: {} frame ids but poses of shape {s:?}",
+                        frames.len()
+                    )));
                 }
                 let flat = poses.as_slice().map_err(|_| value_err("poses: array must be C-contiguous"))?;
                 let entries: Vec<(String, Option<relocbench::Pose>)> = frames
@@ -804,12 +876,20 @@ fn evaluate(
                 Spec::Memory(p) => p,
             });
         }
-        let options = EvalOptions { depth, strict_dcre, gpu, gpu_options: GpuOptions::from_env(), threads, dcre_backend: backend };
+        let options = EvalOptions {
+            depth,
+            strict_dcre,
+            gpu,
+            gpu_options: GpuOptions::from_env(),
+            threads,
+            dcre_backend: backend,
+        };
         let eval = Evaluation::new(&data, &selection, options)?;
         if eval.frames().is_empty() {
             return Err(Error::invalid("selection", "the selection has no ground-truth frames"));
         }
-        let report = eval.run(&preds, &StderrProgress { on: progress, stage: Mutex::new((String::new(), 0)) })?;
+        let report =
+            eval.run(&preds, &StderrProgress { on: progress, stage: Mutex::new((String::new(), 0)) })?;
         Ok((report, problems))
     })?;
     Ok((PyReport { report }, problems))
@@ -965,7 +1045,10 @@ fn synth_simulate<'py>(
 ) -> PyResult<(Vec<String>, Bound<'py, PyArray3<f64>>)> {
     let selection = selection(split, sequences)?;
     let kind = SimKind::from_name(kind).ok_or_else(|| {
-        value_err(format!("kind {kind:?}: expected one of {:?}", SimKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>()))
+        value_err(format!(
+            "kind {kind:?}: expected one of {:?}",
+            SimKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>()
+        ))
     })?;
     let out = run(py, move || {
         let data = Dataset::open(&data)?;
@@ -989,7 +1072,6 @@ fn synth_simulate<'py>(
 // Logging: the crate's warnings reach the user on stderr.
 
 struct StderrLogger;
-
 
 impl log::Log for StderrLogger {
     fn enabled(&self, m: &log::Metadata) -> bool {
