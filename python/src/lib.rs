@@ -599,13 +599,16 @@ fn dcre_many<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// Two f64 vectors.
+type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// `(Δt metres, Δθ degrees)` of each prediction against its ground truth.
 #[pyfunction]
 fn pose_errors<'py>(
     py: Python<'py>,
     gts: PyReadonlyArray3<f64>,
     preds: PyReadonlyArray3<f64>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py>> {
     guard(|| {
         let (gts, preds) = (poses_of(&gts)?, poses_of(&preds)?);
         if gts.len() != preds.len() {
