@@ -688,7 +688,7 @@ fn page(
                 h,
                 "<tr><td>{}</td><td class=\"l\">{}</td><td>{}</td>",
                 r.filter.id,
-                esc(&r.filter.name.to_string()),
+                esc(r.filter.name),
                 r.kept
             );
             for v in &r.e_f {

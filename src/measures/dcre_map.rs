@@ -102,7 +102,7 @@ pub(crate) const LEGEND_HEIGHT: u32 = 40;
 
 /// The hatch of invalid pixels: light and mid grey diagonal stripes.
 pub(crate) fn hatch(c: u32, r: u32) -> [u8; 4] {
-    if (c + r) / 3 % 2 == 0 {
+    if ((c + r) / 3).is_multiple_of(2) {
         [200, 200, 200, 255]
     } else {
         [140, 140, 140, 255]
