@@ -301,12 +301,30 @@ impl Evaluation<'_> {
                 .map(|&fi| (self.frames[fi].ground_truth, fi))
                 .chain(idx.iter().map(|&i| (picks[i].3, picks[i].1)))
                 .collect();
-            let images: Vec<Option<FrameImages>> =
+            // Colour and ids at display size; full-size depth only where the evaluation rendered
+            // it (else the map reads the dataset's PNG, as the evaluation did).
+            let display = Targets { color: true, depth: false, ids: true };
+            let depth_jobs: Vec<(Pose, usize)> = frames
+                .iter()
+                .filter(|&&fi| self.renders(&self.frames[fi]))
+                .map(|&fi| (self.frames[fi].ground_truth, fi))
+                .collect();
+            let (images, depths): (Vec<Option<FrameImages>>, HashMap<usize, DepthImage>) =
                 match (self.load_model)(seq).and_then(|m| renderer.upload(&m)) {
-                    Ok(model) => render_jobs(self, &renderer, &model, &jobs)?.into_iter().map(Some).collect(),
+                    Ok(model) => {
+                        let images = render_jobs(self, &renderer, &model, &jobs, display, true)?;
+                        let depths =
+                            render_jobs(self, &renderer, &model, &depth_jobs, Targets::DEPTH, false)?;
+                        let depths = depth_jobs
+                            .iter()
+                            .zip(depths)
+                            .filter_map(|((_, fi), d)| d.depth.map(|d| (*fi, d)))
+                            .collect();
+                        (images.into_iter().map(Some).collect(), depths)
+                    }
                     Err(e) => {
                         log::warn!("report: sequence {seq}: no renders of its worst frames: {e}");
-                        jobs.iter().map(|_| None).collect()
+                        (jobs.iter().map(|_| None).collect(), HashMap::new())
                     }
                 };
             let (gt_images, pred_images) = images.split_at(frames.len());
@@ -314,17 +332,9 @@ impl Evaluation<'_> {
             for (j, &i) in idx.iter().enumerate() {
                 let (mi, fi, ref e, pose) = picks[i];
                 let f = &self.frames[fi];
-                panels[i] = Some(self.panel(
-                    mi,
-                    e,
-                    f,
-                    gt_of[&fi].as_ref(),
-                    pred_images[j].as_ref(),
-                    &pose,
-                    &mapper,
-                    &moved,
-                    options,
-                )?);
+                let shown =
+                    Shown { gt: gt_of[&fi].as_ref(), pred: pred_images[j].as_ref(), depth: depths.get(&fi) };
+                panels[i] = Some(self.panel(mi, e, f, shown, &pose, &mapper, &moved, options)?);
             }
         }
         Ok(panels.into_iter().flatten().collect())
@@ -337,15 +347,15 @@ impl Evaluation<'_> {
         method: usize,
         e: &FrameError,
         f: &EvalFrame,
-        gt: Option<&FrameImages>,
-        pred: Option<&FrameImages>,
+        shown: Shown<'_>,
         pose: &Pose,
         mapper: &DcreMapper,
         moved: &BTreeSet<u32>,
         options: &HtmlOptions,
     ) -> Result<Panel> {
         let k = &f.intrinsics;
-        let factor = k.width.div_ceil(DISPLAY_WIDTH).max(1);
+        let factor = display_factor(k);
+        let Shown { gt, pred, depth: rendered_depth } = shown;
         let (dw, dh) = (k.width.div_ceil(factor), k.height.div_ceil(factor));
         let mut images = Vec::new();
         if let Some(data) = options.dataset {
@@ -364,9 +374,9 @@ impl Evaluation<'_> {
                 None => log::warn!("report: {}: no query colour image in the dataset", f.id),
             }
         }
-        let color =
-            |fi: Option<&FrameImages>| fi.and_then(|x| x.color.as_ref()).map(|c| downscale_color(c, factor));
-        let ids = |fi: Option<&FrameImages>| fi.and_then(|x| x.ids.as_ref()).map(|l| resample(l, dw, dh));
+        // The renders are at display size already.
+        let color = |fi: Option<&FrameImages>| fi.and_then(|x| x.color.clone());
+        let ids = |fi: Option<&FrameImages>| fi.and_then(|x| x.ids.clone());
         if let Some(c) = color(gt) {
             images.push(("ground-truth render".to_string(), jpeg_uri(&c)?));
         }
@@ -375,7 +385,7 @@ impl Evaluation<'_> {
         }
         // The map's depth is the one the evaluation scored with: the PNG unless it renders.
         let depth: Option<DepthImage> = if self.renders(f) {
-            gt.and_then(|x| x.depth.clone())
+            rendered_depth.cloned()
         } else {
             match f.depth.as_ref().map(DepthImage::load_png_mm) {
                 Some(Ok(d)) => Some(d),
@@ -407,10 +417,11 @@ impl Evaluation<'_> {
             ));
         }
         if let Some(gl) = ids(gt) {
+            let visible: BTreeSet<u32> = gl.data.iter().copied().filter(|id| moved.contains(id)).collect();
             let caption = if moved.is_empty() {
                 "instances (no object moved in this scan)".to_string()
             } else {
-                format!("instances: {} moved object(s) orange", moved.len())
+                format!("instances: {} of the scan's {} moved object(s) in view, orange", visible.len(), moved.len())
             };
             images.push((caption, png_uri(&moved_objects_map(&gl, moved))?));
         }
@@ -421,14 +432,30 @@ impl Evaluation<'_> {
 /// Frames rendered per batch (bounds the GPU memory of the worst-frame renders).
 const RENDER_BATCH: usize = 16;
 
-/// Renders `(pose, frame index)` jobs with all targets: consecutive jobs with equal intrinsics in
-/// one [`Renderer::render_batch`] of at most [`RENDER_BATCH`] poses, read back with one
+/// The integer factor from a frame's size to its display size (at most [`DISPLAY_WIDTH`] wide).
+fn display_factor(k: &crate::camera::Intrinsics) -> u32 {
+    k.width.div_ceil(DISPLAY_WIDTH).max(1)
+}
+
+/// What the renders give one panel: display-size colour and ids at the ground truth and at the
+/// prediction, and the full-size ground-truth depth where the evaluation rendered depth.
+struct Shown<'a> {
+    gt: Option<&'a FrameImages>,
+    pred: Option<&'a FrameImages>,
+    depth: Option<&'a DepthImage>,
+}
+
+/// Renders `(pose, frame index)` jobs with `targets` (at display size when `display`, with the
+/// intrinsics scaled by 1 / [`display_factor`]): consecutive jobs with equal intrinsics in one
+/// [`Renderer::render_batch`] of at most [`RENDER_BATCH`] poses, read back with one
 /// [`Renderer::read_batch`] each.
 fn render_jobs(
     eval: &Evaluation<'_>,
     renderer: &Renderer,
     model: &crate::render::GpuModel,
     jobs: &[(Pose, usize)],
+    targets: Targets,
+    display: bool,
 ) -> Result<Vec<FrameImages>> {
     let mut out = Vec::with_capacity(jobs.len());
     let mut i = 0;
@@ -439,7 +466,8 @@ fn render_jobs(
             j += 1;
         }
         let poses: Vec<Pose> = jobs[i..j].iter().map(|(p, _)| *p).collect();
-        let frames = renderer.render_batch(model, &poses, &k, Targets::ALL)?;
+        let k = if display { k.scaled(1.0 / display_factor(&k) as f64) } else { k };
+        let frames = renderer.render_batch(model, &poses, &k, targets)?;
         out.extend(renderer.read_batch(&frames)?);
         i = j;
     }
@@ -688,7 +716,7 @@ fn page(
                 h,
                 "<tr><td>{}</td><td class=\"l\">{}</td><td>{}</td>",
                 r.filter.id,
-                esc(&r.filter.name.to_string()),
+                esc(r.filter.name),
                 r.kept
             );
             for v in &r.e_f {

@@ -102,7 +102,7 @@ pub(crate) const LEGEND_HEIGHT: u32 = 40;
 
 /// The hatch of invalid pixels: light and mid grey diagonal stripes.
 pub(crate) fn hatch(c: u32, r: u32) -> [u8; 4] {
-    if (c + r) / 3 % 2 == 0 {
+    if ((c + r) / 3).is_multiple_of(2) {
         [200, 200, 200, 255]
     } else {
         [140, 140, 140, 255]
@@ -144,7 +144,7 @@ fn glyph(ch: char) -> [u8; 5] {
         'i' => [2, 0, 2, 2, 2],
         'n' => [0, 6, 5, 5, 5],
         'v' => [0, 5, 5, 5, 2],
-        'a' => [0, 3, 5, 5, 3],
+        'a' => [0, 6, 1, 7, 7],
         'l' => [2, 2, 2, 2, 2],
         'd' => [1, 1, 3, 5, 3],
         _ => [0; 5],
