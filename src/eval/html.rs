@@ -588,7 +588,7 @@ td{text-align:right;font-variant-numeric:tabular-nums}td.l,th.l{text-align:left}
 .imgs{display:flex;flex-wrap:wrap;gap:8px}figure{margin:0;font-size:11px;max-width:164px}figure img{display:block;border:1px solid #888}\
 .browser circle{cursor:pointer}.browser svg,.browser{max-width:100%;height:auto}.meta{font-size:13px;color:#444}\
 .legend span{display:inline-block;margin-right:14px;font-size:12px}.sw{display:inline-block;width:12px;height:12px;margin-right:4px;vertical-align:middle}\
-#fp{min-height:40px}";
+#fp{min-height:40px}summary{cursor:pointer;margin:4px 0;font-size:14px}";
 
 /// The page's script: the frame browser (click a point → the frame's panel) and, for tests, each
 /// image's decoded size written into the DOM (`data-natural-width`) and `data-ready` on `<body>`.
@@ -650,7 +650,7 @@ fn page(
     }
     h.push_str("</table>\n");
     // Per-sequence breakdown.
-    h.push_str("<h2 id=\"sequences\">Per sequence</h2>\n");
+    h.push_str("<h2 id=\"sequences\">Per sequence (open a method)</h2>\n");
     let frames_of: BTreeMap<&str, Vec<&EvalFrame>> = eval.frames.iter().fold(BTreeMap::new(), |mut m, f| {
         m.entry(f.sequence.as_str()).or_insert_with(Vec::new).push(f);
         m
@@ -658,7 +658,7 @@ fn page(
     for m in &report.methods {
         let _ = writeln!(
             h,
-            "<h3>{}</h3><table class=\"per-seq\"><tr><th class=\"l\">sequence</th><th>frames</th>{}</tr>",
+            "<details><summary><b>{}</b></summary><table class=\"per-seq\"><tr><th class=\"l\">sequence</th><th>frames</th>{}</tr>",
             esc(&m.summary.method),
             th(&TABLE3_COLUMNS)
         );
@@ -684,7 +684,7 @@ fn page(
                 table3_cells(&s)
             );
         }
-        h.push_str("</table>\n");
+        h.push_str("</table></details>\n");
     }
     // Plots.
     let svgs: Vec<&PathBuf> =
