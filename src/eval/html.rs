@@ -421,7 +421,11 @@ impl Evaluation<'_> {
             let caption = if moved.is_empty() {
                 "instances (no object moved in this scan)".to_string()
             } else {
-                format!("instances: {} of the scan's {} moved object(s) in view, orange", visible.len(), moved.len())
+                format!(
+                    "instances: {} of the scan's {} moved object(s) in view, orange",
+                    visible.len(),
+                    moved.len()
+                )
             };
             images.push((caption, png_uri(&moved_objects_map(&gl, moved))?));
         }
