@@ -304,13 +304,15 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
             let s = nov.search(&depth, &f.k, &gt, &train, hint).unwrap();
             let brute = cpu::pose_novelty_f32(&depth, &f.k, &gt, &train);
             assert_eq!(s.eta.to_bits(), brute.to_bits(), "pruned η differs from the brute force");
+            let approx = cpu::pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default());
             eprintln!(
-                "η over {n} trajectory poses, rescan {:.0} cm off: {:.3} px; pruned {} of {} pixel evaluations ({:.1}× fewer)",
+                "η over {n} trajectory poses, rescan {:.0} cm off: {:.3} px; pruned {} of {} pixel evaluations ({:.1}× fewer); --approx-novelty {approx:.3} px ({:+.3}%)",
                 wobble * 100.0,
                 s.eta,
                 s.pixel_evaluations,
                 s.brute_force_evaluations,
-                s.brute_force_evaluations as f64 / s.pixel_evaluations as f64
+                s.brute_force_evaluations as f64 / s.pixel_evaluations as f64,
+                (approx / s.eta - 1.0) * 100.0
             );
             let cm = (wobble * 100.0).round();
             g.bench_function(format!("brute_{n}_poses_{cm}cm"), |b| {
@@ -318,6 +320,11 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
             });
             g.bench_function(format!("pruned_{n}_poses_{cm}cm"), |b| {
                 b.iter(|| black_box(nov.search(&depth, &f.k, &gt, &train, hint).unwrap()))
+            });
+            g.bench_function(format!("approx_{n}_poses_{cm}cm"), |b| {
+                b.iter(|| {
+                    black_box(cpu::pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default()))
+                })
             });
         }
     }

@@ -43,7 +43,7 @@ const LANES: usize = 16;
 const U32: f64 = f32::EPSILON as f64 / 2.0;
 const U64: f64 = f64::EPSILON / 2.0;
 
-/// The result of [`pose_novelty_pruned`].
+/// The result of [`crate::measures::PoseNovelty::search`]: η, its winner and its cost.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NoveltySearch {
     /// η in pixels: `min_j DCRE(D, P, P'_j) · √(w²+h²)`, bit-identical to
