@@ -13,8 +13,10 @@
 //!     own background requests are told apart by their initiator) — with a negative control (a page
 //!     that does load an `http://` image shows up in the same log).
 //!
-//! Needs `chromium` on `PATH` (or `RELOCBENCH_CHROMIUM`): `.ci/run` installs it (`apt-get install
-//! chromium`). Without it the test FAILS with that message, unless `RELOCBENCH_SKIP_BROWSER=1`.
+//! Needs `chromium` on `PATH` (or `RELOCBENCH_CHROMIUM`). `.ci/run` installs it (`apt-get install
+//! chromium`) and sets `RELOCBENCH_REQUIRE_BROWSER=1`, under which a missing browser FAILS the
+//! test. Elsewhere (a fresh machine with only the README's one prerequisite) the test passes
+//! without the browser checks and says so on stderr (`SKIPPED: …`, shown with `--nocapture`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -47,14 +49,13 @@ fn chromium() -> Option<PathBuf> {
             }
         }
     }
-    if std::env::var("RELOCBENCH_SKIP_BROWSER").as_deref() == Ok("1") {
-        eprintln!("chromium not found; RELOCBENCH_SKIP_BROWSER=1: skipping the browser test");
-        return None;
+    let msg = "tests/report_browser.rs needs Debian's `chromium` (apt-get install -y chromium; .ci/run \
+               installs it), or RELOCBENCH_CHROMIUM=/path/to/chromium";
+    if std::env::var("RELOCBENCH_REQUIRE_BROWSER").as_deref() == Ok("1") {
+        panic!("{msg} (RELOCBENCH_REQUIRE_BROWSER=1)");
     }
-    panic!(
-        "tests/report_browser.rs needs Debian's `chromium` (apt-get install -y chromium; .ci/run installs it), \
-         or RELOCBENCH_CHROMIUM=/path/to/chromium; set RELOCBENCH_SKIP_BROWSER=1 to skip"
-    );
+    eprintln!("SKIPPED: the browser checks of report.html did not run: {msg}");
+    None
 }
 
 /// Headless chromium with no background networking, in its own profile folder.

@@ -261,11 +261,8 @@ mod tests {
     fn quaternion_threshold_matches_trace_angle() {
         // Pairs straddling both thresholds: the quaternion test agrees with the trace angle and
         // the centre distance wherever they are not within 1e-9 of a threshold.
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut seed = crate::synth::Rng::new(12345);
+        let mut rnd = || seed.f64();
         let mut both = [0usize; 2];
         for _ in 0..2000 {
             let axis = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();

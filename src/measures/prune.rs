@@ -308,18 +308,15 @@ mod tests {
     use crate::measures::cpu;
     use glam::{DQuat, DVec3};
 
-    fn lcg(x: &mut u64) -> f64 {
-        *x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (*x >> 11) as f64 / (1u64 << 53) as f64
-    }
+    use crate::synth::Rng;
 
     /// A wavy surface 1–4 m away with 10% holes.
     fn depth(w: u32, h: u32, seed: u64) -> DepthImage {
-        let mut x = seed;
+        let mut x = Rng::new(seed);
         let data = (0..w * h)
             .map(|i| {
                 let (c, r) = ((i % w) as f64, (i / w) as f64);
-                if lcg(&mut x) < 0.1 {
+                if x.f64() < 0.1 {
                     0.0
                 } else {
                     (2.0 + (c * 0.05).sin() + 0.8 * (r * 0.03).cos()) as f32
@@ -330,10 +327,10 @@ mod tests {
     }
 
     fn around(gt: &Pose, n: usize, spread: f64, seed: u64) -> Vec<Pose> {
-        let mut x = seed;
+        let mut x = Rng::new(seed);
         (0..n)
             .map(|_| {
-                let mut v = || (lcg(&mut x) - 0.5) * 2.0 * spread;
+                let mut v = || (x.f64() - 0.5) * 2.0 * spread;
                 let q = DQuat::from_euler(glam::EulerRot::XYZ, v(), v(), v());
                 let t = DVec3::new(v(), v(), v());
                 gt.transformed(glam::DMat4::from_rotation_translation(q, t))

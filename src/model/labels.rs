@@ -171,12 +171,9 @@ mod tests {
 
     #[test]
     fn kd_tree_matches_brute_force() {
-        // A deterministic LCG: clustered points on two planes plus a few far outliers.
-        let mut s = 0x1234_5678u64;
-        let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 33) as f32) / (1u64 << 31) as f32
-        };
+        // Clustered points on two planes plus a few far outliers (the crate's seeded PRNG).
+        let mut s = crate::synth::Rng::new(0x1234_5678);
+        let mut rnd = || s.f64() as f32;
         let mut pts = Vec::new();
         for _ in 0..2000 {
             pts.push(Vec3::new(rnd() * 4.0, rnd() * 3.0, 0.0));
