@@ -51,6 +51,7 @@ __all__ = [
     "RIO10_SIZE",
     "dcre",
     "dcre_many",
+    "dcre_map",
     "dcre_batch",
     "pose_errors",
     "change_measures",
@@ -419,6 +420,20 @@ def dcre_many(
     g = _poses(gt, "gt", batched=False)[0]
     p = _poses(preds, "preds", batched=True)
     return _n.dcre_many(d, k, g, p, _backend(backend), _gpu_arg(gpu), bool(strict))
+
+
+def dcre_map(
+    depth: Any, K: Any, gt: Any, pred: Any, backend: str = "auto", gpu: Optional[Gpu] = None, strict: bool = False
+) -> np.ndarray:
+    """Per-pixel DCRE map of prediction ``pred``: (H, W) float32, each pixel's reprojection
+    distance between ``gt`` and ``pred`` divided by ``√(W² + H²)`` and capped at 1 (the summand of
+    :func:`dcre`), NaN where ``depth`` is 0. ``np.nanmean`` of it is :func:`dcre`. Backends as for
+    :func:`dcre`."""
+    d = _depth(depth)
+    k = _intrinsics(K, d.shape[1], d.shape[0])
+    g = _poses(gt, "gt", batched=False)[0]
+    p = _poses(pred, "pred", batched=False)[0]
+    return _n.dcre_map(d, k, g, p, _backend(backend), _gpu_arg(gpu), bool(strict))
 
 
 def dcre_batch(

@@ -95,6 +95,10 @@ def dcre_many(
     depth: npt.NDArray[np.float32], k: KTuple, gt: npt.NDArray[np.float64], preds: npt.NDArray[np.float64],
     backend: str, gpu: Optional[Gpu] = None, strict: bool = False,
 ) -> npt.NDArray[np.float64]: ...
+def dcre_map(
+    depth: npt.NDArray[np.float32], k: KTuple, gt: npt.NDArray[np.float64], pred: npt.NDArray[np.float64],
+    backend: str, gpu: Optional[Gpu] = None, strict: bool = False,
+) -> npt.NDArray[np.float32]: ...
 def pose_errors(
     gts: npt.NDArray[np.float64], preds: npt.NDArray[np.float64]
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...

@@ -23,8 +23,8 @@ use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Progress, Report, Selection};
 use relocbench::glam::{DMat4, Vec2, Vec3};
 use relocbench::measures::{
-    self, cpu, Change, DcreBackend, DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy,
-    VarianceOfLaplacian,
+    self, cpu, Change, DcreBackend, DcreMapper, DcreOptions, DcreScorer, DepthSource, PoseNovelty,
+    ReduceStrategy, VarianceOfLaplacian,
 };
 use relocbench::stats::{Statistics, StatsOptions, StatsRow};
 use relocbench::synth::{SimKind, SynthConfig, SynthSize};
@@ -599,6 +599,37 @@ fn dcre_many<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// The per-pixel DCRE map of one prediction (docs/report.md): `(H, W)` float32, each pixel's
+/// normalised reprojection error (the summand of DCRE), NaN where the depth is 0. Its mean over the
+/// non-NaN pixels is the DCRE.
+#[pyfunction]
+#[pyo3(signature = (depth, k, gt, pred, backend, gpu=None, strict=false))]
+#[allow(clippy::too_many_arguments)]
+fn dcre_map<'py>(
+    py: Python<'py>,
+    depth: PyReadonlyArray2<f32>,
+    k: KTuple,
+    gt: PyReadonlyArray2<f64>,
+    pred: PyReadonlyArray2<f64>,
+    backend: &str,
+    gpu: Option<&PyGpu>,
+    strict: bool,
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let k = intrinsics(k)?;
+    let d = depth_of(&depth)?;
+    check_depth_size(&d, &k)?;
+    let (gt, pred) = (pose1(&gt)?, pose1(&pred)?);
+    let gpu = gpu.map(|g| g.gpu.clone());
+    let backend = backend_of(backend, gpu.as_ref())?;
+    let map = run(py, move || {
+        let mapper =
+            DcreMapper::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
+        mapper.map(&d, &k, &gt, &pred)
+    })?;
+    let (w, h) = (map.image.width as usize, map.image.height as usize);
+    Ok(Array2::from_shape_vec((h, w), map.image.data).expect("h×w").into_pyarray(py))
+}
+
 /// Two f64 vectors.
 type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 
@@ -1118,6 +1149,7 @@ fn _relocbench(m: &Bound<'_, PyModule>) -> PyResult<()> {
     for f in [
         wrap_pyfunction!(dcre_batch, m)?,
         wrap_pyfunction!(dcre_many, m)?,
+        wrap_pyfunction!(dcre_map, m)?,
         wrap_pyfunction!(pose_errors, m)?,
         wrap_pyfunction!(change_measures, m)?,
         wrap_pyfunction!(variance_of_laplacian, m)?,

@@ -63,6 +63,21 @@ def test_dcre_matches_numpy_and_backends_agree(depth, gpu):
     assert rb.dcre(depth, K, gt, gt @ rigid(t=(0.05, 0, 0))) > 0.01
 
 
+def test_dcre_map_mean_is_dcre_and_marks_invalid(depth, gpu):
+    gt = rigid(0.1, -0.2, 0.05, (1.0, 2.0, 0.5))
+    pred = gt @ rigid(0.02, -0.01, 0.03, t=(0.05, -0.02, 0.04))
+    want = dcre_numpy(depth, K, gt, pred)
+    for backend in ["reference", "fast", "gpu"]:
+        m = rb.dcre_map(depth, K, gt, pred, backend=backend, gpu=gpu)
+        assert m.shape == (H, W) and m.dtype == np.float32
+        assert np.array_equal(np.isnan(m), depth == 0)  # invalid exactly where there is no depth
+        assert float(np.nanmean(m.astype(np.float64))) == pytest.approx(want, rel=1e-5)
+        assert float(np.nanmean(m)) == pytest.approx(rb.dcre(depth, K, gt, pred, backend=backend, gpu=gpu), abs=1e-6)
+    # negative control: the map at the ground truth is zero wherever it is valid
+    m0 = rb.dcre_map(depth, K, gt, gt, backend="reference")
+    assert np.nanmax(m0) < 1e-9
+
+
 def test_dcre_analytic_translation():
     # Constant depth z, prediction moved by t along x: every pixel moves by fx·t/z.
     z, t = 2.0, 0.1
