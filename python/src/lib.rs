@@ -567,6 +567,22 @@ fn dcre_batch<'py>(
     Ok(PyArray1::from_vec(py, out))
 }
 
+/// The checked inputs of a one-depth DCRE call: the depth, intrinsics of its size, the GPU and
+/// the backend.
+fn dcre_inputs(
+    depth: &PyReadonlyArray2<f32>,
+    k: KTuple,
+    gpu: Option<&PyGpu>,
+    backend: &str,
+) -> PyResult<(DepthImage, Intrinsics, Option<Gpu>, DcreBackend)> {
+    let k = intrinsics(k)?;
+    let d = depth_of(depth)?;
+    check_depth_size(&d, &k)?;
+    let gpu = gpu.map(|g| g.gpu.clone());
+    let backend = backend_of(backend, gpu.as_ref())?;
+    Ok((d, k, gpu, backend))
+}
+
 /// DCRE of one depth (rendered at `gt`) with each of `preds`; NaN where undefined.
 #[pyfunction]
 #[pyo3(signature = (depth, k, gt, preds, backend, gpu=None, strict=false))]
@@ -581,12 +597,8 @@ fn dcre_many<'py>(
     gpu: Option<&PyGpu>,
     strict: bool,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let k = intrinsics(k)?;
-    let d = depth_of(&depth)?;
-    check_depth_size(&d, &k)?;
+    let (d, k, gpu, backend) = dcre_inputs(&depth, k, gpu, backend)?;
     let (gt, preds) = (pose1(&gt)?, poses_of(&preds)?);
-    let gpu = gpu.map(|g| g.gpu.clone());
-    let backend = backend_of(backend, gpu.as_ref())?;
     let out = run(py, move || {
         let scorer =
             DcreScorer::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
@@ -615,12 +627,8 @@ fn dcre_map<'py>(
     gpu: Option<&PyGpu>,
     strict: bool,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let k = intrinsics(k)?;
-    let d = depth_of(&depth)?;
-    check_depth_size(&d, &k)?;
+    let (d, k, gpu, backend) = dcre_inputs(&depth, k, gpu, backend)?;
     let (gt, pred) = (pose1(&gt)?, pose1(&pred)?);
-    let gpu = gpu.map(|g| g.gpu.clone());
-    let backend = backend_of(backend, gpu.as_ref())?;
     let map = run(py, move || {
         let mapper =
             DcreMapper::new(gpu.as_ref(), backend, DcreOptions { strict, strategy: ReduceStrategy::Auto })?;
