@@ -10,7 +10,7 @@
 
 mod common;
 
-use common::{cuboid, gpu, quad, Rng};
+use common::{cuboid, gpu, intrinsics, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
 use relocbench::measures::{
     cpu, Dcre, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource, ReduceStrategy,
@@ -18,32 +18,6 @@ use relocbench::measures::{
 use relocbench::{DepthImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
 const TOL: f64 = 1e-5;
-
-impl Rng {
-    fn vec(&mut self, s: f64) -> DVec3 {
-        DVec3::new(self.range(-s, s), self.range(-s, s), self.range(-s, s))
-    }
-    fn pose(&mut self, rot: f64, trans: f64) -> Pose {
-        let axis = self.vec(1.0).try_normalize().unwrap_or(DVec3::X);
-        Pose::from_quat_translation(DQuat::from_axis_angle(axis, self.range(-rot, rot)), self.vec(trans))
-    }
-    fn depth(&mut self, w: u32, h: u32, holes: f64) -> DepthImage {
-        let data =
-            (0..w * h).map(|_| if self.next() < holes { 0.0 } else { self.range(0.4, 6.0) as f32 }).collect();
-        Image::from_vec(w, h, data)
-    }
-}
-
-fn intrinsics(w: u32, h: u32) -> Intrinsics {
-    Intrinsics::new(
-        0.9 * w.max(h) as f64 + 1.0,
-        0.92 * w.max(h) as f64 + 1.0,
-        w as f64 * 0.47,
-        h as f64 * 0.53,
-        w,
-        h,
-    )
-}
 
 /// Ok when every pair agrees within `tol` (both `None` counts as agreement).
 fn compare(gpu: &[Option<f64>], cpu: &[Option<f64>], tol: f64) -> Result<f64, String> {

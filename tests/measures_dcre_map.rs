@@ -11,36 +11,10 @@
 
 mod common;
 
-use common::{gpu, Rng};
-use relocbench::glam::{DMat4, DQuat, DVec3};
+use common::{gpu, intrinsics, Rng};
+use relocbench::glam::{DMat4, DVec3};
 use relocbench::measures::{DcreBackend, DcreMap, DcreMapper, DcreOptions, DcreScorer, DepthSource};
 use relocbench::{DepthImage, Image, Intrinsics, Pose};
-
-impl Rng {
-    fn vec3(&mut self, s: f64) -> DVec3 {
-        DVec3::new(self.range(-s, s), self.range(-s, s), self.range(-s, s))
-    }
-    fn pose(&mut self, rot: f64, trans: f64) -> Pose {
-        let axis = self.vec3(1.0).try_normalize().unwrap_or(DVec3::X);
-        Pose::from_quat_translation(DQuat::from_axis_angle(axis, self.range(-rot, rot)), self.vec3(trans))
-    }
-    fn depth(&mut self, w: u32, h: u32, holes: f64) -> DepthImage {
-        let data =
-            (0..w * h).map(|_| if self.next() < holes { 0.0 } else { self.range(0.4, 6.0) as f32 }).collect();
-        Image::from_vec(w, h, data)
-    }
-}
-
-fn intrinsics(w: u32, h: u32) -> Intrinsics {
-    Intrinsics::new(
-        0.9 * w.max(h) as f64 + 1.0,
-        0.92 * w.max(h) as f64 + 1.0,
-        w as f64 * 0.47,
-        h as f64 * 0.53,
-        w,
-        h,
-    )
-}
 
 fn mapper(backend: DcreBackend, strict: bool) -> DcreMapper {
     DcreMapper::new(Some(gpu()), backend, DcreOptions { strict, ..Default::default() }).unwrap()

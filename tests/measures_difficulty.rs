@@ -7,20 +7,12 @@
 mod common;
 
 use common::{cuboid, gpu, quad, Rng};
-use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
+use relocbench::glam::{DMat4, DVec3, Vec3};
 use relocbench::measures::{
     context_volume, cpu, ApproxOptions, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy,
 };
 use relocbench::measures::{convex_hull_volume, VarianceOfLaplacian};
 use relocbench::{ColorImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
-
-impl Rng {
-    fn pose(&mut self, rot: f64, trans: f64) -> Pose {
-        let axis = DVec3::new(self.range(-1., 1.), self.range(-1., 1.), self.range(-1., 1.)).normalize();
-        let t = DVec3::new(self.range(-trans, trans), self.range(-trans, trans), self.range(-trans, trans));
-        Pose::from_quat_translation(DQuat::from_axis_angle(axis, self.range(-rot, rot)), t)
-    }
-}
 
 fn checkerboard(w: u32, h: u32) -> ColorImage {
     let data = (0..w * h)

@@ -3,8 +3,8 @@
 
 use std::sync::OnceLock;
 
-use relocbench::glam::{Vec2, Vec3};
-use relocbench::{Gpu, GpuOptions, Model};
+use relocbench::glam::{DQuat, DVec3, Vec2, Vec3};
+use relocbench::{DepthImage, Gpu, GpuOptions, Image, Intrinsics, Model, Pose};
 
 /// The test device: lavapipe when present (deterministic), else whatever adapter exists.
 pub fn gpu() -> &'static Gpu {
@@ -87,6 +87,37 @@ impl Rng {
     pub fn next(&mut self) -> f64 {
         self.inner.f64()
     }
+
+    /// A vector with components uniform in `[-s, s)`.
+    pub fn vec3(&mut self, s: f64) -> DVec3 {
+        DVec3::new(self.range(-s, s), self.range(-s, s), self.range(-s, s))
+    }
+
+    /// A pose rotated up to `rot` radians about a random axis and moved up to `trans` per axis.
+    pub fn pose(&mut self, rot: f64, trans: f64) -> Pose {
+        let axis = self.vec3(1.0).try_normalize().unwrap_or(DVec3::X);
+        Pose::from_quat_translation(DQuat::from_axis_angle(axis, self.range(-rot, rot)), self.vec3(trans))
+    }
+
+    /// A `w × h` depth image, uniform in 0.4–6 m, with a fraction `holes` of pixels 0 (no depth).
+    pub fn depth(&mut self, w: u32, h: u32, holes: f64) -> DepthImage {
+        let data =
+            (0..w * h).map(|_| if self.next() < holes { 0.0 } else { self.range(0.4, 6.0) as f32 }).collect();
+        Image::from_vec(w, h, data)
+    }
+}
+
+/// Intrinsics for a `w × h` image with an off-centre principal point and unequal focal lengths
+/// (the DCRE tests' awkward sizes).
+pub fn intrinsics(w: u32, h: u32) -> Intrinsics {
+    Intrinsics::new(
+        0.9 * w.max(h) as f64 + 1.0,
+        0.92 * w.max(h) as f64 + 1.0,
+        w as f64 * 0.47,
+        h as f64 * 0.53,
+        w,
+        h,
+    )
 }
 
 impl std::ops::Deref for Rng {
