@@ -1,24 +1,15 @@
 //! The CLI end to end on a generated synthetic dataset: `synth` → `eval` (ground truth and a
 //! perturbed copy as predictions) → `stats` → `eval --stats` → `sequence` → `render`.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use relocbench::dataset::{Dataset, Split};
 
 fn run(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_relocbench"))
-        .arg("--quiet")
-        .args(args)
-        .output()
-        .expect("binary runs");
-    assert!(
-        out.status.success(),
-        "relocbench {args:?} failed ({:?}):\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+    common::run_cli(args, &[])
 }
 
 fn summary_value(dir: &Path, method: &str, field: &str) -> f64 {

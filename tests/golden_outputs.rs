@@ -9,23 +9,13 @@
 //! Bounded by: lavapipe (the renders that make the dataset and the statistics are lavapipe's; a
 //! real GPU's rasterizer may differ in the last bit, so this test is for the CPU adapter only).
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn run(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_relocbench"))
-        .arg("--quiet")
-        .args(args)
-        .env("RELOCBENCH_ADAPTER", "cpu")
-        .output()
-        .expect("binary runs");
-    assert!(
-        out.status.success(),
-        "relocbench {args:?} failed ({:?}):\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::run_cli(args, &[("RELOCBENCH_ADAPTER", "cpu")]);
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {

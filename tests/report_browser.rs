@@ -18,22 +18,13 @@
 //! test. Elsewhere (a fresh machine with only the README's one prerequisite) the test passes
 //! without the browser checks and says so on stderr (`SKIPPED: …`, shown with `--nocapture`).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_relocbench"))
-        .arg("--quiet")
-        .args(args)
-        .output()
-        .expect("binary runs");
-    assert!(
-        out.status.success(),
-        "relocbench {args:?} failed ({:?}):\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+    common::run_cli(args, &[])
 }
 
 /// The chromium binary, or None when the test may be skipped.

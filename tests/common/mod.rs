@@ -132,3 +132,21 @@ impl std::ops::DerefMut for Rng {
         &mut self.inner
     }
 }
+
+/// Runs the `relocbench` binary with `--quiet`, `args` and the extra environment `env`; panics with
+/// its stderr when it does not succeed.
+pub fn run_cli(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_relocbench"))
+        .arg("--quiet")
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .expect("binary runs");
+    assert!(
+        out.status.success(),
+        "relocbench {args:?} failed ({:?}):\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
