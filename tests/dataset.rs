@@ -417,6 +417,7 @@ fn generated() -> &'static Path {
             scenes: Some(1),
             image_size: Some((90, 160)),
             splits: None,
+            frame_stride: None,
         };
         synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
         let ds = Dataset::open(&dir).unwrap();

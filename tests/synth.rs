@@ -21,6 +21,7 @@ fn config(seed: u64) -> SynthConfig {
         scenes: Some(1),
         image_size: Some((180, 320)),
         splits: None,
+        frame_stride: None,
     }
 }
 
@@ -121,7 +122,9 @@ fn depth_and_instance_files_equal_the_render() {
                 let got = seq.load_depth(f).unwrap();
                 let off = want.data.iter().zip(&got.data).filter(|(a, b)| (*a - *b).abs() > 0.0011).count();
                 let exact = want.data.iter().zip(&got.data).filter(|(a, b)| a == b).count();
-                assert!(got.data.iter().all(|z| *z > 0.0), "closed room: every pixel has depth");
+                // A closed room but for the reconstruction's small holes (depth 0).
+                let holes = got.data.iter().filter(|z| **z == 0.0).count();
+                assert!(holes <= got.len() / 20, "{}: {holes} pixels without depth", f.id);
                 if label == "generator" {
                     assert_eq!(exact, want.len(), "{}: depth PNG = render rounded to mm", f.id);
                 } else {
@@ -211,13 +214,15 @@ fn moved_objects_sit_where_their_transform_says() {
                     .filter(|&i| {
                         ids.data[i] == m.instance
                             && ids2.data[i] == m.instance
-                            && (depth.data[i] - d2.data[i]).abs() < 0.003
+                            // The two captures' reconstructions differ by their noise (≤ 1.45 × 14 mm × 1.4
+                            // per axis each) and the rescan's residual misalignment (a few mm, ≈ 0.25°).
+                            && (depth.data[i] - d2.data[i]).abs() < 0.05
                     })
                     .count();
                 hits as f64 / n as f64
             };
             let s = score(&p_o);
-            assert!(s > 0.95, "{name} instance {}: only {s:.3} of its pixels match", m.instance);
+            assert!(s > 0.9, "{name} instance {}: only {s:.3} of its pixels match", m.instance);
             // Negative control: the untransformed pose does not.
             let s0 = score(&pose);
             eprintln!("{name} instance {}: {n} px, P_o {s:.3}, P {s0:.3}", m.instance);
@@ -380,4 +385,71 @@ fn simulated_relocalizers() {
         });
         assert!(ok, "{id}: object prediction is not T_o⁻¹·P for any moved object");
     }
+}
+
+/// Ids rendered at `pose` and at `pose` shifted by a fraction of a pixel: pixels whose id differs
+/// while all 8 neighbours in both renders carry one id (away from silhouettes).
+fn id_flips(renderer: &Renderer, model: &Model, pose: &Pose, k: &relocbench::Intrinsics) -> usize {
+    let (_, a) = render(renderer, model, pose, k);
+    let shifted = relocbench::Intrinsics { cx: k.cx + 0.37, cy: k.cy - 0.29, ..*k };
+    let (_, b) = render(renderer, model, pose, &shifted);
+    let (w, h) = (a.width as i64, a.height as i64);
+    let mut flips = 0;
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let i = (y * w + x) as usize;
+            if a.data[i] == b.data[i] {
+                continue;
+            }
+            let uniform = |img: &IdImage| {
+                (-1..=1)
+                    .all(|dy| (-1..=1).all(|dx| img.data[((y + dy) * w + x + dx) as usize] == img.data[i]))
+            };
+            if uniform(&a) && uniform(&b) {
+                flips += 1;
+            }
+        }
+    }
+    flips
+}
+
+/// No coincident surfaces (issue 11, item 5): rendering the ids twice with a sub-pixel shift of
+/// the principal point flips no id away from silhouettes, on every sequence of `--size small
+/// --seed 1` (the first frame and the middle one of each). Negative control: a copy of one wall
+/// with another id, in the same plane, z-fights and flips ids.
+#[test]
+fn no_coincident_surfaces() {
+    let config =
+        SynthConfig { seed: 1, size: SynthSize::Small, image_size: Some((270, 480)), ..Default::default() };
+    let models: BTreeMap<String, Model> = synth::scene_models(&config).unwrap().into_iter().collect();
+    let renderer = Renderer::new(common::gpu(), Default::default());
+    let k = relocbench::Intrinsics::RIO10.scaled(0.5);
+    let mut checked = 0;
+    for (name, _, poses) in synth::trajectories(&config).unwrap() {
+        let model = &models[&name];
+        for j in [0, poses.len() / 2] {
+            let flips = id_flips(&renderer, model, &poses[j], &k);
+            assert_eq!(flips, 0, "{name} 30 Hz frame {j}: {flips} id flips away from silhouettes");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 14);
+    // Negative control: wall 3 doubled in its own plane with id 99.
+    let (name, _, poses) = &synth::trajectories(&config).unwrap()[0];
+    let mut m = models[name].clone();
+    let ids = m.instance_ids.clone().unwrap();
+    let wall: Vec<[u32; 3]> =
+        m.triangles.iter().filter(|t| (3..=6).contains(&ids[t[0] as usize])).copied().collect();
+    let base = m.positions.len() as u32;
+    let used: BTreeSet<u32> = wall.iter().flatten().copied().collect();
+    let remap: BTreeMap<u32, u32> = used.iter().enumerate().map(|(i, &v)| (v, base + i as u32)).collect();
+    for &v in &used {
+        m.positions.push(m.positions[v as usize]);
+        let uv = m.uvs.as_ref().unwrap()[v as usize];
+        m.uvs.as_mut().unwrap().push(uv);
+        m.instance_ids.as_mut().unwrap().push(99);
+    }
+    m.triangles.extend(wall.iter().map(|t| t.map(|v| remap[&v])));
+    let flips: usize = poses.iter().step_by(poses.len() / 6).map(|p| id_flips(&renderer, &m, p, &k)).sum();
+    assert!(flips > 20, "a doubled wall must z-fight: {flips} flips");
 }

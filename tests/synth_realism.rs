@@ -14,6 +14,7 @@ use std::sync::OnceLock;
 use relocbench::dataset::{Dataset, Predictions, Split};
 use relocbench::eval::{EvalOptions, Evaluation, Selection};
 use relocbench::measures::{context_volume, cpu};
+use relocbench::stats::{Statistics, StatsOptions};
 use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::ColorImage;
 
@@ -108,4 +109,53 @@ fn object_relocalizer_shows_in_obj_and_the_others_do_not() {
     assert!(object.1 >= 3 && object.2 >= 3 && object.0 >= 0.5, "object method: {object:?}");
     assert!(outliers.1 >= 3 && outliers.2 == 0, "outliers: {outliers:?}");
     assert_eq!(noisy.2, 0, "noisy: {noisy:?}");
+}
+
+/// Linear-interpolated quantile of the finite values.
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let x = q * (v.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    v[i] + (v[(i + 1).min(v.len() - 1)] - v[i]) * f
+}
+
+/// The stats.txt columns of the val split land in a band around RIO10's val quantiles (issue 11;
+/// REALISM.md has the full-size comparison). The band here is wider than REALISM.md's targets: this
+/// small preset has 48 val frames, so its quantiles move with the seed. Each band is
+/// `[real / f, real · f]` (additive ± for the columns bounded by 1) on the p50, and the p10 and p90
+/// must keep their order around it. A generator back to identical rescans (NSSD ≈ 0, geometric
+/// change ≈ 0 where nothing moved) or to the old 20 cm steps (context and novelty far above) fails.
+#[test]
+fn stats_columns_land_near_rio10() {
+    let ds = Dataset::open(dataset()).unwrap();
+    let stats = Statistics::new(&ds, &Selection::Split(Split::Val), StatsOptions::default()).unwrap();
+    let rows: Vec<_> = stats.rows(&()).collect::<Result<_, _>>().unwrap();
+    assert!(rows.len() >= 40, "{} rows", rows.len());
+    let col = |f: &dyn Fn(&relocbench::StatsRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+    // (name, values, real p50, band: factor (> 1) or absolute (≤ 1) half-width).
+    let columns: [(&str, Vec<f64>, f64, f64, bool); 7] = [
+        ("NSSD", col(&|r| r.nssd), 0.322, 0.2, false),
+        ("NCCOEFF", col(&|r| r.nccoeff), 0.566, 0.25, false),
+        ("SemanticChange", col(&|r| r.semantic_change), 0.197, 0.2, false),
+        ("GeometricChange", col(&|r| r.geometric_change), 100.5, 2.5, true),
+        ("VoL", col(&|r| r.vol), 20.2, 3.0, true),
+        ("Context", col(&|r| r.context), 1.42, 2.5, true),
+        ("PoseNovelty", col(&|r| r.pose_novelty), 261.0, 2.5, true),
+    ];
+    let mut report = String::new();
+    let mut bad = Vec::new();
+    for (name, v, real, band, ratio) in &columns {
+        let (p10, p50, p90) = (quantile(v, 0.1), quantile(v, 0.5), quantile(v, 0.9));
+        report += &format!("{name}: {p10:.3} / {p50:.3} / {p90:.3} (RIO10 p50 {real})\n");
+        let ok = if *ratio { p50 >= real / band && p50 <= real * band } else { (p50 - real).abs() <= *band };
+        if !ok || !(p10 <= p50 && p50 <= p90) {
+            bad.push(*name);
+        }
+    }
+    println!("{report}");
+    assert!(bad.is_empty(), "outside the band: {bad:?}\n{report}");
+    // Geometric change is never zero between two reconstructions (RIO10's minimum is 7 mm).
+    let gmin = columns[3].1.iter().copied().filter(|x| x.is_finite()).fold(f64::INFINITY, f64::min);
+    assert!(gmin > 2.0, "geometric change {gmin} mm: the captures' reconstructions are identical");
 }

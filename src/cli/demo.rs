@@ -1,6 +1,7 @@
 //! `relocbench demo`: the embedded default run (README's first command).
 //!
-//! 1. generates the small synthetic dataset (fixed seed) into `OUT/data`,
+//! 1. generates the small synthetic dataset (fixed seed) into `OUT/data` and its contact sheet
+//!    `OUT/contact_sheet.png` (reference vs rescan colour, same poses),
 //! 2. runs every simulated re-localizer on the val split → `OUT/predictions/<kind>.txt`,
 //! 3. computes the per-frame statistics → `OUT/stats.txt`,
 //! 4. evaluates all methods single-frame → `OUT/eval/` (tables, errors, plots, filter table,
@@ -28,6 +29,7 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
     let config = SynthConfig { seed: DEMO_SEED, size: SynthSize::Small, ..Default::default() };
     super::synth::generate(ui, &data_dir, &config)?;
     let data = super::open_dataset(&data_dir)?;
+    lib(relocbench::synth::write_contact_sheet(&data, &out.join("contact_sheet.png")))?;
     // The demo's dataset is whole; its problems (none expected) are shown by the stats step.
     let seqs = data.split(Split::Val);
     let pred_dir = out.join("predictions");

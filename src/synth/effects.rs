@@ -5,17 +5,17 @@ use crate::camera::{Intrinsics, Pose};
 use crate::image::{ColorImage, DepthImage, Image};
 use crate::synth::rng::Rng;
 
-/// Per-frame exposure gains of a sequence: a slow random walk around a per-sequence level with
-/// occasional auto-exposure jumps that decay over ~10 frames.
+/// Per-frame exposure gains of a 30 Hz sequence: a slow random walk around a per-sequence level
+/// with occasional auto-exposure jumps (about one every 10 s) that decay over ~1 s.
 pub(crate) fn exposures(rng: &mut Rng, n: usize) -> Vec<f32> {
     let base = rng.range(0.85, 1.15);
     let mut walk = 0.0f64;
     let mut jump = 0.0f64;
     (0..n)
         .map(|_| {
-            walk = (walk + rng.normal() * 0.015).clamp(-0.2, 0.2);
-            jump *= 0.8;
-            if rng.chance(0.03) {
+            walk = (walk + rng.normal() * 0.004).clamp(-0.2, 0.2);
+            jump *= 0.93;
+            if rng.chance(0.003) {
                 jump += rng.range(-0.35, 0.35);
             }
             (base * (1.0 + walk + jump)).clamp(0.45, 1.6) as f32
@@ -46,8 +46,12 @@ fn sample(img: &ColorImage, x: f32, y: f32) -> [f32; 3] {
 /// Side of the square tiles [`motion_blur`] blurs with one motion vector.
 pub(crate) const BLUR_TILE: usize = 8;
 
-/// Motion blur: the image is averaged along the motion during the exposure (16% of the frame
-/// interval, centred on the frame), `s = 0.08 (u_next − u_prev)`, at most 16 px, where `u_prev`,
+/// Fraction of the 30 Hz frame interval the shutter is open (indoor light: long exposures).
+pub(crate) const EXPOSURE: f32 = 0.5;
+
+/// Motion blur: the image is averaged along the motion during the exposure ([`EXPOSURE`] of the
+/// frame interval, centred on the frame; `prev`, `next` are the 30 Hz neighbours),
+/// `s = EXPOSURE / 2 · (u_next − u_prev)`, at most 16 px, where `u_prev`,
 /// `u_next` are a surface point (from the exact depth; pixels without depth use the frame's median
 /// depth) projected into the neighbouring frames. The motion is taken per [`BLUR_TILE`]² tile (the
 /// mean of `s` over every second pixel of the tile): camera motion makes it smooth, so the tile's
@@ -87,7 +91,8 @@ pub(crate) fn motion_blur(
         let (cf, rf) = (c as f32, r as f32);
         let (ua, va, za) = project(&to_prev, cf, rf, z);
         let (ub, vb, zb) = project(&to_next, cf, rf, z);
-        let s = (0.08 * (ub - ua), 0.08 * (vb - va));
+        let e = 0.5 * EXPOSURE;
+        let s = (e * (ub - ua), e * (vb - va));
         (za > 0.05 && zb > 0.05 && s.0.is_finite() && s.1.is_finite()).then_some(s)
     };
     let src: Vec<f32> = color.data.iter().flat_map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
@@ -166,6 +171,51 @@ pub(crate) fn motion_blur(
         }
     }
     (out, total / color.len().max(1) as f64)
+}
+
+/// Median blur of [`optics`] at 540 px width, pixels, and the log-normal spread of its per-frame
+/// value (RIO10's variance of the Laplacian spans 7 to 241 between p10 and p90).
+pub(crate) const OPTICS_SIGMA: f32 = 0.75;
+pub(crate) const OPTICS_SPREAD: f64 = 0.45;
+
+/// The camera's optics and image processing: a separable Gaussian blur of standard deviation
+/// `sigma` pixels (lens, demosaicing and the phone's denoising soften real frames; without it
+/// the procedural textures would be far sharper than RIO10's, whose median variance of the
+/// Laplacian is 20). In place, clamped at the borders.
+pub(crate) fn optics(img: &mut [[f32; 3]], w: usize, h: usize, sigma: f32) {
+    if sigma <= 0.0 {
+        return;
+    }
+    let r = (2.5 * sigma).ceil() as isize;
+    let mut k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let sum: f32 = k.iter().sum();
+    k.iter_mut().for_each(|v| *v /= sum);
+    let mut tmp = vec![[0.0f32; 3]; img.len()];
+    for y in 0..h {
+        let row = &img[y * w..(y + 1) * w];
+        for x in 0..w {
+            let mut a = [0.0f32; 3];
+            for (j, kv) in k.iter().enumerate() {
+                let xx = (x as isize + j as isize - r).clamp(0, w as isize - 1) as usize;
+                for c in 0..3 {
+                    a[c] += kv * row[xx][c];
+                }
+            }
+            tmp[y * w + x] = a;
+        }
+    }
+    for y in 0..h {
+        for x in 0..w {
+            let mut a = [0.0f32; 3];
+            for (j, kv) in k.iter().enumerate() {
+                let yy = (y as isize + j as isize - r).clamp(0, h as isize - 1) as usize;
+                for c in 0..3 {
+                    a[c] += kv * tmp[yy * w + x][c];
+                }
+            }
+            img[y * w + x] = a;
+        }
+    }
 }
 
 /// 4096 standard-normal quantiles, `Φ⁻¹((i + 0.5) / 4096)`, for fast per-pixel noise.
@@ -254,15 +304,19 @@ mod tests {
         assert_eq!(len0, 0.0);
         assert!(still.iter().zip(&color.data).all(|(a, b)| (0..3).all(|i| a[i] == b[i] as f32)));
         // A pure sideways translation: the same motion at every pixel (plane at constant depth).
-        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-0.2, 0.0, 0.0)));
-        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(0.2, 0.05, 0.0)));
+        let e = 0.5 * EXPOSURE as f64;
+        let (ax, ay) = (0.8 / (e * 50.0 / 2.0), 0.1 / (e * 50.0 / 2.0));
+        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-ax / 2.0, 0.0, 0.0)));
+        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(ax / 2.0, ay, 0.0)));
         let (blurred, len) = motion_blur(&color, &depth, &k, &pose, &prev, &next);
-        // s = 0.08·f·Δx/z = 0.08·50·0.4/2 = 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
+        // s = e·f·Δx/z = 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
         assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
-        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-1.0, 0.0, 0.0)));
-        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(1.0, 0.5, 0.0)));
+        // s = (−4, −1) px.
+        let (bx, by) = (4.0 / (e * 50.0 / 2.0), 1.0 / (e * 50.0 / 2.0));
+        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-bx / 2.0, 0.0, 0.0)));
+        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(bx / 2.0, by, 0.0)));
         let (blurred2, len2) = motion_blur(&color, &depth, &k, &pose, &prev, &next);
-        let (sx, sy) = (-0.08f32 * 50.0 * 2.0 / 2.0, -0.08f32 * 50.0 * 0.5 / 2.0);
+        let (sx, sy) = (-4.0f32, -1.0f32);
         assert!((len2 - (sx as f64).hypot(sy as f64)).abs() < 1e-3, "{len2}");
         let n = ((sx.hypot(sy) * 0.5).ceil() as usize) + 2;
         let mut worst = 0.0f32;

@@ -7,10 +7,13 @@
 //!   dataset described by a [`SynthConfig`] into a folder, calling `progress(done, total)` after
 //!   every batch of frames, and returns a [`SynthSummary`].
 //! - [`SynthSize`] is the preset: [`Small`](SynthSize::Small) (2 scenes, 7 sequences of 64
-//!   frames: tests and the demo), [`Medium`](SynthSize::Medium) (4 scenes × 5 sequences of 200
-//!   frames) and [`Full`](SynthSize::Full) (10 scenes with RIO10's 74 sequences of 600 frames).
-//!   [`SynthConfig`] overrides frames per sequence, the number of scenes, the image size and the
-//!   splits written.
+//!   frames, every 10th frame of a 30 Hz trajectory: tests and the demo),
+//!   [`Medium`](SynthSize::Medium) (4 scenes × 5 sequences of 200 frames, every 5th) and
+//!   [`Full`](SynthSize::Full) (10 scenes with RIO10's 74 sequences, every frame at 30 Hz, lengths
+//!   varying like RIO10's). [`SynthConfig`] overrides frames per sequence, the frame spacing, the
+//!   number of scenes, the image size and the splits written.
+//! - [`trajectories`] gives every sequence's 30 Hz camera path without rendering;
+//!   [`write_contact_sheet`] writes a PNG of reference vs rescan colour frames.
 //! - [`room_model`] builds one room in memory (no GPU, no files): the textured,
 //!   instance-labelled [`Model`] that [`generate`] writes as `seq01/seq01_01/mesh.obj`.
 //!   [`scene_models`] builds every sequence's model of a configuration.
@@ -25,17 +28,20 @@
 //! `seqXX_01` (train), one validation rescan `seqXX_02` and test rescans `seqXX_03…` per scene. In
 //! every rescan some objects moved rigidly (the motions are written to `3RScan.json`, scan ids =
 //! sequence names, column-major, metres), some were removed or added, a blanket is deformed
-//! non-rigidly, and the illumination changed (global gain and colour shift, highlights baked into
-//! the texture). Hand-held trajectories are rendered with the crate's
+//! non-rigidly. Every capture has its own light (exposure, white balance, local shading baked into
+//! its texture) and its own reconstruction (smooth mm–cm noise, rounded edges, small holes, and for
+//! a rescan a residual misalignment of a few mm), tessellated as densely as a 3RScan mesh
+//! (docs/synthetic.md). Hand-held 30 Hz trajectories are rendered with the crate's
 //! [`Renderer`](crate::render::Renderer); colour frames get camera effects (motion blur from the
-//! true motion, auto-exposure, vignetting, sensor noise); depth and instance images are the exact
-//! renders (depth rounded to millimetres).
+//! true motion, optics blur, auto-exposure, vignetting, sensor noise); depth and instance images
+//! are the exact renders of the sequence's own mesh (depth rounded to millimetres).
 //!
 //! Output per frame: `frame-NNNNNN.color.jpg`, `.pose.txt` (all splits: synthetic ground truth is
 //! public), `.rendered.depth.png` (16-bit mm, written to decode fast, see
 //! [`crate::dataset::png16`]), and `.instances.png` for train/val. Per sequence: `mesh.obj`,
 //! `mesh.refined.mtl`, `mesh.refined_0.png`, `labels.ply`, `camera.yaml`. At the root:
-//! `intrinsics.txt`, `metadata.json`, `GT_RIO10.txt` (validation poses), `3RScan.json`.
+//! `intrinsics.txt`, `metadata.json`, `GT_RIO10.txt` (validation poses), `3RScan.json`,
+//! `README.synth.txt` (seed, frame spacing, sequence lengths).
 //!
 //! Determinism: the same [`SynthConfig`] gives byte-identical files on the same device and
 //! driver (all randomness comes from [`Rng`] streams derived from the seed; lavapipe rasterises
@@ -61,6 +67,7 @@ mod plan;
 mod relocalizers;
 mod rng;
 pub(crate) mod scene;
+mod sheet;
 pub(crate) mod textures;
 pub(crate) mod trajectory;
 mod writer;
@@ -74,6 +81,7 @@ use crate::model::Model;
 pub use config::{SynthConfig, SynthSize, SynthSummary};
 pub use relocalizers::{simulate, SimKind};
 pub use rng::Rng;
+pub use sheet::write_contact_sheet;
 pub use writer::generate_on;
 
 /// Generates the dataset described by `config` into `out` (created if needed; existing files are
@@ -96,12 +104,31 @@ pub fn scene_models(config: &SynthConfig) -> Result<Vec<(String, Model)>> {
     Ok(jobs.iter().map(|j| (j.state.name.clone(), scenes[j.scene].build_model(&j.state))).collect())
 }
 
+/// The 30 Hz camera trajectory of every sequence `config` writes (all of its `splits`),
+/// `(sequence name, split, camera poses)`, without rendering anything. The sequence's frame `i` is
+/// pose `i · config.stride()` of its trajectory (docs/synthetic.md).
+///
+/// Fails only on an invalid `config`.
+pub fn trajectories(config: &SynthConfig) -> Result<Vec<(String, crate::dataset::Split, Vec<crate::Pose>)>> {
+    let plan = plan::plan(config)?;
+    let wanted = |j: &plan::Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
+    Ok(plan
+        .jobs
+        .iter()
+        .filter(|j| wanted(j))
+        .map(|j| {
+            let (poses, _) = writer::job_trajectory(config, &plan.scenes, &plan.jobs, j);
+            (j.state.name.clone(), j.split, poses)
+        })
+        .collect())
+}
+
 /// One furnished room in memory, built on the CPU: the reference scan `seq01_01` of the dataset
 /// `SynthConfig { seed, ..Default::default() }` (the same model [`generate`] writes as
 /// `seq01/seq01_01/mesh.obj`).
 ///
-/// World frame z up, metres; the room spans `[0, w] × [0, d] × [0, h]` with `w` in 4.5–7 m, `d` in
-/// 4–6 m and `h` in 2.5–2.9 m. The model has UVs into one atlas texture and instance ids: floor 1,
+/// World frame z up, metres; the room spans `[0, w] × [0, d] × [0, h]` with `w` in 3.8–6 m, `d` in
+/// 3.4–5.1 m and `h` in 2.5–2.9 m. The model has UVs into one atlas texture and instance ids: floor 1,
 /// ceiling 2, walls 3–6, objects from 10 on (15–18 objects at least two of them large).
 pub fn room_model(seed: u64) -> Model {
     let config = SynthConfig { seed, scenes: Some(1), ..Default::default() };

@@ -19,6 +19,10 @@ pub(super) struct Job {
     pub(super) split: Split,
     pub(super) state: ScanState,
     pub(super) intrinsics: Intrinsics,
+    /// Frames written (every `stride`-th frame of a 30 Hz trajectory of `frames30` frames).
+    pub(super) frames: usize,
+    /// Length of the sequence's 30 Hz trajectory.
+    pub(super) frames30: usize,
 }
 
 /// The planned dataset.
@@ -31,6 +35,56 @@ pub(super) struct Plan {
     pub(super) infos: Vec<SceneInfo>,
     /// The rescans' changes, as `3RScan.json` states them.
     pub(super) db: RscanDatabase,
+    /// Written frames are every `stride`-th frame of the 30 Hz trajectories.
+    pub(super) stride: usize,
+}
+
+/// Median length of a full-size sequence, 30 Hz frames, and the log-normal spread of the lengths
+/// (RIO10 val: 936 / 2,182 / 7,251 frames at p10 / p50 / p90, 34,414 in all).
+pub(crate) const LENGTH_MEDIAN: f64 = 2430.0;
+pub(crate) const LENGTH_SIGMA: f64 = 0.9;
+
+/// The standard normal quantile `Φ⁻¹(p)`, `0 < p < 1` (Acklam's rational approximation, relative
+/// error < 1.2·10⁻⁹).
+pub(crate) fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
 }
 
 /// Plans the dataset: scenes, their scan states and the sequences to write.
@@ -45,6 +99,30 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
     let base_k = match config.image_size {
         Some((w, h)) => Intrinsics { width: w, height: h, ..Intrinsics::RIO10.scaled(w as f64 / 540.0) },
         None => Intrinsics::RIO10,
+    };
+    let stride = config.frame_stride.unwrap_or(config.size.stride());
+    if stride == 0 {
+        return Err(Error::invalid("SynthConfig::frame_stride", "stride 0"));
+    }
+    let fixed = config.frames_per_sequence.or(config.size.frames_per_sequence());
+    // Full size: the val sequences take the length quantiles (p = (i + 0.5) / n, in a seeded
+    // order of the scenes), so the val split's total is stable; the others draw theirs.
+    let mut order: Vec<usize> = (0..tests.len()).collect();
+    let mut orng = Rng::stream(config.seed, "lengths");
+    for i in (1..order.len()).rev() {
+        order.swap(i, orng.below(i + 1));
+    }
+    let length = |name: &str, split: Split, scene: usize| -> (usize, usize) {
+        if let Some(n) = fixed {
+            return (n, (n - 1) * stride + 1);
+        }
+        let z = if split == Split::Val {
+            normal_quantile((order[scene] as f64 + 0.5) / order.len() as f64)
+        } else {
+            Rng::stream(config.seed, &format!("length/{name}")).normal().clamp(-2.0, 2.0)
+        };
+        let n30 = (LENGTH_MEDIAN * (LENGTH_SIGMA * z).exp()).round() as usize;
+        (n30.div_ceil(stride).max(2), n30.max(2))
     };
     let (lo, hi) = config.size.objects();
     let mut scenes: Vec<Scene> = Vec::new();
@@ -94,11 +172,13 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
             // Round to 0.01 px like a calibration file.
             let r2 = |v: f64| (v * 100.0).round() / 100.0;
             let k = Intrinsics { fx: r2(k.fx), fy: r2(k.fy), cx: r2(k.cx), cy: r2(k.cy), ..k };
-            jobs.push(Job { scene: s, split, state, intrinsics: k });
+            let (frames, frames30) = length(&state.name, split, s);
+            let frames30 = frames30.max((frames - 1) * stride + 1);
+            jobs.push(Job { scene: s, split, state, intrinsics: k, frames, frames30 });
         }
         infos.push(info);
         db.references.push(rref);
         scenes.push(scene);
     }
-    Ok(Plan { scenes, jobs, infos, db })
+    Ok(Plan { scenes, jobs, infos, db, stride })
 }

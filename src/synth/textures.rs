@@ -237,7 +237,9 @@ pub(crate) struct Atlas {
     tiles: Vec<Option<Vec<[f32; 3]>>>,
 }
 
-/// How a scan is lit, applied to every texel: `out = clamp(gain · rgb_gain ⊙ in + offset)`.
+/// How a scan is lit, applied to every texel: `out = clamp(gain · rgb_gain ⊙ in · shade + offset)`
+/// with `shade = 1 + shading · n(u, v)`, `n` a smooth periodic noise in `[-1, 1]` drawn per tile
+/// from `shading_seed` (local light and shadow, different in every capture).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Lighting {
     /// Global brightness factor.
@@ -246,11 +248,17 @@ pub(crate) struct Lighting {
     pub(crate) rgb_gain: [f32; 3],
     /// Per-channel additive shift, levels.
     pub(crate) offset: [f32; 3],
+    /// Amplitude of the local shading.
+    pub(crate) shading: f32,
+    /// Seed of the local shading.
+    pub(crate) shading_seed: u64,
 }
 
 impl Lighting {
     /// No change.
-    pub(crate) const NEUTRAL: Lighting = Lighting { gain: 1.0, rgb_gain: [1.0; 3], offset: [0.0; 3] };
+    #[allow(dead_code)]
+    pub(crate) const NEUTRAL: Lighting =
+        Lighting { gain: 1.0, rgb_gain: [1.0; 3], offset: [0.0; 3], shading: 0.0, shading_seed: 0 };
 }
 
 impl Default for Atlas {
@@ -305,13 +313,21 @@ impl Atlas {
         for (slot, tile) in self.tiles.iter().enumerate() {
             let Some(tile) = tile else { continue };
             let (tx, ty) = (slot % ATLAS_TILES as usize, slot / ATLAS_TILES as usize);
+            let mut srng =
+                Rng::new(lighting.shading_seed ^ (slot as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let shade = [PeriodicNoise::new(&mut srng, 2), PeriodicNoise::new(&mut srng, 4)];
             for r in 0..n {
                 for c in 0..n {
                     let p = tile[r * n + c];
+                    let g = if lighting.shading > 0.0 {
+                        let (u, v) = ((c as f32 + 0.5) / n as f32, (r as f32 + 0.5) / n as f32);
+                        lighting.gain
+                            * (1.0 + lighting.shading * (0.7 * shade[0].at(u, v) + 0.3 * shade[1].at(u, v)))
+                    } else {
+                        lighting.gain
+                    };
                     let q = |k: usize| {
-                        (lighting.gain * lighting.rgb_gain[k] * p[k] + lighting.offset[k])
-                            .round()
-                            .clamp(0.0, 255.0) as u8
+                        (g * lighting.rgb_gain[k] * p[k] + lighting.offset[k]).round().clamp(0.0, 255.0) as u8
                     };
                     img.data[(ty * n + r) * a + tx * n + c] = [q(0), q(1), q(2), 255];
                 }

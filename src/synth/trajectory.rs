@@ -1,14 +1,25 @@
-//! Hand-held scanning trajectories: smooth Catmull-Rom paths through keyframes at 0.5–2 m height,
-//! looking around the room at surfaces 1–3 m away (as a person scanning a room does, which keeps
-//! the visible volume in RIO10's range), with close-ups of objects (low context) and fast
-//! segments. A rescan revisits some of the reference scan's viewpoints (perturbed), so that
-//! some query frames have a training pose nearby (low pose novelty) and others do not.
+//! Hand-held scanning trajectories sampled at [`FPS`] (30 Hz, like RIO10's captures): a person
+//! walks through the room at walking pace, stops to look at furniture (mostly looking down at it,
+//! as in RIO10, where the median camera pitch is −31°), crouches now and then, and turns their
+//! head; the phone shakes in the hand. Keyframes `(eye, target)` are joined by Catmull-Rom paths
+//! whose duration follows from the distance walked and the angle turned at the sequence's pace, so
+//! the per-frame step and rotation have RIO10's spread (millimetres and fractions of a degree per
+//! frame, docs/synthetic.md). A rescan revisits some of the reference scan's viewpoints
+//! (perturbed), so that some query frames have a training pose nearby (low pose novelty) and
+//! others do not.
+//!
+//! The presets that write fewer frames take every `stride`-th frame of such a 30 Hz trajectory
+//! (see [`SynthSize::stride`](crate::synth::SynthSize)); the motion blur of a written frame still
+//! comes from its 30 Hz neighbours.
 
 use glam::{DMat4, DVec3};
 
 use crate::camera::Pose;
 use crate::synth::rng::Rng;
 use crate::synth::scene::{ScanState, Scene};
+
+/// Frames per second of every generated trajectory.
+pub(crate) const FPS: f64 = 30.0;
 
 /// One camera of a trajectory. The segment labels describe the path for the tests; the writer
 /// uses only the pose.
@@ -23,16 +34,24 @@ pub(crate) struct TrajectoryFrame {
     pub(crate) closeup: bool,
 }
 
-/// A keyframe of a trajectory: where the camera is and what it looks at.
+/// A keyframe of a trajectory: where the camera is and what it looks at, and how many 30 Hz
+/// frames the path from this keyframe to the next one takes.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Key {
     eye: DVec3,
     target: DVec3,
     closeup: bool,
+    fast: bool,
+    frames: f64,
 }
 
 /// Probability that a rescan keyframe revisits one of the reference scan's keyframes.
 pub(crate) const REVISIT: f64 = 0.35;
+
+/// Median walking speed along the path, m/s, and median head turn rate, rad/s (per sequence
+/// they are scaled by a log-normal factor, per segment by another; fast segments ×2.2).
+const WALK: f64 = 0.38;
+const TURN: f64 = 0.5;
 
 fn catmull(p0: DVec3, p1: DVec3, p2: DVec3, p3: DVec3, t: f64) -> DVec3 {
     let t2 = t * t;
@@ -53,7 +72,7 @@ fn free(scene: &Scene, obstacles: &[(DMat4, glam::DVec2, f64)], p: DVec3, margin
     })
 }
 
-/// `n` camera poses for a scan of `scene` in state `scan`. `focus` lists instance ids the
+/// `n` camera poses at 30 Hz for a scan of `scene` in state `scan`. `focus` lists instance ids the
 /// close-ups prefer (e.g. the objects that moved in a rescan). `revisit`: the reference scan's
 /// keyframes ([`keys`]), of which a rescan revisits some ([`REVISIT`]).
 pub(crate) fn trajectory(
@@ -68,7 +87,8 @@ pub(crate) fn trajectory(
     path(rng, scene, &keys, n)
 }
 
-/// The keyframes of an `n`-frame trajectory (see [`trajectory`]).
+/// The keyframes of an `n`-frame (30 Hz) trajectory (see [`trajectory`]): generated one after
+/// the other, each near the previous one, until their segments last `n` frames.
 pub(crate) fn keys(
     rng: &mut Rng,
     scene: &Scene,
@@ -79,9 +99,11 @@ pub(crate) fn keys(
 ) -> Vec<Key> {
     let obstacles = scene.obstacles(scan);
     let centres = scene.object_centres(scan);
-    let n_keys = (n / 10).clamp(4, 400);
-    let mut keys: Vec<Key> = Vec::with_capacity(n_keys);
-    let eye_height = |rng: &mut Rng| if rng.chance(0.15) { rng.range(0.5, 0.9) } else { rng.range(1.1, 1.8) };
+    // The sequence's pace: some people scan slowly, some quickly.
+    let pace = (0.3 * rng.normal()).exp();
+    let (walk, turn, crouch) = (WALK, TURN, 0.3);
+    let eye_height =
+        |rng: &mut Rng| if rng.chance(crouch) { rng.range(0.45, 0.95) } else { rng.range(1.15, 1.75) };
     let free_eye = |rng: &mut Rng| -> DVec3 {
         for _ in 0..200 {
             let z = eye_height(rng);
@@ -92,110 +114,155 @@ pub(crate) fn keys(
         }
         DVec3::new(scene.size.x * 0.5, scene.size.y * 0.5, 1.4)
     };
-    while keys.len() < n_keys {
-        if !revisit.is_empty() && rng.chance(REVISIT) {
+    let mut keys: Vec<Key> = Vec::new();
+    let mut total = 0.0;
+    // Eyes 0.56–1.8 m from what they look at (RIO10's median context volume is 1.4 m³).
+    let (dist_scale, revisit_p): (f64, f64) = (0.7, REVISIT);
+    // A revisit follows a run of consecutive reference keyframes: (next index, keys left).
+    let mut run: Option<(usize, usize)> = None;
+    while keys.len() < 4 || total < n as f64 {
+        let prev = keys.last().map(|k| k.eye);
+        let near = |p: DVec3| prev.is_none_or(|q| (p - q).truncate().length() < 2.2);
+        let mut key = None;
+        if run.is_none() && !revisit.is_empty() && rng.chance(revisit_p) {
+            run = Some((rng.below(revisit.len()), 2 + rng.below(5)));
+        }
+        if let Some((j, left)) = run {
             // Revisit a reference viewpoint, as a person rescanning the room would, a little off.
-            let k = *rng.pick(revisit);
+            run = (left > 1 && j + 1 < revisit.len()).then_some((j + 1, left - 1));
+            let k = revisit[j];
             let eye =
                 k.eye + DVec3::new(rng.range(-0.12, 0.12), rng.range(-0.12, 0.12), rng.range(-0.08, 0.08));
             if free(scene, &obstacles, eye, 0.15) {
                 let target = k.target
                     + DVec3::new(rng.range(-0.15, 0.15), rng.range(-0.15, 0.15), rng.range(-0.1, 0.1));
-                keys.push(Key { eye, target, ..k });
-                continue;
+                key = Some(Key { eye, target, ..k });
             }
         }
-        if !centres.is_empty() && rng.chance(0.25) {
-            // Close-up of an object: eye 0.5–1.0 m (scaled by the object's size) in front of it.
+        if key.is_none() && !centres.is_empty() && rng.chance(0.18) {
+            // Close-up of an object: eye 0.5–0.9 m (plus its size) in front of it, above it.
             let pool: Vec<_> = centres.iter().filter(|c| focus.contains(&c.0)).collect();
-            let c = if !pool.is_empty() && rng.chance(0.6) { **rng.pick(&pool) } else { *rng.pick(&centres) };
-            let mut placed = false;
+            let c = if !pool.is_empty() && rng.chance(0.4) { **rng.pick(&pool) } else { *rng.pick(&centres) };
             for _ in 0..40 {
                 let az = rng.range(0.0, std::f64::consts::TAU);
-                let dist = rng.range(0.45, 0.9) + 0.4 * c.2;
-                let eye = c.1 + DVec3::new(az.cos() * dist, az.sin() * dist, rng.range(0.1, 0.6));
-                let eye = DVec3::new(eye.x, eye.y, eye.z.clamp(0.5, 2.0));
+                let dist = (rng.range(0.45, 0.9) + 0.4 * c.2) * dist_scale.min(1.0);
+                let eye = c.1 + DVec3::new(az.cos() * dist, az.sin() * dist, rng.range(0.2, 0.8));
+                let eye = DVec3::new(eye.x, eye.y, eye.z.clamp(0.5, 1.8));
                 if free(scene, &obstacles, eye, 0.15) {
-                    keys.push(Key { eye, target: c.1, closeup: true });
-                    placed = true;
+                    key = Some(Key { eye, target: c.1, closeup: true, fast: false, frames: 0.0 });
                     break;
                 }
             }
-            if placed {
-                continue;
-            }
         }
-        // Look around: a target on an object or a wall, seen from a free eye 1–2.8 m away.
-        let target = if !centres.is_empty() && rng.chance(0.5) {
-            rng.pick(&centres).1
-        } else {
-            let z = rng.range(0.3, 2.0);
-            match rng.below(4) {
-                0 => DVec3::new(rng.range(0.0, scene.size.x), 0.0, z),
-                1 => DVec3::new(scene.size.x, rng.range(0.0, scene.size.y), z),
-                2 => DVec3::new(rng.range(0.0, scene.size.x), scene.size.y, z),
-                _ => DVec3::new(0.0, rng.range(0.0, scene.size.y), z),
+        if key.is_none() {
+            // Look around: at furniture (mostly, seen from above), at the floor in front of it, or at
+            // a wall, from a free eye 0.8–2.6 m away, near the previous eye.
+            let roll = rng.f64();
+            let target = if !centres.is_empty() && roll < 0.55 {
+                let c = rng.pick(&centres).1;
+                DVec3::new(c.x, c.y, (c.z * rng.range(0.5, 1.3)).max(0.05))
+            } else if !centres.is_empty() && roll < 0.7 {
+                let c = rng.pick(&centres).1;
+                DVec3::new(c.x + rng.range(-0.8, 0.8), c.y + rng.range(-0.8, 0.8), 0.0)
+                    .clamp(DVec3::new(0.1, 0.1, 0.0), DVec3::new(scene.size.x - 0.1, scene.size.y - 0.1, 0.0))
+            } else {
+                let z = rng.range(0.3, 2.0);
+                match rng.below(4) {
+                    0 => DVec3::new(rng.range(0.0, scene.size.x), 0.0, z),
+                    1 => DVec3::new(scene.size.x, rng.range(0.0, scene.size.y), z),
+                    2 => DVec3::new(rng.range(0.0, scene.size.x), scene.size.y, z),
+                    _ => DVec3::new(0.0, rng.range(0.0, scene.size.y), z),
+                }
+            };
+            let mut eye = None;
+            for attempt in 0..80 {
+                let az = rng.range(0.0, std::f64::consts::TAU);
+                let dist = rng.range(0.8, 2.6) * dist_scale;
+                let p = DVec3::new(target.x + az.cos() * dist, target.y + az.sin() * dist, eye_height(rng));
+                if free(scene, &obstacles, p, 0.25) && (attempt >= 50 || near(p)) {
+                    eye = Some(p);
+                    break;
+                }
             }
-        };
-        let mut eye = None;
-        for _ in 0..60 {
-            let az = rng.range(0.0, std::f64::consts::TAU);
-            let dist = rng.range(1.0, 2.8);
-            let p = DVec3::new(target.x + az.cos() * dist, target.y + az.sin() * dist, eye_height(rng));
-            if free(scene, &obstacles, p, 0.25) {
-                eye = Some(p);
-                break;
-            }
+            let eye = eye.unwrap_or_else(|| free_eye(rng));
+            key = Some(Key { eye, target, closeup: false, fast: false, frames: 0.0 });
         }
-        let eye = eye.unwrap_or_else(|| free_eye(rng));
-        keys.push(Key { eye, target, closeup: false });
+        let mut key = key.expect("a keyframe was placed");
+        key.fast = rng.chance(0.15);
+        // The segment from the previous key to this one: walk and turn at the pace of the segment.
+        if let Some(last) = keys.last_mut() {
+            let dist = (key.eye - last.eye).length();
+            let (a, b) = ((last.target - last.eye).normalize(), (key.target - key.eye).normalize());
+            let angle = a.dot(b).clamp(-1.0, 1.0).acos();
+            let speed = if last.fast { 2.2 } else { 1.0 } * pace * (0.35 * rng.normal()).exp();
+            let secs = (dist / (walk * speed)).max(angle / (turn * speed)).max(0.8);
+            last.frames = secs * FPS;
+            total += last.frames;
+        }
+        keys.push(key);
     }
     keys
 }
 
-/// The camera path through `keys`: `n` frames with hand-held shake and fast segments.
+/// The camera path through `keys`: `n` frames at 30 Hz with hand-held shake.
 fn path(rng: &mut Rng, scene: &Scene, keys: &[Key], n: usize) -> Vec<TrajectoryFrame> {
-    // Segment durations: fast segments take 35% of the frames a normal one takes.
-    let weights: Vec<(f64, bool)> =
-        (0..keys.len() - 1).map(|_| if rng.chance(0.2) { (0.35, true) } else { (1.0, false) }).collect();
-    let total: f64 = weights.iter().map(|w| w.0).sum();
     let mut bounds = vec![0.0];
-    for w in &weights {
-        bounds.push(bounds.last().unwrap() + w.0 / total);
+    for k in &keys[..keys.len() - 1] {
+        bounds.push(bounds.last().unwrap() + k.frames);
     }
-    // Hand-held shake: a few slow sines per axis.
-    let shake: Vec<(f64, f64, f64)> = (0..9)
-        .map(|_| (rng.range(0.004, 0.012), rng.range(0.02, 0.15), rng.range(0.0, std::f64::consts::TAU)))
-        .collect();
-    let roll_amp = rng.range(0.02, 0.07);
-    let roll_f = rng.range(0.01, 0.04);
+    // Hand-held shake: a few sines per axis, frequencies in Hz, amplitudes in metres (position)
+    // and radians (orientation: pitch, yaw, roll about the camera axes).
+    let tau = std::f64::consts::TAU;
+    let sines = |rng: &mut Rng, amp: (f64, f64), hz: (f64, f64)| -> Vec<(f64, f64, f64)> {
+        (0..3)
+            .map(|_| (rng.range(amp.0, amp.1), rng.range(hz.0, hz.1) * tau / FPS, rng.range(0.0, tau)))
+            .collect()
+    };
+    let (ra, pa) = (0.005, 0.0025);
+    let pos: Vec<Vec<(f64, f64, f64)>> =
+        (0..3).map(|_| sines(rng, (0.4 * pa, 1.6 * pa), (0.2, 1.5))).collect();
+    let rot: Vec<Vec<(f64, f64, f64)>> =
+        (0..3).map(|_| sines(rng, (0.4 * ra, 1.4 * ra), (0.4, 2.5))).collect();
+    // Scanning sweeps: slow pans of the phone across the surfaces (yaw about world z, pitch about
+    // the camera's x axis).
+    let sw = 0.3;
+    let sweep_yaw = sines(rng, (0.5 * sw, 1.5 * sw), (0.05, 0.3));
+    let sweep_pitch = sines(rng, (0.25 * sw, 0.75 * sw), (0.05, 0.3));
+    let roll_amp = rng.range(0.02, 0.06);
+    let roll_f = rng.range(0.05, 0.2) * tau / FPS;
+    let roll_ph = rng.range(0.0, tau);
+    let wob = |s: &[(f64, f64, f64)], t: f64| s.iter().map(|&(a, w, p)| a * (w * t + p).sin()).sum::<f64>();
     let get = |i: isize| &keys[i.clamp(0, keys.len() as isize - 1) as usize];
     (0..n)
         .map(|f| {
-            let u = if n > 1 { f as f64 / (n - 1) as f64 } else { 0.0 };
-            let seg = bounds.partition_point(|&b| b <= u).saturating_sub(1).min(keys.len() - 2);
-            let t = ((u - bounds[seg]) / (bounds[seg + 1] - bounds[seg])).clamp(0.0, 1.0);
-            let t = t * t * (3.0 - 2.0 * t) * 0.5 + t * 0.5; // ease in/out a little
+            let ff = f as f64;
+            let seg = bounds.partition_point(|&b| b <= ff).saturating_sub(1).min(keys.len() - 2);
+            let t = ((ff - bounds[seg]) / (bounds[seg + 1] - bounds[seg])).clamp(0.0, 1.0);
+            let t = t * t * (3.0 - 2.0 * t) * 0.6 + t * 0.4; // ease in/out: slow down at keyframes
             let s = seg as isize;
             let eye = catmull(get(s - 1).eye, get(s).eye, get(s + 1).eye, get(s + 2).eye, t);
             let target = catmull(get(s - 1).target, get(s).target, get(s + 1).target, get(s + 2).target, t);
-            let ff = f as f64;
-            let wob = |k: usize| shake[k].0 * (shake[k].1 * ff + shake[k].2).sin();
             let eye = DVec3::new(
-                (eye.x + wob(0)).clamp(0.25, scene.size.x - 0.25),
-                (eye.y + wob(1)).clamp(0.25, scene.size.y - 0.25),
-                (eye.z + wob(2)).clamp(0.45, scene.size.z - 0.3),
+                (eye.x + wob(&pos[0], ff)).clamp(0.25, scene.size.x - 0.25),
+                (eye.y + wob(&pos[1], ff)).clamp(0.25, scene.size.y - 0.25),
+                (eye.z + wob(&pos[2], ff)).clamp(0.4, scene.size.z - 0.3),
             );
-            let target = target + DVec3::new(wob(3), wob(4), wob(5)) * 8.0;
             let pose = Pose::look_at(eye, target, DVec3::Z)
                 .or_else(|| Pose::look_at(eye, target + DVec3::X * 0.1, DVec3::Z))
                 .expect("a horizontal offset makes the view direction non-vertical");
-            let roll = roll_amp * (roll_f * ff + shake[6].2).sin() + wob(7) * 2.0;
-            let pose = Pose::new(pose.world_from_camera * DMat4::from_rotation_z(roll));
+            let roll = roll_amp * (roll_f * ff + roll_ph).sin() + wob(&rot[2], ff);
+            let yaw = DMat4::from_translation(eye)
+                * DMat4::from_rotation_z(wob(&sweep_yaw, ff))
+                * DMat4::from_translation(-eye);
+            let pose = Pose::new(yaw * pose.world_from_camera);
+            let shake = DMat4::from_rotation_x(wob(&rot[0], ff) + wob(&sweep_pitch, ff))
+                * DMat4::from_rotation_y(wob(&rot[1], ff))
+                * DMat4::from_rotation_z(roll);
+            let pose = Pose::new(pose.world_from_camera * shake);
             let closeup = get(s).closeup && get(s + 1).closeup
                 || (t < 0.5 && get(s).closeup)
                 || (t >= 0.5 && get(s + 1).closeup);
-            TrajectoryFrame { pose, fast: weights[seg].1, closeup }
+            TrajectoryFrame { pose, fast: get(s).fast, closeup }
         })
         .collect()
 }
@@ -204,22 +271,52 @@ fn path(rng: &mut Rng, scene: &Scene, keys: &[Key], n: usize) -> Vec<TrajectoryF
 mod tests {
     use super::*;
 
+    /// Per-frame motion statistics of a trajectory, as docs/synthetic.md states them: the step
+    /// (metres) and rotation (degrees) between consecutive frames and each frame's pitch (degrees,
+    /// z up, negative = looking down).
+    fn motion(poses: &[Pose]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mut step = Vec::new();
+        let mut rot = Vec::new();
+        for w in poses.windows(2) {
+            step.push((w[1].center() - w[0].center()).length());
+            let r =
+                (w[0].world_from_camera.inverse() * w[1].world_from_camera).to_scale_rotation_translation().1;
+            rot.push(r.angle_between(glam::DQuat::IDENTITY).to_degrees());
+        }
+        let pitch = poses
+            .iter()
+            .map(|p| {
+                let fwd = p.world_from_camera.transform_vector3(DVec3::Z);
+                fwd.z.clamp(-1.0, 1.0).asin().to_degrees()
+            })
+            .collect();
+        (step, rot, pitch)
+    }
+
+    fn quantile(v: &mut [f64], q: f64) -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    }
+
     /// Over a few rooms: the camera stays inside the room at hand-held height, fast segments move
-    /// further per frame than the others, and close-up frames are nearer an object than the rest.
+    /// further per frame than the others, close-up frames are nearer an object than the rest, and
+    /// the per-frame motion is a 30 Hz hand-held scan's (RIO10 val: step p50 9 mm, rotation p50
+    /// 0.84°, pitch p50 −31°; bands ±50% here, the full-size figures are in REALISM.md).
     #[test]
-    fn trajectories_stay_in_the_room_with_fast_and_closeup_segments() {
+    fn trajectories_are_hand_held_30_hz_scans() {
         let (mut fast_step, mut slow_step) = (Vec::new(), Vec::new());
         let (mut near_close, mut near_other) = (Vec::new(), Vec::new());
+        let (mut steps, mut rots, mut pitches) = (Vec::new(), Vec::new(), Vec::new());
         for seed in 0..4 {
             let mut rng = Rng::new(seed);
             let (scene, scan) = Scene::generate(&mut rng, 16, "seq01_01");
-            let frames = trajectory(&mut rng, &scene, &scan, 300, &[], &[]);
-            assert_eq!(frames.len(), 300);
+            let frames = trajectory(&mut rng, &scene, &scan, 3000, &[], &[]);
+            assert_eq!(frames.len(), 3000);
             let centres = scene.object_centres(&scan);
             for (i, f) in frames.iter().enumerate() {
                 let c = f.pose.center();
                 assert!(c.x >= 0.25 && c.y >= 0.25 && c.x <= scene.size.x - 0.25, "seed {seed}: {c}");
-                assert!(c.y <= scene.size.y - 0.25 && c.z >= 0.45 && c.z <= scene.size.z - 0.3, "{c}");
+                assert!(c.y <= scene.size.y - 0.25 && c.z >= 0.4 && c.z <= scene.size.z - 0.3, "{c}");
                 let nearest = centres.iter().map(|o| (o.1 - c).length()).fold(f64::INFINITY, f64::min);
                 if f.closeup {
                     near_close.push(nearest)
@@ -235,10 +332,21 @@ mod tests {
                     }
                 }
             }
+            let poses: Vec<Pose> = frames.iter().map(|f| f.pose).collect();
+            let (s, r, p) = motion(&poses);
+            steps.extend(s);
+            rots.extend(r);
+            pitches.extend(p);
         }
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         assert!(!fast_step.is_empty() && !near_close.is_empty(), "fast and close-up segments exist");
         assert!(mean(&fast_step) > mean(&slow_step), "{} vs {}", mean(&fast_step), mean(&slow_step));
         assert!(mean(&near_close) < mean(&near_other), "{} vs {}", mean(&near_close), mean(&near_other));
+        let step = quantile(&mut steps, 0.5) * 1000.0;
+        let rot = quantile(&mut rots, 0.5);
+        let pitch = quantile(&mut pitches, 0.5);
+        assert!((4.5..=13.5).contains(&step), "step p50 {step} mm");
+        assert!((0.42..=1.26).contains(&rot), "rotation p50 {rot}°");
+        assert!((-46.0..=-16.0).contains(&pitch), "pitch p50 {pitch}°");
     }
 }

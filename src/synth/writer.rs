@@ -32,11 +32,10 @@ pub fn generate_on(
     out: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<SynthSummary> {
-    let frames = config.frames_per_sequence.unwrap_or(config.size.frames_per_sequence());
-    if frames < 2 {
+    if let Some(frames) = config.frames_per_sequence.filter(|&f| f < 2) {
         return Err(Error::invalid("SynthConfig::frames_per_sequence", format!("{frames} < 2 frames")));
     }
-    let Plan { scenes, jobs, infos, db } = plan(config)?;
+    let Plan { scenes, jobs, infos, db, stride } = plan(config)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     // Root files first, so a partial dataset is already listable.
     write_metadata(&out.join("metadata.json"), &infos)?;
@@ -47,11 +46,13 @@ pub fn generate_on(
     write_rscan_json(&out.join("3RScan.json"), &db)?;
     let renderer = Renderer::new(gpu, Default::default());
     let wanted = |j: &Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
-    let total = jobs.iter().filter(|j| wanted(j)).count() * frames;
+    let total: usize = jobs.iter().filter(|j| wanted(j)).map(|j| j.frames).sum();
+    write_readme(&out.join("README.synth.txt"), config, stride, &jobs)?;
     let mut done = 0;
     let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
     progress(0, total);
     for job in jobs.iter().filter(|j| wanted(j)) {
+        let frames = job.frames;
         let scene = &scenes[job.scene];
         let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -59,30 +60,15 @@ pub fn generate_on(
         write_model(&dir, &model)?;
         write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
         let gpu_model = renderer.upload(&model)?;
-        let mut trng = Rng::stream(config.seed, &format!("trajectory/{}", job.state.name));
-        let focus: Vec<u32> = job.state.moved.iter().map(|m| m.0).collect();
-        // A rescan revisits some of its reference scan's viewpoints: the reference's keyframes,
-        // regenerated from the reference's own random stream.
-        let revisit = match job.split {
-            Split::Train => Vec::new(),
-            _ => {
-                let reference = jobs
-                    .iter()
-                    .find(|j| j.scene == job.scene && j.split == Split::Train)
-                    .expect("every scene has a reference scan");
-                let mut rrng = Rng::stream(config.seed, &format!("trajectory/{}", reference.state.name));
-                let focus: Vec<u32> = reference.state.moved.iter().map(|m| m.0).collect();
-                trajectory::keys(&mut rrng, scene, &reference.state, frames, &focus, &[])
-            }
-        };
-        let traj = trajectory::trajectory(&mut trng, scene, &job.state, frames, &focus, &revisit);
-        let exposure = effects::exposures(&mut trng, frames);
-        let poses: Vec<Pose> = traj.iter().map(|t| t.pose).collect();
+        let (poses30, exposure30) = job_trajectory(config, &scenes, &jobs, job);
+        let poses: Vec<Pose> = (0..frames).map(|i| poses30[i * stride]).collect();
+        let exposure: Vec<f32> = (0..frames).map(|i| exposure30[i * stride]).collect();
         // Render batch b+1 on a second thread while the CPU applies the camera effects to batch b
         // and encodes it (on lavapipe both are CPU work; overlapping them fills the idle gaps).
         std::thread::scope(|scope| -> Result<()> {
             let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(usize, Vec<FrameImages>)>>(1);
             let (renderer, gpu_model, poses, k) = (&renderer, &gpu_model, &poses, &job.intrinsics);
+            let poses30 = &poses30;
             scope.spawn(move || {
                 for start in (0..frames).step_by(BATCH) {
                     let end = (start + BATCH).min(frames);
@@ -107,7 +93,8 @@ pub fn generate_on(
                             dir: &dir,
                             index: i,
                             k,
-                            poses,
+                            poses30,
+                            at30: i * stride,
                             gain: exposure[i],
                             seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
                             instances: job.split != Split::Test,
@@ -140,11 +127,43 @@ pub fn generate_on(
     })
 }
 
+/// The 30 Hz trajectory of `job` and its per-frame exposure gains, from the job's own random
+/// stream (`trajectory/<sequence>`).
+pub(super) fn job_trajectory(
+    config: &SynthConfig,
+    scenes: &[crate::synth::scene::Scene],
+    jobs: &[Job],
+    job: &Job,
+) -> (Vec<Pose>, Vec<f32>) {
+    let scene = &scenes[job.scene];
+    let mut trng = Rng::stream(config.seed, &format!("trajectory/{}", job.state.name));
+    let focus: Vec<u32> = job.state.moved.iter().map(|m| m.0).collect();
+    // A rescan revisits some of its reference scan's viewpoints: the reference's keyframes,
+    // regenerated from the reference's own random stream.
+    let revisit = match job.split {
+        Split::Train => Vec::new(),
+        _ => {
+            let reference = jobs
+                .iter()
+                .find(|j| j.scene == job.scene && j.split == Split::Train)
+                .expect("every scene has a reference scan");
+            let mut rrng = Rng::stream(config.seed, &format!("trajectory/{}", reference.state.name));
+            let focus: Vec<u32> = reference.state.moved.iter().map(|m| m.0).collect();
+            trajectory::keys(&mut rrng, scene, &reference.state, reference.frames30, &focus, &[])
+        }
+    };
+    let traj = trajectory::trajectory(&mut trng, scene, &job.state, job.frames30, &focus, &revisit);
+    let exposure30 = effects::exposures(&mut trng, job.frames30);
+    (traj.iter().map(|t| t.pose).collect(), exposure30)
+}
+
 struct FrameCtx<'a> {
     dir: &'a Path,
     index: usize,
     k: &'a Intrinsics,
-    poses: &'a [Pose],
+    /// The 30 Hz trajectory and this frame's index in it.
+    poses30: &'a [Pose],
+    at30: usize,
     gain: f32,
     seed: u64,
     instances: bool,
@@ -156,18 +175,52 @@ fn write_frame(ctx: &FrameCtx, img: FrameImages) -> Result<()> {
     let color = img.color.ok_or_else(|| Error::Gpu("colour target missing".into()))?;
     let depth = img.depth.ok_or_else(|| Error::Gpu("depth target missing".into()))?;
     let ids = img.ids.ok_or_else(|| Error::Gpu("id target missing".into()))?;
-    let prev = ctx.poses[i.saturating_sub(1)];
-    let next = ctx.poses[(i + 1).min(ctx.poses.len() - 1)];
-    let (blurred, _) = effects::motion_blur(&color, &depth, ctx.k, &ctx.poses[i], &prev, &next);
+    // Motion blur from the 30 Hz neighbours, whatever the written spacing.
+    let j = ctx.at30;
+    let pose = ctx.poses30[j];
+    let prev = ctx.poses30[j.saturating_sub(1)];
+    let next = ctx.poses30[(j + 1).min(ctx.poses30.len() - 1)];
+    let (mut blurred, _) = effects::motion_blur(&color, &depth, ctx.k, &pose, &prev, &next);
     let mut rng = Rng::new(ctx.seed);
+    // Focus and processing vary from frame to frame (log-normal around OPTICS_SIGMA).
+    let sigma = effects::OPTICS_SIGMA * (effects::OPTICS_SPREAD * rng.normal()).exp() as f32;
+    effects::optics(
+        &mut blurred,
+        color.width as usize,
+        color.height as usize,
+        sigma * ctx.k.width as f32 / 540.0,
+    );
     let shot = effects::expose(&blurred, color.width, color.height, ctx.gain, &mut rng);
     write_jpeg(&stem.with_extension("color.jpg"), &shot)?;
-    write_pose_txt(&stem.with_extension("pose.txt"), &ctx.poses[i])?;
+    write_pose_txt(&stem.with_extension("pose.txt"), &pose)?;
     png16::write_depth_png(&stem.with_extension("rendered.depth.png"), &depth)?;
     if ctx.instances {
         png16::write_ids_png(&stem.with_extension("instances.png"), &ids)?;
     }
     Ok(())
+}
+
+/// Writes `README.synth.txt` at the dataset root: what generated it, the frame spacing and the
+/// sequence lengths (docs/synthetic.md).
+fn write_readme(path: &Path, config: &SynthConfig, stride: usize, jobs: &[Job]) -> Result<()> {
+    let mut s = String::new();
+    s.push_str("relocbench synthetic dataset (docs/synthetic.md of relocbench)\n");
+    s.push_str(&format!("seed {}, size {:?}\n", config.seed, config.size));
+    s.push_str(&format!(
+        "frame spacing: every {stride}-th frame of a {} Hz hand-held trajectory ({:.1} frames per second)\n",
+        trajectory::FPS,
+        trajectory::FPS / stride as f64
+    ));
+    s.push_str("sequence  split  frames  trajectory_frames_30hz\n");
+    for j in jobs {
+        let split = match j.split {
+            Split::Train => "train",
+            Split::Val => "val",
+            Split::Test => "test",
+        };
+        s.push_str(&format!("{}  {split}  {}  {}\n", j.state.name, j.frames, j.frames30));
+    }
+    crate::output::write_atomic_bytes(path, s.as_bytes())
 }
 
 /// Writes the colour frame as a quality-92 JPEG with `jpeg-encoder` (SIMD; 15 ms per 540×960

@@ -5,6 +5,7 @@
 use glam::{DMat4, DVec2, DVec3};
 
 use super::catalogue::{materials, Kind, Object, SLOT_HIGHLIGHT};
+use super::recon::Reconstruction;
 use super::{Placed, ScanState, Scene, FIRST_OBJECT_ID};
 use crate::synth::rng::Rng;
 use crate::synth::textures::Lighting;
@@ -42,11 +43,14 @@ fn footprints_overlap(a: (&DMat4, DVec2), b: (&DMat4, DVec2), margin: f64) -> bo
 
 impl Scene {
     /// A random free placement of object `o` (not colliding with `others`), or `None`.
+    /// `pictures`: the pictures already hanging (pose, half width, half height), which a new
+    /// picture must not overlap (two pictures in one wall plane would z-fight).
     fn find_place(
         &self,
         rng: &mut Rng,
         o: &Object,
         others: &[(DMat4, DVec2)],
+        pictures: &[(DMat4, DVec2)],
         tries: usize,
     ) -> Option<DMat4> {
         let (w, d, h) = (self.size.x, self.size.y, self.size.z);
@@ -85,7 +89,17 @@ impl Scene {
                 yaw_pose(rng.range(r, w - r), rng.range(r, d - r), 0.0, yaw)
             };
             if o.kind == Kind::Picture {
-                return Some(pose);
+                let half = picture_half(o);
+                let clear = pictures.iter().all(|(m, h)| {
+                    let local = m.inverse().transform_point3(pose.w_axis.truncate());
+                    local.y.abs() > 0.05
+                        || local.x.abs() > h.x + half.x + 0.05
+                        || local.z.abs() > h.y + half.y + 0.05
+                });
+                if clear {
+                    return Some(pose);
+                }
+                continue;
             }
             let margin = if o.against_wall { 0.05 } else { 0.25 };
             if others.iter().all(|(m, hh)| !footprints_overlap((&pose, o.half), (m, *hh), margin)) {
@@ -97,7 +111,8 @@ impl Scene {
 
     /// Generates a scene with about `n_objects` objects and its reference state.
     pub(crate) fn generate(rng: &mut Rng, n_objects: usize, name: &str) -> (Scene, ScanState) {
-        let size = DVec3::new(rng.range(4.5, 7.0), rng.range(4.0, 6.0), rng.range(2.5, 2.9));
+        let room = 0.85;
+        let size = DVec3::new(rng.range(4.5, 7.0) * room, rng.range(4.0, 6.0) * room, rng.range(2.5, 2.9));
         let atlas = materials(rng);
         let mut scene = Scene { size, objects: Vec::new(), atlas };
         let mut placed: Vec<Placed> = Vec::new();
@@ -127,17 +142,30 @@ impl Scene {
         for kind in plan {
             scene.add_object(rng, kind, &mut next_id, &mut placed, true);
         }
+        let lighting = capture_lighting(rng);
+        let recon = Reconstruction::draw(rng, false, size * 0.5);
         let reference = ScanState {
             name: name.to_string(),
             placed,
             moved: Vec::new(),
             removed: Vec::new(),
             nonrigid: Vec::new(),
-            lighting: Lighting::NEUTRAL,
+            lighting,
             deform_seed: rng.next_u64(),
             highlights: Vec::new(),
+            recon,
         };
         (scene, reference)
+    }
+
+    /// The pictures of `placed` (but index `except`): pose, half width and half height.
+    fn pictures(&self, placed: &[Placed], except: Option<usize>) -> Vec<(DMat4, DVec2)> {
+        placed
+            .iter()
+            .enumerate()
+            .filter(|(i, p)| Some(*i) != except && self.objects[p.object].kind == Kind::Picture)
+            .map(|(_, p)| (p.pose, picture_half(&self.objects[p.object])))
+            .collect()
     }
 
     fn footprints(&self, placed: &[Placed]) -> Vec<(DMat4, DVec2)> {
@@ -163,7 +191,8 @@ impl Scene {
     ) -> bool {
         let o = Object::generate(rng, kind, *next_id);
         let fp = self.footprints(placed);
-        let Some(pose) = self.find_place(rng, &o, &fp, 60) else { return false };
+        let pics = self.pictures(placed, None);
+        let Some(pose) = self.find_place(rng, &o, &fp, &pics, 60) else { return false };
         *next_id += 1;
         let idx = self.objects.len();
         let top = o.height;
@@ -240,8 +269,9 @@ impl Scene {
                 let new_pose = if o.against_wall || o.kind == Kind::Picture {
                     // Somewhere else along a wall, at least 0.6 m away.
                     let old = placed[i].pose.w_axis.truncate();
+                    let pics = self.pictures(&placed, Some(i));
                     (0..20)
-                        .filter_map(|_| self.find_place(rng, &o, &others, 20))
+                        .filter_map(|_| self.find_place(rng, &o, &others, &pics, 20))
                         .find(|p| (p.w_axis.truncate() - old).length() > 0.6)
                 } else {
                     // A local shift and turn, like someone pushing furniture around.
@@ -312,16 +342,7 @@ impl Scene {
             .filter(|o| o.kind == Kind::Blanket)
             .map(|o| o.id)
             .collect();
-        let g = rng.range(0.7, 1.3) as f32;
-        let lighting = Lighting {
-            gain: g,
-            rgb_gain: [
-                rng.range(0.9, 1.1) as f32,
-                rng.range(0.93, 1.07) as f32,
-                rng.range(0.88, 1.12) as f32,
-            ],
-            offset: [rng.range(-8.0, 8.0) as f32, rng.range(-8.0, 8.0) as f32, rng.range(-8.0, 8.0) as f32],
-        };
+        let lighting = capture_lighting(rng);
         let mut highlights = Vec::new();
         for k in 0..1 + rng.below(3) as u32 {
             let wall = rng.below(4) as u32;
@@ -332,6 +353,7 @@ impl Scene {
         }
         moved.sort_by_key(|m| m.0);
         removed.sort();
+        let recon = Reconstruction::draw(rng, true, self.size * 0.5);
         ScanState {
             name: name.to_string(),
             placed,
@@ -341,8 +363,32 @@ impl Scene {
             lighting,
             deform_seed: rng.next_u64(),
             highlights,
+            recon,
         }
     }
+}
+
+/// A capture's illumination, baked into its texture: global exposure (log-normal), white balance,
+/// a small offset and local shading (docs/synthetic.md).
+fn capture_lighting(rng: &mut Rng) -> Lighting {
+    let wb = 0.07;
+    Lighting {
+        gain: (0.55 * rng.normal()).exp() as f32,
+        rgb_gain: [
+            (wb * rng.normal()).exp() as f32,
+            (0.5 * wb * rng.normal()).exp() as f32,
+            (wb * rng.normal()).exp() as f32,
+        ],
+        offset: [rng.range(-5.0, 5.0) as f32, rng.range(-5.0, 5.0) as f32, rng.range(-5.0, 5.0) as f32],
+        shading: (0.25 * rng.range(0.6, 1.4)) as f32,
+        shading_seed: rng.next_u64(),
+    }
+}
+
+/// A picture's half width and half height (its frame).
+fn picture_half(o: &Object) -> DVec2 {
+    let top = o.parts.iter().map(|p| p.hi.z).fold(0.0f32, f32::max);
+    DVec2::new(o.half.x, top as f64)
 }
 
 fn placed_obj(placed: &[Placed], i: usize) -> usize {

@@ -1,6 +1,9 @@
-//! Meshing a scan: the room's floor, ceiling and walls as 1 m cells, every object's parts as
-//! gridded boxes, the blanket as a folded cloth grid, into one textured, instance-labelled
-//! [`Model`] with the scan's lighting baked into its atlas.
+//! Meshing a scan: the room's floor, ceiling and walls as 1 m texture cells, every object's parts
+//! as gridded boxes (0.5 m texture cells), the blanket as a folded cloth grid, into one textured,
+//! instance-labelled [`Model`] with the scan's lighting baked into its atlas. Texture cells are
+//! tessellated into quads of at most [`STRUCTURE_QUAD`] (room) and [`OBJECT_QUAD`] (objects)
+//! metres, as dense as a 3RScan reconstruction (tens of thousands of triangles per room), and the
+//! scan's [`Reconstruction`] differences are applied to the vertices.
 
 use glam::{Vec2, Vec3};
 
@@ -10,10 +13,15 @@ use crate::model::Model;
 use crate::synth::rng::Rng;
 use crate::synth::textures::Atlas;
 
+/// Largest quad edge of the room's floor, ceiling and walls, metres.
+pub(crate) const STRUCTURE_QUAD: f32 = 0.1;
+/// Largest quad edge of the objects' boxes, metres.
+pub(crate) const OBJECT_QUAD: f32 = 0.05;
+
 impl Scene {
     /// The textured, instance-labelled mesh of the scene in `scan` (one atlas texture).
     pub(crate) fn build_model(&self, scan: &ScanState) -> Model {
-        let mut b = MeshBuilder::default();
+        let mut b = MeshBuilder { quad: STRUCTURE_QUAD, rounding: 0.0, ..Default::default() };
         let (w, d, h) = (self.size.x as f32, self.size.y as f32, self.size.z as f32);
         // Floor and ceiling, 1 m cells.
         b.grid_rect(Vec3::ZERO, Vec3::new(w, 0.0, 0.0), Vec3::new(0.0, d, 0.0), 1.0, FLOOR_ID, &|_, _| {
@@ -43,6 +51,8 @@ impl Scene {
             };
             b.grid_rect(*o, *along, Vec3::new(0.0, 0.0, h), 1.0, WALL_ID + k as u32, &pick);
         }
+        b.quad = OBJECT_QUAD;
+        b.rounding = scan.recon.rounding;
         for p in &scan.placed {
             let o = &self.objects[p.object];
             let m = p.pose.as_mat4();
@@ -66,6 +76,13 @@ impl Scene {
                 hrng.range(0.4, 0.9) as f32,
             );
         }
+        // The capture's reconstruction: displaced, misaligned vertices and holes.
+        let recon = &scan.recon;
+        let ideal = std::mem::take(&mut b.positions);
+        b.triangles.retain(|t| {
+            !recon.in_hole((ideal[t[0] as usize] + ideal[t[1] as usize] + ideal[t[2] as usize]) / 3.0)
+        });
+        b.positions = ideal.iter().map(|&p| recon.displace(p)).collect();
         let mut model = b.finish(&scan.name);
         model.texture = Some(atlas.image(&scan.lighting));
         model
@@ -130,11 +147,16 @@ struct MeshBuilder {
     uvs: Vec<Vec2>,
     ids: Vec<u32>,
     triangles: Vec<[u32; 3]>,
+    /// Largest quad edge, metres.
+    quad: f32,
+    /// Radius of the rounded edges of [`MeshBuilder::cuboid`]s, metres.
+    rounding: f32,
 }
 
 impl MeshBuilder {
     /// A rectangle `origin + s·a + t·b` (s, t ∈ [0, 1]) split into cells of at most `cell` metres,
-    /// each cell mapping onto the whole tile `slot(col, row)`.
+    /// each cell mapping onto the whole tile `slot(col, row)` and tessellated into quads of at
+    /// most [`MeshBuilder::quad`] metres (sharing vertices within the cell).
     fn grid_rect(
         &mut self,
         origin: Vec3,
@@ -157,17 +179,29 @@ impl MeshBuilder {
                 // The last partial cell uses the matching part of the tile (no stretching).
                 let fu = (s1 - s0) * la / cell;
                 let fv = (t1 - t0) * lb / cell;
+                let q = if self.quad > 0.0 { self.quad } else { cell };
+                let ma = (((s1 - s0) * la / q).ceil() as u32).max(1);
+                let mb = (((t1 - t0) * lb / q).ceil() as u32).max(1);
                 let base = self.positions.len() as u32;
-                for (s, t, du, dv) in
-                    [(s0, t0, 0.0, 0.0), (s1, t0, fu, 0.0), (s1, t1, fu, fv), (s0, t1, 0.0, fv)]
-                {
-                    self.positions.push(origin + a * s + b * t);
-                    // Image convention: v grows downwards, so "up" (t) maps to decreasing v.
-                    self.uvs.push(Vec2::new(uv0.x + (uv1.x - uv0.x) * du, uv1.y - (uv1.y - uv0.y) * dv));
-                    self.ids.push(id);
+                for jj in 0..=mb {
+                    for ii in 0..=ma {
+                        let (ws, wt) = (ii as f32 / ma as f32, jj as f32 / mb as f32);
+                        let (s, t) = (s0 + (s1 - s0) * ws, t0 + (t1 - t0) * wt);
+                        self.positions.push(origin + a * s + b * t);
+                        // Image convention: v grows downwards, so "up" (t) maps to decreasing v.
+                        let (du, dv) = (fu * ws, fv * wt);
+                        self.uvs.push(Vec2::new(uv0.x + (uv1.x - uv0.x) * du, uv1.y - (uv1.y - uv0.y) * dv));
+                        self.ids.push(id);
+                    }
                 }
-                self.triangles.push([base, base + 1, base + 2]);
-                self.triangles.push([base, base + 2, base + 3]);
+                for jj in 0..mb {
+                    for ii in 0..ma {
+                        let v = base + jj * (ma + 1) + ii;
+                        let w = v + ma + 1;
+                        self.triangles.push([v, v + 1, w + 1]);
+                        self.triangles.push([v, w + 1, w]);
+                    }
+                }
             }
         }
     }
@@ -183,16 +217,28 @@ impl MeshBuilder {
             (Vec3::new(lo.x, lo.y, hi.z), Vec3::new(s.x, 0.0, 0.0), Vec3::new(0.0, s.y, 0.0)), // top
             (lo, Vec3::new(0.0, s.y, 0.0), Vec3::new(s.x, 0.0, 0.0)), // bottom
         ];
+        // Rounded edges (a box of radius r swept around the inner box), where the box is thick
+        // enough.
+        let r = self.rounding.min(0.3 * s.min_element());
+        let (ilo, ihi) = (lo + Vec3::splat(r), hi - Vec3::splat(r));
         for (o, a, b) in faces {
             let start = self.positions.len();
             self.grid_rect(o, a, b, cell, id, &|_, _| slot);
             for p in &mut self.positions[start..] {
+                if r > 1e-4 {
+                    let c = p.clamp(ilo, ihi);
+                    let d = *p - c;
+                    if d.length() > 1e-6 {
+                        *p = c + d.normalize() * r;
+                    }
+                }
                 *p = m.transform_point3(*p);
             }
         }
     }
 
     fn finish(self, name: &str) -> Model {
+        let _ = (self.quad, self.rounding);
         Model {
             name: name.to_string(),
             positions: self.positions,

@@ -11,6 +11,7 @@
 mod catalogue;
 mod layout;
 mod mesh;
+pub(crate) mod recon;
 
 use glam::{DMat4, DVec2, DVec3};
 
@@ -54,6 +55,8 @@ pub(crate) struct ScanState {
     pub(crate) deform_seed: u64,
     /// Wall cells `(wall, column, row)` carrying a baked highlight, with the highlight's slot.
     pub(crate) highlights: Vec<(u32, u32, u32, u32)>,
+    /// How this capture's reconstruction differs from the ideal geometry.
+    pub(crate) recon: recon::Reconstruction,
 }
 
 /// A generated scene: room, materials, every object that appears in any scan.

@@ -1,0 +1,199 @@
+//! How close the synthetic dataset is to RIO10 in its numbers: the table of REALISM.md.
+//!
+//! ```text
+//! # per-frame motion of the 30 Hz trajectories (no rendering; seconds):
+//! cargo run --release --example synth_realism -- trajectories --size full --splits val
+//! # generate a dataset (optionally every n-th frame of the 30 Hz trajectories):
+//! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30
+//! # the quantiles of a stats.txt (relocbench stats --data OUT --split val --out stats.txt):
+//! cargo run --release --example synth_realism -- stats stats.txt
+//! ```
+//!
+//! Each table puts RIO10's public val figures (data/GT_RIO10.txt and data/stats.txt of the RIO10
+//! repository, 34,414 frames in 10 sequences; the figures only, not the files) next to the
+//! generated ones. Options: `--seed N` (default 1), `--size small|medium|full` (default full),
+//! `--splits train,val,test` (default val), `--stride N`, `--frames N`.
+
+use relocbench::dataset::Split;
+use relocbench::stats::read_stats;
+use relocbench::synth::{self, SynthConfig, SynthSize};
+
+/// RIO10 val, per frame at 30 Hz: (name, unit, p10, p50, p90).
+const REAL_MOTION: [(&str, &str, f64, f64, f64); 4] = [
+    ("step between frames", "mm", 2.0, 9.0, 20.0),
+    ("rotation between frames", "°", 0.27, 0.84, 1.95),
+    ("camera pitch (z up)", "°", -54.0, -31.0, 5.0),
+    ("camera height range per sequence", "m", 0.57, 1.25, 1.57),
+];
+/// RIO10 val frames per sequence p10 / p50 / p90, and in all.
+const REAL_LENGTHS: (f64, f64, f64, usize) = (936.0, 2182.0, 7251.0, 34_414);
+/// RIO10 val stats.txt columns: (name, p10, p50, p90).
+const REAL_STATS: [(&str, f64, f64, f64); 7] = [
+    ("NSSD", 0.072, 0.322, 1.000),
+    ("NCCOEFF", 0.113, 0.566, 0.833),
+    ("SemanticChange", 0.061, 0.197, 0.449),
+    ("GeometricChange [mm]", 37.2, 100.5, 291.1),
+    ("VoL", 7.1, 20.2, 241.1),
+    ("Context [m³]", 0.27, 1.42, 4.74),
+    ("PoseNovelty [px]", 113.0, 261.0, 530.0),
+];
+/// RIO10 val fractions of frames with VoL ≤ 33, context in [0.2, 8], η ≤ 150.
+const REAL_FILTERS: [f64; 3] = [0.64, 0.90, 0.20];
+
+/// Linear-interpolated quantile of finite values (NaN when there are none).
+fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let x = q * (v.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    v[i] + (v[(i + 1).min(v.len() - 1)] - v[i]) * f
+}
+
+fn q3(v: &[f64]) -> [f64; 3] {
+    [quantile(v, 0.1), quantile(v, 0.5), quantile(v, 0.9)]
+}
+
+fn fmt3(q: [f64; 3]) -> String {
+    let f = |x: f64| {
+        if x.abs() >= 100.0 {
+            format!("{x:.0}")
+        } else if x.abs() >= 10.0 {
+            format!("{x:.1}")
+        } else {
+            format!("{x:.3}")
+        }
+    };
+    format!("{} / {} / {}", f(q[0]), f(q[1]), f(q[2]))
+}
+
+fn config(args: &[String]) -> SynthConfig {
+    let mut c =
+        SynthConfig { seed: 1, size: SynthSize::Full, splits: Some(vec![Split::Val]), ..Default::default() };
+    let mut i = 0;
+    while i < args.len() {
+        let v = args.get(i + 1).cloned().unwrap_or_default();
+        match args[i].as_str() {
+            "--seed" => c.seed = v.parse().expect("--seed N"),
+            "--stride" => c.frame_stride = Some(v.parse().expect("--stride N")),
+            "--frames" => c.frames_per_sequence = Some(v.parse().expect("--frames N")),
+            "--size" => {
+                c.size = match v.as_str() {
+                    "small" => SynthSize::Small,
+                    "medium" => SynthSize::Medium,
+                    "full" => SynthSize::Full,
+                    other => panic!("--size {other}: small, medium or full"),
+                }
+            }
+            "--splits" => {
+                c.splits = Some(
+                    v.split(',')
+                        .map(|s| match s {
+                            "train" => Split::Train,
+                            "val" => Split::Val,
+                            "test" => Split::Test,
+                            other => panic!("--splits: unknown split {other}"),
+                        })
+                        .collect(),
+                )
+            }
+            other => panic!("unknown option {other}"),
+        }
+        i += 2;
+    }
+    c
+}
+
+fn trajectories(c: &SynthConfig) -> relocbench::Result<()> {
+    let seqs = synth::trajectories(c)?;
+    let (mut step, mut rot, mut pitch, mut range, mut lengths) = (vec![], vec![], vec![], vec![], vec![]);
+    for (_, _, poses) in &seqs {
+        for w in poses.windows(2) {
+            step.push((w[1].center() - w[0].center()).length() * 1000.0);
+            let rel = w[0].world_from_camera.inverse() * w[1].world_from_camera;
+            let r = glam::DQuat::from_mat4(&rel);
+            rot.push(r.angle_between(glam::DQuat::IDENTITY).to_degrees());
+        }
+        for p in poses {
+            let fwd = p.world_from_camera.transform_vector3(glam::DVec3::Z);
+            pitch.push(fwd.z.clamp(-1.0, 1.0).asin().to_degrees());
+        }
+        let z: Vec<f64> = poses.iter().map(|p| p.center().z).collect();
+        range.push(z.iter().copied().fold(f64::MIN, f64::max) - z.iter().copied().fold(f64::MAX, f64::min));
+        lengths.push(poses.len() as f64);
+    }
+    println!(
+        "Trajectories at 30 Hz, seed {}, size {:?}, splits {:?}: {} sequences, {} frames (written: every {}-th)\n",
+        c.seed,
+        c.size,
+        c.splits,
+        seqs.len(),
+        lengths.iter().sum::<f64>(),
+        c.stride()
+    );
+    println!("| | RIO10 val, p10 / p50 / p90 | generated, p10 / p50 / p90 |\n|---|---|---|");
+    for ((name, unit, a, b, cc), v) in REAL_MOTION.iter().zip([&step, &rot, &pitch, &range]) {
+        println!("| {name} [{unit}] | {} | {} |", fmt3([*a, *b, *cc]), fmt3(q3(v)));
+    }
+    let (a, b, cc, total) = REAL_LENGTHS;
+    println!(
+        "| frames per sequence (in all) | {} ({total}) | {} ({}) |",
+        fmt3([a, b, cc]),
+        fmt3(q3(&lengths)),
+        lengths.iter().sum::<f64>()
+    );
+    Ok(())
+}
+
+fn stats(path: &str) -> relocbench::Result<()> {
+    let rows = read_stats(path)?;
+    let cols: [Vec<f64>; 7] = [
+        rows.iter().map(|r| r.nssd).collect(),
+        rows.iter().map(|r| r.nccoeff).collect(),
+        rows.iter().map(|r| r.semantic_change).collect(),
+        rows.iter().map(|r| r.geometric_change).collect(),
+        rows.iter().map(|r| r.vol).collect(),
+        rows.iter().map(|r| r.context).collect(),
+        rows.iter().map(|r| r.pose_novelty).collect(),
+    ];
+    println!("{path}: {} frames\n", rows.len());
+    println!("| column | RIO10 val p10 / p50 / p90 | generated p10 / p50 / p90 |\n|---|---|---|");
+    for ((name, a, b, c), v) in REAL_STATS.iter().zip(&cols) {
+        println!("| {name} | {} | {} |", fmt3([*a, *b, *c]), fmt3(q3(v)));
+    }
+    let n = rows.len().max(1) as f64;
+    let frac = |f: &dyn Fn(&relocbench::StatsRow) -> bool| rows.iter().filter(|r| f(r)).count() as f64 / n;
+    let got = [
+        frac(&|r| r.vol <= 33.0),
+        frac(&|r| (0.2..=8.0).contains(&r.context)),
+        frac(&|r| r.pose_novelty <= 150.0),
+    ];
+    println!(
+        "| frames with VoL ≤ 33 / context in [0.2, 8] / η ≤ 150 | {:.2} / {:.2} / {:.2} | {:.2} / {:.2} / {:.2} |",
+        REAL_FILTERS[0], REAL_FILTERS[1], REAL_FILTERS[2], got[0], got[1], got[2]
+    );
+    Ok(())
+}
+
+fn main() -> relocbench::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("trajectories") | None => trajectories(&config(args.get(1..).unwrap_or(&[]))),
+        Some("stats") => stats(args.get(1).expect("stats FILE")),
+        Some("generate") => {
+            let out = args.get(1).expect("generate OUT");
+            let c = config(&args[2..]);
+            let t = std::time::Instant::now();
+            let s = synth::generate(&c, out.as_ref(), &mut |d, n| {
+                if d % 256 == 0 || d == n {
+                    eprintln!("{d}/{n} frames, {:.0} s", t.elapsed().as_secs_f64())
+                }
+            })?;
+            println!("{} sequences, {} frames in {:.0} s", s.sequences, s.frames, t.elapsed().as_secs_f64());
+            Ok(())
+        }
+        Some(other) => panic!("unknown command {other}: trajectories, generate or stats"),
+    }
+}
