@@ -7,6 +7,8 @@
 //! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30
 //! # the quantiles of a stats.txt (relocbench stats --data OUT --split val --out stats.txt):
 //! cargo run --release --example synth_realism -- stats stats.txt
+//! # a contact sheet (reference vs rescan colour, same poses), as the demo writes it:
+//! cargo run --release --example synth_realism -- sheet OUT sheet.png
 //! ```
 //!
 //! Each table puts RIO10's public val figures (data/GT_RIO10.txt and data/stats.txt of the RIO10
@@ -194,6 +196,10 @@ fn main() -> relocbench::Result<()> {
             println!("{} sequences, {} frames in {:.0} s", s.sequences, s.frames, t.elapsed().as_secs_f64());
             Ok(())
         }
-        Some(other) => panic!("unknown command {other}: trajectories, generate or stats"),
+        Some("sheet") => {
+            let data = relocbench::dataset::Dataset::open(args.get(1).expect("sheet DATA OUT.png"))?;
+            synth::write_contact_sheet(&data, args.get(2).expect("sheet DATA OUT.png").as_ref())
+        }
+        Some(other) => panic!("unknown command {other}: trajectories, generate, stats or sheet"),
     }
 }

@@ -222,7 +222,9 @@ fn moved_objects_sit_where_their_transform_says() {
                 hits as f64 / n as f64
             };
             let s = score(&p_o);
-            assert!(s > 0.9, "{name} instance {}: only {s:.3} of its pixels match", m.instance);
+            // Not all: the two reconstructions' noise and misalignment move the silhouettes by a
+            // pixel or two, which counts on small objects.
+            assert!(s > 0.8, "{name} instance {}: only {s:.3} of its pixels match", m.instance);
             // Negative control: the untransformed pose does not.
             let s0 = score(&pose);
             eprintln!("{name} instance {}: {n} px, P_o {s:.3}, P {s0:.3}", m.instance);
@@ -415,8 +417,8 @@ fn id_flips(renderer: &Renderer, model: &Model, pose: &Pose, k: &relocbench::Int
 
 /// No coincident surfaces (issue 11, item 5): rendering the ids twice with a sub-pixel shift of
 /// the principal point flips no id away from silhouettes, on every sequence of `--size small
-/// --seed 1` (the first frame and the middle one of each). Negative control: a copy of one wall
-/// with another id, in the same plane, z-fights and flips ids.
+/// --seed 1` (the first frame and the middle one of each). Negative control: two coincident,
+/// differently tessellated squares with distinct ids z-fight and flip ids.
 #[test]
 fn no_coincident_surfaces() {
     let config =
@@ -434,22 +436,36 @@ fn no_coincident_surfaces() {
         }
     }
     assert!(checked >= 14);
-    // Negative control: wall 3 doubled in its own plane with id 99.
+    // Negative control: two coincident squares tessellated differently (2 triangles, id 98; a 5×5
+    // grid, id 99), 1.2 m in front of the camera, tilted: their depths tie and the ids flip.
     let (name, _, poses) = &synth::trajectories(&config).unwrap()[0];
-    let mut m = models[name].clone();
-    let ids = m.instance_ids.clone().unwrap();
-    let wall: Vec<[u32; 3]> =
-        m.triangles.iter().filter(|t| (3..=6).contains(&ids[t[0] as usize])).copied().collect();
-    let base = m.positions.len() as u32;
-    let used: BTreeSet<u32> = wall.iter().flatten().copied().collect();
-    let remap: BTreeMap<u32, u32> = used.iter().enumerate().map(|(i, &v)| (v, base + i as u32)).collect();
-    for &v in &used {
-        m.positions.push(m.positions[v as usize]);
-        let uv = m.uvs.as_ref().unwrap()[v as usize];
-        m.uvs.as_mut().unwrap().push(uv);
-        m.instance_ids.as_mut().unwrap().push(99);
+    let mut flips = 0;
+    for pose in poses.iter().step_by(poses.len() / 4) {
+        let mut m = models[name].clone();
+        let w = pose.world_from_camera;
+        let c = w.transform_point3(DVec3::new(0.0, 0.0, 1.2)).as_vec3();
+        let u = w.transform_vector3(DVec3::X).as_vec3() * 0.3;
+        let v = w.transform_vector3(DVec3::new(0.0, 1.0, 0.6).normalize()).as_vec3() * 0.3;
+        for (id, n) in [(98u32, 1u32), (99, 5)] {
+            let base = m.positions.len() as u32;
+            for j in 0..=n {
+                for i in 0..=n {
+                    let (a, b) = (2.0 * i as f32 / n as f32 - 1.0, 2.0 * j as f32 / n as f32 - 1.0);
+                    m.positions.push(c + u * a + v * b);
+                    let uv = m.uvs.as_ref().unwrap()[0];
+                    m.uvs.as_mut().unwrap().push(uv);
+                    m.instance_ids.as_mut().unwrap().push(id);
+                }
+            }
+            for j in 0..n {
+                for i in 0..n {
+                    let a = base + j * (n + 1) + i;
+                    m.triangles.push([a, a + 1, a + n + 2]);
+                    m.triangles.push([a, a + n + 2, a + n + 1]);
+                }
+            }
+        }
+        flips += id_flips(&renderer, &m, pose, &k);
     }
-    m.triangles.extend(wall.iter().map(|t| t.map(|v| remap[&v])));
-    let flips: usize = poses.iter().step_by(poses.len() / 6).map(|p| id_flips(&renderer, &m, p, &k)).sum();
-    assert!(flips > 20, "a doubled wall must z-fight: {flips} flips");
+    assert!(flips > 20, "coincident squares must z-fight: {flips} flips");
 }

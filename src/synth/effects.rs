@@ -175,7 +175,7 @@ pub(crate) fn motion_blur(
 
 /// Median blur of [`optics`] at 540 px width, pixels, and the log-normal spread of its per-frame
 /// value (RIO10's variance of the Laplacian spans 7 to 241 between p10 and p90).
-pub(crate) const OPTICS_SIGMA: f32 = 0.75;
+pub(crate) const OPTICS_SIGMA: f32 = 0.55;
 pub(crate) const OPTICS_SPREAD: f64 = 0.45;
 
 /// The camera's optics and image processing: a separable Gaussian blur of standard deviation
