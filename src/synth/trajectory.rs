@@ -345,7 +345,8 @@ mod tests {
         let step = quantile(&mut steps, 0.5) * 1000.0;
         let rot = quantile(&mut rots, 0.5);
         let pitch = quantile(&mut pitches, 0.5);
-        assert!((4.5..=13.5).contains(&step), "step p50 {step} mm");
+        // Rooms of 16 objects walk further between keyframes than the full preset (10 mm, REALISM.md).
+        assert!((4.5..=20.0).contains(&step), "step p50 {step} mm");
         assert!((0.42..=1.26).contains(&rot), "rotation p50 {rot}°");
         assert!((-46.0..=-16.0).contains(&pitch), "pitch p50 {pitch}°");
     }

@@ -114,7 +114,8 @@ mod tests {
             let (mut scene, reference) = Scene::generate(&mut rng, 18, "seq01_01");
             let kinds: Vec<Kind> = reference.placed.iter().map(|p| scene.objects[p.object].kind).collect();
             assert!(
-                reference.placed.len() >= 15,
+                // The smaller rooms (×0.85, issue 11) leave fewer free footprints.
+                reference.placed.len() >= 12,
                 "seed {seed}: {} placed: {kinds:?}",
                 reference.placed.len()
             );
