@@ -8,20 +8,6 @@ use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 
 use super::common::{check_out_dir, gpu_options, lib, writing, CliResult, Failure, Ui};
 
-/// The one-line description of what [`synth::generate_on`] wrote. (Library-shaped; it belongs to
-/// `relocbench::synth::SynthSummary` as its `Display`, a file this binary's owner does not edit.)
-fn summary_line(s: &SynthSummary) -> String {
-    format!(
-        "wrote {}: {} scenes, {} sequences, {} frames, {} moved objects, {} removed",
-        s.root.display(),
-        s.scenes,
-        s.sequences,
-        s.frames,
-        s.rigid_motions,
-        s.removed
-    )
-}
-
 /// Checks `out`, generates the dataset with a progress bar, prints its summary line and returns
 /// the summary. Every failure of the generation is a write failure (exit 1).
 pub(crate) fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<SynthSummary> {
@@ -39,7 +25,7 @@ pub(crate) fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<S
         ui.set_position(done as u64);
     }))?;
     ui.finish();
-    ui.note(summary_line(&summary));
+    ui.note(summary.to_string());
     Ok(summary)
 }
 

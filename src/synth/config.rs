@@ -110,3 +110,19 @@ pub struct SynthSummary {
     /// Removed objects over all rescans.
     pub removed: usize,
 }
+
+/// One line: `wrote ROOT: S scenes, Q sequences, F frames, M moved objects, R removed`.
+impl std::fmt::Display for SynthSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "wrote {}: {} scenes, {} sequences, {} frames, {} moved objects, {} removed",
+            self.root.display(),
+            self.scenes,
+            self.sequences,
+            self.frames,
+            self.rigid_motions,
+            self.removed
+        )
+    }
+}
