@@ -4,7 +4,7 @@
 //! # per-frame motion of the 30 Hz trajectories (no rendering; seconds):
 //! cargo run --release --example synth_realism -- trajectories --size full --splits val
 //! # generate a dataset (optionally every n-th frame of the 30 Hz trajectories):
-//! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30
+//! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30 --dense-train
 //! # the quantiles of a stats.txt (relocbench stats --data OUT --split val --out stats.txt):
 //! cargo run --release --example synth_realism -- stats stats.txt
 //! # a contact sheet (reference vs rescan colour, same poses), as the demo writes it:
@@ -14,7 +14,8 @@
 //! Each table puts RIO10's public val figures (data/GT_RIO10.txt and data/stats.txt of the RIO10
 //! repository, 34,414 frames in 10 sequences; the figures only, not the files) next to the
 //! generated ones. Options: `--seed N` (default 1), `--size small|medium|full` (default full),
-//! `--splits train,val,test` (default val), `--stride N`, `--frames N`.
+//! `--splits train,val,test` (default val), `--stride N`, `--frames N`; `generate --dense-train` adds
+//! every 30 Hz train pose to `GT_RIO10.txt` (the training poses pose novelty is measured against).
 
 use relocbench::dataset::Split;
 use relocbench::stats::read_stats;
@@ -101,6 +102,10 @@ fn config(args: &[String]) -> SynthConfig {
                         .collect(),
                 )
             }
+            "--dense-train" => {
+                i += 1;
+                continue;
+            }
             other => panic!("unknown option {other}"),
         }
         i += 2;
@@ -179,6 +184,27 @@ fn stats(path: &str) -> relocbench::Result<()> {
     Ok(())
 }
 
+/// Adds every 30 Hz pose of the train trajectories to `GT_RIO10.txt` (ids `frame-1NNNNN`, which
+/// no written frame has), so that `relocbench stats` measures pose novelty against the dense
+/// training trajectory, as on RIO10, even when the frames are a subsample (`--stride`).
+fn dense_train(c: &SynthConfig, out: &std::path::Path) -> relocbench::Result<()> {
+    let gt_path = out.join("GT_RIO10.txt");
+    let mut gt = relocbench::dataset::read_pose_list(&gt_path)?;
+    let train = SynthConfig { splits: Some(vec![Split::Train]), ..c.clone() };
+    let mut added = 0;
+    for (name, _, poses) in synth::trajectories(&train)? {
+        assert!(poses.len() < 900_000, "{name}: {} poses", poses.len());
+        for (i, p) in poses.iter().enumerate() {
+            gt.insert(format!("{name}/frame-{:06}", 100_000 + i), *p);
+            added += 1;
+        }
+    }
+    let list: Vec<(String, Option<relocbench::Pose>)> = gt.into_iter().map(|(id, p)| (id, Some(p))).collect();
+    relocbench::dataset::write_predictions(&gt_path, &list)?;
+    eprintln!("GT_RIO10.txt: {added} dense train poses added");
+    Ok(())
+}
+
 fn main() -> relocbench::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
@@ -194,6 +220,9 @@ fn main() -> relocbench::Result<()> {
                 }
             })?;
             println!("{} sequences, {} frames in {:.0} s", s.sequences, s.frames, t.elapsed().as_secs_f64());
+            if args.iter().any(|a| a == "--dense-train") {
+                dense_train(&c, out.as_ref())?;
+            }
             Ok(())
         }
         Some("sheet") => {

@@ -214,9 +214,10 @@ fn moved_objects_sit_where_their_transform_says() {
                     .filter(|&i| {
                         ids.data[i] == m.instance
                             && ids2.data[i] == m.instance
-                            // The two captures' reconstructions differ by their noise (≤ 1.45 × 14 mm × 1.4
-                            // per axis each) and the rescan's residual misalignment (a few mm, ≈ 0.25°).
-                            && (depth.data[i] - d2.data[i]).abs() < 0.05
+                            // The two captures' reconstructions differ by their noise (≤ 1.45 × 40 mm × 1.4
+                            // per axis each, σ ≈ 14–28 mm) and the rescan's residual misalignment
+                            // (15 mm, 0.7° standard deviations).
+                            && (depth.data[i] - d2.data[i]).abs() < 0.1
                     })
                     .count();
                 hits as f64 / n as f64

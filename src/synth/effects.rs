@@ -95,8 +95,11 @@ pub(crate) fn motion_blur(
         let s = (e * (ub - ua), e * (vb - va));
         (za > 0.05 && zb > 0.05 && s.0.is_finite() && s.1.is_finite()).then_some(s)
     };
-    let src: Vec<f32> = color.data.iter().flat_map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
-    let mut out: Vec<[f32; 3]> = src.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+    let mut src = vec![0.0f32; 3 * color.data.len()];
+    for (d, p) in src.chunks_exact_mut(3).zip(&color.data) {
+        d.copy_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
+    }
+    let mut out: Vec<[f32; 3]> = src.as_chunks::<3>().0.to_vec();
     let mut total = 0.0f64;
     let mut acc = [0.0f32; 3 * BLUR_TILE];
     for ty in (0..h).step_by(BLUR_TILE) {
@@ -128,6 +131,16 @@ pub(crate) fn motion_blur(
                     (dx * t, dy * t)
                 })
                 .collect();
+            // Per sample: the integer offset and the four bilinear weights.
+            let taps: Vec<(isize, isize, [f32; 4])> = offsets
+                .iter()
+                .map(|&(ox, oy)| {
+                    let (fx0, fy0) = (ox.floor(), oy.floor());
+                    let (fx, fy) = (ox - fx0, oy - fy0);
+                    let wts = [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy];
+                    (fx0 as isize, fy0 as isize, wts)
+                })
+                .collect();
             // Interior: every sample of the tile (and its bilinear neighbour) inside the image.
             let inside = offsets.iter().all(|&(ox, oy)| {
                 let (x0, y0) = (tx as f32 + ox.floor(), ty as f32 + oy.floor());
@@ -140,16 +153,16 @@ pub(crate) fn motion_blur(
                 if inside {
                     let acc = &mut acc[..3 * tw];
                     acc.fill(0.0);
-                    for &(ox, oy) in &offsets {
-                        let (fx, fy) = (ox - ox.floor(), oy - oy.floor());
-                        let x0 = (tx as isize + ox.floor() as isize) as usize;
-                        let y0 = (r as isize + oy.floor() as isize) as usize;
-                        let top = &src[3 * (y0 * w + x0)..3 * (y0 * w + x0 + tw + 1)];
-                        let bot = &src[3 * ((y0 + 1) * w + x0)..3 * ((y0 + 1) * w + x0 + tw + 1)];
-                        for i in 0..3 * tw {
-                            let t = top[i] + (top[i + 3] - top[i]) * fx;
-                            let b = bot[i] + (bot[i + 3] - bot[i]) * fx;
-                            acc[i] += t + (b - t) * fy;
+                    let m = 3 * tw;
+                    for &(ox, oy, [w00, w01, w10, w11]) in &taps {
+                        let x0 = (tx as isize + ox) as usize;
+                        let y0 = (r as isize + oy) as usize;
+                        let top = 3 * (y0 * w + x0);
+                        let bot = top + 3 * w;
+                        let (t0, t1) = (&src[top..top + m], &src[top + 3..top + 3 + m]);
+                        let (b0, b1) = (&src[bot..bot + m], &src[bot + 3..bot + 3 + m]);
+                        for ((((a, &p), &q), &u), &v) in acc.iter_mut().zip(t0).zip(t1).zip(b0).zip(b1) {
+                            *a += w00 * p + w01 * q + w10 * u + w11 * v;
                         }
                     }
                     for (c, px) in out[r * w + tx..r * w + tx + tw].iter_mut().enumerate() {
@@ -176,46 +189,69 @@ pub(crate) fn motion_blur(
 /// Median blur of [`optics`] at 540 px width, pixels, and the log-normal spread of its per-frame
 /// value (RIO10's variance of the Laplacian spans 7 to 241 between p10 and p90).
 pub(crate) const OPTICS_SIGMA: f32 = 0.55;
-pub(crate) const OPTICS_SPREAD: f64 = 0.45;
+pub(crate) const OPTICS_SPREAD: f64 = 0.8;
 
 /// The camera's optics and image processing: a separable Gaussian blur of standard deviation
 /// `sigma` pixels (lens, demosaicing and the phone's denoising soften real frames; without it
 /// the procedural textures would be far sharper than RIO10's, whose median variance of the
 /// Laplacian is 20). In place, clamped at the borders.
+///
+/// Both passes run over whole rows of interleaved RGB floats (the horizontal one as `2r + 1`
+/// shifted multiply-adds over the row's interior, the vertical one as multiply-adds of whole
+/// rows), which the compiler vectorises: ≈ 4 ms per 540×960 frame at σ = 0.55 px on the 2-core
+/// VM, against ≈ 28 ms for the per-pixel loop it replaced (`optics_matches_the_per_pixel_blur`
+/// keeps the two equal).
 pub(crate) fn optics(img: &mut [[f32; 3]], w: usize, h: usize, sigma: f32) {
-    if sigma <= 0.0 {
+    if sigma <= 0.0 || w == 0 || h == 0 {
         return;
     }
+    let k = gaussian(sigma);
+    let r = k.len() / 2;
+    let flat: &mut [f32] = img.as_flattened_mut();
+    let row_len = 3 * w;
+    let mut tmp = vec![0.0f32; flat.len()];
+    // Horizontal: interior columns by shifted row slices, the r columns at each end clamped.
+    for (src, dst) in flat.chunks_exact(row_len).zip(tmp.chunks_exact_mut(row_len)) {
+        if w > 2 * r {
+            let n = 3 * (w - 2 * r);
+            let out = &mut dst[3 * r..3 * r + n];
+            for (j, &kv) in k.iter().enumerate() {
+                for (o, &v) in out.iter_mut().zip(&src[3 * j..3 * j + n]) {
+                    *o += kv * v;
+                }
+            }
+        }
+        let edge: Vec<usize> = if w > 2 * r { (0..r).chain(w - r..w).collect() } else { (0..w).collect() };
+        for x in edge {
+            let mut a = [0.0f32; 3];
+            for (j, &kv) in k.iter().enumerate() {
+                let xx = (x as isize + j as isize - r as isize).clamp(0, w as isize - 1) as usize;
+                for c in 0..3 {
+                    a[c] += kv * src[3 * xx + c];
+                }
+            }
+            dst[3 * x..3 * x + 3].copy_from_slice(&a);
+        }
+    }
+    // Vertical: each output row a weighted sum of whole rows (clamped at the top and bottom).
+    for (y, out) in flat.chunks_exact_mut(row_len).enumerate() {
+        out.fill(0.0);
+        for (j, &kv) in k.iter().enumerate() {
+            let yy = (y as isize + j as isize - r as isize).clamp(0, h as isize - 1) as usize;
+            for (o, &v) in out.iter_mut().zip(&tmp[yy * row_len..(yy + 1) * row_len]) {
+                *o += kv * v;
+            }
+        }
+    }
+}
+
+/// The normalised Gaussian kernel of [`optics`], radius `ceil(2.5·sigma)`.
+fn gaussian(sigma: f32) -> Vec<f32> {
     let r = (2.5 * sigma).ceil() as isize;
     let mut k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
     let sum: f32 = k.iter().sum();
     k.iter_mut().for_each(|v| *v /= sum);
-    let mut tmp = vec![[0.0f32; 3]; img.len()];
-    for y in 0..h {
-        let row = &img[y * w..(y + 1) * w];
-        for x in 0..w {
-            let mut a = [0.0f32; 3];
-            for (j, kv) in k.iter().enumerate() {
-                let xx = (x as isize + j as isize - r).clamp(0, w as isize - 1) as usize;
-                for c in 0..3 {
-                    a[c] += kv * row[xx][c];
-                }
-            }
-            tmp[y * w + x] = a;
-        }
-    }
-    for y in 0..h {
-        for x in 0..w {
-            let mut a = [0.0f32; 3];
-            for (j, kv) in k.iter().enumerate() {
-                let yy = (y as isize + j as isize - r).clamp(0, h as isize - 1) as usize;
-                for c in 0..3 {
-                    a[c] += kv * tmp[yy * w + x][c];
-                }
-            }
-            img[y * w + x] = a;
-        }
-    }
+    k
 }
 
 /// 4096 standard-normal quantiles, `Φ⁻¹((i + 0.5) / 4096)`, for fast per-pixel noise.
@@ -254,15 +290,15 @@ pub(crate) fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut R
     let table = normal_table();
     let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
     let r2max = cx * cx + cy * cy;
-    let data = linear
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let (c, r) = ((i as u32 % w) as f32, (i as u32 / w) as f32);
-            let r2 = ((c - cx).powi(2) + (r - cy).powi(2)) / r2max;
+    let mut data = vec![[0u8, 0, 0, 255]; linear.len()];
+    for (r, (row, src)) in
+        data.chunks_mut(w.max(1) as usize).zip(linear.chunks(w.max(1) as usize)).enumerate()
+    {
+        let dy2 = (r as f32 - cy).powi(2);
+        for (c, (out, p)) in row.iter_mut().zip(src).enumerate() {
+            let r2 = ((c as f32 - cx).powi(2) + dy2) / r2max;
             let g = gain * (1.0 - 0.25 * r2);
             let bits = rng.next_u64();
-            let mut out = [0u8, 0, 0, 255];
             for k in 0..3 {
                 let v = p[k] * g;
                 let sigma = 0.6 + 0.12 * v.max(0.0).sqrt();
@@ -270,9 +306,8 @@ pub(crate) fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut R
                 // Clamped first, so `+ 0.5` and truncation round like `round()` (no libm call).
                 out[k] = ((v + sigma * z).clamp(0.0, 255.0) + 0.5) as u8;
             }
-            out
-        })
-        .collect();
+        }
+    }
     Image::from_vec(w, h, data)
 }
 
@@ -287,13 +322,13 @@ mod tests {
         use glam::DMat4;
         let (w, h) = (64u32, 48u32);
         let k = Intrinsics::new(50.0, 50.0, 31.5, 23.5, w, h);
-        let mut x = 7u64;
+        let mut rng = Rng::new(7);
         let color = Image::from_vec(
             w,
             h,
             (0..w * h)
                 .map(|_| {
-                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let x = rng.next_u64();
                     [(x >> 56) as u8, (x >> 48) as u8, (x >> 40) as u8, 255]
                 })
                 .collect(),
@@ -342,6 +377,48 @@ mod tests {
                 / (w * h) as f32;
         assert!(diff > 10.0, "{diff}");
         assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
+    }
+
+    /// The row-sliced blur equals the per-pixel clamped convolution (f64 reference), on images
+    /// narrower and wider than the kernel; the blur is not the identity (negative control).
+    #[test]
+    fn optics_matches_the_per_pixel_blur() {
+        let mut rng = Rng::new(11);
+        for (w, h, sigma) in [(37usize, 23usize, 0.55f32), (64, 48, 1.3), (3, 5, 1.0), (9, 1, 2.0)] {
+            let img: Vec<[f32; 3]> = (0..w * h)
+                .map(|_| {
+                    [rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32]
+                })
+                .collect();
+            let k = gaussian(sigma);
+            let r = (k.len() / 2) as isize;
+            let at = |x: isize, y: isize| {
+                img[y.clamp(0, h as isize - 1) as usize * w + x.clamp(0, w as isize - 1) as usize]
+            };
+            let mut got = img.clone();
+            optics(&mut got, w, h, sigma);
+            let mut worst = 0.0f64;
+            let mut moved = 0.0f64;
+            for y in 0..h as isize {
+                for x in 0..w as isize {
+                    for c in 0..3 {
+                        let mut want = 0.0f64;
+                        for (i, &ki) in k.iter().enumerate() {
+                            for (j, &kj) in k.iter().enumerate() {
+                                want += ki as f64
+                                    * kj as f64
+                                    * at(x + j as isize - r, y + i as isize - r)[c] as f64;
+                            }
+                        }
+                        let g = got[y as usize * w + x as usize][c] as f64;
+                        worst = worst.max((g - want).abs());
+                        moved += (g - img[y as usize * w + x as usize][c] as f64).abs();
+                    }
+                }
+            }
+            assert!(worst < 1e-3, "{w}×{h}, σ {sigma}: differs by {worst}");
+            assert!(moved / (w * h * 3) as f64 > 1.0, "{w}×{h}: blur changed nothing");
+        }
     }
 
     #[test]

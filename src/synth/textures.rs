@@ -96,7 +96,10 @@ impl PeriodicNoise {
         let p = self.period;
         let x = u * p as f32;
         let y = v * p as f32;
-        let (x0, y0) = (x.floor(), y.floor());
+        // Truncation is floor for the tile's non-negative coordinates (no libm call on baseline
+        // x86-64); negative ones take `floor`.
+        let fl = |t: f32| if t >= 0.0 { t as i64 as f32 } else { t.floor() };
+        let (x0, y0) = (fl(x), fl(y));
         let (fx, fy) = (x - x0, y - y0);
         let s = |t: f32| t * t * (3.0 - 2.0 * t);
         let (sx, sy) = (s(fx), s(fy));
@@ -140,10 +143,10 @@ pub(crate) fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
     // threshold while plain surfaces stay under it.
     let grain = match *pattern {
         Pattern::Plain { .. } => 0.0,
-        Pattern::Checker { .. } | Pattern::Stripes { .. } | Pattern::Picture => 10.0,
-        Pattern::Noise { amplitude, .. } => 0.8 * amplitude,
-        Pattern::Wood { .. } | Pattern::Tiles { .. } => 18.0,
-        Pattern::Fabric { .. } => 24.0,
+        Pattern::Checker { .. } | Pattern::Stripes { .. } | Pattern::Picture => 13.0,
+        Pattern::Noise { amplitude, .. } => 1.04 * amplitude,
+        Pattern::Wood { .. } | Pattern::Tiles { .. } => 23.4,
+        Pattern::Fabric { .. } => 31.2,
     };
     let grain_seed = rng.next_u64();
     let mut rects: Vec<([f32; 4], [f32; 3])> = Vec::new();
@@ -326,8 +329,9 @@ impl Atlas {
                     } else {
                         lighting.gain
                     };
+                    // Clamped first, so `+ 0.5` and truncation round like `round()` (no libm call).
                     let q = |k: usize| {
-                        (g * lighting.rgb_gain[k] * p[k] + lighting.offset[k]).round().clamp(0.0, 255.0) as u8
+                        ((g * lighting.rgb_gain[k] * p[k] + lighting.offset[k]).clamp(0.0, 255.0) + 0.5) as u8
                     };
                     img.data[(ty * n + r) * a + tx * n + c] = [q(0), q(1), q(2), 255];
                 }

@@ -56,8 +56,8 @@ pub fn generate_on(
         let scene = &scenes[job.scene];
         let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        let model = scene.build_model(&job.state);
-        write_model(&dir, &model)?;
+        let mut model = scene.build_model(&job.state);
+        write_model(&dir, &mut model)?;
         write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
         let gpu_model = renderer.upload(&model)?;
         let (poses30, exposure30) = job_trajectory(config, &scenes, &jobs, job);
@@ -239,8 +239,37 @@ fn write_jpeg(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
 }
 
 /// Writes the sequence's model files (`mesh.obj`, `mesh.refined.mtl`, `mesh.refined_0.png`,
-/// `labels.ply`).
-fn write_model(dir: &Path, model: &crate::model::Model) -> Result<()> {
-    model.save_obj(dir)?;
+/// `labels.ply`). The 2048² atlas (texel grain: it deflates slowly) is written by
+/// [`write_texture_png`] at a fast setting rather than by [`Model::save_obj`](crate::model::Model::save_obj)'s
+/// default one (1.4 s per atlas on the 2-core VM, 7% of `synth --size small`): `save_obj` writes
+/// the OBJ and MTL with a 1×1 stand-in texture, which the atlas then replaces.
+fn write_model(dir: &Path, model: &mut crate::model::Model) -> Result<()> {
+    let texture = model.texture.replace(crate::image::ColorImage::filled(1, 1, [128, 128, 128, 255]));
+    let saved = model.save_obj(dir);
+    model.texture = texture;
+    saved?;
+    if let Some(t) = &model.texture {
+        write_texture_png(&dir.join("mesh.refined_0.png"), t)?;
+    }
     model.save_labels_ply(&dir.join("labels.ply"), true)
+}
+
+/// Writes an RGB PNG of `img` (alpha dropped: the atlas is opaque) with the Sub filter and deflate
+/// level 1, atomically.
+fn write_texture_png(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
+    let mut encoded = Vec::new();
+    let mut enc = png::Encoder::new(&mut encoded, img.width, img.height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_deflate_compression(png::DeflateCompression::Level(1));
+    enc.set_filter(png::Filter::Sub);
+    let to_err = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(io) => Error::output(path, io),
+        other => Error::invalid(path.display().to_string(), other.to_string()),
+    };
+    let mut writer = enc.write_header().map_err(to_err)?;
+    let rgb: Vec<u8> = img.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
+    writer.write_image_data(&rgb).map_err(to_err)?;
+    writer.finish().map_err(to_err)?;
+    crate::output::write_atomic_bytes(path, &encoded)
 }

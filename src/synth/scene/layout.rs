@@ -251,7 +251,7 @@ impl Scene {
         for &i in &roots {
             let o = &self.objects[placed[i].object];
             let roll = rng.f64();
-            if Some(i) != forced && roll < 0.08 && !o.kind.is_large() {
+            if Some(i) != forced && roll < 0.15 && !o.kind.is_large() {
                 remove_idx.push(i);
                 continue;
             }
@@ -331,8 +331,8 @@ impl Scene {
             }
             !gone
         });
-        // Add a few new objects.
-        for _ in 0..1 + rng.below(3) {
+        // Add a few new objects (clutter comes and goes between real scans).
+        for _ in 0..2 + rng.below(3) {
             let kind = *rng.pick(&[Kind::Box, Kind::Stack, Kind::Chair, Kind::Picture, Kind::Cabinet]);
             self.add_object(rng, kind, next_id, &mut placed, false);
         }
@@ -372,8 +372,15 @@ impl Scene {
 /// a small offset and local shading (docs/synthetic.md).
 fn capture_lighting(rng: &mut Rng) -> Lighting {
     let wb = 0.07;
+    // Log-normal exposure, σ = 0.38; one capture in eight is a factor ≈ 3 darker or brighter
+    // (RIO10's NSSD is 1 on more than 10% of the frames, with a median of 0.32).
+    let mut log_gain = 0.38 * rng.normal();
+    if rng.chance(0.12) {
+        let sign = if rng.chance(0.5) { 1.0 } else { -1.0 };
+        log_gain += sign * 1.1 * rng.range(0.85, 1.15);
+    }
     Lighting {
-        gain: (0.55 * rng.normal()).exp() as f32,
+        gain: log_gain.exp() as f32,
         rgb_gain: [
             (wb * rng.normal()).exp() as f32,
             (0.5 * wb * rng.normal()).exp() as f32,

@@ -41,13 +41,13 @@ impl Reconstruction {
     /// Draws a capture's differences; `rescan` adds the residual misalignment about `centre`.
     pub(crate) fn draw(rng: &mut Rng, rescan: bool, centre: DVec3) -> Reconstruction {
         let seed = rng.next_u64();
-        let noise = (0.014 * rng.range(0.6, 1.4)) as f32;
+        let noise = (0.04 * rng.range(0.6, 1.4)) as f32;
         let rounding = (0.025 * rng.range(0.5, 1.5)) as f32;
         let holes = 0.03 * rng.range(0.5, 1.5);
         let misalignment = if rescan {
-            let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * 0.008;
+            let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * 0.015;
             let axis = DVec3::new(rng.normal() * 0.3, rng.normal() * 0.3, 1.0).normalize();
-            let angle = rng.normal() * 0.5f64.to_radians();
+            let angle = rng.normal() * 0.7f64.to_radians();
             DMat4::from_translation(centre + t)
                 * DMat4::from_axis_angle(axis, angle)
                 * DMat4::from_translation(-centre)
