@@ -151,7 +151,7 @@ fn stats_columns_land_near_rio10() {
         let (p10, p50, p90) = (quantile(v, 0.1), quantile(v, 0.5), quantile(v, 0.9));
         report += &format!("{name}: {p10:.3} / {p50:.3} / {p90:.3} (RIO10 p50 {real})\n");
         let ok = if *ratio { p50 >= real / band && p50 <= real * band } else { (p50 - real).abs() <= *band };
-        if !ok || !(p10 <= p50 && p50 <= p90) {
+        if !(ok && p10 <= p50 && p50 <= p90) {
             bad.push(*name);
         }
     }

@@ -99,7 +99,7 @@ pub(crate) fn motion_blur(
     for (d, p) in src.chunks_exact_mut(3).zip(&color.data) {
         d.copy_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
     }
-    let mut out: Vec<[f32; 3]> = src.as_chunks::<3>().0.to_vec();
+    let mut out: Vec<[f32; 3]> = color.data.iter().map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
     let mut total = 0.0f64;
     let mut acc = [0.0f32; 3 * BLUR_TILE];
     for ty in (0..h).step_by(BLUR_TILE) {
