@@ -18,7 +18,7 @@ const MAX_SEQUENCES: usize = 3;
 const GAP: u32 = 6;
 
 /// Writes a contact sheet PNG of `data`'s val sequences (test sequences when there are none) to
-/// `path`: for [`COLUMNS`] evenly spaced frames of each of up to three sequences, the reference
+/// `path`: for 4 evenly spaced frames of each of up to three sequences, the reference
 /// scan's model rendered at the frame's pose (upper image) and the sequence's colour frame (lower
 /// image), both at half resolution. Renders on a device of its own ([`GpuOptions::default`]).
 pub fn write_contact_sheet(data: &Dataset, path: &Path) -> Result<()> {
