@@ -3,7 +3,7 @@
 //! Three measurements, each per frame:
 //! * `decode/png-into-buffer`, `decode/png` and `decode/image` — PNG decode alone (into a reused
 //!   buffer, as the evaluation does; into a new `u16` image; the `image` crate's loader), files
-//!   written as the generator writes them ([`relocbench::dataset::png16::write_depth_png`]),
+//!   written as the generator writes them (`DepthImage::save_png_mm`, the crate's one 16-bit PNG writer),
 //! * `dcre` — the f32 CPU DCRE on already decoded depth (`measures::cpu::dcre_f32`, rayon over
 //!   rows),
 //! * `eval/one-method` — [`Evaluation::run`] over `RELOCBENCH_BENCH_FRAMES` frames (default 256):
@@ -75,7 +75,7 @@ fn fixture(n: usize) -> Fixture {
     for i in 0..n {
         let id = format!("seq01_02/frame-{i:06}");
         let path = dir.join(format!("frame-{i:06}.rendered.depth.png"));
-        relocbench::dataset::png16::write_depth_png(&path, &images[i % 16]).unwrap();
+        images[i % 16].save_png_mm(&path).unwrap();
         let gt = pose((i % 16) * 7);
         let pred = gt.transformed(DMat4::from_translation(DVec3::new(0.02, -0.01, 0.03)));
         let (q, t) = (pred.quat(), pred.center());
@@ -102,13 +102,8 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("per-frame");
     g.throughput(Throughput::Elements(1));
-    let mut buf = Vec::new();
-    g.bench_function("decode/png-into-buffer", |b| {
-        b.iter(|| relocbench::dataset::png16::decode_png16_into(&one, &mut buf).unwrap())
-    });
-    g.bench_function("decode/png", |b| b.iter(|| relocbench::dataset::png16::read_png16(&one).unwrap()));
-    g.bench_function("decode/image", |b| b.iter(|| DepthImage::load_png_mm(&one).unwrap()));
-    let depth = relocbench::dataset::png16::read_depth_png(&one).unwrap();
+    g.bench_function("decode/load_png_mm", |b| b.iter(|| DepthImage::load_png_mm(&one).unwrap()));
+    let depth = DepthImage::load_png_mm(&one).unwrap();
     let gt = fx.frames[0].ground_truth;
     let pred = fx.preds.poses[&fx.frames[0].id].unwrap();
     let fast = relocbench::measures::DcreScorer::new(

@@ -1,16 +1,17 @@
-//! Synthetic dataset generation speed and depth-PNG decode speed for several PNG settings.
+//! Synthetic dataset generation speed, and the decode speed of the depth PNGs it writes.
 //!
 //! `cargo bench --bench synth` generates the `small` preset once (timed: frames written per second),
-//! then benchmarks decoding one of its 540×960 depth PNGs re-encoded with each setting.
+//! then benchmarks decoding one of its 540×960 depth PNGs. (The comparison of PNG encoder settings
+//! that chose zlib 3 + Up is in BENCHMARKS.md; the settings became internal to the crate's one
+//! 16-bit PNG writer.)
 //! `RELOCBENCH_BENCH_SMALL_FRAMES=N` shortens the one-shot generation (CI smoke runs).
 
 use std::path::Path;
 use std::time::Instant;
 
 use criterion::{criterion_group, Criterion, Throughput};
-use relocbench::dataset::png16;
 use relocbench::synth::{generate, SynthConfig, SynthSize};
-use relocbench::{DepthImage, Image};
+use relocbench::DepthImage;
 
 /// User + system CPU time of this process (all threads, lavapipe's included), seconds; 0 where
 /// `/proc` is unavailable.
@@ -53,36 +54,14 @@ fn decode(c: &mut Criterion) {
     let dir = out_dir();
     let sample = generate_small(&dir);
     let depth = DepthImage::load_png_mm(&sample).expect("sample depth");
-    let mm: Vec<u16> = depth.data.iter().map(|&z| relocbench::image::depth_to_mm(z)).collect();
     let (w, h) = (depth.width, depth.height);
+    println!("written depth PNG: {} bytes", std::fs::metadata(&sample).unwrap().len());
     let mut g = c.benchmark_group("depth_png_decode_540x960");
     g.throughput(Throughput::Elements(w as u64 * h as u64));
     g.sample_size(30);
-    let settings = [
-        ("image-default(balanced,adaptive)", None),
-        ("fdeflate-fast+up", Some((png16::Deflate::FastLiterals, png16::RowFilter::Up))),
-        ("fdeflate-fast+adaptive", Some((png16::Deflate::FastLiterals, png16::RowFilter::Adaptive))),
-        ("zlib1+up", Some((png16::Deflate::Level(1), png16::RowFilter::Up))),
-        ("zlib3+up (written)", Some((png16::DEPTH_COMPRESSION, png16::DEPTH_FILTER))),
-        ("zlib6+up", Some((png16::Deflate::Level(6), png16::RowFilter::Up))),
-    ];
-    for (name, s) in settings {
-        let path = dir.join(format!("{name}.png"));
-        match s {
-            None => Image::from_vec(w, h, depth.data.clone()).save_png_mm(&path).unwrap(),
-            Some((comp, filter)) => png16::write_png16_with(&path, w, h, &mm, comp, filter).unwrap(),
-        }
-        let bytes = std::fs::metadata(&path).unwrap().len();
-        println!("{name}: {bytes} bytes");
-        g.bench_function(format!("{name}/image-crate"), |b| {
-            b.iter(|| DepthImage::load_png_mm(&path).unwrap())
-        });
-        g.bench_function(format!("{name}/png-crate"), |b| b.iter(|| png16::read_png16(&path).unwrap()));
-        let mut buf = Vec::new();
-        g.bench_function(format!("{name}/png-into-buffer"), |b| {
-            b.iter(|| png16::decode_png16_into(&path, &mut buf).unwrap())
-        });
-    }
+    g.bench_function("written(zlib3+up)/load_png_mm", |b| {
+        b.iter(|| DepthImage::load_png_mm(&sample).unwrap())
+    });
     g.finish();
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -151,18 +151,15 @@ impl ColorImage {
     }
 }
 
-fn save_u16(path: &Path, w: u32, h: u32, v: Vec<u16>) -> Result<()> {
-    save_encoded(path, bytemuck::cast_slice(&v), w, h, image::ExtendedColorType::L16)
-}
-
 impl DepthImage {
-    /// Writes the 16-bit millimetre PNG of docs/conventions.md (§1).
+    /// Writes the 16-bit millimetre PNG of docs/conventions.md (§1), through the crate's one 16-bit
+    /// PNG writer (zlib level 3, Up filter: the files `relocbench synth` writes).
     pub fn save_png_mm(&self, path: impl AsRef<Path>) -> Result<()> {
-        save_u16(path.as_ref(), self.width, self.height, self.data.iter().map(|&z| depth_to_mm(z)).collect())
+        crate::dataset::png16::write_depth_png(path.as_ref(), self)
     }
 
     /// Reads a 16-bit millimetre depth PNG into metres (0 stays 0), through the crate's one 16-bit
-    /// PNG reader ([`crate::dataset::png16::read_depth_png`]): an 8-bit file is refused with an
+    /// PNG reader (the one `eval`, `stats` and the dataset reader use): an 8-bit file is refused with an
     /// [`Error::Parse`] naming it.
     pub fn load_png_mm(path: impl AsRef<Path>) -> Result<Self> {
         crate::dataset::png16::read_depth_png(path.as_ref())
@@ -179,19 +176,13 @@ impl DepthImage {
 }
 
 impl IdImage {
-    /// Writes a 16-bit PNG of the ids. Fails when an id exceeds 65535.
+    /// Writes a 16-bit PNG of the ids, through the crate's one 16-bit PNG writer. Fails when an id
+    /// exceeds 65535.
     pub fn save_png16(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        if let Some(&id) = self.data.iter().find(|&&id| id > u16::MAX as u32) {
-            return Err(Error::invalid(
-                path.display().to_string(),
-                format!("instance id {id} does not fit 16 bits"),
-            ));
-        }
-        save_u16(path, self.width, self.height, self.data.iter().map(|&id| id as u16).collect())
+        crate::dataset::png16::write_ids_png(path.as_ref(), self)
     }
 
-    /// Reads a 16-bit instance PNG through [`crate::dataset::png16::read_ids_png`] (8-bit files
+    /// Reads a 16-bit instance PNG through the crate's one 16-bit PNG reader (8-bit files
     /// are refused, as for depth).
     pub(crate) fn load_png16(path: impl AsRef<Path>) -> Result<Self> {
         crate::dataset::png16::read_ids_png(path.as_ref())

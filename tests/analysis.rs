@@ -1,7 +1,8 @@
 //! Tests of the front doors of `relocbench::analysis` and of the `stats.txt` format
-//! (`relocbench::stats`): statistics file, sequence-based re-localization (docs/measures.md#sequence (§10)) and the Fig. 6
-//! plot. The filters, Table 7, change correlation and the Fig. 7 plot are tested inside the crate
-//! (`src/analysis/tests.rs`).
+//! (`relocbench::stats`): statistics file and sequence-based re-localization
+//! (docs/measures.md#sequence (§10)). The filters, Table 7, change correlation and the Fig. 6 and
+//! Fig. 7 plots are tested inside the crate (`src/analysis/tests.rs`), the dual-quaternion blend's
+//! departures from the public script in `src/analysis/departures.rs`.
 
 use std::path::PathBuf;
 
@@ -192,29 +193,6 @@ fn blend_identical_and_symmetric() {
     assert!((blend_poses(&[a, b]).unwrap().center() - mean_t).length() < 1e-12);
 }
 
-#[test]
-fn blend_is_sign_invariant() {
-    let q1 = DQuat::from_rotation_z(3.1);
-    let q2 = DQuat::from_rotation_z(-3.1); // 2π − 6.2 rad ≈ 4.6° from q1, opposite hemisphere
-    assert!(q1.dot(q2) < 0.0);
-    let t1 = DVec3::new(1.0, 0.0, 0.0);
-    let t2 = DVec3::new(1.02, 0.0, 0.0);
-    let a = DualQuat::from_rotation_translation(q1, t1);
-    let b = DualQuat::from_rotation_translation(q2, t2);
-    let b_flipped = DualQuat::from_rotation_translation(-q2, t2);
-    let r1 = DualQuat::blend(&[a, b]).unwrap().to_pose();
-    let r2 = DualQuat::blend(&[a, b_flipped]).unwrap().to_pose();
-    let r3 = DualQuat::blend(&[DualQuat::from_rotation_translation(-q1, t1), b]).unwrap().to_pose();
-    assert_pose_near(&r1, &r2, 1e-12);
-    assert_pose_near(&r1, &r3, 1e-12);
-    // The blend is the rotation by π about z (halfway), not a near-identity cancellation.
-    assert!((r1.quat().dot(DQuat::from_rotation_z(std::f64::consts::PI)).abs() - 1.0).abs() < 1e-12);
-    assert!((r1.center() - DVec3::new(1.01, 0.0, 0.0)).length() < 1e-3);
-    // Negative control: without sign alignment the real parts nearly cancel.
-    let naive = DualQuat { real: a.real + b.real, dual: a.dual + b.dual };
-    assert!(naive.real.length() < 0.1);
-}
-
 /// A straight, slowly turning ground-truth trajectory of `n` frames.
 fn trajectory(n: usize) -> Vec<Pose> {
     (0..n).map(|i| pose(0.01 * i as f64, 0.2, 0.03 * i as f64, [0.1 * i as f64, 0.0, 1.0])).collect()
@@ -342,118 +320,3 @@ fn moving_to_frame_uses_relative_motion() {
 
 // ---------------------------------------------------------------------------------------------
 // Plots
-
-fn svg_attr(svg: &str, name: &str) -> u32 {
-    let start = svg.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
-    svg[start..].split('"').next().unwrap().parse().unwrap()
-}
-
-/// Checks the PNG decodes at the SVG's size, is not blank, and contains each method colour.
-#[track_caller]
-fn check_png(png: &std::path::Path, svg: &str, colors: &[[u8; 3]]) {
-    let img = image::open(png).unwrap().into_rgb8();
-    assert_eq!(img.dimensions(), (svg_attr(svg, "width"), svg_attr(svg, "height")));
-    let white = img.pixels().filter(|p| p.0 == [255, 255, 255]).count();
-    let total = img.pixels().count();
-    assert!(white < total * 98 / 100 && white > total / 2, "{white} of {total} pixels white");
-    let dark = img.pixels().filter(|p| p.0.iter().all(|c| *c < 80)).count();
-    assert!(dark > 2000, "axes and text are drawn: {dark} dark pixels");
-    for c in colors {
-        let n = img.pixels().filter(|p| p.0.iter().zip(c).all(|(a, b)| a.abs_diff(*b) <= 8)).count();
-        assert!(n > 50, "colour {c:?} appears in {n} pixels");
-    }
-}
-
-#[test]
-fn cumulative_plot_svg_and_png() {
-    let dir = tmp_dir("plots");
-    let stem = dir.join("fig6.cumulative");
-    let n = 400;
-    let a = MethodCurves {
-        name: "Grove v2 & <friends>".into(),
-        dcre: (0..300).map(|i| i as f64 / 1000.0).collect(),
-        translation_m: (0..300).map(|i| i as f64 / 500.0).collect(),
-        rotation_deg: (0..300).map(|i| i as f64 / 10.0).collect(),
-        total_frames: n,
-    };
-    let b = MethodCurves {
-        name: "D2-Net".into(),
-        dcre: (0..n).map(|i| (i as f64 / n as f64).powi(2)).collect(),
-        translation_m: (0..n).map(|i| i as f64 / n as f64).collect(),
-        rotation_deg: vec![f64::NAN; n],
-        total_frames: n,
-    };
-    let c = MethodCurves {
-        name: "Active Search".into(),
-        dcre: vec![0.01; 50],
-        translation_m: vec![0.01; 50],
-        rotation_deg: vec![1.0; 50],
-        total_frames: n,
-    };
-    let paths = plot_cumulative(&stem, &[a, b, c]).unwrap();
-    assert_eq!(paths, [dir.join("fig6.cumulative.svg"), dir.join("fig6.cumulative.png")]);
-    let svg = std::fs::read_to_string(&paths[0]).unwrap();
-    assert!(
-        svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\"") && svg.trim_end().ends_with("</svg>")
-    );
-    assert_eq!(svg.matches("class=\"curve\"").count(), 9, "3 methods × 3 panels");
-    assert_eq!(svg.matches("class=\"legend-entry\"").count(), 3);
-    assert_eq!(svg.matches("class=\"marker\"").count(), 4, "0.05, 0.15, 0.05 m, 5°");
-    assert!(svg.contains("Grove v2 &amp; &lt;friends&gt;"), "names are escaped");
-    assert!(svg.contains(">Δθ [°]</text>"));
-    // Every tag is closed: as many '<' as '>' outside text, and no raw '&' left unescaped.
-    assert_eq!(svg.matches('<').count(), svg.matches('>').count());
-    check_png(&paths[1], &svg, &[[31, 119, 180], [255, 127, 14], [44, 160, 44]]);
-    // Errors.
-    assert!(plot_cumulative(&stem, &[]).is_err());
-    let bad = MethodCurves {
-        name: "x".into(),
-        dcre: vec![],
-        translation_m: vec![],
-        rotation_deg: vec![],
-        total_frames: 0,
-    };
-    assert!(plot_cumulative(&stem, std::slice::from_ref(&bad)).is_err());
-    let one = MethodCurves { total_frames: 1, ..bad };
-    // Missing folders are created; a regular file where the folder should be is an output error
-    // naming it, and nothing is written.
-    let blocker = dir.join("blocker");
-    std::fs::write(&blocker, "not a folder").unwrap();
-    let err = plot_cumulative(&blocker.join("fig"), std::slice::from_ref(&one)).unwrap_err();
-    assert!(matches!(err, relocbench::Error::Output { .. }), "{err}");
-    assert!(err.to_string().contains("blocker"), "{err}");
-    let made = plot_cumulative(&dir.join("no/such/dir/fig"), &[one]).unwrap();
-    assert!(made.iter().all(|p| p.is_file()), "{made:?}");
-}
-
-#[test]
-fn cumulative_curve_plateaus_at_predicted_fraction() {
-    // One method, half of the frames predicted with zero error: the curve's right end sits at
-    // y = 0.5, i.e. halfway up the panel; the full method reaches the top.
-    let dir = tmp_dir("plots");
-    let half = MethodCurves {
-        name: "half".into(),
-        dcre: vec![0.0; 10],
-        translation_m: vec![0.0; 10],
-        rotation_deg: vec![0.0; 10],
-        total_frames: 20,
-    };
-    let full = MethodCurves { name: "full".into(), total_frames: 10, ..half.clone() };
-    let paths = plot_cumulative(&dir.join("plateau"), &[half, full]).unwrap();
-    let svg = std::fs::read_to_string(&paths[0]).unwrap();
-    let curves: Vec<&str> = svg.lines().filter(|l| l.contains("class=\"curve\"")).collect();
-    let last_y = |l: &str| -> f64 {
-        let pts = l.split("points=\"").nth(1).unwrap().split('"').next().unwrap();
-        pts.split(' ').next_back().unwrap().split(',').nth(1).unwrap().parse().unwrap()
-    };
-    let first_y = |l: &str| -> f64 {
-        let pts = l.split("points=\"").nth(1).unwrap().split('"').next().unwrap();
-        pts.split(' ').next().unwrap().split(',').nth(1).unwrap().parse().unwrap()
-    };
-    // Panel 1: curves[0] = half, curves[1] = full.
-    let bottom = first_y(curves[0]); // y = 0 at x = 0 (nothing is below 0)
-    let top_full = last_y(curves[1]);
-    let mid = last_y(curves[0]);
-    assert!(bottom > top_full);
-    assert!((mid - (bottom + top_full) / 2.0).abs() < 0.01, "{bottom} {mid} {top_full}");
-}

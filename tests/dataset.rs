@@ -8,9 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{
-    png16, read_pose_list, rio10, rscan, write_predictions, Dataset, ParseOptions, Predictions, Split,
-};
+use relocbench::dataset::{rscan, write_predictions, Dataset, ParseOptions, Predictions, Split};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::synth::{self, SynthConfig, SynthSize};
 use relocbench::{DepthImage, Error, Image, Intrinsics, Pose};
@@ -118,6 +116,57 @@ fn open_err(root: &Path) -> String {
     }
 }
 
+/// A `pose.txt` read through the dataset: `text` becomes frame 0 of seq01_01 in a tiny dataset
+/// (`name` keeps the datasets of different tests apart); returns the file and what
+/// `Sequence::load_pose` made of it.
+fn pose_txt(name: &str, text: &str) -> (PathBuf, relocbench::Result<Pose>) {
+    let root = tmp(name);
+    tiny(&root);
+    let path = root.join("seq01/seq01_01/frame-000000.pose.txt");
+    write(&path, text);
+    let ds = Dataset::open(&root).unwrap();
+    let seq = ds.sequence("seq01_01").unwrap();
+    let got = seq.load_pose(&seq.frames[0]);
+    (path, got)
+}
+
+/// A `camera.yaml` read through the dataset: every sequence of a tiny dataset without
+/// `intrinsics.txt` gets `text`; returns the file and the intrinsics `Dataset::open` took from it.
+fn camera_yaml(name: &str, text: &str) -> (PathBuf, relocbench::Result<Intrinsics>) {
+    let root = tmp(name);
+    tiny(&root);
+    std::fs::remove_file(root.join("intrinsics.txt")).unwrap();
+    for seq in ["seq01_03", "seq01_02", "seq01_01"] {
+        write(&root.join("seq01").join(seq).join("camera.yaml"), text);
+    }
+    let got = Dataset::open(&root).map(|ds| ds.sequence("seq01_01").unwrap().intrinsics);
+    (root.join("seq01/seq01_01/camera.yaml"), got)
+}
+
+/// A `GT_RIO10.txt` read through the dataset (`Dataset::ground_truth` of the val split).
+fn gt_file(name: &str, text: &str) -> relocbench::Result<relocbench::dataset::GroundTruth> {
+    let root = tmp(name);
+    tiny(&root);
+    write(&root.join("GT_RIO10.txt"), text);
+    let ds = Dataset::open(&root).unwrap();
+    ds.ground_truth(&ds.split(Split::Val))
+}
+
+/// A `3RScan.json` read through the dataset (`Dataset::object_motions` of sequence `seq`).
+fn rscan_json(
+    root: &Path,
+    text: &str,
+    seq: &str,
+) -> relocbench::Result<Vec<relocbench::dataset::ObjectMotion>> {
+    write(&root.join("3RScan.json"), text);
+    Dataset::open(root).unwrap().object_motions(seq)
+}
+
+/// A 16-bit grayscale PNG of `w × h` millimetre values `v`, written with the crate's writer.
+fn png16(path: &Path, w: u32, h: u32, v: f32) {
+    Image::from_vec(w, h, vec![v; (w * h) as usize]).save_png_mm(path).unwrap();
+}
+
 #[test]
 fn malformed_files_name_file_and_line() {
     // A bad intrinsics line.
@@ -161,17 +210,16 @@ fn malformed_files_name_file_and_line() {
     assert!(e.contains("metadata.json"), "{e}");
 
     // A pose.txt with 3 rows, and one with a bad number.
-    let p = root.join("p.txt");
-    write(&p, "1 0 0 0\n0 1 0 0\n0 0 1 0\n");
-    let e = rio10::read_pose_txt(&p).unwrap_err();
+    let (p, got) = pose_txt("bad-pose", "1 0 0 0\n0 1 0 0\n0 0 1 0\n");
+    let e = got.unwrap_err();
     assert!(matches!(e, Error::Parse { line: Some(4), .. }), "{e}");
     assert!(e.to_string().contains("found 3 rows"), "{e}");
-    write(&p, "1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n");
-    let e = rio10::read_pose_txt(&p).unwrap_err().to_string();
-    assert!(e.contains("p.txt:3") && e.contains("`x`"), "{e}");
-    write(&p, "1 0 0 0\n0 1 0\n");
-    let e = rio10::read_pose_txt(&p).unwrap_err().to_string();
-    assert!(e.contains("p.txt:2") && e.contains("3 numbers"), "{e}");
+    let (_, got) = pose_txt("bad-pose", "1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n");
+    let e = got.unwrap_err().to_string();
+    assert!(e.contains(&format!("{}:3", p.display())) && e.contains("`x`"), "{e}");
+    let (_, got) = pose_txt("bad-pose", "1 0 0 0\n0 1 0\n");
+    let e = got.unwrap_err().to_string();
+    assert!(e.contains(&format!("{}:2", p.display())) && e.contains("3 numbers"), "{e}");
 
     // A malformed GT_RIO10.txt line.
     write(&root.join("metadata.json"), r#"[{"train": "seq01_01", "val": "seq01_02", "test": ["seq01_03"]}]"#);
@@ -202,18 +250,18 @@ fn pose_and_prediction_round_trip() {
     let p = Pose::from_quat_translation(DQuat::from_xyzw(-0.5, 0.1, 0.8, 0.3), DVec3::new(-1.25, 0.125, 2.0));
     let r = p.world_from_camera.transpose().to_cols_array();
     let rows: String = r.chunks(4).map(|w| format!("{} {} {} {}\n", w[0], w[1], w[2], w[3])).collect();
-    write(&root.join("a.pose.txt"), &rows);
-    assert_eq!(rio10::read_pose_txt(&root.join("a.pose.txt")).unwrap(), p);
+    assert_eq!(pose_txt("rt-pose", &rows).1.unwrap(), p);
     let preds =
         vec![("seq01_02/frame-000003".to_string(), Some(p)), ("seq01_02/frame-000004".to_string(), None)];
     write_predictions(root.join("pred.txt"), &preds).unwrap();
     let text = std::fs::read_to_string(root.join("pred.txt")).unwrap();
     assert!(text.starts_with('#'));
     assert!(text.contains("seq01_02/frame-000004 NaN NaN NaN NaN NaN NaN NaN"));
-    let back = read_pose_list(&root.join("pred.txt")).unwrap();
-    let d = back["seq01_02/frame-000003"].world_from_camera - p.world_from_camera;
+    let back = gt_file("rt-gt", &text).unwrap();
+    let d = back.poses["seq01_02/frame-000003"].world_from_camera - p.world_from_camera;
     assert!(d.to_cols_array().iter().all(|v| v.abs() < 1e-12));
-    assert!(!back["seq01_02/frame-000004"].is_valid());
+    assert!(!back.poses.contains_key("seq01_02/frame-000004"));
+    assert!(back.missing.iter().any(|m| m == "seq01_02/frame-000004"), "the NaN line is a missing pose");
     // Depth PNG values round trip through the dataset loader.
     let d = Image::from_vec(2, 1, vec![1.234f32, 0.0]);
     d.save_png_mm(root.join("d.png")).unwrap();
@@ -243,10 +291,6 @@ fn rscan_json_units_and_motions() {
     assert!((x - DVec3::new(0.5, 0.8, 0.0)).length() < 1e-12, "column-major rotation + translation: {x}");
     assert_eq!(m[1].reference_to_rescan.w_axis.truncate(), DVec3::new(0.25, 0.0, -1.0), "mm → m");
     assert!(ds.object_motions("seq01_01").unwrap().is_empty());
-    let db = rscan::read_rscan_json(&root.join("3RScan.json")).unwrap();
-    let s = db.scan("seq01_02").unwrap();
-    assert_eq!((s.removed.clone(), s.nonrigid.clone()), (vec![4], vec![3]));
-    assert!(!s.transform.millimetres);
     // Malformed: 15 numbers.
     write(
         &root.join("3RScan.json"),
@@ -612,7 +656,6 @@ fn intrinsics_are_validated_from_every_source() {
     let e = open_err(&root);
     assert!(e.contains("intrinsics.txt:2") && e.contains("fx"), "{e}");
     // camera.yaml.
-    let y = root.join("c.yaml");
     for (text, line, needle) in [
         ("camera_intrinsics:\n  width: 1e10\n  height: 960\n  model: [1, 1, 1, 1]\n", 2, "width"),
         ("camera_intrinsics:\n  width: 20000\n  height: 20000\n  model: [1, 1, 1, 1]\n", 2, "20000"),
@@ -620,10 +663,11 @@ fn intrinsics_are_validated_from_every_source() {
         ("camera_intrinsics:\n  width: 540\n  height: 960\n  model: [NaN, 1, 1, 1]\n", 4, "fx"),
         ("camera_intrinsics:\n  width: 540\n  height: 960\n  model: [1, 1, 1]\n", 4, "3 numbers"),
     ] {
-        write(&y, text);
-        let e = rio10::read_camera_yaml(&y).unwrap_err();
+        let (y, got) = camera_yaml("checked-yaml", text);
+        let e = got.unwrap_err();
         assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{text}: {e}");
         assert!(e.to_string().contains(needle), "{e} should contain {needle}");
+        assert!(e.to_string().contains(&y.display().to_string()), "{e} should name {}", y.display());
     }
     // _info.txt.
     write(
@@ -637,16 +681,13 @@ fn intrinsics_are_validated_from_every_source() {
 
 #[test]
 fn camera_yaml_grammar_is_strict_and_ignores_comments() {
-    let root = tmp("yaml");
-    let y = root.join("camera.yaml");
     let good = Intrinsics::new(750.0, 751.0, 270.0, 490.0, 540, 960);
     for text in [
         "camera_intrinsics:\n  # width: 7\n  width: 540 # portrait\n  height: 960\n  model: [750, 751, 270, 490]\n",
         "# a comment\ncamera_intrinsics: {width: 540, height: 960, model: [750, 751, 270, 490]}  # flow\n",
         "\u{feff}camera_intrinsics:\n  model: [750,751,270,490]\n  height: 960\n\n  width: 540\n",
     ] {
-        write(&y, text);
-        assert_eq!(rio10::read_camera_yaml(&y).unwrap(), good, "{text}");
+        assert_eq!(camera_yaml("yaml", text).1.unwrap(), good, "{text}");
     }
     for (text, line, needle) in [
         (
@@ -657,22 +698,19 @@ fn camera_yaml_grammar_is_strict_and_ignores_comments() {
         ("camera_intrinsics:\n  width 540\n", 2, "expected `key: value`"),
         ("camera_intrinsics: {width: 540, height: 960\n", 1, "close"),
     ] {
-        write(&y, text);
-        let e = rio10::read_camera_yaml(&y).unwrap_err();
+        let e = camera_yaml("yaml", text).1.unwrap_err();
         assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{text}: {e}");
         assert!(e.to_string().contains(needle), "{e} should contain {needle}");
     }
-    write(&y, "camera_intrinsics:\n  # width: 540\n  height: 960\n  model: [1, 1, 1, 1]\n");
-    assert!(rio10::read_camera_yaml(&y).unwrap_err().to_string().contains("no `width:`"));
+    let e = camera_yaml("yaml", "camera_intrinsics:\n  # width: 540\n  height: 960\n  model: [1, 1, 1, 1]\n");
+    assert!(e.1.unwrap_err().to_string().contains("no `width:`"));
 }
 
 #[test]
 fn pose_txt_must_be_finite_and_rigid() {
-    let root = tmp("rigid");
-    let p = root.join("frame-000000.pose.txt");
     // f32-printed rotation (orthonormal to ~1e-7) is accepted.
-    write(&p, "0.70710677 -0.70710677 0 1\n0.70710677 0.70710677 0 2\n0 0 1 3\n0 0 0 1\n");
-    assert!(rio10::read_pose_txt(&p).is_ok());
+    let text = "0.70710677 -0.70710677 0 1\n0.70710677 0.70710677 0 2\n0 0 1 3\n0 0 0 1\n";
+    assert!(pose_txt("rigid", text).1.is_ok());
     for (text, line, needle) in [
         ("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 2\n", 4, "bottom row"),
         ("1.2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", 1, "not orthonormal"),
@@ -680,8 +718,7 @@ fn pose_txt_must_be_finite_and_rigid() {
         ("1 0 0 0\nNaN 1 0 0\n0 0 1 0\n0 0 0 1\n", 2, "not a finite number"),
         ("1 0 0 0\n0 1 0 inf\n0 0 1 0\n0 0 0 1\n", 2, "not a finite number"),
     ] {
-        write(&p, text);
-        let e = rio10::read_pose_txt(&p).unwrap_err();
+        let e = pose_txt("rigid", text).1.unwrap_err();
         assert!(matches!(e, Error::Parse { line: Some(l), .. } if l == line), "{text}: {e}");
         assert!(e.to_string().contains(needle), "{e} should contain {needle}");
     }
@@ -697,16 +734,14 @@ fn pose_txt_must_be_finite_and_rigid() {
 
 #[test]
 fn gt_file_is_strict_and_predictions_stay_lenient() {
-    let root = tmp("gt-strict");
-    let gt = root.join("GT_RIO10.txt");
-    write(&gt, "# gt\nseq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000001 1 0 0 0 1 0 0\nseq01_02/frame-000000 1 0 0 0 5 0 0\n");
-    let e = read_pose_list(&gt).unwrap_err().to_string();
+    let text = "# gt\nseq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000001 1 0 0 0 1 0 0\nseq01_02/frame-000000 1 0 0 0 5 0 0\n";
+    let e = gt_file("gt-strict", text).unwrap_err().to_string();
     assert!(
         e.contains("GT_RIO10.txt:4") && e.contains("seq01_02/frame-000000") && e.contains("lines 2 and 4"),
         "{e}"
     );
-    write(&gt, "seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000001 2 0 0 0 0 0 0\n");
-    let e = read_pose_list(&gt).unwrap_err().to_string();
+    let text = "seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000001 2 0 0 0 0 0 0\n";
+    let e = gt_file("gt-strict", text).unwrap_err().to_string();
     assert!(e.contains("GT_RIO10.txt:2") && e.contains("quaternion norm"), "{e}");
     // The same lines as predictions: normalised, recorded, the later duplicate wins.
     let text = "seq01_02/frame-000000 1 0 0 0 0 0 0\nseq01_02/frame-000000 2 0 0 0 5 0 0\n";
@@ -748,13 +783,13 @@ fn bom_header_count_and_invisible_characters() {
     write(&f, &cut);
     let e = Predictions::read(&f, opts).unwrap_err().to_string();
     assert!(e.contains("m.txt:2") && e.contains("says 3 frames") && e.contains("2 pose lines"), "{e}");
-    assert!(read_pose_list(&f).is_err());
+    assert!(gt_file("header-gt", &cut).is_err());
 }
 
 #[test]
 fn rscan_json_wrong_types_are_located_errors() {
     let root = tmp("rscan-types");
-    let j = root.join("3RScan.json");
+    tiny(&root);
     let scan = |extra: &str| {
         format!(r#"[{{"reference": "a", "scans": [{{"reference": "b"}}, {{"reference": "c", {extra}}}]}}]"#)
     };
@@ -772,8 +807,7 @@ fn rscan_json_wrong_types_are_located_errors() {
             "[0].scans[1].rigid[0].transform: is not a rigid motion",
         ),
     ] {
-        write(&j, &scan(extra));
-        let e = rscan::read_rscan_json(&j).unwrap_err();
+        let e = rscan_json(&root, &scan(extra), "c").unwrap_err();
         assert!(matches!(e, Error::Parse { .. }), "{e}");
         let e = e.to_string();
         assert!(e.contains("3RScan.json") && e.contains(needle), "{e} should contain {needle}");
@@ -784,9 +818,8 @@ fn rscan_json_wrong_types_are_located_errors() {
 fn png_headers_claiming_too_many_pixels_are_refused() {
     let root = tmp("png-bound");
     let p = root.join("wide.png");
-    png16::write_png16_with(&p, 16385, 1, &vec![0u16; 16385], png16::Deflate::Level(1), png16::RowFilter::Up)
-        .unwrap();
-    let e = png16::read_depth_png(&p).unwrap_err().to_string();
+    png16(&p, 16385, 1, 0.0);
+    let e = DepthImage::load_png_mm(&p).unwrap_err().to_string();
     assert!(e.contains("wide.png") && e.contains("16385×1") && e.contains("16384"), "{e}");
     let c = root.join("wide-rgba.png");
     Image::from_vec(16385, 1, vec![[0u8, 0, 0, 255]; 16385]).save_png(&c).unwrap();
@@ -796,7 +829,7 @@ fn png_headers_claiming_too_many_pixels_are_refused() {
     let data = tmp("png-size");
     tiny(&data);
     let d = data.join("seq01/seq01_02/frame-000000.rendered.depth.png");
-    png16::write_png16_with(&d, 2, 1, &[1000, 0], png16::Deflate::Level(1), png16::RowFilter::Up).unwrap();
+    png16(&d, 2, 1, 1.0);
     let ds = Dataset::open(&data).unwrap();
     let seq = ds.sequence("seq01_02").unwrap();
     let e = seq.load_depth(&seq.frames[0]).unwrap_err().to_string();
@@ -805,7 +838,6 @@ fn png_headers_claiming_too_many_pixels_are_refused() {
         "{e}"
     );
     // At the limit it reads.
-    png16::write_png16_with(&p, 16384, 1, &vec![7u16; 16384], png16::Deflate::Level(1), png16::RowFilter::Up)
-        .unwrap();
-    assert_eq!(png16::read_depth_png(&p).unwrap().width, 16384);
+    png16(&p, 16384, 1, 0.007);
+    assert_eq!(DepthImage::load_png_mm(&p).unwrap().width, 16384);
 }

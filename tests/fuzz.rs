@@ -80,7 +80,7 @@ mod adapter {
 
     /// A 16-bit depth PNG.
     pub fn depth_png(path: &Path) -> Result<()> {
-        relocbench::dataset::png16::read_depth_png(path).map(drop)
+        relocbench::DepthImage::load_png_mm(path).map(drop)
     }
 
     /// A `stats.txt`.

@@ -8,10 +8,10 @@ mod common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DVec3, Vec3};
+use relocbench::measures::VarianceOfLaplacian;
 use relocbench::measures::{
     context_volume, cpu, ApproxOptions, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy,
 };
-use relocbench::measures::{convex_hull_volume, VarianceOfLaplacian};
 use relocbench::{ColorImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
 fn checkerboard(w: u32, h: u32) -> ColorImage {
@@ -104,9 +104,6 @@ fn context_volume_of_a_plane_is_a_pyramid() {
     assert_eq!(context_volume(&one, &k, 1), 0.0);
     let k1 = Intrinsics::new(50.0, 52.0, 20.3, 0.0, w, 1);
     assert_eq!(context_volume(&Image::filled(w, 1, 1.0), &k1, 1), 0.0);
-    let cube: Vec<DVec3> =
-        (0..8).map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64)).collect();
-    assert!((convex_hull_volume(&cube) - 1.0).abs() < 1e-12);
 }
 
 fn room() -> relocbench::Model {

@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{read_pose_list, write_predictions, Dataset, Split};
+use relocbench::dataset::{write_predictions, Dataset, ParseOptions, Predictions, Split};
 use relocbench::glam::{DMat4, DVec3, Vec3};
 use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::{DepthImage, IdImage, Model, Pose, Renderer, Targets};
@@ -90,7 +90,7 @@ fn write_read_round_trip() {
     }
     // Validation ground truth: GT_RIO10.txt and pose.txt agree to 1e-6.
     let val = ds.sequence("seq01_02").unwrap();
-    let gt_file = read_pose_list(&ds.root.join("GT_RIO10.txt")).unwrap();
+    let gt_file = ds.ground_truth(&[val]).unwrap().poses; // from GT_RIO10.txt, which wins
     assert_eq!(gt_file.len(), 4);
     for f in &val.frames {
         let a = val.load_pose(f).unwrap().world_from_camera;
@@ -348,15 +348,15 @@ fn simulated_relocalizers() {
         let preds = simulate(&ds, kind, &seqs, 3).unwrap();
         assert_eq!(preds.len(), 8, "{kind:?}");
         write_predictions(&out, &preds).unwrap();
-        let back = read_pose_list(&out).unwrap();
+        let back = Predictions::read(&out, ParseOptions::default()).unwrap().poses;
         assert_eq!(back.len(), 8);
         for (id, p) in &preds {
             match p {
                 Some(p) if p.is_valid() => {
-                    let d = (back[id].world_from_camera - p.world_from_camera).abs().to_cols_array();
+                    let d = (back[id].unwrap().world_from_camera - p.world_from_camera).abs().to_cols_array();
                     assert!(d.iter().all(|v| *v < 1e-9), "{kind:?} {id}");
                 }
-                _ => assert!(!back[id].is_valid()),
+                _ => assert!(back[id].is_none_or(|p| !p.is_valid())),
             }
         }
     }

@@ -7,13 +7,14 @@
 //!
 //! - Table 7: [`filter_table`] → [`FilterTable`] (its `Display` is the Markdown table);
 //! - Fig. 7 data: [`change_correlation`] of a [`Measure`] → [`BinPoint`]s;
-//! - Fig. 6: [`plot_cumulative`] of [`MethodCurves`] (the Fig. 7 plot is drawn by
-//!   [`crate::eval::Report::write_to`]);
+//! - Figs. 6 and 7 are drawn by [`crate::eval::Report::write_to`];
 //! - docs/measures.md#sequence (§10): [`dataset_sequence_predictions`] (a dataset and a prediction file),
-//!   [`sequence_predictions`] (one sequence's poses), [`blend_poses`] and [`DualQuat`] (the blend).
+//!   [`sequence_predictions`] (one sequence's poses) and [`blend_poses`] (the dual-quaternion blend).
 //!
 //! Every file written here goes through the crate's atomic writer: complete or absent.
 
+#[cfg(test)]
+mod departures;
 pub(crate) mod filters;
 mod plot;
 pub(crate) mod sequence;
@@ -22,9 +23,8 @@ mod tests;
 
 pub use self::{
     filters::{change_correlation, filter_table, BinPoint, FilterTable, Measure},
-    plot::{plot_cumulative, MethodCurves},
-    sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions, DualQuat},
+    sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions},
 };
 
 pub(crate) use crate::stats::StatsRow;
-pub(crate) use plot::{plot_change_correlation, MethodBins};
+pub(crate) use plot::{plot_change_correlation, plot_cumulative, MethodBins, MethodCurves};

@@ -6,7 +6,7 @@
 //! greedily in frame order — a pose joins the **first** cluster that has **any** member within
 //! [`CLUSTER_ROTATION_DEG`] (rotation angle of `R₂R₁ᵀ`) **and** [`CLUSTER_TRANSLATION_M`]
 //! (distance of the camera centres), both inclusive, else it starts a new cluster — and the output
-//! is the equal-weight dual-quaternion blend ([`DualQuat::blend`], Kavan et al. 2006) of the largest
+//! is the equal-weight dual-quaternion blend (`DualQuat::blend`, Kavan et al. 2006) of the largest
 //! cluster (ties: the cluster started earlier). Quaternion signs are aligned to the cluster's first
 //! member before blending.
 
@@ -43,16 +43,16 @@ fn qadd(a: DQuat, b: DQuat) -> DQuat {
 /// A unit dual quaternion `q_r + ε·q_d` representing a rigid transform (rotation `q_r`,
 /// translation `t`, with `q_d = ½·(0, t)·q_r`), f64.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DualQuat {
+pub(crate) struct DualQuat {
     /// Real part: the rotation.
-    pub real: DQuat,
+    pub(crate) real: DQuat,
     /// Dual part: `½·t·real`.
-    pub dual: DQuat,
+    pub(crate) dual: DQuat,
 }
 
 impl DualQuat {
     /// From a unit rotation quaternion and a translation (metres). `rotation` is normalised.
-    pub fn from_rotation_translation(rotation: DQuat, translation: DVec3) -> Self {
+    pub(crate) fn from_rotation_translation(rotation: DQuat, translation: DVec3) -> Self {
         let real = rotation.normalize();
         let t = DQuat::from_xyzw(translation.x, translation.y, translation.z, 0.0);
         DualQuat { real, dual: qscale(qmul(t, real), 0.5) }
@@ -64,7 +64,7 @@ impl DualQuat {
     }
 
     /// The rotation (unit quaternion) and translation `t = 2·q_d·q_r*` after normalising by `‖q_r‖`.
-    pub fn rotation_translation(&self) -> (DQuat, DVec3) {
+    pub(crate) fn rotation_translation(&self) -> (DQuat, DVec3) {
         let n = self.real.length();
         let real = qscale(self.real, 1.0 / n);
         let dual = qscale(self.dual, 1.0 / n);
@@ -73,7 +73,7 @@ impl DualQuat {
     }
 
     /// The rigid pose this dual quaternion represents.
-    pub fn to_pose(&self) -> Pose {
+    pub(crate) fn to_pose(self) -> Pose {
         let (q, t) = self.rotation_translation();
         Pose::from_quat_translation(q, t)
     }
@@ -83,7 +83,7 @@ impl DualQuat {
     /// are averaged, and the sum is normalised by the norm of its real part. `None` for an empty
     /// slice or when the real parts cancel (`‖Σ q_r‖ < 1e-12`, impossible after sign alignment for
     /// unit inputs).
-    pub fn blend(members: &[DualQuat]) -> Option<DualQuat> {
+    pub(crate) fn blend(members: &[DualQuat]) -> Option<DualQuat> {
         let first = members.first()?;
         let mut sum = DualQuat {
             real: DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0),
@@ -102,7 +102,8 @@ impl DualQuat {
     }
 }
 
-/// Equal-weight dual-quaternion blend of rigid poses ([`DualQuat::blend`]); `None` when empty.
+/// Equal-weight dual-quaternion blend of rigid poses (Kavan's DLB, quaternion signs aligned to the
+/// first member); `None` when empty.
 pub fn blend_poses(poses: &[Pose]) -> Option<Pose> {
     let dq: Vec<DualQuat> = poses.iter().map(DualQuat::from_pose).collect();
     DualQuat::blend(&dq).map(|d| d.to_pose())

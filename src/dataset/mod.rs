@@ -41,9 +41,9 @@
 //! in; anything that makes the dataset unusable (unparsable metadata, a malformed intrinsics line
 //! or `instances.txt`, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
-pub mod png16;
+pub(crate) mod png16;
 mod poses;
-pub mod rio10;
+pub(crate) mod rio10;
 pub mod rscan;
 
 use std::collections::{BTreeMap, HashMap};
@@ -56,8 +56,8 @@ use crate::error::{Error, Result};
 use crate::image::DepthImage;
 use crate::model::Model;
 
-pub(crate) use poses::LineIssue;
-pub use poses::{read_pose_list, write_predictions, ParseOptions, Predictions};
+pub(crate) use poses::{read_pose_list, LineIssue};
+pub use poses::{write_predictions, ParseOptions, Predictions};
 
 /// Which part of the benchmark a sequence belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -467,9 +467,9 @@ impl Dataset {
     /// sequences for frames that are not listed are included too.
     ///
     /// Errors: a malformed `GT_RIO10.txt` (read strictly: a malformed line, a frame listed twice,
-    /// a non-unit quaternion; see [`read_pose_list`]) or a malformed or non-rigid `pose.txt`
-    /// ([`rio10::read_pose_txt`]), naming the file and line: ground truth is never dropped
-    /// silently.
+    /// a non-unit quaternion; the pose-line format of docs/formats.md) or a malformed or
+    /// non-rigid `pose.txt` (see [`Sequence::load_pose`]), naming the file and line: ground truth
+    /// is never dropped silently.
     pub fn ground_truth(&self, seqs: &[&Sequence]) -> Result<GroundTruth> {
         let gt_path = self.root.join("GT_RIO10.txt");
         let gt = if gt_path.is_file() { read_pose_list(&gt_path)? } else { BTreeMap::new() };
@@ -506,7 +506,7 @@ impl Dataset {
 
     /// The rigid object motions of rescan `seq` relative to its scene's reference scan, from
     /// `<root>/3RScan.json` (`scans[].rigid[]` of the scan whose `reference` is `seq`; see
-    /// [`rscan::read_rscan_json`] for the units rule), found under the sequence's
+    /// the [`rscan`] module docs for the units rule), found under the sequence's
     /// `Dataset::scan_id`. Empty when the file is absent or does not mention `seq` (also for
     /// reference scans); an error when `seq` is mapped to an id the file does not list.
     pub fn object_motions(&self, seq: &str) -> Result<Vec<ObjectMotion>> {

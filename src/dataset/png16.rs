@@ -1,7 +1,7 @@
 //! The one 16-bit grayscale PNG path of the crate: depth (millimetres, docs/conventions.md (§1)) and instance ids.
 //!
-//! Every 16-bit PNG the crate reads goes through [`decode_png16_into`] (the evaluation's hot
-//! loop, into a reused buffer) or the readers built on it ([`read_png16`], [`read_depth_png`],
+//! Every 16-bit PNG the crate reads goes through `decode_png16_into` (the evaluation's hot
+//! loop, into a reused buffer) or the readers built on it (`read_depth_png`,
 //! `read_ids_png`, and so [`DepthImage::load_png_mm`] and `IdImage::load_png16`). One rule
 //! holds for all of them: the file must be 16-bit grayscale. An 8-bit file is refused with an
 //! [`Error::Parse`] naming the file: 8-bit samples cannot be millimetres of a room-sized scene
@@ -9,93 +9,36 @@
 //!
 //! The evaluation decodes tens of thousands of depth PNGs, and decode time depends mostly on how
 //! the file was compressed: long deflate matches decode fast, literal-heavy "fast" streams slowly.
-//! The generator therefore writes depth with zlib level 3 and the Up filter
-//! ([`DEPTH_COMPRESSION`], [`DEPTH_FILTER`]): encoding costs more once, decoding costs less on
-//! every evaluation. Files are ordinary PNGs any decoder reads; `benches/synth.rs` measures the
-//! settings and BENCHMARKS.md lists the figures. Instance images are decoded only for `Obj.`, so
-//! they are written with the cheaper `IDS_COMPRESSION`.
+//! The crate therefore writes depth with zlib level 3 and the Up filter (`DEPTH_LEVEL`):
+//! encoding costs more once, decoding costs less on every evaluation. Files are ordinary PNGs any
+//! decoder reads; BENCHMARKS.md lists the measured settings. Instance images are decoded only for
+//! `Obj.`, so they are written with the cheaper `IDS_LEVEL`.
 
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::image::{depth_to_mm, DepthImage, IdImage, Image};
 
-/// How the deflate stream of a written PNG is compressed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Deflate {
-    /// `fdeflate`'s fastest mode: quick to write, slow to decode (literal-heavy streams).
-    FastLiterals,
-    /// zlib level 0–9 (0 = stored, 9 = smallest).
-    Level(u8),
-}
+/// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
+const DEPTH_LEVEL: u8 = 3;
 
-/// The PNG row filter of a written file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RowFilter {
-    /// No filter.
-    None,
-    /// Difference to the left sample.
-    Sub,
-    /// Difference to the sample above.
-    Up,
-    /// Difference to the mean of left and above.
-    Avg,
-    /// Paeth predictor.
-    Paeth,
-    /// Chosen per row by the encoder.
-    Adaptive,
-}
+/// The zlib level of instance PNGs (11 KB, 1.6 ms to encode, 0.5 ms to decode).
+const IDS_LEVEL: u8 = 1;
 
-/// The row filter used for depth and instance PNGs.
-pub const DEPTH_FILTER: RowFilter = RowFilter::Up;
-
-/// The deflate setting of depth PNGs.
-pub const DEPTH_COMPRESSION: Deflate = Deflate::Level(3);
-
-/// The deflate setting of instance PNGs (11 KB, 1.6 ms to encode, 0.5 ms to decode).
-pub(crate) const IDS_COMPRESSION: Deflate = Deflate::Level(1);
-
-impl Deflate {
-    fn to_png(self) -> png::DeflateCompression {
-        match self {
-            Deflate::FastLiterals => png::DeflateCompression::FdeflateUltraFast,
-            Deflate::Level(0) => png::DeflateCompression::NoCompression,
-            Deflate::Level(l) => png::DeflateCompression::Level(l.min(9)),
-        }
-    }
-}
-
-impl RowFilter {
-    fn to_png(self) -> png::Filter {
-        match self {
-            RowFilter::None => png::Filter::NoFilter,
-            RowFilter::Sub => png::Filter::Sub,
-            RowFilter::Up => png::Filter::Up,
-            RowFilter::Avg => png::Filter::Avg,
-            RowFilter::Paeth => png::Filter::Paeth,
-            RowFilter::Adaptive => png::Filter::Adaptive,
-        }
-    }
-}
-
-/// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with `compression` and
-/// `filter`, atomically (`crate::output`: on failure nothing is left). Errors: [`Error::Output`]
+/// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with zlib level `level`
+/// and the Up row filter, atomically (`crate::output`: on failure nothing is left). Errors: [`Error::Output`]
 /// when the file cannot be written.
-pub fn write_png16_with(
-    path: &Path,
-    w: u32,
-    h: u32,
-    data: &[u16],
-    compression: Deflate,
-    filter: RowFilter,
-) -> Result<()> {
+pub(crate) fn write_png16_with(path: &Path, w: u32, h: u32, data: &[u16], level: u8) -> Result<()> {
     assert_eq!(data.len(), w as usize * h as usize, "png16 data length must be w × h");
     let mut encoded = Vec::new();
     let mut enc = png::Encoder::new(&mut encoded, w, h);
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Sixteen);
-    enc.set_deflate_compression(compression.to_png());
-    enc.set_filter(filter.to_png());
+    enc.set_deflate_compression(match level {
+        0 => png::DeflateCompression::NoCompression,
+        l => png::DeflateCompression::Level(l.min(9)),
+    });
+    enc.set_filter(png::Filter::Up);
     let to_err = |e: png::EncodingError| match e {
         png::EncodingError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
@@ -108,12 +51,12 @@ pub fn write_png16_with(
 }
 
 /// Writes a depth image as the 16-bit millimetre PNG of docs/conventions.md (§1) with the settings above.
-pub fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
+pub(crate) fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
     let mm: Vec<u16> = depth.data.iter().map(|&z| depth_to_mm(z)).collect();
-    write_png16_with(path, depth.width, depth.height, &mm, DEPTH_COMPRESSION, DEPTH_FILTER)
+    write_png16_with(path, depth.width, depth.height, &mm, DEPTH_LEVEL)
 }
 
-/// Writes an instance image as a 16-bit PNG with [`IDS_COMPRESSION`]; ids above 65535 are an error.
+/// Writes an instance image as a 16-bit PNG with `IDS_LEVEL`; ids above 65535 are an error.
 pub(crate) fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
     let mut v = Vec::with_capacity(ids.len());
     for &id in &ids.data {
@@ -121,7 +64,7 @@ pub(crate) fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
             Error::invalid(path.display().to_string(), format!("instance id {id} does not fit 16 bits"))
         })?);
     }
-    write_png16_with(path, ids.width, ids.height, &v, IDS_COMPRESSION, DEPTH_FILTER)
+    write_png16_with(path, ids.width, ids.height, &v, IDS_LEVEL)
 }
 
 /// Decodes a 16-bit grayscale PNG into `buf` (resized to `2·w·h` bytes: the samples big-endian,
@@ -131,11 +74,11 @@ pub(crate) fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
 /// Errors: [`Error::Io`] when the file cannot be read; [`Error::Parse`] naming the file when it is
 /// not a PNG or not 16-bit grayscale (8-bit files included, see the module docs), or when its
 /// header claims a side above 16384 pixels (checked before the buffer is allocated).
-pub fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
+pub(crate) fn decode_png16_into(path: &Path, buf: &mut Vec<u8>) -> Result<(u32, u32)> {
     decode_png16_sized(path, buf, None)
 }
 
-/// [`decode_png16_into`], and with `expect` the header's size must be `expect` (the intrinsics of
+/// `decode_png16_into`, and with `expect` the header's size must be `expect` (the intrinsics of
 /// the image's sequence), checked before the buffer is allocated.
 pub(crate) fn decode_png16_sized(
     path: &Path,
@@ -188,15 +131,8 @@ pub(crate) fn check_claimed_size(path: &Path, w: u32, h: u32) -> Result<()> {
     Ok(())
 }
 
-/// Reads a 16-bit grayscale PNG's samples ([`decode_png16_into`]'s rule).
-pub fn read_png16(path: &Path) -> Result<Image<u16>> {
-    let mut buf = Vec::new();
-    let (w, h) = decode_png16_into(path, &mut buf)?;
-    Ok(Image::from_vec(w, h, be_samples(&buf).collect()))
-}
-
 /// Reads a 16-bit millimetre depth PNG (docs/conventions.md (§1)) into metres (0 stays 0).
-pub fn read_depth_png(path: &Path) -> Result<DepthImage> {
+pub(crate) fn read_depth_png(path: &Path) -> Result<DepthImage> {
     let mut buf = Vec::new();
     let (w, h) = decode_png16_into(path, &mut buf)?;
     Ok(depth_from_be(&buf, w, h))
@@ -209,12 +145,12 @@ pub(crate) fn read_ids_png(path: &Path) -> Result<IdImage> {
     Ok(Image::from_vec(w, h, be_samples(&buf).map(u32::from).collect()))
 }
 
-/// The samples of a [`decode_png16_into`] buffer.
+/// The samples of a `decode_png16_into` buffer.
 fn be_samples(buf: &[u8]) -> impl Iterator<Item = u16> + '_ {
     buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]]))
 }
 
-/// A [`decode_png16_into`] buffer of `w × h` millimetre samples as metres.
+/// A `decode_png16_into` buffer of `w × h` millimetre samples as metres.
 pub(crate) fn depth_from_be(buf: &[u8], w: u32, h: u32) -> DepthImage {
     Image::from_vec(w, h, be_samples(buf).map(|mm| mm as f32 / 1000.0).collect())
 }
@@ -241,8 +177,7 @@ mod tests {
         }
         // The same samples as a 16-bit file read back exactly.
         let ok = dir.join("d16.png");
-        write_png16_with(&ok, 2, 2, &[10, 20, 30, 40], Deflate::Level(0), RowFilter::Paeth).unwrap();
-        assert_eq!(read_png16(&ok).unwrap().data, vec![10, 20, 30, 40]);
+        write_png16_with(&ok, 2, 2, &[10, 20, 30, 40], 0).unwrap();
         assert_eq!(read_ids_png(&ok).unwrap().data, vec![10, 20, 30, 40]);
         assert_eq!(read_depth_png(&ok).unwrap().data, vec![0.01, 0.02, 0.03, 0.04]);
         std::fs::remove_dir_all(&dir).ok();

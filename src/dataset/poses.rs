@@ -307,7 +307,7 @@ pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<
 /// `QUATERNION_NORM_TOLERANCE` is an [`Error::Parse`] with file and line too (predictions stay
 /// lenient: normalised and recorded). A line without a pose (`NaN` tokens, zero quaternion) gives
 /// a pose that is not [`Pose::is_valid`].
-pub fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
+pub(crate) fn read_pose_list(path: &Path) -> Result<BTreeMap<String, Pose>> {
     let parsed = read_pose_lines(path, ParseOptions::default(), true)?;
     let nan = Pose::new(glam::DMat4::from_cols_array(&[f64::NAN; 16]));
     Ok(parsed.poses.into_iter().map(|(id, p)| (id, p.unwrap_or(nan))).collect())

@@ -187,7 +187,7 @@ pub(crate) fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Re
 /// they are; other keys are ignored. Errors name the file and line: a line of another shape, a
 /// duplicate `width`/`height`/`model`/`camera_intrinsics`, a missing key, a size that is not an
 /// integer, a `model` that is not 4 numbers, intrinsics that fail [`Intrinsics::checked`].
-pub fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
+pub(crate) fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
     let text = read_text(path)?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     // (line, key, value) of every `key: value` pair, flow items included.
@@ -375,7 +375,7 @@ pub(crate) fn read_instances_txt(path: &Path) -> Result<BTreeMap<u32, String>> {
 /// rigid transform: bottom row `0 0 0 1` within 1e-6, rotation orthonormal with determinant +1
 /// within 1e-4 (real RIO10 poses are printed from `f32`). Anything else is an [`Error::Parse`]
 /// naming the file and the line.
-pub fn read_pose_txt(path: &Path) -> Result<Pose> {
+pub(crate) fn read_pose_txt(path: &Path) -> Result<Pose> {
     let text = read_text(path)?;
     let mut m = [0.0f64; 16];
     let mut rows = 0;

@@ -2,11 +2,12 @@
 //! `sequence.zip/_info.txt` camera description (docs/formats.md (§11)).
 //!
 //! **Units.** 3RScan stores matrices as 16 numbers in column-major order. The file does not say
-//! whether translations are metres or millimetres, so [`read_rscan_json`] reads it from the data: a
+//! whether translations are metres or millimetres, so the reader
+//! ([`Dataset::object_motions`](crate::dataset::Dataset::object_motions)) reads it from the data: a
 //! transform whose translation has a component larger than `MM_THRESHOLD` (20, far beyond any
 //! room measured in metres, far below any room measured in millimetres) is taken to be in
-//! millimetres and its translation is divided by 1000. The decision is per transform and reported
-//! in [`Transform::millimetres`]. Rotation parts are unit-free and kept as stored.
+//! millimetres and its translation is divided by 1000. The decision is per transform. Rotation
+//! parts are unit-free and kept as stored.
 //!
 //! **Scan ids.** `3RScan.json` names scans by 3RScan's hash ids, RIO10 by `seqXX_YY`. A
 //! two-column file (`read_scan_ids`, `scan_ids.txt` in the dataset root or given with
@@ -65,50 +66,50 @@ pub(crate) const MM_THRESHOLD: f64 = 20.0;
 
 /// A transform read from `3RScan.json`, converted to metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Transform {
+pub(crate) struct Transform {
     /// The matrix (column vectors), translation in metres.
-    pub matrix: DMat4,
+    pub(crate) matrix: DMat4,
     /// True when the stored translation was judged to be in millimetres and divided by 1000.
-    pub millimetres: bool,
+    pub(crate) millimetres: bool,
 }
 
 /// One rescan entry of `3RScan.json`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RscanScan {
+pub(crate) struct RscanScan {
     /// The rescan's id (`"reference"` field of the scan).
-    pub id: String,
+    pub(crate) id: String,
     /// `scan.transform`: maps rescan coordinates to reference coordinates (metres); identity when
     /// absent.
-    pub transform: Transform,
+    pub(crate) transform: Transform,
     /// The rigid object motions (`rigid[]`): `instance_reference` and its transform.
-    pub rigid: Vec<ObjectMotion>,
+    pub(crate) rigid: Vec<ObjectMotion>,
     /// Instance ids listed under `removed` (numbers, or objects with `instance_reference`).
-    pub removed: Vec<u32>,
+    pub(crate) removed: Vec<u32>,
     /// Instance ids listed under `nonrigid`.
-    pub nonrigid: Vec<u32>,
+    pub(crate) nonrigid: Vec<u32>,
 }
 
 /// One reference scan entry of `3RScan.json` with its rescans.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RscanReference {
+pub(crate) struct RscanReference {
     /// The reference scan's id.
-    pub id: String,
+    pub(crate) id: String,
     /// `"type"` (e.g. `"train"`, `"validation"`, `"test"`), empty when absent.
-    pub kind: String,
+    pub(crate) kind: String,
     /// Its rescans.
-    pub scans: Vec<RscanScan>,
+    pub(crate) scans: Vec<RscanScan>,
 }
 
 /// The parsed `3RScan.json`.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct RscanDatabase {
+pub(crate) struct RscanDatabase {
     /// The reference scans in file order.
-    pub references: Vec<RscanReference>,
+    pub(crate) references: Vec<RscanReference>,
 }
 
 impl RscanDatabase {
     /// The rescan with id `id`, in any reference.
-    pub fn scan(&self, id: &str) -> Option<&RscanScan> {
+    pub(crate) fn scan(&self, id: &str) -> Option<&RscanScan> {
         self.references.iter().flat_map(|r| &r.scans).find(|s| s.id == id)
     }
 }
@@ -134,7 +135,7 @@ const RIGID_TOLERANCE: f64 = 1e-3;
 /// a transform not 16 numbers, an id not an integer), a missing field, a scan transform that is
 /// not finite and invertible, a rigid motion that is not rigid (rotation orthonormal with
 /// determinant +1 within 1e-3, bottom row `0 0 0 1`). Nothing malformed is skipped.
-pub fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
+pub(crate) fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
     use serde_json::Value;
     let text = read_text(path)?;
     let v: Value = serde_json::from_str(&text)
@@ -345,4 +346,33 @@ pub fn portrait_from_landscape(k: &Intrinsics) -> Intrinsics {
 /// portrait y = landscape x, z unchanged).
 pub fn landscape_from_portrait_camera() -> DMat4 {
     DMat4::from_cols(DVec4::new(0.0, -1.0, 0.0, 0.0), DVec4::X, DVec4::Z, DVec4::W)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn removed_nonrigid_and_units_are_kept_per_scan() {
+        let dir = std::env::temp_dir().join(format!("relocbench-rscan-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("3RScan.json");
+        std::fs::write(
+            &path,
+            r#"[{"reference": "r", "type": "train", "scans": [
+                {"reference": "s", "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],
+                 "nonrigid": [3], "removed": [{"instance_reference": 4}]},
+                {"reference": "t", "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 250,0,0,1]}]}]"#,
+        )
+        .unwrap();
+        let db = read_rscan_json(&path).unwrap();
+        let s = db.scan("s").unwrap();
+        assert_eq!((s.removed.clone(), s.nonrigid.clone()), (vec![4], vec![3]));
+        assert!(!s.transform.millimetres);
+        let t = db.scan("t").unwrap();
+        assert!(t.transform.millimetres, "a 250 translation is millimetres");
+        assert_eq!(t.transform.matrix.w_axis.x, 0.25);
+        assert!(db.scan("u").is_none());
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -152,7 +152,12 @@ fn id_edges(ids: &IdImage) -> Vec<bool> {
 /// The overlay of the ground-truth and predicted renders: their 50/50 blend, dimmed, with the
 /// instance boundaries of the ground truth in green and of the prediction in magenta (white where
 /// both agree). All four images must have one size (a programmer error otherwise: panics).
-pub fn overlay(gt: &ColorImage, pred: &ColorImage, gt_ids: &IdImage, pred_ids: &IdImage) -> ColorImage {
+pub(crate) fn overlay(
+    gt: &ColorImage,
+    pred: &ColorImage,
+    gt_ids: &IdImage,
+    pred_ids: &IdImage,
+) -> ColorImage {
     assert!(
         gt.width == pred.width
             && gt.height == pred.height
@@ -182,7 +187,7 @@ pub fn overlay(gt: &ColorImage, pred: &ColorImage, gt_ids: &IdImage, pred_ids: &
 /// The instance map of a frame with the objects that moved between the reference scan and this
 /// rescan (the rigid motions of `3RScan.json`, which `Obj.` tests against): moved objects in
 /// orange with dark outlines, static objects in greys, background (id 0) black.
-pub fn moved_objects_map(ids: &IdImage, moved: &BTreeSet<u32>) -> ColorImage {
+pub(crate) fn moved_objects_map(ids: &IdImage, moved: &BTreeSet<u32>) -> ColorImage {
     let edges = id_edges(ids);
     let data = ids
         .data

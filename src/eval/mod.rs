@@ -42,7 +42,7 @@ use rayon::prelude::*;
 
 pub use self::{
     dataset::Selection,
-    html::{moved_objects_map, overlay, HtmlOptions},
+    html::HtmlOptions,
     outputs::Written,
     report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report},
     summary::{FrameError, ProblemCounts, Summary},

@@ -62,7 +62,7 @@ impl Face {
 /// their bounding box (relative quantisation ~1.5e-8 of the extent, far below the 1% the context
 /// volume needs), after which every orientation test and the volume sum are exact in `i128`, so
 /// coplanar, collinear and duplicate points cannot break the hull. Non-finite points are ignored.
-pub fn convex_hull_volume(points: &[DVec3]) -> f64 {
+pub(crate) fn convex_hull_volume(points: &[DVec3]) -> f64 {
     let finite: Vec<DVec3> = points.iter().copied().filter(|p| p.is_finite()).collect();
     if finite.len() < 4 {
         return 0.0;

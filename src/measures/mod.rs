@@ -29,7 +29,7 @@ pub use cpu::ApproxOptions;
 pub use dcre::{Dcre, DcreItem, DcreOptions, DepthSource, ReduceStrategy};
 pub use dcre_map::{DcreMap, DcreMapper};
 pub use difficulty::VarianceOfLaplacian;
-pub use hull::{context_volume, convex_hull_volume};
+pub use hull::context_volume;
 pub use novelty::PoseNovelty;
 pub use object_reloc::object_relocalization;
 pub use prune::NoveltySearch;

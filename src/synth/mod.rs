@@ -33,7 +33,7 @@
 //!
 //! Output per frame: `frame-NNNNNN.color.jpg`, `.pose.txt` (all splits: synthetic ground truth is
 //! public), `.rendered.depth.png` (16-bit mm, written to decode fast, see
-//! [`crate::dataset::png16`]), and `.instances.png` for train/val. Per sequence: `mesh.obj`,
+//! the crate's one 16-bit PNG writer), and `.instances.png` for train/val. Per sequence: `mesh.obj`,
 //! `mesh.refined.mtl`, `mesh.refined_0.png`, `labels.ply`, `camera.yaml`. At the root:
 //! `intrinsics.txt`, `metadata.json`, `GT_RIO10.txt` (validation poses), `3RScan.json`.
 //!

@@ -1,13 +1,14 @@
-//! Where `relocbench sequence` departs from the public `compute_batched_relocalizations.py`, one test
+//! Unit tests (inside the crate, since `DualQuat` is internal): where `relocbench sequence` departs from the public `compute_batched_relocalizations.py`, one test
 //! per departure, each on a tiny hand-made case (docs/sequence.md), plus the window and
 //! greedy-cluster rules of sequence-based re-localization (docs/measures.md#sequence).
 //!
 //! Everything here is CPU f64 code; no adapter is involved, so every tolerance below is bounded by
 //! f64 rounding alone (the identities hold exactly in real arithmetic).
 
-use relocbench::analysis::{blend_poses, sequence_predictions, DualQuat};
-use relocbench::glam::{DMat4, DQuat, DVec3};
-use relocbench::Pose;
+use glam::{DMat4, DQuat, DVec3};
+
+use super::sequence::{blend_poses, sequence_predictions, DualQuat};
+use crate::camera::Pose;
 
 /// A quaternion as `[w, x, y, z]`, for the hand computations (independent of glam's product).
 type Q = [f64; 4];
@@ -347,4 +348,28 @@ fn no_valid_pose_gives_the_frame_its_own_prediction() {
     let out = sequence_predictions(&bad_gt, &[Some(p), Some(q), None], 3);
     assert!(max_diff(&out[1].unwrap(), &q) < 1e-12, "own prediction where the ground truth is invalid");
     assert!(max_diff(&out[2].unwrap(), &p) < 1e-12, "frame 1 contributed nothing");
+}
+
+/// Blending is invariant to the sign of each member's quaternion, also across hemispheres.
+#[test]
+fn blend_is_sign_invariant() {
+    let q1 = DQuat::from_rotation_z(3.1);
+    let q2 = DQuat::from_rotation_z(-3.1); // 2π − 6.2 rad ≈ 4.6° from q1, opposite hemisphere
+    assert!(q1.dot(q2) < 0.0);
+    let t1 = DVec3::new(1.0, 0.0, 0.0);
+    let t2 = DVec3::new(1.02, 0.0, 0.0);
+    let a = DualQuat::from_rotation_translation(q1, t1);
+    let b = DualQuat::from_rotation_translation(q2, t2);
+    let b_flipped = DualQuat::from_rotation_translation(-q2, t2);
+    let r1 = DualQuat::blend(&[a, b]).unwrap().to_pose();
+    let r2 = DualQuat::blend(&[a, b_flipped]).unwrap().to_pose();
+    let r3 = DualQuat::blend(&[DualQuat::from_rotation_translation(-q1, t1), b]).unwrap().to_pose();
+    assert!(max_diff(&r1, &r2) < 1e-12);
+    assert!(max_diff(&r1, &r3) < 1e-12);
+    // The blend is the rotation by π about z (halfway), not a near-identity cancellation.
+    assert!((r1.quat().dot(DQuat::from_rotation_z(std::f64::consts::PI)).abs() - 1.0).abs() < 1e-12);
+    assert!((r1.center() - DVec3::new(1.01, 0.0, 0.0)).length() < 1e-3);
+    // Negative control: without sign alignment the real parts nearly cancel.
+    let naive = DualQuat { real: a.real + b.real, dual: a.dual + b.dual };
+    assert!(naive.real.length() < 0.1);
 }
