@@ -7,7 +7,8 @@
 //!
 //! - Table 7: [`filter_table`] → [`FilterTable`] (its `Display` is the Markdown table);
 //! - Fig. 7 data: [`change_correlation`] of a [`Measure`] → [`BinPoint`]s;
-//! - Figs. 6 and 7 are drawn by [`crate::eval::Report::write_to`];
+//! - Fig. 6: [`plot_cumulative`] of [`MethodCurves`] (both figures are drawn by
+//!   [`crate::eval::Report::write_to`]);
 //! - docs/measures.md#sequence (§10): [`dataset_sequence_predictions`] (a dataset and a prediction file),
 //!   [`sequence_predictions`] (one sequence's poses) and [`blend_poses`] (the dual-quaternion blend).
 //!
@@ -23,8 +24,9 @@ mod tests;
 
 pub use self::{
     filters::{change_correlation, filter_table, BinPoint, FilterTable, Measure},
+    plot::{plot_cumulative, MethodCurves},
     sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions},
 };
 
 pub(crate) use crate::stats::StatsRow;
-pub(crate) use plot::{plot_change_correlation, plot_cumulative, MethodBins, MethodCurves};
+pub(crate) use plot::{plot_change_correlation, MethodBins};

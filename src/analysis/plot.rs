@@ -571,17 +571,17 @@ fn title(c: &mut Canvas, text: &str) {
 
 /// One method's errors for [`plot_cumulative`].
 #[derive(Clone, Debug, PartialEq)]
-pub(crate) struct MethodCurves {
+pub struct MethodCurves {
     /// Legend name.
-    pub(crate) name: String,
+    pub name: String,
     /// DCRE of each **predicted** frame (fraction of the image diagonal).
-    pub(crate) dcre: Vec<f64>,
+    pub dcre: Vec<f64>,
     /// `Δt` of each predicted frame, metres.
-    pub(crate) translation_m: Vec<f64>,
+    pub translation_m: Vec<f64>,
     /// `Δθ` of each predicted frame, degrees.
-    pub(crate) rotation_deg: Vec<f64>,
+    pub rotation_deg: Vec<f64>,
     /// `p`: the number of ground-truth frames of the split, predicted or not (the denominator).
-    pub(crate) total_frames: usize,
+    pub total_frames: usize,
 }
 
 /// `y(x) = #{e < x} / total` sampled at `n + 1` points over `[0, xmax]` (NaN errors never count).
@@ -607,7 +607,7 @@ const CURVE_SAMPLES: usize = 800;
 ///
 /// Errors: [`Error::Invalid`] for no methods or a method with `total_frames == 0`; [`Error::Output`]
 /// when a file cannot be written (the folder must exist).
-pub(crate) fn plot_cumulative(stem: &Path, curves: &[MethodCurves]) -> Result<Vec<PathBuf>> {
+pub fn plot_cumulative(stem: &Path, curves: &[MethodCurves]) -> Result<Vec<PathBuf>> {
     if curves.is_empty() {
         return Err(Error::invalid("plot_cumulative", "no methods to plot"));
     }
