@@ -6,7 +6,6 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use relocbench::glam::{Vec2, Vec3};
-use relocbench::model::load_ply;
 use relocbench::{ColorImage, Model};
 
 fn small() -> bool {
@@ -60,8 +59,8 @@ fn io(c: &mut Criterion) {
     m.save_obj(&d).unwrap();
     m.save_labels_ply(&d.join("labels.ply"), true).unwrap();
     m.save_labels_ply(&d.join("ascii.ply"), false).unwrap();
-    g.bench_function("load_ply_binary", |b| b.iter(|| load_ply(d.join("labels.ply")).unwrap()));
-    g.bench_function("load_ply_ascii", |b| b.iter(|| load_ply(d.join("ascii.ply")).unwrap()));
+    g.bench_function("load_ply_binary", |b| b.iter(|| Model::load(d.join("labels.ply")).unwrap()));
+    g.bench_function("load_ply_ascii", |b| b.iter(|| Model::load(d.join("ascii.ply")).unwrap()));
     g.bench_function("load_obj_with_labels", |b| b.iter(|| Model::load(d.join("mesh.obj")).unwrap()));
     g.finish();
     std::fs::remove_dir_all(&d).ok();

@@ -6,7 +6,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use relocbench::glam::{Vec2, Vec3};
-use relocbench::model::{load_ply, LoadWarning};
+use relocbench::model::LoadWarning;
 use relocbench::{ColorImage, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 /// A fresh, empty temp folder per test.
@@ -123,17 +123,16 @@ fn obj_mtl_png_labels_round_trip() {
             }
         }
         assert_eq!(src.iter().max(), Some(&5));
-        // The labels PLY has the OBJ's vertices in the OBJ's order: joined by index.
-        let labels = load_ply(dir.join("labels.ply")).unwrap();
+        // The labels PLY has the OBJ's vertices in the OBJ's order: joined by index (its own
+        // fields are checked in src/model/ply.rs's unit tests).
+        let labels = Model::load(dir.join("labels.ply")).unwrap();
         assert_eq!(labels.positions.len(), 6);
-        assert_eq!(labels.global_ids, labels.object_ids);
-        assert_eq!(labels.nyu40.as_ref().map(Vec::len), Some(6));
         let (by_index, warnings) = Model::load_with_report(dir.join("mesh.obj")).unwrap();
         assert!(warnings.is_empty(), "{warnings:?}");
         assert_eq!(by_index.instance_ids, back.instance_ids);
         // One more (far) label vertex: the nearest-vertex join gives the same ids, seams included,
         // and says so with both counts.
-        let ids = labels.object_ids.as_ref().unwrap();
+        let ids = labels.instance_ids.as_ref().unwrap();
         let mut text = ply_header(
             "ascii",
             &format!("{XYZ}property ushort objectId\n"),
@@ -193,136 +192,6 @@ fn ply_header(format: &str, vertex_props: &str, n_v: usize, face_prop: &str, n_f
 }
 
 const XYZ: &str = "property float x\nproperty float y\nproperty float z\n";
-
-#[test]
-fn ply_labels_round_trip_ascii_and_binary() {
-    let dir = tmp("ply-round-trip");
-    let m = common::cuboid(Vec3::new(-1.0, 0.5, 2.0), Vec3::new(0.25, 1.5, 3.125), 65535, [0; 4]);
-    for binary in [false, true] {
-        let path = dir.join(format!("l{binary}.ply"));
-        m.save_labels_ply(&path, binary).unwrap();
-        let p = load_ply(&path).unwrap();
-        assert_eq!(p.positions, m.positions);
-        assert_eq!(p.triangles, m.triangles);
-        assert_eq!(p.object_ids, m.instance_ids);
-        assert_eq!(p.rio27, Some(vec![0; 8]));
-        assert!(p.colors.as_ref().unwrap().iter().all(|c| c[3] == 255 && c[..3] != [0, 0, 0]));
-        let model = Model::load(&path).unwrap();
-        assert_eq!(model.instance_ids, m.instance_ids);
-    }
-    let too_big = common::cuboid(Vec3::ZERO, Vec3::ONE, 70000, [0; 4]);
-    let e = too_big.save_labels_ply(&dir.join("big.ply"), false).unwrap_err().to_string();
-    assert!(e.contains("70000") && e.contains("big.ply"), "{e}");
-}
-
-#[test]
-fn ply_uint_and_int_face_indices_and_vertex_index_name() {
-    let dir = tmp("ply-index-types");
-    let verts: Vec<[f32; 3]> = vec![[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
-    for (ty, name) in [("int", "vertex_indices"), ("uint", "vertex_indices"), ("uint", "vertex_index")] {
-        let mut b =
-            ply_header("binary_little_endian", XYZ, 4, &format!("property list uchar {ty} {name}"), 1)
-                .into_bytes();
-        for v in &verts {
-            for c in v {
-                b.extend(c.to_le_bytes());
-            }
-        }
-        b.push(4);
-        for i in [0u32, 1, 2, 3] {
-            b.extend(i.to_le_bytes());
-        }
-        let path = dir.join(format!("{ty}-{name}.ply"));
-        write(&path, &b);
-        let p = load_ply(&path).unwrap();
-        assert_eq!(p.triangles, vec![[0, 1, 2], [0, 2, 3]], "{ty} {name}");
-        assert_eq!(p.face_count, 1);
-        // A negative int index is an error; the same bytes as uint are just out of range.
-        let n = b.len();
-        b[n - 4..].copy_from_slice(&(-1i32).to_le_bytes());
-        write(&path, &b);
-        let e = load_ply(&path).unwrap_err().to_string();
-        let expect = if ty == "int" { "negative vertex index" } else { "out of range" };
-        assert!(e.contains(expect) && e.contains("face 0") && e.contains(&format!("{ty}-{name}.ply")), "{e}");
-    }
-}
-
-#[test]
-fn ply_unknown_properties_and_elements_are_skipped() {
-    let dir = tmp("ply-unknown");
-    // Vertex: double x, short junk, float y, list uchar float normals, float z, uchar red, green,
-    // blue, int objectId, double quality; face: int flags before the list, list ushort uint, float
-    // after; an extra element "edge" with a list; big- and little-endian.
-    let vprops = "property double x\nproperty short junk\nproperty float y\nproperty list uchar float nrm\n\
-                  property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n\
-                  property int objectId\nproperty double quality\n";
-    for le in [true, false] {
-        let fmt = if le { "binary_little_endian" } else { "binary_big_endian" };
-        let header = format!(
-            "ply\nformat {fmt} 1.0\ncomment x\nobj_info y\nelement edge 2\nproperty list uchar int ends\n\
-             element vertex 3\n{vprops}element face 1\nproperty int flags\n\
-             property list ushort uint vertex_indices\nproperty float w\nend_header\n"
-        );
-        let mut b = header.into_bytes();
-        macro_rules! put {
-            ($v:expr) => {
-                if le {
-                    b.extend($v.to_le_bytes())
-                } else {
-                    b.extend($v.to_be_bytes())
-                }
-            };
-        }
-        for e in 0..2i32 {
-            b.push(2);
-            put!(e);
-            put!(7i32);
-        }
-        for (i, p) in [[0.5f64, 1.0, 2.0], [3.0, 4.0, 5.0], [6.0, 7.0, 8.0]].iter().enumerate() {
-            put!(p[0]);
-            put!(-3i16);
-            put!(p[1] as f32);
-            b.push(i as u8); // list of i floats
-            for _ in 0..i {
-                put!(9.5f32);
-            }
-            put!(p[2] as f32);
-            b.extend([10 * i as u8, 20, 30]);
-            put!(100 + i as i32);
-            put!(0.25f64);
-        }
-        put!(-1i32);
-        put!(3u16);
-        for i in [2u32, 1, 0] {
-            put!(i);
-        }
-        put!(1.5f32);
-        let path = dir.join(format!("{fmt}.ply"));
-        write(&path, &b);
-        let p = load_ply(&path).unwrap();
-        assert_eq!(p.positions, vec![Vec3::new(0.5, 1., 2.), Vec3::new(3., 4., 5.), Vec3::new(6., 7., 8.)]);
-        assert_eq!(p.object_ids, Some(vec![100, 101, 102]));
-        assert_eq!(p.colors.as_ref().unwrap()[2], [20, 20, 30, 255]);
-        assert_eq!(p.triangles, vec![[2, 1, 0]]);
-        assert!(p.global_ids.is_none());
-    }
-    // The same in ASCII.
-    let path = dir.join("ascii.ply");
-    write(
-        &path,
-        format!(
-            "ply\nformat ascii 1.0\nelement vertex 3\n{vprops}element face 1\nproperty int flags\n\
-             property list ushort uint vertex_indices\nproperty float w\nelement edge 1\n\
-             property list uchar int ends\nend_header\n\
-             0.5 -3 1 0 2 0 20 30 100 0.25\n3 -3 4 1 9.5 5 10 20 30 101 0.25\n\
-             6 -3 7 2 9.5 9.5 8 20 20 30 102 0.25\n-1 3 2 1 0 1.5\n2 0 1\n"
-        ),
-    );
-    let p = load_ply(&path).unwrap();
-    assert_eq!(p.positions[2], Vec3::new(6., 7., 8.));
-    assert_eq!(p.object_ids, Some(vec![100, 101, 102]));
-    assert_eq!(p.triangles, vec![[2, 1, 0]]);
-}
 
 /// Writes a 4-position OBJ (a unit square at z = 0, two triangles) into `dir`.
 fn square_obj(dir: &Path) -> PathBuf {

@@ -155,7 +155,6 @@ mod ply;
 mod write;
 
 pub(crate) use obj::LABEL_FILES;
-pub use ply::{load_ply, PlyMesh};
 
 /// A warning raised while loading a model. Each one is also logged with `log::warn!` when it is
 /// raised; [`Model::load_with_report`] returns them too.

@@ -18,28 +18,28 @@ use crate::model::Model;
 
 /// A PLY mesh with its per-vertex labels, as read from the file.
 #[derive(Clone, Debug, Default)]
-pub struct PlyMesh {
+pub(crate) struct PlyMesh {
     /// The file, for messages.
-    pub name: String,
+    pub(crate) name: String,
     /// Vertex positions (`x y z`).
-    pub positions: Vec<Vec3>,
+    pub(crate) positions: Vec<Vec3>,
     /// Vertex colours (`red green blue`, `alpha` = 255 unless present), when the file has them.
-    pub colors: Option<Vec<[u8; 4]>>,
+    pub(crate) colors: Option<Vec<[u8; 4]>>,
     /// `objectId` per vertex (the instance id; 0 = none).
-    pub object_ids: Option<Vec<u32>>,
+    pub(crate) object_ids: Option<Vec<u32>>,
     /// `globalId` per vertex.
-    pub global_ids: Option<Vec<u32>>,
+    pub(crate) global_ids: Option<Vec<u32>>,
     /// `NYU40` class per vertex.
-    pub nyu40: Option<Vec<u32>>,
+    pub(crate) nyu40: Option<Vec<u32>>,
     /// `Eigen13` class per vertex.
-    pub eigen13: Option<Vec<u32>>,
+    pub(crate) eigen13: Option<Vec<u32>>,
     /// `RIO27` class per vertex.
-    pub rio27: Option<Vec<u32>>,
+    pub(crate) rio27: Option<Vec<u32>>,
     /// Faces, fan-triangulated (a face with `n ≥ 3` indices gives `n − 2` triangles; faces with
     /// fewer than 3 indices are dropped).
-    pub triangles: Vec<[u32; 3]>,
+    pub(crate) triangles: Vec<[u32; 3]>,
     /// Number of `face` records in the file.
-    pub face_count: usize,
+    pub(crate) face_count: usize,
 }
 
 impl PlyMesh {
@@ -409,7 +409,7 @@ impl<'a> Body<'a> {
 }
 
 /// Loads a PLY file (see the module docs for what is read).
-pub fn load_ply(path: impl AsRef<Path>) -> Result<PlyMesh> {
+pub(crate) fn load_ply(path: impl AsRef<Path>) -> Result<PlyMesh> {
     let path = path.as_ref();
     let data = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     parse_ply(path, &data)
@@ -634,5 +634,170 @@ property uchar red\nend_header\n0 0 0\n0 0 0 9\n";
             e.contains("t.ply:7") && e.contains("second `element vertex`") && e.contains("line 3"),
             "{e}"
         );
+    }
+
+    // Moved from tests/loaders.rs (PlyMesh is internal): labels, index types, unknown properties.
+
+    fn ply_header(format: &str, vertex_props: &str, n_v: usize, face_prop: &str, n_f: usize) -> String {
+        format!(
+            "ply\nformat {format} 1.0\nelement vertex {n_v}\n{vertex_props}element face {n_f}\n{face_prop}\nend_header\n"
+        )
+    }
+
+    const XYZ: &str = "property float x\nproperty float y\nproperty float z\n";
+
+    #[test]
+    fn ply_labels_round_trip_ascii_and_binary() {
+        let dir = std::env::temp_dir().join(format!("relocbench-ply-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cube = |id: u32| {
+            let positions: Vec<Vec3> = (0..8)
+                .map(|i| {
+                    Vec3::new(
+                        (i & 1) as f32 - 1.0,
+                        0.5 + ((i >> 1) & 1) as f32,
+                        2.0 + 1.125 * (i >> 2) as f32,
+                    )
+                })
+                .collect();
+            let triangles = vec![[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1]];
+            Model {
+                positions,
+                triangles,
+                instance_ids: Some(vec![id; 8]),
+                colors: Some(vec![[0; 4]; 8]),
+                ..Model::named("cube")
+            }
+        };
+        let m = cube(65535);
+        for binary in [false, true] {
+            let path = dir.join(format!("l{binary}.ply"));
+            m.save_labels_ply(&path, binary).unwrap();
+            let p = load_ply(&path).unwrap();
+            assert_eq!(p.positions, m.positions);
+            assert_eq!(p.triangles, m.triangles);
+            assert_eq!(p.object_ids, m.instance_ids);
+            assert_eq!(p.rio27, Some(vec![0; 8]));
+            assert!(p.colors.as_ref().unwrap().iter().all(|c| c[3] == 255 && c[..3] != [0, 0, 0]));
+            let model = Model::load(&path).unwrap();
+            assert_eq!(model.instance_ids, m.instance_ids);
+        }
+        let too_big = cube(70000);
+        let e = too_big.save_labels_ply(&dir.join("big.ply"), false).unwrap_err().to_string();
+        assert!(e.contains("70000") && e.contains("big.ply"), "{e}");
+        // The OBJ writer's labels.ply: global ids equal object ids, one NYU40 class per vertex.
+        m.save_obj(&dir).unwrap();
+        m.save_labels_ply(&dir.join("labels.ply"), true).unwrap();
+        let labels = load_ply(dir.join("labels.ply")).unwrap();
+        assert_eq!(labels.positions.len(), 8);
+        assert_eq!(labels.global_ids, labels.object_ids);
+        assert_eq!(labels.nyu40.as_ref().map(Vec::len), Some(8));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn ply_uint_and_int_face_indices_and_vertex_index_name() {
+        let verts: Vec<[f32; 3]> = vec![[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
+        for (ty, name) in [("int", "vertex_indices"), ("uint", "vertex_indices"), ("uint", "vertex_index")] {
+            let mut b =
+                ply_header("binary_little_endian", XYZ, 4, &format!("property list uchar {ty} {name}"), 1)
+                    .into_bytes();
+            for v in &verts {
+                for c in v {
+                    b.extend(c.to_le_bytes());
+                }
+            }
+            b.push(4);
+            for i in [0u32, 1, 2, 3] {
+                b.extend(i.to_le_bytes());
+            }
+            let path = format!("{ty}-{name}.ply");
+            let p = parse_ply(Path::new(&path), &b).unwrap();
+            assert_eq!(p.triangles, vec![[0, 1, 2], [0, 2, 3]], "{ty} {name}");
+            assert_eq!(p.face_count, 1);
+            // A negative int index is an error; the same bytes as uint are just out of range.
+            let n = b.len();
+            b[n - 4..].copy_from_slice(&(-1i32).to_le_bytes());
+            let e = parse_ply(Path::new(&path), &b).unwrap_err().to_string();
+            let expect = if ty == "int" { "negative vertex index" } else { "out of range" };
+            assert!(
+                e.contains(expect) && e.contains("face 0") && e.contains(&format!("{ty}-{name}.ply")),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn ply_unknown_properties_and_elements_are_skipped() {
+        // Vertex: double x, short junk, float y, list uchar float normals, float z, uchar red, green,
+        // blue, int objectId, double quality; face: int flags before the list, list ushort uint, float
+        // after; an extra element "edge" with a list; big- and little-endian.
+        let vprops =
+            "property double x\nproperty short junk\nproperty float y\nproperty list uchar float nrm\n\
+                      property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n\
+                      property int objectId\nproperty double quality\n";
+        for le in [true, false] {
+            let fmt = if le { "binary_little_endian" } else { "binary_big_endian" };
+            let header = format!(
+                "ply\nformat {fmt} 1.0\ncomment x\nobj_info y\nelement edge 2\nproperty list uchar int ends\n\
+                 element vertex 3\n{vprops}element face 1\nproperty int flags\n\
+                 property list ushort uint vertex_indices\nproperty float w\nend_header\n"
+            );
+            let mut b = header.into_bytes();
+            macro_rules! put {
+                ($v:expr) => {
+                    if le {
+                        b.extend($v.to_le_bytes())
+                    } else {
+                        b.extend($v.to_be_bytes())
+                    }
+                };
+            }
+            for e in 0..2i32 {
+                b.push(2);
+                put!(e);
+                put!(7i32);
+            }
+            for (i, p) in [[0.5f64, 1.0, 2.0], [3.0, 4.0, 5.0], [6.0, 7.0, 8.0]].iter().enumerate() {
+                put!(p[0]);
+                put!(-3i16);
+                put!(p[1] as f32);
+                b.push(i as u8); // list of i floats
+                for _ in 0..i {
+                    put!(9.5f32);
+                }
+                put!(p[2] as f32);
+                b.extend([10 * i as u8, 20, 30]);
+                put!(100 + i as i32);
+                put!(0.25f64);
+            }
+            put!(-1i32);
+            put!(3u16);
+            for i in [2u32, 1, 0] {
+                put!(i);
+            }
+            put!(1.5f32);
+            let p = parse_ply(Path::new(&format!("{fmt}.ply")), &b).unwrap();
+            assert_eq!(
+                p.positions,
+                vec![Vec3::new(0.5, 1., 2.), Vec3::new(3., 4., 5.), Vec3::new(6., 7., 8.)]
+            );
+            assert_eq!(p.object_ids, Some(vec![100, 101, 102]));
+            assert_eq!(p.colors.as_ref().unwrap()[2], [20, 20, 30, 255]);
+            assert_eq!(p.triangles, vec![[2, 1, 0]]);
+            assert!(p.global_ids.is_none());
+        }
+        // The same in ASCII.
+        let ascii = format!(
+            "ply\nformat ascii 1.0\nelement vertex 3\n{vprops}element face 1\nproperty int flags\n\
+                 property list ushort uint vertex_indices\nproperty float w\nelement edge 1\n\
+                 property list uchar int ends\nend_header\n\
+                 0.5 -3 1 0 2 0 20 30 100 0.25\n3 -3 4 1 9.5 5 10 20 30 101 0.25\n\
+                 6 -3 7 2 9.5 9.5 8 20 20 30 102 0.25\n-1 3 2 1 0 1.5\n2 0 1\n"
+        );
+        let p = parse_ply(Path::new("ascii.ply"), ascii.as_bytes()).unwrap();
+        assert_eq!(p.positions[2], Vec3::new(6., 7., 8.));
+        assert_eq!(p.object_ids, Some(vec![100, 101, 102]));
+        assert_eq!(p.triangles, vec![[2, 1, 0]]);
     }
 }
