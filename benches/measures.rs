@@ -286,11 +286,24 @@ fn scan_pose(t: f64, wobble: f64) -> Pose {
 }
 
 /// Exact η per query at 540×960 against trajectory-shaped training sets of 512, 2,000 and 5,000
-/// poses (one loop of the scan), brute force (`cpu::pose_novelty_f32`) vs pruned
-/// (`PoseNovelty::search` on the fast backend, seeded with the previous frame's winner), for a
-/// rescan 5 cm and 15 cm off the scan. Prints the pixel evaluations of each.
+/// poses (one loop of the scan), brute force vs pruned, seeded with the previous frame's winner,
+/// for a rescan 5 cm and 15 cm off the scan: on the CPU (`cpu::pose_novelty_f32` vs
+/// `PoseNovelty::search` on the fast backend) and, at 5 cm, on the GPU backend (the shader's
+/// brute force through `DcreScorer` vs `PoseNovelty::search` on the GPU backend). Prints the pixel
+/// evaluations of each; asserts every pruned value equals its brute force bit for bit.
 fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
     let nov = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Fast, ReduceStrategy::Auto).unwrap();
+    let nov_gpu = PoseNovelty::new(&f.gpu, ReduceStrategy::Auto);
+    let scorer_gpu = DcreScorer::new(
+        Some(&f.gpu),
+        DcreBackend::Gpu,
+        DcreOptions { strict: false, strategy: ReduceStrategy::Auto },
+    )
+    .unwrap();
+    let gpu_brute = |depth: &DepthImage, gt: &Pose, train: &[Pose]| {
+        let all = scorer_gpu.score(DepthSource::Image(depth), &f.k, gt, train).unwrap();
+        all.into_iter().flatten().fold(f64::INFINITY, f64::min) * f.k.diagonal()
+    };
     let mut g = c.benchmark_group("pose_novelty_trajectory");
     configure(&mut g, true);
     g.throughput(Throughput::Elements(1));
@@ -298,6 +311,7 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
         let gt = scan_pose(3.0, wobble);
         let depth = f.renderer.render_images(&f.reference, &gt, &f.k, Targets::DEPTH).unwrap().depth.unwrap();
         let previous = scan_pose(3.0 - 0.003, wobble);
+        let cm = (wobble * 100.0).round();
         for n in [512usize, 2000, 5000] {
             let train: Vec<Pose> = (0..n).map(|i| scan_pose(i as f64 * 7.0 / n as f64, 0.0)).collect();
             let hint = nov.search(&depth, &f.k, &previous, &train, None).unwrap().best;
@@ -306,15 +320,13 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
             assert_eq!(s.eta.to_bits(), brute.to_bits(), "pruned η differs from the brute force");
             let approx = cpu::pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default());
             eprintln!(
-                "η over {n} trajectory poses, rescan {:.0} cm off: {:.3} px; pruned {} of {} pixel evaluations ({:.1}× fewer); --approx-novelty {approx:.3} px ({:+.3}%)",
-                wobble * 100.0,
+                "η over {n} trajectory poses, rescan {cm} cm off: {:.3} px; CPU pruned {} of {} pixel evaluations ({:.1}× fewer); --approx-novelty {approx:.3} px ({:+.3}%)",
                 s.eta,
                 s.pixel_evaluations,
                 s.brute_force_evaluations,
                 s.brute_force_evaluations as f64 / s.pixel_evaluations as f64,
                 (approx / s.eta - 1.0) * 100.0
             );
-            let cm = (wobble * 100.0).round();
             g.bench_function(format!("brute_{n}_poses_{cm}cm"), |b| {
                 b.iter(|| black_box(cpu::pose_novelty_f32(&depth, &f.k, &gt, &train)))
             });
@@ -325,6 +337,25 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
                 b.iter(|| {
                     black_box(cpu::pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default()))
                 })
+            });
+            if wobble > 0.1 {
+                continue;
+            }
+            let sg = nov_gpu.search(&depth, &f.k, &gt, &train, hint).unwrap();
+            let bg = gpu_brute(&depth, &gt, &train);
+            assert_eq!(sg.eta.to_bits(), bg.to_bits(), "GPU pruned η differs from the GPU brute force");
+            eprintln!(
+                "η over {n} trajectory poses on the GPU backend: {:.3} px; pruned {} of {} pixel evaluations ({:.1}× fewer)",
+                sg.eta,
+                sg.pixel_evaluations,
+                sg.brute_force_evaluations,
+                sg.brute_force_evaluations as f64 / sg.pixel_evaluations as f64
+            );
+            g.bench_function(format!("gpu_brute_{n}_poses_{cm}cm"), |b| {
+                b.iter(|| black_box(gpu_brute(&depth, &gt, &train)))
+            });
+            g.bench_function(format!("gpu_pruned_{n}_poses_{cm}cm"), |b| {
+                b.iter(|| black_box(nov_gpu.search(&depth, &f.k, &gt, &train, hint).unwrap()))
             });
         }
     }

@@ -7,6 +7,11 @@
 // looping over its columns (barrier-free; fast on lavapipe), `tree_main` one 256-wide workgroup per
 // row with a shared-memory tree reduction (the usual GPU shape). Pass 2 (`finish_main`) combines an
 // item's row partials with a compensated (Kahan) f32 sum; the host adds hi + lo in f64.
+//
+// Pass 1 may visit a subset of the rows: rows `offset + i * stride` (`params.counts.z`, `.w`), the
+// partial of the i-th at `item * rows + i`. The brute force runs stride 1, offset 0; the pruned
+// pose novelty search (src/measures/prune.rs) runs the same pipeline over an interleaved row order,
+// so every row partial of a candidate has the brute force's bits.
 
 struct Item {
     // Rows of [A | b]: p = z * A * (c, r, 1) + b, predicted pixel (p.x / p.z, p.y / p.z).
@@ -20,7 +25,7 @@ struct Item {
 }
 
 struct Params {
-    // number of items in this dispatch, partial rows per item, unused, unused
+    // number of items in this dispatch, partial rows per item, row stride, row offset (pass 1)
     counts: vec4<u32>,
 }
 
@@ -55,9 +60,9 @@ fn pixel_error(it: Item, c: u32, r: u32, z: f32) -> f32 {
 @compute @workgroup_size(64)
 fn row_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let item = gid.y;
-    let r = gid.x;
+    let r = params.counts.w + gid.x * params.counts.z;
     let it = items[item];
-    if (r >= it.dims.w) {
+    if (gid.x >= params.counts.y || r >= it.dims.w) {
         return;
     }
     let base = it.dims.x + r * it.dims.y;
@@ -70,7 +75,7 @@ fn row_main(@builtin(global_invocation_id) gid: vec3<u32>) {
             n += 1u;
         }
     }
-    let at = item * params.counts.y + r;
+    let at = item * params.counts.y + gid.x;
     partial_sum[at] = sum;
     partial_count[at] = n;
 }
@@ -82,7 +87,7 @@ var<workgroup> tree_count: array<u32, 256>;
 @compute @workgroup_size(256)
 fn tree_main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let item = wid.y;
-    let r = wid.x;
+    let r = params.counts.w + wid.x * params.counts.z;
     let it = items[item];
     // Rows past this item's height do no work but still take part in the barriers.
     let width = select(0u, it.dims.z, r < it.dims.w);
@@ -107,7 +112,7 @@ fn tree_main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_in
         workgroupBarrier();
     }
     if (lid == 0u && r < it.dims.w) {
-        let at = item * params.counts.y + r;
+        let at = item * params.counts.y + wid.x;
         partial_sum[at] = tree_sum[0];
         partial_count[at] = tree_count[0];
     }

@@ -138,3 +138,172 @@ fn the_comparison_tells_a_perturbed_value_and_a_wrong_winner() {
     assert!(second > brute, "the second best {second} should be above the best {brute}");
     assert_ne!(second.to_bits(), s.eta.to_bits());
 }
+
+/// The GPU backend's pruned search (interleaved row batches of the same pipeline, `prune.rs`)
+/// equals the shader's brute force (`DcreScorer` on `DcreBackend::Gpu` over every pose) bit for
+/// bit, on a trajectory and on random poses, with and without the previous frame's winner, and
+/// evaluates fewer pixels on the trajectory. The negative control (an inflated bound loses the
+/// minimum) is in `prune.rs`'s unit tests.
+#[test]
+fn gpu_pruned_equals_the_gpu_brute_force() {
+    use relocbench::measures::{DcreOptions, DcreScorer, DepthSource};
+    let k = Intrinsics::RIO10.scaled(0.125);
+    let r = Renderer::new(gpu(), RenderOptions::default());
+    let g = r.upload(&room()).unwrap();
+    let nov = PoseNovelty::new(gpu(), ReduceStrategy::Auto);
+    let scorer = DcreScorer::new(
+        Some(gpu()),
+        DcreBackend::Gpu,
+        DcreOptions { strict: false, strategy: ReduceStrategy::Auto },
+    )
+    .unwrap();
+    let mut rng = Rng(3);
+    let mut random = || {
+        let eye = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
+        let target = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
+        Pose::look_at(eye, target + DVec3::new(0.01, 0.0, 0.0), DVec3::Z).unwrap()
+    };
+    let random_train: Vec<Pose> = (0..200).map(|_| random()).collect();
+    let random_queries = vec![random(), random(), random_train[17]];
+    let trajectory_queries: Vec<Pose> = (0..3).map(|i| pose_at(1.0 + i as f64 * 0.004, 0.2)).collect();
+    for (train, queries, shaped) in
+        [(trajectory(600), trajectory_queries, true), (random_train, random_queries, false)]
+    {
+        let mut hint = None;
+        for (q, gt) in queries.iter().enumerate() {
+            let depth = depth_at(&r, &g, gt, &k);
+            let all = scorer.score(DepthSource::Image(&depth), &k, gt, &train).unwrap();
+            let brute = all.iter().flatten().copied().fold(f64::INFINITY, f64::min) * k.diagonal();
+            let s = nov.search(&depth, &k, gt, &train, hint).unwrap();
+            assert_eq!(
+                s.eta.to_bits(),
+                brute.to_bits(),
+                "query {q}: pruned {} vs brute force {brute}",
+                s.eta
+            );
+            assert_eq!(
+                nov.exact(DepthSource::Image(&depth), &k, gt, &train).unwrap().to_bits(),
+                brute.to_bits()
+            );
+            if shaped {
+                assert!(s.pixel_evaluations < s.brute_force_evaluations / 2, "query {q}: {s:?}");
+            }
+            hint = s.best;
+        }
+    }
+}
+
+/// Relative error of `--approx-novelty` ([`cpu::pose_novelty_approx`], default options) against
+/// the exact η (the pruned search, bit-identical to the brute force) at 540×960: mean, p99 and
+/// worst over the query frames of (a) a rescan along a trajectory-shaped training set, (b) random
+/// training sets with random queries, (c) a generated full-size split (scene 1 of
+/// `SynthSize::Full`: the 600-frame reference scan as the training poses, every 10th frame of the
+/// 600-frame validation rescan as queries). Prints a table (docs/scale.md, BENCHMARKS.md); asserts
+/// only what holds by construction (approx ≥ exact, up to the f32 rounding of its own summation;
+/// differences below that rounding count as 0). `RELOCBENCH_FULL_SPLIT=DIR` reuses a
+/// dataset already generated there (it generates one otherwise: minutes on lavapipe).
+#[test]
+#[ignore = "minutes: renders hundreds of 540×960 frames and generates a full-size scene"]
+fn approx_novelty_error_against_exact() {
+    use relocbench::dataset::rio10::{read_camera_yaml, read_pose_txt};
+    use relocbench::measures::ApproxOptions;
+    let k = Intrinsics::RIO10;
+    let r = Renderer::new(gpu(), RenderOptions::default());
+    let g = r.upload(&room()).unwrap();
+    let nov = novelty();
+    let report = |what: &str, errors: &mut Vec<f64>| {
+        errors.sort_by(f64::total_cmp);
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let p99 = errors[((errors.len() as f64 * 0.99).ceil() as usize).clamp(1, errors.len()) - 1];
+        let exact = errors.iter().filter(|&&e| e == 0.0).count();
+        println!(
+            "{what}: {} queries, mean {:.3} %, p99 {:.3} %, worst {:.3} %, exact in {exact}",
+            errors.len(),
+            mean * 100.0,
+            p99 * 100.0,
+            errors.last().unwrap() * 100.0
+        );
+    };
+    let mut one =
+        |depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose], hint: &mut Option<usize>| {
+            let s = nov.search(depth, k, gt, train, *hint).unwrap();
+            *hint = s.best;
+            let a = cpu::pose_novelty_approx(depth, k, gt, train, &ApproxOptions::default());
+            // A true DCRE of one training pose (its own f32 summation: equal up to rounding).
+            assert!(a >= s.eta * (1.0 - 1e-6), "approx {a} below exact {}", s.eta);
+            let rel = if s.eta > 0.0 { a / s.eta - 1.0 } else { 0.0 };
+            if rel.abs() < 1e-6 {
+                0.0
+            } else {
+                rel
+            }
+        };
+    // (a) Trajectory-shaped: 2,000 poses of one loop, queries a rescan 5 and 15 cm off it.
+    let train = trajectory(2000);
+    for wobble in [0.05, 0.15] {
+        let mut hint = None;
+        let mut errors: Vec<f64> = (0..100)
+            .map(|i| {
+                let gt = pose_at(i as f64 * 0.07, wobble);
+                one(&depth_at(&r, &g, &gt, &k), &k, &gt, &train, &mut hint)
+            })
+            .collect();
+        report(&format!("trajectory, 2,000 poses, rescan {:.0} cm off", wobble * 100.0), &mut errors);
+    }
+    // (b) Random: poses anywhere in the room looking anywhere, 512 and 2,000 of them.
+    let mut rng = Rng(11);
+    let mut random = || {
+        let eye = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
+        let target = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
+        Pose::look_at(eye, target + DVec3::new(0.01, 0.0, 0.0), DVec3::Z).unwrap()
+    };
+    for n in [512usize, 2000] {
+        let train: Vec<Pose> = (0..n).map(|_| random()).collect();
+        let queries: Vec<Pose> = (0..50).map(|_| random()).collect();
+        let mut errors: Vec<f64> =
+            queries.iter().map(|gt| one(&depth_at(&r, &g, gt, &k), &k, gt, &train, &mut None)).collect();
+        report(&format!("random, {n} poses"), &mut errors);
+    }
+    // (c) A generated full-size split.
+    let dir = match std::env::var_os("RELOCBENCH_FULL_SPLIT") {
+        Some(d) => std::path::PathBuf::from(d),
+        None => {
+            use relocbench::dataset::Split;
+            use relocbench::synth::{generate_on, SynthConfig, SynthSize};
+            let dir = std::env::temp_dir().join(format!("relocbench-full-{}", std::process::id()));
+            let config = SynthConfig {
+                seed: 1,
+                size: SynthSize::Full,
+                scenes: Some(1),
+                splits: Some(vec![Split::Train, Split::Val]),
+                ..Default::default()
+            };
+            generate_on(gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+            dir
+        }
+    };
+    let seq = |s: &str| dir.join("seq01").join(s);
+    let frames = |s: &str| {
+        let mut f: Vec<_> = std::fs::read_dir(seq(s))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.to_string_lossy().ends_with(".pose.txt"))
+            .collect();
+        f.sort();
+        f
+    };
+    let train: Vec<Pose> = frames("seq01_01").iter().map(|p| read_pose_txt(p).unwrap()).collect();
+    let k = read_camera_yaml(&seq("seq01_02").join("camera.yaml")).unwrap();
+    let mut hint = None;
+    let mut errors: Vec<f64> = frames("seq01_02")
+        .iter()
+        .step_by(10)
+        .map(|p| {
+            let gt = read_pose_txt(p).unwrap();
+            let d = p.to_string_lossy().replace(".pose.txt", ".rendered.depth.png");
+            let depth = DepthImage::load_png_mm(&d).unwrap();
+            one(&depth, &k, &gt, &train, &mut hint)
+        })
+        .collect();
+    report(&format!("generated full-size scene 1, {} training poses", train.len()), &mut errors);
+}

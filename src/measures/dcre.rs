@@ -259,13 +259,41 @@ impl Dcre {
                 max_h = mh;
                 end += 1;
             }
-            out.extend(self.run_group(&jobs[start..end])?);
+            out.extend(self.run_group(&jobs[start..end], None)?.values);
             start = end;
         }
         Ok(out)
     }
 
-    fn run_group(&self, jobs: &[(DepthSource, DcreItemGpu)]) -> Result<Vec<Option<f64>>> {
+    /// The row partials of pass 1 over the rows `offset, offset + stride, …` of one depth against
+    /// each of `poses`, pose after pose (`⌈(h − offset) / stride⌉` f32 sums of `e(u)` per pose,
+    /// in row order): the same pipeline, hence the same bits, as those rows' partials in
+    /// [`Dcre::one_depth_many_poses`]. For the pruned pose novelty search (`prune.rs`).
+    pub(crate) fn row_partials(
+        &self,
+        depth: DepthSource,
+        k: &Intrinsics,
+        gt: &Pose,
+        poses: &[Pose],
+        stride: u32,
+        offset: u32,
+    ) -> Result<Vec<f32>> {
+        depth.check(k, "DCRE depth")?;
+        assert!(stride > 0 && offset < k.height.max(1), "row stride {stride}, offset {offset}");
+        let rows = (k.height.saturating_sub(offset)).div_ceil(stride) as usize;
+        let per_dispatch = (MAX_PARTIAL_BYTES as usize / (rows.max(1) * 8)).clamp(1, MAX_ITEMS);
+        let mut out = Vec::with_capacity(poses.len() * rows);
+        for chunk in poses.chunks(per_dispatch) {
+            let jobs: Vec<(DepthSource, DcreItemGpu)> =
+                chunk.iter().map(|p| (depth, self.item(k, gt, p, depth.scale()))).collect();
+            out.extend(self.run_group(&jobs, Some((stride, offset)))?.rows);
+        }
+        Ok(out)
+    }
+
+    /// One dispatch group. `rows`: `None` for the full DCRE of each item (`values`), `Some((stride,
+    /// offset))` for pass 1 alone over those rows, its partial sums read back (`rows`).
+    fn run_group(&self, jobs: &[(DepthSource, DcreItemGpu)], rows: Option<(u32, u32)>) -> Result<GroupOut> {
         use wgpu::BufferUsages as U;
         let gpu = &self.gpu;
         // Lay out each distinct depth once, rows padded to 256 bytes (the texture-copy pitch).
@@ -317,14 +345,17 @@ impl Dcre {
             .collect();
         let n = items.len() as u32;
         let max_h = items.iter().map(|it| it.dims[3]).max().unwrap_or(1);
+        let (stride, offset) = rows.unwrap_or((1, 0));
+        let rows_per_item = max_h.saturating_sub(offset).div_ceil(stride).max(1);
         let item_buf =
             kernels::buffer_init(gpu, "relocbench::dcre::items", bytemuck::cast_slice(&items), U::STORAGE);
-        let partial_len = n as u64 * max_h as u64 * 4;
-        let psum = kernels::buffer(gpu, "relocbench::dcre::partial_sum", partial_len, U::STORAGE);
+        let partial_len = n as u64 * rows_per_item as u64 * 4;
+        let psum =
+            kernels::buffer(gpu, "relocbench::dcre::partial_sum", partial_len, U::STORAGE | U::COPY_SRC);
         let pcount = kernels::buffer(gpu, "relocbench::dcre::partial_count", partial_len, U::STORAGE);
         let out_size = n as u64 * std::mem::size_of::<DcreOut>() as u64;
         let results = kernels::buffer(gpu, "relocbench::dcre::results", out_size, U::STORAGE | U::COPY_SRC);
-        let params = ReduceParams { counts: [n, max_h, 0, 0] };
+        let params = ReduceParams { counts: [n, rows_per_item, stride, offset] };
         let params_buf =
             kernels::buffer_init(gpu, "relocbench::dcre::params", bytemuck::bytes_of(&params), U::UNIFORM);
         let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -340,9 +371,15 @@ impl Dcre {
             ],
         });
         let grid1 = match self.strategy {
-            ReduceStrategy::Tree => [max_h, n, 1],
-            _ => [max_h.div_ceil(DCRE_ROW_WORKGROUP), n, 1],
+            ReduceStrategy::Tree => [rows_per_item, n, 1],
+            _ => [rows_per_item.div_ceil(DCRE_ROW_WORKGROUP), n, 1],
         };
+        if rows.is_some() {
+            kernels::dispatch(&mut encoder, &bind_group, &[(&self.pass1, grid1)]);
+            gpu.queue.submit([encoder.finish()]);
+            let bytes = readback::read_buffer(gpu, &psum, partial_len)?;
+            return Ok(GroupOut { values: Vec::new(), rows: bytemuck::pod_collect_to_vec(&bytes) });
+        }
         kernels::dispatch(
             &mut encoder,
             &bind_group,
@@ -351,11 +388,18 @@ impl Dcre {
         gpu.queue.submit([encoder.finish()]);
         let bytes = readback::read_buffer(gpu, &results, out_size)?;
         let outs: Vec<DcreOut> = bytemuck::pod_collect_to_vec(&bytes);
-        Ok(outs
+        let values = outs
             .iter()
             .map(|o| (o.count > 0).then(|| (o.sum as f64 + o.comp as f64) / o.count as f64))
-            .collect())
+            .collect();
+        Ok(GroupOut { values, rows: Vec::new() })
     }
+}
+
+/// What [`Dcre::run_group`] read back: the DCRE per item, or the row partials of pass 1.
+struct GroupOut {
+    values: Vec<Option<f64>>,
+    rows: Vec<f32>,
 }
 
 /// Writes rows of `width` f32 values to `buffer` at element offset `at`, each row padded to the

@@ -1,9 +1,9 @@
 //! η ("PoseNovelity", docs/measures.md#frame-difficulty (§7)): `min_j DCRE_px(P, P'_j)` over the training poses — the smallest
 //! DCRE (non-strict, in pixels: DCRE · √(w²+h²)) of the query's depth at its ground-truth pose `P`
 //! with a training pose in place of the prediction. Exact on any [`DcreBackend`]: on
-//! [`DcreBackend::Fast`] by lower-bound pruning ([`PoseNovelty::search`], bit-identical to the
-//! brute force [`crate::measures::cpu::pose_novelty_f32`]), elsewhere by brute force through
-//! [`DcreScorer`]. The approximate CPU mode is [`crate::measures::cpu::pose_novelty_approx`],
+//! [`DcreBackend::Fast`] and [`DcreBackend::Gpu`] by lower-bound pruning ([`PoseNovelty::search`],
+//! bit-identical to that backend's brute force: [`crate::measures::cpu::pose_novelty_f32`], the
+//! shader over every pose), on [`DcreBackend::Reference`] by brute force through [`DcreScorer`]. The approximate CPU mode is [`crate::measures::cpu::pose_novelty_approx`],
 //! the exact f64 reference [`crate::measures::cpu::pose_novelty`].
 
 use crate::camera::{Intrinsics, Pose};
@@ -41,10 +41,11 @@ impl PoseNovelty {
     }
 
     /// η in pixels: the exact minimum over `train` of `DCRE(depth, gt, P'_j) · diagonal`.
-    /// `f64::INFINITY` when `train` is empty or the depth has no valid pixel. On
-    /// [`DcreBackend::Fast`] with a [`DepthSource::Image`] it prunes ([`PoseNovelty::search`]).
+    /// `f64::INFINITY` when `train` is empty or the depth has no valid pixel. With a
+    /// [`DepthSource::Image`] on [`DcreBackend::Fast`] or [`DcreBackend::Gpu`] it prunes
+    /// ([`PoseNovelty::search`]); otherwise it is the brute force.
     pub fn exact(&self, depth: DepthSource, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> Result<f64> {
-        if let (DcreBackend::Fast, DepthSource::Image(d)) = (self.backend(), depth) {
+        if let (DcreBackend::Fast | DcreBackend::Gpu, DepthSource::Image(d)) = (self.backend(), depth) {
             return Ok(self.search(d, k, gt, train, None)?.eta);
         }
         let all = self.scorer.score(depth, k, gt, train)?;
@@ -56,10 +57,12 @@ impl PoseNovelty {
     ///
     /// On [`DcreBackend::Fast`]: lower-bound pruning over the candidates in a stride-interleaved
     /// pixel order (docs/scale.md), the same value bit for bit as the brute force
-    /// [`crate::measures::cpu::pose_novelty_f32`] and [`PoseNovelty::exact`]'s, typically
-    /// 10–50× fewer pixel evaluations on trajectory-shaped training sets. On the other backends:
-    /// the brute force (`pixel_evaluations` = `brute_force_evaluations`). Errors when the depth's
-    /// size differs from `k`.
+    /// [`crate::measures::cpu::pose_novelty_f32`], about 7–17× fewer pixel evaluations on
+    /// trajectory-shaped training sets of 5,000 poses. On [`DcreBackend::Gpu`]: the same pruning
+    /// over batches of candidates and interleaved rows, one dispatch per pass, bit-identical to
+    /// the shader's brute force. On [`DcreBackend::Reference`]: the brute force
+    /// (`pixel_evaluations` = `brute_force_evaluations`). Errors when the depth's size differs
+    /// from `k`.
     pub fn search(
         &self,
         depth: &DepthImage,
@@ -71,6 +74,9 @@ impl PoseNovelty {
         DepthSource::Image(depth).check(k, "pose novelty depth")?;
         if self.backend() == DcreBackend::Fast {
             return Ok(prune::pose_novelty_pruned(depth, k, gt, train, hint));
+        }
+        if let Some(dcre) = self.scorer.shader() {
+            return prune::pose_novelty_pruned_gpu(dcre, depth, k, gt, train, hint);
         }
         let all = self.scorer.score(DepthSource::Image(depth), k, gt, train)?;
         let best = all

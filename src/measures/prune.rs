@@ -21,6 +21,10 @@
 //! The winner's value is therefore computed exactly as the brute force computes it, and no
 //! candidate whose brute-force sum could be below the best is ever dropped: the minimum is the
 //! brute force's, bit for bit (`tests/measures_novelty.rs`, with negative controls here).
+//!
+//! [`pose_novelty_pruned_gpu`] is the same search on the shader (`shaders/dcre.wgsl`): passes of
+//! interleaved rows, one dispatch of the brute force's own row pass per pass over the candidates
+//! still alive ([`gpu_bound_factor`] for its summation).
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
@@ -28,7 +32,9 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
+use crate::error::Result;
 use crate::image::DepthImage;
+use crate::measures::dcre::{Dcre, DepthSource};
 use crate::measures::fast::{self, pixel_error_f32, row_base, Rows, Simd};
 
 /// The grid of the interleaved order: pass `p` holds the pixels with `r ≡ dy`, `c ≡ dx (mod 16)`.
@@ -115,23 +121,25 @@ impl Interleaved {
     }
 }
 
-/// Sum of `e(u)` over `range` of the interleaved pixels: f32 in [`LANES`] lanes, lanes added in
-/// f32, the same per-pixel arithmetic as the brute force's kernel (`pixel_error_f32` with the
-/// row's `row_base`), so each `e(u)` has the same bits.
+/// Sum of `e(u)` over `range` of the interleaved pixels: f32 in [`LANES`] lanes (pixel `i` of the
+/// range in lane `i mod LANES`), lanes added in f32, the same per-pixel arithmetic as the brute
+/// force's kernel (`pixel_error_f32` with the row's `row_base`), so each `e(u)` has the same bits.
+/// Written over fixed-size chunks so that it compiles to one vector loop with no bound checks.
 #[inline(always)]
 fn range_sum_generic(px: &Interleaved, range: std::ops::Range<usize>, m: &Rows, inv_diag: f32) -> f32 {
     let (col, row, z) = (&px.col[range.clone()], &px.row[range.clone()], &px.z[range]);
     let mut sum = [0.0f32; LANES];
-    let n = z.len() / LANES * LANES;
-    for i in (0..n).step_by(LANES) {
+    let (cs, rs, zs) = (col.chunks_exact(LANES), row.chunks_exact(LANES), z.chunks_exact(LANES));
+    let (ct, rt, zt) = (cs.remainder(), rs.remainder(), zs.remainder());
+    for ((c, r), z) in cs.zip(rs).zip(zs) {
+        let (c, r, z): (&[f32; LANES], &[f32; LANES], &[f32; LANES]) =
+            (c.try_into().unwrap(), r.try_into().unwrap(), z.try_into().unwrap());
         for l in 0..LANES {
-            let (cf, rf) = (col[i + l], row[i + l]);
-            sum[l] += pixel_error_f32(m, &row_base(m, rf), cf, rf, z[i + l], inv_diag, false);
+            sum[l] += pixel_error_f32(m, &row_base(m, r[l]), c[l], r[l], z[l], inv_diag, false);
         }
     }
-    for i in n..z.len() {
-        let (cf, rf) = (col[i], row[i]);
-        sum[i - n] += pixel_error_f32(m, &row_base(m, rf), cf, rf, z[i], inv_diag, false);
+    for (l, ((&c, &r), &z)) in ct.iter().zip(rt).zip(zt).enumerate() {
+        sum[l] += pixel_error_f32(m, &row_base(m, r), c, r, z, inv_diag, false);
     }
     sum.iter().sum()
 }
@@ -302,6 +310,144 @@ fn search(
     }
 }
 
+/// Rows of the GPU search's interleaved order: pass `p` holds the rows `r ≡ offset(p) (mod 32)`.
+const GPU_STRIDE: u32 = 32;
+
+/// The row offset of GPU pass `p`: `p` bit-reversed in 5 bits (0, 16, 8, 24, 4 …).
+fn gpu_pass_offset(p: u32) -> u32 {
+    (0..5).fold(0, |acc, b| acc | (((p >> b) & 1) << (4 - b)))
+}
+
+/// [`Bound`]'s counterpart for the shader (`shaders/dcre.wgsl`): the factor that turns a sum of
+/// row partials into a certain lower bound on the brute force's sum, in DCRE units once divided
+/// by the valid count.
+///
+/// Each row partial `R̃_r` is an f32 sum of at most `w` terms of `e(u) ∈ [0, 1]`, so
+/// `|R̃_r − R_r| ≤ γ_w·R_r` (OpFAdd is correctly rounded in Vulkan), with the same per-pixel
+/// `e(u)` in every dispatch of the one pipeline. The brute force adds the `h` partials with
+/// Kahan in f32 (error ≤ (2u + O(h·u²))·Σ R̃_r ≤ γ_h·Σ R̃_r), then `hi + lo` and `/ n` in f64:
+/// `D̃ ≥ E·(1 − γ_w)(1 − γ_h)(1 − u₆₄)²/n`. The search adds the partials of the visited rows in
+/// f64: `P̃ ≤ P·(1 + γ_w)(1 + γ₆₄_h)`. The factor takes twice the margin, which also covers the
+/// rounding of `P̃·factor/n` itself.
+fn gpu_bound_factor(width: u32, height: u32) -> f64 {
+    let gamma = |m: u32, u: f64| {
+        let mu = m as f64 * u;
+        mu / (1.0 - mu)
+    };
+    let margin = 2.0 * gamma(width + 1, U32) + gamma(height + 2, U32) + gamma(height + 4, U64);
+    1.0 - 2.0 * margin
+}
+
+/// Exact η on the GPU backend by lower-bound pruning over candidate batches: the same value, bit
+/// for bit, as the shader's brute force ([`Dcre::one_depth_many_poses`] over all of `train`).
+///
+/// Rows in [`GPU_STRIDE`] interleaved passes of the same pipeline ([`Dcre::row_partials`]): pass
+/// 0 for every candidate is the sparse ranking; the [`SEEDS`] best-ranked and the hint get the
+/// brute force's full value; then pass after pass, only the candidates whose bound
+/// ([`gpu_bound_factor`]) is still at most the best value are dispatched; those left after the
+/// last pass get the brute force's full value. One dispatch and one readback per pass.
+pub(crate) fn pose_novelty_pruned_gpu(
+    dcre: &Dcre,
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    train: &[Pose],
+    hint: Option<usize>,
+) -> Result<NoveltySearch> {
+    search_gpu(dcre, depth, k, gt, train, hint, SEEDS, None)
+}
+
+fn search_gpu(
+    dcre: &Dcre,
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    train: &[Pose],
+    hint: Option<usize>,
+    seeds: usize,
+    factor: Option<f64>,
+) -> Result<NoveltySearch> {
+    let src = DepthSource::Image(depth);
+    src.check(k, "pose novelty depth")?;
+    let (w, h) = (depth.width, depth.height);
+    let frame = w as u64 * h as u64;
+    let brute_force_evaluations = frame * train.len() as u64;
+    let valid = depth.data.iter().filter(|&&z| z != 0.0).count();
+    if valid == 0 || train.is_empty() {
+        return Ok(NoveltySearch {
+            eta: f64::INFINITY,
+            best: None,
+            pixel_evaluations: 0,
+            brute_force_evaluations,
+        });
+    }
+    let factor = factor.unwrap_or_else(|| gpu_bound_factor(w, h));
+    let stride = GPU_STRIDE.min(h);
+    let offsets: Vec<u32> = (0..GPU_STRIDE).map(gpu_pass_offset).filter(|&o| o < stride).collect();
+    let rows_in = |o: u32| (h - o).div_ceil(stride) as usize;
+    let mut evaluations = 0u64;
+
+    // The sparse ranking: pass 0 of every candidate.
+    let r0 = rows_in(offsets[0]);
+    let p0 = dcre.row_partials(src, k, gt, train, stride, offsets[0])?;
+    let mut partial: Vec<f64> = p0.chunks_exact(r0).map(|c| c.iter().map(|&v| v as f64).sum()).collect();
+    evaluations += (r0 as u64 * w as u64) * train.len() as u64;
+    let mut ranked: Vec<usize> = (0..train.len()).collect();
+    ranked.sort_unstable_by(|&a, &b| partial[a].total_cmp(&partial[b]).then(a.cmp(&b)));
+
+    // The seeds' full values, from the brute force's own dispatch.
+    let hint = hint.filter(|&h| h < train.len());
+    let take = if hint.is_none() { seeds.max(1) } else { seeds };
+    let mut seeds: Vec<usize> = ranked.iter().copied().take(take).collect();
+    if let Some(h) = hint.filter(|h| !seeds.contains(h)) {
+        seeds.push(h);
+    }
+    let seed_poses: Vec<Pose> = seeds.iter().map(|&j| train[j]).collect();
+    let seed_values = dcre.one_depth_many_poses(src, k, gt, &seed_poses)?;
+    evaluations += frame * seeds.len() as u64;
+    let full = |v: Option<f64>| v.unwrap_or(f64::INFINITY);
+    let mut best = seeds
+        .iter()
+        .zip(&seed_values)
+        .map(|(&j, &v)| (full(v), j))
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .expect("at least one seed");
+
+    // Everyone else, batch by batch.
+    let lower = |s: f64| s * factor / valid as f64;
+    let mut alive: Vec<usize> = ranked.into_iter().filter(|j| !seeds.contains(j)).collect();
+    alive.retain(|&j| lower(partial[j]) <= best.0);
+    for &o in &offsets[1..] {
+        if alive.is_empty() {
+            break;
+        }
+        let rows = rows_in(o);
+        let poses: Vec<Pose> = alive.iter().map(|&j| train[j]).collect();
+        let sums = dcre.row_partials(src, k, gt, &poses, stride, o)?;
+        evaluations += (rows as u64 * w as u64) * alive.len() as u64;
+        for (&j, c) in alive.iter().zip(sums.chunks_exact(rows)) {
+            partial[j] += c.iter().map(|&v| v as f64).sum::<f64>();
+        }
+        alive.retain(|&j| lower(partial[j]) <= best.0);
+    }
+    if !alive.is_empty() {
+        let poses: Vec<Pose> = alive.iter().map(|&j| train[j]).collect();
+        let values = dcre.one_depth_many_poses(src, k, gt, &poses)?;
+        evaluations += frame * alive.len() as u64;
+        for (&j, &v) in alive.iter().zip(&values) {
+            if (full(v), j) < best {
+                best = (full(v), j);
+            }
+        }
+    }
+    Ok(NoveltySearch {
+        eta: best.0 * k.diagonal(),
+        best: best.0.is_finite().then_some(best.1),
+        pixel_evaluations: evaluations,
+        brute_force_evaluations,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -409,6 +555,45 @@ mod tests {
         let wrong = search(&d, &k, &gt, &train, Some(worst), 0, Some(50.0));
         assert_ne!(wrong.eta.to_bits(), brute.to_bits(), "an inflated bound should lose the minimum");
         assert!(wrong.eta > brute);
+    }
+
+    /// The GPU search over row batches: equal to the shader's brute force when seeded only with
+    /// the worst candidate (the bound does all the work), with both reductions; negative
+    /// control: an inflated bound loses the minimum.
+    #[test]
+    fn the_gpu_search_equals_the_shader_brute_force_and_a_wrong_bound_is_caught() {
+        use crate::gpu::{Gpu, GpuOptions};
+        use crate::measures::dcre::{DcreOptions, ReduceStrategy};
+        let gpu = Gpu::new(&GpuOptions::cpu()).unwrap();
+        let k = Intrinsics::new(60.0, 61.0, 33.3, 29.6, 67, 61);
+        let gt = Pose::IDENTITY;
+        let d = depth(67, 61, 3);
+        let train = around(&gt, 120, 0.05, 11);
+        for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
+            let dcre = Dcre::new(&gpu, DcreOptions { strict: false, strategy });
+            let all = dcre.one_depth_many_poses(DepthSource::Image(&d), &k, &gt, &train).unwrap();
+            let values: Vec<f64> = all.iter().map(|v| v.unwrap()).collect();
+            let brute = values.iter().copied().fold(f64::INFINITY, f64::min) * k.diagonal();
+            let worst = (0..train.len()).max_by(|&a, &b| values[a].total_cmp(&values[b])).unwrap();
+            for (hint, seeds) in [(Some(worst), 0), (None, SEEDS), (Some(7), SEEDS)] {
+                let s = search_gpu(&dcre, &d, &k, &gt, &train, hint, seeds, None).unwrap();
+                assert_eq!(s.eta.to_bits(), brute.to_bits(), "{strategy:?}: {} vs {brute}", s.eta);
+                assert_eq!((values[s.best.unwrap()] * k.diagonal()).to_bits(), brute.to_bits());
+            }
+            let wrong = search_gpu(&dcre, &d, &k, &gt, &train, Some(worst), 0, Some(50.0)).unwrap();
+            assert!(wrong.eta > brute, "{strategy:?}: an inflated bound should lose the minimum");
+        }
+    }
+
+    #[test]
+    fn gpu_pass_offsets_cover_the_rows_once() {
+        let mut seen = [false; GPU_STRIDE as usize];
+        for p in 0..GPU_STRIDE {
+            let o = gpu_pass_offset(p) as usize;
+            assert!(!seen[o], "pass {p} repeats row offset {o}");
+            seen[o] = true;
+        }
+        assert_eq!((gpu_pass_offset(0), gpu_pass_offset(1), gpu_pass_offset(2)), (0, 16, 8));
     }
 
     #[test]

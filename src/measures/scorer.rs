@@ -109,6 +109,11 @@ impl DcreScorer {
         self.backend
     }
 
+    /// The shader pipelines of the GPU backend (the pruned pose novelty search drives them).
+    pub(crate) fn shader(&self) -> Option<&Dcre> {
+        self.shader.as_ref()
+    }
+
     /// DCRE of `depth` (rendered or read at the ground-truth pose `gt`, intrinsics `k`) with each
     /// pose of `preds` as the prediction, in order; `None` where no pixel has depth. Errors when
     /// the depth's size differs from `k`, when a texture is not `R32Float` with `COPY_SRC`, or when
