@@ -1,5 +1,8 @@
 //! Rendering throughput at 540×960 for models of ≈10k, 100k and 500k triangles:
-//! all targets with readback, depth only kept on the GPU, and batches of poses.
+//! all targets with readback, depth only kept on the GPU, and batches of poses; then
+//! `render_batches`: depth with readback of a ≈90k-triangle wall, 32 poses one at a time against
+//! one `render_batch` + `read_batch` (per frame). Run it once with `RELOCBENCH_RENDER_POOL_MIB=0`
+//! (every frame allocates its targets and staging buffers) and once without (reused).
 //!
 //! `RELOCBENCH_BENCH_QUICK=1` runs a small mode (10k only, few samples) so CI can prove it still runs.
 
@@ -109,5 +112,48 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+fn batches(c: &mut Criterion) {
+    let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
+    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
+    let renderer = Renderer::new(&gpu, RenderOptions::default());
+    let k = Intrinsics::RIO10;
+    let (n, count, label) = if quick { (71, 8, "10k") } else { (212, 32, "90k") };
+    let scene = renderer.upload(&wavy_wall(n)).unwrap();
+    let batch = poses(count);
+    renderer.render_images(&scene, &batch[0], &k, Targets::DEPTH).unwrap();
+    let mut group = c.benchmark_group("render_batches");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(batch.len() as u64));
+    group.bench_function(BenchmarkId::new(format!("depth_readback_single{count}"), label), |b| {
+        b.iter(|| {
+            batch
+                .iter()
+                .map(|p| renderer.render_images(&scene, p, &k, Targets::DEPTH).unwrap())
+                .collect::<Vec<_>>()
+        })
+    });
+    group.bench_function(BenchmarkId::new(format!("depth_readback_batch{count}"), label), |b| {
+        b.iter(|| {
+            let f = renderer.render_batch(&scene, &batch, &k, Targets::DEPTH).unwrap();
+            renderer.read_batch(&f).unwrap()
+        })
+    });
+    group.bench_function(BenchmarkId::new(format!("all_readback_single{count}"), label), |b| {
+        b.iter(|| {
+            batch
+                .iter()
+                .map(|p| renderer.render_images(&scene, p, &k, Targets::ALL).unwrap())
+                .collect::<Vec<_>>()
+        })
+    });
+    group.bench_function(BenchmarkId::new(format!("all_readback_batch{count}"), label), |b| {
+        b.iter(|| {
+            let f = renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap();
+            renderer.read_batch(&f).unwrap()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, batches);
 criterion_main!(benches);

@@ -96,12 +96,12 @@ pub(crate) fn read_buffer(gpu: &Gpu, source: &wgpu::Buffer, size: u64) -> Result
     Ok(data)
 }
 
-fn map_range_err(e: impl std::fmt::Display) -> Error {
+pub(crate) fn map_range_err(e: impl std::fmt::Display) -> Error {
     Error::Gpu(format!("reading a mapped readback buffer: {e}"))
 }
 
 /// Maps every buffer for reading and waits (bounded) until all are mapped.
-fn map_all(gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> Result<()> {
+pub(crate) fn map_all(gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> Result<()> {
     let (tx, rx) = std::sync::mpsc::channel();
     for (i, b) in buffers.iter().enumerate() {
         let tx = tx.clone();

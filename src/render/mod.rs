@@ -5,6 +5,11 @@
 //! instance id (`R32Uint`, 0 = none); [`Targets`] picks a subset. Rendered [`Frame`]s stay on the GPU
 //! (for the measures) until [`Renderer::read`] copies them back through the one readback module.
 //!
+//! Render targets and readback staging buffers are reused: a dropped [`Frame`] gives its textures
+//! back to the renderer's pool, and [`Renderer::read_batch`] takes its staging buffers from a
+//! belt and gives them back once copied out, so a stream of batches allocates once. Each keeps at
+//! most 256 MiB of free resources (set `RELOCBENCH_RENDER_POOL_MIB`; 0 turns reuse off).
+//!
 //! ```no_run
 //! use relocbench::{Gpu, Intrinsics, Model, Pose, Renderer, Targets};
 //! # fn main() -> relocbench::Result<()> {
@@ -18,23 +23,24 @@
 //! ```
 
 pub mod cpu;
+mod pool;
 mod views;
 
 pub use views::render_views;
 
 use std::collections::HashMap;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use glam::DMat4;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
-use crate::gpu::readback;
 use crate::gpu::shaders;
 use crate::gpu::types::{GpuVertex, RenderUniforms};
 use crate::gpu::Gpu;
 use crate::image::{ColorImage, DepthImage, IdImage, Image};
 use crate::model::Model;
+use pool::{ReadbackBelt, TargetPool};
 
 /// Format of the colour target.
 pub(crate) const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -121,6 +127,9 @@ impl GpuModel {
 }
 
 /// A rendered frame whose images are still on the GPU.
+///
+/// Dropping it gives its textures back to the [`Renderer`]'s pool, where a later render reuses
+/// them: a clone of a texture (`wgpu::Texture` is a handle) must not outlive the frame.
 #[derive(Debug)]
 pub struct Frame {
     /// The intrinsics it was rendered with.
@@ -130,6 +139,15 @@ pub struct Frame {
     color: Option<wgpu::Texture>,
     depth: Option<wgpu::Texture>,
     ids: Option<wgpu::Texture>,
+    pool: Arc<TargetPool>,
+}
+
+impl Drop for Frame {
+    fn drop(&mut self) {
+        for t in [self.color.take(), self.depth.take(), self.ids.take()].into_iter().flatten() {
+            self.pool.give(t);
+        }
+    }
 }
 
 impl Frame {
@@ -170,6 +188,22 @@ pub struct Renderer {
     sampler: wgpu::Sampler,
     pipelines: Mutex<HashMap<u8, wgpu::RenderPipeline>>,
     uniform_stride: u64,
+    pool: Arc<TargetPool>,
+    belt: ReadbackBelt,
+}
+
+/// The batch's z-buffer, given back to the pool when dropped (after the submission, or on error).
+struct ZBuffer<'p> {
+    texture: Option<wgpu::Texture>,
+    pool: &'p TargetPool,
+}
+
+impl Drop for ZBuffer<'_> {
+    fn drop(&mut self) {
+        if let Some(t) = self.texture.take() {
+            self.pool.give(t);
+        }
+    }
 }
 
 /// `clip_from_camera` for OpenCV intrinsics: pixel centre `(c, r)` lands on framebuffer coordinate
@@ -227,6 +261,28 @@ fn chunk_model(model: &Model, max_bytes: u64) -> Result<Vec<(Vec<GpuVertex>, Vec
 impl Renderer {
     /// Builds the renderer's shader, layouts and sampler on `gpu`.
     pub fn new(gpu: &Gpu, options: RenderOptions) -> Renderer {
+        let bytes = match std::env::var("RELOCBENCH_RENDER_POOL_MIB") {
+            Ok(v) => match v.trim().parse::<u64>() {
+                Ok(mib) => mib << 20,
+                Err(_) => {
+                    log::warn!("RELOCBENCH_RENDER_POOL_MIB={v:?} is not a whole number of MiB; using 256");
+                    pool::TARGET_POOL_BYTES
+                }
+            },
+            Err(_) => pool::TARGET_POOL_BYTES,
+        };
+        let belt = if bytes == pool::TARGET_POOL_BYTES { pool::READBACK_BELT_BYTES } else { bytes };
+        Renderer::with_pool_bytes(gpu, options, bytes, belt)
+    }
+
+    /// [`Renderer::new`] keeping at most `target_bytes` of free render targets and `belt_bytes` of
+    /// free staging buffers (0: no reuse).
+    pub(crate) fn with_pool_bytes(
+        gpu: &Gpu,
+        options: RenderOptions,
+        target_bytes: u64,
+        belt_bytes: u64,
+    ) -> Renderer {
         let device = &gpu.device;
         let module = shaders::RENDER.module(device);
         let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -289,6 +345,8 @@ impl Renderer {
             sampler,
             pipelines: Mutex::new(HashMap::new()),
             uniform_stride,
+            pool: Arc::new(TargetPool::new(target_bytes)),
+            belt: ReadbackBelt::new(belt_bytes),
         }
     }
 
@@ -405,22 +463,14 @@ impl Renderer {
         Ok(GpuModel { chunks, texture_bind_group, flags, triangles: model.triangles.len() })
     }
 
+    /// A render target from the pool (a new one when none of this key is free).
     fn target_texture(
         &self,
         k: &Intrinsics,
         format: wgpu::TextureFormat,
         usage: wgpu::TextureUsages,
     ) -> wgpu::Texture {
-        self.gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("relocbench::render::target"),
-            size: wgpu::Extent3d { width: k.width, height: k.height, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage,
-            view_formats: &[],
-        })
+        self.pool.take(&self.gpu, k.width, k.height, format, usage)
     }
 
     fn check_size(&self, k: &Intrinsics) -> Result<()> {
@@ -502,6 +552,7 @@ impl Renderer {
             | wgpu::TextureUsages::TEXTURE_BINDING;
         let zbuffer = self.target_texture(k, ZBUFFER_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let zview = zbuffer.create_view(&Default::default());
+        let zbuffer = ZBuffer { texture: Some(zbuffer), pool: &self.pool };
         let mut encoder = device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::render") });
         let mut frames = Vec::with_capacity(poses.len());
@@ -512,6 +563,7 @@ impl Renderer {
                 color: targets.color.then(|| self.target_texture(k, COLOR_FORMAT, usage)),
                 depth: targets.depth.then(|| self.target_texture(k, DEPTH_FORMAT, usage)),
                 ids: targets.ids.then(|| self.target_texture(k, ID_FORMAT, usage)),
+                pool: self.pool.clone(),
             };
             let views: Vec<Option<wgpu::TextureView>> = [&frame.color, &frame.depth, &frame.ids]
                 .iter()
@@ -559,6 +611,7 @@ impl Renderer {
             frames.push(frame);
         }
         self.gpu.queue.submit([encoder.finish()]);
+        drop(zbuffer); // back to the pool: the next submission that takes it runs after this one
         Ok(frames)
     }
 
@@ -567,26 +620,38 @@ impl Renderer {
         Ok(self.read_batch(std::slice::from_ref(frame))?.pop().expect("one frame"))
     }
 
-    /// Copies many frames back with one submission and one wait.
+    /// Copies many frames back with one submission and one wait, through reused staging buffers
+    /// (each image copied once, from the mapped rows into its own vector).
     pub fn read_batch(&self, frames: &[Frame]) -> Result<Vec<FrameImages>> {
-        let textures: Vec<&wgpu::Texture> =
-            frames.iter().flat_map(|f| [&f.color, &f.depth, &f.ids]).flatten().collect();
-        let mut data = readback::read_textures(&self.gpu, &textures)?.into_iter();
-        Ok(frames
+        // Texture i of the flattened list is (frame, target): 0 colour, 1 depth, 2 ids.
+        let slots: Vec<(usize, usize, &wgpu::Texture)> = frames
             .iter()
-            .map(|f| {
-                let (w, h) = (f.intrinsics.width, f.intrinsics.height);
-                let mut next = |present: bool| if present { data.next() } else { None };
-                FrameImages {
-                    color: next(f.color.is_some())
-                        .map(|d| Image::from_vec(w, h, bytemuck::cast_slice(&d).to_vec())),
-                    depth: next(f.depth.is_some())
-                        .map(|d| Image::from_vec(w, h, bytemuck::cast_slice(&d).to_vec())),
-                    ids: next(f.ids.is_some())
-                        .map(|d| Image::from_vec(w, h, bytemuck::cast_slice(&d).to_vec())),
-                }
+            .enumerate()
+            .flat_map(|(i, f)| {
+                [&f.color, &f.depth, &f.ids]
+                    .into_iter()
+                    .enumerate()
+                    .filter_map(move |(t, tex)| tex.as_ref().map(|tex| (i, t, tex)))
             })
-            .collect())
+            .collect();
+        let textures: Vec<&wgpu::Texture> = slots.iter().map(|&(_, _, t)| t).collect();
+        let mut out: Vec<FrameImages> = frames.iter().map(|_| FrameImages::default()).collect();
+        self.belt.read_textures(&self.gpu, &textures, |n, mapped, padded| {
+            let (i, target, _) = slots[n];
+            let (w, h) = (frames[i].intrinsics.width, frames[i].intrinsics.height);
+            let row = w as usize * 4; // all three targets have 4-byte texels
+            let img = &mut out[i];
+            match target {
+                0 => {
+                    img.color = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize)))
+                }
+                1 => {
+                    img.depth = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize)))
+                }
+                _ => img.ids = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
+            }
+        })?;
+        Ok(out)
     }
 
     /// Renders and reads back one pose. Images larger than the device's texture limit are rendered

@@ -26,10 +26,14 @@
 //! `stats.txt` never carries a `nan` for it. [`Statistics::write`] checks that the output can be
 //! written before the first frame is read.
 //!
-//! Frames go in chunks of [`StatsOptions::chunk`]: a GPU stage in order (renders, change measures,
-//! and the GPU σ/η on a real GPU), then a CPU stage in parallel over the chunk on the current rayon
-//! pool (σ of the colour file and η on CPU adapters, ν always). Rows come out in frame-id order
-//! within each sequence, sequences in selection order, whatever the chunk size.
+//! Frames go in chunks of [`StatsOptions::chunk`] through a two-stage pipeline: a GPU stage in
+//! order on a scoped thread (both models rendered in one batch per chunk, change measures, depth,
+//! and the GPU σ/η on a real GPU) and a CPU stage on the caller's thread, in parallel over the
+//! chunk on the current rayon pool (σ of the colour file and η on CPU adapters, ν always), which
+//! reduces chunk `i` while the GPU stage renders chunk `i + 1`. A bounded channel between them
+//! keeps at most three chunks of frames in memory. Rows come out in frame-id order within each
+//! sequence, sequences in selection order, whatever the chunk size, and with the same bits as
+//! one stage after the other.
 //!
 //! ```no_run
 //! use relocbench::dataset::{Dataset, Split};
@@ -78,7 +82,8 @@ pub struct StatsOptions {
     /// Pixel stride of the context volume `ν` (default 2; strides 2 and 4 stay within 1% of the
     /// full resolution, measured in `tests/measures_difficulty.rs`). At least 1.
     pub context_stride: usize,
-    /// Frames per GPU stage; the CPU stage then runs them in parallel (default 16). At least 1.
+    /// Frames per pipeline chunk (default 16; at least 1): the GPU stage renders them in one
+    /// batch per model, the CPU stage reduces them in parallel while the next chunk renders.
     pub chunk: usize,
     /// The device to render and measure on. `None`: a headless device chosen by
     /// [`GpuOptions::default`], created by [`Statistics::new`].
@@ -195,14 +200,21 @@ impl<'d> Statistics<'d> {
     /// `progress` sees one stage `"stats"` with one step per ground-truth frame. After an error
     /// the stream ends.
     pub fn rows<'s>(&'s self, progress: &'s dyn Progress) -> impl Iterator<Item = Result<StatsRow>> + 's {
+        self.rows_in_runs(progress, PIPELINE_FRAMES)
+    }
+
+    /// [`Statistics::rows`] with pipelined runs of `run_frames` frames (whole chunks, at least one).
+    fn rows_in_runs<'s>(&'s self, progress: &'s dyn Progress, run_frames: usize) -> StatsRows<'s, 'd> {
         StatsRows {
             stats: self,
+            run_frames,
             progress,
             seq: 0,
             pos: 0,
             models: None,
             hint: None,
             ready: VecDeque::new(),
+            error: None,
             started: false,
             done: false,
         }
@@ -236,16 +248,16 @@ impl<'d> Statistics<'d> {
         Ok(StatsWritten { rows: rows.len(), approx_note })
     }
 
-    /// The rows of `frames` of one sequence: the GPU stage in order, then the CPU stage in
-    /// parallel.
-    fn chunk(
-        &self,
+    /// The GPU stage of `frames` of one sequence, in order: both models rendered in one batch
+    /// each, the change measures, the depth (PNG or rendered), and σ/η where they run on the GPU.
+    /// Frames whose depth has no valid pixel are dropped here, with a warning.
+    fn gpu_stage<'a>(
+        &'a self,
         p: &SequencePlan,
         m: &GpuModel,
         m_ref: &GpuModel,
-        frames: &[(String, Pose)],
-        hint: &mut Option<usize>,
-    ) -> Result<Vec<StatsRow>> {
+        frames: &'a [(String, Pose)],
+    ) -> Result<Vec<Staged<'a, 'a>>> {
         // On a CPU adapter (lavapipe) the CPU measures are faster and run in parallel over frames:
         // σ on the colour file (the f64 reference; agrees with the GPU's exact integer sums to
         // ~1e-11 relative) and exact η with the vectorized kernel.
@@ -253,11 +265,13 @@ impl<'d> Statistics<'d> {
         let exact_on_gpu = self.novelty.backend() == DcreBackend::Gpu;
         let approx = self.options.approx_novelty.as_ref();
         let k = p.seq.intrinsics;
+        let poses: Vec<Pose> = frames.iter().map(|(_, pose)| *pose).collect();
+        let rendered = self.renderer.render_batch(m, &poses, &k, Targets::ALL)?;
+        let rendered_ref = self.renderer.render_batch(m_ref, &poses, &k, Targets::ALL)?;
         let mut staged = Vec::with_capacity(frames.len());
-        for (id, pose) in frames {
+        // Each pair of frames goes back to the renderer's pool as soon as it is measured.
+        for ((id, pose), (a, b)) in frames.iter().zip(rendered.into_iter().zip(rendered_ref)) {
             let entry = self.data.frame(id).map(|(_, f)| f);
-            let a = self.renderer.render(m, pose, &k, Targets::ALL)?;
-            let b = self.renderer.render(m_ref, pose, &k, Targets::ALL)?;
             let change = self.change.from_frames(&a, &b)?;
             let sigma = match entry.and_then(|f| f.color.clone()) {
                 Some(path) if cpu_adapter => Sigma::FromFile(path),
@@ -294,28 +308,61 @@ impl<'d> Statistics<'d> {
             };
             staged.push(Staged { id, pose, change, sigma, depth, eta });
         }
-        // Exact η on the CPU: frame after frame (each search parallel over its candidates), seeded
-        // with the previous frame's winner — consecutive frames are millimetres apart.
-        for s in staged.iter_mut().filter(|s| matches!(s.eta, Eta::ExactCpu)) {
-            let found = self.novelty.search(&s.depth, &k, s.pose, &p.train, *hint)?;
-            *hint = found.best.or(*hint);
-            s.eta = Eta::Done(found.eta);
-        }
+        Ok(staged)
+    }
+
+    /// The CPU stage of one chunk, on the current rayon pool: exact η on the CPU frame after frame
+    /// (each search parallel over its candidates, seeded with the previous frame's winner:
+    /// consecutive frames are millimetres apart), beside σ from the colour file, ν and approximate
+    /// η in parallel over the frames.
+    fn cpu_stage(
+        &self,
+        p: &SequencePlan,
+        staged: Vec<Staged>,
+        hint: &mut Option<usize>,
+    ) -> Result<Vec<StatsRow>> {
+        let k = p.seq.intrinsics;
         let (stride, train) = (self.options.context_stride, &p.train);
-        staged
-            .into_par_iter()
-            .map(|s| {
-                let sigma = match s.sigma {
-                    Sigma::Done(v) => v,
-                    Sigma::FromFile(path) => cpu::variance_of_laplacian(&ColorImage::load(&path)?),
-                };
-                let nu = context_volume(&s.depth, &k, stride);
-                let eta = match s.eta {
-                    Eta::Done(v) => v,
-                    Eta::Approx(o) => cpu::pose_novelty_approx(&s.depth, &k, s.pose, train, o),
-                    Eta::ExactCpu => unreachable!("computed above"),
-                };
-                Ok(StatsRow {
+        let (exact, rest) = rayon::join(
+            || -> Result<Vec<Option<f64>>> {
+                staged
+                    .iter()
+                    .map(|s| match s.eta {
+                        Eta::ExactCpu => {
+                            let found = self.novelty.search(&s.depth, &k, s.pose, train, *hint)?;
+                            *hint = found.best.or(*hint);
+                            Ok(Some(found.eta))
+                        }
+                        _ => Ok(None),
+                    })
+                    .collect()
+            },
+            || -> Result<Vec<(f64, f64, Option<f64>)>> {
+                staged
+                    .par_iter()
+                    .map(|s| {
+                        let sigma = match &s.sigma {
+                            Sigma::Done(v) => *v,
+                            Sigma::FromFile(path) => cpu::variance_of_laplacian(&ColorImage::load(path)?),
+                        };
+                        let nu = context_volume(&s.depth, &k, stride);
+                        let eta = match s.eta {
+                            Eta::Done(v) => Some(v),
+                            Eta::Approx(o) => Some(cpu::pose_novelty_approx(&s.depth, &k, s.pose, train, o)),
+                            Eta::ExactCpu => None,
+                        };
+                        Ok((sigma, nu, eta))
+                    })
+                    .collect()
+            },
+        );
+        let (exact, rest) = (exact?, rest?);
+        Ok(staged
+            .iter()
+            .zip(exact.into_iter().zip(rest))
+            .map(|(s, (exact, (sigma, nu, eta)))| {
+                let eta = exact.or(eta).expect("η computed by one of the two branches");
+                StatsRow {
                     frame: s.id.clone(),
                     nssd: s.change.zeta_v,
                     nccoeff: s.change.rho_v,
@@ -324,9 +371,9 @@ impl<'d> Statistics<'d> {
                     vol: sigma,
                     context: nu,
                     pose_novelty: if eta.is_finite() { eta } else { f64::NAN },
-                })
+                }
             })
-            .collect()
+            .collect())
     }
 }
 
@@ -359,15 +406,19 @@ struct Staged<'f, 'o> {
 struct StatsRows<'s, 'd> {
     stats: &'s Statistics<'d>,
     progress: &'s dyn Progress,
-    /// Index of the current sequence in the plan.
+    /// Frames per pipelined run ([`PIPELINE_FRAMES`]).
+    run_frames: usize,
+    /// Index in the plan of the sequence of the last chunk done.
     seq: usize,
-    /// Next frame of the current sequence.
+    /// The end of the last chunk done in that sequence.
     pos: usize,
-    /// The current sequence's uploaded rescan and reference models.
-    models: Option<(GpuModel, GpuModel)>,
+    /// The uploaded models of the sequence the last run ended in.
+    models: Option<Models>,
     /// The previous frame's η winner in the current sequence's training poses.
     hint: Option<usize>,
     ready: VecDeque<StatsRow>,
+    /// An error of the last run, returned after the rows that came before it.
+    error: Option<Error>,
     started: bool,
     done: bool,
 }
@@ -383,29 +434,116 @@ impl std::fmt::Debug for StatsRows<'_, '_> {
     }
 }
 
+/// Frames one pipelined run of [`StatsRows::fill`] carries at most (whole chunks, at least one);
+/// the run's rows come out when it ends.
+const PIPELINE_FRAMES: usize = 256;
+
+/// Chunks the GPU stage may stage ahead of the CPU stage. Each staged frame holds its depth image,
+/// so at most `(STAGED_AHEAD + 2) · chunk` frames are in memory: one in the CPU stage, this many
+/// in the channel, one in the GPU stage.
+const STAGED_AHEAD: usize = 1;
+
+/// A sequence's uploaded rescan and reference models.
+#[derive(Debug)]
+struct Models {
+    seq: usize,
+    m: GpuModel,
+    m_ref: GpuModel,
+}
+
+/// What the GPU stage hands the CPU stage: the sequence, the chunk's frame range, its frames.
+type StagedChunk<'a> = (usize, usize, usize, Result<Vec<Staged<'a, 'a>>>);
+
 impl StatsRows<'_, '_> {
-    /// Computes the next chunk into `ready`; `false` when every frame is done.
+    /// Computes the next run of chunks (up to `run_frames` frames, across sequences) into
+    /// `ready`; `false` when every frame is done. The run is a two-stage pipeline: a scoped thread
+    /// runs the GPU stage of chunk after chunk (uploading each sequence's models when it starts),
+    /// a bounded channel of [`STAGED_AHEAD`] chunks hands them to this thread, which runs the CPU
+    /// stage of chunk `i` on the current rayon pool while the GPU stage renders chunk `i + 1`.
+    /// Rows come out in the same order as without the pipeline.
     fn fill(&mut self) -> Result<bool> {
-        let plan = &self.stats.plan;
-        while self.seq < plan.len() && self.pos >= plan[self.seq].frames.len() {
-            self.seq += 1;
-            self.pos = 0;
-            self.models = None;
-            self.hint = None;
+        if let Some(e) = self.error.take() {
+            return Err(e);
         }
-        let Some(p) = plan.get(self.seq) else { return Ok(false) };
-        if self.models.is_none() {
-            let renderer = &self.stats.renderer;
-            let m = renderer.upload(&p.seq.load_model()?)?;
-            let m_ref = renderer.upload(&p.reference.load_model()?)?;
-            self.models = Some((m, m_ref));
+        let stats = self.stats;
+        let plan = &stats.plan;
+        let chunk = stats.options.chunk;
+        let mut jobs = Vec::new();
+        let (mut seq, mut pos, mut frames) = (self.seq, self.pos, 0);
+        while seq < plan.len() && (jobs.is_empty() || frames < self.run_frames) {
+            if pos >= plan[seq].frames.len() {
+                seq += 1;
+                pos = 0;
+                continue;
+            }
+            let end = (pos + chunk).min(plan[seq].frames.len());
+            jobs.push((seq, pos, end));
+            frames += end - pos;
+            pos = end;
         }
-        let (m, m_ref) = self.models.as_ref().expect("uploaded above");
-        let end = (self.pos + self.stats.options.chunk).min(p.frames.len());
-        let rows = self.stats.chunk(p, m, m_ref, &p.frames[self.pos..end], &mut self.hint)?;
-        self.ready.extend(rows);
-        self.progress.advance((end - self.pos) as u64);
-        self.pos = end;
+        if jobs.is_empty() {
+            return Ok(false);
+        }
+        let models = self.models.take();
+        let (ready, hint, progress) = (&mut self.ready, &mut self.hint, self.progress);
+        let (done_seq, done_pos) = (&mut self.seq, &mut self.pos);
+        let (models, result) = std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<StagedChunk>(STAGED_AHEAD);
+            let gpu_stage = scope.spawn(move || -> Option<Models> {
+                let mut models = models;
+                for (seq, start, end) in jobs {
+                    let p = &plan[seq];
+                    if models.as_ref().is_none_or(|m| m.seq != seq) {
+                        drop(models.take()); // free the previous sequence's models first
+                        let upload = || -> Result<Models> {
+                            let m = stats.renderer.upload(&p.seq.load_model()?)?;
+                            let m_ref = stats.renderer.upload(&p.reference.load_model()?)?;
+                            Ok(Models { seq, m, m_ref })
+                        };
+                        match upload() {
+                            Ok(m) => models = Some(m),
+                            Err(e) => {
+                                let _ = tx.send((seq, start, end, Err(e)));
+                                return None;
+                            }
+                        }
+                    }
+                    let ms = models.as_ref().expect("uploaded above");
+                    let staged = stats.gpu_stage(p, &ms.m, &ms.m_ref, &p.frames[start..end]);
+                    let failed = staged.is_err();
+                    // A closed channel: the CPU stage stopped on an error.
+                    if tx.send((seq, start, end, staged)).is_err() || failed {
+                        break;
+                    }
+                }
+                models
+            });
+            // The CPU stage owns the receiver: when it stops (done or on an error) the GPU stage's
+            // next send fails and it ends too.
+            let cpu_stage = move || -> Result<()> {
+                for (seq, start, end, staged) in rx {
+                    let staged = staged?;
+                    if seq != *done_seq {
+                        *hint = None; // the hint indexes the previous sequence's training poses
+                    }
+                    ready.extend(stats.cpu_stage(&plan[seq], staged, hint)?);
+                    progress.advance((end - start) as u64);
+                    (*done_seq, *done_pos) = (seq, end);
+                }
+                Ok(())
+            };
+            let result = cpu_stage();
+            let models = gpu_stage.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (models, result)
+        });
+        self.models = models;
+        if let Err(e) = result {
+            // The rows of the chunks before the error come out first.
+            if self.ready.is_empty() {
+                return Err(e);
+            }
+            self.error = Some(e);
+        }
         Ok(true)
     }
 }
@@ -487,6 +625,10 @@ mod tests {
         assert_eq!(rows.len(), 3);
         assert_eq!(one.frame_count(), 3);
         assert_eq!(format_stats(&rows), format_stats(&all));
+        // Pipelined runs of one frame: every chunk a run of its own, the models handed from run
+        // to run. Same bits.
+        let runs: Vec<StatsRow> = one.rows_in_runs(&(), 1).collect::<Result<_>>().unwrap();
+        assert_eq!(format_stats(&runs), format_stats(&all));
 
         let seq = data.sequence("seq01_02").unwrap();
         let reference = data.reference_of("seq01_02").unwrap();
