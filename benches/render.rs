@@ -1,10 +1,13 @@
 //! Rendering throughput at 540×960 for models of ≈10k, 100k and 500k triangles:
 //! all targets with readback, depth only kept on the GPU, and batches of poses; then
 //! `render_batches`: depth with readback of a ≈90k-triangle wall, 32 poses one at a time against
-//! one `render_batch` + `read_batch` (per frame). Run it once with `RELOCBENCH_RENDER_POOL_MIB=0`
-//! (every frame allocates its targets and staging buffers) and once without (reused).
+//! one `render_batch` + `read_batch` (per frame), with reused targets and staging buffers
+//! ("pooled") and without ("unpooled", `RELOCBENCH_RENDER_POOL_MIB=0`), in wall time and in this
+//! process's CPU time (`render_batches_cpu`, steadier on a shared machine).
 //!
 //! `RELOCBENCH_BENCH_QUICK=1` runs a small mode (10k only, few samples) so CI can prove it still runs.
+
+use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use relocbench::glam::{DVec3, Vec2, Vec3};
@@ -112,47 +115,63 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
+/// CPU time of this process so far (user + system, all threads: lavapipe's included), from
+/// `/proc/self/stat` (10 ms ticks). On a loaded machine it varies far less than wall time.
+fn process_cpu_time() -> Duration {
+    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat (Linux)");
+    let fields: Vec<&str> = stat[stat.rfind(')').expect("comm") + 2..].split(' ').collect();
+    let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
+    Duration::from_millis(ticks * 10)
+}
+
 fn batches(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
     let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
-    let renderer = Renderer::new(&gpu, RenderOptions::default());
+    // Two renderers on one device: reuse on (the default bound) and off (every frame allocates
+    // its targets and staging buffers, as before the pool).
+    let pooled = Renderer::new(&gpu, RenderOptions::default());
+    std::env::set_var("RELOCBENCH_RENDER_POOL_MIB", "0");
+    let unpooled = Renderer::new(&gpu, RenderOptions::default());
+    std::env::remove_var("RELOCBENCH_RENDER_POOL_MIB");
     let k = Intrinsics::RIO10;
     let (n, count, label) = if quick { (71, 8, "10k") } else { (212, 32, "90k") };
-    let scene = renderer.upload(&wavy_wall(n)).unwrap();
+    let model = wavy_wall(n);
     let batch = poses(count);
-    renderer.render_images(&scene, &batch[0], &k, Targets::DEPTH).unwrap();
-    let mut group = c.benchmark_group("render_batches");
-    group.sample_size(10);
-    group.throughput(Throughput::Elements(batch.len() as u64));
-    group.bench_function(BenchmarkId::new(format!("depth_readback_single{count}"), label), |b| {
-        b.iter(|| {
-            batch
-                .iter()
-                .map(|p| renderer.render_images(&scene, p, &k, Targets::DEPTH).unwrap())
-                .collect::<Vec<_>>()
-        })
-    });
-    group.bench_function(BenchmarkId::new(format!("depth_readback_batch{count}"), label), |b| {
-        b.iter(|| {
-            let f = renderer.render_batch(&scene, &batch, &k, Targets::DEPTH).unwrap();
-            renderer.read_batch(&f).unwrap()
-        })
-    });
-    group.bench_function(BenchmarkId::new(format!("all_readback_single{count}"), label), |b| {
-        b.iter(|| {
-            batch
-                .iter()
-                .map(|p| renderer.render_images(&scene, p, &k, Targets::ALL).unwrap())
-                .collect::<Vec<_>>()
-        })
-    });
-    group.bench_function(BenchmarkId::new(format!("all_readback_batch{count}"), label), |b| {
-        b.iter(|| {
-            let f = renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap();
-            renderer.read_batch(&f).unwrap()
-        })
-    });
-    group.finish();
+    let cases = [("pooled", &pooled), ("unpooled", &unpooled)];
+    let scenes: Vec<_> = cases.iter().map(|(_, r)| r.upload(&model).unwrap()).collect();
+    for ((_, r), scene) in cases.iter().zip(&scenes) {
+        r.render_images(scene, &batch[0], &k, Targets::ALL).unwrap();
+        r.render_images(scene, &batch[0], &k, Targets::DEPTH).unwrap();
+    }
+    for (clock, cpu) in [("wall", false), ("cpu", true)] {
+        let mut group = c.benchmark_group(format!("render_batches_{clock}"));
+        group.sample_size(10);
+        group.throughput(Throughput::Elements(batch.len() as u64));
+        for (targets, what) in [(Targets::DEPTH, "depth"), (Targets::ALL, "all")] {
+            for ((name, r), scene) in cases.iter().zip(&scenes) {
+                let single = || {
+                    batch.iter().map(|p| r.render_images(scene, p, &k, targets).unwrap()).collect::<Vec<_>>()
+                };
+                let batched = || r.read_batch(&r.render_batch(scene, &batch, &k, targets).unwrap()).unwrap();
+                let id =
+                    |mode: &str| BenchmarkId::new(format!("{what}_readback_{mode}{count}_{name}"), label);
+                let timed = |f: &dyn Fn() -> Vec<relocbench::FrameImages>, iters: u64| {
+                    let (t0, c0) = (Instant::now(), process_cpu_time());
+                    for _ in 0..iters {
+                        drop(std::hint::black_box(f()));
+                    }
+                    if cpu {
+                        process_cpu_time() - c0
+                    } else {
+                        t0.elapsed()
+                    }
+                };
+                group.bench_function(id("single"), |b| b.iter_custom(|iters| timed(&single, iters)));
+                group.bench_function(id("batch"), |b| b.iter_custom(|iters| timed(&batched, iters)));
+            }
+        }
+        group.finish();
+    }
 }
 
 criterion_group!(benches, bench, batches);

@@ -211,8 +211,7 @@ impl ReadbackBelt {
             .collect();
         gpu.queue.submit([encoder.finish()]);
         let buffers: Vec<&wgpu::Buffer> = staging.iter().map(|(b, _)| b).collect();
-        let mapped = readback::map_all(gpu, &buffers);
-        let mut result = mapped;
+        let mut result = readback::map_all(gpu, &buffers);
         for (i, (buffer, padded)) in staging.into_iter().enumerate() {
             if result.is_ok() {
                 match buffer.slice(..).get_mapped_range() {
