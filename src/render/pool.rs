@@ -73,10 +73,32 @@ impl<K: std::hash::Hash + Eq, R> Shelf<K, R> {
 }
 
 /// Free render targets, keyed by size, format and usage, bounded in bytes.
-#[derive(Debug)]
 pub(crate) struct TargetPool {
     shelf: Mutex<Shelf<TextureKey, wgpu::Texture>>,
     max_bytes: u64,
+}
+
+/// The counts and the bound, not every free resource (a [`super::Frame`]'s `Debug` shows its pool).
+fn fmt_shelf<K, R>(
+    f: &mut std::fmt::Formatter<'_>,
+    name: &str,
+    shelf: &Mutex<Shelf<K, R>>,
+    max_bytes: u64,
+) -> std::fmt::Result {
+    let counts = shelf.lock().map(|s| s.counts).unwrap_or_default();
+    f.debug_struct(name).field("counts", &counts).field("max_bytes", &max_bytes).finish()
+}
+
+impl std::fmt::Debug for TargetPool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        fmt_shelf(f, "TargetPool", &self.shelf, self.max_bytes)
+    }
+}
+
+impl std::fmt::Debug for ReadbackBelt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        fmt_shelf(f, "ReadbackBelt", &self.shelf, self.max_bytes)
+    }
 }
 
 fn texture_bytes(key: &TextureKey) -> u64 {
@@ -136,7 +158,6 @@ impl TargetPool {
 }
 
 /// Free `MAP_READ | COPY_DST` staging buffers, keyed by size, bounded in bytes.
-#[derive(Debug)]
 pub(crate) struct ReadbackBelt {
     shelf: Mutex<Shelf<u64, wgpu::Buffer>>,
     max_bytes: u64,
