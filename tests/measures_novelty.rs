@@ -224,7 +224,7 @@ fn approx_novelty_error_against_exact() {
             errors.last().unwrap() * 100.0
         );
     };
-    let mut one =
+    let one =
         |depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose], hint: &mut Option<usize>| {
             let s = nov.search(depth, k, gt, train, *hint).unwrap();
             *hint = s.best;

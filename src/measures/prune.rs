@@ -354,9 +354,11 @@ pub(crate) fn pose_novelty_pruned_gpu(
     train: &[Pose],
     hint: Option<usize>,
 ) -> Result<NoveltySearch> {
-    search_gpu(dcre, depth, k, gt, train, hint, SEEDS, None)
+    search_gpu(dcre, depth, k, gt, train, hint, (SEEDS, None))
 }
 
+/// [`pose_novelty_pruned_gpu`] with `seeds` seeds besides the hint (at least one in all) and, for
+/// negative controls only, the bound's factor replaced by `factor`.
 fn search_gpu(
     dcre: &Dcre,
     depth: &DepthImage,
@@ -364,8 +366,7 @@ fn search_gpu(
     gt: &Pose,
     train: &[Pose],
     hint: Option<usize>,
-    seeds: usize,
-    factor: Option<f64>,
+    (seeds, factor): (usize, Option<f64>),
 ) -> Result<NoveltySearch> {
     let src = DepthSource::Image(depth);
     src.check(k, "pose novelty depth")?;
@@ -576,11 +577,11 @@ mod tests {
             let brute = values.iter().copied().fold(f64::INFINITY, f64::min) * k.diagonal();
             let worst = (0..train.len()).max_by(|&a, &b| values[a].total_cmp(&values[b])).unwrap();
             for (hint, seeds) in [(Some(worst), 0), (None, SEEDS), (Some(7), SEEDS)] {
-                let s = search_gpu(&dcre, &d, &k, &gt, &train, hint, seeds, None).unwrap();
+                let s = search_gpu(&dcre, &d, &k, &gt, &train, hint, (seeds, None)).unwrap();
                 assert_eq!(s.eta.to_bits(), brute.to_bits(), "{strategy:?}: {} vs {brute}", s.eta);
                 assert_eq!((values[s.best.unwrap()] * k.diagonal()).to_bits(), brute.to_bits());
             }
-            let wrong = search_gpu(&dcre, &d, &k, &gt, &train, Some(worst), 0, Some(50.0)).unwrap();
+            let wrong = search_gpu(&dcre, &d, &k, &gt, &train, Some(worst), (0, Some(50.0))).unwrap();
             assert!(wrong.eta > brute, "{strategy:?}: an inflated bound should lose the minimum");
         }
     }
