@@ -205,7 +205,6 @@ fn gpu_pruned_equals_the_gpu_brute_force() {
 #[test]
 #[ignore = "minutes: renders hundreds of 540×960 frames and generates a full-size scene"]
 fn approx_novelty_error_against_exact() {
-    use relocbench::dataset::rio10::{read_camera_yaml, read_pose_txt};
     use relocbench::measures::ApproxOptions;
     let k = Intrinsics::RIO10;
     let r = Renderer::new(gpu(), RenderOptions::default());
@@ -282,26 +281,18 @@ fn approx_novelty_error_against_exact() {
             dir
         }
     };
-    let seq = |s: &str| dir.join("seq01").join(s);
-    let frames = |s: &str| {
-        let mut f: Vec<_> = std::fs::read_dir(seq(s))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.to_string_lossy().ends_with(".pose.txt"))
-            .collect();
-        f.sort();
-        f
-    };
-    let train: Vec<Pose> = frames("seq01_01").iter().map(|p| read_pose_txt(p).unwrap()).collect();
-    let k = read_camera_yaml(&seq("seq01_02").join("camera.yaml")).unwrap();
+    let data = relocbench::dataset::Dataset::open(&dir).unwrap();
+    let (train_seq, val) = (data.sequence("seq01_01").unwrap(), data.sequence("seq01_02").unwrap());
+    let train: Vec<Pose> = train_seq.frames.iter().map(|f| train_seq.load_pose(f).unwrap()).collect();
+    let k = val.intrinsics;
     let mut hint = None;
-    let mut errors: Vec<f64> = frames("seq01_02")
+    let mut errors: Vec<f64> = val
+        .frames
         .iter()
         .step_by(10)
-        .map(|p| {
-            let gt = read_pose_txt(p).unwrap();
-            let d = p.to_string_lossy().replace(".pose.txt", ".rendered.depth.png");
-            let depth = DepthImage::load_png_mm(&d).unwrap();
+        .map(|f| {
+            let gt = val.load_pose(f).unwrap();
+            let depth = val.load_depth(f).unwrap();
             one(&depth, &k, &gt, &train, &mut hint)
         })
         .collect();
