@@ -13,8 +13,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, SamplingMode, Throughput};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
 use relocbench::measures::{
-    context_volume, cpu, ApproxOptions, Change, Dcre, DcreBackend, DcreItem, DcreOptions, DcreScorer,
-    DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
+    context_volume, cpu, ApproxOptions, Change, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource,
+    PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
 use relocbench::{
     DepthImage, Gpu, GpuModel, GpuOptions, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets,
@@ -136,8 +136,13 @@ fn benches(c: &mut Criterion) {
     let frame = f.renderer.render(&f.rescan, &f.gt, &f.k, Targets::ALL).unwrap();
     let tex = frame.depth_texture().unwrap();
     let strategies = [ReduceStrategy::RowLoop, ReduceStrategy::Tree];
-    let dcres: Vec<Dcre> =
-        strategies.iter().map(|&s| Dcre::new(&f.gpu, DcreOptions { strict: false, strategy: s })).collect();
+    let dcres: Vec<DcreScorer> = strategies
+        .iter()
+        .map(|&s| {
+            DcreScorer::new(Some(&f.gpu), DcreBackend::Gpu, DcreOptions { strict: false, strategy: s })
+                .unwrap()
+        })
+        .collect();
 
     let mut g = c.benchmark_group("dcre_frame");
     configure(&mut g, false);
@@ -191,10 +196,7 @@ fn benches(c: &mut Criterion) {
         g.throughput(Throughput::Elements(pixels * n_poses as u64));
         g.bench_function(format!("gpu_{n_poses}_poses_{s:?}"), |b| {
             b.iter(|| {
-                black_box(
-                    d.one_depth_many_poses(DepthSource::Texture(tex), &f.k, &f.gt, &f.preds[..n_poses])
-                        .unwrap(),
-                )
+                black_box(d.score(DepthSource::Texture(tex), &f.k, &f.gt, &f.preds[..n_poses]).unwrap())
             })
         });
     }

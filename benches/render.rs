@@ -2,7 +2,7 @@
 //! all targets with readback, depth only kept on the GPU, and batches of poses; then
 //! `render_batches`: depth with readback of a ≈90k-triangle wall, 32 poses one at a time against
 //! one `render_batch` + `read_batch` (per frame), with reused targets and staging buffers
-//! ("pooled") and without ("unpooled", `RELOCBENCH_RENDER_POOL_MIB=0`), in wall time and in this
+//! ("pooled") and without ("unpooled", `RenderOptions::pool_bytes` = 0), in wall time and in this
 //! process's CPU time (`render_batches_cpu`, steadier on a shared machine).
 //!
 //! `RELOCBENCH_BENCH_QUICK=1` runs a small mode (10k only, few samples) so CI can prove it still runs.
@@ -130,9 +130,7 @@ fn batches(c: &mut Criterion) {
     // Two renderers on one device: reuse on (the default bound) and off (every frame allocates
     // its targets and staging buffers, as before the pool).
     let pooled = Renderer::new(&gpu, RenderOptions::default());
-    std::env::set_var("RELOCBENCH_RENDER_POOL_MIB", "0");
-    let unpooled = Renderer::new(&gpu, RenderOptions::default());
-    std::env::remove_var("RELOCBENCH_RENDER_POOL_MIB");
+    let unpooled = Renderer::new(&gpu, RenderOptions { pool_bytes: 0, ..Default::default() });
     let k = Intrinsics::RIO10;
     let (n, count, label) = if quick { (71, 8, "10k") } else { (212, 32, "90k") };
     let model = wavy_wall(n);

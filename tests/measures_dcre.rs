@@ -1,6 +1,6 @@
 //! DCRE (docs/measures.md#dcre (§4)) through its front door [`DcreScorer`] on each [`DcreBackend`] forced in turn
 //! (f64 reference, f32 CPU kernel, GPU shader with both reduction strategies), and the GPU's
-//! batched [`Dcre`]: analytic cases, random depths and poses at awkward sizes, every depth source
+//! batched GPU backend of [`DcreScorer`] ([`DcreScorer::frames`]): analytic cases, random depths and poses at awkward sizes, every depth source
 //! (image, texture, 16-bit PNG samples), strict mode, one depth against many poses, and negative
 //! controls.
 //!
@@ -13,7 +13,7 @@ mod common;
 use common::{cuboid, gpu, intrinsics, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
 use relocbench::measures::{
-    cpu, Dcre, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource, ReduceStrategy,
+    cpu, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource, ReduceStrategy,
 };
 use relocbench::{DepthImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
@@ -35,8 +35,8 @@ fn compare(gpu: &[Option<f64>], cpu: &[Option<f64>], tol: f64) -> Result<f64, St
     Ok(worst)
 }
 
-fn dcre(strategy: ReduceStrategy, strict: bool) -> Dcre {
-    Dcre::new(gpu(), DcreOptions { strict, strategy })
+fn dcre(strategy: ReduceStrategy, strict: bool) -> DcreScorer {
+    DcreScorer::new(Some(gpu()), DcreBackend::Gpu, DcreOptions { strict, strategy }).unwrap()
 }
 
 /// The f32 CPU kernel through the front door, built without a GPU.
@@ -194,8 +194,7 @@ fn one_depth_against_many_poses() {
         .collect();
     let reference: Vec<Option<f64>> = poses.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
     for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
-        let got =
-            dcre(strategy, false).one_depth_many_poses(DepthSource::Image(&depth), &k, &gt, &poses).unwrap();
+        let got = dcre(strategy, false).score(DepthSource::Image(&depth), &k, &gt, &poses).unwrap();
         compare(&got, &reference, TOL).unwrap_or_else(|e| panic!("{strategy:?}: {e}"));
     }
 }
@@ -215,10 +214,8 @@ fn rendered_scene_texture_image_and_png_agree() {
     let preds: Vec<Pose> =
         (0..3).map(|_| Pose::new(gt.world_from_camera * rng.pose(0.1, 0.2).world_from_camera)).collect();
     let d = dcre(ReduceStrategy::Auto, false);
-    let tex = d
-        .one_depth_many_poses(DepthSource::Texture(frame.depth_texture().unwrap()), &k, &gt, &preds)
-        .unwrap();
-    let img = d.one_depth_many_poses(DepthSource::Image(&depth), &k, &gt, &preds).unwrap();
+    let tex = d.score(DepthSource::Texture(frame.depth_texture().unwrap()), &k, &gt, &preds).unwrap();
+    let img = d.score(DepthSource::Image(&depth), &k, &gt, &preds).unwrap();
     let reference: Vec<Option<f64>> = preds.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
     compare(&tex, &reference, TOL).unwrap();
     compare(&img, &reference, TOL).unwrap();

@@ -223,20 +223,19 @@ fn approx_novelty_error_against_exact() {
             errors.last().unwrap() * 100.0
         );
     };
-    let one =
-        |depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose], hint: &mut Option<usize>| {
-            let s = nov.search(depth, k, gt, train, *hint).unwrap();
-            *hint = s.best;
-            let a = cpu::pose_novelty_approx(depth, k, gt, train, &ApproxOptions::default());
-            // A true DCRE of one training pose (its own f32 summation: equal up to rounding).
-            assert!(a >= s.eta * (1.0 - 1e-6), "approx {a} below exact {}", s.eta);
-            let rel = if s.eta > 0.0 { a / s.eta - 1.0 } else { 0.0 };
-            if rel.abs() < 1e-6 {
-                0.0
-            } else {
-                rel
-            }
-        };
+    let one = |depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose], hint: &mut Option<usize>| {
+        let s = nov.search(depth, k, gt, train, *hint).unwrap();
+        *hint = s.best;
+        let a = cpu::pose_novelty_approx(depth, k, gt, train, &ApproxOptions::default());
+        // A true DCRE of one training pose (its own f32 summation: equal up to rounding).
+        assert!(a >= s.eta * (1.0 - 1e-6), "approx {a} below exact {}", s.eta);
+        let rel = if s.eta > 0.0 { a / s.eta - 1.0 } else { 0.0 };
+        if rel.abs() < 1e-6 {
+            0.0
+        } else {
+            rel
+        }
+    };
     // (a) Trajectory-shaped: 2,000 poses of one loop, queries a rescan 5 and 15 cm off it.
     let train = trajectory(2000);
     for wobble in [0.05, 0.15] {

@@ -402,7 +402,7 @@ impl PyRenderer {
         }
         let gpu = gpu.gpu.clone();
         let renderer =
-            run(py, || Ok(Renderer::new(&gpu, RenderOptions { near, far, max_buffer_bytes: None })))?;
+            run(py, || Ok(Renderer::new(&gpu, RenderOptions { near, far, ..Default::default() })))?;
         Ok(PyRenderer { inner: Arc::new(RendererInner { gpu, renderer, change: OnceLock::new() }) })
     }
 

@@ -46,7 +46,7 @@ impl ReduceStrategy {
     }
 }
 
-/// Options of [`Dcre`].
+/// Options of DCRE scoring ([`crate::measures::DcreScorer`], [`crate::measures::DcreMapper`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DcreOptions {
     /// Count points at or behind the predicted camera (`X̂z ≤ 0`) as error 1. Default `false`, as
@@ -153,9 +153,10 @@ pub struct DcreItem<'a> {
     pub pred: Pose,
 }
 
-/// The GPU DCRE pipelines. Build once with [`Dcre::new`], reuse for every frame.
+/// The GPU DCRE pipelines (the GPU backend of [`crate::measures::DcreScorer`]). Build once with
+/// `Dcre::new`, reuse for every frame.
 #[derive(Debug)]
-pub struct Dcre {
+pub(crate) struct Dcre {
     gpu: Gpu,
     options: DcreOptions,
     strategy: ReduceStrategy,
@@ -171,7 +172,7 @@ const MAX_PARTIAL_BYTES: u64 = 64 << 20;
 
 impl Dcre {
     /// Builds the pipelines of `shaders/dcre.wgsl` for `options.strategy`.
-    pub fn new(gpu: &Gpu, options: DcreOptions) -> Dcre {
+    pub(crate) fn new(gpu: &Gpu, options: DcreOptions) -> Dcre {
         let module = shaders::DCRE.module(&gpu.device);
         let entries = [
             kernels::storage(0, true),
@@ -192,7 +193,7 @@ impl Dcre {
     /// DCRE of each item, in order (`None` where the depth has no valid pixel). All items go to
     /// the GPU in as few dispatches as the buffer limits allow; one wait at the end.
     /// Errors when an item's depth size differs from its intrinsics or a texture is not `R32Float`.
-    pub fn frames(&self, items: &[DcreItem]) -> Result<Vec<Option<f64>>> {
+    pub(crate) fn frames(&self, items: &[DcreItem]) -> Result<Vec<Option<f64>>> {
         for (i, it) in items.iter().enumerate() {
             it.depth.check(&it.intrinsics, &format!("DCRE item {i}"))?;
         }
@@ -205,7 +206,7 @@ impl Dcre {
 
     /// DCRE of one depth (rendered or read at `gt`) against every pose of `poses` as the
     /// prediction: the kernel of pose novelty (docs/measures.md#frame-difficulty (§7)). Thousands of poses per dispatch.
-    pub fn one_depth_many_poses(
+    pub(crate) fn one_depth_many_poses(
         &self,
         depth: DepthSource,
         k: &Intrinsics,

@@ -4,7 +4,8 @@
 //!
 //! DCRE has one front door, [`DcreScorer`], with a [`DcreBackend`] (f64 reference, f32 CPU kernel,
 //! GPU shader); [`DcreBackend::auto`] picks the shader on a real GPU and the CPU kernel on a CPU
-//! adapter. [`Dcre`] is the shader's batched interface, [`PoseNovelty`] the exact η on any
+//! adapter; [`DcreScorer::frames`] scores many items (each its own depth and poses) at once,
+//! [`DcreScorer::score`] one depth against many poses. [`PoseNovelty`] is the exact η on any
 //! backend. [`DcreMapper`] gives the per-pixel map ([`DcreMap`]) on the same backends.
 
 mod pose_error;
@@ -26,7 +27,7 @@ mod scorer;
 
 pub use change::{Change, ChangeMeasures};
 pub use cpu::ApproxOptions;
-pub use dcre::{Dcre, DcreItem, DcreOptions, DepthSource, ReduceStrategy};
+pub use dcre::{DcreItem, DcreOptions, DepthSource, ReduceStrategy};
 pub use dcre_map::{DcreMap, DcreMapper};
 pub use difficulty::VarianceOfLaplacian;
 pub use hull::context_volume;

@@ -19,7 +19,7 @@ use crate::gpu::readback;
 use crate::gpu::Gpu;
 use crate::image::{DepthImage, Image};
 use crate::measures::cpu;
-use crate::measures::dcre::{Dcre, DcreOptions, DepthSource};
+use crate::measures::dcre::{Dcre, DcreItem, DcreOptions, DepthSource};
 use crate::measures::fast::{self, Simd};
 
 /// Which implementation computes DCRE.
@@ -32,7 +32,7 @@ pub enum DcreBackend {
     /// has it), one thread per pose, poses in parallel on the current rayon pool. The choice on a
     /// CPU adapter such as lavapipe.
     Fast,
-    /// The WGSL shader `shaders/dcre.wgsl` ([`Dcre`]): one dispatch for all poses, only scalars
+    /// The WGSL shader `shaders/dcre.wgsl`: one dispatch for all poses, only scalars
     /// come back. The choice on a real GPU.
     Gpu,
 }
@@ -112,6 +112,26 @@ impl DcreScorer {
     /// The shader pipelines of the GPU backend (the pruned pose novelty search drives them).
     pub(crate) fn shader(&self) -> Option<&Dcre> {
         self.shader.as_ref()
+    }
+
+    /// DCRE of each item (its own depth, intrinsics, ground truth and prediction), in order;
+    /// `None` where the item's depth has no valid pixel. On the GPU backend all items go to the
+    /// shader in as few dispatches as the buffer limits allow, with one wait at the end; on the CPU
+    /// backends each item is scored as [`DcreScorer::score`] scores one pose. Errors when an item's
+    /// depth size differs from its intrinsics, or as [`DcreScorer::score`].
+    pub fn frames(&self, items: &[DcreItem]) -> Result<Vec<Option<f64>>> {
+        if let Some(shader) = &self.shader {
+            return shader.frames(items);
+        }
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                it.depth.check(&it.intrinsics, &format!("DCRE item {i}"))?;
+                let one = self.score(it.depth, &it.intrinsics, &it.gt, std::slice::from_ref(&it.pred))?;
+                Ok(one[0])
+            })
+            .collect()
     }
 
     /// DCRE of `depth` (rendered or read at the ground-truth pose `gt`, intrinsics `k`) with each

@@ -8,7 +8,7 @@
 //! Render targets and readback staging buffers are reused: a dropped [`Frame`] gives its textures
 //! back to the renderer's pool, and [`Renderer::read_batch`] takes its staging buffers from a
 //! belt and gives them back once copied out, so a stream of batches allocates once. Each keeps at
-//! most 256 MiB of free resources (set `RELOCBENCH_RENDER_POOL_MIB`; 0 turns reuse off).
+//! most [`RenderOptions::pool_bytes`] of free resources (default 256 MiB; 0 turns reuse off).
 //!
 //! ```no_run
 //! use relocbench::{Gpu, Intrinsics, Model, Pose, Renderer, Targets};
@@ -90,11 +90,16 @@ pub struct RenderOptions {
     /// Largest buffer the renderer creates for one model chunk; `None` = the device's
     /// `max_buffer_size`. Models larger than this are split into several draw calls.
     pub max_buffer_bytes: Option<u64>,
+    /// At most this many bytes of free render targets, and as many of free readback staging
+    /// buffers, are kept for reuse (default 256 MiB: one 32-frame batch of all targets at
+    /// 540×960); 0 turns reuse off. A caller's option, not an environment variable: the library
+    /// reads no process-wide settings.
+    pub pool_bytes: u64,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { near: 0.05, far: 100.0, max_buffer_bytes: None }
+        RenderOptions { near: 0.05, far: 100.0, max_buffer_bytes: None, pool_bytes: pool::TARGET_POOL_BYTES }
     }
 }
 
@@ -261,16 +266,7 @@ fn chunk_model(model: &Model, max_bytes: u64) -> Result<Vec<(Vec<GpuVertex>, Vec
 impl Renderer {
     /// Builds the renderer's shader, layouts and sampler on `gpu`.
     pub fn new(gpu: &Gpu, options: RenderOptions) -> Renderer {
-        let bytes = match std::env::var("RELOCBENCH_RENDER_POOL_MIB") {
-            Ok(v) => match v.trim().parse::<u64>() {
-                Ok(mib) => mib << 20,
-                Err(_) => {
-                    log::warn!("RELOCBENCH_RENDER_POOL_MIB={v:?} is not a whole number of MiB; using 256");
-                    pool::TARGET_POOL_BYTES
-                }
-            },
-            Err(_) => pool::TARGET_POOL_BYTES,
-        };
+        let bytes = options.pool_bytes;
         let belt = if bytes == pool::TARGET_POOL_BYTES { pool::READBACK_BELT_BYTES } else { bytes };
         Renderer::with_pool_bytes(gpu, options, bytes, belt)
     }
