@@ -1,6 +1,6 @@
 // Scene change sums (docs/measures.md#scene-change (§6)) of two renders from one pose: colour a/b (Rgba8Unorm), depth a/b
 // (R32Float), ids a/b (R32Uint). Keep in sync with src/gpu/types.rs (ReduceParams, ChangeOut,
-// CHANGE_FIELDS, CHANGE_*_WORKGROUP) and src/gpu/shaders.rs; tests/shader_validation.rs checks them.
+// CHANGE_FIELDS, CHANGE_*_WORKGROUP) and src/gpu/shaders.rs; src/gpu/shader_tests.rs checks them.
 //
 // Pass 1 (`row_main`, one invocation per row, barrier-free) writes FIELDS u32 per row:
 //   0..2  Σ a_c        3..5  Σ b_c        6  Σ a²      7  Σ b²      8  Σ a·b     9  Σ (a − b)²

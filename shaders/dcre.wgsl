@@ -1,7 +1,7 @@
 // DCRE (docs/measures.md#dcre (§4)), f32 with the official evaluation's semantics, batched over items.
 // Keep in sync with src/gpu/types.rs (DcreItemGpu, ReduceParams, DcreOut, DCRE_*_WORKGROUP; checked
-// by tests/shader_validation.rs) and src/measures/fast.rs (pixel_error_f32: the same per-pixel
-// arithmetic on the rows of crate::camera::pixel_transfer).
+// by src/gpu/shader_tests.rs). `Item` and `pixel_error` come from dcre_pixel.wgsl, prepended by
+// src/gpu/shaders.rs (shared with dcre_map.wgsl).
 //
 // Pass 1 writes one (sum, count) partial per (item, row): `row_main` has one invocation per row
 // looping over its columns (barrier-free; fast on lavapipe), `tree_main` one 256-wide workgroup per
@@ -12,17 +12,6 @@
 // partial of the i-th at `item * rows + i`. The brute force runs stride 1, offset 0; the pruned
 // pose novelty search (src/measures/prune.rs) runs the same pipeline over an interleaved row order,
 // so every row partial of a candidate has the brute force's bits.
-
-struct Item {
-    // Rows of [A | b]: p = z * A * (c, r, 1) + b, predicted pixel (p.x / p.z, p.y / p.z).
-    m0: vec4<f32>,
-    m1: vec4<f32>,
-    m2: vec4<f32>,
-    // depth offset (f32 elements), row pitch (f32 elements), width, height
-    dims: vec4<u32>,
-    // 1 / diagonal, strict (1.0 or 0.0), unused, unused
-    extra: vec4<f32>,
-}
 
 struct Params {
     // number of items in this dispatch, partial rows per item, row stride, row offset (pass 1)
@@ -42,20 +31,6 @@ struct Out {
 @group(0) @binding(3) var<storage, read_write> partial_count: array<u32>;
 @group(0) @binding(4) var<storage, read_write> results: array<Out>;
 @group(0) @binding(5) var<uniform> params: Params;
-
-fn pixel_error(it: Item, c: u32, r: u32, z: f32) -> f32 {
-    let cf = f32(c);
-    let rf = f32(r);
-    let px = z * (it.m0.x * cf + (it.m0.y * rf + it.m0.z)) + it.m0.w;
-    let py = z * (it.m1.x * cf + (it.m1.y * rf + it.m1.z)) + it.m1.w;
-    let pz = z * (it.m2.x * cf + (it.m2.y * rf + it.m2.z)) + it.m2.w;
-    let du = px / pz - cf;
-    let dv = py / pz - rf;
-    let e = sqrt(du * du + dv * dv) * it.extra.x;
-    // `e < 1` is false for NaN and +inf: those count as 1, as does X̂z <= 0 in strict mode.
-    let behind = it.extra.y > 0.5 && pz <= 0.0;
-    return select(1.0, e, e < 1.0 && !behind);
-}
 
 @compute @workgroup_size(64)
 fn row_main(@builtin(global_invocation_id) gid: vec3<u32>) {

@@ -1,5 +1,5 @@
 // σ, variance of the Laplacian (docs/measures.md#frame-difficulty (§7)). Keep in sync with src/gpu/types.rs (ReduceParams,
-// LaplacianOut, LAPLACIAN_*_WORKGROUP; checked by tests/shader_validation.rs). Its CPU mirror is
+// LaplacianOut, LAPLACIAN_*_WORKGROUP; checked by src/gpu/shader_tests.rs). Its CPU mirror is
 // variance_of_laplacian in src/measures/cpu.rs (the same gray and reflect101).
 //
 // gray = (299 R + 587 G + 114 B + 500) / 1000 (exact integers); L = 3×3 [0 1 0; 1 −4 1; 0 1 0],

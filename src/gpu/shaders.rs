@@ -33,9 +33,10 @@ impl Shader {
     }
 }
 
+/// The WGSL source of `shaders/<file>…`, the files concatenated in order (a shared snippet first).
 macro_rules! source {
-    ($file:literal) => {
-        include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/", $file))
+    ($($file:literal),+) => {
+        concat!($(include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/", $file))),+)
     };
 }
 
@@ -49,7 +50,7 @@ pub(crate) const RENDER: Shader = Shader {
 
 pub(crate) const DCRE: Shader = Shader {
     name: "dcre.wgsl",
-    source: source!("dcre.wgsl"),
+    source: source!("dcre_pixel.wgsl", "dcre.wgsl"),
     workgroup_sizes: &[
         ("row_main", [DCRE_ROW_WORKGROUP, 1, 1]),
         ("tree_main", [DCRE_TREE_WORKGROUP, 1, 1]),
@@ -87,7 +88,7 @@ pub(crate) const LAPLACIAN: Shader = Shader {
 
 pub(crate) const DCRE_MAP: Shader = Shader {
     name: "dcre_map.wgsl",
-    source: source!("dcre_map.wgsl"),
+    source: source!("dcre_pixel.wgsl", "dcre_map.wgsl"),
     workgroup_sizes: &[("map_main", [DCRE_MAP_WORKGROUP, 1, 1])],
     struct_sizes: &[("Item", size_of::<DcreItemGpu>())],
     u32_constants: &[],
