@@ -18,6 +18,29 @@ pub(crate) fn bytes_per_pixel(format: wgpu::TextureFormat) -> u32 {
     format.block_copy_size(None).expect("colour formats only")
 }
 
+/// Encodes the copy of the whole 2D texture `tex` into `buffer` at byte `offset`, its rows
+/// `padded` bytes apart ([`padded_bytes_per_row`]).
+pub(crate) fn encode_texture_copy(
+    encoder: &mut wgpu::CommandEncoder,
+    tex: &wgpu::Texture,
+    buffer: &wgpu::Buffer,
+    offset: u64,
+    padded: u32,
+) {
+    encoder.copy_texture_to_buffer(
+        tex.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(tex.height()),
+            },
+        },
+        wgpu::Extent3d { width: tex.width(), height: tex.height(), depth_or_array_layers: 1 },
+    );
+}
+
 struct Pending {
     buffer: wgpu::Buffer,
     width: u32,
@@ -42,18 +65,7 @@ pub(crate) fn read_textures(gpu: &Gpu, textures: &[&wgpu::Texture]) -> Result<Ve
                 usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
                 mapped_at_creation: false,
             });
-            encoder.copy_texture_to_buffer(
-                tex.as_image_copy(),
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &buffer,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(padded),
-                        rows_per_image: Some(height),
-                    },
-                },
-                wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-            );
+            encode_texture_copy(&mut encoder, tex, &buffer, 0, padded);
             Pending { buffer, width, height, bpp }
         })
         .collect();

@@ -26,32 +26,29 @@ fn every_shader_validates() {
     assert!(failures.is_empty(), "{} shader(s) failed:\n{}", failures.len(), failures.join("\n"));
 }
 
-/// Every file in `shaders/` is a registered shader, or a shared snippet that some registered
-/// shader's source begins with (e.g. `dcre_pixel.wgsl`, prepended to `dcre.wgsl` and
-/// `dcre_map.wgsl`), so none goes unvalidated.
+/// Every file in `shaders/` is a registered shader whose source ends with the file (a shared
+/// snippet may come first), or a shared snippet that some registered shader's source begins with
+/// (e.g. `dcre_pixel.wgsl`, prepended to `dcre.wgsl` and `dcre_map.wgsl`), so none goes
+/// unvalidated.
 #[test]
 fn every_shader_file_is_registered() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     for entry in std::fs::read_dir(dir).unwrap() {
         let entry = entry.unwrap();
         let name = entry.file_name().into_string().unwrap();
-        if name.ends_with(".wgsl") {
-            let text = std::fs::read_to_string(entry.path()).unwrap();
-            let registered = ALL_SHADERS.iter().any(|s| s.name == name);
-            let snippet = ALL_SHADERS.iter().any(|s| s.source.starts_with(&text));
-            assert!(
-                registered || snippet,
-                "{name} is not listed in src/gpu/shaders.rs, nor prepended to a shader"
-            );
+        if !name.ends_with(".wgsl") {
+            continue;
         }
-    }
-    // The registered files' sources contain their own file (a snippet may come first).
-    for s in ALL_SHADERS {
-        let own = std::fs::read_to_string(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders").join(s.name),
-        )
-        .unwrap();
-        assert!(s.source.ends_with(&own), "{}: the registered source does not end with its file", s.name);
+        let text = std::fs::read_to_string(entry.path()).unwrap();
+        match ALL_SHADERS.iter().find(|s| s.name == name) {
+            Some(s) => {
+                assert!(s.source.ends_with(&text), "{name}: the registered source does not end with its file")
+            }
+            None => assert!(
+                ALL_SHADERS.iter().any(|s| s.source.starts_with(&text)),
+                "{name} is not listed in src/gpu/shaders.rs, nor prepended to a shader"
+            ),
+        }
     }
 }
 

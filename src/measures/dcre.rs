@@ -317,17 +317,12 @@ impl Dcre {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::dcre") });
         for (src, at) in &sources {
             match src {
-                DepthSource::Texture(t) => encoder.copy_texture_to_buffer(
-                    t.as_image_copy(),
-                    wgpu::TexelCopyBufferInfo {
-                        buffer: &depth_buf,
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: at * 4,
-                            bytes_per_row: Some(padded_bytes_per_row(t.width(), 4)),
-                            rows_per_image: Some(t.height()),
-                        },
-                    },
-                    t.size(),
+                DepthSource::Texture(t) => readback::encode_texture_copy(
+                    &mut encoder,
+                    t,
+                    &depth_buf,
+                    at * 4,
+                    padded_bytes_per_row(t.width(), 4),
                 ),
                 DepthSource::Image(d) => upload_rows(gpu, &depth_buf, *at, d.width, &d.data),
                 DepthSource::MillimetresBe { bytes, width, .. } => {

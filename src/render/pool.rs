@@ -215,18 +215,7 @@ impl ReadbackBelt {
                 let (width, height) = (tex.width(), tex.height());
                 let padded = readback::padded_bytes_per_row(width, readback::bytes_per_pixel(tex.format()));
                 let buffer = self.take(gpu, padded as u64 * height as u64);
-                encoder.copy_texture_to_buffer(
-                    tex.as_image_copy(),
-                    wgpu::TexelCopyBufferInfo {
-                        buffer: &buffer,
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: 0,
-                            bytes_per_row: Some(padded),
-                            rows_per_image: Some(height),
-                        },
-                    },
-                    wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-                );
+                readback::encode_texture_copy(&mut encoder, tex, &buffer, 0, padded);
                 (buffer, padded)
             })
             .collect();
