@@ -5,6 +5,10 @@
 //! cargo run --release --example synth_realism -- trajectories --size full --splits val
 //! # generate a dataset (optionally every n-th frame of the 30 Hz trajectories):
 //! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30 --dense-train
+//! # a rendering-free stand-in for pose novelty (val vs dense train, room-box depth; seconds):
+//! cargo run --release --example synth_realism -- novelty --size full --stride 60
+//! # the variance of the Laplacian of a generated dataset's val and test frames:
+//! cargo run --release --example synth_realism -- vol OUT
 //! # the quantiles of a stats.txt (relocbench stats --data OUT --split val --out stats.txt):
 //! cargo run --release --example synth_realism -- stats stats.txt
 //! # a contact sheet (reference vs rescan colour, same poses), as the demo writes it:
@@ -184,22 +188,93 @@ fn stats(path: &str) -> relocbench::Result<()> {
     Ok(())
 }
 
+/// A rendering-free stand-in for pose novelty, to tune the trajectories in seconds: for every
+/// `stride`-th val pose, the minimum over the scene's 30 Hz train poses of the mean displacement
+/// (pixels, each point's capped at the diagonal) of an 8×6 grid of pixels whose depth is the
+/// distance from the eye to the room's box (walls, floor, ceiling: no furniture, so the points lie
+/// further than the real depth and the figures are not the stats.txt column's; compare runs).
+fn novelty(c: &SynthConfig) -> relocbench::Result<()> {
+    let stride = c.frame_stride.unwrap_or(60);
+    let full = SynthConfig { splits: Some(vec![Split::Train, Split::Val]), frame_stride: None, ..c.clone() };
+    let seqs = synth::trajectories(&full)?;
+    let k = relocbench::Intrinsics::RIO10;
+    let diag = k.diagonal();
+    let mut eta = Vec::new();
+    for (name, split, poses) in &seqs {
+        if *split != Split::Val {
+            continue;
+        }
+        let scene = &name[..5];
+        let train =
+            &seqs.iter().find(|s| s.1 == Split::Train && s.0.starts_with(scene)).expect("a train sequence").2;
+        // The room's box: the bounding box of every camera centre of the scene, grown by 0.25 m
+        // (the trajectories keep 0.25 m from the walls) up to a 2.7 m ceiling.
+        let (mut lo, mut hi) = (glam::DVec3::splat(f64::MAX), glam::DVec3::splat(f64::MIN));
+        for p in train.iter().chain(poses) {
+            lo = lo.min(p.center());
+            hi = hi.max(p.center());
+        }
+        let (lo, hi) = (
+            glam::DVec3::new(lo.x - 0.25, lo.y - 0.25, 0.0),
+            glam::DVec3::new(hi.x + 0.25, hi.y + 0.25, 2.7),
+        );
+        for p in poses.iter().step_by(stride) {
+            let mut pts = Vec::new();
+            for i in 0..8 {
+                for j in 0..6 {
+                    let (u, v) =
+                        ((j as f64 + 0.5) / 6.0 * k.width as f64, (i as f64 + 0.5) / 8.0 * k.height as f64);
+                    let ray = k.back_project(u, v, 1.0);
+                    let o = p.center();
+                    let d = p.world_from_camera.transform_vector3(ray);
+                    let mut t = f64::MAX;
+                    for a in 0..3 {
+                        if d[a].abs() > 1e-9 {
+                            let ta = ((if d[a] > 0.0 { hi[a] } else { lo[a] }) - o[a]) / d[a];
+                            t = t.min(ta.max(0.05));
+                        }
+                    }
+                    pts.push(((u, v), p.world_from_camera.transform_point3(ray * t)));
+                }
+            }
+            let best = train
+                .iter()
+                .map(|q| {
+                    let inv = q.world_from_camera.inverse();
+                    let mut s = 0.0;
+                    for &((u, v), x) in &pts {
+                        let xc = inv.transform_point3(x);
+                        let (pu, pv) = k.project(xc);
+                        let e = ((pu - u).hypot(pv - v)).min(diag);
+                        s += if e.is_finite() { e } else { diag };
+                    }
+                    s / pts.len() as f64
+                })
+                .fold(f64::INFINITY, f64::min);
+            eta.push(best);
+        }
+    }
+    let low = eta.iter().filter(|&&e| e <= 150.0).count() as f64 / eta.len().max(1) as f64;
+    println!("pose novelty stand-in (room-box depth), every {stride}-th val frame, {} frames: {} px, η ≤ 150: {low:.2}", eta.len(), fmt3(q3(&eta)));
+    Ok(())
+}
+
 /// Adds every 30 Hz pose of the train trajectories to `GT_RIO10.txt` (ids `frame-1NNNNN`, which
 /// no written frame has), so that `relocbench stats` measures pose novelty against the dense
 /// training trajectory, as on RIO10, even when the frames are a subsample (`--stride`).
 fn dense_train(c: &SynthConfig, out: &std::path::Path) -> relocbench::Result<()> {
     let gt_path = out.join("GT_RIO10.txt");
-    let mut gt = relocbench::dataset::read_pose_list(&gt_path)?;
+    let mut gt = relocbench::dataset::Predictions::read(&gt_path, Default::default())?.poses;
     let train = SynthConfig { splits: Some(vec![Split::Train]), ..c.clone() };
     let mut added = 0;
     for (name, _, poses) in synth::trajectories(&train)? {
         assert!(poses.len() < 900_000, "{name}: {} poses", poses.len());
         for (i, p) in poses.iter().enumerate() {
-            gt.insert(format!("{name}/frame-{:06}", 100_000 + i), *p);
+            gt.insert(format!("{name}/frame-{:06}", 100_000 + i), Some(*p));
             added += 1;
         }
     }
-    let list: Vec<(String, Option<relocbench::Pose>)> = gt.into_iter().map(|(id, p)| (id, Some(p))).collect();
+    let list: Vec<(String, Option<relocbench::Pose>)> = gt.into_iter().collect();
     relocbench::dataset::write_predictions(&gt_path, &list)?;
     eprintln!("GT_RIO10.txt: {added} dense train poses added");
     Ok(())
@@ -209,6 +284,22 @@ fn main() -> relocbench::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("trajectories") | None => trajectories(&config(args.get(1..).unwrap_or(&[]))),
+        Some("novelty") => novelty(&config(args.get(1..).unwrap_or(&[]))),
+        Some("vol") => {
+            // Variance of the Laplacian of every non-train colour frame (a quick look at VoL
+            // without `relocbench stats`).
+            let data = relocbench::dataset::Dataset::open(args.get(1).expect("vol DATA"))?;
+            let mut v = Vec::new();
+            for seq in data.sequences().iter().filter(|s| s.split != Split::Train) {
+                for f in &seq.frames {
+                    let c = relocbench::ColorImage::load(f.color.as_ref().expect("colour frames"))?;
+                    v.push(relocbench::measures::cpu::variance_of_laplacian(&c));
+                }
+            }
+            let low = v.iter().filter(|&&x| x <= 33.0).count() as f64 / v.len().max(1) as f64;
+            println!("VoL of {} frames: {}, VoL ≤ 33: {low:.2}", v.len(), fmt3(q3(&v)));
+            Ok(())
+        }
         Some("stats") => stats(args.get(1).expect("stats FILE")),
         Some("generate") => {
             let out = args.get(1).expect("generate OUT");
@@ -229,6 +320,6 @@ fn main() -> relocbench::Result<()> {
             let data = relocbench::dataset::Dataset::open(args.get(1).expect("sheet DATA OUT.png"))?;
             synth::write_contact_sheet(&data, args.get(2).expect("sheet DATA OUT.png").as_ref())
         }
-        Some(other) => panic!("unknown command {other}: trajectories, generate, stats or sheet"),
+        Some(other) => panic!("unknown command {other}: trajectories, novelty, generate, vol, stats or sheet"),
     }
 }

@@ -124,6 +124,25 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
         let n30 = (LENGTH_MEDIAN * (LENGTH_SIGMA * z).exp()).round() as usize;
         (n30.div_ceil(stride).max(2), n30.max(2))
     };
+    // The rescans' exposure relative to their reference (`exposure_log_ratio`'s quantile u): the
+    // r-th rescans of the scenes, in a seeded order, split [0, 1] into intervals as long as their
+    // share of the 30 Hz frames, and each takes its interval's midpoint. So the frames (not only
+    // the few pairs) of a split spread over the law, whichever sequence is long.
+    let exposure = |scene: usize, r: usize| -> f64 {
+        let name = |s: usize| format!("seq{:02}_{:02}", s + 1, r + 2);
+        let split = if r == 0 { Split::Val } else { Split::Test };
+        let mut erng = Rng::stream(config.seed, &format!("exposure/{r}"));
+        let mut order: Vec<usize> = (0..tests.len()).filter(|&s| r == 0 || tests[s] >= r).collect();
+        for i in (1..order.len()).rev() {
+            order.swap(i, erng.below(i + 1));
+        }
+        let brighter: Vec<bool> = (0..tests.len()).map(|_| erng.chance(0.3)).collect();
+        let weight: Vec<f64> = order.iter().map(|&s| length(&name(s), split, s).1 as f64).collect();
+        let total: f64 = weight.iter().sum();
+        let at = order.iter().position(|&s| s == scene).expect("the scene has this rescan");
+        let u = (weight[..at].iter().sum::<f64>() + 0.5 * weight[at]) / total;
+        scene::exposure_log_ratio(u, brighter[scene])
+    };
     let (lo, hi) = config.size.objects();
     let mut scenes: Vec<Scene> = Vec::new();
     let mut jobs: Vec<Job> = Vec::new();
@@ -141,7 +160,7 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
         let mut states = vec![(Split::Train, reference.clone())];
         for r in 0..1 + n_tests {
             let name = format!("{sname}_{:02}", r + 2);
-            let state = scene.rescan(&mut rng, &reference, &name, &mut next_id);
+            let state = scene.rescan(&mut rng, &reference, &name, &mut next_id, exposure(s, r));
             if r == 0 {
                 info.val = Some(name.clone());
             } else {
@@ -181,4 +200,56 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
         scenes.push(scene);
     }
     Ok(Plan { scenes, jobs, infos, db, stride })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The val rescans take the exposure law at the midpoints of their frame shares: sorted by
+    /// quantile, sequence i sits at (frames before it + half its own) / all frames, relative to its
+    /// own reference capture (a negative control: two independent captures per pair would not land
+    /// on these quantiles).
+    #[test]
+    fn val_exposure_pairs_span_the_law_by_frames() {
+        let n = 5;
+        let config = SynthConfig {
+            seed: 3,
+            size: crate::synth::SynthSize::Full,
+            scenes: Some(n),
+            ..Default::default()
+        };
+        let plan = plan(&config).unwrap();
+        // (quantile recovered from the gain ratio, the sequence's 30 Hz frames)
+        let mut got: Vec<(f64, f64)> = plan
+            .jobs
+            .iter()
+            .filter(|j| j.split == Split::Val)
+            .map(|j| {
+                let reference =
+                    plan.jobs.iter().find(|r| r.scene == j.scene && r.split == Split::Train).unwrap();
+                let m = (j.state.lighting.gain as f64 / reference.state.lighting.gain as f64).ln().abs();
+                let (mut lo, mut hi) = (0.0, 1.0);
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if scene::exposure_log_ratio(mid, true) < m {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
+                }
+                (lo, j.frames30 as f64)
+            })
+            .collect();
+        got.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert_eq!(got.len(), n);
+        let total: f64 = got.iter().map(|g| g.1).sum();
+        assert!(got.iter().any(|g| (g.1 - got[0].1).abs() > 100.0), "lengths differ: {got:?}");
+        let mut before = 0.0;
+        for (i, &(u, w)) in got.iter().enumerate() {
+            let want = (before + 0.5 * w) / total;
+            assert!((u - want).abs() < 2e-5, "sequence {i}: quantile {u}, want {want} ({got:?})");
+            before += w;
+        }
+    }
 }

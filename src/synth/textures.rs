@@ -153,9 +153,9 @@ pub(crate) fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
     let mut bg = [0.0; 3];
     if let Pattern::Picture = pattern {
         bg = [rng.range(40.0, 230.0) as f32, rng.range(40.0, 230.0) as f32, rng.range(40.0, 230.0) as f32];
-        for _ in 0..rng.below(8) + 6 {
-            let (x, y) = (rng.range(0.0, 0.9) as f32, rng.range(0.0, 0.9) as f32);
-            let (w, h) = (rng.range(0.05, 0.5) as f32, rng.range(0.05, 0.5) as f32);
+        for _ in 0..rng.below(28) + 12 {
+            let (x, y) = (rng.range(0.0, 0.95) as f32, rng.range(0.0, 0.95) as f32);
+            let (w, h) = (rng.range(0.02, 0.35) as f32, rng.range(0.02, 0.35) as f32);
             let c =
                 [rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32];
             rects.push(([x, y, x + w, y + h], c));
@@ -207,7 +207,7 @@ pub(crate) fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
                 Pattern::Fabric { color } => {
                     let weave = ((u * 128.0 * std::f32::consts::TAU).sin()
                         * (v * 128.0 * std::f32::consts::TAU).sin())
-                        * 10.0;
+                        * 20.0;
                     let d = weave + 12.0 * fbm(&coarse, u, v) + 6.0 * fbm(&fine, u, v);
                     [color[0] + d, color[1] + d, color[2] + d]
                 }

@@ -46,7 +46,7 @@ pub(crate) struct Key {
 }
 
 /// Probability that a rescan keyframe revisits one of the reference scan's keyframes.
-pub(crate) const REVISIT: f64 = 0.35;
+pub(crate) const REVISIT: f64 = 0.1;
 
 /// Median walking speed along the path, m/s, and median head turn rate, rad/s (per sequence
 /// they are scaled by a log-normal factor, per segment by another; fast segments ×2.2).
@@ -102,8 +102,15 @@ pub(crate) fn keys(
     // The sequence's pace: some people scan slowly, some quickly.
     let pace = (0.3 * rng.normal()).exp();
     let (walk, turn, crouch) = (WALK, TURN, 0.3);
-    let eye_height =
-        |rng: &mut Rng| if rng.chance(crouch) { rng.range(0.45, 0.95) } else { rng.range(1.15, 1.75) };
+    // And their own height to hold the phone at, standing (σ 10 cm).
+    let hseq = 0.1 * rng.normal();
+    let eye_height = |rng: &mut Rng| {
+        if rng.chance(crouch) {
+            rng.range(0.45, 0.95)
+        } else {
+            (rng.range(1.15, 1.75) + hseq).clamp(1.0, 1.9)
+        }
+    };
     let free_eye = |rng: &mut Rng| -> DVec3 {
         for _ in 0..200 {
             let z = eye_height(rng);
@@ -116,8 +123,11 @@ pub(crate) fn keys(
     };
     let mut keys: Vec<Key> = Vec::new();
     let mut total = 0.0;
-    // Eyes 0.56–1.8 m from what they look at (RIO10's median context volume is 1.4 m³).
-    let (dist_scale, revisit_p): (f64, f64) = (0.7, REVISIT);
+    // Eyes 0.52–1.69 m from what they look at (RIO10's median context volume is 1.4 m³, and its
+    // pose novelty needs views close enough that a step changes them).
+    let (dist_scale, revisit_p): (f64, f64) = (0.65, REVISIT);
+    // The focus objects (a rescan's moved ones) draw the eye: people look at what changed.
+    let pool: Vec<_> = centres.iter().filter(|c| focus.contains(&c.0)).copied().collect();
     // A revisit follows a run of consecutive reference keyframes: (next index, keys left).
     let mut run: Option<(usize, usize)> = None;
     while keys.len() < 4 || total < n as f64 {
@@ -125,28 +135,30 @@ pub(crate) fn keys(
         let near = |p: DVec3| prev.is_none_or(|q| (p - q).truncate().length() < 2.2);
         let mut key = None;
         if run.is_none() && !revisit.is_empty() && rng.chance(revisit_p) {
-            run = Some((rng.below(revisit.len()), 2 + rng.below(5)));
+            run = Some((rng.below(revisit.len()), 1 + rng.below(3)));
         }
         if let Some((j, left)) = run {
-            // Revisit a reference viewpoint, as a person rescanning the room would, a little off.
+            // Revisit a reference viewpoint, as a person rescanning the room would, off by up to
+            // 30 cm (eye) and 35 cm (what it looks at).
             run = (left > 1 && j + 1 < revisit.len()).then_some((j + 1, left - 1));
             let k = revisit[j];
             let eye =
-                k.eye + DVec3::new(rng.range(-0.12, 0.12), rng.range(-0.12, 0.12), rng.range(-0.08, 0.08));
+                k.eye + DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-0.5, 0.5)) * 0.3;
             if free(scene, &obstacles, eye, 0.15) {
                 let target = k.target
-                    + DVec3::new(rng.range(-0.15, 0.15), rng.range(-0.15, 0.15), rng.range(-0.1, 0.1));
+                    + DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-0.6, 0.6)) * 0.35;
                 key = Some(Key { eye, target, ..k });
             }
         }
-        if key.is_none() && !centres.is_empty() && rng.chance(0.18) {
-            // Close-up of an object: eye 0.5–0.9 m (plus its size) in front of it, above it.
-            let pool: Vec<_> = centres.iter().filter(|c| focus.contains(&c.0)).collect();
-            let c = if !pool.is_empty() && rng.chance(0.4) { **rng.pick(&pool) } else { *rng.pick(&centres) };
+        if key.is_none() && !centres.is_empty() && rng.chance(0.25) {
+            // Close-up of an object (a focus object at 60%): eye (0.35–0.8 m plus 0.4× its size)
+            // × 0.65 in front of it, 0.15–0.6 m above it (RIO10's context volume is below 0.27 m³
+            // on 10% of the frames).
+            let c = if !pool.is_empty() && rng.chance(0.6) { *rng.pick(&pool) } else { *rng.pick(&centres) };
             for _ in 0..40 {
                 let az = rng.range(0.0, std::f64::consts::TAU);
-                let dist = (rng.range(0.45, 0.9) + 0.4 * c.2) * dist_scale.min(1.0);
-                let eye = c.1 + DVec3::new(az.cos() * dist, az.sin() * dist, rng.range(0.2, 0.8));
+                let dist = (rng.range(0.35, 0.8) + 0.4 * c.2) * dist_scale.min(1.0);
+                let eye = c.1 + DVec3::new(az.cos() * dist, az.sin() * dist, rng.range(0.15, 0.6));
                 let eye = DVec3::new(eye.x, eye.y, eye.z.clamp(0.5, 1.8));
                 if free(scene, &obstacles, eye, 0.15) {
                     key = Some(Key { eye, target: c.1, closeup: true, fast: false, frames: 0.0 });
@@ -156,16 +168,22 @@ pub(crate) fn keys(
         }
         if key.is_none() {
             // Look around: at furniture (mostly, seen from above), at the floor in front of it, or at
-            // a wall, from a free eye 0.8–2.6 m away, near the previous eye.
+            // a wall, from a free eye 0.52–1.69 m away (0.8–2.6 m × 0.65), near the previous eye;
+            // furniture: a focus object at 30%.
             let roll = rng.f64();
             let target = if !centres.is_empty() && roll < 0.55 {
-                let c = rng.pick(&centres).1;
+                let c = if !pool.is_empty() && rng.chance(0.3) {
+                    rng.pick(&pool).1
+                } else {
+                    rng.pick(&centres).1
+                };
                 DVec3::new(c.x, c.y, (c.z * rng.range(0.5, 1.3)).max(0.05))
-            } else if !centres.is_empty() && roll < 0.7 {
+            } else if !centres.is_empty() && roll < 0.66 {
                 let c = rng.pick(&centres).1;
                 DVec3::new(c.x + rng.range(-0.8, 0.8), c.y + rng.range(-0.8, 0.8), 0.0)
                     .clamp(DVec3::new(0.1, 0.1, 0.0), DVec3::new(scene.size.x - 0.1, scene.size.y - 0.1, 0.0))
             } else {
+                // Walls up to 2 m (higher looks tilt the camera up more than RIO10's pitch p90 +5°).
                 let z = rng.range(0.3, 2.0);
                 match rng.below(4) {
                     0 => DVec3::new(rng.range(0.0, scene.size.x), 0.0, z),
@@ -315,8 +333,10 @@ mod tests {
             let centres = scene.object_centres(&scan);
             for (i, f) in frames.iter().enumerate() {
                 let c = f.pose.center();
-                assert!(c.x >= 0.25 && c.y >= 0.25 && c.x <= scene.size.x - 0.25, "seed {seed}: {c}");
-                assert!(c.y <= scene.size.y - 0.25 && c.z >= 0.4 && c.z <= scene.size.z - 0.3, "{c}");
+                // (The clamped eye goes through the yaw sweep's matrices: rounding, hence 1e-9.)
+                let (lo, hi) =
+                    (DVec3::new(0.25, 0.25, 0.4) - 1e-9, scene.size - DVec3::new(0.25, 0.25, 0.3) + 1e-9);
+                assert!(c.cmpge(lo).all() && c.cmple(hi).all(), "seed {seed}: {c}");
                 let nearest = centres.iter().map(|o| (o.1 - c).length()).fold(f64::INFINITY, f64::min);
                 if f.closeup {
                     near_close.push(nearest)

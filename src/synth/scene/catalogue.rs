@@ -131,10 +131,10 @@ pub(super) fn materials(rng: &mut Rng) -> Atlas {
                 ],
             },
             5..=9 => Pattern::Fabric { color: c },
-            10 => Pattern::Stripes { a: c, b: rand_color(rng, 30.0, 230.0), count: 8, vertical: false },
-            11 => Pattern::Checker { a: c, b: rand_color(rng, 30.0, 230.0), cells: 8 },
+            10 => Pattern::Stripes { a: c, b: rand_color(rng, 30.0, 230.0), count: 32, vertical: false },
+            11 => Pattern::Checker { a: c, b: rand_color(rng, 30.0, 230.0), cells: 16 },
             12..=14 => Pattern::Plain { color: c, noise: 2.0 },
-            15 => Pattern::Stripes { a: [230.0, 230.0, 225.0], b: c, count: 16, vertical: true },
+            15 => Pattern::Stripes { a: [230.0, 230.0, 225.0], b: c, count: 32, vertical: true },
             16..=19 => Pattern::Fabric {
                 color: [
                     rng.range(180.0, 250.0) as f32,

@@ -142,7 +142,9 @@ impl Scene {
         for kind in plan {
             scene.add_object(rng, kind, &mut next_id, &mut placed, true);
         }
-        let lighting = capture_lighting(rng);
+        // The reference capture's exposure: log-normal, σ = 0.25 (a rescan's is relative to it).
+        let log_gain = 0.25 * rng.normal();
+        let lighting = capture_lighting(rng, log_gain);
         let recon = Reconstruction::draw(rng, false, size * 0.5);
         let reference = ScanState {
             name: name.to_string(),
@@ -231,13 +233,15 @@ impl Scene {
 
     /// Derives rescan `name` from the reference state: some objects moved rigidly (always at least
     /// one large one when possible), some removed, a few added, the blanket deformed, the lighting
-    /// changed and highlights baked into wall cells.
+    /// changed and highlights baked into wall cells. `log_exposure`: the natural log of the ratio
+    /// of the rescan's exposure to the reference's ([`exposure_log_ratio`]).
     pub(crate) fn rescan(
         &mut self,
         rng: &mut Rng,
         reference: &ScanState,
         name: &str,
         next_id: &mut u32,
+        log_exposure: f64,
     ) -> ScanState {
         let mut placed = reference.placed.clone();
         let mut moved: Vec<(u32, DMat4)> = Vec::new();
@@ -342,7 +346,7 @@ impl Scene {
             .filter(|o| o.kind == Kind::Blanket)
             .map(|o| o.id)
             .collect();
-        let lighting = capture_lighting(rng);
+        let lighting = capture_lighting(rng, (reference.lighting.gain as f64).ln() + log_exposure);
         let mut highlights = Vec::new();
         for k in 0..1 + rng.below(3) as u32 {
             let wall = rng.below(4) as u32;
@@ -368,17 +372,33 @@ impl Scene {
     }
 }
 
-/// A capture's illumination, baked into its texture: global exposure (log-normal), white balance,
-/// a small offset and local shading (docs/synthetic.md).
-fn capture_lighting(rng: &mut Rng) -> Lighting {
-    let wb = 0.07;
-    // Log-normal exposure, σ = 0.38; one capture in eight is a factor ≈ 3 darker or brighter
-    // (RIO10's NSSD is 1 on more than 10% of the frames, with a median of 0.32).
-    let mut log_gain = 0.38 * rng.normal();
-    if rng.chance(0.12) {
-        let sign = if rng.chance(0.5) { 1.0 } else { -1.0 };
-        log_gain += sign * 1.1 * rng.range(0.85, 1.15);
+/// The log exposure ratio of a rescan to its reference for quantile `u` in `[0, 1]` and a sign
+/// (brighter or darker): `|log ratio|` is piecewise linear in `u` through (0, 0), (0.1, 0.1),
+/// (0.3, 0.45), (0.5, 0.66), (0.7, 0.9), (0.85, 1.23), (1, 1.6). A pure gain ratio `g` would give
+/// `NSSD = (1 − g)² / g = 2 (cosh ln g − 1)`; on the rendered pairs (clipping, white balance,
+/// shading, everything else that differs: ≈ 0.06 on its own) the NSSD above that base is about
+/// 0.55 of it (measured on the full preset, REALISM.md), so these put the frames' NSSD near
+/// RIO10's quantiles: 0.07 at `u = 0.1`, 0.32 at 0.5 and 1 (saturated, as on more than 10% of
+/// RIO10's val frames) from `u ≈ 0.85` on. The plan spreads `u` over the sequences
+/// (docs/synthetic.md).
+pub(crate) fn exposure_log_ratio(u: f64, brighter: bool) -> f64 {
+    const KNOTS: [(f64, f64); 7] =
+        [(0.0, 0.0), (0.1, 0.1), (0.3, 0.45), (0.5, 0.66), (0.7, 0.9), (0.85, 1.23), (1.0, 1.6)];
+    let u = u.clamp(0.0, 1.0);
+    let i = KNOTS.iter().position(|k| k.0 >= u).unwrap_or(KNOTS.len() - 1).max(1);
+    let ((u0, a), (u1, b)) = (KNOTS[i - 1], KNOTS[i]);
+    let m = a + (b - a) * (u - u0) / (u1 - u0);
+    if brighter {
+        m
+    } else {
+        -m
     }
+}
+
+/// A capture's illumination, baked into its texture: global exposure `exp(log_gain)`, white
+/// balance, a small offset and local shading (docs/synthetic.md).
+fn capture_lighting(rng: &mut Rng, log_gain: f64) -> Lighting {
+    let wb = 0.07;
     Lighting {
         gain: log_gain.exp() as f32,
         rgb_gain: [

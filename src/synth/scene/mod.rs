@@ -10,6 +10,7 @@
 
 mod catalogue;
 mod layout;
+pub(crate) use layout::exposure_log_ratio;
 mod mesh;
 pub(crate) mod recon;
 
@@ -121,7 +122,10 @@ mod tests {
             );
             assert!(kinds.iter().any(|k| k.is_large()));
             let mut next = scene.objects.iter().map(|o| o.id).max().unwrap() + 1;
-            let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next);
+            let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next, 0.3);
+            // The rescan's exposure is its reference's times the ratio it was given.
+            let ratio = r.lighting.gain as f64 / reference.lighting.gain as f64;
+            assert!((ratio - 0.3f64.exp()).abs() < 1e-5, "seed {seed}: exposure ratio {ratio}");
             assert!(!r.moved.is_empty());
             total_moved += r.moved.len();
             assert!(r.moved.iter().all(|(id, t)| {
@@ -136,5 +140,27 @@ mod tests {
             }));
         }
         assert!(total_moved >= 6, "{total_moved} rigid motions over 4 rescans");
+    }
+
+    /// The exposure law: zero at u = 0, through its knots, increasing, symmetric in the sign, and
+    /// a pure gain ratio of `exp(m)` has NSSD `2 (cosh m − 1)`: small at u = 0.1, about 0.45 at the
+    /// median (0.55 of it on rendered pairs, plus their base 0.06: RIO10's 0.32) and saturated
+    /// (≥ 1, so ≥ 0.6 on the renders) from u = 0.85 on.
+    #[test]
+    fn exposure_ratio_follows_its_quantile_law() {
+        let m = |u: f64| exposure_log_ratio(u, true);
+        assert_eq!(m(0.0), 0.0);
+        for (u, want) in [(0.1, 0.1), (0.5, 0.66), (0.85, 1.23), (1.0, 1.6)] {
+            assert!((m(u) - want).abs() < 1e-12, "m({u}) = {}", m(u));
+            assert_eq!(exposure_log_ratio(u, false), -m(u));
+        }
+        assert!((m(0.4) - 0.555).abs() < 1e-12, "between knots: {}", m(0.4));
+        let us: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
+        assert!(us.windows(2).all(|w| m(w[1]) > m(w[0])), "increasing");
+        let nssd = |x: f64| 2.0 * (x.cosh() - 1.0);
+        let base = |x: f64| 0.06 + 0.55 * nssd(x);
+        assert!(nssd(m(0.1)) < 0.02, "{}", nssd(m(0.1)));
+        assert!((0.27..0.37).contains(&base(m(0.5))), "{}", base(m(0.5)));
+        assert!(base(m(0.85)) >= 1.0, "{}", base(m(0.85)));
     }
 }
