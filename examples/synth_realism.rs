@@ -320,6 +320,8 @@ fn main() -> relocbench::Result<()> {
             let data = relocbench::dataset::Dataset::open(args.get(1).expect("sheet DATA OUT.png"))?;
             synth::write_contact_sheet(&data, args.get(2).expect("sheet DATA OUT.png").as_ref())
         }
-        Some(other) => panic!("unknown command {other}: trajectories, novelty, generate, vol, stats or sheet"),
+        Some(other) => {
+            panic!("unknown command {other}: trajectories, novelty, generate, vol, stats or sheet")
+        }
     }
 }

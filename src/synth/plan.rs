@@ -228,11 +228,12 @@ mod tests {
             .map(|j| {
                 let reference =
                     plan.jobs.iter().find(|r| r.scene == j.scene && r.split == Split::Train).unwrap();
-                let m = (j.state.lighting.gain as f64 / reference.state.lighting.gain as f64).ln().abs();
+                let l = (j.state.lighting.gain as f64 / reference.state.lighting.gain as f64).ln();
+                let m = if l > 0.0 { l / 1.35 } else { -l };
                 let (mut lo, mut hi) = (0.0, 1.0);
                 for _ in 0..60 {
                     let mid = 0.5 * (lo + hi);
-                    if scene::exposure_log_ratio(mid, true) < m {
+                    if -scene::exposure_log_ratio(mid, false) < m {
                         lo = mid
                     } else {
                         hi = mid

@@ -372,24 +372,24 @@ impl Scene {
     }
 }
 
-/// The log exposure ratio of a rescan to its reference for quantile `u` in `[0, 1]` and a sign
-/// (brighter or darker): `|log ratio|` is piecewise linear in `u` through (0, 0), (0.1, 0.1),
-/// (0.3, 0.45), (0.5, 0.66), (0.7, 0.9), (0.85, 1.23), (1, 1.6). A pure gain ratio `g` would give
-/// `NSSD = (1 − g)² / g = 2 (cosh ln g − 1)`; on the rendered pairs (clipping, white balance,
-/// shading, everything else that differs: ≈ 0.06 on its own) the NSSD above that base is about
-/// 0.55 of it (measured on the full preset, REALISM.md), so these put the frames' NSSD near
-/// RIO10's quantiles: 0.07 at `u = 0.1`, 0.32 at 0.5 and 1 (saturated, as on more than 10% of
-/// RIO10's val frames) from `u ≈ 0.85` on. The plan spreads `u` over the sequences
-/// (docs/synthetic.md).
+/// The log exposure ratio of a rescan to its reference for quantile `u` in `[0, 1]` and a sign:
+/// `m(u)` piecewise linear through (0, 0), (0.1, 0.1), (0.3, 0.35), (0.5, 0.51), (0.7, 0.69),
+/// (0.85, 0.95), (1, 1.3); a darker rescan gets `−m`, a brighter one `+1.35·m`. A pure gain ratio
+/// `g` gives `NSSD = (1 − g)² / g = 2 (cosh ln g − 1)`, which the darker pairs follow on top of the
+/// ≈ 0.06 NSSD of everything else that differs between two captures; a brighter capture clips
+/// its light surfaces, which leaves about 0.55 of that (measured on the full preset, REALISM.md),
+/// hence the factor. So the frames' NSSD lands near RIO10's quantiles: 0.07 at `u = 0.1`, 0.32 at
+/// 0.5, and 1 (saturated, as on more than 10% of RIO10's val frames) from `u ≈ 0.85` on. The plan
+/// spreads `u` over the frames of a split (docs/synthetic.md).
 pub(crate) fn exposure_log_ratio(u: f64, brighter: bool) -> f64 {
     const KNOTS: [(f64, f64); 7] =
-        [(0.0, 0.0), (0.1, 0.1), (0.3, 0.45), (0.5, 0.66), (0.7, 0.9), (0.85, 1.23), (1.0, 1.6)];
+        [(0.0, 0.0), (0.1, 0.1), (0.3, 0.35), (0.5, 0.51), (0.7, 0.69), (0.85, 0.95), (1.0, 1.3)];
     let u = u.clamp(0.0, 1.0);
     let i = KNOTS.iter().position(|k| k.0 >= u).unwrap_or(KNOTS.len() - 1).max(1);
     let ((u0, a), (u1, b)) = (KNOTS[i - 1], KNOTS[i]);
     let m = a + (b - a) * (u - u0) / (u1 - u0);
     if brighter {
-        m
+        1.35 * m
     } else {
         -m
     }

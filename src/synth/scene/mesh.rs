@@ -1,5 +1,5 @@
 //! Meshing a scan: the room's floor, ceiling and walls as 1 m texture cells, every object's parts
-//! as gridded boxes (0.3 m texture cells, pictures 0.5 m), the blanket as a folded cloth grid, into one textured,
+//! as gridded boxes (0.5 m texture cells), the blanket as a folded cloth grid, into one textured,
 //! instance-labelled [`Model`] with the scan's lighting baked into its atlas. Texture cells are
 //! tessellated into quads of at most [`STRUCTURE_QUAD`] (room) and [`OBJECT_QUAD`] (objects)
 //! metres, as dense as a 3RScan reconstruction (tens of thousands of triangles per room), and the
@@ -60,11 +60,8 @@ impl Scene {
                 self.blanket(&mut b, o, &m, scan.deform_seed);
                 continue;
             }
-            // Furniture texture cells of 0.3 m (1.2 mm texels: close-ups stay sharp), pictures
-            // one 0.5 m cell (their pattern does not repeat).
-            let cell = if o.kind == Kind::Picture { 0.5 } else { 0.3 };
             for part in &o.parts {
-                b.cuboid(&m, part.lo, part.hi, cell, o.id, part.slot);
+                b.cuboid(&m, part.lo, part.hi, 0.5, o.id, part.slot);
             }
         }
         let mut atlas = self.atlas.clone();

@@ -142,25 +142,28 @@ mod tests {
         assert!(total_moved >= 6, "{total_moved} rigid motions over 4 rescans");
     }
 
-    /// The exposure law: zero at u = 0, through its knots, increasing, symmetric in the sign, and
-    /// a pure gain ratio of `exp(m)` has NSSD `2 (cosh m − 1)`: small at u = 0.1, about 0.45 at the
-    /// median (0.55 of it on rendered pairs, plus their base 0.06: RIO10's 0.32) and saturated
-    /// (≥ 1, so ≥ 0.6 on the renders) from u = 0.85 on.
+    /// The exposure law: zero at u = 0, through its knots, increasing, brighter 1.35× darker, and
+    /// a pure gain ratio of `exp(m)` has NSSD `2 (cosh m − 1)`: small at u = 0.1, about 0.27 at the
+    /// median (plus the 0.06 base of the renders: RIO10's 0.32) and saturated (≥ 1 with the base)
+    /// from u = 0.85 on; for a brighter pair 0.55 of it (clipping) lands at the same values.
     #[test]
     fn exposure_ratio_follows_its_quantile_law() {
-        let m = |u: f64| exposure_log_ratio(u, true);
+        let m = |u: f64| -exposure_log_ratio(u, false);
         assert_eq!(m(0.0), 0.0);
-        for (u, want) in [(0.1, 0.1), (0.5, 0.66), (0.85, 1.23), (1.0, 1.6)] {
+        for (u, want) in [(0.1, 0.1), (0.5, 0.51), (0.85, 0.95), (1.0, 1.3)] {
             assert!((m(u) - want).abs() < 1e-12, "m({u}) = {}", m(u));
-            assert_eq!(exposure_log_ratio(u, false), -m(u));
+            assert!((exposure_log_ratio(u, true) - 1.35 * want).abs() < 1e-12);
         }
-        assert!((m(0.4) - 0.555).abs() < 1e-12, "between knots: {}", m(0.4));
+        assert!((m(0.4) - 0.43).abs() < 1e-12, "between knots: {}", m(0.4));
         let us: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
         assert!(us.windows(2).all(|w| m(w[1]) > m(w[0])), "increasing");
         let nssd = |x: f64| 2.0 * (x.cosh() - 1.0);
-        let base = |x: f64| 0.06 + 0.55 * nssd(x);
+        let dark = |u: f64| 0.06 + nssd(m(u));
+        let bright = |u: f64| 0.06 + 0.55 * nssd(exposure_log_ratio(u, true));
         assert!(nssd(m(0.1)) < 0.02, "{}", nssd(m(0.1)));
-        assert!((0.27..0.37).contains(&base(m(0.5))), "{}", base(m(0.5)));
-        assert!(base(m(0.85)) >= 1.0, "{}", base(m(0.85)));
+        for f in [dark, bright] {
+            assert!((0.27..0.37).contains(&f(0.5)), "{}", f(0.5));
+            assert!(f(0.85) >= 1.0, "{}", f(0.85));
+        }
     }
 }
