@@ -199,7 +199,26 @@ fn moved_objects_sit_where_their_transform_says() {
                     best = Some((n, pose, ids, d));
                 }
             }
-            let (n, pose, ids, depth) = best.unwrap();
+            let (_, pose, ids, depth) = best.unwrap();
+            // The object's interior pixels (all 8 neighbours the same instance): the two
+            // reconstructions' noise and misalignment move the silhouettes by a pixel or two, which
+            // on a small object is a large share of its pixels, and is not what this test is about.
+            let (w, h) = (ids.width as usize, ids.height as usize);
+            let interior: Vec<usize> = (0..ids.len())
+                .filter(|&i| {
+                    let (x, y) = (i % w, i / w);
+                    x > 0 && y > 0 && x + 1 < w && y + 1 < h && {
+                        let mut all = true;
+                        for dy in 0..3 {
+                            for dx in 0..3 {
+                                all &= ids.data[(y + dy - 1) * w + x + dx - 1] == m.instance;
+                            }
+                        }
+                        all
+                    }
+                })
+                .collect();
+            let n = interior.len();
             if n < 300 {
                 continue;
             }
@@ -210,21 +229,29 @@ fn moved_objects_sit_where_their_transform_says() {
             let alone = only_instance(reference, m.instance);
             let score = |p: &Pose| {
                 let (d2, ids2) = render(&renderer, &alone, p, &k);
-                let hits = (0..ids.len())
-                    .filter(|&i| {
-                        ids.data[i] == m.instance
-                            && ids2.data[i] == m.instance
-                            // The two captures' reconstructions differ by their noise (≤ 1.45 × 40 mm × 1.4
-                            // per axis each, σ ≈ 14–28 mm) and the rescan's residual misalignment
-                            // (15 mm, 0.7° standard deviations).
-                            && (depth.data[i] - d2.data[i]).abs() < 0.1
+                // Within 2 px: the rescan's residual misalignment (15 mm, 0.7° standard
+                // deviations) shifts a whole capture by a pixel or two at this resolution.
+                let hits = interior
+                    .iter()
+                    .filter(|&&i| {
+                        let (x, y) = ((i % w) as i64, (i / w) as i64);
+                        (-2..=2i64).any(|dy| {
+                            (-2..=2i64).any(|dx| {
+                                let (u, v) = (x + dx, y + dy);
+                                let inside = u >= 0 && v >= 0 && (u as usize) < w && (v as usize) < h;
+                                let j = (v.max(0) as usize) * w + u.max(0) as usize;
+                                // The two captures' reconstructions differ by their noise (σ ≈ 14–28 mm).
+                                inside
+                                    && ids2.data[j] == m.instance
+                                    && (depth.data[i] - d2.data[j]).abs() < 0.1
+                            })
+                        })
                     })
                     .count();
                 hits as f64 / n as f64
             };
             let s = score(&p_o);
-            // Not all: the two reconstructions' noise and misalignment move the silhouettes by a
-            // pixel or two, which counts on small objects.
+            // Not all: the reconstructions' noise moves surfaces by a few centimetres.
             assert!(s > 0.8, "{name} instance {}: only {s:.3} of its pixels match", m.instance);
             // Negative control: the untransformed pose does not.
             let s0 = score(&pose);

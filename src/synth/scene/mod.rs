@@ -161,7 +161,8 @@ mod tests {
         let dark = |u: f64| 0.06 + nssd(m(u));
         let bright = |u: f64| 0.06 + 0.55 * nssd(exposure_log_ratio(u, true));
         assert!(nssd(m(0.1)) < 0.02, "{}", nssd(m(0.1)));
-        for f in [dark, bright] {
+        let laws: [&dyn Fn(f64) -> f64; 2] = [&dark, &bright];
+        for f in laws {
             assert!((0.27..0.37).contains(&f(0.5)), "{}", f(0.5));
             assert!(f(0.85) >= 1.0, "{}", f(0.85));
         }
