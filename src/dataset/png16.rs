@@ -17,7 +17,9 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::image::{depth_to_mm, DepthImage, IdImage, Image};
+use crate::image::{DepthImage, IdImage, Image};
+#[cfg(test)]
+use crate::image::depth_to_mm;
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
 const DEPTH_LEVEL: u8 = 3;
@@ -27,11 +29,38 @@ const IDS_LEVEL: u8 = 1;
 
 /// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with zlib level `level`
 /// and the Up row filter, atomically (`crate::output`: on failure nothing is left). Errors: [`Error::Output`]
-/// when the file cannot be written.
+/// when the file cannot be written. (Tests and benchmarks of the settings; the writers below
+/// convert straight into the byte buffer.)
+#[cfg(test)]
 pub(crate) fn write_png16_with(path: &Path, w: u32, h: u32, data: &[u16], level: u8) -> Result<()> {
     assert_eq!(data.len(), w as usize * h as usize, "png16 data length must be w × h");
-    let mut encoded = Vec::new();
-    let mut enc = png::Encoder::new(&mut encoded, w, h);
+    with_buffers(|be, encoded| {
+        be.clear();
+        be.resize(2 * data.len(), 0);
+        for (b, v) in be.chunks_exact_mut(2).zip(data) {
+            b.copy_from_slice(&v.to_be_bytes());
+        }
+        encode_be(path, w, h, be, level, encoded)
+    })
+}
+
+/// The calling thread's two reused byte buffers (big-endian samples, encoded file): the
+/// generator writes a depth and an instance PNG per frame on each worker thread.
+fn with_buffers<T>(f: impl FnOnce(&mut Vec<u8>, &mut Vec<u8>) -> T) -> T {
+    thread_local! {
+        static BUFFERS: std::cell::RefCell<(Vec<u8>, Vec<u8>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    }
+    BUFFERS.with(|b| {
+        let (be, encoded) = &mut *b.borrow_mut();
+        f(be, encoded)
+    })
+}
+
+/// Encodes big-endian 16-bit samples `be` (`2·w·h` bytes) with zlib `level` and the Up filter
+/// into `encoded` (cleared first) and writes it to `path` atomically.
+fn encode_be(path: &Path, w: u32, h: u32, be: &[u8], level: u8, encoded: &mut Vec<u8>) -> Result<()> {
+    encoded.clear();
+    let mut enc = png::Encoder::new(&mut *encoded, w, h);
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Sixteen);
     enc.set_deflate_compression(match level {
@@ -44,27 +73,49 @@ pub(crate) fn write_png16_with(path: &Path, w: u32, h: u32, data: &[u16], level:
         other => Error::invalid(path.display().to_string(), other.to_string()),
     };
     let mut writer = enc.write_header().map_err(to_err)?;
-    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_be_bytes()).collect();
-    writer.write_image_data(&bytes).map_err(to_err)?;
+    writer.write_image_data(be).map_err(to_err)?;
     writer.finish().map_err(to_err)?;
-    crate::output::write_atomic_bytes(path, &encoded)
+    crate::output::write_atomic_bytes(path, encoded)
+}
+
+/// [`depth_to_mm`] without its libm `round` call, so the conversion loop vectorises: the same
+/// value for every `f32` (`z·1000` is exact in f64 with at most 34 significant bits, so adding ½
+/// and truncating rounds half away from zero exactly; NaN, ≤ 0, ∞ and ≥ 65534.5 mm give 0).
+#[inline(always)]
+fn mm_of(z: f32) -> u16 {
+    let x = z as f64 * 1000.0;
+    if x > 0.0 && x < 65534.5 {
+        (x + 0.5) as u16
+    } else {
+        0
+    }
 }
 
 /// Writes a depth image as the 16-bit millimetre PNG of docs/conventions.md (§1) with the settings above.
 pub(crate) fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
-    let mm: Vec<u16> = depth.data.iter().map(|&z| depth_to_mm(z)).collect();
-    write_png16_with(path, depth.width, depth.height, &mm, DEPTH_LEVEL)
+    with_buffers(|be, encoded| {
+        be.clear();
+        be.resize(2 * depth.data.len(), 0);
+        for (b, &z) in be.chunks_exact_mut(2).zip(&depth.data) {
+            b.copy_from_slice(&mm_of(z).to_be_bytes());
+        }
+        encode_be(path, depth.width, depth.height, be, DEPTH_LEVEL, encoded)
+    })
 }
 
 /// Writes an instance image as a 16-bit PNG with `IDS_LEVEL`; ids above 65535 are an error.
 pub(crate) fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
-    let mut v = Vec::with_capacity(ids.len());
-    for &id in &ids.data {
-        v.push(u16::try_from(id).map_err(|_| {
-            Error::invalid(path.display().to_string(), format!("instance id {id} does not fit 16 bits"))
-        })?);
+    if let Some(&id) = ids.data.iter().find(|&&id| id > u16::MAX as u32) {
+        return Err(Error::invalid(path.display().to_string(), format!("instance id {id} does not fit 16 bits")));
     }
-    write_png16_with(path, ids.width, ids.height, &v, IDS_LEVEL)
+    with_buffers(|be, encoded| {
+        be.clear();
+        be.resize(2 * ids.data.len(), 0);
+        for (b, &id) in be.chunks_exact_mut(2).zip(&ids.data) {
+            b.copy_from_slice(&(id as u16).to_be_bytes());
+        }
+        encode_be(path, ids.width, ids.height, be, IDS_LEVEL, encoded)
+    })
 }
 
 /// Decodes a 16-bit grayscale PNG into `buf` (resized to `2·w·h` bytes: the samples big-endian,
@@ -180,6 +231,47 @@ mod tests {
         write_png16_with(&ok, 2, 2, &[10, 20, 30, 40], 0).unwrap();
         assert_eq!(read_ids_png(&ok).unwrap().data, vec![10, 20, 30, 40]);
         assert_eq!(read_depth_png(&ok).unwrap().data, vec![0.01, 0.02, 0.03, 0.04]);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The writer's conversion equals `depth_to_mm` (the contract of docs/conventions.md) on edge
+    /// values, every half-millimetre boundary up to 65.535 m and random bit patterns; and the
+    /// written file reads back as those millimetres.
+    #[test]
+    fn writer_mm_equals_depth_to_mm() {
+        let mut edge = vec![0.0f32, -0.0, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 1e-30];
+        edge.extend([0.0005f32, 0.0004999, 0.0015, 65.5345, 65.5344, 65.535, 65.536, 1e9]);
+        for mm in 0..65536u32 {
+            let z = (mm as f64 + 0.5) / 1000.0;
+            edge.extend([z as f32, (z as f32).next_up(), (z as f32).next_down()]);
+        }
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            edge.push(f32::from_bits(x as u32));
+            edge.push((x >> 40) as f32 / (1u64 << 24) as f32 * 70.0);
+        }
+        let mut bad = 0;
+        for &z in &edge {
+            if mm_of(z) != depth_to_mm(z) {
+                bad += 1;
+            }
+        }
+        assert_eq!(bad, 0, "{bad} values convert differently");
+        // Negative control: rounding in f32 would not match everywhere.
+        let f32_round = |z: f32| if z > 0.0 && z < 65.5345 { (z * 1000.0 + 0.5) as u16 } else { 0 };
+        assert!(edge.iter().any(|&z| f32_round(z) != depth_to_mm(z)));
+        let dir = std::env::temp_dir().join(format!("relocbench-png-mm-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("d.png");
+        let depth = DepthImage::from_vec(4, 2, vec![0.0, 1.0005, 2.3454, 65.6, f32::NAN, 0.0004, 3.0, 0.5]);
+        write_depth_png(&path, &depth).unwrap();
+        let mut buf = Vec::new();
+        assert_eq!(decode_png16_into(&path, &mut buf).unwrap(), (4, 2));
+        let got: Vec<u16> = be_samples(&buf).collect();
+        assert_eq!(got, depth.data.iter().map(|&z| depth_to_mm(z)).collect::<Vec<_>>());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

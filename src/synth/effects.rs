@@ -2,7 +2,7 @@
 //! the true motion (per 8×8 tile), auto-exposure changes, vignetting and sensor noise.
 
 use crate::camera::{Intrinsics, Pose};
-use crate::image::{ColorImage, DepthImage, Image};
+use crate::image::{ColorImage, DepthImage};
 use crate::synth::rng::Rng;
 
 /// Per-frame exposure gains of a 30 Hz sequence: a slow random walk around a per-sequence level
@@ -23,6 +23,7 @@ pub(crate) fn exposures(rng: &mut Rng, n: usize) -> Vec<f32> {
         .collect()
 }
 
+#[cfg(test)]
 fn sample(img: &ColorImage, x: f32, y: f32) -> [f32; 3] {
     let w = img.width as i32;
     let h = img.height as i32;
@@ -49,18 +50,37 @@ pub(crate) const BLUR_TILE: usize = 8;
 /// Fraction of the 30 Hz frame interval the shutter is open (indoor light: long exposures).
 pub(crate) const EXPOSURE: f32 = 0.5;
 
+/// Reused buffers of the camera effects, one set per worker thread: a frame's worth each, so a
+/// sequence allocates (and the kernel zeroes) them once rather than per frame.
+#[derive(Default)]
+pub(crate) struct Buffers {
+    /// The sharp frame as interleaved RGB floats.
+    src: Vec<f32>,
+    /// The linear image: [`motion_blur`]'s output, blurred in place by [`optics`].
+    pub(crate) linear: Vec<[f32; 3]>,
+    /// [`optics`]' horizontal pass.
+    tmp: Vec<f32>,
+    /// [`expose`]'s per-channel gains, noise samples and tone-table indices of one row.
+    gains: Vec<f32>,
+    noise: Vec<f32>,
+    index: Vec<u32>,
+}
+
 /// Motion blur: the image is averaged along the motion during the exposure ([`EXPOSURE`] of the
 /// frame interval, centred on the frame; `prev`, `next` are the 30 Hz neighbours),
 /// `s = EXPOSURE / 2 · (u_next − u_prev)`, at most 16 px, where `u_prev`,
 /// `u_next` are a surface point (from the exact depth; pixels without depth use the frame's median
 /// depth) projected into the neighbouring frames. The motion is taken per [`BLUR_TILE`]² tile (the
 /// mean of `s` over every second pixel of the tile): camera motion makes it smooth, so the tile's
-/// `n` bilinear samples (one every ≤ 2 px) share their weights and run as vector loops over the
-/// tile's rows. Tiles moving less than a pixel are unchanged. Returns the blurred image and the
-/// mean blur length in pixels.
+/// `n = ⌈|s|/2⌉ + 2` bilinear samples (one every ≤ 2 px, at `s·(j/(n−1) − ½)`) share their
+/// weights. Their `4n` bilinear taps are merged into one small kernel over integer offsets (taps
+/// that land on the same offset add up; zero weights drop out), which runs as vector loops over
+/// the tile's rows; tiles at the image border clamp each tap's coordinates, as the per-pixel
+/// bilinear sample does. Tiles moving less than a pixel are unchanged. Writes the blurred image
+/// into `buf.linear` and returns the mean blur length in pixels.
 ///
-/// Measured on the 2-core VM, 540×960, one thread: ≈ 8 ms at a mean blur of 2.5 px; the per-pixel
-/// version this replaced took 110 ms (scalar bilinear samples, ≈ 25 ns each).
+/// Measured on the 2-core VM, 540×960, one thread: see BENCHMARKS.md ("Generator speed
+/// (session 6)"); the per-pixel version of session 4 took 110 ms.
 pub(crate) fn motion_blur(
     color: &ColorImage,
     depth: &DepthImage,
@@ -68,7 +88,42 @@ pub(crate) fn motion_blur(
     pose: &Pose,
     prev: &Pose,
     next: &Pose,
-) -> (Vec<[f32; 3]>, f64) {
+    buf: &mut Buffers,
+) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { motion_blur_avx2(color, depth, k, pose, prev, next, buf) };
+    }
+    motion_blur_impl(color, depth, k, pose, prev, next, buf)
+}
+
+/// [`motion_blur`] compiled for AVX2: the same element-wise f32 operations (Rust never contracts
+/// to FMA), so the same bits as the baseline build, in wider vectors.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn motion_blur_avx2(
+    color: &ColorImage,
+    depth: &DepthImage,
+    k: &Intrinsics,
+    pose: &Pose,
+    prev: &Pose,
+    next: &Pose,
+    buf: &mut Buffers,
+) -> f64 {
+    motion_blur_impl(color, depth, k, pose, prev, next, buf)
+}
+
+#[inline(always)]
+fn motion_blur_impl(
+    color: &ColorImage,
+    depth: &DepthImage,
+    k: &Intrinsics,
+    pose: &Pose,
+    prev: &Pose,
+    next: &Pose,
+    buf: &mut Buffers,
+) -> f64 {
     let (w, h) = (color.width as usize, color.height as usize);
     let to_prev = crate::camera::pixel_transfer(k, pose, prev, 1.0);
     let to_next = crate::camera::pixel_transfer(k, pose, next, 1.0);
@@ -95,13 +150,24 @@ pub(crate) fn motion_blur(
         let s = (e * (ub - ua), e * (vb - va));
         (za > 0.05 && zb > 0.05 && s.0.is_finite() && s.1.is_finite()).then_some(s)
     };
-    let mut src = vec![0.0f32; 3 * color.data.len()];
+    let src = &mut buf.src;
+    src.resize(3 * color.data.len(), 0.0);
     for (d, p) in src.chunks_exact_mut(3).zip(&color.data) {
-        d.copy_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32]);
+        d[0] = p[0] as f32;
+        d[1] = p[1] as f32;
+        d[2] = p[2] as f32;
     }
-    let mut out: Vec<[f32; 3]> = color.data.iter().map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]).collect();
+    let src = &src[..];
+    buf.linear.resize(color.data.len(), [0.0; 3]);
+    let out: &mut [f32] = buf.linear.as_flattened_mut();
+    let row_len = 3 * w;
     let mut total = 0.0f64;
     let mut acc = [0.0f32; 3 * BLUR_TILE];
+    // The merged kernel of one tile: (column offset, row offset, weight / n), gathered on a dense
+    // grid of offsets (|offset| ≤ 9: half of the longest blur plus the bilinear neighbour).
+    let mut cells: Vec<(isize, isize, f32)> = Vec::with_capacity(64);
+    const G: isize = 10;
+    let mut grid = [0.0f32; (2 * G * 2 * G) as usize];
     for ty in (0..h).step_by(BLUR_TILE) {
         let th = BLUR_TILE.min(h - ty);
         for tx in (0..w).step_by(BLUR_TILE) {
@@ -121,69 +187,86 @@ pub(crate) fn motion_blur(
             let len = raw.min(16.0);
             total += (len * (tw * th) as f32) as f64;
             if len < 1.0 {
+                for r in ty..ty + th {
+                    let i = r * row_len + 3 * tx;
+                    out[i..i + 3 * tw].copy_from_slice(&src[i..i + 3 * tw]);
+                }
                 continue;
             }
             let n = (len * 0.5).ceil() as usize + 2; // a bilinear sample every ≤ 2 px
             let (dx, dy) = (sx * len / raw, sy * len / raw);
-            let offsets: Vec<(f32, f32)> = (0..n)
-                .map(|j| {
-                    let t = j as f32 / (n - 1) as f32 - 0.5;
-                    (dx * t, dy * t)
-                })
-                .collect();
-            // Per sample: the integer offset and the four bilinear weights.
-            let taps: Vec<(isize, isize, [f32; 4])> = offsets
-                .iter()
-                .map(|&(ox, oy)| {
-                    let (fx0, fy0) = (ox.floor(), oy.floor());
-                    let (fx, fy) = (ox - fx0, oy - fy0);
-                    let wts = [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy];
-                    (fx0 as isize, fy0 as isize, wts)
-                })
-                .collect();
-            // Interior: every sample of the tile (and its bilinear neighbour) inside the image.
-            let inside = offsets.iter().all(|&(ox, oy)| {
-                let (x0, y0) = (tx as f32 + ox.floor(), ty as f32 + oy.floor());
-                x0 >= 0.0
-                    && y0 >= 0.0
-                    && x0 + tw as f32 + 1.0 <= (w - 1) as f32
-                    && y0 + th as f32 + 1.0 <= (h - 1) as f32
+            let inv_n = 1.0 / n as f32;
+            let (mut lo, mut hi) = ((G, G), (-G, -G));
+            for j in 0..n {
+                let t = j as f32 / (n - 1) as f32 - 0.5;
+                let (ox, oy) = (dx * t, dy * t);
+                let (fx0, fy0) = (ox.floor(), oy.floor());
+                let (fx, fy) = (ox - fx0, oy - fy0);
+                let (x0, y0) = (fx0 as isize, fy0 as isize);
+                lo = (lo.0.min(x0), lo.1.min(y0));
+                hi = (hi.0.max(x0 + 1), hi.1.max(y0 + 1));
+                let at = ((y0 + G) * 2 * G + x0 + G) as usize;
+                grid[at] += (1.0 - fx) * (1.0 - fy) * inv_n;
+                grid[at + 1] += fx * (1.0 - fy) * inv_n;
+                grid[at + 2 * G as usize] += (1.0 - fx) * fy * inv_n;
+                grid[at + 2 * G as usize + 1] += fx * fy * inv_n;
+            }
+            cells.clear();
+            for cy in lo.1..=hi.1 {
+                for cx in lo.0..=hi.0 {
+                    let g = &mut grid[((cy + G) * 2 * G + cx + G) as usize];
+                    if *g != 0.0 {
+                        cells.push((cx, cy, *g));
+                    }
+                    *g = 0.0;
+                }
+            }
+            // Interior: every tap of every pixel of the tile inside the image.
+            let inside = cells.iter().all(|&(ox, oy, _)| {
+                let (x0, y0) = (tx as isize + ox, ty as isize + oy);
+                x0 >= 0 && y0 >= 0 && x0 + tw as isize <= w as isize && y0 + th as isize <= h as isize
             });
             for r in ty..ty + th {
-                if inside {
+                let dst = &mut out[r * row_len + 3 * tx..r * row_len + 3 * (tx + tw)];
+                if inside && tw == BLUR_TILE {
+                    // Fixed-size rows: the compiler unrolls them into a few vector operations.
+                    acc.fill(0.0);
+                    for &(ox, oy, wt) in &cells {
+                        let at = ((r as isize + oy) as usize) * row_len + 3 * ((tx as isize + ox) as usize);
+                        let s: &[f32; 3 * BLUR_TILE] = src[at..at + 3 * BLUR_TILE].try_into().unwrap();
+                        for (a, &v) in acc.iter_mut().zip(s) {
+                            *a += wt * v;
+                        }
+                    }
+                    dst.copy_from_slice(&acc);
+                } else if inside {
                     let acc = &mut acc[..3 * tw];
                     acc.fill(0.0);
-                    let m = 3 * tw;
-                    for &(ox, oy, [w00, w01, w10, w11]) in &taps {
-                        let x0 = (tx as isize + ox) as usize;
-                        let y0 = (r as isize + oy) as usize;
-                        let top = 3 * (y0 * w + x0);
-                        let bot = top + 3 * w;
-                        let (t0, t1) = (&src[top..top + m], &src[top + 3..top + 3 + m]);
-                        let (b0, b1) = (&src[bot..bot + m], &src[bot + 3..bot + 3 + m]);
-                        for ((((a, &p), &q), &u), &v) in acc.iter_mut().zip(t0).zip(t1).zip(b0).zip(b1) {
-                            *a += w00 * p + w01 * q + w10 * u + w11 * v;
+                    for &(ox, oy, wt) in &cells {
+                        let at = ((r as isize + oy) as usize) * row_len + 3 * ((tx as isize + ox) as usize);
+                        for (a, &v) in acc.iter_mut().zip(&src[at..at + 3 * tw]) {
+                            *a += wt * v;
                         }
                     }
-                    for (c, px) in out[r * w + tx..r * w + tx + tw].iter_mut().enumerate() {
-                        *px = [acc[3 * c] / n as f32, acc[3 * c + 1] / n as f32, acc[3 * c + 2] / n as f32];
-                    }
+                    dst.copy_from_slice(acc);
                 } else {
-                    for c in tx..tx + tw {
+                    for (c, px) in dst.chunks_exact_mut(3).enumerate() {
                         let mut a = [0.0f32; 3];
-                        for &(ox, oy) in &offsets {
-                            let p = sample(color, c as f32 + ox, r as f32 + oy);
+                        for &(ox, oy, wt) in &cells {
+                            let x = (tx as isize + c as isize + ox).clamp(0, w as isize - 1) as usize;
+                            let y = (r as isize + oy).clamp(0, h as isize - 1) as usize;
+                            let p = &src[y * row_len + 3 * x..y * row_len + 3 * x + 3];
                             for k in 0..3 {
-                                a[k] += p[k];
+                                a[k] += wt * p[k];
                             }
                         }
-                        out[r * w + c] = a.map(|v| v / n as f32);
+                        px.copy_from_slice(&a);
                     }
                 }
             }
         }
     }
-    (out, total / color.len().max(1) as f64)
+    total / color.len().max(1) as f64
 }
 
 /// Median blur of [`optics`] at 540 px width, pixels, and the log-normal spread of its per-frame
@@ -194,35 +277,51 @@ pub(crate) const OPTICS_SPREAD: f64 = 0.8;
 /// The camera's optics and image processing: a separable Gaussian blur of standard deviation
 /// `sigma` pixels (lens, demosaicing and the phone's denoising soften real frames; without it
 /// the procedural textures would be far sharper than RIO10's, whose median variance of the
-/// Laplacian is 20). In place, clamped at the borders.
+/// Laplacian is 20), of `buf.linear` (`w × h`) in place, clamped at the borders.
 ///
 /// Both passes run over whole rows of interleaved RGB floats (the horizontal one as `2r + 1`
 /// shifted multiply-adds over the row's interior, the vertical one as multiply-adds of whole
-/// rows), which the compiler vectorises: ≈ 4 ms per 540×960 frame at σ = 0.55 px on the 2-core
-/// VM, against ≈ 28 ms for the per-pixel loop it replaced (`optics_matches_the_per_pixel_blur`
-/// keeps the two equal).
-pub(crate) fn optics(img: &mut [[f32; 3]], w: usize, h: usize, sigma: f32) {
+/// rows), which the compiler vectorises (an AVX2 build where the CPU has it: the same bits);
+/// `optics_matches_the_per_pixel_blur` keeps it equal to the per-pixel convolution.
+pub(crate) fn optics(buf: &mut Buffers, w: usize, h: usize, sigma: f32) {
     if sigma <= 0.0 || w == 0 || h == 0 {
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { optics_avx2(buf, w, h, sigma) };
+    }
+    optics_impl(buf, w, h, sigma)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn optics_avx2(buf: &mut Buffers, w: usize, h: usize, sigma: f32) {
+    optics_impl(buf, w, h, sigma)
+}
+
+#[inline(always)]
+fn optics_impl(buf: &mut Buffers, w: usize, h: usize, sigma: f32) {
     let k = gaussian(sigma);
     let r = k.len() / 2;
-    let flat: &mut [f32] = img.as_flattened_mut();
+    let flat: &mut [f32] = buf.linear.as_flattened_mut();
     let row_len = 3 * w;
-    let mut tmp = vec![0.0f32; flat.len()];
+    let tmp = &mut buf.tmp;
+    tmp.resize(flat.len(), 0.0);
     // Horizontal: interior columns by shifted row slices, the r columns at each end clamped.
     for (src, dst) in flat.chunks_exact(row_len).zip(tmp.chunks_exact_mut(row_len)) {
         if w > 2 * r {
             let n = 3 * (w - 2 * r);
             let out = &mut dst[3 * r..3 * r + n];
+            out.fill(0.0);
             for (j, &kv) in k.iter().enumerate() {
                 for (o, &v) in out.iter_mut().zip(&src[3 * j..3 * j + n]) {
                     *o += kv * v;
                 }
             }
         }
-        let edge: Vec<usize> = if w > 2 * r { (0..r).chain(w - r..w).collect() } else { (0..w).collect() };
-        for x in edge {
+        let edge = |x: usize, dst: &mut [f32]| {
             let mut a = [0.0f32; 3];
             for (j, &kv) in k.iter().enumerate() {
                 let xx = (x as isize + j as isize - r as isize).clamp(0, w as isize - 1) as usize;
@@ -231,6 +330,11 @@ pub(crate) fn optics(img: &mut [[f32; 3]], w: usize, h: usize, sigma: f32) {
                 }
             }
             dst[3 * x..3 * x + 3].copy_from_slice(&a);
+        };
+        if w > 2 * r {
+            (0..r).chain(w - r..w).for_each(|x| edge(x, dst));
+        } else {
+            (0..w).for_each(|x| edge(x, dst));
         }
     }
     // Vertical: each output row a weighted sum of whole rows (clamped at the top and bottom).
@@ -278,45 +382,128 @@ fn normal_table() -> &'static [f32; 4096] {
     })
 }
 
+/// Where the highlight shoulder of [`knee`] starts: 80 % of full scale.
+pub(crate) const KNEE: f32 = 0.8 * 255.0;
+
+/// The camera's tone curve: the identity up to [`KNEE`] (`k` = 204), above it a soft shoulder
+/// `k + (255 − k)·(1 − exp(−(x − k)/(255 − k)))` that leaves the knee with slope 1 (C¹),
+/// rises monotonically and approaches 255 only asymptotically, so bright surfaces keep their
+/// shading instead of clipping to white (a linear 255 becomes 236, 400 becomes 253).
+pub(crate) fn knee(x: f32) -> f32 {
+    if x <= KNEE {
+        x
+    } else {
+        let s = 255.0 - KNEE;
+        KNEE + s * (1.0 - (-(x - KNEE) / s).exp())
+    }
+}
+
+/// Steps per level of [`tone_table`]'s input grid.
+const TONE_STEPS: f32 = 16.0;
+/// Entries of [`tone_table`]: inputs up to 1024 levels (above, the output is 255).
+const TONE_LEN: usize = 1024 * TONE_STEPS as usize;
+
+/// `round(knee(x))` as a byte for `x` on a grid of 1/16 level: entry `i` holds the value for
+/// `x = (i + ½)/16`, and a last entry 255 stands for every input from 1024 up. Below the knee this is exactly `round(clamp(x, 0, 255))` for every `x` of
+/// the cell (the rounding boundaries `j + ½` are multiples of 1/16); above it the cell's middle
+/// stands for the cell (at most 1/32 level of input off, where the curve's slope is below 1).
+fn tone_table() -> &'static [u8; TONE_LEN + 1] {
+    static T: std::sync::OnceLock<Box<[u8; TONE_LEN + 1]>> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        let mut t = Box::new([255u8; TONE_LEN + 1]);
+        for (i, v) in t.iter_mut().enumerate().take(TONE_LEN) {
+            let x = (i as f32 + 0.5) / TONE_STEPS;
+            *v = (knee(x) + 0.5) as u8;
+        }
+        t
+    })
+}
+
 /// Exposure gain, vignetting (`1 − 0.25·r²`, r = distance from the centre over the half
-/// diagonal) and sensor noise after the camera's denoising (Gaussian, σ = 0.4 levels plus
-/// 0.08·√value; normals from a 4096-quantile table, 4 per random `u64`), quantised to RGBA8.
+/// diagonal), sensor noise after the camera's denoising (Gaussian, σ = 0.6 levels plus
+/// 0.12·√value; normals from a 4096-quantile table, 3 per random `u64`) and the tone curve
+/// [`knee`], quantised to RGBA8 (into `out`, `w × h` pixels).
 ///
 /// The noise level sets the floor of the variance of the Laplacian (docs/measures.md#frame-difficulty (§7)): white noise of σ
 /// per channel gives ≈ 20·(0.67σ)² on the grey image. σ ≈ 1.3 at mid-grey keeps that floor near 15,
 /// so plain walls and blurred frames fall under the texture-less threshold (33) as in RIO10;
 /// the previous σ ≈ 5.5 put every frame above 90.
-pub(crate) fn expose(linear: &[[f32; 3]], w: u32, h: u32, gain: f32, rng: &mut Rng) -> ColorImage {
+pub(crate) fn expose(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out: &mut Vec<[u8; 4]>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { expose_avx2(buf, w, h, gain, rng, out) };
+    }
+    expose_impl(buf, w, h, gain, rng, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn expose_avx2(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out: &mut Vec<[u8; 4]>) {
+    expose_impl(buf, w, h, gain, rng, out)
+}
+
+/// [`expose`] in three passes per row: the noise samples (table lookups), the arithmetic (vector
+/// loops) and the tone-table lookups.
+#[inline(always)]
+fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out: &mut Vec<[u8; 4]>) {
     let table = normal_table();
+    let tone = tone_table();
     let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
     let r2max = cx * cx + cy * cy;
-    let mut data = vec![[0u8, 0, 0, 255]; linear.len()];
-    for (r, (row, src)) in
-        data.chunks_mut(w.max(1) as usize).zip(linear.chunks(w.max(1) as usize)).enumerate()
-    {
+    let w = w.max(1) as usize;
+    debug_assert_eq!(buf.linear.len(), w * h as usize, "expose: the linear image must be w × h");
+    out.resize(buf.linear.len(), [0, 0, 0, 255]);
+    let Buffers { linear, gains, noise, index, .. } = buf;
+    gains.resize(3 * w, 0.0);
+    noise.resize(3 * w, 0.0);
+    index.resize(3 * w, 0);
+    for (r, (row, src)) in out.chunks_mut(w).zip(linear.chunks(w)).enumerate() {
+        let n = 3 * row.len();
         let dy2 = (r as f32 - cy).powi(2);
-        for (c, (out, p)) in row.iter_mut().zip(src).enumerate() {
+        for (c, g) in gains[..n].chunks_exact_mut(3).enumerate() {
             let r2 = ((c as f32 - cx).powi(2) + dy2) / r2max;
-            let g = gain * (1.0 - 0.25 * r2);
+            g.fill(gain * (1.0 - 0.25 * r2));
+        }
+        for z in noise[..n].chunks_exact_mut(3) {
             let bits = rng.next_u64();
-            for k in 0..3 {
-                let v = p[k] * g;
-                let sigma = 0.6 + 0.12 * v.max(0.0).sqrt();
-                let z = table[((bits >> (16 * k)) & 0xFFF) as usize];
-                // Clamped first, so `+ 0.5` and truncation round like `round()` (no libm call).
-                out[k] = ((v + sigma * z).clamp(0.0, 255.0) + 0.5) as u8;
+            for (k, z) in z.iter_mut().enumerate() {
+                *z = table[((bits >> (16 * k)) & 0xFFF) as usize];
             }
         }
+        for (((i, &p), &g), &z) in index[..n].iter_mut().zip(src.as_flattened()).zip(&gains[..n]).zip(&noise[..n]) {
+            let v = p * g;
+            let sigma = 0.6 + 0.12 * v.max(0.0).sqrt();
+            // Negative values and NaN give index 0 (`as` saturates); above the table, white.
+            *i = (((v + sigma * z) * TONE_STEPS) as i32).clamp(0, TONE_LEN as i32) as u32;
+        }
+        for (o, i) in row.iter_mut().zip(index[..n].chunks_exact(3)) {
+            *o = [tone[i[0] as usize], tone[i[1] as usize], tone[i[2] as usize], 255];
+        }
     }
-    Image::from_vec(w, h, data)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image::Image;
 
-    /// The tile's vector loop samples exactly as the per-pixel bilinear `sample` would, and a
-    /// still camera leaves the image unchanged.
+    /// [`motion_blur`] into fresh buffers: the blurred image and the mean blur length.
+    fn blur(color: &ColorImage, depth: &DepthImage, k: &Intrinsics, p: [&Pose; 3]) -> (Vec<[f32; 3]>, f64) {
+        let mut buf = Buffers::default();
+        let len = motion_blur(color, depth, k, p[0], p[1], p[2], &mut buf);
+        // The baseline build gives the same bits as the dispatched (AVX2) one, also into reused
+        // buffers that held another frame.
+        let mut again = Buffers { linear: vec![[7.0; 3]; 5], src: vec![1.0; 9], ..Default::default() };
+        let len2 = motion_blur_impl(color, depth, k, p[0], p[1], p[2], &mut again);
+        assert_eq!(len.to_bits(), len2.to_bits());
+        assert!(buf.linear.iter().zip(&again.linear).all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
+        (buf.linear, len)
+    }
+
+    /// The merged-kernel tile loop samples as the per-pixel bilinear `sample` would (interior and
+    /// border tiles, short and long, axis-aligned and oblique motions), and a still camera leaves
+    /// the image unchanged.
     #[test]
     fn tiled_blur_matches_per_pixel_sampling() {
         use glam::DMat4;
@@ -335,56 +522,65 @@ mod tests {
         );
         let depth = Image::filled(w, h, 2.0f32);
         let pose = Pose::IDENTITY;
-        let (still, len0) = motion_blur(&color, &depth, &k, &pose, &pose, &pose);
+        let (still, len0) = blur(&color, &depth, &k, [&pose, &pose, &pose]);
         assert_eq!(len0, 0.0);
         assert!(still.iter().zip(&color.data).all(|(a, b)| (0..3).all(|i| a[i] == b[i] as f32)));
-        // A pure sideways translation: the same motion at every pixel (plane at constant depth).
+        // A pure sideways translation: the same motion at every pixel (plane at constant depth),
+        // s = e·f·Δx/z.
         let e = 0.5 * EXPOSURE as f64;
-        let (ax, ay) = (0.8 / (e * 50.0 / 2.0), 0.1 / (e * 50.0 / 2.0));
-        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-ax / 2.0, 0.0, 0.0)));
-        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(ax / 2.0, ay, 0.0)));
-        let (blurred, len) = motion_blur(&color, &depth, &k, &pose, &prev, &next);
-        // s = e·f·Δx/z = 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
+        let moved = |sx: f64, sy: f64| {
+            let (bx, by) = (-sx / (e * 50.0 / 2.0), -sy / (e * 50.0 / 2.0));
+            let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-bx / 2.0, 0.0, 0.0)));
+            let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(bx / 2.0, by, 0.0)));
+            blur(&color, &depth, &k, [&pose, &prev, &next])
+        };
+        // 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
+        let (blurred, len) = moved(-0.8, -0.1);
         assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
-        // s = (−4, −1) px.
-        let (bx, by) = (4.0 / (e * 50.0 / 2.0), 1.0 / (e * 50.0 / 2.0));
-        let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-bx / 2.0, 0.0, 0.0)));
-        let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(bx / 2.0, by, 0.0)));
-        let (blurred2, len2) = motion_blur(&color, &depth, &k, &pose, &prev, &next);
-        let (sx, sy) = (-4.0f32, -1.0f32);
-        assert!((len2 - (sx as f64).hypot(sy as f64)).abs() < 1e-3, "{len2}");
-        let n = ((sx.hypot(sy) * 0.5).ceil() as usize) + 2;
-        let mut worst = 0.0f32;
-        for r in 0..h as usize {
-            for c in 0..w as usize {
-                let mut a = [0.0f32; 3];
-                for j in 0..n {
-                    let t = j as f32 / (n - 1) as f32 - 0.5;
-                    let p = sample(&color, c as f32 + sx * t, r as f32 + sy * t);
+        assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
+        for (sx, sy) in [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)] {
+            let (blurred2, len2) = moved(sx as f64, sy as f64);
+            let (sx, sy, len) = if sx.hypot(sy) > 16.0 {
+                let f = 16.0 / sx.hypot(sy);
+                (sx * f, sy * f, 16.0)
+            } else {
+                (sx, sy, sx.hypot(sy))
+            };
+            assert!((len2 - len as f64).abs() < 1e-3, "{len2}");
+            let n = ((len * 0.5).ceil() as usize) + 2;
+            let mut worst = 0.0f32;
+            for r in 0..h as usize {
+                for c in 0..w as usize {
+                    let mut a = [0.0f32; 3];
+                    for j in 0..n {
+                        let t = j as f32 / (n - 1) as f32 - 0.5;
+                        let p = sample(&color, c as f32 + sx * t, r as f32 + sy * t);
+                        for i in 0..3 {
+                            a[i] += p[i] / n as f32;
+                        }
+                    }
                     for i in 0..3 {
-                        a[i] += p[i] / n as f32;
+                        worst = worst.max((a[i] - blurred2[r * w as usize + c][i]).abs());
                     }
                 }
-                for i in 0..3 {
-                    worst = worst.max((a[i] - blurred2[r * w as usize + c][i]).abs());
-                }
             }
+            assert!(worst < 1e-3, "s = ({sx}, {sy}): tiled blur differs from per-pixel sampling by {worst}");
+            // Negative control: the blurred image is not the sharp one.
+            let diff: f32 =
+                blurred2.iter().zip(&color.data).map(|(a, b)| (a[0] - b[0] as f32).abs()).sum::<f32>()
+                    / (w * h) as f32;
+            assert!(diff > 10.0, "{diff}");
         }
-        assert!(worst < 1e-3, "tiled blur differs from per-pixel sampling by {worst}");
-        // Negative control: the blurred image is not the sharp one.
-        let diff: f32 =
-            blurred2.iter().zip(&color.data).map(|(a, b)| (a[0] - b[0] as f32).abs()).sum::<f32>()
-                / (w * h) as f32;
-        assert!(diff > 10.0, "{diff}");
-        assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
     }
 
     /// The row-sliced blur equals the per-pixel clamped convolution (f64 reference), on images
-    /// narrower and wider than the kernel; the blur is not the identity (negative control).
+    /// narrower and wider than the kernel, in reused buffers; the AVX2 and baseline builds agree
+    /// bit for bit; the blur is not the identity (negative control).
     #[test]
     fn optics_matches_the_per_pixel_blur() {
         let mut rng = Rng::new(11);
-        for (w, h, sigma) in [(37usize, 23usize, 0.55f32), (64, 48, 1.3), (3, 5, 1.0), (9, 1, 2.0)] {
+        let mut buf = Buffers::default();
+        for (w, h, sigma) in [(37usize, 23usize, 0.55f32), (64, 48, 1.3), (3, 5, 1.0), (9, 1, 2.0), (40, 30, 0.3)] {
             let img: Vec<[f32; 3]> = (0..w * h)
                 .map(|_| {
                     [rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32]
@@ -395,8 +591,12 @@ mod tests {
             let at = |x: isize, y: isize| {
                 img[y.clamp(0, h as isize - 1) as usize * w + x.clamp(0, w as isize - 1) as usize]
             };
-            let mut got = img.clone();
-            optics(&mut got, w, h, sigma);
+            buf.linear = img.clone();
+            optics(&mut buf, w, h, sigma);
+            let got = buf.linear.clone();
+            buf.linear = img.clone();
+            optics_impl(&mut buf, w, h, sigma);
+            assert!(got.iter().zip(&buf.linear).all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
             let mut worst = 0.0f64;
             let mut moved = 0.0f64;
             for y in 0..h as isize {
@@ -419,6 +619,74 @@ mod tests {
             assert!(worst < 1e-3, "{w}×{h}, σ {sigma}: differs by {worst}");
             assert!(moved / (w * h * 3) as f64 > 1.0, "{w}×{h}: blur changed nothing");
         }
+    }
+
+    /// The highlight knee: the identity up to 204, C¹ there, strictly increasing, below both 255
+    /// and its input above the knee, and approaching 255 (f64 reference of the formula).
+    #[test]
+    fn knee_is_a_soft_monotone_shoulder() {
+        assert_eq!(KNEE, 204.0);
+        for i in 0..=2040 {
+            let x = i as f32 / 10.0;
+            assert_eq!(knee(x), x, "identity below the knee at {x}");
+        }
+        // C¹ at the knee: one-sided slopes both 1 (and the value continuous).
+        let d = 1e-2f32;
+        let right = (knee(KNEE + d) - knee(KNEE)) / d;
+        let left = (knee(KNEE) - knee(KNEE - d)) / d;
+        assert!((right - 1.0).abs() < 1e-3 && (left - 1.0).abs() < 1e-3, "{left} {right}");
+        let mut last = knee(KNEE);
+        // Up to 600 levels above the knee (beyond, 255 − 51·e^(−u/51) is 255 in f32, for an
+        // input of 950 and more).
+        for i in 1..=12000 {
+            let x = KNEE + i as f32 * 0.05;
+            let y = knee(x);
+            let want = 204.0 + 51.0 * (1.0 - (-(x as f64 - 204.0) / 51.0).exp());
+            assert!((y as f64 - want).abs() < 1e-3, "{x}: {y} vs {want}");
+            // Strictly increasing while the step is several f32 ulps, never decreasing.
+            assert!(y > last || (x > 450.0 && y == last), "not increasing at {x}");
+            assert!(y < 255.0 && y <= x, "{x} → {y}");
+            last = y;
+        }
+        assert!((knee(255.0) - 236.24).abs() < 0.01, "{}", knee(255.0));
+        assert!(knee(600.0) > 254.9);
+        // Negative control: a hard clip would fail the slope test.
+        let clip = |x: f32| x.min(255.0);
+        assert!(clip(260.0) == 255.0 && knee(260.0) < 255.0);
+    }
+
+    /// The byte tone table is `round(knee(x))`: exact below the knee on a fine grid of inputs,
+    /// within one level above it; the exposure of a bright flat field keeps it below white.
+    #[test]
+    fn tone_table_rounds_the_knee() {
+        let t = tone_table();
+        let lookup = |x: f32| t[((x * TONE_STEPS) as i32).clamp(0, TONE_LEN as i32) as usize];
+        for i in -100..40000 {
+            let x = i as f32 * 0.00731;
+            let want = (knee(x).clamp(0.0, 255.0) + 0.5) as u8;
+            let got = lookup(x);
+            if x < KNEE {
+                assert_eq!(got, want, "{x}");
+            } else {
+                assert!(got.abs_diff(want) <= 1, "{x}: {got} vs {want}");
+            }
+        }
+        assert_eq!(lookup(f32::NAN), 0);
+        assert_eq!(lookup(1e9), 255);
+        // A light wall exposed ×1.5 (linear 300): shaded at ≈ 247, not clipped.
+        let mut buf = Buffers { linear: vec![[200.0; 3]; 64 * 48], ..Default::default() };
+        let mut out = Vec::new();
+        expose(&mut buf, 64, 48, 1.5, &mut Rng::new(1), &mut out);
+        let centre = out[24 * 64 + 32][0];
+        assert!((240..=250).contains(&centre), "{centre}");
+        assert!(out.iter().all(|p| p[0] < 255 && p[3] == 255));
+        // The baseline build gives the same bytes as the dispatched one, on a varied image.
+        let mut rng = Rng::new(5);
+        buf.linear = (0..64 * 48).map(|_| [0, 1, 2].map(|_| rng.range(-20.0, 700.0) as f32)).collect();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        expose(&mut buf, 64, 48, 1.2, &mut Rng::new(2), &mut a);
+        expose_impl(&mut buf, 64, 48, 1.2, &mut Rng::new(2), &mut b);
+        assert!(a == b && a.iter().any(|p| p[0] == 255) && a.iter().any(|p| p[1] == 0));
     }
 
     #[test]

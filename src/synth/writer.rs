@@ -51,71 +51,82 @@ pub fn generate_on(
     let mut done = 0;
     let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
     progress(0, total);
-    for job in jobs.iter().filter(|j| wanted(j)) {
-        let frames = job.frames;
-        let scene = &scenes[job.scene];
-        let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        let mut model = scene.build_model(&job.state);
-        write_model(&dir, &mut model)?;
-        write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
-        let gpu_model = renderer.upload(&model)?;
-        let (poses30, exposure30) = job_trajectory(config, &scenes, &jobs, job);
-        let poses: Vec<Pose> = (0..frames).map(|i| poses30[i * stride]).collect();
-        let exposure: Vec<f32> = (0..frames).map(|i| exposure30[i * stride]).collect();
-        // Render batch b+1 on a second thread while the CPU applies the camera effects to batch b
-        // and encodes it (on lavapipe both are CPU work; overlapping them fills the idle gaps).
-        std::thread::scope(|scope| -> Result<()> {
-            let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(usize, Vec<FrameImages>)>>(1);
-            let (renderer, gpu_model, poses, k) = (&renderer, &gpu_model, &poses, &job.intrinsics);
-            let poses30 = &poses30;
-            scope.spawn(move || {
-                for start in (0..frames).step_by(BATCH) {
-                    let end = (start + BATCH).min(frames);
-                    let images = renderer
-                        .render_batch(gpu_model, &poses[start..end], k, Targets::ALL)
-                        .and_then(|batch| renderer.read_batch(&batch));
-                    // A closed channel means the writer failed: stop rendering.
-                    if tx.send(images.map(|im| (start, im))).is_err() {
-                        break;
-                    }
+    // A second thread prepares the next sequence (its model built and written, its trajectory)
+    // while this one renders and writes the current one's frames: each sequence depends only on
+    // its own random streams, so the order of the work does not change the output.
+    std::thread::scope(|outer| -> Result<()> {
+        let (ptx, prx) = std::sync::mpsc::sync_channel::<Result<Prepared>>(0);
+        let (scenes, jobs) = (&scenes, &jobs);
+        outer.spawn(move || {
+            for job in jobs.iter().filter(|j| wanted(j)) {
+                // A closed channel means the writer failed: stop preparing.
+                if ptx.send(prepare(config, scenes, jobs, job, out)).is_err() {
+                    break;
                 }
-            });
-            for msg in rx {
-                let (start, images) = msg?;
-                let n = images.len();
-                images
-                    .into_par_iter()
-                    .enumerate()
-                    .map(|(j, img)| {
-                        let i = start + j;
-                        let ctx = FrameCtx {
-                            dir: &dir,
-                            index: i,
-                            k,
-                            poses30,
-                            at30: i * stride,
-                            gain: exposure[i],
-                            seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
-                            instances: job.split != Split::Test,
-                        };
-                        write_frame(&ctx, img)
-                    })
-                    .collect::<Result<Vec<()>>>()?;
-                done += n;
-                progress(done, total);
             }
-            Ok(())
-        })?;
-        if job.split == Split::Val {
-            gt.extend(
-                poses
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (format!("{}/{}", job.state.name, frame_stem(i as u32)), Some(*p))),
-            );
+        });
+        for (job, prepared) in jobs.iter().filter(|j| wanted(j)).zip(prx) {
+            let Prepared { dir, model, poses30, exposure30 } = prepared?;
+            let frames = job.frames;
+            let gpu_model = renderer.upload(&model)?;
+            drop(model);
+            let poses: Vec<Pose> = (0..frames).map(|i| poses30[i * stride]).collect();
+            let exposure: Vec<f32> = (0..frames).map(|i| exposure30[i * stride]).collect();
+            // Render batch b+1 on a second thread while the CPU applies the camera effects to batch
+            // b and encodes it (on lavapipe both are CPU work; overlapping them fills the idle gaps).
+            std::thread::scope(|scope| -> Result<()> {
+                let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(usize, Vec<FrameImages>)>>(1);
+                let (renderer, gpu_model, poses, k) = (&renderer, &gpu_model, &poses, &job.intrinsics);
+                let poses30 = &poses30;
+                scope.spawn(move || {
+                    for start in (0..frames).step_by(BATCH) {
+                        let end = (start + BATCH).min(frames);
+                        let images = renderer
+                            .render_batch(gpu_model, &poses[start..end], k, Targets::ALL)
+                            .and_then(|batch| renderer.read_batch(&batch));
+                        // A closed channel means the writer failed: stop rendering.
+                        if tx.send(images.map(|im| (start, im))).is_err() {
+                            break;
+                        }
+                    }
+                });
+                for msg in rx {
+                    let (start, images) = msg?;
+                    let n = images.len();
+                    images
+                        .into_par_iter()
+                        .enumerate()
+                        .map(|(j, img)| {
+                            let i = start + j;
+                            let ctx = FrameCtx {
+                                dir: &dir,
+                                index: i,
+                                k,
+                                poses30,
+                                at30: i * stride,
+                                gain: exposure[i],
+                                seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
+                                instances: job.split != Split::Test,
+                            };
+                            write_frame(&ctx, img)
+                        })
+                        .collect::<Result<Vec<()>>>()?;
+                    done += n;
+                    progress(done, total);
+                }
+                Ok(())
+            })?;
+            if job.split == Split::Val {
+                gt.extend(
+                    poses
+                        .iter()
+                        .enumerate()
+                        .map(|(i, p)| (format!("{}/{}", job.state.name, frame_stem(i as u32)), Some(*p))),
+                );
+            }
         }
-    }
+        Ok(())
+    })?;
     write_predictions(out.join("GT_RIO10.txt"), &gt)?;
     Ok(SynthSummary {
         root: out.to_path_buf(),
@@ -125,6 +136,27 @@ pub fn generate_on(
         rigid_motions: db.references.iter().flat_map(|r| &r.scans).map(|s| s.rigid.len()).sum(),
         removed: db.references.iter().flat_map(|r| &r.scans).map(|s| s.removed.len()).sum(),
     })
+}
+
+/// A sequence ready for rendering: its directory (model files and `camera.yaml` written), its
+/// model, and its 30 Hz trajectory and exposure gains.
+struct Prepared {
+    dir: std::path::PathBuf,
+    model: crate::model::Model,
+    poses30: Vec<Pose>,
+    exposure30: Vec<f32>,
+}
+
+/// Builds `job`'s model, writes its model files and `camera.yaml` under `out`, and generates its
+/// trajectory.
+fn prepare(config: &SynthConfig, scenes: &[crate::synth::scene::Scene], jobs: &[Job], job: &Job, out: &Path) -> Result<Prepared> {
+    let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut model = scenes[job.scene].build_model(&job.state);
+    write_model(&dir, &mut model)?;
+    write_camera_yaml(&dir.join("camera.yaml"), &job.intrinsics)?;
+    let (poses30, exposure30) = job_trajectory(config, scenes, jobs, job);
+    Ok(Prepared { dir, model, poses30, exposure30 })
 }
 
 /// The 30 Hz trajectory of `job` and its per-frame exposure gains, from the job's own random
@@ -180,18 +212,21 @@ fn write_frame(ctx: &FrameCtx, img: FrameImages) -> Result<()> {
     let pose = ctx.poses30[j];
     let prev = ctx.poses30[j.saturating_sub(1)];
     let next = ctx.poses30[(j + 1).min(ctx.poses30.len() - 1)];
-    let (mut blurred, _) = effects::motion_blur(&color, &depth, ctx.k, &pose, &prev, &next);
-    let mut rng = Rng::new(ctx.seed);
-    // Focus and processing vary from frame to frame (log-normal around OPTICS_SIGMA).
-    let sigma = effects::OPTICS_SIGMA * (effects::OPTICS_SPREAD * rng.normal()).exp() as f32;
-    effects::optics(
-        &mut blurred,
-        color.width as usize,
-        color.height as usize,
-        sigma * ctx.k.width as f32 / 540.0,
-    );
-    let shot = effects::expose(&blurred, color.width, color.height, ctx.gain, &mut rng);
-    write_jpeg(&stem.with_extension("color.jpg"), &shot)?;
+    // The worker thread's frame buffers, reused from frame to frame.
+    thread_local! {
+        static BUFFERS: std::cell::RefCell<(effects::Buffers, Vec<[u8; 4]>, Vec<u8>)> =
+            std::cell::RefCell::new(Default::default());
+    }
+    BUFFERS.with(|b| -> Result<()> {
+        let (buf, shot, jpeg) = &mut *b.borrow_mut();
+        effects::motion_blur(&color, &depth, ctx.k, &pose, &prev, &next, buf);
+        let mut rng = Rng::new(ctx.seed);
+        // Focus and processing vary from frame to frame (log-normal around OPTICS_SIGMA).
+        let sigma = effects::OPTICS_SIGMA * (effects::OPTICS_SPREAD * rng.normal()).exp() as f32;
+        effects::optics(buf, color.width as usize, color.height as usize, sigma * ctx.k.width as f32 / 540.0);
+        effects::expose(buf, color.width, color.height, ctx.gain, &mut rng, shot);
+        write_jpeg(&stem.with_extension("color.jpg"), shot, color.width, color.height, jpeg)
+    })?;
     write_pose_txt(&stem.with_extension("pose.txt"), &pose)?;
     png16::write_depth_png(&stem.with_extension("rendered.depth.png"), &depth)?;
     if ctx.instances {
@@ -223,19 +258,20 @@ fn write_readme(path: &Path, config: &SynthConfig, stride: usize, jobs: &[Job]) 
     crate::output::write_atomic_bytes(path, s.as_bytes())
 }
 
-/// Writes the colour frame as a quality-92 JPEG with `jpeg-encoder` (SIMD; 15 ms per 540×960
-/// frame on the 2-core VM against 29 ms with the `image` crate's encoder).
-fn write_jpeg(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
-    let (w, h) = (u16::try_from(img.width), u16::try_from(img.height));
-    let (Ok(w), Ok(h)) = (w, h) else {
+/// Writes the colour frame (`w × h` RGBA pixels) as a quality-92 JPEG with `jpeg-encoder` (SIMD;
+/// 15 ms per 540×960 frame on the 2-core VM against 29 ms with the `image` crate's encoder),
+/// encoded into `buf` (reused) and written atomically.
+fn write_jpeg(path: &Path, img: &[[u8; 4]], w: u32, h: u32, buf: &mut Vec<u8>) -> Result<()> {
+    let (Ok(w), Ok(h)) = (u16::try_from(w), u16::try_from(h)) else {
         return Err(Error::invalid(path.display().to_string(), "image too large for JPEG (> 65535 px)"));
     };
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let enc = jpeg_encoder::Encoder::new(std::io::BufWriter::new(file), 92);
-    enc.encode(bytemuck::cast_slice(&img.data), w, h, jpeg_encoder::ColorType::Rgba).map_err(|e| match e {
-        jpeg_encoder::EncodingError::IoError(io) => Error::io(path, io),
+    buf.clear();
+    let enc = jpeg_encoder::Encoder::new(&mut *buf, 92);
+    enc.encode(bytemuck::cast_slice(img), w, h, jpeg_encoder::ColorType::Rgba).map_err(|e| match e {
+        jpeg_encoder::EncodingError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
-    })
+    })?;
+    crate::output::write_atomic_bytes(path, buf)
 }
 
 /// Writes the sequence's model files (`mesh.obj`, `mesh.refined.mtl`, `mesh.refined_0.png`,
@@ -272,4 +308,103 @@ fn write_texture_png(path: &Path, img: &crate::image::ColorImage) -> Result<()> 
     writer.write_image_data(&rgb).map_err(to_err)?;
     writer.finish().map_err(to_err)?;
     crate::output::write_atomic_bytes(path, &encoded)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::SynthSize;
+
+    /// This thread's CPU time, ns (`CLOCK_THREAD_CPUTIME_ID`: timings that a shared machine's
+    /// other processes do not inflate much).
+    fn cpu_ns() -> u64 {
+        extern "C" {
+            fn clock_gettime(clock: i32, ts: *mut [i64; 2]) -> i32;
+        }
+        let mut ts = [0i64; 2];
+        // SAFETY: `ts` is a valid `struct timespec` (two 64-bit fields on Linux x86-64/aarch64);
+        // clock 3 is CLOCK_THREAD_CPUTIME_ID.
+        let ok = unsafe { clock_gettime(3, &mut ts) } == 0;
+        if ok {
+            ts[0] as u64 * 1_000_000_000 + ts[1] as u64
+        } else {
+            0
+        }
+    }
+
+    /// Median thread-CPU milliseconds of `f` over 9 runs.
+    fn median_ms(mut f: impl FnMut()) -> f64 {
+        let mut t: Vec<f64> = (0..9)
+            .map(|_| {
+                let s = cpu_ns();
+                f();
+                (cpu_ns() - s) as f64 * 1e-6
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t[4]
+    }
+
+    /// Per-stage timings of one frame of a generated `small` dataset (seed 1) at
+    /// `RELOCBENCH_STAGE_DIR`; `cargo test --release --lib stage_timings -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn stage_timings() {
+        let Ok(root) = std::env::var("RELOCBENCH_STAGE_DIR") else { return };
+        let root = Path::new(&root);
+        let config = SynthConfig { seed: 1, size: SynthSize::Small, ..Default::default() };
+        let p = plan(&config).unwrap();
+        let job = p.jobs.iter().find(|j| j.state.name == "seq01_02").unwrap();
+        let (poses30, exposure30) = job_trajectory(&config, &p.scenes, &p.jobs, job);
+        let dir = root.join("seq01/seq01_02");
+        let tmp = std::env::temp_dir().join(format!("relocbench-stage-{}", std::process::id()));
+        std::fs::create_dir_all(&tmp).unwrap();
+        for i in [5usize, 20, 40] {
+            let stem = dir.join(frame_stem(i as u32));
+            let color = crate::image::ColorImage::load(stem.with_extension("color.jpg")).unwrap();
+            let depth = crate::image::DepthImage::load_png_mm(stem.with_extension("rendered.depth.png")).unwrap();
+            let ids = crate::image::IdImage::load_png16(stem.with_extension("instances.png")).unwrap();
+            let j = i * p.stride;
+            let (pose, prev, next) = (poses30[j], poses30[j.saturating_sub(1)], poses30[(j + 1).min(poses30.len() - 1)]);
+            let k = &job.intrinsics;
+            let (w, h) = (color.width, color.height);
+            let mut buf = effects::Buffers::default();
+            let len = effects::motion_blur(&color, &depth, k, &pose, &prev, &next, &mut buf);
+            let t_blur = median_ms(|| {
+                effects::motion_blur(&color, &depth, k, &pose, &prev, &next, &mut buf);
+            });
+            let blurred = buf.linear.clone();
+            let t_optics = median_ms(|| {
+                buf.linear.copy_from_slice(&blurred);
+                effects::optics(&mut buf, w as usize, h as usize, 0.55);
+            });
+            let t_copy = median_ms(|| buf.linear.copy_from_slice(&blurred));
+            let mut shot = Vec::new();
+            let t_expose = median_ms(|| effects::expose(&mut buf, w, h, exposure30[j], &mut Rng::new(3), &mut shot));
+            let mut jbuf = Vec::new();
+            let t_jpeg = median_ms(|| write_jpeg(&tmp.join("a.jpg"), &shot, w, h, &mut jbuf).unwrap());
+            let t_depth = median_ms(|| png16::write_depth_png(&tmp.join("d.png"), &depth).unwrap());
+            let t_ids = median_ms(|| png16::write_ids_png(&tmp.join("i.png"), &ids).unwrap());
+            let t_dec = median_ms(|| {
+                std::hint::black_box(crate::image::DepthImage::load_png_mm(tmp.join("d.png")).unwrap());
+            });
+            let size = std::fs::metadata(tmp.join("d.png")).unwrap().len();
+            let mm: Vec<u16> = depth.data.iter().map(|&z| crate::image::depth_to_mm(z)).collect();
+            for level in [1u8, 2, 3] {
+                let t_enc = median_ms(|| png16::write_png16_with(&tmp.join("l.png"), w, h, &mm, level).unwrap());
+                let t_dec = median_ms(|| {
+                    std::hint::black_box(crate::image::DepthImage::load_png_mm(tmp.join("l.png")).unwrap());
+                });
+                let size = std::fs::metadata(tmp.join("l.png")).unwrap().len();
+                println!("  depth zlib {level}: {} KB, encode {t_enc:.1} ms, decode {t_dec:.2} ms", size / 1000);
+            }
+            println!(
+                "frame {i}: blur {len:.2} px {t_blur:.1} ms, optics {:.1} ms, expose {t_expose:.1} ms, jpeg {t_jpeg:.1} ms, \
+                 depth png {t_depth:.1} ms ({} KB, decode {t_dec:.2} ms), ids png {t_ids:.1} ms",
+                t_optics - t_copy,
+                size / 1000
+            );
+        }
+        std::fs::remove_dir_all(&tmp).ok();
+    }
 }
