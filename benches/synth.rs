@@ -2,7 +2,7 @@
 //!
 //! `cargo bench --bench synth` generates the `small` preset once (timed: frames written per second),
 //! then benchmarks decoding one of its 540×960 depth PNGs. (The comparison of PNG encoder settings
-//! that chose zlib 3 + Up is in BENCHMARKS.md; the settings became internal to the crate's one
+//! that chose zlib + Up is in BENCHMARKS.md; the settings became internal to the crate's one
 //! 16-bit PNG writer.)
 //! `RELOCBENCH_BENCH_SMALL_FRAMES=N` shortens the one-shot generation (CI smoke runs).
 
@@ -59,7 +59,7 @@ fn decode(c: &mut Criterion) {
     let mut g = c.benchmark_group("depth_png_decode_540x960");
     g.throughput(Throughput::Elements(w as u64 * h as u64));
     g.sample_size(30);
-    g.bench_function("written(zlib3+up)/load_png_mm", |b| {
+    g.bench_function("written(zlib2+up)/load_png_mm", |b| {
         b.iter(|| DepthImage::load_png_mm(&sample).unwrap())
     });
     g.finish();

@@ -9,8 +9,9 @@
 //!
 //! The evaluation decodes tens of thousands of depth PNGs, and decode time depends mostly on how
 //! the file was compressed: long deflate matches decode fast, literal-heavy "fast" streams slowly.
-//! The crate therefore writes depth with zlib level 3 and the Up filter (`DEPTH_LEVEL`):
-//! encoding costs more once, decoding costs less on every evaluation. Files are ordinary PNGs any
+//! The crate therefore writes depth with zlib (level 2, `DEPTH_LEVEL`) and the Up filter
+//! rather than fdeflate's fast mode: encoding costs more once, decoding costs less on every
+//! evaluation. Files are ordinary PNGs any
 //! decoder reads; BENCHMARKS.md lists the measured settings. Instance images are decoded only for
 //! `Obj.`, so they are written with the cheaper `IDS_LEVEL`.
 
@@ -22,10 +23,13 @@ use crate::image::{DepthImage, IdImage, Image};
 use crate::image::depth_to_mm;
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
-const DEPTH_LEVEL: u8 = 3;
+/// Level 2 since session 6: on the generator's noisy-mesh frames it encodes in ≈ 60 % of level
+/// 3's time for ≈ 10 % larger files that decode ≈ 15 % slower (BENCHMARKS.md, "Generator speed
+/// (session 6)").
+const DEPTH_LEVEL: u8 = 2;
 
-/// The zlib level of instance PNGs (11 KB, 1.6 ms to encode, 0.5 ms to decode).
-const IDS_LEVEL: u8 = 1;
+/// The compression of instance PNGs (decoded only for `Obj.`): fdeflate's fast mode, `None`.
+const IDS_LEVEL: Option<u8> = None;
 
 /// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with zlib level `level`
 /// and the Up row filter, atomically (`crate::output`: on failure nothing is left). Errors: [`Error::Output`]
@@ -40,7 +44,7 @@ pub(crate) fn write_png16_with(path: &Path, w: u32, h: u32, data: &[u16], level:
         for (b, v) in be.chunks_exact_mut(2).zip(data) {
             b.copy_from_slice(&v.to_be_bytes());
         }
-        encode_be(path, w, h, be, level, encoded)
+        encode_be(path, w, h, be, Some(level), encoded)
     })
 }
 
@@ -56,16 +60,17 @@ fn with_buffers<T>(f: impl FnOnce(&mut Vec<u8>, &mut Vec<u8>) -> T) -> T {
     })
 }
 
-/// Encodes big-endian 16-bit samples `be` (`2·w·h` bytes) with zlib `level` and the Up filter
-/// into `encoded` (cleared first) and writes it to `path` atomically.
-fn encode_be(path: &Path, w: u32, h: u32, be: &[u8], level: u8, encoded: &mut Vec<u8>) -> Result<()> {
+/// Encodes big-endian 16-bit samples `be` (`2·w·h` bytes) with zlib `level` (`None`: fdeflate's
+/// fast mode) and the Up filter into `encoded` (cleared first) and writes it to `path` atomically.
+fn encode_be(path: &Path, w: u32, h: u32, be: &[u8], level: Option<u8>, encoded: &mut Vec<u8>) -> Result<()> {
     encoded.clear();
     let mut enc = png::Encoder::new(&mut *encoded, w, h);
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Sixteen);
     enc.set_deflate_compression(match level {
-        0 => png::DeflateCompression::NoCompression,
-        l => png::DeflateCompression::Level(l.min(9)),
+        None => png::DeflateCompression::FdeflateUltraFast,
+        Some(0) => png::DeflateCompression::NoCompression,
+        Some(l) => png::DeflateCompression::Level(l.min(9)),
     });
     enc.set_filter(png::Filter::Up);
     let to_err = |e: png::EncodingError| match e {
@@ -99,7 +104,7 @@ pub(crate) fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
         for (b, &z) in be.chunks_exact_mut(2).zip(&depth.data) {
             b.copy_from_slice(&mm_of(z).to_be_bytes());
         }
-        encode_be(path, depth.width, depth.height, be, DEPTH_LEVEL, encoded)
+        encode_be(path, depth.width, depth.height, be, Some(DEPTH_LEVEL), encoded)
     })
 }
 
