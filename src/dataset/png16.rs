@@ -18,9 +18,9 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::image::{DepthImage, IdImage, Image};
 #[cfg(test)]
 use crate::image::depth_to_mm;
+use crate::image::{DepthImage, IdImage, Image};
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
 /// Level 2 since session 6: on the generator's noisy-mesh frames it encodes in ≈ 60 % of level
@@ -111,7 +111,10 @@ pub(crate) fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
 /// Writes an instance image as a 16-bit PNG with `IDS_LEVEL`; ids above 65535 are an error.
 pub(crate) fn write_ids_png(path: &Path, ids: &IdImage) -> Result<()> {
     if let Some(&id) = ids.data.iter().find(|&&id| id > u16::MAX as u32) {
-        return Err(Error::invalid(path.display().to_string(), format!("instance id {id} does not fit 16 bits")));
+        return Err(Error::invalid(
+            path.display().to_string(),
+            format!("instance id {id} does not fit 16 bits"),
+        ));
     }
     with_buffers(|be, encoded| {
         be.clear();
@@ -244,7 +247,8 @@ mod tests {
     /// written file reads back as those millimetres.
     #[test]
     fn writer_mm_equals_depth_to_mm() {
-        let mut edge = vec![0.0f32, -0.0, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 1e-30];
+        let mut edge =
+            vec![0.0f32, -0.0, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 1e-30];
         edge.extend([0.0005f32, 0.0004999, 0.0015, 65.5345, 65.5344, 65.535, 65.536, 1e9]);
         for mm in 0..65536u32 {
             let z = (mm as f64 + 0.5) / 1000.0;

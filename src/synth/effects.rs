@@ -471,7 +471,9 @@ fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out:
                 *z = table[((bits >> (16 * k)) & 0xFFF) as usize];
             }
         }
-        for (((i, &p), &g), &z) in index[..n].iter_mut().zip(src.as_flattened()).zip(&gains[..n]).zip(&noise[..n]) {
+        for (((i, &p), &g), &z) in
+            index[..n].iter_mut().zip(src.as_flattened()).zip(&gains[..n]).zip(&noise[..n])
+        {
             let v = p * g;
             let sigma = 0.6 + 0.12 * v.max(0.0).sqrt();
             // Negative values and NaN give index 0 (`as` saturates); above the table, white.
@@ -497,7 +499,11 @@ mod tests {
         let mut again = Buffers { linear: vec![[7.0; 3]; 5], src: vec![1.0; 9], ..Default::default() };
         let len2 = motion_blur_impl(color, depth, k, p[0], p[1], p[2], &mut again);
         assert_eq!(len.to_bits(), len2.to_bits());
-        assert!(buf.linear.iter().zip(&again.linear).all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
+        assert!(buf
+            .linear
+            .iter()
+            .zip(&again.linear)
+            .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
         (buf.linear, len)
     }
 
@@ -538,7 +544,8 @@ mod tests {
         let (blurred, len) = moved(-0.8, -0.1);
         assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
         assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
-        for (sx, sy) in [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)] {
+        for (sx, sy) in [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)]
+        {
             let (blurred2, len2) = moved(sx as f64, sy as f64);
             let (sx, sy, len) = if sx.hypot(sy) > 16.0 {
                 let f = 16.0 / sx.hypot(sy);
@@ -580,7 +587,9 @@ mod tests {
     fn optics_matches_the_per_pixel_blur() {
         let mut rng = Rng::new(11);
         let mut buf = Buffers::default();
-        for (w, h, sigma) in [(37usize, 23usize, 0.55f32), (64, 48, 1.3), (3, 5, 1.0), (9, 1, 2.0), (40, 30, 0.3)] {
+        for (w, h, sigma) in
+            [(37usize, 23usize, 0.55f32), (64, 48, 1.3), (3, 5, 1.0), (9, 1, 2.0), (40, 30, 0.3)]
+        {
             let img: Vec<[f32; 3]> = (0..w * h)
                 .map(|_| {
                     [rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32, rng.range(0.0, 255.0) as f32]

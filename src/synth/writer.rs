@@ -149,7 +149,13 @@ struct Prepared {
 
 /// Builds `job`'s model, writes its model files and `camera.yaml` under `out`, and generates its
 /// trajectory.
-fn prepare(config: &SynthConfig, scenes: &[crate::synth::scene::Scene], jobs: &[Job], job: &Job, out: &Path) -> Result<Prepared> {
+fn prepare(
+    config: &SynthConfig,
+    scenes: &[crate::synth::scene::Scene],
+    jobs: &[Job],
+    job: &Job,
+    out: &Path,
+) -> Result<Prepared> {
     let dir = out.join(format!("seq{:02}", job.scene + 1)).join(&job.state.name);
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let mut model = scenes[job.scene].build_model(&job.state);
@@ -258,15 +264,18 @@ fn write_readme(path: &Path, config: &SynthConfig, stride: usize, jobs: &[Job]) 
     crate::output::write_atomic_bytes(path, s.as_bytes())
 }
 
-/// Writes the colour frame (`w × h` RGBA pixels) as a quality-92 JPEG with `jpeg-encoder` (SIMD;
-/// 15 ms per 540×960 frame on the 2-core VM against 29 ms with the `image` crate's encoder),
-/// encoded into `buf` (reused) and written atomically.
+/// Writes the colour frame (`w × h` RGBA pixels) as a quality-92, 4:2:0 JPEG with `jpeg-encoder`
+/// (SIMD; 15 ms per 540×960 frame at 4:4:4 on the 2-core VM against 29 ms with the `image`
+/// crate's encoder), encoded into `buf` (reused) and written atomically.
 fn write_jpeg(path: &Path, img: &[[u8; 4]], w: u32, h: u32, buf: &mut Vec<u8>) -> Result<()> {
     let (Ok(w), Ok(h)) = (u16::try_from(w), u16::try_from(h)) else {
         return Err(Error::invalid(path.display().to_string(), "image too large for JPEG (> 65535 px)"));
     };
     buf.clear();
-    let enc = jpeg_encoder::Encoder::new(&mut *buf, 92);
+    let mut enc = jpeg_encoder::Encoder::new(&mut *buf, 92);
+    // 4:2:0 chroma, as phone cameras write (the encoder's default at quality ≥ 90 is 4:4:4,
+    // twice the blocks to transform and code).
+    enc.set_sampling_factor(jpeg_encoder::SamplingFactor::F_2_2);
     enc.encode(bytemuck::cast_slice(img), w, h, jpeg_encoder::ColorType::Rgba).map_err(|e| match e {
         jpeg_encoder::EncodingError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
@@ -310,7 +319,8 @@ fn write_texture_png(path: &Path, img: &crate::image::ColorImage) -> Result<()> 
     crate::output::write_atomic_bytes(path, &encoded)
 }
 
-#[cfg(test)]
+/// A timing harness (Linux: it reads the thread CPU clock).
+#[cfg(all(test, target_os = "linux"))]
 mod tests {
     use super::*;
     use crate::synth::SynthSize;
@@ -362,10 +372,12 @@ mod tests {
         for i in [5usize, 20, 40] {
             let stem = dir.join(frame_stem(i as u32));
             let color = crate::image::ColorImage::load(stem.with_extension("color.jpg")).unwrap();
-            let depth = crate::image::DepthImage::load_png_mm(stem.with_extension("rendered.depth.png")).unwrap();
+            let depth =
+                crate::image::DepthImage::load_png_mm(stem.with_extension("rendered.depth.png")).unwrap();
             let ids = crate::image::IdImage::load_png16(stem.with_extension("instances.png")).unwrap();
             let j = i * p.stride;
-            let (pose, prev, next) = (poses30[j], poses30[j.saturating_sub(1)], poses30[(j + 1).min(poses30.len() - 1)]);
+            let (pose, prev, next) =
+                (poses30[j], poses30[j.saturating_sub(1)], poses30[(j + 1).min(poses30.len() - 1)]);
             let k = &job.intrinsics;
             let (w, h) = (color.width, color.height);
             let mut buf = effects::Buffers::default();
@@ -380,7 +392,8 @@ mod tests {
             });
             let t_copy = median_ms(|| buf.linear.copy_from_slice(&blurred));
             let mut shot = Vec::new();
-            let t_expose = median_ms(|| effects::expose(&mut buf, w, h, exposure30[j], &mut Rng::new(3), &mut shot));
+            let t_expose =
+                median_ms(|| effects::expose(&mut buf, w, h, exposure30[j], &mut Rng::new(3), &mut shot));
             let mut jbuf = Vec::new();
             let t_jpeg = median_ms(|| write_jpeg(&tmp.join("a.jpg"), &shot, w, h, &mut jbuf).unwrap());
             let t_depth = median_ms(|| png16::write_depth_png(&tmp.join("d.png"), &depth).unwrap());
@@ -391,12 +404,16 @@ mod tests {
             let size = std::fs::metadata(tmp.join("d.png")).unwrap().len();
             let mm: Vec<u16> = depth.data.iter().map(|&z| crate::image::depth_to_mm(z)).collect();
             for level in [1u8, 2, 3] {
-                let t_enc = median_ms(|| png16::write_png16_with(&tmp.join("l.png"), w, h, &mm, level).unwrap());
+                let t_enc =
+                    median_ms(|| png16::write_png16_with(&tmp.join("l.png"), w, h, &mm, level).unwrap());
                 let t_dec = median_ms(|| {
                     std::hint::black_box(crate::image::DepthImage::load_png_mm(tmp.join("l.png")).unwrap());
                 });
                 let size = std::fs::metadata(tmp.join("l.png")).unwrap().len();
-                println!("  depth zlib {level}: {} KB, encode {t_enc:.1} ms, decode {t_dec:.2} ms", size / 1000);
+                println!(
+                    "  depth zlib {level}: {} KB, encode {t_enc:.1} ms, decode {t_dec:.2} ms",
+                    size / 1000
+                );
             }
             println!(
                 "frame {i}: blur {len:.2} px {t_blur:.1} ms, optics {:.1} ms, expose {t_expose:.1} ms, jpeg {t_jpeg:.1} ms, \
