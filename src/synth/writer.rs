@@ -48,6 +48,13 @@ pub fn generate_on(
     let wanted = |j: &Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
     let total: usize = jobs.iter().filter(|j| wanted(j)).map(|j| j.frames).sum();
     write_readme(&out.join("README.synth.txt"), config, stride, &jobs)?;
+    // The frames' worker pool: two threads per core, so that one blocked in a PNG's fsync
+    // (`crate::output`) leaves the core to another.
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2 * cores)
+        .build()
+        .map_err(|e| Error::invalid("synth worker pool", e.to_string()))?;
     let mut done = 0;
     let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
     progress(0, total);
@@ -93,24 +100,26 @@ pub fn generate_on(
                 for msg in rx {
                     let (start, images) = msg?;
                     let n = images.len();
-                    images
-                        .into_par_iter()
-                        .enumerate()
-                        .map(|(j, img)| {
-                            let i = start + j;
-                            let ctx = FrameCtx {
-                                dir: &dir,
-                                index: i,
-                                k,
-                                poses30,
-                                at30: i * stride,
-                                gain: exposure[i],
-                                seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
-                                instances: job.split != Split::Test,
-                            };
-                            write_frame(&ctx, img)
-                        })
-                        .collect::<Result<Vec<()>>>()?;
+                    pool.install(|| {
+                        images
+                            .into_par_iter()
+                            .enumerate()
+                            .map(|(j, img)| {
+                                let i = start + j;
+                                let ctx = FrameCtx {
+                                    dir: &dir,
+                                    index: i,
+                                    k,
+                                    poses30,
+                                    at30: i * stride,
+                                    gain: exposure[i],
+                                    seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
+                                    instances: job.split != Split::Test,
+                                };
+                                write_frame(&ctx, img)
+                            })
+                            .collect::<Result<Vec<()>>>()
+                    })?;
                     done += n;
                     progress(done, total);
                 }
@@ -266,7 +275,7 @@ fn write_readme(path: &Path, config: &SynthConfig, stride: usize, jobs: &[Job]) 
 
 /// Writes the colour frame (`w × h` RGBA pixels) as a quality-92, 4:2:0 JPEG with `jpeg-encoder`
 /// (SIMD; 15 ms per 540×960 frame at 4:4:4 on the 2-core VM against 29 ms with the `image`
-/// crate's encoder), encoded into `buf` (reused) and written atomically.
+/// crate's encoder), encoded into `buf` (reused).
 fn write_jpeg(path: &Path, img: &[[u8; 4]], w: u32, h: u32, buf: &mut Vec<u8>) -> Result<()> {
     let (Ok(w), Ok(h)) = (u16::try_from(w), u16::try_from(h)) else {
         return Err(Error::invalid(path.display().to_string(), "image too large for JPEG (> 65535 px)"));
@@ -280,7 +289,9 @@ fn write_jpeg(path: &Path, img: &[[u8; 4]], w: u32, h: u32, buf: &mut Vec<u8>) -
         jpeg_encoder::EncodingError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
     })?;
-    crate::output::write_atomic_bytes(path, buf)
+    // Written directly, as before session 6 (the atomic writer's fsync per frame left the cores
+    // idle); a failed write leaves a partial frame that the next run overwrites.
+    std::fs::write(path, &buf[..]).map_err(|e| Error::output(path, e))
 }
 
 /// Writes the sequence's model files (`mesh.obj`, `mesh.refined.mtl`, `mesh.refined_0.png`,
