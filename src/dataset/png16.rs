@@ -9,7 +9,7 @@
 //!
 //! The evaluation decodes tens of thousands of depth PNGs, and decode time depends mostly on how
 //! the file was compressed: long deflate matches decode fast, literal-heavy "fast" streams slowly.
-//! The crate therefore writes depth with zlib (level 2, `DEPTH_LEVEL`) and the Up filter
+//! The crate therefore writes depth with zlib (level 3, `DEPTH_LEVEL`) and the Up filter
 //! rather than fdeflate's fast mode: encoding costs more once, decoding costs less on every
 //! evaluation. Files are ordinary PNGs any
 //! decoder reads; BENCHMARKS.md lists the measured settings. Instance images are decoded only for
@@ -23,10 +23,10 @@ use crate::image::depth_to_mm;
 use crate::image::{DepthImage, IdImage, Image};
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
-/// Level 2 since session 6: on the generator's noisy-mesh frames it encodes in ≈ 60 % of level
-/// 3's time for ≈ 10 % larger files that decode ≈ 15 % slower (BENCHMARKS.md, "Generator speed
-/// (session 6)").
-const DEPTH_LEVEL: u8 = 2;
+/// Level 3: level 2 encodes the generator's noisy-mesh frames in ≈ 60 % of level 3's time, but
+/// its ≈ 10 % larger files decode ≈ 15 % slower on every evaluation (BENCHMARKS.md, "Generator
+/// speed (session 6)"), and the generator's wall time is set by rendering, not by encoding.
+const DEPTH_LEVEL: u8 = 3;
 
 /// The compression of instance PNGs (decoded only for `Obj.`): fdeflate's fast mode, `None`.
 const IDS_LEVEL: Option<u8> = None;

@@ -48,13 +48,6 @@ pub fn generate_on(
     let wanted = |j: &Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
     let total: usize = jobs.iter().filter(|j| wanted(j)).map(|j| j.frames).sum();
     write_readme(&out.join("README.synth.txt"), config, stride, &jobs)?;
-    // The frames' worker pool: two threads per core, so that one blocked in a PNG's fsync
-    // (`crate::output`) leaves the core to another.
-    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2 * cores)
-        .build()
-        .map_err(|e| Error::invalid("synth worker pool", e.to_string()))?;
     let mut done = 0;
     let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
     progress(0, total);
@@ -100,7 +93,8 @@ pub fn generate_on(
                 for msg in rx {
                     let (start, images) = msg?;
                     let n = images.len();
-                    pool.install(|| {
+                    // On the caller's rayon pool: the library builds no pool of its own.
+                    {
                         images
                             .into_par_iter()
                             .enumerate()
@@ -119,7 +113,7 @@ pub fn generate_on(
                                 write_frame(&ctx, img)
                             })
                             .collect::<Result<Vec<()>>>()
-                    })?;
+                    }?;
                     done += n;
                     progress(done, total);
                 }
