@@ -16,13 +16,22 @@ pub(crate) fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<S
     }
     check_out_dir(out)?;
     let gpu = lib(relocbench::Gpu::new(&gpu_options()))?;
+    // The frames run on the caller's rayon pool: two workers per core here, so that a worker
+    // waiting in a file's fsync (the atomic writer) leaves its core to another.
+    let threads = 2 * std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Failure::Runtime(format!("synth worker pool: {e}")))?;
     let mut started = false;
-    let summary = writing(synth::generate_on(&gpu, config, out, &mut |done, total| {
-        if !started {
-            ui.start("synth", total as u64);
-            started = true;
-        }
-        ui.set_position(done as u64);
+    let summary = writing(pool.install(|| {
+        synth::generate_on(&gpu, config, out, &mut |done, total| {
+            if !started {
+                ui.start("synth", total as u64);
+                started = true;
+            }
+            ui.set_position(done as u64);
+        })
     }))?;
     ui.finish();
     ui.note(summary.to_string());
