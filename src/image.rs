@@ -62,7 +62,7 @@ impl<T> Image<T> {
 }
 
 /// Metres → the 16-bit millimetre value of docs/conventions.md (§1) (round to nearest, 0 for invalid or ≥ 65.535 m).
-pub fn depth_to_mm(z: f32) -> u16 {
+pub(crate) fn depth_to_mm(z: f32) -> u16 {
     if z.is_nan() || z <= 0.0 || !z.is_finite() {
         return 0;
     }
