@@ -8,6 +8,29 @@
 //! Conventions (docs/conventions.md (§1)): poses are camera-to-world ([`Pose::world_from_camera`]), OpenCV camera
 //! frame (x right, y down, z forward), pixel `(c, r)` has its centre at `(c, r)`, depth is z-depth
 //! in metres with 0 = no surface, instance id 0 = none.
+//!
+//! # Stages and their front doors
+//!
+//! One module per stage; each exposes its front door and the types it returns, and the root
+//! re-exports what nearly every program touches. Every example in `examples/` runs with no
+//! external files and is run by `cargo test`.
+//!
+//! | stage | front door | returns | example |
+//! |---|---|---|---|
+//! | [`gpu`] | [`Gpu::new`] with [`GpuOptions`] (adapter preference; the library never reads the environment, [`GpuOptions::from_env`] is for programs), [`Gpu::from_existing`] | a device every pipeline borrows | |
+//! | [`model`] | [`Model::load`] (OBJ + MTL + texture, labels PLY, PLY, glTF), [`Model::load_with_report`] | a CPU mesh with UVs, colours, instance ids | |
+//! | [`render`] | [`Renderer::upload`] → [`GpuModel`], [`Renderer::render_batch`] / [`Renderer::render_images`] with [`Targets`] | [`Frame`]s on the GPU, [`FrameImages`] on the CPU | `render_views` |
+//! | [`measures`] | [`measures::DcreScorer`] on a [`measures::DcreBackend`] (f64 reference, f32 CPU kernel, GPU shader; [`measures::DcreBackend::auto`] picks by adapter), [`measures::pose_error()`], [`measures::Change`], [`measures::VarianceOfLaplacian`], [`measures::context_volume`], [`measures::PoseNovelty`], [`measures::DcreMapper`]; f64 references of every GPU measure in [`measures::cpu`] | scalars and small structs | `quickstart`, `change_measures` |
+//! | [`dataset`] | [`dataset::Dataset::open`] (RIO10 layout, each archive where a person would unpack it), [`dataset::Predictions`] (the pose-line format, read and write) | lazily read sequences, frames, ground truth, object motions, typed problems | |
+//! | [`eval`] | [`eval::Evaluation::new`] / [`eval::Evaluation::from_frames`], [`eval::Evaluation::run`] | [`eval::Report`]: per-frame errors, Table 3, typed problem counts; [`eval::Report::write_to`] writes `relocbench eval`'s files | `evaluate` |
+//! | [`stats`] | [`Statistics::new`], [`Statistics::rows`] (a stream of [`StatsRow`]s) or [`Statistics::write`]; [`stats::read_stats`], [`stats::write_stats`], [`stats::merge_stats`] | `stats.txt` rows | `statistics` |
+//! | [`analysis`] | [`analysis::filter_table`] (Table 7), [`analysis::change_correlation`] (Fig. 7), [`analysis::plot_cumulative`] (Fig. 6), [`analysis::dataset_sequence_predictions`] | tables, plot files, blended poses | |
+//! | [`synth`] | [`synth::generate`] / [`synth::generate_on`] with [`synth::SynthConfig`], [`synth::room_model`], [`synth::simulate`] | a RIO10-layout dataset, a model, simulated predictions | |
+//!
+//! Errors are one [`Error`] type whose variants keep bad input ([`Error::is_input`]) apart from
+//! failed outputs. Threads: the measures run on the caller's rayon pool; [`eval::EvalOptions`]
+//! takes a thread count and [`StatsOptions`] a device, so nothing process-wide is set by the
+//! library. The formulas, conventions and file formats are in the repository's `docs/` folder.
 #![warn(missing_docs)]
 #![warn(unreachable_pub)]
 
