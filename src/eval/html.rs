@@ -456,8 +456,8 @@ struct Shown<'a> {
 
 /// Renders `(pose, frame index)` jobs with `targets` (at display size when `display`, with the
 /// intrinsics scaled by 1 / [`display_factor`]): consecutive jobs with equal intrinsics in one
-/// [`Renderer::render_batch`] of at most [`RENDER_BATCH`] poses, read back with one
-/// [`Renderer::read_batch`] each.
+/// `Renderer::render_read_batch` of at most [`RENDER_BATCH`] poses (each frame's copy encoded
+/// right after its render pass).
 fn render_jobs(
     eval: &Evaluation<'_>,
     renderer: &Renderer,
@@ -476,8 +476,7 @@ fn render_jobs(
         }
         let poses: Vec<Pose> = jobs[i..j].iter().map(|(p, _)| *p).collect();
         let k = if display { k.scaled(1.0 / display_factor(&k) as f64) } else { k };
-        let frames = renderer.render_batch(model, &poses, &k, targets)?;
-        out.extend(renderer.read_batch(&frames)?);
+        out.extend(renderer.render_read_batch(model, &poses, &k, targets)?);
         i = j;
     }
     Ok(out)

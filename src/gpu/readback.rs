@@ -114,6 +114,17 @@ pub(crate) fn map_range_err(e: impl std::fmt::Display) -> Error {
 
 /// Maps every buffer for reading and waits (bounded) until all are mapped.
 pub(crate) fn map_all(gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> Result<()> {
+    map_all_after(gpu, buffers, None)
+}
+
+/// [`map_all`] waiting only for `submission` (the one that wrote the buffers) rather than for
+/// everything submitted so far, so that later submissions keep the device busy meanwhile.
+/// `None`: wait for everything.
+pub(crate) fn map_all_after(
+    gpu: &Gpu,
+    buffers: &[&wgpu::Buffer],
+    submission: Option<wgpu::SubmissionIndex>,
+) -> Result<()> {
     let (tx, rx) = std::sync::mpsc::channel();
     for (i, b) in buffers.iter().enumerate() {
         let tx = tx.clone();
@@ -122,7 +133,17 @@ pub(crate) fn map_all(gpu: &Gpu, buffers: &[&wgpu::Buffer]) -> Result<()> {
         });
     }
     drop(tx);
-    gpu.wait()?;
+    match submission {
+        None => gpu.wait()?,
+        Some(index) => {
+            gpu.device
+                .poll(wgpu::PollType::Wait {
+                    submission_index: Some(index),
+                    timeout: Some(gpu.poll_timeout()),
+                })
+                .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+        }
+    }
     // The callbacks fire inside *some* poll of the device: with several threads sharing it, another
     // thread's poll may still be delivering ours after our wait returned. Block on the channel,
     // polling again now and then, until every buffer reported (bounded by the poll timeout).

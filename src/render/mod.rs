@@ -500,12 +500,82 @@ impl Renderer {
         k: &Intrinsics,
         targets: Targets,
     ) -> Result<Vec<Frame>> {
+        Ok(self.submit_batch(model, poses, k, targets, false)?.0)
+    }
+
+    /// Renders many poses and reads them back: [`Renderer::render_batch`] +
+    /// [`Renderer::read_batch`], with each frame's texture→buffer copies encoded right after its
+    /// render pass in the same command buffer, and the poses submitted in runs of
+    /// [`READ_RUN`] frames, one run ahead: the images of run `i` are copied out of their staging
+    /// buffers while the device renders run `i + 1`. On lavapipe the copies then read a frame's
+    /// targets while they are still in cache, instead of after the whole batch has been rendered
+    /// (a 32-frame batch of all three targets at 540×960 is ≈ 200 MB). The same bytes as
+    /// `read_batch(render_batch(…))` and as single renders (the pool's tests).
+    pub(crate) fn render_read_batch(
+        &self,
+        model: &GpuModel,
+        poses: &[Pose],
+        k: &Intrinsics,
+        targets: Targets,
+    ) -> Result<Vec<FrameImages>> {
+        self.render_read_runs(model, poses, k, targets, READ_RUN)
+    }
+
+    /// [`Renderer::render_read_batch`] in runs of `run` frames (at least 1).
+    fn render_read_runs(
+        &self,
+        model: &GpuModel,
+        poses: &[Pose],
+        k: &Intrinsics,
+        targets: Targets,
+        run: usize,
+    ) -> Result<Vec<FrameImages>> {
+        let mut out = Vec::with_capacity(poses.len());
+        let mut ahead: Option<Submitted> = None;
+        for chunk in poses.chunks(run.max(1)) {
+            let next = self.submit_batch(model, chunk, k, targets, true)?;
+            if let Some(done) = ahead.replace(next) {
+                out.extend(self.finish_read(done)?);
+            }
+        }
+        if let Some(done) = ahead {
+            out.extend(self.finish_read(done)?);
+        }
+        if poses.is_empty() {
+            // Validate the arguments as a render would.
+            self.submit_batch(model, poses, k, targets, false)?;
+        }
+        Ok(out)
+    }
+
+    /// The images of a submitted batch whose copies were encoded ([`Renderer::submit_batch`]
+    /// with `read`), once its submission is done.
+    fn finish_read(&self, (frames, staging, submission): Submitted) -> Result<Vec<FrameImages>> {
+        let slots = frame_textures(&frames);
+        let mut out: Vec<FrameImages> = frames.iter().map(|_| FrameImages::default()).collect();
+        self.belt.finish(&self.gpu, staging, submission, |n, mapped, padded| {
+            image_sink(&slots, &frames, &mut out, n, mapped, padded)
+        })?;
+        Ok(out)
+    }
+
+    /// Encodes the render passes of `poses` into one command buffer and submits it; with `read`,
+    /// each frame's targets are copied into staging buffers of the belt right after its pass (the
+    /// buffers in [`frame_textures`] order, for [`ReadbackBelt::finish`]).
+    fn submit_batch(
+        &self,
+        model: &GpuModel,
+        poses: &[Pose],
+        k: &Intrinsics,
+        targets: Targets,
+        read: bool,
+    ) -> Result<Submitted> {
         if targets.is_empty() {
             return Err(Error::invalid("targets", "no render target requested"));
         }
         self.check_size(k)?;
         if poses.is_empty() {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), Vec::new(), None));
         }
         let device = &self.gpu.device;
         let pipeline = self.pipeline(targets);
@@ -552,6 +622,7 @@ impl Renderer {
         let mut encoder = device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::render") });
         let mut frames = Vec::with_capacity(poses.len());
+        let mut staging = Vec::new();
         for (i, pose) in poses.iter().enumerate() {
             let frame = Frame {
                 intrinsics: *k,
@@ -604,11 +675,16 @@ impl Renderer {
                     pass.draw_indexed(0..chunk.index_count, 0, 0..1);
                 }
             }
+            if read {
+                let textures: Vec<&wgpu::Texture> =
+                    [&frame.color, &frame.depth, &frame.ids].into_iter().flatten().collect();
+                staging.extend(self.belt.encode(&self.gpu, &mut encoder, &textures));
+            }
             frames.push(frame);
         }
-        self.gpu.queue.submit([encoder.finish()]);
+        let submission = self.gpu.queue.submit([encoder.finish()]);
         drop(zbuffer); // back to the pool: the next submission that takes it runs after this one
-        Ok(frames)
+        Ok((frames, staging, Some(submission)))
     }
 
     /// Copies a frame's images back to the CPU.
@@ -619,33 +695,11 @@ impl Renderer {
     /// Copies many frames back with one submission and one wait, through reused staging buffers
     /// (each image copied once, from the mapped rows into its own vector).
     pub fn read_batch(&self, frames: &[Frame]) -> Result<Vec<FrameImages>> {
-        // Texture i of the flattened list is (frame, target): 0 colour, 1 depth, 2 ids.
-        let slots: Vec<(usize, usize, &wgpu::Texture)> = frames
-            .iter()
-            .enumerate()
-            .flat_map(|(i, f)| {
-                [&f.color, &f.depth, &f.ids]
-                    .into_iter()
-                    .enumerate()
-                    .filter_map(move |(t, tex)| tex.as_ref().map(|tex| (i, t, tex)))
-            })
-            .collect();
+        let slots = frame_textures(frames);
         let textures: Vec<&wgpu::Texture> = slots.iter().map(|&(_, _, t)| t).collect();
         let mut out: Vec<FrameImages> = frames.iter().map(|_| FrameImages::default()).collect();
         self.belt.read_textures(&self.gpu, &textures, |n, mapped, padded| {
-            let (i, target, _) = slots[n];
-            let (w, h) = (frames[i].intrinsics.width, frames[i].intrinsics.height);
-            let row = w as usize * 4; // all three targets have 4-byte texels
-            let img = &mut out[i];
-            match target {
-                0 => {
-                    img.color = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize)))
-                }
-                1 => {
-                    img.depth = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize)))
-                }
-                _ => img.ids = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
-            }
+            image_sink(&slots, frames, &mut out, n, mapped, padded)
         })?;
         Ok(out)
     }
@@ -661,8 +715,10 @@ impl Renderer {
     ) -> Result<FrameImages> {
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         if k.width <= max && k.height <= max {
-            let frame = self.render(model, pose, k, targets)?;
-            return self.read(&frame);
+            return Ok(self
+                .render_read_batch(model, std::slice::from_ref(pose), k, targets)?
+                .pop()
+                .expect("one frame"));
         }
         let mut out = FrameImages {
             color: targets.color.then(|| Image::filled(k.width, k.height, [0u8; 4])),
@@ -688,6 +744,49 @@ impl Renderer {
             }
         }
         Ok(out)
+    }
+}
+
+/// Frames of [`Renderer::render_read_batch`] per submission: a run renders and copies while the
+/// previous run's images are copied out of their staging buffers.
+const READ_RUN: usize = 8;
+
+/// A submitted batch: its frames, the staging buffers of its copies (when read), the submission.
+type Submitted = (Vec<Frame>, Vec<(wgpu::Buffer, u32)>, Option<wgpu::SubmissionIndex>);
+
+/// The textures of `frames` in readback order, frame after frame: `(frame, target, texture)`,
+/// target 0 colour, 1 depth, 2 ids.
+fn frame_textures(frames: &[Frame]) -> Vec<(usize, usize, &wgpu::Texture)> {
+    frames
+        .iter()
+        .enumerate()
+        .flat_map(|(i, f)| {
+            [&f.color, &f.depth, &f.ids]
+                .into_iter()
+                .enumerate()
+                .filter_map(move |(t, tex)| tex.as_ref().map(|tex| (i, t, tex)))
+        })
+        .collect()
+}
+
+/// Copies readback `n` (of [`frame_textures`] order, its rows `padded` bytes apart in `mapped`)
+/// into its frame's image in `out` (each image copied once, into its own vector).
+fn image_sink(
+    slots: &[(usize, usize, &wgpu::Texture)],
+    frames: &[Frame],
+    out: &mut [FrameImages],
+    n: usize,
+    mapped: &[u8],
+    padded: usize,
+) {
+    let (i, target, _) = slots[n];
+    let (w, h) = (frames[i].intrinsics.width, frames[i].intrinsics.height);
+    let row = w as usize * 4; // all three targets have 4-byte texels
+    let img = &mut out[i];
+    match target {
+        0 => img.color = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
+        1 => img.depth = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
+        _ => img.ids = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
     }
 }
 

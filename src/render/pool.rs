@@ -194,34 +194,39 @@ impl ReadbackBelt {
         self.shelf.lock().expect("readback belt poisoned").counts
     }
 
-    /// Copies whole 2D textures back with one submission and one wait, through staging buffers
-    /// taken from the belt and given back once unmapped. `sink(i, mapped, padded_row_bytes)` gets
-    /// each texture's mapped rows (padded to 256 bytes) in order and copies them out.
-    pub(crate) fn read_textures(
+    /// Encodes the copy of each whole 2D texture into a staging buffer taken from the belt; the
+    /// buffers and their padded row bytes, for [`ReadbackBelt::finish`] once the encoder is
+    /// submitted.
+    pub(crate) fn encode(
         &self,
         gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
         textures: &[&wgpu::Texture],
-        mut sink: impl FnMut(usize, &[u8], usize),
-    ) -> Result<()> {
-        if textures.is_empty() {
-            return Ok(());
-        }
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::readback") });
-        let staging: Vec<(wgpu::Buffer, u32)> = textures
+    ) -> Vec<(wgpu::Buffer, u32)> {
+        textures
             .iter()
             .map(|tex| {
                 let (width, height) = (tex.width(), tex.height());
                 let padded = readback::padded_bytes_per_row(width, readback::bytes_per_pixel(tex.format()));
                 let buffer = self.take(gpu, padded as u64 * height as u64);
-                readback::encode_texture_copy(&mut encoder, tex, &buffer, 0, padded);
+                readback::encode_texture_copy(encoder, tex, &buffer, 0, padded);
                 (buffer, padded)
             })
-            .collect();
-        gpu.queue.submit([encoder.finish()]);
+            .collect()
+    }
+
+    /// Waits for the copies [`ReadbackBelt::encode`] encoded (for their `submission` only, when
+    /// given; else for everything submitted), maps the staging buffers with one wait, and hands `sink(i, mapped, padded_row_bytes)` each one's
+    /// mapped rows (padded to 256 bytes) in order; each buffer goes back to the belt once unmapped.
+    pub(crate) fn finish(
+        &self,
+        gpu: &Gpu,
+        staging: Vec<(wgpu::Buffer, u32)>,
+        submission: Option<wgpu::SubmissionIndex>,
+        mut sink: impl FnMut(usize, &[u8], usize),
+    ) -> Result<()> {
         let buffers: Vec<&wgpu::Buffer> = staging.iter().map(|(b, _)| b).collect();
-        let mut result = readback::map_all(gpu, &buffers);
+        let mut result = readback::map_all_after(gpu, &buffers, submission);
         for (i, (buffer, padded)) in staging.into_iter().enumerate() {
             if result.is_ok() {
                 match buffer.slice(..).get_mapped_range() {
@@ -234,6 +239,26 @@ impl ReadbackBelt {
             // After an error the buffers are dropped, not reused (their mapping state is unknown).
         }
         result
+    }
+
+    /// Copies whole 2D textures back with one submission and one wait, through staging buffers
+    /// taken from the belt and given back once unmapped ([`ReadbackBelt::encode`], then
+    /// [`ReadbackBelt::finish`] with `sink`).
+    pub(crate) fn read_textures(
+        &self,
+        gpu: &Gpu,
+        textures: &[&wgpu::Texture],
+        sink: impl FnMut(usize, &[u8], usize),
+    ) -> Result<()> {
+        if textures.is_empty() {
+            return Ok(());
+        }
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::readback") });
+        let staging = self.encode(gpu, &mut encoder, textures);
+        let submission = gpu.queue.submit([encoder.finish()]);
+        self.finish(gpu, staging, Some(submission), sink)
     }
 }
 
@@ -364,6 +389,17 @@ mod tests {
         let single: Vec<FrameImages> =
             poses(0.3).iter().map(|p| pooled.render_images(&a, p, &k, Targets::ALL).unwrap()).collect();
         assert_eq!(bytes(&single), bytes(&fresh), "single vs batch");
+        // Rendered and read in one command buffer, each copy after its pass: the same bytes, and
+        // the staging buffers come from the belt.
+        let before = pooled.belt.counts();
+        let interleaved = pooled.render_read_batch(&a, &poses(0.3), &k, Targets::ALL).unwrap();
+        assert_eq!(bytes(&interleaved), bytes(&fresh), "render-and-read vs batch");
+        assert_eq!(pooled.belt.counts().reused - before.reused, 12);
+        let depth_only = pooled.render_read_batch(&a, &poses(0.3), &k, Targets::DEPTH).unwrap();
+        for (d, f) in depth_only.iter().zip(&fresh) {
+            assert!(d.color.is_none() && d.ids.is_none());
+            assert_eq!(d.depth.as_ref().unwrap().data, f.depth.as_ref().unwrap().data);
+        }
 
         // Negative controls.
         for (f, g) in first.iter().zip(&fresh) {
@@ -375,6 +411,85 @@ mod tests {
         let mut tampered = bytes(&fresh);
         tampered[1234] ^= 1;
         assert_ne!(bytes(&again), tampered);
+    }
+
+    /// Per-frame wall and CPU time (this process, lavapipe's threads included) of 32 frames of all
+    /// three targets at 540×960 of a ≈90k-triangle wall, read back: one at a time
+    /// (`render_images`), `read_batch(render_batch(…))`, and `render_read_batch` (each copy right
+    /// after its pass) in runs of 32, 8, 4 and 2 frames, alternating, best of 5 rounds. Prints only (no timing assertion):
+    /// `cargo test --release --lib render_read_batch_timing -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn render_read_batch_timing() {
+        use std::time::{Duration, Instant};
+        fn cpu_time() -> Duration {
+            let stat = std::fs::read_to_string("/proc/self/stat").unwrap();
+            let f: Vec<&str> = stat[stat.rfind(')').unwrap() + 2..].split(' ').collect();
+            Duration::from_millis((f[11].parse::<u64>().unwrap() + f[12].parse::<u64>().unwrap()) * 10)
+        }
+        let gpu = Gpu::new(&GpuOptions::from_env()).unwrap();
+        let r = Renderer::new(&gpu, RenderOptions::default());
+        let n = 212u32;
+        let mut m = Model::named("wall");
+        for j in 0..=n {
+            for i in 0..=n {
+                let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
+                let z = 3.0 + 0.2 * (u * 40.0).sin() * (v * 30.0).cos();
+                m.positions.push(Vec3::new((u - 0.5) * 4.0, (v - 0.5) * 6.0, z));
+            }
+        }
+        for j in 0..n {
+            for i in 0..n {
+                let a = j * (n + 1) + i;
+                m.triangles.push([a, a + 1, a + n + 2]);
+                m.triangles.push([a, a + n + 2, a + n + 1]);
+            }
+        }
+        m.colors =
+            Some((0..m.positions.len()).map(|i| [(i % 251) as u8, (i % 13) as u8 * 19, 40, 255]).collect());
+        m.instance_ids = Some((0..m.positions.len() as u32).map(|i| 1 + i % 50).collect());
+        let g = r.upload(&m).unwrap();
+        let k = Intrinsics::RIO10;
+        let poses: Vec<Pose> = (0..32)
+            .map(|i| {
+                let a = i as f64 * 0.01;
+                Pose::look_at(DVec3::new(a, -a, 0.0), DVec3::new(0.0, 0.0, 3.0), DVec3::NEG_Y).unwrap()
+            })
+            .collect();
+        let single =
+            || poses.iter().map(|p| r.render_images(&g, p, &k, Targets::ALL).unwrap()).collect::<Vec<_>>();
+        let batch = || r.read_batch(&r.render_batch(&g, &poses, &k, Targets::ALL).unwrap()).unwrap();
+        let runs = |n: usize| {
+            let (r, g, poses, k) = (&r, &g, &poses, &k);
+            move || r.render_read_runs(g, poses, k, Targets::ALL, n).unwrap()
+        };
+        let (run32, run8, run4, run2) = (runs(32), runs(8), runs(4), runs(2));
+        let cases: [(&str, &dyn Fn() -> Vec<FrameImages>); 6] = [
+            ("single (render_images)", &single),
+            ("read_batch(render_batch)", &batch),
+            ("render_read_batch, one run of 32", &run32),
+            ("render_read_batch, runs of 8", &run8),
+            ("render_read_batch, runs of 4", &run4),
+            ("render_read_batch, runs of 2", &run2),
+        ];
+        let fused = || r.render_read_batch(&g, &poses, &k, Targets::ALL).unwrap();
+        assert_eq!(bytes(&single()), bytes(&fused()));
+        let mut best = [(Duration::MAX, Duration::MAX); 6];
+        for _ in 0..5 {
+            for (i, (_, f)) in cases.iter().enumerate() {
+                let (t0, c0) = (Instant::now(), cpu_time());
+                drop(std::hint::black_box(f()));
+                let (wall, cpu) = (t0.elapsed(), cpu_time() - c0);
+                best[i] = (best[i].0.min(wall), best[i].1.min(cpu));
+            }
+        }
+        for ((name, _), (wall, cpu)) in cases.iter().zip(best) {
+            println!(
+                "{name}: {:.1} ms wall, {:.1} ms CPU per frame",
+                wall.as_secs_f64() * 1e3 / 32.0,
+                cpu.as_secs_f64() * 1e3 / 32.0
+            );
+        }
     }
 
     /// The pool drops what exceeds its bound: a pool of one texture's bytes keeps one.
