@@ -326,7 +326,7 @@ pub(crate) fn convex_hull_volume(points: &[DVec3]) -> f64 {
             for e in 0..3 {
                 let nb = hull.faces[f as usize].nb[e];
                 // Every neighbour of a visible face was tested in this iteration.
-                if !(seen[nb as usize] == (stamp, true)) {
+                if seen[nb as usize] != (stamp, true) {
                     horizon.push((hull.faces[f as usize].v[e], hull.faces[f as usize].v[(e + 1) % 3], nb));
                 }
             }

@@ -216,8 +216,9 @@ impl ReadbackBelt {
     }
 
     /// Waits for the copies [`ReadbackBelt::encode`] encoded (for their `submission` only, when
-    /// given; else for everything submitted), maps the staging buffers with one wait, and hands `sink(i, mapped, padded_row_bytes)` each one's
-    /// mapped rows (padded to 256 bytes) in order; each buffer goes back to the belt once unmapped.
+    /// given; else for everything submitted), maps the staging buffers with one wait, and hands
+    /// `sink(i, mapped, padded_row_bytes)` each one's mapped rows (padded to 256 bytes) in order;
+    /// each buffer goes back to the belt once unmapped.
     pub(crate) fn finish(
         &self,
         gpu: &Gpu,
@@ -416,7 +417,8 @@ mod tests {
     /// Per-frame wall and CPU time (this process, lavapipe's threads included) of 32 frames of all
     /// three targets at 540×960 of a ≈90k-triangle wall, read back: one at a time
     /// (`render_images`), `read_batch(render_batch(…))`, and `render_read_batch` (each copy right
-    /// after its pass) in runs of 32, 8, 4 and 2 frames, alternating, best of 5 rounds. Prints only (no timing assertion):
+    /// after its pass) in runs of 32, 8, 4 and 2 frames, alternating, 8 rounds (median and best).
+    /// Prints only (no timing assertion):
     /// `cargo test --release --lib render_read_batch_timing -- --ignored --nocapture`.
     #[test]
     #[ignore]
@@ -474,20 +476,26 @@ mod tests {
         ];
         let fused = || r.render_read_batch(&g, &poses, &k, Targets::ALL).unwrap();
         assert_eq!(bytes(&single()), bytes(&fused()));
-        let mut best = [(Duration::MAX, Duration::MAX); 6];
-        for _ in 0..5 {
+        let rounds = 8;
+        let mut times = vec![(Vec::new(), Vec::new()); cases.len()];
+        for _ in 0..rounds {
             for (i, (_, f)) in cases.iter().enumerate() {
                 let (t0, c0) = (Instant::now(), cpu_time());
                 drop(std::hint::black_box(f()));
-                let (wall, cpu) = (t0.elapsed(), cpu_time() - c0);
-                best[i] = (best[i].0.min(wall), best[i].1.min(cpu));
+                times[i].0.push(t0.elapsed());
+                times[i].1.push(cpu_time() - c0);
             }
         }
-        for ((name, _), (wall, cpu)) in cases.iter().zip(best) {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3 / poses.len() as f64;
+        for ((name, _), (mut wall, mut cpu)) in cases.iter().zip(times) {
+            wall.sort();
+            cpu.sort();
             println!(
-                "{name}: {:.1} ms wall, {:.1} ms CPU per frame",
-                wall.as_secs_f64() * 1e3 / 32.0,
-                cpu.as_secs_f64() * 1e3 / 32.0
+                "{name}: wall {:.1} ms median, {:.1} best; CPU {:.1} ms median, {:.1} best (per frame)",
+                ms(wall[rounds / 2]),
+                ms(wall[0]),
+                ms(cpu[rounds / 2]),
+                ms(cpu[0])
             );
         }
     }
