@@ -81,9 +81,8 @@ pub fn generate_on(
                 scope.spawn(move || {
                     for start in (0..frames).step_by(BATCH) {
                         let end = (start + BATCH).min(frames);
-                        let images = renderer
-                            .render_batch(gpu_model, &poses[start..end], k, Targets::ALL)
-                            .and_then(|batch| renderer.read_batch(&batch));
+                        let images =
+                            renderer.render_read_batch(gpu_model, &poses[start..end], k, Targets::ALL);
                         // A closed channel means the writer failed: stop rendering.
                         if tx.send(images.map(|im| (start, im))).is_err() {
                             break;
