@@ -9,8 +9,14 @@ use std::process::Command;
 
 /// Runs example `name` and returns its stdout; fails with its stderr when it does not succeed.
 fn run_example(name: &str) -> String {
+    run_example_with(name, &[])
+}
+
+/// [`run_example`] with the example's own arguments.
+fn run_example_with(name: &str, args: &[&str]) -> String {
     let out = Command::new(env!("CARGO"))
-        .args(["run", "--release", "--quiet", "--example", name])
+        .args(["run", "--release", "--quiet", "--example", name, "--"])
+        .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .env("RELOCBENCH_ADAPTER", "cpu")
         .output()
@@ -100,4 +106,20 @@ fn statistics() {
         assert_eq!(numbers(r).len(), 7, "{r}");
     }
     assert!(line(&out, "3 rows written").contains("read back"), "{out}");
+}
+
+#[test]
+fn synth_realism() {
+    // The trajectory table of REALISM.md on the small preset (no rendering): each motion row has
+    // RIO10's three quantiles and the generated three, all finite, steps in millimetres > 0.
+    let out = run_example_with("synth_realism", &["trajectories", "--size", "small", "--splits", "val"]);
+    for row in
+        ["| step between frames", "| rotation between frames", "| camera pitch", "| camera height range"]
+    {
+        let v = numbers(line(&out, row));
+        assert_eq!(v.len(), 6, "{row}: {out}");
+        assert!(v.iter().all(|x| x.is_finite()), "{row}: {out}");
+    }
+    let step = numbers(line(&out, "| step between frames"));
+    assert!(step[3..].iter().all(|&mm| mm > 0.0 && mm < 100.0), "30 Hz steps: {step:?}");
 }
