@@ -1048,7 +1048,15 @@ fn synth_generate(
                 .collect::<PyResult<Vec<_>>>()
         })
         .transpose()?;
-    let config = SynthConfig { seed, size, frames_per_sequence: frames, scenes, image_size, splits };
+    let config = SynthConfig {
+        seed,
+        size,
+        frames_per_sequence: frames,
+        frame_stride: None,
+        scenes,
+        image_size,
+        splits,
+    };
     let gpu = gpu.map(|g| g.gpu.clone());
     let s = run(py, move || {
         let mut report = |done: usize, total: usize| {
