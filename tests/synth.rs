@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 use relocbench::dataset::{write_predictions, Dataset, ParseOptions, Predictions, Split};
 use relocbench::glam::{DMat4, DVec3, Vec3};
 use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
-use relocbench::{DepthImage, IdImage, Model, Pose, Renderer, Targets};
+use relocbench::{ColorImage, DepthImage, IdImage, Model, Pose, Renderer, Targets};
 
 fn config(seed: u64) -> SynthConfig {
     SynthConfig {
@@ -496,4 +496,68 @@ fn no_coincident_surfaces() {
         flips += id_flips(&renderer, &m, pose, &k);
     }
     assert!(flips > 20, "coincident squares must z-fight: {flips} flips");
+}
+
+/// 2×2 box-filtered half-size copy, rounded to nearest (the contact sheet's tiles).
+fn half(img: &ColorImage) -> ColorImage {
+    let (w, h) = (img.width / 2, img.height / 2);
+    let mut out = ColorImage::filled(w, h, [0, 0, 0, 255]);
+    for y in 0..h {
+        for x in 0..w {
+            for k in 0..3 {
+                let s: u32 = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                    .iter()
+                    .map(|&(dx, dy)| img.get(2 * x + dx, 2 * y + dy)[k] as u32)
+                    .sum();
+                out.get_mut(x, y)[k] = ((s + 2) / 4) as u8;
+            }
+        }
+    }
+    out
+}
+
+/// Mean absolute difference per channel between `tile` and the sheet's pixels at `(x0, y0)`.
+fn tile_diff(sheet: &ColorImage, tile: &ColorImage, x0: u32, y0: u32) -> f64 {
+    let mut sum = 0u64;
+    for y in 0..tile.height {
+        for x in 0..tile.width {
+            let (a, b) = (sheet.get(x0 + x, y0 + y), tile.get(x, y));
+            sum += (0..3).map(|k| (a[k] as i32 - b[k] as i32).unsigned_abs() as u64).sum::<u64>();
+        }
+    }
+    sum as f64 / (3 * tile.width * tile.height) as f64
+}
+
+/// The contact sheet (issue 11): per val sequence a row of 4 pairs of half-size tiles 6 px apart,
+/// the upper one the reference scan's model rendered at a rescan frame's pose, the lower one that
+/// frame's own colour file. The lower tiles are the files exactly; the upper ones are the render
+/// (within 1 level on average: the sheet renders on its own device, bounded by the adapter); and
+/// the two differ (negative control: the rescan's light and objects changed).
+#[test]
+fn contact_sheet_pairs_reference_renders_with_rescan_frames() {
+    let data = Dataset::open(dataset()).unwrap();
+    let out = std::env::temp_dir().join(format!("relocbench-sheet-{}.png", std::process::id()));
+    synth::write_contact_sheet(&data, &out).unwrap();
+    let sheet = ColorImage::load(&out).unwrap();
+    let _ = std::fs::remove_file(&out);
+    let val = data.split(Split::Val);
+    assert_eq!(val.len(), 1);
+    let seq = val[0];
+    let reference = data.reference_of(&seq.name).unwrap();
+    let (w, h) = (seq.intrinsics.width / 2, seq.intrinsics.height / 2);
+    assert_eq!((sheet.width, sheet.height), (4 * (w + 6) + 6, 2 * h + 3 * 6 + 6));
+    let renderer = Renderer::new(common::gpu(), Default::default());
+    let model = renderer.upload(&reference.load_model().unwrap()).unwrap();
+    let n = seq.frames.len();
+    for c in 0..4 {
+        let f = &seq.frames[c * (n - 1) / 3];
+        let x0 = 6 + c as u32 * (w + 6);
+        let frame = half(&ColorImage::load(f.color.as_ref().unwrap()).unwrap());
+        assert_eq!(tile_diff(&sheet, &frame, x0, 6 + h + 6), 0.0, "lower tile {c} is the colour file");
+        let pose = seq.load_pose(f).unwrap();
+        let r = renderer.render_images(&model, &pose, &seq.intrinsics, Targets::COLOR).unwrap();
+        let rendered = half(&r.color.unwrap());
+        assert!(tile_diff(&sheet, &rendered, x0, 6) <= 1.0, "upper tile {c} is the reference render");
+        assert!(tile_diff(&sheet, &frame, x0, 6) > 2.0, "reference and rescan tiles {c} differ");
+    }
 }

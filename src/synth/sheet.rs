@@ -89,21 +89,3 @@ fn blit(dst: &mut ColorImage, src: &ColorImage, x0: u32, y0: u32) {
         }
     }
 }
-
-#[cfg(test)]
-mod tests {
-    /// Writes the contact sheet of the dataset at `RELOCBENCH_SHEET_DATA` to
-    /// `RELOCBENCH_SHEET_OUT` (a look at the frames without the example binary):
-    /// `cargo test --release --lib write_sheet_of -- --ignored`.
-    #[test]
-    #[ignore]
-    fn write_sheet_of() {
-        let (Ok(data), Ok(out)) =
-            (std::env::var("RELOCBENCH_SHEET_DATA"), std::env::var("RELOCBENCH_SHEET_OUT"))
-        else {
-            return;
-        };
-        let data = crate::dataset::Dataset::open(&data).unwrap();
-        super::write_contact_sheet(&data, out.as_ref()).unwrap();
-    }
-}
