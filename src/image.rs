@@ -61,16 +61,19 @@ impl<T> Image<T> {
     }
 }
 
-/// Metres → the 16-bit millimetre value of docs/conventions.md (§1) (round to nearest, 0 for invalid or ≥ 65.535 m).
+/// Metres → the 16-bit millimetre value of docs/conventions.md (§1) (round to nearest, half away
+/// from zero; 0 for invalid or ≥ 65.535 m).
+///
+/// Without a libm `round` call, so conversion loops vectorise: `z·1000` is exact in f64 (at most
+/// 34 significant bits), so adding ½ and truncating rounds exactly; NaN, ≤ 0, ∞ and
+/// ≥ 65534.5 mm fail the range test and give 0 (`png16`'s tests compare it with `f64::round`).
+#[inline(always)]
 pub(crate) fn depth_to_mm(z: f32) -> u16 {
-    if z.is_nan() || z <= 0.0 || !z.is_finite() {
-        return 0;
-    }
-    let mm = (z as f64 * 1000.0).round();
-    if mm >= 65535.0 {
-        0
+    let x = z as f64 * 1000.0;
+    if x > 0.0 && x < 65534.5 {
+        (x + 0.5) as u16
     } else {
-        mm as u16
+        0
     }
 }
 

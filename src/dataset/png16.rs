@@ -18,9 +18,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-#[cfg(test)]
-use crate::image::depth_to_mm;
-use crate::image::{DepthImage, IdImage, Image};
+use crate::image::{depth_to_mm, DepthImage, IdImage, Image};
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
 /// Level 3: level 2 encodes the generator's noisy-mesh frames in ≈ 60 % of level 3's time, but
@@ -83,26 +81,13 @@ fn encode_be(path: &Path, w: u32, h: u32, be: &[u8], level: Option<u8>, encoded:
     crate::output::write_atomic_bytes(path, encoded)
 }
 
-/// [`depth_to_mm`] without its libm `round` call, so the conversion loop vectorises: the same
-/// value for every `f32` (`z·1000` is exact in f64 with at most 34 significant bits, so adding ½
-/// and truncating rounds half away from zero exactly; NaN, ≤ 0, ∞ and ≥ 65534.5 mm give 0).
-#[inline(always)]
-fn mm_of(z: f32) -> u16 {
-    let x = z as f64 * 1000.0;
-    if x > 0.0 && x < 65534.5 {
-        (x + 0.5) as u16
-    } else {
-        0
-    }
-}
-
 /// Writes a depth image as the 16-bit millimetre PNG of docs/conventions.md (§1) with the settings above.
 pub(crate) fn write_depth_png(path: &Path, depth: &DepthImage) -> Result<()> {
     with_buffers(|be, encoded| {
         be.clear();
         be.resize(2 * depth.data.len(), 0);
         for (b, &z) in be.chunks_exact_mut(2).zip(&depth.data) {
-            b.copy_from_slice(&mm_of(z).to_be_bytes());
+            b.copy_from_slice(&depth_to_mm(z).to_be_bytes());
         }
         encode_be(path, depth.width, depth.height, be, Some(DEPTH_LEVEL), encoded)
     })
@@ -242,11 +227,22 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 
-    /// The writer's conversion equals `depth_to_mm` (the contract of docs/conventions.md) on edge
-    /// values, every half-millimetre boundary up to 65.535 m and random bit patterns; and the
-    /// written file reads back as those millimetres.
+    /// `depth_to_mm` (no libm call) equals the contract of docs/conventions.md written with
+    /// `f64::round` on edge values, every half-millimetre boundary up to 65.535 m and random bit
+    /// patterns; and the written file reads back as those millimetres.
     #[test]
     fn writer_mm_equals_depth_to_mm() {
+        let contract = |z: f32| -> u16 {
+            if z.is_nan() || z <= 0.0 || !z.is_finite() {
+                return 0;
+            }
+            let mm = (z as f64 * 1000.0).round();
+            if mm >= 65535.0 {
+                0
+            } else {
+                mm as u16
+            }
+        };
         let mut edge =
             vec![0.0f32, -0.0, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 1e-30];
         edge.extend([0.0005f32, 0.0004999, 0.0015, 65.5345, 65.5344, 65.535, 65.536, 1e9]);
@@ -264,14 +260,14 @@ mod tests {
         }
         let mut bad = 0;
         for &z in &edge {
-            if mm_of(z) != depth_to_mm(z) {
+            if depth_to_mm(z) != contract(z) {
                 bad += 1;
             }
         }
         assert_eq!(bad, 0, "{bad} values convert differently");
         // Negative control: rounding in f32 would not match everywhere.
         let f32_round = |z: f32| if z > 0.0 && z < 65.5345 { (z * 1000.0 + 0.5) as u16 } else { 0 };
-        assert!(edge.iter().any(|&z| f32_round(z) != depth_to_mm(z)));
+        assert!(edge.iter().any(|&z| f32_round(z) != contract(z)));
         let dir = std::env::temp_dir().join(format!("relocbench-png-mm-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("d.png");
