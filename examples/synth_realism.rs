@@ -318,7 +318,8 @@ fn main() -> relocbench::Result<()> {
         }
         Some("sheet") => {
             let data = relocbench::dataset::Dataset::open(args.get(1).expect("sheet DATA OUT.png"))?;
-            synth::write_contact_sheet(&data, args.get(2).expect("sheet DATA OUT.png").as_ref())
+            let gpu = relocbench::Gpu::new(&relocbench::GpuOptions::from_env())?;
+            synth::write_contact_sheet(&gpu, &data, args.get(2).expect("sheet DATA OUT.png").as_ref())
         }
         Some(other) => {
             panic!("unknown command {other}: trajectories, novelty, generate, vol, stats or sheet")

@@ -531,13 +531,13 @@ fn tile_diff(sheet: &ColorImage, tile: &ColorImage, x0: u32, y0: u32) -> f64 {
 /// The contact sheet (issue 11): per val sequence a row of 4 pairs of half-size tiles 6 px apart,
 /// the upper one the reference scan's model rendered at a rescan frame's pose, the lower one that
 /// frame's own colour file. The lower tiles are the files exactly; the upper ones are the render
-/// (within 1 level on average: the sheet renders on its own device, bounded by the adapter); and
+/// (within 1 level on average, bounded by the adapter); and
 /// the two differ (negative control: the rescan's light and objects changed).
 #[test]
 fn contact_sheet_pairs_reference_renders_with_rescan_frames() {
     let data = Dataset::open(dataset()).unwrap();
     let out = std::env::temp_dir().join(format!("relocbench-sheet-{}.png", std::process::id()));
-    synth::write_contact_sheet(&data, &out).unwrap();
+    synth::write_contact_sheet(common::gpu(), &data, &out).unwrap();
     let sheet = ColorImage::load(&out).unwrap();
     let _ = std::fs::remove_file(&out);
     let val = data.split(Split::Val);

@@ -27,9 +27,9 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
     check_out_dir(out)?;
     let data_dir = out.join("data");
     let config = SynthConfig { seed: DEMO_SEED, size: SynthSize::Small, ..Default::default() };
-    super::synth::generate(ui, &data_dir, &config)?;
+    let (_, gpu) = super::synth::generate(ui, &data_dir, &config)?;
     let data = super::open_dataset(&data_dir)?;
-    lib(relocbench::synth::write_contact_sheet(&data, &out.join("contact_sheet.png")))?;
+    lib(relocbench::synth::write_contact_sheet(&gpu, &data, &out.join("contact_sheet.png")))?;
     // The demo's dataset is whole; its problems (none expected) are shown by the stats step.
     let seqs = data.split(Split::Val);
     let pred_dir = out.join("predictions");

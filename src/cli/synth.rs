@@ -9,8 +9,13 @@ use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 use super::common::{check_out_dir, gpu_options, lib, writing, CliResult, Failure, Ui};
 
 /// Checks `out`, generates the dataset with a progress bar, prints its summary line and returns
-/// the summary. Every failure of the generation is a write failure (exit 1).
-pub(crate) fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<SynthSummary> {
+/// the summary with the device it rendered on (for more work on the same device). Every failure
+/// of the generation is a write failure (exit 1).
+pub(crate) fn generate(
+    ui: &Ui,
+    out: &Path,
+    config: &SynthConfig,
+) -> CliResult<(SynthSummary, relocbench::Gpu)> {
     if config.frames_per_sequence.is_some_and(|f| f < 2) {
         return Err(Failure::Input("--frames must be at least 2".into()));
     }
@@ -35,7 +40,7 @@ pub(crate) fn generate(ui: &Ui, out: &Path, config: &SynthConfig) -> CliResult<S
     }))?;
     ui.finish();
     ui.note(summary.to_string());
-    Ok(summary)
+    Ok((summary, gpu))
 }
 
 /// `relocbench synth`; `splits`: `train`, `val`, `test` names (empty = all).

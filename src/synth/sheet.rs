@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::dataset::{Dataset, Split};
 use crate::error::{Error, Result};
-use crate::gpu::{Gpu, GpuOptions};
+use crate::gpu::Gpu;
 use crate::image::ColorImage;
 use crate::render::{Renderer, Targets};
 
@@ -20,10 +20,9 @@ const GAP: u32 = 6;
 /// Writes a contact sheet PNG of `data`'s val sequences (test sequences when there are none) to
 /// `path`: for 4 evenly spaced frames of each of up to three sequences, the reference
 /// scan's model rendered at the frame's pose (upper image) and the sequence's colour frame (lower
-/// image), both at half resolution. Renders on a device of its own ([`GpuOptions::default`]).
-pub fn write_contact_sheet(data: &Dataset, path: &Path) -> Result<()> {
-    let gpu = Gpu::new(&GpuOptions::default())?;
-    let renderer = Renderer::new(&gpu, Default::default());
+/// image), both at half resolution, rendered on the caller's `gpu`.
+pub fn write_contact_sheet(gpu: &Gpu, data: &Dataset, path: &Path) -> Result<()> {
+    let renderer = Renderer::new(gpu, Default::default());
     let mut seqs = data.split(Split::Val);
     if seqs.is_empty() {
         seqs = data.split(Split::Test);
