@@ -9,7 +9,9 @@
 //   12 #pixels with both depths > 0  13 Σ |D_a − D_b| over those (f32 bits)
 // All integer row sums are exact for widths up to 16384 (3·w·255² < 2³²). Pass 2 (`finish_main`, one invocation
 // per field) adds the rows exactly as 64-bit integers (two u32 words with carry), field 13 with a
-// compensated f32 sum, into the named fields of ChangeOut.
+// compensated f32 sum, into the named fields of ChangeOut. (lavapipe's compiler folds the
+// compensation away: there field 13 is a plain f32 sum of the rows, which the CPU path of
+// src/measures/change.rs, `change_of_images`, reproduces bit for bit.)
 
 const FIELDS: u32 = 14u;
 

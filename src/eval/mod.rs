@@ -795,8 +795,10 @@ impl GpuState {
         }
     }
 
-    /// Renders `frames` (all of sequence `seq`) at their ground-truth poses. A model that cannot
-    /// be loaded or uploaded is a problem of those frames; a GPU failure is an error for the run.
+    /// Renders `frames` (all of sequence `seq`) at their ground-truth poses and reads them back
+    /// ([`Renderer::render_read_batch`]: each frame's copies encoded right after its render pass,
+    /// runs of frames submitted one ahead). A model that cannot be loaded or uploaded is a problem
+    /// of those frames; a GPU failure is an error for the run.
     fn render(
         &mut self,
         eval: &Evaluation<'_>,
@@ -804,13 +806,15 @@ impl GpuState {
         frames: &[&EvalFrame],
         targets: Targets,
     ) -> Result<Vec<Rendered<FrameImages>>> {
-        Ok(match self.render_frames(eval, seq, frames, targets)? {
-            Ok(rendered) => {
-                let r = self.renderer.as_ref().expect("created with the model");
-                r.read_batch(&rendered)?.into_iter().map(Ok).collect()
-            }
-            Err(e) => frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect(),
-        })
+        let (r, model) = match self.model(eval, seq)? {
+            Ok(rm) => rm,
+            Err(e) => return Ok(frames.iter().map(|_| Err(FrameProblem::Render(e.clone()))).collect()),
+        };
+        let mut out = Vec::with_capacity(frames.len());
+        for (k, poses) in batches(frames) {
+            out.extend(r.render_read_batch(model, &poses, &k, targets)?.into_iter().map(Ok));
+        }
+        Ok(out)
     }
 
     /// [`GpuState::render`] without the readback: the frames stay on the GPU, or all of them
@@ -822,6 +826,24 @@ impl GpuState {
         frames: &[&EvalFrame],
         targets: Targets,
     ) -> Result<std::result::Result<Vec<Frame>, Arc<Error>>> {
+        let (r, model) = match self.model(eval, seq)? {
+            Ok(rm) => rm,
+            Err(e) => return Ok(Err(e.clone())),
+        };
+        let mut out = Vec::with_capacity(frames.len());
+        for (k, poses) in batches(frames) {
+            out.extend(r.render_batch(model, &poses, &k, targets)?);
+        }
+        Ok(Ok(out))
+    }
+
+    /// The renderer and sequence `seq`'s uploaded model (loaded and uploaded when the sequence
+    /// changes), or the model's problem.
+    fn model(
+        &mut self,
+        eval: &Evaluation<'_>,
+        seq: &str,
+    ) -> Result<std::result::Result<(&Renderer, &GpuModel), &Arc<Error>>> {
         if self.model.as_ref().is_none_or(|(s, _)| s != seq) {
             self.model = None; // free the previous sequence's model first
                                // Load the model before creating a GPU, so a missing model needs no adapter.
@@ -837,21 +859,23 @@ impl GpuState {
             self.model = Some((seq.to_string(), model));
         }
         let (_, model) = self.model.as_ref().expect("set");
-        let model = match model {
-            Ok(m) => m,
-            Err(e) => return Ok(Err(e.clone())),
-        };
-        let r = self.renderer.as_ref().expect("created with the model");
-        let mut out = Vec::with_capacity(frames.len());
-        // Batches of frames with equal intrinsics (all of them, in RIO10).
-        let mut i = 0;
-        while i < frames.len() {
-            let k = frames[i].intrinsics;
-            let j = (i..frames.len()).find(|&j| frames[j].intrinsics != k).unwrap_or(frames.len());
-            let poses: Vec<Pose> = frames[i..j].iter().map(|f| f.ground_truth).collect();
-            out.extend(r.render_batch(model, &poses, &k, targets)?);
-            i = j;
-        }
-        Ok(Ok(out))
+        Ok(match model {
+            Ok(m) => Ok((self.renderer.as_ref().expect("created with the model"), m)),
+            Err(e) => Err(e),
+        })
     }
+}
+
+/// `frames` in runs of equal intrinsics (all of them, in RIO10): each run's intrinsics and
+/// ground-truth poses, in order.
+fn batches(frames: &[&EvalFrame]) -> Vec<(Intrinsics, Vec<Pose>)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < frames.len() {
+        let k = frames[i].intrinsics;
+        let j = (i..frames.len()).find(|&j| frames[j].intrinsics != k).unwrap_or(frames.len());
+        out.push((k, frames[i..j].iter().map(|f| f.ground_truth).collect()));
+        i = j;
+    }
+    out
 }

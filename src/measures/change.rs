@@ -13,7 +13,9 @@
 //! * `ζ_g` = mean `|D − D'|` over pixels with both depths > 0, in millimetres (`None` if none).
 //!
 //! The colour and id sums are exact integers on the GPU (64-bit, as two u32 words), so `ρ_v`, `ζ_v`,
-//! `ζ_s` match the CPU to rounding of the final f64 formula; `ζ_g` is an f32 sum (compensated).
+//! `ζ_s` match the CPU to rounding of the final f64 formula; `ζ_g` is an f32 sum (per row, then over
+//! the rows; written compensated, but lavapipe folds the compensation away). On a CPU adapter
+//! `stats` computes the same bits from read-back images ([`change_of_images`]).
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
@@ -24,7 +26,7 @@ use crate::gpu::types::{
 };
 use crate::gpu::Gpu;
 use crate::measures::kernels;
-use crate::render::{Frame, GpuModel, Renderer, Targets};
+use crate::render::{Frame, FrameImages, GpuModel, Renderer, Targets};
 
 /// The four change measures of one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,23 +142,33 @@ impl Change {
 
     /// The change measures of two frames rendered with [`Targets::ALL`] at one size.
     pub fn from_frames(&self, rescan: &Frame, reference: &Frame) -> Result<ChangeMeasures> {
-        let get = |f: &Frame, what: &str| -> Result<[wgpu::TextureView; 3]> {
-            let missing = || Error::invalid(what, "change measures need a frame rendered with Targets::ALL");
-            let view =
-                |t: Option<&wgpu::Texture>| t.map(|t| t.create_view(&Default::default())).ok_or_else(missing);
-            Ok([view(f.color_texture())?, view(f.depth_texture())?, view(f.id_texture())?])
+        let get = |f: &Frame, what: &str| -> Result<[wgpu::Texture; 3]> {
+            match (f.color_texture(), f.depth_texture(), f.id_texture()) {
+                (Some(c), Some(d), Some(l)) => Ok([c.clone(), d.clone(), l.clone()]),
+                _ => Err(Error::invalid(what, "change measures need a frame rendered with Targets::ALL")),
+            }
         };
-        let (w, h) = (rescan.intrinsics.width, rescan.intrinsics.height);
-        let sizes =
-            [rescan.color_texture(), reference.color_texture()].map(|t| t.map(|t| (t.width(), t.height())));
-        if sizes[0] != sizes[1] {
+        self.from_textures(&get(rescan, "rescan frame")?, &get(reference, "reference frame")?)
+    }
+
+    /// [`Change::from_frames`] of the textures colour, depth, ids of each frame.
+    fn from_textures(
+        &self,
+        rescan: &[wgpu::Texture; 3],
+        reference: &[wgpu::Texture; 3],
+    ) -> Result<ChangeMeasures> {
+        let (w, h) = (rescan[0].width(), rescan[0].height());
+        let sizes: Vec<(u32, u32)> =
+            rescan.iter().chain(reference).map(|t| (t.width(), t.height())).collect();
+        if sizes.iter().any(|&s| s != (w, h)) {
             return Err(Error::invalid(
                 "change measures",
-                format!("frames differ in size: {:?} vs {:?}", sizes[0], sizes[1]),
+                format!("frames differ in size: {:?} vs {:?}", sizes[0], sizes[3]),
             ));
         }
-        let [ca, da, la] = get(rescan, "rescan frame")?;
-        let [cb, db, lb] = get(reference, "reference frame")?;
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+        let [ca, da, la] = rescan.each_ref().map(view);
+        let [cb, db, lb] = reference.each_ref().map(view);
         use wgpu::BufferUsages as U;
         let gpu = &self.gpu;
         let partials = kernels::buffer(
@@ -211,16 +223,223 @@ impl Change {
             cross: u64_of(o.cross),
             sqdiff: u64_of(o.sqdiff),
         };
-        let (rho_v, zeta_v) = sums.colour_measures();
-        let (both_ids, diff_ids, both_depth) = (u64_of(o.both_ids), u64_of(o.diff_ids), u64_of(o.both_depth));
-        let dsum = o.depth_sum[0] as f64 + o.depth_sum[1] as f64;
-        Ok(ChangeMeasures {
+        let totals = Totals {
+            sums,
+            both_ids: u64_of(o.both_ids),
+            diff_ids: u64_of(o.diff_ids),
+            both_depth: u64_of(o.both_depth),
+            depth_sum: o.depth_sum,
+        };
+        Ok(totals.measures())
+    }
+}
+
+/// What `shaders/change.wgsl` reduces two frames to: the exact integer sums and the depth sum as
+/// its compensated f32 pair.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Totals {
+    sums: ChangeSums,
+    both_ids: u64,
+    diff_ids: u64,
+    both_depth: u64,
+    /// `Σ |D_a − D_b|` in metres as the shader's compensated pair `(s, −c)` (`c = 0` on the CPU
+    /// path, as on lavapipe).
+    depth_sum: [f32; 2],
+}
+
+impl Totals {
+    /// The four measures from the totals, in f64 (the same code for both paths).
+    fn measures(&self) -> ChangeMeasures {
+        let (rho_v, zeta_v) = self.sums.colour_measures();
+        let dsum = self.depth_sum[0] as f64 + self.depth_sum[1] as f64;
+        ChangeMeasures {
             rho_v,
             zeta_v,
-            zeta_s: (both_ids > 0).then(|| diff_ids as f64 / both_ids as f64),
-            zeta_g_mm: (both_depth > 0).then(|| dsum / both_depth as f64 * 1000.0),
-        })
+            zeta_s: (self.both_ids > 0).then(|| self.diff_ids as f64 / self.both_ids as f64),
+            zeta_g_mm: (self.both_depth > 0).then(|| dsum / self.both_depth as f64 * 1000.0),
+        }
     }
+}
+
+/// The change measures of two frames' read-back images ([`Targets::ALL`], one size), computed on
+/// the CPU in the arithmetic lavapipe gives `shaders/change.wgsl`: the colour and id sums are
+/// exact integers (any order gives the same), and `Σ |D_a − D_b|` is an f32 sum along each row in
+/// column order, then an f32 sum of the rows' sums in row order. The shader writes the second sum
+/// compensated (Kahan), but lavapipe's compiler folds the compensation away, so on lavapipe the
+/// result has the same bits as [`Change::from_frames`] (the unit tests compare them); on a device
+/// that keeps the compensation, ζ_g differs by f32 rounding of the row totals (≈ 1e-7 relative,
+/// within its 1e-3 mm tolerance). `stats` takes this path on CPU adapters only: there it is much
+/// cheaper than the shader (lavapipe runs compute on the CPU, one invocation per row), given
+/// images read back anyway ([`Renderer::render_read_batch`]).
+pub(crate) fn change_of_images(rescan: &FrameImages, reference: &FrameImages) -> Result<ChangeMeasures> {
+    Ok(totals_of_images(rescan, reference)?.measures())
+}
+
+/// [`change_of_images`]'s totals.
+fn totals_of_images(rescan: &FrameImages, reference: &FrameImages) -> Result<Totals> {
+    type Parts<'a> = (&'a [[u8; 4]], &'a [f32], &'a [u32], (u32, u32));
+    fn get<'a>(f: &'a FrameImages, what: &str) -> Result<Parts<'a>> {
+        match (&f.color, &f.depth, &f.ids) {
+            (Some(c), Some(d), Some(l))
+                if (c.width, c.height) == (d.width, d.height)
+                    && (c.width, c.height) == (l.width, l.height) =>
+            {
+                Ok((&c.data, &d.data, &l.data, (c.width, c.height)))
+            }
+            _ => Err(Error::invalid(what, "change measures need colour, depth and ids of one size")),
+        }
+    }
+    let (ca, da, la, size) = get(rescan, "rescan frame")?;
+    let (cb, db, lb, size_b) = get(reference, "reference frame")?;
+    if size != size_b {
+        return Err(Error::invalid(
+            "change measures",
+            format!("frames differ in size: {size:?} vs {size_b:?}"),
+        ));
+    }
+    let w = size.0 as usize;
+    let mut t = Totals {
+        sums: ChangeSums { pixels: ca.len() as u64, ..Default::default() },
+        both_ids: 0,
+        diff_ids: 0,
+        both_depth: 0,
+        depth_sum: [0.0; 2],
+    };
+    if w > 0 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { sums_avx2(ca, cb, la, lb, da, db, w, &mut t) };
+            return Ok(t);
+        }
+        sums(ca, cb, la, lb, da, db, w, &mut t);
+    }
+    Ok(t)
+}
+
+/// [`sums`] built with AVX2 (integer sums and element-wise f32 additions in the same order: the
+/// same bits as the baseline build).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn sums_avx2(
+    ca: &[[u8; 4]],
+    cb: &[[u8; 4]],
+    la: &[u32],
+    lb: &[u32],
+    da: &[f32],
+    db: &[f32],
+    w: usize,
+    t: &mut Totals,
+) {
+    sums(ca, cb, la, lb, da, db, w, t)
+}
+
+/// [`totals_of_images`]'s sums of images `w` pixels wide (`w > 0`), into `t`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sums(
+    ca: &[[u8; 4]],
+    cb: &[[u8; 4]],
+    la: &[u32],
+    lb: &[u32],
+    da: &[f32],
+    db: &[f32],
+    w: usize,
+    t: &mut Totals,
+) {
+    // Colour and ids: exact integer sums in u32 over blocks of at most COLOUR_BLOCK pixels
+    // (3 · 255² · 16384 < 2³²), added up in u64; the order does not matter.
+    for (pa, pb) in ca.chunks(COLOUR_BLOCK).zip(cb.chunks(COLOUR_BLOCK)) {
+        colour_block(bytemuck::cast_slice(pa), bytemuck::cast_slice(pb), &mut t.sums);
+    }
+    for (la, lb) in la.chunks(COLOUR_BLOCK).zip(lb.chunks(COLOUR_BLOCK)) {
+        let (mut both, mut diff) = (0u32, 0u32);
+        for (&a, &b) in la.iter().zip(lb) {
+            let both_here = (a != 0) & (b != 0);
+            both += both_here as u32;
+            diff += (both_here & (a != b)) as u32;
+        }
+        t.both_ids += both as u64;
+        t.diff_ids += diff as u64;
+    }
+    // Depth: the shader's f32 sum along each row, in column order, then the rows' sums in row
+    // order as a plain f32 sum: what lavapipe computes for the shader's compensated loop (its
+    // compiler folds the compensation `(t − s) − y` to 0, as the float rules it applies to SPIR-V
+    // without `NoContraction` allow; the unit tests compare the bits with the shader's). Adding
+    // +0.0 for an invalid pixel leaves a (non-negative) sum's bits unchanged, so the branch-free
+    // form is the same sum.
+    let mut s = 0.0f32;
+    let (ga, gb) = (da.chunks_exact(w * DEPTH_ROWS), db.chunks_exact(w * DEPTH_ROWS));
+    let (rest_a, rest_b) = (ga.remainder(), gb.remainder());
+    // DEPTH_ROWS rows side by side: independent sums, each in its row's column order.
+    for (ga, gb) in ga.zip(gb) {
+        let (mut rows, mut count) = ([0.0f32; DEPTH_ROWS], [0u32; DEPTH_ROWS]);
+        for c in 0..w {
+            for j in 0..DEPTH_ROWS {
+                let (v, valid) = depth_term(ga[j * w + c], gb[j * w + c]);
+                rows[j] += v;
+                count[j] += valid;
+            }
+        }
+        for j in 0..DEPTH_ROWS {
+            s += rows[j];
+            t.both_depth += count[j] as u64;
+        }
+    }
+    for (ra, rb) in rest_a.chunks_exact(w).zip(rest_b.chunks_exact(w)) {
+        let (mut row, mut count) = (0.0f32, 0u32);
+        for (&a, &b) in ra.iter().zip(rb) {
+            let (v, valid) = depth_term(a, b);
+            row += v;
+            count += valid;
+        }
+        s += row;
+        t.both_depth += count as u64;
+    }
+    t.depth_sum = [s, 0.0];
+}
+
+/// Rows of depth [`sums`] adds side by side.
+const DEPTH_ROWS: usize = 8;
+
+/// A pixel's term of `Σ |D_a − D_b|` and whether both depths are valid: `(|a − b|, 1)`, or
+/// `(+0.0, 0)`, without a branch.
+#[inline(always)]
+fn depth_term(a: f32, b: f32) -> (f32, u32) {
+    let valid = ((a > 0.0) & (b > 0.0)) as u32;
+    (f32::from_bits((a - b).abs().to_bits() & 0u32.wrapping_sub(valid)), valid)
+}
+
+/// Pixels per block of [`totals_of_images`]'s u32 colour sums: `3 · 255² · COLOUR_BLOCK < 2³²`.
+const COLOUR_BLOCK: usize = 16384;
+
+/// Adds the exact colour sums of one block of pixels (R, G, B; RGBA8 words, little-endian) to `s`.
+#[inline(always)]
+fn colour_block(pa: &[u32], pb: &[u32], s: &mut ChangeSums) {
+    let (mut sa, mut sb) = ([0u32; 3], [0u32; 3]);
+    let (mut sqa, mut sqb, mut cross, mut sqd) = (0u32, 0u32, 0u32, 0u32);
+    for (&x, &y) in pa.iter().zip(pb) {
+        let a = [x & 255, (x >> 8) & 255, (x >> 16) & 255];
+        let b = [y & 255, (y >> 8) & 255, (y >> 16) & 255];
+        for c in 0..3 {
+            sa[c] += a[c];
+            sb[c] += b[c];
+            let d = a[c] as i32 - b[c] as i32;
+            sqa += a[c] * a[c];
+            sqb += b[c] * b[c];
+            cross += a[c] * b[c];
+            sqd += (d * d) as u32;
+        }
+    }
+    for c in 0..3 {
+        s.sum_a[c] += sa[c] as u64;
+        s.sum_b[c] += sb[c] as u64;
+    }
+    s.sq_a += sqa as u64;
+    s.sq_b += sqb as u64;
+    s.cross += cross as u64;
+    s.sqdiff += sqd as u64;
 }
 
 #[cfg(test)]
@@ -259,6 +478,129 @@ mod tests {
                 assert_eq!(rho, 0.0);
             }
         }
+    }
+
+    /// `frame`'s images as textures (colour, depth, ids) on `gpu`.
+    fn textures(gpu: &Gpu, f: &FrameImages) -> [wgpu::Texture; 3] {
+        fn texture<T: bytemuck::Pod>(
+            gpu: &Gpu,
+            img: &Image<T>,
+            format: wgpu::TextureFormat,
+        ) -> wgpu::Texture {
+            let size = wgpu::Extent3d { width: img.width, height: img.height, depth_or_array_layers: 1 };
+            let t = gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("change test"),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            });
+            let layout = wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(std::mem::size_of::<T>() as u32 * img.width),
+                rows_per_image: None,
+            };
+            gpu.queue.write_texture(t.as_image_copy(), bytemuck::cast_slice(&img.data), layout, size);
+            t
+        }
+        [
+            texture(gpu, f.color.as_ref().unwrap(), wgpu::TextureFormat::Rgba8Unorm),
+            texture(gpu, f.depth.as_ref().unwrap(), wgpu::TextureFormat::R32Float),
+            texture(gpu, f.ids.as_ref().unwrap(), wgpu::TextureFormat::R32Uint),
+        ]
+    }
+
+    /// Depth like a render's: metres with a fractional part, zeros (no surface) in places.
+    fn render_like_depth(rng: &mut crate::synth::Rng, img: &mut FrameImages, holes: f64) {
+        for z in &mut img.depth.as_mut().unwrap().data {
+            *z = if rng.f64() < holes { 0.0 } else { (0.3 + 6.0 * rng.f64()) as f32 };
+        }
+    }
+
+    /// The CPU path (`change_of_images`, the one `stats` takes on a CPU adapter) gives the
+    /// shader's bits for all four measures: random images of awkward sizes with render-like depth
+    /// (holes, fractional metres) and quantized depth, identical frames (no change), an all-black
+    /// and a constant frame (the OpenCV guards), no common id or depth pixel (`None`s). Analytic:
+    /// depths 1.0 m and 1.5 m everywhere give ζ_g = 500 mm exactly. Negative controls: a compensated
+    /// (Kahan) f32 total of the rows, as the shader is written, or an f64 depth sum, gives other ζ_g bits than the shader on
+    /// the large random frame, and one changed colour pixel changes ζ_v's bits.
+    #[test]
+    fn cpu_path_has_the_shader_bits() {
+        let gpu = Gpu::new(&crate::gpu::GpuOptions::cpu()).unwrap();
+        let change = Change::new(&gpu);
+        let gpu_measures = |a: &FrameImages, b: &FrameImages| {
+            change.from_textures(&textures(&gpu, a), &textures(&gpu, b)).unwrap()
+        };
+        let bits = |m: &ChangeMeasures| {
+            (m.rho_v.to_bits(), m.zeta_v.to_bits(), m.zeta_s.map(f64::to_bits), m.zeta_g_mm.map(f64::to_bits))
+        };
+        let mut rng = crate::synth::Rng::new(11);
+        let mut cases = Vec::new();
+        for (w, h, holes) in [(1, 1, 0.0), (1, 9, 0.3), (13, 7, 0.1), (64, 48, 0.5), (540, 960, 0.2)] {
+            let (mut a, mut b) = (frame(&mut rng, w, h, false), frame(&mut rng, w, h, false));
+            render_like_depth(&mut rng, &mut a, holes);
+            render_like_depth(&mut rng, &mut b, holes);
+            cases.push((a.clone(), b));
+            cases.push((a.clone(), a)); // identical: no change
+        }
+        let (a, b) = (frame(&mut rng, 37, 11, false), frame(&mut rng, 37, 11, true));
+        cases.push((a.clone(), b)); // constant reference: zero variance
+        let mut black = a.clone();
+        black.color.as_mut().unwrap().data.iter_mut().for_each(|p| *p = [0, 0, 0, 255]);
+        black.ids.as_mut().unwrap().data.iter_mut().for_each(|l| *l = 0);
+        black.depth.as_mut().unwrap().data.iter_mut().for_each(|z| *z = 0.0);
+        cases.push((a, black)); // all black, no ids, no depth
+        for (i, (a, b)) in cases.iter().enumerate() {
+            let (c, g) = (change_of_images(a, b).unwrap(), gpu_measures(a, b));
+            assert_eq!(bits(&c), bits(&g), "case {i}: {c:?} vs {g:?}");
+        }
+        let black = change_of_images(&cases[11].0, &cases[11].1).unwrap();
+        assert_eq!((black.zeta_v, black.zeta_s, black.zeta_g_mm), (1.0, None, None));
+
+        // Analytic ζ_g.
+        let mut a = frame(&mut rng, 30, 20, false);
+        let mut b = a.clone();
+        a.depth.as_mut().unwrap().data.iter_mut().for_each(|z| *z = 1.0);
+        b.depth.as_mut().unwrap().data.iter_mut().for_each(|z| *z = 1.5);
+        let m = change_of_images(&a, &b).unwrap();
+        assert_eq!((m.zeta_g_mm, m.zeta_v), (Some(500.0), 0.0));
+        assert_eq!(bits(&m), bits(&gpu_measures(&a, &b)));
+
+        // Negative controls on the 540×960 random pair.
+        let (a, b) = &cases[8];
+        let shader = gpu_measures(a, b).zeta_g_mm.unwrap();
+        let t = totals_of_images(a, b).unwrap();
+        let (da, db) = (&a.depth.as_ref().unwrap().data, &b.depth.as_ref().unwrap().data);
+        let valid = |(&x, &y): (&f32, &f32)| x > 0.0 && y > 0.0;
+        let rows: Vec<f32> = da
+            .chunks(540)
+            .zip(db.chunks(540))
+            .map(|(ra, rb)| ra.iter().zip(rb).filter(|p| valid(*p)).map(|(x, y)| (x - y).abs()).sum::<f32>())
+            .collect();
+        let (mut kahan, mut comp) = (0.0f32, 0.0f32);
+        for &r in &rows {
+            let y = r - comp;
+            let next = kahan + y;
+            comp = (next - kahan) - y;
+            kahan = next;
+        }
+        let kahan = kahan as f64 - comp as f64;
+        let f64_sum: f64 =
+            da.iter().zip(db).filter(|p| valid(*p)).map(|(&x, &y)| (x as f64 - y as f64).abs()).sum();
+        for (what, other) in [("compensated f32", kahan), ("f64", f64_sum)] {
+            let zeta = other / t.both_depth as f64 * 1000.0;
+            assert_ne!(zeta.to_bits(), shader.to_bits(), "{what} sum should differ in the last bits");
+            assert!((zeta / shader - 1.0).abs() < 1e-5, "{what}: {zeta} vs {shader}");
+        }
+        let mut moved = a.clone();
+        moved.color.as_mut().unwrap().data[1000][0] ^= 0x10;
+        assert_ne!(
+            change_of_images(&moved, b).unwrap().zeta_v.to_bits(),
+            gpu_measures(a, b).zeta_v.to_bits()
+        );
     }
 
     #[test]

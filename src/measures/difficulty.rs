@@ -114,3 +114,107 @@ impl VarianceOfLaplacian {
         self.of_texture(&texture)
     }
 }
+
+/// σ on the CPU with the same bits as the f64 reference
+/// [`crate::measures::cpu::variance_of_laplacian`], several times faster: the Laplacian of the
+/// integer gray image is an integer (|L| ≤ 2040), so the reference's f64 values and its first
+/// pass (`Σ L`, exact in f64 for any image under 2^42 pixels) are computed here in integers, with
+/// the reflected borders handled once per row instead of per tap; the second pass is the
+/// reference's own sequential f64 sum `Σ (L − mean)²` in row-major order, so the rounding is the
+/// same. `stats` computes σ of the colour files with it on CPU adapters.
+pub(crate) fn variance_of_laplacian_cpu(image: &ColorImage) -> f64 {
+    let (w, h) = (image.width as usize, image.height as usize);
+    if w == 0 || h == 0 {
+        return 0.0;
+    }
+    let g: Vec<i32> = image.data.iter().map(|&p| crate::measures::cpu::gray(p)).collect();
+    // BORDER_REFLECT_101 of a row index (a length-1 axis reads index 0).
+    let reflect = |i: isize, n: usize| -> usize {
+        if n == 1 {
+            0
+        } else if i < 0 {
+            (-i) as usize
+        } else if i as usize >= n {
+            2 * n - 2 - i as usize
+        } else {
+            i as usize
+        }
+    };
+    let mut lap: Vec<i32> = vec![0; w * h];
+    let mut total: i64 = 0;
+    for r in 0..h {
+        let up = &g[reflect(r as isize - 1, h) * w..][..w];
+        let down = &g[reflect(r as isize + 1, h) * w..][..w];
+        let row = &g[r * w..][..w];
+        let out = &mut lap[r * w..][..w];
+        // Vertical taps and the centre, every column at once.
+        for c in 0..w {
+            out[c] = up[c] + down[c] - 4 * row[c];
+        }
+        // Horizontal taps: interior columns, then the two reflected borders.
+        if w == 1 {
+            out[0] += 2 * row[0];
+        } else {
+            for c in 1..w - 1 {
+                out[c] += row[c - 1] + row[c + 1];
+            }
+            out[0] += 2 * row[1];
+            out[w - 1] += 2 * row[w - 2];
+        }
+        total += out.iter().map(|&l| l as i64).sum::<i64>();
+    }
+    let n = lap.len() as f64;
+    let mean = total as f64 / n;
+    let mut sq = 0.0f64;
+    for &l in &lap {
+        let d = l as f64 - mean;
+        sq += d * d;
+    }
+    sq / n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Image;
+    use crate::measures::cpu;
+
+    fn random(w: u32, h: u32, seed: u64, levels: u32) -> ColorImage {
+        let mut rng = crate::synth::Rng::new(seed);
+        let data = (0..w * h)
+            .map(|_| {
+                let mut v = || ((rng.next_u64() >> 33) as u32 % levels) as u8;
+                [v(), v(), v(), 255]
+            })
+            .collect();
+        Image::from_vec(w, h, data)
+    }
+
+    /// The fast σ has the reference's bits on random images of awkward sizes (length-1 and
+    /// length-2 axes, odd sizes, a full 540×960 frame), on low-contrast and constant images, and
+    /// on a smooth gradient; negative control: one changed pixel changes the value.
+    #[test]
+    fn fast_vol_has_the_reference_bits() {
+        let sizes = [(1, 1), (1, 7), (7, 1), (2, 2), (2, 5), (3, 3), (17, 5), (64, 48), (540, 960)];
+        for (i, &(w, h)) in sizes.iter().enumerate() {
+            for levels in [256, 3] {
+                let img = random(w, h, i as u64 * 7 + levels as u64, levels);
+                let (a, b) = (variance_of_laplacian_cpu(&img), cpu::variance_of_laplacian(&img));
+                assert_eq!(a.to_bits(), b.to_bits(), "{w}×{h}, {levels} levels: {a} vs {b}");
+            }
+        }
+        let flat = Image::filled(9, 4, [40u8, 90, 200, 255]);
+        assert_eq!(variance_of_laplacian_cpu(&flat), 0.0);
+        let ramp = Image::from_vec(
+            31,
+            9,
+            (0..31 * 9).map(|i| [(i % 31 * 8) as u8, (i / 31 * 20) as u8, 7, 255]).collect(),
+        );
+        assert_eq!(variance_of_laplacian_cpu(&ramp).to_bits(), cpu::variance_of_laplacian(&ramp).to_bits());
+        // Negative control: the comparison sees a one-pixel change.
+        let img = random(64, 48, 5, 256);
+        let mut moved = img.clone();
+        moved.data[64 * 20 + 30][1] ^= 0x40;
+        assert_ne!(variance_of_laplacian_cpu(&moved).to_bits(), cpu::variance_of_laplacian(&img).to_bits());
+    }
+}

@@ -25,10 +25,12 @@ mod object_reloc;
 mod prune;
 mod scorer;
 
+pub(crate) use change::change_of_images;
 pub use change::{Change, ChangeMeasures};
 pub use cpu::ApproxOptions;
 pub use dcre::{DcreItem, DcreOptions, DepthSource, ReduceStrategy};
 pub use dcre_map::{DcreMap, DcreMapper};
+pub(crate) use difficulty::variance_of_laplacian_cpu;
 pub use difficulty::VarianceOfLaplacian;
 pub use hull::context_volume;
 pub use novelty::PoseNovelty;

@@ -68,7 +68,8 @@ use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
 use crate::measures::cpu::{self, ApproxOptions};
 use crate::measures::{
-    context_volume, Change, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
+    change_of_images, context_volume, variance_of_laplacian_cpu, Change, DcreBackend, DepthSource,
+    PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
 use crate::render::{GpuModel, Renderer, Targets};
 
@@ -266,17 +267,36 @@ impl<'d> Statistics<'d> {
         let approx = self.options.approx_novelty.as_ref();
         let k = p.seq.intrinsics;
         let poses: Vec<Pose> = frames.iter().map(|(_, pose)| *pose).collect();
-        let rendered = self.renderer.render_batch(m, &poses, &k, Targets::ALL)?;
-        let rendered_ref = self.renderer.render_batch(m_ref, &poses, &k, Targets::ALL)?;
+        // The renders of both models, on the device (a real GPU: the change shader and σ read the
+        // textures there) or read back (a CPU adapter: the change measures and σ are computed
+        // from the images on the CPU, with the shader's bits, cheaper than lavapipe's compute).
+        let renders: Vec<(Render, Render)> = if cpu_adapter {
+            let a = self.renderer.render_read_batch(m, &poses, &k, Targets::ALL)?;
+            let b = self.renderer.render_read_batch(m_ref, &poses, &k, Targets::ALL)?;
+            a.into_iter().zip(b).map(|(a, b)| (Render::Images(a), Render::Images(b))).collect()
+        } else {
+            let a = self.renderer.render_batch(m, &poses, &k, Targets::ALL)?;
+            let b = self.renderer.render_batch(m_ref, &poses, &k, Targets::ALL)?;
+            a.into_iter().zip(b).map(|(a, b)| (Render::Frame(a), Render::Frame(b))).collect()
+        };
         let mut staged = Vec::with_capacity(frames.len());
-        // Each pair of frames goes back to the renderer's pool as soon as it is measured.
-        for ((id, pose), (a, b)) in frames.iter().zip(rendered.into_iter().zip(rendered_ref)) {
+        // Each pair of frames goes back to the renderer's pool (or is freed) once measured.
+        for ((id, pose), (a, b)) in frames.iter().zip(renders) {
             let entry = self.data.frame(id).map(|(_, f)| f);
-            let change = self.change.from_frames(&a, &b)?;
-            let sigma = match entry.and_then(|f| f.color.clone()) {
-                Some(path) if cpu_adapter => Sigma::FromFile(path),
-                Some(path) => Sigma::Done(self.vol.of_image(&ColorImage::load(&path)?)?),
-                None => Sigma::Done(self.vol.of_texture(a.color_texture().expect("colour rendered"))?),
+            let change = match (&a, &b) {
+                (Render::Images(a), Render::Images(b)) => change_of_images(a, b)?,
+                (Render::Frame(a), Render::Frame(b)) => self.change.from_frames(a, b)?,
+                _ => unreachable!("both renders on one path"),
+            };
+            let sigma = match (entry.and_then(|f| f.color.clone()), &a) {
+                (Some(path), _) if cpu_adapter => Sigma::FromFile(path),
+                (Some(path), _) => Sigma::Done(self.vol.of_image(&ColorImage::load(&path)?)?),
+                (None, Render::Images(a)) => {
+                    Sigma::Done(variance_of_laplacian_cpu(a.color.as_ref().expect("colour rendered")))
+                }
+                (None, Render::Frame(a)) => {
+                    Sigma::Done(self.vol.of_texture(a.color_texture().expect("colour rendered"))?)
+                }
             };
             let depth_png = entry.and_then(|f| f.depth.as_ref());
             let depth = match depth_png {
@@ -293,7 +313,10 @@ impl<'d> Statistics<'d> {
                     }
                     d
                 }
-                None => self.renderer.read(&a)?.depth.expect("depth rendered"),
+                None => match a {
+                    Render::Images(a) => a.depth.expect("depth rendered"),
+                    Render::Frame(a) => self.renderer.read(&a)?.depth.expect("depth rendered"),
+                },
             };
             if !depth.data.iter().any(|&z| z > 0.0) {
                 let what =
@@ -343,7 +366,7 @@ impl<'d> Statistics<'d> {
                     .map(|s| {
                         let sigma = match &s.sigma {
                             Sigma::Done(v) => *v,
-                            Sigma::FromFile(path) => cpu::variance_of_laplacian(&ColorImage::load(path)?),
+                            Sigma::FromFile(path) => variance_of_laplacian_cpu(&ColorImage::load(path)?),
                         };
                         let nu = context_volume(&s.depth, &k, stride);
                         let eta = match s.eta {
@@ -375,6 +398,12 @@ impl<'d> Statistics<'d> {
             })
             .collect())
     }
+}
+
+/// A frame rendered with all targets: on the device, or read back.
+enum Render {
+    Frame(crate::render::Frame),
+    Images(crate::render::FrameImages),
 }
 
 /// `σ` after the GPU stage.
