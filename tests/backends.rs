@@ -138,3 +138,69 @@ fn auto_picks_the_cpu_kernel_on_a_cpu_adapter() {
     assert_eq!(auto, forced);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `eval --depth render` reads the depth back in batches (`Renderer::render_read_batch` inside
+/// the evaluation: runs of 8 frames, copies encoded after each pass). On a 20-frame sequence
+/// (three runs, the last one short) every method's per-frame DCRE on the CPU backends has the
+/// same bits as the DCRE of the same frame rendered alone (`Renderer::render_images`) and scored
+/// by the same kernel; Δt, Δθ are equal too. Negative control: against the neighbouring frame's
+/// single render the values differ (a shift of the batch order would be seen).
+#[test]
+fn rendered_depth_in_batches_scores_as_single_renders() {
+    use relocbench::measures::{DcreOptions, DcreScorer, DepthSource};
+    use relocbench::{Renderer, Targets};
+    let dir = std::env::temp_dir().join(format!("relocbench-backends-{}-batched", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = SynthConfig {
+        seed: 7,
+        frames_per_sequence: Some(20),
+        scenes: Some(1),
+        image_size: Some((90, 160)),
+        splits: Some(vec![Split::Train, Split::Val]),
+        ..Default::default()
+    };
+    generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+    let data = Dataset::open(&dir).unwrap();
+    let preds = methods(&data);
+    let seq = data.split(Split::Val)[0];
+    let gt = data.ground_truth(&[seq]).unwrap();
+    assert_eq!(gt.poses.len(), 20);
+    // The depth of each frame rendered alone, one submission each.
+    let renderer = Renderer::new(common::gpu(), Default::default());
+    let model = renderer.upload(&seq.load_model().unwrap()).unwrap();
+    let k = seq.intrinsics;
+    let single: Vec<_> = gt
+        .poses
+        .values()
+        .map(|pose| renderer.render_images(&model, pose, &k, Targets::DEPTH).unwrap().depth.unwrap())
+        .collect();
+    for backend in [DcreBackend::Fast, DcreBackend::Reference] {
+        let report = run(&data, &preds, DepthMode::Render, Some(backend));
+        let scorer = DcreScorer::new(None, backend, DcreOptions::default()).unwrap();
+        let mut shifted_differs = 0;
+        for (i, (id, gt_pose)) in gt.poses.iter().enumerate() {
+            let poses: Vec<_> = preds.iter().map(|p| p.poses[id].unwrap()).collect();
+            let alone = scorer.score(DepthSource::Image(&single[i]), &k, gt_pose, &poses).unwrap();
+            let neighbour = single[(i + 1) % single.len()].clone();
+            let shifted = scorer.score(DepthSource::Image(&neighbour), &k, gt_pose, &poses).unwrap();
+            for (m, method) in report.methods.iter().enumerate() {
+                let e = &method.errors[i];
+                assert_eq!(&e.frame, id);
+                let batched = e.dcre.expect("scored");
+                assert_eq!(
+                    batched.to_bits(),
+                    alone[m].unwrap().to_bits(),
+                    "{backend} {id} {}: batched {batched} vs alone {:?}",
+                    method.summary.method,
+                    alone[m]
+                );
+                shifted_differs += (shifted[m] != Some(batched)) as usize;
+            }
+        }
+        assert!(
+            shifted_differs >= 20 * preds.len() - 2,
+            "{backend}: only {shifted_differs} shifted values differ"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
