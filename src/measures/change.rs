@@ -148,11 +148,11 @@ impl Change {
                 _ => Err(Error::invalid(what, "change measures need a frame rendered with Targets::ALL")),
             }
         };
-        self.from_textures(&get(rescan, "rescan frame")?, &get(reference, "reference frame")?)
+        self.of_textures(&get(rescan, "rescan frame")?, &get(reference, "reference frame")?)
     }
 
     /// [`Change::from_frames`] of the textures colour, depth, ids of each frame.
-    fn from_textures(
+    fn of_textures(
         &self,
         rescan: &[wgpu::Texture; 3],
         reference: &[wgpu::Texture; 3],
@@ -532,7 +532,7 @@ mod tests {
         let gpu = Gpu::new(&crate::gpu::GpuOptions::cpu()).unwrap();
         let change = Change::new(&gpu);
         let gpu_measures = |a: &FrameImages, b: &FrameImages| {
-            change.from_textures(&textures(&gpu, a), &textures(&gpu, b)).unwrap()
+            change.of_textures(&textures(&gpu, a), &textures(&gpu, b)).unwrap()
         };
         let bits = |m: &ChangeMeasures| {
             (m.rho_v.to_bits(), m.zeta_v.to_bits(), m.zeta_s.map(f64::to_bits), m.zeta_g_mm.map(f64::to_bits))

@@ -30,7 +30,11 @@
 //! order on a scoped thread (both models rendered in one batch per chunk, change measures, depth,
 //! and the GPU σ/η on a real GPU) and a CPU stage on the caller's thread, in parallel over the
 //! chunk on the current rayon pool (σ of the colour file and η on CPU adapters, ν always), which
-//! reduces chunk `i` while the GPU stage renders chunk `i + 1`. A bounded channel between them
+//! reduces chunk `i` while the GPU stage renders chunk `i + 1`. On a CPU adapter (lavapipe, where
+//! compute shaders run on the CPU too) the renders are read back as they are drawn and the change
+//! measures are computed from the images on the CPU, with the bits lavapipe gives the change
+//! shader; on a real GPU the shader reads the textures and only the sums come back
+//! (docs/scale.md, "The stats pipeline on a CPU adapter"). A bounded channel between them
 //! keeps at most three chunks of frames in memory. Rows come out in frame-id order within each
 //! sequence, sequences in selection order, whatever the chunk size, and with the same bits as
 //! one stage after the other.
@@ -277,7 +281,10 @@ impl<'d> Statistics<'d> {
         } else {
             let a = self.renderer.render_batch(m, &poses, &k, Targets::ALL)?;
             let b = self.renderer.render_batch(m_ref, &poses, &k, Targets::ALL)?;
-            a.into_iter().zip(b).map(|(a, b)| (Render::Frame(a), Render::Frame(b))).collect()
+            a.into_iter()
+                .zip(b)
+                .map(|(a, b)| (Render::Frame(Box::new(a)), Render::Frame(Box::new(b))))
+                .collect()
         };
         let mut staged = Vec::with_capacity(frames.len());
         // Each pair of frames goes back to the renderer's pool (or is freed) once measured.
@@ -402,7 +409,7 @@ impl<'d> Statistics<'d> {
 
 /// A frame rendered with all targets: on the device, or read back.
 enum Render {
-    Frame(crate::render::Frame),
+    Frame(Box<crate::render::Frame>),
     Images(crate::render::FrameImages),
 }
 
