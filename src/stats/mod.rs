@@ -125,6 +125,9 @@ pub struct Statistics<'d> {
     change: Change,
     vol: VarianceOfLaplacian,
     novelty: PoseNovelty,
+    /// The change measures from read-back renders on the CPU (a CPU adapter), else in the
+    /// shader on the device.
+    change_on_cpu: bool,
 }
 
 /// What [`Statistics::write`] wrote.
@@ -185,6 +188,7 @@ impl<'d> Statistics<'d> {
             change: Change::new(&gpu),
             vol: VarianceOfLaplacian::new(&gpu),
             novelty,
+            change_on_cpu: gpu.is_cpu(),
             gpu,
             options,
         })
@@ -274,7 +278,7 @@ impl<'d> Statistics<'d> {
         // The renders of both models, on the device (a real GPU: the change shader and σ read the
         // textures there) or read back (a CPU adapter: the change measures and σ are computed
         // from the images on the CPU, with the shader's bits, cheaper than lavapipe's compute).
-        let renders: Vec<(Render, Render)> = if cpu_adapter {
+        let renders: Vec<(Render, Render)> = if self.change_on_cpu {
             let a = self.renderer.render_read_batch(m, &poses, &k, Targets::ALL)?;
             let b = self.renderer.render_read_batch(m_ref, &poses, &k, Targets::ALL)?;
             a.into_iter().zip(b).map(|(a, b)| (Render::Images(a), Render::Images(b))).collect()
@@ -665,6 +669,20 @@ mod tests {
         // to run. Same bits.
         let runs: Vec<StatsRow> = one.rows_in_runs(&(), 1).collect::<Result<_>>().unwrap();
         assert_eq!(format_stats(&runs), format_stats(&all));
+        // The change measures in the shader (the real-GPU path) have the bits of the CPU path
+        // taken on this CPU adapter: the same rows, bit for bit.
+        let mut on_device = Statistics::new(&data, &selection, with_chunk(2)).unwrap();
+        assert!(on_device.change_on_cpu, "lavapipe takes the CPU path");
+        on_device.change_on_cpu = false;
+        let shader_rows = on_device.collect(&()).unwrap();
+        for (a, b) in shader_rows.iter().zip(&rows) {
+            let bits = |r: &StatsRow| {
+                [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty]
+                    .map(f64::to_bits)
+            };
+            assert_eq!((&a.frame, bits(a)), (&b.frame, bits(b)));
+        }
+        assert_eq!(shader_rows.len(), rows.len());
 
         let seq = data.sequence("seq01_02").unwrap();
         let reference = data.reference_of("seq01_02").unwrap();
