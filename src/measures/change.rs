@@ -142,21 +142,99 @@ impl Change {
 
     /// The change measures of two frames rendered with [`Targets::ALL`] at one size.
     pub fn from_frames(&self, rescan: &Frame, reference: &Frame) -> Result<ChangeMeasures> {
+        Ok(self.measure_pairs(&[(rescan, reference)])?.pop().expect("one pair"))
+    }
+
+    /// [`Change::from_frames`] of many pairs with one submission and one readback of all their
+    /// sums (`stats` on a real GPU: one round trip per chunk instead of one per frame). The same
+    /// bits as one pair at a time (each pair has its own dispatches and buffers).
+    pub(crate) fn measure_pairs(&self, pairs: &[(&Frame, &Frame)]) -> Result<Vec<ChangeMeasures>> {
         let get = |f: &Frame, what: &str| -> Result<[wgpu::Texture; 3]> {
             match (f.color_texture(), f.depth_texture(), f.id_texture()) {
                 (Some(c), Some(d), Some(l)) => Ok([c.clone(), d.clone(), l.clone()]),
                 _ => Err(Error::invalid(what, "change measures need a frame rendered with Targets::ALL")),
             }
         };
-        self.of_textures(&get(rescan, "rescan frame")?, &get(reference, "reference frame")?)
+        let textures = pairs
+            .iter()
+            .map(|(a, b)| Ok((get(a, "rescan frame")?, get(b, "reference frame")?)))
+            .collect::<Result<Vec<_>>>()?;
+        self.of_texture_pairs(&textures)
     }
 
-    /// [`Change::from_frames`] of the textures colour, depth, ids of each frame.
+    /// [`Change::measure_pairs`] of the textures (colour, depth, ids) of each frame.
+    fn of_texture_pairs(
+        &self,
+        pairs: &[([wgpu::Texture; 3], [wgpu::Texture; 3])],
+    ) -> Result<Vec<ChangeMeasures>> {
+        if pairs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let gpu = &self.gpu;
+        let out_size = std::mem::size_of::<ChangeOut>() as u64;
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::change") });
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("relocbench::change::staging"),
+            size: out_size * pairs.len() as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut pixels = Vec::with_capacity(pairs.len());
+        for (i, (a, b)) in pairs.iter().enumerate() {
+            let (results, n) = self.encode_pair(&mut encoder, a, b)?;
+            encoder.copy_buffer_to_buffer(&results, 0, &staging, i as u64 * out_size, out_size);
+            pixels.push(n);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        readback::map_all(gpu, &[&staging])?;
+        let bytes = staging.slice(..).get_mapped_range().map_err(readback::map_range_err)?.to_vec();
+        staging.unmap();
+        Ok(bytes
+            .chunks_exact(out_size as usize)
+            .zip(pixels)
+            .map(|(bytes, pixels)| {
+                let o: ChangeOut = bytemuck::pod_read_unaligned(bytes);
+                let sums = ChangeSums {
+                    pixels,
+                    sum_a: o.sum_a.map(u64_of),
+                    sum_b: o.sum_b.map(u64_of),
+                    sq_a: u64_of(o.sq_a),
+                    sq_b: u64_of(o.sq_b),
+                    cross: u64_of(o.cross),
+                    sqdiff: u64_of(o.sqdiff),
+                };
+                let totals = Totals {
+                    sums,
+                    both_ids: u64_of(o.both_ids),
+                    diff_ids: u64_of(o.diff_ids),
+                    both_depth: u64_of(o.both_depth),
+                    depth_sum: o.depth_sum,
+                };
+                totals.measures()
+            })
+            .collect())
+    }
+
+    /// [`Change::from_frames`] of the textures of one pair, one submission.
+    #[cfg(test)]
     fn of_textures(
         &self,
         rescan: &[wgpu::Texture; 3],
         reference: &[wgpu::Texture; 3],
     ) -> Result<ChangeMeasures> {
+        Ok(self.of_texture_pairs(&[(rescan.clone(), reference.clone())])?.pop().expect("one pair"))
+    }
+
+    /// Encodes the two passes of one pair into `encoder`; returns the pair's results buffer
+    /// (a [`ChangeOut`], `COPY_SRC`) and its pixel count.
+    fn encode_pair(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        rescan: &[wgpu::Texture; 3],
+        reference: &[wgpu::Texture; 3],
+    ) -> Result<(wgpu::Buffer, u64)> {
         let (w, h) = (rescan[0].width(), rescan[0].height());
         let sizes: Vec<(u32, u32)> =
             rescan.iter().chain(reference).map(|t| (t.width(), t.height())).collect();
@@ -200,37 +278,15 @@ impl Change {
                 wgpu::BindGroupEntry { binding: 8, resource: params_buf.as_entire_binding() },
             ],
         });
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::change") });
         kernels::dispatch(
-            &mut encoder,
+            encoder,
             &bind_group,
             &[
                 (&self.rows, [h.div_ceil(CHANGE_ROW_WORKGROUP), 1, 1]),
                 (&self.finish, [CHANGE_FIELDS.div_ceil(CHANGE_FINISH_WORKGROUP), 1, 1]),
             ],
         );
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = readback::read_buffer(gpu, &results, out_size)?;
-        let o: ChangeOut = bytemuck::pod_read_unaligned(&bytes);
-        let sums = ChangeSums {
-            pixels: w as u64 * h as u64,
-            sum_a: o.sum_a.map(u64_of),
-            sum_b: o.sum_b.map(u64_of),
-            sq_a: u64_of(o.sq_a),
-            sq_b: u64_of(o.sq_b),
-            cross: u64_of(o.cross),
-            sqdiff: u64_of(o.sqdiff),
-        };
-        let totals = Totals {
-            sums,
-            both_ids: u64_of(o.both_ids),
-            diff_ids: u64_of(o.diff_ids),
-            both_depth: u64_of(o.both_depth),
-            depth_sum: o.depth_sum,
-        };
-        Ok(totals.measures())
+        Ok((results, w as u64 * h as u64))
     }
 }
 
@@ -557,6 +613,14 @@ mod tests {
             let (c, g) = (change_of_images(a, b).unwrap(), gpu_measures(a, b));
             assert_eq!(bits(&c), bits(&g), "case {i}: {c:?} vs {g:?}");
         }
+        // Every pair in one submission (as `stats` on a real GPU): the bits of one at a time.
+        let uploaded: Vec<_> = cases.iter().map(|(a, b)| (textures(&gpu, a), textures(&gpu, b))).collect();
+        let batched = change.of_texture_pairs(&uploaded).unwrap();
+        assert_eq!(batched.len(), cases.len());
+        for (i, ((a, b), m)) in cases.iter().zip(&batched).enumerate() {
+            assert_eq!(bits(m), bits(&change_of_images(a, b).unwrap()), "batched case {i}");
+        }
+        assert!(change.of_texture_pairs(&[]).unwrap().is_empty());
         let black = change_of_images(&cases[11].0, &cases[11].1).unwrap();
         assert_eq!((black.zeta_v, black.zeta_s, black.zeta_g_mm), (1.0, None, None));
 

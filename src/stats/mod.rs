@@ -290,14 +290,23 @@ impl<'d> Statistics<'d> {
                 .map(|(a, b)| (Render::Frame(Box::new(a)), Render::Frame(Box::new(b))))
                 .collect()
         };
+        // On the device: the chunk's change measures in one submission and one readback.
+        let on_device: Vec<(&crate::render::Frame, &crate::render::Frame)> = renders
+            .iter()
+            .filter_map(|(a, b)| match (a, b) {
+                (Render::Frame(a), Render::Frame(b)) => Some((&**a, &**b)),
+                _ => None,
+            })
+            .collect();
+        let mut device_changes = self.change.measure_pairs(&on_device)?.into_iter();
+        drop(on_device);
         let mut staged = Vec::with_capacity(frames.len());
         // Each pair of frames goes back to the renderer's pool (or is freed) once measured.
         for ((id, pose), (a, b)) in frames.iter().zip(renders) {
             let entry = self.data.frame(id).map(|(_, f)| f);
             let change = match (&a, &b) {
                 (Render::Images(a), Render::Images(b)) => change_of_images(a, b)?,
-                (Render::Frame(a), Render::Frame(b)) => self.change.from_frames(a, b)?,
-                _ => unreachable!("both renders on one path"),
+                _ => device_changes.next().expect("one change per pair on the device"),
             };
             let sigma = match (entry.and_then(|f| f.color.clone()), &a) {
                 (Some(path), _) if cpu_adapter => Sigma::FromFile(path),
