@@ -30,7 +30,11 @@
 //! order on a scoped thread (both models rendered in one batch per chunk, change measures, depth,
 //! and the GPU σ/η on a real GPU) and a CPU stage on the caller's thread, in parallel over the
 //! chunk on the current rayon pool (σ of the colour file and η on CPU adapters, ν always), which
-//! reduces chunk `i` while the GPU stage renders chunk `i + 1`. A bounded channel between them
+//! reduces chunk `i` while the GPU stage renders chunk `i + 1`. On a CPU adapter (lavapipe, where
+//! compute shaders run on the CPU too) the renders are read back as they are drawn and the change
+//! measures are computed from the images on the CPU, with the bits lavapipe gives the change
+//! shader; on a real GPU the shader reads the textures and only the sums come back
+//! (docs/scale.md, "The stats pipeline on a CPU adapter"). A bounded channel between them
 //! keeps at most three chunks of frames in memory. Rows come out in frame-id order within each
 //! sequence, sequences in selection order, whatever the chunk size, and with the same bits as
 //! one stage after the other.
@@ -68,7 +72,8 @@ use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
 use crate::measures::cpu::{self, ApproxOptions};
 use crate::measures::{
-    context_volume, Change, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
+    change_of_images, context_volume, variance_of_laplacian_cpu, Change, DcreBackend, DepthSource,
+    PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
 use crate::render::{GpuModel, Renderer, Targets};
 
@@ -120,6 +125,9 @@ pub struct Statistics<'d> {
     change: Change,
     vol: VarianceOfLaplacian,
     novelty: PoseNovelty,
+    /// The change measures from read-back renders on the CPU (a CPU adapter), else in the
+    /// shader on the device.
+    change_on_cpu: bool,
 }
 
 /// What [`Statistics::write`] wrote.
@@ -180,6 +188,7 @@ impl<'d> Statistics<'d> {
             change: Change::new(&gpu),
             vol: VarianceOfLaplacian::new(&gpu),
             novelty,
+            change_on_cpu: gpu.is_cpu(),
             gpu,
             options,
         })
@@ -266,17 +275,48 @@ impl<'d> Statistics<'d> {
         let approx = self.options.approx_novelty.as_ref();
         let k = p.seq.intrinsics;
         let poses: Vec<Pose> = frames.iter().map(|(_, pose)| *pose).collect();
-        let rendered = self.renderer.render_batch(m, &poses, &k, Targets::ALL)?;
-        let rendered_ref = self.renderer.render_batch(m_ref, &poses, &k, Targets::ALL)?;
+        // The renders of both models, on the device (a real GPU: the change shader and σ read the
+        // textures there) or read back (a CPU adapter: the change measures and σ are computed
+        // from the images on the CPU, with the shader's bits, cheaper than lavapipe's compute).
+        let renders: Vec<(Render, Render)> = if self.change_on_cpu {
+            let a = self.renderer.render_read_batch(m, &poses, &k, Targets::ALL)?;
+            let b = self.renderer.render_read_batch(m_ref, &poses, &k, Targets::ALL)?;
+            a.into_iter().zip(b).map(|(a, b)| (Render::Images(a), Render::Images(b))).collect()
+        } else {
+            let a = self.renderer.render_batch(m, &poses, &k, Targets::ALL)?;
+            let b = self.renderer.render_batch(m_ref, &poses, &k, Targets::ALL)?;
+            a.into_iter()
+                .zip(b)
+                .map(|(a, b)| (Render::Frame(Box::new(a)), Render::Frame(Box::new(b))))
+                .collect()
+        };
+        // On the device: the chunk's change measures in one submission and one readback.
+        let on_device: Vec<(&crate::render::Frame, &crate::render::Frame)> = renders
+            .iter()
+            .filter_map(|(a, b)| match (a, b) {
+                (Render::Frame(a), Render::Frame(b)) => Some((&**a, &**b)),
+                _ => None,
+            })
+            .collect();
+        let mut device_changes = self.change.measure_pairs(&on_device)?.into_iter();
+        drop(on_device);
         let mut staged = Vec::with_capacity(frames.len());
-        // Each pair of frames goes back to the renderer's pool as soon as it is measured.
-        for ((id, pose), (a, b)) in frames.iter().zip(rendered.into_iter().zip(rendered_ref)) {
+        // Each pair of frames goes back to the renderer's pool (or is freed) once measured.
+        for ((id, pose), (a, b)) in frames.iter().zip(renders) {
             let entry = self.data.frame(id).map(|(_, f)| f);
-            let change = self.change.from_frames(&a, &b)?;
-            let sigma = match entry.and_then(|f| f.color.clone()) {
-                Some(path) if cpu_adapter => Sigma::FromFile(path),
-                Some(path) => Sigma::Done(self.vol.of_image(&ColorImage::load(&path)?)?),
-                None => Sigma::Done(self.vol.of_texture(a.color_texture().expect("colour rendered"))?),
+            let change = match (&a, &b) {
+                (Render::Images(a), Render::Images(b)) => change_of_images(a, b)?,
+                _ => device_changes.next().expect("one change per pair on the device"),
+            };
+            let sigma = match (entry.and_then(|f| f.color.clone()), &a) {
+                (Some(path), _) if cpu_adapter => Sigma::FromFile(path),
+                (Some(path), _) => Sigma::Done(self.vol.of_image(&ColorImage::load(&path)?)?),
+                (None, Render::Images(a)) => {
+                    Sigma::Done(variance_of_laplacian_cpu(a.color.as_ref().expect("colour rendered")))
+                }
+                (None, Render::Frame(a)) => {
+                    Sigma::Done(self.vol.of_texture(a.color_texture().expect("colour rendered"))?)
+                }
             };
             let depth_png = entry.and_then(|f| f.depth.as_ref());
             let depth = match depth_png {
@@ -293,7 +333,10 @@ impl<'d> Statistics<'d> {
                     }
                     d
                 }
-                None => self.renderer.read(&a)?.depth.expect("depth rendered"),
+                None => match a {
+                    Render::Images(a) => a.depth.expect("depth rendered"),
+                    Render::Frame(a) => self.renderer.read(&a)?.depth.expect("depth rendered"),
+                },
             };
             if !depth.data.iter().any(|&z| z > 0.0) {
                 let what =
@@ -343,7 +386,7 @@ impl<'d> Statistics<'d> {
                     .map(|s| {
                         let sigma = match &s.sigma {
                             Sigma::Done(v) => *v,
-                            Sigma::FromFile(path) => cpu::variance_of_laplacian(&ColorImage::load(path)?),
+                            Sigma::FromFile(path) => variance_of_laplacian_cpu(&ColorImage::load(path)?),
                         };
                         let nu = context_volume(&s.depth, &k, stride);
                         let eta = match s.eta {
@@ -375,6 +418,12 @@ impl<'d> Statistics<'d> {
             })
             .collect())
     }
+}
+
+/// A frame rendered with all targets: on the device, or read back.
+enum Render {
+    Frame(Box<crate::render::Frame>),
+    Images(crate::render::FrameImages),
 }
 
 /// `σ` after the GPU stage.
@@ -629,6 +678,20 @@ mod tests {
         // to run. Same bits.
         let runs: Vec<StatsRow> = one.rows_in_runs(&(), 1).collect::<Result<_>>().unwrap();
         assert_eq!(format_stats(&runs), format_stats(&all));
+        // The change measures in the shader (the real-GPU path) have the bits of the CPU path
+        // taken on this CPU adapter: the same rows, bit for bit.
+        let mut on_device = Statistics::new(&data, &selection, with_chunk(2)).unwrap();
+        assert!(on_device.change_on_cpu, "lavapipe takes the CPU path");
+        on_device.change_on_cpu = false;
+        let shader_rows = on_device.collect(&()).unwrap();
+        for (a, b) in shader_rows.iter().zip(&rows) {
+            let bits = |r: &StatsRow| {
+                [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty]
+                    .map(f64::to_bits)
+            };
+            assert_eq!((&a.frame, bits(a)), (&b.frame, bits(b)));
+        }
+        assert_eq!(shader_rows.len(), rows.len());
 
         let seq = data.sequence("seq01_02").unwrap();
         let reference = data.reference_of("seq01_02").unwrap();
