@@ -87,7 +87,8 @@ pub(crate) struct ChangeOut {
     pub diff_ids: [u32; 2],
     /// Pixels with both depths > 0.
     pub both_depth: [u32; 2],
-    /// `Σ |D_a − D_b|` over those, metres, as a compensated f32 pair `hi + lo`.
+    /// `Σ |D_a − D_b|` over those, metres, as the f32 pair `hi + lo` of a sum written compensated
+    /// (lavapipe's compiler folds the compensation away: `lo` is then 0).
     pub depth_sum: [f32; 2],
 }
 const _: () = assert!(std::mem::size_of::<ChangeOut>() == 112);
