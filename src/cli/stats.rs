@@ -17,6 +17,12 @@ pub(crate) fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bo
     // The statistics compare each sequence with its scene's reference scan.
     super::report_problems(ui, &data, &selection, true);
     let gpu = lib(Gpu::new(&gpu_options()))?;
+    // The library picks each measure's path from the adapter (docs/scale.md); say which.
+    ui.note(if gpu.is_cpu() {
+        format!("{}: a CPU adapter, so the change measures, σ and exact η run on the CPU", gpu.describe())
+    } else {
+        format!("{}: the change measures, σ and exact η run on the GPU", gpu.describe())
+    });
     let options = StatsOptions {
         approx_novelty: approx.then(ApproxOptions::default),
         gpu: Some(gpu),
