@@ -419,15 +419,36 @@ fn tone_table() -> &'static [u8; TONE_LEN + 1] {
     })
 }
 
+/// The frame's mean grey level (before vignetting) under which [`expose`] raises the sensor gain.
+pub(crate) const ISO_LEVEL: f32 = 88.0;
+/// How steeply the sensor gain rises as the frame gets darker (see [`iso_gain`]).
+pub(crate) const ISO_POWER: f32 = 5.0;
+/// The largest sensor gain factor.
+pub(crate) const ISO_MAX: f32 = 4.0;
+
+/// The sensor gain (ISO) factor of a frame, by which [`expose`] scales its noise:
+/// `clamp((ISO_LEVEL / m)^ISO_POWER, 1, ISO_MAX)`, where `m` is the frame's mean grey level
+/// (`0.299 R + 0.587 G + 0.114 B` of the linear image times the exposure gain, before vignetting).
+/// A phone keeps its base gain in normal light and, once the exposure time is at its limit,
+/// raises the gain in dim light; after its denoising the noise left in the frame grows steeply as
+/// the light falls (the power 5 is fitted to RIO10's VoL quantiles, REALISM.md, not derived).
+fn iso_gain(linear: &[[f32; 3]], gain: f32) -> f32 {
+    let sum: f64 = linear.iter().map(|p| (0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2]) as f64).sum();
+    let m = gain as f64 * sum / linear.len().max(1) as f64;
+    (ISO_LEVEL as f64 / m.max(1.0)).powf(ISO_POWER as f64).clamp(1.0, ISO_MAX as f64) as f32
+}
+
 /// Exposure gain, vignetting (`1 − 0.25·r²`, r = distance from the centre over the half
 /// diagonal), sensor noise after the camera's denoising (Gaussian, σ = 0.6 levels plus
-/// 0.12·√value; normals from a 4096-quantile table, 3 per random `u64`) and the tone curve
+/// 0.12·√value, times the frame's [`iso_gain`]; normals from a 4096-quantile table, 3 per random
+/// `u64`) and the tone curve
 /// [`knee`], quantised to RGBA8 (into `out`, `w × h` pixels).
 ///
 /// The noise level sets the floor of the variance of the Laplacian (docs/measures.md#frame-difficulty (§7)): white noise of σ
 /// per channel gives ≈ 20·(0.67σ)² on the grey image. σ ≈ 1.3 at mid-grey keeps that floor near 15,
 /// so plain walls and blurred frames fall under the texture-less threshold (33) as in RIO10;
-/// the previous σ ≈ 5.5 put every frame above 90.
+/// the previous σ ≈ 5.5 put every frame above 90. The dimmest frames' raised gain (up to ×4)
+/// puts them above it, as RIO10's noisy dim frames are (its VoL p90 is 241).
 pub(crate) fn expose(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out: &mut Vec<[u8; 4]>) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -454,6 +475,7 @@ fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out:
     let w = w.max(1) as usize;
     debug_assert_eq!(buf.linear.len(), w * h as usize, "expose: the linear image must be w × h");
     out.resize(buf.linear.len(), [0, 0, 0, 255]);
+    let iso = iso_gain(&buf.linear, gain);
     let Buffers { linear, gains, noise, index, .. } = buf;
     gains.resize(3 * w, 0.0);
     noise.resize(3 * w, 0.0);
@@ -475,7 +497,7 @@ fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out:
             index[..n].iter_mut().zip(src.as_flattened()).zip(&gains[..n]).zip(&noise[..n])
         {
             let v = p * g;
-            let sigma = 0.6 + 0.12 * v.max(0.0).sqrt();
+            let sigma = iso * (0.6 + 0.12 * v.max(0.0).sqrt());
             // Negative values and NaN give index 0 (`as` saturates); above the table, white.
             *i = (((v + sigma * z) * TONE_STEPS) as i32).clamp(0, TONE_LEN as i32) as u32;
         }
@@ -696,6 +718,42 @@ mod tests {
         expose(&mut buf, 64, 48, 1.2, &mut Rng::new(2), &mut a);
         expose_impl(&mut buf, 64, 48, 1.2, &mut Rng::new(2), &mut b);
         assert!(a == b && a.iter().any(|p| p[0] == 255) && a.iter().any(|p| p[1] == 0));
+    }
+
+    /// The noise of [`expose`] follows its law: on a flat frame the residuals (output − the
+    /// vignetted level) have the variance `σ(v)² + 1/12` (the rounding to a level), with
+    /// `σ(v) = iso·(0.6 + 0.12·√v)`, `iso = 1` on a bright frame and [`ISO_MAX`] on a dim one
+    /// (a negative control: the dim frame's residuals are far above the base law's).
+    #[test]
+    fn sensor_noise_follows_the_iso_law() {
+        let (w, h) = (96u32, 64u32);
+        let (cx, cy) = (w as f64 * 0.5, h as f64 * 0.5);
+        for (level, gain, iso) in [(150.0f32, 1.0f32, 1.0f64), (40.0, 1.0, ISO_MAX as f64), (80.0, 1.05, 0.0)]
+        {
+            let mean = level as f64 * gain as f64;
+            let iso = if iso > 0.0 { iso } else { (ISO_LEVEL as f64 / mean).powf(ISO_POWER as f64) };
+            let mut buf = Buffers { linear: vec![[level; 3]; (w * h) as usize], ..Default::default() };
+            let mut out = Vec::new();
+            expose(&mut buf, w, h, gain, &mut Rng::new(11), &mut out);
+            let (mut ratio, mut base) = (0.0, 0.0);
+            for (i, p) in out.iter().enumerate() {
+                let (x, y) = ((i % w as usize) as f64, (i / w as usize) as f64);
+                let r2 = ((x - cx).powi(2) + (y - cy).powi(2)) / (cx * cx + cy * cy);
+                let v = mean * (1.0 - 0.25 * r2);
+                let s = 0.6 + 0.12 * v.sqrt();
+                for &c in &p[..3] {
+                    let d = (c as f64 - knee(v as f32) as f64).powi(2);
+                    ratio += d / ((iso * s).powi(2) + 1.0 / 12.0);
+                    base += d / (s * s + 1.0 / 12.0);
+                }
+            }
+            let n = 3.0 * out.len() as f64;
+            let (ratio, base) = (ratio / n, base / n);
+            assert!((ratio - 1.0).abs() < 0.05, "level {level}: residual variance {ratio} of the law's");
+            if iso > 2.0 {
+                assert!(base > 4.0, "level {level}: a dim frame is noisier than the base law ({base})");
+            }
+        }
     }
 
     #[test]

@@ -151,10 +151,10 @@ pub(crate) fn keys(
             }
         }
         if key.is_none() && !centres.is_empty() && rng.chance(0.25) {
-            // Close-up of an object (a focus object at 60%): eye (0.35–0.8 m plus 0.4× its size)
+            // Close-up of an object (a focus object at 45%): eye (0.35–0.8 m plus 0.4× its size)
             // × 0.65 in front of it, 0.15–0.6 m above it (RIO10's context volume is below 0.27 m³
             // on 10% of the frames).
-            let c = if !pool.is_empty() && rng.chance(0.6) { *rng.pick(&pool) } else { *rng.pick(&centres) };
+            let c = if !pool.is_empty() && rng.chance(0.45) { *rng.pick(&pool) } else { *rng.pick(&centres) };
             for _ in 0..40 {
                 let az = rng.range(0.0, std::f64::consts::TAU);
                 let dist = (rng.range(0.35, 0.8) + 0.4 * c.2) * dist_scale.min(1.0);
@@ -183,8 +183,8 @@ pub(crate) fn keys(
                 DVec3::new(c.x + rng.range(-0.8, 0.8), c.y + rng.range(-0.8, 0.8), 0.0)
                     .clamp(DVec3::new(0.1, 0.1, 0.0), DVec3::new(scene.size.x - 0.1, scene.size.y - 0.1, 0.0))
             } else {
-                // Walls up to 2 m (higher looks tilt the camera up more than RIO10's pitch p90 +5°).
-                let z = rng.range(0.3, 2.0);
+                // Walls up to 2.4 m (higher looks tilt the camera up more than RIO10's pitch p90 +5°).
+                let z = rng.range(0.3, 2.4);
                 match rng.below(4) {
                     0 => DVec3::new(rng.range(0.0, scene.size.x), 0.0, z),
                     1 => DVec3::new(scene.size.x, rng.range(0.0, scene.size.y), z),

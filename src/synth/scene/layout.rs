@@ -251,15 +251,16 @@ impl Scene {
         let large: Vec<usize> =
             roots.iter().copied().filter(|&i| self.objects[placed[i].object].kind.is_large()).collect();
         let forced = if large.is_empty() { None } else { Some(large[rng.below(large.len())]) };
+        let forced = |i: usize| forced == Some(i);
         let mut remove_idx = Vec::new();
         for &i in &roots {
             let o = &self.objects[placed[i].object];
             let roll = rng.f64();
-            if Some(i) != forced && roll < 0.15 && !o.kind.is_large() {
+            if !forced(i) && roll < REMOVE && !o.kind.is_large() {
                 remove_idx.push(i);
                 continue;
             }
-            if Some(i) == forced || roll < 0.3 {
+            if forced(i) || roll < REMOVE + MOVE {
                 let others: Vec<(DMat4, DVec2)> = placed
                     .iter()
                     .enumerate()
@@ -372,6 +373,11 @@ impl Scene {
     }
 }
 
+/// The probability that a rescan removes a small root object (with what stands on it).
+const REMOVE: f64 = 0.2;
+/// The probability that a rescan moves a root object rigidly (besides the forced large ones).
+const MOVE: f64 = 0.3;
+
 /// The log exposure ratio of a rescan to its reference for quantile `u` in `[0, 1]` and a sign:
 /// `m(u)` piecewise linear through (0, 0), (0.1, 0.1), (0.3, 0.35), (0.5, 0.51), (0.7, 0.69),
 /// (0.85, 0.95), (1, 1.3); a darker rescan gets `−m`, a brighter one `+1.35·m`. A pure gain ratio
@@ -407,7 +413,7 @@ fn capture_lighting(rng: &mut Rng, log_gain: f64) -> Lighting {
             (wb * rng.normal()).exp() as f32,
         ],
         offset: [rng.range(-5.0, 5.0) as f32, rng.range(-5.0, 5.0) as f32, rng.range(-5.0, 5.0) as f32],
-        shading: (0.25 * rng.range(0.6, 1.4)) as f32,
+        shading: (0.17 * rng.range(0.6, 1.4)) as f32,
         shading_seed: rng.next_u64(),
     }
 }
