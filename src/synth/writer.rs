@@ -51,12 +51,17 @@ pub fn generate_on(
     let mut done = 0;
     let mut gt: Vec<(String, Option<Pose>)> = Vec::new();
     progress(0, total);
-    // A second thread prepares the next sequence (its model built and written, its trajectory)
-    // while this one renders and writes the current one's frames: each sequence depends only on
-    // its own random streams, so the order of the work does not change the output.
+    // Three stages run at once, each on its own thread: one prepares the sequences (model built
+    // and written, trajectory) in order; one uploads each prepared model and renders its frames
+    // in batches, straight on from one sequence to the next; this one applies the camera effects
+    // and encodes each rendered batch on the caller's rayon pool while the next renders (on
+    // lavapipe both are CPU work; overlapping them fills the idle gaps, sequence boundaries
+    // included). Each sequence and each frame depends only on its own random streams, so the
+    // order of the work does not change the output.
     std::thread::scope(|outer| -> Result<()> {
         let (ptx, prx) = std::sync::mpsc::sync_channel::<Result<Prepared>>(0);
-        let (scenes, jobs) = (&scenes, &jobs);
+        let (btx, brx) = std::sync::mpsc::sync_channel::<Result<Rendered>>(1);
+        let (scenes, jobs, renderer) = (&scenes, &jobs, &renderer);
         outer.spawn(move || {
             for job in jobs.iter().filter(|j| wanted(j)) {
                 // A closed channel means the writer failed: stop preparing.
@@ -65,67 +70,47 @@ pub fn generate_on(
                 }
             }
         });
-        for (job, prepared) in jobs.iter().filter(|j| wanted(j)).zip(prx) {
-            let Prepared { dir, model, poses30, exposure30 } = prepared?;
-            let frames = job.frames;
-            let gpu_model = renderer.upload(&model)?;
-            drop(model);
-            let poses: Vec<Pose> = (0..frames).map(|i| poses30[i * stride]).collect();
-            let exposure: Vec<f32> = (0..frames).map(|i| exposure30[i * stride]).collect();
-            // Render batch b+1 on a second thread while the CPU applies the camera effects to batch
-            // b and encodes it (on lavapipe both are CPU work; overlapping them fills the idle gaps).
-            std::thread::scope(|scope| -> Result<()> {
-                let (tx, rx) = std::sync::mpsc::sync_channel::<Result<(usize, Vec<FrameImages>)>>(1);
-                let (renderer, gpu_model, poses, k) = (&renderer, &gpu_model, &poses, &job.intrinsics);
-                let poses30 = &poses30;
-                scope.spawn(move || {
-                    for start in (0..frames).step_by(BATCH) {
-                        let end = (start + BATCH).min(frames);
-                        let images =
-                            renderer.render_read_batch(gpu_model, &poses[start..end], k, Targets::ALL);
-                        // A closed channel means the writer failed: stop rendering.
-                        if tx.send(images.map(|im| (start, im))).is_err() {
-                            break;
-                        }
-                    }
-                });
-                for msg in rx {
-                    let (start, images) = msg?;
-                    let n = images.len();
-                    // On the caller's rayon pool: the library builds no pool of its own.
-                    {
-                        images
-                            .into_par_iter()
-                            .enumerate()
-                            .map(|(j, img)| {
-                                let i = start + j;
-                                let ctx = FrameCtx {
-                                    dir: &dir,
-                                    index: i,
-                                    k,
-                                    poses30,
-                                    at30: i * stride,
-                                    gain: exposure[i],
-                                    seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
-                                    instances: job.split != Split::Test,
-                                };
-                                write_frame(&ctx, img)
-                            })
-                            .collect::<Result<Vec<()>>>()
-                    }?;
-                    done += n;
-                    progress(done, total);
+        outer.spawn(move || {
+            for (job, prepared) in jobs.iter().filter(|j| wanted(j)).zip(prx) {
+                // A closed channel means the writer failed: stop rendering.
+                if render_sequence(renderer, job, stride, prepared, &btx).is_err() {
+                    break;
                 }
-                Ok(())
-            })?;
-            if job.split == Split::Val {
+            }
+        });
+        for msg in brx {
+            let Rendered { seq, start, images } = msg?;
+            let job = seq.job;
+            if start == 0 && job.split == Split::Val {
                 gt.extend(
-                    poses
+                    seq.poses
                         .iter()
                         .enumerate()
                         .map(|(i, p)| (format!("{}/{}", job.state.name, frame_stem(i as u32)), Some(*p))),
                 );
             }
+            let n = images.len();
+            // On the caller's rayon pool: the library builds no pool of its own.
+            images
+                .into_par_iter()
+                .enumerate()
+                .map(|(j, img)| {
+                    let i = start + j;
+                    let ctx = FrameCtx {
+                        dir: &seq.dir,
+                        index: i,
+                        k: &job.intrinsics,
+                        poses30: &seq.poses30,
+                        at30: i * stride,
+                        gain: seq.exposure[i],
+                        seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
+                        instances: job.split != Split::Test,
+                    };
+                    write_frame(&ctx, img)
+                })
+                .collect::<Result<Vec<()>>>()?;
+            done += n;
+            progress(done, total);
         }
         Ok(())
     })?;
@@ -138,6 +123,60 @@ pub fn generate_on(
         rigid_motions: db.references.iter().flat_map(|r| &r.scans).map(|s| s.rigid.len()).sum(),
         removed: db.references.iter().flat_map(|r| &r.scans).map(|s| s.removed.len()).sum(),
     })
+}
+
+/// What the render thread hands the writer for one sequence: its job, directory, written poses
+/// and exposure gains, and its 30 Hz trajectory (for the motion blur).
+struct Sequence<'a> {
+    job: &'a Job,
+    dir: std::path::PathBuf,
+    poses: Vec<Pose>,
+    exposure: Vec<f32>,
+    poses30: Vec<Pose>,
+}
+
+/// A rendered batch: frames `start..start + images.len()` of `seq`.
+struct Rendered<'a> {
+    seq: std::sync::Arc<Sequence<'a>>,
+    start: usize,
+    images: Vec<FrameImages>,
+}
+
+/// Uploads a prepared sequence's model and renders its frames in batches of [`BATCH`], sending
+/// each batch (or the first error) to `tx`. `Err(())` when the writer has hung up or after an
+/// error: the render thread then stops.
+fn render_sequence<'a>(
+    renderer: &Renderer,
+    job: &'a Job,
+    stride: usize,
+    prepared: Result<Prepared>,
+    tx: &std::sync::mpsc::SyncSender<Result<Rendered<'a>>>,
+) -> std::result::Result<(), ()> {
+    let send = |m: Result<Rendered<'a>>| tx.send(m).map_err(|_| ());
+    let Prepared { dir, model, poses30, exposure30 } = match prepared {
+        Ok(p) => p,
+        Err(e) => return send(Err(e)).and(Err(())),
+    };
+    let gpu_model = match renderer.upload(&model) {
+        Ok(m) => m,
+        Err(e) => return send(Err(e)).and(Err(())),
+    };
+    drop(model);
+    let frames = job.frames;
+    let poses: Vec<Pose> = (0..frames).map(|i| poses30[i * stride]).collect();
+    let exposure: Vec<f32> = (0..frames).map(|i| exposure30[i * stride]).collect();
+    let seq = std::sync::Arc::new(Sequence { job, dir, poses, exposure, poses30 });
+    for start in (0..frames).step_by(BATCH) {
+        let end = (start + BATCH).min(frames);
+        let images =
+            renderer.render_read_batch(&gpu_model, &seq.poses[start..end], &job.intrinsics, Targets::ALL);
+        let failed = images.is_err();
+        send(images.map(|images| Rendered { seq: seq.clone(), start, images }))?;
+        if failed {
+            return Err(());
+        }
+    }
+    Ok(())
 }
 
 /// A sequence ready for rendering: its directory (model files and `camera.yaml` written), its
