@@ -13,6 +13,9 @@ struct Uniforms {
 
 // False for pipelines without a colour target: skips the texture lookup (depth-only is cheap).
 override WRITE_COLOR: bool = true;
+// Where the colour comes from, fixed per pipeline (the model's kind): 1 = the texture, 2 = the
+// vertex colours, 3 = flat grey; 0 = as `u.flags` says.
+override COLOR_SOURCE: u32 = 0u;
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
 @group(1) @binding(0) var tex: texture_2d<f32>;
@@ -57,9 +60,9 @@ fn fs_main(in: VertexOut) -> FragmentOut {
     var out: FragmentOut;
     if !WRITE_COLOR {
         out.color = vec4<f32>(0.0);
-    } else if u.flags.x != 0u {
+    } else if COLOR_SOURCE == 1u || (COLOR_SOURCE == 0u && u.flags.x != 0u) {
         out.color = textureSampleLevel(tex, samp, in.uv, 0.0);
-    } else if u.flags.y != 0u {
+    } else if COLOR_SOURCE == 2u || (COLOR_SOURCE == 0u && u.flags.y != 0u) {
         out.color = in.color;
     } else {
         out.color = vec4<f32>(0.5, 0.5, 0.5, 1.0);

@@ -23,6 +23,7 @@
 //! ```
 
 pub mod cpu;
+mod cull;
 mod pool;
 mod views;
 
@@ -116,10 +117,22 @@ pub struct GpuModel {
 struct Chunk {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
-    index_count: u32,
+    /// The chunk's triangles in runs with bounding boxes, for frustum culling.
+    runs: Vec<cull::Run>,
 }
 
 impl GpuModel {
+    /// The shader's `COLOR_SOURCE` for this model: 1 texture, 2 vertex colours, 3 grey.
+    fn color_source(&self) -> u8 {
+        if self.flags[0] != 0 {
+            1
+        } else if self.flags[1] != 0 {
+            2
+        } else {
+            3
+        }
+    }
+
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.triangles
@@ -195,6 +208,20 @@ pub struct Renderer {
     uniform_stride: u64,
     pool: Arc<TargetPool>,
     belt: ReadbackBelt,
+    cull: Cull,
+}
+
+/// Which frustum a frame's triangle runs are culled against (`cull`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Cull {
+    /// The frame's own: the same images, fewer triangles drawn.
+    View,
+    /// None: every triangle drawn (the tests' reference).
+    #[cfg(test)]
+    Off,
+    /// The central quarter of the image (the tests' negative control: border content is lost).
+    #[cfg(test)]
+    Narrow,
 }
 
 /// The batch's z-buffer, given back to the pool when dropped (after the submission, or on error).
@@ -343,13 +370,16 @@ impl Renderer {
             uniform_stride,
             pool: Arc::new(TargetPool::new(target_bytes)),
             belt: ReadbackBelt::new(belt_bytes),
+            cull: Cull::View,
         }
     }
 
-    fn pipeline(&self, targets: Targets) -> wgpu::RenderPipeline {
+    /// The pipeline of `targets` for models whose colour comes from `source` (the shader's
+    /// `COLOR_SOURCE`: 1 texture, 2 vertex colours, 3 grey).
+    fn pipeline(&self, targets: Targets, source: u8) -> wgpu::RenderPipeline {
         let mut cache = self.pipelines.lock().expect("pipeline cache poisoned");
         cache
-            .entry(targets.key())
+            .entry(targets.key() | source << 3)
             .or_insert_with(|| {
                 let attrs =
                     wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Unorm8x4, 3 => Uint32];
@@ -360,7 +390,8 @@ impl Renderer {
                         write_mask: wgpu::ColorWrites::ALL,
                     })
                 };
-                let constants = [("WRITE_COLOR", if targets.color { 1.0 } else { 0.0 })];
+                let constants =
+                    [("WRITE_COLOR", if targets.color { 1.0 } else { 0.0 }), ("COLOR_SOURCE", source as f64)];
                 self.gpu.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                     label: Some(&format!("relocbench::render::{:?}", targets)),
                     layout: Some(&self.layout),
@@ -430,7 +461,7 @@ impl Renderer {
                         contents: bytemuck::cast_slice(&indices),
                         usage: wgpu::BufferUsages::INDEX,
                     }),
-                    index_count: indices.len() as u32,
+                    runs: cull::runs(&vertices, &indices),
                 }
             })
             .collect();
@@ -578,7 +609,7 @@ impl Renderer {
             return Ok((Vec::new(), Vec::new(), None));
         }
         let device = &self.gpu.device;
-        let pipeline = self.pipeline(targets);
+        let pipeline = self.pipeline(targets, model.color_source());
         let proj = clip_from_camera(k, self.options.near as f64, self.options.far as f64).as_mat4();
         let mut uniforms = vec![0u8; self.uniform_stride as usize * poses.len()];
         for (i, pose) in poses.iter().enumerate() {
@@ -623,7 +654,23 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::render") });
         let mut frames = Vec::with_capacity(poses.len());
         let mut staging = Vec::new();
+        let mut ranges: Vec<Vec<std::ops::Range<u32>>> = vec![Vec::new(); model.chunks.len()];
+        let cull_k = match self.cull {
+            Cull::View => *k,
+            #[cfg(test)]
+            Cull::Off | Cull::Narrow => k.crop(k.width / 4, k.height / 4, k.width / 2, k.height / 2),
+        };
+        let cull_from_camera = clip_from_camera(&cull_k, self.options.near as f64, self.options.far as f64);
         for (i, pose) in poses.iter().enumerate() {
+            let clip_from_world = cull_from_camera * pose.camera_from_world();
+            for (chunk, r) in model.chunks.iter().zip(&mut ranges) {
+                cull::visible_ranges(&chunk.runs, &clip_from_world, r);
+                #[cfg(test)]
+                if self.cull == Cull::Off {
+                    r.clear();
+                    r.push(0..chunk.runs.last().map_or(0, |l| l.indices.end));
+                }
+            }
             let frame = Frame {
                 intrinsics: *k,
                 pose: *pose,
@@ -669,10 +716,13 @@ impl Renderer {
                 pass.set_pipeline(&pipeline);
                 pass.set_bind_group(0, &uniform_bind_group, &[(i as u64 * self.uniform_stride) as u32]);
                 pass.set_bind_group(1, &model.texture_bind_group, &[]);
-                for chunk in &model.chunks {
+                // Only the runs in view, in their order (`cull`: the same images).
+                for (chunk, r) in model.chunks.iter().zip(&ranges).filter(|(_, r)| !r.is_empty()) {
                     pass.set_vertex_buffer(0, chunk.vertices.slice(..));
                     pass.set_index_buffer(chunk.indices.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..chunk.index_count, 0, 0..1);
+                    for range in r {
+                        pass.draw_indexed(range.clone(), 0, 0..1);
+                    }
                 }
             }
             if read {
@@ -811,6 +861,79 @@ mod tests {
         let near = m * DVec4::new(0.0, 0.0, 0.05, 1.0);
         let far = m * DVec4::new(0.0, 0.0, 100.0, 1.0);
         assert!((near.z / near.w).abs() < 1e-12 && (far.z / far.w - 1.0).abs() < 1e-12);
+    }
+
+    /// Culled renders are byte-identical to unculled ones on the synthetic rooms (dense, textured
+    /// meshes, several buffer chunks) from random poses inside them, while drawing fewer
+    /// triangles; culling against a narrower frustum (the negative control) changes the images.
+    #[test]
+    fn culled_renders_are_byte_identical() {
+        let gpu = Gpu::new(&crate::gpu::GpuOptions::cpu()).unwrap();
+        let config = crate::synth::SynthConfig {
+            seed: 3,
+            size: crate::synth::SynthSize::Small,
+            scenes: Some(1),
+            ..Default::default()
+        };
+        let models = crate::synth::scene_models(&config).unwrap();
+        let (_, model) = &models[1];
+        // Several buffer chunks (≈ 7k triangles each) as well as runs.
+        let options = RenderOptions { max_buffer_bytes: Some(600_000), ..Default::default() };
+        let mut renderer = Renderer::new(&gpu, options);
+        let scene = renderer.upload(model).unwrap();
+        let runs: usize = scene.chunks.iter().map(|c| c.runs.len()).sum();
+        assert!(
+            scene.chunk_count() > 1 && runs > 20,
+            "{} triangles, {} chunks, {runs} runs",
+            model.triangles.len(),
+            scene.chunk_count()
+        );
+        let (lo, hi) = model
+            .positions
+            .iter()
+            .fold((glam::Vec3::MAX, glam::Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+        let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+        // A small LCG: uniform numbers in [0, 1).
+        let mut state = 11u64;
+        let mut uniform = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut poses = Vec::new();
+        while poses.len() < 12 {
+            let mut u = || glam::DVec3::new(uniform(), uniform(), uniform());
+            let eye = lo + (hi - lo) * (0.15 + 0.7 * u());
+            let dir = u() * 2.0 - 1.0;
+            if let Some(p) = Pose::look_at(eye, eye + dir, glam::DVec3::Z) {
+                poses.push(p);
+            }
+        }
+        let k = Intrinsics::new(380.0, 378.0, 135.25, 247.0, 270, 480);
+        let mut culled_runs = 0;
+        let render = |r: &mut Renderer, cull: Cull| {
+            r.cull = cull;
+            r.render_read_batch(&scene, &poses, &k, Targets::ALL).unwrap()
+        };
+        let reference = render(&mut renderer, Cull::Off);
+        let culled = render(&mut renderer, Cull::View);
+        let narrow = render(&mut renderer, Cull::Narrow);
+        let clip = clip_from_camera(&k, 0.05, 100.0);
+        let mut narrow_differs = 0;
+        for (i, pose) in poses.iter().enumerate() {
+            let (a, b, n) = (&reference[i], &culled[i], &narrow[i]);
+            assert_eq!(a.color.as_ref().unwrap().data, b.color.as_ref().unwrap().data, "colour, pose {i}");
+            assert_eq!(a.depth.as_ref().unwrap().data, b.depth.as_ref().unwrap().data, "depth, pose {i}");
+            assert_eq!(a.ids.as_ref().unwrap().data, b.ids.as_ref().unwrap().data, "ids, pose {i}");
+            assert!(a.depth.as_ref().unwrap().data.iter().any(|&z| z > 0.0), "pose {i} sees the room");
+            narrow_differs += (a.color.as_ref().unwrap().data != n.color.as_ref().unwrap().data) as usize;
+            let m = clip * pose.camera_from_world();
+            culled_runs += scene.chunks.iter().flat_map(|c| &c.runs).filter(|r| cull::outside(&m, r)).count();
+        }
+        assert!(culled_runs > 0, "no run was culled: the test would not see a wrong cull");
+        assert!(
+            narrow_differs > poses.len() / 2,
+            "the negative control changed only {narrow_differs} images"
+        );
     }
 
     #[test]
