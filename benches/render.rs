@@ -172,5 +172,64 @@ fn batches(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench, batches);
+/// `synth_room`: all three targets with readback, 8 poses per batch, inside the synthetic
+/// generator's dense textured room (`synth --size small --seed 1`, sequence `seq01_02`, ≈ 94k
+/// triangles), from poses inside the room looking every way: the generator's render work, where
+/// frustum culling skips the triangle runs behind and beside the camera. Wall and process CPU time.
+fn synth_room(c: &mut Criterion) {
+    let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
+    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
+    let renderer = Renderer::new(&gpu, RenderOptions::default());
+    let config = relocbench::synth::SynthConfig {
+        seed: 1,
+        size: relocbench::synth::SynthSize::Small,
+        scenes: Some(1),
+        ..Default::default()
+    };
+    let models = relocbench::synth::scene_models(&config).unwrap();
+    let model = &models.iter().find(|(name, _)| name == "seq01_02").unwrap_or(&models[0]).1;
+    let scene = renderer.upload(model).unwrap();
+    let (lo, hi) = model.positions.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+    // Eyes in the middle of the room at head height, turning around and looking slightly down.
+    let batch: Vec<Pose> = (0..8)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 8.0;
+            let eye = DVec3::new(
+                lo.x + (hi.x - lo.x) * (0.4 + 0.2 * a.cos()),
+                lo.y + (hi.y - lo.y) * (0.4 + 0.2 * a.sin()),
+                lo.z + 1.5,
+            );
+            Pose::look_at(eye, eye + DVec3::new(a.cos(), a.sin(), -0.4), DVec3::Z).unwrap()
+        })
+        .collect();
+    let k = Intrinsics::RIO10;
+    renderer.read_batch(&renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap()).unwrap();
+    for (clock, cpu) in [("wall", false), ("cpu", true)] {
+        let mut group = c.benchmark_group(format!("synth_room_{clock}"));
+        group.sample_size(10);
+        if quick {
+            group.measurement_time(Duration::from_secs(2));
+        }
+        group.throughput(Throughput::Elements(batch.len() as u64));
+        let label = format!("{}k", scene.triangle_count() / 1000);
+        group.bench_function(BenchmarkId::new("all_batch8_readback", label), |b| {
+            b.iter_custom(|iters| {
+                let (t0, c0) = (Instant::now(), process_cpu_time());
+                for _ in 0..iters {
+                    let frames = renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap();
+                    drop(std::hint::black_box(renderer.read_batch(&frames).unwrap()));
+                }
+                if cpu {
+                    process_cpu_time() - c0
+                } else {
+                    t0.elapsed()
+                }
+            })
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench, batches, synth_room);
 criterion_main!(benches);

@@ -5,6 +5,10 @@
 //! instance id (`R32Uint`, 0 = none); [`Targets`] picks a subset. Rendered [`Frame`]s stay on the GPU
 //! (for the measures) until [`Renderer::read`] copies them back through the one readback module.
 //!
+//! Each frame draws only the runs of the model's triangles that its view frustum can see
+//! (`cull`: runs of 1024 triangles in their order, each with a bounding box); the images are the
+//! same as drawing everything.
+//!
 //! Render targets and readback staging buffers are reused: a dropped [`Frame`] gives its textures
 //! back to the renderer's pool, and [`Renderer::read_batch`] takes its staging buffers from a
 //! belt and gives them back once copied out, so a stream of batches allocates once. Each keeps at
