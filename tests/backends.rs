@@ -26,11 +26,16 @@ use relocbench::synth::{generate_on, SynthConfig};
 const BACKENDS: [DcreBackend; 3] = [DcreBackend::Reference, DcreBackend::Fast, DcreBackend::Gpu];
 
 fn dataset(name: &str) -> (PathBuf, Dataset) {
+    dataset_of(name, 5, 3)
+}
+
+/// A one-scene 90×160 dataset (train and val) of `frames` frames per sequence.
+fn dataset_of(name: &str, seed: u64, frames: usize) -> (PathBuf, Dataset) {
     let dir = std::env::temp_dir().join(format!("relocbench-backends-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let config = SynthConfig {
-        seed: 5,
-        frames_per_sequence: Some(3),
+        seed,
+        frames_per_sequence: Some(frames),
         scenes: Some(1),
         image_size: Some((90, 160)),
         splits: Some(vec![Split::Train, Split::Val]),
@@ -149,18 +154,7 @@ fn auto_picks_the_cpu_kernel_on_a_cpu_adapter() {
 fn rendered_depth_in_batches_scores_as_single_renders() {
     use relocbench::measures::{DcreOptions, DcreScorer, DepthSource};
     use relocbench::{Renderer, Targets};
-    let dir = std::env::temp_dir().join(format!("relocbench-backends-{}-batched", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let config = SynthConfig {
-        seed: 7,
-        frames_per_sequence: Some(20),
-        scenes: Some(1),
-        image_size: Some((90, 160)),
-        splits: Some(vec![Split::Train, Split::Val]),
-        ..Default::default()
-    };
-    generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
-    let data = Dataset::open(&dir).unwrap();
+    let (dir, data) = dataset_of("batched", 7, 20);
     let preds = methods(&data);
     let seq = data.split(Split::Val)[0];
     let gt = data.ground_truth(&[seq]).unwrap();
