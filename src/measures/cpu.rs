@@ -250,7 +250,7 @@ pub(crate) fn gray(p: [u8; 4]) -> i32 {
 
 /// OpenCV `BORDER_REFLECT_101` index: `-1 → 1`, `n → n-2`; a length-1 axis always reads index 0.
 #[inline]
-fn reflect101(i: i64, n: i64) -> usize {
+pub(crate) fn reflect101(i: i64, n: i64) -> usize {
     if n == 1 {
         return 0;
     }

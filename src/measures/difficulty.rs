@@ -128,18 +128,7 @@ pub(crate) fn variance_of_laplacian_cpu(image: &ColorImage) -> f64 {
         return 0.0;
     }
     let g: Vec<i32> = image.data.iter().map(|&p| crate::measures::cpu::gray(p)).collect();
-    // BORDER_REFLECT_101 of a row index (a length-1 axis reads index 0).
-    let reflect = |i: isize, n: usize| -> usize {
-        if n == 1 {
-            0
-        } else if i < 0 {
-            (-i) as usize
-        } else if i as usize >= n {
-            2 * n - 2 - i as usize
-        } else {
-            i as usize
-        }
-    };
+    let reflect = |i: isize, n: usize| crate::measures::cpu::reflect101(i as i64, n as i64);
     let mut lap: Vec<i32> = vec![0; w * h];
     let mut total: i64 = 0;
     for r in 0..h {
