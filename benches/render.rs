@@ -189,7 +189,7 @@ fn synth_room(c: &mut Criterion) {
     let models = relocbench::synth::scene_models(&config).unwrap();
     let model = &models.iter().find(|(name, _)| name == "seq01_02").unwrap_or(&models[0]).1;
     let scene = renderer.upload(model).unwrap();
-    let (lo, hi) = model.positions.iter().fold((Vec3::MAX, Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+    let (lo, hi) = model.bounds().expect("a non-empty room");
     let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
     // Eyes in the middle of the room at head height, turning around and looking slightly down.
     let batch: Vec<Pose> = (0..8)

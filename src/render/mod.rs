@@ -892,20 +892,12 @@ mod tests {
             model.triangles.len(),
             scene.chunk_count()
         );
-        let (lo, hi) = model
-            .positions
-            .iter()
-            .fold((glam::Vec3::MAX, glam::Vec3::MIN), |(l, h), p| (l.min(*p), h.max(*p)));
+        let (lo, hi) = model.bounds().expect("a non-empty room");
         let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-        // A small LCG: uniform numbers in [0, 1).
-        let mut state = 11u64;
-        let mut uniform = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::synth::Rng::new(11);
         let mut poses = Vec::new();
         while poses.len() < 12 {
-            let mut u = || glam::DVec3::new(uniform(), uniform(), uniform());
+            let mut u = || glam::DVec3::new(rng.f64(), rng.f64(), rng.f64());
             let eye = lo + (hi - lo) * (0.15 + 0.7 * u());
             let dir = u() * 2.0 - 1.0;
             if let Some(p) = Pose::look_at(eye, eye + dir, glam::DVec3::Z) {
