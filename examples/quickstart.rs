@@ -14,7 +14,7 @@ use relocbench::measures::{cpu, DcreBackend, DcreOptions, DcreScorer, DepthSourc
 use relocbench::synth::{self, SynthConfig};
 use relocbench::{Gpu, Intrinsics, Pose, Renderer, Targets};
 
-fn main() -> relocbench::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let gpu = Gpu::headless()?; // or Gpu::from_existing(device, queue, info)
     let renderer = Renderer::new(&gpu, Default::default());
     // The first scene's training scan of the small synthetic dataset, built without rendering.
@@ -37,7 +37,7 @@ fn main() -> relocbench::Result<()> {
     let depth = images.depth.as_ref().expect("depth rendered");
     let path = std::env::temp_dir().join(format!("relocbench-quickstart-{}.depth.png", std::process::id()));
     depth.save_png_mm(&path)?; // 16-bit millimetres, as RIO10 ships it
-    std::fs::remove_file(&path).map_err(|e| relocbench::Error::io(&path, e))?;
+    std::fs::remove_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
 
     // … or kept on the GPU and reduced there: DCRE of a prediction, only a scalar comes back.
     let frame = renderer.render(&scene, &gt, &k, Targets::DEPTH)?;

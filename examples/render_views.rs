@@ -80,14 +80,14 @@ fn demo_scene() -> Model {
     m
 }
 
-fn main() -> relocbench::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let model = match args.first() {
         Some(path) => Model::load(path)?,
         None => demo_scene(),
     };
     let out = PathBuf::from(args.get(1).cloned().unwrap_or_else(|| "out/render_views".into()));
-    std::fs::create_dir_all(&out).map_err(|e| relocbench::Error::io(&out, e))?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let gpu = Gpu::headless()?;
     println!("{} triangles on {}", model.triangle_count(), gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());

@@ -75,12 +75,12 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
     /// An [`Error::Io`] for `path`.
-    pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
         Error::Io { path: path.as_ref().to_path_buf(), source }
     }
 
     /// An [`Error::Output`] for `path` (a file being written or a folder being created).
-    pub fn output(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+    pub(crate) fn output(path: impl AsRef<Path>, source: std::io::Error) -> Self {
         Error::Output { path: path.as_ref().to_path_buf(), source }
     }
 

@@ -49,16 +49,6 @@ impl<T> Image<T> {
     pub fn get_mut(&mut self, c: u32, r: u32) -> &mut T {
         &mut self.data[r as usize * self.width as usize + c as usize]
     }
-
-    /// Number of pixels.
-    pub fn len(&self) -> usize {
-        self.data.len()
-    }
-
-    /// True for a 0-pixel image.
-    pub fn is_empty(&self) -> bool {
-        self.data.is_empty()
-    }
 }
 
 /// Metres → the 16-bit millimetre value of docs/conventions.md (§1) (round to nearest, half away

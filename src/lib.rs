@@ -48,16 +48,17 @@ pub mod render;
 pub mod stats;
 pub mod synth;
 
-pub use camera::{Intrinsics, Pose};
-pub use error::{Error, Result};
-pub use gpu::{Gpu, GpuOptions};
-pub use image::{ColorImage, DepthImage, IdImage, Image};
-pub use model::Model;
-pub use render::{Frame, FrameImages, GpuModel, RenderOptions, Renderer, Targets};
-pub use stats::{Statistics, StatsOptions, StatsRow};
-
-pub use glam;
-pub use wgpu;
+pub use self::{
+    camera::{Intrinsics, Pose},
+    error::{Error, Result},
+    gpu::{Gpu, GpuOptions},
+    image::{ColorImage, DepthImage, IdImage, Image},
+    model::Model,
+    render::{Frame, FrameImages, GpuModel, RenderOptions, Renderer, Targets},
+    stats::{Statistics, StatsOptions, StatsRow},
+};
+// The two crates whose types the API takes and returns, at the versions it was built with.
+pub use {glam, wgpu};
 
 /// Checks, before long work starts, that `path` can be written as an output file: it is not a
 /// folder, and its folder exists (or is created) and accepts a new file. Writes and removes a

@@ -23,7 +23,7 @@ fn prediction_localized_against_a_moved_object() {
     let model = r.upload(&rescan).unwrap();
     let k = Intrinsics::new(80.0, 80.0, 39.5, 29.5, 80, 60);
     let gt = Pose::look_at(DVec3::new(0.2, 0.1, -0.5), DVec3::new(0.3, 0.0, 2.0), DVec3::NEG_Y).unwrap();
-    let img = r.render_images(&model, &gt, &k, Targets::DEPTH_IDS).unwrap();
+    let img = r.render_images(&model, &gt, &k, Targets { color: false, depth: true, ids: true }).unwrap();
     let (depth, ids) = (img.depth.unwrap(), img.ids.unwrap());
     let valid = depth.data.iter().filter(|&&z| z != 0.0).count() as f64;
     let cover =

@@ -104,7 +104,9 @@ fn ids_and_axes_left_right_up_down() {
     m.append(&cuboid(Vec3::new(-0.1, 0.5, 3.0), Vec3::new(0.1, 0.7, 3.2), 2, [0, 255, 0, 255]));
     let scene = r.upload(&m).unwrap();
     let k = Intrinsics::new(100.0, 100.0, 50.0, 50.0, 101, 101);
-    let img = r.render_images(&scene, &Pose::IDENTITY, &k, Targets::DEPTH_IDS).unwrap();
+    let img = r
+        .render_images(&scene, &Pose::IDENTITY, &k, Targets { color: false, depth: true, ids: true })
+        .unwrap();
     let ids = img.ids.unwrap();
     // Box 1 centre (0.6, 0, 2) → u = 100·0.3 + 50 = 80, v = 50.
     assert_eq!(*ids.get(80, 50), 1);
@@ -132,8 +134,8 @@ fn camera_roll_of_ninety_degrees_rotates_the_image() {
     let k = Intrinsics::new(80.0, 80.0, 39.5, 39.5, 80, 80);
     let base = Pose::new(DMat4::from_translation(DVec3::new(0.05, -0.03, 0.0)));
     let rolled = Pose::new(base.world_from_camera * DMat4::from_rotation_z(std::f64::consts::FRAC_PI_2));
-    let a = r.render_images(&scene, &base, &k, Targets::DEPTH_IDS).unwrap();
-    let b = r.render_images(&scene, &rolled, &k, Targets::DEPTH_IDS).unwrap();
+    let a = r.render_images(&scene, &base, &k, Targets { color: false, depth: true, ids: true }).unwrap();
+    let b = r.render_images(&scene, &rolled, &k, Targets { color: false, depth: true, ids: true }).unwrap();
     let (ia, ib) = (a.ids.unwrap(), b.ids.unwrap());
     let (da, db) = (a.depth.unwrap(), b.depth.unwrap());
     // Camera-2 point (x2, y2) = (y1, −x1): pixel (u2, v2) shows pixel (cx − (v2 − cy), cy + (u2 − cx)).
@@ -196,7 +198,7 @@ fn large_models_are_split_and_render_the_same() {
 #[test]
 fn images_larger_than_the_texture_limit_are_tiled() {
     let r = renderer();
-    let max = gpu().limits().max_texture_dimension_2d;
+    let max = gpu().device.limits().max_texture_dimension_2d;
     let plane = quad(
         Vec3::new(-1.1, -1., 2.),
         Vec3::new(1.1, -1., 2.),
@@ -212,7 +214,9 @@ fn images_larger_than_the_texture_limit_are_tiled() {
         matches!(frame, Err(relocbench::Error::TooLarge { .. })),
         "render() keeps frames on the GPU: refuse"
     );
-    let img = r.render_images(&scene, &Pose::IDENTITY, &k, Targets::DEPTH_IDS).unwrap();
+    let img = r
+        .render_images(&scene, &Pose::IDENTITY, &k, Targets { color: false, depth: true, ids: true })
+        .unwrap();
     let d = img.depth.unwrap();
     assert_eq!(d.width, max + 1);
     // The plane spans u ∈ [cx − 0.55·fx, cx + 0.55·fx] ⊃ [0, max]: every pixel column is covered.

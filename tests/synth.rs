@@ -117,27 +117,34 @@ fn depth_and_instance_files_equal_the_render() {
             let up = renderer.upload(model).unwrap();
             for f in &seq.frames[..2] {
                 let pose = seq.load_pose(f).unwrap();
-                let img = renderer.render_images(&up, &pose, &seq.intrinsics, Targets::DEPTH_IDS).unwrap();
+                let img = renderer
+                    .render_images(
+                        &up,
+                        &pose,
+                        &seq.intrinsics,
+                        Targets { color: false, depth: true, ids: true },
+                    )
+                    .unwrap();
                 let want = img.depth.unwrap().quantized_mm();
                 let got = seq.load_depth(f).unwrap();
                 let off = want.data.iter().zip(&got.data).filter(|(a, b)| (*a - *b).abs() > 0.0011).count();
                 let exact = want.data.iter().zip(&got.data).filter(|(a, b)| a == b).count();
                 // A closed room but for the reconstruction's small holes (depth 0).
                 let holes = got.data.iter().filter(|z| **z == 0.0).count();
-                assert!(holes <= got.len() / 20, "{}: {holes} pixels without depth", f.id);
+                assert!(holes <= got.data.len() / 20, "{}: {holes} pixels without depth", f.id);
                 if label == "generator" {
-                    assert_eq!(exact, want.len(), "{}: depth PNG = render rounded to mm", f.id);
+                    assert_eq!(exact, want.data.len(), "{}: depth PNG = render rounded to mm", f.id);
                 } else {
-                    assert!(off <= want.len() / 1000, "{} ({label}): {off} pixels off by > 1 mm", f.id);
+                    assert!(off <= want.data.len() / 1000, "{} ({label}): {off} pixels off by > 1 mm", f.id);
                 }
                 if f.instances.is_some() {
                     let ids = seq.load_instances(f).unwrap();
                     let same = ids.data.iter().zip(&img.ids.unwrap().data).filter(|(a, b)| a == b).count();
                     assert!(
-                        same >= ids.len() * 999 / 1000,
+                        same >= ids.data.len() * 999 / 1000,
                         "{} ({label}): ids differ on {} px",
                         f.id,
-                        ids.len() - same
+                        ids.data.len() - same
                     );
                 }
             }
@@ -151,7 +158,7 @@ fn depth_and_instance_files_equal_the_render() {
         let want = img.depth.unwrap().quantized_mm();
         let got = seq.load_depth(f).unwrap();
         let exact = want.data.iter().zip(&got.data).filter(|(a, b)| a == b).count();
-        assert!(exact < want.len() / 2, "shifted pose must not match ({exact} equal)");
+        assert!(exact < want.data.len() / 2, "shifted pose must not match ({exact} equal)");
     }
 }
 
@@ -163,7 +170,7 @@ fn render(
     k: &relocbench::Intrinsics,
 ) -> (DepthImage, IdImage) {
     let up = renderer.upload(model).unwrap();
-    let img = renderer.render_images(&up, pose, k, Targets::DEPTH_IDS).unwrap();
+    let img = renderer.render_images(&up, pose, k, Targets { color: false, depth: true, ids: true }).unwrap();
     (img.depth.unwrap(), img.ids.unwrap())
 }
 
@@ -204,7 +211,7 @@ fn moved_objects_sit_where_their_transform_says() {
             // reconstructions' noise and misalignment move the silhouettes by a pixel or two, which
             // on a small object is a large share of its pixels, and is not what this test is about.
             let (w, h) = (ids.width as usize, ids.height as usize);
-            let interior: Vec<usize> = (0..ids.len())
+            let interior: Vec<usize> = (0..ids.data.len())
                 .filter(|&i| {
                     let (x, y) = (i % w, i / w);
                     x > 0 && y > 0 && x + 1 < w && y + 1 < h && {
@@ -555,7 +562,9 @@ fn contact_sheet_pairs_reference_renders_with_rescan_frames() {
         let frame = half(&ColorImage::load(f.color.as_ref().unwrap()).unwrap());
         assert_eq!(tile_diff(&sheet, &frame, x0, 6 + h + 6), 0.0, "lower tile {c} is the colour file");
         let pose = seq.load_pose(f).unwrap();
-        let r = renderer.render_images(&model, &pose, &seq.intrinsics, Targets::COLOR).unwrap();
+        let r = renderer
+            .render_images(&model, &pose, &seq.intrinsics, Targets { color: true, depth: false, ids: false })
+            .unwrap();
         let rendered = half(&r.color.unwrap());
         assert!(tile_diff(&sheet, &rendered, x0, 6) <= 1.0, "upper tile {c} is the reference render");
         assert!(tile_diff(&sheet, &frame, x0, 6) > 2.0, "reference and rescan tiles {c} differ");

@@ -161,8 +161,8 @@ pub(crate) fn overlay(
     assert!(
         gt.width == pred.width
             && gt.height == pred.height
-            && gt_ids.len() == gt.len()
-            && pred_ids.len() == gt.len(),
+            && gt_ids.data.len() == gt.data.len()
+            && pred_ids.data.len() == gt.data.len(),
         "overlay needs images of one size"
     );
     let (eg, ep) = (id_edges(gt_ids), id_edges(pred_ids));

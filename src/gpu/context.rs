@@ -157,11 +157,6 @@ impl Gpu {
         Gpu { device, queue, info, poll_timeout: GpuOptions::default().poll_timeout }
     }
 
-    /// The device's limits.
-    pub fn limits(&self) -> wgpu::Limits {
-        self.device.limits()
-    }
-
     /// A one-line description: adapter name, backend, type.
     pub fn describe(&self) -> String {
         format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)

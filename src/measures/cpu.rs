@@ -151,10 +151,13 @@ pub fn change(rescan: &FrameImages, reference: &FrameImages) -> ChangeMeasures {
     let (ca, da, la) = get(rescan);
     let (cb, db, lb) = get(reference);
     assert!(
-        ca.width == cb.width && ca.height == cb.height && da.len() == ca.len() && db.len() == ca.len(),
+        ca.width == cb.width
+            && ca.height == cb.height
+            && da.data.len() == ca.data.len()
+            && db.data.len() == ca.data.len(),
         "change needs images of one size"
     );
-    let n = ca.len() as f64;
+    let n = ca.data.len() as f64;
     // Colour: means per channel, then the sums of OpenCV's TM_CCOEFF_NORMED and TM_SQDIFF_NORMED.
     let mut mean_a = [0.0f64; 3];
     let mut mean_b = [0.0f64; 3];
@@ -226,7 +229,7 @@ fn opencv_normalise(num: f64, t: f64, beyond: f64) -> f64 {
 pub(crate) fn change_sums(rescan: &FrameImages, reference: &FrameImages) -> ChangeSums {
     let ca = rescan.color.as_ref().expect("colour");
     let cb = reference.color.as_ref().expect("colour");
-    let mut s = ChangeSums { pixels: ca.len() as u64, ..Default::default() };
+    let mut s = ChangeSums { pixels: ca.data.len() as u64, ..Default::default() };
     for (pa, pb) in ca.data.iter().zip(&cb.data) {
         for ch in 0..3 {
             let (a, b) = (pa[ch] as u64, pb[ch] as u64);

@@ -228,7 +228,7 @@ impl Dcre {
     }
 
     fn run(&self, jobs: &[(DepthSource, DcreItemGpu)]) -> Result<Vec<Option<f64>>> {
-        let max_depth_bytes = self.gpu.limits().max_storage_buffer_binding_size;
+        let max_depth_bytes = self.gpu.device.limits().max_storage_buffer_binding_size;
         let mut out = Vec::with_capacity(jobs.len());
         let mut start = 0;
         while start < jobs.len() {

@@ -8,10 +8,6 @@
 //! [`DcreScorer::score`] one depth against many poses. [`PoseNovelty`] is the exact η on any
 //! backend. [`DcreMapper`] gives the per-pixel map ([`DcreMap`]) on the same backends.
 
-mod pose_error;
-
-pub use pose_error::{pose_error, PoseError};
-
 mod change;
 pub mod cpu;
 mod dcre;
@@ -22,18 +18,23 @@ mod hull;
 mod kernels;
 mod novelty;
 mod object_reloc;
+mod pose_error;
 mod prune;
 mod scorer;
 
 pub(crate) use change::change_of_images;
-pub use change::{Change, ChangeMeasures};
-pub use cpu::ApproxOptions;
-pub use dcre::{DcreItem, DcreOptions, DepthSource, ReduceStrategy};
-pub use dcre_map::{DcreMap, DcreMapper};
 pub(crate) use difficulty::variance_of_laplacian_cpu;
-pub use difficulty::VarianceOfLaplacian;
-pub use hull::context_volume;
-pub use novelty::PoseNovelty;
-pub use object_reloc::object_relocalization;
-pub use prune::NoveltySearch;
-pub use scorer::{DcreBackend, DcreScorer};
+
+pub use self::{
+    change::{Change, ChangeMeasures},
+    cpu::ApproxOptions,
+    dcre::{DcreItem, DcreOptions, DepthSource, ReduceStrategy},
+    dcre_map::{DcreMap, DcreMapper},
+    difficulty::VarianceOfLaplacian,
+    hull::context_volume,
+    novelty::PoseNovelty,
+    object_reloc::object_relocalization,
+    pose_error::{pose_error, PoseError},
+    prune::NoveltySearch,
+    scorer::{DcreBackend, DcreScorer},
+};

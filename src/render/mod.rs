@@ -72,9 +72,9 @@ impl Targets {
     /// Depth only (the cheap case: no texture sampling).
     pub const DEPTH: Targets = Targets { color: false, depth: true, ids: false };
     /// Depth and ids.
-    pub const DEPTH_IDS: Targets = Targets { color: false, depth: true, ids: true };
+    pub(crate) const DEPTH_IDS: Targets = Targets { color: false, depth: true, ids: true };
     /// Colour only.
-    pub const COLOR: Targets = Targets { color: true, depth: false, ids: false };
+    pub(crate) const COLOR: Targets = Targets { color: true, depth: false, ids: false };
 
     fn key(self) -> u8 {
         self.color as u8 | (self.depth as u8) << 1 | (self.ids as u8) << 2

@@ -61,8 +61,10 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-pub use file::{format_stats, read_stats, write_stats, StatsRow};
-pub use merge::{merge_errors, merge_stats};
+pub use self::{
+    file::{format_stats, read_stats, write_stats, StatsRow},
+    merge::{merge_errors, merge_stats},
+};
 
 use crate::camera::Pose;
 use crate::dataset::{Dataset, Sequence};

@@ -266,7 +266,7 @@ fn motion_blur_impl(
             }
         }
     }
-    total / color.len().max(1) as f64
+    total / color.data.len().max(1) as f64
 }
 
 /// Median blur of [`optics`] at 540 px width, pixels, and the log-normal spread of its per-frame

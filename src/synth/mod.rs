@@ -78,11 +78,13 @@ use crate::error::Result;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::model::Model;
 
-pub use config::{SynthConfig, SynthSize, SynthSummary};
-pub use relocalizers::{simulate, SimKind};
-pub use rng::Rng;
-pub use sheet::write_contact_sheet;
-pub use writer::generate_on;
+pub use self::{
+    config::{SynthConfig, SynthSize, SynthSummary},
+    relocalizers::{simulate, SimKind},
+    rng::Rng,
+    sheet::write_contact_sheet,
+    writer::generate_on,
+};
 
 /// Generates the dataset described by `config` into `out` (created if needed; existing files are
 /// overwritten) on a headless device chosen by [`GpuOptions::default`]; see [`generate_on`].
