@@ -1,7 +1,8 @@
 //! Synthetic dataset generation speed, and the decode speed of the depth PNGs it writes.
 //!
 //! `cargo bench --bench synth` generates the `small` preset once (timed: frames written per second),
-//! then benchmarks decoding one of its 540×960 depth PNGs. (The comparison of PNG encoder settings
+//! then benchmarks decoding one of its 540×960 depth PNGs (and, with `RELOCBENCH_BENCH_DEPTH_PNG`,
+//! another build's) and encoding it again. (The comparison of PNG encoder settings
 //! that chose zlib + Up is in BENCHMARKS.md; the settings became internal to the crate's one
 //! 16-bit PNG writer.)
 //! `RELOCBENCH_BENCH_SMALL_FRAMES=N` shortens the one-shot generation (CI smoke runs).
@@ -59,9 +60,22 @@ fn decode(c: &mut Criterion) {
     let mut g = c.benchmark_group("depth_png_decode_540x960");
     g.throughput(Throughput::Elements(w as u64 * h as u64));
     g.sample_size(30);
-    g.bench_function("written(zlib2+up)/load_png_mm", |b| {
+    g.bench_function("written(zlib3+up)/load_png_mm", |b| {
         b.iter(|| DepthImage::load_png_mm(&sample).unwrap())
     });
+    // A depth PNG written by another build (e.g. before the zlib backend changed):
+    // `RELOCBENCH_BENCH_DEPTH_PNG=path`.
+    if let Ok(other) = std::env::var("RELOCBENCH_BENCH_DEPTH_PNG") {
+        println!("other depth PNG: {} bytes", std::fs::metadata(&other).map(|m| m.len()).unwrap_or(0));
+        g.bench_function("other/load_png_mm", |b| b.iter(|| DepthImage::load_png_mm(&other).unwrap()));
+    }
+    g.finish();
+    // The generator's depth encoder (zlib level 3 + Up, `DepthImage::save_png_mm`), written to a file.
+    let mut g = c.benchmark_group("depth_png_encode_540x960");
+    g.throughput(Throughput::Elements(w as u64 * h as u64));
+    g.sample_size(20);
+    let target = dir.join("encode-bench.png");
+    g.bench_function("save_png_mm", |b| b.iter(|| depth.save_png_mm(&target).unwrap()));
     g.finish();
     std::fs::remove_dir_all(&dir).ok();
 }

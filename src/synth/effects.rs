@@ -60,10 +60,14 @@ pub(crate) struct Buffers {
     pub(crate) linear: Vec<[f32; 3]>,
     /// [`optics`]' horizontal pass.
     tmp: Vec<f32>,
-    /// [`expose`]'s per-channel gains, noise samples and tone-table indices of one row.
+    /// [`expose`]'s per-pixel gains, per-channel gains, noise samples and tone-table indices of
+    /// one row.
     gains: Vec<f32>,
+    spread: Vec<f32>,
     noise: Vec<f32>,
     index: Vec<u32>,
+    /// [`expose`]'s `(c − cx)²` of every column.
+    columns: Vec<f32>,
 }
 
 /// Motion blur: the image is averaged along the motion during the exposure ([`EXPOSURE`] of the
@@ -95,7 +99,7 @@ pub(crate) fn motion_blur(
         // SAFETY: the CPU supports AVX2 (checked just above).
         return unsafe { motion_blur_avx2(color, depth, k, pose, prev, next, buf) };
     }
-    motion_blur_impl(color, depth, k, pose, prev, next, buf)
+    motion_blur_impl::<false>(color, depth, k, pose, prev, next, buf)
 }
 
 /// [`motion_blur`] compiled for AVX2: the same element-wise f32 operations (Rust never contracts
@@ -111,11 +115,11 @@ fn motion_blur_avx2(
     next: &Pose,
     buf: &mut Buffers,
 ) -> f64 {
-    motion_blur_impl(color, depth, k, pose, prev, next, buf)
+    motion_blur_impl::<true>(color, depth, k, pose, prev, next, buf)
 }
 
 #[inline(always)]
-fn motion_blur_impl(
+fn motion_blur_impl<const AVX2: bool>(
     color: &ColorImage,
     depth: &DepthImage,
     k: &Intrinsics,
@@ -150,22 +154,43 @@ fn motion_blur_impl(
         let s = (e * (ub - ua), e * (vb - va));
         (za > 0.05 && zb > 0.05 && s.0.is_finite() && s.1.is_finite()).then_some(s)
     };
+    // The sharp frame as floats with a border of PAD pixels that repeats the edge pixels: a tap
+    // there reads what the clamped coordinate would (|offset| ≤ 9 < PAD), so every tile runs the
+    // same vector loop, border tiles included, with the bits of a per-tap clamp.
+    if w == 0 || h == 0 {
+        buf.linear.clear();
+        return 0.0;
+    }
+    let stride = 3 * (w + 2 * PAD);
     let src = &mut buf.src;
-    src.resize(3 * color.data.len(), 0.0);
-    for (d, p) in src.chunks_exact_mut(3).zip(&color.data) {
-        d[0] = p[0] as f32;
-        d[1] = p[1] as f32;
-        d[2] = p[2] as f32;
+    src.resize(stride * (h + 2 * PAD), 0.0);
+    for (py, row) in src.chunks_exact_mut(stride).enumerate() {
+        let sy = py.saturating_sub(PAD).min(h - 1);
+        let line = &color.data[sy * w..(sy + 1) * w];
+        let (left, rest) = row.split_at_mut(3 * PAD);
+        let (mid, right) = rest.split_at_mut(3 * w);
+        for (d, p) in mid.chunks_exact_mut(3).zip(line) {
+            d[0] = p[0] as f32;
+            d[1] = p[1] as f32;
+            d[2] = p[2] as f32;
+        }
+        let (first, last) = (line[0], line[w - 1]);
+        for d in left.chunks_exact_mut(3) {
+            d.copy_from_slice(&[first[0] as f32, first[1] as f32, first[2] as f32]);
+        }
+        for d in right.chunks_exact_mut(3) {
+            d.copy_from_slice(&[last[0] as f32, last[1] as f32, last[2] as f32]);
+        }
     }
     let src = &src[..];
     buf.linear.resize(color.data.len(), [0.0; 3]);
     let out: &mut [f32] = buf.linear.as_flattened_mut();
     let row_len = 3 * w;
     let mut total = 0.0f64;
-    let mut acc = [0.0f32; 3 * BLUR_TILE];
-    // The merged kernel of one tile: (column offset, row offset, weight / n), gathered on a dense
-    // grid of offsets (|offset| ≤ 9: half of the longest blur plus the bilinear neighbour).
-    let mut cells: Vec<(isize, isize, f32)> = Vec::with_capacity(64);
+    // The merged kernel of one tile: (offset in the padded source, in floats; weight / n),
+    // gathered on a dense grid of offsets (|offset| ≤ 9: half of the longest blur plus the
+    // bilinear neighbour).
+    let mut cells: Vec<(isize, f32)> = Vec::with_capacity(64);
     const G: isize = 10;
     let mut grid = [0.0f32; (2 * G * 2 * G) as usize];
     for ty in (0..h).step_by(BLUR_TILE) {
@@ -186,10 +211,13 @@ fn motion_blur_impl(
             let raw = (sx * sx + sy * sy).sqrt();
             let len = raw.min(16.0);
             total += (len * (tw * th) as f32) as f64;
+            // The tile's first pixel in the padded source.
+            let at0 = (ty + PAD) * stride + 3 * (tx + PAD);
             if len < 1.0 {
-                for r in ty..ty + th {
-                    let i = r * row_len + 3 * tx;
-                    out[i..i + 3 * tw].copy_from_slice(&src[i..i + 3 * tw]);
+                for r in 0..th {
+                    let i = (ty + r) * row_len + 3 * tx;
+                    let s = at0 + r * stride;
+                    out[i..i + 3 * tw].copy_from_slice(&src[s..s + 3 * tw]);
                 }
                 continue;
             }
@@ -216,57 +244,118 @@ fn motion_blur_impl(
                 for cx in lo.0..=hi.0 {
                     let g = &mut grid[((cy + G) * 2 * G + cx + G) as usize];
                     if *g != 0.0 {
-                        cells.push((cx, cy, *g));
+                        cells.push((cy * stride as isize + 3 * cx, *g));
                     }
                     *g = 0.0;
                 }
             }
-            // Interior: every tap of every pixel of the tile inside the image.
-            let inside = cells.iter().all(|&(ox, oy, _)| {
-                let (x0, y0) = (tx as isize + ox, ty as isize + oy);
-                x0 >= 0 && y0 >= 0 && x0 + tw as isize <= w as isize && y0 + th as isize <= h as isize
-            });
-            for r in ty..ty + th {
-                let dst = &mut out[r * row_len + 3 * tx..r * row_len + 3 * (tx + tw)];
-                if inside && tw == BLUR_TILE {
-                    // Fixed-size rows: the compiler unrolls them into a few vector operations.
-                    acc.fill(0.0);
-                    for &(ox, oy, wt) in &cells {
-                        let at = ((r as isize + oy) as usize) * row_len + 3 * ((tx as isize + ox) as usize);
-                        let s: &[f32; 3 * BLUR_TILE] = src[at..at + 3 * BLUR_TILE].try_into().unwrap();
-                        for (a, &v) in acc.iter_mut().zip(s) {
-                            *a += wt * v;
-                        }
-                    }
-                    dst.copy_from_slice(&acc);
-                } else if inside {
-                    let acc = &mut acc[..3 * tw];
-                    acc.fill(0.0);
-                    for &(ox, oy, wt) in &cells {
-                        let at = ((r as isize + oy) as usize) * row_len + 3 * ((tx as isize + ox) as usize);
-                        for (a, &v) in acc.iter_mut().zip(&src[at..at + 3 * tw]) {
-                            *a += wt * v;
-                        }
-                    }
-                    dst.copy_from_slice(acc);
-                } else {
-                    for (c, px) in dst.chunks_exact_mut(3).enumerate() {
-                        let mut a = [0.0f32; 3];
-                        for &(ox, oy, wt) in &cells {
-                            let x = (tx as isize + c as isize + ox).clamp(0, w as isize - 1) as usize;
-                            let y = (r as isize + oy).clamp(0, h as isize - 1) as usize;
-                            let p = &src[y * row_len + 3 * x..y * row_len + 3 * x + 3];
-                            for k in 0..3 {
-                                a[k] += wt * p[k];
-                            }
-                        }
-                        px.copy_from_slice(&a);
-                    }
-                }
+            let dst = &mut out[ty * row_len + 3 * tx..];
+            if AVX2 {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: AVX2 is only set by `motion_blur_avx2`, which runs where the CPU has
+                // it; every read is inside the padded source (|offset| ≤ 9 < PAD, 8 columns from
+                // a tile column < w) and every write inside the tile's rows of `out`.
+                unsafe {
+                    blur_tile_avx2(src, at0, stride, &cells, dst, row_len, tw, th)
+                };
+            } else {
+                blur_tile(src, at0, stride, &cells, dst, row_len, tw, th);
             }
         }
     }
     total / color.len().max(1) as f64
+}
+
+/// Border of the padded source of [`motion_blur`], pixels (more than the largest tap offset, 9,
+/// plus the 8-pixel reads of a narrower last tile column).
+const PAD: usize = 16;
+
+/// One tile of [`motion_blur`]: each of its `th` rows of `tw` pixels the weighted sum of the
+/// padded source `src` at the tile's first pixel `at0` plus each cell's offset (in cell order,
+/// `acc + w·v` per float: the bits of [`blur_tile_avx2`]), into `dst` (rows `row_len` apart).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn blur_tile(
+    src: &[f32],
+    at0: usize,
+    stride: usize,
+    cells: &[(isize, f32)],
+    dst: &mut [f32],
+    row_len: usize,
+    tw: usize,
+    th: usize,
+) {
+    for r in 0..th {
+        let mut acc = [0.0f32; 3 * BLUR_TILE];
+        let base = at0 + r * stride;
+        for &(off, wt) in cells {
+            let at = (base as isize + off) as usize;
+            let s: &[f32; 3 * BLUR_TILE] = src[at..at + 3 * BLUR_TILE].try_into().unwrap();
+            for (a, &v) in acc.iter_mut().zip(s) {
+                *a += wt * v;
+            }
+        }
+        dst[r * row_len..r * row_len + 3 * tw].copy_from_slice(&acc[..3 * tw]);
+    }
+}
+
+/// [`blur_tile`] in AVX2 registers: two rows at a time, each row's 24 floats in three vectors
+/// (separate multiply and add, as the portable loop: the same bits).
+///
+/// # Safety
+/// The CPU must support AVX2; `src` must hold `at0 + r·stride + off .. + 24` for every row
+/// `r < th` and cell offset `off`, and `dst` the `th` rows of `3·tw` floats `row_len` apart.
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn blur_tile_avx2(
+    src: &[f32],
+    at0: usize,
+    stride: usize,
+    cells: &[(isize, f32)],
+    dst: &mut [f32],
+    row_len: usize,
+    tw: usize,
+    th: usize,
+) {
+    use std::arch::x86_64::*;
+    let store = |dst: &mut [f32], r: usize, v: [__m256; 3]| {
+        let mut row = [0.0f32; 3 * BLUR_TILE];
+        // SAFETY: `row` holds 24 floats.
+        unsafe {
+            _mm256_storeu_ps(row.as_mut_ptr(), v[0]);
+            _mm256_storeu_ps(row.as_mut_ptr().add(8), v[1]);
+            _mm256_storeu_ps(row.as_mut_ptr().add(16), v[2]);
+        }
+        dst[r * row_len..r * row_len + 3 * tw].copy_from_slice(&row[..3 * tw]);
+    };
+    let p = src.as_ptr();
+    let mut r = 0;
+    while r < th {
+        let two = r + 1 < th;
+        let base = (at0 + r * stride) as isize;
+        let (mut a0, mut a1, mut a2) = (_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps());
+        let (mut b0, mut b1, mut b2) = (_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps());
+        for &(off, wt) in cells {
+            let wv = _mm256_set1_ps(wt);
+            let q = p.offset(base + off);
+            a0 = _mm256_add_ps(a0, _mm256_mul_ps(wv, _mm256_loadu_ps(q)));
+            a1 = _mm256_add_ps(a1, _mm256_mul_ps(wv, _mm256_loadu_ps(q.add(8))));
+            a2 = _mm256_add_ps(a2, _mm256_mul_ps(wv, _mm256_loadu_ps(q.add(16))));
+            if two {
+                let q = q.add(stride);
+                b0 = _mm256_add_ps(b0, _mm256_mul_ps(wv, _mm256_loadu_ps(q)));
+                b1 = _mm256_add_ps(b1, _mm256_mul_ps(wv, _mm256_loadu_ps(q.add(8))));
+                b2 = _mm256_add_ps(b2, _mm256_mul_ps(wv, _mm256_loadu_ps(q.add(16))));
+            }
+        }
+        store(dst, r, [a0, a1, a2]);
+        if two {
+            store(dst, r + 1, [b0, b1, b2]);
+        }
+        r += 2;
+    }
 }
 
 /// Median blur of [`optics`] at 540 px width, pixels, and the log-normal spread of its per-frame
@@ -310,16 +399,13 @@ fn optics_impl(buf: &mut Buffers, w: usize, h: usize, sigma: f32) {
     let tmp = &mut buf.tmp;
     tmp.resize(flat.len(), 0.0);
     // Horizontal: interior columns by shifted row slices, the r columns at each end clamped.
+    let mut rows: Vec<&[f32]> = Vec::with_capacity(k.len());
     for (src, dst) in flat.chunks_exact(row_len).zip(tmp.chunks_exact_mut(row_len)) {
         if w > 2 * r {
             let n = 3 * (w - 2 * r);
-            let out = &mut dst[3 * r..3 * r + n];
-            out.fill(0.0);
-            for (j, &kv) in k.iter().enumerate() {
-                for (o, &v) in out.iter_mut().zip(&src[3 * j..3 * j + n]) {
-                    *o += kv * v;
-                }
-            }
+            rows.clear();
+            rows.extend((0..k.len()).map(|j| &src[3 * j..3 * j + n]));
+            weighted_rows(&mut dst[3 * r..3 * r + n], &k, &rows);
         }
         let edge = |x: usize, dst: &mut [f32]| {
             let mut a = [0.0f32; 3];
@@ -338,14 +424,41 @@ fn optics_impl(buf: &mut Buffers, w: usize, h: usize, sigma: f32) {
         }
     }
     // Vertical: each output row a weighted sum of whole rows (clamped at the top and bottom).
+    let mut rows: Vec<&[f32]> = Vec::with_capacity(k.len());
     for (y, out) in flat.chunks_exact_mut(row_len).enumerate() {
-        out.fill(0.0);
-        for (j, &kv) in k.iter().enumerate() {
+        rows.clear();
+        rows.extend((0..k.len()).map(|j| {
             let yy = (y as isize + j as isize - r as isize).clamp(0, h as isize - 1) as usize;
-            for (o, &v) in out.iter_mut().zip(&tmp[yy * row_len..(yy + 1) * row_len]) {
-                *o += kv * v;
+            &tmp[yy * row_len..(yy + 1) * row_len]
+        }));
+        weighted_rows(out, &k, &rows);
+    }
+}
+
+/// `out[i] = Σ_j k[j]·rows[j][i]`, summed in tap order from the first product (the bits of
+/// zeroing `out` and adding tap by tap, without the passes over `out`), 16 floats at a time.
+#[inline(always)]
+fn weighted_rows(out: &mut [f32], k: &[f32], rows: &[&[f32]]) {
+    const L: usize = 16;
+    let n = out.len();
+    let full = n / L * L;
+    for c in (0..full).step_by(L) {
+        let r0: &[f32; L] = rows[0][c..c + L].try_into().unwrap();
+        let mut acc = r0.map(|v| k[0] * v);
+        for (row, &kv) in rows[1..].iter().zip(&k[1..]) {
+            let r: &[f32; L] = row[c..c + L].try_into().unwrap();
+            for (a, &v) in acc.iter_mut().zip(r) {
+                *a += kv * v;
             }
         }
+        out[c..c + L].copy_from_slice(&acc);
+    }
+    for (i, o) in out.iter_mut().enumerate().skip(full) {
+        let mut a = k[0] * rows[0][i];
+        for (row, &kv) in rows[1..].iter().zip(&k[1..]) {
+            a += kv * row[i];
+        }
+        *o = a;
     }
 }
 
@@ -455,19 +568,27 @@ pub(crate) fn expose(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng
         // SAFETY: the CPU supports AVX2 (checked just above).
         return unsafe { expose_avx2(buf, w, h, gain, rng, out) };
     }
-    expose_impl(buf, w, h, gain, rng, out)
+    expose_impl::<false>(buf, w, h, gain, rng, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn expose_avx2(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out: &mut Vec<[u8; 4]>) {
-    expose_impl(buf, w, h, gain, rng, out)
+    expose_impl::<true>(buf, w, h, gain, rng, out)
 }
 
-/// [`expose`] in three passes per row: the noise samples (table lookups), the arithmetic (vector
-/// loops) and the tone-table lookups.
+/// [`expose`] per row: the per-pixel gains (vector loop over the frame's column terms), the
+/// noise samples (table lookups), then the arithmetic and the tone-table lookups (8 pixels at a
+/// time in AVX2 registers where `AVX2`, else through an index row; the same bits).
 #[inline(always)]
-fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out: &mut Vec<[u8; 4]>) {
+fn expose_impl<const AVX2: bool>(
+    buf: &mut Buffers,
+    w: u32,
+    h: u32,
+    gain: f32,
+    rng: &mut Rng,
+    out: &mut Vec<[u8; 4]>,
+) {
     let table = normal_table();
     let tone = tone_table();
     let (cx, cy) = (w as f32 * 0.5, h as f32 * 0.5);
@@ -476,16 +597,19 @@ fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out:
     debug_assert_eq!(buf.linear.len(), w * h as usize, "expose: the linear image must be w × h");
     out.resize(buf.linear.len(), [0, 0, 0, 255]);
     let iso = iso_gain(&buf.linear, gain);
-    let Buffers { linear, gains, noise, index, .. } = buf;
-    gains.resize(3 * w, 0.0);
+    let Buffers { linear, gains, spread, noise, index, columns, .. } = buf;
+    gains.resize(w, 0.0);
+    spread.resize(3 * w, 0.0);
     noise.resize(3 * w, 0.0);
     index.resize(3 * w, 0);
+    columns.clear();
+    columns.extend((0..w).map(|c| (c as f32 - cx).powi(2)));
     for (r, (row, src)) in out.chunks_mut(w).zip(linear.chunks(w)).enumerate() {
-        let n = 3 * row.len();
+        let (m, n) = (row.len(), 3 * row.len());
         let dy2 = (r as f32 - cy).powi(2);
-        for (c, g) in gains[..n].chunks_exact_mut(3).enumerate() {
-            let r2 = ((c as f32 - cx).powi(2) + dy2) / r2max;
-            g.fill(gain * (1.0 - 0.25 * r2));
+        for (g, &c2) in gains[..m].iter_mut().zip(&columns[..m]) {
+            let r2 = (c2 + dy2) / r2max;
+            *g = gain * (1.0 - 0.25 * r2);
         }
         for z in noise[..n].chunks_exact_mut(3) {
             let bits = rng.next_u64();
@@ -493,18 +617,90 @@ fn expose_impl(buf: &mut Buffers, w: u32, h: u32, gain: f32, rng: &mut Rng, out:
                 *z = table[((bits >> (16 * k)) & 0xFFF) as usize];
             }
         }
+        let mut done = 0;
+        if AVX2 {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 is only set by `expose_avx2`, which runs where the CPU has it.
+            unsafe {
+                done = expose_row_avx2(src.as_flattened(), &gains[..m], &noise[..n], iso, tone, row);
+            }
+        }
+        // The rest of the row (all of it without AVX2): per channel through the index row.
+        let k = n - 3 * done;
+        for (e, &g) in spread[..k].chunks_exact_mut(3).zip(&gains[done..m]) {
+            e.fill(g);
+        }
         for (((i, &p), &g), &z) in
-            index[..n].iter_mut().zip(src.as_flattened()).zip(&gains[..n]).zip(&noise[..n])
+            index[..k].iter_mut().zip(&src.as_flattened()[3 * done..]).zip(&spread[..k]).zip(&noise[3 * done..n])
         {
             let v = p * g;
-            let sigma = iso * (0.6 + 0.12 * v.max(0.0).sqrt());
-            // Negative values and NaN give index 0 (`as` saturates); above the table, white.
-            *i = (((v + sigma * z) * TONE_STEPS) as i32).clamp(0, TONE_LEN as i32) as u32;
+            *i = tone_index(v, iso * (0.6 + 0.12 * v.max(0.0).sqrt()), z);
         }
-        for (o, i) in row.iter_mut().zip(index[..n].chunks_exact(3)) {
+        for (o, i) in row[done..].iter_mut().zip(index[..k].chunks_exact(3)) {
             *o = [tone[i[0] as usize], tone[i[1] as usize], tone[i[2] as usize], 255];
         }
     }
+}
+
+/// The tone-table index of a value `v` with noise `sigma·z`: negative values and NaN give 0
+/// (`as` saturates); above the table, its last entry (white).
+#[inline(always)]
+fn tone_index(v: f32, sigma: f32, z: f32) -> u32 {
+    (((v + sigma * z) * TONE_STEPS) as i32).clamp(0, TONE_LEN as i32) as u32
+}
+
+/// The arithmetic and tone lookups of [`expose_impl`] for the leading multiple of 8 pixels of a
+/// row (`src`, `noise`: 3 floats per pixel; `gains`: one per pixel), in AVX2 registers with the
+/// scalar loop's operations in its order (separate multiply and add, IEEE `sqrt`; the index
+/// clamped to the table before the conversion, which `as` would saturate to the same value).
+/// Returns the pixels done.
+///
+/// # Safety
+/// The CPU must support AVX2; `src` and `noise` hold `3·gains.len()` floats, `out` at least
+/// `gains.len()` pixels.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn expose_row_avx2(
+    src: &[f32],
+    gains: &[f32],
+    noise: &[f32],
+    iso: f32,
+    tone: &[u8; TONE_LEN + 1],
+    out: &mut [[u8; 4]],
+) -> usize {
+    use std::arch::x86_64::*;
+    let m = gains.len() / 8 * 8;
+    assert!(src.len() >= 3 * m && noise.len() >= 3 * m && out.len() >= m);
+    // Each pixel's gain spread over its three channels: lanes of pixels 0-2, 2-5, 5-7.
+    let spread = [
+        _mm256_setr_epi32(0, 0, 0, 1, 1, 1, 2, 2),
+        _mm256_setr_epi32(2, 3, 3, 3, 4, 4, 4, 5),
+        _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7),
+    ];
+    let (isov, c06, c012) = (_mm256_set1_ps(iso), _mm256_set1_ps(0.6), _mm256_set1_ps(0.12));
+    let (steps, top, zero) = (_mm256_set1_ps(TONE_STEPS), _mm256_set1_ps(TONE_LEN as f32), _mm256_setzero_ps());
+    let mut idx = [0i32; 24];
+    for c in (0..m).step_by(8) {
+        // SAFETY: pixels c..c + 8 < m are inside every slice (asserted above).
+        unsafe {
+            let g = _mm256_loadu_ps(gains.as_ptr().add(c));
+            for (k, s) in spread.iter().enumerate() {
+                let at = 3 * c + 8 * k;
+                let v = _mm256_mul_ps(_mm256_loadu_ps(src.as_ptr().add(at)), _mm256_permutevar8x32_ps(g, *s));
+                let sd = _mm256_sqrt_ps(_mm256_max_ps(v, zero));
+                let sigma = _mm256_mul_ps(isov, _mm256_add_ps(c06, _mm256_mul_ps(c012, sd)));
+                let x = _mm256_mul_ps(_mm256_add_ps(v, _mm256_mul_ps(sigma, _mm256_loadu_ps(noise.as_ptr().add(at)))), steps);
+                // min(top, x) is x where x is NaN (then 0 below, as `as` gives).
+                let i = _mm256_max_epi32(_mm256_cvttps_epi32(_mm256_min_ps(top, x)), _mm256_setzero_si256());
+                _mm256_storeu_si256(idx.as_mut_ptr().add(8 * k) as *mut __m256i, i);
+            }
+        }
+        for (o, i) in out[c..c + 8].iter_mut().zip(idx.chunks_exact(3)) {
+            *o = [tone[i[0] as usize], tone[i[1] as usize], tone[i[2] as usize], 255];
+        }
+    }
+    m
 }
 
 #[cfg(test)]
@@ -519,7 +715,7 @@ mod tests {
         // The baseline build gives the same bits as the dispatched (AVX2) one, also into reused
         // buffers that held another frame.
         let mut again = Buffers { linear: vec![[7.0; 3]; 5], src: vec![1.0; 9], ..Default::default() };
-        let len2 = motion_blur_impl(color, depth, k, p[0], p[1], p[2], &mut again);
+        let len2 = motion_blur_impl::<false>(color, depth, k, p[0], p[1], p[2], &mut again);
         assert_eq!(len.to_bits(), len2.to_bits());
         assert!(buf
             .linear
@@ -535,70 +731,72 @@ mod tests {
     #[test]
     fn tiled_blur_matches_per_pixel_sampling() {
         use glam::DMat4;
-        let (w, h) = (64u32, 48u32);
-        let k = Intrinsics::new(50.0, 50.0, 31.5, 23.5, w, h);
-        let mut rng = Rng::new(7);
-        let color = Image::from_vec(
-            w,
-            h,
-            (0..w * h)
-                .map(|_| {
-                    let x = rng.next_u64();
-                    [(x >> 56) as u8, (x >> 48) as u8, (x >> 40) as u8, 255]
-                })
-                .collect(),
-        );
-        let depth = Image::filled(w, h, 2.0f32);
-        let pose = Pose::IDENTITY;
-        let (still, len0) = blur(&color, &depth, &k, [&pose, &pose, &pose]);
-        assert_eq!(len0, 0.0);
-        assert!(still.iter().zip(&color.data).all(|(a, b)| (0..3).all(|i| a[i] == b[i] as f32)));
-        // A pure sideways translation: the same motion at every pixel (plane at constant depth),
-        // s = e·f·Δx/z.
-        let e = 0.5 * EXPOSURE as f64;
-        let moved = |sx: f64, sy: f64| {
-            let (bx, by) = (-sx / (e * 50.0 / 2.0), -sy / (e * 50.0 / 2.0));
-            let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-bx / 2.0, 0.0, 0.0)));
-            let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(bx / 2.0, by, 0.0)));
-            blur(&color, &depth, &k, [&pose, &prev, &next])
-        };
-        // 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
-        let (blurred, len) = moved(-0.8, -0.1);
-        assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
-        assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
-        for (sx, sy) in [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)]
-        {
-            let (blurred2, len2) = moved(sx as f64, sy as f64);
-            let (sx, sy, len) = if sx.hypot(sy) > 16.0 {
-                let f = 16.0 / sx.hypot(sy);
-                (sx * f, sy * f, 16.0)
-            } else {
-                (sx, sy, sx.hypot(sy))
+        // A size of whole tiles and one with a narrower last tile column and row.
+        for (w, h) in [(64u32, 48u32), (61, 45)] {
+            let k = Intrinsics::new(50.0, 50.0, (w - 1) as f64 * 0.5, (h - 1) as f64 * 0.5, w, h);
+            let mut rng = Rng::new(7);
+            let color = Image::from_vec(
+                w,
+                h,
+                (0..w * h)
+                    .map(|_| {
+                        let x = rng.next_u64();
+                        [(x >> 56) as u8, (x >> 48) as u8, (x >> 40) as u8, 255]
+                    })
+                    .collect(),
+            );
+            let depth = Image::filled(w, h, 2.0f32);
+            let pose = Pose::IDENTITY;
+            let (still, len0) = blur(&color, &depth, &k, [&pose, &pose, &pose]);
+            assert_eq!(len0, 0.0);
+            assert!(still.iter().zip(&color.data).all(|(a, b)| (0..3).all(|i| a[i] == b[i] as f32)));
+            // A pure sideways translation: the same motion at every pixel (plane at constant depth),
+            // s = e·f·Δx/z.
+            let e = 0.5 * EXPOSURE as f64;
+            let moved = |sx: f64, sy: f64| {
+                let (bx, by) = (-sx / (e * 50.0 / 2.0), -sy / (e * 50.0 / 2.0));
+                let prev = pose.transformed(DMat4::from_translation(glam::DVec3::new(-bx / 2.0, 0.0, 0.0)));
+                let next = pose.transformed(DMat4::from_translation(glam::DVec3::new(bx / 2.0, by, 0.0)));
+                blur(&color, &depth, &k, [&pose, &prev, &next])
             };
-            assert!((len2 - len as f64).abs() < 1e-3, "{len2}");
-            let n = ((len * 0.5).ceil() as usize) + 2;
-            let mut worst = 0.0f32;
-            for r in 0..h as usize {
-                for c in 0..w as usize {
-                    let mut a = [0.0f32; 3];
-                    for j in 0..n {
-                        let t = j as f32 / (n - 1) as f32 - 0.5;
-                        let p = sample(&color, c as f32 + sx * t, r as f32 + sy * t);
+            // 0.8 px in x, 0.1 px in y: < 1 px, unchanged.
+            let (blurred, len) = moved(-0.8, -0.1);
+            assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
+            assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
+            for (sx, sy) in [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)]
+            {
+                let (blurred2, len2) = moved(sx as f64, sy as f64);
+                let (sx, sy, len) = if sx.hypot(sy) > 16.0 {
+                    let f = 16.0 / sx.hypot(sy);
+                    (sx * f, sy * f, 16.0)
+                } else {
+                    (sx, sy, sx.hypot(sy))
+                };
+                assert!((len2 - len as f64).abs() < 1e-3, "{len2}");
+                let n = ((len * 0.5).ceil() as usize) + 2;
+                let mut worst = 0.0f32;
+                for r in 0..h as usize {
+                    for c in 0..w as usize {
+                        let mut a = [0.0f32; 3];
+                        for j in 0..n {
+                            let t = j as f32 / (n - 1) as f32 - 0.5;
+                            let p = sample(&color, c as f32 + sx * t, r as f32 + sy * t);
+                            for i in 0..3 {
+                                a[i] += p[i] / n as f32;
+                            }
+                        }
                         for i in 0..3 {
-                            a[i] += p[i] / n as f32;
+                            worst = worst.max((a[i] - blurred2[r * w as usize + c][i]).abs());
                         }
                     }
-                    for i in 0..3 {
-                        worst = worst.max((a[i] - blurred2[r * w as usize + c][i]).abs());
-                    }
                 }
+                assert!(worst < 1e-3, "s = ({sx}, {sy}): tiled blur differs from per-pixel sampling by {worst}");
+                // Negative control: the blurred image is not the sharp one.
+                let diff: f32 =
+                    blurred2.iter().zip(&color.data).map(|(a, b)| (a[0] - b[0] as f32).abs()).sum::<f32>()
+                        / (w * h) as f32;
+                assert!(diff > 10.0, "{diff}");
             }
-            assert!(worst < 1e-3, "s = ({sx}, {sy}): tiled blur differs from per-pixel sampling by {worst}");
-            // Negative control: the blurred image is not the sharp one.
-            let diff: f32 =
-                blurred2.iter().zip(&color.data).map(|(a, b)| (a[0] - b[0] as f32).abs()).sum::<f32>()
-                    / (w * h) as f32;
-            assert!(diff > 10.0, "{diff}");
         }
     }
 
@@ -711,13 +909,21 @@ mod tests {
         let centre = out[24 * 64 + 32][0];
         assert!((240..=250).contains(&centre), "{centre}");
         assert!(out.iter().all(|p| p[0] < 255 && p[3] == 255));
-        // The baseline build gives the same bytes as the dispatched one, on a varied image.
+        // The baseline build gives the same bytes as the dispatched one, on a varied image (NaN
+        // and infinities included), of whole 8-pixel groups and not.
         let mut rng = Rng::new(5);
-        buf.linear = (0..64 * 48).map(|_| [0, 1, 2].map(|_| rng.range(-20.0, 700.0) as f32)).collect();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        expose(&mut buf, 64, 48, 1.2, &mut Rng::new(2), &mut a);
-        expose_impl(&mut buf, 64, 48, 1.2, &mut Rng::new(2), &mut b);
-        assert!(a == b && a.iter().any(|p| p[0] == 255) && a.iter().any(|p| p[1] == 0));
+        for (w, h) in [(64u32, 48u32), (61, 45)] {
+            buf.linear =
+                (0..w * h).map(|_| [0, 1, 2].map(|_| rng.range(-20.0, 700.0) as f32)).collect();
+            buf.linear[7] = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
+            buf.linear[8] = [3e9, -3e9, 1e20];
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            expose(&mut buf, w, h, 1.2, &mut Rng::new(2), &mut a);
+            expose_impl::<false>(&mut buf, w, h, 1.2, &mut Rng::new(2), &mut b);
+            assert!(a == b && a.iter().any(|p| p[0] == 255) && a.iter().any(|p| p[1] == 0));
+            // NaN and −∞ give black, values beyond `as i32` saturate as `as` does.
+            assert_eq!((a[7][0], a[7][2], a[8]), (0, 0, [255, 0, 255, 255]));
+        }
     }
 
     /// The noise of [`expose`] follows its law: on a flat frame the residuals (output − the

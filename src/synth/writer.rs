@@ -345,11 +345,19 @@ fn write_model(dir: &Path, model: &mut crate::model::Model) -> Result<()> {
 /// Writes an RGB PNG of `img` (alpha dropped: the atlas is opaque) with the Sub filter and deflate
 /// level 1, atomically.
 fn write_texture_png(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
+    write_texture_png_with(path, img, ATLAS_LEVEL)
+}
+
+/// The zlib level of the atlas PNG.
+const ATLAS_LEVEL: u8 = 1;
+
+/// [`write_texture_png`] at zlib level `level`.
+fn write_texture_png_with(path: &Path, img: &crate::image::ColorImage, level: u8) -> Result<()> {
     let mut encoded = Vec::new();
     let mut enc = png::Encoder::new(&mut encoded, img.width, img.height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    enc.set_deflate_compression(png::DeflateCompression::Level(1));
+    enc.set_deflate_compression(png::DeflateCompression::Level(level));
     enc.set_filter(png::Filter::Sub);
     let to_err = |e: png::EncodingError| match e {
         png::EncodingError::IoError(io) => Error::output(path, io),
@@ -412,6 +420,20 @@ mod tests {
         let dir = root.join("seq01/seq01_02");
         let tmp = std::env::temp_dir().join(format!("relocbench-stage-{}", std::process::id()));
         std::fs::create_dir_all(&tmp).unwrap();
+        let atlas = dir.join("mesh.refined_0.png");
+        let texture = crate::image::ColorImage::load(&atlas).unwrap();
+        println!("atlas as in the dataset: {} KB", std::fs::metadata(&atlas).unwrap().len() / 1000);
+        for level in [1u8, 2, 3] {
+            let mut t = [0.0; 3];
+            for t in &mut t {
+                let s = cpu_ns();
+                write_texture_png_with(&tmp.join("t.png"), &texture, level).unwrap();
+                *t = (cpu_ns() - s) as f64 * 1e-6;
+            }
+            t.sort_by(f64::total_cmp);
+            let size = std::fs::metadata(tmp.join("t.png")).unwrap().len();
+            println!("  atlas zlib {level}: {} KB, encode {:.0} ms (median of 3)", size / 1000, t[1]);
+        }
         for i in [5usize, 20, 40] {
             let stem = dir.join(frame_stem(i as u32));
             let color = crate::image::ColorImage::load(stem.with_extension("color.jpg")).unwrap();
@@ -445,8 +467,17 @@ mod tests {
                 std::hint::black_box(crate::image::DepthImage::load_png_mm(tmp.join("d.png")).unwrap());
             });
             let size = std::fs::metadata(tmp.join("d.png")).unwrap().len();
+            // The dataset's own file: as written by the binary that generated it.
+            let own = stem.with_extension("rendered.depth.png");
+            let t_own = median_ms(|| {
+                std::hint::black_box(crate::image::DepthImage::load_png_mm(&own).unwrap());
+            });
+            println!(
+                "  depth as in the dataset: {} KB, decode {t_own:.2} ms",
+                std::fs::metadata(&own).unwrap().len() / 1000
+            );
             let mm: Vec<u16> = depth.data.iter().map(|&z| crate::image::depth_to_mm(z)).collect();
-            for level in [1u8, 2, 3] {
+            for level in [1u8, 2, 3, 4, 5, 6] {
                 let t_enc =
                     median_ms(|| png16::write_png16_with(&tmp.join("l.png"), w, h, &mm, level).unwrap());
                 let t_dec = median_ms(|| {
