@@ -60,7 +60,7 @@ fn decode(c: &mut Criterion) {
     let mut g = c.benchmark_group("depth_png_decode_540x960");
     g.throughput(Throughput::Elements(w as u64 * h as u64));
     g.sample_size(30);
-    g.bench_function("written(zlib3+up)/load_png_mm", |b| {
+    g.bench_function("written(zlib-rs 4 + up)/load_png_mm", |b| {
         b.iter(|| DepthImage::load_png_mm(&sample).unwrap())
     });
     // A depth PNG written by another build (e.g. before the zlib backend changed):
@@ -70,7 +70,7 @@ fn decode(c: &mut Criterion) {
         g.bench_function("other/load_png_mm", |b| b.iter(|| DepthImage::load_png_mm(&other).unwrap()));
     }
     g.finish();
-    // The generator's depth encoder (zlib level 3 + Up, `DepthImage::save_png_mm`), written to a file.
+    // The generator's depth encoder (zlib-rs level 4 + Up, `DepthImage::save_png_mm`), written to a file.
     let mut g = c.benchmark_group("depth_png_encode_540x960");
     g.throughput(Throughput::Elements(w as u64 * h as u64));
     g.sample_size(20);

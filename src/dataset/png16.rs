@@ -9,8 +9,8 @@
 //!
 //! The evaluation decodes tens of thousands of depth PNGs, and decode time depends mostly on how
 //! the file was compressed: long deflate matches decode fast, literal-heavy "fast" streams slowly.
-//! The crate therefore writes depth with zlib (level 3, `DEPTH_LEVEL`) and the Up filter
-//! rather than fdeflate's fast mode: encoding costs more once, decoding costs less on every
+//! The crate therefore writes depth with zlib (level 4 of zlib-rs, `DEPTH_LEVEL`) and the Up
+//! filter rather than fdeflate's fast mode: encoding costs more once, decoding costs less on every
 //! evaluation. Files are ordinary PNGs any
 //! decoder reads; BENCHMARKS.md lists the measured settings. Instance images are decoded only for
 //! `Obj.`, so they are written with the cheaper `IDS_LEVEL`.
@@ -21,10 +21,11 @@ use crate::error::{Error, Result};
 use crate::image::{depth_to_mm, DepthImage, IdImage, Image};
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
-/// Level 3: level 2 encodes the generator's noisy-mesh frames in ≈ 60 % of level 3's time, but
-/// its ≈ 10 % larger files decode ≈ 15 % slower on every evaluation (BENCHMARKS.md, "Generator
-/// speed (session 6)"), and the generator's wall time is set by rendering, not by encoding.
-const DEPTH_LEVEL: u8 = 3;
+/// Level 4 of zlib-rs (png's `zlib-rs` backend, since session 8): the files are as small as
+/// miniz_oxide's level 3 made them and decode as fast, in about half of its encode time; smaller
+/// levels give larger files that decode slower on every evaluation (BENCHMARKS.md, "Generator
+/// speed (session 6)" and "(session 8)").
+const DEPTH_LEVEL: u8 = 4;
 
 /// The compression of instance PNGs (decoded only for `Obj.`): fdeflate's fast mode, `None`.
 const IDS_LEVEL: Option<u8> = None;

@@ -78,9 +78,11 @@ pub(crate) struct Buffers {
 /// mean of `s` over every second pixel of the tile): camera motion makes it smooth, so the tile's
 /// `n = ⌈|s|/2⌉ + 2` bilinear samples (one every ≤ 2 px, at `s·(j/(n−1) − ½)`) share their
 /// weights. Their `4n` bilinear taps are merged into one small kernel over integer offsets (taps
-/// that land on the same offset add up; zero weights drop out), which runs as vector loops over
-/// the tile's rows; tiles at the image border clamp each tap's coordinates, as the per-pixel
-/// bilinear sample does. Tiles moving less than a pixel are unchanged. Writes the blurred image
+/// that land on the same offset add up; zero weights drop out), which runs as AVX2 loops over
+/// the tile's rows (two rows of 24 floats at a time) where the CPU has AVX2. The taps read a copy
+/// of the frame with a 16-pixel border that repeats the edge pixels, so tiles at the image border
+/// get what clamping each tap's coordinates gives, as the per-pixel bilinear sample does, from
+/// the same loop. Tiles moving less than a pixel are unchanged. Writes the blurred image
 /// into `buf.linear` and returns the mean blur length in pixels.
 ///
 /// Measured on the 2-core VM, 540×960, one thread: see BENCHMARKS.md ("Generator speed
@@ -102,8 +104,8 @@ pub(crate) fn motion_blur(
     motion_blur_impl::<false>(color, depth, k, pose, prev, next, buf)
 }
 
-/// [`motion_blur`] compiled for AVX2: the same element-wise f32 operations (Rust never contracts
-/// to FMA), so the same bits as the baseline build, in wider vectors.
+/// [`motion_blur`] compiled for AVX2, its tiles in AVX2 registers: the same element-wise f32
+/// operations (separate multiply and add), so the same bits as the baseline build.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn motion_blur_avx2(
@@ -154,13 +156,13 @@ fn motion_blur_impl<const AVX2: bool>(
         let s = (e * (ub - ua), e * (vb - va));
         (za > 0.05 && zb > 0.05 && s.0.is_finite() && s.1.is_finite()).then_some(s)
     };
-    // The sharp frame as floats with a border of PAD pixels that repeats the edge pixels: a tap
-    // there reads what the clamped coordinate would (|offset| ≤ 9 < PAD), so every tile runs the
-    // same vector loop, border tiles included, with the bits of a per-tap clamp.
     if w == 0 || h == 0 {
         buf.linear.clear();
         return 0.0;
     }
+    // The sharp frame as floats with a border of PAD pixels that repeats the edge pixels: a tap
+    // there reads what the clamped coordinate would (|offset| ≤ 9 < PAD), so every tile runs the
+    // same vector loop, border tiles included, with the bits of a per-tap clamp.
     let stride = 3 * (w + 2 * PAD);
     let src = &mut buf.src;
     src.resize(stride * (h + 2 * PAD), 0.0);
@@ -630,8 +632,11 @@ fn expose_impl<const AVX2: bool>(
         for (e, &g) in spread[..k].chunks_exact_mut(3).zip(&gains[done..m]) {
             e.fill(g);
         }
-        for (((i, &p), &g), &z) in
-            index[..k].iter_mut().zip(&src.as_flattened()[3 * done..]).zip(&spread[..k]).zip(&noise[3 * done..n])
+        for (((i, &p), &g), &z) in index[..k]
+            .iter_mut()
+            .zip(&src.as_flattened()[3 * done..])
+            .zip(&spread[..k])
+            .zip(&noise[3 * done..n])
         {
             let v = p * g;
             *i = tone_index(v, iso * (0.6 + 0.12 * v.max(0.0).sqrt()), z);
@@ -679,7 +684,8 @@ unsafe fn expose_row_avx2(
         _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7),
     ];
     let (isov, c06, c012) = (_mm256_set1_ps(iso), _mm256_set1_ps(0.6), _mm256_set1_ps(0.12));
-    let (steps, top, zero) = (_mm256_set1_ps(TONE_STEPS), _mm256_set1_ps(TONE_LEN as f32), _mm256_setzero_ps());
+    let (steps, top, zero) =
+        (_mm256_set1_ps(TONE_STEPS), _mm256_set1_ps(TONE_LEN as f32), _mm256_setzero_ps());
     let mut idx = [0i32; 24];
     for c in (0..m).step_by(8) {
         // SAFETY: pixels c..c + 8 < m are inside every slice (asserted above).
@@ -690,7 +696,10 @@ unsafe fn expose_row_avx2(
                 let v = _mm256_mul_ps(_mm256_loadu_ps(src.as_ptr().add(at)), _mm256_permutevar8x32_ps(g, *s));
                 let sd = _mm256_sqrt_ps(_mm256_max_ps(v, zero));
                 let sigma = _mm256_mul_ps(isov, _mm256_add_ps(c06, _mm256_mul_ps(c012, sd)));
-                let x = _mm256_mul_ps(_mm256_add_ps(v, _mm256_mul_ps(sigma, _mm256_loadu_ps(noise.as_ptr().add(at)))), steps);
+                let x = _mm256_mul_ps(
+                    _mm256_add_ps(v, _mm256_mul_ps(sigma, _mm256_loadu_ps(noise.as_ptr().add(at)))),
+                    steps,
+                );
                 // min(top, x) is x where x is NaN (then 0 below, as `as` gives).
                 let i = _mm256_max_epi32(_mm256_cvttps_epi32(_mm256_min_ps(top, x)), _mm256_setzero_si256());
                 _mm256_storeu_si256(idx.as_mut_ptr().add(8 * k) as *mut __m256i, i);
@@ -763,7 +772,8 @@ mod tests {
             let (blurred, len) = moved(-0.8, -0.1);
             assert!((len - 0.8f64.hypot(0.1)).abs() < 1e-3, "{len}");
             assert!(blurred.iter().zip(&color.data).all(|(a, b)| a[0] == b[0] as f32));
-            for (sx, sy) in [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)]
+            for (sx, sy) in
+                [(-4.0f32, -1.0f32), (3.0, 0.0), (1.3, -0.7), (-11.0, 5.3), (0.0, 7.5), (14.0, 14.0)]
             {
                 let (blurred2, len2) = moved(sx as f64, sy as f64);
                 let (sx, sy, len) = if sx.hypot(sy) > 16.0 {
@@ -790,7 +800,10 @@ mod tests {
                         }
                     }
                 }
-                assert!(worst < 1e-3, "s = ({sx}, {sy}): tiled blur differs from per-pixel sampling by {worst}");
+                assert!(
+                    worst < 1e-3,
+                    "s = ({sx}, {sy}): tiled blur differs from per-pixel sampling by {worst}"
+                );
                 // Negative control: the blurred image is not the sharp one.
                 let diff: f32 =
                     blurred2.iter().zip(&color.data).map(|(a, b)| (a[0] - b[0] as f32).abs()).sum::<f32>()
@@ -913,8 +926,7 @@ mod tests {
         // and infinities included), of whole 8-pixel groups and not.
         let mut rng = Rng::new(5);
         for (w, h) in [(64u32, 48u32), (61, 45)] {
-            buf.linear =
-                (0..w * h).map(|_| [0, 1, 2].map(|_| rng.range(-20.0, 700.0) as f32)).collect();
+            buf.linear = (0..w * h).map(|_| [0, 1, 2].map(|_| rng.range(-20.0, 700.0) as f32)).collect();
             buf.linear[7] = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
             buf.linear[8] = [3e9, -3e9, 1e20];
             let (mut a, mut b) = (Vec::new(), Vec::new());

@@ -343,13 +343,15 @@ fn write_model(dir: &Path, model: &mut crate::model::Model) -> Result<()> {
 }
 
 /// Writes an RGB PNG of `img` (alpha dropped: the atlas is opaque) with the Sub filter and deflate
-/// level 1, atomically.
+/// level [`ATLAS_LEVEL`], atomically.
 fn write_texture_png(path: &Path, img: &crate::image::ColorImage) -> Result<()> {
     write_texture_png_with(path, img, ATLAS_LEVEL)
 }
 
-/// The zlib level of the atlas PNG.
-const ATLAS_LEVEL: u8 = 1;
+/// The zlib level of the atlas PNG: 2 of zlib-rs (level 1 is its static-Huffman mode, 20 % larger
+/// than miniz_oxide's level 1 was; level 2 is 10 % smaller than that, BENCHMARKS.md "Generator
+/// speed (session 8)").
+const ATLAS_LEVEL: u8 = 2;
 
 /// [`write_texture_png`] at zlib level `level`.
 fn write_texture_png_with(path: &Path, img: &crate::image::ColorImage, level: u8) -> Result<()> {
