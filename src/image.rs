@@ -146,7 +146,7 @@ impl ColorImage {
 
 impl DepthImage {
     /// Writes the 16-bit millimetre PNG of docs/conventions.md (§1), through the crate's one 16-bit
-    /// PNG writer (zlib level 3, Up filter: the files `relocbench synth` writes).
+    /// PNG writer (zlib-rs level 4, Up filter: the files `relocbench synth` writes).
     pub fn save_png_mm(&self, path: impl AsRef<Path>) -> Result<()> {
         crate::dataset::png16::write_depth_png(path.as_ref(), self)
     }
