@@ -4,7 +4,7 @@
 //! method shows up in `Obj.` (docs/measures.md#object-relocalization (§9)) while the others do not.
 //!
 //! One full-resolution (540×960) small dataset with 24 frames per sequence (seed 1), generated once
-//! per test binary (≈ 10 s on lavapipe).
+//! per test binary (≈ 10 s on lavapipe); the band test pools it with seeds 2 and 5.
 
 mod common;
 
@@ -20,22 +20,17 @@ use relocbench::ColorImage;
 
 fn dataset() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("relocbench-realism-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        // Seed 1 since session 7: with seed 5 both val pairs are darker rescans whose short
-        // trajectories look at a moved large object, which put its p50s at one end of the
-        // generator's range (VoL 259, SemanticChange 0.55; seeds 1 and 2 land in the bands below,
-        // REALISM.md).
-        let config = SynthConfig {
-            seed: 1,
-            size: SynthSize::Small,
-            frames_per_sequence: Some(24),
-            ..Default::default()
-        };
-        synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
-        dir
-    })
+    DIR.get_or_init(|| generate(1))
+}
+
+/// The small preset with 24 frames per sequence and `seed`, in a fresh temporary folder.
+fn generate(seed: u64) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("relocbench-realism-{}-{seed}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config =
+        SynthConfig { seed, size: SynthSize::Small, frames_per_sequence: Some(24), ..Default::default() };
+    synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+    dir
 }
 
 fn fraction(v: &[f64], keep: impl Fn(f64) -> bool) -> f64 {
@@ -128,16 +123,25 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 
 /// The stats.txt columns of the val split land in a band around RIO10's val quantiles (issue 11;
 /// REALISM.md has the full-size comparison). The band here is wider than REALISM.md's targets: this
-/// small preset has 48 val frames, so its quantiles move with the seed. Each band is
+/// small preset has 48 val frames per seed, so its quantiles move with the seed (three pooled here). Each band is
 /// `[real / f, real · f]` (additive ± for the columns bounded by 1) on the p50, and the p10 and p90
 /// must keep their order around it. A generator back to identical rescans (NSSD ≈ 0, geometric
 /// change ≈ 0 where nothing moved) or to the old 20 cm steps (context and novelty far above) fails.
 #[test]
 fn stats_columns_land_near_rio10() {
-    let ds = Dataset::open(dataset()).unwrap();
-    let stats = Statistics::new(&ds, &Selection::Split(Split::Val), StatsOptions::default()).unwrap();
-    let rows: Vec<_> = stats.rows(&()).collect::<Result<_, _>>().unwrap();
-    assert!(rows.len() >= 40, "{} rows", rows.len());
+    // Three seeds pooled (six val pairs, 144 frames), so that no one seed's two exposure pairs
+    // decide a quantile (seed 5 alone puts five p50s out of the band, REALISM.md).
+    let mut rows = Vec::new();
+    for seed in [1, 2, 5] {
+        let dir = if seed == 1 { dataset().to_path_buf() } else { generate(seed) };
+        let ds = Dataset::open(&dir).unwrap();
+        let stats = Statistics::new(&ds, &Selection::Split(Split::Val), StatsOptions::default()).unwrap();
+        rows.extend(stats.rows(&()).collect::<Result<Vec<_>, _>>().unwrap());
+        if seed != 1 {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+    assert!(rows.len() >= 120, "{} rows", rows.len());
     let col = |f: &dyn Fn(&relocbench::StatsRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
     // (name, values, real p50, band: factor (> 1) or absolute (≤ 1) half-width).
     let columns: [(&str, Vec<f64>, f64, f64, bool); 7] = [

@@ -108,7 +108,7 @@ pub(crate) fn keys(
         if rng.chance(crouch) {
             rng.range(0.45, 0.95)
         } else {
-            (rng.range(1.15, 1.75) + hseq).clamp(1.0, 1.9)
+            (rng.range(1.3, 1.6) + hseq).clamp(1.0, 1.9)
         }
     };
     let free_eye = |rng: &mut Rng| -> DVec3 {
@@ -151,13 +151,13 @@ pub(crate) fn keys(
             }
         }
         if key.is_none() && !centres.is_empty() && rng.chance(0.25) {
-            // Close-up of an object (a focus object at 45%): eye (0.35–0.8 m plus 0.4× its size)
+            // Close-up of an object (a focus object at 30%): eye (0.45–0.8 m plus 0.4× its size)
             // × 0.65 in front of it, 0.15–0.6 m above it (RIO10's context volume is below 0.27 m³
             // on 10% of the frames).
-            let c = if !pool.is_empty() && rng.chance(0.45) { *rng.pick(&pool) } else { *rng.pick(&centres) };
+            let c = if !pool.is_empty() && rng.chance(0.3) { *rng.pick(&pool) } else { *rng.pick(&centres) };
             for _ in 0..40 {
                 let az = rng.range(0.0, std::f64::consts::TAU);
-                let dist = (rng.range(0.35, 0.8) + 0.4 * c.2) * dist_scale.min(1.0);
+                let dist = (rng.range(0.45, 0.8) + 0.4 * c.2) * dist_scale.min(1.0);
                 let eye = c.1 + DVec3::new(az.cos() * dist, az.sin() * dist, rng.range(0.15, 0.6));
                 let eye = DVec3::new(eye.x, eye.y, eye.z.clamp(0.5, 1.8));
                 if free(scene, &obstacles, eye, 0.15) {
@@ -169,10 +169,10 @@ pub(crate) fn keys(
         if key.is_none() {
             // Look around: at furniture (mostly, seen from above), at the floor in front of it, or at
             // a wall, from a free eye 0.52–1.69 m away (0.8–2.6 m × 0.65), near the previous eye;
-            // furniture: a focus object at 30%.
+            // furniture: a focus object at 20%.
             let roll = rng.f64();
             let target = if !centres.is_empty() && roll < 0.55 {
-                let c = if !pool.is_empty() && rng.chance(0.3) {
+                let c = if !pool.is_empty() && rng.chance(0.2) {
                     rng.pick(&pool).1
                 } else {
                     rng.pick(&centres).1
@@ -203,6 +203,10 @@ pub(crate) fn keys(
                 }
             }
             let eye = eye.unwrap_or_else(|| free_eye(rng));
+            // Looks up are short: a look's target is at most 15° above the eye (RIO10's pitch p90
+            // is +5°; without the cap a long sequence's wall looks set the p90 alone).
+            let up = (target - eye).truncate().length() * 15f64.to_radians().tan();
+            let target = DVec3::new(target.x, target.y, target.z.min(eye.z + up));
             key = Some(Key { eye, target, closeup: false, fast: false, frames: 0.0 });
         }
         let mut key = key.expect("a keyframe was placed");
