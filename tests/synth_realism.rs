@@ -4,7 +4,7 @@
 //! method shows up in `Obj.` (docs/measures.md#object-relocalization (§9)) while the others do not.
 //!
 //! One full-resolution (540×960) small dataset with 24 frames per sequence (seed 1), generated once
-//! per test binary (≈ 10 s on lavapipe); the band test pools it with seeds 2 and 5.
+//! per test binary (≈ 10 s on lavapipe); the band and difficulty tests pool it with seeds 2 and 5.
 
 mod common;
 
@@ -19,8 +19,15 @@ use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::ColorImage;
 
 fn dataset() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| generate(1))
+    &datasets()[0]
+}
+
+/// Seeds 1, 2 and 5 of the preset, generated once per test binary: the band and difficulty tests
+/// pool them (six val pairs), so that no one seed's two exposure pairs decide a fraction or a
+/// quantile (seed 5 alone puts five p50s out of the band, REALISM.md).
+fn datasets() -> &'static [PathBuf] {
+    static DIRS: OnceLock<Vec<PathBuf>> = OnceLock::new();
+    DIRS.get_or_init(|| [1, 2, 5].into_iter().map(generate).collect())
 }
 
 /// The small preset with 24 frames per sequence and `seed`, in a fresh temporary folder.
@@ -39,9 +46,12 @@ fn fraction(v: &[f64], keep: impl Fn(f64) -> bool) -> f64 {
 
 #[test]
 fn difficulty_measures_span_the_filter_thresholds() {
-    let ds = Dataset::open(dataset()).unwrap();
     let (mut vol, mut context, mut novelty) = (Vec::new(), Vec::new(), Vec::new());
-    for seq in ds.sequences().iter().filter(|s| s.split != Split::Train) {
+    let all: Vec<Dataset> = datasets().iter().map(|d| Dataset::open(d).unwrap()).collect();
+    for (ds, seq) in all.iter().flat_map(|ds| ds.sequences().iter().map(move |s| (ds, s))) {
+        if seq.split == Split::Train {
+            continue;
+        }
         let train = ds.reference_of(&seq.name).unwrap();
         let train_poses: Vec<_> = train.frames.iter().map(|f| train.load_pose(f).unwrap()).collect();
         for f in seq.frames.iter().step_by(2) {
@@ -62,7 +72,7 @@ fn difficulty_measures_span_the_filter_thresholds() {
         }
     }
     let n = vol.len();
-    assert!(n >= 50, "{n} frames");
+    assert!(n >= 150, "{n} frames");
     let texture_less = fraction(&vol, |v| v <= 33.0);
     let sharp = fraction(&vol, |v| v > 7.2);
     let in_context = fraction(&context, |c| (0.2..=8.0).contains(&c));
@@ -129,17 +139,12 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 /// change ≈ 0 where nothing moved) or to the old 20 cm steps (context and novelty far above) fails.
 #[test]
 fn stats_columns_land_near_rio10() {
-    // Three seeds pooled (six val pairs, 144 frames), so that no one seed's two exposure pairs
-    // decide a quantile (seed 5 alone puts five p50s out of the band, REALISM.md).
+    // Three seeds pooled (six val pairs, 144 frames; `datasets`).
     let mut rows = Vec::new();
-    for seed in [1, 2, 5] {
-        let dir = if seed == 1 { dataset().to_path_buf() } else { generate(seed) };
-        let ds = Dataset::open(&dir).unwrap();
+    for dir in datasets() {
+        let ds = Dataset::open(dir).unwrap();
         let stats = Statistics::new(&ds, &Selection::Split(Split::Val), StatsOptions::default()).unwrap();
         rows.extend(stats.rows(&()).collect::<Result<Vec<_>, _>>().unwrap());
-        if seed != 1 {
-            let _ = std::fs::remove_dir_all(&dir);
-        }
     }
     assert!(rows.len() >= 120, "{} rows", rows.len());
     let col = |f: &dyn Fn(&relocbench::StatsRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
