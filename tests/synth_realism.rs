@@ -4,7 +4,7 @@
 //! method shows up in `Obj.` (docs/measures.md#object-relocalization (§9)) while the others do not.
 //!
 //! One full-resolution (540×960) small dataset with 24 frames per sequence (seed 1), generated once
-//! per test binary (≈ 10 s on lavapipe).
+//! per test binary (≈ 10 s on lavapipe); the band and difficulty tests pool it with seeds 2 and 5.
 
 mod common;
 
@@ -19,23 +19,25 @@ use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::ColorImage;
 
 fn dataset() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("relocbench-realism-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        // Seed 1 since session 7: with seed 5 both val pairs are darker rescans whose short
-        // trajectories look at a moved large object, which put its p50s at one end of the
-        // generator's range (VoL 259, SemanticChange 0.55; seeds 1 and 2 land in the bands below,
-        // REALISM.md).
-        let config = SynthConfig {
-            seed: 1,
-            size: SynthSize::Small,
-            frames_per_sequence: Some(24),
-            ..Default::default()
-        };
-        synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
-        dir
-    })
+    &datasets()[0]
+}
+
+/// Seeds 1, 2 and 5 of the preset, generated once per test binary: the band and difficulty tests
+/// pool them (six val pairs), so that no one seed's two exposure pairs decide a fraction or a
+/// quantile (seed 5 alone puts five p50s out of the band, REALISM.md).
+fn datasets() -> &'static [PathBuf] {
+    static DIRS: OnceLock<Vec<PathBuf>> = OnceLock::new();
+    DIRS.get_or_init(|| [1, 2, 5].into_iter().map(generate).collect())
+}
+
+/// The small preset with 24 frames per sequence and `seed`, in a fresh temporary folder.
+fn generate(seed: u64) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("relocbench-realism-{}-{seed}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config =
+        SynthConfig { seed, size: SynthSize::Small, frames_per_sequence: Some(24), ..Default::default() };
+    synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+    dir
 }
 
 fn fraction(v: &[f64], keep: impl Fn(f64) -> bool) -> f64 {
@@ -44,9 +46,12 @@ fn fraction(v: &[f64], keep: impl Fn(f64) -> bool) -> f64 {
 
 #[test]
 fn difficulty_measures_span_the_filter_thresholds() {
-    let ds = Dataset::open(dataset()).unwrap();
     let (mut vol, mut context, mut novelty) = (Vec::new(), Vec::new(), Vec::new());
-    for seq in ds.sequences().iter().filter(|s| s.split != Split::Train) {
+    let all: Vec<Dataset> = datasets().iter().map(|d| Dataset::open(d).unwrap()).collect();
+    for (ds, seq) in all.iter().flat_map(|ds| ds.sequences().iter().map(move |s| (ds, s))) {
+        if seq.split == Split::Train {
+            continue;
+        }
         let train = ds.reference_of(&seq.name).unwrap();
         let train_poses: Vec<_> = train.frames.iter().map(|f| train.load_pose(f).unwrap()).collect();
         for f in seq.frames.iter().step_by(2) {
@@ -67,7 +72,7 @@ fn difficulty_measures_span_the_filter_thresholds() {
         }
     }
     let n = vol.len();
-    assert!(n >= 50, "{n} frames");
+    assert!(n >= 150, "{n} frames");
     let texture_less = fraction(&vol, |v| v <= 33.0);
     let sharp = fraction(&vol, |v| v > 7.2);
     let in_context = fraction(&context, |c| (0.2..=8.0).contains(&c));
@@ -128,16 +133,20 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 
 /// The stats.txt columns of the val split land in a band around RIO10's val quantiles (issue 11;
 /// REALISM.md has the full-size comparison). The band here is wider than REALISM.md's targets: this
-/// small preset has 48 val frames, so its quantiles move with the seed. Each band is
+/// small preset has 48 val frames per seed, so its quantiles move with the seed (three pooled here). Each band is
 /// `[real / f, real · f]` (additive ± for the columns bounded by 1) on the p50, and the p10 and p90
 /// must keep their order around it. A generator back to identical rescans (NSSD ≈ 0, geometric
 /// change ≈ 0 where nothing moved) or to the old 20 cm steps (context and novelty far above) fails.
 #[test]
 fn stats_columns_land_near_rio10() {
-    let ds = Dataset::open(dataset()).unwrap();
-    let stats = Statistics::new(&ds, &Selection::Split(Split::Val), StatsOptions::default()).unwrap();
-    let rows: Vec<_> = stats.rows(&()).collect::<Result<_, _>>().unwrap();
-    assert!(rows.len() >= 40, "{} rows", rows.len());
+    // Three seeds pooled (six val pairs, 144 frames; `datasets`).
+    let mut rows = Vec::new();
+    for dir in datasets() {
+        let ds = Dataset::open(dir).unwrap();
+        let stats = Statistics::new(&ds, &Selection::Split(Split::Val), StatsOptions::default()).unwrap();
+        rows.extend(stats.rows(&()).collect::<Result<Vec<_>, _>>().unwrap());
+    }
+    assert!(rows.len() >= 120, "{} rows", rows.len());
     let col = |f: &dyn Fn(&relocbench::StatsRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
     // (name, values, real p50, band: factor (> 1) or absolute (≤ 1) half-width).
     let columns: [(&str, Vec<f64>, f64, f64, bool); 7] = [
