@@ -176,6 +176,8 @@ fn batches(c: &mut Criterion) {
 /// generator's dense textured room (`synth --size small --seed 1`, sequence `seq01_02`, ≈ 94k
 /// triangles), from poses inside the room looking every way: the generator's render work, where
 /// frustum culling skips the triangle runs behind and beside the camera. Wall and process CPU time.
+/// Then the same poses one at a time through `render_images` (read back as drawn), for all
+/// targets and for each alone.
 fn synth_room(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
     let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
@@ -205,6 +207,9 @@ fn synth_room(c: &mut Criterion) {
         .collect();
     let k = Intrinsics::RIO10;
     renderer.read_batch(&renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap()).unwrap();
+    for targets in [Targets::ALL, Targets::DEPTH, Targets::DEPTH_IDS, Targets::COLOR] {
+        renderer.render_images(&scene, &batch[0], &k, targets).unwrap();
+    }
     for (clock, cpu) in [("wall", false), ("cpu", true)] {
         let mut group = c.benchmark_group(format!("synth_room_{clock}"));
         group.sample_size(10);
@@ -213,7 +218,7 @@ fn synth_room(c: &mut Criterion) {
         }
         group.throughput(Throughput::Elements(batch.len() as u64));
         let label = format!("{}k", scene.triangle_count() / 1000);
-        group.bench_function(BenchmarkId::new("all_batch8_readback", label), |b| {
+        group.bench_function(BenchmarkId::new("all_batch8_readback", &label), |b| {
             b.iter_custom(|iters| {
                 let (t0, c0) = (Instant::now(), process_cpu_time());
                 for _ in 0..iters {
@@ -227,6 +232,34 @@ fn synth_room(c: &mut Criterion) {
                 }
             })
         });
+        // Read back as drawn (`render_images`, the path of `stats` and the generator): depth and
+        // ids share one Rg32Uint target; and the cost of each target, for the breakdown in
+        // BENCHMARKS.md (depth alone ≈ rasterising and depth-testing; colour adds the atlas
+        // lookup and the RGBA8 write).
+        for (targets, what) in [
+            (Targets::ALL, "all"),
+            (Targets::DEPTH, "depth"),
+            (Targets::DEPTH_IDS, "depth_ids"),
+            (Targets::COLOR, "color"),
+        ] {
+            group.bench_function(BenchmarkId::new(format!("{what}_images8"), &label), |b| {
+                b.iter_custom(|iters| {
+                    let (t0, c0) = (Instant::now(), process_cpu_time());
+                    for _ in 0..iters {
+                        for pose in &batch {
+                            drop(std::hint::black_box(
+                                renderer.render_images(&scene, pose, &k, targets).unwrap(),
+                            ));
+                        }
+                    }
+                    if cpu {
+                        process_cpu_time() - c0
+                    } else {
+                        t0.elapsed()
+                    }
+                })
+            });
+        }
         group.finish();
     }
 }
