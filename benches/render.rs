@@ -232,10 +232,9 @@ fn synth_room(c: &mut Criterion) {
                 }
             })
         });
-        // Read back as drawn (`render_images`, the path of `stats` and the generator): depth and
-        // ids share one Rg32Uint target; and the cost of each target, for the breakdown in
-        // BENCHMARKS.md (depth alone ≈ rasterising and depth-testing; colour adds the atlas
-        // lookup and the RGBA8 write).
+        // Read back as drawn (`render_images`, the path of `stats` and the generator), all
+        // targets and each alone, for the breakdown in BENCHMARKS.md (depth alone ≈ rasterising
+        // and depth-testing; colour adds the atlas lookup and the RGBA8 write).
         for (targets, what) in [
             (Targets::ALL, "all"),
             (Targets::DEPTH, "depth"),

@@ -55,37 +55,19 @@ struct FragmentOut {
     @location(2) id: u32,
 };
 
-// The colour of a fragment, as the pipeline's constants say.
-fn shade(in: VertexOut) -> vec4<f32> {
-    if !WRITE_COLOR {
-        return vec4<f32>(0.0);
-    } else if COLOR_SOURCE == 1u || (COLOR_SOURCE == 0u && u.flags.x != 0u) {
-        return textureSampleLevel(tex, samp, in.uv, 0.0);
-    } else if COLOR_SOURCE == 2u || (COLOR_SOURCE == 0u && u.flags.y != 0u) {
-        return in.color;
-    }
-    return vec4<f32>(0.5, 0.5, 0.5, 1.0);
-}
-
 @fragment
 fn fs_main(in: VertexOut) -> FragmentOut {
     var out: FragmentOut;
-    out.color = shade(in);
+    if !WRITE_COLOR {
+        out.color = vec4<f32>(0.0);
+    } else if COLOR_SOURCE == 1u || (COLOR_SOURCE == 0u && u.flags.x != 0u) {
+        out.color = textureSampleLevel(tex, samp, in.uv, 0.0);
+    } else if COLOR_SOURCE == 2u || (COLOR_SOURCE == 0u && u.flags.y != 0u) {
+        out.color = in.color;
+    } else {
+        out.color = vec4<f32>(0.5, 0.5, 0.5, 1.0);
+    }
     out.depth = in.z;
     out.id = in.id;
-    return out;
-}
-
-// Depth and id in one Rg32Uint target (frames read back at once): the depth's f32 bits, the id.
-struct PackedOut {
-    @location(0) color: vec4<f32>,
-    @location(1) depth_id: vec2<u32>,
-};
-
-@fragment
-fn fs_packed(in: VertexOut) -> PackedOut {
-    var out: PackedOut;
-    out.color = shade(in);
-    out.depth_id = vec2<u32>(bitcast<u32>(in.z), in.id);
     return out;
 }

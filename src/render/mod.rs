@@ -54,11 +54,6 @@ pub(crate) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Flo
 /// Format of the instance-id target.
 pub(crate) const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Format of the target that holds depth and ids together when a frame is read back as it is
-/// drawn ([`Renderer::render_read_batch`]): `(bits of the R32Float depth, id)` per texel. One
-/// target instead of two costs lavapipe ≈ 10% less CPU per frame (BENCHMARKS.md), and the
-/// images read back are the same bits (the tests compare against the separate targets).
-const DEPTH_IDS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 
 /// Which images one render pass writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -166,18 +161,12 @@ pub struct Frame {
     color: Option<wgpu::Texture>,
     depth: Option<wgpu::Texture>,
     ids: Option<wgpu::Texture>,
-    /// Depth and ids in one [`DEPTH_IDS_FORMAT`] target instead of `depth` and `ids` (frames
-    /// rendered to be read back at once; never handed out).
-    depth_ids: Option<wgpu::Texture>,
     pool: Arc<TargetPool>,
 }
 
 impl Drop for Frame {
     fn drop(&mut self) {
-        for t in [self.color.take(), self.depth.take(), self.ids.take(), self.depth_ids.take()]
-            .into_iter()
-            .flatten()
-        {
+        for t in [self.color.take(), self.depth.take(), self.ids.take()].into_iter().flatten() {
             self.pool.give(t);
         }
     }
@@ -391,11 +380,10 @@ impl Renderer {
 
     /// The pipeline of `targets` for models whose colour comes from `source` (the shader's
     /// `COLOR_SOURCE`: 1 texture, 2 vertex colours, 3 grey).
-    /// With `packed`, depth and ids go to one [`DEPTH_IDS_FORMAT`] target (location 1).
-    fn pipeline(&self, targets: Targets, source: u8, packed: bool) -> wgpu::RenderPipeline {
+    fn pipeline(&self, targets: Targets, source: u8) -> wgpu::RenderPipeline {
         let mut cache = self.pipelines.lock().expect("pipeline cache poisoned");
         cache
-            .entry(targets.key() | source << 3 | (packed as u8) << 5)
+            .entry(targets.key() | source << 3)
             .or_insert_with(|| {
                 let attrs =
                     wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x2, 2 => Unorm8x4, 3 => Uint32];
@@ -436,20 +424,16 @@ impl Renderer {
                     multisample: Default::default(),
                     fragment: Some(wgpu::FragmentState {
                         module: &self.module,
-                        entry_point: Some(if packed { "fs_packed" } else { "fs_main" }),
+                        entry_point: Some("fs_main"),
                         compilation_options: wgpu::PipelineCompilationOptions {
                             constants: &constants,
                             ..Default::default()
                         },
-                        targets: &if packed {
-                            vec![target(targets.color, COLOR_FORMAT), target(true, DEPTH_IDS_FORMAT)]
-                        } else {
-                            vec![
-                                target(targets.color, COLOR_FORMAT),
-                                target(targets.depth, DEPTH_FORMAT),
-                                target(targets.ids, ID_FORMAT),
-                            ]
-                        },
+                        targets: &[
+                            target(targets.color, COLOR_FORMAT),
+                            target(targets.depth, DEPTH_FORMAT),
+                            target(targets.ids, ID_FORMAT),
+                        ],
                     }),
                     multiview_mask: None,
                     cache: None,
@@ -629,9 +613,7 @@ impl Renderer {
             return Ok((Vec::new(), Vec::new(), None));
         }
         let device = &self.gpu.device;
-        // Read back at once, depth and ids share one target (the same bits, less CPU on lavapipe).
-        let packed = read && targets.depth && targets.ids;
-        let pipeline = self.pipeline(targets, model.color_source(), packed);
+        let pipeline = self.pipeline(targets, model.color_source());
         let proj = clip_from_camera(k, self.options.near as f64, self.options.far as f64).as_mat4();
         let mut uniforms = vec![0u8; self.uniform_stride as usize * poses.len()];
         for (i, pose) in poses.iter().enumerate() {
@@ -697,18 +679,11 @@ impl Renderer {
                 intrinsics: *k,
                 pose: *pose,
                 color: targets.color.then(|| self.target_texture(k, COLOR_FORMAT, usage)),
-                depth: (targets.depth && !packed).then(|| self.target_texture(k, DEPTH_FORMAT, usage)),
-                ids: (targets.ids && !packed).then(|| self.target_texture(k, ID_FORMAT, usage)),
-                depth_ids: packed.then(|| self.target_texture(k, DEPTH_IDS_FORMAT, usage)),
+                depth: targets.depth.then(|| self.target_texture(k, DEPTH_FORMAT, usage)),
+                ids: targets.ids.then(|| self.target_texture(k, ID_FORMAT, usage)),
                 pool: self.pool.clone(),
             };
-            // Colour at location 0, then depth and ids (1, 2) or both at 1.
-            let locations = if packed {
-                [&frame.color, &frame.depth_ids, &None]
-            } else {
-                [&frame.color, &frame.depth, &frame.ids]
-            };
-            let views: Vec<Option<wgpu::TextureView>> = locations[..if packed { 2 } else { 3 }]
+            let views: Vec<Option<wgpu::TextureView>> = [&frame.color, &frame.depth, &frame.ids]
                 .iter()
                 .map(|t| t.as_ref().map(|t| t.create_view(&Default::default())))
                 .collect();
@@ -756,10 +731,7 @@ impl Renderer {
             }
             if read {
                 let textures: Vec<&wgpu::Texture> =
-                    [&frame.color, &frame.depth, &frame.ids, &frame.depth_ids]
-                        .into_iter()
-                        .flatten()
-                        .collect();
+                    [&frame.color, &frame.depth, &frame.ids].into_iter().flatten().collect();
                 staging.extend(self.belt.encode(&self.gpu, &mut encoder, &textures));
             }
             frames.push(frame);
@@ -837,13 +809,13 @@ const READ_RUN: usize = 8;
 type Submitted = (Vec<Frame>, Vec<(wgpu::Buffer, u32)>, Option<wgpu::SubmissionIndex>);
 
 /// The textures of `frames` in readback order, frame after frame: `(frame, target, texture)`,
-/// target 0 colour, 1 depth, 2 ids, 3 depth and ids packed.
+/// target 0 colour, 1 depth, 2 ids.
 fn frame_textures(frames: &[Frame]) -> Vec<(usize, usize, &wgpu::Texture)> {
     frames
         .iter()
         .enumerate()
         .flat_map(|(i, f)| {
-            [&f.color, &f.depth, &f.ids, &f.depth_ids]
+            [&f.color, &f.depth, &f.ids]
                 .into_iter()
                 .enumerate()
                 .filter_map(move |(t, tex)| tex.as_ref().map(|tex| (i, t, tex)))
@@ -863,34 +835,13 @@ fn image_sink(
 ) {
     let (i, target, _) = slots[n];
     let (w, h) = (frames[i].intrinsics.width, frames[i].intrinsics.height);
-    let row = w as usize * 4; // colour, depth and ids have 4-byte texels
+    let row = w as usize * 4; // all three targets have 4-byte texels
     let img = &mut out[i];
     match target {
         0 => img.color = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
         1 => img.depth = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
-        2 => img.ids = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
-        _ => {
-            let (depth, ids) = unpack_depth_ids(mapped, padded, w as usize, h as usize);
-            img.depth = Some(Image::from_vec(w, h, depth));
-            img.ids = Some(Image::from_vec(w, h, ids));
-        }
+        _ => img.ids = Some(Image::from_vec(w, h, pool::unpad_rows(mapped, padded, row, h as usize))),
     }
-}
-
-/// The depth and id images of a [`DEPTH_IDS_FORMAT`] readback: `height` rows of `width`
-/// `(depth bits, id)` pairs, `padded` bytes apart.
-fn unpack_depth_ids(mapped: &[u8], padded: usize, width: usize, height: usize) -> (Vec<f32>, Vec<u32>) {
-    let mut depth = Vec::with_capacity(width * height);
-    let mut ids = Vec::with_capacity(width * height);
-    for r in 0..height {
-        let row = &mapped[r * padded..r * padded + width * 8];
-        for texel in row.chunks_exact(8) {
-            let [d0, d1, d2, d3, i0, i1, i2, i3] = texel.try_into().expect("8-byte texels");
-            depth.push(f32::from_bits(u32::from_le_bytes([d0, d1, d2, d3])));
-            ids.push(u32::from_le_bytes([i0, i1, i2, i3]));
-        }
-    }
-    (depth, ids)
 }
 
 #[cfg(test)]
@@ -961,10 +912,6 @@ mod tests {
         };
         let reference = render(&mut renderer, Cull::Off);
         let culled = render(&mut renderer, Cull::View);
-        // Depth and ids in separate targets (`render_batch`), not packed in one as when read back
-        // as drawn: the same bytes.
-        let separate =
-            renderer.read_batch(&renderer.render_batch(&scene, &poses, &k, Targets::ALL).unwrap()).unwrap();
         let narrow = render(&mut renderer, Cull::Narrow);
         let clip = clip_from_camera(&k, 0.05, 100.0);
         let mut narrow_differs = 0;
@@ -973,17 +920,6 @@ mod tests {
             assert_eq!(a.color.as_ref().unwrap().data, b.color.as_ref().unwrap().data, "colour, pose {i}");
             assert_eq!(a.depth.as_ref().unwrap().data, b.depth.as_ref().unwrap().data, "depth, pose {i}");
             assert_eq!(a.ids.as_ref().unwrap().data, b.ids.as_ref().unwrap().data, "ids, pose {i}");
-            let s = &separate[i];
-            assert_eq!(
-                s.color.as_ref().unwrap().data,
-                b.color.as_ref().unwrap().data,
-                "packed colour, pose {i}"
-            );
-            let bits = |im: &FrameImages| {
-                im.depth.as_ref().unwrap().data.iter().map(|z| z.to_bits()).collect::<Vec<_>>()
-            };
-            assert_eq!(bits(s), bits(b), "packed depth, pose {i}");
-            assert_eq!(s.ids.as_ref().unwrap().data, b.ids.as_ref().unwrap().data, "packed ids, pose {i}");
             assert!(a.depth.as_ref().unwrap().data.iter().any(|&z| z > 0.0), "pose {i} sees the room");
             narrow_differs += (a.color.as_ref().unwrap().data != n.color.as_ref().unwrap().data) as usize;
             let m = clip * pose.camera_from_world();
@@ -997,25 +933,6 @@ mod tests {
             narrow_differs >= poses.len() / 4,
             "the negative control changed only {narrow_differs} images"
         );
-    }
-
-    /// Packed `(depth bits, id)` rows with padding come apart into the two images; a texel's
-    /// halves swapped (the negative control) would not.
-    #[test]
-    fn packed_depth_ids_unpack() {
-        let (w, h, padded) = (3, 2, 32);
-        let mut mapped = vec![0xAAu8; padded * h];
-        let texels = [(1.5f32, 7u32), (0.0, 0), (2.25, 9), (-0.0, 1), (3.0e-3, u32::MAX), (8.0, 2)];
-        for (n, (z, id)) in texels.iter().enumerate() {
-            let at = (n / w) * padded + (n % w) * 8;
-            mapped[at..at + 4].copy_from_slice(&z.to_bits().to_le_bytes());
-            mapped[at + 4..at + 8].copy_from_slice(&id.to_le_bytes());
-        }
-        let (depth, ids) = unpack_depth_ids(&mapped, padded, w, h);
-        let bits: Vec<u32> = depth.iter().map(|z| z.to_bits()).collect();
-        assert_eq!(bits, texels.iter().map(|t| t.0.to_bits()).collect::<Vec<_>>());
-        assert_eq!(ids, texels.iter().map(|t| t.1).collect::<Vec<_>>());
-        assert_ne!(ids, bits, "depth and ids differ, so swapped halves would fail");
     }
 
     #[test]

@@ -390,21 +390,12 @@ mod tests {
         let single: Vec<FrameImages> =
             poses(0.3).iter().map(|p| pooled.render_images(&a, p, &k, Targets::ALL).unwrap()).collect();
         assert_eq!(bytes(&single), bytes(&fresh), "single vs batch");
-        // Rendered and read in one command buffer, each copy after its pass, depth and ids packed
-        // in one Rg32Uint target: the same bytes, and the staging buffers come from the belt: the
-        // 4 colour ones from the batches above, one of the 4 twice-as-large packed ones from the
-        // single renders (which took one pair at a time).
+        // Rendered and read in one command buffer, each copy after its pass: the same bytes, and
+        // the staging buffers come from the belt.
         let before = pooled.belt.counts();
         let interleaved = pooled.render_read_batch(&a, &poses(0.3), &k, Targets::ALL).unwrap();
         assert_eq!(bytes(&interleaved), bytes(&fresh), "render-and-read vs batch");
-        assert_eq!(pooled.belt.counts().reused - before.reused, 5);
-        assert_eq!(pooled.belt.counts().created - before.created, 3);
-        let depth_ids = pooled.render_read_batch(&a, &poses(0.3), &k, Targets::DEPTH_IDS).unwrap();
-        for (d, f) in depth_ids.iter().zip(&fresh) {
-            assert!(d.color.is_none());
-            assert_eq!(d.depth.as_ref().unwrap().data, f.depth.as_ref().unwrap().data);
-            assert_eq!(d.ids.as_ref().unwrap().data, f.ids.as_ref().unwrap().data);
-        }
+        assert_eq!(pooled.belt.counts().reused - before.reused, 12);
         let depth_only = pooled.render_read_batch(&a, &poses(0.3), &k, Targets::DEPTH).unwrap();
         for (d, f) in depth_only.iter().zip(&fresh) {
             assert!(d.color.is_none() && d.ids.is_none());
