@@ -81,7 +81,7 @@ impl DcreMap {
     /// ticks at `0`, `max/2` and `max` labelled with their values, and the invalid swatch.
     /// The legend needs the image at least 96 pixels wide; narrower maps get the bar without
     /// labels. `max` must be positive (a programmer error otherwise: panics).
-    pub(crate) fn colorize(&self, max: f64) -> ColorImage {
+    pub fn colorize(&self, max: f64) -> ColorImage {
         assert!(max > 0.0, "colour map maximum must be positive");
         let (w, h) = (self.image.width, self.image.height);
         let legend_h = LEGEND_HEIGHT;
