@@ -207,7 +207,12 @@ fn synth_room(c: &mut Criterion) {
         .collect();
     let k = Intrinsics::RIO10;
     renderer.read_batch(&renderer.render_batch(&scene, &batch, &k, Targets::ALL).unwrap()).unwrap();
-    for targets in [Targets::ALL, Targets::DEPTH, Targets::DEPTH_IDS, Targets::COLOR] {
+    for targets in [
+        Targets::ALL,
+        Targets::DEPTH,
+        Targets { color: false, depth: true, ids: true },
+        Targets { color: true, depth: false, ids: false },
+    ] {
         renderer.render_images(&scene, &batch[0], &k, targets).unwrap();
     }
     for (clock, cpu) in [("wall", false), ("cpu", true)] {
@@ -238,8 +243,8 @@ fn synth_room(c: &mut Criterion) {
         for (targets, what) in [
             (Targets::ALL, "all"),
             (Targets::DEPTH, "depth"),
-            (Targets::DEPTH_IDS, "depth_ids"),
-            (Targets::COLOR, "color"),
+            (Targets { color: false, depth: true, ids: true }, "depth_ids"),
+            (Targets { color: true, depth: false, ids: false }, "color"),
         ] {
             group.bench_function(BenchmarkId::new(format!("{what}_images8"), &label), |b| {
                 b.iter_custom(|iters| {

@@ -1,5 +1,5 @@
-//! Rendered views written to disk under RIO10's file names ([`render_views`], each view through
-//! `FrameImages::save_rio10`): what `relocbench render` does, as a library call.
+//! Rendered views written to disk under RIO10's file names ([`render_views`],
+//! [`FrameImages::save_rio10`]): what `relocbench render` does, as a library call.
 
 use std::path::{Path, PathBuf};
 
@@ -20,7 +20,7 @@ impl FrameImages {
     ///
     /// Errors: [`Error::Invalid`] when a target is missing (render with [`Targets::ALL`]);
     /// [`Error::Output`] when a file cannot be written.
-    pub(crate) fn save_rio10(&self, dir: &Path, index: u32) -> Result<Vec<PathBuf>> {
+    pub fn save_rio10(&self, dir: &Path, index: u32) -> Result<Vec<PathBuf>> {
         let missing = |what: &str| Error::invalid(format!("frame {index}"), format!("no {what} image"));
         let color = self.color.as_ref().ok_or_else(|| missing("colour"))?;
         let depth = self.depth.as_ref().ok_or_else(|| missing("depth"))?;
