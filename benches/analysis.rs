@@ -10,8 +10,14 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use relocbench::analysis::*;
 use relocbench::glam::{DQuat, DVec3};
 use relocbench::stats::{read_stats, write_stats, StatsRow};
-use relocbench::synth::Rng;
 use relocbench::Pose;
+
+// The crate's seeded PRNG (crate-private in the library), compiled from its one source file (its
+// unit test is not run by this harness-less bench, hence `unused_imports`).
+#[allow(dead_code, unused_imports)]
+#[path = "../src/synth/rng.rs"]
+mod rng;
+use rng::Rng;
 
 const FRAMES: usize = 165_744;
 

@@ -5,7 +5,7 @@
 //! reduction strategies are measured where they apply.
 //!
 //! `RELOCBENCH_BENCH_QUICK=1` selects a small mode (10 samples, short warm-up and measurement).
-//! The device is `GpuOptions::from_env()` (`RELOCBENCH_ADAPTER=cpu` for lavapipe).
+//! The device is the default adapter (`RELOCBENCH_ADAPTER=cpu` for lavapipe).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -13,12 +13,29 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, SamplingMode, Throughput};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
 use relocbench::measures::{
-    context_volume, cpu, ApproxOptions, Change, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource,
-    PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
+    context_volume, pose_novelty_approx, variance_of_laplacian, ApproxOptions, Change, DcreBackend, DcreItem,
+    DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
 use relocbench::{
     DepthImage, Gpu, GpuModel, GpuOptions, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets,
 };
+
+/// The bench's device: the default (high-performance) adapter, or the CPU adapter with
+/// `RELOCBENCH_ADAPTER=cpu` (as for the CLI).
+fn gpu_options() -> GpuOptions {
+    match std::env::var("RELOCBENCH_ADAPTER") {
+        Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => GpuOptions::cpu(),
+        _ => GpuOptions::default(),
+    }
+}
+
+/// η by brute force in the f32 CPU kernel: non-strict DCRE of every training pose on
+/// [`DcreBackend::Fast`] (no pruning), the minimum times the diagonal.
+fn brute_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+    let scorer = DcreScorer::new(None, DcreBackend::Fast, DcreOptions::default()).expect("a CPU backend");
+    let all = scorer.score(DepthSource::Image(depth), k, gt, train).expect("depth of the intrinsics' size");
+    all.into_iter().flatten().fold(f64::INFINITY, f64::min) * k.diagonal()
+}
 
 fn quick() -> bool {
     std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some_and(|v| v != "0")
@@ -99,7 +116,7 @@ struct Fixture {
 }
 
 fn fixture() -> Fixture {
-    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a GPU adapter");
+    let gpu = Gpu::new(&gpu_options()).expect("a GPU adapter");
     eprintln!("device: {}", gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let reference = renderer.upload(&room(Vec3::ZERO)).unwrap();
@@ -214,7 +231,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| black_box(change.from_frames(&frame, &ref_frame).unwrap()))
     });
     let (ia, ib) = (f.renderer.read(&frame).unwrap(), f.renderer.read(&ref_frame).unwrap());
-    g.bench_function("cpu_f64_reference", |b| b.iter(|| black_box(cpu::change(&ia, &ib))));
+    g.bench_function("cpu_f64_reference", |b| b.iter(|| black_box(relocbench::measures::change(&ia, &ib))));
     g.finish();
 
     let vol = VarianceOfLaplacian::new(&f.gpu);
@@ -226,7 +243,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| black_box(vol.of_texture(frame.color_texture().unwrap()).unwrap()))
     });
     g.bench_function("gpu_image_upload", |b| b.iter(|| black_box(vol.of_image(&color).unwrap())));
-    g.bench_function("cpu_f64_reference", |b| b.iter(|| black_box(cpu::variance_of_laplacian(&color))));
+    g.bench_function("cpu_f64_reference", |b| b.iter(|| black_box(variance_of_laplacian(&color))));
     g.finish();
 
     let depth = ia.depth.clone().unwrap();
@@ -249,10 +266,10 @@ fn benches(c: &mut Criterion) {
     g.finish();
 
     let train = &f.preds[..512];
-    let exact_nov = PoseNovelty::new(&f.gpu, ReduceStrategy::Auto);
+    let exact_nov = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Gpu, ReduceStrategy::Auto).unwrap();
     let exact = exact_nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap();
-    let approx = cpu::pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default());
-    let exact_cpu = cpu::pose_novelty_f32(&f.depth_png, &f.k, &f.gt, train);
+    let approx = pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default());
+    let exact_cpu = brute_novelty_f32(&f.depth_png, &f.k, &f.gt, train);
     eprintln!(
         "pose novelty over {} poses: exact GPU {exact:.3} px, exact CPU f32 {exact_cpu:.3} px, approx {approx:.3} px",
         train.len()
@@ -261,19 +278,17 @@ fn benches(c: &mut Criterion) {
     configure(&mut g, true);
     g.throughput(Throughput::Elements(1));
     for s in strategies {
-        let nov = PoseNovelty::new(&f.gpu, s);
+        let nov = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Gpu, s).unwrap();
         let train = if s == ReduceStrategy::Tree && f.gpu.is_cpu() { &train[..16] } else { train };
         g.bench_function(format!("gpu_exact_{}_poses_{s:?}", train.len()), |b| {
             b.iter(|| black_box(nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap()))
         });
     }
     g.bench_function("cpu_exact_f32_512_poses", |b| {
-        b.iter(|| black_box(cpu::pose_novelty_f32(&f.depth_png, &f.k, &f.gt, train)))
+        b.iter(|| black_box(brute_novelty_f32(&f.depth_png, &f.k, &f.gt, train)))
     });
     g.bench_function("cpu_approx_512_poses", |b| {
-        b.iter(|| {
-            black_box(cpu::pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default()))
-        })
+        b.iter(|| black_box(pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default())))
     });
     g.finish();
 
@@ -289,13 +304,13 @@ fn scan_pose(t: f64, wobble: f64) -> Pose {
 
 /// Exact η per query at 540×960 against trajectory-shaped training sets of 512, 2,000 and 5,000
 /// poses (one loop of the scan), brute force vs pruned, seeded with the previous frame's winner,
-/// for a rescan 5 cm and 15 cm off the scan: on the CPU (`cpu::pose_novelty_f32` vs
+/// for a rescan 5 cm and 15 cm off the scan: on the CPU (`brute_novelty_f32`: the f32 kernel over every pose, vs
 /// `PoseNovelty::search` on the fast backend) and, at 5 cm, on the GPU backend (the shader's
 /// brute force through `DcreScorer` vs `PoseNovelty::search` on the GPU backend). Prints the pixel
 /// evaluations of each; asserts every pruned value equals its brute force bit for bit.
 fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
     let nov = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Fast, ReduceStrategy::Auto).unwrap();
-    let nov_gpu = PoseNovelty::new(&f.gpu, ReduceStrategy::Auto);
+    let nov_gpu = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Gpu, ReduceStrategy::Auto).unwrap();
     let scorer_gpu = DcreScorer::new(
         Some(&f.gpu),
         DcreBackend::Gpu,
@@ -318,9 +333,9 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
             let train: Vec<Pose> = (0..n).map(|i| scan_pose(i as f64 * 7.0 / n as f64, 0.0)).collect();
             let hint = nov.search(&depth, &f.k, &previous, &train, None).unwrap().best;
             let s = nov.search(&depth, &f.k, &gt, &train, hint).unwrap();
-            let brute = cpu::pose_novelty_f32(&depth, &f.k, &gt, &train);
+            let brute = brute_novelty_f32(&depth, &f.k, &gt, &train);
             assert_eq!(s.eta.to_bits(), brute.to_bits(), "pruned η differs from the brute force");
-            let approx = cpu::pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default());
+            let approx = pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default());
             eprintln!(
                 "η over {n} trajectory poses, rescan {cm} cm off: {:.3} px; CPU pruned {} of {} pixel evaluations ({:.1}× fewer); --approx-novelty {approx:.3} px ({:+.3}%)",
                 s.eta,
@@ -330,14 +345,14 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
                 (approx / s.eta - 1.0) * 100.0
             );
             g.bench_function(format!("brute_{n}_poses_{cm}cm"), |b| {
-                b.iter(|| black_box(cpu::pose_novelty_f32(&depth, &f.k, &gt, &train)))
+                b.iter(|| black_box(brute_novelty_f32(&depth, &f.k, &gt, &train)))
             });
             g.bench_function(format!("pruned_{n}_poses_{cm}cm"), |b| {
                 b.iter(|| black_box(nov.search(&depth, &f.k, &gt, &train, hint).unwrap()))
             });
             g.bench_function(format!("approx_{n}_poses_{cm}cm"), |b| {
                 b.iter(|| {
-                    black_box(cpu::pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default()))
+                    black_box(pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default()))
                 })
             });
             if wobble > 0.1 {

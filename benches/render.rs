@@ -13,6 +13,15 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use relocbench::glam::{DVec3, Vec2, Vec3};
 use relocbench::{Gpu, GpuOptions, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
+/// The bench's device: the default (high-performance) adapter, or the CPU adapter with
+/// `RELOCBENCH_ADAPTER=cpu` (as for the CLI).
+fn gpu_options() -> GpuOptions {
+    match std::env::var("RELOCBENCH_ADAPTER") {
+        Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => GpuOptions::cpu(),
+        _ => GpuOptions::default(),
+    }
+}
+
 /// A wavy textured height field in front of the camera with `2·n²` triangles, filling the view.
 fn wavy_wall(n: u32) -> Model {
     let mut m = Model::named(format!("wall{n}"));
@@ -57,7 +66,7 @@ fn poses(count: usize) -> Vec<Pose> {
 
 fn bench(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&gpu_options()).expect("a Vulkan adapter");
     eprintln!("render bench on {}", gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let k = Intrinsics::RIO10;
@@ -126,7 +135,7 @@ fn process_cpu_time() -> Duration {
 
 fn batches(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&gpu_options()).expect("a Vulkan adapter");
     // Two renderers on one device: reuse on (the default bound) and off (every frame allocates
     // its targets and staging buffers, as before the pool).
     let pooled = Renderer::new(&gpu, RenderOptions::default());
@@ -180,7 +189,7 @@ fn batches(c: &mut Criterion) {
 /// targets and for each alone.
 fn synth_room(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&GpuOptions::from_env()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&gpu_options()).expect("a Vulkan adapter");
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let config = relocbench::synth::SynthConfig {
         seed: 1,

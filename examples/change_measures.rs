@@ -10,14 +10,14 @@
 //! scan and its rescan, in which objects were moved, removed or added.
 
 use relocbench::glam::DVec3;
-use relocbench::measures::{cpu, Change};
+use relocbench::measures::{change, Change};
 use relocbench::synth::{self, SynthConfig};
-use relocbench::{Gpu, Intrinsics, Pose, Renderer, Targets};
+use relocbench::{Gpu, GpuOptions, Intrinsics, Pose, Renderer, Targets};
 
 fn main() -> relocbench::Result<()> {
     let models = synth::scene_models(&SynthConfig { scenes: Some(1), ..Default::default() })?;
     let [(ref_name, reference), (rescan_name, rescan)] = [models[0].clone(), models[1].clone()];
-    let gpu = Gpu::headless()?;
+    let gpu = Gpu::new(&GpuOptions::default())?;
     let renderer = Renderer::new(&gpu, Default::default());
     let (m, m_ref) = (renderer.upload(&rescan)?, renderer.upload(&reference)?);
 
@@ -34,7 +34,7 @@ fn main() -> relocbench::Result<()> {
     // CPU reference: the same renders read back, reduced in f64.
     let a = renderer.render_images(&m, &pose, &k, Targets::ALL)?;
     let b = renderer.render_images(&m_ref, &pose, &k, Targets::ALL)?;
-    let cpu_values = cpu::change(&a, &b);
+    let cpu_values = change(&a, &b);
 
     println!("rescan {rescan_name} vs reference {ref_name} on {}", gpu.describe());
     println!("{:>8} {:>12} {:>12}", "measure", "GPU", "CPU (f64)");

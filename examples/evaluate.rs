@@ -14,7 +14,7 @@ use relocbench::dataset::{Dataset, Split};
 use relocbench::eval::{EvalOptions, Evaluation, Selection};
 use relocbench::glam::{DMat4, DVec3};
 use relocbench::synth::{self, SynthConfig};
-use relocbench::{Gpu, Pose};
+use relocbench::{Gpu, GpuOptions, Pose};
 
 fn main() -> relocbench::Result<()> {
     let dir = std::env::temp_dir().join(format!("relocbench-example-evaluate-{}", std::process::id()));
@@ -26,7 +26,7 @@ fn main() -> relocbench::Result<()> {
         splits: Some(vec![Split::Train, Split::Val]),
         ..Default::default()
     };
-    let gpu = Gpu::headless()?;
+    let gpu = Gpu::new(&GpuOptions::default())?;
     synth::generate_on(&gpu, &config, &dir, &mut |_, _| {})?;
     let data = Dataset::open(&dir)?;
     let selection = Selection::Split(Split::Val);

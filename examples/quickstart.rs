@@ -10,12 +10,12 @@
 //! texture and `labels.ply` beside it).
 
 use relocbench::glam::DVec3;
-use relocbench::measures::{cpu, DcreBackend, DcreOptions, DcreScorer, DepthSource};
+use relocbench::measures::{DcreBackend, DcreOptions, DcreScorer, DepthSource};
 use relocbench::synth::{self, SynthConfig};
-use relocbench::{Gpu, Intrinsics, Pose, Renderer, Targets};
+use relocbench::{Gpu, GpuOptions, Intrinsics, Pose, Renderer, Targets};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let gpu = Gpu::headless()?; // or Gpu::from_existing(device, queue, info)
+    let gpu = Gpu::new(&GpuOptions::default())?; // or Gpu::from_existing(device, queue, info)
     let renderer = Renderer::new(&gpu, Default::default());
     // The first scene's training scan of the small synthetic dataset, built without rendering.
     let (name, model) = synth::scene_models(&SynthConfig { scenes: Some(1), ..Default::default() })?
@@ -44,8 +44,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dcre = DcreScorer::new(Some(&gpu), DcreBackend::Gpu, DcreOptions::default())?;
     let depth_texture = frame.depth_texture().expect("depth rendered");
     let gpu_value = dcre.score(DepthSource::Texture(depth_texture), &k, &gt, &[pred])?[0];
-    // The f64 CPU reference of the same number.
-    let cpu_value = cpu::dcre(depth, &k, &gt, &pred, false);
+    // The f64 CPU reference of the same number: the same front door on another backend.
+    let reference = DcreScorer::new(None, DcreBackend::Reference, DcreOptions::default())?;
+    let cpu_value = reference.score(DepthSource::Image(depth), &k, &gt, &[pred])?[0];
     println!("{name} on {}: {} triangles", gpu.describe(), model.triangle_count());
     println!("DCRE {gpu_value:?} (GPU) vs {cpu_value:?} (CPU)");
     Ok(())

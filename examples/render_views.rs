@@ -1,5 +1,7 @@
-//! Renders a model from a few poses around it and writes what a person can look at:
-//! `color.png`, raw 16-bit `depth.png` (mm) and `instances.png`, plus colour-mapped previews.
+//! Renders a model from a few poses around it and writes what a person can look at, under RIO10's
+//! file names ([`FrameImages::save_rio10`](relocbench::FrameImages::save_rio10)):
+//! `frame-NNNNNN.color.png`, raw 16-bit `.rendered.depth.png` (mm) and `.instances.png`, plus
+//! colour-mapped previews.
 //!
 //! ```text
 //! cargo run --release --example render_views -- path/to/mesh.obj out_dir
@@ -9,8 +11,7 @@
 use std::path::PathBuf;
 
 use relocbench::glam::{DVec3, Vec2, Vec3};
-use relocbench::image::preview;
-use relocbench::{Gpu, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
+use relocbench::{Gpu, GpuOptions, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 /// A small room: checkered floor, striped walls and three coloured boxes with their own ids.
 fn demo_scene() -> Model {
@@ -88,7 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let out = PathBuf::from(args.get(1).cloned().unwrap_or_else(|| "out/render_views".into()));
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let gpu = Gpu::headless()?;
+    let gpu = Gpu::new(&GpuOptions::default())?;
     println!("{} triangles on {}", model.triangle_count(), gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let scene = renderer.upload(&model)?;
@@ -102,12 +103,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let eye = centre + DVec3::new(a.cos() * 0.7 * half.x, a.sin() * 0.7 * half.y, 0.2 * half.z);
         let pose = Pose::look_at(eye, centre, DVec3::Z).expect("eye differs from target");
         let img = renderer.render_images(&scene, &pose, &k, Targets::ALL)?;
-        let (color, depth, ids) = (img.color.unwrap(), img.depth.unwrap(), img.ids.unwrap());
-        color.save_png(out.join(format!("view{view}.color.png")))?;
-        depth.save_png_mm(out.join(format!("view{view}.depth.png")))?;
-        ids.save_png16(out.join(format!("view{view}.instances.png")))?;
-        preview::depth(&depth).save_png(out.join(format!("view{view}.depth.preview.png")))?;
-        preview::ids(&ids).save_png(out.join(format!("view{view}.instances.preview.png")))?;
+        img.save_rio10(&out, view)?;
     }
     println!("wrote 4 views to {}", out.display());
     Ok(())

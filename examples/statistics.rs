@@ -12,7 +12,7 @@ use relocbench::dataset::{Dataset, Split};
 use relocbench::eval::{Progress, Selection};
 use relocbench::stats::{read_stats, write_stats, Statistics, StatsOptions};
 use relocbench::synth::{self, SynthConfig};
-use relocbench::Gpu;
+use relocbench::{Gpu, GpuOptions};
 
 /// Progress on stderr: one line per finished chunk.
 struct Lines;
@@ -36,7 +36,7 @@ fn main() -> relocbench::Result<()> {
         splits: Some(vec![Split::Train, Split::Val]),
         ..Default::default()
     };
-    let gpu = Gpu::headless()?;
+    let gpu = Gpu::new(&GpuOptions::default())?;
     synth::generate_on(&gpu, &config, &dir, &mut |_, _| {})?;
     let data = Dataset::open(&dir)?;
 

@@ -293,7 +293,7 @@ fn main() -> relocbench::Result<()> {
             for seq in data.sequences().iter().filter(|s| s.split != Split::Train) {
                 for f in &seq.frames {
                     let c = relocbench::ColorImage::load(f.color.as_ref().expect("colour frames"))?;
-                    v.push(relocbench::measures::cpu::variance_of_laplacian(&c));
+                    v.push(relocbench::measures::variance_of_laplacian(&c));
                 }
             }
             let low = v.iter().filter(|&&x| x <= 33.0).count() as f64 / v.len().max(1) as f64;
@@ -318,7 +318,10 @@ fn main() -> relocbench::Result<()> {
         }
         Some("sheet") => {
             let data = relocbench::dataset::Dataset::open(args.get(1).expect("sheet DATA OUT.png"))?;
-            let gpu = relocbench::Gpu::new(&relocbench::GpuOptions::from_env())?;
+            let gpu = relocbench::Gpu::new(&match std::env::var("RELOCBENCH_ADAPTER") {
+                Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => relocbench::GpuOptions::cpu(),
+                _ => relocbench::GpuOptions::default(),
+            })?;
             synth::write_contact_sheet(&gpu, &data, args.get(2).expect("sheet DATA OUT.png").as_ref())
         }
         Some(other) => {

@@ -92,12 +92,12 @@ impl Error {
     }
 
     /// An [`Error::Parse`] for `path` at 1-based `line`.
-    pub fn parse(path: impl AsRef<Path>, line: Option<usize>, message: impl Into<String>) -> Self {
+    pub(crate) fn parse(path: impl AsRef<Path>, line: Option<usize>, message: impl Into<String>) -> Self {
         Error::Parse { path: path.as_ref().to_path_buf(), line, message: message.into() }
     }
 
     /// An [`Error::Invalid`].
-    pub fn invalid(what: impl Into<String>, message: impl Into<String>) -> Self {
+    pub(crate) fn invalid(what: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Invalid { what: what.into(), message: message.into() }
     }
 }

@@ -182,8 +182,9 @@ impl IdImage {
     }
 }
 
-/// Colour maps for looking at depth and ids (previews, not data).
-pub mod preview {
+/// Colour maps for looking at depth and ids (previews, not data; written by
+/// [`crate::FrameImages::save_rio10`]).
+pub(crate) mod preview {
     use super::*;
 
     fn turbo(t: f64) -> [u8; 4] {
@@ -202,7 +203,7 @@ pub mod preview {
     }
 
     /// Depth as a Turbo colour map between the image's valid min and max; invalid pixels black.
-    pub fn depth(d: &DepthImage) -> ColorImage {
+    pub(crate) fn depth(d: &DepthImage) -> ColorImage {
         let valid = d.data.iter().copied().filter(|z| *z > 0.0 && z.is_finite());
         let (lo, hi) = valid.fold((f32::INFINITY, 0.0f32), |(lo, hi), z| (lo.min(z), hi.max(z)));
         let span = (hi - lo).max(1e-6) as f64;
@@ -225,7 +226,7 @@ pub mod preview {
     }
 
     /// Instance ids as distinct hashed colours; id 0 black.
-    pub fn ids(l: &IdImage) -> ColorImage {
+    pub(crate) fn ids(l: &IdImage) -> ColorImage {
         Image::from_vec(
             l.width,
             l.height,

@@ -17,7 +17,7 @@
 //!
 //! | stage | front door | returns | example |
 //! |---|---|---|---|
-//! | [`gpu`] | [`Gpu::new`] with [`GpuOptions`] (adapter preference; the library never reads the environment, [`GpuOptions::from_env`] is for programs), [`Gpu::from_existing`] | a device every pipeline borrows | |
+//! | [`gpu`] | [`Gpu::new`] with [`GpuOptions`] (adapter preference; the library never reads the environment, the CLI maps `RELOCBENCH_ADAPTER` onto it), [`Gpu::from_existing`] | a device every pipeline borrows | |
 //! | [`model`] | [`Model::load`] (OBJ + MTL + texture, labels PLY, PLY, glTF), [`Model::load_with_report`] | a CPU mesh with UVs, colours, instance ids | |
 //! | [`render`] | [`Renderer::upload`] → [`GpuModel`], [`Renderer::render_batch`] / [`Renderer::render_images`] with [`Targets`] | [`Frame`]s on the GPU, [`FrameImages`] on the CPU | `render_views` |
 //! | [`measures`] | [`measures::DcreScorer`] on a [`measures::DcreBackend`] (f64 reference, f32 CPU kernel, GPU shader; [`measures::DcreBackend::auto`] picks by adapter), [`measures::pose_error()`], [`measures::Change`], [`measures::VarianceOfLaplacian`], [`measures::context_volume`], [`measures::PoseNovelty`], [`measures::DcreMapper`]; f64 references of every GPU measure in [`measures::cpu`] | scalars and small structs | `quickstart`, `change_measures` |
@@ -59,21 +59,3 @@ pub use self::{
 };
 // The two crates whose types the API takes and returns, at the versions it was built with.
 pub use {glam, wgpu};
-
-/// Checks, before long work starts, that `path` can be written as an output file: it is not a
-/// folder, and its folder exists (or is created) and accepts a new file. Writes and removes a
-/// probe file beside it; never touches `path` itself. For programs that write where a user says
-/// (the CLI checks every `--out` with this or [`check_output_dir`] first).
-///
-/// Errors: [`Error::Output`] naming the path and why.
-pub fn check_output_file(path: impl AsRef<std::path::Path>) -> Result<()> {
-    output::check_writable(path.as_ref())
-}
-
-/// Checks, before long work starts, that `dir` is (or is created as) a folder that accepts new
-/// files, with a probe file written and removed.
-///
-/// Errors: [`Error::Output`] naming the folder and why.
-pub fn check_output_dir(dir: impl AsRef<std::path::Path>) -> Result<()> {
-    output::check_writable_dir(dir.as_ref())
-}

@@ -8,7 +8,10 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{rscan, write_predictions, Dataset, ParseOptions, Predictions, Split};
+use relocbench::dataset::{
+    landscape_from_portrait_camera, portrait_from_landscape, read_info_txt, write_predictions, Dataset,
+    ParseOptions, Predictions, Split,
+};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::synth::{self, SynthConfig, SynthSize};
 use relocbench::{DepthImage, Error, Image, Intrinsics, Pose};
@@ -356,13 +359,13 @@ fn info_txt_and_portrait_conversion() {
         "m_versionNumber = 4\nm_colorWidth = 960\nm_colorHeight = 540\n\
          m_calibrationColorIntrinsic = 756.8 0 492.9 0 0 756.0 268.6 0 0 0 1 0 0 0 0 1\n",
     );
-    let k = rscan::read_info_txt(&root.join("_info.txt")).unwrap();
+    let k = read_info_txt(&root.join("_info.txt")).unwrap();
     assert_eq!(k, Intrinsics::new(756.8, 756.0, 492.9, 268.6, 960, 540));
-    let p = rscan::portrait_from_landscape(&k);
+    let p = portrait_from_landscape(&k);
     assert_eq!((p.width, p.height), (540, 960));
     assert!((p.cx - 270.4).abs() < 1e-9 && (p.cy - 492.9).abs() < 1e-12 && p.fx == 756.0);
     // A landscape point and its portrait counterpart project to rotated pixels.
-    let m = rscan::landscape_from_portrait_camera();
+    let m = landscape_from_portrait_camera();
     let x_land = DVec3::new(0.3, -0.2, 2.0);
     let x_port = m.inverse().transform_point3(x_land);
     let (c, r) = k.project(x_land);
@@ -371,7 +374,7 @@ fn info_txt_and_portrait_conversion() {
     assert_eq!(m.determinant(), 1.0);
     let _ = DMat4::IDENTITY;
     write(&root.join("_info.txt"), "m_colorWidth = 960\nm_colorHeight = x\n");
-    let e = rscan::read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
+    let e = read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
     assert!(e.contains("_info.txt:2"), "{e}");
 }
 
@@ -676,7 +679,7 @@ fn intrinsics_are_validated_from_every_source() {
         "m_colorWidth = 960\nm_colorHeight = 540\n\
          m_calibrationColorIntrinsic = 0 0 492.9 0 0 756.0 268.6 0 0 0 1 0 0 0 0 1\n",
     );
-    let e = rscan::read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
+    let e = read_info_txt(&root.join("_info.txt")).unwrap_err().to_string();
     assert!(e.contains("_info.txt:3") && e.contains("fx"), "{e}");
 }
 

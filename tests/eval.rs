@@ -50,7 +50,6 @@ fn simulated_methods_score_as_built() {
     let opts = EvalOptions { depth: DepthMode::Png, ..Default::default() };
     let eval = Evaluation::new(&data, &Selection::Split(Split::Val), opts).unwrap();
     assert_eq!(eval.frames().len(), N as usize);
-    assert!(eval.with_objects());
 
     let accurate = preds("accurate", tiny.val.iter().map(|(id, p)| (id.clone(), Some(*p))).collect(), &dir);
     let failing = preds(
@@ -67,7 +66,8 @@ fn simulated_methods_score_as_built() {
 
     let methods = [accurate, failing, noisy_m.clone(), object];
     let report = eval.run(&methods, &()).unwrap();
-    let s: Vec<_> = report.summaries();
+    assert!(report.with_objects);
+    let s: Vec<_> = report.methods.iter().map(|m| &m.summary).collect();
     // Typed problems: the two frames without usable depth, each with its reason.
     let missing = &report.methods[0].problems.missing_depth;
     assert_eq!(missing.count, 2);

@@ -63,7 +63,9 @@ fn render_views() {
     let out = run_example("render_views");
     assert!(line(&out, "wrote 4 views").contains("out/render_views"), "{out}");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("out/render_views");
-    for f in ["view0.color.png", "view3.depth.png", "view2.instances.preview.png"] {
+    for f in
+        ["frame-000000.color.png", "frame-000003.rendered.depth.png", "frame-000002.instances.preview.png"]
+    {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
 }

@@ -70,7 +70,7 @@ mod adapter {
 
     /// 3RScan's `_info.txt`.
     pub fn info_txt(path: &Path) -> Result<()> {
-        relocbench::dataset::rscan::read_info_txt(path).map(drop)
+        relocbench::dataset::read_info_txt(path).map(drop)
     }
 
     /// A model by extension (OBJ + MTL + labels PLY, PLY, glTF, GLB).
@@ -1025,8 +1025,10 @@ fn harness_detects_what_it_checks() {
                     assert_eq!(v[1], 7);
                     Ok(())
                 }
-                Some(b'u') => Err(Error::invalid("somewhere", "unnamed")),
-                Some(b'l') => Err(Error::parse(f, None, "no line")),
+                Some(b'u') => Err(Error::Invalid { what: "somewhere".into(), message: "unnamed".into() }),
+                Some(b'l') => {
+                    Err(Error::Parse { path: f.to_path_buf(), line: None, message: "no line".into() })
+                }
                 _ => Ok(()),
             }
         },

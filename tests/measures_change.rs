@@ -5,7 +5,7 @@ mod common;
 
 use common::{cuboid, gpu, quad};
 use relocbench::glam::{Affine3A, DVec3, Vec3};
-use relocbench::measures::{cpu, Change, ChangeMeasures};
+use relocbench::measures::{change, Change, ChangeMeasures};
 use relocbench::{Frame, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 fn close(a: &ChangeMeasures, b: &ChangeMeasures) -> Result<(), String> {
@@ -56,7 +56,7 @@ impl Setup {
     /// GPU measures and the CPU reference on the read-back images; asserts they agree.
     fn both(&self, a: &Frame, b: &Frame) -> ChangeMeasures {
         let g = self.change.from_frames(a, b).unwrap();
-        let c = cpu::change(&self.r.read(a).unwrap(), &self.r.read(b).unwrap());
+        let c = change(&self.r.read(a).unwrap(), &self.r.read(b).unwrap());
         close(&g, &c).unwrap();
         g
     }
@@ -196,6 +196,6 @@ fn negative_control_wrong_frame_fails_the_comparison() {
     let a = s.r.render(&rescan, &pose, &k, Targets::ALL).unwrap();
     let b = s.r.render(&reference, &pose, &k, Targets::ALL).unwrap();
     let g = s.change.from_frames(&a, &b).unwrap();
-    let wrong = cpu::change(&s.r.read(&a).unwrap(), &s.r.read(&a).unwrap());
+    let wrong = change(&s.r.read(&a).unwrap(), &s.r.read(&a).unwrap());
     assert!(close(&g, &wrong).is_err(), "{g:?} passed as {wrong:?}");
 }

@@ -12,9 +12,7 @@ mod common;
 
 use common::{cuboid, gpu, intrinsics, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
-use relocbench::measures::{
-    cpu, DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource, ReduceStrategy,
-};
+use relocbench::measures::{DcreBackend, DcreItem, DcreOptions, DcreScorer, DepthSource, ReduceStrategy};
 use relocbench::{DepthImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
 const TOL: f64 = 1e-5;
@@ -113,8 +111,8 @@ fn identity_pose_is_zero_and_a_camera_shift_of_k_pixels_is_k_over_the_diagonal()
         for g in &got[2..] {
             assert!((g.unwrap() - expected).abs() <= TOL, "{strategy:?}: {g:?} vs {expected}");
         }
-        assert!(cpu::dcre(&depth, &k, &gt, &gt, false).unwrap().abs() <= 1e-12);
-        assert!((cpu::dcre(&depth, &k, &gt, &pred, false).unwrap() - expected).abs() <= TOL);
+        assert!(common::reference_dcre(&depth, &k, &gt, &gt, false).unwrap().abs() <= 1e-12);
+        assert!((common::reference_dcre(&depth, &k, &gt, &pred, false).unwrap() - expected).abs() <= TOL);
         assert!((fast(&depth, &k, &gt, &pred, false).unwrap() - expected).abs() <= TOL);
     }
 }
@@ -139,7 +137,7 @@ fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
     for strict in [false, true] {
         let reference: Vec<Option<f64>> = items
             .iter()
-            .map(|it| cpu::dcre(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict))
+            .map(|it| common::reference_dcre(depth_of(&it.depth), &it.intrinsics, &it.gt, &it.pred, strict))
             .collect();
         let fast: Vec<Option<f64>> = items
             .iter()
@@ -174,8 +172,8 @@ fn points_behind_the_camera_count_as_one_only_in_strict_mode() {
     let gt = Pose::IDENTITY;
     // The predicted camera turned around (180° about y), at the origin: every point lies behind it.
     let pred = Pose::from_quat_translation(DQuat::from_rotation_y(std::f64::consts::PI), DVec3::ZERO);
-    assert_eq!(cpu::dcre(&depth, &k, &gt, &pred, true), Some(1.0));
-    let loose = cpu::dcre(&depth, &k, &gt, &pred, false).unwrap();
+    assert_eq!(common::reference_dcre(&depth, &k, &gt, &pred, true), Some(1.0));
+    let loose = common::reference_dcre(&depth, &k, &gt, &pred, false).unwrap();
     assert!(loose < 0.5, "behind-camera points project through the centre: {loose}");
     let items = [DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred }];
     assert_eq!(dcre(ReduceStrategy::RowLoop, true).frames(&items).unwrap(), vec![Some(1.0)]);
@@ -192,7 +190,8 @@ fn one_depth_against_many_poses() {
     let poses: Vec<Pose> = (0..300)
         .map(|i| Pose::new(gt.world_from_camera * rng.pose(0.02 * (i % 20) as f64, 0.5).world_from_camera))
         .collect();
-    let reference: Vec<Option<f64>> = poses.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
+    let reference: Vec<Option<f64>> =
+        poses.iter().map(|p| common::reference_dcre(&depth, &k, &gt, p, false)).collect();
     for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
         let got = dcre(strategy, false).score(DepthSource::Image(&depth), &k, &gt, &poses).unwrap();
         compare(&got, &reference, TOL).unwrap_or_else(|e| panic!("{strategy:?}: {e}"));
@@ -216,7 +215,8 @@ fn rendered_scene_texture_image_and_png_agree() {
     let d = dcre(ReduceStrategy::Auto, false);
     let tex = d.score(DepthSource::Texture(frame.depth_texture().unwrap()), &k, &gt, &preds).unwrap();
     let img = d.score(DepthSource::Image(&depth), &k, &gt, &preds).unwrap();
-    let reference: Vec<Option<f64>> = preds.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, false)).collect();
+    let reference: Vec<Option<f64>> =
+        preds.iter().map(|p| common::reference_dcre(&depth, &k, &gt, p, false)).collect();
     compare(&tex, &reference, TOL).unwrap();
     compare(&img, &reference, TOL).unwrap();
     // The PNG's mm quantisation moves DCRE only slightly (docs/measures.md#dcre (§4)).
@@ -228,7 +228,7 @@ fn rendered_scene_texture_image_and_png_agree() {
 fn no_valid_pixel_is_none_and_bad_sizes_are_errors() {
     let k = intrinsics(5, 4);
     let empty = Image::filled(5, 4, 0.0f32);
-    assert_eq!(cpu::dcre(&empty, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
+    assert_eq!(common::reference_dcre(&empty, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
     assert_eq!(fast(&empty, &k, &Pose::IDENTITY, &Pose::IDENTITY, false), None);
     let d = dcre(ReduceStrategy::RowLoop, false);
     let it = |depth| DcreItem { depth, intrinsics: k, gt: Pose::IDENTITY, pred: Pose::IDENTITY };
@@ -247,7 +247,7 @@ fn negative_control_wrong_inputs_fail_the_comparison() {
     let depth = rng.depth(37, 23, 0.1);
     let gt = rng.pose(1.0, 1.0);
     let pred = Pose::new(gt.world_from_camera * rng.pose(0.1, 0.1).world_from_camera);
-    let reference = vec![cpu::dcre(&depth, &k, &gt, &pred, false)];
+    let reference = vec![common::reference_dcre(&depth, &k, &gt, &pred, false)];
     let d = dcre(ReduceStrategy::RowLoop, false);
     let ok = d.frames(&[DcreItem { depth: DepthSource::Image(&depth), intrinsics: k, gt, pred }]).unwrap();
     compare(&ok, &reference, TOL).unwrap();
@@ -345,7 +345,7 @@ fn every_backend_agrees_per_frame_from_every_depth_source() {
             .collect();
         for strict in [false, true] {
             let reference: Vec<Option<f64>> =
-                preds.iter().map(|p| cpu::dcre(&depth, &k, &gt, p, strict)).collect();
+                preds.iter().map(|p| common::reference_dcre(&depth, &k, &gt, p, strict)).collect();
             for (name, s) in scorers(strict) {
                 for (src_name, src) in [
                     ("image", DepthSource::Image(&depth)),
@@ -375,7 +375,7 @@ fn negative_control_every_backend_fails_on_a_wrong_input() {
     let (bytes, depth) = mm_be(&mm, w, h);
     let gt = rng.pose(1.0, 1.0);
     let pred = Pose::new(gt.world_from_camera * rng.pose(0.05, 0.3).world_from_camera);
-    let reference = vec![cpu::dcre(&depth, &k, &gt, &pred, false)];
+    let reference = vec![common::reference_dcre(&depth, &k, &gt, &pred, false)];
     let mut shifted = bytes.clone();
     shifted.rotate_right(2);
     let nudged = Pose::new(DMat4::from_translation(DVec3::new(0.001, 0.0, 0.0)) * pred.world_from_camera);

@@ -10,7 +10,8 @@ use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DVec3, Vec3};
 use relocbench::measures::VarianceOfLaplacian;
 use relocbench::measures::{
-    context_volume, cpu, ApproxOptions, DcreBackend, DepthSource, PoseNovelty, ReduceStrategy,
+    context_volume, pose_novelty_approx, variance_of_laplacian, ApproxOptions, DcreBackend, DepthSource,
+    PoseNovelty, ReduceStrategy,
 };
 use relocbench::{ColorImage, Image, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
@@ -37,12 +38,12 @@ fn checkerboard_variance_of_laplacian_by_hand() {
             // reflect-101 on a length-1 axis): L = up + down − 2·g = ±510.
             expected = 510.0f64.powi(2) * (1.0 - imbalance * imbalance);
         }
-        let c = cpu::variance_of_laplacian(&img);
+        let c = variance_of_laplacian(&img);
         let g = vol.of_image(&img).unwrap();
         assert!((c - expected).abs() <= 1e-9 * expected, "{w}×{h}: CPU {c} vs {expected}");
         assert!((g - expected).abs() <= 1e-9 * expected, "{w}×{h}: GPU {g} vs {expected}");
     }
-    assert_eq!(cpu::variance_of_laplacian(&Image::filled(1, 1, [9, 9, 9, 255])), 0.0);
+    assert_eq!(variance_of_laplacian(&Image::filled(1, 1, [9, 9, 9, 255])), 0.0);
     assert_eq!(vol.of_image(&Image::filled(1, 1, [9, 9, 9, 255])).unwrap(), 0.0);
 }
 
@@ -60,13 +61,13 @@ fn variance_of_laplacian_gpu_matches_cpu_and_a_negative_control_fails() {
                 })
                 .collect(),
         );
-        let c = cpu::variance_of_laplacian(&img);
+        let c = variance_of_laplacian(&img);
         let g = vol.of_image(&img).unwrap();
         assert!((g - c).abs() <= 1e-12 * c.max(1.0), "{w}×{h}: GPU {g} vs CPU {c}");
         // Negative control: one pixel changed must change the value beyond the tolerance.
         let mut wrong = img.clone();
         wrong.data[0] = [wrong.data[0][0] ^ 0x40, 0, 0, 255];
-        let cw = cpu::variance_of_laplacian(&wrong);
+        let cw = variance_of_laplacian(&wrong);
         assert!((g - cw).abs() > 1e-12 * c.max(1.0), "{w}×{h}: wrong image passed");
     }
     // From a rendered colour texture directly.
@@ -76,7 +77,7 @@ fn variance_of_laplacian_gpu_matches_cpu_and_a_negative_control_fails() {
     let g = r.upload(&m).unwrap();
     let k = Intrinsics::new(60.0, 60.0, 33.0, 24.0, 67, 49);
     let f = r.render(&g, &Pose::IDENTITY, &k, Targets::ALL).unwrap();
-    let c = cpu::variance_of_laplacian(&r.read(&f).unwrap().color.unwrap());
+    let c = variance_of_laplacian(&r.read(&f).unwrap().color.unwrap());
     let t = vol.of_texture(f.color_texture().unwrap()).unwrap();
     assert!(c > 0.0 && (t - c).abs() <= 1e-12 * c, "texture {t} vs CPU {c}");
 }
@@ -167,12 +168,15 @@ fn pose_novelty_exact_gpu_matches_cpu() {
     let gt = rng.pose(1.0, 1.0);
     let train: Vec<Pose> =
         (0..257).map(|_| Pose::new(gt.world_from_camera * rng.pose(0.4, 0.6).world_from_camera)).collect();
-    let exact = cpu::pose_novelty(&depth, &k, &gt, &train);
-    let f32_brute = cpu::pose_novelty_f32(&depth, &k, &gt, &train);
+    let exact = common::reference_novelty(&depth, &k, &gt, &train);
+    let f32_brute = common::brute_novelty_f32(&depth, &k, &gt, &train);
     assert!((f32_brute - exact).abs() <= 1e-5 * k.diagonal(), "CPU f32: {f32_brute} vs {exact}");
-    assert_eq!(cpu::pose_novelty_f32(&depth, &k, &gt, &[]), f64::INFINITY);
+    assert_eq!(common::brute_novelty_f32(&depth, &k, &gt, &[]), f64::INFINITY);
     for strategy in [ReduceStrategy::RowLoop, ReduceStrategy::Tree] {
-        let g = PoseNovelty::new(gpu(), strategy).exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
+        let g = PoseNovelty::with_backend(Some(gpu()), DcreBackend::Gpu, strategy)
+            .unwrap()
+            .exact(DepthSource::Image(&depth), &k, &gt, &train)
+            .unwrap();
         assert!((g - exact).abs() <= 1e-5 * k.diagonal(), "{strategy:?}: {g} vs {exact}");
     }
     // The same through each DCRE backend (tolerance 1e-5 · diagonal, bounded by lavapipe for gpu).
@@ -182,15 +186,15 @@ fn pose_novelty_exact_gpu_matches_cpu() {
         let g = nov.exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
         assert!((g - exact).abs() <= 1e-5 * k.diagonal(), "{backend:?}: {g} vs {exact}");
         if backend == DcreBackend::Fast {
-            assert_eq!(g, f32_brute, "the fast backend is cpu::pose_novelty_f32");
+            assert_eq!(g, f32_brute, "the fast backend is the f32 brute force");
         }
     }
     // The training pose equal to the query gives 0; no training pose gives infinity.
     let mut with_gt = train.clone();
     with_gt.push(gt);
-    assert!(cpu::pose_novelty(&depth, &k, &gt, &with_gt) < 1e-9);
-    assert_eq!(cpu::pose_novelty(&depth, &k, &gt, &[]), f64::INFINITY);
-    let nov = PoseNovelty::new(gpu(), ReduceStrategy::Auto);
+    assert!(common::reference_novelty(&depth, &k, &gt, &with_gt) < 1e-9);
+    assert_eq!(common::reference_novelty(&depth, &k, &gt, &[]), f64::INFINITY);
+    let nov = PoseNovelty::with_backend(Some(gpu()), DcreBackend::Gpu, ReduceStrategy::Auto).unwrap();
     assert_eq!(nov.exact(DepthSource::Image(&depth), &k, &gt, &[]).unwrap(), f64::INFINITY);
     // Negative control: a different query pose must not give the same value.
     let moved = Pose::new(gt.world_from_camera * DMat4::from_translation(DVec3::new(0.05, 0.0, 0.0)));
@@ -212,7 +216,7 @@ fn approximate_pose_novelty_error() {
         Pose::look_at(eye, target, DVec3::Z).unwrap()
     };
     let train: Vec<Pose> = (0..400).map(|i| pose_at(i as f64 * 0.017, 0.0)).collect();
-    let nov = PoseNovelty::new(gpu(), ReduceStrategy::Auto);
+    let nov = PoseNovelty::with_backend(Some(gpu()), DcreBackend::Gpu, ReduceStrategy::Auto).unwrap();
     let modes = [
         ("default (stride 4, 64 candidates, refine)", ApproxOptions::default()),
         (
@@ -231,7 +235,7 @@ fn approximate_pose_novelty_error() {
         let depth = r.render_images(&g, &gt, &k, Targets::DEPTH).unwrap().depth.unwrap();
         let exact = nov.exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
         for (m, (_, options)) in modes.iter().enumerate() {
-            let approx = cpu::pose_novelty_approx(&depth, &k, &gt, &train, options);
+            let approx = pose_novelty_approx(&depth, &k, &gt, &train, options);
             if options.refine {
                 // With `refine` the value is a true DCRE of one training pose: never below the minimum.
                 assert!(approx >= exact - 1e-4, "query {q}: approx {approx} < exact {exact}");

@@ -10,7 +10,7 @@ mod common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DQuat, DVec3, Vec3};
-use relocbench::measures::{cpu, DcreBackend, NoveltySearch, PoseNovelty, ReduceStrategy};
+use relocbench::measures::{pose_novelty_approx, DcreBackend, NoveltySearch, PoseNovelty, ReduceStrategy};
 use relocbench::{DepthImage, Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
 fn room() -> relocbench::Model {
@@ -58,7 +58,7 @@ fn check_against_brute_force(train: &[Pose], queries: &[Pose], k: &Intrinsics) -
     let mut out = Vec::new();
     for (q, gt) in queries.iter().enumerate() {
         let depth = depth_at(&r, &g, gt, k);
-        let brute = cpu::pose_novelty_f32(&depth, k, gt, train);
+        let brute = common::brute_novelty_f32(&depth, k, gt, train);
         let s = nov.search(&depth, k, gt, train, hint).unwrap();
         assert_eq!(s.eta.to_bits(), brute.to_bits(), "query {q}: pruned {} vs brute force {brute}", s.eta);
         let unseeded = nov.search(&depth, k, gt, train, None).unwrap();
@@ -128,13 +128,13 @@ fn the_comparison_tells_a_perturbed_value_and_a_wrong_winner() {
     let train = trajectory(300);
     let gt = pose_at(2.0, 0.2);
     let depth = depth_at(&r, &g, &gt, &k);
-    let brute = cpu::pose_novelty_f32(&depth, &k, &gt, &train);
+    let brute = common::brute_novelty_f32(&depth, &k, &gt, &train);
     let s = novelty().search(&depth, &k, &gt, &train, None).unwrap();
     assert_eq!(s.eta.to_bits(), brute.to_bits());
     assert_ne!(f64::from_bits(s.eta.to_bits() + 1).to_bits(), brute.to_bits());
     let best = s.best.unwrap();
     let others: Vec<Pose> = train.iter().enumerate().filter(|&(j, _)| j != best).map(|(_, p)| *p).collect();
-    let second = cpu::pose_novelty_f32(&depth, &k, &gt, &others);
+    let second = common::brute_novelty_f32(&depth, &k, &gt, &others);
     assert!(second > brute, "the second best {second} should be above the best {brute}");
     assert_ne!(second.to_bits(), s.eta.to_bits());
 }
@@ -150,7 +150,7 @@ fn gpu_pruned_equals_the_gpu_brute_force() {
     let k = Intrinsics::RIO10.scaled(0.125);
     let r = Renderer::new(gpu(), RenderOptions::default());
     let g = r.upload(&room()).unwrap();
-    let nov = PoseNovelty::new(gpu(), ReduceStrategy::Auto);
+    let nov = PoseNovelty::with_backend(Some(gpu()), DcreBackend::Gpu, ReduceStrategy::Auto).unwrap();
     let scorer = DcreScorer::new(
         Some(gpu()),
         DcreBackend::Gpu,
@@ -226,7 +226,7 @@ fn approx_novelty_error_against_exact() {
     let one = |depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose], hint: &mut Option<usize>| {
         let s = nov.search(depth, k, gt, train, *hint).unwrap();
         *hint = s.best;
-        let a = cpu::pose_novelty_approx(depth, k, gt, train, &ApproxOptions::default());
+        let a = pose_novelty_approx(depth, k, gt, train, &ApproxOptions::default());
         // A true DCRE of one training pose (its own f32 summation: equal up to rounding).
         assert!(a >= s.eta * (1.0 - 1e-6), "approx {a} below exact {}", s.eta);
         let rel = if s.eta > 0.0 { a / s.eta - 1.0 } else { 0.0 };

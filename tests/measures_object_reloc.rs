@@ -6,7 +6,7 @@ mod common;
 
 use common::{cuboid, gpu};
 use relocbench::glam::{Affine3A, DMat4, DQuat, DVec3, Vec3};
-use relocbench::measures::{cpu, object_relocalization};
+use relocbench::measures::object_relocalization;
 use relocbench::{Intrinsics, Pose, RenderOptions, Renderer, Targets};
 
 #[test]
@@ -32,7 +32,7 @@ fn prediction_localized_against_a_moved_object() {
     let motions = [(5, t_big), (6, t_small)];
     // The pose a method outputs when it localized against object 5's reference placement.
     let p_o = Pose::new(t_big.inverse() * gt.world_from_camera);
-    let frame_dcre = cpu::dcre(&depth, &k, &gt, &p_o, false).unwrap();
+    let frame_dcre = common::reference_dcre(&depth, &k, &gt, &p_o, false).unwrap();
     assert!(frame_dcre >= 0.15, "that prediction fails the frame: {frame_dcre}");
     assert_eq!(object_relocalization(&depth, &ids, &k, &gt, &p_o, &motions), Some(5));
     // A little noise on it still counts (object DCRE < 0.05).

@@ -1,13 +1,12 @@
-//! The GPU renderer against the f64 ray-casting reference (`relocbench::render::cpu`): depth away
+//! The GPU renderer against the f64 ray-casting reference (`relocbench::render::render_reference`): depth away
 //! from silhouette edges (≤ 1e-4 m), ids (≥ 99.5 % of pixels), colour of a textured quad (≤ 2
 //! levels on interior pixels), on seeded random scenes and poses, plus a negative control.
 
 mod common;
 
-use common::{cuboid, gpu, quad};
+use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, EulerRot, Vec3};
-use relocbench::render::cpu;
-use relocbench::synth::Rng;
+use relocbench::render::render_reference;
 use relocbench::{FrameImages, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 fn random_scene(rng: &mut Rng) -> Model {
@@ -83,7 +82,7 @@ fn compare(gpu_img: &FrameImages, reference: &FrameImages) -> Agreement {
 #[test]
 fn gpu_matches_ray_casting_on_random_scenes() {
     let r = Renderer::new(gpu(), RenderOptions::default());
-    let mut rng = Rng::new(0x5EED_1234);
+    let mut rng = Rng(0x5EED_1234);
     // Awkward sizes: odd widths, not multiples of anything.
     let ks =
         [Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47), Intrinsics::new(45.0, 45.0, 18.0, 33.0, 37, 67)];
@@ -92,7 +91,7 @@ fn gpu_matches_ray_casting_on_random_scenes() {
         let pose = random_pose(&mut rng);
         let scene = r.upload(&model).unwrap();
         let g = r.render_images(&scene, &pose, k, Targets::ALL).unwrap();
-        let c = cpu::render(&model, &pose, k, 0.05, 100.0);
+        let c = render_reference(&model, &pose, k, 0.05, 100.0);
         let a = compare(&g, &c);
         assert!(a.depth_max_err <= 1e-4, "case {case}: depth error {} m", a.depth_max_err);
         assert!(a.id_fraction >= 0.995, "case {case}: ids agree on {:.4}", a.id_fraction);
@@ -126,7 +125,7 @@ fn textured_quad_matches_bilinear_reference() {
     let k = Intrinsics::new(40.0, 40.0, 27.0, 21.0, 55, 43);
     let scene = r.upload(&m).unwrap();
     let g = r.render_images(&scene, &Pose::IDENTITY, &k, Targets::ALL).unwrap();
-    let c = cpu::render(&m, &Pose::IDENTITY, &k, 0.05, 100.0);
+    let c = render_reference(&m, &Pose::IDENTITY, &k, 0.05, 100.0);
     let (gc, rc) = (g.color.as_ref().unwrap(), c.color.as_ref().unwrap());
     let inside = interior(&c);
     assert!(inside.len() > 500);
@@ -145,13 +144,13 @@ fn textured_quad_matches_bilinear_reference() {
 #[test]
 fn one_pixel_pose_shift_fails_the_comparison() {
     let r = Renderer::new(gpu(), RenderOptions::default());
-    let mut rng = Rng::new(0xBAD_5EED);
+    let mut rng = Rng(0xBAD_5EED);
     let k = Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47);
     let model = random_scene(&mut rng);
     let pose = random_pose(&mut rng);
     let shifted = Pose::new(pose.world_from_camera * DMat4::from_rotation_y((1.0 / k.fx).atan()));
     let scene = r.upload(&model).unwrap();
-    let c = cpu::render(&model, &pose, &k, 0.05, 100.0);
+    let c = render_reference(&model, &pose, &k, 0.05, 100.0);
     let good = compare(&r.render_images(&scene, &pose, &k, Targets::ALL).unwrap(), &c);
     let bad = compare(&r.render_images(&scene, &shifted, &k, Targets::ALL).unwrap(), &c);
     assert!(good.depth_max_err <= 1e-4 && good.id_fraction >= 0.995);

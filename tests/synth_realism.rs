@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 
 use relocbench::dataset::{Dataset, Predictions, Split};
 use relocbench::eval::{EvalOptions, Evaluation, Selection};
-use relocbench::measures::{context_volume, cpu};
+use relocbench::measures::{context_volume, pose_novelty_approx, variance_of_laplacian};
 use relocbench::stats::{Statistics, StatsOptions};
 use relocbench::synth::{self, simulate, SimKind, SynthConfig, SynthSize};
 use relocbench::ColorImage;
@@ -56,13 +56,13 @@ fn difficulty_measures_span_the_filter_thresholds() {
         let train_poses: Vec<_> = train.frames.iter().map(|f| train.load_pose(f).unwrap()).collect();
         for f in seq.frames.iter().step_by(2) {
             let color = ColorImage::load(f.color.as_ref().unwrap()).unwrap();
-            vol.push(cpu::variance_of_laplacian(&color));
+            vol.push(variance_of_laplacian(&color));
             let depth = seq.load_depth(f).unwrap();
             context.push(context_volume(&depth, &seq.intrinsics, 4));
             let pose = seq.load_pose(f).unwrap();
             // The approximate novelty is never below the exact one; both thresholds below are
             // crossed with margin (see BENCHMARKS.md for its error).
-            novelty.push(cpu::pose_novelty_approx(
+            novelty.push(pose_novelty_approx(
                 &depth,
                 &seq.intrinsics,
                 &pose,
@@ -100,7 +100,6 @@ fn object_relocalizer_shows_in_obj_and_the_others_do_not() {
     let seqs: Vec<_> = ds.sequences().iter().filter(|s| s.split != Split::Train).collect();
     let names: Vec<String> = seqs.iter().map(|s| s.name.clone()).collect();
     let eval = Evaluation::new(&ds, &Selection::Sequences(names), EvalOptions::default()).unwrap();
-    assert!(eval.with_objects());
     let preds: Vec<Predictions> = [SimKind::Object, SimKind::Outliers, SimKind::Noisy]
         .iter()
         .map(|&kind| {
@@ -109,6 +108,7 @@ fn object_relocalizer_shows_in_obj_and_the_others_do_not() {
         })
         .collect();
     let report = eval.run(&preds, &()).unwrap();
+    assert!(report.with_objects);
     let obj = |m: usize| {
         let s = &report.methods[m].summary;
         (s.obj.unwrap_or(0.0), s.failed, s.object_relocalized)

@@ -23,8 +23,8 @@ use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Progress, Report, Selection};
 use relocbench::glam::{DMat4, Vec2, Vec3};
 use relocbench::measures::{
-    self, cpu, Change, DcreBackend, DcreMapper, DcreOptions, DcreScorer, DepthSource, PoseNovelty,
-    ReduceStrategy, VarianceOfLaplacian,
+    self, Change, DcreBackend, DcreMapper, DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy,
+    VarianceOfLaplacian,
 };
 use relocbench::stats::{Statistics, StatsOptions, StatsRow};
 use relocbench::synth::{SimKind, SynthConfig, SynthSize};
@@ -170,13 +170,23 @@ struct PyGpu {
     gpu: Gpu,
 }
 
+/// The GPU options of `adapter="auto"`: the defaults, or the CPU adapter when
+/// `RELOCBENCH_ADAPTER` is `cpu`, as for the CLI (the library never reads the environment; this
+/// package, a program like the CLI, does).
+fn env_gpu_options() -> GpuOptions {
+    match std::env::var("RELOCBENCH_ADAPTER") {
+        Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => GpuOptions::cpu(),
+        _ => GpuOptions::default(),
+    }
+}
+
 #[pymethods]
 impl PyGpu {
     #[new]
     #[pyo3(signature = (adapter = "auto"))]
     fn new(py: Python<'_>, adapter: &str) -> PyResult<Self> {
         let options = match adapter {
-            "auto" => GpuOptions::from_env(),
+            "auto" => env_gpu_options(),
             "gpu" => GpuOptions::default(),
             "cpu" => GpuOptions::cpu(),
             other => return Err(value_err(format!("adapter {other:?}: expected 'auto', 'gpu' or 'cpu'"))),
@@ -700,7 +710,7 @@ fn variance_of_laplacian(py: Python<'_>, image: PyReadonlyArray3<u8>, gpu: Optio
     let gpu = gpu.map(|g| g.gpu.clone());
     run(py, move || match gpu {
         Some(g) => VarianceOfLaplacian::new(&g).of_image(&img),
-        None => Ok(cpu::variance_of_laplacian(&img)),
+        None => Ok(measures::variance_of_laplacian(&img)),
     })
 }
 
@@ -922,13 +932,16 @@ fn evaluate(
             depth,
             strict_dcre,
             gpu,
-            gpu_options: GpuOptions::from_env(),
+            gpu_options: env_gpu_options(),
             threads,
             dcre_backend: backend,
         };
         let eval = Evaluation::new(&data, &selection, options)?;
         if eval.frames().is_empty() {
-            return Err(Error::invalid("selection", "the selection has no ground-truth frames"));
+            return Err(Error::Invalid {
+                what: "selection".into(),
+                message: "the selection has no ground-truth frames".into(),
+            });
         }
         let report =
             eval.run(&preds, &StderrProgress { on: progress, stage: Mutex::new((String::new(), 0)) })?;
@@ -978,7 +991,7 @@ fn statistics(
         let data = Dataset::open(&data)?;
         let gpu = match gpu {
             Some(g) => g,
-            None => Gpu::new(&GpuOptions::from_env())?,
+            None => Gpu::new(&env_gpu_options())?,
         };
         let options = StatsOptions {
             approx_novelty: approx_novelty.then(Default::default),
@@ -1069,7 +1082,7 @@ fn synth_generate(
         };
         let gpu = match gpu {
             Some(g) => g,
-            None => Gpu::new(&GpuOptions::from_env())?,
+            None => Gpu::new(&env_gpu_options())?,
         };
         relocbench::synth::generate_on(&gpu, &config, &out, &mut report)
     })?;

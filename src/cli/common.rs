@@ -46,21 +46,55 @@ pub(crate) fn writing<T>(r: relocbench::Result<T>) -> CliResult<T> {
     r.map_err(|e| Failure::Runtime(e.to_string()))
 }
 
-/// Checks, before any long work, that `path` can be written as a file (exit 1 when not).
+/// Checks, before any long work, that `path` can be written as a file (exit 1 when not): it is not
+/// a folder, and its folder exists (or is created) and accepts a new file. Probing where the user
+/// said to write is the CLI's policy; the library's writers are atomic and report
+/// [`relocbench::Error::Output`] themselves.
 pub(crate) fn check_out_file(path: &Path) -> CliResult {
-    lib(relocbench::check_output_file(path))
+    if path.is_dir() {
+        return Err(output_failure(path, std::io::Error::other("is a directory, not a file")));
+    }
+    check_out_dir(path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")))
 }
 
 /// Checks, before any long work, that `dir` is or can be made a folder that accepts files (exit 1
-/// when not).
+/// when not), with a probe file written and removed.
 pub(crate) fn check_out_dir(dir: &Path) -> CliResult {
-    lib(relocbench::check_output_dir(dir))
+    if dir.exists() && !dir.is_dir() {
+        return Err(output_failure(dir, std::io::Error::other("exists and is not a folder")));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| output_failure(dir, e))?;
+    let probe = dir.join(format!(".probe.tmp-{}", std::process::id()));
+    std::fs::File::create(&probe).map_err(|e| output_failure(dir, e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
-/// The GPU options of every command: `RELOCBENCH_ADAPTER` read by
-/// [`relocbench::GpuOptions::from_env`] (`cpu` = the software adapter).
+/// The library's wording of an output that cannot be written ([`relocbench::Error::Output`]),
+/// exit 1.
+fn output_failure(path: &Path, source: std::io::Error) -> Failure {
+    Failure::Runtime(relocbench::Error::Output { path: path.to_path_buf(), source }.to_string())
+}
+
+/// The GPU options of every command: the library's defaults with the adapter preference
+/// `RELOCBENCH_ADAPTER` names ([`adapter_preference`]; unset or unknown values keep the default).
+/// The CLI reads the environment; the library never does.
 pub(crate) fn gpu_options() -> relocbench::GpuOptions {
-    relocbench::GpuOptions::from_env()
+    let preference =
+        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| adapter_preference(&v)).unwrap_or_default();
+    relocbench::GpuOptions { preference, ..Default::default() }
+}
+
+/// The preference a value of `RELOCBENCH_ADAPTER` names: `cpu` → the software adapter, `gpu` or
+/// `high-performance` → the high-performance one (ASCII case and surrounding blanks ignored);
+/// `None` for anything else.
+fn adapter_preference(value: &str) -> Option<relocbench::gpu::AdapterPreference> {
+    use relocbench::gpu::AdapterPreference;
+    match value.trim().to_ascii_lowercase().as_str() {
+        "cpu" => Some(AdapterPreference::Cpu),
+        "gpu" | "high-performance" | "highperformance" => Some(AdapterPreference::HighPerformance),
+        _ => None,
+    }
 }
 
 /// Worker threads of `eval`: twice the available cores (a frame's task waits on its depth PNG
@@ -221,5 +255,22 @@ pub(crate) fn set_runtime_dir() -> Option<std::path::PathBuf> {
 pub(crate) fn remove_runtime_dir(dir: Option<std::path::PathBuf>) {
     if let Some(d) = dir {
         let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use relocbench::gpu::AdapterPreference;
+
+    use super::adapter_preference;
+
+    #[test]
+    fn adapter_preference_of_env_values() {
+        assert_eq!(adapter_preference("cpu"), Some(AdapterPreference::Cpu));
+        assert_eq!(adapter_preference(" CPU "), Some(AdapterPreference::Cpu));
+        assert_eq!(adapter_preference("gpu"), Some(AdapterPreference::HighPerformance));
+        assert_eq!(adapter_preference("high-performance"), Some(AdapterPreference::HighPerformance));
+        assert_eq!(adapter_preference("lavapipe"), None);
+        assert_eq!(adapter_preference(""), None);
     }
 }

@@ -14,7 +14,7 @@
 //! <root>/metadata.json    [{"train": "seq01_01", "val": "seq01_02", "test": ["seq01_03", …]}, …]
 //! <root>/intrinsics.txt   seqXX_YY fx fy cx cy
 //! <root>/GT_RIO10.txt     seqXX_YY/frame-NNNNNN qw qx qy qz tx ty tz   (optional)
-//! <root>/3RScan.json      rigid object motions (optional, see [`rscan`])
+//! <root>/3RScan.json      rigid object motions (optional, see [`Dataset::object_motions`])
 //! <root>/seqXX/seqXX_YY/  frame-NNNNNN.{color.jpg|color.png, pose.txt, rendered.depth.png}, camera.yaml
 //!                         (seqXX.zip; the folder the public evaluation reads)
 //! models:                 mesh.obj, mesh.refined.mtl, mesh.refined_0.png, labels.ply (modelsXX.zip)
@@ -44,7 +44,7 @@
 pub(crate) mod png16;
 mod poses;
 pub(crate) mod rio10;
-pub mod rscan;
+pub(crate) mod rscan;
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -56,8 +56,11 @@ use crate::error::{Error, Result};
 use crate::image::DepthImage;
 use crate::model::Model;
 
+pub use self::{
+    poses::{write_predictions, ParseOptions, Predictions},
+    rscan::{landscape_from_portrait_camera, portrait_from_landscape, read_info_txt},
+};
 pub(crate) use poses::{read_pose_list, LineIssue};
-pub use poses::{write_predictions, ParseOptions, Predictions};
 
 /// Which part of the benchmark a sequence belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -505,8 +508,8 @@ impl Dataset {
     }
 
     /// The rigid object motions of rescan `seq` relative to its scene's reference scan, from
-    /// `<root>/3RScan.json` (`scans[].rigid[]` of the scan whose `reference` is `seq`; see
-    /// the [`rscan`] module docs for the units rule), found under the sequence's
+    /// `<root>/3RScan.json` (`scans[].rigid[]` of the scan whose `reference` is `seq`; translations
+    /// larger than 20 are taken as millimetres, per transform: docs/formats.md#3rscanjson), found under the sequence's
     /// `Dataset::scan_id`. Empty when the file is absent or does not mention `seq` (also for
     /// reference scans); an error when `seq` is mapped to an id the file does not list.
     pub fn object_motions(&self, seq: &str) -> Result<Vec<ObjectMotion>> {

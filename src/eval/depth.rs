@@ -98,7 +98,7 @@ mod tests {
     }
 
     fn random_depth(w: u32, h: u32, seed: u64) -> DepthImage {
-        let mut rng = crate::synth::Rng::new(seed);
+        let mut rng = crate::synth::rng::Rng::new(seed);
         Image::from_vec(
             w,
             h,

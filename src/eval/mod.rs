@@ -276,7 +276,7 @@ impl<'a> Evaluation<'a> {
     }
 
     /// Whether `Obj.` is computed: some evaluated sequence has a moved object.
-    pub fn with_objects(&self) -> bool {
+    pub(crate) fn with_objects(&self) -> bool {
         self.sequences.iter().any(|s| self.motions.get(s).is_some_and(|m| !m.is_empty()))
     }
 

@@ -210,11 +210,6 @@ impl MethodReport {
 }
 
 impl Report {
-    /// The summaries, in method order.
-    pub fn summaries(&self) -> Vec<&Summary> {
-        self.methods.iter().map(|m| &m.summary).collect()
-    }
-
     /// The Table 3 rows as an aligned plain-text table (method column first).
     pub fn table_text(&self) -> String {
         let mut rows: Vec<Vec<String>> = vec![std::iter::once("method".to_string())

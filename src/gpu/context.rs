@@ -14,20 +14,6 @@ pub enum AdapterPreference {
     Cpu,
 }
 
-impl AdapterPreference {
-    /// The preference a value of the environment variable `RELOCBENCH_ADAPTER` names: `cpu` →
-    /// [`AdapterPreference::Cpu`], `gpu` or `high-performance` →
-    /// [`AdapterPreference::HighPerformance`] (ASCII case ignored); `None` for anything else. Pure:
-    /// the caller reads the environment.
-    pub(crate) fn from_env_value(value: &str) -> Option<AdapterPreference> {
-        match value.trim().to_ascii_lowercase().as_str() {
-            "cpu" => Some(AdapterPreference::Cpu),
-            "gpu" | "high-performance" | "highperformance" => Some(AdapterPreference::HighPerformance),
-            _ => None,
-        }
-    }
-}
-
 /// Options for creating a headless [`Gpu`].
 #[derive(Clone, Debug)]
 pub struct GpuOptions {
@@ -39,8 +25,8 @@ pub struct GpuOptions {
     pub poll_timeout: Duration,
 }
 
-/// High-performance adapter, Vulkan, a 120 s poll timeout. Pure: the environment is not read (see
-/// [`GpuOptions::from_env`]).
+/// High-performance adapter, Vulkan, a 120 s poll timeout. Pure: the library never reads the
+/// environment (the CLI maps `RELOCBENCH_ADAPTER` onto [`GpuOptions::preference`]).
 impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
@@ -55,17 +41,6 @@ impl GpuOptions {
     /// The options the tests use: the CPU adapter when present.
     pub fn cpu() -> Self {
         GpuOptions { preference: AdapterPreference::Cpu, ..Default::default() }
-    }
-
-    /// The defaults with the preference the environment variable `RELOCBENCH_ADAPTER` names
-    /// (`AdapterPreference::from_env_value`; unset or unknown values keep the default). For
-    /// programs such as the CLI; the library itself never reads the environment.
-    pub fn from_env() -> Self {
-        let preference = std::env::var("RELOCBENCH_ADAPTER")
-            .ok()
-            .and_then(|v| AdapterPreference::from_env_value(&v))
-            .unwrap_or_default();
-        GpuOptions { preference, ..Default::default() }
     }
 }
 
@@ -147,11 +122,6 @@ impl Gpu {
         Ok(Gpu { device, queue, info, poll_timeout: options.poll_timeout })
     }
 
-    /// [`Gpu::new`] with default options.
-    pub fn headless() -> Result<Gpu> {
-        Gpu::new(&GpuOptions::default())
-    }
-
     /// Wraps a device the caller already owns (e.g. an application's renderer).
     pub fn from_existing(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Gpu {
         Gpu { device, queue, info, poll_timeout: GpuOptions::default().poll_timeout }
@@ -212,16 +182,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn adapter_preference_from_env_values_and_a_pure_default() {
-        assert_eq!(AdapterPreference::from_env_value("cpu"), Some(AdapterPreference::Cpu));
-        assert_eq!(AdapterPreference::from_env_value(" CPU "), Some(AdapterPreference::Cpu));
-        assert_eq!(AdapterPreference::from_env_value("gpu"), Some(AdapterPreference::HighPerformance));
-        assert_eq!(
-            AdapterPreference::from_env_value("high-performance"),
-            Some(AdapterPreference::HighPerformance)
-        );
-        assert_eq!(AdapterPreference::from_env_value("lavapipe"), None);
-        assert_eq!(AdapterPreference::from_env_value(""), None);
+    fn a_pure_default() {
         assert_eq!(GpuOptions::default().preference, AdapterPreference::HighPerformance);
         assert_eq!(GpuOptions::cpu().preference, AdapterPreference::Cpu);
     }

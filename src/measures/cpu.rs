@@ -41,7 +41,7 @@ fn pixel_error_f64(k: &Intrinsics, pred_from_gt: &DMat4, c: f64, r: f64, z: f64,
 /// `strict`: points landing at or behind the predicted camera (`X̂z ≤ 0`) count as 1 (the official
 /// evaluation does not special-case them; `false` reproduces it). `None` when no pixel has depth.
 /// Panics when the depth image's size differs from `k`'s (a programmer error).
-pub fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
+pub(crate) fn dcre(depth: &DepthImage, k: &Intrinsics, gt: &Pose, pred: &Pose, strict: bool) -> Option<f64> {
     dcre_masked(depth, k, gt, pred, strict, |_| true)
 }
 
@@ -292,7 +292,8 @@ pub fn variance_of_laplacian(image: &ColorImage) -> f64 {
 /// η ("PoseNovelity", docs/measures.md#frame-difficulty (§7)), the exact f64 reference: `min_j DCRE(D, P, P'_j) · √(w²+h²)` in
 /// pixels over all training poses (non-strict DCRE). Slow (one full f64 DCRE per pose): meant for
 /// tests on small images. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
-pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+#[cfg(test)]
+pub(crate) fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     train.iter().filter_map(|p| dcre(depth, k, gt, p, false)).fold(f64::INFINITY, f64::min) * k.diagonal()
 }
 
@@ -304,7 +305,8 @@ pub fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose
 /// lavapipe (BENCHMARKS.md). The same value as [`crate::measures::PoseNovelty`] on
 /// [`crate::measures::DcreBackend::Fast`]. `f64::INFINITY` when `train` is empty or the depth has
 /// no valid pixel.
-pub fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+#[cfg(test)]
+pub(crate) fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     check_size(depth.width, depth.height, k);
     train
         .par_iter()

@@ -1,6 +1,8 @@
 //! The benchmark's measures (docs/README.md §4–§7, §9): DCRE, pose errors, scene change, frame difficulty,
 //! object re-localization. Each GPU measure has an f64 CPU reference computed from its own formulas
-//! in [`cpu`].
+//! (`measures/cpu.rs`): DCRE's and η's are the [`DcreBackend::Reference`] of [`DcreScorer`] and
+//! [`PoseNovelty`]; those without a front-door backend are public here: [`change()`] (ρ, ζ of two
+//! frames), [`variance_of_laplacian`] (σ) and the approximate η [`pose_novelty_approx`].
 //!
 //! DCRE has one front door, [`DcreScorer`], with a [`DcreBackend`] (f64 reference, f32 CPU kernel,
 //! GPU shader); [`DcreBackend::auto`] picks the shader on a real GPU and the CPU kernel on a CPU
@@ -9,7 +11,7 @@
 //! backend. [`DcreMapper`] gives the per-pixel map ([`DcreMap`]) on the same backends.
 
 mod change;
-pub mod cpu;
+pub(crate) mod cpu;
 mod dcre;
 mod dcre_map;
 mod difficulty;
@@ -27,7 +29,7 @@ pub(crate) use difficulty::variance_of_laplacian_cpu;
 
 pub use self::{
     change::{Change, ChangeMeasures},
-    cpu::ApproxOptions,
+    cpu::{change, pose_novelty_approx, variance_of_laplacian, ApproxOptions},
     dcre::{DcreItem, DcreOptions, DepthSource, ReduceStrategy},
     dcre_map::{DcreMap, DcreMapper},
     difficulty::VarianceOfLaplacian,

@@ -22,15 +22,8 @@ pub struct PoseNovelty {
 }
 
 impl PoseNovelty {
-    /// On the GPU backend ([`DcreBackend::Gpu`]), non-strict as the definition.
-    pub fn new(gpu: &Gpu, strategy: ReduceStrategy) -> Self {
-        PoseNovelty {
-            scorer: DcreScorer::new(Some(gpu), DcreBackend::Gpu, DcreOptions { strict: false, strategy })
-                .expect("the gpu backend with a Gpu"),
-        }
-    }
-
-    /// On `backend` (e.g. [`DcreBackend::auto`]); `gpu` as [`DcreScorer::new`] needs it.
+    /// On `backend` (e.g. [`DcreBackend::auto`]), non-strict as the definition; `gpu` as
+    /// [`DcreScorer::new`] needs it (an error without it on [`DcreBackend::Gpu`]).
     pub fn with_backend(gpu: Option<&Gpu>, backend: DcreBackend, strategy: ReduceStrategy) -> Result<Self> {
         Ok(PoseNovelty { scorer: DcreScorer::new(gpu, backend, DcreOptions { strict: false, strategy })? })
     }

@@ -15,9 +15,9 @@
 //! most [`RenderOptions::pool_bytes`] of free resources (default 256 MiB; 0 turns reuse off).
 //!
 //! ```no_run
-//! use relocbench::{Gpu, Intrinsics, Model, Pose, Renderer, Targets};
+//! use relocbench::{Gpu, GpuOptions, Intrinsics, Model, Pose, Renderer, Targets};
 //! # fn main() -> relocbench::Result<()> {
-//! let gpu = Gpu::headless()?;
+//! let gpu = Gpu::new(&GpuOptions::default())?;
 //! let renderer = Renderer::new(&gpu, Default::default());
 //! let model = Model::load("scan/mesh.obj")?;
 //! let scene = renderer.upload(&model)?;
@@ -26,12 +26,12 @@
 //! # Ok(()) }
 //! ```
 
-pub mod cpu;
+mod cpu;
 mod cull;
 mod pool;
 mod views;
 
-pub use views::render_views;
+pub use self::{cpu::render as render_reference, views::render_views};
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -182,7 +182,7 @@ impl Frame {
         self.depth.as_ref()
     }
     /// The `R32Uint` instance-id texture, when rendered.
-    pub fn id_texture(&self) -> Option<&wgpu::Texture> {
+    pub(crate) fn id_texture(&self) -> Option<&wgpu::Texture> {
         self.ids.as_ref()
     }
 }
@@ -894,7 +894,7 @@ mod tests {
         );
         let (lo, hi) = model.bounds().expect("a non-empty room");
         let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-        let mut rng = crate::synth::Rng::new(11);
+        let mut rng = crate::synth::rng::Rng::new(11);
         let mut poses = Vec::new();
         while poses.len() < 12 {
             let mut u = || glam::DVec3::new(rng.f64(), rng.f64(), rng.f64());

@@ -429,7 +429,7 @@ mod tests {
             let f: Vec<&str> = stat[stat.rfind(')').unwrap() + 2..].split(' ').collect();
             Duration::from_millis((f[11].parse::<u64>().unwrap() + f[12].parse::<u64>().unwrap()) * 10)
         }
-        let gpu = Gpu::new(&GpuOptions::from_env()).unwrap();
+        let gpu = Gpu::new(&GpuOptions::cpu()).unwrap();
         let r = Renderer::new(&gpu, RenderOptions::default());
         let n = 212u32;
         let mut m = Model::named("wall");

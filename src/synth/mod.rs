@@ -19,7 +19,8 @@
 //!   [`scene_models`] builds every sequence's model of a configuration.
 //! - [`simulate`] runs a simulated re-localizer ([`SimKind`]) on a dataset's frames with ground
 //!   truth, for exercising the evaluation.
-//! - [`Rng`] is the crate's seeded PRNG, the one every random stream of the generator is drawn from.
+//! - Every random stream of the generator is drawn from the crate's seeded PRNG (`rng.rs`,
+//!   crate-private; the tests compile the same file).
 //!
 //! # What it generates
 //!
@@ -65,7 +66,7 @@ mod config;
 pub(crate) mod effects;
 mod plan;
 mod relocalizers;
-mod rng;
+pub(crate) mod rng;
 pub(crate) mod scene;
 mod sheet;
 pub(crate) mod textures;
@@ -81,7 +82,6 @@ use crate::model::Model;
 pub use self::{
     config::{SynthConfig, SynthSize, SynthSummary},
     relocalizers::{simulate, SimKind},
-    rng::Rng,
     sheet::write_contact_sheet,
     writer::generate_on,
 };

@@ -8,21 +8,12 @@
 /// from one seed by label (`"scene/seq01"`, `"trajectory/seq01_02"`, …), so adding a stream never
 /// shifts another. The same seed gives the same sequence on every platform.
 ///
-/// ```
-/// use relocbench::synth::Rng;
-///
-/// let mut rng = Rng::new(7);
-/// let u = rng.f64(); // uniform in [0, 1)
-/// let x = rng.range(-2.0, 2.0); // uniform in [-2, 2)
-/// let z = rng.normal(); // standard normal
-/// let bits = rng.next_u64(); // 64 random bits
-/// assert!((0.0..1.0).contains(&u) && (-2.0..2.0).contains(&x) && z.is_finite());
-/// assert_eq!(Rng::new(7).next_u64(), Rng::new(7).next_u64());
-/// assert_ne!(Rng::stream(7, "a").next_u64(), Rng::stream(7, "b").next_u64());
-/// # let _ = bits;
-/// ```
+/// Crate-private: the generator's randomness is not a benchmark capability. The tests and the
+/// analysis bench draw their seeded cases from this same file, compiled into them with
+/// `#[path = "…/src/synth/rng.rs"] mod rng;` (one implementation, no copy), so this file imports
+/// nothing from the crate.
 #[derive(Clone, Debug)]
-pub struct Rng {
+pub(crate) struct Rng {
     s: [u64; 4],
 }
 
@@ -53,18 +44,18 @@ pub(crate) fn derive_index(seed: u64, index: u64) -> u64 {
 
 impl Rng {
     /// A generator for `seed`.
-    pub fn new(seed: u64) -> Rng {
+    pub(crate) fn new(seed: u64) -> Rng {
         let mut x = seed;
         Rng { s: [splitmix(&mut x), splitmix(&mut x), splitmix(&mut x), splitmix(&mut x)] }
     }
 
     /// A generator for the stream `label` of `seed` (independent of other labels).
-    pub fn stream(seed: u64, label: &str) -> Rng {
+    pub(crate) fn stream(seed: u64, label: &str) -> Rng {
         Rng::new(derive(seed, label))
     }
 
     /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
         let t = self.s[1] << 17;
         self.s[2] ^= self.s[0];
@@ -77,34 +68,34 @@ impl Rng {
     }
 
     /// Uniform in `[0, 1)`.
-    pub fn f64(&mut self) -> f64 {
+    pub(crate) fn f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
     /// Uniform in `[lo, hi)`.
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+    pub(crate) fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.f64()
     }
 
     /// Uniform integer in `[0, n)`, for `0 < n ≤ 2³²`.
-    pub fn below(&mut self, n: usize) -> usize {
+    pub(crate) fn below(&mut self, n: usize) -> usize {
         (((self.next_u64() >> 32) * n as u64) >> 32) as usize
     }
 
     /// True with probability `p`.
-    pub fn chance(&mut self, p: f64) -> bool {
+    pub(crate) fn chance(&mut self, p: f64) -> bool {
         self.f64() < p
     }
 
     /// Standard normal (Box–Muller).
-    pub fn normal(&mut self) -> f64 {
+    pub(crate) fn normal(&mut self) -> f64 {
         let u = self.f64().max(1e-300);
         let v = self.f64();
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }
 
     /// One element of a non-empty slice.
-    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
+    pub(crate) fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
         &items[self.below(items.len())]
     }
 }

@@ -4,6 +4,7 @@
 use std::sync::OnceLock;
 
 use relocbench::glam::{DQuat, DVec3, Vec2, Vec3};
+use relocbench::measures::{DcreBackend, DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy};
 use relocbench::{DepthImage, Gpu, GpuOptions, Image, Intrinsics, Model, Pose};
 
 /// The test device: lavapipe when present (deterministic), else whatever adapter exists.
@@ -13,6 +14,38 @@ pub fn gpu() -> &'static Gpu {
         Ok(g) => g,
         Err(e) => panic!("tests need a Vulkan adapter: {e}"),
     })
+}
+
+/// DCRE of one prediction on the f64 reference backend ([`DcreBackend::Reference`]: the plain f64
+/// loop of docs/measures.md#dcre), through the front door, built without a GPU. `None` when no
+/// pixel has depth.
+pub fn reference_dcre(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    strict: bool,
+) -> Option<f64> {
+    let scorer =
+        DcreScorer::new(None, DcreBackend::Reference, DcreOptions { strict, ..Default::default() }).unwrap();
+    scorer.score(DepthSource::Image(depth), k, gt, std::slice::from_ref(pred)).unwrap()[0]
+}
+
+/// η on the f64 reference backend: the brute force `min_j DCRE(D, P, P'_j) · √(w²+h²)` in f64 over
+/// every training pose ([`PoseNovelty`] on [`DcreBackend::Reference`]). `f64::INFINITY` for no
+/// training pose or no valid pixel.
+pub fn reference_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+    let nov = PoseNovelty::with_backend(None, DcreBackend::Reference, ReduceStrategy::Auto).unwrap();
+    nov.exact(DepthSource::Image(depth), k, gt, train).unwrap()
+}
+
+/// η by brute force in the f32 CPU kernel's arithmetic: non-strict DCRE of **every** training pose on
+/// [`DcreBackend::Fast`] (one [`DcreScorer::score`] call, no pruning), the minimum times the
+/// diagonal. What the pruned searches must equal bit for bit.
+pub fn brute_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+    let scorer = DcreScorer::new(None, DcreBackend::Fast, DcreOptions::default()).unwrap();
+    let all = scorer.score(DepthSource::Image(depth), k, gt, train).unwrap();
+    all.into_iter().flatten().fold(f64::INFINITY, f64::min) * k.diagonal()
 }
 
 /// A quad (two triangles) with corners `a, b, c, d` (in order around the quad), uvs on the unit
@@ -67,19 +100,25 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
     }
 }
 
-/// The crate's seeded PRNG ([`relocbench::synth::Rng`]) for seeded "random" test cases, wrapped so
+/// The crate's seeded PRNG, crate-private in the library, compiled here from its one source file
+/// (issue 9 item 7: one seeded PRNG for the crate and its tests; `src/synth/rng.rs` imports
+/// nothing from the crate, so it builds on its own).
+#[path = "../../src/synth/rng.rs"]
+mod rng;
+
+/// The crate's seeded PRNG (`src/synth/rng.rs`) for seeded "random" test cases, wrapped so
 /// that test files can add their own helpers in `impl Rng` blocks. Build one with `Rng(seed)`;
 /// every method of the crate's generator (`f64`, `range`, `normal`, `next_u64`, `below`, …) is
 /// reachable through `Deref`.
-pub struct Rng {
-    inner: relocbench::synth::Rng,
+pub(crate) struct Rng {
+    inner: rng::Rng,
 }
 
-/// The test PRNG for `seed`: `relocbench::synth::Rng::new(seed)`, spelled like the tuple
+/// The test PRNG for `seed`: the crate's `Rng::new(seed)`, spelled like the tuple
 /// constructor the test files use.
 #[allow(non_snake_case)]
-pub fn Rng(seed: u64) -> Rng {
-    Rng { inner: relocbench::synth::Rng::new(seed) }
+pub(crate) fn Rng(seed: u64) -> Rng {
+    Rng { inner: rng::Rng::new(seed) }
 }
 
 impl Rng {
@@ -121,7 +160,7 @@ pub fn intrinsics(w: u32, h: u32) -> Intrinsics {
 }
 
 impl std::ops::Deref for Rng {
-    type Target = relocbench::synth::Rng;
+    type Target = rng::Rng;
     fn deref(&self) -> &Self::Target {
         &self.inner
     }
