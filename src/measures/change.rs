@@ -1,5 +1,5 @@
 //! Scene change measures (docs/measures.md#scene-change (§6)) between a rescan render and a reference render from one pose,
-//! on the GPU (`shaders/change.wgsl`); the f64 reference is [`crate::measures::cpu::change`].
+//! on the GPU (`shaders/change.wgsl`); the f64 reference is [`crate::measures::change`].
 //!
 //! With `I, I'` the colour images (R, G, B as integers 0–255, alpha ignored), `N` pixels, `μ_c`
 //! per-channel means, sums over all pixels and the three channels:

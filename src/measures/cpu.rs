@@ -348,7 +348,7 @@ impl Default for ApproxOptions {
 ///
 /// Error against the exact value is measured in `tests/measures_difficulty.rs`
 /// (`approximate_pose_novelty_error`) and `benches/measures.rs`. With `refine` the result is `≥`
-/// the exact [`pose_novelty`]; it is larger when pruning dropped the true minimum.
+/// the exact η (the f64 reference `pose_novelty`); it is larger when pruning dropped the true minimum.
 /// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
 pub fn pose_novelty_approx(
     depth: &DepthImage,

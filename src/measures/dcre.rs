@@ -6,7 +6,7 @@
 //! and ±inf → 1 (and, in strict mode, `X̂z ≤ 0` → 1). `DCRE = mean e(u)`, dimensionless in
 //! `[0, 1]`; `None` when no pixel has depth. Rows are summed in f32, an item's rows with a
 //! compensated f32 sum, the two words added in f64 on the host. The f64 reference is
-//! [`crate::measures::cpu::dcre`]; the front door over all backends is
+//! `cpu::dcre`; the front door over all backends is
 //! [`crate::measures::DcreScorer`].
 
 use std::collections::HashMap;

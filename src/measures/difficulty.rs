@@ -1,5 +1,5 @@
 //! Frame difficulty (docs/measures.md#frame-difficulty (§7)): σ, the variance of the Laplacian, on the GPU
-//! (`shaders/laplacian.wgsl`; f64 reference [`crate::measures::cpu::variance_of_laplacian`]).
+//! (`shaders/laplacian.wgsl`; f64 reference [`crate::measures::variance_of_laplacian`]).
 //! The context volume ν is [`crate::measures::context_volume`], the pose novelty η
 //! [`crate::measures::PoseNovelty`].
 
@@ -116,7 +116,7 @@ impl VarianceOfLaplacian {
 }
 
 /// σ on the CPU with the same bits as the f64 reference
-/// [`crate::measures::cpu::variance_of_laplacian`], several times faster: the Laplacian of the
+/// [`crate::measures::variance_of_laplacian`], several times faster: the Laplacian of the
 /// integer gray image is an integer (|L| ≤ 2040), so the reference's f64 values and its first
 /// pass (`Σ L`, exact in f64 for any image under 2^42 pixels) are computed here in integers, with
 /// the reflected borders handled once per row instead of per tap; the second pass is the

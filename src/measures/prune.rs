@@ -1,6 +1,6 @@
 //! Exact pose novelty η by lower-bound pruning (docs/measures.md#frame-difficulty (§7),
 //! docs/scale.md): the same value, bit for bit, as the brute force
-//! [`crate::measures::cpu::pose_novelty_f32`], with far fewer pixel evaluations.
+//! `cpu::pose_novelty_f32`, with far fewer pixel evaluations.
 //!
 //! Every pixel error `e(u)` is in `[0, 1]`, so the sum of `e` over any subset of a candidate's
 //! pixels is a lower bound on the candidate's full sum, hence (divided by the valid count, which
@@ -53,7 +53,7 @@ const U64: f64 = f64::EPSILON / 2.0;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NoveltySearch {
     /// η in pixels: `min_j DCRE(D, P, P'_j) · √(w²+h²)`, bit-identical to
-    /// [`crate::measures::cpu::pose_novelty_f32`]. `f64::INFINITY` when there are no training
+    /// `cpu::pose_novelty_f32`. `f64::INFINITY` when there are no training
     /// poses or the depth has no valid pixel.
     pub eta: f64,
     /// Index in the training poses of a pose attaining the minimum (the lowest such index among

@@ -4,7 +4,7 @@
 //!
 //! | backend | arithmetic | where the depth goes |
 //! |---|---|---|
-//! | [`DcreBackend::Reference`] | f64, [`crate::measures::cpu::dcre`] | a texture is read back once |
+//! | [`DcreBackend::Reference`] | f64, `cpu::dcre` | a texture is read back once |
 //! | [`DcreBackend::Fast`] | f32 (the public evaluation's), vectorized CPU kernel | PNG bytes are read in place; a texture is read back once |
 //! | [`DcreBackend::Gpu`] | f32, `shaders/dcre.wgsl` | a texture stays on the GPU; only `(sum, count)` per pose comes back |
 //!
@@ -25,7 +25,7 @@ use crate::measures::fast::{self, Simd};
 /// Which implementation computes DCRE.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum DcreBackend {
-    /// The f64 CPU reference of docs/measures.md#dcre (§4) ([`crate::measures::cpu::dcre`]): a plain loop, slow, the
+    /// The f64 CPU reference of docs/measures.md#dcre (§4) (`cpu::dcre`): a plain loop, slow, the
     /// ground truth the other two are tested against.
     Reference,
     /// The f32 CPU kernel with the public evaluation's f32 semantics: vectorized (AVX2 when the CPU

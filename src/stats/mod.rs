@@ -83,7 +83,7 @@ use crate::render::{GpuModel, Renderer, Targets};
 #[derive(Clone, Debug)]
 pub struct StatsOptions {
     /// Approximate pose novelty `η` on the CPU with these options
-    /// ([`cpu::pose_novelty_approx`], never below the exact value) instead of computing it
+    /// ([`crate::measures::pose_novelty_approx`], never below the exact value) instead of computing it
     /// exactly. `None` (the default): exact.
     pub approx_novelty: Option<ApproxOptions>,
     /// Pixel stride of the context volume `ν` (default 2; strides 2 and 4 stay within 1% of the
@@ -249,7 +249,7 @@ impl<'d> Statistics<'d> {
             Some(o) => {
                 let note = out.with_extension("approx-novelty.txt");
                 let text = format!(
-                    "PoseNovelity in {} is APPROXIMATE: {o:?} (relocbench::measures::cpu::pose_novelty_approx; never below the exact value)\n",
+                    "PoseNovelity in {} is APPROXIMATE: {o:?} (relocbench::measures::pose_novelty_approx; never below the exact value)\n",
                     out.display(),
                 );
                 crate::output::write_atomic_bytes(&note, text.as_bytes())?;

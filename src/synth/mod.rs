@@ -45,7 +45,7 @@
 //! `README.synth.txt` (seed, frame spacing, sequence lengths).
 //!
 //! Determinism: the same [`SynthConfig`] gives byte-identical files on the same device and
-//! driver (all randomness comes from [`Rng`] streams derived from the seed; lavapipe rasterises
+//! driver (all randomness comes from the crate's PRNG, in streams derived from the seed; lavapipe rasterises
 //! deterministically). Different GPUs may differ in the last bit of a depth value.
 //!
 //! ```no_run
