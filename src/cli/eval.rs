@@ -23,6 +23,27 @@ pub(crate) struct EvalArgs {
     pub(crate) report: Option<usize>,
 }
 
+/// Reads one prediction file per method ([`Predictions::read`]); the method names (file stems) must
+/// be distinct, since they name the methods' outputs: the second file whose stem repeats an
+/// earlier one is an input error naming it.
+fn read_predictions(paths: &[PathBuf], options: ParseOptions) -> CliResult<Vec<Predictions>> {
+    let mut out: Vec<Predictions> = Vec::with_capacity(paths.len());
+    for path in paths {
+        let p = lib(Predictions::read(path, options))?;
+        if out.iter().any(|q| q.method == p.method) {
+            return lib(Err(relocbench::Error::Invalid {
+                what: path.display().to_string(),
+                message: format!(
+                    "method name `{}` (the file stem) is used by two prediction files; rename one",
+                    p.method
+                ),
+            }));
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
 /// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
 pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
@@ -32,7 +53,7 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     if let Some(path) = &args.scan_ids {
         data = lib(data.with_scan_ids(path))?;
     }
-    let preds = lib(Predictions::read_all(&args.predictions, ParseOptions { lenient: args.lenient }))?;
+    let preds = read_predictions(&args.predictions, ParseOptions { lenient: args.lenient })?;
     for (path, p) in args.predictions.iter().zip(&preds) {
         ui.note(format!("{}: {} predictions ({} valid)", path.display(), p.poses.len(), p.valid_count()));
     }

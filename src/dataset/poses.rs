@@ -106,30 +106,6 @@ impl Predictions {
         read_pose_lines(path.as_ref(), options, false)
     }
 
-    /// Reads one prediction file per method ([`Predictions::read`]); the method names (file stems)
-    /// must be distinct, since they name the methods' outputs.
-    ///
-    /// Errors: the first file that cannot be read or parsed; [`Error::Invalid`] naming the second
-    /// file whose stem repeats an earlier one.
-    pub fn read_all<P: AsRef<Path>>(paths: &[P], options: ParseOptions) -> Result<Vec<Predictions>> {
-        let mut out: Vec<Predictions> = Vec::with_capacity(paths.len());
-        for path in paths {
-            let path = path.as_ref();
-            let p = Predictions::read(path, options)?;
-            if out.iter().any(|q| q.method == p.method) {
-                return Err(Error::invalid(
-                    path.display().to_string(),
-                    format!(
-                        "method name `{}` (the file stem) is used by two prediction files; rename one",
-                        p.method
-                    ),
-                ));
-            }
-            out.push(p);
-        }
-        Ok(out)
-    }
-
     /// Parses prediction text; `path` is used in messages only.
     pub fn parse(
         text: &str,
