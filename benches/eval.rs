@@ -18,14 +18,14 @@ use std::path::PathBuf;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalFrame, EvalOptions, Evaluation};
-use relocbench::glam::{DMat4, DQuat, DVec3};
+use relocbench::glam::{DMat3, DMat4, DQuat, DVec3};
 use relocbench::{DepthImage, Image, Intrinsics, Pose};
 
 /// z-depth of a box room `[-2,2]×[-1.5,1.5]×[-2,3]` seen from `pose`, millimetre-quantised, with a
 /// hole where a "window" is (depth 0).
 fn room_depth(pose: &Pose, k: &Intrinsics) -> DepthImage {
     let (lo, hi) = (DVec3::new(-2.0, -1.5, -2.0), DVec3::new(2.0, 1.5, 3.0));
-    let r = pose.rotation();
+    let r = DMat3::from_mat4(pose.world_from_camera);
     let c = pose.center();
     let mut d = Image::filled(k.width, k.height, 0.0f32);
     for row in 0..k.height {

@@ -14,7 +14,7 @@ fn small() -> bool {
 
 /// An `n × n` grid of positions on a wavy sheet, textured, ids per 8×8 block.
 fn grid(n: usize) -> Model {
-    let mut m = Model::named("grid");
+    let mut m = Model { name: "grid".into(), ..Default::default() };
     for r in 0..n {
         for c in 0..n {
             let (x, y) = (c as f32 * 0.01, r as f32 * 0.01);
@@ -48,7 +48,7 @@ fn io(c: &mut Criterion) {
     let d = dir();
     let mut g = c.benchmark_group("model_io");
     g.sample_size(10);
-    g.throughput(Throughput::Elements(m.triangle_count() as u64));
+    g.throughput(Throughput::Elements(m.triangles.len() as u64));
     g.bench_function("save_obj", |b| b.iter(|| m.save_obj(&d).unwrap()));
     g.bench_function("save_labels_ply_binary", |b| {
         b.iter(|| m.save_labels_ply(&d.join("labels.ply"), true).unwrap())
@@ -84,9 +84,9 @@ fn join(c: &mut Criterion) {
     labels_model.save_labels_ply(&d.join("labels.ply"), true).unwrap();
     let mut g = c.benchmark_group("label_join");
     g.sample_size(10);
-    g.throughput(Throughput::Elements(m.vertex_count() as u64));
+    g.throughput(Throughput::Elements(m.positions.len() as u64));
     // Through the front door: OBJ parse + labels PLY + the nearest-vertex join (counts differ).
-    g.bench_function(format!("load_obj_nearest_{}k", m.vertex_count() / 1000), |b| {
+    g.bench_function(format!("load_obj_nearest_{}k", m.positions.len() / 1000), |b| {
         b.iter(|| Model::load(d.join("mesh.obj")).unwrap())
     });
     g.finish();

@@ -180,7 +180,7 @@ fn benches(c: &mut Criterion) {
     for backend in [DcreBackend::Fast, DcreBackend::Gpu] {
         let scorer = DcreScorer::new(Some(&f.gpu), backend, DcreOptions::default()).unwrap();
         let src = DepthSource::Image(&f.depth_png);
-        g.bench_function(format!("scorer_{}_png_depth", backend.name()), |b| {
+        g.bench_function(format!("scorer_{backend}_png_depth"), |b| {
             b.iter(|| black_box(scorer.score(src, &f.k, &f.gt, &f.preds[..1]).unwrap()))
         });
     }

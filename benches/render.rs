@@ -24,7 +24,7 @@ fn gpu_options() -> GpuOptions {
 
 /// A wavy textured height field in front of the camera with `2·n²` triangles, filling the view.
 fn wavy_wall(n: u32) -> Model {
-    let mut m = Model::named(format!("wall{n}"));
+    let mut m = Model { name: format!("wall{n}"), ..Default::default() };
     let mut uvs = Vec::new();
     let mut ids = Vec::new();
     for j in 0..=n {

@@ -47,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The f64 CPU reference of the same number: the same front door on another backend.
     let reference = DcreScorer::new(None, DcreBackend::Reference, DcreOptions::default())?;
     let cpu_value = reference.score(DepthSource::Image(depth), &k, &gt, &[pred])?[0];
-    println!("{name} on {}: {} triangles", gpu.describe(), model.triangle_count());
+    println!("{name} on {}: {} triangles", gpu.describe(), model.triangles.len());
     println!("DCRE {gpu_value:?} (GPU) vs {cpu_value:?} (CPU)");
     Ok(())
 }

@@ -90,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(args.get(1).cloned().unwrap_or_else(|| "out/render_views".into()));
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let gpu = Gpu::new(&GpuOptions::default())?;
-    println!("{} triangles on {}", model.triangle_count(), gpu.describe());
+    println!("{} triangles on {}", model.triangles.len(), gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let scene = renderer.upload(&model)?;
     let (lo, hi) = model.bounds().expect("validated");

@@ -216,7 +216,7 @@ impl Pose {
     }
 
     /// The rotation part (upper-left 3×3).
-    pub fn rotation(&self) -> DMat3 {
+    pub(crate) fn rotation(&self) -> DMat3 {
         DMat3::from_mat4(self.world_from_camera)
     }
 

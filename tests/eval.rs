@@ -5,7 +5,7 @@ mod eval_data;
 use eval_data::*;
 use relocbench::dataset::{Dataset, Split};
 use relocbench::dataset::{ParseOptions, Predictions};
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Selection};
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, ProblemCounts, Selection};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::measures::pose_error;
 use relocbench::{DepthImage, Pose};
@@ -73,7 +73,16 @@ fn simulated_methods_score_as_built() {
     assert_eq!(missing.count, 2);
     assert!(missing.examples.iter().any(|e| e.ends_with("no depth PNG for this frame")), "{missing:?}");
     assert!(missing.examples.iter().any(|e| e.ends_with("depth has no valid pixel")), "{missing:?}");
-    assert_eq!(report.methods[0].problems.counts(), s[0].problems);
+    let p = &report.methods[0].problems;
+    let counts = ProblemCounts {
+        unknown_frames: p.unknown_frames.count,
+        duplicates: p.duplicates.count,
+        nan_predictions: p.nan_predictions.count,
+        non_unit_quaternions: p.non_unit_quaternions.count,
+        skipped_lines: p.skipped_lines.count,
+        missing_depth: p.missing_depth.count,
+    };
+    assert_eq!(counts, s[0].problems, "the summary carries the lists' counts");
     // The pool is the caller's choice and does not change the result.
     let opts1 = EvalOptions { depth: DepthMode::Png, threads: Some(1), ..Default::default() };
     let one_thread = Evaluation::new(&data, &Selection::Split(Split::Val), opts1).unwrap();

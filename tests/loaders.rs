@@ -25,7 +25,7 @@ fn write(path: &Path, bytes: impl AsRef<[u8]>) {
 #[track_caller]
 fn load_err(path: &Path, fragments: &[&str]) -> String {
     let e = match Model::load(path) {
-        Ok(m) => panic!("{} loaded ({} vertices) but should fail", path.display(), m.vertex_count()),
+        Ok(m) => panic!("{} loaded ({} vertices) but should fail", path.display(), m.positions.len()),
         Err(e) => e.to_string(),
     };
     let file = path.file_name().unwrap().to_str().unwrap();
@@ -78,12 +78,12 @@ fn seam_model() -> Model {
 /// For each vertex of `a`, the vertex of `b` with the same position and uv.
 #[track_caller]
 fn assert_same_vertices(a: &Model, b: &Model) {
-    assert_eq!(a.vertex_count(), b.vertex_count());
-    assert_eq!(a.triangle_count(), b.triangle_count());
+    assert_eq!(a.positions.len(), b.positions.len());
+    assert_eq!(a.triangles.len(), b.triangles.len());
     let key = |m: &Model, i: usize| (m.positions[i], m.uvs.as_ref().map(|u| u[i]));
-    let map: Vec<usize> = (0..a.vertex_count())
+    let map: Vec<usize> = (0..a.positions.len())
         .map(|i| {
-            (0..b.vertex_count())
+            (0..b.positions.len())
                 .find(|&j| key(b, j) == key(a, i))
                 .unwrap_or_else(|| panic!("vertex {i} {:?} missing", key(a, i)))
         })
@@ -117,8 +117,8 @@ fn obj_mtl_png_labels_round_trip() {
         assert_eq!(back.texture.as_ref().unwrap(), m.texture.as_ref().unwrap());
         // source_index: vertices with the same position share the OBJ position index.
         let src = back.source_index.as_ref().unwrap();
-        for i in 0..back.vertex_count() {
-            for j in 0..back.vertex_count() {
+        for i in 0..back.positions.len() {
+            for j in 0..back.positions.len() {
                 assert_eq!(src[i] == src[j], back.positions[i] == back.positions[j]);
             }
         }
@@ -180,7 +180,7 @@ fn obj_features_negative_indices_polygons_vertex_colours() {
     );
     let m = Model::load(dir.join("a.obj")).unwrap();
     assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
-    assert_eq!(m.vertex_count(), 5, "every position is a vertex, referenced or not");
+    assert_eq!(m.positions.len(), 5, "every position is a vertex, referenced or not");
     assert_eq!(m.colors.as_ref().unwrap()[1], [0, 255, 0, 255]);
     assert_eq!(m.source_index, Some(vec![0, 1, 2, 3, 4]));
 }

@@ -63,7 +63,7 @@ fn identity_is_zero_shift_is_k_over_diagonal_and_holes_are_nan() {
     for backend in [DcreBackend::Reference, DcreBackend::Fast, DcreBackend::Gpu] {
         let m = mapper(backend, false);
         let id = m.map(&depth, &k, &gt, &gt).unwrap();
-        assert_eq!(id.valid_count(), 67 * 45 - 2, "{backend}");
+        assert_eq!(id.image.data.iter().filter(|v| !v.is_nan()).count(), 67 * 45 - 2, "{backend}");
         assert!(id.image.get(3, 4).is_nan() && id.image.get(66, 44).is_nan(), "{backend}: holes not NaN");
         assert!(id.image.data.iter().filter(|v| !v.is_nan()).all(|v| v.abs() <= 1e-6), "{backend}: identity");
         let sh = m.map(&depth, &k, &gt, &pred).unwrap();

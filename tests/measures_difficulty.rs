@@ -182,7 +182,6 @@ fn pose_novelty_exact_gpu_matches_cpu() {
     // The same through each DCRE backend (tolerance 1e-5 · diagonal, bounded by lavapipe for gpu).
     for backend in [DcreBackend::Reference, DcreBackend::Fast, DcreBackend::Gpu] {
         let nov = PoseNovelty::with_backend(Some(gpu()), backend, ReduceStrategy::Auto).unwrap();
-        assert_eq!(nov.backend(), backend);
         let g = nov.exact(DepthSource::Image(&depth), &k, &gt, &train).unwrap();
         assert!((g - exact).abs() <= 1e-5 * k.diagonal(), "{backend:?}: {g} vs {exact}");
         if backend == DcreBackend::Fast {

@@ -229,7 +229,7 @@ fn bad_inputs_are_refused() {
     let mut m = cuboid(Vec3::ZERO, Vec3::ONE, 1, [0; 4]);
     m.positions[3].x = f32::NAN;
     assert!(matches!(r.upload(&m), Err(relocbench::Error::Invalid { .. })));
-    let empty = relocbench::Model::named("empty");
+    let empty = relocbench::Model { name: "empty".into(), ..Default::default() };
     let e = r.upload(&empty).unwrap_err().to_string();
     assert!(e.contains("empty"), "{e}");
     let ok = r.upload(&cuboid(Vec3::ZERO, Vec3::ONE, 1, [0; 4])).unwrap();

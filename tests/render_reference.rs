@@ -10,7 +10,7 @@ use relocbench::render::render_reference;
 use relocbench::{FrameImages, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 fn random_scene(rng: &mut Rng) -> Model {
-    let mut m = Model::named("random");
+    let mut m = Model { name: "random".into(), ..Default::default() };
     for id in 1..=6u32 {
         let c = DVec3::new(rng.range(-1.0, 1.0), rng.range(-0.8, 0.8), rng.range(2.0, 4.0));
         let s = DVec3::new(rng.range(0.1, 0.5), rng.range(0.1, 0.5), rng.range(0.1, 0.5));

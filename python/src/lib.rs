@@ -267,7 +267,7 @@ impl PyModel {
             }
             let v = vertices.as_slice().map_err(|_| contig("vertices"))?;
             let f = faces.as_slice().map_err(|_| contig("faces"))?;
-            let mut m = Model::named(name);
+            let mut m = Model { name, ..Default::default() };
             m.positions = v.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
             m.triangles = f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
             if let Some(uv) = &uv {
@@ -315,12 +315,12 @@ impl PyModel {
 
     #[getter]
     fn vertex_count(&self) -> usize {
-        self.model.vertex_count()
+        self.model.positions.len()
     }
 
     #[getter]
     fn triangle_count(&self) -> usize {
-        self.model.triangle_count()
+        self.model.triangles.len()
     }
 
     #[getter]
@@ -367,8 +367,8 @@ impl PyModel {
         format!(
             "Model({:?}, {} vertices, {} triangles, textured={}, instance_ids={})",
             self.model.name,
-            self.model.vertex_count(),
-            self.model.triangle_count(),
+            self.model.positions.len(),
+            self.model.triangles.len(),
             self.model.texture.is_some(),
             self.model.instance_ids.is_some()
         )
@@ -815,8 +815,8 @@ impl PyReport {
         self.report.problems_text()
     }
     #[getter]
-    fn dcre_backend(&self) -> &'static str {
-        self.report.dcre_backend.name()
+    fn dcre_backend(&self) -> String {
+        self.report.dcre_backend.to_string()
     }
     /// `(frames, Δt, Δθ, DCRE (NaN = unavailable), object relocalized)` of method `i`.
     #[allow(clippy::type_complexity)]

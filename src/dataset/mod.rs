@@ -73,17 +73,6 @@ pub enum Split {
     Test,
 }
 
-impl Split {
-    /// `"train"`, `"val"` or `"test"`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Split::Train => "train",
-            Split::Val => "val",
-            Split::Test => "test",
-        }
-    }
-}
-
 /// One scene of `metadata.json`: its reference, validation and test sequences.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SceneInfo {

@@ -76,8 +76,8 @@ impl MethodProblems {
         ]
     }
 
-    /// The counts alone (as the summary carries them).
-    pub fn counts(&self) -> ProblemCounts {
+    /// The counts alone (as the summary carries them: [`crate::eval::Summary::problems`]).
+    pub(crate) fn counts(&self) -> ProblemCounts {
         ProblemCounts {
             unknown_frames: self.unknown_frames.count,
             duplicates: self.duplicates.count,

@@ -36,11 +36,6 @@ pub struct DcreMap {
 }
 
 impl DcreMap {
-    /// Number of valid (non-NaN) pixels.
-    pub fn valid_count(&self) -> usize {
-        self.image.data.iter().filter(|v| !v.is_nan()).count()
-    }
-
     /// The mean over the valid pixels, summed in f64: the frame's DCRE. `None` without one.
     pub fn mean(&self) -> Option<f64> {
         let (s, n) = self
@@ -281,11 +276,6 @@ impl DcreMapper {
             _ => None,
         };
         Ok(DcreMapper { backend, strict: options.strict, shader })
-    }
-
-    /// The backend it runs.
-    pub fn backend(&self) -> DcreBackend {
-        self.backend
     }
 
     /// The DCRE map of `depth` (rendered or read at `gt`, intrinsics `k`, metres) with `pred` as

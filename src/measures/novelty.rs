@@ -29,7 +29,7 @@ impl PoseNovelty {
     }
 
     /// The backend it runs.
-    pub fn backend(&self) -> DcreBackend {
+    pub(crate) fn backend(&self) -> DcreBackend {
         self.scorer.backend()
     }
 

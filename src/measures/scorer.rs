@@ -49,7 +49,7 @@ impl DcreBackend {
     }
 
     /// `"reference"`, `"fast"` or `"gpu"`.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             DcreBackend::Reference => "reference",
             DcreBackend::Fast => "fast",
@@ -105,7 +105,7 @@ impl DcreScorer {
     }
 
     /// The backend it runs.
-    pub fn backend(&self) -> DcreBackend {
+    pub(crate) fn backend(&self) -> DcreBackend {
         self.backend
     }
 

@@ -37,18 +37,8 @@ pub struct Model {
 
 impl Model {
     /// An empty model with a name.
-    pub fn named(name: impl Into<String>) -> Self {
+    pub(crate) fn named(name: impl Into<String>) -> Self {
         Model { name: name.into(), ..Default::default() }
-    }
-
-    /// Number of vertices.
-    pub fn vertex_count(&self) -> usize {
-        self.positions.len()
-    }
-
-    /// Number of triangles.
-    pub fn triangle_count(&self) -> usize {
-        self.triangles.len()
     }
 
     /// Checks what the renderer relies on: non-empty, finite positions, indices in range, attribute

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use relocbench::glam::{DMat4, DVec3};
+use relocbench::glam::{DMat3, DMat4, DVec3};
 use relocbench::{DepthImage, IdImage, Image, Intrinsics, Pose};
 
 pub const K: Intrinsics = Intrinsics { fx: 60.0, fy: 61.0, cx: 26.5, cy: 47.5, width: 54, height: 96 };
@@ -33,7 +33,7 @@ pub fn pose(i: u32) -> Pose {
 
 /// Analytic depth of the plane `z = 3` seen from `p`, quantised to millimetres as the PNG stores it.
 pub fn plane_depth(p: &Pose) -> DepthImage {
-    let r = p.rotation();
+    let r = DMat3::from_mat4(p.world_from_camera);
     let c = p.center();
     let mut d = Image::filled(K.width, K.height, 0.0f32);
     for row in 0..K.height {
