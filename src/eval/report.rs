@@ -76,8 +76,8 @@ impl MethodProblems {
         ]
     }
 
-    /// The counts alone (as the summary carries them).
-    pub fn counts(&self) -> ProblemCounts {
+    /// The counts alone (as the summary carries them: [`crate::eval::Summary::problems`]).
+    pub(crate) fn counts(&self) -> ProblemCounts {
         ProblemCounts {
             unknown_frames: self.unknown_frames.count,
             duplicates: self.duplicates.count,
@@ -210,11 +210,6 @@ impl MethodReport {
 }
 
 impl Report {
-    /// The summaries, in method order.
-    pub fn summaries(&self) -> Vec<&Summary> {
-        self.methods.iter().map(|m| &m.summary).collect()
-    }
-
     /// The Table 3 rows as an aligned plain-text table (method column first).
     pub fn table_text(&self) -> String {
         let mut rows: Vec<Vec<String>> = vec![std::iter::once("method".to_string())

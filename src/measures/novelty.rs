@@ -2,9 +2,9 @@
 //! DCRE (non-strict, in pixels: DCRE · √(w²+h²)) of the query's depth at its ground-truth pose `P`
 //! with a training pose in place of the prediction. Exact on any [`DcreBackend`]: on
 //! [`DcreBackend::Fast`] and [`DcreBackend::Gpu`] by lower-bound pruning ([`PoseNovelty::search`],
-//! bit-identical to that backend's brute force: [`crate::measures::cpu::pose_novelty_f32`], the
-//! shader over every pose), on [`DcreBackend::Reference`] by brute force through [`DcreScorer`]. The approximate CPU mode is [`crate::measures::cpu::pose_novelty_approx`],
-//! the exact f64 reference [`crate::measures::cpu::pose_novelty`].
+//! bit-identical to that backend's brute force: `cpu::pose_novelty_f32`, the
+//! shader over every pose), on [`DcreBackend::Reference`] by brute force through [`DcreScorer`]. The approximate CPU mode is [`crate::measures::pose_novelty_approx`],
+//! the exact f64 reference `cpu::pose_novelty`.
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::Result;
@@ -22,21 +22,14 @@ pub struct PoseNovelty {
 }
 
 impl PoseNovelty {
-    /// On the GPU backend ([`DcreBackend::Gpu`]), non-strict as the definition.
-    pub fn new(gpu: &Gpu, strategy: ReduceStrategy) -> Self {
-        PoseNovelty {
-            scorer: DcreScorer::new(Some(gpu), DcreBackend::Gpu, DcreOptions { strict: false, strategy })
-                .expect("the gpu backend with a Gpu"),
-        }
-    }
-
-    /// On `backend` (e.g. [`DcreBackend::auto`]); `gpu` as [`DcreScorer::new`] needs it.
+    /// On `backend` (e.g. [`DcreBackend::auto`]), non-strict as the definition; `gpu` as
+    /// [`DcreScorer::new`] needs it (an error without it on [`DcreBackend::Gpu`]).
     pub fn with_backend(gpu: Option<&Gpu>, backend: DcreBackend, strategy: ReduceStrategy) -> Result<Self> {
         Ok(PoseNovelty { scorer: DcreScorer::new(gpu, backend, DcreOptions { strict: false, strategy })? })
     }
 
     /// The backend it runs.
-    pub fn backend(&self) -> DcreBackend {
+    pub(crate) fn backend(&self) -> DcreBackend {
         self.scorer.backend()
     }
 
@@ -57,7 +50,7 @@ impl PoseNovelty {
     ///
     /// On [`DcreBackend::Fast`]: lower-bound pruning over the candidates in a stride-interleaved
     /// pixel order (docs/scale.md), the same value bit for bit as the brute force
-    /// [`crate::measures::cpu::pose_novelty_f32`], about 7–17× fewer pixel evaluations on
+    /// `cpu::pose_novelty_f32`, about 7–17× fewer pixel evaluations on
     /// trajectory-shaped training sets of 5,000 poses. On [`DcreBackend::Gpu`]: the same pruning
     /// over batches of candidates and interleaved rows, one dispatch per pass, bit-identical to
     /// the shader's brute force. On [`DcreBackend::Reference`]: the brute force
