@@ -14,12 +14,11 @@ use relocbench::glam::{DVec3, Vec2, Vec3};
 use relocbench::{Gpu, GpuOptions, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
 /// The bench's device: the default (high-performance) adapter, or the CPU adapter with
-/// `RELOCBENCH_ADAPTER=cpu` (as for the CLI).
+/// `RELOCBENCH_ADAPTER=cpu` (parsed as the CLI parses it).
 fn gpu_options() -> GpuOptions {
-    match std::env::var("RELOCBENCH_ADAPTER") {
-        Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => GpuOptions::cpu(),
-        _ => GpuOptions::default(),
-    }
+    let preference =
+        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
+    GpuOptions { preference, ..Default::default() }
 }
 
 /// A wavy textured height field in front of the camera with `2·n²` triangles, filling the view.

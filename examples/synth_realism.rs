@@ -318,10 +318,9 @@ fn main() -> relocbench::Result<()> {
         }
         Some("sheet") => {
             let data = relocbench::dataset::Dataset::open(args.get(1).expect("sheet DATA OUT.png"))?;
-            let gpu = relocbench::Gpu::new(&match std::env::var("RELOCBENCH_ADAPTER") {
-                Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => relocbench::GpuOptions::cpu(),
-                _ => relocbench::GpuOptions::default(),
-            })?;
+            let preference =
+                std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
+            let gpu = relocbench::Gpu::new(&relocbench::GpuOptions { preference, ..Default::default() })?;
             synth::write_contact_sheet(&gpu, &data, args.get(2).expect("sheet DATA OUT.png").as_ref())
         }
         Some(other) => {

@@ -170,14 +170,13 @@ struct PyGpu {
     gpu: Gpu,
 }
 
-/// The GPU options of `adapter="auto"`: the defaults, or the CPU adapter when
-/// `RELOCBENCH_ADAPTER` is `cpu`, as for the CLI (the library never reads the environment; this
-/// package, a program like the CLI, does).
+/// The GPU options of `adapter="auto"`: the defaults with the preference `RELOCBENCH_ADAPTER`
+/// names, parsed as the CLI parses it (the library never reads the environment; this package,
+/// a program like the CLI, does).
 fn env_gpu_options() -> GpuOptions {
-    match std::env::var("RELOCBENCH_ADAPTER") {
-        Ok(v) if v.trim().eq_ignore_ascii_case("cpu") => GpuOptions::cpu(),
-        _ => GpuOptions::default(),
-    }
+    let preference =
+        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
+    GpuOptions { preference, ..Default::default() }
 }
 
 #[pymethods]

@@ -77,24 +77,12 @@ fn output_failure(path: &Path, source: std::io::Error) -> Failure {
 }
 
 /// The GPU options of every command: the library's defaults with the adapter preference
-/// `RELOCBENCH_ADAPTER` names ([`adapter_preference`]; unset or unknown values keep the default).
-/// The CLI reads the environment; the library never does.
+/// `RELOCBENCH_ADAPTER` names (parsed by `AdapterPreference`'s `FromStr`; unset or unknown values
+/// keep the default). The CLI reads the environment; the library never does.
 pub(crate) fn gpu_options() -> relocbench::GpuOptions {
     let preference =
-        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| adapter_preference(&v)).unwrap_or_default();
+        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
     relocbench::GpuOptions { preference, ..Default::default() }
-}
-
-/// The preference a value of `RELOCBENCH_ADAPTER` names: `cpu` → the software adapter, `gpu` or
-/// `high-performance` → the high-performance one (ASCII case and surrounding blanks ignored);
-/// `None` for anything else.
-fn adapter_preference(value: &str) -> Option<relocbench::gpu::AdapterPreference> {
-    use relocbench::gpu::AdapterPreference;
-    match value.trim().to_ascii_lowercase().as_str() {
-        "cpu" => Some(AdapterPreference::Cpu),
-        "gpu" | "high-performance" | "highperformance" => Some(AdapterPreference::HighPerformance),
-        _ => None,
-    }
 }
 
 /// Worker threads of `eval`: twice the available cores (a frame's task waits on its depth PNG
@@ -255,22 +243,5 @@ pub(crate) fn set_runtime_dir() -> Option<std::path::PathBuf> {
 pub(crate) fn remove_runtime_dir(dir: Option<std::path::PathBuf>) {
     if let Some(d) = dir {
         let _ = std::fs::remove_dir_all(d);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use relocbench::gpu::AdapterPreference;
-
-    use super::adapter_preference;
-
-    #[test]
-    fn adapter_preference_of_env_values() {
-        assert_eq!(adapter_preference("cpu"), Some(AdapterPreference::Cpu));
-        assert_eq!(adapter_preference(" CPU "), Some(AdapterPreference::Cpu));
-        assert_eq!(adapter_preference("gpu"), Some(AdapterPreference::HighPerformance));
-        assert_eq!(adapter_preference("high-performance"), Some(AdapterPreference::HighPerformance));
-        assert_eq!(adapter_preference("lavapipe"), None);
-        assert_eq!(adapter_preference(""), None);
     }
 }

@@ -14,6 +14,27 @@ pub enum AdapterPreference {
     Cpu,
 }
 
+/// Parses the adapter names programs accept (the CLI's `RELOCBENCH_ADAPTER`, the Python
+/// package's `adapter=`): `cpu` → [`AdapterPreference::Cpu`], `gpu` or `high-performance` →
+/// [`AdapterPreference::HighPerformance`], ASCII case and surrounding blanks ignored.
+///
+/// ```
+/// use relocbench::gpu::AdapterPreference;
+/// assert_eq!(" CPU ".parse(), Ok(AdapterPreference::Cpu));
+/// assert!("tpu".parse::<AdapterPreference>().is_err());
+/// ```
+impl std::str::FromStr for AdapterPreference {
+    type Err = String;
+
+    fn from_str(value: &str) -> std::result::Result<Self, String> {
+        match value.trim().to_ascii_lowercase().as_str() {
+            "cpu" => Ok(AdapterPreference::Cpu),
+            "gpu" | "high-performance" | "highperformance" => Ok(AdapterPreference::HighPerformance),
+            _ => Err(format!("adapter {value:?}: expected 'cpu', 'gpu' or 'high-performance'")),
+        }
+    }
+}
+
 /// Options for creating a headless [`Gpu`].
 #[derive(Clone, Debug)]
 pub struct GpuOptions {
@@ -185,5 +206,24 @@ mod tests {
     fn a_pure_default() {
         assert_eq!(GpuOptions::default().preference, AdapterPreference::HighPerformance);
         assert_eq!(GpuOptions::cpu().preference, AdapterPreference::Cpu);
+    }
+}
+
+#[cfg(test)]
+mod adapter_name_tests {
+    use super::AdapterPreference;
+
+    fn parse(v: &str) -> Option<AdapterPreference> {
+        v.parse().ok()
+    }
+
+    #[test]
+    fn adapter_preference_of_env_values() {
+        assert_eq!(parse("cpu"), Some(AdapterPreference::Cpu));
+        assert_eq!(parse(" CPU "), Some(AdapterPreference::Cpu));
+        assert_eq!(parse("gpu"), Some(AdapterPreference::HighPerformance));
+        assert_eq!(parse("high-performance"), Some(AdapterPreference::HighPerformance));
+        assert_eq!(parse("lavapipe"), None);
+        assert_eq!(parse(""), None);
     }
 }
