@@ -54,7 +54,7 @@ fn difficulty_measures_span_the_filter_thresholds() {
         }
         let train = ds.reference_of(&seq.name).unwrap();
         let train_poses: Vec<_> = train.frames.iter().map(|f| train.load_pose(f).unwrap()).collect();
-        for f in seq.frames.iter().step_by(2) {
+        for f in seq.frames.iter() {
             let color = ColorImage::load(f.color.as_ref().unwrap()).unwrap();
             vol.push(cpu::variance_of_laplacian(&color));
             let depth = seq.load_depth(f).unwrap();
@@ -72,7 +72,7 @@ fn difficulty_measures_span_the_filter_thresholds() {
         }
     }
     let n = vol.len();
-    assert!(n >= 150, "{n} frames");
+    assert!(n >= 300, "{n} frames");
     let texture_less = fraction(&vol, |v| v <= 33.0);
     let sharp = fraction(&vol, |v| v > 7.2);
     let in_context = fraction(&context, |c| (0.2..=8.0).contains(&c));

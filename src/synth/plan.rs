@@ -128,7 +128,8 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
     // r-th rescans of the scenes, in a seeded order, split [0, 1] into intervals as long as their
     // share of the 30 Hz frames, and each takes its interval's midpoint. So the frames (not only
     // the few pairs) of a split spread over the law, whichever sequence is long.
-    let exposure = |scene: usize, r: usize| -> f64 {
+    // The rescans with `u` below `scene::SAME_LIGHT` are captured in nearly the reference's light.
+    let exposure = |scene: usize, r: usize| -> (f64, bool) {
         let name = |s: usize| format!("seq{:02}_{:02}", s + 1, r + 2);
         let split = if r == 0 { Split::Val } else { Split::Test };
         let mut erng = Rng::stream(config.seed, &format!("exposure/{r}"));
@@ -141,7 +142,7 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
         let total: f64 = weight.iter().sum();
         let at = order.iter().position(|&s| s == scene).expect("the scene has this rescan");
         let u = (weight[..at].iter().sum::<f64>() + 0.5 * weight[at]) / total;
-        scene::exposure_log_ratio(u, brighter[scene])
+        (scene::exposure_log_ratio(u, brighter[scene]), u < scene::SAME_LIGHT)
     };
     let (lo, hi) = config.size.objects();
     let mut scenes: Vec<Scene> = Vec::new();
@@ -160,7 +161,8 @@ pub(super) fn plan(config: &SynthConfig) -> Result<Plan> {
         let mut states = vec![(Split::Train, reference.clone())];
         for r in 0..1 + n_tests {
             let name = format!("{sname}_{:02}", r + 2);
-            let state = scene.rescan(&mut rng, &reference, &name, &mut next_id, exposure(s, r));
+            let (log_exposure, same_light) = exposure(s, r);
+            let state = scene.rescan(&mut rng, &reference, &name, &mut next_id, log_exposure, same_light);
             if r == 0 {
                 info.val = Some(name.clone());
             } else {

@@ -234,7 +234,9 @@ impl Scene {
     /// Derives rescan `name` from the reference state: some objects moved rigidly (always at least
     /// one large one when possible), some removed, a few added, the blanket deformed, the lighting
     /// changed and highlights baked into wall cells. `log_exposure`: the natural log of the ratio
-    /// of the rescan's exposure to the reference's ([`exposure_log_ratio`]).
+    /// of the rescan's exposure to the reference's ([`exposure_log_ratio`]). `same_light`: the
+    /// rescan was captured in nearly the reference's light ([`same_light_as`]: its white balance,
+    /// offset and shading, no highlights of its own; the exposure ratio still applies).
     pub(crate) fn rescan(
         &mut self,
         rng: &mut Rng,
@@ -242,6 +244,7 @@ impl Scene {
         name: &str,
         next_id: &mut u32,
         log_exposure: f64,
+        same_light: bool,
     ) -> ScanState {
         let mut placed = reference.placed.clone();
         let mut moved: Vec<(u32, DMat4)> = Vec::new();
@@ -356,6 +359,13 @@ impl Scene {
             let row = rng.below(self.size.z.ceil() as usize) as u32;
             highlights.push((wall, col, row, SLOT_HIGHLIGHT + k));
         }
+        // (Drawn in every rescan, so that the random stream, and with it what follows, does not
+        // depend on the light.)
+        let (lighting, highlights) = if same_light {
+            (same_light_as(&reference.lighting, &lighting), Vec::new())
+        } else {
+            (lighting, highlights)
+        };
         moved.sort_by_key(|m| m.0);
         removed.sort();
         let recon = Reconstruction::draw(rng, true, self.size * 0.5);
@@ -398,6 +408,25 @@ pub(crate) fn exposure_log_ratio(u: f64, brighter: bool) -> f64 {
         1.35 * m
     } else {
         -m
+    }
+}
+
+/// The share of a split's rescan frames captured in nearly their reference's light: the rescans
+/// whose exposure quantile `u` ([`exposure_log_ratio`]) is below it (so their exposure ratio is
+/// within ÷ 1.42 or × 1.6 too). Real rescans are sometimes taken in the same light as the
+/// reference; these are the frames of NCCOEFF's top decile (RIO10's p90 is 0.83).
+pub(crate) const SAME_LIGHT: f64 = 0.3;
+
+/// A rescan's lighting in nearly its reference's light: `drawn`'s exposure, the reference's
+/// white balance and offset with a quarter of `drawn`'s deviations from neutral, and the
+/// reference's local shading.
+fn same_light_as(reference: &Lighting, drawn: &Lighting) -> Lighting {
+    Lighting {
+        gain: drawn.gain,
+        rgb_gain: std::array::from_fn(|c| reference.rgb_gain[c] * drawn.rgb_gain[c].powf(0.25)),
+        offset: std::array::from_fn(|c| reference.offset[c] + 0.25 * drawn.offset[c]),
+        shading: reference.shading,
+        shading_seed: reference.shading_seed,
     }
 }
 

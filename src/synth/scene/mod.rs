@@ -10,7 +10,7 @@
 
 mod catalogue;
 mod layout;
-pub(crate) use layout::exposure_log_ratio;
+pub(crate) use layout::{exposure_log_ratio, SAME_LIGHT};
 mod mesh;
 pub(crate) mod recon;
 
@@ -122,7 +122,7 @@ mod tests {
             );
             assert!(kinds.iter().any(|k| k.is_large()));
             let mut next = scene.objects.iter().map(|o| o.id).max().unwrap() + 1;
-            let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next, 0.3);
+            let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next, 0.3, false);
             // The rescan's exposure is its reference's times the ratio it was given.
             let ratio = r.lighting.gain as f64 / reference.lighting.gain as f64;
             assert!((ratio - 0.3f64.exp()).abs() < 1e-5, "seed {seed}: exposure ratio {ratio}");
@@ -165,6 +165,38 @@ mod tests {
         for f in laws {
             assert!((0.27..0.37).contains(&f(0.5)), "{}", f(0.5));
             assert!(f(0.85) >= 1.0, "{}", f(0.85));
+        }
+    }
+
+    /// A rescan in the reference's light keeps the reference's shading and (nearly) its white
+    /// balance and offset, bakes no highlights, and still takes its exposure ratio; the objects
+    /// it moves are those of the same rescan in its own light (the random stream does not depend
+    /// on the light). The negative control: in its own light the shading differs.
+    #[test]
+    fn same_light_rescans_keep_the_references_light() {
+        for seed in 0..4 {
+            let rescan = |same: bool| {
+                let mut rng = Rng::new(seed);
+                let (mut scene, reference) = Scene::generate(&mut rng, 18, "seq01_01");
+                let mut next = scene.objects.iter().map(|o| o.id).max().unwrap() + 1;
+                let r = scene.rescan(&mut rng, &reference, "seq01_02", &mut next, -0.1, same);
+                (reference, r)
+            };
+            let (reference, own) = rescan(false);
+            let (_, same) = rescan(true);
+            assert_eq!(own.moved, same.moved);
+            assert_eq!(own.removed, same.removed);
+            assert_eq!(own.recon, same.recon);
+            assert!(!own.highlights.is_empty() && same.highlights.is_empty());
+            let (a, b) = (reference.lighting, same.lighting);
+            assert!(((b.gain / a.gain) as f64 - (-0.1f64).exp()).abs() < 1e-5);
+            assert_eq!((a.shading, a.shading_seed), (b.shading, b.shading_seed));
+            assert_ne!(own.lighting.shading_seed, a.shading_seed);
+            for c in 0..3 {
+                // White balance within 4σ of the reference's (σ 0.07 / 4), offset within ±5 / 4 levels.
+                assert!((b.rgb_gain[c] / a.rgb_gain[c]).ln().abs() < 0.07, "{b:?} vs {a:?}");
+                assert!((b.offset[c] - a.offset[c]).abs() <= 1.25 + 1e-6, "{b:?} vs {a:?}");
+            }
         }
     }
 }

@@ -47,7 +47,7 @@ impl Reconstruction {
         let misalignment = if rescan {
             let t = DVec3::new(rng.normal(), rng.normal(), rng.normal() * 0.5) * 0.015;
             let axis = DVec3::new(rng.normal() * 0.3, rng.normal() * 0.3, 1.0).normalize();
-            let angle = rng.normal() * 0.7f64.to_radians();
+            let angle = rng.normal() * 0.5f64.to_radians();
             DMat4::from_translation(centre + t)
                 * DMat4::from_axis_angle(axis, angle)
                 * DMat4::from_translation(-centre)
