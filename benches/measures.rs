@@ -16,25 +16,11 @@ use relocbench::measures::{
     context_volume, pose_novelty_approx, variance_of_laplacian, ApproxOptions, Change, DcreBackend, DcreItem,
     DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
-use relocbench::{
-    DepthImage, Gpu, GpuModel, GpuOptions, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets,
-};
+use relocbench::{DepthImage, Gpu, GpuModel, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
-/// The bench's device: the default (high-performance) adapter, or the CPU adapter with
-/// `RELOCBENCH_ADAPTER=cpu` (parsed as the CLI parses it).
-fn gpu_options() -> GpuOptions {
-    let preference =
-        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
-    GpuOptions { preference, ..Default::default() }
-}
-
-/// η by brute force in the f32 CPU kernel: non-strict DCRE of every training pose on
-/// [`DcreBackend::Fast`] (no pruning), the minimum times the diagonal.
-fn brute_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
-    let scorer = DcreScorer::new(None, DcreBackend::Fast, DcreOptions::default()).expect("a CPU backend");
-    let all = scorer.score(DepthSource::Image(depth), k, gt, train).expect("depth of the intrinsics' size");
-    all.into_iter().flatten().fold(f64::INFINITY, f64::min) * k.diagonal()
-}
+/// The tests' shared helpers (device options, the brute-force η), compiled from their one file.
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 fn quick() -> bool {
     std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some_and(|v| v != "0")
@@ -115,7 +101,7 @@ struct Fixture {
 }
 
 fn fixture() -> Fixture {
-    let gpu = Gpu::new(&gpu_options()).expect("a GPU adapter");
+    let gpu = Gpu::new(&common::env_gpu_options()).expect("a GPU adapter");
     eprintln!("device: {}", gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let reference = renderer.upload(&room(Vec3::ZERO)).unwrap();
@@ -268,7 +254,7 @@ fn benches(c: &mut Criterion) {
     let exact_nov = PoseNovelty::with_backend(Some(&f.gpu), DcreBackend::Gpu, ReduceStrategy::Auto).unwrap();
     let exact = exact_nov.exact(DepthSource::Texture(tex), &f.k, &f.gt, train).unwrap();
     let approx = pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default());
-    let exact_cpu = brute_novelty_f32(&f.depth_png, &f.k, &f.gt, train);
+    let exact_cpu = common::brute_novelty_f32(&f.depth_png, &f.k, &f.gt, train);
     eprintln!(
         "pose novelty over {} poses: exact GPU {exact:.3} px, exact CPU f32 {exact_cpu:.3} px, approx {approx:.3} px",
         train.len()
@@ -284,7 +270,7 @@ fn benches(c: &mut Criterion) {
         });
     }
     g.bench_function("cpu_exact_f32_512_poses", |b| {
-        b.iter(|| black_box(brute_novelty_f32(&f.depth_png, &f.k, &f.gt, train)))
+        b.iter(|| black_box(common::brute_novelty_f32(&f.depth_png, &f.k, &f.gt, train)))
     });
     g.bench_function("cpu_approx_512_poses", |b| {
         b.iter(|| black_box(pose_novelty_approx(&f.depth_png, &f.k, &f.gt, train, &ApproxOptions::default())))
@@ -332,7 +318,7 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
             let train: Vec<Pose> = (0..n).map(|i| scan_pose(i as f64 * 7.0 / n as f64, 0.0)).collect();
             let hint = nov.search(&depth, &f.k, &previous, &train, None).unwrap().best;
             let s = nov.search(&depth, &f.k, &gt, &train, hint).unwrap();
-            let brute = brute_novelty_f32(&depth, &f.k, &gt, &train);
+            let brute = common::brute_novelty_f32(&depth, &f.k, &gt, &train);
             assert_eq!(s.eta.to_bits(), brute.to_bits(), "pruned η differs from the brute force");
             let approx = pose_novelty_approx(&depth, &f.k, &gt, &train, &ApproxOptions::default());
             eprintln!(
@@ -344,7 +330,7 @@ fn trajectory_novelty(c: &mut Criterion, f: &Fixture) {
                 (approx / s.eta - 1.0) * 100.0
             );
             g.bench_function(format!("brute_{n}_poses_{cm}cm"), |b| {
-                b.iter(|| black_box(brute_novelty_f32(&depth, &f.k, &gt, &train)))
+                b.iter(|| black_box(common::brute_novelty_f32(&depth, &f.k, &gt, &train)))
             });
             g.bench_function(format!("pruned_{n}_poses_{cm}cm"), |b| {
                 b.iter(|| black_box(nov.search(&depth, &f.k, &gt, &train, hint).unwrap()))

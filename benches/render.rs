@@ -11,15 +11,11 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use relocbench::glam::{DVec3, Vec2, Vec3};
-use relocbench::{Gpu, GpuOptions, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
+use relocbench::{Gpu, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
-/// The bench's device: the default (high-performance) adapter, or the CPU adapter with
-/// `RELOCBENCH_ADAPTER=cpu` (parsed as the CLI parses it).
-fn gpu_options() -> GpuOptions {
-    let preference =
-        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
-    GpuOptions { preference, ..Default::default() }
-}
+/// The tests' shared helpers (here: the device options), compiled from their one file.
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 /// A wavy textured height field in front of the camera with `2·n²` triangles, filling the view.
 fn wavy_wall(n: u32) -> Model {
@@ -65,7 +61,7 @@ fn poses(count: usize) -> Vec<Pose> {
 
 fn bench(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&gpu_options()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&common::env_gpu_options()).expect("a Vulkan adapter");
     eprintln!("render bench on {}", gpu.describe());
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let k = Intrinsics::RIO10;
@@ -134,7 +130,7 @@ fn process_cpu_time() -> Duration {
 
 fn batches(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&gpu_options()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&common::env_gpu_options()).expect("a Vulkan adapter");
     // Two renderers on one device: reuse on (the default bound) and off (every frame allocates
     // its targets and staging buffers, as before the pool).
     let pooled = Renderer::new(&gpu, RenderOptions::default());
@@ -188,7 +184,7 @@ fn batches(c: &mut Criterion) {
 /// targets and for each alone.
 fn synth_room(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
-    let gpu = Gpu::new(&gpu_options()).expect("a Vulkan adapter");
+    let gpu = Gpu::new(&common::env_gpu_options()).expect("a Vulkan adapter");
     let renderer = Renderer::new(&gpu, RenderOptions::default());
     let config = relocbench::synth::SynthConfig {
         seed: 1,

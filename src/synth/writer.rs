@@ -396,8 +396,13 @@ mod tests {
     }
 
     /// Median thread-CPU milliseconds of `f` over 9 runs.
-    fn median_ms(mut f: impl FnMut()) -> f64 {
-        let mut t: Vec<f64> = (0..9)
+    fn median_ms(f: impl FnMut()) -> f64 {
+        median_ms_of(9, f)
+    }
+
+    /// The median thread-CPU time of `runs` calls of `f`, ms.
+    fn median_ms_of(runs: usize, mut f: impl FnMut()) -> f64 {
+        let mut t: Vec<f64> = (0..runs)
             .map(|_| {
                 let s = cpu_ns();
                 f();
@@ -405,7 +410,7 @@ mod tests {
             })
             .collect();
         t.sort_by(f64::total_cmp);
-        t[4]
+        t[runs / 2]
     }
 
     /// Per-stage timings of one frame of a generated `small` dataset (seed 1) at
@@ -426,15 +431,9 @@ mod tests {
         let texture = crate::image::ColorImage::load(&atlas).unwrap();
         println!("atlas as in the dataset: {} KB", std::fs::metadata(&atlas).unwrap().len() / 1000);
         for level in [1u8, 2, 3] {
-            let mut t = [0.0; 3];
-            for t in &mut t {
-                let s = cpu_ns();
-                write_texture_png_with(&tmp.join("t.png"), &texture, level).unwrap();
-                *t = (cpu_ns() - s) as f64 * 1e-6;
-            }
-            t.sort_by(f64::total_cmp);
+            let t = median_ms_of(3, || write_texture_png_with(&tmp.join("t.png"), &texture, level).unwrap());
             let size = std::fs::metadata(tmp.join("t.png")).unwrap().len();
-            println!("  atlas zlib {level}: {} KB, encode {:.0} ms (median of 3)", size / 1000, t[1]);
+            println!("  atlas zlib {level}: {} KB, encode {t:.0} ms (median of 3)", size / 1000);
         }
         for i in [5usize, 20, 40] {
             let stem = dir.join(frame_stem(i as u32));

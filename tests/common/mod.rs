@@ -1,4 +1,6 @@
-//! Shared test helpers: one device per test binary (the CPU adapter when present), small meshes.
+//! Shared test helpers: one device per test binary (the CPU adapter when present), small meshes,
+//! the reference measures through the front doors. The benches compile this file too (`#[path]`),
+//! for their device options and the brute-force η.
 #![allow(dead_code)]
 
 use std::sync::OnceLock;
@@ -14,6 +16,14 @@ pub fn gpu() -> &'static Gpu {
         Ok(g) => g,
         Err(e) => panic!("tests need a Vulkan adapter: {e}"),
     })
+}
+
+/// The benches' device options: the default (high-performance) adapter, or the one
+/// `RELOCBENCH_ADAPTER` names (`cpu` for lavapipe), parsed as the CLI parses it.
+pub fn env_gpu_options() -> GpuOptions {
+    let preference =
+        std::env::var("RELOCBENCH_ADAPTER").ok().and_then(|v| v.parse().ok()).unwrap_or_default();
+    GpuOptions { preference, ..Default::default() }
 }
 
 /// DCRE of one prediction on the f64 reference backend ([`DcreBackend::Reference`]: the plain f64
@@ -103,6 +113,8 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
 /// The crate's seeded PRNG, crate-private in the library, compiled here from its one source file
 /// (issue 9 item 7: one seeded PRNG for the crate and its tests; `src/synth/rng.rs` imports
 /// nothing from the crate, so it builds on its own).
+// (`unused_imports`: the harness-less benches that compile this file drop rng's unit test.)
+#[allow(unused_imports)]
 #[path = "../../src/synth/rng.rs"]
 mod rng;
 
