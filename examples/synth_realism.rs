@@ -3,6 +3,8 @@
 //! ```text
 //! # per-frame motion of the 30 Hz trajectories (no rendering; seconds):
 //! cargo run --release --example synth_realism -- trajectories --size full --splits val
+//! # the same figures for seeds 1 to 10, with their mean and spread over the seeds (a minute):
+//! cargo run --release --example synth_realism -- trajectories --size full --splits val --seeds 1-10
 //! # generate a dataset (optionally every n-th frame of the 30 Hz trajectories):
 //! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30 --dense-train
 //! # a rendering-free stand-in for pose novelty (val vs dense train, room-box depth; seconds):
@@ -106,7 +108,7 @@ fn config(args: &[String]) -> SynthConfig {
                         .collect(),
                 )
             }
-            "--dense-train" => {
+            "--dense-train" | "--per-sequence" => {
                 i += 1;
                 continue;
             }
@@ -117,10 +119,13 @@ fn config(args: &[String]) -> SynthConfig {
     c
 }
 
-fn trajectories(c: &SynthConfig) -> relocbench::Result<()> {
+/// The trajectory table's figures of one configuration: p10 / p50 / p90 of step [mm], rotation
+/// [°], pitch [°] and height range [m], in `REAL_MOTION`'s order, and the sequence lengths.
+fn motion_figures(c: &SynthConfig, per_sequence: bool) -> relocbench::Result<([[f64; 3]; 4], Vec<f64>)> {
     let seqs = synth::trajectories(c)?;
     let (mut step, mut rot, mut pitch, mut range, mut lengths) = (vec![], vec![], vec![], vec![], vec![]);
-    for (_, _, poses) in &seqs {
+    for (name, _, poses) in &seqs {
+        let (s0, r0, p0) = (step.len(), rot.len(), pitch.len());
         for w in poses.windows(2) {
             step.push((w[1].center() - w[0].center()).length() * 1000.0);
             let rel = w[0].world_from_camera.inverse() * w[1].world_from_camera;
@@ -134,19 +139,41 @@ fn trajectories(c: &SynthConfig) -> relocbench::Result<()> {
         let z: Vec<f64> = poses.iter().map(|p| p.center().z).collect();
         range.push(z.iter().copied().fold(f64::MIN, f64::max) - z.iter().copied().fold(f64::MAX, f64::min));
         lengths.push(poses.len() as f64);
+        if per_sequence {
+            println!(
+                "{name}: {} frames, step {} mm, rotation {} °, pitch {} °, height range {:.3} m",
+                poses.len(),
+                fmt3(q3(&step[s0..])),
+                fmt3(q3(&rot[r0..])),
+                fmt3(q3(&pitch[p0..])),
+                range.last().unwrap()
+            );
+        }
     }
+    Ok(([q3(&step), q3(&rot), q3(&pitch), q3(&range)], lengths))
+}
+
+/// Issue 11's band for a trajectory figure: p50 within 25% of RIO10's, p10 and p90 within 40%.
+fn motion_band(real: f64, quantile: usize) -> (f64, f64) {
+    let w = if quantile == 1 { 0.25 } else { 0.4 };
+    let (a, b) = (real * (1.0 - w), real * (1.0 + w));
+    (a.min(b), a.max(b))
+}
+
+fn trajectories(c: &SynthConfig, per_sequence: bool) -> relocbench::Result<()> {
+    let (figures, lengths) = motion_figures(c, per_sequence)?;
     println!(
         "Trajectories at 30 Hz, seed {}, size {:?}, splits {:?}: {} sequences, {} frames (written: every {}-th)\n",
         c.seed,
         c.size,
         c.splits,
-        seqs.len(),
+        lengths.len(),
         lengths.iter().sum::<f64>(),
         c.stride()
     );
     println!("| | RIO10 val, p10 / p50 / p90 | generated, p10 / p50 / p90 |\n|---|---|---|");
-    for ((name, unit, a, b, cc), v) in REAL_MOTION.iter().zip([&step, &rot, &pitch, &range]) {
-        println!("| {name} [{unit}] | {} | {} |", fmt3([*a, *b, *cc]), fmt3(q3(v)));
+    for ((name, unit, a, b, cc), q) in REAL_MOTION.iter().zip(figures) {
+        println!("| {name} [{unit}] | {} | {} |", fmt3([*a, *b, *cc]), fmt3(q));
     }
     let (a, b, cc, total) = REAL_LENGTHS;
     println!(
@@ -155,6 +182,54 @@ fn trajectories(c: &SynthConfig) -> relocbench::Result<()> {
         fmt3(q3(&lengths)),
         lengths.iter().sum::<f64>()
     );
+    Ok(())
+}
+
+/// The trajectory figures of seeds `first..=last`: a row per seed (a figure outside issue 11's
+/// band marked `*`), then each figure's mean and standard deviation over the seeds and how many
+/// seeds put it outside the band. Ten sequences per seed make these quantiles move from seed to
+/// seed; the mean says where the generator puts them, the standard deviation how far one
+/// dataset strays.
+fn trajectory_seeds(c: &SynthConfig, first: u64, last: u64) -> relocbench::Result<()> {
+    let mut all = Vec::new();
+    println!("| seed | step [mm] | rotation [°] | pitch [°] | height range [m] |\n|---|---|---|---|---|");
+    for seed in first..=last {
+        let (figures, _) = motion_figures(&SynthConfig { seed, ..c.clone() }, false)?;
+        let cells: Vec<String> = REAL_MOTION
+            .iter()
+            .zip(figures)
+            .map(|(real, q)| {
+                let reals = [real.2, real.3, real.4];
+                (0..3)
+                    .map(|i| {
+                        let (lo, hi) = motion_band(reals[i], i);
+                        let mark = if (lo..=hi).contains(&q[i]) { "" } else { "*" };
+                        format!("{}{mark}", fmt3([q[i]; 3]).split(" / ").next().unwrap())
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            })
+            .collect();
+        println!("| {seed} | {} |", cells.join(" | "));
+        all.push(figures);
+    }
+    let n = all.len() as f64;
+    println!("\n| figure | RIO10 | band | mean ± SD over seeds {first}–{last} | seeds outside |\n|---|---|---|---|---|");
+    for (k, real) in REAL_MOTION.iter().enumerate() {
+        for (i, r) in [real.2, real.3, real.4].into_iter().enumerate() {
+            let v: Vec<f64> = all.iter().map(|f| f[k][i]).collect();
+            let mean = v.iter().sum::<f64>() / n;
+            let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+            let (lo, hi) = motion_band(r, i);
+            let out = v.iter().filter(|x| !(lo..=hi).contains(*x)).count();
+            println!(
+                "| {} p{} [{}] | {r} | {lo:.3}–{hi:.3} | {mean:.3} ± {sd:.3} | {out} |",
+                real.0,
+                [10, 50, 90][i],
+                real.1
+            );
+        }
+    }
     Ok(())
 }
 
@@ -283,7 +358,23 @@ fn dense_train(c: &SynthConfig, out: &std::path::Path) -> relocbench::Result<()>
 fn main() -> relocbench::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
-        Some("trajectories") | None => trajectories(&config(args.get(1..).unwrap_or(&[]))),
+        Some("trajectories") | None => {
+            let rest = args.get(1..).unwrap_or(&[]);
+            match rest.iter().position(|a| a == "--seeds") {
+                Some(k) => {
+                    let range = rest.get(k + 1).expect("--seeds FIRST-LAST");
+                    let (a, b) = range.split_once('-').expect("--seeds FIRST-LAST");
+                    let mut others = rest.to_vec();
+                    others.drain(k..k + 2);
+                    trajectory_seeds(
+                        &config(&others),
+                        a.parse().expect("--seeds FIRST-LAST"),
+                        b.parse().expect("--seeds FIRST-LAST"),
+                    )
+                }
+                None => trajectories(&config(rest), rest.iter().any(|a| a == "--per-sequence")),
+            }
+        }
         Some("novelty") => novelty(&config(args.get(1..).unwrap_or(&[]))),
         Some("vol") => {
             // Variance of the Laplacian of every non-train colour frame (a quick look at VoL

@@ -124,4 +124,34 @@ fn synth_realism() {
     }
     let step = numbers(line(&out, "| step between frames"));
     assert!(step[3..].iter().all(|&mm| mm > 0.0 && mm < 100.0), "30 Hz steps: {step:?}");
+
+    // Over seeds: a row per seed, then per figure its mean ± SD and how many seeds are out of the
+    // band (at most all of them); the single-seed table's p50 step is seed 1's row's.
+    let out = run_example_with(
+        "synth_realism",
+        &["trajectories", "--size", "small", "--splits", "val", "--seeds", "1-2"],
+    );
+    let seed1 = line(&out, "| 1 |");
+    assert!(line(&out, "| 2 |").matches('|').count() == 6, "{out}");
+    let first: f64 = seed1
+        .split('|')
+        .nth(2)
+        .unwrap()
+        .split('/')
+        .nth(1)
+        .unwrap()
+        .trim()
+        .trim_end_matches('*')
+        .parse()
+        .unwrap();
+    assert!((first - step[4]).abs() <= 0.01 * step[4], "seed 1's step p50 {first} vs {}", step[4]);
+    let summary = numbers(line(&out, "| step between frames p50 [mm]"));
+    // RIO10 9, mean, SD, seeds outside (the band's "6.750–11.250" is not one number).
+    assert_eq!(summary.len(), 4, "{out}");
+    assert!(summary[0] == 9.0 && summary[2] >= 0.0 && summary[3] <= 2.0, "{summary:?}");
+    let per_seq = run_example_with(
+        "synth_realism",
+        &["trajectories", "--size", "small", "--splits", "val", "--per-sequence"],
+    );
+    assert!(per_seq.lines().filter(|l| l.contains(" frames, step ")).count() >= 2, "{per_seq}");
 }
