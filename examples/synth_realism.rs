@@ -3,7 +3,7 @@
 //! ```text
 //! # per-frame motion of the 30 Hz trajectories (no rendering; seconds):
 //! cargo run --release --example synth_realism -- trajectories --size full --splits val
-//! # the same figures for seeds 1 to 10, with their mean and spread over the seeds (a minute):
+//! # the same figures for seeds 1 to 10, with their mean and spread over the seeds (two minutes):
 //! cargo run --release --example synth_realism -- trajectories --size full --splits val --seeds 1-10
 //! # generate a dataset (optionally every n-th frame of the 30 Hz trajectories):
 //! cargo run --release --example synth_realism -- generate OUT --size full --splits train,val --stride 30 --dense-train
