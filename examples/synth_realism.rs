@@ -65,17 +65,19 @@ fn q3(v: &[f64]) -> [f64; 3] {
     [quantile(v, 0.1), quantile(v, 0.5), quantile(v, 0.9)]
 }
 
+/// A figure with three decimals below 10, one below 100, none above.
+fn fmt1(x: f64) -> String {
+    if x.abs() >= 100.0 {
+        format!("{x:.0}")
+    } else if x.abs() >= 10.0 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
 fn fmt3(q: [f64; 3]) -> String {
-    let f = |x: f64| {
-        if x.abs() >= 100.0 {
-            format!("{x:.0}")
-        } else if x.abs() >= 10.0 {
-            format!("{x:.1}")
-        } else {
-            format!("{x:.3}")
-        }
-    };
-    format!("{} / {} / {}", f(q[0]), f(q[1]), f(q[2]))
+    format!("{} / {} / {}", fmt1(q[0]), fmt1(q[1]), fmt1(q[2]))
 }
 
 fn config(args: &[String]) -> SynthConfig {
@@ -204,7 +206,7 @@ fn trajectory_seeds(c: &SynthConfig, first: u64, last: u64) -> relocbench::Resul
                     .map(|i| {
                         let (lo, hi) = motion_band(reals[i], i);
                         let mark = if (lo..=hi).contains(&q[i]) { "" } else { "*" };
-                        format!("{}{mark}", fmt3([q[i]; 3]).split(" / ").next().unwrap())
+                        format!("{}{mark}", fmt1(q[i]))
                     })
                     .collect::<Vec<_>>()
                     .join(" / ")
