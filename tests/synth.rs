@@ -342,6 +342,43 @@ fn writing_one_split_gives_the_same_sequence() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// `frame_stride`: the same 31-frame 30 Hz trajectory written at every 5th frame instead of every
+/// 10th holds the coarser sequence's frames byte for byte (colour included: the optics and sensor
+/// noise are drawn per 30 Hz frame). So a subsampled dataset measures frames of the full-rate one
+/// (REALISM.md's every-20th-frame runs of the full preset).
+#[test]
+fn a_finer_spacing_holds_the_coarser_frames() {
+    let dir = std::env::temp_dir().join(format!("relocbench-synth-{}-stride5", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = SynthConfig {
+        frames_per_sequence: Some(7),
+        frame_stride: Some(5),
+        splits: Some(vec![Split::Val]),
+        ..config(7)
+    };
+    let s = synth::generate_on(common::gpu(), &config, &dir, &mut |_, _| {}).unwrap();
+    assert_eq!((s.sequences, s.frames), (1, 7));
+    let coarse = files(dataset());
+    let fine = files(&dir);
+    let seq = Path::new("seq01/seq01_02");
+    let file = |i: usize, ext: &str| seq.join(format!("frame-{i:06}.{ext}"));
+    for k in 0..4 {
+        for ext in ["color.jpg", "rendered.depth.png", "instances.png", "pose.txt"] {
+            let (a, b) = (file(k, ext), file(2 * k, ext));
+            assert!(
+                coarse[&a] == fine[&b],
+                "{} differs from {} at the finer spacing",
+                a.display(),
+                b.display()
+            );
+        }
+    }
+    // The odd frames of the finer spacing are other 30 Hz frames.
+    assert_ne!(fine[&file(1, "pose.txt")], fine[&file(2, "pose.txt")]);
+    assert_ne!(fine[&file(1, "color.jpg")], coarse[&file(1, "color.jpg")]);
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn listing_never_decodes_images() {
     // A copy of the generated dataset with every image replaced by garbage.

@@ -96,14 +96,17 @@ pub fn generate_on(
                 .enumerate()
                 .map(|(j, img)| {
                     let i = start + j;
+                    let at30 = i * stride;
                     let ctx = FrameCtx {
                         dir: &seq.dir,
                         index: i,
                         k: &job.intrinsics,
                         poses30: &seq.poses30,
-                        at30: i * stride,
+                        at30,
                         gain: seq.exposure[i],
-                        seed: rng::derive(config.seed, &format!("noise/{}/{i}", job.state.name)),
+                        // Drawn per 30 Hz frame, so a subsampled frame is the full-rate
+                        // sequence's frame byte for byte.
+                        seed: rng::derive(config.seed, &format!("noise/{}/{at30}", job.state.name)),
                         instances: job.split != Split::Test,
                     };
                     write_frame(&ctx, img)
@@ -244,6 +247,7 @@ struct FrameCtx<'a> {
     poses30: &'a [Pose],
     at30: usize,
     gain: f32,
+    /// Seeds the frame's optics and sensor-noise draws.
     seed: u64,
     instances: bool,
 }
