@@ -12,12 +12,7 @@ use relocbench::glam::{DQuat, DVec3};
 use relocbench::stats::{read_stats, write_stats, StatsRow};
 use relocbench::Pose;
 
-// The crate's seeded PRNG (crate-private in the library), compiled from its one source file (its
-// unit test is not run by this harness-less bench, hence `unused_imports`).
-#[allow(dead_code, unused_imports)]
-#[path = "../src/synth/rng.rs"]
-mod rng;
-use rng::Rng;
+use relocbench_rng::Rng;
 
 const FRAMES: usize = 165_744;
 

@@ -11,7 +11,8 @@
 
 use relocbench::dataset::Predictions;
 use relocbench::dataset::{Dataset, Split};
-use relocbench::eval::{EvalOptions, Evaluation, Selection};
+use relocbench::dataset::Selection;
+use relocbench::eval::{EvalOptions, Evaluation};
 use relocbench::glam::{DMat4, DVec3};
 use relocbench::synth::{self, SynthConfig};
 use relocbench::{Gpu, GpuOptions, Pose};

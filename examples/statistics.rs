@@ -9,7 +9,8 @@
 //! images) is written to a temporary directory and removed afterwards.
 
 use relocbench::dataset::{Dataset, Split};
-use relocbench::eval::{Progress, Selection};
+use relocbench::dataset::Selection;
+use relocbench::progress::Progress;
 use relocbench::stats::{read_stats, write_stats, Statistics, StatsOptions};
 use relocbench::synth::{self, SynthConfig};
 use relocbench::{Gpu, GpuOptions};

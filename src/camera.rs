@@ -188,6 +188,7 @@ impl Pose {
     }
 
     /// The 16 numbers in row-major order.
+    #[cfg_attr(not(feature = "synth"), allow(dead_code))]
     pub(crate) fn to_rows(self) -> [f64; 16] {
         self.world_from_camera.transpose().to_cols_array()
     }

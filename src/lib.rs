@@ -31,8 +31,6 @@
 //! failed outputs. Threads: the measures run on the caller's rayon pool; [`eval::EvalOptions`]
 //! takes a thread count and [`StatsOptions`] a device, so nothing process-wide is set by the
 //! library. The formulas, conventions and file formats are in the repository's `docs/` folder.
-#![warn(missing_docs)]
-#![warn(unreachable_pub)]
 
 pub mod analysis;
 pub mod camera;
@@ -44,8 +42,10 @@ pub mod image;
 pub mod measures;
 pub mod model;
 mod output;
+pub mod progress;
 pub mod render;
 pub mod stats;
+#[cfg(feature = "synth")]
 pub mod synth;
 
 pub use self::{

@@ -18,7 +18,8 @@ mod common;
 use std::path::PathBuf;
 
 use relocbench::dataset::{Dataset, Predictions, Split};
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report, Selection};
+use relocbench::dataset::Selection;
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
 use relocbench::glam::{DMat4, DVec3};
 use relocbench::measures::DcreBackend;
 use relocbench::synth::{generate_on, SynthConfig};

@@ -39,6 +39,7 @@ use relocbench::Error;
 // Adapter: the public readers under test. Keep every call into the crate here.
 // ---------------------------------------------------------------------------------------------
 
+#[allow(unreachable_pub)]
 mod adapter {
     use std::path::Path;
 

@@ -1,6 +1,9 @@
 //! Byte-identity of the commands' outputs across refactors: a small generated dataset (every file
-//! it writes), `stats.txt`, the per-frame `errors.txt` of two methods and a `sequence` output, each
-//! hashed (FNV-1a 64) and compared with `tests/golden/outputs.txt`.
+//! it writes), `stats.txt`, every text output of `eval` (the per-frame `errors.txt` of two methods,
+//! `summary.{md,csv,json}`, `filters.*`), a `sequence` output, a `render` output folder and the
+//! `merge` of per-sequence `stats` and `eval` shards, each hashed (FNV-1a 64) and compared with
+//! `tests/golden/outputs.txt`. Plots and the report are left out: their pixels depend on the
+//! plotting code, not on the numbers.
 //!
 //! A change that alters an output on purpose (the generator's realism, a formula fix) regenerates
 //! the file with `UPDATE_GOLDEN=1 cargo test --release --test golden_outputs` and says why in its
@@ -94,6 +97,40 @@ fn outputs_are_byte_identical_to_the_golden_hashes() {
         seq.to_str().unwrap(),
     ]);
 
+    // The val sequences, in the order of the ground truth file.
+    let mut seqs: Vec<String> = Vec::new();
+    for l in gt.lines().filter(|l| !l.starts_with('#')) {
+        if let Some((s, _)) = l.split_once('/') {
+            if !seqs.iter().any(|x| x == s) {
+                seqs.push(s.to_string());
+            }
+        }
+    }
+    assert!(seqs.len() >= 2, "the small preset has several val sequences: {seqs:?}");
+    let render = root.join("render");
+    run(&["render", "--data", d, "--seq", &seqs[0], "--frames", "0,3", "--out", render.to_str().unwrap()]);
+    // Per-sequence shards, merged back.
+    let mut stats_parts = Vec::new();
+    let mut error_parts = Vec::new();
+    for s in &seqs {
+        let part = root.join(format!("stats-{s}.txt"));
+        run(&["stats", "--data", d, "--split", s, "--out", part.to_str().unwrap()]);
+        stats_parts.push(part.to_str().unwrap().to_string());
+        let out = root.join(format!("eval-{s}"));
+        run(&["eval", "--data", d, "--split", s, "--predictions", a.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        error_parts.push(out.join("near/errors.txt").to_str().unwrap().to_string());
+    }
+    let merged_stats = root.join("merged-stats.txt");
+    let mut args = vec!["merge", "--kind", "stats"];
+    args.extend(stats_parts.iter().map(String::as_str));
+    args.extend(["--out", merged_stats.to_str().unwrap(), "--data", d, "--split", "val"]);
+    run(&args);
+    let merged_errors = root.join("merged-errors.txt");
+    let mut args = vec!["merge", "--kind", "errors"];
+    args.extend(error_parts.iter().map(String::as_str));
+    args.extend(["--out", merged_errors.to_str().unwrap()]);
+    run(&args);
+
     let mut hashes = BTreeMap::new();
     let mut files = Vec::new();
     files_under(&data, &data, &mut files);
@@ -106,8 +143,25 @@ fn outputs_are_byte_identical_to_the_golden_hashes() {
         ("eval/near/errors.txt", eval.join("near/errors.txt")),
         ("eval/far/errors.txt", eval.join("far/errors.txt")),
         ("near_seq10.txt", seq.clone()),
+        ("merged-stats.txt", merged_stats.clone()),
+        ("merged-errors.txt", merged_errors.clone()),
     ] {
         hashes.insert(name.to_string(), fnv1a(&std::fs::read(&path).unwrap()));
+    }
+    // Every text output of eval at the top of its folder (summary.*, filters.*).
+    let mut names: Vec<_> = std::fs::read_dir(&eval).unwrap().map(|e| e.unwrap().path()).collect();
+    names.sort();
+    for p in names.iter().filter(|p| p.is_file()) {
+        let n = p.file_name().unwrap().to_str().unwrap();
+        if n.ends_with(".png") || n.ends_with(".svg") || n.ends_with(".html") {
+            continue;
+        }
+        hashes.insert(format!("eval/{n}"), fnv1a(&std::fs::read(p).unwrap()));
+    }
+    let mut files = Vec::new();
+    files_under(&render, &render, &mut files);
+    for f in files {
+        hashes.insert(format!("render/{}", f.display()), fnv1a(&std::fs::read(render.join(&f)).unwrap()));
     }
     let text: String = hashes.iter().map(|(k, v)| format!("{v:016x} {k}\n")).collect();
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/outputs.txt");

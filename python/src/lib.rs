@@ -20,7 +20,9 @@ use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueEr
 use pyo3::prelude::*;
 
 use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Progress, Report, Selection};
+use relocbench::dataset::Selection;
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
+use relocbench::progress::Progress;
 use relocbench::glam::{DMat4, Vec2, Vec3};
 use relocbench::measures::{
     self, Change, DcreBackend, DcreMapper, DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy,

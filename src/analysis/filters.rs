@@ -260,8 +260,10 @@ pub enum Measure {
     PoseNovelty,
 }
 
+#[cfg_attr(not(feature = "plot"), allow(dead_code))]
 impl Measure {
     /// The four change measures of Fig. 7, in the paper's order (`ζ_s`, `ζ_g`, `ζ_v`, `ρ_v`).
+    #[cfg_attr(not(feature = "plot"), allow(dead_code))]
     pub(crate) const CHANGE: [Measure; 4] =
         [Measure::SemanticChange, Measure::GeometricChange, Measure::Nssd, Measure::Nccoeff];
 

@@ -7,8 +7,8 @@
 //!
 //! - Table 7: [`filter_table`] → [`FilterTable`] (its `Display` is the Markdown table);
 //! - Fig. 7 data: [`change_correlation`] of a [`Measure`] → [`BinPoint`]s;
-//! - Fig. 6: [`plot_cumulative`] of [`MethodCurves`] (both figures are drawn by
-//!   [`crate::eval::Report::write_to`]);
+//! - Fig. 6: `plot_cumulative` of `MethodCurves` (both figures are drawn by
+//!   [`crate::eval::Report::write_to`]; the plots need the `plot` feature);
 //! - docs/measures.md#sequence (§10): [`dataset_sequence_predictions`] (a dataset and a prediction file),
 //!   [`sequence_predictions`] (one sequence's poses) and [`blend_poses`] (the dual-quaternion blend).
 //!
@@ -17,16 +17,21 @@
 #[cfg(test)]
 mod departures;
 pub(crate) mod filters;
+#[cfg(feature = "plot")]
 mod plot;
 pub(crate) mod sequence;
+#[cfg(all(test, feature = "plot"))]
+mod plot_tests;
 #[cfg(test)]
 mod tests;
 
 pub use self::{
     filters::{change_correlation, filter_table, BinPoint, FilterTable, Measure},
-    plot::{plot_cumulative, MethodCurves},
     sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions},
 };
 
 pub(crate) use crate::stats::StatsRow;
+#[cfg(feature = "plot")]
+pub use self::plot::{plot_cumulative, MethodCurves};
+#[cfg(feature = "plot")]
 pub(crate) use plot::{plot_change_correlation, MethodBins};

@@ -262,7 +262,7 @@ mod tests {
     fn quaternion_threshold_matches_trace_angle() {
         // Pairs straddling both thresholds: the quaternion test agrees with the trace angle and
         // the centre distance wherever they are not within 1e-9 of a threshold.
-        let mut seed = crate::synth::rng::Rng::new(12345);
+        let mut seed = relocbench_rng::Rng::new(12345);
         let mut rnd = || seed.f64();
         let mut both = [0usize; 2];
         for _ in 0..2000 {

@@ -192,7 +192,7 @@ impl Ui {
     }
 }
 
-impl relocbench::eval::Progress for Ui {
+impl relocbench::progress::Progress for Ui {
     fn start(&self, stage: &str, total: u64) {
         let bar = if self.quiet {
             ProgressBar::hidden()

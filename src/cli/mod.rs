@@ -10,7 +10,7 @@ pub(crate) mod stats;
 pub(crate) mod synth;
 
 use relocbench::dataset::{Dataset, Split};
-use relocbench::eval::Selection;
+use relocbench::dataset::Selection;
 
 use common::{CliResult, Failure};
 

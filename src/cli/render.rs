@@ -38,7 +38,7 @@ pub(crate) fn run(
     let data = super::open_dataset(data)?;
     let mut needed = vec![seq.to_string()];
     needed.extend(model.map(str::to_string));
-    super::report_problems(ui, &data, &relocbench::eval::Selection::Sequences(needed), false);
+    super::report_problems(ui, &data, &relocbench::dataset::Selection::Sequences(needed), false);
     let sequence = data
         .sequence(seq)
         .ok_or_else(|| Failure::Input(format!("--seq: no sequence `{seq}` in the dataset")))?;

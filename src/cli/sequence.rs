@@ -5,7 +5,7 @@ use std::path::Path;
 
 use relocbench::analysis::dataset_sequence_predictions;
 use relocbench::dataset::{write_predictions, ParseOptions, Predictions};
-use relocbench::eval::Selection;
+use relocbench::dataset::Selection;
 
 use super::common::{check_out_file, lib, writing, CliResult, Failure, Ui};
 

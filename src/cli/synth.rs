@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use relocbench::dataset::Split;
-use relocbench::eval::Progress;
+use relocbench::progress::Progress;
 use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 
 use super::common::{check_out_dir, gpu_options, lib, writing, CliResult, Failure, Ui};

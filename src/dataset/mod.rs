@@ -41,8 +41,8 @@
 //! in; anything that makes the dataset unusable (unparsable metadata, a malformed intrinsics line
 //! or `instances.txt`, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
-pub(crate) mod png16;
 mod poses;
+mod selection;
 pub(crate) mod rio10;
 pub(crate) mod rscan;
 
@@ -53,11 +53,12 @@ use glam::DMat4;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
-use crate::image::DepthImage;
+use crate::image::{png16, DepthImage};
 use crate::model::Model;
 
 pub use self::{
     poses::{write_predictions, ParseOptions, Predictions},
+    selection::Selection,
     rscan::{landscape_from_portrait_camera, portrait_from_landscape, read_info_txt},
 };
 pub(crate) use poses::{read_pose_list, LineIssue};

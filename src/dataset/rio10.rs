@@ -20,6 +20,7 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
 }
 
 /// Writes a whole text file atomically ([`crate::output::write_atomic_bytes`]).
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_text(path: &Path, text: &str) -> Result<()> {
     crate::output::write_atomic_bytes(path, text.as_bytes())
 }
@@ -115,6 +116,7 @@ pub(crate) fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
 }
 
 /// Writes `metadata.json` (pretty-printed).
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_metadata(path: &Path, scenes: &[SceneInfo]) -> Result<()> {
     let v: Vec<serde_json::Value> = scenes
         .iter()
@@ -170,6 +172,7 @@ pub(crate) fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsic
 }
 
 /// Writes `intrinsics.txt` (sequence order as given).
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_intrinsics(path: &Path, seqs: &[(String, Intrinsics)]) -> Result<()> {
     let mut s = String::new();
     for (name, k) in seqs {
@@ -326,6 +329,7 @@ fn split_flow_items(s: &str) -> Vec<&str> {
 }
 
 /// Writes a `camera.yaml` that [`read_camera_yaml`] reads back.
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_camera_yaml(path: &Path, k: &Intrinsics) -> Result<()> {
     let s = format!(
         "camera_intrinsics:\n  width: {}\n  height: {}\n  model: [{}, {}, {}, {}]\n",
@@ -468,6 +472,7 @@ pub(crate) fn rigid_rotation_error(r: glam::DMat3, tol: f64) -> Option<String> {
 }
 
 /// Writes a `pose.txt` (4 rows × 4 numbers, row-major).
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_pose_txt(path: &Path, pose: &Pose) -> Result<()> {
     let r = pose.to_rows();
     let mut s = String::new();
@@ -613,6 +618,7 @@ pub(crate) fn list_frames(
 }
 
 /// The file name stem `frame-NNNNNN` of frame `index` (six digits, as RIO10).
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn frame_stem(index: u32) -> String {
     format!("frame-{index:06}")
 }

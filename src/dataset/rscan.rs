@@ -237,6 +237,7 @@ pub(crate) fn read_rscan_json(path: &Path) -> Result<RscanDatabase> {
 }
 
 /// Writes a `3RScan.json` (matrices column-major, metres) that [`read_rscan_json`] reads back.
+#[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_rscan_json(path: &Path, db: &RscanDatabase) -> Result<()> {
     use serde_json::{json, Value};
     let cols = |m: &DMat4| -> Value { m.to_cols_array().to_vec().into() };

@@ -3,38 +3,8 @@
 use std::collections::BTreeMap;
 
 use super::{DatasetProblems, EvalFrame, EvalOptions, Evaluation};
-use crate::dataset::{Dataset, Sequence, Split};
+use crate::dataset::{Dataset, Selection};
 use crate::error::{Error, Result};
-
-/// Which frames to evaluate.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Selection {
-    /// Every sequence of a split.
-    Split(Split),
-    /// Named sequences (`seq01_02`, …).
-    Sequences(Vec<String>),
-}
-
-impl Selection {
-    /// The selected sequences of `data`; an unknown sequence name is an error.
-    pub fn sequences<'d>(&self, data: &'d Dataset) -> Result<Vec<&'d Sequence>> {
-        match self {
-            Selection::Split(s) => Ok(data.split(*s)),
-            Selection::Sequences(names) => names
-                .iter()
-                .map(|n| {
-                    data.sequence(n).ok_or_else(|| {
-                        let known: Vec<&str> = data.sequences().iter().map(|s| s.name.as_str()).collect();
-                        Error::invalid(
-                            format!("sequence {n}"),
-                            format!("not in the dataset (known: {})", known.join(", ")),
-                        )
-                    })
-                })
-                .collect(),
-        }
-    }
-}
 
 impl<'a> Evaluation<'a> {
     /// Prepares the evaluation of `selection` in `data`: its ground-truth frames (frames without

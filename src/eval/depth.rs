@@ -1,7 +1,7 @@
 //! Per-frame depth for the evaluation, as decoded or rendered, handed to the DCRE scorer.
 //!
 //! The hot path of `relocbench eval` is, per frame: decode the depth PNG into a reused buffer
-//! ([`crate::dataset::png16::decode_png16_into`]) and score every method on the decoded
+//! ([`crate::image::png16::decode_png16_into`]) and score every method on the decoded
 //! big-endian millimetres directly ([`FrameDepth::Mm16Be`] as
 //! [`DepthSource::MillimetresBe`]), while the buffer is still in cache. Rendered depth is an
 //! image (CPU backends) or stays a texture (the GPU backend). No `f32` image is built unless
@@ -49,7 +49,7 @@ impl<'a> FrameDepth<'a> {
         }
     }
 
-    /// The depth in metres (as [`crate::dataset::png16::read_depth_png`] reads it); `None` for a
+    /// The depth in metres (as [`crate::image::png16::read_depth_png`] reads it); `None` for a
     /// texture (read it back).
     pub(crate) fn to_image(self) -> Option<DepthImage> {
         match self {
@@ -68,7 +68,7 @@ impl<'a> FrameDepth<'a> {
 mod tests {
     use super::*;
     use crate::camera::{Intrinsics, Pose};
-    use crate::dataset::png16::read_depth_png as load_depth_png;
+    use crate::image::png16::read_depth_png as load_depth_png;
     use crate::image::Image;
     use crate::measures::cpu::dcre_f32 as dcre;
     use crate::measures::{DcreBackend, DcreOptions, DcreScorer};
@@ -98,7 +98,7 @@ mod tests {
     }
 
     fn random_depth(w: u32, h: u32, seed: u64) -> DepthImage {
-        let mut rng = crate::synth::rng::Rng::new(seed);
+        let mut rng = relocbench_rng::Rng::new(seed);
         Image::from_vec(
             w,
             h,
@@ -185,7 +185,7 @@ mod tests {
         let a = load_depth_png(&path).unwrap();
         assert_eq!(a, d);
         let mut buf = Vec::new();
-        let (w, h) = crate::dataset::png16::decode_png16_into(&path, &mut buf).unwrap();
+        let (w, h) = crate::image::png16::decode_png16_into(&path, &mut buf).unwrap();
         assert_eq!(FrameDepth::from_png_buffer(&buf, w, h).to_image(), Some(d));
         // Not a grayscale PNG: a named parse error.
         let c = Image::filled(3, 3, [1u8, 2, 3, 255]);

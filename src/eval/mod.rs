@@ -7,7 +7,8 @@
 //!
 //! ```no_run
 //! use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
-//! use relocbench::eval::{EvalOptions, Evaluation, Selection};
+//! use relocbench::dataset::Selection;
+//! use relocbench::eval::{EvalOptions, Evaluation};
 //! # fn main() -> relocbench::Result<()> {
 //! let data = Dataset::open("data/rio10")?;
 //! let eval = Evaluation::new(&data, &Selection::Split(Split::Val), EvalOptions::default())?;
@@ -28,6 +29,7 @@
 
 mod dataset;
 mod depth;
+#[cfg(feature = "plot")]
 mod html;
 mod outputs;
 mod report;
@@ -41,20 +43,21 @@ use glam::DMat4;
 use rayon::prelude::*;
 
 pub use self::{
-    dataset::Selection,
-    html::HtmlOptions,
     outputs::Written,
     report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report},
     summary::{FrameError, ProblemCounts, Summary},
 };
+#[cfg(feature = "plot")]
+pub use self::html::HtmlOptions;
 use depth::FrameDepth;
 
 use crate::camera::{Intrinsics, Pose};
-use crate::dataset::{png16, LineIssue, Predictions};
+use crate::dataset::{LineIssue, Predictions};
 use crate::error::{Error, Result};
+use crate::progress::Progress;
 use crate::gpu::readback;
 use crate::gpu::{Gpu, GpuOptions};
-use crate::image::{DepthImage, IdImage, Image};
+use crate::image::{png16, DepthImage, IdImage, Image};
 use crate::measures::{pose_error, DcreBackend, DcreOptions, DcreScorer, ReduceStrategy};
 use crate::model::Model;
 use crate::render::{Frame, FrameImages, GpuModel, Renderer, Targets};
@@ -96,18 +99,6 @@ pub struct EvalOptions {
     /// one scored ([`Report::dcre_backend`]).
     pub dcre_backend: Option<DcreBackend>,
 }
-
-/// Progress reporting for long evaluations (the CLI shows a progress bar). `()` reports nothing.
-pub trait Progress: Sync {
-    /// A stage with `total` steps begins.
-    fn start(&self, _stage: &str, _total: u64) {}
-    /// `n` more steps are done.
-    fn advance(&self, _n: u64) {}
-    /// The stage is done.
-    fn finish(&self) {}
-}
-
-impl Progress for () {}
 
 /// One ground-truth frame to evaluate.
 #[derive(Clone, Debug, PartialEq)]

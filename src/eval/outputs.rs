@@ -1,15 +1,23 @@
 //! Everything `relocbench eval` writes, as library calls: the text files of
 //! [`Report::write_text_files`], the cumulative plots, and — with a per-frame statistics file —
 //! the filter table (supplementary Table 7) and the change-correlation plots (Fig. 7).
+//!
+//! The plots need the `plot` feature; without it [`Report::write_to`] writes every text output and
+//! no plot.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::report::{MethodReport, Report};
-use crate::analysis::{self, FilterTable, Measure, MethodCurves, StatsRow};
-use crate::error::{Error, Result};
+use crate::analysis::{self, FilterTable, StatsRow};
+#[cfg(feature = "plot")]
+use crate::analysis::{Measure, MethodCurves};
+#[cfg(feature = "plot")]
+use crate::error::Error;
+use crate::error::Result;
 
 /// Bins per change-correlation panel.
+#[cfg(feature = "plot")]
 const BINS: usize = 20;
 
 /// What [`Report::write_to`] wrote.
@@ -30,6 +38,7 @@ fn dcre_map(m: &MethodReport) -> HashMap<String, Option<f64>> {
 }
 
 /// The plot writers report a failed write as [`Error::Io`]; here every path is an output.
+#[cfg(feature = "plot")]
 fn as_output(e: Error) -> Error {
     match e {
         Error::Io { path, source } => Error::Output { path, source },
@@ -41,12 +50,17 @@ impl Report {
     /// Writes every output of `relocbench eval` into `out`: the text files of
     /// `Report::write_text_files`, `cumulative.{png,svg}`, and, when `stats` (rows of a
     /// `stats.txt`, see `analysis::read_stats`) has frames of the evaluated sequences,
-    /// `filters.{md,csv}` and `change_correlation.{png,svg}`.
+    /// `filters.{md,csv}` and `change_correlation.{png,svg}`. Without the `plot` feature it writes
+    /// the same text files and no plot ([`Written::plots`] is empty).
     ///
     /// Errors: [`Error::Output`] naming what could not be written.
     pub fn write_to(&self, out: &Path, stats: Option<&[StatsRow]>) -> Result<Written> {
         self.write_text_files(out)?;
-        let mut written = Written { plots: self.write_cumulative(out)?, filters: None, stats_frames: 0 };
+        #[cfg(feature = "plot")]
+        let plots = self.write_cumulative(out)?;
+        #[cfg(not(feature = "plot"))]
+        let plots = Vec::new();
+        let mut written = Written { plots, filters: None, stats_frames: 0 };
         let Some(stats) = stats else { return Ok(written) };
         // Only the frames of the evaluated sequences.
         let rows: Vec<StatsRow> = stats
@@ -65,23 +79,33 @@ impl Report {
             crate::output::write_atomic_bytes(&out.join(name), text.as_bytes())?;
         }
         written.filters = Some(table);
+        #[cfg(feature = "plot")]
+        written.plots.extend(Self::write_change_correlation(out, &rows, &methods)?);
+        Ok(written)
+    }
+
+    /// `OUT/change_correlation.{png,svg}`: Fig. 7 of every method.
+    #[cfg(feature = "plot")]
+    fn write_change_correlation(
+        out: &Path,
+        rows: &[StatsRow],
+        methods: &[(String, HashMap<String, Option<f64>>)],
+    ) -> Result<Vec<PathBuf>> {
         let bins: Vec<analysis::MethodBins> = methods
             .iter()
             .map(|(name, dcre)| {
                 let per = Measure::CHANGE
                     .iter()
-                    .map(|&m| (m, analysis::change_correlation(&rows, dcre, m, BINS)))
+                    .map(|&m| (m, analysis::change_correlation(rows, dcre, m, BINS)))
                     .collect();
                 (name.clone(), per)
             })
             .collect();
-        let files =
-            analysis::plot_change_correlation(&out.join("change_correlation"), &bins).map_err(as_output)?;
-        written.plots.extend(files);
-        Ok(written)
+        analysis::plot_change_correlation(&out.join("change_correlation"), &bins).map_err(as_output)
     }
 
     /// `OUT/cumulative.{png,svg}`: the cumulative error curves of every method.
+    #[cfg(feature = "plot")]
     fn write_cumulative(&self, out: &Path) -> Result<Vec<PathBuf>> {
         let curves: Vec<MethodCurves> = self
             .methods

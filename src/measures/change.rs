@@ -505,7 +505,7 @@ mod tests {
     use crate::measures::cpu;
     use crate::render::FrameImages;
 
-    fn frame(rng: &mut crate::synth::rng::Rng, w: u32, h: u32, constant: bool) -> FrameImages {
+    fn frame(rng: &mut relocbench_rng::Rng, w: u32, h: u32, constant: bool) -> FrameImages {
         let mut next = || (rng.next_u64() >> 33) as u32;
         let color = (0..w * h)
             .map(|_| if constant { [7, 7, 7, 255] } else { [next() as u8, next() as u8, next() as u8, 255] })
@@ -522,7 +522,7 @@ mod tests {
     /// The GPU's integer-sum formulation of ρ_v and ζ_v equals the two-pass f64 reference.
     #[test]
     fn integer_sums_match_the_two_pass_reference() {
-        let mut rng = crate::synth::rng::Rng::new(3);
+        let mut rng = relocbench_rng::Rng::new(3);
         for (w, h, constant) in [(1, 1, false), (13, 7, false), (64, 48, false), (9, 9, true)] {
             let a = frame(&mut rng, w, h, false);
             let b = frame(&mut rng, w, h, constant);
@@ -570,7 +570,7 @@ mod tests {
     }
 
     /// Depth like a render's: metres with a fractional part, zeros (no surface) in places.
-    fn render_like_depth(rng: &mut crate::synth::rng::Rng, img: &mut FrameImages, holes: f64) {
+    fn render_like_depth(rng: &mut relocbench_rng::Rng, img: &mut FrameImages, holes: f64) {
         for z in &mut img.depth.as_mut().unwrap().data {
             *z = if rng.f64() < holes { 0.0 } else { (0.3 + 6.0 * rng.f64()) as f32 };
         }
@@ -593,7 +593,7 @@ mod tests {
         let bits = |m: &ChangeMeasures| {
             (m.rho_v.to_bits(), m.zeta_v.to_bits(), m.zeta_s.map(f64::to_bits), m.zeta_g_mm.map(f64::to_bits))
         };
-        let mut rng = crate::synth::rng::Rng::new(11);
+        let mut rng = relocbench_rng::Rng::new(11);
         let mut cases = Vec::new();
         for (w, h, holes) in [(1, 1, 0.0), (1, 9, 0.3), (13, 7, 0.1), (64, 48, 0.5), (540, 960, 0.2)] {
             let (mut a, mut b) = (frame(&mut rng, w, h, false), frame(&mut rng, w, h, false));

@@ -49,6 +49,7 @@ impl DcreMap {
 
     /// The map reduced by an integer `factor` per axis (mean of the valid pixels of each block,
     /// NaN where a block has none), for display. `factor` 0 or 1 returns a copy.
+    #[cfg_attr(not(feature = "plot"), allow(dead_code))]
     pub(crate) fn downscaled(&self, factor: u32) -> DcreMap {
         let f = factor.max(1);
         let (w, h) = (self.image.width.div_ceil(f), self.image.height.div_ceil(f));

@@ -169,7 +169,7 @@ mod tests {
     use crate::measures::cpu;
 
     fn random(w: u32, h: u32, seed: u64, levels: u32) -> ColorImage {
-        let mut rng = crate::synth::rng::Rng::new(seed);
+        let mut rng = relocbench_rng::Rng::new(seed);
         let data = (0..w * h)
             .map(|_| {
                 let mut v = || ((rng.next_u64() >> 33) as u32 % levels) as u8;

@@ -203,7 +203,7 @@ mod tests {
     use glam::{DMat4, DQuat, DVec3};
 
     fn pixels(n: usize, seed: u64) -> Vec<u16> {
-        let mut rng = crate::synth::rng::Rng::new(seed);
+        let mut rng = relocbench_rng::Rng::new(seed);
         (0..n)
             .map(|_| {
                 let u = (rng.next_u64() >> 40) as u16;

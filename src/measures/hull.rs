@@ -622,7 +622,7 @@ mod reference {
 mod tests {
     use super::*;
 
-    use crate::synth::rng::Rng;
+    use relocbench_rng::Rng;
 
     /// The filtered hull and the all-`i128` reference, bit for bit.
     fn assert_same(points: &[DVec3], what: &str) {

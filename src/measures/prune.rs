@@ -455,7 +455,7 @@ mod tests {
     use crate::measures::cpu;
     use glam::{DQuat, DVec3};
 
-    use crate::synth::rng::Rng;
+    use relocbench_rng::Rng;
 
     /// A wavy surface 1–4 m away with 10% holes.
     fn depth(w: u32, h: u32, seed: u64) -> DepthImage {

@@ -172,7 +172,7 @@ mod tests {
     #[test]
     fn kd_tree_matches_brute_force() {
         // Clustered points on two planes plus a few far outliers (the crate's seeded PRNG).
-        let mut s = crate::synth::rng::Rng::new(0x1234_5678);
+        let mut s = relocbench_rng::Rng::new(0x1234_5678);
         let mut rnd = || s.f64() as f32;
         let mut pts = Vec::new();
         for _ in 0..2000 {

@@ -72,8 +72,10 @@ impl Targets {
     /// Depth only (the cheap case: no texture sampling).
     pub const DEPTH: Targets = Targets { color: false, depth: true, ids: false };
     /// Depth and ids.
+    #[cfg_attr(not(feature = "plot"), allow(dead_code))]
     pub(crate) const DEPTH_IDS: Targets = Targets { color: false, depth: true, ids: true };
     /// Colour only.
+    #[cfg_attr(not(feature = "plot"), allow(dead_code))]
     pub(crate) const COLOR: Targets = Targets { color: true, depth: false, ids: false };
 
     fn key(self) -> u8 {
@@ -871,6 +873,7 @@ mod tests {
     /// meshes, several buffer chunks) from random poses inside them, while drawing fewer
     /// triangles; culling against a narrower frustum (the negative control) changes the images.
     #[test]
+    #[cfg(feature = "synth")]
     fn culled_renders_are_byte_identical() {
         let gpu = Gpu::new(&crate::gpu::GpuOptions::cpu()).unwrap();
         let config = crate::synth::SynthConfig {
@@ -894,7 +897,7 @@ mod tests {
         );
         let (lo, hi) = model.bounds().expect("a non-empty room");
         let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-        let mut rng = crate::synth::rng::Rng::new(11);
+        let mut rng = relocbench_rng::Rng::new(11);
         let mut poses = Vec::new();
         while poses.len() < 12 {
             let mut u = || glam::DVec3::new(rng.f64(), rng.f64(), rng.f64());

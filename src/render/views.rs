@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
-use crate::eval::Progress;
+use crate::progress::Progress;
 use crate::gpu::Gpu;
 use crate::image::preview;
 use crate::model::Model;

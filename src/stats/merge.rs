@@ -3,7 +3,7 @@
 //!
 //! A run of `relocbench stats` writes its sequences in selection order, each sequence's frames in
 //! id order; [`merge_stats`] keeps the rows of each input in order and puts the inputs' sequences
-//! in the order given (the selection's, e.g. [`crate::eval::Selection::sequences`]), or in input
+//! in the order given (the selection's, e.g. [`crate::dataset::Selection::sequences`]), or in input
 //! order without one. `relocbench eval` writes `errors.txt` in frame-id order over all its
 //! sequences; [`merge_errors`] sorts the lines by frame id. Either refuses a frame (or a
 //! sequence) found in two inputs, naming both files.

@@ -41,7 +41,7 @@
 //!
 //! ```no_run
 //! use relocbench::dataset::{Dataset, Split};
-//! use relocbench::eval::Selection;
+//! use relocbench::dataset::Selection;
 //! use relocbench::stats::{Statistics, StatsOptions};
 //!
 //! let data = Dataset::open("rio10")?;
@@ -69,7 +69,8 @@ pub use self::{
 use crate::camera::Pose;
 use crate::dataset::{Dataset, Sequence};
 use crate::error::{Error, Result};
-use crate::eval::{Progress, Selection};
+use crate::dataset::Selection;
+use crate::progress::Progress;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
 use crate::measures::cpu::{self, ApproxOptions};
@@ -323,7 +324,7 @@ impl<'d> Statistics<'d> {
             let depth_png = entry.and_then(|f| f.depth.as_ref());
             let depth = match depth_png {
                 Some(path) => {
-                    let d = crate::dataset::png16::read_depth_png(path)?;
+                    let d = crate::image::png16::read_depth_png(path)?;
                     if (d.width, d.height) != (k.width, k.height) {
                         return Err(Error::invalid(
                             path.display().to_string(),
@@ -631,7 +632,7 @@ impl Iterator for StatsRows<'_, '_> {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "synth"))]
 mod tests {
     use super::*;
     use crate::dataset::Split;
@@ -726,7 +727,7 @@ mod tests {
             assert!(close(defined(row.geometric_change), c.zeta_g_mm, 1e-3), "{}: ζ_g", row.frame);
             let color = ColorImage::load(entry.color.as_ref().unwrap()).unwrap();
             assert_eq!(row.vol, cpu::variance_of_laplacian(&color), "{}: σ", row.frame);
-            let depth = crate::dataset::png16::read_depth_png(entry.depth.as_ref().unwrap()).unwrap();
+            let depth = crate::image::png16::read_depth_png(entry.depth.as_ref().unwrap()).unwrap();
             assert_eq!(row.context, context_volume(&depth, &k, 2), "{}: ν", row.frame);
             let eta = cpu::pose_novelty(&depth, &k, &pose, &train);
             assert!(

@@ -3,7 +3,7 @@
 
 use crate::camera::{Intrinsics, Pose};
 use crate::image::{ColorImage, DepthImage};
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 
 /// Per-frame exposure gains of a 30 Hz sequence: a slow random walk around a per-sequence level
 /// with occasional auto-exposure jumps (about one every 10 s) that decay over ~1 s.

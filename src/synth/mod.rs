@@ -66,7 +66,6 @@ mod config;
 pub(crate) mod effects;
 mod plan;
 mod relocalizers;
-pub(crate) mod rng;
 pub(crate) mod scene;
 mod sheet;
 pub(crate) mod textures;

@@ -9,7 +9,7 @@ use crate::camera::Intrinsics;
 use crate::dataset::rscan::{RscanDatabase, RscanReference, RscanScan, Transform};
 use crate::dataset::{ObjectMotion, SceneInfo, Split};
 use crate::error::{Error, Result};
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 use crate::synth::scene::{self, ScanState, Scene};
 use crate::synth::SynthConfig;
 

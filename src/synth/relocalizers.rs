@@ -23,7 +23,7 @@ use crate::dataset::{Dataset, Sequence};
 use crate::error::Result;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::render::{GpuModel, Renderer, Targets};
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 
 /// Which simulated re-localizer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -8,7 +8,7 @@
 use glam::Vec2;
 
 use crate::image::ColorImage;
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 
 /// Tile edge in pixels.
 pub(crate) const TILE: u32 = 256;
@@ -223,7 +223,7 @@ pub(crate) fn render_tile(pattern: &Pattern, rng: &mut Rng) -> Vec<[f32; 3]> {
                 }
             };
             let g = if grain > 0.0 {
-                let h = crate::synth::rng::derive_index(grain_seed, (r * n + c) as u64);
+                let h = relocbench_rng::derive_index(grain_seed, (r * n + c) as u64);
                 grain * ((h >> 40) as f32 / (1u64 << 23) as f32 - 1.0)
             } else {
                 0.0

@@ -15,7 +15,7 @@
 use glam::{DMat4, DVec3};
 
 use crate::camera::Pose;
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 use crate::synth::scene::{ScanState, Scene};
 
 /// Frames per second of every generated trajectory.

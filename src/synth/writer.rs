@@ -7,7 +7,7 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
-use crate::dataset::png16;
+use crate::image::png16;
 use crate::dataset::rio10::{
     frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt,
 };
@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::render::{FrameImages, Renderer, Targets};
 use crate::synth::plan::{plan, Job, Plan};
-use crate::synth::rng::{self, Rng};
+use relocbench_rng::{self as rng, Rng};
 use crate::synth::{effects, trajectory, SynthConfig, SynthSummary};
 
 /// Frames rendered per GPU batch.

@@ -1,7 +1,7 @@
 //! Shared test helpers: one device per test binary (the CPU adapter when present), small meshes,
 //! the reference measures through the front doors. The benches compile this file too (`#[path]`),
 //! for their device options and the brute-force η.
-#![allow(dead_code)]
+#![allow(dead_code, unreachable_pub)]
 
 use std::sync::OnceLock;
 
@@ -110,27 +110,20 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
     }
 }
 
-/// The crate's seeded PRNG, crate-private in the library, compiled here from its one source file
-/// (issue 9 item 7: one seeded PRNG for the crate and its tests; `src/synth/rng.rs` imports
-/// nothing from the crate, so it builds on its own).
-// (`unused_imports`: the harness-less benches that compile this file drop rng's unit test.)
-#[allow(unused_imports)]
-#[path = "../../src/synth/rng.rs"]
-mod rng;
 
 /// The crate's seeded PRNG (`src/synth/rng.rs`) for seeded "random" test cases, wrapped so
 /// that test files can add their own helpers in `impl Rng` blocks. Build one with `Rng(seed)`;
 /// every method of the crate's generator (`f64`, `range`, `normal`, `next_u64`, `below`, …) is
 /// reachable through `Deref`.
 pub(crate) struct Rng {
-    inner: rng::Rng,
+    inner: relocbench_rng::Rng,
 }
 
 /// The test PRNG for `seed`: the crate's `Rng::new(seed)`, spelled like the tuple
 /// constructor the test files use.
 #[allow(non_snake_case)]
 pub(crate) fn Rng(seed: u64) -> Rng {
-    Rng { inner: rng::Rng::new(seed) }
+    Rng { inner: relocbench_rng::Rng::new(seed) }
 }
 
 impl Rng {
@@ -172,7 +165,7 @@ pub fn intrinsics(w: u32, h: u32) -> Intrinsics {
 }
 
 impl std::ops::Deref for Rng {
-    type Target = rng::Rng;
+    type Target = relocbench_rng::Rng;
     fn deref(&self) -> &Self::Target {
         &self.inner
     }

@@ -3,7 +3,7 @@
 
 use glam::{DVec2, Vec3};
 
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 use crate::synth::textures::{Atlas, Pattern};
 
 pub(super) const SLOT_FLOOR: u32 = 0;

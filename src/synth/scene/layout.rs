@@ -7,7 +7,7 @@ use glam::{DMat4, DVec2, DVec3};
 use super::catalogue::{materials, Kind, Object, SLOT_HIGHLIGHT};
 use super::recon::Reconstruction;
 use super::{Placed, ScanState, Scene, FIRST_OBJECT_ID};
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 use crate::synth::textures::Lighting;
 
 fn yaw_pose(x: f64, y: f64, z: f64, yaw: f64) -> DMat4 {

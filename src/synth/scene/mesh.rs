@@ -10,7 +10,7 @@ use glam::{Vec2, Vec3};
 use super::catalogue::{Object, SLOT_CEILING, SLOT_FLOOR, SLOT_OBJ, SLOT_WALL};
 use super::{Kind, ScanState, Scene, CEILING_ID, FLOOR_ID, WALL_ID};
 use crate::model::Model;
-use crate::synth::rng::Rng;
+use relocbench_rng::Rng;
 use crate::synth::textures::Atlas;
 
 /// Largest quad edge of the room's floor, ceiling and walls, metres.

@@ -105,7 +105,7 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::rng::Rng;
+    use relocbench_rng::Rng;
 
     #[test]
     fn scenes_are_furnished_and_rescans_change() {

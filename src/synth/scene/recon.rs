@@ -10,7 +10,7 @@
 
 use glam::{DMat4, DVec3, Vec3};
 
-use crate::synth::rng::{self, Rng};
+use relocbench_rng::{self as rng, Rng};
 
 /// One capture's reconstruction differences.
 #[derive(Clone, Copy, Debug, PartialEq)]

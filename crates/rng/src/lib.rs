@@ -1,5 +1,8 @@
-//! The crate's seeded PRNG: SplitMix64-seeded xoshiro256**, written out here so that generated
+//! relocbench's seeded PRNG: SplitMix64-seeded xoshiro256**, written out here so that generated
 //! datasets and seeded test cases depend only on the seed, not on a dependency's version.
+//!
+//! An internal crate of the relocbench workspace, used by the generator, the tests and the
+//! benches; relocbench does not re-export it. Not cryptographic.
 
 /// The crate's seeded pseudo-random number generator: xoshiro256** (Blackman & Vigna), seeded
 /// through SplitMix64. Not cryptographic.
@@ -8,12 +11,10 @@
 /// from one seed by label (`"scene/seq01"`, `"trajectory/seq01_02"`, …), so adding a stream never
 /// shifts another. The same seed gives the same sequence on every platform.
 ///
-/// Crate-private: the generator's randomness is not a benchmark capability. The tests and the
-/// analysis bench draw their seeded cases from this same file, compiled into them with
-/// `#[path = "…/src/synth/rng.rs"] mod rng;` (one implementation, no copy), so this file imports
-/// nothing from the crate.
+/// The generator's randomness is not a benchmark capability, so relocbench keeps it out of its
+/// API; its tests and benches draw their seeded cases from this same crate.
 #[derive(Clone, Debug)]
-pub(crate) struct Rng {
+pub struct Rng {
     s: [u64; 4],
 }
 
@@ -26,7 +27,7 @@ fn splitmix(x: &mut u64) -> u64 {
 }
 
 /// Mixes a seed with a stream label into a new seed (FNV-1a over the label, then SplitMix).
-pub(crate) fn derive(seed: u64, label: &str) -> u64 {
+pub fn derive(seed: u64, label: &str) -> u64 {
     let mut h = 0xCBF2_9CE4_8422_2325u64 ^ seed;
     for b in label.bytes() {
         h ^= b as u64;
@@ -37,25 +38,25 @@ pub(crate) fn derive(seed: u64, label: &str) -> u64 {
 
 /// A hash of `(seed, index)`: an independent 64-bit value per index, for per-element noise
 /// without a sequential stream.
-pub(crate) fn derive_index(seed: u64, index: u64) -> u64 {
+pub fn derive_index(seed: u64, index: u64) -> u64 {
     let mut x = seed ^ index.wrapping_mul(0xD6E8_FEB8_6659_FD93);
     splitmix(&mut x)
 }
 
 impl Rng {
     /// A generator for `seed`.
-    pub(crate) fn new(seed: u64) -> Rng {
+    pub fn new(seed: u64) -> Rng {
         let mut x = seed;
         Rng { s: [splitmix(&mut x), splitmix(&mut x), splitmix(&mut x), splitmix(&mut x)] }
     }
 
     /// A generator for the stream `label` of `seed` (independent of other labels).
-    pub(crate) fn stream(seed: u64, label: &str) -> Rng {
+    pub fn stream(seed: u64, label: &str) -> Rng {
         Rng::new(derive(seed, label))
     }
 
     /// The next 64 random bits.
-    pub(crate) fn next_u64(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
         let t = self.s[1] << 17;
         self.s[2] ^= self.s[0];
@@ -68,34 +69,34 @@ impl Rng {
     }
 
     /// Uniform in `[0, 1)`.
-    pub(crate) fn f64(&mut self) -> f64 {
+    pub fn f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
     /// Uniform in `[lo, hi)`.
-    pub(crate) fn range(&mut self, lo: f64, hi: f64) -> f64 {
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.f64()
     }
 
     /// Uniform integer in `[0, n)`, for `0 < n ≤ 2³²`.
-    pub(crate) fn below(&mut self, n: usize) -> usize {
+    pub fn below(&mut self, n: usize) -> usize {
         (((self.next_u64() >> 32) * n as u64) >> 32) as usize
     }
 
     /// True with probability `p`.
-    pub(crate) fn chance(&mut self, p: f64) -> bool {
+    pub fn chance(&mut self, p: f64) -> bool {
         self.f64() < p
     }
 
     /// Standard normal (Box–Muller).
-    pub(crate) fn normal(&mut self) -> f64 {
+    pub fn normal(&mut self) -> f64 {
         let u = self.f64().max(1e-300);
         let v = self.f64();
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }
 
     /// One element of a non-empty slice.
-    pub(crate) fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
+    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
         &items[self.below(items.len())]
     }
 }

@@ -4,6 +4,8 @@
 //! * depth: `f32` metres, 0 = no surface ([`DepthImage`]); on disk 16-bit PNG in millimetres,
 //! * instance id: `u32`, 0 = none ([`IdImage`]); on disk 16-bit PNG.
 
+pub(crate) mod png16;
+
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -148,14 +150,14 @@ impl DepthImage {
     /// Writes the 16-bit millimetre PNG of docs/conventions.md (§1), through the crate's one 16-bit
     /// PNG writer (zlib-rs level 4, Up filter: the files `relocbench synth` writes).
     pub fn save_png_mm(&self, path: impl AsRef<Path>) -> Result<()> {
-        crate::dataset::png16::write_depth_png(path.as_ref(), self)
+        crate::image::png16::write_depth_png(path.as_ref(), self)
     }
 
     /// Reads a 16-bit millimetre depth PNG into metres (0 stays 0), through the crate's one 16-bit
     /// PNG reader (the one `eval`, `stats` and the dataset reader use): an 8-bit file is refused with an
     /// [`Error::Parse`] naming it.
     pub fn load_png_mm(path: impl AsRef<Path>) -> Result<Self> {
-        crate::dataset::png16::read_depth_png(path.as_ref())
+        crate::image::png16::read_depth_png(path.as_ref())
     }
 
     /// The depth quantised to millimetres, as it would read back from [`DepthImage::save_png_mm`].
@@ -172,13 +174,13 @@ impl IdImage {
     /// Writes a 16-bit PNG of the ids, through the crate's one 16-bit PNG writer. Fails when an id
     /// exceeds 65535.
     pub fn save_png16(&self, path: impl AsRef<Path>) -> Result<()> {
-        crate::dataset::png16::write_ids_png(path.as_ref(), self)
+        crate::image::png16::write_ids_png(path.as_ref(), self)
     }
 
     /// Reads a 16-bit instance PNG through the crate's one 16-bit PNG reader (8-bit files
     /// are refused, as for depth).
     pub(crate) fn load_png16(path: impl AsRef<Path>) -> Result<Self> {
-        crate::dataset::png16::read_ids_png(path.as_ref())
+        crate::image::png16::read_ids_png(path.as_ref())
     }
 }
 
