@@ -1,11 +1,9 @@
 //! Evaluation throughput: full-resolution (540×960) depth PNGs → DCRE for one method.
 //!
 //! Three measurements, each per frame:
-//! * `decode/png-into-buffer`, `decode/png` and `decode/image` — PNG decode alone (into a reused
-//!   buffer, as the evaluation does; into a new `u16` image; the `image` crate's loader), files
-//!   written as the generator writes them (`DepthImage::save_png_mm`, the crate's one 16-bit PNG writer),
-//! * `dcre` — the f32 CPU DCRE on already decoded depth (`measures::cpu::dcre_f32`, rayon over
-//!   rows),
+//! * `decode/load_png_mm` — PNG decode alone (`DepthImage::load_png_mm`), files written as the
+//!   generator writes them (`DepthImage::save_png_mm`, the crate's one 16-bit PNG writer),
+//! * `dcre` — the f32 CPU DCRE on already decoded depth (`DcreScorer` on `DcreBackend::Fast`),
 //! * `eval/one-method` — [`Evaluation::run`] over `RELOCBENCH_BENCH_FRAMES` frames (default 256):
 //!   parallel decode + DCRE + pose errors, what `relocbench eval` does per method, on a pool of
 //!   twice the cores as the CLI passes it (`EvalOptions::threads`).

@@ -132,7 +132,7 @@ fn batches(c: &mut Criterion) {
     let quick = std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some();
     let gpu = Gpu::new(&common::env_gpu_options()).expect("a Vulkan adapter");
     // Two renderers on one device: reuse on (the default bound) and off (every frame allocates
-    // its targets and staging buffers, as before the pool).
+    // its targets and staging buffers).
     let pooled = Renderer::new(&gpu, RenderOptions::default());
     let unpooled = Renderer::new(&gpu, RenderOptions { pool_bytes: 0, ..Default::default() });
     let k = Intrinsics::RIO10;

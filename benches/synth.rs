@@ -2,9 +2,8 @@
 //!
 //! `cargo bench --bench synth` generates the `small` preset once (timed: frames written per second),
 //! then benchmarks decoding one of its 540×960 depth PNGs (and, with `RELOCBENCH_BENCH_DEPTH_PNG`,
-//! another build's) and encoding it again. (The comparison of PNG encoder settings
-//! that chose zlib + Up is in BENCHMARKS.md; the settings became internal to the crate's one
-//! 16-bit PNG writer.)
+//! another build's) and encoding it again. (The measurements behind the settings of the crate's
+//! one 16-bit PNG writer, zlib-rs level 4 + Up, are in BENCHMARKS.md.)
 //! `RELOCBENCH_BENCH_SMALL_FRAMES=N` shortens the one-shot generation (CI smoke runs).
 
 use std::path::Path;

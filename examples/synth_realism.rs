@@ -155,7 +155,7 @@ fn motion_figures(c: &SynthConfig, per_sequence: bool) -> relocbench::Result<([[
     Ok(([q3(&step), q3(&rot), q3(&pitch), q3(&range)], lengths))
 }
 
-/// Issue 11's band for a trajectory figure: p50 within 25% of RIO10's, p10 and p90 within 40%.
+/// The band for a trajectory figure (REALISM.md): p50 within 25% of RIO10's, p10 and p90 within 40%.
 fn motion_band(real: f64, quantile: usize) -> (f64, f64) {
     let w = if quantile == 1 { 0.25 } else { 0.4 };
     let (a, b) = (real * (1.0 - w), real * (1.0 + w));
@@ -187,7 +187,7 @@ fn trajectories(c: &SynthConfig, per_sequence: bool) -> relocbench::Result<()> {
     Ok(())
 }
 
-/// The trajectory figures of seeds `first..=last`: a row per seed (a figure outside issue 11's
+/// The trajectory figures of seeds `first..=last`: a row per seed (a figure outside its
 /// band marked `*`), then each figure's mean and standard deviation over the seeds and how many
 /// seeds put it outside the band. Ten sequences per seed make these quantiles move from seed to
 /// seed; the mean says where the generator puts them, the standard deviation how far one

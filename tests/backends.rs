@@ -1,4 +1,4 @@
-//! The evaluation on each DCRE backend (issue 9 item 4): on lavapipe, a tiny generated dataset
+//! The evaluation on each DCRE backend: on lavapipe, a tiny generated dataset
 //! (`relocbench::synth`, one scene, 3 val frames of 90×160) is evaluated with each backend forced
 //! (`Reference`, `Fast`, `Gpu`), from the depth PNGs and from rendered depth, and the per-frame
 //! results must agree.

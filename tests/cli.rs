@@ -219,6 +219,6 @@ fn unwritable_output_exits_1_and_names_it() {
     let (stdout, stderr) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("cannot write") && stderr.contains("blocker"), "{stderr}");
-    // `--out` is checked before the work (issue 10 case 13): no evaluation ran, no table printed.
+    // `--out` is checked before the work (hostile-input case 13): no evaluation ran, no table printed.
     assert!(!stdout.contains("E_f(0.15)"), "{stdout}");
 }

@@ -318,7 +318,7 @@ fn scan_ids_map_sequences_to_3rscan_hashes() {
                         "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0.5,0,0,1]}}]}}]}}]"#
         ),
     );
-    // Without a map the hash ids match no sequence: no motions (as before).
+    // Without a map the hash ids match no sequence: no motions.
     assert!(Dataset::open(&root).unwrap().object_motions("seq01_02").unwrap().is_empty());
     write(
         &root.join("scan_ids.txt"),
@@ -633,7 +633,7 @@ fn missing_files_name_every_place_looked_in() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Hostile input (issue 10): every malformed or implausible file is refused with file and line.
+// Hostile input (RELIABILITY.md): every malformed or implausible file is refused with file and line.
 // ---------------------------------------------------------------------------------------------
 
 #[test]

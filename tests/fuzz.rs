@@ -1,4 +1,4 @@
-//! Fuzz suite over every parser and reader (issue 10): a seeded, structure-aware mutation harness
+//! Fuzz suite over every parser and reader (RELIABILITY.md): a seeded, structure-aware mutation harness
 //! on the stable toolchain, with no dependency beyond the crate (cargo-fuzz needs nightly; a
 //! hand-written generator keeps the schedule, the mutators and the seeds in this one file).
 //!

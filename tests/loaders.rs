@@ -253,7 +253,7 @@ fn label_join_by_nearest_vertex_when_counts_differ() {
     let (m2, warnings) = Model::load_with_report(&obj).unwrap();
     assert_eq!(m2.instance_ids, Some(vec![13, 99, 10, 14]));
     assert!(warnings.is_empty(), "{warnings:?}");
-    // No objectId property (issue 10 case 8): no ids, and a warning naming the PLY and objectId.
+    // No objectId property (hostile-input case 8): no ids, and a warning naming the PLY and objectId.
     write(&labels_path, four("property ushort objectJd\n", true));
     let (m3, warnings) = Model::load_with_report(&obj).unwrap();
     assert_eq!(m3.instance_ids, None);

@@ -7,7 +7,7 @@
 //! Tolerances: per pixel |f32 backend − f64 reference| ≤ 1e-5 (e(u) ∈ [0, 1]; f32 rounding of the
 //! per-frame matrix and of `e(u)`, observed worst on lavapipe ≈ 1e-6, printed); GPU and f32 CPU
 //! kernel per pixel ≤ 1e-6 (the same f32 arithmetic; lavapipe observed bit-equal or 1 ulp); the
-//! map's mean vs the scalar DCRE ≤ 1e-6 (issue 14).
+//! map's mean vs the scalar DCRE ≤ 1e-6.
 
 mod common;
 

@@ -487,7 +487,7 @@ fn id_flips(renderer: &Renderer, model: &Model, pose: &Pose, k: &relocbench::Int
     flips
 }
 
-/// No coincident surfaces (issue 11, item 5): rendering the ids twice with a sub-pixel shift of
+/// No coincident surfaces (docs/synthetic.md): rendering the ids twice with a sub-pixel shift of
 /// the principal point flips no id away from silhouettes, on every sequence of `--size small
 /// --seed 1` (the first frame and the middle one of each). Negative control: two coincident,
 /// differently tessellated squares with distinct ids z-fight and flip ids.
@@ -572,7 +572,7 @@ fn tile_diff(sheet: &ColorImage, tile: &ColorImage, x0: u32, y0: u32) -> f64 {
     sum as f64 / (3 * tile.width * tile.height) as f64
 }
 
-/// The contact sheet (issue 11): per val sequence a row of 4 pairs of half-size tiles 6 px apart,
+/// The contact sheet (REALISM.md): per val sequence a row of 4 pairs of half-size tiles 6 px apart,
 /// the upper one the reference scan's model rendered at a rescan frame's pose, the lower one that
 /// frame's own colour file. The lower tiles are the files exactly; the upper ones are the render
 /// (within 1 level on average, bounded by the adapter); and

@@ -85,8 +85,8 @@ fn difficulty_measures_span_the_filter_thresholds() {
     println!("{summary}");
     // Both sides of each threshold are populated, and the default filter keeps most frames.
     assert!((0.15..=0.9).contains(&texture_less), "{summary}");
-    // (RIO10: 0.9. 0.82 here (seed 1, session 7); the full preset's VoL p10 is 7.3 against
-    // RIO10's 7.1, REALISM.md. A blurred generator has none.)
+    // (RIO10: 0.9. 0.82 here on seed 1; the full preset's VoL p10 is 7.4 against RIO10's 7.1,
+    // REALISM.md. A blurred generator has none.)
     assert!(sharp >= 0.5, "{summary}");
     assert!(in_context >= 0.7, "{summary}");
     assert!(not_novel >= 0.05 && novel >= 0.05, "{summary}");
@@ -131,12 +131,12 @@ fn quantile(v: &[f64], q: f64) -> f64 {
     v[i] + (v[(i + 1).min(v.len() - 1)] - v[i]) * f
 }
 
-/// The stats.txt columns of the val split land in a band around RIO10's val quantiles (issue 11;
-/// REALISM.md has the full-size comparison). The band here is wider than REALISM.md's targets: this
+/// The stats.txt columns of the val split land in a band around RIO10's val quantiles
+/// (REALISM.md has the full-size comparison). The band here is wider than REALISM.md's targets: this
 /// small preset has 48 val frames per seed, so its quantiles move with the seed (three pooled here). Each band is
 /// `[real / f, real · f]` (additive ± for the columns bounded by 1) on the p50, and the p10 and p90
-/// must keep their order around it. A generator back to identical rescans (NSSD ≈ 0, geometric
-/// change ≈ 0 where nothing moved) or to the old 20 cm steps (context and novelty far above) fails.
+/// must keep their order around it. A generator of identical rescans (NSSD ≈ 0, geometric
+/// change ≈ 0 where nothing moved) or of 20 cm steps between frames (context and novelty far above) fails.
 #[test]
 fn stats_columns_land_near_rio10() {
     // Three seeds pooled (six val pairs, 144 frames; `datasets`).
@@ -154,7 +154,7 @@ fn stats_columns_land_near_rio10() {
         // such pairs: a wide band (REALISM.md has the figures of more pairs).
         ("NSSD", col(&|r| r.nssd), 0.322, 0.4, false),
         // NCCOEFF too, through the darker captures' contrast and the moved objects (0.48 here
-        // with the committed generator, seed 1; 0.48 on the full preset's ten pairs: REALISM.md).
+        // on seed 1; 0.49 on the full preset's ten pairs: REALISM.md).
         ("NCCOEFF", col(&|r| r.nccoeff), 0.566, 0.35, false),
         ("SemanticChange", col(&|r| r.semantic_change), 0.197, 0.2, false),
         ("GeometricChange", col(&|r| r.geometric_change), 100.5, 2.5, true),

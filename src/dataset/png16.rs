@@ -21,10 +21,10 @@ use crate::error::{Error, Result};
 use crate::image::{depth_to_mm, DepthImage, IdImage, Image};
 
 /// The zlib level of depth PNGs (0 = stored … 9 = smallest); the row filter is always Up.
-/// Level 4 of zlib-rs (png's `zlib-rs` backend, since session 8): the files are as small as
-/// miniz_oxide's level 3 made them and decode as fast, in about half of its encode time; smaller
-/// levels give larger files that decode slower on every evaluation (BENCHMARKS.md, "Generator
-/// speed (session 6)" and "(session 8)").
+/// Level 4 of zlib-rs (png's `zlib-rs` backend): the files are as small as miniz_oxide's
+/// level 3 makes them and decode as fast, in about half of its encode time; smaller levels give
+/// larger files that decode slower on every evaluation (BENCHMARKS.md, "16-bit PNG encoder
+/// settings").
 const DEPTH_LEVEL: u8 = 4;
 
 /// The compression of instance PNGs (decoded only for `Obj.`): fdeflate's fast mode, `None`.

@@ -342,7 +342,7 @@ impl Default for ApproxOptions {
 /// the `max_candidates` lowest by DCRE on a sparse grid (`PRUNE_STRIDE`), rank those by DCRE on
 /// a `pixel_stride` subsample, and (with `refine`) recompute the winner on all pixels. Pixels.
 ///
-/// Pruning by the measure itself, rather than by camera distance and viewing angle as before, is
+/// Pruning by the measure itself, rather than by camera distance and viewing angle, is
 /// what keeps roll and off-axis rotations from hiding the true minimum: on 512 randomly perturbed
 /// training poses the distance-and-angle score gave 27.8 px against an exact 16.1 px.
 ///

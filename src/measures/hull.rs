@@ -12,7 +12,7 @@
 //! recomputed in `i128` only when its sign is uncertain (points on or within rounding of a face's
 //! plane); the volume is the exact `i128` sum of the faces' tetrahedra. The hull of the snapped
 //! points is unique, and so is that sum whatever order the points are added in: the result has the
-//! bits of the all-`i128` implementation this replaced, which is kept as `reference` (the tests
+//! bits of an all-`i128` quickhull, which is kept as `reference` (the tests
 //! compare the two bit for bit, and it handles extents below 2^-996, where the snapping is not
 //! exact in f64).
 

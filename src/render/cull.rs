@@ -6,7 +6,7 @@
 //! The images do not change (docs/rendering.md#renderers (§2)): a box outside a clip plane holds
 //! every vertex of its triangles, so each triangle lies in the clipped-away half-space and makes
 //! no fragment, and the triangles that are drawn keep their order, so the depth test resolves
-//! equal depths as before. The test is conservative: a box counts as outside only by a margin far
+//! equal depths as without culling. The test is conservative: a box counts as outside only by a margin far
 //! above the f32 rounding of the shader's transform. The tests compare culled and unculled renders
 //! byte for byte.
 //!

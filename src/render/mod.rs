@@ -927,7 +927,7 @@ mod tests {
         }
         assert!(culled_runs > 0, "no run was culled: the test would not see a wrong cull");
         // How many views a narrower frustum visibly cuts depends on the room's layout (6 of the
-        // 12 with session 7's generator, more before): a quarter shows that a wrong cull fails the
+        // 12 on one generated room): a quarter shows that a wrong cull fails the
         // byte comparison above without tying the test to one layout.
         assert!(
             narrow_differs >= poses.len() / 4,

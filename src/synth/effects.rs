@@ -85,8 +85,8 @@ pub(crate) struct Buffers {
 /// the same loop. Tiles moving less than a pixel are unchanged. Writes the blurred image
 /// into `buf.linear` and returns the mean blur length in pixels.
 ///
-/// Measured on the 2-core VM, 540×960, one thread: see BENCHMARKS.md ("Generator speed
-/// (session 6)"); the per-pixel version of session 4 took 110 ms.
+/// Timings: BENCHMARKS.md ("The generator"); a per-pixel bilinear version took 110 ms per
+/// 540×960 frame on the 2-core VM.
 pub(crate) fn motion_blur(
     color: &ColorImage,
     depth: &DepthImage,

@@ -325,7 +325,7 @@ fn write_jpeg(path: &Path, img: &[[u8; 4]], w: u32, h: u32, buf: &mut Vec<u8>) -
         jpeg_encoder::EncodingError::IoError(io) => Error::output(path, io),
         other => Error::invalid(path.display().to_string(), other.to_string()),
     })?;
-    // Written directly, as before session 6 (the atomic writer's fsync per frame left the cores
+    // Written directly, not through the atomic writer (its fsync per frame left the cores
     // idle); a failed write leaves a partial frame that the next run overwrites.
     std::fs::write(path, &buf[..]).map_err(|e| Error::output(path, e))
 }
@@ -353,8 +353,8 @@ fn write_texture_png(path: &Path, img: &crate::image::ColorImage) -> Result<()> 
 }
 
 /// The zlib level of the atlas PNG: 2 of zlib-rs (level 1 is its static-Huffman mode, 20 % larger
-/// than miniz_oxide's level 1 was; level 2 is 10 % smaller than that, BENCHMARKS.md "Generator
-/// speed (session 8)").
+/// than miniz_oxide's level 1; level 2 is 10 % smaller than that, BENCHMARKS.md "16-bit PNG
+/// encoder settings").
 const ATLAS_LEVEL: u8 = 2;
 
 /// [`write_texture_png`] at zlib level `level`.

@@ -111,8 +111,8 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
 }
 
 /// The crate's seeded PRNG, crate-private in the library, compiled here from its one source file
-/// (issue 9 item 7: one seeded PRNG for the crate and its tests; `src/synth/rng.rs` imports
-/// nothing from the crate, so it builds on its own).
+/// (one seeded PRNG for the crate and its tests; `src/synth/rng.rs` imports nothing from the
+/// crate, so it builds on its own).
 // (`unused_imports`: the harness-less benches that compile this file drop rng's unit test.)
 #[allow(unused_imports)]
 #[path = "../../src/synth/rng.rs"]

@@ -115,7 +115,7 @@ mod tests {
             let (mut scene, reference) = Scene::generate(&mut rng, 18, "seq01_01");
             let kinds: Vec<Kind> = reference.placed.iter().map(|p| scene.objects[p.object].kind).collect();
             assert!(
-                // The smaller rooms (×0.85, issue 11) leave fewer free footprints.
+                // The smaller rooms (×0.85) leave fewer free footprints.
                 reference.placed.len() >= 12,
                 "seed {seed}: {} placed: {kinds:?}",
                 reference.placed.len()
