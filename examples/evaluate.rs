@@ -10,8 +10,8 @@
 //! the ground truth moved 3 cm sideways on every other frame, and nothing on the last frame.
 
 use relocbench::dataset::Predictions;
-use relocbench::dataset::{Dataset, Split};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{Dataset, Split};
 use relocbench::eval::{EvalOptions, Evaluation};
 use relocbench::glam::{DMat4, DVec3};
 use relocbench::synth::{self, SynthConfig};

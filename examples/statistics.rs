@@ -8,8 +8,8 @@
 //! The dataset (one scene, its training and validation sequences, 3 frames each, 135×240
 //! images) is written to a temporary directory and removed afterwards.
 
-use relocbench::dataset::{Dataset, Split};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{Dataset, Split};
 use relocbench::progress::Progress;
 use relocbench::stats::{read_stats, write_stats, Statistics, StatsOptions};
 use relocbench::synth::{self, SynthConfig};

@@ -33,6 +33,7 @@
 //! library. The formulas, conventions and file formats are in the repository's `docs/` folder.
 
 pub mod analysis;
+mod atomic_write;
 pub mod camera;
 pub mod dataset;
 mod error;
@@ -41,7 +42,6 @@ pub mod gpu;
 pub mod image;
 pub mod measures;
 pub mod model;
-mod output;
 pub mod progress;
 pub mod render;
 pub mod stats;

@@ -17,8 +17,8 @@ mod common;
 
 use std::path::PathBuf;
 
-use relocbench::dataset::{Dataset, Predictions, Split};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{Dataset, Predictions, Split};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
 use relocbench::glam::{DMat4, DVec3};
 use relocbench::measures::DcreBackend;

@@ -3,9 +3,9 @@
 mod eval_data;
 
 use eval_data::*;
+use relocbench::dataset::Selection;
 use relocbench::dataset::{Dataset, Split};
 use relocbench::dataset::{ParseOptions, Predictions};
-use relocbench::dataset::Selection;
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, ProblemCounts};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::measures::pose_error;

@@ -117,7 +117,17 @@ fn outputs_are_byte_identical_to_the_golden_hashes() {
         run(&["stats", "--data", d, "--split", s, "--out", part.to_str().unwrap()]);
         stats_parts.push(part.to_str().unwrap().to_string());
         let out = root.join(format!("eval-{s}"));
-        run(&["eval", "--data", d, "--split", s, "--predictions", a.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        run(&[
+            "eval",
+            "--data",
+            d,
+            "--split",
+            s,
+            "--predictions",
+            a.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         error_parts.push(out.join("near/errors.txt").to_str().unwrap().to_string());
     }
     let merged_stats = root.join("merged-stats.txt");

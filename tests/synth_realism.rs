@@ -11,8 +11,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use relocbench::dataset::{Dataset, Predictions, Split};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{Dataset, Predictions, Split};
 use relocbench::eval::{EvalOptions, Evaluation};
 use relocbench::measures::{context_volume, pose_novelty_approx, variance_of_laplacian};
 use relocbench::stats::{Statistics, StatsOptions};

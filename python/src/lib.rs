@@ -19,15 +19,15 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{Dataset, ParseOptions, Predictions, Split};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, Report};
-use relocbench::progress::Progress;
 use relocbench::glam::{DMat4, Vec2, Vec3};
 use relocbench::measures::{
     self, Change, DcreBackend, DcreMapper, DcreOptions, DcreScorer, DepthSource, PoseNovelty, ReduceStrategy,
     VarianceOfLaplacian,
 };
+use relocbench::progress::Progress;
 use relocbench::stats::{Statistics, StatsOptions, StatsRow};
 use relocbench::synth::{SimKind, SynthConfig, SynthSize};
 use relocbench::{

@@ -19,9 +19,9 @@ mod departures;
 pub(crate) mod filters;
 #[cfg(feature = "plot")]
 mod plot;
-pub(crate) mod sequence;
 #[cfg(all(test, feature = "plot"))]
 mod plot_tests;
+pub(crate) mod sequence;
 #[cfg(test)]
 mod tests;
 
@@ -30,8 +30,8 @@ pub use self::{
     sequence::{blend_poses, dataset_sequence_predictions, sequence_predictions},
 };
 
-pub(crate) use crate::stats::StatsRow;
 #[cfg(feature = "plot")]
 pub use self::plot::{plot_cumulative, MethodCurves};
+pub(crate) use crate::stats::StatsRow;
 #[cfg(feature = "plot")]
 pub(crate) use plot::{plot_change_correlation, MethodBins};

@@ -16,8 +16,8 @@ use std::sync::OnceLock;
 use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, Stroke, StrokeDash, Transform};
 
 use super::filters::{BinPoint, Measure, E_F_THRESHOLD};
+use crate::atomic_write::{write_atomic, write_atomic_bytes};
 use crate::error::{Error, Result};
-use crate::output::{write_atomic, write_atomic_bytes};
 use image::codecs::png::PngEncoder;
 use image::{ExtendedColorType, ImageEncoder};
 

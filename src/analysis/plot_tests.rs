@@ -3,8 +3,8 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use super::plot::{plot_change_correlation, plot_cumulative, MethodBins, MethodCurves};
 use super::filters::{change_correlation, Measure};
+use super::plot::{plot_change_correlation, plot_cumulative, MethodBins, MethodCurves};
 use super::tests::base_row;
 use crate::stats::StatsRow;
 

@@ -7,7 +7,6 @@ use std::collections::HashMap;
 use super::filters::{change_correlation, filter_table, Constraint, Measure, E_F_THRESHOLD, FILTERS};
 use crate::stats::StatsRow;
 
-
 /// A frame every filter with the "default" column constraints keeps, with easy changes.
 pub(super) fn base_row(frame: &str) -> StatsRow {
     StatsRow {

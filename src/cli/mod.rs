@@ -9,8 +9,8 @@ pub(crate) mod sequence;
 pub(crate) mod stats;
 pub(crate) mod synth;
 
-use relocbench::dataset::{Dataset, Split};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{Dataset, Split};
 
 use common::{CliResult, Failure};
 

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use relocbench::analysis::dataset_sequence_predictions;
-use relocbench::dataset::{write_predictions, ParseOptions, Predictions};
 use relocbench::dataset::Selection;
+use relocbench::dataset::{write_predictions, ParseOptions, Predictions};
 
 use super::common::{check_out_file, lib, writing, CliResult, Failure, Ui};
 

@@ -42,9 +42,9 @@
 //! or `instances.txt`, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
 mod poses;
-mod selection;
 pub(crate) mod rio10;
 pub(crate) mod rscan;
+mod selection;
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -58,8 +58,8 @@ use crate::model::Model;
 
 pub use self::{
     poses::{write_predictions, ParseOptions, Predictions},
-    selection::Selection,
     rscan::{landscape_from_portrait_camera, portrait_from_landscape, read_info_txt},
+    selection::Selection,
 };
 pub(crate) use poses::{read_pose_list, LineIssue};
 

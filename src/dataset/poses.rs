@@ -275,7 +275,7 @@ pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<
             _ => writeln!(s, "{id} NaN NaN NaN NaN NaN NaN NaN").expect("string"),
         }
     }
-    crate::output::write_atomic_bytes(path, s.as_bytes())
+    crate::atomic_write::write_atomic_bytes(path, s.as_bytes())
 }
 
 /// Reads a pose list (`GT_RIO10.txt`) strictly: [`Predictions::read`] without leniency, and a frame

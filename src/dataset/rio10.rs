@@ -19,10 +19,10 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
 }
 
-/// Writes a whole text file atomically ([`crate::output::write_atomic_bytes`]).
+/// Writes a whole text file atomically ([`crate::atomic_write::write_atomic_bytes`]).
 #[cfg_attr(not(feature = "synth"), allow(dead_code))]
 pub(crate) fn write_text(path: &Path, text: &str) -> Result<()> {
-    crate::output::write_atomic_bytes(path, text.as_bytes())
+    crate::atomic_write::write_atomic_bytes(path, text.as_bytes())
 }
 
 /// 1-based line of the first occurrence of `needle` in `text`.

@@ -249,7 +249,7 @@ impl Evaluation<'_> {
         let panels = self.worst_panels(report, predictions, options)?;
         let html = page(self, report, written, options, &panels)?;
         let path = out.join("report.html");
-        crate::output::write_atomic_bytes(&path, html.as_bytes())?;
+        crate::atomic_write::write_atomic_bytes(&path, html.as_bytes())?;
         Ok(path)
     }
 

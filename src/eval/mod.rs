@@ -42,24 +42,24 @@ use std::sync::{Arc, OnceLock};
 use glam::DMat4;
 use rayon::prelude::*;
 
+#[cfg(feature = "plot")]
+pub use self::html::HtmlOptions;
 pub use self::{
     outputs::Written,
     report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report},
     summary::{FrameError, ProblemCounts, Summary},
 };
-#[cfg(feature = "plot")]
-pub use self::html::HtmlOptions;
 use depth::FrameDepth;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::dataset::{LineIssue, Predictions};
 use crate::error::{Error, Result};
-use crate::progress::Progress;
 use crate::gpu::readback;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{png16, DepthImage, IdImage, Image};
 use crate::measures::{pose_error, DcreBackend, DcreOptions, DcreScorer, ReduceStrategy};
 use crate::model::Model;
+use crate::progress::Progress;
 use crate::render::{Frame, FrameImages, GpuModel, Renderer, Targets};
 
 /// Where the depth `D` of a ground-truth frame comes from (docs/measures.md#dcre (§4)).

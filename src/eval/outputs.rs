@@ -76,7 +76,7 @@ impl Report {
             self.methods.iter().map(|m| (m.summary.method.clone(), dcre_map(m))).collect();
         let table = analysis::filter_table(&rows, &methods);
         for (name, text) in [("filters.md", table.to_markdown()), ("filters.csv", table.to_csv())] {
-            crate::output::write_atomic_bytes(&out.join(name), text.as_bytes())?;
+            crate::atomic_write::write_atomic_bytes(&out.join(name), text.as_bytes())?;
         }
         written.filters = Some(table);
         #[cfg(feature = "plot")]

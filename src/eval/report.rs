@@ -342,7 +342,7 @@ impl Report {
     /// Each file is written atomically (complete or absent). Errors: [`Error::Output`] naming the
     /// file or folder that could not be written.
     pub(crate) fn write_text_files(&self, out: &Path) -> Result<()> {
-        let write = |path: &Path, text: &str| crate::output::write_atomic_bytes(path, text.as_bytes());
+        let write = |path: &Path, text: &str| crate::atomic_write::write_atomic_bytes(path, text.as_bytes());
         for m in &self.methods {
             let dir = out.join(&m.summary.method);
             write(&dir.join("errors.txt"), &m.errors_text())?;

@@ -73,13 +73,13 @@ pub(crate) fn depth_to_mm(z: f32) -> u16 {
 pub(crate) const MAX_DECODE_BYTES: u64 = 1 << 30;
 
 /// Encodes `bytes` (`w × h` pixels of `color`) in the format of `path`'s extension in memory and
-/// writes the file atomically ([`crate::output::write_atomic_bytes`]: on failure nothing is left).
+/// writes the file atomically ([`crate::atomic_write::write_atomic_bytes`]: on failure nothing is left).
 fn save_encoded(path: &Path, bytes: &[u8], w: u32, h: u32, color: image::ExtendedColorType) -> Result<()> {
     let format = image::ImageFormat::from_path(path).map_err(|e| save_err(path, e))?;
     let mut encoded = std::io::Cursor::new(Vec::new());
     image::write_buffer_with_format(&mut encoded, bytes, w, h, color, format)
         .map_err(|e| save_err(path, e))?;
-    crate::output::write_atomic_bytes(path, encoded.get_ref())
+    crate::atomic_write::write_atomic_bytes(path, encoded.get_ref())
 }
 
 fn save_err(path: &Path, e: image::ImageError) -> Error {

@@ -79,7 +79,7 @@ fn encode_be(path: &Path, w: u32, h: u32, be: &[u8], level: Option<u8>, encoded:
     let mut writer = enc.write_header().map_err(to_err)?;
     writer.write_image_data(be).map_err(to_err)?;
     writer.finish().map_err(to_err)?;
-    crate::output::write_atomic_bytes(path, encoded)
+    crate::atomic_write::write_atomic_bytes(path, encoded)
 }
 
 /// Writes a depth image as the 16-bit millimetre PNG of docs/conventions.md (§1) with the settings above.

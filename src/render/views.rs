@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
-use crate::progress::Progress;
 use crate::gpu::Gpu;
 use crate::image::preview;
 use crate::model::Model;
+use crate::progress::Progress;
 
 use super::{FrameImages, Renderer, Targets};
 

@@ -259,7 +259,7 @@ pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
             format!("frame id {:?} is empty, starts with # or contains a tab or line break", r.frame),
         ));
     }
-    crate::output::write_atomic_bytes(path, format_stats(rows).as_bytes())
+    crate::atomic_write::write_atomic_bytes(path, format_stats(rows).as_bytes())
 }
 
 #[cfg(test)]

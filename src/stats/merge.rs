@@ -107,7 +107,7 @@ pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
         text.push_str(l);
         text.push('\n');
     }
-    crate::output::write_atomic_bytes(out, text.as_bytes())?;
+    crate::atomic_write::write_atomic_bytes(out, text.as_bytes())?;
     Ok(lines.len())
 }
 

@@ -67,10 +67,9 @@ pub use self::{
 };
 
 use crate::camera::Pose;
+use crate::dataset::Selection;
 use crate::dataset::{Dataset, Sequence};
 use crate::error::{Error, Result};
-use crate::dataset::Selection;
-use crate::progress::Progress;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
 use crate::measures::cpu::{self, ApproxOptions};
@@ -78,6 +77,7 @@ use crate::measures::{
     change_of_images, context_volume, variance_of_laplacian_cpu, Change, DcreBackend, DepthSource,
     PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
 };
+use crate::progress::Progress;
 use crate::render::{GpuModel, Renderer, Targets};
 
 /// Options of [`Statistics`].
@@ -242,7 +242,7 @@ impl<'d> Statistics<'d> {
     /// `<out>.approx-novelty.txt` naming the approximation and its options. `out` is checked to
     /// be writable before any frame is read ([`Error::Output`] naming it).
     pub fn write(&self, out: &Path, progress: &dyn Progress) -> Result<StatsWritten> {
-        crate::output::check_writable(out)?;
+        crate::atomic_write::check_writable(out)?;
         let rows = self.collect(progress)?;
         write_stats(out, &rows)?;
         let approx_note = match &self.options.approx_novelty {
@@ -253,7 +253,7 @@ impl<'d> Statistics<'d> {
                     "PoseNovelity in {} is APPROXIMATE: {o:?} (relocbench::measures::pose_novelty_approx; never below the exact value)\n",
                     out.display(),
                 );
-                crate::output::write_atomic_bytes(&note, text.as_bytes())?;
+                crate::atomic_write::write_atomic_bytes(&note, text.as_bytes())?;
                 Some(note)
             }
         };

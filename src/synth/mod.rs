@@ -110,7 +110,9 @@ pub fn scene_models(config: &SynthConfig) -> Result<Vec<(String, Model)>> {
 /// pose `i · config.stride()` of its trajectory (docs/synthetic.md).
 ///
 /// Fails only on an invalid `config`.
-pub fn trajectories(config: &SynthConfig) -> Result<Vec<(String, crate::dataset::Split, Vec<crate::Pose>)>> {
+pub fn trajectories(
+    config: &SynthConfig,
+) -> Result<Vec<(String, crate::dataset::Split, Vec<crate::camera::Pose>)>> {
     let plan = plan::plan(config)?;
     let wanted = |j: &plan::Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
     Ok(plan

@@ -9,9 +9,9 @@ use crate::camera::Intrinsics;
 use crate::dataset::rscan::{RscanDatabase, RscanReference, RscanScan, Transform};
 use crate::dataset::{ObjectMotion, SceneInfo, Split};
 use crate::error::{Error, Result};
-use relocbench_rng::Rng;
 use crate::synth::scene::{self, ScanState, Scene};
 use crate::synth::SynthConfig;
+use relocbench_rng::Rng;
 
 /// One sequence to write.
 pub(super) struct Job {

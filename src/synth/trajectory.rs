@@ -15,8 +15,8 @@
 use glam::{DMat4, DVec3};
 
 use crate::camera::Pose;
-use relocbench_rng::Rng;
 use crate::synth::scene::{ScanState, Scene};
+use relocbench_rng::Rng;
 
 /// Frames per second of every generated trajectory.
 pub(crate) const FPS: f64 = 30.0;

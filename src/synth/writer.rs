@@ -7,7 +7,6 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use crate::camera::{Intrinsics, Pose};
-use crate::image::png16;
 use crate::dataset::rio10::{
     frame_stem, write_camera_yaml, write_intrinsics, write_metadata, write_pose_txt,
 };
@@ -16,10 +15,11 @@ use crate::dataset::write_predictions;
 use crate::dataset::Split;
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
+use crate::image::png16;
 use crate::render::{FrameImages, Renderer, Targets};
 use crate::synth::plan::{plan, Job, Plan};
-use relocbench_rng::{self as rng, Rng};
 use crate::synth::{effects, trajectory, SynthConfig, SynthSummary};
+use relocbench_rng::{self as rng, Rng};
 
 /// Frames rendered per GPU batch.
 const BATCH: usize = 16;
@@ -306,7 +306,7 @@ fn write_readme(path: &Path, config: &SynthConfig, stride: usize, jobs: &[Job]) 
         };
         s.push_str(&format!("{}  {split}  {}  {}\n", j.state.name, j.frames, j.frames30));
     }
-    crate::output::write_atomic_bytes(path, s.as_bytes())
+    crate::atomic_write::write_atomic_bytes(path, s.as_bytes())
 }
 
 /// Writes the colour frame (`w × h` RGBA pixels) as a quality-92, 4:2:0 JPEG with `jpeg-encoder`
@@ -373,7 +373,7 @@ fn write_texture_png_with(path: &Path, img: &crate::image::ColorImage, level: u8
     let rgb: Vec<u8> = img.data.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
     writer.write_image_data(&rgb).map_err(to_err)?;
     writer.finish().map_err(to_err)?;
-    crate::output::write_atomic_bytes(path, &encoded)
+    crate::atomic_write::write_atomic_bytes(path, &encoded)
 }
 
 /// A timing harness (Linux: it reads the thread CPU clock).

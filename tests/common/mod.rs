@@ -110,7 +110,6 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
     }
 }
 
-
 /// The crate's seeded PRNG (`src/synth/rng.rs`) for seeded "random" test cases, wrapped so
 /// that test files can add their own helpers in `impl Rng` blocks. Build one with `Rng(seed)`;
 /// every method of the crate's generator (`f64`, `range`, `normal`, `next_u64`, `below`, …) is

@@ -3,8 +3,8 @@
 
 use glam::{DVec2, Vec3};
 
-use relocbench_rng::Rng;
 use crate::synth::textures::{Atlas, Pattern};
+use relocbench_rng::Rng;
 
 pub(super) const SLOT_FLOOR: u32 = 0;
 pub(super) const SLOT_CEILING: u32 = 1;

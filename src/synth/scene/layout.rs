@@ -7,8 +7,8 @@ use glam::{DMat4, DVec2, DVec3};
 use super::catalogue::{materials, Kind, Object, SLOT_HIGHLIGHT};
 use super::recon::Reconstruction;
 use super::{Placed, ScanState, Scene, FIRST_OBJECT_ID};
-use relocbench_rng::Rng;
 use crate::synth::textures::Lighting;
+use relocbench_rng::Rng;
 
 fn yaw_pose(x: f64, y: f64, z: f64, yaw: f64) -> DMat4 {
     DMat4::from_translation(DVec3::new(x, y, z)) * DMat4::from_rotation_z(yaw)

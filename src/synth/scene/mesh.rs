@@ -10,8 +10,8 @@ use glam::{Vec2, Vec3};
 use super::catalogue::{Object, SLOT_CEILING, SLOT_FLOOR, SLOT_OBJ, SLOT_WALL};
 use super::{Kind, ScanState, Scene, CEILING_ID, FLOOR_ID, WALL_ID};
 use crate::model::Model;
-use relocbench_rng::Rng;
 use crate::synth::textures::Atlas;
+use relocbench_rng::Rng;
 
 /// Largest quad edge of the room's floor, ceiling and walls, metres.
 pub(crate) const STRUCTURE_QUAD: f32 = 0.1;
