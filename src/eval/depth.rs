@@ -70,7 +70,7 @@ mod tests {
     use crate::camera::{Intrinsics, Pose};
     use crate::image::png16::read_depth_png as load_depth_png;
     use crate::image::Image;
-    use crate::measures::cpu::dcre_f32 as dcre;
+    use crate::measures::fast::dcre_f32 as dcre;
     use crate::measures::{DcreBackend, DcreOptions, DcreScorer};
     use glam::{DQuat, DVec3};
 

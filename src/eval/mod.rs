@@ -27,8 +27,8 @@
 //! assemble the report. Frames whose depth is missing or empty get no DCRE: they are counted
 //! (`missing_depth`) and never count as successes.
 
-mod dataset;
 mod depth;
+mod from_dataset;
 #[cfg(feature = "plot")]
 mod html;
 mod outputs;

@@ -502,7 +502,7 @@ fn colour_block(pa: &[u32], pb: &[u32], s: &mut ChangeSums) {
 mod tests {
     use super::*;
     use crate::image::Image;
-    use crate::measures::cpu;
+    use crate::measures::reference as cpu;
     use crate::render::FrameImages;
 
     fn frame(rng: &mut relocbench_rng::Rng, w: u32, h: u32, constant: bool) -> FrameImages {

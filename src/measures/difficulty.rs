@@ -127,8 +127,8 @@ pub(crate) fn variance_of_laplacian_cpu(image: &ColorImage) -> f64 {
     if w == 0 || h == 0 {
         return 0.0;
     }
-    let g: Vec<i32> = image.data.iter().map(|&p| crate::measures::cpu::gray(p)).collect();
-    let reflect = |i: isize, n: usize| crate::measures::cpu::reflect101(i as i64, n as i64);
+    let g: Vec<i32> = image.data.iter().map(|&p| crate::measures::reference::gray(p)).collect();
+    let reflect = |i: isize, n: usize| crate::measures::reference::reflect101(i as i64, n as i64);
     let mut lap: Vec<i32> = vec![0; w * h];
     let mut total: i64 = 0;
     for r in 0..h {
@@ -166,7 +166,7 @@ pub(crate) fn variance_of_laplacian_cpu(image: &ColorImage) -> f64 {
 mod tests {
     use super::*;
     use crate::image::Image;
-    use crate::measures::cpu;
+    use crate::measures::reference as cpu;
 
     fn random(w: u32, h: u32, seed: u64, levels: u32) -> ColorImage {
         let mut rng = relocbench_rng::Rng::new(seed);

@@ -10,6 +10,8 @@
 //! Its timings are in BENCHMARKS.md.
 
 use crate::camera::{Intrinsics, Pose};
+use crate::image::DepthImage;
+use rayon::prelude::*;
 
 /// The rows of `[A | b]` of the kernel (see [`crate::camera::PixelTransfer`]).
 pub(crate) use crate::camera::PixelTransfer as Rows;
@@ -248,4 +250,60 @@ mod tests {
             }
         }
     }
+}
+
+/// DCRE (docs/measures.md#dcre (§4)) with the official evaluation's `f32` arithmetic, parallel over bands of rows
+/// with rayon (per-row `f32` sums in 16 lanes, rows combined in `f64`), no allocation, vectorized
+/// inner loop (AVX2 when the CPU has it). Same semantics and arguments as the f64 reference `reference::dcre`; agrees with it
+/// to ~1e-6. Callers outside the crate use [`crate::measures::DcreScorer`].
+pub(crate) fn dcre_f32(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    strict: bool,
+) -> Option<f64> {
+    super::reference::check_size(depth.width, depth.height, k);
+    let m = dcre_rows(k, gt, pred);
+    let inv_diag = (1.0 / k.diagonal()) as f32;
+    let w = depth.width as usize;
+    if w == 0 {
+        return None;
+    }
+    const BAND: usize = 64;
+    let (sum, n) = depth
+        .data
+        .par_chunks(w * BAND)
+        .enumerate()
+        .map(|(b, rows)| sum_metres(rows, w, b * BAND, &m, inv_diag, strict, Simd::Auto))
+        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// [`dcre_f32`] on a subset of pixels (every `stride`-th row and column), single-threaded; used by
+/// the approximate pose novelty.
+pub(crate) fn dcre_f32_strided(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    pred: &Pose,
+    stride: usize,
+) -> Option<f64> {
+    let m = dcre_rows(k, gt, pred);
+    let inv_diag = (1.0 / k.diagonal()) as f32;
+    let w = depth.width as usize;
+    let (mut sum, mut n) = (0.0f64, 0u64);
+    for r in (0..depth.height as usize).step_by(stride) {
+        let row = &depth.data[r * w..(r + 1) * w];
+        let rf = r as f32;
+        let base = row_base(&m, rf);
+        for c in (0..w).step_by(stride) {
+            let z = row[c];
+            if z != 0.0 {
+                sum += pixel_error_f32(&m, &base, c as f32, rf, z, inv_diag, false) as f64;
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
 }

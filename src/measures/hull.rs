@@ -20,7 +20,6 @@ use glam::DVec3;
 
 use crate::camera::Intrinsics;
 use crate::image::DepthImage;
-use crate::measures::cpu::back_project_points;
 
 /// Grid of the exact predicates: points are snapped to `2^GRID_BITS` steps across their extent.
 const GRID_BITS: u32 = 26;
@@ -616,6 +615,23 @@ mod reference {
             faces.iter().filter(|f| f.alive).map(|f| orient(pts[f.v[0]], pts[f.v[1]], pts[f.v[2]], o)).sum();
         six_volume.unsigned_abs() as f64 / 6.0 * step * step * step
     }
+}
+
+/// Back-projects the valid depth pixels (`z > 0`, finite) on every `stride`-th row and column into
+/// the camera frame (metres).
+pub(crate) fn back_project_points(depth: &DepthImage, k: &Intrinsics, stride: usize) -> Vec<DVec3> {
+    crate::measures::reference::check_size(depth.width, depth.height, k);
+    let stride = stride.max(1);
+    let mut out = Vec::new();
+    for r in (0..depth.height).step_by(stride) {
+        for c in (0..depth.width).step_by(stride) {
+            let z = *depth.get(c, r);
+            if z > 0.0 && z.is_finite() {
+                out.push(k.back_project(c as f64, r as f64, z as f64));
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! The benchmark's measures (docs/README.md §4–§7, §9): DCRE, pose errors, scene change, frame difficulty,
 //! object re-localization. Each GPU measure has an f64 CPU reference computed from its own formulas
-//! (`measures/cpu.rs`): DCRE's and η's are the [`DcreBackend::Reference`] of [`DcreScorer`] and
+//! (`measures/reference.rs`): DCRE's and η's are the [`DcreBackend::Reference`] of [`DcreScorer`] and
 //! [`PoseNovelty`]; those without a front-door backend are public here: [`change()`] (ρ, ζ of two
 //! frames), [`variance_of_laplacian`] (σ) and the approximate η [`pose_novelty_approx`].
 //!
@@ -11,7 +11,6 @@
 //! backend. [`DcreMapper`] gives the per-pixel map ([`DcreMap`]) on the same backends.
 
 mod change;
-pub(crate) mod cpu;
 mod dcre;
 mod dcre_map;
 mod difficulty;
@@ -22,6 +21,7 @@ mod novelty;
 mod object_reloc;
 mod pose_error;
 mod prune;
+pub(crate) mod reference;
 mod scorer;
 
 pub(crate) use change::change_of_images;
@@ -29,14 +29,15 @@ pub(crate) use difficulty::variance_of_laplacian_cpu;
 
 pub use self::{
     change::{Change, ChangeMeasures},
-    cpu::{change, pose_novelty_approx, variance_of_laplacian, ApproxOptions},
     dcre::{DcreItem, DcreOptions, DepthSource, ReduceStrategy},
     dcre_map::{DcreMap, DcreMapper},
     difficulty::VarianceOfLaplacian,
     hull::context_volume,
     novelty::PoseNovelty,
+    novelty::{pose_novelty_approx, ApproxOptions},
     object_reloc::object_relocalization,
     pose_error::{pose_error, PoseError},
     prune::NoveltySearch,
+    reference::{change, variance_of_laplacian},
     scorer::{DcreBackend, DcreScorer},
 };

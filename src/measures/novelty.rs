@@ -6,6 +6,8 @@
 //! shader over every pose), on [`DcreBackend::Reference`] by brute force through [`DcreScorer`]. The approximate CPU mode is [`crate::measures::pose_novelty_approx`],
 //! the exact f64 reference `cpu::pose_novelty`.
 
+use rayon::prelude::*;
+
 use crate::camera::{Intrinsics, Pose};
 use crate::error::Result;
 use crate::gpu::Gpu;
@@ -85,4 +87,91 @@ impl PoseNovelty {
             brute_force_evaluations: brute,
         })
     }
+}
+
+/// η exact with the production f32 kernel: the brute force of the definition, `min_j DCRE(D, P,
+/// P'_j) · √(w²+h²)` over **every** training pose, in the arithmetic of
+/// [`crate::measures::DcreBackend::Fast`] and the GPU [`crate::measures::PoseNovelty::exact`]
+/// (agrees with the f64 `reference::pose_novelty` to ~1e-6 relative). Parallel over training poses, one
+/// vectorized pass over the depth per pose: on a CPU adapter much faster than the GPU pipeline on
+/// lavapipe (BENCHMARKS.md). The same value as [`crate::measures::PoseNovelty`] on
+/// [`crate::measures::DcreBackend::Fast`]. `f64::INFINITY` when `train` is empty or the depth has
+/// no valid pixel.
+#[cfg(test)]
+pub(crate) fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
+    super::reference::check_size(depth.width, depth.height, k);
+    train
+        .par_iter()
+        .filter_map(|p| super::fast::dcre_metres_serial(depth, k, gt, p, false))
+        .min_by(|a, b| a.total_cmp(b))
+        .map_or(f64::INFINITY, |e| e * k.diagonal())
+}
+
+/// Options of [`pose_novelty_approx`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ApproxOptions {
+    /// Evaluate DCRE on every `pixel_stride`-th row and column only while ranking candidates
+    /// (1 = all pixels). Default 4 (1/16 of the pixels).
+    pub pixel_stride: usize,
+    /// Keep only this many training poses, the lowest by DCRE on a sparse pixel grid (every
+    /// `PRUNE_STRIDE`-th row and column, ≈ 2,000 pixels of a 540×960 frame). Default 64.
+    pub max_candidates: usize,
+    /// Recompute the best candidate's DCRE on all pixels (default true). The result is then a true
+    /// DCRE of one training pose, hence never below the exact minimum.
+    pub refine: bool,
+}
+
+/// The pixel stride of [`pose_novelty_approx`]'s pruning pass.
+pub(crate) const PRUNE_STRIDE: usize = 16;
+
+impl Default for ApproxOptions {
+    fn default() -> Self {
+        ApproxOptions { pixel_stride: 4, max_candidates: 64, refine: true }
+    }
+}
+
+/// η approximated on the CPU (docs/measures.md#frame-difficulty (§7) allows it when labelled as such): prune the training poses to
+/// the `max_candidates` lowest by DCRE on a sparse grid (`PRUNE_STRIDE`), rank those by DCRE on
+/// a `pixel_stride` subsample, and (with `refine`) recompute the winner on all pixels. Pixels.
+///
+/// Pruning by the measure itself, rather than by camera distance and viewing angle, is
+/// what keeps roll and off-axis rotations from hiding the true minimum: on 512 randomly perturbed
+/// training poses the distance-and-angle score gave 27.8 px against an exact 16.1 px.
+///
+/// Error against the exact value is measured in `tests/measures_difficulty.rs`
+/// (`approximate_pose_novelty_error`) and `benches/measures.rs`. With `refine` the result is `≥`
+/// the exact η (the f64 reference `pose_novelty`); it is larger when pruning dropped the true minimum.
+/// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
+pub fn pose_novelty_approx(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    gt: &Pose,
+    train: &[Pose],
+    options: &ApproxOptions,
+) -> f64 {
+    super::reference::check_size(depth.width, depth.height, k);
+    let stride = options.pixel_stride.max(1);
+    let mut scored: Vec<(f64, usize)> = train
+        .par_iter()
+        .enumerate()
+        .map(|(j, p)| {
+            (super::fast::dcre_f32_strided(depth, k, gt, p, PRUNE_STRIDE).unwrap_or(f64::INFINITY), j)
+        })
+        .collect();
+    let keep = options.max_candidates.max(1).min(scored.len());
+    if keep < scored.len() {
+        scored.select_nth_unstable_by(keep - 1, |a, b| a.0.total_cmp(&b.0));
+        scored.truncate(keep);
+    }
+    let best = scored
+        .par_iter()
+        .filter_map(|&(_, j)| super::fast::dcre_f32_strided(depth, k, gt, &train[j], stride).map(|e| (e, j)))
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let Some((e, j)) = best else { return f64::INFINITY };
+    let e = if options.refine && stride > 1 {
+        super::fast::dcre_f32(depth, k, gt, &train[j], false).unwrap_or(e)
+    } else {
+        e
+    };
+    e * k.diagonal()
 }

@@ -4,7 +4,7 @@ use glam::DMat4;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::image::{DepthImage, IdImage};
-use crate::measures::cpu::dcre_masked;
+use crate::measures::reference::dcre_masked;
 
 /// Smallest share of the frame's valid pixels a moved object must cover.
 pub(crate) const MIN_OBJECT_COVERAGE: f64 = 0.10;

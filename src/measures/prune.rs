@@ -452,7 +452,7 @@ fn search_gpu(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::measures::cpu;
+    use crate::measures::novelty as cpu;
     use glam::{DQuat, DVec3};
 
     use relocbench_rng::Rng;

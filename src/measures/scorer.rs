@@ -18,9 +18,9 @@ use crate::error::{Error, Result};
 use crate::gpu::readback;
 use crate::gpu::Gpu;
 use crate::image::{DepthImage, Image};
-use crate::measures::cpu;
 use crate::measures::dcre::{Dcre, DcreItem, DcreOptions, DepthSource};
 use crate::measures::fast::{self, Simd};
+use crate::measures::reference;
 
 /// Which implementation computes DCRE.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -164,11 +164,11 @@ impl DcreScorer {
         };
         Ok(match (self.backend, depth) {
             (DcreBackend::Reference, DepthSource::Image(d)) => {
-                preds.par_iter().map(|p| cpu::dcre(d, k, gt, p, strict)).collect()
+                preds.par_iter().map(|p| reference::dcre(d, k, gt, p, strict)).collect()
             }
             (DcreBackend::Reference, DepthSource::MillimetresBe { bytes, width, height }) => {
                 let d = metres_of_mm_be(bytes, width, height);
-                preds.par_iter().map(|p| cpu::dcre(&d, k, gt, p, strict)).collect()
+                preds.par_iter().map(|p| reference::dcre(&d, k, gt, p, strict)).collect()
             }
             (_, DepthSource::Image(d)) => {
                 preds.par_iter().map(|p| fast::dcre_metres_serial(d, k, gt, p, strict)).collect()

@@ -72,7 +72,7 @@ use crate::dataset::{Dataset, Sequence};
 use crate::error::{Error, Result};
 use crate::gpu::{Gpu, GpuOptions};
 use crate::image::{ColorImage, DepthImage};
-use crate::measures::cpu::{self, ApproxOptions};
+use crate::measures::ApproxOptions;
 use crate::measures::{
     change_of_images, context_volume, variance_of_laplacian_cpu, Change, DcreBackend, DepthSource,
     PoseNovelty, ReduceStrategy, VarianceOfLaplacian,
@@ -394,7 +394,9 @@ impl<'d> Statistics<'d> {
                         let nu = context_volume(&s.depth, &k, stride);
                         let eta = match s.eta {
                             Eta::Done(v) => Some(v),
-                            Eta::Approx(o) => Some(cpu::pose_novelty_approx(&s.depth, &k, s.pose, train, o)),
+                            Eta::Approx(o) => {
+                                Some(crate::measures::pose_novelty_approx(&s.depth, &k, s.pose, train, o))
+                            }
                             Eta::ExactCpu => None,
                         };
                         Ok((sigma, nu, eta))
@@ -636,6 +638,7 @@ impl Iterator for StatsRows<'_, '_> {
 mod tests {
     use super::*;
     use crate::dataset::Split;
+    use crate::measures::reference;
     use crate::synth::{generate_on, SynthConfig};
 
     /// A tiny generated dataset (one scene, its train and val sequences, 3 frames of 90×160) in a
@@ -709,7 +712,7 @@ mod tests {
             let (_, entry) = data.frame(&row.frame).unwrap();
             let a = renderer.render_images(&m, &pose, &k, Targets::ALL).unwrap();
             let b = renderer.render_images(&m_ref, &pose, &k, Targets::ALL).unwrap();
-            let c = cpu::change(&a, &b);
+            let c = reference::change(&a, &b);
             assert!(
                 (row.nccoeff - c.rho_v).abs() <= 1e-12,
                 "{}: ρ_v {} vs {}",
@@ -726,10 +729,10 @@ mod tests {
             assert!(close(defined(row.semantic_change), c.zeta_s, 1e-12), "{}: ζ_s", row.frame);
             assert!(close(defined(row.geometric_change), c.zeta_g_mm, 1e-3), "{}: ζ_g", row.frame);
             let color = ColorImage::load(entry.color.as_ref().unwrap()).unwrap();
-            assert_eq!(row.vol, cpu::variance_of_laplacian(&color), "{}: σ", row.frame);
+            assert_eq!(row.vol, reference::variance_of_laplacian(&color), "{}: σ", row.frame);
             let depth = crate::image::png16::read_depth_png(entry.depth.as_ref().unwrap()).unwrap();
             assert_eq!(row.context, context_volume(&depth, &k, 2), "{}: ν", row.frame);
-            let eta = cpu::pose_novelty(&depth, &k, &pose, &train);
+            let eta = reference::pose_novelty(&depth, &k, &pose, &train);
             assert!(
                 eta.is_finite() && (row.pose_novelty - eta).abs() <= 1e-5 * k.diagonal(),
                 "{}: η",

@@ -1,13 +1,12 @@
-//! CPU versions of every measure: straightforward f64 references (the ground truth the GPU
-//! pipelines and the fast f32 kernel are tested against) and the CPU modes of pose novelty.
+//! The f64 reference of every measure: straightforward loops, the ground truth the GPU pipelines
+//! and the fast f32 kernels (`fast.rs`, `novelty.rs`) are tested against.
 //!
 //! Each reference is a plain loop written to be read against docs/README.md §4, §6, §7, with its own
 //! formulas: nothing here is imported from the shaders' host code it checks (`change.rs`,
 //! `difficulty.rs`, `dcre.rs`). The mirror of each shader is named after it: [`dcre`] for
 //! `dcre.wgsl`, [`change`] for `change.wgsl`, [`variance_of_laplacian`] for `laplacian.wgsl`.
 
-use glam::{DMat4, DVec3};
-use rayon::prelude::*;
+use glam::DMat4;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::image::{ColorImage, DepthImage};
@@ -15,8 +14,6 @@ use crate::measures::change::ChangeMeasures;
 #[cfg(test)]
 use crate::measures::change::ChangeSums;
 use crate::render::FrameImages;
-
-use super::fast::{self, dcre_rows, pixel_error_f32, Simd};
 
 /// Per-pixel re-projection error of docs/measures.md#dcre (§4) in f64, for a pixel `(c, r)` with z-depth `z` and
 /// `pred_from_gt = P̂⁻¹·P`. Returns `e(u) ∈ [0, 1]` (NaN or ±inf → 1; strict: `X̂z ≤ 0` → 1).
@@ -72,69 +69,13 @@ pub(crate) fn dcre_masked(
     (n > 0).then(|| sum / n as f64)
 }
 
-fn check_size(width: u32, height: u32, k: &Intrinsics) {
+pub(crate) fn check_size(width: u32, height: u32, k: &Intrinsics) {
     assert!(
         width == k.width && height == k.height,
         "image is {width}×{height} but the intrinsics are {}×{}",
         k.width,
         k.height
     );
-}
-
-/// DCRE (docs/measures.md#dcre (§4)) with the official evaluation's `f32` arithmetic, parallel over bands of rows
-/// with rayon (per-row `f32` sums in 16 lanes, rows combined in `f64`), no allocation, vectorized
-/// inner loop (AVX2 when the CPU has it). Same semantics and arguments as [`dcre`]; agrees with it
-/// to ~1e-6. Callers outside the crate use [`crate::measures::DcreScorer`].
-pub(crate) fn dcre_f32(
-    depth: &DepthImage,
-    k: &Intrinsics,
-    gt: &Pose,
-    pred: &Pose,
-    strict: bool,
-) -> Option<f64> {
-    check_size(depth.width, depth.height, k);
-    let m = dcre_rows(k, gt, pred);
-    let inv_diag = (1.0 / k.diagonal()) as f32;
-    let w = depth.width as usize;
-    if w == 0 {
-        return None;
-    }
-    const BAND: usize = 64;
-    let (sum, n) = depth
-        .data
-        .par_chunks(w * BAND)
-        .enumerate()
-        .map(|(b, rows)| fast::sum_metres(rows, w, b * BAND, &m, inv_diag, strict, Simd::Auto))
-        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    (n > 0).then(|| sum / n as f64)
-}
-
-/// [`dcre_f32`] on a subset of pixels (every `stride`-th row and column), single-threaded; used by
-/// the approximate pose novelty.
-fn dcre_f32_strided(
-    depth: &DepthImage,
-    k: &Intrinsics,
-    gt: &Pose,
-    pred: &Pose,
-    stride: usize,
-) -> Option<f64> {
-    let m = dcre_rows(k, gt, pred);
-    let inv_diag = (1.0 / k.diagonal()) as f32;
-    let w = depth.width as usize;
-    let (mut sum, mut n) = (0.0f64, 0u64);
-    for r in (0..depth.height as usize).step_by(stride) {
-        let row = &depth.data[r * w..(r + 1) * w];
-        let rf = r as f32;
-        let base = fast::row_base(&m, rf);
-        for c in (0..w).step_by(stride) {
-            let z = row[c];
-            if z != 0.0 {
-                sum += pixel_error_f32(&m, &base, c as f32, rf, z, inv_diag, false) as f64;
-                n += 1;
-            }
-        }
-    }
-    (n > 0).then(|| sum / n as f64)
 }
 
 /// Scene change measures (docs/measures.md#scene-change (§6)) of two renders from one pose, in f64 (the reference of
@@ -295,103 +236,4 @@ pub fn variance_of_laplacian(image: &ColorImage) -> f64 {
 #[cfg(test)]
 pub(crate) fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     train.iter().filter_map(|p| dcre(depth, k, gt, p, false)).fold(f64::INFINITY, f64::min) * k.diagonal()
-}
-
-/// η exact with the production f32 kernel: the brute force of the definition, `min_j DCRE(D, P,
-/// P'_j) · √(w²+h²)` over **every** training pose, in the arithmetic of
-/// [`crate::measures::DcreBackend::Fast`] and the GPU [`crate::measures::PoseNovelty::exact`]
-/// (agrees with the f64 [`pose_novelty`] to ~1e-6 relative). Parallel over training poses, one
-/// vectorized pass over the depth per pose: on a CPU adapter much faster than the GPU pipeline on
-/// lavapipe (BENCHMARKS.md). The same value as [`crate::measures::PoseNovelty`] on
-/// [`crate::measures::DcreBackend::Fast`]. `f64::INFINITY` when `train` is empty or the depth has
-/// no valid pixel.
-#[cfg(test)]
-pub(crate) fn pose_novelty_f32(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
-    check_size(depth.width, depth.height, k);
-    train
-        .par_iter()
-        .filter_map(|p| fast::dcre_metres_serial(depth, k, gt, p, false))
-        .min_by(|a, b| a.total_cmp(b))
-        .map_or(f64::INFINITY, |e| e * k.diagonal())
-}
-
-/// Options of [`pose_novelty_approx`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct ApproxOptions {
-    /// Evaluate DCRE on every `pixel_stride`-th row and column only while ranking candidates
-    /// (1 = all pixels). Default 4 (1/16 of the pixels).
-    pub pixel_stride: usize,
-    /// Keep only this many training poses, the lowest by DCRE on a sparse pixel grid (every
-    /// `PRUNE_STRIDE`-th row and column, ≈ 2,000 pixels of a 540×960 frame). Default 64.
-    pub max_candidates: usize,
-    /// Recompute the best candidate's DCRE on all pixels (default true). The result is then a true
-    /// DCRE of one training pose, hence never below the exact minimum.
-    pub refine: bool,
-}
-
-/// The pixel stride of [`pose_novelty_approx`]'s pruning pass.
-pub(crate) const PRUNE_STRIDE: usize = 16;
-
-impl Default for ApproxOptions {
-    fn default() -> Self {
-        ApproxOptions { pixel_stride: 4, max_candidates: 64, refine: true }
-    }
-}
-
-/// η approximated on the CPU (docs/measures.md#frame-difficulty (§7) allows it when labelled as such): prune the training poses to
-/// the `max_candidates` lowest by DCRE on a sparse grid (`PRUNE_STRIDE`), rank those by DCRE on
-/// a `pixel_stride` subsample, and (with `refine`) recompute the winner on all pixels. Pixels.
-///
-/// Pruning by the measure itself, rather than by camera distance and viewing angle, is
-/// what keeps roll and off-axis rotations from hiding the true minimum: on 512 randomly perturbed
-/// training poses the distance-and-angle score gave 27.8 px against an exact 16.1 px.
-///
-/// Error against the exact value is measured in `tests/measures_difficulty.rs`
-/// (`approximate_pose_novelty_error`) and `benches/measures.rs`. With `refine` the result is `≥`
-/// the exact η (the f64 reference `pose_novelty`); it is larger when pruning dropped the true minimum.
-/// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
-pub fn pose_novelty_approx(
-    depth: &DepthImage,
-    k: &Intrinsics,
-    gt: &Pose,
-    train: &[Pose],
-    options: &ApproxOptions,
-) -> f64 {
-    check_size(depth.width, depth.height, k);
-    let stride = options.pixel_stride.max(1);
-    let mut scored: Vec<(f64, usize)> = train
-        .par_iter()
-        .enumerate()
-        .map(|(j, p)| (dcre_f32_strided(depth, k, gt, p, PRUNE_STRIDE).unwrap_or(f64::INFINITY), j))
-        .collect();
-    let keep = options.max_candidates.max(1).min(scored.len());
-    if keep < scored.len() {
-        scored.select_nth_unstable_by(keep - 1, |a, b| a.0.total_cmp(&b.0));
-        scored.truncate(keep);
-    }
-    let best = scored
-        .par_iter()
-        .filter_map(|&(_, j)| dcre_f32_strided(depth, k, gt, &train[j], stride).map(|e| (e, j)))
-        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let Some((e, j)) = best else { return f64::INFINITY };
-    let e =
-        if options.refine && stride > 1 { dcre_f32(depth, k, gt, &train[j], false).unwrap_or(e) } else { e };
-    e * k.diagonal()
-}
-
-/// Back-projects the valid depth pixels (`z > 0`, finite) on every `stride`-th row and column into
-/// the camera frame (metres).
-pub(crate) fn back_project_points(depth: &DepthImage, k: &Intrinsics, stride: usize) -> Vec<DVec3> {
-    check_size(depth.width, depth.height, k);
-    let stride = stride.max(1);
-    let mut out = Vec::new();
-    for r in (0..depth.height).step_by(stride) {
-        for c in (0..depth.width).step_by(stride) {
-            let z = *depth.get(c, r);
-            if z > 0.0 && z.is_finite() {
-                out.push(k.back_project(c as f64, r as f64, z as f64));
-            }
-        }
-    }
-    out
 }
