@@ -18,9 +18,8 @@ use relocbench::measures::{
 };
 use relocbench::{DepthImage, Gpu, GpuModel, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
-/// The tests' shared helpers (device options, the brute-force η), compiled from their one file.
-#[path = "../tests/common/mod.rs"]
-mod common;
+// The tests' shared helpers (device options, the brute-force η).
+use relocbench_test_support as common;
 
 fn quick() -> bool {
     std::env::var_os("RELOCBENCH_BENCH_QUICK").is_some_and(|v| v != "0")

@@ -13,9 +13,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use relocbench::glam::{DVec3, Vec2, Vec3};
 use relocbench::{Gpu, Image, Intrinsics, Model, Pose, RenderOptions, Renderer, Targets};
 
-/// The tests' shared helpers (here: the device options), compiled from their one file.
-#[path = "../tests/common/mod.rs"]
-mod common;
+// The tests' shared helpers (here: the device options).
+use relocbench_test_support as common;
 
 /// A wavy textured height field in front of the camera with `2·n²` triangles, filling the view.
 fn wavy_wall(n: u32) -> Model {

@@ -13,7 +13,7 @@
 //! Negative control: a perturbed prediction scores clearly differently (> 1e-3) from the exact one
 //! on every backend, and the same comparison between two different methods fails the tolerance.
 
-mod common;
+use relocbench_test_support as common;
 
 use std::path::PathBuf;
 

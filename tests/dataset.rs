@@ -2,7 +2,7 @@
 //! 3RScan metadata, and the errors of malformed files (file + line + what is wrong); and a
 //! generated dataset rearranged into each accepted layout of RIO10's three per-scene archives.
 
-mod common;
+use relocbench_test_support as common;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

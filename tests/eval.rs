@@ -1,6 +1,6 @@
 //! End-to-end evaluation on a tiny dataset written by the test (PNG depth, no GPU needed).
 
-mod eval_data;
+use relocbench_test_support::eval_data;
 
 use eval_data::*;
 use relocbench::dataset::Selection;

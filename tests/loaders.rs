@@ -1,7 +1,7 @@
 //! Model loaders and writers (docs/rendering.md#models (§3)): round trips through the 3RScan/RIO10 files, PLY variants,
 //! label joins, glTF, every malformed case's error message, and one GPU render of a loaded OBJ.
 
-mod common;
+use relocbench_test_support as common;
 
 use std::path::{Path, PathBuf};
 

@@ -1,7 +1,7 @@
 //! Scene change measures (docs/measures.md#scene-change (§6)) on the GPU against the f64 CPU reference and hand-computed
 //! values. Tolerances: ρ_v, ζ_v, ζ_s ≤ 1e-12 absolute (exact integer sums on the GPU); ζ_g ≤ 1e-3 mm.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu, quad};
 use relocbench::glam::{Affine3A, DVec3, Vec3};

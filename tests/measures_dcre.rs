@@ -8,7 +8,7 @@
 //! backends' error is f32 rounding of `e(u)` and of the per-item matrix; the GPU's is bounded by
 //! lavapipe here (observed worst ≈ 1e-7, printed by the tests).
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu, intrinsics, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, Vec3};
@@ -119,7 +119,7 @@ fn identity_pose_is_zero_and_a_camera_shift_of_k_pixels_is_k_over_the_diagonal()
 
 #[test]
 fn gpu_matches_cpu_on_random_depths_and_poses_at_awkward_sizes() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let sizes = [(1, 1), (37, 23), (64, 48), (65, 3), (3, 65), (257, 2)];
     let depths: Vec<(DepthImage, Intrinsics)> =
         sizes.iter().map(|&(w, h)| (rng.depth(w, h, 0.2), intrinsics(w, h))).collect();
@@ -183,7 +183,7 @@ fn points_behind_the_camera_count_as_one_only_in_strict_mode() {
 
 #[test]
 fn one_depth_against_many_poses() {
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     let k = intrinsics(64, 48);
     let depth = rng.depth(64, 48, 0.3);
     let gt = rng.pose(1.0, 1.0);
@@ -209,7 +209,7 @@ fn rendered_scene_texture_image_and_png_agree() {
     let frame = r.render(&model, &gt, &k, Targets::DEPTH).unwrap();
     let depth = r.read(&frame).unwrap().depth.unwrap();
     let png = depth.quantized_mm();
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     let preds: Vec<Pose> =
         (0..3).map(|_| Pose::new(gt.world_from_camera * rng.pose(0.1, 0.2).world_from_camera)).collect();
     let d = dcre(ReduceStrategy::Auto, false);
@@ -242,7 +242,7 @@ fn no_valid_pixel_is_none_and_bad_sizes_are_errors() {
 /// Negative control: the comparison must fail when the GPU gets a deliberately wrong input.
 #[test]
 fn negative_control_wrong_inputs_fail_the_comparison() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let k = intrinsics(37, 23);
     let depth = rng.depth(37, 23, 0.1);
     let gt = rng.pose(1.0, 1.0);
@@ -332,7 +332,7 @@ fn every_backend_agrees_per_frame_from_every_depth_source() {
     }
 
     // Random: awkward sizes, holes, small to huge errors (points behind the camera), both modes.
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for (w, h) in [(1, 1), (37, 23), (65, 3), (3, 65), (257, 2), (96, 64)] {
         let k = intrinsics(w, h);
         let mm: Vec<u16> =
@@ -366,7 +366,7 @@ fn every_backend_agrees_per_frame_from_every_depth_source() {
 /// tolerance.
 #[test]
 fn negative_control_every_backend_fails_on_a_wrong_input() {
-    let mut rng = Rng(21);
+    let mut rng = Rng::new(21);
     let (w, h) = (37, 23);
     let k = intrinsics(w, h);
     // Holes and a translation in the error, so that the depth (and its shift) matters.

@@ -9,7 +9,7 @@
 //! kernel per pixel ≤ 1e-6 (the same f32 arithmetic; lavapipe observed bit-equal or 1 ulp); the
 //! map's mean vs the scalar DCRE ≤ 1e-6.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{gpu, intrinsics, Rng};
 use relocbench::glam::{DMat4, DVec3};
@@ -80,7 +80,7 @@ fn identity_is_zero_shift_is_k_over_diagonal_and_holes_are_nan() {
 
 #[test]
 fn random_maps_agree_with_the_f64_reference_and_their_means_with_the_scalar_dcre() {
-    let mut rng = Rng(14);
+    let mut rng = Rng::new(14);
     let sizes = [(1, 1), (63, 7), (65, 3), (97, 41), (130, 66)];
     let mut worst_ref: f64 = 0.0;
     let mut worst_gpu_fast: f64 = 0.0;
@@ -132,7 +132,7 @@ fn random_maps_agree_with_the_f64_reference_and_their_means_with_the_scalar_dcre
 
 #[test]
 fn negative_controls_a_wrong_depth_or_pose_is_caught() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let (w, h) = (70, 30);
     let k = intrinsics(w, h);
     let depth = rng.depth(w, h, 0.1);

@@ -4,7 +4,7 @@
 //! Tolerances: σ relative 1e-12 (exact integer sums on the GPU); ν analytic 1e-9 relative; η exact
 //! GPU vs CPU ≤ 1e-5 · diagonal px.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DVec3, Vec3};
@@ -50,7 +50,7 @@ fn checkerboard_variance_of_laplacian_by_hand() {
 #[test]
 fn variance_of_laplacian_gpu_matches_cpu_and_a_negative_control_fails() {
     let vol = VarianceOfLaplacian::new(gpu());
-    let mut rng = Rng(4);
+    let mut rng = Rng::new(4);
     for (w, h) in [(2u32, 2u32), (37, 23), (65, 2), (3, 70), (64, 48)] {
         let img: ColorImage = Image::from_vec(
             w,
@@ -157,7 +157,7 @@ fn context_volume_subsampling_stays_within_one_percent() {
 
 #[test]
 fn pose_novelty_exact_gpu_matches_cpu() {
-    let mut rng = Rng(8);
+    let mut rng = Rng::new(8);
     let (w, h) = (37u32, 23u32);
     let k = Intrinsics::new(35.0, 35.0, 18.0, 11.0, w, h);
     let depth = Image::from_vec(

@@ -6,7 +6,7 @@
 //!
 //! Tolerance: none — equality of the f64 bits.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DQuat, DVec3, Vec3};
@@ -81,7 +81,7 @@ fn pruned_equals_brute_force_on_a_trajectory() {
 #[test]
 fn pruned_equals_brute_force_on_random_poses() {
     let k = Intrinsics::RIO10.scaled(0.125);
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let mut random = || {
         let eye = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
         let target = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
@@ -157,7 +157,7 @@ fn gpu_pruned_equals_the_gpu_brute_force() {
         DcreOptions { strict: false, strategy: ReduceStrategy::Auto },
     )
     .unwrap();
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let mut random = || {
         let eye = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
         let target = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
@@ -249,7 +249,7 @@ fn approx_novelty_error_against_exact() {
         report(&format!("trajectory, 2,000 poses, rescan {:.0} cm off", wobble * 100.0), &mut errors);
     }
     // (b) Random: poses anywhere in the room looking anywhere, 512 and 2,000 of them.
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let mut random = || {
         let eye = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));
         let target = DVec3::new(rng.range(-2.5, 2.5), rng.range(-2.5, 2.5), rng.range(-0.5, 2.0));

@@ -2,7 +2,7 @@
 //! one: a prediction that agrees with the large object's reference placement counts; the ground
 //! truth itself, a wrong pose, and the small object (under 10% of the pixels) do not.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu};
 use relocbench::glam::{Affine3A, DMat4, DQuat, DVec3, Vec3};

@@ -1,7 +1,7 @@
 //! Analytic scenes that pin docs/conventions.md (§1)'s conventions on the GPU renderer: depth of known planes, the
 //! half-pixel convention, axes, ids, and a camera roll.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu, quad};
 use relocbench::glam::{DMat4, DVec3, Vec3};

@@ -2,7 +2,7 @@
 //! from silhouette edges (≤ 1e-4 m), ids (≥ 99.5 % of pixels), colour of a textured quad (≤ 2
 //! levels on interior pixels), on seeded random scenes and poses, plus a negative control.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{cuboid, gpu, quad, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3, EulerRot, Vec3};
@@ -82,7 +82,7 @@ fn compare(gpu_img: &FrameImages, reference: &FrameImages) -> Agreement {
 #[test]
 fn gpu_matches_ray_casting_on_random_scenes() {
     let r = Renderer::new(gpu(), RenderOptions::default());
-    let mut rng = Rng(0x5EED_1234);
+    let mut rng = Rng::new(0x5EED_1234);
     // Awkward sizes: odd widths, not multiples of anything.
     let ks =
         [Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47), Intrinsics::new(45.0, 45.0, 18.0, 33.0, 37, 67)];
@@ -144,7 +144,7 @@ fn textured_quad_matches_bilinear_reference() {
 #[test]
 fn one_pixel_pose_shift_fails_the_comparison() {
     let r = Renderer::new(gpu(), RenderOptions::default());
-    let mut rng = Rng(0xBAD_5EED);
+    let mut rng = Rng::new(0xBAD_5EED);
     let k = Intrinsics::new(70.0, 72.0, 31.3, 24.8, 61, 47);
     let model = random_scene(&mut rng);
     let pose = random_pose(&mut rng);

@@ -2,7 +2,7 @@
 //! 180×320): write → read round trip, exact depth files, moved objects where 3RScan.json says,
 //! determinism, and the simulated re-localizers.
 
-mod common;
+use relocbench_test_support as common;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

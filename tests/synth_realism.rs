@@ -6,7 +6,7 @@
 //! One full-resolution (540×960) small dataset with 24 frames per sequence (seed 1), generated once
 //! per test binary (≈ 10 s on lavapipe); the band and difficulty tests pool it with seeds 2 and 5.
 
-mod common;
+use relocbench_test_support as common;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

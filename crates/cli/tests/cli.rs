@@ -1,6 +1,6 @@
 //! The `relocbench` binary: exit codes, error messages naming file and line, the printed table.
 
-mod eval_data;
+use relocbench_test_support::eval_data;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

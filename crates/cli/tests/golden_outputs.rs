@@ -12,7 +12,7 @@
 //! Bounded by: lavapipe (the renders that make the dataset and the statistics are lavapipe's; a
 //! real GPU's rasterizer may differ in the last bit, so this test is for the CPU adapter only).
 
-mod common;
+use relocbench_test_support as common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -1,7 +1,6 @@
 //! A tiny RIO10-layout dataset written by the tests themselves (no GPU, no synth generator):
 //! one scene, a 54×96 camera looking at the plane `z = 3` (world), analytic depth PNGs, instance
 //! PNGs with object 5 on the left third, and a `3RScan.json` that moves object 5 by 2 m along x.
-#![allow(dead_code, unreachable_pub)]
 
 use std::path::{Path, PathBuf};
 

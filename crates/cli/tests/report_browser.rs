@@ -18,7 +18,7 @@
 //! test. Elsewhere (a fresh machine with only the README's one prerequisite) the test passes
 //! without the browser checks and says so on stderr (`SKIPPED: …`, shown with `--nocapture`).
 
-mod common;
+use relocbench_test_support as common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -1,7 +1,7 @@
 //! The CLI end to end on a generated synthetic dataset: `synth` → `eval` (ground truth and a
 //! perturbed copy as predictions) → `stats` → `eval --stats` → `sequence` → `render`.
 
-mod common;
+use relocbench_test_support as common;
 
 use std::path::Path;
 use std::process::Output;

@@ -1,7 +1,10 @@
-//! Shared test helpers: one device per test binary (the CPU adapter when present), small meshes,
-//! the reference measures through the front doors. The benches compile this file too (`#[path]`),
-//! for their device options and the brute-force η.
-#![allow(dead_code, unreachable_pub)]
+//! Helpers shared by relocbench's tests and benches: one device per test binary (the CPU
+//! adapter when present), small meshes, seeded random cases, the reference measures through the
+//! front doors, the tiny hand-written dataset of [`eval_data`], and the runner of the
+//! `relocbench` binary.
+#![allow(missing_docs)]
+
+pub mod eval_data;
 
 use std::sync::OnceLock;
 
@@ -110,22 +113,19 @@ pub fn cuboid(lo: Vec3, hi: Vec3, id: u32, color: [u8; 4]) -> Model {
     }
 }
 
-/// The crate's seeded PRNG (`src/synth/rng.rs`) for seeded "random" test cases, wrapped so
-/// that test files can add their own helpers in `impl Rng` blocks. Build one with `Rng(seed)`;
-/// every method of the crate's generator (`f64`, `range`, `normal`, `next_u64`, `below`, …) is
-/// reachable through `Deref`.
-pub(crate) struct Rng {
+/// The workspace's seeded PRNG (`relocbench-rng`) for seeded "random" test cases, with the
+/// tests' own helpers (random poses, depth images). Every method of the generator (`f64`,
+/// `range`, `normal`, `next_u64`, `below`, …) is reachable through `Deref`.
+pub struct Rng {
     inner: relocbench_rng::Rng,
 }
 
-/// The test PRNG for `seed`: the crate's `Rng::new(seed)`, spelled like the tuple
-/// constructor the test files use.
-#[allow(non_snake_case)]
-pub(crate) fn Rng(seed: u64) -> Rng {
-    Rng { inner: relocbench_rng::Rng::new(seed) }
-}
-
 impl Rng {
+    /// The test PRNG for `seed`.
+    pub fn new(seed: u64) -> Rng {
+        Rng { inner: relocbench_rng::Rng::new(seed) }
+    }
+
     /// Uniform in [0, 1) (the crate's `Rng::f64`).
     pub fn next(&mut self) -> f64 {
         self.inner.f64()
@@ -176,10 +176,21 @@ impl std::ops::DerefMut for Rng {
     }
 }
 
+/// The `relocbench` binary of the build that runs the calling test: `target/<profile>/relocbench`,
+/// beside the test executable's `deps/` folder (Cargo builds a package's binaries before its
+/// integration tests).
+pub fn relocbench_bin() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("the test executable's path");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>/deps/<test>");
+    let bin = dir.join(format!("relocbench{}", std::env::consts::EXE_SUFFIX));
+    assert!(bin.is_file(), "{} is not built (run the tests of the relocbench-cli package)", bin.display());
+    bin
+}
+
 /// Runs the `relocbench` binary with `--quiet`, `args` and the extra environment `env`; panics with
 /// its stderr when it does not succeed.
 pub fn run_cli(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_relocbench"))
+    let out = std::process::Command::new(relocbench_bin())
         .arg("--quiet")
         .args(args)
         .envs(env.iter().copied())
