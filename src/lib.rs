@@ -21,6 +21,7 @@
 //! | [`model`] | [`Model::load`] (OBJ + MTL + texture, labels PLY, PLY, glTF), [`Model::load_with_report`] | a CPU mesh with UVs, colours, instance ids | |
 //! | [`render`] | [`Renderer::upload`] → [`GpuModel`], [`Renderer::render_batch`] / [`Renderer::render_images`] with [`Targets`] | [`Frame`]s on the GPU, [`FrameImages`] on the CPU | `render_views` |
 //! | [`measures`] | [`measures::DcreScorer`] on a [`measures::DcreBackend`] (f64 reference, f32 CPU kernel, GPU shader; [`measures::DcreBackend::auto`] picks by adapter), [`measures::pose_error()`], [`measures::Change`], [`measures::VarianceOfLaplacian`], [`measures::context_volume`], [`measures::PoseNovelty`], [`measures::DcreMapper`]; the f64 reference of every GPU measure (DCRE's and η's as the `Reference` backend, [`measures::change()`], [`measures::variance_of_laplacian`]) | scalars and small structs | `quickstart`, `change_measures` |
+//! | [`icp`] | [`icp::PointMap::from_depth`], [`icp::depth_pyramid`], [`icp::IcpReducer`] (GPU normal equations; f64 reference [`icp::icp_sums_reference`]), [`icp::Icp::align`] | point maps, `JᵀJ`/`Jᵀr` sums, refined relative poses | |
 //! | [`dataset`] | [`dataset::Dataset::open`] (RIO10 layout, each archive where a person would unpack it), [`dataset::Predictions`] (the pose-line format, read and write) | lazily read sequences, frames, ground truth, object motions, typed problems | |
 //! | [`eval`] | [`eval::Evaluation::new`] / [`eval::Evaluation::from_frames`], [`eval::Evaluation::run`] | [`eval::Report`]: per-frame errors, Table 3, typed problem counts; [`eval::Report::write_to`] writes `relocbench eval`'s files | `evaluate` |
 //! | [`stats`] | [`Statistics::new`], [`Statistics::rows`] (a stream of [`StatsRow`]s) or [`Statistics::write`]; [`stats::read_stats`], [`stats::write_stats`], [`stats::merge_stats`] | `stats.txt` rows | `statistics` |
@@ -40,6 +41,7 @@ pub mod dataset;
 mod error;
 pub mod eval;
 pub mod gpu;
+pub mod icp;
 pub mod image;
 pub mod measures;
 pub mod model;

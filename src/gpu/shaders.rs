@@ -94,6 +94,14 @@ pub(crate) const DCRE_MAP: Shader = Shader {
     u32_constants: &[],
 };
 
+pub(crate) const ICP: Shader = Shader {
+    name: "icp.wgsl",
+    source: source!("icp.wgsl"),
+    workgroup_sizes: &[("sums_main", [ICP_WORKGROUP, 1, 1])],
+    struct_sizes: &[("IcpParams", size_of::<IcpParamsGpu>())],
+    u32_constants: &[("INVOCATIONS", ICP_INVOCATIONS), ("FIELDS", ICP_FIELDS)],
+};
+
 /// All shaders, for validation (`src/gpu/shader_tests.rs`).
 #[cfg(test)]
-pub(crate) const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN, DCRE_MAP];
+pub(crate) const ALL_SHADERS: &[Shader] = &[RENDER, DCRE, CHANGE, LAPLACIAN, DCRE_MAP, ICP];

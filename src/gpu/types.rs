@@ -132,3 +132,25 @@ pub(crate) const CHANGE_FIELDS: u32 = 14;
 pub(crate) const LAPLACIAN_ROW_WORKGROUP: u32 = 64;
 /// `shaders/laplacian.wgsl` `finish_main`: one invocation per sum.
 pub(crate) const LAPLACIAN_FINISH_WORKGROUP: u32 = 2;
+
+/// One ICP job's parameters. Keep in sync with `shaders/icp.wgsl` (`IcpParams`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(crate) struct IcpParamsGpu {
+    /// Rows of `target_from_source` `[R | t]`.
+    pub rows: [[f32; 4]; 3],
+    /// Target `fx, fy, cx, cy`.
+    pub intrinsics: [f32; 4],
+    /// Max distance², cos(max angle), unused, unused.
+    pub gates: [f32; 4],
+    /// Source pixel count, target width, target height, offset of the job's partials (f32s).
+    pub dims: [u32; 4],
+}
+const _: () = assert!(std::mem::size_of::<IcpParamsGpu>() == 96);
+
+/// `shaders/icp.wgsl` `sums_main`: invocations per workgroup.
+pub(crate) const ICP_WORKGROUP: u32 = 64;
+/// Invocations of one ICP job (its `INVOCATIONS` constant), each writing [`ICP_FIELDS`] partials.
+pub(crate) const ICP_INVOCATIONS: u32 = 256;
+/// Partial sums per invocation of `shaders/icp.wgsl` (its `FIELDS` constant; 29 used).
+pub(crate) const ICP_FIELDS: u32 = 32;

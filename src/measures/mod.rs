@@ -17,7 +17,7 @@ mod dcre_map;
 mod difficulty;
 pub(crate) mod fast;
 mod hull;
-mod kernels;
+pub(crate) mod kernels;
 mod novelty;
 mod object_reloc;
 mod pose_error;
