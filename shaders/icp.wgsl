@@ -34,7 +34,22 @@ struct IcpParams {
 
 @compute @workgroup_size(64)
 fn sums_main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    var acc: array<f32, 29>;
+    // The 29 sums in named registers (a dynamically indexed array would live in memory): with
+    // J = (c, m), c = p × m, JᵀJ's rows are (c.x·c, c.x·m), (c.y·c.yz, c.y·m), (c.z·c.z, c.z·m),
+    // m.x·m, m.y·m.yz, m.z·m.z.
+    var cx_c = vec3<f32>(0.0);
+    var cx_m = vec3<f32>(0.0);
+    var cy_c = vec2<f32>(0.0);
+    var cy_m = vec3<f32>(0.0);
+    var cz_c = 0.0;
+    var cz_m = vec3<f32>(0.0);
+    var mx_m = vec3<f32>(0.0);
+    var my_m = vec2<f32>(0.0);
+    var mz_m = 0.0;
+    var c_r = vec3<f32>(0.0);
+    var m_r = vec3<f32>(0.0);
+    var rr = 0.0;
+    var pairs = 0.0;
     let r0 = params.rows[0];
     let r1 = params.rows[1];
     let r2 = params.rows[2];
@@ -68,20 +83,48 @@ fn sums_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         let res = dot(m, d);
         let c = cross(p, m);
-        let jac = array<f32, 6>(c.x, c.y, c.z, m.x, m.y, m.z);
-        var k = 0u;
-        for (var a = 0u; a < 6u; a++) {
-            for (var b = a; b < 6u; b++) {
-                acc[k] += jac[a] * jac[b];
-                k++;
-            }
-            acc[21u + a] += jac[a] * res;
-        }
-        acc[27] += res * res;
-        acc[28] += 1.0;
+        cx_c += c.x * c;
+        cx_m += c.x * m;
+        cy_c += c.y * c.yz;
+        cy_m += c.y * m;
+        cz_c += c.z * c.z;
+        cz_m += c.z * m;
+        mx_m += m.x * m;
+        my_m += m.y * m.yz;
+        mz_m += m.z * m.z;
+        c_r += c * res;
+        m_r += m * res;
+        rr += res * res;
+        pairs += 1.0;
     }
-    let base = params.dims.w + gid.x * FIELDS;
-    for (var k = 0u; k < 29u; k++) {
-        partials[base + k] = acc[k];
-    }
+    let b = params.dims.w + gid.x * FIELDS;
+    partials[b + 0u] = cx_c.x;
+    partials[b + 1u] = cx_c.y;
+    partials[b + 2u] = cx_c.z;
+    partials[b + 3u] = cx_m.x;
+    partials[b + 4u] = cx_m.y;
+    partials[b + 5u] = cx_m.z;
+    partials[b + 6u] = cy_c.x;
+    partials[b + 7u] = cy_c.y;
+    partials[b + 8u] = cy_m.x;
+    partials[b + 9u] = cy_m.y;
+    partials[b + 10u] = cy_m.z;
+    partials[b + 11u] = cz_c;
+    partials[b + 12u] = cz_m.x;
+    partials[b + 13u] = cz_m.y;
+    partials[b + 14u] = cz_m.z;
+    partials[b + 15u] = mx_m.x;
+    partials[b + 16u] = mx_m.y;
+    partials[b + 17u] = mx_m.z;
+    partials[b + 18u] = my_m.x;
+    partials[b + 19u] = my_m.y;
+    partials[b + 20u] = mz_m;
+    partials[b + 21u] = c_r.x;
+    partials[b + 22u] = c_r.y;
+    partials[b + 23u] = c_r.z;
+    partials[b + 24u] = m_r.x;
+    partials[b + 25u] = m_r.y;
+    partials[b + 26u] = m_r.z;
+    partials[b + 27u] = rr;
+    partials[b + 28u] = pairs;
 }

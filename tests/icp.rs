@@ -7,8 +7,8 @@ mod common;
 use common::{gpu, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3};
 use relocbench::icp::{
-    depth_pyramid, downsample_depth, icp_sums_reference, GpuPointMap, Icp, IcpGates, IcpJob, IcpOptions, IcpPair,
-    IcpReducer, IcpSums, PointMap,
+    depth_pyramid, downsample_depth, icp_sums_reference, GpuPointMap, Icp, IcpGates, IcpJob, IcpOptions,
+    IcpPair, IcpReducer, IcpSums, PointMap,
 };
 use relocbench::synth::{room_model, trajectories, SynthConfig};
 use relocbench::{DepthImage, Image, Intrinsics, Pose, Renderer, Targets};
@@ -110,7 +110,10 @@ fn halving_keeps_the_geometry() {
     assert!(worst < 1e-6, "halved point off by {worst} m");
     assert!(naive_best > 1e-3, "negative control: naive intrinsics within {naive_best} m");
     let pyramid = depth_pyramid(&depth, &k, 3, 0.05).unwrap();
-    assert_eq!(pyramid.iter().map(|(d, _)| (d.width, d.height)).collect::<Vec<_>>(), [(135, 240), (67, 120), (33, 60)]);
+    assert_eq!(
+        pyramid.iter().map(|(d, _)| (d.width, d.height)).collect::<Vec<_>>(),
+        [(135, 240), (67, 120), (33, 60)]
+    );
 }
 
 /// A block across an occluding edge takes its near surface, not a depth between the two;
@@ -146,7 +149,12 @@ fn perturbation(rng: &mut Rng, deg: f64, m: f64) -> DMat4 {
     DMat4::from_rotation_translation(rot, unit(rng) * rng.range(0.0, m))
 }
 
-fn render_depths(renderer: &Renderer, model: &relocbench::GpuModel, poses: &[Pose], k: &Intrinsics) -> Vec<DepthImage> {
+fn render_depths(
+    renderer: &Renderer,
+    model: &relocbench::GpuModel,
+    poses: &[Pose],
+    k: &Intrinsics,
+) -> Vec<DepthImage> {
     let frames = renderer.render_batch(model, poses, k, Targets::DEPTH).unwrap();
     renderer.read_batch(&frames).unwrap().into_iter().map(|f| f.depth.unwrap()).collect()
 }
@@ -198,15 +206,24 @@ fn gpu_sums_equal_the_f64_reference() {
         let target_gpu = reducer.upload(&target);
         let t = target_pose.world_from_camera.inverse() * truth.world_from_camera;
         let t = if i % 2 == 0 { t } else { DMat4::IDENTITY };
-        for gates in [IcpGates { max_distance: 0.05, max_angle_deg: 20.0 }, IcpGates { max_distance: 0.4, max_angle_deg: 45.0 }] {
+        for gates in [
+            IcpGates { max_distance: 0.05, max_angle_deg: 20.0 },
+            IcpGates { max_distance: 0.4, max_angle_deg: 45.0 },
+        ] {
             let reference = icp_sums_reference(&source, &target, t, &gates);
             assert!(reference.pairs > 1000, "{} pairs", reference.pairs);
-            let got = reducer.sums(&[IcpJob { source: &source_gpu, target: &target_gpu, target_from_source: t, gates }]).unwrap();
+            let got = reducer
+                .sums(&[IcpJob { source: &source_gpu, target: &target_gpu, target_from_source: t, gates }])
+                .unwrap();
             worst = worst.max(deviation(&got[0], &reference));
             if i == 0 && gates.max_distance == 0.05 {
                 let moved = DMat4::from_translation(DVec3::new(0.002, 0.0, 0.0)) * t;
                 let off = icp_sums_reference(&source, &target, moved, &gates);
-                assert!(deviation(&off, &reference) > 2e-2, "negative control: {}", deviation(&off, &reference));
+                assert!(
+                    deviation(&off, &reference) > 2e-2,
+                    "negative control: {}",
+                    deviation(&off, &reference)
+                );
             }
         }
     }
@@ -227,7 +244,10 @@ fn a_step_of_the_reference_sums_reduces_the_error() {
     let depth = render_depths(&renderer, &scene, &[truth], &k).pop().unwrap();
     let map = PointMap::from_depth(&depth, &k, 0.05).unwrap();
     let gates = IcpGates { max_distance: 0.1, max_angle_deg: 30.0 };
-    let off = DMat4::from_rotation_translation(DQuat::from_rotation_y(0.5f64.to_radians()), DVec3::new(0.01, 0.0, 0.0));
+    let off = DMat4::from_rotation_translation(
+        DQuat::from_rotation_y(0.5f64.to_radians()),
+        DVec3::new(0.01, 0.0, 0.0),
+    );
     let xi = icp_sums_reference(&map, &map, off, &gates).solve().unwrap();
     let after = relocbench::icp::step_transform(&xi) * off;
     let err = |m: DMat4| m.w_axis.truncate().length();
@@ -288,7 +308,15 @@ fn icp_converges_from_random_starts() {
             }
         }
     }
-    println!("ICP converged in {converged} of 100 random starts (worst miss {:.4} m, {:.3}°)", worst.0, worst.1);
-    assert!(converged >= 95, "converged in {converged} of 100 (worst miss {:.4} m, {:.3}°)", worst.0, worst.1);
+    println!(
+        "ICP converged in {converged} of 100 random starts (worst miss {:.4} m, {:.3}°)",
+        worst.0, worst.1
+    );
+    assert!(
+        converged >= 95,
+        "converged in {converged} of 100 (worst miss {:.4} m, {:.3}°)",
+        worst.0,
+        worst.1
+    );
     assert_eq!(start_ok, 0, "negative control: starts already within the bounds");
 }

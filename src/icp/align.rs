@@ -169,7 +169,12 @@ impl Icp {
         let jobs: Vec<IcpJob<'_>> = pairs
             .iter()
             .zip(&estimate)
-            .map(|(p, &e)| IcpJob { source: &p.source[0], target: &p.target[0], target_from_source: e, gates: finest })
+            .map(|(p, &e)| IcpJob {
+                source: &p.source[0],
+                target: &p.target[0],
+                target_from_source: e,
+                gates: finest,
+            })
             .collect();
         let sums = self.reducer.sums(&jobs)?;
         times[0] += start.elapsed();
@@ -178,7 +183,12 @@ impl Icp {
             .zip(estimate)
             .zip(sums)
             .zip(solved)
-            .map(|(((p, e), s), ok)| Alignment { target_from_source: e, sums: s, usable: p.source[0].usable, solved: ok })
+            .map(|(((p, e), s), ok)| Alignment {
+                target_from_source: e,
+                sums: s,
+                usable: p.source[0].usable,
+                solved: ok,
+            })
             .collect();
         Ok((out, times))
     }

@@ -50,8 +50,12 @@ impl IcpReducer {
     /// Builds the pipeline.
     pub fn new(gpu: &Gpu) -> IcpReducer {
         let module = shaders::ICP.module(&gpu.device);
-        let entries =
-            [kernels::storage(0, true), kernels::storage(1, true), kernels::storage(2, false), kernels::uniform(3)];
+        let entries = [
+            kernels::storage(0, true),
+            kernels::storage(1, true),
+            kernels::storage(2, false),
+            kernels::uniform(3),
+        ];
         let (layout, mut pipes) = kernels::pipelines(gpu, "icp", &module, &entries, &["sums_main"]);
         IcpReducer { gpu: gpu.clone(), layout, pipeline: pipes.pop().expect("one pipeline") }
     }
@@ -112,11 +116,14 @@ impl IcpReducer {
                 ],
             }));
         }
-        let mut encoder =
-            gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::icp") });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("relocbench::icp") });
         {
-            let mut pass = encoder
-                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("relocbench::icp"), timestamp_writes: None });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("relocbench::icp"),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(&self.pipeline);
             for bg in &bind_groups {
                 pass.set_bind_group(0, bg, &[]);

@@ -100,11 +100,18 @@ fn check_size(depth: &DepthImage, k: &Intrinsics) -> Result<()> {
 /// two); 0 when the block has no valid depth. Odd last rows/columns are dropped. The intrinsics
 /// are [`Intrinsics::scaled`]`(0.5)` (the block's centre `2c + 0.5` maps to `c`) with the halved
 /// size.
-pub fn downsample_depth(depth: &DepthImage, k: &Intrinsics, max_jump: f64) -> Result<(DepthImage, Intrinsics)> {
+pub fn downsample_depth(
+    depth: &DepthImage,
+    k: &Intrinsics,
+    max_jump: f64,
+) -> Result<(DepthImage, Intrinsics)> {
     check_size(depth, k)?;
     let (w, h) = (depth.width / 2, depth.height / 2);
     if w == 0 || h == 0 {
-        return Err(Error::invalid("depth image", format!("{}×{} is too small to halve", depth.width, depth.height)));
+        return Err(Error::invalid(
+            "depth image",
+            format!("{}×{} is too small to halve", depth.width, depth.height),
+        ));
     }
     let mut out = Image::filled(w, h, 0.0f32);
     for r in 0..h {
@@ -120,7 +127,8 @@ pub fn downsample_depth(depth: &DepthImage, k: &Intrinsics, max_jump: f64) -> Re
             if !nearest.is_finite() {
                 continue;
             }
-            let (sum, n) = valid.filter(|z| z - nearest <= max_jump).fold((0.0, 0), |(s, n), z| (s + z, n + 1));
+            let (sum, n) =
+                valid.filter(|z| z - nearest <= max_jump).fold((0.0, 0), |(s, n), z| (s + z, n + 1));
             *out.get_mut(c, r) = (sum / n as f64) as f32;
         }
     }

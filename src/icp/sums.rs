@@ -115,7 +115,12 @@ pub fn step_transform(xi: &[f64; 6]) -> DMat4 {
 /// (`T = target_from_source`), projected with the target's intrinsics to pixel
 /// `(⌊u + ½⌋, ⌊v + ½⌋)`; the pair is kept when that pixel is inside and usable, `|p − q| ≤`
 /// `max_distance` and `n·m ≥ cos(max_angle)`.
-pub fn icp_sums_reference(source: &PointMap, target: &PointMap, target_from_source: DMat4, gates: &IcpGates) -> IcpSums {
+pub fn icp_sums_reference(
+    source: &PointMap,
+    target: &PointMap,
+    target_from_source: DMat4,
+    gates: &IcpGates,
+) -> IcpSums {
     let rot = DMat3::from_mat4(target_from_source);
     let k = &target.intrinsics;
     let cos_max = gates.max_angle_deg.to_radians().cos();
