@@ -38,6 +38,45 @@ pub struct SplitRun {
     pub load: Duration,
 }
 
+impl SplitRun {
+    /// Milliseconds per queried frame of each stage and in all, and the frames per second of
+    /// the whole run (database build and frame loading included), as lines for stderr.
+    pub fn report(&self) -> String {
+        let queried = (self.frames - self.missing_queries).max(1) as f64;
+        let ms = |d: Duration| d.as_secs_f64() * 1e3 / queried;
+        let mut s = format!(
+            "ferns: {} keyframes ({} training frames unreadable), {} query frames ({} unreadable); \
+             predicted: ferns {}, ferns_icp {}\n",
+            self.keyframes,
+            self.missing_keyframes,
+            self.frames,
+            self.missing_queries,
+            self.predicted[0],
+            self.predicted[1]
+        );
+        s += &format!(
+            "ms per query: retrieval {:.1}, render {:.1}, maps {:.1}",
+            ms(self.times.retrieval),
+            ms(self.times.render),
+            ms(self.times.maps)
+        );
+        for (i, t) in self.times.icp.iter().enumerate().rev() {
+            if !t.is_zero() {
+                s += &format!(", ICP level {i} {:.1}", ms(*t));
+            }
+        }
+        s += &format!(", refine {:.1}; total {:.1}\n", ms(self.times.refine), ms(self.times.total()));
+        let all = self.build + self.load + self.times.total();
+        s += &format!(
+            "database build {:.2} s, frame loading {:.1} ms per query; {:.1} frames/s overall\n",
+            self.build.as_secs_f64(),
+            ms(self.load),
+            self.frames as f64 / all.as_secs_f64().max(1e-9)
+        );
+        s
+    }
+}
+
 fn load_frame(seq: &Sequence, f: &FrameEntry) -> Option<(ColorImage, DepthImage)> {
     let color = ColorImage::load(f.color.as_ref()?).ok()?;
     let depth = seq.load_depth(f).ok()?;
