@@ -55,6 +55,7 @@ impl IcpSums {
     }
 
     /// The full 6×6 `JᵀJ`.
+    #[allow(clippy::needless_range_loop)] // index loops read as the matrix formulas
     pub fn jtj_matrix(&self) -> [[f64; 6]; 6] {
         let mut a = [[0.0; 6]; 6];
         let mut k = 0;
@@ -71,6 +72,7 @@ impl IcpSums {
     /// The Gauss–Newton step `ξ = (ω, t)` solving `JᵀJ ξ = −Jᵀr` by Cholesky; `None` with fewer
     /// than 6 pairs or when `JᵀJ` is not positive definite (the pairs do not constrain all six
     /// degrees of freedom).
+    #[allow(clippy::needless_range_loop)] // index loops read as the matrix formulas
     pub fn solve(&self) -> Option<[f64; 6]> {
         if self.pairs < 6 {
             return None;
