@@ -150,6 +150,20 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the random-ferns + ICP baseline re-localizer on a split: `OUT/ferns.txt` (the best
+    /// keyframe's pose) and `OUT/ferns_icp.txt` (refined by point-to-plane ICP), docs/baseline.md.
+    #[command(after_help = EXIT_CODES)]
+    Relocalize {
+        /// Dataset root (RIO10 layout).
+        #[arg(long)]
+        data: PathBuf,
+        /// `train`, `val` or `test`.
+        #[arg(long, default_value = "val")]
+        split: String,
+        /// Output folder for the two prediction files.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// The embedded demo: synthetic dataset, simulated methods, stats, evaluation, plots.
     #[command(after_help = EXIT_CODES)]
     Demo {
@@ -262,6 +276,7 @@ fn run() -> ExitCode {
         Command::Sequence { data, predictions, window, out } => {
             cli::sequence::run(&ui, &data, &predictions, window, &out)
         }
+        Command::Relocalize { data, split, out } => cli::relocalize::run(&ui, &data, &split, &out),
         Command::Demo { out } => cli::demo::run(&ui, &out),
         Command::Render { data, seq, model, frames, out } => {
             cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)

@@ -2,7 +2,8 @@
 //!
 //! 1. generates the small synthetic dataset (fixed seed) into `OUT/data` and its contact sheet
 //!    `OUT/contact_sheet.png` (reference vs rescan colour, same poses),
-//! 2. runs every simulated re-localizer on the val split → `OUT/predictions/<kind>.txt`,
+//! 2. runs every simulated re-localizer on the val split → `OUT/predictions/<kind>.txt`, and the
+//!    random-ferns + ICP baseline (docs/baseline.md) → `OUT/predictions/ferns{,_icp}.txt`,
 //! 3. computes the per-frame statistics → `OUT/stats.txt`,
 //! 4. evaluates all methods single-frame → `OUT/eval/` (tables, errors, plots, filter table,
 //!    `report.html`),
@@ -42,6 +43,7 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         files.push(path);
     }
     ui.note(format!("simulated {} methods on {} val sequence(s)", files.len(), seqs.len()));
+    files.extend(super::relocalize::relocalize(ui, &gpu, &data, Split::Val, &pred_dir)?);
     let stats = out.join("stats.txt");
     super::stats::run(ui, &data_dir, &["val".to_string()], &stats, false)?;
     let args = EvalArgs {

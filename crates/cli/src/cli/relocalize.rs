@@ -1,0 +1,58 @@
+//! `relocbench relocalize`: the random-ferns + ICP baseline (`relocbench-ferns`) on a split,
+//! written as RIO10 prediction files `ferns.txt` and `ferns_icp.txt`.
+
+use std::path::{Path, PathBuf};
+
+use relocbench::dataset::{Dataset, Split};
+use relocbench::progress::Progress;
+use relocbench::Gpu;
+use relocbench_ferns::{run_split, FernsOptions};
+
+use super::common::{check_out_dir, lib, CliResult, Failure, Ui};
+
+/// `train`, `val` or `test` → the split.
+pub(crate) fn split_of(name: &str) -> CliResult<Split> {
+    match name {
+        "train" => Ok(Split::Train),
+        "val" => Ok(Split::Val),
+        "test" => Ok(Split::Test),
+        other => Err(Failure::Input(format!("--split: `{other}` is not train, val or test"))),
+    }
+}
+
+/// Runs both methods on `split` of `data` into `out`, with a progress bar and the ms per frame of
+/// each stage on stderr; returns the prediction files.
+pub(crate) fn relocalize(
+    ui: &Ui,
+    gpu: &Gpu,
+    data: &Dataset,
+    split: Split,
+    out: &Path,
+) -> CliResult<Vec<PathBuf>> {
+    let mut last = 0usize;
+    let run = lib(run_split(gpu, data, split, out, &FernsOptions::default(), &mut |done, total| {
+        if last == 0 {
+            ui.start("relocalize", total as u64);
+        }
+        ui.advance(done.saturating_sub(last) as u64);
+        last = done;
+    }))?;
+    ui.finish();
+    for line in run.report().lines() {
+        ui.note(line);
+    }
+    Ok(run.files)
+}
+
+/// `--out` is checked first (exit 1 before any work).
+pub(crate) fn run(ui: &Ui, data: &Path, split: &str, out: &Path) -> CliResult {
+    let split = split_of(split)?;
+    check_out_dir(out)?;
+    let data = super::open_dataset(data)?;
+    let gpu = lib(Gpu::new(&super::common::gpu_options()))?;
+    let files = relocalize(ui, &gpu, &data, split, out)?;
+    for f in &files {
+        ui.note(format!("wrote {}", f.display()));
+    }
+    Ok(())
+}
