@@ -2,7 +2,7 @@
 //! GPU normal equations against their f64 reference, and the coarse-to-fine alignment from random
 //! starts on an unchanged scan, each with a negative control.
 
-mod common;
+use relocbench_test_support as common;
 
 use common::{gpu, Rng};
 use relocbench::glam::{DMat4, DQuat, DVec3};
@@ -191,7 +191,7 @@ fn gpu_sums_equal_the_f64_reference() {
     let scene = renderer.upload(&model).unwrap();
     let k = small_k();
     let reducer = IcpReducer::new(gpu);
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let truth = poses[20];
     let starts: Vec<DMat4> = (0..12).map(|_| perturbation(&mut rng, 10.0, 0.1)).collect();
     let targets: Vec<Pose> = starts.iter().map(|s| Pose::new(truth.world_from_camera * *s)).collect();
@@ -275,7 +275,7 @@ fn icp_converges_from_random_starts() {
     let options = IcpOptions::default();
     let levels = options.levels.len();
     let icp = Icp::new(IcpReducer::new(gpu), options);
-    let mut rng = Rng(2015);
+    let mut rng = Rng::new(2015);
     let mut converged = 0;
     let mut start_ok = 0;
     let mut worst = (0.0f64, 0.0f64);
