@@ -1,6 +1,6 @@
 //! The evaluation (docs/README.md §4, §5, §9, §11): score prediction files against a dataset's ground truth.
 //!
-//! Front doors: [`Evaluation`] (prepared from a [`crate::dataset::Dataset`] and a [`Selection`],
+//! Front doors: [`Evaluation`] (prepared from a [`crate::dataset::Dataset`] and a [`crate::dataset::Selection`],
 //! or from explicit [`EvalFrame`]s), [`Evaluation::run`] → [`Report`], and
 //! [`Report::write_to`] for every file `relocbench eval` writes. Predictions are read with
 //! [`crate::dataset::Predictions`] (the pose-line format lives in `dataset`).

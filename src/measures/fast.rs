@@ -199,59 +199,6 @@ dispatched!(
     mm_be
 );
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use glam::{DMat4, DQuat, DVec3};
-
-    fn pixels(n: usize, seed: u64) -> Vec<u16> {
-        let mut rng = relocbench_rng::Rng::new(seed);
-        (0..n)
-            .map(|_| {
-                let u = (rng.next_u64() >> 40) as u16;
-                if u.is_multiple_of(10) {
-                    0
-                } else {
-                    300 + u % 5000
-                }
-            })
-            .collect()
-    }
-
-    #[test]
-    fn builds_agree_bit_for_bit_and_encodings_agree() {
-        let k = Intrinsics::new(500.0, 505.0, 270.3, 479.6, 540, 960);
-        let gt = Pose::from_quat_translation(DQuat::from_rotation_y(0.3), DVec3::new(0.2, -0.1, 0.4));
-        let inv = (1.0 / k.diagonal()) as f32;
-        for (w, h) in [(540usize, 960usize), (17, 3), (1, 1), (33, 2)] {
-            let mm = pixels(w * h, (w * 7 + h) as u64);
-            let metres_v: Vec<f32> = mm.iter().map(|&v| v as f32 / 1000.0).collect();
-            let be: Vec<[u8; 2]> = mm.iter().map(|v| v.to_be_bytes()).collect();
-            for pred in [
-                gt,
-                gt.transformed(DMat4::from_translation(DVec3::new(0.03, 0.01, -0.02))),
-                gt.transformed(DMat4::from_rotation_y(2.8)),
-            ] {
-                for strict in [false, true] {
-                    let m = dcre_rows(&k, &gt, &pred);
-                    let a = sum_metres(&metres_v, w, 0, &m, inv, strict, Simd::Auto);
-                    let b = sum_metres(&metres_v, w, 0, &m, inv, strict, Simd::Baseline);
-                    assert_eq!(a.0.to_bits(), b.0.to_bits());
-                    assert_eq!(a.1, b.1);
-                    let ms = dcre_rows_scaled(&k, &gt, &pred, 1e-3);
-                    let c = sum_mm_be(&be, w, 0, &ms, inv, strict, Simd::Auto);
-                    let d = sum_mm_be(&be, w, 0, &ms, inv, strict, Simd::Baseline);
-                    assert_eq!(c.0.to_bits(), d.0.to_bits());
-                    assert_eq!(c.1, a.1);
-                    // The scale folded into `A` changes rounding only: per-pixel mean within 1e-6.
-                    let n = a.1.max(1) as f64;
-                    assert!((a.0 / n - c.0 / n).abs() < 1e-6, "{w}×{h}: {} vs {}", a.0 / n, c.0 / n);
-                }
-            }
-        }
-    }
-}
-
 /// DCRE (docs/measures.md#dcre (§4)) with the official evaluation's `f32` arithmetic, parallel over bands of rows
 /// with rayon (per-row `f32` sums in 16 lanes, rows combined in `f64`), no allocation, vectorized
 /// inner loop (AVX2 when the CPU has it). Same semantics and arguments as the f64 reference `reference::dcre`; agrees with it
@@ -306,4 +253,57 @@ pub(crate) fn dcre_f32_strided(
         }
     }
     (n > 0).then(|| sum / n as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DMat4, DQuat, DVec3};
+
+    fn pixels(n: usize, seed: u64) -> Vec<u16> {
+        let mut rng = relocbench_rng::Rng::new(seed);
+        (0..n)
+            .map(|_| {
+                let u = (rng.next_u64() >> 40) as u16;
+                if u.is_multiple_of(10) {
+                    0
+                } else {
+                    300 + u % 5000
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn builds_agree_bit_for_bit_and_encodings_agree() {
+        let k = Intrinsics::new(500.0, 505.0, 270.3, 479.6, 540, 960);
+        let gt = Pose::from_quat_translation(DQuat::from_rotation_y(0.3), DVec3::new(0.2, -0.1, 0.4));
+        let inv = (1.0 / k.diagonal()) as f32;
+        for (w, h) in [(540usize, 960usize), (17, 3), (1, 1), (33, 2)] {
+            let mm = pixels(w * h, (w * 7 + h) as u64);
+            let metres_v: Vec<f32> = mm.iter().map(|&v| v as f32 / 1000.0).collect();
+            let be: Vec<[u8; 2]> = mm.iter().map(|v| v.to_be_bytes()).collect();
+            for pred in [
+                gt,
+                gt.transformed(DMat4::from_translation(DVec3::new(0.03, 0.01, -0.02))),
+                gt.transformed(DMat4::from_rotation_y(2.8)),
+            ] {
+                for strict in [false, true] {
+                    let m = dcre_rows(&k, &gt, &pred);
+                    let a = sum_metres(&metres_v, w, 0, &m, inv, strict, Simd::Auto);
+                    let b = sum_metres(&metres_v, w, 0, &m, inv, strict, Simd::Baseline);
+                    assert_eq!(a.0.to_bits(), b.0.to_bits());
+                    assert_eq!(a.1, b.1);
+                    let ms = dcre_rows_scaled(&k, &gt, &pred, 1e-3);
+                    let c = sum_mm_be(&be, w, 0, &ms, inv, strict, Simd::Auto);
+                    let d = sum_mm_be(&be, w, 0, &ms, inv, strict, Simd::Baseline);
+                    assert_eq!(c.0.to_bits(), d.0.to_bits());
+                    assert_eq!(c.1, a.1);
+                    // The scale folded into `A` changes rounding only: per-pixel mean within 1e-6.
+                    let n = a.1.max(1) as f64;
+                    assert!((a.0 / n - c.0 / n).abs() < 1e-6, "{w}×{h}: {} vs {}", a.0 / n, c.0 / n);
+                }
+            }
+        }
+    }
 }

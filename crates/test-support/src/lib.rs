@@ -127,6 +127,7 @@ impl Rng {
     }
 
     /// Uniform in [0, 1) (the crate's `Rng::f64`).
+    #[allow(clippy::should_implement_trait)]
     pub fn next(&mut self) -> f64 {
         self.inner.f64()
     }
