@@ -61,6 +61,7 @@ __all__ = [
     "evaluate",
     "statistics",
     "read_stats",
+    "relocalize",
     "set_log_level",
     "synth",
 ]
@@ -784,6 +785,24 @@ def statistics(
 def read_stats(path: PathLike) -> Dict[str, np.ndarray]:
     """Reads a ``stats.txt`` into the dict of arrays :func:`statistics` returns."""
     return _stats_dict(_n.read_stats(os.fspath(path)))
+
+
+def relocalize(
+    data: PathLike, out: PathLike, split: str = "val", gpu: Optional[Gpu] = None
+) -> Dict[str, Any]:
+    """The random-ferns + ICP baseline re-localizer (docs/baseline.md) on a split, as
+    ``relocbench relocalize``: writes ``out/ferns.txt`` and ``out/ferns_icp.txt`` and returns
+    ``{"files": [...], "frames": n, "predicted": {"ferns": k, "ferns_icp": k}, "report": str}``
+    (the report: milliseconds per frame of each stage). The files go to :func:`evaluate`."""
+    if split not in ("train", "val", "test"):
+        raise ValueError(f"split: expected 'train', 'val' or 'test', got {split!r}")
+    files, frames, predicted, report = _n.relocalize(os.fspath(data), os.fspath(out), split=split, gpu=_gpu_arg(gpu))
+    return {
+        "files": files,
+        "frames": frames,
+        "predicted": dict(zip(("ferns", "ferns_icp"), predicted)),
+        "report": report,
+    }
 
 
 from . import synth  # noqa: E402  (uses the names above)

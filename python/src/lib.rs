@@ -49,6 +49,7 @@ fn _relocbench(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wrap_pyfunction!(synth_generate, m)?,
         wrap_pyfunction!(synth_room_model, m)?,
         wrap_pyfunction!(synth_simulate, m)?,
+        wrap_pyfunction!(relocalize, m)?,
         wrap_pyfunction!(set_log_level, m)?,
     ] {
         m.add_function(f)?;

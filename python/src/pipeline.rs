@@ -375,3 +375,37 @@ pub(crate) fn synth_simulate<'py>(
     }
     Ok((frames, Array3::from_shape_vec((n, 4, 4), flat).expect("n×4×4").into_pyarray(py)))
 }
+
+/// The random-ferns + ICP baseline (`relocbench-ferns`, docs/baseline.md) on a split of `data`:
+/// writes `out/ferns.txt` and `out/ferns_icp.txt` (RIO10 prediction files) and returns
+/// `(files, frames, predicted per method, report)`, the report being the ms per frame of each
+/// stage as `relocbench relocalize` prints it.
+#[pyfunction]
+#[pyo3(signature = (data, out, split="val", gpu=None))]
+pub(crate) fn relocalize(
+    py: Python<'_>,
+    data: PathBuf,
+    out: PathBuf,
+    split: &str,
+    gpu: Option<&PyGpu>,
+) -> PyResult<(Vec<String>, usize, Vec<usize>, String)> {
+    let split = match split {
+        "train" => Split::Train,
+        "val" => Split::Val,
+        "test" => Split::Test,
+        other => return Err(value_err(format!("split {other:?}: expected 'train', 'val' or 'test'"))),
+    };
+    let gpu = gpu.map(|g| g.gpu.clone());
+    let run_ = run(py, move || {
+        let gpu = match gpu {
+            Some(g) => g,
+            None => Gpu::new(&env_gpu_options())?,
+        };
+        let data = Dataset::open(&data)?;
+        let options = relocbench_ferns::FernsOptions::default();
+        relocbench_ferns::run_split(&gpu, &data, split, &out, &options, &mut |_, _| {})
+    })?;
+    let files = run_.files.iter().map(|f| f.display().to_string()).collect();
+    Ok((files, run_.frames, run_.predicted.to_vec(), run_.report()))
+}
+
