@@ -39,6 +39,7 @@ pub mod camera;
 pub mod dataset;
 mod error;
 pub mod eval;
+pub mod formats;
 pub mod gpu;
 pub mod image;
 pub mod measures;

@@ -60,7 +60,7 @@ pub use self::{
     poses::{write_predictions, ParseOptions, Predictions},
     rscan::{landscape_from_portrait_camera, portrait_from_landscape, read_info_txt},
 };
-pub(crate) use poses::{read_pose_list, LineIssue};
+pub(crate) use poses::{is_frame_id, read_pose_list, LineIssue, ParseIssues, QUATERNION_NORM_TOLERANCE};
 
 /// Which part of the benchmark a sequence belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
