@@ -45,6 +45,7 @@ pub mod image;
 pub mod measures;
 pub mod model;
 mod output;
+pub mod protocols;
 pub mod render;
 pub mod stats;
 pub mod synth;
