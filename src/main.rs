@@ -58,15 +58,55 @@ enum SizeArg {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots.
+    /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots; or, with
+    /// --protocol, each benchmark's own protocol (docs/protocols.md).
     #[command(after_help = EXIT_CODES)]
     Eval {
-        /// Dataset root (RIO10 layout, docs/formats.md (§11)).
-        #[arg(long)]
-        data: PathBuf,
+        /// Dataset root (RIO10 layout, docs/formats.md (§11)); without it, --gt or --manifest
+        /// give the ground truth (pose-only protocols).
+        #[arg(long, required_unless_present_any = ["gt", "manifest"], conflicts_with_all = ["gt", "manifest"])]
+        data: Option<PathBuf>,
         /// Prediction files, one per method (method name = file stem).
-        #[arg(long, required = true, num_args = 1..)]
+        #[arg(long, required_unless_present = "manifest", num_args = 1..)]
         predictions: Vec<PathBuf>,
+        /// Format of the prediction files: rio10, hloc (= ltvl), pgt, ace (= dsac), kapture,
+        /// mapfree (default: detected where unambiguous, else rio10 with --data).
+        #[arg(long, value_parser = parse_format)]
+        format: Option<relocbench::formats::PoseFormat>,
+        /// Protocols to score (several allowed): rio10, pgt, ace, hloc, mapfree, ltvl.
+        #[arg(long, value_delimiter = ',', num_args = 1.., default_value = "rio10", value_parser = parse_protocol)]
+        protocol: Vec<relocbench::protocols::Protocol>,
+        /// Ground-truth pose files, one per scene (scene name = file stem), instead of --data.
+        #[arg(long, num_args = 1..)]
+        gt: Vec<PathBuf>,
+        /// Format of the --gt files (and of the manifest's ground truth).
+        #[arg(long, value_parser = parse_format)]
+        gt_format: Option<relocbench::formats::PoseFormat>,
+        /// A multi-scene run: the pseudo-ground-truth study's JSON config (scene → ground truth,
+        /// estimates per algorithm), instead of --data/--gt and --predictions.
+        #[arg(long, conflicts_with = "gt")]
+        manifest: Option<PathBuf>,
+        /// map-free `intrinsics.txt` (frame fx fy cx cy W H) for VCRE with --gt/--manifest.
+        #[arg(long)]
+        intrinsics: Option<PathBuf>,
+        /// Also write the protocol tables as LaTeX (`.tex`).
+        #[arg(long)]
+        latex: bool,
+        /// Also report each protocol's median over all ground-truth frames, missing = infinite.
+        #[arg(long)]
+        median_all: bool,
+        /// pgt: recall threshold on max(rotation °, translation cm).
+        #[arg(long, default_value_t = 5.0)]
+        pgt_threshold: f64,
+        /// hloc: skip frames without an estimate (only_localized) instead of (∞, 180°).
+        #[arg(long)]
+        only_localized: bool,
+        /// ltvl: threshold pairs `METRES,DEGREES` (repeat the flag; default 0.25,2 0.5,5 5,10).
+        #[arg(long = "ltvl-threshold", value_parser = parse_pair, num_args = 1..)]
+        ltvl_threshold: Vec<(f64, f64)>,
+        /// map-free: score every N-th ground-truth frame.
+        #[arg(long, default_value_t = 5, value_name = "N")]
+        mapfree_subsample: usize,
         /// `train`, `val`, `test`, or sequence names (`seq01_02 …`).
         #[arg(long, num_args = 1.., default_value = "val")]
         split: Vec<String>,
@@ -97,6 +137,20 @@ enum Command {
         /// Worst frames per method shown in `report.html`.
         #[arg(long, default_value_t = 5, value_name = "N")]
         report_worst: usize,
+    },
+    /// Convert a pose file between formats (each with its own convention, docs/protocols.md).
+    #[command(after_help = EXIT_CODES)]
+    Convert {
+        /// Input format (default: detected where unambiguous).
+        #[arg(long, value_parser = parse_format)]
+        from: Option<relocbench::formats::PoseFormat>,
+        /// Output format.
+        #[arg(long, value_parser = parse_format)]
+        to: relocbench::formats::PoseFormat,
+        /// Input pose file.
+        input: PathBuf,
+        /// Output pose file (kapture also writes `records_camera.txt` beside it).
+        output: PathBuf,
     },
     /// Per-frame scene-change and difficulty statistics (RIO10 stats.txt) using the GPU measures.
     #[command(after_help = EXIT_CODES)]
@@ -198,6 +252,25 @@ enum Command {
     },
 }
 
+fn parse_format(s: &str) -> Result<relocbench::formats::PoseFormat, String> {
+    relocbench::formats::PoseFormat::from_name(s)
+        .ok_or_else(|| format!("`{s}`: expected rio10, hloc, ltvl, pgt, ace, dsac, kapture or mapfree"))
+}
+
+fn parse_protocol(s: &str) -> Result<relocbench::protocols::Protocol, String> {
+    relocbench::protocols::Protocol::from_name(s)
+        .ok_or_else(|| format!("`{s}`: expected rio10, pgt, ace, hloc, mapfree or ltvl"))
+}
+
+fn parse_pair(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("`{s}`: expected METRES,DEGREES"))?;
+    let num = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
+    match (num(a), num(b)) {
+        (Some(a), Some(b)) => Ok((a, b)),
+        _ => Err(format!("`{s}`: expected two positive numbers METRES,DEGREES")),
+    }
+}
+
 fn main() -> ExitCode {
     // First, while the process has one thread (before clap, the logger or any GPU work).
     let runtime_dir = cli::common::set_runtime_dir();
@@ -230,28 +303,73 @@ fn run() -> ExitCode {
             scan_ids,
             report,
             report_worst,
+            format,
+            protocol,
+            gt,
+            gt_format,
+            manifest,
+            intrinsics,
+            latex,
+            median_all,
+            pgt_threshold,
+            only_localized,
+            ltvl_threshold,
+            mapfree_subsample,
         } => {
+            let mut options = relocbench::protocols::ProtocolOptions {
+                pgt_threshold,
+                hloc_only_localized: only_localized,
+                mapfree_subsample,
+                median_all,
+                ..Default::default()
+            };
+            if !ltvl_threshold.is_empty() {
+                options.ltvl_thresholds = ltvl_threshold;
+            }
+            let mut protocol_list = Vec::new();
+            for p in protocol {
+                if !protocol_list.contains(&p) {
+                    protocol_list.push(p);
+                }
+            }
+            let protocol = cli::protocols::ProtocolArgs {
+                format,
+                gt_format,
+                protocols: protocol_list,
+                options,
+                latex,
+                gt,
+                manifest,
+                intrinsics,
+            };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
                 DepthArg::Png => relocbench::eval::DepthMode::Png,
                 DepthArg::Render => relocbench::eval::DepthMode::Render,
             };
-            cli::eval::run(
-                &ui,
-                &cli::eval::EvalArgs {
-                    data,
-                    predictions,
-                    split,
-                    out,
-                    depth,
-                    lenient,
-                    strict_dcre,
-                    stats,
-                    scan_ids,
-                    report: report.then_some(report_worst),
-                },
-            )
-            .map(|_| ())
+            match data {
+                None => cli::protocols::run_pose_only(&ui, &predictions, &out, lenient, &protocol),
+                Some(data) => cli::eval::run(
+                    &ui,
+                    &cli::eval::EvalArgs {
+                        data,
+                        predictions,
+                        split,
+                        out,
+                        depth,
+                        lenient,
+                        strict_dcre,
+                        stats,
+                        scan_ids,
+                        report: report.then_some(report_worst),
+                        protocol,
+                    },
+                )
+                .map(|_| ()),
+            }
+        }
+        Command::Convert { from, to, input, output } => {
+            cli::protocols::convert(&ui, from, to, &input, &output)
         }
         Command::Stats { data, split, out, approx_novelty } => {
             cli::stats::run(&ui, &data, &split, &out, approx_novelty)

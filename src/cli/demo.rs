@@ -55,6 +55,7 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         stats: Some(stats.clone()),
         scan_ids: None,
         report: Some(5),
+        protocol: Default::default(),
     };
     println!("\nSingle-frame re-localization (val split):");
     super::eval::run(ui, &args)?;

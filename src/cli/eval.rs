@@ -6,6 +6,7 @@ use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, Report};
 
 use super::common::{check_out_dir, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::protocols::{check_conventions, resolve_format, score_dataset, ProtocolArgs};
 
 /// Arguments of `eval`.
 #[derive(Debug, Clone)]
@@ -21,15 +22,38 @@ pub(crate) struct EvalArgs {
     pub(crate) scan_ids: Option<PathBuf>,
     /// `--report`: write `report.html` with this many worst frames per method (`--report-worst`).
     pub(crate) report: Option<usize>,
+    /// `--format`, `--protocol` and the protocols' options.
+    pub(crate) protocol: ProtocolArgs,
 }
 
-/// Reads one prediction file per method ([`Predictions::read`]); the method names (file stems) must
-/// be distinct, since they name the methods' outputs: the second file whose stem repeats an
-/// earlier one is an input error naming it.
-fn read_predictions(paths: &[PathBuf], options: ParseOptions) -> CliResult<Vec<Predictions>> {
+/// Reads one prediction file per method: in `format`, or detected, else RIO10's pose lines
+/// ([`Predictions::read`]); the method names (file stems) must be distinct, since they name the
+/// methods' outputs: the second file whose stem repeats an earlier one is an input error naming
+/// it. Returns the predictions and the files as read (for the convention check).
+fn read_predictions(
+    paths: &[PathBuf],
+    format: Option<relocbench::formats::PoseFormat>,
+    options: ParseOptions,
+) -> CliResult<(Vec<Predictions>, Vec<relocbench::formats::PoseFile>)> {
+    use relocbench::formats::{PoseFile, PoseFormat};
     let mut out: Vec<Predictions> = Vec::with_capacity(paths.len());
+    let mut files = Vec::with_capacity(paths.len());
     for path in paths {
-        let p = lib(Predictions::read(path, options))?;
+        // Today's reader (and its messages) for RIO10 files and unreadable ones.
+        let format = if path.is_file() {
+            resolve_format(path, format, Some(PoseFormat::Rio10), "--format")?
+        } else {
+            PoseFormat::Rio10
+        };
+        let (p, file) = if format == PoseFormat::Rio10 {
+            let p = lib(Predictions::read(path, options))?;
+            let file = PoseFile::from_predictions(&p);
+            (p, file)
+        } else {
+            let file = lib(PoseFile::read(path, format, options))?;
+            let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            (lib(file.to_predictions(&stem))?, file)
+        };
         if out.iter().any(|q| q.method == p.method) {
             return lib(Err(relocbench::Error::Invalid {
                 what: path.display().to_string(),
@@ -40,12 +64,13 @@ fn read_predictions(paths: &[PathBuf], options: ParseOptions) -> CliResult<Vec<P
             }));
         }
         out.push(p);
+        files.push(file);
     }
-    Ok(out)
+    Ok((out, files))
 }
 
 /// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
-pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
+pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     let selection = super::selection(&args.split)?;
     check_out_dir(&args.out)?;
     let mut data = super::open_dataset(&args.data)?;
@@ -53,7 +78,8 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     if let Some(path) = &args.scan_ids {
         data = lib(data.with_scan_ids(path))?;
     }
-    let preds = read_predictions(&args.predictions, ParseOptions { lenient: args.lenient })?;
+    let (preds, files) =
+        read_predictions(&args.predictions, args.protocol.format, ParseOptions { lenient: args.lenient })?;
     for (path, p) in args.predictions.iter().zip(&preds) {
         ui.note(format!("{}: {} predictions ({} valid)", path.display(), p.poses.len(), p.valid_count()));
     }
@@ -71,6 +97,11 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         return Err(Failure::Input("the selection has no ground-truth frames".into()));
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
+    check_conventions(&files, &eval);
+    if !args.protocol.wants_rio10() {
+        score_dataset(ui, &eval, &preds, &args.out, &args.protocol)?;
+        return Ok(None);
+    }
     let report = lib(eval.run(&preds, ui))?;
     ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
     print!("{}", report.table_text());
@@ -99,5 +130,8 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         let path = lib(eval.write_html(&report, &preds, &written, &args.out, &options))?;
         ui.note(format!("wrote {} in {:.2} s", path.display(), started.elapsed().as_secs_f64()));
     }
-    Ok(report)
+    if args.protocol.wants_others() {
+        score_dataset(ui, &eval, &preds, &args.out, &args.protocol)?;
+    }
+    Ok(Some(report))
 }

@@ -318,22 +318,22 @@ pub fn frame_key(name: &str) -> String {
 }
 
 /// Detects the format of a pose file from its text where that is unambiguous: a `#` line that
-/// mentions kapture, or comma-separated fields → kapture; every pose line of 8 fields starting
-/// with a RIO10 frame id → rio10; every pose line of more than 9 fields → ace (its extra
-/// columns). Anything else (hloc, pgt and map-free lines look alike) is `None`: pass `--format`.
+/// mentions kapture, or every pose line of 9 comma-separated fields → kapture; every pose line of
+/// 8 fields starting with a RIO10 frame id → rio10; every pose line of more than 9 fields, not
+/// all starting with a RIO10 frame id → ace (its extra columns). Anything else (hloc, pgt and
+/// map-free lines look alike) is `None`: pass the format.
 pub fn detect_format(text: &str) -> Option<PoseFormat> {
     let mut counts = Vec::new();
     let mut all_frame_ids = true;
+    let mut all_kapture = true;
     for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
         if line.starts_with('#') {
-            if line.contains("kapture") || line.contains("timestamp, device_id") {
+            if line.contains("kapture") {
                 return Some(PoseFormat::Kapture);
             }
             continue;
         }
-        if line.contains(',') {
-            return Some(PoseFormat::Kapture);
-        }
+        all_kapture &= line.split(',').count() == 9;
         let fields: Vec<&str> = line.split_whitespace().collect();
         all_frame_ids &= crate::dataset::is_frame_id(fields[0]);
         counts.push(fields.len());
@@ -341,10 +341,13 @@ pub fn detect_format(text: &str) -> Option<PoseFormat> {
     if counts.is_empty() {
         return None;
     }
+    if all_kapture {
+        return Some(PoseFormat::Kapture);
+    }
     if counts.iter().all(|&n| n == 8) && all_frame_ids {
         return Some(PoseFormat::Rio10);
     }
-    if counts.iter().all(|&n| n > 9) {
+    if counts.iter().all(|&n| n > 9) && !all_frame_ids {
         return Some(PoseFormat::Ace);
     }
     None

@@ -202,6 +202,9 @@ fn detection_only_where_unambiguous() {
     assert_eq!(detect_format("a.png 1 0 0 0 0 0 0\n"), None);
     assert_eq!(detect_format("a.png 1 0 0 0 0 0 0 5\n"), None);
     assert_eq!(detect_format("# only a comment\n"), None);
+    assert_eq!(detect_format("0, cam, 1, 0, 0, 0, 0, 0, 0\n"), Some(PoseFormat::Kapture));
+    // RIO10 frame ids with extra fields stay RIO10's (malformed) lines, not ACE's.
+    assert_eq!(detect_format("s_01/frame-000000 1 0 0 0 0 0 0 1 2 3\n"), None);
 }
 
 fn trajectory(n: usize) -> Vec<(String, Pose)> {

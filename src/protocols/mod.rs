@@ -14,6 +14,7 @@
 //! [`rodrigues_angle_deg`] (pgt, ace), [`trace_angle_deg`] (hloc, ltvl), [`quat_sin_angle_deg`]
 //! (map-free), [`vcre_px`]. A missing estimate follows each protocol's own policy.
 
+mod manifest;
 mod table;
 
 use std::collections::HashMap;
@@ -24,6 +25,7 @@ use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
 use crate::formats::{frame_key, PoseFile};
 
+pub use manifest::{read_mapfree_intrinsics, Manifest, ManifestScene};
 pub use table::{tables, write_tables, Table, Written};
 
 /// A benchmark protocol.

@@ -1,0 +1,286 @@
+//! `relocbench eval --protocol …` beyond RIO10 and `relocbench convert`: the field's pose files
+//! scored with each benchmark's own protocol ([`relocbench::protocols`]).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use relocbench::dataset::{ParseOptions, Predictions};
+use relocbench::eval::Evaluation;
+use relocbench::formats::{
+    convention_warning, detect_format, frame_key, write_pose_file, PoseFile, PoseFormat,
+};
+use relocbench::protocols::{
+    pair_scene, read_mapfree_intrinsics, score, write_tables, Manifest, MethodScores, Protocol,
+    ProtocolFrame, ProtocolOptions, SceneFrames,
+};
+use relocbench::Pose;
+
+use super::common::{check_out_dir, check_out_file, lib, writing, CliResult, Failure, Ui};
+
+/// The protocol arguments of `eval`.
+#[derive(Debug, Clone)]
+pub(crate) struct ProtocolArgs {
+    /// `--format`: the prediction files' format (`None`: detected, else RIO10).
+    pub(crate) format: Option<PoseFormat>,
+    /// `--gt-format`: the ground-truth files' format (`None`: detected, else an input error).
+    pub(crate) gt_format: Option<PoseFormat>,
+    /// `--protocol`.
+    pub(crate) protocols: Vec<Protocol>,
+    /// Thresholds and policies.
+    pub(crate) options: ProtocolOptions,
+    /// `--latex`: also write a `.tex` table.
+    pub(crate) latex: bool,
+    /// `--gt`: one ground-truth file per scene (pose-only scoring without `--data`).
+    pub(crate) gt: Vec<PathBuf>,
+    /// `--manifest`: the pseudo-ground-truth study's JSON config.
+    pub(crate) manifest: Option<PathBuf>,
+    /// `--intrinsics`: map-free `intrinsics.txt` (for VCRE).
+    pub(crate) intrinsics: Option<PathBuf>,
+}
+
+impl Default for ProtocolArgs {
+    /// RIO10 alone, as `eval` does without `--protocol`.
+    fn default() -> Self {
+        ProtocolArgs {
+            format: None,
+            gt_format: None,
+            protocols: vec![Protocol::Rio10],
+            options: ProtocolOptions::default(),
+            latex: false,
+            gt: Vec::new(),
+            manifest: None,
+            intrinsics: None,
+        }
+    }
+}
+
+impl ProtocolArgs {
+    /// Whether RIO10's own evaluation runs.
+    pub(crate) fn wants_rio10(&self) -> bool {
+        self.protocols.contains(&Protocol::Rio10)
+    }
+
+    /// Whether any other protocol runs.
+    pub(crate) fn wants_others(&self) -> bool {
+        self.protocols.iter().any(|p| *p != Protocol::Rio10)
+    }
+}
+
+/// The format to read `path` in: `format`, else the detected one ([`detect_format`]), else
+/// `fallback`; without any, an input error asking for `flag`.
+pub(crate) fn resolve_format(
+    path: &Path,
+    format: Option<PoseFormat>,
+    fallback: Option<PoseFormat>,
+    flag: &str,
+) -> CliResult<PoseFormat> {
+    if let Some(f) = format {
+        return Ok(f);
+    }
+    // An unreadable file: the reader names it and the cause.
+    let detected = std::fs::read_to_string(path).ok().and_then(|t| detect_format(&t));
+    detected.or(fallback).ok_or_else(|| {
+        Failure::Input(format!(
+            "{}: cannot tell its format (hloc, pgt and map-free lines look alike); pass {flag} \
+             rio10|hloc|pgt|ace|kapture|mapfree",
+            path.display()
+        ))
+    })
+}
+
+/// Reads a pose file in the format of [`resolve_format`].
+pub(crate) fn read_pose_file(
+    path: &Path,
+    format: Option<PoseFormat>,
+    fallback: Option<PoseFormat>,
+    flag: &str,
+    options: ParseOptions,
+) -> CliResult<PoseFile> {
+    if !path.is_file() {
+        // Any format's reader reports the missing or unreadable file.
+        return lib(PoseFile::read(path, format.unwrap_or(PoseFormat::Hloc), options));
+    }
+    let format = resolve_format(path, format, fallback, flag)?;
+    lib(PoseFile::read(path, format, options))
+}
+
+/// The ground truth of `frames` keyed by [`frame_key`], for [`convention_warning`].
+fn truth_map<'a>(frames: impl IntoIterator<Item = &'a ProtocolFrame>) -> HashMap<String, Pose> {
+    frames.into_iter().map(|f| (frame_key(&f.name), f.ground_truth)).collect()
+}
+
+fn method_name(path: &Path) -> String {
+    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+/// Scores and writes `<out>/<stem>.{md,csv,json[,tex]}`, prints the Markdown.
+fn finish(ui: &Ui, out: &Path, stem: &str, scores: &[MethodScores], args: &ProtocolArgs) -> CliResult {
+    for s in scores {
+        if s.unmatched_estimates > 0 {
+            ui.warn(format!(
+                "{}: {} estimates name no ground-truth frame (ignored; check the image names)",
+                s.method, s.unmatched_estimates
+            ));
+        }
+    }
+    let (md, written) = writing(write_tables(out, stem, scores, &args.options, args.latex))?;
+    print!("{md}");
+    for f in &written.files {
+        ui.note(format!("wrote {}", f.display()));
+    }
+    Ok(())
+}
+
+/// `eval --gt … | --manifest …`: pose-only scoring, no dataset. `--out` is checked first.
+pub(crate) fn run_pose_only(
+    ui: &Ui,
+    predictions: &[PathBuf],
+    out: &Path,
+    lenient: bool,
+    args: &ProtocolArgs,
+) -> CliResult {
+    check_out_dir(out)?;
+    if args.wants_rio10() {
+        return Err(Failure::Input(
+            "--protocol rio10 needs --data (a RIO10 dataset: its depth gives DCRE); with --gt or --manifest \
+             choose among pgt, ace, hloc, mapfree, ltvl"
+                .into(),
+        ));
+    }
+    let options = ParseOptions { lenient };
+    let intrinsics = args.intrinsics.as_deref().map(|p| lib(read_mapfree_intrinsics(p))).transpose()?;
+    // Per method, in first-seen order: its scenes.
+    let mut methods: Vec<(String, Vec<SceneFrames>)> = Vec::new();
+    let mut add = |method: &str, scene: SceneFrames| match methods.iter_mut().find(|m| m.0 == method) {
+        Some(m) => m.1.push(scene),
+        None => methods.push((method.to_string(), vec![scene])),
+    };
+    let score_file = |scene: &str, gt: &PoseFile, est_path: &Path| -> CliResult<SceneFrames> {
+        let est = read_pose_file(est_path, args.format, None, "--format", options)?;
+        let pairs = lib(pair_scene(scene, gt, &est, intrinsics.as_ref()))?;
+        convention_warning(&est, &truth_map(&pairs.frames));
+        ui.note(format!(
+            "{}: {} entries ({} with a pose) against {} ground-truth frames of {scene}",
+            est_path.display(),
+            est.entries.len(),
+            est.valid_count(),
+            pairs.frames.len()
+        ));
+        Ok(pairs)
+    };
+    if let Some(path) = &args.manifest {
+        let manifest = lib(Manifest::read(path))?;
+        for s in &manifest.scenes {
+            let gt = read_pose_file(
+                &s.ground_truth,
+                args.gt_format,
+                None,
+                "--gt-format",
+                ParseOptions::default(),
+            )?;
+            for (algo, est) in &s.estimates {
+                add(algo, score_file(&s.name, &gt, est)?);
+            }
+        }
+    } else {
+        if predictions.is_empty() {
+            return Err(Failure::Input("--gt needs --predictions (one file per method)".into()));
+        }
+        let mut seen = Vec::new();
+        for gt_path in &args.gt {
+            let gt = read_pose_file(gt_path, args.gt_format, None, "--gt-format", ParseOptions::default())?;
+            let scene = method_name(gt_path);
+            for p in predictions {
+                let method = method_name(p);
+                if seen.contains(&(scene.clone(), method.clone())) {
+                    return Err(Failure::Input(format!(
+                        "{}: method name `{method}` (the file stem) is used by two prediction files; rename one",
+                        p.display()
+                    )));
+                }
+                seen.push((scene.clone(), method.clone()));
+                add(&method, score_file(&scene, &gt, p)?);
+            }
+        }
+    }
+    let scores: Vec<MethodScores> =
+        methods.iter().map(|(m, scenes)| score(m, scenes, &args.protocols, &args.options)).collect();
+    finish(ui, out, "summary", &scores, args)
+}
+
+/// `eval --data … --protocol …` with protocols beside RIO10's: the evaluation's ground-truth
+/// frames (one scene per sequence, intrinsics from the dataset) scored with each protocol,
+/// written to `<out>/protocols.{md,csv,json[,tex]}` (`summary.*` stays RIO10's Table 3), or to
+/// `summary.*` when RIO10 itself is not requested.
+pub(crate) fn score_dataset(
+    ui: &Ui,
+    eval: &Evaluation,
+    preds: &[Predictions],
+    out: &Path,
+    args: &ProtocolArgs,
+) -> CliResult {
+    let mut scores = Vec::with_capacity(preds.len());
+    for p in preds {
+        let mut scenes: Vec<SceneFrames> = Vec::new();
+        for f in eval.frames() {
+            if scenes.last().is_none_or(|s| s.scene != f.sequence) {
+                scenes.push(SceneFrames { scene: f.sequence.clone(), ..SceneFrames::default() });
+            }
+            let scene = scenes.last_mut().expect("pushed");
+            scene.frames.push(ProtocolFrame {
+                name: f.id.clone(),
+                ground_truth: f.ground_truth,
+                estimate: p.poses.get(&f.id).copied().flatten(),
+                confidence: None,
+                intrinsics: Some(f.intrinsics),
+            });
+        }
+        let known: std::collections::HashSet<&str> = eval.frames().iter().map(|f| f.id.as_str()).collect();
+        let unmatched = p.poses.keys().filter(|k| !known.contains(k.as_str())).count();
+        let mut s = score(&p.method, &scenes, &args.protocols, &args.options);
+        // Predictions for sequences outside the selection are expected; only report them
+        // when none of the method's predictions matched.
+        if unmatched == p.poses.len() && !p.poses.is_empty() {
+            s.unmatched_estimates = unmatched;
+        }
+        scores.push(s);
+    }
+    let stem = if args.wants_rio10() { "protocols" } else { "summary" };
+    finish(ui, out, stem, &scores, args)
+}
+
+/// The convention check of every prediction file against the evaluation's ground truth.
+pub(crate) fn check_conventions(files: &[PoseFile], eval: &Evaluation) {
+    let truth: HashMap<String, Pose> = eval.frames().iter().map(|f| (f.id.clone(), f.ground_truth)).collect();
+    for f in files {
+        convention_warning(f, &truth);
+    }
+}
+
+/// `relocbench convert --from F --to G IN OUT`. `OUT` is checked first.
+pub(crate) fn convert(
+    ui: &Ui,
+    from: Option<PoseFormat>,
+    to: PoseFormat,
+    input: &Path,
+    output: &Path,
+) -> CliResult {
+    check_out_file(output)?;
+    if to == PoseFormat::Kapture {
+        check_out_file(&output.with_file_name("records_camera.txt"))?;
+    }
+    let file = read_pose_file(input, from, None, "--from", ParseOptions::default())?;
+    lib(write_pose_file(output, to, &file.entries))?;
+    ui.note(format!(
+        "{} ({}, {}) → {} ({}, {}): {} entries ({} with a pose)",
+        input.display(),
+        file.format.name(),
+        file.format.convention().name(),
+        output.display(),
+        to.name(),
+        to.convention().name(),
+        file.entries.len(),
+        file.valid_count()
+    ));
+    Ok(())
+}
