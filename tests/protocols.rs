@@ -1,0 +1,269 @@
+//! `relocbench eval --protocol …` and `relocbench convert` on the hand-written files of
+//! `tests/protocols_data/` (their README says what each holds) and on a tiny RIO10 dataset.
+
+mod eval_data;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use eval_data::*;
+use relocbench::formats::{write_pose_file, PoseEntry, PoseFormat};
+
+fn relocbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_relocbench")).args(args).output().expect("binary runs")
+}
+
+fn data(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/protocols_data").join(name).display().to_string()
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = scratch(&format!("protocols-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn hloc_files_score_as_hloc_pgt_and_ltvl_print_them() {
+    let out = dir("hloc");
+    let o = out.display().to_string();
+    let gt = data("cambridge_gt.txt");
+    let est = data("cambridge_hloc.txt");
+    let args = ["eval", "--gt", &gt, "--gt-format", "hloc", "--predictions", &est, "--format", "hloc"];
+    let run = relocbench(&[&args[..], &["--protocol", "hloc,pgt,ltvl", "--out", &o]].concat());
+    let md = ok(&run);
+    // t = [0.025, 0, ∞, ∞] m, R = [0, 8, 180, 180]°: np.median → ∞ and 94°; the ladder by hand.
+    assert!(
+        md.contains("| cambridge_hloc | cambridge_gt | inf | 94.000 | 0.00 | 0.00 | 25.00 | 25.00 | 25.00 | 25.00 | 50.00 | 2 | 4 |"),
+        "{md}"
+    );
+    // max(°, cm) = [2.5, 8, ∞, ∞]: one of four below 5.
+    assert!(md.contains("| cambridge_hloc | cambridge_gt | 4 | 2 | 25.0 |"), "{md}");
+    assert!(md.contains("| cambridge_hloc | Average | n/a | n/a | 25.0 |"), "{md}");
+    // (0.25 m, 2°): the 2.5 cm frame; (0.5 m, 5°) the same; (5 m, 10°) both.
+    assert!(md.contains("| cambridge_hloc | all | 25.0 | 25.0 | 50.0 | 4 |"), "{md}");
+    assert!(stderr(&run).contains("1 estimates name no ground-truth frame"), "{}", stderr(&run));
+    for f in ["summary.md", "summary.csv", "summary.json"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    assert!(!out.join("summary.tex").exists());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["methods"][0]["hloc"]["scenes"][0]["localized"], 2);
+
+    // only_localized: t = [0.025, 0] → 0.0125 (printed 0.012), R = [0, 8] → 4°.
+    let run = relocbench(
+        &[&args[..], &["--protocol", "hloc", "--only-localized", "--latex", "--out", &o]].concat(),
+    );
+    let md = ok(&run);
+    assert!(md.contains("| cambridge_hloc | cambridge_gt | 0.012 | 4.000 | 0.00 | 0.00 | 50.00 | 50.00 | 50.00 | 50.00 | 100.00 | 2 | 4 |"), "{md}");
+    let tex = std::fs::read_to_string(out.join("summary.tex")).unwrap();
+    assert!(tex.contains("cambridge\\_hloc & cambridge\\_gt & 0.012 & 4.000"), "{tex}");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn kapture_reads_the_same_estimates_as_hloc() {
+    let out = dir("kapture");
+    let (a, b) = (out.join("a"), out.join("b"));
+    let gt = data("cambridge_gt.txt");
+    let base = [
+        "eval",
+        "--gt",
+        &gt,
+        "--gt-format",
+        "hloc",
+        "--protocol",
+        "hloc,pgt,ace,ltvl,mapfree",
+        "--median-all",
+    ];
+    let hloc = data("cambridge_hloc.txt");
+    ok(&relocbench(
+        &[&base[..], &["--predictions", &hloc, "--format", "hloc", "--out", &a.display().to_string()]]
+            .concat(),
+    ));
+    // The kapture header is detected: no --format.
+    let kapture = data("kapture/trajectories.txt");
+    ok(&relocbench(&[&base[..], &["--predictions", &kapture, "--out", &b.display().to_string()]].concat()));
+    let csv_a = std::fs::read_to_string(a.join("summary.csv")).unwrap();
+    let csv_b = std::fs::read_to_string(b.join("summary.csv")).unwrap();
+    assert_eq!(csv_a.replace("cambridge_hloc", "M"), csv_b.replace("trajectories", "M"));
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn the_pgt_config_is_a_manifest() {
+    let out = dir("manifest");
+    let run = relocbench(&[
+        "eval",
+        "--manifest",
+        &data("config.json"),
+        "--gt-format",
+        "pgt",
+        "--protocol",
+        "pgt,ace",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    let md = ok(&run);
+    // Kitchen: max(°, cm) = [1, 4] → 100 %; Living: [10, 0] → 50 %; the mean of the scenes 75 %.
+    assert!(md.contains("| ACE | Kitchen | 2 | 0 | 100.0 |"), "{md}");
+    assert!(md.contains("| ACE | Living | 2 | 0 | 50.0 |"), "{md}");
+    assert!(md.contains("| ACE | Average | n/a | n/a | 75.0 |"), "{md}");
+    // Kitchen: 1 cm is not < 1 cm; sorted cm [1, 4][2 // 2] = 4.
+    assert!(md.contains("| ACE | Kitchen | 100.0 | 100.0 | 50.0 | 0.0 | 0.0 | 4.0 | 0 |"), "{md}");
+    assert!(md.contains("| ACE | Living | 50.0 | 50.0 | 50.0 | 50.0 | 10.0 | 0.0 | 0 |"), "{md}");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn convert_round_trips_and_refuses_what_a_format_cannot_hold() {
+    let out = dir("convert");
+    std::fs::create_dir_all(&out).unwrap();
+    let k = out.join("k/trajectories.txt");
+    let h = out.join("h.txt");
+    ok(&relocbench(&[
+        "convert",
+        "--from",
+        "hloc",
+        "--to",
+        "kapture",
+        &data("cambridge_hloc.txt"),
+        &k.display().to_string(),
+    ]));
+    assert!(out.join("k/records_camera.txt").is_file());
+    ok(&relocbench(&["convert", "--to", "hloc", &k.display().to_string(), &h.display().to_string()]));
+    let text = std::fs::read_to_string(&h).unwrap();
+    let first: Vec<f64> =
+        text.lines().next().unwrap().split_whitespace().skip(1).map(|t| t.parse().unwrap()).collect();
+    for (a, b) in first.iter().zip([1.0, 0.0, 0.0, 0.0, -1.025, -2.0, -3.0]) {
+        assert!((a - b).abs() < 1e-12, "{text}");
+    }
+    assert!(text.contains("seq1/frame00004.png NaN"), "{text}");
+    // Cambridge names are not RIO10 frame ids.
+    let run = relocbench(&[
+        "convert",
+        "--from",
+        "hloc",
+        "--to",
+        "rio10",
+        &h.display().to_string(),
+        &out.join("r.txt").display().to_string(),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains("not a RIO10 frame id"), "{}", stderr(&run));
+    assert!(!out.join("r.txt").exists(), "nothing is written");
+    // An undetectable input asks for --from.
+    let run = relocbench(&[
+        "convert",
+        "--to",
+        "rio10",
+        &h.display().to_string(),
+        &out.join("r.txt").display().to_string(),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains("pass --from"), "{}", stderr(&run));
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn bad_lines_name_the_file_and_line() {
+    let out = dir("bad");
+    std::fs::create_dir_all(&out).unwrap();
+    let bad = out.join("bad.txt");
+    std::fs::write(&bad, "seq1/frame00001.png 1 0 0 0 -1 -2 -3\nseq1/frame00002.png 1 0 0 0 0 0\n").unwrap();
+    let run = relocbench(&[
+        "eval",
+        "--gt",
+        &data("cambridge_gt.txt"),
+        "--gt-format",
+        "hloc",
+        "--predictions",
+        &bad.display().to_string(),
+        "--format",
+        "hloc",
+        "--protocol",
+        "hloc",
+        "--out",
+        &out.join("o").display().to_string(),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains("bad.txt:2: expected 8 fields"), "{}", stderr(&run));
+    // rio10 needs a dataset.
+    let run = relocbench(&[
+        "eval",
+        "--gt",
+        &data("cambridge_gt.txt"),
+        "--gt-format",
+        "hloc",
+        "--predictions",
+        &data("cambridge_hloc.txt"),
+        "--format",
+        "hloc",
+        "--out",
+        &out.join("o").display().to_string(),
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains("rio10 needs --data"), "{}", stderr(&run));
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn a_rio10_dataset_scores_other_formats_and_flags_a_swapped_convention() {
+    let root = dir("tiny");
+    let tiny = write_tiny(&root.join("data"), 6);
+    let entries: Vec<PoseEntry> =
+        tiny.val.iter().map(|(id, p)| PoseEntry::new(format!("{id}.color.jpg"), Some(*p))).collect();
+    let hloc = root.join("exact.txt");
+    write_pose_file(&hloc, PoseFormat::Hloc, &entries).unwrap();
+    let data_dir = tiny.root.display().to_string();
+    let o = root.join("o").display().to_string();
+    let h = hloc.display().to_string();
+    let run = relocbench(&[
+        "eval",
+        "--data",
+        &data_dir,
+        "--predictions",
+        &h,
+        "--format",
+        "hloc",
+        "--protocol",
+        "pgt,mapfree",
+        "--out",
+        &o,
+    ]);
+    let md = ok(&run);
+    assert!(md.contains("| exact | seq01_02 | 6 | 0 | 100.0 |"), "{md}");
+    // map-free: frames 0 and 5 of the six, exact: precision 1, VCRE from the dataset's intrinsics.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("o/summary.json")).unwrap()).unwrap();
+    let m = &json["methods"][0]["mapfree"];
+    assert_eq!((m["frames"].as_u64(), m["failures"].as_u64()), (Some(2), Some(0)), "{m}");
+    assert_eq!((m["precision_pose"].as_f64(), m["precision_vcre"].as_f64()), (Some(1.0), Some(1.0)), "{m}");
+    assert!(m["avg_median_vcre_px"].as_f64().unwrap() < 1e-6 && m["auc_pose"].is_null(), "{m}");
+    assert!(!stderr(&run).contains("look"), "{}", stderr(&run));
+    // The same file read as RIO10's camera-to-world lines: the warning says which convention fits.
+    let swapped = root.join("swapped.txt");
+    let text = std::fs::read_to_string(&hloc).unwrap().replace(".color.jpg", "");
+    std::fs::write(&swapped, text).unwrap();
+    let s = swapped.display().to_string();
+    let run =
+        relocbench(&["eval", "--data", &data_dir, "--predictions", &s, "--protocol", "pgt", "--out", &o]);
+    let md = ok(&run);
+    assert!(md.contains("| swapped | seq01_02 | 6 | 0 | 0.0 |"), "{md}");
+    let err = stderr(&run);
+    assert!(
+        err.contains("warning:") && err.contains("look world-to-camera but were read as camera-to-world"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&root).ok();
+}
