@@ -70,7 +70,7 @@ enum Command {
         #[arg(long, required_unless_present = "manifest", num_args = 1..)]
         predictions: Vec<PathBuf>,
         /// Format of the prediction files: rio10, hloc (= ltvl), pgt, ace (= dsac), kapture,
-        /// mapfree (default: detected where unambiguous, else rio10 with --data).
+        /// mapfree, cambridge, colmap (default: detected where unambiguous, else rio10 with --data).
         #[arg(long, value_parser = parse_format)]
         format: Option<relocbench::formats::PoseFormat>,
         /// Protocols to score (several allowed): rio10, pgt, ace, hloc, mapfree, ltvl.
@@ -253,8 +253,9 @@ enum Command {
 }
 
 fn parse_format(s: &str) -> Result<relocbench::formats::PoseFormat, String> {
-    relocbench::formats::PoseFormat::from_name(s)
-        .ok_or_else(|| format!("`{s}`: expected rio10, hloc, ltvl, pgt, ace, dsac, kapture or mapfree"))
+    relocbench::formats::PoseFormat::from_name(s).ok_or_else(|| {
+        format!("`{s}`: expected rio10, hloc, ltvl, pgt, ace, dsac, kapture, mapfree, cambridge or colmap")
+    })
 }
 
 fn parse_protocol(s: &str) -> Result<relocbench::protocols::Protocol, String> {

@@ -82,7 +82,7 @@ pub(crate) fn resolve_format(
     detected.or(fallback).ok_or_else(|| {
         Failure::Input(format!(
             "{}: cannot tell its format (hloc, pgt and map-free lines look alike); pass {flag} \
-             rio10|hloc|pgt|ace|kapture|mapfree",
+             rio10|hloc|pgt|ace|kapture|mapfree|cambridge|colmap",
             path.display()
         ))
     })

@@ -9,6 +9,8 @@
 //! | [`PoseFormat::Ace`] (ACE, DSAC*) | `file qw qx qy qz tx ty tz …` (extra columns ignored) | world-to-camera |
 //! | [`PoseFormat::Kapture`] (`trajectories.txt`) | `timestamp, device_id, qw, qx, qy, qz, tx, ty, tz` | world-to-device |
 //! | [`PoseFormat::Mapfree`] (`pose_<scene>.txt`) | `frame_path qw qx qy qz tx ty tz [confidence]` | world-to-camera |
+//! | [`PoseFormat::Cambridge`] (`dataset_test.txt`) | 3 header lines, then `image X Y Z W P Q R` | camera centre + world-to-camera rotation |
+//! | [`PoseFormat::Colmap`] (`images.txt`) | `IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME`, then a points line | world-to-camera |
 //!
 //! Every reader returns a [`PoseFile`] whose entries hold the library's [`Pose`]
 //! (camera-to-world) whatever the file's convention; every writer takes camera-to-world poses and
@@ -81,17 +83,27 @@ pub enum PoseFormat {
     /// The map-free benchmark's `pose_<scene>.txt` (submission) and `poses.txt` (ground truth):
     /// `frame_path qw qx qy qz tx ty tz [confidence]`, world-to-camera.
     Mapfree,
+    /// Cambridge Landmarks `dataset_train.txt` / `dataset_test.txt`: three header lines, then
+    /// `image X Y Z W P Q R`: the camera centre and the world-to-camera rotation (as DSAC*'s
+    /// `setup_cambridge.py` reads it: `t = −R(q)·c`).
+    Cambridge,
+    /// COLMAP `images.txt` (hloc's `read_write_model.read_images_text`, the ground truth of hloc's
+    /// Cambridge and 7-Scenes pipelines): `IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME`, each
+    /// followed by one line of 2D points (ignored, possibly empty); world-to-camera.
+    Colmap,
 }
 
 impl PoseFormat {
     /// Every format, in the order of the module docs.
-    pub const ALL: [PoseFormat; 6] = [
+    pub const ALL: [PoseFormat; 8] = [
         PoseFormat::Rio10,
         PoseFormat::Hloc,
         PoseFormat::Pgt,
         PoseFormat::Ace,
         PoseFormat::Kapture,
         PoseFormat::Mapfree,
+        PoseFormat::Cambridge,
+        PoseFormat::Colmap,
     ];
 
     /// The name used on the command line (`rio10`, `hloc`, `pgt`, `ace`, `kapture`, `mapfree`).
@@ -103,6 +115,8 @@ impl PoseFormat {
             PoseFormat::Ace => "ace",
             PoseFormat::Kapture => "kapture",
             PoseFormat::Mapfree => "mapfree",
+            PoseFormat::Cambridge => "cambridge",
+            PoseFormat::Colmap => "colmap",
         }
     }
 
@@ -117,9 +131,11 @@ impl PoseFormat {
     }
 
     /// The convention of the format's poses.
+    /// Cambridge's translation is the camera centre (camera-to-world) while its rotation is
+    /// world-to-camera; it is listed as camera-to-world, the meaning of its position.
     pub fn convention(self) -> Convention {
         match self {
-            PoseFormat::Rio10 => Convention::CameraToWorld,
+            PoseFormat::Rio10 | PoseFormat::Cambridge => Convention::CameraToWorld,
             _ => Convention::WorldToCamera,
         }
     }
@@ -210,12 +226,22 @@ impl PoseFile {
             issues: ParseIssues::default(),
         };
         let mut index_of: HashMap<String, usize> = HashMap::new();
+        // COLMAP: the line after an image line is its 2D points, whatever it holds.
+        let mut points_line_next = false;
         for (i, raw) in text.lines().enumerate() {
             let line_no = i + 1;
             let line = raw.trim();
+            if format == PoseFormat::Cambridge && line_no <= 3 {
+                continue;
+            }
+            if points_line_next {
+                points_line_next = false;
+                continue;
+            }
             if line.is_empty() || line.starts_with('#') {
                 continue;
             }
+            points_line_next = format == PoseFormat::Colmap;
             match parse_line(line, format, records) {
                 Ok(parsed) => {
                     let issue =
@@ -317,8 +343,9 @@ pub fn frame_key(name: &str) -> String {
     name.to_string()
 }
 
-/// Detects the format of a pose file from its text where that is unambiguous: a `#` line that
-/// mentions kapture, or every pose line of 9 comma-separated fields → kapture; every pose line of
+/// Detects the format of a pose file from its text where that is unambiguous: Cambridge's
+/// `Visual Landmark Dataset` header → cambridge; COLMAP's `# Image list with two lines of data per
+/// image` header → colmap; a `#` line that mentions kapture, or every pose line of 9 comma-separated fields → kapture; every pose line of
 /// 8 fields starting with a RIO10 frame id → rio10; every pose line of more than 9 fields, not
 /// all starting with a RIO10 frame id → ace (its extra columns). Anything else (hloc, pgt and
 /// map-free lines look alike) is `None`: pass the format.
@@ -326,10 +353,16 @@ pub fn detect_format(text: &str) -> Option<PoseFormat> {
     let mut counts = Vec::new();
     let mut all_frame_ids = true;
     let mut all_kapture = true;
+    if text.trim_start_matches('\u{feff}').starts_with("Visual Landmark Dataset") {
+        return Some(PoseFormat::Cambridge);
+    }
     for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
         if line.starts_with('#') {
             if line.contains("kapture") {
                 return Some(PoseFormat::Kapture);
+            }
+            if line.starts_with("# Image list with two lines of data per image") {
+                return Some(PoseFormat::Colmap);
             }
             continue;
         }
@@ -420,6 +453,43 @@ pub fn write_pose_file(path: impl AsRef<Path>, format: PoseFormat, entries: &[Po
                 &path.with_file_name("records_camera.txt"),
                 records.as_bytes(),
             )?;
+        }
+        PoseFormat::Cambridge => {
+            s.push_str("Visual Landmark Dataset V1\nImageFile, Camera Position [X Y Z W P Q R]\n\n");
+            for e in entries {
+                match e.pose.as_ref().filter(|p| p.is_valid()) {
+                    Some(p) => {
+                        let c = p.center();
+                        let q = p.quat().conjugate();
+                        writeln!(s, "{} {} {} {} {} {} {} {}", e.name, c.x, c.y, c.z, q.w, q.x, q.y, q.z)
+                    }
+                    None => writeln!(s, "{} {nan7}", e.name),
+                }
+                .expect("string");
+            }
+        }
+        PoseFormat::Colmap => {
+            s.push_str("# Image list with two lines of data per image:\n");
+            s.push_str("#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n#   POINTS2D[] as (X, Y, POINT3D_ID)\n");
+            for (i, e) in entries.iter().enumerate() {
+                match w2c(&e.pose) {
+                    Some(v) => writeln!(
+                        s,
+                        "{} {} {} {} {} {} {} {} 1 {}\n",
+                        i + 1,
+                        v[0],
+                        v[1],
+                        v[2],
+                        v[3],
+                        v[4],
+                        v[5],
+                        v[6],
+                        e.name
+                    ),
+                    None => writeln!(s, "{} {nan7} 1 {}\n", i + 1, e.name),
+                }
+                .expect("string");
+            }
         }
         _ => {
             for e in entries {
@@ -596,19 +666,32 @@ fn parse_line(
             None => format!("{}/{}", key.0, key.1),
         };
         (name, fields[2..].to_vec())
+    } else if format == PoseFormat::Colmap {
+        let tokens: Vec<&str> = line.split_whitespace().collect();
+        if tokens.len() < 10 {
+            return Err((
+                String::new(),
+                format!(
+                    "expected 10 fields (IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME), found {}",
+                    tokens.len()
+                ),
+            ));
+        }
+        (tokens[9].to_string(), tokens[1..8].to_vec())
     } else {
         let tokens: Vec<&str> = line.split_whitespace().collect();
         let name = tokens[0].to_string();
         let n = tokens.len();
         let ok = match format {
-            PoseFormat::Hloc => n == 8,
+            PoseFormat::Hloc | PoseFormat::Cambridge => n == 8,
             PoseFormat::Pgt | PoseFormat::Mapfree => n == 8 || n == 9,
             PoseFormat::Ace => n >= 8,
-            PoseFormat::Rio10 | PoseFormat::Kapture => unreachable!("parsed elsewhere"),
+            PoseFormat::Rio10 | PoseFormat::Kapture | PoseFormat::Colmap => unreachable!("parsed elsewhere"),
         };
         if !ok {
             let expected = match format {
                 PoseFormat::Hloc => "8 fields (name qw qx qy qz tx ty tz)",
+                PoseFormat::Cambridge => "8 fields (image X Y Z W P Q R)",
                 PoseFormat::Pgt => "8 or 9 fields (rgb_file qw qx qy qz tx ty tz [focal])",
                 PoseFormat::Mapfree => "8 or 9 fields (frame_path qw qx qy qz tx ty tz [confidence])",
                 _ => "at least 8 fields (file qw qx qy qz tx ty tz …)",
@@ -648,6 +731,8 @@ fn parse_line(
         parsed.no_pose = Some("NaN or infinite value: no pose".into());
         return Ok(parsed);
     }
+    // Cambridge: X Y Z first, then the quaternion.
+    let v: Vec<f64> = if format == PoseFormat::Cambridge { [&v[3..7], &v[0..3]].concat() } else { v };
     let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
     let norm = q.length();
     if norm.is_nan() || norm <= 1e-12 {
@@ -659,6 +744,9 @@ fn parse_line(
     let t = DVec3::new(v[4], v[5], v[6]);
     // World-to-camera (R, t): the camera-to-world pose is (Rᵀ, −Rᵀ·t).
     let pose = match format.convention() {
+        Convention::CameraToWorld if format == PoseFormat::Cambridge => {
+            Pose::from_quat_translation(q.conjugate(), t)
+        }
         Convention::CameraToWorld => Pose::from_quat_translation(q, t),
         Convention::WorldToCamera => {
             let r = q.conjugate();

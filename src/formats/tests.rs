@@ -263,7 +263,50 @@ fn format_names() {
     }
     assert_eq!(PoseFormat::from_name("ltvl"), Some(PoseFormat::Hloc));
     assert_eq!(PoseFormat::from_name("dsac"), Some(PoseFormat::Ace));
-    assert_eq!(PoseFormat::from_name("colmap"), None);
+    assert_eq!(PoseFormat::from_name("nvm"), None);
+    assert_eq!(PoseFormat::Cambridge.convention(), Convention::CameraToWorld);
+    assert_eq!(PoseFormat::Colmap.convention(), Convention::WorldToCamera);
     assert_eq!(PoseFormat::Rio10.convention(), Convention::CameraToWorld);
     assert_eq!(PoseFormat::Kapture.convention().other(), Convention::CameraToWorld);
+}
+
+#[test]
+fn cambridge_is_a_centre_and_a_world_to_camera_rotation() {
+    let text = format!(
+        "Visual Landmark Dataset V1\nImageFile, Camera Position [X Y Z W P Q R]\n\nseq13/frame00158.png 1 2 3 {} {} {} {}\n",
+        Q[0], Q[1], Q[2], Q[3]
+    );
+    assert_eq!(detect_format(&text), Some(PoseFormat::Cambridge));
+    let f = parse(&text, PoseFormat::Cambridge).unwrap();
+    let p = f.entries[0].pose.unwrap();
+    assert_eq!((f.entries[0].name.as_str(), f.entries[0].line), ("seq13/frame00158.png", 4));
+    assert!((p.center() - DVec3::new(1.0, 2.0, 3.0)).length() < 1e-12);
+    // The world-to-camera rotation R(q): the camera-to-world columns are R's rows.
+    let r = rotation_of(Q[0], Q[1], Q[2], Q[3]);
+    let m = DMat3::from_mat4(p.world_from_camera);
+    for (i, row) in r.iter().enumerate() {
+        for (j, &rij) in row.iter().enumerate() {
+            assert!((m.col(i)[j] - rij).abs() < 1e-12);
+        }
+    }
+    let e = parse("h1\nh2\n\nseq13/frame00158.png 1 2 3 1 0 0\n", PoseFormat::Cambridge).unwrap_err();
+    assert!(e.to_string().starts_with("p.txt:4: expected 8 fields (image X Y Z W P Q R)"), "{e}");
+}
+
+#[test]
+fn colmap_images_txt_skips_each_points_line() {
+    let text = format!(
+        "# Image list with two lines of data per image:\n#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n\
+         3 {} {} {} {} {} {} {} 1 seq1/a.png\n10.5 20.5 -1 11.0 12.0 7\n\
+         4 1 0 0 0 -5 0 0 1 seq1/b.png\n\n",
+        Q[0], Q[1], Q[2], Q[3], T[0], T[1], T[2]
+    );
+    assert_eq!(detect_format(&text), Some(PoseFormat::Colmap));
+    let f = parse(&text, PoseFormat::Colmap).unwrap();
+    assert_eq!(f.entries.iter().map(|e| e.name.as_str()).collect::<Vec<_>>(), ["seq1/a.png", "seq1/b.png"]);
+    let c = centre_of_w2c(rotation_of(Q[0], Q[1], Q[2], Q[3]), T);
+    assert!((f.entries[0].pose.unwrap().center() - DVec3::from_array(c)).length() < 1e-12);
+    assert_eq!(f.entries[1].pose.unwrap().center(), DVec3::new(5.0, 0.0, 0.0));
+    let e = parse("3 1 0 0 0 0 0 0 seq1/a.png\n\n", PoseFormat::Colmap).unwrap_err();
+    assert!(e.to_string().starts_with("p.txt:1: expected 10 fields"), "{e}");
 }
