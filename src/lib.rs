@@ -44,6 +44,7 @@ pub mod eval;
 pub mod formats;
 pub mod gpu;
 pub mod image;
+pub mod layouts;
 pub mod measures;
 pub mod model;
 mod output;

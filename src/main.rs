@@ -86,6 +86,10 @@ enum Command {
         /// estimates per algorithm), instead of --data/--gt and --predictions.
         #[arg(long, conflicts_with = "gt")]
         manifest: Option<PathBuf>,
+        /// The layout of --data: rio10 (default), 7scenes, 12scenes, cambridge or mapfree (the
+        /// others are pose-only; --split test|train picks the frames, val meaning test).
+        #[arg(long, value_parser = parse_layout)]
+        layout: Option<relocbench::layouts::Layout>,
         /// map-free `intrinsics.txt` (frame fx fy cx cy W H) for VCRE with --gt/--manifest.
         #[arg(long)]
         intrinsics: Option<PathBuf>,
@@ -263,6 +267,12 @@ fn parse_protocol(s: &str) -> Result<relocbench::protocols::Protocol, String> {
         .ok_or_else(|| format!("`{s}`: expected rio10, pgt, ace, hloc, mapfree or ltvl"))
 }
 
+fn parse_layout(s: &str) -> Result<relocbench::layouts::Layout, String> {
+    relocbench::layouts::Layout::from_name(s).ok_or_else(|| {
+        format!("`{s}`: expected 7scenes, 12scenes, cambridge or mapfree (rio10: leave --layout out)")
+    })
+}
+
 fn parse_pair(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s.split_once(',').ok_or_else(|| format!("`{s}`: expected METRES,DEGREES"))?;
     let num = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
@@ -309,6 +319,7 @@ fn run() -> ExitCode {
             gt,
             gt_format,
             manifest,
+            layout,
             intrinsics,
             latex,
             median_all,
@@ -348,9 +359,29 @@ fn run() -> ExitCode {
                 DepthArg::Png => relocbench::eval::DepthMode::Png,
                 DepthArg::Render => relocbench::eval::DepthMode::Render,
             };
-            match data {
-                None => cli::protocols::run_pose_only(&ui, &predictions, &out, lenient, &protocol),
-                Some(data) => cli::eval::run(
+            match (data, layout) {
+                (None, _) => cli::protocols::run_pose_only(&ui, &predictions, &out, lenient, &protocol),
+                (Some(data), Some(layout)) => {
+                    let split = match split.as_slice() {
+                        [one] if one == "train" => relocbench::layouts::LayoutSplit::Train,
+                        [one] if one == "test" || one == "val" => relocbench::layouts::LayoutSplit::Test,
+                        _ => {
+                            eprintln!("error: --split with --layout is test or train");
+                            return ExitCode::from(2);
+                        }
+                    };
+                    cli::protocols::run_layout(
+                        &ui,
+                        layout,
+                        &data,
+                        split,
+                        &predictions,
+                        &out,
+                        lenient,
+                        &protocol,
+                    )
+                }
+                (Some(data), None) => cli::eval::run(
                     &ui,
                     &cli::eval::EvalArgs {
                         data,

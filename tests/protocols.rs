@@ -267,3 +267,101 @@ fn a_rio10_dataset_scores_other_formats_and_flags_a_swapped_convention() {
     );
     std::fs::remove_dir_all(&root).ok();
 }
+
+fn pose_txt(p: &relocbench::Pose) -> String {
+    let m = p.world_from_camera.transpose().to_cols_array();
+    (0..4).map(|r| format!("{}\t{}\t{}\t{}\n", m[4 * r], m[4 * r + 1], m[4 * r + 2], m[4 * r + 3])).collect()
+}
+
+#[test]
+fn seven_scenes_layout_with_a_folder_of_per_scene_estimates() {
+    let root = dir("7scenes");
+    let data_dir = root.join("7scenes");
+    let mut chess = Vec::new();
+    for scene in ["chess", "fire"] {
+        let seq = data_dir.join(scene).join("seq-02");
+        std::fs::create_dir_all(&seq).unwrap();
+        std::fs::write(data_dir.join(scene).join("TestSplit.txt"), "sequence2\n").unwrap();
+        std::fs::write(data_dir.join(scene).join("TrainSplit.txt"), "sequence1\n").unwrap();
+        for i in 0..4 {
+            let p = pose(i);
+            std::fs::write(seq.join(format!("frame-{i:06}.pose.txt")), pose_txt(&p)).unwrap();
+            if scene == "chess" {
+                chess.push(PoseEntry::new(format!("seq-02/frame-{i:06}.color.png"), Some(p)));
+            }
+        }
+    }
+    let method = root.join("mymethod");
+    std::fs::create_dir_all(&method).unwrap();
+    write_pose_file(method.join("chess.txt"), PoseFormat::Pgt, &chess).unwrap();
+    let run = relocbench(&[
+        "eval",
+        "--layout",
+        "7scenes",
+        "--data",
+        &data_dir.display().to_string(),
+        "--split",
+        "test",
+        "--predictions",
+        &method.display().to_string(),
+        "--format",
+        "pgt",
+        "--protocol",
+        "pgt",
+        "--out",
+        &root.join("o").display().to_string(),
+    ]);
+    let md = ok(&run);
+    assert!(md.contains("| mymethod | chess | 4 | 0 | 100.0 |"), "{md}");
+    assert!(md.contains("| mymethod | fire | 4 | 4 | 0.0 |"), "{md}");
+    assert!(md.contains("| mymethod | Average | n/a | n/a | 50.0 |"), "{md}");
+    assert!(stderr(&run).contains("no estimates for scene fire"), "{}", stderr(&run));
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn mapfree_layout_with_an_extracted_submission() {
+    let root = dir("mapfree");
+    let scene = root.join("val/s00001");
+    std::fs::create_dir_all(&scene).unwrap();
+    let gt: Vec<PoseEntry> =
+        (0..10).map(|i| PoseEntry::new(format!("seq1/frame_{i:05}.jpg"), Some(pose(i)))).collect();
+    write_pose_file(scene.join("poses.txt"), PoseFormat::Mapfree, &gt).unwrap();
+    let k: String = (0..10).map(|i| format!("seq1/frame_{i:05}.jpg 590 590 270 360 540 720\n")).collect();
+    std::fs::write(scene.join("intrinsics.txt"), k).unwrap();
+    let sub = root.join("submission");
+    std::fs::create_dir_all(&sub).unwrap();
+    let est: Vec<PoseEntry> = gt
+        .iter()
+        .enumerate()
+        .map(|(i, e)| PoseEntry { confidence: Some(100.0 - i as f64), ..e.clone() })
+        .collect();
+    write_pose_file(sub.join("pose_s00001.txt"), PoseFormat::Mapfree, &est).unwrap();
+    let out = root.join("o");
+    ok(&relocbench(&[
+        "eval",
+        "--layout",
+        "mapfree",
+        "--data",
+        &root.join("val").display().to_string(),
+        "--predictions",
+        &sub.display().to_string(),
+        "--format",
+        "mapfree",
+        "--protocol",
+        "mapfree",
+        "--out",
+        &out.display().to_string(),
+    ]));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let m = &json["methods"][0]["mapfree"];
+    assert_eq!((m["frames"].as_u64(), m["failures"].as_u64()), (Some(2), Some(0)), "{m}");
+    for key in ["precision_pose", "precision_vcre", "estimated_fraction"] {
+        assert_eq!(m[key].as_f64(), Some(1.0), "{key}: {m}");
+    }
+    // Two estimates, both accepted, distinct confidences: precision 1 at recall 1/2 and 1.
+    assert!((m["auc_pose"].as_f64().unwrap() - 1.0).abs() < 1e-7, "{m}");
+    assert!(m["avg_median_vcre_px"].as_f64().unwrap() < 1e-6, "{m}");
+    std::fs::remove_dir_all(&root).ok();
+}

@@ -208,6 +208,100 @@ pub(crate) fn run_pose_only(
     finish(ui, out, "summary", &scores, args)
 }
 
+/// The estimates of `scene` for a method given as `path`: a folder holds one file per scene
+/// (`pose_<scene>.txt`, `poses_<scene>.txt`, `<scene>.txt` or `<scene>/results.txt`, the first
+/// that exists; none: every frame missing); a file serves a one-scene dataset as it is, and
+/// several scenes through names prefixed `<scene>/`.
+fn layout_estimates(
+    path: &Path,
+    scene: &str,
+    scenes: usize,
+    format: Option<PoseFormat>,
+    options: ParseOptions,
+) -> CliResult<Option<PoseFile>> {
+    if path.is_dir() {
+        let candidates = [
+            path.join(format!("pose_{scene}.txt")),
+            path.join(format!("poses_{scene}.txt")),
+            path.join(format!("{scene}.txt")),
+            path.join(scene).join("results.txt"),
+        ];
+        return match candidates.iter().find(|c| c.is_file()) {
+            Some(c) => read_pose_file(c, format, None, "--format", options).map(Some),
+            None => Ok(None),
+        };
+    }
+    let mut file = read_pose_file(path, format, None, "--format", options)?;
+    if scenes > 1 {
+        let prefix = format!("{scene}/");
+        file.entries.retain(|e| e.name.starts_with(&prefix));
+        for e in &mut file.entries {
+            e.name = e.name[prefix.len()..].to_string();
+        }
+    }
+    Ok(Some(file))
+}
+
+/// `eval --layout 7scenes|12scenes|cambridge|mapfree --data DIR`: the layout's scenes are the
+/// ground truth ([`relocbench::layouts`]); each prediction path is one method (a folder of
+/// per-scene files, or one file). `--out` is checked first.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_layout(
+    ui: &Ui,
+    layout: relocbench::layouts::Layout,
+    root: &Path,
+    split: relocbench::layouts::LayoutSplit,
+    predictions: &[PathBuf],
+    out: &Path,
+    lenient: bool,
+    args: &ProtocolArgs,
+) -> CliResult {
+    check_out_dir(out)?;
+    if args.wants_rio10() {
+        return Err(Failure::Input(format!(
+            "--protocol rio10 needs a RIO10 dataset; with --layout {} choose among pgt, ace, hloc, mapfree, ltvl",
+            layout.name()
+        )));
+    }
+    let options = ParseOptions { lenient };
+    let scenes = lib(relocbench::layouts::open_layout(layout, root, split))?;
+    for s in &scenes {
+        if !s.skipped.is_empty() {
+            ui.warn(format!(
+                "{}: {} frames without ground truth (inf poses) skipped",
+                s.name,
+                s.skipped.len()
+            ));
+        }
+        ui.note(format!("{}: {} ground-truth frames", s.name, s.ground_truth.entries.len()));
+    }
+    let mut scores = Vec::with_capacity(predictions.len());
+    for p in predictions {
+        let method = method_name(p);
+        let mut frames = Vec::with_capacity(scenes.len());
+        for s in &scenes {
+            let k = (!s.intrinsics.is_empty()).then_some(&s.intrinsics);
+            let est = layout_estimates(p, &s.name, scenes.len(), args.format, options)?;
+            let est = match est {
+                Some(e) => e,
+                None => {
+                    ui.warn(format!(
+                        "{}: no estimates for scene {} (every frame missing)",
+                        p.display(),
+                        s.name
+                    ));
+                    lib(PoseFile::parse("", p, PoseFormat::Hloc, options))?
+                }
+            };
+            let pairs = lib(pair_scene(&s.name, &s.ground_truth, &est, k))?;
+            convention_warning(&est, &truth_map(&pairs.frames));
+            frames.push(pairs);
+        }
+        scores.push(score(&method, &frames, &args.protocols, &args.options));
+    }
+    finish(ui, out, "summary", &scores, args)
+}
+
 /// `eval --data … --protocol …` with protocols beside RIO10's: the evaluation's ground-truth
 /// frames (one scene per sequence, intrinsics from the dataset) scored with each protocol,
 /// written to `<out>/protocols.{md,csv,json[,tex]}` (`summary.*` stays RIO10's Table 3), or to
