@@ -44,6 +44,8 @@ fn scenes(n: usize) -> Vec<SceneFrames> {
                         estimate: est,
                         confidence: Some((i % 997) as f64),
                         intrinsics: Some(k),
+                        depth: None,
+                        focal: None,
                     }
                 })
                 .collect(),

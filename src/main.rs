@@ -102,6 +102,18 @@ enum Command {
         /// pgt: recall threshold on max(rotation °, translation cm).
         #[arg(long, default_value_t = 5.0)]
         pgt_threshold: f64,
+        /// pgt: the error the recall counts: pose (max of ° and cm), dcre_max or dcre_mean (pixels,
+        /// from the depth files of --layout 7scenes|12scenes, a manifest's `folder`, or --data).
+        #[arg(long, value_parser = ["pose", "dcre_max", "dcre_mean"], default_value = "pose")]
+        pgt_error: String,
+        /// pgt DCRE: the RGB image width in pixels (default: the manifest's `image_width`, the
+        /// RIO10 sequence's width, else 640).
+        #[arg(long)]
+        rgb_width: Option<f64>,
+        /// pgt DCRE: the RGB focal length (pixels) for ground truth without one (7-Scenes
+        /// `pose.txt`: 525 as the study's D-SLAM files).
+        #[arg(long)]
+        focal: Option<f64>,
         /// hloc: skip frames without an estimate (only_localized) instead of (∞, 180°).
         #[arg(long)]
         only_localized: bool,
@@ -324,12 +336,22 @@ fn run() -> ExitCode {
             latex,
             median_all,
             pgt_threshold,
+            pgt_error,
+            rgb_width,
+            focal,
             only_localized,
             ltvl_threshold,
             mapfree_subsample,
         } => {
             let mut options = relocbench::protocols::ProtocolOptions {
                 pgt_threshold,
+                pgt_error: match pgt_error.as_str() {
+                    "dcre_max" => relocbench::protocols::PgtError::DcreMax,
+                    "dcre_mean" => relocbench::protocols::PgtError::DcreMean,
+                    _ => relocbench::protocols::PgtError::Pose,
+                },
+                pgt_rgb_width: rgb_width.unwrap_or(640.0),
+                pgt_focal: focal,
                 hloc_only_localized: only_localized,
                 mapfree_subsample,
                 median_all,
@@ -353,6 +375,7 @@ fn run() -> ExitCode {
                 gt,
                 manifest,
                 intrinsics,
+                rgb_width_given: rgb_width.is_some(),
             };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,

@@ -365,3 +365,64 @@ fn mapfree_layout_with_an_extracted_submission() {
     assert!(m["avg_median_vcre_px"].as_f64().unwrap() < 1e-6, "{m}");
     std::fs::remove_dir_all(&root).ok();
 }
+
+#[test]
+fn pgt_dcre_from_the_seven_scenes_depth_files() {
+    use relocbench::glam::DVec3;
+    let root = dir("dcre");
+    let chess = root.join("chess");
+    let seq = chess.join("seq-01");
+    std::fs::create_dir_all(&seq).unwrap();
+    std::fs::write(chess.join("TestSplit.txt"), "sequence1\n").unwrap();
+    let mut est = Vec::new();
+    for i in 0..2u32 {
+        let p = pose(i);
+        std::fs::write(seq.join(format!("frame-{i:06}.pose.txt")), pose_txt(&p)).unwrap();
+        // A wall 2 m ahead with an invalid band: 0 and 65535 (65.5 m) are out of range.
+        let mut d = relocbench::Image::filled(640, 480, 2.0f32);
+        for c in 0..640 {
+            *d.get_mut(c, 0) = 0.0;
+        }
+        d.save_png_mm(seq.join(format!("frame-{i:06}.depth.png"))).unwrap();
+        // Frame 0 exact; frame 1 moved 4 cm to the camera's right: f·0.04/2 = 10.5 px everywhere.
+        let x = p.world_from_camera.x_axis.truncate();
+        let moved = relocbench::Pose::from_quat_translation(
+            p.quat(),
+            p.center() + x * (0.04 * i as f64) + DVec3::ZERO,
+        );
+        est.push(PoseEntry::new(format!("seq-01/frame-{i:06}.color.png"), Some(moved)));
+    }
+    write_pose_file(root.join("m.txt"), PoseFormat::Pgt, &est).unwrap();
+    let base = [
+        "eval",
+        "--layout",
+        "7scenes",
+        "--data",
+        &chess.display().to_string(),
+        "--split",
+        "test",
+        "--format",
+        "pgt",
+        "--protocol",
+        "pgt",
+        "--focal",
+        "525",
+        "--median-all",
+    ];
+    let m = root.join("m.txt").display().to_string();
+    let o = root.join("o").display().to_string();
+    let md = ok(&relocbench(
+        &[&base[..], &["--predictions", &m, "--pgt-error", "dcre_max", "--out", &o]].concat(),
+    ));
+    // Errors [0, 10.5] px: one below 5; median of the two 5.25.
+    assert!(md.contains("| m | chess | 2 | 0 | 50.0 | 0 | 5.25 |"), "{md}");
+    let md = ok(&relocbench(
+        &[
+            &base[..],
+            &["--predictions", &m, "--pgt-error", "dcre_mean", "--pgt-threshold", "11", "--out", &o],
+        ]
+        .concat(),
+    ));
+    assert!(md.contains("| m | chess | 2 | 0 | 100.0 | 0 | 5.25 |"), "{md}");
+    std::fs::remove_dir_all(&root).ok();
+}

@@ -36,6 +36,8 @@ pub(crate) struct ProtocolArgs {
     pub(crate) manifest: Option<PathBuf>,
     /// `--intrinsics`: map-free `intrinsics.txt` (for VCRE).
     pub(crate) intrinsics: Option<PathBuf>,
+    /// `--rgb-width` was given (it overrides a manifest's `image_width` and RIO10's width).
+    pub(crate) rgb_width_given: bool,
 }
 
 impl Default for ProtocolArgs {
@@ -50,6 +52,7 @@ impl Default for ProtocolArgs {
             gt: Vec::new(),
             manifest: None,
             intrinsics: None,
+            rgb_width_given: false,
         }
     }
 }
@@ -155,21 +158,31 @@ pub(crate) fn run_pose_only(
         Some(m) => m.1.push(scene),
         None => methods.push((method.to_string(), vec![scene])),
     };
-    let score_file = |scene: &str, gt: &PoseFile, est_path: &Path| -> CliResult<SceneFrames> {
-        let est = read_pose_file(est_path, args.format, None, "--format", options)?;
-        let pairs = lib(pair_scene(scene, gt, &est, intrinsics.as_ref()))?;
-        convention_warning(&est, &truth_map(&pairs.frames));
-        ui.note(format!(
-            "{}: {} entries ({} with a pose) against {} ground-truth frames of {scene}",
-            est_path.display(),
-            est.entries.len(),
-            est.valid_count(),
-            pairs.frames.len()
-        ));
-        Ok(pairs)
-    };
+    let score_file =
+        |scene: &str, gt: &PoseFile, est_path: &Path, folder: Option<&Path>| -> CliResult<SceneFrames> {
+            let est = read_pose_file(est_path, args.format, None, "--format", options)?;
+            let mut pairs = lib(pair_scene(scene, gt, &est, intrinsics.as_ref()))?;
+            if let Some(folder) = folder {
+                for f in &mut pairs.frames {
+                    f.depth = Some(folder.join(relocbench::protocols::depth_file_of(&f.name)));
+                }
+            }
+            convention_warning(&est, &truth_map(&pairs.frames));
+            ui.note(format!(
+                "{}: {} entries ({} with a pose) against {} ground-truth frames of {scene}",
+                est_path.display(),
+                est.entries.len(),
+                est.valid_count(),
+                pairs.frames.len()
+            ));
+            Ok(pairs)
+        };
+    let mut options_used = args.options.clone();
     if let Some(path) = &args.manifest {
         let manifest = lib(Manifest::read(path))?;
+        if let (Some(w), false) = (manifest.image_width, args.rgb_width_given) {
+            options_used.pgt_rgb_width = w;
+        }
         for s in &manifest.scenes {
             let gt = read_pose_file(
                 &s.ground_truth,
@@ -179,7 +192,7 @@ pub(crate) fn run_pose_only(
                 ParseOptions::default(),
             )?;
             for (algo, est) in &s.estimates {
-                add(algo, score_file(&s.name, &gt, est)?);
+                add(algo, score_file(&s.name, &gt, est, s.folder.as_deref())?);
             }
         }
     } else {
@@ -199,12 +212,12 @@ pub(crate) fn run_pose_only(
                     )));
                 }
                 seen.push((scene.clone(), method.clone()));
-                add(&method, score_file(&scene, &gt, p)?);
+                add(&method, score_file(&scene, &gt, p, None)?);
             }
         }
     }
     let scores: Vec<MethodScores> =
-        methods.iter().map(|(m, scenes)| score(m, scenes, &args.protocols, &args.options)).collect();
+        methods.iter().map(|(m, scenes)| score(m, scenes, &args.protocols, &options_used)).collect();
     finish(ui, out, "summary", &scores, args)
 }
 
@@ -293,7 +306,10 @@ pub(crate) fn run_layout(
                     lib(PoseFile::parse("", p, PoseFormat::Hloc, options))?
                 }
             };
-            let pairs = lib(pair_scene(&s.name, &s.ground_truth, &est, k))?;
+            let mut pairs = lib(pair_scene(&s.name, &s.ground_truth, &est, k))?;
+            for f in &mut pairs.frames {
+                f.depth = s.depth.get(&frame_key(&f.name)).cloned();
+            }
             convention_warning(&est, &truth_map(&pairs.frames));
             frames.push(pairs);
         }
@@ -327,11 +343,18 @@ pub(crate) fn score_dataset(
                 estimate: p.poses.get(&f.id).copied().flatten(),
                 confidence: None,
                 intrinsics: Some(f.intrinsics),
+                depth: f.depth.clone(),
+                focal: Some(f.intrinsics.fx),
             });
         }
         let known: std::collections::HashSet<&str> = eval.frames().iter().map(|f| f.id.as_str()).collect();
         let unmatched = p.poses.keys().filter(|k| !known.contains(k.as_str())).count();
-        let mut s = score(&p.method, &scenes, &args.protocols, &args.options);
+        let mut options = args.options.clone();
+        if let (Some(f), false) = (eval.frames().first(), args.rgb_width_given) {
+            // RIO10: depth and colour share the resolution.
+            options.pgt_rgb_width = f.intrinsics.width as f64;
+        }
+        let mut s = score(&p.method, &scenes, &args.protocols, &options);
         // Predictions for sequences outside the selection are expected; only report them
         // when none of the method's predictions matched.
         if unmatched == p.poses.len() && !p.poses.is_empty() {

@@ -17,6 +17,9 @@ pub struct ManifestScene {
     pub ground_truth: PathBuf,
     /// `(method, estimate file)` pairs.
     pub estimates: Vec<(String, PathBuf)>,
+    /// The scene's dataset folder (`folder`, under the manifest's `folder`), for the depth files
+    /// of the DCRE.
+    pub folder: Option<PathBuf>,
 }
 
 /// A multi-scene run in the format of the pseudo-ground-truth study's config
@@ -30,6 +33,8 @@ pub struct Manifest {
     pub path: PathBuf,
     /// Its scenes, in file order.
     pub scenes: Vec<ManifestScene>,
+    /// The RGB image width (`image_width`), for the DCRE.
+    pub image_width: Option<f64>,
 }
 
 impl Manifest {
@@ -43,6 +48,8 @@ impl Manifest {
         let bad = |what: String| Error::parse(path, None, what);
         let scenes =
             v.get("scenes").and_then(|s| s.as_array()).ok_or_else(|| bad("no `scenes` array".into()))?;
+        let dataset = v.get("folder").and_then(|f| f.as_str()).map(|f| base.join(f));
+        let image_width = v.get("image_width").and_then(|w| w.as_f64());
         let mut out = Vec::with_capacity(scenes.len());
         for (i, s) in scenes.iter().enumerate() {
             let field = |k: &str| -> Result<String> {
@@ -69,9 +76,11 @@ impl Manifest {
             if out.iter().any(|o: &ManifestScene| o.name == name) {
                 return Err(bad(format!("scene `{name}` is listed twice")));
             }
-            out.push(ManifestScene { name, ground_truth, estimates });
+            let folder =
+                s.get("folder").and_then(|f| f.as_str()).map(|f| dataset.as_deref().unwrap_or(base).join(f));
+            out.push(ManifestScene { name, ground_truth, estimates, folder });
         }
-        Ok(Manifest { path: path.to_path_buf(), scenes: out })
+        Ok(Manifest { path: path.to_path_buf(), scenes: out, image_width })
     }
 
     /// The methods of every scene, in first-seen order.

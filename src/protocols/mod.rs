@@ -15,6 +15,7 @@
 //! (map-free), [`vcre_px`]. A missing estimate follows each protocol's own policy.
 
 mod manifest;
+mod pgt_dcre;
 mod table;
 
 use std::collections::HashMap;
@@ -26,6 +27,7 @@ use crate::error::{Error, Result};
 use crate::formats::{frame_key, PoseFile};
 
 pub use manifest::{read_mapfree_intrinsics, Manifest, ManifestScene};
+pub use pgt_dcre::{depth_file_of, pgt_dcre, read_depth_mm, PgtDcre, PGT_DEPTH_RANGE_M};
 pub use table::{tables, write_tables, Table, Written};
 
 /// A benchmark protocol.
@@ -84,6 +86,10 @@ pub struct ProtocolFrame {
     pub confidence: Option<f64>,
     /// The frame's intrinsics (map-free's VCRE), when known.
     pub intrinsics: Option<Intrinsics>,
+    /// The frame's depth file (16-bit millimetres) for the pgt DCRE, when known.
+    pub depth: Option<std::path::PathBuf>,
+    /// The ground truth's RGB focal length in pixels (the pgt files' ninth field), when known.
+    pub focal: Option<f64>,
 }
 
 /// The frames of one scene, in ground-truth file order.
@@ -131,6 +137,8 @@ pub fn pair_scene(
             estimate: est.and_then(|e| e.pose),
             confidence: est.and_then(|e| e.confidence),
             intrinsics: intrinsics.and_then(|m| m.get(&key).copied()),
+            depth: None,
+            focal: g.focal,
         });
     }
     Ok(SceneFrames { scene: scene.to_string(), frames, unmatched_estimates: estimates.entries.len() - used })
@@ -139,8 +147,17 @@ pub fn pair_scene(
 /// Options of the protocols.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct ProtocolOptions {
-    /// pgt: the recall threshold on max(rotation °, translation cm); default 5.
+    /// pgt: the recall threshold on max(rotation °, translation cm), or on the DCRE in pixels;
+    /// default 5.
     pub pgt_threshold: f64,
+    /// pgt: which error the recall counts (`--error_type` of the study's script).
+    pub pgt_error: PgtError,
+    /// pgt DCRE: the RGB image width in pixels (the config's `image_width`; 640 for 7-Scenes
+    /// and 12-Scenes).
+    pub pgt_rgb_width: f64,
+    /// pgt DCRE: the RGB focal length for frames whose ground truth gives none (7-Scenes'
+    /// `pose.txt`; the study's D-SLAM files give 525).
+    pub pgt_focal: Option<f64>,
     /// hloc: skip frames without an estimate (`only_localized=True`) instead of counting them as
     /// infinite translation and 180° error.
     pub hloc_only_localized: bool,
@@ -157,10 +174,36 @@ impl Default for ProtocolOptions {
     fn default() -> Self {
         ProtocolOptions {
             pgt_threshold: 5.0,
+            pgt_error: PgtError::Pose,
+            pgt_rgb_width: 640.0,
+            pgt_focal: None,
             hloc_only_localized: false,
             ltvl_thresholds: LTVL_THRESHOLDS.to_vec(),
             mapfree_subsample: 5,
             median_all: false,
+        }
+    }
+}
+
+/// The error the pgt recall counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub enum PgtError {
+    /// max(rotation °, translation cm).
+    #[default]
+    Pose,
+    /// The largest DCRE of the frame, pixels ([`pgt_dcre`]).
+    DcreMax,
+    /// The mean DCRE of the frame, pixels.
+    DcreMean,
+}
+
+impl PgtError {
+    /// `pose`, `dcre_max`, `dcre_mean` (the study's names).
+    pub fn name(self) -> &'static str {
+        match self {
+            PgtError::Pose => "pose",
+            PgtError::DcreMax => "dcre_max",
+            PgtError::DcreMean => "dcre_mean",
         }
     }
 }
@@ -321,8 +364,10 @@ pub struct PgtScene {
     pub frames: usize,
     /// Frames without an estimate (error ∞).
     pub missing: usize,
-    /// Fraction of frames with `max(rotation °, translation cm) < threshold`.
+    /// Fraction of frames with an error below the threshold.
     pub recall: f64,
+    /// DCRE only: estimated frames without a usable depth file or focal length (error ∞).
+    pub no_depth: usize,
     /// With [`ProtocolOptions::median_all`]: median of `max(rotation °, translation cm)` over all
     /// frames, missing = ∞.
     pub median_all_error: Option<f64>,
@@ -331,7 +376,9 @@ pub struct PgtScene {
 /// The pgt protocol (`evaluate_estimates.py`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct PgtScores {
-    /// The threshold on max(rotation °, translation cm).
+    /// The error counted.
+    pub error: PgtError,
+    /// The threshold (° and cm, or pixels).
     pub threshold: f64,
     /// Per scene.
     pub scenes: Vec<PgtScene>,
@@ -340,26 +387,52 @@ pub struct PgtScores {
 }
 
 /// Scores the pgt protocol: per frame `max(r_err, 100·t_err)` with [`rodrigues_angle_deg`] and
-/// [`centre_distance_m`], ∞ when missing; recall `mean(errors < threshold)` per scene; the mean
-/// of the scene recalls.
+/// [`centre_distance_m`] (or with [`PgtError::DcreMax`] / [`PgtError::DcreMean`] the frame's
+/// [`pgt_dcre`] from its depth file), ∞ when missing; recall `mean(errors < threshold)` per
+/// scene; the mean of the scene recalls. A depth file that cannot be read is ∞ and counted in
+/// `no_depth`.
 pub fn pgt(scenes: &[SceneFrames], options: &ProtocolOptions) -> PgtScores {
     let mut out = Vec::with_capacity(scenes.len());
     for s in scenes {
-        let mut e: Vec<f64> = errors(s, rodrigues_angle_deg)
-            .into_iter()
-            .map(|e| e.map_or(f64::INFINITY, |(t, r)| r.max(t * 100.0)))
-            .collect();
+        let mut no_depth = 0;
+        let mut e: Vec<f64> = match options.pgt_error {
+            PgtError::Pose => errors(s, rodrigues_angle_deg)
+                .into_iter()
+                .map(|e| e.map_or(f64::INFINITY, |(t, r)| r.max(t * 100.0)))
+                .collect(),
+            kind => s
+                .frames
+                .iter()
+                .map(|f| {
+                    let Some(est) = &f.estimate else { return f64::INFINITY };
+                    let dcre =
+                        f.depth.as_ref().zip(f.focal.or(options.pgt_focal)).and_then(|(path, focal)| {
+                            let (d, w, h) = read_depth_mm(path).ok()?;
+                            pgt_dcre(&d, w, h, &f.ground_truth, est, focal, options.pgt_rgb_width)
+                        });
+                    match dcre {
+                        Some(d) if kind == PgtError::DcreMax => d.max_px,
+                        Some(d) => d.mean_px,
+                        None => {
+                            no_depth += 1;
+                            f64::INFINITY
+                        }
+                    }
+                })
+                .collect(),
+        };
         let hits = e.iter().filter(|&&x| x < options.pgt_threshold).count();
         out.push(PgtScene {
             scene: s.scene.clone(),
             frames: e.len(),
             missing: s.frames.iter().filter(|f| f.estimate.is_none()).count(),
             recall: fraction(hits, e.len()),
+            no_depth,
             median_all_error: options.median_all.then(|| np_median(&mut e)),
         });
     }
     let mean_recall = out.iter().map(|s| s.recall).sum::<f64>() / out.len() as f64;
-    PgtScores { threshold: options.pgt_threshold, scenes: out, mean_recall }
+    PgtScores { error: options.pgt_error, threshold: options.pgt_threshold, scenes: out, mean_recall }
 }
 
 /// The ACE / DSAC* protocol of one scene (or the mean over scenes).

@@ -97,27 +97,45 @@ pub fn tables(scores: &[MethodScores], options: &ProtocolOptions) -> Vec<Table> 
     let mut out = Vec::new();
     let all = options.median_all;
     if scores.iter().any(|m| m.pgt.is_some()) {
-        let threshold = scores.iter().find_map(|m| m.pgt.as_ref()).map_or(5.0, |p| p.threshold);
-        let mut cols =
-            vec![("frames", Some(0)), ("missing", Some(0)), ("recall max(°, cm) < threshold (%)", Some(1))];
+        let first = scores.iter().find_map(|m| m.pgt.as_ref()).expect("one");
+        let (threshold, error) = (first.threshold, first.error);
+        let dcre = error != super::PgtError::Pose;
+        let recall = match error {
+            super::PgtError::Pose => "recall max(°, cm) < threshold (%)",
+            super::PgtError::DcreMax => "recall DCRE max (px) < threshold (%)",
+            super::PgtError::DcreMean => "recall DCRE mean (px) < threshold (%)",
+        };
+        let mut cols = vec![("frames", Some(0)), ("missing", Some(0)), (recall, Some(1))];
+        if dcre {
+            cols.push(("no depth", Some(0)));
+        }
         if all {
-            cols.push(("median-all max(°, cm)", Some(2)));
+            cols.push(("median-all error", Some(2)));
         }
         let mut t = Table::new(
             "pgt",
-            &format!("pgt (visloc_pseudo_gt_limitations evaluate_estimates.py, threshold {threshold})"),
+            &format!(
+                "pgt (visloc_pseudo_gt_limitations evaluate_estimates.py, error {}, threshold {threshold})",
+                error.name()
+            ),
             &cols,
         );
         for m in scores {
             let Some(p) = &m.pgt else { continue };
             for s in &p.scenes {
                 let mut v = vec![Some(s.frames as f64), Some(s.missing as f64), Some(s.recall * 100.0)];
+                if dcre {
+                    v.push(Some(s.no_depth as f64));
+                }
                 if all {
                     v.push(s.median_all_error);
                 }
                 t.rows.push((m.method.clone(), s.scene.clone(), v));
             }
             let mut v = vec![None, None, Some(p.mean_recall * 100.0)];
+            if dcre {
+                v.push(None);
+            }
             if all {
                 v.push(None);
             }

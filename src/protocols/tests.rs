@@ -58,6 +58,8 @@ fn frame(i: usize, est: Option<Pose>) -> ProtocolFrame {
         estimate: est,
         confidence: None,
         intrinsics: None,
+        depth: None,
+        focal: None,
     }
 }
 

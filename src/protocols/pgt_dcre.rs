@@ -1,0 +1,185 @@
+//! The pseudo-ground-truth study's DCRE (`compute_error_dcre` in
+//! tsattler/visloc_pseudo_gt_limitations `evaluation_util.py`): the ground-truth depth
+//! back-projected, moved by the pose error and projected again, in pixels of the RGB image.
+
+use std::path::Path;
+
+use crate::camera::Pose;
+use crate::error::{Error, Result};
+
+/// Depth kept: `0.3 < d < 10` metres (`depth_mask`).
+pub const PGT_DEPTH_RANGE_M: (f64, f64) = (0.3, 10.0);
+
+/// Max and mean DCRE of the study, pixels at the RGB resolution.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct PgtDcre {
+    /// The largest reprojection error.
+    pub max_px: f64,
+    /// The mean reprojection error.
+    pub mean_px: f64,
+    /// Pixels with depth in range.
+    pub pixels: usize,
+}
+
+/// The study's DCRE of `estimate` against `ground_truth` (both camera-to-world) on a depth image
+/// of `width × height` 16-bit millimetre values (row-major): for every pixel `(c, r)` with depth
+/// `d = mm / 1000` in `(0.3, 10)` m, the eye point `((c − w/2)·d/f_d, (r − h/2)·d/f_d, d)` with
+/// `f_d = f_rgb · w / rgb_width` (principal point at the image centre, the focal length from the
+/// ground-truth file scaled to the depth resolution), taken to the world by the ground truth and
+/// into the estimate's camera (`inv(P_est)`), projected with `f_d` and the image centre; the error
+/// is the pixel distance to `(c, r)`, its max and mean divided by `w / rgb_width` (back to RGB
+/// pixels). Not clipped, not normalised. `None` when no pixel has depth in range.
+pub fn pgt_dcre(
+    depth_mm: &[u16],
+    width: u32,
+    height: u32,
+    ground_truth: &Pose,
+    estimate: &Pose,
+    rgb_focal: f64,
+    rgb_width: f64,
+) -> Option<PgtDcre> {
+    let (w, h) = (width as f64, height as f64);
+    let scale = w / rgb_width;
+    let f = rgb_focal * scale;
+    let m = estimate.world_from_camera.inverse() * ground_truth.world_from_camera;
+    let a = m.to_cols_array();
+    let (mut max, mut sum, mut n) = (f64::NEG_INFINITY, 0.0f64, 0usize);
+    for r in 0..height as usize {
+        let row = &depth_mm[r * width as usize..(r + 1) * width as usize];
+        let y0 = r as f64 - h / 2.0;
+        for (c, &mm) in row.iter().enumerate() {
+            let d = mm as f64 / 1000.0;
+            if !(d > PGT_DEPTH_RANGE_M.0 && d < PGT_DEPTH_RANGE_M.1) {
+                continue;
+            }
+            let x = (c as f64 - w / 2.0) * (d / f);
+            let y = y0 * (d / f);
+            let px = a[0] * x + a[4] * y + a[8] * d + a[12];
+            let py = a[1] * x + a[5] * y + a[9] * d + a[13];
+            let pz = a[2] * x + a[6] * y + a[10] * d + a[14];
+            let u = px * (f / pz) + w / 2.0;
+            let v = py * (f / pz) + h / 2.0;
+            let e = ((u - c as f64).powi(2) + (v - r as f64).powi(2)).sqrt();
+            max = max.max(e);
+            sum += e;
+            n += 1;
+        }
+    }
+    (n > 0).then(|| PgtDcre { max_px: max / scale, mean_px: sum / n as f64 / scale, pixels: n })
+}
+
+/// Reads a 16-bit millimetre depth PNG as `(values, width, height)`.
+pub fn read_depth_mm(path: impl AsRef<Path>) -> Result<(Vec<u16>, u32, u32)> {
+    let path = path.as_ref();
+    let mut buf = Vec::new();
+    let (w, h) = crate::dataset::png16::decode_png16_into(path, &mut buf)?;
+    if buf.len() != 2 * w as usize * h as usize {
+        return Err(Error::parse(path, None, "decoded size does not match the header"));
+    }
+    Ok((buf.chunks_exact(2).map(|b| u16::from_be_bytes([b[0], b[1]])).collect(), w, h))
+}
+
+/// The depth file of an image name as the study infers it: both extensions replaced by
+/// `.depth.png` (`seq-01/frame-000000.color.png` → `seq-01/frame-000000.depth.png`).
+pub fn depth_file_of(image: &str) -> String {
+    let strip = |s: &str| -> String {
+        match s.rsplit_once('.') {
+            Some((stem, ext)) if !ext.contains('/') => stem.to_string(),
+            _ => s.to_string(),
+        }
+    };
+    format!("{}.depth.png", strip(&strip(image)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DQuat, DVec3};
+
+    /// A fronto-parallel wall at `z` metres, 640 × 480, with an invalid band (0 and 65535).
+    fn wall(z_mm: u16) -> Vec<u16> {
+        let mut d = vec![z_mm; 640 * 480];
+        for v in &mut d[..640 * 10] {
+            *v = 0;
+        }
+        for v in &mut d[640 * 10..640 * 20] {
+            *v = 65535;
+        }
+        d
+    }
+
+    #[test]
+    fn identity_is_zero_and_a_sideways_shift_is_f_t_over_z() {
+        let gt = Pose::from_quat_translation(DQuat::from_rotation_y(0.3), DVec3::new(1.0, 0.5, -2.0));
+        let d = wall(2000);
+        let e = pgt_dcre(&d, 640, 480, &gt, &gt, 525.0, 640.0).unwrap();
+        assert!(e.max_px < 1e-9 && e.mean_px < 1e-9);
+        assert_eq!(e.pixels, 640 * 460, "0 and 65535 (65.5 m) are out of range");
+        // The estimate 4 cm to the camera's right: every point moves by f·0.04/2 = 10.5 px.
+        let x = gt.world_from_camera.x_axis.truncate();
+        let est = Pose::from_quat_translation(gt.quat(), gt.center() + x * 0.04);
+        let e = pgt_dcre(&d, 640, 480, &gt, &est, 525.0, 640.0).unwrap();
+        assert!((e.max_px - 10.5).abs() < 1e-9 && (e.mean_px - 10.5).abs() < 1e-9, "{e:?}");
+        // Depth at half the RGB resolution: f_d halves, the error (in depth pixels) halves and is
+        // scaled back, so the RGB-pixel error is the same.
+        let half = vec![2000u16; 320 * 240];
+        let e = pgt_dcre(&half, 320, 240, &gt, &est, 525.0, 640.0).unwrap();
+        assert!((e.max_px - 10.5).abs() < 1e-9, "{e:?}");
+        // Negative control: another shift gives another error.
+        let est2 = Pose::from_quat_translation(gt.quat(), gt.center() + x * 0.05);
+        assert!((pgt_dcre(&d, 640, 480, &gt, &est2, 525.0, 640.0).unwrap().max_px - 10.5).abs() > 1.0);
+        assert_eq!(pgt_dcre(&[0u16; 4], 2, 2, &gt, &est, 525.0, 640.0), None);
+        // 300 mm is 0.3 m exactly: not > 0.3, excluded.
+        assert_eq!(pgt_dcre(&[300u16; 4], 2, 2, &gt, &est, 525.0, 640.0), None);
+    }
+
+    #[test]
+    fn reference_on_random_depth_and_rotations() {
+        // A plain per-pixel reference: two matrix products as the study's code does them.
+        let mut seed = 1u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (w, h) = (64u32, 48u32);
+        for _ in 0..20 {
+            let d: Vec<u16> = (0..w * h).map(|_| (200.0 + next() * 9000.0) as u16).collect();
+            let gt = Pose::from_quat_translation(
+                DQuat::from_euler(glam::EulerRot::XYZ, next(), next(), next()),
+                DVec3::new(next(), next(), next()),
+            );
+            let est = Pose::from_quat_translation(
+                gt.quat() * DQuat::from_rotation_x(0.05 * next()),
+                gt.center() + DVec3::new(0.1 * next(), 0.0, 0.05),
+            );
+            let f = 80.0 + 40.0 * next();
+            let got = pgt_dcre(&d, w, h, &gt, &est, f * 2.0, 128.0).unwrap();
+            let inv = est.world_from_camera.inverse();
+            let (mut mx, mut sum, mut n) = (0.0f64, 0.0, 0);
+            for r in 0..h {
+                for c in 0..w {
+                    let z = d[(r * w + c) as usize] as f64 / 1000.0;
+                    if z <= 0.3 || z >= 10.0 {
+                        continue;
+                    }
+                    let eye = DVec3::new((c as f64 - 32.0) * z / f, (r as f64 - 24.0) * z / f, z);
+                    let q = inv.transform_point3(gt.world_from_camera.transform_point3(eye));
+                    let (u, v) = (q.x * f / q.z + 32.0, q.y * f / q.z + 24.0);
+                    let e = ((u - c as f64).powi(2) + (v - r as f64).powi(2)).sqrt();
+                    mx = mx.max(e);
+                    sum += e;
+                    n += 1;
+                }
+            }
+            assert_eq!(got.pixels, n);
+            assert!((got.max_px - mx * 2.0).abs() <= 1e-9 * mx.max(1.0), "{} vs {}", got.max_px, mx * 2.0);
+            assert!((got.mean_px - sum / n as f64 * 2.0).abs() <= 1e-9 * mx.max(1.0));
+        }
+    }
+
+    #[test]
+    fn depth_names() {
+        assert_eq!(depth_file_of("seq-01/frame-000000.color.png"), "seq-01/frame-000000.depth.png");
+        assert_eq!(depth_file_of("frame-000010.color.jpg"), "frame-000010.depth.png");
+    }
+}
