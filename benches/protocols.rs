@@ -4,15 +4,19 @@
 //! * `score/<protocol>` — one protocol over `RELOCBENCH_BENCH_FRAMES` frames (default 200 000, in
 //!   10 scenes, 5 % missing; map-free with intrinsics and confidences, so VCRE and the AUCs run);
 //! * `score/all` — pgt, ace, hloc, mapfree and ltvl together, as `eval --protocol` runs them;
-//! * `parse/hloc` — `PoseFile::parse` of the same frames as hloc lines (text in memory).
+//! * `parse/hloc` — `PoseFile::parse` of the same frames as hloc lines (text in memory);
+//! * `dcre/pgt-max` — the pgt study's DCRE (`pgt_dcre`) on one 640×480 depth image in memory, the
+//!   inputs of `python/bench/pgt_dcre.py` (its vectorised float64 numpy transcription, the peer:
+//!   run both in the same session); the values are printed for comparison.
 //!
 //! Run: `cargo bench --bench protocols` (`RELOCBENCH_BENCH_FRAMES=20000` for a quick check).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use relocbench::dataset::ParseOptions;
 use relocbench::formats::{PoseFile, PoseFormat};
+use relocbench::glam::{DMat3, DMat4};
 use relocbench::glam::{DQuat, DVec3};
-use relocbench::protocols::{score, Protocol, ProtocolFrame, ProtocolOptions, SceneFrames};
+use relocbench::protocols::{pgt_dcre, score, Protocol, ProtocolFrame, ProtocolOptions, SceneFrames};
 use relocbench::{Intrinsics, Pose};
 
 fn frames() -> usize {
@@ -88,5 +92,33 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// `python/bench/pgt_dcre.py`'s inputs: a tilted plane 1–4 m ahead with a hole, two poses.
+fn dcre_inputs() -> (Vec<u16>, Pose, Pose) {
+    let mut d = vec![0u16; 640 * 480];
+    for r in 0..480 {
+        for c in 0..640 {
+            let hole = (100..140).contains(&r) && (200..260).contains(&c);
+            d[r * 640 + c] = if hole { 0 } else { (1000 + 3 * c + 2 * r) as u16 };
+        }
+    }
+    let (a, b) = (0.3f64, 0.02f64);
+    let ry = DMat3::from_cols_array(&[a.cos(), 0.0, -a.sin(), 0.0, 1.0, 0.0, a.sin(), 0.0, a.cos()]);
+    let rx = DMat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, b.cos(), b.sin(), 0.0, -b.sin(), b.cos()]);
+    let gt = Pose::new(DMat4::from_mat3_translation(ry, DVec3::new(0.5, -0.2, 1.0)));
+    let est = Pose::new(DMat4::from_mat3_translation(ry * rx, DVec3::new(0.53, -0.19, 0.98)));
+    (d, gt, est)
+}
+
+fn bench_dcre(c: &mut Criterion) {
+    let (d, gt, est) = dcre_inputs();
+    let e = pgt_dcre(&d, 640, 480, &gt, &est, 525.0, 640.0).unwrap();
+    println!("pgt_dcre: max {:.9} px, mean {:.9} px", e.max_px, e.mean_px);
+    let mut g = c.benchmark_group("dcre");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("pgt-max", |b| b.iter(|| pgt_dcre(&d, 640, 480, &gt, &est, 525.0, 640.0)));
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_dcre);
 criterion_main!(benches);

@@ -38,33 +38,41 @@ pub fn pgt_dcre(
     rgb_focal: f64,
     rgb_width: f64,
 ) -> Option<PgtDcre> {
+    use rayon::prelude::*;
     let (w, h) = (width as f64, height as f64);
     let scale = w / rgb_width;
     let f = rgb_focal * scale;
     let m = estimate.world_from_camera.inverse() * ground_truth.world_from_camera;
     let a = m.to_cols_array();
-    let (mut max, mut sum, mut n) = (f64::NEG_INFINITY, 0.0f64, 0usize);
-    for r in 0..height as usize {
-        let row = &depth_mm[r * width as usize..(r + 1) * width as usize];
-        let y0 = r as f64 - h / 2.0;
-        for (c, &mm) in row.iter().enumerate() {
+    // The eye point is d·((c − w/2)/f, (r − h/2)/f, 1), so M·eye = d·(k(c, r)) + M's translation
+    // with k linear in the column: one multiply-add per coordinate and pixel. (The study's code
+    // multiplies by d/f first; the two differ by rounding only, about 1e-16 relative.)
+    let xs: Vec<f64> = (0..width).map(|c| (c as f64 - w / 2.0) / f).collect();
+    // `mm / 1000 > 0.3` and `mm / 1000 < 10` in f64 hold exactly for 300 < mm < 10000.
+    let (lo, hi) = ((PGT_DEPTH_RANGE_M.0 * 1000.0) as u16, (PGT_DEPTH_RANGE_M.1 * 1000.0) as u16);
+    let rows = depth_mm.par_chunks_exact(width as usize).enumerate().map(|(r, row)| {
+        let y = (r as f64 - h / 2.0) / f;
+        let (bx, by, bz) = (a[4] * y + a[8], a[5] * y + a[9], a[6] * y + a[10]);
+        let (mut max, mut sum, mut n) = (f64::NEG_INFINITY, 0.0f64, 0usize);
+        for (c, (&mm, &x)) in row.iter().zip(&xs).enumerate() {
             let d = mm as f64 / 1000.0;
-            if !(d > PGT_DEPTH_RANGE_M.0 && d < PGT_DEPTH_RANGE_M.1) {
-                continue;
-            }
-            let x = (c as f64 - w / 2.0) * (d / f);
-            let y = y0 * (d / f);
-            let px = a[0] * x + a[4] * y + a[8] * d + a[12];
-            let py = a[1] * x + a[5] * y + a[9] * d + a[13];
-            let pz = a[2] * x + a[6] * y + a[10] * d + a[14];
-            let u = px * (f / pz) + w / 2.0;
-            let v = py * (f / pz) + h / 2.0;
-            let e = ((u - c as f64).powi(2) + (v - r as f64).powi(2)).sqrt();
-            max = max.max(e);
-            sum += e;
-            n += 1;
+            let valid = mm > lo && mm < hi;
+            let px = d * (a[0] * x + bx) + a[12];
+            let py = d * (a[1] * x + by) + a[13];
+            let pz = d * (a[2] * x + bz) + a[14];
+            let g = f / pz;
+            let du = px * g + w / 2.0 - c as f64;
+            let dv = py * g + h / 2.0 - r as f64;
+            let e = (du * du + dv * dv).sqrt();
+            // Branch-free, so that the loop vectorises.
+            max = max.max(if valid { e } else { f64::NEG_INFINITY });
+            sum += if valid { e } else { 0.0 };
+            n += valid as usize;
         }
-    }
+        (max, sum, n)
+    });
+    let (max, sum, n) =
+        rows.reduce(|| (f64::NEG_INFINITY, 0.0, 0), |p, q| (p.0.max(q.0), p.1 + q.1, p.2 + q.2));
     (n > 0).then(|| PgtDcre { max_px: max / scale, mean_px: sum / n as f64 / scale, pixels: n })
 }
 
