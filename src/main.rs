@@ -56,6 +56,8 @@ enum SizeArg {
     Full,
 }
 
+// `Eval` carries many options; the enum is built once per process, so its size does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots; or, with
