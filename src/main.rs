@@ -267,6 +267,10 @@ enum Command {
         /// not written, like a partial download.
         #[arg(long, value_delimiter = ',')]
         splits: Vec<String>,
+        /// Also export the training and validation scans in these layouts (comma-separated:
+        /// 7scenes, mapfree) into `<out>/7scenes/`, `<out>/mapfree/` (docs/protocols.md).
+        #[arg(long, value_delimiter = ',')]
+        layout: Vec<String>,
     },
 }
 
@@ -441,13 +445,13 @@ fn run() -> ExitCode {
         Command::Render { data, seq, model, frames, out } => {
             cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
         }
-        Command::Synth { out, seed, size, frames, splits } => {
+        Command::Synth { out, seed, size, frames, splits, layout } => {
             let size = match size {
                 SizeArg::Small => relocbench::synth::SynthSize::Small,
                 SizeArg::Medium => relocbench::synth::SynthSize::Medium,
                 SizeArg::Full => relocbench::synth::SynthSize::Full,
             };
-            cli::synth::run(&ui, &out, seed, size, frames, &splits)
+            cli::synth::run(&ui, &out, seed, size, frames, &splits, &layout)
         }
     };
     match result {

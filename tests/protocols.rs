@@ -426,3 +426,43 @@ fn pgt_dcre_from_the_seven_scenes_depth_files() {
     assert!(md.contains("| m | chess | 2 | 0 | 100.0 | 0 | 5.25 |"), "{md}");
     std::fs::remove_dir_all(&root).ok();
 }
+
+#[test]
+fn a_generated_dataset_exported_as_7scenes_and_mapfree_reads_back() {
+    use relocbench::layouts::{open_layout, Layout, LayoutSplit};
+    use relocbench::synth::{export_layout, ExportLayout};
+    let root = dir("export");
+    let tiny = write_tiny(&root.join("data"), 6);
+    let data = relocbench::dataset::Dataset::open(&tiny.root).unwrap();
+    export_layout(&data, ExportLayout::SevenScenes, &root.join("7scenes")).unwrap();
+    let scenes = open_layout(Layout::SevenScenes, root.join("7scenes"), LayoutSplit::Test).unwrap();
+    assert_eq!(scenes.len(), 1);
+    let s = &scenes[0];
+    assert_eq!(s.ground_truth.entries.len(), tiny.val.len());
+    for (e, (id, p)) in s.ground_truth.entries.iter().zip(&tiny.val) {
+        assert_eq!(e.name, format!("seq-02/{}.color.png", id.split('/').nth(1).unwrap()));
+        assert!(e.pose.unwrap().world_from_camera.abs_diff_eq(p.world_from_camera, 1e-12), "{id}");
+    }
+    // Depth in millimetres, "no depth" written 65535 as the Kinect files mark it.
+    let (mm, w, h) = relocbench::protocols::read_depth_mm(&s.depth["seq-02/frame-000000"]).unwrap();
+    assert_eq!((w, h), (K.width, K.height));
+    assert!(mm.contains(&u16::MAX) && !mm.contains(&0));
+    assert!(root.join("7scenes/seq01/seq-01/frame-000000.color.png").is_file());
+    let train = open_layout(Layout::SevenScenes, root.join("7scenes"), LayoutSplit::Train).unwrap();
+    assert_eq!(train[0].ground_truth.entries.len(), 2);
+
+    export_layout(&data, ExportLayout::Mapfree, &root.join("mapfree")).unwrap();
+    let m = &open_layout(Layout::Mapfree, root.join("mapfree"), LayoutSplit::Test).unwrap()[0];
+    assert_eq!(m.ground_truth.entries.len(), 1 + tiny.val.len());
+    assert_eq!(m.ground_truth.entries[0].name, "seq0/frame_00000.jpg");
+    let reference = pose(0); // the training scan's first frame
+    let first = m.ground_truth.entries[0].pose.unwrap();
+    assert!(first.world_from_camera.abs_diff_eq(relocbench::glam::DMat4::IDENTITY, 1e-12));
+    for (e, (_, p)) in m.ground_truth.entries[1..].iter().zip(&tiny.val) {
+        let back = reference.world_from_camera * e.pose.unwrap().world_from_camera;
+        assert!(back.abs_diff_eq(p.world_from_camera, 1e-9));
+    }
+    assert_eq!(m.intrinsics["seq1/frame_00003"].width, K.width);
+    assert!(root.join("mapfree/seq01/seq1/frame_00005.jpg").is_file());
+    std::fs::remove_dir_all(&root).ok();
+}

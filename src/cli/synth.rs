@@ -51,7 +51,16 @@ pub(crate) fn run(
     size: SynthSize,
     frames: Option<usize>,
     splits: &[String],
+    layouts: &[String],
 ) -> CliResult {
+    let layouts = layouts
+        .iter()
+        .map(|l| match l.as_str() {
+            "7scenes" => Ok(relocbench::synth::ExportLayout::SevenScenes),
+            "mapfree" => Ok(relocbench::synth::ExportLayout::Mapfree),
+            other => Err(Failure::Input(format!("--layout: unknown layout {other:?} (7scenes, mapfree)"))),
+        })
+        .collect::<CliResult<Vec<_>>>()?;
     let splits = if splits.is_empty() {
         None
     } else {
@@ -64,5 +73,15 @@ pub(crate) fn run(
         Some(splits.iter().map(parse).collect::<CliResult<Vec<Split>>>()?)
     };
     let config = SynthConfig { seed, size, frames_per_sequence: frames, splits, ..Default::default() };
-    generate(ui, out, &config).map(|_| ())
+    generate(ui, out, &config)?;
+    for (layout, name) in layouts
+        .iter()
+        .map(|l| (*l, if *l == relocbench::synth::ExportLayout::SevenScenes { "7scenes" } else { "mapfree" }))
+    {
+        let data = lib(relocbench::dataset::Dataset::open(out))?;
+        let dir = out.join(name);
+        let scenes = lib(relocbench::synth::export_layout(&data, layout, &dir))?;
+        ui.note(format!("wrote {} scene(s) in the {name} layout to {}", scenes.len(), dir.display()));
+    }
+    Ok(())
 }

@@ -64,6 +64,7 @@
 
 mod config;
 pub(crate) mod effects;
+mod layouts;
 mod plan;
 mod relocalizers;
 pub(crate) mod rng;
@@ -81,6 +82,7 @@ use crate::model::Model;
 
 pub use self::{
     config::{SynthConfig, SynthSize, SynthSummary},
+    layouts::{export_layout, ExportLayout},
     relocalizers::{simulate, SimKind},
     sheet::write_contact_sheet,
     writer::generate_on,
