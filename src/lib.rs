@@ -23,6 +23,8 @@
 //! | [`measures`] | [`measures::DcreScorer`] on a [`measures::DcreBackend`] (f64 reference, f32 CPU kernel, GPU shader; [`measures::DcreBackend::auto`] picks by adapter), [`measures::pose_error()`], [`measures::Change`], [`measures::VarianceOfLaplacian`], [`measures::context_volume`], [`measures::PoseNovelty`], [`measures::DcreMapper`]; the f64 reference of every GPU measure (DCRE's and η's as the `Reference` backend, [`measures::change()`], [`measures::variance_of_laplacian`]) | scalars and small structs | `quickstart`, `change_measures` |
 //! | [`icp`] | [`icp::PointMap::from_depth`], [`icp::depth_pyramid`], [`icp::IcpReducer`] (GPU normal equations; f64 reference [`icp::icp_sums_reference`]), [`icp::Icp::align`] | point maps, `JᵀJ`/`Jᵀr` sums, refined relative poses | |
 //! | [`dataset`] | [`dataset::Dataset::open`] (RIO10 layout, each archive where a person would unpack it), [`dataset::Predictions`] (the pose-line format, read and write) | lazily read sequences, frames, ground truth, object motions, typed problems | |
+//! | [`formats`] | [`formats::PoseFile::read`] / [`formats::write_pose_file`] in a [`formats::PoseFormat`] (hloc, pgt, ACE/DSAC*, kapture, map-free, RIO10), [`formats::convention_warning`] | entries with camera-to-world poses, whatever the file's convention | |
+//! | [`protocols`] | [`protocols::pair_scene`], [`protocols::score`] with [`protocols::Protocol`]s (pgt, ace, hloc, mapfree, ltvl), [`protocols::write_tables`] | each benchmark's own numbers, printed as its public tool prints them | |
 //! | [`eval`] | [`eval::Evaluation::new`] / [`eval::Evaluation::from_frames`], [`eval::Evaluation::run`] | [`eval::Report`]: per-frame errors, Table 3, typed problem counts; [`eval::Report::write_to`] writes `relocbench eval`'s files | `evaluate` |
 //! | [`stats`] | [`Statistics::new`], [`Statistics::rows`] (a stream of [`StatsRow`]s) or [`Statistics::write`]; [`stats::read_stats`], [`stats::write_stats`], [`stats::merge_stats`] | `stats.txt` rows | `statistics` |
 //! | [`analysis`] | [`analysis::filter_table`] (Table 7), [`analysis::change_correlation`] (Fig. 7), [`analysis::plot_cumulative`] (Fig. 6), [`analysis::dataset_sequence_predictions`] | tables, plot files, blended poses | |
@@ -39,12 +41,15 @@ pub mod camera;
 pub mod dataset;
 mod error;
 pub mod eval;
+pub mod formats;
 pub mod gpu;
 pub mod icp;
 pub mod image;
+pub mod layouts;
 pub mod measures;
 pub mod model;
 pub mod progress;
+pub mod protocols;
 pub mod render;
 pub mod stats;
 #[cfg(feature = "synth")]

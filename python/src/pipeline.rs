@@ -408,4 +408,3 @@ pub(crate) fn relocalize(
     let files = run_.files.iter().map(|f| f.display().to_string()).collect();
     Ok((files, run_.frames, run_.predicted.to_vec(), run_.report()))
 }
-

@@ -258,7 +258,7 @@ fn read_pose_lines(path: &Path, options: ParseOptions, strict: bool) -> Result<P
 /// pose that is not finite. The format of prediction files and of `GT_RIO10.txt`; numbers use
 /// Rust's shortest round-trip formatting, so [`Predictions::read`] gives the same `f64` values back.
 ///
-/// The file is written atomically (`crate::output`): on failure nothing is left.
+/// The file is written atomically (`crate::atomic_write`): on failure nothing is left.
 ///
 /// Errors: [`Error::Output`] when the file cannot be written.
 pub fn write_predictions(path: impl AsRef<Path>, predictions: &[(String, Option<Pose>)]) -> Result<()> {

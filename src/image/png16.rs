@@ -31,7 +31,7 @@ const DEPTH_LEVEL: u8 = 4;
 const IDS_LEVEL: Option<u8> = None;
 
 /// Writes `data` (`w × h` values, row-major) as a 16-bit grayscale PNG with zlib level `level`
-/// and the Up row filter, atomically (`crate::output`: on failure nothing is left). Errors: [`Error::Output`]
+/// and the Up row filter, atomically (`crate::atomic_write`: on failure nothing is left). Errors: [`Error::Output`]
 /// when the file cannot be written. (Tests and benchmarks of the settings; the writers below
 /// convert straight into the byte buffer.)
 #[cfg(test)]

@@ -56,17 +56,75 @@ enum SizeArg {
     Full,
 }
 
+// `Eval` carries many options; the enum is built once per process, so its size does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots.
+    /// Evaluate prediction files: Table 3 summary, per-frame errors, cumulative plots; or, with
+    /// --protocol, each benchmark's own protocol (docs/protocols.md).
     #[command(after_help = EXIT_CODES)]
     Eval {
-        /// Dataset root (RIO10 layout, docs/formats.md (§11)).
-        #[arg(long)]
-        data: PathBuf,
+        /// Dataset root (RIO10 layout, docs/formats.md (§11)); without it, --gt or --manifest
+        /// give the ground truth (pose-only protocols).
+        #[arg(long, required_unless_present_any = ["gt", "manifest"], conflicts_with_all = ["gt", "manifest"])]
+        data: Option<PathBuf>,
         /// Prediction files, one per method (method name = file stem).
-        #[arg(long, required = true, num_args = 1..)]
+        #[arg(long, required_unless_present = "manifest", num_args = 1..)]
         predictions: Vec<PathBuf>,
+        /// Format of the prediction files: rio10, hloc (= ltvl), pgt, ace (= dsac), kapture,
+        /// mapfree, cambridge, colmap (default: detected where unambiguous, else rio10 with --data).
+        #[arg(long, value_parser = parse_format)]
+        format: Option<relocbench::formats::PoseFormat>,
+        /// Protocols to score (several allowed): rio10, pgt, ace, hloc, mapfree, ltvl.
+        #[arg(long, value_delimiter = ',', num_args = 1.., default_value = "rio10", value_parser = parse_protocol)]
+        protocol: Vec<relocbench::protocols::Protocol>,
+        /// Ground-truth pose files, one per scene (scene name = file stem), instead of --data.
+        #[arg(long, num_args = 1..)]
+        gt: Vec<PathBuf>,
+        /// Format of the --gt files (and of the manifest's ground truth).
+        #[arg(long, value_parser = parse_format)]
+        gt_format: Option<relocbench::formats::PoseFormat>,
+        /// A multi-scene run: the pseudo-ground-truth study's JSON config (scene → ground truth,
+        /// estimates per algorithm), instead of --data/--gt and --predictions.
+        #[arg(long, conflicts_with = "gt")]
+        manifest: Option<PathBuf>,
+        /// The layout of --data: rio10 (default), 7scenes, 12scenes, cambridge or mapfree (the
+        /// others are pose-only; --split test|train picks the frames, val meaning test).
+        #[arg(long, value_parser = parse_layout)]
+        layout: Option<relocbench::layouts::Layout>,
+        /// map-free `intrinsics.txt` (frame fx fy cx cy W H) for VCRE with --gt/--manifest.
+        #[arg(long)]
+        intrinsics: Option<PathBuf>,
+        /// Also write the protocol tables as LaTeX (`.tex`).
+        #[arg(long)]
+        latex: bool,
+        /// Also report each protocol's median over all ground-truth frames, missing = infinite.
+        #[arg(long)]
+        median_all: bool,
+        /// pgt: recall threshold on max(rotation °, translation cm).
+        #[arg(long, default_value_t = 5.0)]
+        pgt_threshold: f64,
+        /// pgt: the error the recall counts: pose (max of ° and cm), dcre_max or dcre_mean (pixels,
+        /// from the depth files of --layout 7scenes|12scenes, a manifest's `folder`, or --data).
+        #[arg(long, value_parser = ["pose", "dcre_max", "dcre_mean"], default_value = "pose")]
+        pgt_error: String,
+        /// pgt DCRE: the RGB image width in pixels (default: the manifest's `image_width`, the
+        /// RIO10 sequence's width, else 640).
+        #[arg(long)]
+        rgb_width: Option<f64>,
+        /// pgt DCRE: the RGB focal length (pixels) for ground truth without one (7-Scenes
+        /// `pose.txt`: 525 as the study's D-SLAM files).
+        #[arg(long)]
+        focal: Option<f64>,
+        /// hloc: skip frames without an estimate (only_localized) instead of (∞, 180°).
+        #[arg(long)]
+        only_localized: bool,
+        /// ltvl: threshold pairs `METRES,DEGREES` (repeat the flag; default 0.25,2 0.5,5 5,10).
+        #[arg(long = "ltvl-threshold", value_parser = parse_pair, num_args = 1..)]
+        ltvl_threshold: Vec<(f64, f64)>,
+        /// map-free: score every N-th ground-truth frame.
+        #[arg(long, default_value_t = 5, value_name = "N")]
+        mapfree_subsample: usize,
         /// `train`, `val`, `test`, or sequence names (`seq01_02 …`).
         #[arg(long, num_args = 1.., default_value = "val")]
         split: Vec<String>,
@@ -97,6 +155,20 @@ enum Command {
         /// Worst frames per method shown in `report.html`.
         #[arg(long, default_value_t = 5, value_name = "N")]
         report_worst: usize,
+    },
+    /// Convert a pose file between formats (each with its own convention, docs/protocols.md).
+    #[command(after_help = EXIT_CODES)]
+    Convert {
+        /// Input format (default: detected where unambiguous).
+        #[arg(long, value_parser = parse_format)]
+        from: Option<relocbench::formats::PoseFormat>,
+        /// Output format.
+        #[arg(long, value_parser = parse_format)]
+        to: relocbench::formats::PoseFormat,
+        /// Input pose file.
+        input: PathBuf,
+        /// Output pose file (kapture also writes `records_camera.txt` beside it).
+        output: PathBuf,
     },
     /// Per-frame scene-change and difficulty statistics (RIO10 stats.txt) using the GPU measures.
     #[command(after_help = EXIT_CODES)]
@@ -209,7 +281,37 @@ enum Command {
         /// not written, like a partial download.
         #[arg(long, value_delimiter = ',')]
         splits: Vec<String>,
+        /// Also export the training and validation scans in these layouts (comma-separated:
+        /// 7scenes, mapfree) into `<out>/7scenes/`, `<out>/mapfree/` (docs/protocols.md).
+        #[arg(long, value_delimiter = ',')]
+        layout: Vec<String>,
     },
+}
+
+fn parse_format(s: &str) -> Result<relocbench::formats::PoseFormat, String> {
+    relocbench::formats::PoseFormat::from_name(s).ok_or_else(|| {
+        format!("`{s}`: expected rio10, hloc, ltvl, pgt, ace, dsac, kapture, mapfree, cambridge or colmap")
+    })
+}
+
+fn parse_protocol(s: &str) -> Result<relocbench::protocols::Protocol, String> {
+    relocbench::protocols::Protocol::from_name(s)
+        .ok_or_else(|| format!("`{s}`: expected rio10, pgt, ace, hloc, mapfree or ltvl"))
+}
+
+fn parse_layout(s: &str) -> Result<relocbench::layouts::Layout, String> {
+    relocbench::layouts::Layout::from_name(s).ok_or_else(|| {
+        format!("`{s}`: expected 7scenes, 12scenes, cambridge or mapfree (rio10: leave --layout out)")
+    })
+}
+
+fn parse_pair(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("`{s}`: expected METRES,DEGREES"))?;
+    let num = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
+    match (num(a), num(b)) {
+        (Some(a), Some(b)) => Ok((a, b)),
+        _ => Err(format!("`{s}`: expected two positive numbers METRES,DEGREES")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -244,28 +346,105 @@ fn run() -> ExitCode {
             scan_ids,
             report,
             report_worst,
+            format,
+            protocol,
+            gt,
+            gt_format,
+            manifest,
+            layout,
+            intrinsics,
+            latex,
+            median_all,
+            pgt_threshold,
+            pgt_error,
+            rgb_width,
+            focal,
+            only_localized,
+            ltvl_threshold,
+            mapfree_subsample,
         } => {
+            let mut options = relocbench::protocols::ProtocolOptions {
+                pgt_threshold,
+                pgt_error: match pgt_error.as_str() {
+                    "dcre_max" => relocbench::protocols::PgtError::DcreMax,
+                    "dcre_mean" => relocbench::protocols::PgtError::DcreMean,
+                    _ => relocbench::protocols::PgtError::Pose,
+                },
+                pgt_rgb_width: rgb_width.unwrap_or(640.0),
+                pgt_focal: focal,
+                hloc_only_localized: only_localized,
+                mapfree_subsample,
+                median_all,
+                ..Default::default()
+            };
+            if !ltvl_threshold.is_empty() {
+                options.ltvl_thresholds = ltvl_threshold;
+            }
+            let mut protocol_list = Vec::new();
+            for p in protocol {
+                if !protocol_list.contains(&p) {
+                    protocol_list.push(p);
+                }
+            }
+            let protocol = cli::protocols::ProtocolArgs {
+                format,
+                gt_format,
+                protocols: protocol_list,
+                options,
+                latex,
+                gt,
+                manifest,
+                intrinsics,
+                rgb_width_given: rgb_width.is_some(),
+            };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
                 DepthArg::Png => relocbench::eval::DepthMode::Png,
                 DepthArg::Render => relocbench::eval::DepthMode::Render,
             };
-            cli::eval::run(
-                &ui,
-                &cli::eval::EvalArgs {
-                    data,
-                    predictions,
-                    split,
-                    out,
-                    depth,
-                    lenient,
-                    strict_dcre,
-                    stats,
-                    scan_ids,
-                    report: report.then_some(report_worst),
-                },
-            )
-            .map(|_| ())
+            match (data, layout) {
+                (None, _) => cli::protocols::run_pose_only(&ui, &predictions, &out, lenient, &protocol),
+                (Some(data), Some(layout)) => {
+                    let split = match split.as_slice() {
+                        [one] if one == "train" => relocbench::layouts::LayoutSplit::Train,
+                        [one] if one == "test" || one == "val" => relocbench::layouts::LayoutSplit::Test,
+                        _ => {
+                            eprintln!("error: --split with --layout is test or train");
+                            return ExitCode::from(2);
+                        }
+                    };
+                    cli::protocols::run_layout(
+                        &ui,
+                        layout,
+                        &data,
+                        split,
+                        &predictions,
+                        &out,
+                        lenient,
+                        &protocol,
+                    )
+                }
+                (Some(data), None) => cli::eval::run(
+                    &ui,
+                    &cli::eval::EvalArgs {
+                        data,
+                        predictions,
+                        split,
+                        out,
+                        depth,
+                        lenient,
+                        strict_dcre,
+                        stats,
+                        scan_ids,
+                        report: report.then_some(report_worst),
+                        protocol,
+                    },
+                )
+                .map(|_| ()),
+            }
+        }
+        Command::Convert { from, to, input, output } => {
+            cli::protocols::convert(&ui, from, to, &input, &output)
         }
         Command::Stats { data, split, out, approx_novelty } => {
             cli::stats::run(&ui, &data, &split, &out, approx_novelty)
@@ -281,13 +460,13 @@ fn run() -> ExitCode {
         Command::Render { data, seq, model, frames, out } => {
             cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
         }
-        Command::Synth { out, seed, size, frames, splits } => {
+        Command::Synth { out, seed, size, frames, splits, layout } => {
             let size = match size {
                 SizeArg::Small => relocbench::synth::SynthSize::Small,
                 SizeArg::Medium => relocbench::synth::SynthSize::Medium,
                 SizeArg::Full => relocbench::synth::SynthSize::Full,
             };
-            cli::synth::run(&ui, &out, seed, size, frames, &splits)
+            cli::synth::run(&ui, &out, seed, size, frames, &splits, &layout)
         }
     };
     match result {
