@@ -278,7 +278,7 @@ fn run() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {}", f.message());
+            eprintln!("error: {}", cli::text::shown(f.message()));
             ExitCode::from(f.code())
         }
     }

@@ -326,3 +326,86 @@ fn page_requests(log: &str) -> Vec<String> {
         .map(str::to_string)
         .collect()
 }
+
+/// The method name of a prediction file named as an HTML attribute break plus an image with an
+/// `onerror` handler. A page that builds markup from it runs the handler, which marks `<body>`.
+const MARKUP_METHOD: &str = "\"><img src=x onerror=document.body.setAttribute('data-pwned','yes')>";
+
+/// A prediction file named [`MARKUP_METHOD`]`.txt`, scored with `--report`: in the DOM after the
+/// page's script ran (the frame browser's table is built from the method names), `<body>` has no
+/// `data-pwned` (no handler ran) and the frame browser shows the name as text. Negative control:
+/// the same browser on a page that puts the name into `innerHTML`, as the report's script once did,
+/// does show `data-pwned="yes"`.
+#[test]
+fn a_method_named_as_markup_is_shown_as_text_and_runs_nothing() {
+    let Some(bin) = chromium() else { return };
+    let root = std::env::temp_dir().join(format!("relocbench-report-xss-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let data = root.join("data");
+    let d = data.to_str().unwrap();
+    run(&["synth", "--out", d, "--size", "small", "--frames", "4", "--seed", "3"]);
+    let gt = std::fs::read_to_string(data.join("GT_RIO10.txt")).unwrap();
+    let preds = root.join("preds");
+    std::fs::create_dir_all(&preds).unwrap();
+    let hostile = preds.join(format!("{MARKUP_METHOD}.txt"));
+    write_method(&gt, &hostile, |v| v[4] += 0.1);
+    let out = root.join("eval");
+    let o = run(&[
+        "eval",
+        "--data",
+        d,
+        "--split",
+        "val",
+        "--predictions",
+        hostile.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        "--report-worst",
+        "1",
+    ]);
+    assert!(o.status.success(), "eval failed: {}", String::from_utf8_lossy(&o.stderr));
+    let page = out.join("report.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("; script-src 'sha256-") && !html.contains("script-src 'unsafe"), "CSP");
+    // The raw name occurs nowhere in the page's bytes (escaped in HTML, \u-escaped in the JSON).
+    assert!(!html.contains("<img src=x"), "the method name reached the page unescaped");
+    let dom = browser(
+        &bin,
+        &root.join("profile"),
+        &["--dump-dom".into(), "--virtual-time-budget=5000".into()],
+        &format!("file://{}", page.display()),
+    );
+    let dom = String::from_utf8(dom.stdout).unwrap();
+    assert!(dom.contains("data-ready=\"1\""), "the page's script did not finish");
+    let body = between(&dom, "<body", ">").expect("a <body> tag");
+    assert!(!body.contains("data-pwned"), "the method name ran as script: <body{body}>");
+    let panel = between(&dom, "class=\"fp\"", "</table>").expect("a frame browser panel");
+    assert!(
+        panel.contains("<td class=\"l\">\"&gt;&lt;img src=x onerror=document.body.setAttribute('data-pwned','yes')&gt;</td>"),
+        "the frame browser does not show the method name as text: {panel}"
+    );
+
+    // Negative control: the name built into innerHTML (no CSP) runs in this browser.
+    let name_js = serde_json::to_string(MARKUP_METHOD).unwrap();
+    let bad = root.join("innerhtml.html");
+    std::fs::write(
+        &bad,
+        format!(
+            "<!DOCTYPE html><html><body><div id=\"box\"></div><script>\
+             document.getElementById('box').innerHTML='<table><tr><td>'+{name_js}+'</td></tr></table>';\
+             </script></body></html>"
+        ),
+    )
+    .unwrap();
+    let dom = browser(
+        &bin,
+        &root.join("profile-bad"),
+        &["--dump-dom".into(), "--virtual-time-budget=5000".into()],
+        &format!("file://{}", bad.display()),
+    );
+    let dom = String::from_utf8(dom.stdout).unwrap();
+    let body = between(&dom, "<body", ">").expect("a <body> tag");
+    assert!(body.contains("data-pwned=\"yes\""), "negative control: the handler did not run: {dom}");
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -98,8 +98,10 @@ pub(crate) fn eval_threads() -> usize {
 /// [`eprint_line`], which hides the bar while it prints.
 static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
 
-/// Prints one line on stderr without tearing the progress bar.
-fn eprint_line(line: &str) {
+/// Prints one line on stderr without tearing the progress bar, made safe for a terminal
+/// ([`super::text::shown`]).
+pub(crate) fn eprint_line(line: &str) {
+    let line = &super::text::shown(line);
     let bar = BAR.lock().unwrap_or_else(|e| e.into_inner()).clone();
     match bar {
         Some(b) => b.suspend(|| eprintln!("{line}")),

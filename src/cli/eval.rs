@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, Report};
 
-use super::common::{check_out_dir, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::common::{check_out_dir, eprint_line, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::text::shown;
 
 /// Arguments of `eval`.
 #[derive(Debug, Clone)]
@@ -73,10 +74,12 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
     let report = lib(eval.run(&preds, ui))?;
     ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
-    print!("{}", report.table_text());
+    print!("{}", shown(&report.table_text()));
     let problems = report.problems_text();
     if !problems.is_empty() {
-        eprint!("{problems}");
+        for line in problems.lines() {
+            eprint_line(line);
+        }
     }
     let written = lib(report.write_to(&args.out, stats.as_deref()))?;
     ui.note(format!("wrote {}", args.out.display()));
@@ -86,7 +89,8 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     match (&args.stats, &written.filters) {
         (Some(_), Some(table)) => print!(
             "\nE_f(0.15) per filter (supplementary Table 7, {} frames with statistics):\n{}",
-            written.stats_frames, table
+            written.stats_frames,
+            shown(&table.to_string())
         ),
         (Some(path), None) => {
             ui.warn(format!("{}: no statistics for the evaluated sequences; no filter table", path.display()))

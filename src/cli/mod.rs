@@ -8,6 +8,7 @@ pub(crate) mod render;
 pub(crate) mod sequence;
 pub(crate) mod stats;
 pub(crate) mod synth;
+pub(crate) mod text;
 
 use relocbench::dataset::{Dataset, Split};
 use relocbench::eval::Selection;

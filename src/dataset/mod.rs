@@ -42,7 +42,7 @@
 //! or `instances.txt`, a sequence without intrinsics) is an [`Error`] naming the file and line.
 
 pub(crate) mod png16;
-mod poses;
+pub(crate) mod poses;
 pub(crate) mod rio10;
 pub(crate) mod rscan;
 

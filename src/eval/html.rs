@@ -600,25 +600,68 @@ td{text-align:right;font-variant-numeric:tabular-nums}td.l,th.l{text-align:left}
 
 /// The page's script: the frame browser (click a point → the frame's panel) and, for tests, each
 /// image's decoded size written into the DOM (`data-natural-width`) and `data-ready` on `<body>`.
+///
+/// It reads its data from the `application/json` block `#frames` ([`json_data_block`]) and builds
+/// every element with `createElement` and `textContent`, never `innerHTML`: a method name or frame
+/// id from the inputs is shown as text, whatever it holds. The page's CSP allows this one script by
+/// its SHA-256 hash ([`csp`]), so no inline handler or injected script can run.
 const SCRIPT: &str = r#"(function(){
 var data=JSON.parse(document.getElementById('frames').textContent);
+function el(tag,text,cls){var e=document.createElement(tag);if(text!==undefined&&text!==null){e.textContent=String(text);}if(cls){e.className=cls;}return e;}
 function show(seq,frame){
- var box=document.getElementById('fp-'+seq);var d=data[seq];var fi=d.frames.indexOf(frame);
- var h='<h4>'+frame+'</h4><table><tr><th class="l">method</th><th>Δt [m]</th><th>Δθ [°]</th><th>DCRE</th><th>Obj.</th></tr>';
- for(var m=0;m<data.methods.length;m++){var v=d.values[m][fi];
-  h+='<tr><td class="l">'+data.methods[m]+'</td>'+(v?'<td>'+v[0]+'</td><td>'+v[1]+'</td><td>'+v[2]+'</td><td>'+(v[3]?'yes':'no')+'</td>':'<td colspan="4">no prediction</td>')+'</tr>';}
- h+='</table>';if(d.stats&&d.stats[fi]){h+='<p class="meta">'+d.stats[fi]+'</p>';}
- box.innerHTML=h;
- var panels=document.querySelectorAll('.panel[data-f="'+frame+'"]');
- for(var i=0;i<panels.length;i++){box.appendChild(panels[i].cloneNode(true));}
+ var box=document.getElementById('fp-'+seq);var d=Object.prototype.hasOwnProperty.call(data.seqs,seq)?data.seqs[seq]:null;
+ if(!box||!d){return;}var fi=d.frames.indexOf(frame);if(fi<0){return;}
+ while(box.firstChild){box.removeChild(box.firstChild);}
+ box.appendChild(el('h4',frame));
+ var t=el('table');var hr=el('tr');var heads=['method','Δt [m]','Δθ [°]','DCRE','Obj.'];
+ for(var k=0;k<heads.length;k++){hr.appendChild(el('th',heads[k],k===0?'l':''));}
+ t.appendChild(hr);
+ for(var m=0;m<data.methods.length;m++){var v=d.values[m][fi];var tr=el('tr');tr.appendChild(el('td',data.methods[m],'l'));
+  if(v){for(var j=0;j<3;j++){tr.appendChild(el('td',v[j]));}tr.appendChild(el('td',v[3]?'yes':'no'));}
+  else{var c=el('td','no prediction');c.colSpan=4;tr.appendChild(c);}
+  t.appendChild(tr);}
+ box.appendChild(t);
+ if(d.stats&&d.stats[fi]){box.appendChild(el('p',d.stats[fi],'meta'));}
+ var panels=document.querySelectorAll('.panel');
+ for(var i=0;i<panels.length;i++){if(panels[i].getAttribute('data-f')===frame){box.appendChild(panels[i].cloneNode(true));}}
 }
 var dots=document.querySelectorAll('svg.browser circle');
 for(var i=0;i<dots.length;i++){dots[i].addEventListener('click',function(ev){var c=ev.currentTarget;show(c.closest('svg').getAttribute('data-seq'),c.getAttribute('data-f'));});}
-function sizes(){var imgs=document.images;var ok=0;for(var i=0;i<imgs.length;i++){imgs[i].setAttribute('data-natural-width',imgs[i].naturalWidth);if(imgs[i].naturalWidth>0)ok++;}
+function sizes(){var imgs=document.images;var ok=0;for(var i=0;i<imgs.length;i++){imgs[i].setAttribute('data-natural-width',imgs[i].naturalWidth);if(imgs[i].naturalWidth>0){ok++;}}
  document.body.setAttribute('data-images-decoded',ok);document.body.setAttribute('data-ready','1');}
 if(document.readyState==='complete'){sizes();}else{window.addEventListener('load',sizes);}
-for(var s in data){if(s!=='methods'&&data[s].first){show(s,data[s].first);}}
+for(var s in data.seqs){if(Object.prototype.hasOwnProperty.call(data.seqs,s)&&data.seqs[s].first){show(s,data.seqs[s].first);}}
 })();"#;
+
+/// The page's Content-Security-Policy: nothing is loaded (`default-src 'none'`), images only from
+/// `data:` URIs, inline styles, and only the one script whose SHA-256 is [`SCRIPT`]'s (no
+/// `'unsafe-inline'` for scripts, so inline event handlers never run).
+fn csp() -> String {
+    format!(
+        "default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'sha256-{}'",
+        base64(&super::sha256::sha256(SCRIPT.as_bytes()))
+    )
+}
+
+/// `value` as the text of a `<script type="application/json">` block: JSON whose `<`, `>`, `&`,
+/// U+2028 and U+2029 are written as `\uXXXX` escapes, so no string in it can end the block
+/// (`</script>`), open a comment (`<!--`) or break a line for a JavaScript parser. These characters
+/// occur in JSON text only inside strings, where the escape means the same character.
+pub(crate) fn json_data_block(value: &serde_json::Value) -> String {
+    let json = value.to_string();
+    let mut out = String::with_capacity(json.len() + 64);
+    for c in json.chars() {
+        match c {
+            '<' => out.push_str("\\u003c"),
+            '>' => out.push_str("\\u003e"),
+            '&' => out.push_str("\\u0026"),
+            '\u{2028}' => out.push_str("\\u2028"),
+            '\u{2029}' => out.push_str("\\u2029"),
+            c => out.push(c),
+        }
+    }
+    out
+}
 
 /// The whole page.
 fn page(
@@ -630,7 +673,7 @@ fn page(
 ) -> Result<String> {
     let mut h = String::with_capacity(1 << 20);
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
-    h.push_str("<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'\">\n");
+    let _ = writeln!(h, "<meta http-equiv=\"Content-Security-Policy\" content=\"{}\">", csp());
     h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>relocbench report</title>\n");
     let _ = write!(h, "<style>{STYLE}</style></head><body>\n<h1>relocbench evaluation report</h1>\n");
     let _ = writeln!(
@@ -797,8 +840,7 @@ fn page(
         );
     }
     h.push_str("</div>\n");
-    let mut data = serde_json::Map::new();
-    data.insert("methods".into(), report.methods.iter().map(|m| m.summary.method.clone()).collect());
+    let mut seqs = serde_json::Map::new();
     let lookup: Vec<HashMap<&str, &FrameError>> =
         report.methods.iter().map(|m| m.errors.iter().map(|e| (e.frame.as_str(), e)).collect()).collect();
     for (seq, frames) in &frames_of {
@@ -831,7 +873,7 @@ fn page(
             .iter()
             .find(|p| p.error.frame.split_once('/').is_some_and(|(s, _)| s == *seq))
             .map_or(frames[0].id.clone(), |p| p.error.frame.clone());
-        data.insert(
+        seqs.insert(
             seq.to_string(),
             serde_json::json!({
                 "frames": frames.iter().map(|f| f.id.clone()).collect::<Vec<_>>(),
@@ -841,9 +883,11 @@ fn page(
             }),
         );
     }
-    // `</` cannot occur in JSON strings we write except inside ids; escape it anyway.
-    let json = serde_json::Value::Object(data).to_string().replace("</", "<\\/");
-    let _ = writeln!(h, "<script type=\"application/json\" id=\"frames\">{json}</script>");
+    let data = serde_json::json!({
+        "methods": report.methods.iter().map(|m| m.summary.method.clone()).collect::<Vec<_>>(),
+        "seqs": seqs,
+    });
+    let _ = writeln!(h, "<script type=\"application/json\" id=\"frames\">{}</script>", json_data_block(&data));
     let _ = writeln!(h, "<script>{SCRIPT}</script>\n</body></html>");
     Ok(h)
 }
@@ -866,6 +910,36 @@ mod tests {
             assert_eq!(base64(input.as_bytes()), expected);
         }
         assert_ne!(base64(b"foo"), "Zm9w");
+    }
+
+    #[test]
+    fn csp_allows_exactly_the_page_script() {
+        let c = csp();
+        let script_src = c.split(';').map(str::trim).find(|d| d.starts_with("script-src")).expect("script-src");
+        assert!(!script_src.contains("unsafe"), "{c}");
+        let hash = base64(&super::super::sha256::sha256(SCRIPT.as_bytes()));
+        assert!(c.ends_with(&format!("script-src 'sha256-{hash}'")), "{c}");
+        // Negative control: another script text has another hash.
+        let other = base64(&super::super::sha256::sha256(format!("{SCRIPT} ").as_bytes()));
+        assert!(!c.contains(&other));
+        // The script never parses strings as HTML.
+        for sink in ["innerHTML", "outerHTML", "insertAdjacentHTML", "document.write", "eval("] {
+            assert!(!SCRIPT.contains(sink), "the script uses {sink}");
+        }
+    }
+
+    #[test]
+    fn json_data_block_cannot_close_its_script() {
+        let hostile = "\"></script><script>alert(1)</script><!-- & \u{2028}\u{2029}";
+        let v = serde_json::json!({ "methods": [hostile], "k": { hostile: 1 } });
+        let block = json_data_block(&v);
+        for bad in ['<', '>', '&', '\u{2028}', '\u{2029}'] {
+            assert!(!block.contains(bad), "{bad:?} in {block}");
+        }
+        // The escaped text is the same JSON value.
+        assert_eq!(serde_json::from_str::<serde_json::Value>(&block).unwrap(), v);
+        // Negative control: plain JSON text does hold the closing tag.
+        assert!(v.to_string().contains("</script>"));
     }
 
     #[test]

@@ -29,6 +29,7 @@
 mod dataset;
 mod depth;
 mod html;
+mod sha256;
 mod outputs;
 mod report;
 mod summary;
@@ -373,8 +374,9 @@ impl<'a> Evaluation<'a> {
                         Some(&i) => poses[i] = *pose,
                         None => problems.unknown_frames.push(|| {
                             format!(
-                                "{}: {id}: not a ground-truth frame of the selection",
-                                pred.path.display()
+                                "{}: {}: not a ground-truth frame of the selection",
+                                pred.path.display(),
+                                crate::dataset::poses::escaped(id)
                             )
                         }),
                     }
@@ -382,7 +384,10 @@ impl<'a> Evaluation<'a> {
                 let list = |issues: &[LineIssue]| {
                     let mut l = ProblemList::default();
                     for i in issues {
-                        l.push(|| format!("{}:{}: {}: {}", pred.path.display(), i.line, i.frame, i.message));
+                        l.push(|| {
+                            let frame = crate::dataset::poses::escaped(&i.frame);
+                            format!("{}:{}: {frame}: {}", pred.path.display(), i.line, i.message)
+                        });
                     }
                     l
                 };
