@@ -49,11 +49,12 @@ fn stats_round_trip_bit_exact() {
     b.pose_novelty = f64::NEG_INFINITY;
     write_stats(&path, &[a.clone(), b.clone()]).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    // The row-count comment, then RIO10's one header line.
+    // RIO10's one header line first, no comment line.
     assert!(text.starts_with(
-        "# rows: 2\nframe\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"
+        "frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"
     ));
-    assert!(text.lines().nth(3).unwrap().contains("\tnan\tinf\t"), "{text}");
+    assert!(!text.contains('#'), "{text}");
+    assert!(text.lines().nth(2).unwrap().contains("\tnan\tinf\t"), "{text}");
     let back = read_stats(&path).unwrap();
     assert_eq!(back.len(), 2);
     assert_eq!(back[0], a);

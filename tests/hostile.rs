@@ -1162,41 +1162,64 @@ fn base_stats() -> &'static Path {
     })
 }
 
-/// `eval --stats` on the val split's `stats.txt` cut by `cut`: refused, naming the stats file.
-fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String) {
+/// `eval --stats` with the shared stats file cut by `cut`: the released format has no row count,
+/// so a cut file is read, and what it lacks is reported: a warning names the stats file and the
+/// evaluated frames without a row (and `want`), and Table 7 counts only the frames with a row.
+/// Control: the whole file gives no such warning and counts every frame.
+fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String, want: &str) {
     let c = Case::new(name);
     let full = base_stats();
     let text = std::fs::read_to_string(full).unwrap();
     let p = c.perfect();
-    c.eval(&[&p], &c.out("control"), &["--stats", s(full)]).assert_code(0, "eval --stats, the whole file");
+    let control = c.eval(&[&p], &c.out("control"), &["--stats", s(full)]);
+    control.assert_code(0, "eval --stats, the whole file");
+    assert!(!control.stderr.contains("have no row"), "control: {}", control.stderr);
+    let rows = text.lines().count() - 1;
+    assert_eq!(filters_frames(&c.out("control")), rows);
     let cut_text = cut(&text);
     assert!(cut_text.len() < text.len());
     let st = c.file("stats.txt", cut_text);
     let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
-    r.assert_code(2, "eval --stats with a truncated stats.txt");
-    r.assert_stderr(&[s(&st)], "names the stats file");
+    r.assert_code(0, "eval --stats with a cut stats.txt");
+    r.assert_stderr(&[s(&st), "evaluated frames have no row", want], "names the stats file and what it lacks");
+    assert!(filters_frames(&c.out("out")) < rows, "Table 7 counts frames without a row");
+}
+
+/// The frame count of Table 7's "no filter" row (`OUT/filters.csv`).
+fn filters_frames(out: &Path) -> usize {
+    let csv = std::fs::read_to_string(out.join("filters.csv")).unwrap();
+    let row = csv.lines().find(|l| l.starts_with("1,no filter,")).expect("no filter row");
+    row.split(',').nth(2).unwrap().parse().unwrap()
 }
 
 #[test]
-fn case12_eval_refuses_stats_txt_cut_at_a_line_end() {
+fn case12_eval_reports_stats_txt_cut_at_a_line_end() {
     // Header and the first half of the rows: complete-looking.
-    case12_truncated_stats("c12d", |t| {
-        let lines: Vec<&str> = t.lines().collect();
-        lines[..1 + (lines.len() - 1) / 2].iter().map(|l| format!("{l}\n")).collect()
-    });
+    case12_truncated_stats(
+        "c12d",
+        |t| {
+            let lines: Vec<&str> = t.lines().collect();
+            lines[..1 + (lines.len() - 1) / 2].iter().map(|l| format!("{l}\n")).collect()
+        },
+        "use the",
+    );
 }
 
 #[test]
-fn case12_eval_refuses_stats_txt_cut_mid_number() {
+fn case12_eval_reports_stats_txt_cut_mid_number() {
     // Cut in the middle of the last number of a middle row (what a full disk leaves).
-    case12_truncated_stats("c12e", |t| {
-        let lines: Vec<&str> = t.lines().collect();
-        let keep = 1 + (lines.len() - 1) / 2;
-        let mut s: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
-        let last = lines[keep];
-        s.push_str(&last[..last.len() - 4]);
-        s
-    });
+    case12_truncated_stats(
+        "c12e",
+        |t| {
+            let lines: Vec<&str> = t.lines().collect();
+            let keep = 1 + (lines.len() - 1) / 2;
+            let mut s: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
+            let last = lines[keep];
+            s.push_str(&last[..last.len() - 4]);
+            s
+        },
+        "no line break: the file may be cut",
+    );
 }
 
 #[test]
@@ -1401,4 +1424,242 @@ fn case15_a_missing_val_sequence_is_still_named() {
     let r = c.eval(&[&p], &c.out("out"), &[]);
     r.assert_no_crash("eval with a val sequence missing");
     r.assert_stderr(&[&gone], "the missing val sequence is named");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Terminal escapes and huge quotes in messages
+// ---------------------------------------------------------------------------------------------
+
+/// A terminal title change, a BEL and a screen clear: what a hostile name would send to a terminal.
+const TERMINAL_ESCAPE: &str = "\u{1b}]0;PWNED\u{7}\u{1b}[2J";
+
+/// A prediction file whose name holds [`TERMINAL_ESCAPE`] (the method name is its stem), with one
+/// unknown frame so that a warning quotes it: stdout (Table 3) and stderr (notes, problem lines)
+/// show the name with `\u{001b}` escapes and hold no ESC or BEL byte. The unfixed binary printed
+/// the name raw on both.
+#[test]
+fn control_characters_in_names_are_escaped_on_stdout_and_stderr() {
+    let c = Case::new("esc-a");
+    let gt = c.read_text("GT_RIO10.txt");
+    let lines: String = gt.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
+    let p = c.file(&format!("m{TERMINAL_ESCAPE}.txt"), format!("{lines}seq01_02/frame-999999 1 0 0 0 0 0 0\n"));
+    let out = c.out("out");
+    let data = c.data();
+    // Without --quiet: the per-file note quotes the path too.
+    let o = Command::new(bin())
+        .args(["eval", "--data", s(&data), "--out", s(&out), "--predictions", s(&p)])
+        .output()
+        .expect("binary runs");
+    let r = Run::from(o);
+    r.assert_code(0, "eval of a method named with terminal escapes");
+    for (stream, text) in [("stdout", &r.stdout), ("stderr", &r.stderr)] {
+        assert!(
+            !text.contains('\u{1b}') && !text.contains('\u{7}'),
+            "{stream} holds a raw terminal control:\n{}",
+            text.escape_debug()
+        );
+        assert!(text.contains("m\\u{001b}]0;PWNED\\u{0007}"), "{stream} does not show the name escaped:\n{text}");
+    }
+    r.assert_stderr(&["unknown frame"], "the unknown frame is reported");
+}
+
+/// An unknown frame id of 200,000 characters: stderr, `problems.txt` and `summary.json` quote at
+/// most its first 120 characters and state its length (`… (200015 bytes in all)`); each stays
+/// under 16 KiB. The unfixed binary quoted the whole id in all three.
+#[test]
+fn a_huge_unknown_frame_id_is_quoted_cut_with_its_length() {
+    let c = Case::new("esc-b");
+    let gt = c.read_text("GT_RIO10.txt");
+    let lines: String = gt.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
+    let id = format!("seq01_02/frame-{}", "1".repeat(200_000));
+    let p = c.file("big.txt", format!("{lines}{id} 1 0 0 0 0 0 0\n"));
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "eval with a huge unknown frame id");
+    let stated = format!("… ({} bytes in all)", id.len());
+    r.assert_stderr(&[&stated], "stderr states the id's length");
+    assert!(r.stderr.len() < 16 << 10, "stderr is {} bytes", r.stderr.len());
+    for name in ["problems.txt", "summary.json"] {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        assert!(text.len() < 16 << 10, "{name} is {} bytes", text.len());
+        assert!(text.contains(&stated), "{name} does not state the id's length:\n{text}");
+        assert!(text.contains(&id[..120]) && !text.contains(&id[..121]), "{name}: not cut at 120 characters");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Statistics files: the released format, rows of other frames, merge completeness
+// ---------------------------------------------------------------------------------------------
+
+/// The public RIO10 `plot.py` reader's parsing, transcribed: the first line split on whitespace
+/// is the header, each column is found with `header.index(name)`, every later line is a row split
+/// on whitespace and each value is Python's `float()` of its field. `Err` where Python raises.
+fn released_stats_reader(text: &str) -> Result<Vec<(String, Vec<f64>)>, String> {
+    let cols = ["NSSD", "NCCOEFF", "SemanticChange", "GeometricChange", "VoL", "Context", "PoseNovelity"];
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty")?.split_whitespace().collect();
+    let index = |n: &str| header.iter().position(|h| *h == n).ok_or(format!("ValueError: {n} not in list"));
+    let frame_i = index("frame")?;
+    let idx: Vec<usize> = cols.iter().map(|c| index(c)).collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    for line in lines {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        let field = |i: usize| v.get(i).copied().ok_or(format!("IndexError: {line:?}"));
+        let mut nums = Vec::new();
+        for &i in &idx {
+            let t = field(i)?;
+            nums.push(t.parse::<f64>().map_err(|_| format!("ValueError: float({t:?})"))?);
+        }
+        rows.push((field(frame_i)?.to_string(), nums));
+    }
+    Ok(rows)
+}
+
+/// `relocbench stats` output reads in the released reader, every row with the values relocbench's
+/// own reader gets from it (the header first, no comment line). Negative control: the same file
+/// with a `# rows: N` line first fails there (its header is `# rows: N`).
+#[test]
+fn stats_txt_reads_in_the_released_plot_py_parsing() {
+    let text = std::fs::read_to_string(base_stats()).unwrap();
+    let rows = released_stats_reader(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(rows.len(), text.lines().count() - 1);
+    assert!(rows.len() >= 6);
+    for ((frame, nums), line) in rows.iter().zip(text.lines().skip(1)) {
+        let f: Vec<&str> = line.split('\t').collect();
+        assert_eq!(frame, f[0]);
+        for (n, t) in nums.iter().zip(&f[1..]) {
+            let want: f64 = t.parse().unwrap();
+            assert!(n.to_bits() == want.to_bits() || (n.is_nan() && want.is_nan()));
+        }
+    }
+    let with_comment = format!("# rows: {}\n{text}", rows.len());
+    assert!(released_stats_reader(&with_comment).unwrap_err().starts_with("ValueError"));
+}
+
+/// Perfect predictions and a stats file with one extra row (a frame the dataset does not have):
+/// the row is left out with a warning naming the stats file, and Table 7's "no filter" row counts
+/// the evaluated frames only, with E_f 1 (the unfixed binary counted the extra row: 0.857 on this
+/// data). A larger dataset's stats file (rows of the test split too) gives the same.
+#[test]
+fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
+    let c = Case::new("st-a");
+    let text = std::fs::read_to_string(base_stats()).unwrap();
+    let evaluated = text.lines().count() - 1;
+    let last = text.lines().last().unwrap();
+    let extra = last.replacen(last.split('\t').next().unwrap(), "seq01_02/frame-000999", 1);
+    let st = c.file("stats-extra.txt", format!("{text}{extra}\n"));
+    let p = c.perfect();
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &["--stats", s(&st)]);
+    r.assert_code(0, "eval --stats with an extra row");
+    r.assert_stderr(&[s(&st), "1 row(s) for frames that are not evaluated", "seq01_02/frame-000999"], "warned");
+    assert_eq!(filters_frames(&out), evaluated);
+    let csv = std::fs::read_to_string(out.join("filters.csv")).unwrap();
+    let no_filter = csv.lines().find(|l| l.starts_with("1,no filter,")).unwrap();
+    assert_eq!(no_filter.rsplit(',').next().unwrap(), "1", "{csv}");
+    // A larger selection's stats: val and test rows, evaluating val.
+    let all = c.out("stats-all.txt");
+    c.stats(&all, &[]).assert_code(0, "stats");
+    let data = c.data();
+    relocbench(&["stats", "--data", s(&data), "--split", "test", "--out", s(&c.out("stats-test.txt"))])
+        .assert_code(0, "stats test");
+    let test_rows = std::fs::read_to_string(c.out("stats-test.txt")).unwrap();
+    let big = c.file("stats-big.txt", format!("{text}{}", test_rows.split_once('\n').unwrap().1));
+    let out2 = c.out("out2");
+    let r = c.eval(&[&p], &out2, &["--stats", s(&big)]);
+    r.assert_code(0, "eval --stats with a larger dataset's stats");
+    r.assert_stderr(&["not evaluated ground-truth frames left out"], "warned");
+    assert_eq!(filters_frames(&out2), evaluated);
+}
+
+/// `stats --split A A` writes each row once (a repeated name counts once), the bytes of
+/// `stats --split A`; the unfixed binary wrote every row twice, a file `eval` then refused.
+#[test]
+fn stats_with_a_sequence_named_twice_writes_each_row_once() {
+    let c = Case::new("st-b");
+    let data = c.data();
+    let seq = sequences_by_split(&data)["val"][0].clone();
+    let (once, twice) = (c.out("once.txt"), c.out("twice.txt"));
+    relocbench(&["stats", "--data", s(&data), "--split", &seq, "--out", s(&once)]).assert_code(0, "stats A");
+    relocbench(&["stats", "--data", s(&data), "--split", &seq, &seq, "--out", s(&twice)])
+        .assert_code(0, "stats A A");
+    let (a, b) = (std::fs::read_to_string(&once).unwrap(), std::fs::read_to_string(&twice).unwrap());
+    assert!(a.lines().count() > 1);
+    assert_eq!(a, b, "stats --split A A differs from stats --split A");
+}
+
+/// `merge --kind stats --data --split val` of one sequence's part is refused (exit 2, naming the
+/// missing sequence), and so is a part holding a row of a frame the dataset does not have (naming
+/// the file and frame). Control: both parts merge (exit 0) into the bytes of one run. The unfixed
+/// binary wrote half the rows and exited 0.
+#[test]
+fn merge_stats_with_a_selection_checks_completeness() {
+    let c = Case::new("st-c");
+    let data = c.data();
+    let vals = sequences_by_split(&data)["val"].clone();
+    assert!(vals.len() >= 2);
+    let mut parts = Vec::new();
+    for (i, q) in vals.iter().enumerate() {
+        let p = c.out(&format!("part-{i}.txt"));
+        relocbench(&["stats", "--data", s(&data), "--split", q, "--out", s(&p)]).assert_code(0, "stats part");
+        parts.push(p);
+    }
+    let merged = c.out("merged.txt");
+    let merge = |inputs: &[&Path]| {
+        let mut args = vec!["merge", "--kind", "stats"];
+        args.extend(inputs.iter().map(|p| s(p)));
+        args.extend(["--out", s(&merged), "--data", s(&data), "--split", "val"]);
+        relocbench(&args)
+    };
+    let all: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
+    merge(&all).assert_code(0, "merge of every part");
+    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(base_stats()).unwrap(), "bytes of one run");
+    let r = merge(&all[..1]);
+    r.assert_code(2, "merge of one part with --split val");
+    r.assert_stderr(&[vals.last().unwrap(), "no rows"], "names the missing sequence");
+    // A row of an unknown frame, added to the first part.
+    let text = std::fs::read_to_string(&parts[0]).unwrap();
+    let last = text.lines().last().unwrap();
+    let extra = last.replacen(last.split('\t').next().unwrap(), &format!("{}/frame-000999", vals[0]), 1);
+    let bad = c.file("bad-part.txt", format!("{text}{extra}\n"));
+    let mut with_bad: Vec<&Path> = vec![&bad];
+    with_bad.extend(&all[1..]);
+    let r = merge(&with_bad);
+    r.assert_code(2, "merge with a row of an unknown frame");
+    r.assert_stderr(&[s(&bad), "frame-000999", "not a ground-truth frame"], "names the file and frame");
+}
+
+/// `merge --kind errors` parses what it merges: free text with a space, a prediction file, and a
+/// bad number are refused with the file and line (exit 2); `--data` with `--kind errors` is
+/// refused rather than ignored. Control: an `errors.txt` of `eval` merges (exit 0) to its bytes.
+#[test]
+fn merge_errors_refuses_lines_that_are_not_errors_lines() {
+    let c = Case::new("st-d");
+    let p = c.perfect();
+    let out = c.out("out");
+    c.eval(&[&p], &out, &[]).assert_code(0, "eval");
+    let errors = out.join("perfect/errors.txt");
+    let merged = c.out("merged.txt");
+    let merge = |input: &Path, extra: &[&str]| {
+        let mut args = vec!["merge", "--kind", "errors", s(input), "--out", s(&merged)];
+        args.extend_from_slice(extra);
+        relocbench(&args)
+    };
+    merge(&errors, &[]).assert_code(0, "merge of an errors.txt");
+    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(&errors).unwrap());
+    let text = std::fs::read_to_string(&errors).unwrap();
+    for (name, bad) in [
+        ("hello.txt", format!("{text}hello world\n")),
+        ("preds.txt", c.read_text("GT_RIO10.txt").lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect()),
+        ("number.txt", format!("{text}seq01_02/frame-000100 0.1 x 0.3\n")),
+    ] {
+        let f = c.file(name, bad);
+        let r = merge(&f, &[]);
+        r.assert_code(2, name);
+        r.assert_stderr(&[name, "not an errors.txt line"], "names the file and says why");
+    }
+    let data = c.data();
+    let r = merge(&errors, &["--data", s(&data)]);
+    r.assert_code(2, "merge --kind errors --data");
+    r.assert_stderr(&["--data and --split are for --kind stats"], "says why");
 }

@@ -81,6 +81,10 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
             eprint_line(line);
         }
     }
+    let stats = match (&args.stats, stats) {
+        (Some(path), Some(rows)) => Some(evaluated_rows(ui, path, rows, &eval)),
+        _ => None,
+    };
     let written = lib(report.write_to(&args.out, stats.as_deref()))?;
     ui.note(format!("wrote {}", args.out.display()));
     for f in &written.plots {
@@ -104,4 +108,37 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         ui.note(format!("wrote {} in {:.2} s", path.display(), started.elapsed().as_secs_f64()));
     }
     Ok(report)
+}
+
+/// The rows of a statistics file for the frames the evaluation scores: rows of other frames (of a
+/// larger dataset, another split, a frame without ground truth) are left out, and evaluated frames
+/// without a row are counted; each is reported on stderr, naming the file. Table 7 and Fig. 7 are
+/// computed on the kept rows only, so their fractions are of evaluated frames.
+fn evaluated_rows(
+    ui: &Ui,
+    path: &std::path::Path,
+    rows: Vec<relocbench::stats::StatsRow>,
+    eval: &Evaluation<'_>,
+) -> Vec<relocbench::stats::StatsRow> {
+    let ids: std::collections::HashSet<&str> = eval.frames().iter().map(|f| f.id.as_str()).collect();
+    let (kept, other): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| ids.contains(r.frame.as_str()));
+    if !other.is_empty() {
+        let first: Vec<&str> = other.iter().take(3).map(|r| r.frame.as_str()).collect();
+        ui.warn(format!(
+            "{}: {} row(s) for frames that are not evaluated ground-truth frames left out (first: {})",
+            path.display(),
+            other.len(),
+            first.join(", ")
+        ));
+    }
+    if kept.len() < ids.len() {
+        ui.warn(format!(
+            "{}: {} of the {} evaluated frames have no row; Table 7 and Fig. 7 use the {} that do",
+            path.display(),
+            ids.len() - kept.len(),
+            ids.len(),
+            kept.len()
+        ));
+    }
+    kept
 }

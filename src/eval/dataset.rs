@@ -16,12 +16,16 @@ pub enum Selection {
 }
 
 impl Selection {
-    /// The selected sequences of `data`; an unknown sequence name is an error.
+    /// The selected sequences of `data`, each once (a name given twice counts once, at its first
+    /// place); an unknown sequence name is an error.
     pub fn sequences<'d>(&self, data: &'d Dataset) -> Result<Vec<&'d Sequence>> {
         match self {
             Selection::Split(s) => Ok(data.split(*s)),
-            Selection::Sequences(names) => names
+            Selection::Sequences(names) => {
+                let mut seen = std::collections::HashSet::new();
+                names
                 .iter()
+                .filter(|n| seen.insert(n.as_str()))
                 .map(|n| {
                     data.sequence(n).ok_or_else(|| {
                         let known: Vec<&str> = data.sequences().iter().map(|s| s.name.as_str()).collect();
@@ -31,7 +35,8 @@ impl Selection {
                         )
                     })
                 })
-                .collect(),
+                .collect()
+            }
         }
     }
 }

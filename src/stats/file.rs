@@ -1,18 +1,19 @@
 //! The RIO10 per-frame statistics file `stats.txt` (docs/measures.md#filters (§8)): parse, format, read and write.
 //!
-//! Tab-separated text (shown here with spaces), one header line, one row per frame; the files
-//! [`write_stats`] writes start with a comment line giving the number of rows:
+//! Tab-separated text (shown here with spaces) in the released format: the header line first, then
+//! one row per frame, nothing else (no comment line, so that the public RIO10 scripts, which take
+//! the first line as the header and every later line as a row, read the files [`write_stats`]
+//! writes):
 //!
 //! ```text
-//! # rows: 1
 //! frame  NSSD  NCCOEFF  SemanticChange  GeometricChange  VoL  Context  PoseNovelity
 //! seq09_02/frame-000000  0.571  0.531  0.312  296.868  72.369  1.58  316.253
 //! ```
 //!
-//! - Lines starting with `#` are comments (pandas reads the file with
-//!   `read_csv(path, sep='\t', comment='#')`). A comment `# rows: N` before the header states the
-//!   row count: a file with another number of rows is refused as truncated ([`Error::Parse`]
-//!   naming the file). Files without it (the released RIO10 `stats.txt`) are read as they are.
+//! - Reading skips lines starting with `#` (pandas reads such files with
+//!   `read_csv(path, sep='\t', comment='#')`). A comment `# rows: N` before the header, which
+//!   earlier relocbench versions wrote, is still checked: a file with another number of rows is
+//!   refused as truncated ([`Error::Parse`] naming the file).
 //! - Columns are located by their header **name**, so files with reordered columns read the same.
 //!   Every one of the eight names must be present exactly once; an unknown name is an error
 //!   (`PoseNovelty`, the correct spelling, is accepted as an alias of the released `PoseNovelity`).
@@ -21,10 +22,14 @@
 //!   parser accepts (`nan`, `NaN`, `-nan`, `inf`, `-Infinity`, …, case-insensitive) plus the tokens
 //!   `none`, `na` and `n/a` (case-insensitive) as NaN. An empty field is an error.
 //! - Fields are separated by tabs; a file without a tab in its header is split on any whitespace
-//!   (frame ids contain no spaces). A trailing `\r` is ignored; blank lines are skipped.
+//!   (frame ids contain no spaces). A trailing `\r` is ignored; blank lines are skipped. A last
+//!   line without a line break is read with a warning that the file may be cut.
 //! - A frame id that appears twice is an error naming both lines.
 //! - Numbers are written with Rust's shortest round-trip formatting, so `write_stats` then
 //!   [`read_stats`] returns bit-identical values.
+//! - Writes are atomic (complete or absent), so a file relocbench wrote is never cut; whether a
+//!   file holds every frame of a selection is checked where the selection is known
+//!   (`merge_stats_complete`).
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -98,8 +103,17 @@ pub fn read_stats(path: impl AsRef<Path>) -> Result<Vec<StatsRow>> {
     parse_stats(path, &text)
 }
 
-/// [`read_stats`] on text already in memory; `path` is only used in error messages.
+/// [`read_stats`] on text already in memory; `path` is only used in error messages. A last line
+/// without a line break is read, with a warning (`log::warn!`) that the file may be cut: files
+/// relocbench writes end with one.
 pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
+    if !text.is_empty() && !text.ends_with('\n') {
+        log::warn!(
+            "{}: the last line ({}) has no line break: the file may be cut",
+            path.display(),
+            text.lines().count()
+        );
+    }
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)));
     let mut declared: Option<(usize, usize)> = None;
     let (header_line, header) = loop {
@@ -227,11 +241,10 @@ fn fmt_value(out: &mut String, v: f64) {
     }
 }
 
-/// The file's text for `rows` (the `# rows: N` comment, the header, one line per row, `\n` line
-/// ends).
+/// The file's text for `rows`: the header, one line per row, `\n` line ends (the released format:
+/// no comment line).
 pub fn format_stats(rows: &[StatsRow]) -> String {
-    let mut out = format!("# rows: {}\n", rows.len());
-    out.push_str(&STATS_COLUMNS.join("\t"));
+    let mut out = STATS_COLUMNS.join("\t");
     out.push('\n');
     for r in rows {
         out.push_str(&r.frame);
@@ -278,9 +291,8 @@ mod tests {
         assert_eq!(parse_value("0.3.1"), None);
     }
 
-    #[test]
-    fn row_count_comment_is_checked() {
-        let row = |f: &str| StatsRow {
+    fn row(f: &str) -> StatsRow {
+        StatsRow {
             frame: f.into(),
             nssd: 0.5,
             nccoeff: 0.25,
@@ -289,18 +301,70 @@ mod tests {
             vol: 1.0,
             context: 2.0,
             pose_novelty: 4.0,
-        };
+        }
+    }
+
+    #[test]
+    fn a_row_count_comment_of_older_files_is_still_checked() {
         let text = format_stats(&[row("s/frame-0"), row("s/frame-1")]);
-        assert!(text.starts_with("# rows: 2\nframe\t"), "{text}");
+        assert!(text.starts_with("frame\t"), "{text}");
         let p = Path::new("st.txt");
         assert_eq!(parse_stats(p, &text).unwrap().len(), 2);
-        // One row cut off: refused, naming the file and the comment's line.
-        let cut: String = text.lines().take(3).map(|l| format!("{l}\n")).collect();
+        // An older relocbench file: `# rows: N` first. One row cut off: refused, naming the file
+        // and the comment's line.
+        let older = format!("# rows: 2\n{text}");
+        assert_eq!(parse_stats(p, &older).unwrap().len(), 2);
+        let cut: String = older.lines().take(3).map(|l| format!("{l}\n")).collect();
         let e = parse_stats(p, &cut).unwrap_err().to_string();
-        assert!(e.contains("st.txt") && e.contains("declares 2 rows but has 1"), "{e}");
-        // Without the comment (the released file's form) any count is read.
-        let released: String = text.lines().skip(1).map(|l| format!("{l}\n")).collect();
-        assert_eq!(parse_stats(p, &released).unwrap().len(), 2);
+        assert!(e.contains("st.txt:1") && e.contains("declares 2 rows but has 1"), "{e}");
         assert!(parse_stats(p, "# rows: x\nframe").is_err());
+    }
+
+    /// The parsing of the public RIO10 `plot.py` reader, transcribed: the first line split on
+    /// whitespace is the header, each column is found with `header.index(name)` (a `ValueError`
+    /// when missing), every later line is a row split on whitespace, and each value is
+    /// `float(values[i])` (Python's `float` takes `nan` and `inf`).
+    fn released_reader(text: &str) -> std::result::Result<Vec<(String, Vec<f64>)>, String> {
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().ok_or("empty file")?.split_whitespace().collect();
+        let index = |name: &str| {
+            header.iter().position(|h| *h == name).ok_or(format!("ValueError: {name:?} is not in list"))
+        };
+        let frame_i = index("frame")?;
+        let cols: Vec<usize> = STATS_COLUMNS[1..].iter().map(|c| index(c)).collect::<std::result::Result<_, _>>()?;
+        let mut rows = Vec::new();
+        for line in lines {
+            let values: Vec<&str> = line.split_whitespace().collect();
+            let get = |i: usize| values.get(i).copied().ok_or(format!("IndexError in line {line:?}"));
+            let mut v = Vec::new();
+            for &i in &cols {
+                let t = get(i)?;
+                v.push(t.parse::<f64>().map_err(|_| format!("ValueError: could not convert {t:?} to float"))?);
+            }
+            rows.push((get(frame_i)?.to_string(), v));
+        }
+        Ok(rows)
+    }
+
+    #[test]
+    fn written_files_read_in_the_released_reader() {
+        let mut b = row("seq01_02/frame-000001");
+        b.geometric_change = f64::INFINITY;
+        let rows = [row("seq01_02/frame-000000"), b];
+        let text = format_stats(&rows);
+        let read = released_reader(&text).unwrap();
+        assert_eq!(read.len(), 2);
+        for (r, (frame, v)) in rows.iter().zip(&read) {
+            assert_eq!(&r.frame, frame);
+            let want = [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty];
+            for (a, b) in want.iter().zip(v) {
+                assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{a} vs {b}");
+            }
+        }
+        // Negative controls: a comment line first (the header is then `# rows: 2`), or a comment
+        // line after the header, breaks the released reader.
+        let e = released_reader(&format!("# rows: 2\n{text}")).unwrap_err();
+        assert!(e.contains("ValueError"), "{e}");
+        assert!(released_reader(&format!("{text}# end\n")).is_err());
     }
 }

@@ -79,18 +79,17 @@ pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Res
 /// disjoint sequences, one method) joined into `out` as one run over all of them writes it: the
 /// lines sorted by frame id. Written atomically; returns the number of lines.
 ///
-/// Errors: an unreadable input ([`Error::Io`]), a line without a frame id or a frame id found
-/// twice ([`Error::Parse`] naming the file and line, and the other file), an unwritable `out`
-/// ([`Error::Output`]).
+/// Errors: an unreadable input ([`Error::Io`]), a line that is not an `errors.txt` line
+/// ([`errors_line_frame`]) or a frame id found twice ([`Error::Parse`] naming the file and line,
+/// and the other file), an unwritable `out` ([`Error::Output`]).
 pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
     let mut lines: Vec<(String, String)> = Vec::new();
     let mut seen: HashMap<String, (PathBuf, usize)> = HashMap::new();
     for path in inputs.iter().map(AsRef::as_ref) {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         for (n, line) in text.lines().enumerate() {
-            let Some(frame) = line.split(' ').next().filter(|f| !f.is_empty() && line.contains(' ')) else {
-                return Err(Error::parse(path, Some(n + 1), format!("not an errors.txt line: {line:?}")));
-            };
+            let frame = errors_line_frame(line)
+                .map_err(|why| Error::parse(path, Some(n + 1), format!("not an errors.txt line ({why})")))?;
             if let Some((other, m)) = seen.insert(frame.to_string(), (path.to_path_buf(), n + 1)) {
                 return Err(Error::parse(
                     path,
@@ -109,6 +108,34 @@ pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
     }
     crate::output::write_atomic_bytes(out, text.as_bytes())?;
     Ok(lines.len())
+}
+
+/// Whether `id` is a frame id `seqXX_YY/frame-NNNNNN` (any number of digits).
+pub(crate) fn is_frame_id(id: &str) -> bool {
+    let Some((seq, frame)) = id.split_once('/') else { return false };
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let seq_ok = seq.strip_prefix("seq").and_then(|r| r.split_once('_')).is_some_and(|(a, b)| digits(a) && digits(b));
+    seq_ok && frame.strip_prefix("frame-").is_some_and(digits)
+}
+
+/// The frame id of one line of `errors.txt` as `relocbench eval` writes it: exactly four fields
+/// separated by one space, a frame id `seqXX_YY/frame-NNNNNN`, then `Δt`, `Δθ` and DCRE as
+/// numbers (`nan` for an undefined DCRE). Otherwise why not, with the offending text quoted.
+pub(crate) fn errors_line_frame(line: &str) -> std::result::Result<&str, String> {
+    let fields: Vec<&str> = line.split(' ').collect();
+    let quoted = crate::dataset::poses::escaped;
+    if fields.len() != 4 {
+        return Err(format!("expected 4 fields `frame Δt Δθ DCRE`, found {}: {:?}", fields.len(), quoted(line)));
+    }
+    if !is_frame_id(fields[0]) {
+        return Err(format!("{:?} is not a frame id seqXX_YY/frame-NNNNNN", quoted(fields[0])));
+    }
+    for (name, v) in ["Δt", "Δθ", "DCRE"].iter().zip(&fields[1..]) {
+        if v.parse::<f64>().is_err() {
+            return Err(format!("{name} {:?} is not a number", quoted(v)));
+        }
+    }
+    Ok(fields[0])
 }
 
 #[cfg(test)]
@@ -170,6 +197,20 @@ mod tests {
         std::fs::write(&pb, "garbage\n").unwrap();
         let e = merge_errors(&[&pb], &out).unwrap_err().to_string();
         assert!(e.contains("b.txt:1"), "{e}");
+        // Lines with a space that are not errors lines: free text, a prediction line, a bad number.
+        for bad in [
+            "hello world",
+            "seq01_01/frame-000000 1 0 0 0 0 0 0",
+            "seq01_01/frame-000000 0.1 x 0.3",
+            "frame 0.1 0.2 0.3",
+            "seq01_01/frame-000000  0.1 0.2",
+        ] {
+            std::fs::write(&pb, format!("{bad}\n")).unwrap();
+            let e = merge_errors(&[&pb], &out).unwrap_err().to_string();
+            assert!(e.contains("b.txt:1") && e.contains("not an errors.txt line"), "{bad}: {e}");
+        }
+        // Control: a line as eval writes it is accepted.
+        assert_eq!(errors_line_frame("seq01_01/frame-000007 0.5 0.5 nan"), Ok("seq01_01/frame-000007"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
