@@ -1663,3 +1663,65 @@ fn merge_errors_refuses_lines_that_are_not_errors_lines() {
     r.assert_code(2, "merge --kind errors --data");
     r.assert_stderr(&["--data and --split are for --kind stats"], "says why");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Model readers read inside the dataset only
+// ---------------------------------------------------------------------------------------------
+
+/// `render --seq seq01_02 --frames 0` into `out`.
+fn render_frame0(c: &Case, out: &Path) -> Run {
+    let data = c.data();
+    relocbench(&["render", "--data", s(&data), "--seq", "seq01_02", "--frames", "0", "--out", s(out)])
+}
+
+/// The val model's MTL (as generated: `base()`'s copy) with its `map_Kd` line (line 7) naming
+/// `texture`.
+fn with_map_kd(c: &Case, texture: &str) -> PathBuf {
+    let rel = "seq01/seq01_02/mesh.refined.mtl";
+    let mtl = std::fs::read_to_string(base().join(rel)).unwrap();
+    assert_eq!(mtl.lines().nth(6), Some("map_Kd mesh.refined_0.png"), "the generator's MTL changed");
+    c.replace(rel, mtl.replace("map_Kd mesh.refined_0.png", &format!("map_Kd {texture}")))
+}
+
+/// A texture named by an absolute path outside the dataset, by `../../../` out of it, or through
+/// a symlink that leads out of it is refused (exit 2) naming the MTL, its line and the path; the
+/// unfixed binary read and rendered it. Controls: the dataset as generated renders, and a texture
+/// of another sequence's folder (inside the dataset root) is read.
+#[test]
+fn a_texture_outside_the_dataset_is_refused() {
+    let c = Case::new("conf-a");
+    render_frame0(&c, &c.out("ok")).assert_code(0, "control: render of the generated dataset");
+    let secret = c.out("secret.png");
+    std::fs::copy(c.at("seq01/seq01_02/mesh.refined_0.png"), &secret).unwrap();
+    for (name, texture) in [("absolute", s(&secret).to_string()), ("relative", "../../../secret.png".to_string())] {
+        let mtl = with_map_kd(&c, &texture);
+        let r = render_frame0(&c, &c.out(name));
+        r.assert_code(2, name);
+        r.assert_stderr(&[&format!("{}:7", s(&mtl)), "outside", "secret.png"], name);
+    }
+    // Inside the dataset root, in another sequence's folder: read.
+    with_map_kd(&c, "../seq01_01/mesh.refined_0.png");
+    render_frame0(&c, &c.out("sibling")).assert_code(0, "a texture elsewhere in the dataset");
+    // A symlink out of the dataset.
+    let mtl = with_map_kd(&c, "mesh.refined_0.png");
+    let tex = c.at("seq01/seq01_02/mesh.refined_0.png");
+    std::fs::remove_file(&tex).unwrap();
+    std::os::unix::fs::symlink(&secret, &tex).unwrap();
+    let r = render_frame0(&c, &c.out("symlink"));
+    r.assert_code(2, "a texture symlinked out of the dataset");
+    r.assert_stderr(&[&format!("{}:7", s(&mtl)), "outside", "secret.png"], "symlink");
+}
+
+/// `mtllib /etc/passwd` in the val model's OBJ is refused (exit 2) naming the OBJ, line 2 and the
+/// path, before the file is opened; the unfixed binary opened it.
+#[test]
+fn an_mtllib_outside_the_dataset_is_refused() {
+    let c = Case::new("conf-b");
+    let rel = "seq01/seq01_02/mesh.obj";
+    let obj = c.read_text(rel);
+    assert_eq!(obj.lines().nth(1), Some("mtllib mesh.refined.mtl"));
+    let path = c.replace(rel, obj.replacen("mtllib mesh.refined.mtl", "mtllib /etc/passwd", 1));
+    let r = render_frame0(&c, &c.out("out"));
+    r.assert_code(2, "mtllib /etc/passwd");
+    r.assert_stderr(&[&format!("{}:2", s(&path)), "/etc/passwd", "outside"], "names the OBJ, line and path");
+}

@@ -646,3 +646,28 @@ fn gpu_renders_loaded_obj_with_texture_and_label_ids() {
     let depth = img.depth.unwrap();
     assert!((depth.get(20, 20) - 2.0).abs() < 1e-5);
 }
+
+/// A glTF buffer URI that leads out of the model's folder (`../outside.bin`, an absolute path) is
+/// refused naming the glTF file, the URI's path and "outside"; control: the same buffer inside the
+/// folder loads.
+#[test]
+fn gltf_uris_outside_the_model_folder_are_refused() {
+    let dir = tmp("gltf-confined");
+    let model_dir = dir.join("model");
+    std::fs::create_dir_all(&model_dir).unwrap();
+    block_texture().save_png(model_dir.join("tex.png")).unwrap();
+    let (_, bin) = gltf_doc(None, None);
+    std::fs::write(model_dir.join("inside.bin"), &bin).unwrap();
+    std::fs::write(dir.join("outside.bin"), &bin).unwrap();
+    let (json, _) = gltf_doc(None, Some("inside.bin".into()));
+    write(&model_dir.join("ok.gltf"), &json);
+    check_gltf_model(&Model::load(model_dir.join("ok.gltf")).unwrap());
+    let outside = dir.join("outside.bin");
+    for uri in ["../outside.bin".to_string(), outside.display().to_string()] {
+        let (json, _) = gltf_doc(None, Some(uri.clone()));
+        let p = model_dir.join("bad.gltf");
+        write(&p, &json);
+        let e = Model::load(&p).unwrap_err().to_string();
+        assert!(e.contains("bad.gltf") && e.contains("outside.bin") && e.contains("outside"), "{uri}: {e}");
+    }
+}

@@ -127,6 +127,8 @@ pub struct Sequence {
 /// Where a sequence's model and semantics files were looked for and found (module docs).
 #[derive(Clone, Debug, Default, PartialEq)]
 struct SequenceFiles {
+    /// The dataset root: the model's files are read inside it only ([`Model::load_within`]).
+    root: PathBuf,
     /// The mesh file, when found.
     model: Option<PathBuf>,
     /// The folders looked in for the model, in order (up to the one that held it).
@@ -348,7 +350,8 @@ impl Dataset {
                 };
                 let semantics_places = Archive::Semantics.places(&root, &scene.name, name);
                 let (model, model_looked) = find_model(Archive::Models.places(&root, &scene.name, name));
-                let mut files = SequenceFiles { model, model_looked, ..SequenceFiles::default() };
+                let mut files =
+                    SequenceFiles { root: root.to_path_buf(), model, model_looked, ..SequenceFiles::default() };
                 let frames = if dir.is_dir() {
                     let listing = rio10::list_frames(name, split, &dir, &semantics_places, &mut problems)?;
                     files.semantics_looked = match listing.semantics {
@@ -568,7 +571,8 @@ impl Sequence {
     }
 
     /// Loads the sequence's model ([`Sequence::model_path`] with its texture and the `labels.ply`
-    /// beside it, see [`Model::load`]). Without a model, the error names every folder looked in.
+    /// beside it, see [`Model::load`]); the files it names are read inside the dataset root only
+    /// ([`Model::load_within`]). Without a model, the error names every folder looked in.
     pub fn load_model(&self) -> Result<Model> {
         let path = self.files.model.as_ref().ok_or_else(|| {
             Error::invalid(
@@ -580,7 +584,7 @@ impl Sequence {
                 ),
             )
         })?;
-        Model::load(path)
+        Model::load_within(path, &self.files.root).map(|(m, _)| m)
     }
 
     /// The sequence's instance list (`instances.txt` in the sequence's semantics folder: instance id

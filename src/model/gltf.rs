@@ -275,7 +275,7 @@ fn base64_decode(path: &Path, s: &str) -> Result<Vec<u8>> {
 
 /// The bytes a buffer or image URI points to: a `data:` URI, or a file relative to the glTF's
 /// folder that must be a regular file (no devices, no `file:` or other schemes).
-fn read_uri(path: &Path, uri: &str) -> Result<Vec<u8>> {
+fn read_uri(path: &Path, root: &Path, uri: &str) -> Result<Vec<u8>> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (_, data) = rest
             .split_once(";base64,")
@@ -287,6 +287,7 @@ fn read_uri(path: &Path, uri: &str) -> Result<Vec<u8>> {
     }
     let rel = percent_decode(path, uri)?;
     let file = path.parent().unwrap_or(Path::new(".")).join(&rel);
+    let file = crate::model::confine::confined(root, path, None, &file)?;
     if !file.is_file() {
         return Err(invalid(path, format!("URI \"{uri}\": {} is not a file", file.display())));
     }
@@ -328,6 +329,7 @@ fn decode_texture(path: &Path, what: &str, bytes: &[u8]) -> Result<ColorImage> {
 /// The encoded bytes of image `index`.
 fn image_bytes(
     path: &Path,
+    root: &Path,
     doc: &gltf::Document,
     buffers: &[gltf::buffer::Data],
     index: usize,
@@ -335,7 +337,7 @@ fn image_bytes(
     let img =
         doc.images().nth(index).ok_or_else(|| invalid(path, format!("image {index} does not exist")))?;
     match img.source() {
-        gltf::image::Source::Uri { uri, .. } => read_uri(path, uri),
+        gltf::image::Source::Uri { uri, .. } => read_uri(path, root, uri),
         gltf::image::Source::View { view, .. } => {
             let data = buffers.get(view.buffer().index()).map(|d| &d.0[..]).unwrap_or(&[]);
             let range = view.offset().checked_add(view.length()).map(|end| view.offset()..end);
@@ -355,11 +357,11 @@ fn image_bytes(
 /// only the used image is decoded, and its size is bounded before decoding. A panic inside the
 /// `gltf` crate (its validation indexes some arrays unchecked) becomes a parse error naming the
 /// file.
-pub(crate) fn load_gltf(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+pub(crate) fn load_gltf(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
     let data = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let mut local = Vec::new();
     let result =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_gltf_data(path, &data, &mut local)));
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_gltf_data(path, root, &data, &mut local)));
     for w in local {
         warn(warnings, w);
     }
@@ -376,7 +378,7 @@ pub(crate) fn load_gltf(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<
     }
 }
 
-fn load_gltf_data(path: &Path, data: &[u8], warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+fn load_gltf_data(path: &Path, root: &Path, data: &[u8], warnings: &mut Vec<LoadWarning>) -> Result<Model> {
     let gltf::Gltf { document: doc, mut blob } =
         gltf::Gltf::from_slice(data).map_err(|e| Error::parse(path, None, format!("bad glTF: {e}")))?;
     let mut buffers = Vec::new();
@@ -385,7 +387,7 @@ fn load_gltf_data(path: &Path, data: &[u8], warnings: &mut Vec<LoadWarning>) -> 
             gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
                 invalid(path, format!("buffer {} refers to a missing GLB BIN chunk", b.index()))
             })?,
-            gltf::buffer::Source::Uri(uri) => read_uri(path, uri)?,
+            gltf::buffer::Source::Uri(uri) => read_uri(path, root, uri)?,
         };
         if bytes.len() < b.length() {
             return Err(invalid(
@@ -420,7 +422,7 @@ fn load_gltf_data(path: &Path, data: &[u8], warnings: &mut Vec<LoadWarning>) -> 
     let mut model = walk.model;
     match walk.texture_image {
         Some(i) => {
-            let bytes = image_bytes(path, &doc, &buffers, i)?;
+            let bytes = image_bytes(path, root, &doc, &buffers, i)?;
             model.texture = Some(decode_texture(path, &format!("image {i}"), &bytes)?);
         }
         None => model.uvs = None,

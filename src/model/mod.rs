@@ -138,6 +138,7 @@ impl Model {
     }
 }
 
+mod confine;
 mod gltf;
 mod labels;
 mod obj;
@@ -213,14 +214,34 @@ impl Model {
     }
 
     /// [`Model::load`], also returning the warnings raised while loading (each was logged too).
+    ///
+    /// The files the model names (MTL, texture, glTF buffers and images, labels PLY) are read
+    /// only from inside the model's folder (canonical paths, symlinks resolved); one elsewhere is
+    /// an [`Error::Parse`] naming the file, line and path. [`Model::load_within`] widens that to a
+    /// dataset root.
     pub fn load_with_report(path: impl AsRef<std::path::Path>) -> Result<(Model, Vec<LoadWarning>)> {
         let path = path.as_ref();
+        Model::load_in(path, &confine::root_of(path, None)?)
+    }
+
+    /// [`Model::load_with_report`] for a model of a dataset: the files it names may lie anywhere
+    /// inside `root` (the dataset root), and nowhere else.
+    pub fn load_within(
+        path: impl AsRef<std::path::Path>,
+        root: impl AsRef<std::path::Path>,
+    ) -> Result<(Model, Vec<LoadWarning>)> {
+        let path = path.as_ref();
+        Model::load_in(path, &confine::root_of(path, Some(root.as_ref()))?)
+    }
+
+    /// Loads `path`, reading referenced files inside the canonical `root` only.
+    fn load_in(path: &std::path::Path, root: &std::path::Path) -> Result<(Model, Vec<LoadWarning>)> {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let mut warnings = Vec::new();
         let model = match ext.as_deref() {
-            Some("obj") => obj::load_obj_with_labels(path, &mut warnings)?,
+            Some("obj") => obj::load_obj_with_labels(path, root, &mut warnings)?,
             Some("ply") => ply::load_ply(path)?.into_model(),
-            Some("gltf") | Some("glb") => gltf::load_gltf(path, &mut warnings)?,
+            Some("gltf") | Some("glb") => gltf::load_gltf(path, root, &mut warnings)?,
             _ => {
                 return Err(Error::invalid(
                     path.display().to_string(),

@@ -27,6 +27,7 @@ use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
 use crate::image::ColorImage;
+use crate::model::confine::confined;
 use crate::model::labels::{join_labels_counted, LabelJoin};
 use crate::model::ply::load_ply;
 use crate::model::{warn, LoadWarning, Model};
@@ -43,12 +44,13 @@ pub(crate) struct ObjFile {
 
 /// Loads an OBJ and its labels PLY, if one sits beside it; a PLY without `objectId` and a join
 /// by nearest vertex are warnings.
-pub(crate) fn load_obj_with_labels(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
-    let ObjFile { mut model, position_count } = load_obj(path, warnings)?;
+pub(crate) fn load_obj_with_labels(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+    let ObjFile { mut model, position_count } = load_obj(path, root, warnings)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     for name in LABEL_FILES {
         let ply = dir.join(name);
         if ply.is_file() {
+            let ply = confined(root, path, None, &ply)?;
             let labels = load_ply(&ply)?;
             let join = join_labels_counted(&mut model, position_count, &labels);
             log::info!("{}: joined objectId from {} ({join:?})", path.display(), ply.display());
@@ -121,7 +123,14 @@ fn read_text(path: &Path) -> Result<String> {
 /// Loads the MTL at `mtl` (the error names it when it is missing). Only `newmtl NAME` and
 /// `map_Kd [options] FILE` are read (the file name is the last token after options); every other
 /// statement is ignored.
-fn load_mtl(obj: &Path, line: usize, mtl: &Path, out: &mut HashMap<String, Material>) -> Result<()> {
+fn load_mtl(
+    obj: &Path,
+    line: usize,
+    mtl: &Path,
+    root: &Path,
+    out: &mut HashMap<String, Material>,
+) -> Result<()> {
+    let mtl = &confined(root, obj, Some(line), mtl)?;
     if !mtl.is_file() {
         return Err(Error::parse(
             obj,
@@ -157,7 +166,7 @@ fn load_mtl(obj: &Path, line: usize, mtl: &Path, out: &mut HashMap<String, Mater
                 if file.is_empty() || file.starts_with('-') {
                     return Err(Error::parse(mtl, Some(n), "map_Kd without a file name"));
                 }
-                let texture = dir.join(file.replace('\\', "/"));
+                let texture = confined(root, mtl, Some(n), &dir.join(file.replace('\\', "/")))?;
                 out.insert(name.clone(), Material { texture: Some((texture, mtl.to_path_buf(), n)) });
             }
             _ => {}
@@ -167,7 +176,7 @@ fn load_mtl(obj: &Path, line: usize, mtl: &Path, out: &mut HashMap<String, Mater
 }
 
 /// Loads an OBJ with its MTL and texture (no labels).
-pub(crate) fn load_obj(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<ObjFile> {
+pub(crate) fn load_obj(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>) -> Result<ObjFile> {
     let text = read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut positions: Vec<Vec3> = Vec::new();
@@ -276,10 +285,10 @@ pub(crate) fn load_obj(path: &Path, warnings: &mut Vec<LoadWarning>) -> Result<O
                 // The rest of the line may name several files; a name with spaces is tried whole.
                 let whole = dir.join(rest.trim());
                 if whole.is_file() || !rest.trim().contains(' ') {
-                    load_mtl(path, line, &whole, &mut materials)?;
+                    load_mtl(path, line, &whole, root, &mut materials)?;
                 } else {
                     for name in rest.split_ascii_whitespace() {
-                        load_mtl(path, line, &dir.join(name), &mut materials)?;
+                        load_mtl(path, line, &dir.join(name), root, &mut materials)?;
                     }
                 }
             }
