@@ -1725,3 +1725,95 @@ fn an_mtllib_outside_the_dataset_is_refused() {
     r.assert_code(2, "mtllib /etc/passwd");
     r.assert_stderr(&[&format!("{}:2", s(&path)), "/etc/passwd", "outside"], "names the OBJ, line and path");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Finite but extreme values
+// ---------------------------------------------------------------------------------------------
+
+/// `(file, line)` of every text output under `dir` holding a `nan` or `inf`/`infinity` token.
+fn nonfinite_tokens(dir: &Path) -> Vec<String> {
+    let mut found = nan_tokens(dir);
+    for rel in files_under(dir) {
+        let ext = rel.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !["txt", "json", "csv", "md", "svg"].contains(&ext) {
+            continue;
+        }
+        let text = std::fs::read_to_string(dir.join(&rel)).unwrap_or_default();
+        for (i, line) in text.lines().enumerate() {
+            if line
+                .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                .any(|t| t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("infinity"))
+            {
+                found.push(format!("{}:{}: {line}", rel.display(), i + 1));
+            }
+        }
+    }
+    found
+}
+
+/// The val ground truth with every quaternion scaled by 1e160 (frame 0's by 1e-160 instead), and
+/// frame 1 moved to (1.7e308, 1.7e308, −1.7e308): every rotation is exact (Δθ 0 on the other
+/// frames, which score E_f 1 apart from frame 1), and no output holds `nan` or `inf`. The unfixed
+/// binary scored Δθ `nan` (norm overflow), counted 1e-160 as a zero quaternion and wrote Δt `nan`.
+#[test]
+fn extreme_quaternion_scales_and_translations_give_numbers() {
+    let c = Case::new("ext-a");
+    let gt = c.read_text("GT_RIO10.txt");
+    let mut n = 0;
+    let lines: String = pose_lines(&gt)
+        .map(|f| {
+            let k = if n == 0 { 1e-160 } else { 1e160 };
+            let q: Vec<String> = f[1..5].iter().map(|v| format!("{:e}", v.parse::<f64>().unwrap() * k)).collect();
+            let t = if n == 1 { vec!["1.7e308", "1.7e308", "-1.7e308"] } else { f[5..8].to_vec() };
+            n += 1;
+            format!("{} {} {}\n", f[0], q.join(" "), t.join(" "))
+        })
+        .collect();
+    assert!(n >= 3);
+    let p = c.file("extreme.txt", lines);
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "eval of extreme but finite values");
+    let errors = std::fs::read_to_string(out.join("extreme/errors.txt")).unwrap();
+    for (i, line) in errors.lines().enumerate() {
+        let f: Vec<&str> = line.split(' ').collect();
+        let rot: f64 = f[2].parse().unwrap();
+        if i == 1 {
+            let t: f64 = f[1].parse().unwrap();
+            assert!(t.is_finite() && t > 1e307, "frame 1: Δt {t}");
+        } else {
+            assert!(rot < 1e-3, "{line}: Δθ should be 0");
+        }
+    }
+    assert!(r.stderr.contains("1.000000e-160") || r.stderr.contains("e-160"), "the tiny norm is reported:\n{}", r.stderr);
+    let bad = nonfinite_tokens(&out);
+    assert!(bad.is_empty(), "non-finite tokens in outputs:\n{}", bad.join("\n"));
+    assert!((summary(&out, "extreme", "e_f_015") - (n as f64 - 1.0) / n as f64).abs() < 1e-9);
+}
+
+/// A stats file with GeometricChange 1e308 and −1e308 in two rows is refused (exit 2) naming the
+/// file, line and column; the unfixed binary drew `<circle cx="inf">` in change_correlation.svg.
+/// Control: the file as written is accepted (case 12's control).
+#[test]
+fn stats_values_beyond_any_measure_are_refused() {
+    let c = Case::new("ext-b");
+    let text = std::fs::read_to_string(base_stats()).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split('\t').collect();
+    let col = header.iter().position(|h| *h == "GeometricChange").unwrap();
+    let edited: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let mut f: Vec<String> = l.split('\t').map(str::to_string).collect();
+            if i == 1 || i == 2 {
+                f[col] = if i == 1 { "1e308".into() } else { "-1e308".into() };
+            }
+            f.join("\t") + "\n"
+        })
+        .collect();
+    let st = c.file("stats.txt", edited);
+    let p = c.perfect();
+    let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
+    r.assert_code(2, "eval --stats with ±1e308");
+    r.assert_stderr(&[&format!("{}:2", s(&st)), "GeometricChange", "beyond"], "names file, line, column");
+}

@@ -179,12 +179,13 @@ fn parse_pose_lines(
                             path,
                             Some(line_no),
                             format!(
-                                "frame {}: quaternion norm {norm:.6} is not 1 (tolerance {QUATERNION_NORM_TOLERANCE:e}); ground truth must be exact",
-                                parsed.id
+                                "frame {}: quaternion norm {} is not 1 (tolerance {QUATERNION_NORM_TOLERANCE:e}); ground truth must be exact",
+                                parsed.id,
+                                fmt_norm(norm)
                             ),
                         ));
                     }
-                    issues.non_unit_quaternions.push(issue(format!("quaternion norm {norm:.6}, normalised")));
+                    issues.non_unit_quaternions.push(issue(format!("quaternion norm {}, normalised", fmt_norm(norm))));
                 }
                 if let Some(why) = &parsed.no_prediction {
                     issues.no_prediction.push(issue(why.clone()));
@@ -221,6 +222,16 @@ fn parse_pose_lines(
         }
     }
     Ok(Predictions { method, path: path.to_path_buf(), poses, issues })
+}
+
+/// A quaternion norm for a message: six decimals from 1e-3 to 1e6, else in scientific notation
+/// (a norm of 1e-160 or 1e160 stays readable and never prints as `0.000000`).
+fn fmt_norm(norm: f64) -> String {
+    if (1e-3..1e6).contains(&norm) {
+        format!("{norm:.6}")
+    } else {
+        format!("{norm:.6e}")
+    }
 }
 
 /// At most this many characters of an input string are quoted in a message ([`escaped`]).
@@ -351,9 +362,11 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
             non_unit_norm: None,
         });
     }
+    // Normalised without overflow or underflow: scaled by the largest component first, so that
+    // components of 1e160 or 1e-160 give the same rotation as the unit quaternion.
     let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
-    let norm = q.length();
-    if norm.is_nan() || norm <= 1e-12 {
+    let largest = v[..4].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if largest == 0.0 {
         return Ok(ParsedLine {
             id,
             pose: None,
@@ -361,8 +374,12 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
             non_unit_norm: None,
         });
     }
+    let scaled = q / largest;
+    let scaled_norm = scaled.length();
+    // The norm itself, saturated at f64::MAX where it is beyond f64 (components near 1.8e308).
+    let norm = (largest * scaled_norm).min(f64::MAX);
     let non_unit_norm = ((norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE).then_some(norm);
-    let pose = Pose::from_quat_translation(q / norm, DVec3::new(v[4], v[5], v[6]));
+    let pose = Pose::from_quat_translation(scaled / scaled_norm, DVec3::new(v[4], v[5], v[6]));
     Ok(ParsedLine { id, pose: Some(pose), no_prediction: None, non_unit_norm })
 }
 
@@ -441,6 +458,31 @@ mod tests {
         // Only the first is off by more than 1e-3.
         assert_eq!(p.issues.non_unit_quaternions.len(), 1);
         assert_eq!(p.issues.non_unit_quaternions[0].line, 1);
+    }
+
+    #[test]
+    fn extreme_quaternion_scales_give_the_unit_rotation() {
+        // A unit quaternion (w, x, y, z), then the same times 1e160, 1e-160 and 1e308.
+        let (w, x, y, z) = (0.5f64, -0.5, 0.5, 0.5);
+        let unit = parse(&format!("seq01_02/frame-000000 {w} {x} {y} {z} 1 2 3\n")).unwrap();
+        let u = unit.poses["seq01_02/frame-000000"].unwrap().quat();
+        for k in [1e160, 1e-160, 1e308, 1e-300] {
+            let text = format!("seq01_02/frame-000000 {} {} {} {} 1 2 3\n", w * k, x * k, y * k, z * k);
+            let p = parse(&text).unwrap();
+            let q = p.poses["seq01_02/frame-000000"].unwrap_or_else(|| panic!("{k}: no pose")).quat();
+            assert!(q.is_finite() && (q.length() - 1.0).abs() < 1e-12, "{k}: {q:?}");
+            assert!((q.dot(u).abs() - 1.0).abs() < 1e-12, "{k}: {q:?} vs {u:?}");
+            let msg = &p.issues.non_unit_quaternions[0].message;
+            assert!(!msg.contains("inf") && !msg.contains("NaN") && !msg.contains("0.000000,"), "{k}: {msg}");
+        }
+        // Negative control: the plain norm of 1e160 components overflows, that of 1e-300 ones
+        // underflows to 0, and that of 1e-160 ones is below the 1e-12 "zero" cut once used.
+        assert!(!DQuat::from_xyzw(1e160, 1e160, 0.0, 0.0).length().is_finite());
+        assert_eq!(DQuat::from_xyzw(1e-300, 0.0, 0.0, 0.0).length(), 0.0);
+        assert!(DQuat::from_xyzw(1e-160, 0.0, 0.0, 0.0).length() < 1e-12);
+        // All zero stays "no prediction".
+        let p = parse("seq01_02/frame-000000 0 0 0 -0 1 2 3\n").unwrap();
+        assert!(p.poses["seq01_02/frame-000000"].is_none());
     }
 
     #[test]

@@ -749,18 +749,20 @@ fn score_frame(
 }
 
 /// `Δt`: `plain` (`‖t̂ − t‖`) unless it overflowed (a prediction ~1e308 m away), then the norm
-/// computed scaled, so that it stays finite whenever `t̂ − t` is.
+/// computed scaled; a distance beyond f64 (components near ±1.8e308, whose difference overflows)
+/// saturates at `f64::MAX`, so `Δt` is always a finite number.
 fn translation_error(gt: &Pose, pred: &Pose, plain: f64) -> f64 {
     if plain.is_finite() {
         return plain;
     }
-    let d = pred.center() - gt.center();
-    let m = d.abs().max_element();
-    if m.is_finite() && m > 0.0 {
-        m * (d / m).length()
-    } else {
-        f64::MAX
+    let (a, b) = (pred.center(), gt.center());
+    // Scaled before the difference, so that 1.7e308 − (−1.7e308) does not overflow.
+    let m = a.abs().max_element().max(b.abs().max_element());
+    if !(m.is_finite() && m > 0.0) {
+        return f64::MAX;
     }
+    let d = a / m - b / m;
+    (m * d.length()).min(f64::MAX)
 }
 
 /// The depth of a frame of a chunk: rendered, or decoded into `buf` (`decoded` = its size), or why

@@ -20,7 +20,8 @@
 //! - Undefined values (e.g. `ζ_s` of a frame where no pixel has an instance id in both renders) are
 //!   `f64::NAN` in memory and are **written as `nan`**. Reading accepts any spelling Rust's `f64`
 //!   parser accepts (`nan`, `NaN`, `-nan`, `inf`, `-Infinity`, …, case-insensitive) plus the tokens
-//!   `none`, `na` and `n/a` (case-insensitive) as NaN. An empty field is an error.
+//!   `none`, `na` and `n/a` (case-insensitive) as NaN. An empty field is an error, and so is a
+//!   finite value beyond ±1e15 (no measure comes near it; binning and plotting it would overflow).
 //! - Fields are separated by tabs; a file without a tab in its header is split on any whitespace
 //!   (frame ids contain no spaces). A trailing `\r` is ignored; blank lines are skipped. A last
 //!   line without a line break is read with a warning that the file may be cut.
@@ -60,6 +61,11 @@ pub struct StatsRow {
     /// `η`, minimum DCRE in pixels against the training poses (column `PoseNovelity`, sic).
     pub pose_novelty: f64,
 }
+
+/// The largest magnitude of a finite value a statistics file may hold: far above any measure
+/// (millimetres, pixels, m³, gray levels²), far below where sums and differences of two values
+/// overflow f64. `inf` (an η without training poses) and `nan` stay as they are.
+pub(crate) const MAX_STATS_VALUE: f64 = 1e15;
 
 /// The header names, in the order [`write_stats`] writes them.
 pub(crate) const STATS_COLUMNS: [&str; 8] =
@@ -201,6 +207,17 @@ pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
                     ),
                 )
             })?;
+            if slot.is_finite() && slot.abs() > MAX_STATS_VALUE {
+                return Err(Error::parse(
+                    path,
+                    Some(line_no),
+                    format!(
+                        "column {}: {token} is beyond ±{MAX_STATS_VALUE:e}, which no measure reaches (binning \
+                         and plotting it would overflow)",
+                        STATS_COLUMNS[c + 1]
+                    ),
+                ));
+            }
         }
         if let Some(first) = seen.insert(frame, line_no) {
             return Err(Error::parse(
@@ -278,6 +295,21 @@ pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn extreme_finite_values_are_refused_with_line_and_column() {
+        let text = format_stats(&[row("s/frame-0"), row("s/frame-1")]);
+        let p = Path::new("st.txt");
+        for v in ["1e308", "-1e308", "1.5e15"] {
+            let bad = text.replacen("\t3\t", &format!("\t{v}\t"), 1);
+            let e = parse_stats(p, &bad).unwrap_err().to_string();
+            assert!(e.contains("st.txt:2") && e.contains("GeometricChange") && e.contains("beyond"), "{v}: {e}");
+        }
+        // Controls: 1e15 itself, inf and nan are read.
+        for v in ["1e15", "inf", "-inf", "nan"] {
+            assert!(parse_stats(p, &text.replacen("\t3\t", &format!("\t{v}\t"), 1)).is_ok(), "{v}");
+        }
+    }
 
     #[test]
     fn undefined_spellings() {
