@@ -5,7 +5,10 @@
 //! malformed or unreadable input file (prediction file, dataset, statistics file), i.e. every
 //! library error for which `relocbench::Error::is_input` holds (`Parse`, `Invalid`, `Io`); 1 = an
 //! output that cannot be written (`Output`; every `--out` is checked before the work starts, so
-//! this comes first) or the GPU (`NoAdapter`, `Gpu`, `TooLarge`).
+//! this comes first), an output another run is writing, a non-empty `--out` folder no relocbench
+//! run wrote (without `--force`), or the GPU (`NoAdapter`, `Gpu`, `TooLarge`). An `--out` that is
+//! an input of the run, or overlaps `--data`, is a usage error (2). Output ownership:
+//! `src/cli/outputs.rs`.
 //!
 //! Every warning the library raises (`log::warn!`) is printed on stderr as `warning: …`, with or
 //! without `--quiet` (which hides progress bars and status lines only).
@@ -97,6 +100,10 @@ enum Command {
         /// Worst frames per method shown in `report.html`.
         #[arg(long, default_value_t = 5, value_name = "N")]
         report_worst: usize,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// Per-frame scene-change and difficulty statistics (RIO10 stats.txt) using the GPU measures.
     #[command(after_help = EXIT_CODES)]
@@ -156,6 +163,10 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// Render a model at the poses of a sequence (colour, 16-bit depth mm, 16-bit ids, previews).
     #[command(after_help = EXIT_CODES)]
@@ -175,6 +186,10 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// Generate a synthetic RIO10-layout dataset.
     #[command(after_help = EXIT_CODES)]
@@ -195,6 +210,10 @@ enum Command {
         /// not written, like a partial download.
         #[arg(long, value_delimiter = ',')]
         splits: Vec<String>,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -230,6 +249,7 @@ fn run() -> ExitCode {
             scan_ids,
             report,
             report_worst,
+            force,
         } => {
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
@@ -249,6 +269,7 @@ fn run() -> ExitCode {
                     stats,
                     scan_ids,
                     report: report.then_some(report_worst),
+                    force,
                 },
             )
             .map(|_| ())
@@ -262,17 +283,17 @@ fn run() -> ExitCode {
         Command::Sequence { data, predictions, window, out } => {
             cli::sequence::run(&ui, &data, &predictions, window, &out)
         }
-        Command::Demo { out } => cli::demo::run(&ui, &out),
-        Command::Render { data, seq, model, frames, out } => {
-            cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
+        Command::Demo { out, force } => cli::demo::run(&ui, &out, force),
+        Command::Render { data, seq, model, frames, out, force } => {
+            cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out, force)
         }
-        Command::Synth { out, seed, size, frames, splits } => {
+        Command::Synth { out, seed, size, frames, splits, force } => {
             let size = match size {
                 SizeArg::Small => relocbench::synth::SynthSize::Small,
                 SizeArg::Medium => relocbench::synth::SynthSize::Medium,
                 SizeArg::Full => relocbench::synth::SynthSize::Full,
             };
-            cli::synth::run(&ui, &out, seed, size, frames, &splits)
+            cli::synth::run(&ui, &out, seed, size, frames, &splits, force)
         }
     };
     match result {

@@ -1075,9 +1075,12 @@ impl Drop for Tmpfs {
 
 /// What is wrong with `out` after a failed run: every file left must be complete (byte-identical
 /// to the same file of a run that had room), and no other file may be left.
+/// A folder's ownership files (`.relocbench.lock`, `.relocbench-manifest`, whole by construction)
+/// are relocbench's own and not outputs.
 fn partial_files(out: &Path, reference: Option<&Path>) -> Vec<String> {
     let mut wrong = Vec::new();
-    for rel in files_under(out) {
+    let own = |p: &PathBuf| [".relocbench.lock", ".relocbench-manifest"].contains(&p.to_string_lossy().as_ref());
+    for rel in files_under(out).into_iter().filter(|p| !own(p)) {
         let got = std::fs::read(out.join(&rel)).unwrap();
         match reference.map(|r| std::fs::read(r.join(&rel))) {
             Some(Ok(want)) if got == want => {}
@@ -1816,4 +1819,183 @@ fn stats_values_beyond_any_measure_are_refused() {
     let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
     r.assert_code(2, "eval --stats with ±1e308");
     r.assert_stderr(&[&format!("{}:2", s(&st)), "GeometricChange", "beyond"], "names file, line, column");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output ownership: outputs are not inputs, a run owns its --out, one run per output
+// ---------------------------------------------------------------------------------------------
+
+/// An `--out` that is an input of the run or lies inside `--data` is refused (exit 2) and the
+/// input is left byte for byte: eval into the predictions' folder, render into a dataset
+/// sequence, stats onto the ground truth, sequence and merge onto their input. The unfixed binary
+/// overwrote each.
+#[test]
+fn an_output_that_is_an_input_is_refused() {
+    let c = Case::new("own-a");
+    let data = c.data();
+    let pr = c.out("pr");
+    std::fs::create_dir_all(&pr).unwrap();
+    let p = pr.join("problems.txt");
+    std::fs::write(&p, c.read_text("GT_RIO10.txt")).unwrap();
+    let before = |paths: &[PathBuf]| paths.iter().map(|p| std::fs::read(p).unwrap()).collect::<Vec<_>>();
+    let guarded = [
+        p.clone(),
+        c.at("GT_RIO10.txt"),
+        c.at("seq01/seq01_02/frame-000000.rendered.depth.png"),
+        c.at("seq01/seq01_02/frame-000000.instances.png"),
+    ];
+    let kept = before(&guarded);
+    let runs: Vec<(&str, Vec<&str>)> = vec![
+        ("eval into the predictions' folder", vec!["eval", "--data", s(&data), "--predictions", s(&p), "--out", s(&pr)]),
+        (
+            "render into a dataset sequence",
+            vec!["render", "--data", s(&data), "--seq", "seq01_02", "--model", "seq01_01", "--frames", "0", "--out"],
+        ),
+        ("stats onto the ground truth", vec!["stats", "--data", s(&data), "--out"]),
+        ("sequence onto its input", vec!["sequence", "--data", s(&data), "--predictions", s(&p), "--out", s(&p)]),
+        ("merge onto its input", vec!["merge", "--kind", "errors", s(&p), "--out", s(&p)]),
+    ];
+    let seq_dir = c.at("seq01/seq01_02");
+    let gt = c.at("GT_RIO10.txt");
+    for (what, mut args) in runs {
+        if what.starts_with("render") {
+            args.push(s(&seq_dir));
+        }
+        if what.starts_with("stats") {
+            args.push(s(&gt));
+        }
+        let r = relocbench(&args);
+        r.assert_code(2, what);
+        assert!(r.stderr.contains("--out"), "{what}: {}", r.stderr);
+    }
+    assert!(before(&guarded) == kept, "an input changed");
+}
+
+/// `synth --out ds --frames 8 --seed 3`, then `synth --out ds --frames 4 --seed 1`: `ds` holds
+/// exactly the files of a fresh `synth --frames 4 --seed 1`, byte for byte (the unfixed binary
+/// left frames 4–7 of the first dataset, which became ground truth). A second eval into one
+/// folder with fewer methods and no `--report` leaves none of the first run's method folders or
+/// `report.html`.
+#[test]
+fn a_reused_out_holds_only_the_last_runs_files() {
+    let c = Case::new("own-b");
+    let (ds, fresh) = (c.out("ds"), c.out("fresh"));
+    let synth_into = |out: &Path, frames: &str, seed: &str| {
+        relocbench(&["synth", "--out", s(out), "--size", "small", "--frames", frames, "--seed", seed])
+            .assert_code(0, "synth");
+    };
+    synth_into(&ds, "8", "3");
+    synth_into(&ds, "4", "1");
+    synth_into(&fresh, "4", "1");
+    let visible = |d: &Path| -> Vec<PathBuf> {
+        files_under(d).into_iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).collect()
+    };
+    assert_eq!(visible(&ds), visible(&fresh), "the reused folder holds other files");
+    for rel in visible(&fresh) {
+        assert!(std::fs::read(ds.join(&rel)).unwrap() == std::fs::read(fresh.join(&rel)).unwrap(), "{}", rel.display());
+    }
+    // eval: two methods with --report, then one without.
+    let gt = c.read_text("GT_RIO10.txt");
+    let (a, b) = (c.file("a.txt", &gt), c.file("b.txt", &gt));
+    let out = c.out("eval");
+    c.eval(&[&a, &b], &out, &["--report", "--report-worst", "1"]).assert_code(0, "eval a b --report");
+    assert!(out.join("b").is_dir() && out.join("report.html").is_file());
+    c.eval(&[&a], &out, &[]).assert_code(0, "eval a");
+    assert!(!out.join("b").exists() && !out.join("report.html").exists(), "{:?}", files_under(&out));
+    assert!(out.join("a/errors.txt").is_file() && out.join("summary.json").is_file());
+}
+
+/// A non-empty `--out` that no relocbench run wrote is refused (exit 1, naming `--force`) before
+/// any work, and nothing is written into it; `--force` empties it and the run succeeds.
+#[test]
+fn a_foreign_non_empty_out_is_refused_unless_forced() {
+    let c = Case::new("own-c");
+    let p = c.perfect();
+    let out = c.out("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(1, "eval into a foreign folder");
+    r.assert_stderr(&["--force", "notes.txt"], "says why and how");
+    assert_eq!(files_under(&out), vec![PathBuf::from("notes.txt")], "something was written");
+    c.eval(&[&p], &out, &["--force"]).assert_code(0, "eval --force");
+    assert!(!out.join("notes.txt").exists() && out.join("summary.json").is_file());
+}
+
+/// While another process holds an output's lock, a run on it is refused (exit 1, "another
+/// relocbench run"); once the lock is released it runs. Two concurrent `stats` runs writing
+/// different files of one folder both succeed (the docs/scale.md pattern). A run killed with
+/// SIGKILL leaves no lock that blocks the next run.
+#[test]
+fn one_run_per_output_and_a_killed_run_blocks_nothing() {
+    let c = Case::new("own-d");
+    let parts = c.out("parts");
+    std::fs::create_dir_all(&parts).unwrap();
+    let a = parts.join("a.txt");
+    let lock = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(parts.join(".a.txt.relocbench-lock")).unwrap();
+    lock.try_lock().unwrap();
+    let r = c.stats(&a, &[]);
+    r.assert_code(1, "stats while another run holds the output");
+    r.assert_stderr(&["another relocbench run"], "says so");
+    assert!(!a.exists());
+    drop(lock);
+    // Two runs into one folder, different files, at the same time.
+    let data = c.data();
+    let spawn = |out: &Path| {
+        Command::new(bin())
+            .args(["--quiet", "stats", "--data", s(&data), "--split", "val", "--out", s(out)])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (pa, pb) = (spawn(&a), spawn(&parts.join("b.txt")));
+    for (name, child) in [("a", pa), ("b", pb)] {
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(parts.join("b.txt")).unwrap());
+    // SIGKILL in the middle of an eval, then the same eval.
+    let p = c.perfect();
+    let out = c.out("killed");
+    let mut child = Command::new(bin())
+        .args(["--quiet", "eval", "--data", s(&data), "--predictions", s(&p), "--out", s(&out), "--report"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    c.eval(&[&p], &out, &["--report"]).assert_code(0, "eval after a killed eval");
+    assert!(out.join("report.html").is_file());
+}
+
+/// Output names are checked before the work: a prediction file `report.html.txt` with `--report`
+/// is renamed (`method-report.html`) and the report is written; a kept file `o/b` in the way of
+/// method `b` is refused before anything is written; a 251-character stem is refused (exit 2)
+/// before anything is written. The unfixed binary failed each after writing the other outputs.
+#[test]
+fn output_names_are_checked_before_the_work() {
+    let c = Case::new("own-e");
+    let gt = c.read_text("GT_RIO10.txt");
+    let r_html = c.file("report.html.txt", &gt);
+    let out = c.out("o1");
+    let r = c.eval(&[&r_html], &out, &["--report", "--report-worst", "1"]);
+    r.assert_code(0, "eval of report.html.txt --report");
+    assert!(out.join("report.html").is_file() && out.join("method-report.html/errors.txt").is_file());
+    // A kept file in the way: a user's file `b` added after a run into `o2`.
+    let (a, b) = (c.file("a.txt", &gt), c.file("b.txt", &gt));
+    let o2 = c.out("o2");
+    c.eval(&[&a], &o2, &[]).assert_code(0, "eval a");
+    std::fs::write(o2.join("b"), "mine").unwrap();
+    let r = c.eval(&[&a, &b], &o2, &[]);
+    r.assert_code(1, "eval a b with a file b in the way");
+    r.assert_stderr(&["in the way"], "names the clash");
+    assert_eq!(files_under(&o2).iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).count(), 1);
+    // A stem too long for a folder name after renaming.
+    let long = c.file(&format!("{}.txt", "m".repeat(251)), &gt);
+    let o3 = c.out("o3");
+    let r = c.eval(&[&long], &o3, &[]);
+    r.assert_code(2, "a 251-character stem");
+    r.assert_stderr(&["bytes"], "says the name is too long");
+    assert!(files_under(&o3).iter().all(|p| p.to_string_lossy().starts_with(".relocbench")));
 }

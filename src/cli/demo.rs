@@ -18,13 +18,15 @@ use relocbench::synth::{SynthConfig, SynthSize};
 
 use super::common::{check_out_dir, lib, writing, CliResult, Ui};
 use super::eval::EvalArgs;
+use super::outputs::Claims;
 
 /// The demo's fixed seed.
 const DEMO_SEED: u64 = 2020;
 
 /// `--out` is checked first (exit 1 before any work).
-pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
-    check_out_dir(out)?;
+pub(crate) fn run(ui: &Ui, out: &Path, force: bool) -> CliResult {
+    let mut claims = Claims::new(&[], None);
+    claims.folder(out, force, &[])?;
     let data_dir = out.join("data");
     let config = SynthConfig { seed: DEMO_SEED, size: SynthSize::Small, ..Default::default() };
     let (_, gpu) = super::synth::generate(ui, &data_dir, &config)?;
@@ -55,6 +57,7 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         stats: Some(stats.clone()),
         scan_ids: None,
         report: Some(5),
+        force: false,
     };
     println!("\nSingle-frame re-localization (val split):");
     super::eval::run(ui, &args)?;
@@ -72,5 +75,5 @@ pub(crate) fn run(ui: &Ui, out: &Path) -> CliResult {
         &EvalArgs { predictions: seq_files, out: out.join("eval-seq10"), report: None, ..args },
     )?;
     ui.note(format!("demo outputs in {}", out.display()));
-    Ok(())
+    claims.finish()
 }

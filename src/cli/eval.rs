@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, Report};
 
-use super::common::{check_out_dir, eprint_line, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::common::{eprint_line, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::outputs::Claims;
 use super::text::shown;
 
 /// Arguments of `eval`.
@@ -22,6 +23,8 @@ pub(crate) struct EvalArgs {
     pub(crate) scan_ids: Option<PathBuf>,
     /// `--report`: write `report.html` with this many worst frames per method (`--report-worst`).
     pub(crate) report: Option<usize>,
+    /// `--force`: empty a non-empty `--out` no relocbench run wrote.
+    pub(crate) force: bool,
 }
 
 /// Reads one prediction file per method ([`Predictions::read`]); the method names (file stems) must
@@ -48,7 +51,22 @@ fn read_predictions(paths: &[PathBuf], options: ParseOptions) -> CliResult<Vec<P
 /// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
 pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
     let selection = super::selection(&args.split)?;
-    check_out_dir(&args.out)?;
+    let mut inputs: Vec<&std::path::Path> = args.predictions.iter().map(PathBuf::as_path).collect();
+    inputs.extend(args.stats.as_deref());
+    inputs.extend(args.scan_ids.as_deref());
+    let mut claims = Claims::new(&inputs, Some(&args.data));
+    // The names the run writes at the top of --out: the methods' folders (file stems) and the
+    // report's files, checked (length, a kept file in the way) before any work.
+    let mut names: Vec<String> = args
+        .predictions
+        .iter()
+        .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .collect();
+    names.extend(["summary.txt", "summary.md", "summary.csv", "summary.json", "problems.txt"].map(String::from));
+    if args.report.is_some() {
+        names.push("report.html".into());
+    }
+    claims.folder(&args.out, args.force, &names)?;
     let mut data = super::open_dataset(&args.data)?;
     super::report_problems(ui, &data, &selection, false);
     if let Some(path) = &args.scan_ids {
@@ -107,6 +125,7 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         let path = lib(eval.write_html(&report, &preds, &written, &args.out, &options))?;
         ui.note(format!("wrote {} in {:.2} s", path.display(), started.elapsed().as_secs_f64()));
     }
+    claims.finish()?;
     Ok(report)
 }
 

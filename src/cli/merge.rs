@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use relocbench::stats::{merge_errors, merge_stats, write_stats};
 
-use super::common::{check_out_file, lib, CliResult, Failure, Ui};
+use super::common::{lib, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// What the inputs are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -35,7 +36,9 @@ pub(crate) fn run(
             "--data and --split are for --kind stats (errors.txt lines are merged in frame-id order)".into(),
         ));
     }
-    check_out_file(out)?;
+    let input_paths: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let mut claims = Claims::new(&input_paths, data);
+    claims.file(out)?;
     let written = match kind {
         MergeKind::Stats => {
             let order = match data {
@@ -58,7 +61,7 @@ pub(crate) fn run(
         MergeKind::Errors => lib(merge_errors(inputs, out))?,
     };
     ui.note(format!("merged {} file(s): wrote {written} rows to {}", inputs.len(), out.display()));
-    Ok(())
+    claims.finish()
 }
 
 /// The completeness check of `merge --kind stats --data --split`: every row of every input is a

@@ -4,6 +4,7 @@ pub(crate) mod common;
 pub(crate) mod demo;
 pub(crate) mod eval;
 pub(crate) mod merge;
+pub(crate) mod outputs;
 pub(crate) mod render;
 pub(crate) mod sequence;
 pub(crate) mod stats;

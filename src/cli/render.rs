@@ -7,7 +7,8 @@ use relocbench::dataset::FrameEntry;
 use relocbench::render::render_views;
 use relocbench::Gpu;
 
-use super::common::{check_out_dir, gpu_options, lib, CliResult, Failure, Ui};
+use super::common::{gpu_options, lib, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// `0,10,20` → indices; `all` → `None`.
 fn parse_frames(spec: &str) -> CliResult<Option<Vec<u32>>> {
@@ -32,9 +33,11 @@ pub(crate) fn run(
     model: Option<&str>,
     frames: &str,
     out: &Path,
+    force: bool,
 ) -> CliResult {
     let wanted = parse_frames(frames)?;
-    check_out_dir(out)?;
+    let mut claims = Claims::new(&[], Some(data));
+    claims.folder(out, force, &[])?;
     let data = super::open_dataset(data)?;
     let mut needed = vec![seq.to_string()];
     needed.extend(model.map(str::to_string));
@@ -73,5 +76,5 @@ pub(crate) fn run(
     ui.note(format!("rendering {} on {}", m.name, gpu.describe()));
     lib(render_views(&gpu, &m, &sequence.intrinsics, &poses, out, ui))?;
     ui.note(format!("wrote {} frame(s) to {}", poses.len(), out.display()));
-    Ok(())
+    claims.finish()
 }

@@ -7,14 +7,16 @@ use relocbench::analysis::dataset_sequence_predictions;
 use relocbench::dataset::{write_predictions, ParseOptions, Predictions};
 use relocbench::eval::Selection;
 
-use super::common::{check_out_file, lib, writing, CliResult, Failure, Ui};
+use super::common::{lib, writing, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// `--out` is checked first (exit 1 before any work).
 pub(crate) fn run(ui: &Ui, data: &Path, predictions: &Path, window: usize, out: &Path) -> CliResult {
     if window == 0 {
         return Err(Failure::Input("--window must be at least 1".into()));
     }
-    check_out_file(out)?;
+    let mut claims = Claims::new(&[predictions], Some(data));
+    claims.file(out)?;
     let data = super::open_dataset(data)?;
     let preds = lib(Predictions::read(predictions, ParseOptions::default()))?;
     // The sequences the predictions name are the ones read.
@@ -30,5 +32,5 @@ pub(crate) fn run(ui: &Ui, data: &Path, predictions: &Path, window: usize, out: 
         lines.len(),
         out.display()
     ));
-    Ok(())
+    claims.finish()
 }

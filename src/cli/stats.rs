@@ -7,12 +7,14 @@ use relocbench::measures::ApproxOptions;
 use relocbench::stats::{Statistics, StatsOptions};
 use relocbench::Gpu;
 
-use super::common::{check_out_file, gpu_options, lib, CliResult, Ui};
+use super::common::{gpu_options, lib, CliResult, Ui};
+use super::outputs::Claims;
 
 /// `--out` is checked first (exit 1 before any frame is read).
 pub(crate) fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bool) -> CliResult {
     let selection = super::selection(split)?;
-    check_out_file(out)?;
+    let mut claims = Claims::new(&[], Some(data));
+    claims.file(out)?;
     let data = super::open_dataset(data)?;
     // The statistics compare each sequence with its scene's reference scan.
     super::report_problems(ui, &data, &selection, true);
@@ -37,5 +39,5 @@ pub(crate) fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bo
         ui.warn(format!("PoseNovelity is approximate (see {})", note.display()));
     }
     ui.note(format!("wrote {} rows to {}", written.rows, out.display()));
-    Ok(())
+    claims.finish()
 }

@@ -7,6 +7,7 @@ use relocbench::eval::Progress;
 use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 
 use super::common::{check_out_dir, gpu_options, lib, writing, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// Checks `out`, generates the dataset with a progress bar, prints its summary line and returns
 /// the summary with the device it rendered on (for more work on the same device). Every failure
@@ -51,7 +52,10 @@ pub(crate) fn run(
     size: SynthSize,
     frames: Option<usize>,
     splits: &[String],
+    force: bool,
 ) -> CliResult {
+    let mut claims = Claims::new(&[], None);
+    claims.folder(out, force, &[])?;
     let splits = if splits.is_empty() {
         None
     } else {
@@ -64,5 +68,6 @@ pub(crate) fn run(
         Some(splits.iter().map(parse).collect::<CliResult<Vec<Split>>>()?)
     };
     let config = SynthConfig { seed, size, frames_per_sequence: frames, splits, ..Default::default() };
-    generate(ui, out, &config).map(|_| ())
+    generate(ui, out, &config)?;
+    claims.finish()
 }

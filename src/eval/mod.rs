@@ -639,7 +639,7 @@ impl<'a> Evaluation<'a> {
 }
 
 /// The report's own files and folders in `--out`, which a method's folder must not be or shadow.
-const RESERVED: [&str; 5] = ["summary", "cumulative", "problems", "filters", "change_correlation"];
+const RESERVED: [&str; 6] = ["summary", "cumulative", "problems", "filters", "change_correlation", "report"];
 
 /// The methods' names (their folders in `--out`): the file stems, except that a name that would
 /// escape `--out` or collide with the report's files (empty, `.`, `..`, a path separator, a
