@@ -180,11 +180,13 @@ fn usage_and_input_errors_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("seq42_01"));
     let out = s.dir.join("o2");
+    let not_a_dataset = s.dir.join("not-a-dataset");
+    std::fs::create_dir_all(&not_a_dataset).unwrap();
     let o = relocbench(&[
         "eval",
         "--quiet",
         "--data",
-        s.dir.to_str().unwrap(),
+        not_a_dataset.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--predictions",

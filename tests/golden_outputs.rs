@@ -33,7 +33,8 @@ fn files_under(root: &Path, dir: &Path, out: &mut Vec<PathBuf>) {
     for p in entries {
         if p.is_dir() {
             files_under(root, &p, out);
-        } else {
+        } else if !p.file_name().is_some_and(|n| n == ".relocbench-manifest" || n == ".relocbench.lock") {
+            // The folder's ownership files (src/cli/outputs.rs) are not outputs.
             out.push(p.strip_prefix(root).unwrap().to_path_buf());
         }
     }

@@ -374,12 +374,19 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
             non_unit_norm: None,
         });
     }
-    let scaled = q / largest;
-    let scaled_norm = scaled.length();
-    // The norm itself, saturated at f64::MAX where it is beyond f64 (components near 1.8e308).
-    let norm = (largest * scaled_norm).min(f64::MAX);
+    // In the ordinary range the plain division (so that results stay bit for bit those of the
+    // plain normalisation); outside it, the scaled one.
+    let plain = q.length();
+    let (unit, norm) = if plain.is_finite() && plain > 1e-150 {
+        (q / plain, plain)
+    } else {
+        let scaled = q / largest;
+        let scaled_norm = scaled.length();
+        // The norm itself, saturated at f64::MAX where it is beyond f64 (components near 1.8e308).
+        (scaled / scaled_norm, (largest * scaled_norm).min(f64::MAX))
+    };
     let non_unit_norm = ((norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE).then_some(norm);
-    let pose = Pose::from_quat_translation(scaled / scaled_norm, DVec3::new(v[4], v[5], v[6]));
+    let pose = Pose::from_quat_translation(unit, DVec3::new(v[4], v[5], v[6]));
     Ok(ParsedLine { id, pose: Some(pose), no_prediction: None, non_unit_norm })
 }
 
