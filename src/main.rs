@@ -219,11 +219,9 @@ enum Command {
 
 fn main() -> ExitCode {
     // First, while the process has one thread (before clap, the logger or any GPU work).
-    let runtime_dir = cli::common::set_runtime_dir();
+    cli::common::set_runtime_dir();
     cli::common::install_logger();
-    let code = run();
-    cli::common::remove_runtime_dir(runtime_dir);
-    code
+    run()
 }
 
 fn run() -> ExitCode {

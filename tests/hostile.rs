@@ -1999,3 +1999,37 @@ fn output_names_are_checked_before_the_work() {
     r.assert_stderr(&["bytes"], "says the name is too long");
     assert!(files_under(&o3).iter().all(|p| p.to_string_lossy().starts_with(".relocbench")));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Nothing written outside --out
+// ---------------------------------------------------------------------------------------------
+
+/// With `XDG_RUNTIME_DIR` unset, a GPU command prints no `XDG_RUNTIME_DIR` line, and neither a
+/// finished run nor one killed with SIGKILL right after start leaves a
+/// `relocbench-runtime-<pid>` folder in the temporary folder (the unfixed binary made one per run
+/// and removed it only on a normal exit).
+#[test]
+fn no_runtime_folder_is_left_behind_and_mesa_stays_quiet() {
+    let c = Case::new("rt-a");
+    let data = c.data();
+    let render = |out: &Path| {
+        Command::new(bin())
+            .args(["--quiet", "render", "--data", s(&data), "--seq", "seq01_02", "--frames", "0", "--out", s(out)])
+            .env_remove("XDG_RUNTIME_DIR")
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let leftover = |pid: u32| std::env::temp_dir().join(format!("relocbench-runtime-{pid}"));
+    let done = render(&c.out("r1"));
+    let pid = done.id();
+    let o = done.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("XDG_RUNTIME_DIR"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!leftover(pid).exists());
+    let mut killed = render(&c.out("r2"));
+    std::thread::sleep(std::time::Duration::from_millis(150));
+    killed.kill().unwrap();
+    killed.wait().unwrap();
+    assert!(!leftover(killed.id()).exists(), "{} left behind", leftover(killed.id()).display());
+}

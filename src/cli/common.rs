@@ -223,27 +223,17 @@ impl relocbench::eval::Progress for Ui {
     }
 }
 
-/// Points `XDG_RUNTIME_DIR` at a private folder when it is unset, so that Mesa's Vulkan loader
-/// does not print `XDG_RUNTIME_DIR is invalid or not set` (the library changes nothing
-/// process-wide). Must run first in `main`, while the process has one thread. Returns the folder
-/// made, for [`remove_runtime_dir`].
-pub(crate) fn set_runtime_dir() -> Option<std::path::PathBuf> {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|v| !v.is_empty()) {
-        return None;
-    }
-    let dir = std::env::temp_dir().join(format!("relocbench-runtime-{}", std::process::id()));
-    let mut builder = std::fs::DirBuilder::new();
-    #[cfg(unix)]
-    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
-    builder.create(&dir).ok()?;
-    // Single-threaded here: no other thread reads the environment.
-    std::env::set_var("XDG_RUNTIME_DIR", &dir);
-    Some(dir)
-}
-
-/// Removes the folder of [`set_runtime_dir`] (and whatever a driver left in it).
-pub(crate) fn remove_runtime_dir(dir: Option<std::path::PathBuf>) {
-    if let Some(d) = dir {
-        let _ = std::fs::remove_dir_all(d);
+/// Points `XDG_RUNTIME_DIR` at the system's temporary folder when it is unset or not absolute,
+/// so that the Vulkan loader's window-system probe (libwayland, through Mesa's device-select
+/// layer) does not print `XDG_RUNTIME_DIR is invalid or not set` on every GPU start: it only
+/// needs an absolute path and finds no display socket there. No folder is made, so nothing is left
+/// behind, whatever ends the process (SIGKILL included). The library changes nothing
+/// process-wide. Must run first in `main`, while the process has one thread.
+pub(crate) fn set_runtime_dir() {
+    let set = std::env::var_os("XDG_RUNTIME_DIR")
+        .is_some_and(|v| std::path::Path::new(&v).is_absolute());
+    if !set {
+        // Single-threaded here: no other thread reads the environment.
+        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
     }
 }
