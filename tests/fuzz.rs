@@ -87,6 +87,17 @@ mod adapter {
     pub fn stats(path: &Path) -> Result<()> {
         relocbench::stats::read_stats(path).map(drop)
     }
+
+    /// `merge --kind stats` of one file (its rows in order).
+    pub fn merge_stats(path: &Path) -> Result<()> {
+        relocbench::stats::merge_stats(&[path], None).map(drop)
+    }
+
+    /// `merge --kind errors` of one file, written beside it.
+    pub fn merge_errors(path: &Path) -> Result<()> {
+        let out = path.with_file_name("merged.txt");
+        relocbench::stats::merge_errors(&[path], &out).map(drop)
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -682,6 +693,22 @@ const TARGETS: &[Target] = &[
         fixtures: &[],
         call: |_, f| adapter::stats(f),
     },
+    Target {
+        name: "merge_stats",
+        seeds: &["stats.txt"],
+        file: "stats.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::merge_stats(f),
+    },
+    Target {
+        name: "merge_errors",
+        seeds: &["errors.txt"],
+        file: "errors.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::merge_errors(f),
+    },
 ];
 
 // ---------------------------------------------------------------------------------------------
@@ -1000,6 +1027,8 @@ targets!(
     glb,
     depth_png,
     stats_txt,
+    merge_stats,
+    merge_errors,
 );
 
 /// The harness itself: the allocation counter sees an allocation, a caught panic is reported with
