@@ -50,9 +50,8 @@ fn stats_round_trip_bit_exact() {
     write_stats(&path, &[a.clone(), b.clone()]).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     // RIO10's one header line first, no comment line.
-    assert!(text.starts_with(
-        "frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"
-    ));
+    assert!(text
+        .starts_with("frame\tNSSD\tNCCOEFF\tSemanticChange\tGeometricChange\tVoL\tContext\tPoseNovelity\n"));
     assert!(!text.contains('#'), "{text}");
     assert!(text.lines().nth(2).unwrap().contains("\tnan\tinf\t"), "{text}");
     let back = read_stats(&path).unwrap();

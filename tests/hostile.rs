@@ -1079,7 +1079,8 @@ impl Drop for Tmpfs {
 /// are relocbench's own and not outputs.
 fn partial_files(out: &Path, reference: Option<&Path>) -> Vec<String> {
     let mut wrong = Vec::new();
-    let own = |p: &PathBuf| [".relocbench.lock", ".relocbench-manifest"].contains(&p.to_string_lossy().as_ref());
+    let own =
+        |p: &PathBuf| [".relocbench.lock", ".relocbench-manifest"].contains(&p.to_string_lossy().as_ref());
     for rel in files_under(out).into_iter().filter(|p| !own(p)) {
         let got = std::fs::read(out.join(&rel)).unwrap();
         match reference.map(|r| std::fs::read(r.join(&rel))) {
@@ -1184,7 +1185,10 @@ fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String, want: &str) 
     let st = c.file("stats.txt", cut_text);
     let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
     r.assert_code(0, "eval --stats with a cut stats.txt");
-    r.assert_stderr(&[s(&st), "evaluated frames have no row", want], "names the stats file and what it lacks");
+    r.assert_stderr(
+        &[s(&st), "evaluated frames have no row", want],
+        "names the stats file and what it lacks",
+    );
     assert!(filters_frames(&c.out("out")) < rows, "Table 7 counts frames without a row");
 }
 
@@ -1445,7 +1449,8 @@ fn control_characters_in_names_are_escaped_on_stdout_and_stderr() {
     let c = Case::new("esc-a");
     let gt = c.read_text("GT_RIO10.txt");
     let lines: String = gt.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
-    let p = c.file(&format!("m{TERMINAL_ESCAPE}.txt"), format!("{lines}seq01_02/frame-999999 1 0 0 0 0 0 0\n"));
+    let p =
+        c.file(&format!("m{TERMINAL_ESCAPE}.txt"), format!("{lines}seq01_02/frame-999999 1 0 0 0 0 0 0\n"));
     let out = c.out("out");
     let data = c.data();
     // Without --quiet: the per-file note quotes the path too.
@@ -1461,7 +1466,10 @@ fn control_characters_in_names_are_escaped_on_stdout_and_stderr() {
             "{stream} holds a raw terminal control:\n{}",
             text.escape_debug()
         );
-        assert!(text.contains("m\\u{001b}]0;PWNED\\u{0007}"), "{stream} does not show the name escaped:\n{text}");
+        assert!(
+            text.contains("m\\u{001b}]0;PWNED\\u{0007}"),
+            "{stream} does not show the name escaped:\n{text}"
+        );
     }
     r.assert_stderr(&["unknown frame"], "the unknown frame is reported");
 }
@@ -1555,7 +1563,10 @@ fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
     let out = c.out("out");
     let r = c.eval(&[&p], &out, &["--stats", s(&st)]);
     r.assert_code(0, "eval --stats with an extra row");
-    r.assert_stderr(&[s(&st), "1 row(s) for frames that are not evaluated", "seq01_02/frame-000999"], "warned");
+    r.assert_stderr(
+        &[s(&st), "1 row(s) for frames that are not evaluated", "seq01_02/frame-000999"],
+        "warned",
+    );
     assert_eq!(filters_frames(&out), evaluated);
     let csv = std::fs::read_to_string(out.join("filters.csv")).unwrap();
     let no_filter = csv.lines().find(|l| l.starts_with("1,no filter,")).unwrap();
@@ -1653,7 +1664,14 @@ fn merge_errors_refuses_lines_that_are_not_errors_lines() {
     let text = std::fs::read_to_string(&errors).unwrap();
     for (name, bad) in [
         ("hello.txt", format!("{text}hello world\n")),
-        ("preds.txt", c.read_text("GT_RIO10.txt").lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect()),
+        (
+            "preds.txt",
+            c.read_text("GT_RIO10.txt")
+                .lines()
+                .filter(|l| !l.starts_with('#'))
+                .map(|l| format!("{l}\n"))
+                .collect(),
+        ),
         ("number.txt", format!("{text}seq01_02/frame-000100 0.1 x 0.3\n")),
     ] {
         let f = c.file(name, bad);
@@ -1696,7 +1714,9 @@ fn a_texture_outside_the_dataset_is_refused() {
     render_frame0(&c, &c.out("ok")).assert_code(0, "control: render of the generated dataset");
     let secret = c.out("secret.png");
     std::fs::copy(c.at("seq01/seq01_02/mesh.refined_0.png"), &secret).unwrap();
-    for (name, texture) in [("absolute", s(&secret).to_string()), ("relative", "../../../secret.png".to_string())] {
+    for (name, texture) in
+        [("absolute", s(&secret).to_string()), ("relative", "../../../secret.png".to_string())]
+    {
         let mtl = with_map_kd(&c, &texture);
         let r = render_frame0(&c, &c.out(name));
         r.assert_code(2, name);
@@ -1766,7 +1786,8 @@ fn extreme_quaternion_scales_and_translations_give_numbers() {
     let lines: String = pose_lines(&gt)
         .map(|f| {
             let k = if n == 0 { 1e-160 } else { 1e160 };
-            let q: Vec<String> = f[1..5].iter().map(|v| format!("{:e}", v.parse::<f64>().unwrap() * k)).collect();
+            let q: Vec<String> =
+                f[1..5].iter().map(|v| format!("{:e}", v.parse::<f64>().unwrap() * k)).collect();
             let t = if n == 1 { vec!["1.7e308", "1.7e308", "-1.7e308"] } else { f[5..8].to_vec() };
             n += 1;
             format!("{} {} {}\n", f[0], q.join(" "), t.join(" "))
@@ -1788,7 +1809,11 @@ fn extreme_quaternion_scales_and_translations_give_numbers() {
             assert!(rot < 1e-3, "{line}: Δθ should be 0");
         }
     }
-    assert!(r.stderr.contains("1.000000e-160") || r.stderr.contains("e-160"), "the tiny norm is reported:\n{}", r.stderr);
+    assert!(
+        r.stderr.contains("1.000000e-160") || r.stderr.contains("e-160"),
+        "the tiny norm is reported:\n{}",
+        r.stderr
+    );
     let bad = nonfinite_tokens(&out);
     assert!(bad.is_empty(), "non-finite tokens in outputs:\n{}", bad.join("\n"));
     assert!((summary(&out, "extreme", "e_f_015") - (n as f64 - 1.0) / n as f64).abs() < 1e-9);
@@ -1846,13 +1871,30 @@ fn an_output_that_is_an_input_is_refused() {
     ];
     let kept = before(&guarded);
     let runs: Vec<(&str, Vec<&str>)> = vec![
-        ("eval into the predictions' folder", vec!["eval", "--data", s(&data), "--predictions", s(&p), "--out", s(&pr)]),
+        (
+            "eval into the predictions' folder",
+            vec!["eval", "--data", s(&data), "--predictions", s(&p), "--out", s(&pr)],
+        ),
         (
             "render into a dataset sequence",
-            vec!["render", "--data", s(&data), "--seq", "seq01_02", "--model", "seq01_01", "--frames", "0", "--out"],
+            vec![
+                "render",
+                "--data",
+                s(&data),
+                "--seq",
+                "seq01_02",
+                "--model",
+                "seq01_01",
+                "--frames",
+                "0",
+                "--out",
+            ],
         ),
         ("stats onto the ground truth", vec!["stats", "--data", s(&data), "--out"]),
-        ("sequence onto its input", vec!["sequence", "--data", s(&data), "--predictions", s(&p), "--out", s(&p)]),
+        (
+            "sequence onto its input",
+            vec!["sequence", "--data", s(&data), "--predictions", s(&p), "--out", s(&p)],
+        ),
         ("merge onto its input", vec!["merge", "--kind", "errors", s(&p), "--out", s(&p)]),
     ];
     let seq_dir = c.at("seq01/seq01_02");
@@ -1892,7 +1934,11 @@ fn a_reused_out_holds_only_the_last_runs_files() {
     };
     assert_eq!(visible(&ds), visible(&fresh), "the reused folder holds other files");
     for rel in visible(&fresh) {
-        assert!(std::fs::read(ds.join(&rel)).unwrap() == std::fs::read(fresh.join(&rel)).unwrap(), "{}", rel.display());
+        assert!(
+            std::fs::read(ds.join(&rel)).unwrap() == std::fs::read(fresh.join(&rel)).unwrap(),
+            "{}",
+            rel.display()
+        );
     }
     // eval: two methods with --report, then one without.
     let gt = c.read_text("GT_RIO10.txt");
@@ -1932,7 +1978,12 @@ fn one_run_per_output_and_a_killed_run_blocks_nothing() {
     let parts = c.out("parts");
     std::fs::create_dir_all(&parts).unwrap();
     let a = parts.join("a.txt");
-    let lock = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(parts.join(".a.txt.relocbench-lock")).unwrap();
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(parts.join(".a.txt.relocbench-lock"))
+        .unwrap();
     lock.try_lock().unwrap();
     let r = c.stats(&a, &[]);
     r.assert_code(1, "stats while another run holds the output");
@@ -1990,7 +2041,10 @@ fn output_names_are_checked_before_the_work() {
     let r = c.eval(&[&a, &b], &o2, &[]);
     r.assert_code(1, "eval a b with a file b in the way");
     r.assert_stderr(&["in the way"], "names the clash");
-    assert_eq!(files_under(&o2).iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).count(), 1);
+    assert_eq!(
+        files_under(&o2).iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).count(),
+        1
+    );
     // A stem too long for a folder name after renaming.
     let long = c.file(&format!("{}.txt", "m".repeat(251)), &gt);
     let o3 = c.out("o3");
@@ -2014,7 +2068,18 @@ fn no_runtime_folder_is_left_behind_and_mesa_stays_quiet() {
     let data = c.data();
     let render = |out: &Path| {
         Command::new(bin())
-            .args(["--quiet", "render", "--data", s(&data), "--seq", "seq01_02", "--frames", "0", "--out", s(out)])
+            .args([
+                "--quiet",
+                "render",
+                "--data",
+                s(&data),
+                "--seq",
+                "seq01_02",
+                "--frames",
+                "0",
+                "--out",
+                s(out),
+            ])
             .env_remove("XDG_RUNTIME_DIR")
             .stderr(std::process::Stdio::piped())
             .spawn()
@@ -2025,7 +2090,11 @@ fn no_runtime_folder_is_left_behind_and_mesa_stays_quiet() {
     let pid = done.id();
     let o = done.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(!String::from_utf8_lossy(&o.stderr).contains("XDG_RUNTIME_DIR"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("XDG_RUNTIME_DIR"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(!leftover(pid).exists());
     let mut killed = render(&c.out("r2"));
     std::thread::sleep(std::time::Duration::from_millis(150));

@@ -230,8 +230,7 @@ impl relocbench::eval::Progress for Ui {
 /// behind, whatever ends the process (SIGKILL included). The library changes nothing
 /// process-wide. Must run first in `main`, while the process has one thread.
 pub(crate) fn set_runtime_dir() {
-    let set = std::env::var_os("XDG_RUNTIME_DIR")
-        .is_some_and(|v| std::path::Path::new(&v).is_absolute());
+    let set = std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|v| std::path::Path::new(&v).is_absolute());
     if !set {
         // Single-threaded here: no other thread reads the environment.
         std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());

@@ -62,7 +62,9 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         .iter()
         .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
         .collect();
-    names.extend(["summary.txt", "summary.md", "summary.csv", "summary.json", "problems.txt"].map(String::from));
+    names.extend(
+        ["summary.txt", "summary.md", "summary.csv", "summary.json", "problems.txt"].map(String::from),
+    );
     if args.report.is_some() {
         names.push("report.html".into());
     }

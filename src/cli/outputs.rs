@@ -122,8 +122,7 @@ fn remove_empty_dirs(dir: &Path) {
 /// A manifest entry as a safe relative path (no `..`, not absolute), or None.
 fn safe_rel(entry: &str) -> Option<PathBuf> {
     let p = PathBuf::from(entry);
-    let ok = !entry.is_empty()
-        && p.components().all(|c| matches!(c, std::path::Component::Normal(_)));
+    let ok = !entry.is_empty() && p.components().all(|c| matches!(c, std::path::Component::Normal(_)));
     ok.then_some(p)
 }
 
@@ -257,7 +256,9 @@ impl Claims {
         remove_empty_dirs(out);
         let kept = files_under(out);
         for n in names {
-            if let Some(k) = kept.iter().find(|k| k.components().next().is_some_and(|c| c.as_os_str() == n.as_str())) {
+            if let Some(k) =
+                kept.iter().find(|k| k.components().next().is_some_and(|c| c.as_os_str() == n.as_str()))
+            {
                 return Err(Failure::Runtime(format!(
                     "--out {}: the run writes {n}, and {} (not written by relocbench) is in the way",
                     out.display(),

@@ -350,8 +350,12 @@ impl Dataset {
                 };
                 let semantics_places = Archive::Semantics.places(&root, &scene.name, name);
                 let (model, model_looked) = find_model(Archive::Models.places(&root, &scene.name, name));
-                let mut files =
-                    SequenceFiles { root: root.to_path_buf(), model, model_looked, ..SequenceFiles::default() };
+                let mut files = SequenceFiles {
+                    root: root.to_path_buf(),
+                    model,
+                    model_looked,
+                    ..SequenceFiles::default()
+                };
                 let frames = if dir.is_dir() {
                     let listing = rio10::list_frames(name, split, &dir, &semantics_places, &mut problems)?;
                     files.semantics_looked = match listing.semantics {

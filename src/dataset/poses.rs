@@ -185,7 +185,9 @@ fn parse_pose_lines(
                             ),
                         ));
                     }
-                    issues.non_unit_quaternions.push(issue(format!("quaternion norm {}, normalised", fmt_norm(norm))));
+                    issues
+                        .non_unit_quaternions
+                        .push(issue(format!("quaternion norm {}, normalised", fmt_norm(norm))));
                 }
                 if let Some(why) = &parsed.no_prediction {
                     issues.no_prediction.push(issue(why.clone()));

@@ -24,18 +24,18 @@ impl Selection {
             Selection::Sequences(names) => {
                 let mut seen = std::collections::HashSet::new();
                 names
-                .iter()
-                .filter(|n| seen.insert(n.as_str()))
-                .map(|n| {
-                    data.sequence(n).ok_or_else(|| {
-                        let known: Vec<&str> = data.sequences().iter().map(|s| s.name.as_str()).collect();
-                        Error::invalid(
-                            format!("sequence {n}"),
-                            format!("not in the dataset (known: {})", known.join(", ")),
-                        )
+                    .iter()
+                    .filter(|n| seen.insert(n.as_str()))
+                    .map(|n| {
+                        data.sequence(n).ok_or_else(|| {
+                            let known: Vec<&str> = data.sequences().iter().map(|s| s.name.as_str()).collect();
+                            Error::invalid(
+                                format!("sequence {n}"),
+                                format!("not in the dataset (known: {})", known.join(", ")),
+                            )
+                        })
                     })
-                })
-                .collect()
+                    .collect()
             }
         }
     }

@@ -887,7 +887,8 @@ fn page(
         "methods": report.methods.iter().map(|m| m.summary.method.clone()).collect::<Vec<_>>(),
         "seqs": seqs,
     });
-    let _ = writeln!(h, "<script type=\"application/json\" id=\"frames\">{}</script>", json_data_block(&data));
+    let _ =
+        writeln!(h, "<script type=\"application/json\" id=\"frames\">{}</script>", json_data_block(&data));
     let _ = writeln!(h, "<script>{SCRIPT}</script>\n</body></html>");
     Ok(h)
 }
@@ -915,7 +916,8 @@ mod tests {
     #[test]
     fn csp_allows_exactly_the_page_script() {
         let c = csp();
-        let script_src = c.split(';').map(str::trim).find(|d| d.starts_with("script-src")).expect("script-src");
+        let script_src =
+            c.split(';').map(str::trim).find(|d| d.starts_with("script-src")).expect("script-src");
         assert!(!script_src.contains("unsafe"), "{c}");
         let hash = base64(&super::super::sha256::sha256(SCRIPT.as_bytes()));
         assert!(c.ends_with(&format!("script-src 'sha256-{hash}'")), "{c}");

@@ -29,9 +29,9 @@
 mod dataset;
 mod depth;
 mod html;
-mod sha256;
 mod outputs;
 mod report;
+mod sha256;
 mod summary;
 
 use std::collections::{BTreeMap, HashMap};

@@ -360,8 +360,9 @@ fn image_bytes(
 pub(crate) fn load_gltf(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
     let data = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let mut local = Vec::new();
-    let result =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_gltf_data(path, root, &data, &mut local)));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        load_gltf_data(path, root, &data, &mut local)
+    }));
     for w in local {
         warn(warnings, w);
     }

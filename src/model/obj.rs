@@ -44,7 +44,11 @@ pub(crate) struct ObjFile {
 
 /// Loads an OBJ and its labels PLY, if one sits beside it; a PLY without `objectId` and a join
 /// by nearest vertex are warnings.
-pub(crate) fn load_obj_with_labels(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>) -> Result<Model> {
+pub(crate) fn load_obj_with_labels(
+    path: &Path,
+    root: &Path,
+    warnings: &mut Vec<LoadWarning>,
+) -> Result<Model> {
     let ObjFile { mut model, position_count } = load_obj(path, root, warnings)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     for name in LABEL_FILES {

@@ -303,7 +303,10 @@ mod tests {
         for v in ["1e308", "-1e308", "1.5e15"] {
             let bad = text.replacen("\t3\t", &format!("\t{v}\t"), 1);
             let e = parse_stats(p, &bad).unwrap_err().to_string();
-            assert!(e.contains("st.txt:2") && e.contains("GeometricChange") && e.contains("beyond"), "{v}: {e}");
+            assert!(
+                e.contains("st.txt:2") && e.contains("GeometricChange") && e.contains("beyond"),
+                "{v}: {e}"
+            );
         }
         // Controls: 1e15 itself, inf and nan are read.
         for v in ["1e15", "inf", "-inf", "nan"] {
@@ -363,7 +366,8 @@ mod tests {
             header.iter().position(|h| *h == name).ok_or(format!("ValueError: {name:?} is not in list"))
         };
         let frame_i = index("frame")?;
-        let cols: Vec<usize> = STATS_COLUMNS[1..].iter().map(|c| index(c)).collect::<std::result::Result<_, _>>()?;
+        let cols: Vec<usize> =
+            STATS_COLUMNS[1..].iter().map(|c| index(c)).collect::<std::result::Result<_, _>>()?;
         let mut rows = Vec::new();
         for line in lines {
             let values: Vec<&str> = line.split_whitespace().collect();
@@ -371,7 +375,9 @@ mod tests {
             let mut v = Vec::new();
             for &i in &cols {
                 let t = get(i)?;
-                v.push(t.parse::<f64>().map_err(|_| format!("ValueError: could not convert {t:?} to float"))?);
+                v.push(
+                    t.parse::<f64>().map_err(|_| format!("ValueError: could not convert {t:?} to float"))?,
+                );
             }
             rows.push((get(frame_i)?.to_string(), v));
         }
@@ -388,7 +394,8 @@ mod tests {
         assert_eq!(read.len(), 2);
         for (r, (frame, v)) in rows.iter().zip(&read) {
             assert_eq!(&r.frame, frame);
-            let want = [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty];
+            let want =
+                [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty];
             for (a, b) in want.iter().zip(v) {
                 assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{a} vs {b}");
             }

@@ -114,7 +114,8 @@ pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
 pub(crate) fn is_frame_id(id: &str) -> bool {
     let Some((seq, frame)) = id.split_once('/') else { return false };
     let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
-    let seq_ok = seq.strip_prefix("seq").and_then(|r| r.split_once('_')).is_some_and(|(a, b)| digits(a) && digits(b));
+    let seq_ok =
+        seq.strip_prefix("seq").and_then(|r| r.split_once('_')).is_some_and(|(a, b)| digits(a) && digits(b));
     seq_ok && frame.strip_prefix("frame-").is_some_and(digits)
 }
 
@@ -125,7 +126,11 @@ pub(crate) fn errors_line_frame(line: &str) -> std::result::Result<&str, String>
     let fields: Vec<&str> = line.split(' ').collect();
     let quoted = crate::dataset::poses::escaped;
     if fields.len() != 4 {
-        return Err(format!("expected 4 fields `frame Δt Δθ DCRE`, found {}: {:?}", fields.len(), quoted(line)));
+        return Err(format!(
+            "expected 4 fields `frame Δt Δθ DCRE`, found {}: {:?}",
+            fields.len(),
+            quoted(line)
+        ));
     }
     if !is_frame_id(fields[0]) {
         return Err(format!("{:?} is not a frame id seqXX_YY/frame-NNNNNN", quoted(fields[0])));
