@@ -1568,6 +1568,14 @@ fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
         "warned",
     );
     assert_eq!(filters_frames(&out), evaluated);
+    // Reported like unknown prediction frames: in problems.txt and summary.json.
+    for name in ["problems.txt", "summary.json"] {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        assert!(
+            text.contains("left out of Table 7") && text.contains("seq01_02/frame-000999"),
+            "{name}:\n{text}"
+        );
+    }
     let csv = std::fs::read_to_string(out.join("filters.csv")).unwrap();
     let no_filter = csv.lines().find(|l| l.starts_with("1,no filter,")).unwrap();
     assert_eq!(no_filter.rsplit(',').next().unwrap(), "1", "{csv}");

@@ -92,7 +92,7 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         return Err(Failure::Input("the selection has no ground-truth frames".into()));
     }
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
-    let report = lib(eval.run(&preds, ui))?;
+    let mut report = lib(eval.run(&preds, ui))?;
     ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
     print!("{}", shown(&report.table_text()));
     let problems = report.problems_text();
@@ -102,7 +102,7 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
         }
     }
     let stats = match (&args.stats, stats) {
-        (Some(path), Some(rows)) => Some(evaluated_rows(ui, path, rows, &eval)),
+        (Some(path), Some(rows)) => Some(evaluated_rows(ui, path, rows, &eval, &mut report)),
         _ => None,
     };
     let written = lib(report.write_to(&args.out, stats.as_deref()))?;
@@ -133,16 +133,26 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Report> {
 
 /// The rows of a statistics file for the frames the evaluation scores: rows of other frames (of a
 /// larger dataset, another split, a frame without ground truth) are left out, and evaluated frames
-/// without a row are counted; each is reported on stderr, naming the file. Table 7 and Fig. 7 are
-/// computed on the kept rows only, so their fractions are of evaluated frames.
+/// without a row are counted; both are warned about on stderr (naming the file) and listed in the
+/// report's dataset problems (`problems.txt`, `summary.json`). Table 7 and Fig. 7 are computed on
+/// the kept rows only, so their fractions are of evaluated frames.
 fn evaluated_rows(
     ui: &Ui,
     path: &std::path::Path,
     rows: Vec<relocbench::stats::StatsRow>,
     eval: &Evaluation<'_>,
+    report: &mut Report,
 ) -> Vec<relocbench::stats::StatsRow> {
     let ids: std::collections::HashSet<&str> = eval.frames().iter().map(|f| f.id.as_str()).collect();
     let (kept, other): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| ids.contains(r.frame.as_str()));
+    let problems = &mut report.dataset_problems;
+    for r in &other {
+        problems.stats_rows_left_out.push(|| format!("{}: {}", path.display(), r.frame));
+    }
+    let with_row: std::collections::HashSet<&str> = kept.iter().map(|r| r.frame.as_str()).collect();
+    for f in eval.frames().iter().filter(|f| !with_row.contains(f.id.as_str())) {
+        problems.frames_without_stats.push(|| format!("{}: {}", path.display(), f.id));
+    }
     if !other.is_empty() {
         let first: Vec<&str> = other.iter().take(3).map(|r| r.frame.as_str()).collect();
         ui.warn(format!(

@@ -23,8 +23,8 @@ pub struct ProblemList {
 }
 
 impl ProblemList {
-    /// Records one occurrence.
-    pub(crate) fn push(&mut self, example: impl FnOnce() -> String) {
+    /// Records one occurrence; `example` is called for the first few only.
+    pub fn push(&mut self, example: impl FnOnce() -> String) {
         self.count += 1;
         if self.examples.len() < LISTED_EXAMPLES {
             self.examples.push(example());
@@ -113,6 +113,12 @@ pub struct DatasetProblems {
     /// with the report's files, or repeat another method's name) and were renamed; examples are
     /// `file: method name "..": …; written as "method-.."`.
     pub renamed_methods: ProblemList,
+    /// Rows of the statistics file (`eval --stats`) for frames that are not evaluated
+    /// ground-truth frames, left out of Table 7 and Fig. 7; examples are `file: frame`.
+    pub stats_rows_left_out: ProblemList,
+    /// Evaluated frames without a row in the statistics file (not in Table 7 and Fig. 7);
+    /// examples are `file: frame`.
+    pub frames_without_stats: ProblemList,
 }
 
 impl DatasetProblems {
@@ -138,6 +144,20 @@ impl DatasetProblems {
                 "{} method(s) renamed (first: {})",
                 self.renamed_methods.count,
                 self.renamed_methods.examples.join("; ")
+            ));
+        }
+        if self.stats_rows_left_out.count > 0 {
+            out.push(format!(
+                "{} statistics row(s) for frames that are not evaluated, left out of Table 7 (first: {})",
+                self.stats_rows_left_out.count,
+                self.stats_rows_left_out.examples.join("; ")
+            ));
+        }
+        if self.frames_without_stats.count > 0 {
+            out.push(format!(
+                "{} evaluated frame(s) without a statistics row, not in Table 7 (first: {})",
+                self.frames_without_stats.count,
+                self.frames_without_stats.examples.join("; ")
             ));
         }
         out
