@@ -1,11 +1,12 @@
-//! Hostile input and faults fed through the `relocbench` binary (issue 10, cases 1–15): each test
-//! takes a tiny generated dataset (`synth --size small --frames 3`), breaks one thing, and asserts
-//! the located error, the right number, or the warning reaching stderr.
+//! Hostile input and faults fed through the `relocbench` binary (cases 1–15: malformed files and
+//! images, then output ownership, injection, quoting, extreme values and the statistics format):
+//! each test takes a tiny generated dataset (`synth --size small --frames 3`), breaks one thing,
+//! and asserts the located error, the right number, or the warning reaching stderr.
 //!
 //! Everything goes through the command line (whose arguments are stable) and nothing through the
 //! library API. The dataset is generated once per test binary run; each test works on its own
 //! hard-linked copy, and replaces a file by unlinking it first, so the shared copy never changes.
-//! `tests/hostile_data/README.md` records what each test gets from the binary as it is today.
+//! `tests/hostile_data/README.md` lists each test, what it asserts, and what the unfixed binary did.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
