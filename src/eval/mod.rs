@@ -33,6 +33,8 @@ mod from_dataset;
 mod html;
 mod outputs;
 mod report;
+#[cfg(feature = "plot")]
+mod sha256;
 mod summary;
 
 use std::collections::{BTreeMap, HashMap};
@@ -364,8 +366,9 @@ impl<'a> Evaluation<'a> {
                         Some(&i) => poses[i] = *pose,
                         None => problems.unknown_frames.push(|| {
                             format!(
-                                "{}: {id}: not a ground-truth frame of the selection",
-                                pred.path.display()
+                                "{}: {}: not a ground-truth frame of the selection",
+                                pred.path.display(),
+                                crate::dataset::poses::escaped(id)
                             )
                         }),
                     }
@@ -373,7 +376,10 @@ impl<'a> Evaluation<'a> {
                 let list = |issues: &[LineIssue]| {
                     let mut l = ProblemList::default();
                     for i in issues {
-                        l.push(|| format!("{}:{}: {}: {}", pred.path.display(), i.line, i.frame, i.message));
+                        l.push(|| {
+                            let frame = crate::dataset::poses::escaped(&i.frame);
+                            format!("{}:{}: {frame}: {}", pred.path.display(), i.line, i.message)
+                        });
                     }
                     l
                 };
@@ -625,7 +631,7 @@ impl<'a> Evaluation<'a> {
 }
 
 /// The report's own files and folders in `--out`, which a method's folder must not be or shadow.
-const RESERVED: [&str; 5] = ["summary", "cumulative", "problems", "filters", "change_correlation"];
+const RESERVED: [&str; 6] = ["summary", "cumulative", "problems", "filters", "change_correlation", "report"];
 
 /// The methods' names (their folders in `--out`): the file stems, except that a name that would
 /// escape `--out` or collide with the report's files (empty, `.`, `..`, a path separator, a
@@ -735,18 +741,20 @@ fn score_frame(
 }
 
 /// `Δt`: `plain` (`‖t̂ − t‖`) unless it overflowed (a prediction ~1e308 m away), then the norm
-/// computed scaled, so that it stays finite whenever `t̂ − t` is.
+/// computed scaled; a distance beyond f64 (components near ±1.8e308, whose difference overflows)
+/// saturates at `f64::MAX`, so `Δt` is always a finite number.
 fn translation_error(gt: &Pose, pred: &Pose, plain: f64) -> f64 {
     if plain.is_finite() {
         return plain;
     }
-    let d = pred.center() - gt.center();
-    let m = d.abs().max_element();
-    if m.is_finite() && m > 0.0 {
-        m * (d / m).length()
-    } else {
-        f64::MAX
+    let (a, b) = (pred.center(), gt.center());
+    // Scaled before the difference, so that 1.7e308 − (−1.7e308) does not overflow.
+    let m = a.abs().max_element().max(b.abs().max_element());
+    if !(m.is_finite() && m > 0.0) {
+        return f64::MAX;
     }
+    let d = a / m - b / m;
+    (m * d.length()).min(f64::MAX)
 }
 
 /// The depth of a frame of a chunk: rendered, or decoded into `buf` (`decoded` = its size), or why

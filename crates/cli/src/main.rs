@@ -5,7 +5,10 @@
 //! malformed or unreadable input file (prediction file, dataset, statistics file), i.e. every
 //! library error for which `relocbench::Error::is_input` holds (`Parse`, `Invalid`, `Io`); 1 = an
 //! output that cannot be written (`Output`; every `--out` is checked before the work starts, so
-//! this comes first) or the GPU (`NoAdapter`, `Gpu`, `TooLarge`).
+//! this comes first), an output another run is writing, a non-empty `--out` folder no relocbench
+//! run wrote (without `--force`), or the GPU (`NoAdapter`, `Gpu`, `TooLarge`). An `--out` that is
+//! an input of the run, or overlaps `--data`, is a usage error (2). Output ownership:
+//! `src/cli/outputs.rs`.
 //!
 //! Every warning the library raises (`log::warn!`) is printed on stderr as `warning: …`, with or
 //! without `--quiet` (which hides progress bars and status lines only).
@@ -155,6 +158,10 @@ enum Command {
         /// Worst frames per method shown in `report.html`.
         #[arg(long, default_value_t = 5, value_name = "N")]
         report_worst: usize,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// Convert a pose file between formats (each with its own convention, docs/protocols.md).
     #[command(after_help = EXIT_CODES)]
@@ -235,6 +242,10 @@ enum Command {
         /// Output folder for the two prediction files.
         #[arg(long)]
         out: PathBuf,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// The embedded demo: synthetic dataset, simulated methods, stats, evaluation, plots.
     #[command(after_help = EXIT_CODES)]
@@ -242,6 +253,10 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// Render a model at the poses of a sequence (colour, 16-bit depth mm, 16-bit ids, previews).
     #[command(after_help = EXIT_CODES)]
@@ -261,6 +276,10 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
     /// Generate a synthetic RIO10-layout dataset.
     #[command(after_help = EXIT_CODES)]
@@ -285,6 +304,10 @@ enum Command {
         /// 7scenes, mapfree) into `<out>/7scenes/`, `<out>/mapfree/` (docs/protocols.md).
         #[arg(long, value_delimiter = ',')]
         layout: Vec<String>,
+        /// Empty a non-empty `--out` that no relocbench run wrote (without it, such a folder is
+        /// refused; a folder a run wrote is cleaned of that run's files either way).
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -316,11 +339,9 @@ fn parse_pair(s: &str) -> Result<(f64, f64), String> {
 
 fn main() -> ExitCode {
     // First, while the process has one thread (before clap, the logger or any GPU work).
-    let runtime_dir = cli::common::set_runtime_dir();
+    cli::common::set_runtime_dir();
     cli::common::install_logger();
-    let code = run();
-    cli::common::remove_runtime_dir(runtime_dir);
-    code
+    run()
 }
 
 fn run() -> ExitCode {
@@ -346,6 +367,7 @@ fn run() -> ExitCode {
             scan_ids,
             report,
             report_worst,
+            force,
             format,
             protocol,
             gt,
@@ -396,6 +418,7 @@ fn run() -> ExitCode {
                 manifest,
                 intrinsics,
                 rgb_width_given: rgb_width.is_some(),
+                force,
             };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
@@ -438,6 +461,7 @@ fn run() -> ExitCode {
                         scan_ids,
                         report: report.then_some(report_worst),
                         protocol,
+                        force,
                     },
                 )
                 .map(|_| ()),
@@ -455,24 +479,26 @@ fn run() -> ExitCode {
         Command::Sequence { data, predictions, window, out } => {
             cli::sequence::run(&ui, &data, &predictions, window, &out)
         }
-        Command::Relocalize { data, split, out } => cli::relocalize::run(&ui, &data, &split, &out),
-        Command::Demo { out } => cli::demo::run(&ui, &out),
-        Command::Render { data, seq, model, frames, out } => {
-            cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out)
+        Command::Relocalize { data, split, out, force } => {
+            cli::relocalize::run(&ui, &data, &split, &out, force)
         }
-        Command::Synth { out, seed, size, frames, splits, layout } => {
+        Command::Demo { out, force } => cli::demo::run(&ui, &out, force),
+        Command::Render { data, seq, model, frames, out, force } => {
+            cli::render::run(&ui, &data, &seq, model.as_deref(), &frames, &out, force)
+        }
+        Command::Synth { out, seed, size, frames, splits, layout, force } => {
             let size = match size {
                 SizeArg::Small => relocbench::synth::SynthSize::Small,
                 SizeArg::Medium => relocbench::synth::SynthSize::Medium,
                 SizeArg::Full => relocbench::synth::SynthSize::Full,
             };
-            cli::synth::run(&ui, &out, seed, size, frames, &splits, &layout)
+            cli::synth::run(&ui, &out, seed, size, frames, &splits, &layout, force)
         }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {}", f.message());
+            eprintln!("error: {}", cli::text::shown(f.message()));
             ExitCode::from(f.code())
         }
     }

@@ -36,7 +36,8 @@ fn files_under(root: &Path, dir: &Path, out: &mut Vec<PathBuf>) {
     for p in entries {
         if p.is_dir() {
             files_under(root, &p, out);
-        } else {
+        } else if !p.file_name().is_some_and(|n| n == ".relocbench-manifest" || n == ".relocbench.lock") {
+            // The folder's ownership files (src/cli/outputs.rs) are not outputs.
             out.push(p.strip_prefix(root).unwrap().to_path_buf());
         }
     }
@@ -163,7 +164,8 @@ fn outputs_are_byte_identical_to_the_golden_hashes() {
     names.sort();
     for p in names.iter().filter(|p| p.is_file()) {
         let n = p.file_name().unwrap().to_str().unwrap();
-        if n.ends_with(".png") || n.ends_with(".svg") || n.ends_with(".html") {
+        // Plots, the report and the run's own bookkeeping (manifest, lock) are not outputs here.
+        if n.ends_with(".png") || n.ends_with(".svg") || n.ends_with(".html") || n.starts_with('.') {
             continue;
         }
         hashes.insert(format!("eval/{n}"), fnv1a(&std::fs::read(p).unwrap()));

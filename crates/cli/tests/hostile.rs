@@ -1,11 +1,12 @@
-//! Hostile input and faults fed through the `relocbench` binary (issue 10, cases 1–15): each test
-//! takes a tiny generated dataset (`synth --size small --frames 3`), breaks one thing, and asserts
-//! the located error, the right number, or the warning reaching stderr.
+//! Hostile input and faults fed through the `relocbench` binary (cases 1–15: malformed files and
+//! images, then output ownership, injection, quoting, extreme values and the statistics format):
+//! each test takes a tiny generated dataset (`synth --size small --frames 3`), breaks one thing,
+//! and asserts the located error, the right number, or the warning reaching stderr.
 //!
 //! Everything goes through the command line (whose arguments are stable) and nothing through the
 //! library API. The dataset is generated once per test binary run; each test works on its own
 //! hard-linked copy, and replaces a file by unlinking it first, so the shared copy never changes.
-//! `tests/hostile_data/README.md` records what each test gets from the binary as it is today.
+//! `tests/hostile_data/README.md` lists each test, what it asserts, and what the unfixed binary did.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -1075,9 +1076,13 @@ impl Drop for Tmpfs {
 
 /// What is wrong with `out` after a failed run: every file left must be complete (byte-identical
 /// to the same file of a run that had room), and no other file may be left.
+/// A folder's ownership files (`.relocbench.lock`, `.relocbench-manifest`, whole by construction)
+/// are relocbench's own and not outputs.
 fn partial_files(out: &Path, reference: Option<&Path>) -> Vec<String> {
     let mut wrong = Vec::new();
-    for rel in files_under(out) {
+    let own =
+        |p: &PathBuf| [".relocbench.lock", ".relocbench-manifest"].contains(&p.to_string_lossy().as_ref());
+    for rel in files_under(out).into_iter().filter(|p| !own(p)) {
         let got = std::fs::read(out.join(&rel)).unwrap();
         match reference.map(|r| std::fs::read(r.join(&rel))) {
             Some(Ok(want)) if got == want => {}
@@ -1162,41 +1167,67 @@ fn base_stats() -> &'static Path {
     })
 }
 
-/// `eval --stats` on the val split's `stats.txt` cut by `cut`: refused, naming the stats file.
-fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String) {
+/// `eval --stats` with the shared stats file cut by `cut`: the released format has no row count,
+/// so a cut file is read, and what it lacks is reported: a warning names the stats file and the
+/// evaluated frames without a row (and `want`), and Table 7 counts only the frames with a row.
+/// Control: the whole file gives no such warning and counts every frame.
+fn case12_truncated_stats(name: &str, cut: impl Fn(&str) -> String, want: &str) {
     let c = Case::new(name);
     let full = base_stats();
     let text = std::fs::read_to_string(full).unwrap();
     let p = c.perfect();
-    c.eval(&[&p], &c.out("control"), &["--stats", s(full)]).assert_code(0, "eval --stats, the whole file");
+    let control = c.eval(&[&p], &c.out("control"), &["--stats", s(full)]);
+    control.assert_code(0, "eval --stats, the whole file");
+    assert!(!control.stderr.contains("have no row"), "control: {}", control.stderr);
+    let rows = text.lines().count() - 1;
+    assert_eq!(filters_frames(&c.out("control")), rows);
     let cut_text = cut(&text);
     assert!(cut_text.len() < text.len());
     let st = c.file("stats.txt", cut_text);
     let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
-    r.assert_code(2, "eval --stats with a truncated stats.txt");
-    r.assert_stderr(&[s(&st)], "names the stats file");
+    r.assert_code(0, "eval --stats with a cut stats.txt");
+    r.assert_stderr(
+        &[s(&st), "evaluated frames have no row", want],
+        "names the stats file and what it lacks",
+    );
+    assert!(filters_frames(&c.out("out")) < rows, "Table 7 counts frames without a row");
+}
+
+/// The frame count of Table 7's "no filter" row (`OUT/filters.csv`).
+fn filters_frames(out: &Path) -> usize {
+    let csv = std::fs::read_to_string(out.join("filters.csv")).unwrap();
+    let row = csv.lines().find(|l| l.starts_with("1,no filter,")).expect("no filter row");
+    row.split(',').nth(2).unwrap().parse().unwrap()
 }
 
 #[test]
-fn case12_eval_refuses_stats_txt_cut_at_a_line_end() {
+fn case12_eval_reports_stats_txt_cut_at_a_line_end() {
     // Header and the first half of the rows: complete-looking.
-    case12_truncated_stats("c12d", |t| {
-        let lines: Vec<&str> = t.lines().collect();
-        lines[..1 + (lines.len() - 1) / 2].iter().map(|l| format!("{l}\n")).collect()
-    });
+    case12_truncated_stats(
+        "c12d",
+        |t| {
+            let lines: Vec<&str> = t.lines().collect();
+            lines[..1 + (lines.len() - 1) / 2].iter().map(|l| format!("{l}\n")).collect()
+        },
+        "use the",
+    );
 }
 
 #[test]
-fn case12_eval_refuses_stats_txt_cut_mid_number() {
+fn case12_eval_reports_stats_txt_cut_mid_number() {
     // Cut in the middle of the last number of a middle row (what a full disk leaves).
-    case12_truncated_stats("c12e", |t| {
-        let lines: Vec<&str> = t.lines().collect();
-        let keep = 1 + (lines.len() - 1) / 2;
-        let mut s: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
-        let last = lines[keep];
-        s.push_str(&last[..last.len() - 4]);
-        s
-    });
+    case12_truncated_stats(
+        "c12e",
+        |t| {
+            let lines: Vec<&str> = t.lines().collect();
+            let keep = 1 + (lines.len() - 1) / 2;
+            let mut s: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
+            let last = lines[keep];
+            s.push_str(&last[..last.len() - 4]);
+            s
+        },
+        "no line break: the file may be cut",
+    );
 }
 
 #[test]
@@ -1401,4 +1432,682 @@ fn case15_a_missing_val_sequence_is_still_named() {
     let r = c.eval(&[&p], &c.out("out"), &[]);
     r.assert_no_crash("eval with a val sequence missing");
     r.assert_stderr(&[&gone], "the missing val sequence is named");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Terminal escapes and huge quotes in messages
+// ---------------------------------------------------------------------------------------------
+
+/// A terminal title change, a BEL and a screen clear: what a hostile name would send to a terminal.
+const TERMINAL_ESCAPE: &str = "\u{1b}]0;PWNED\u{7}\u{1b}[2J";
+
+/// A prediction file whose name holds [`TERMINAL_ESCAPE`] (the method name is its stem), with one
+/// unknown frame so that a warning quotes it: stdout (Table 3) and stderr (notes, problem lines)
+/// show the name with `\u{001b}` escapes and hold no ESC or BEL byte. The unfixed binary printed
+/// the name raw on both.
+#[test]
+fn control_characters_in_names_are_escaped_on_stdout_and_stderr() {
+    let c = Case::new("esc-a");
+    let gt = c.read_text("GT_RIO10.txt");
+    let lines: String = gt.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
+    let p =
+        c.file(&format!("m{TERMINAL_ESCAPE}.txt"), format!("{lines}seq01_02/frame-999999 1 0 0 0 0 0 0\n"));
+    let out = c.out("out");
+    let data = c.data();
+    // Without --quiet: the per-file note quotes the path too.
+    let o = Command::new(bin())
+        .args(["eval", "--data", s(&data), "--out", s(&out), "--predictions", s(&p)])
+        .output()
+        .expect("binary runs");
+    let r = Run::from(o);
+    r.assert_code(0, "eval of a method named with terminal escapes");
+    for (stream, text) in [("stdout", &r.stdout), ("stderr", &r.stderr)] {
+        assert!(
+            !text.contains('\u{1b}') && !text.contains('\u{7}'),
+            "{stream} holds a raw terminal control:\n{}",
+            text.escape_debug()
+        );
+        assert!(
+            text.contains("m\\u{001b}]0;PWNED\\u{0007}"),
+            "{stream} does not show the name escaped:\n{text}"
+        );
+    }
+    r.assert_stderr(&["unknown frame"], "the unknown frame is reported");
+}
+
+/// An unknown frame id of 200,000 characters: stderr, `problems.txt` and `summary.json` quote at
+/// most its first 120 characters and state its length (`… (200015 bytes in all)`); each stays
+/// under 16 KiB. The unfixed binary quoted the whole id in all three.
+#[test]
+fn a_huge_unknown_frame_id_is_quoted_cut_with_its_length() {
+    let c = Case::new("esc-b");
+    let gt = c.read_text("GT_RIO10.txt");
+    let lines: String = gt.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
+    let id = format!("seq01_02/frame-{}", "1".repeat(200_000));
+    let p = c.file("big.txt", format!("{lines}{id} 1 0 0 0 0 0 0\n"));
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "eval with a huge unknown frame id");
+    let stated = format!("… ({} bytes in all)", id.len());
+    r.assert_stderr(&[&stated], "stderr states the id's length");
+    assert!(r.stderr.len() < 16 << 10, "stderr is {} bytes", r.stderr.len());
+    for name in ["problems.txt", "summary.json"] {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        assert!(text.len() < 16 << 10, "{name} is {} bytes", text.len());
+        assert!(text.contains(&stated), "{name} does not state the id's length:\n{text}");
+        assert!(text.contains(&id[..120]) && !text.contains(&id[..121]), "{name}: not cut at 120 characters");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Statistics files: the released format, rows of other frames, merge completeness
+// ---------------------------------------------------------------------------------------------
+
+/// The public RIO10 `plot.py` reader's parsing, transcribed: the first line split on whitespace
+/// is the header, each column is found with `header.index(name)`, every later line is a row split
+/// on whitespace and each value is Python's `float()` of its field. `Err` where Python raises.
+fn released_stats_reader(text: &str) -> Result<Vec<(String, Vec<f64>)>, String> {
+    let cols = ["NSSD", "NCCOEFF", "SemanticChange", "GeometricChange", "VoL", "Context", "PoseNovelity"];
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty")?.split_whitespace().collect();
+    let index = |n: &str| header.iter().position(|h| *h == n).ok_or(format!("ValueError: {n} not in list"));
+    let frame_i = index("frame")?;
+    let idx: Vec<usize> = cols.iter().map(|c| index(c)).collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    for line in lines {
+        let v: Vec<&str> = line.split_whitespace().collect();
+        let field = |i: usize| v.get(i).copied().ok_or(format!("IndexError: {line:?}"));
+        let mut nums = Vec::new();
+        for &i in &idx {
+            let t = field(i)?;
+            nums.push(t.parse::<f64>().map_err(|_| format!("ValueError: float({t:?})"))?);
+        }
+        rows.push((field(frame_i)?.to_string(), nums));
+    }
+    Ok(rows)
+}
+
+/// `relocbench stats` output reads in the released reader, every row with the values relocbench's
+/// own reader gets from it (the header first, no comment line). Negative control: the same file
+/// with a `# rows: N` line first fails there (its header is `# rows: N`).
+#[test]
+fn stats_txt_reads_in_the_released_plot_py_parsing() {
+    let text = std::fs::read_to_string(base_stats()).unwrap();
+    let rows = released_stats_reader(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(rows.len(), text.lines().count() - 1);
+    assert!(rows.len() >= 6);
+    for ((frame, nums), line) in rows.iter().zip(text.lines().skip(1)) {
+        let f: Vec<&str> = line.split('\t').collect();
+        assert_eq!(frame, f[0]);
+        for (n, t) in nums.iter().zip(&f[1..]) {
+            let want: f64 = t.parse().unwrap();
+            assert!(n.to_bits() == want.to_bits() || (n.is_nan() && want.is_nan()));
+        }
+    }
+    let with_comment = format!("# rows: {}\n{text}", rows.len());
+    assert!(released_stats_reader(&with_comment).unwrap_err().starts_with("ValueError"));
+}
+
+/// Perfect predictions and a stats file with one extra row (a frame the dataset does not have):
+/// the row is left out with a warning naming the stats file, and Table 7's "no filter" row counts
+/// the evaluated frames only, with E_f 1 (the unfixed binary counted the extra row: 0.857 on this
+/// data). A larger dataset's stats file (rows of the test split too) gives the same.
+#[test]
+fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
+    let c = Case::new("st-a");
+    let text = std::fs::read_to_string(base_stats()).unwrap();
+    let evaluated = text.lines().count() - 1;
+    let last = text.lines().last().unwrap();
+    let extra = last.replacen(last.split('\t').next().unwrap(), "seq01_02/frame-000999", 1);
+    let st = c.file("stats-extra.txt", format!("{text}{extra}\n"));
+    let p = c.perfect();
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &["--stats", s(&st)]);
+    r.assert_code(0, "eval --stats with an extra row");
+    r.assert_stderr(
+        &[s(&st), "1 row(s) for frames that are not evaluated", "seq01_02/frame-000999"],
+        "warned",
+    );
+    assert_eq!(filters_frames(&out), evaluated);
+    // Reported like unknown prediction frames: in problems.txt and summary.json.
+    for name in ["problems.txt", "summary.json"] {
+        let text = std::fs::read_to_string(out.join(name)).unwrap();
+        assert!(
+            text.contains("left out of Table 7") && text.contains("seq01_02/frame-000999"),
+            "{name}:\n{text}"
+        );
+    }
+    let csv = std::fs::read_to_string(out.join("filters.csv")).unwrap();
+    let no_filter = csv.lines().find(|l| l.starts_with("1,no filter,")).unwrap();
+    assert_eq!(no_filter.rsplit(',').next().unwrap(), "1", "{csv}");
+    // A larger selection's stats: val and test rows, evaluating val.
+    let all = c.out("stats-all.txt");
+    c.stats(&all, &[]).assert_code(0, "stats");
+    let data = c.data();
+    relocbench(&["stats", "--data", s(&data), "--split", "test", "--out", s(&c.out("stats-test.txt"))])
+        .assert_code(0, "stats test");
+    let test_rows = std::fs::read_to_string(c.out("stats-test.txt")).unwrap();
+    let big = c.file("stats-big.txt", format!("{text}{}", test_rows.split_once('\n').unwrap().1));
+    let out2 = c.out("out2");
+    let r = c.eval(&[&p], &out2, &["--stats", s(&big)]);
+    r.assert_code(0, "eval --stats with a larger dataset's stats");
+    r.assert_stderr(&["not evaluated ground-truth frames left out"], "warned");
+    assert_eq!(filters_frames(&out2), evaluated);
+}
+
+/// `stats --split A A` writes each row once (a repeated name counts once), the bytes of
+/// `stats --split A`; the unfixed binary wrote every row twice, a file `eval` then refused.
+#[test]
+fn stats_with_a_sequence_named_twice_writes_each_row_once() {
+    let c = Case::new("st-b");
+    let data = c.data();
+    let seq = sequences_by_split(&data)["val"][0].clone();
+    let (once, twice) = (c.out("once.txt"), c.out("twice.txt"));
+    relocbench(&["stats", "--data", s(&data), "--split", &seq, "--out", s(&once)]).assert_code(0, "stats A");
+    relocbench(&["stats", "--data", s(&data), "--split", &seq, &seq, "--out", s(&twice)])
+        .assert_code(0, "stats A A");
+    let (a, b) = (std::fs::read_to_string(&once).unwrap(), std::fs::read_to_string(&twice).unwrap());
+    assert!(a.lines().count() > 1);
+    assert_eq!(a, b, "stats --split A A differs from stats --split A");
+}
+
+/// `merge --kind stats --data --split val` of one sequence's part is refused (exit 2, naming the
+/// missing sequence), and so is a part holding a row of a frame the dataset does not have (naming
+/// the file and frame). Control: both parts merge (exit 0) into the bytes of one run. The unfixed
+/// binary wrote half the rows and exited 0.
+#[test]
+fn merge_stats_with_a_selection_checks_completeness() {
+    let c = Case::new("st-c");
+    let data = c.data();
+    let vals = sequences_by_split(&data)["val"].clone();
+    assert!(vals.len() >= 2);
+    let mut parts = Vec::new();
+    for (i, q) in vals.iter().enumerate() {
+        let p = c.out(&format!("part-{i}.txt"));
+        relocbench(&["stats", "--data", s(&data), "--split", q, "--out", s(&p)]).assert_code(0, "stats part");
+        parts.push(p);
+    }
+    let merged = c.out("merged.txt");
+    let merge = |inputs: &[&Path]| {
+        let mut args = vec!["merge", "--kind", "stats"];
+        args.extend(inputs.iter().map(|p| s(p)));
+        args.extend(["--out", s(&merged), "--data", s(&data), "--split", "val"]);
+        relocbench(&args)
+    };
+    let all: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
+    merge(&all).assert_code(0, "merge of every part");
+    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(base_stats()).unwrap(), "bytes of one run");
+    let r = merge(&all[..1]);
+    r.assert_code(2, "merge of one part with --split val");
+    r.assert_stderr(&[vals.last().unwrap(), "no rows"], "names the missing sequence");
+    // A row of an unknown frame, added to the first part.
+    let text = std::fs::read_to_string(&parts[0]).unwrap();
+    let last = text.lines().last().unwrap();
+    let extra = last.replacen(last.split('\t').next().unwrap(), &format!("{}/frame-000999", vals[0]), 1);
+    let bad = c.file("bad-part.txt", format!("{text}{extra}\n"));
+    let mut with_bad: Vec<&Path> = vec![&bad];
+    with_bad.extend(&all[1..]);
+    let r = merge(&with_bad);
+    r.assert_code(2, "merge with a row of an unknown frame");
+    r.assert_stderr(&[s(&bad), "frame-000999", "not a ground-truth frame"], "names the file and frame");
+}
+
+/// `merge --kind errors` parses what it merges: free text with a space, a prediction file, and a
+/// bad number are refused with the file and line (exit 2); `--data` with `--kind errors` is
+/// refused rather than ignored. Control: an `errors.txt` of `eval` merges (exit 0) to its bytes.
+#[test]
+fn merge_errors_refuses_lines_that_are_not_errors_lines() {
+    let c = Case::new("st-d");
+    let p = c.perfect();
+    let out = c.out("out");
+    c.eval(&[&p], &out, &[]).assert_code(0, "eval");
+    let errors = out.join("perfect/errors.txt");
+    let merged = c.out("merged.txt");
+    let merge = |input: &Path, extra: &[&str]| {
+        let mut args = vec!["merge", "--kind", "errors", s(input), "--out", s(&merged)];
+        args.extend_from_slice(extra);
+        relocbench(&args)
+    };
+    merge(&errors, &[]).assert_code(0, "merge of an errors.txt");
+    assert_eq!(std::fs::read(&merged).unwrap(), std::fs::read(&errors).unwrap());
+    let text = std::fs::read_to_string(&errors).unwrap();
+    for (name, bad) in [
+        ("hello.txt", format!("{text}hello world\n")),
+        (
+            "preds.txt",
+            c.read_text("GT_RIO10.txt")
+                .lines()
+                .filter(|l| !l.starts_with('#'))
+                .map(|l| format!("{l}\n"))
+                .collect(),
+        ),
+        ("number.txt", format!("{text}seq01_02/frame-000100 0.1 x 0.3\n")),
+    ] {
+        let f = c.file(name, bad);
+        let r = merge(&f, &[]);
+        r.assert_code(2, name);
+        r.assert_stderr(&[name, "not an errors.txt line"], "names the file and says why");
+    }
+    let data = c.data();
+    let r = merge(&errors, &["--data", s(&data)]);
+    r.assert_code(2, "merge --kind errors --data");
+    r.assert_stderr(&["--data and --split are for --kind stats"], "says why");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model readers read inside the dataset only
+// ---------------------------------------------------------------------------------------------
+
+/// `render --seq seq01_02 --frames 0` into `out`.
+fn render_frame0(c: &Case, out: &Path) -> Run {
+    let data = c.data();
+    relocbench(&["render", "--data", s(&data), "--seq", "seq01_02", "--frames", "0", "--out", s(out)])
+}
+
+/// The val model's MTL (as generated: `base()`'s copy) with its `map_Kd` line (line 7) naming
+/// `texture`.
+fn with_map_kd(c: &Case, texture: &str) -> PathBuf {
+    let rel = "seq01/seq01_02/mesh.refined.mtl";
+    let mtl = std::fs::read_to_string(base().join(rel)).unwrap();
+    assert_eq!(mtl.lines().nth(6), Some("map_Kd mesh.refined_0.png"), "the generator's MTL changed");
+    c.replace(rel, mtl.replace("map_Kd mesh.refined_0.png", &format!("map_Kd {texture}")))
+}
+
+/// A texture named by an absolute path outside the dataset, by `../../../` out of it, or through
+/// a symlink that leads out of it is refused (exit 2) naming the MTL, its line and the path; the
+/// unfixed binary read and rendered it. Controls: the dataset as generated renders, and a texture
+/// of another sequence's folder (inside the dataset root) is read.
+#[test]
+fn a_texture_outside_the_dataset_is_refused() {
+    let c = Case::new("conf-a");
+    render_frame0(&c, &c.out("ok")).assert_code(0, "control: render of the generated dataset");
+    let secret = c.out("secret.png");
+    std::fs::copy(c.at("seq01/seq01_02/mesh.refined_0.png"), &secret).unwrap();
+    for (name, texture) in
+        [("absolute", s(&secret).to_string()), ("relative", "../../../secret.png".to_string())]
+    {
+        let mtl = with_map_kd(&c, &texture);
+        let r = render_frame0(&c, &c.out(name));
+        r.assert_code(2, name);
+        r.assert_stderr(&[&format!("{}:7", s(&mtl)), "outside", "secret.png"], name);
+    }
+    // Inside the dataset root, in another sequence's folder: read.
+    with_map_kd(&c, "../seq01_01/mesh.refined_0.png");
+    render_frame0(&c, &c.out("sibling")).assert_code(0, "a texture elsewhere in the dataset");
+    // A symlink out of the dataset.
+    let mtl = with_map_kd(&c, "mesh.refined_0.png");
+    let tex = c.at("seq01/seq01_02/mesh.refined_0.png");
+    std::fs::remove_file(&tex).unwrap();
+    std::os::unix::fs::symlink(&secret, &tex).unwrap();
+    let r = render_frame0(&c, &c.out("symlink"));
+    r.assert_code(2, "a texture symlinked out of the dataset");
+    r.assert_stderr(&[&format!("{}:7", s(&mtl)), "outside", "secret.png"], "symlink");
+}
+
+/// `mtllib /etc/passwd` in the val model's OBJ is refused (exit 2) naming the OBJ, line 2 and the
+/// path, before the file is opened; the unfixed binary opened it.
+#[test]
+fn an_mtllib_outside_the_dataset_is_refused() {
+    let c = Case::new("conf-b");
+    let rel = "seq01/seq01_02/mesh.obj";
+    let obj = c.read_text(rel);
+    assert_eq!(obj.lines().nth(1), Some("mtllib mesh.refined.mtl"));
+    let path = c.replace(rel, obj.replacen("mtllib mesh.refined.mtl", "mtllib /etc/passwd", 1));
+    let r = render_frame0(&c, &c.out("out"));
+    r.assert_code(2, "mtllib /etc/passwd");
+    r.assert_stderr(&[&format!("{}:2", s(&path)), "/etc/passwd", "outside"], "names the OBJ, line and path");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Finite but extreme values
+// ---------------------------------------------------------------------------------------------
+
+/// `(file, line)` of every text output under `dir` holding a `nan` or `inf`/`infinity` token.
+fn nonfinite_tokens(dir: &Path) -> Vec<String> {
+    let mut found = nan_tokens(dir);
+    for rel in files_under(dir) {
+        let ext = rel.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !["txt", "json", "csv", "md", "svg"].contains(&ext) {
+            continue;
+        }
+        let text = std::fs::read_to_string(dir.join(&rel)).unwrap_or_default();
+        for (i, line) in text.lines().enumerate() {
+            if line
+                .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                .any(|t| t.eq_ignore_ascii_case("inf") || t.eq_ignore_ascii_case("infinity"))
+            {
+                found.push(format!("{}:{}: {line}", rel.display(), i + 1));
+            }
+        }
+    }
+    found
+}
+
+/// The val ground truth with every quaternion scaled by 1e160 (frame 0's by 1e-160 instead), and
+/// frame 1 moved to (1.7e308, 1.7e308, −1.7e308): every rotation is exact (Δθ 0 on the other
+/// frames, which score E_f 1 apart from frame 1), and no output holds `nan` or `inf`. The unfixed
+/// binary scored Δθ `nan` (norm overflow), counted 1e-160 as a zero quaternion and wrote Δt `nan`.
+#[test]
+fn extreme_quaternion_scales_and_translations_give_numbers() {
+    let c = Case::new("ext-a");
+    let gt = c.read_text("GT_RIO10.txt");
+    let mut n = 0;
+    let lines: String = pose_lines(&gt)
+        .map(|f| {
+            let k = if n == 0 { 1e-160 } else { 1e160 };
+            let q: Vec<String> =
+                f[1..5].iter().map(|v| format!("{:e}", v.parse::<f64>().unwrap() * k)).collect();
+            let t = if n == 1 { vec!["1.7e308", "1.7e308", "-1.7e308"] } else { f[5..8].to_vec() };
+            n += 1;
+            format!("{} {} {}\n", f[0], q.join(" "), t.join(" "))
+        })
+        .collect();
+    assert!(n >= 3);
+    let p = c.file("extreme.txt", lines);
+    let out = c.out("out");
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(0, "eval of extreme but finite values");
+    let errors = std::fs::read_to_string(out.join("extreme/errors.txt")).unwrap();
+    for (i, line) in errors.lines().enumerate() {
+        let f: Vec<&str> = line.split(' ').collect();
+        let rot: f64 = f[2].parse().unwrap();
+        if i == 1 {
+            let t: f64 = f[1].parse().unwrap();
+            assert!(t.is_finite() && t > 1e307, "frame 1: Δt {t}");
+        } else {
+            assert!(rot < 1e-3, "{line}: Δθ should be 0");
+        }
+    }
+    assert!(
+        r.stderr.contains("1.000000e-160") || r.stderr.contains("e-160"),
+        "the tiny norm is reported:\n{}",
+        r.stderr
+    );
+    let bad = nonfinite_tokens(&out);
+    assert!(bad.is_empty(), "non-finite tokens in outputs:\n{}", bad.join("\n"));
+    assert!((summary(&out, "extreme", "e_f_015") - (n as f64 - 1.0) / n as f64).abs() < 1e-9);
+}
+
+/// A stats file with GeometricChange 1e308 and −1e308 in two rows is refused (exit 2) naming the
+/// file, line and column; the unfixed binary drew `<circle cx="inf">` in change_correlation.svg.
+/// Control: the file as written is accepted (case 12's control).
+#[test]
+fn stats_values_beyond_any_measure_are_refused() {
+    let c = Case::new("ext-b");
+    let text = std::fs::read_to_string(base_stats()).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split('\t').collect();
+    let col = header.iter().position(|h| *h == "GeometricChange").unwrap();
+    let edited: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let mut f: Vec<String> = l.split('\t').map(str::to_string).collect();
+            if i == 1 || i == 2 {
+                f[col] = if i == 1 { "1e308".into() } else { "-1e308".into() };
+            }
+            f.join("\t") + "\n"
+        })
+        .collect();
+    let st = c.file("stats.txt", edited);
+    let p = c.perfect();
+    let r = c.eval(&[&p], &c.out("out"), &["--stats", s(&st)]);
+    r.assert_code(2, "eval --stats with ±1e308");
+    r.assert_stderr(&[&format!("{}:2", s(&st)), "GeometricChange", "beyond"], "names file, line, column");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output ownership: outputs are not inputs, a run owns its --out, one run per output
+// ---------------------------------------------------------------------------------------------
+
+/// An `--out` that is an input of the run or lies inside `--data` is refused (exit 2) and the
+/// input is left byte for byte: eval into the predictions' folder, render into a dataset
+/// sequence, stats onto the ground truth, sequence and merge onto their input. The unfixed binary
+/// overwrote each.
+#[test]
+fn an_output_that_is_an_input_is_refused() {
+    let c = Case::new("own-a");
+    let data = c.data();
+    let pr = c.out("pr");
+    std::fs::create_dir_all(&pr).unwrap();
+    let p = pr.join("problems.txt");
+    std::fs::write(&p, c.read_text("GT_RIO10.txt")).unwrap();
+    let before = |paths: &[PathBuf]| paths.iter().map(|p| std::fs::read(p).unwrap()).collect::<Vec<_>>();
+    let guarded = [
+        p.clone(),
+        c.at("GT_RIO10.txt"),
+        c.at("seq01/seq01_02/frame-000000.rendered.depth.png"),
+        c.at("seq01/seq01_02/frame-000000.instances.png"),
+    ];
+    let kept = before(&guarded);
+    let runs: Vec<(&str, Vec<&str>)> = vec![
+        (
+            "eval into the predictions' folder",
+            vec!["eval", "--data", s(&data), "--predictions", s(&p), "--out", s(&pr)],
+        ),
+        (
+            "render into a dataset sequence",
+            vec![
+                "render",
+                "--data",
+                s(&data),
+                "--seq",
+                "seq01_02",
+                "--model",
+                "seq01_01",
+                "--frames",
+                "0",
+                "--out",
+            ],
+        ),
+        ("stats onto the ground truth", vec!["stats", "--data", s(&data), "--out"]),
+        (
+            "sequence onto its input",
+            vec!["sequence", "--data", s(&data), "--predictions", s(&p), "--out", s(&p)],
+        ),
+        ("merge onto its input", vec!["merge", "--kind", "errors", s(&p), "--out", s(&p)]),
+    ];
+    let seq_dir = c.at("seq01/seq01_02");
+    let gt = c.at("GT_RIO10.txt");
+    for (what, mut args) in runs {
+        if what.starts_with("render") {
+            args.push(s(&seq_dir));
+        }
+        if what.starts_with("stats") {
+            args.push(s(&gt));
+        }
+        let r = relocbench(&args);
+        r.assert_code(2, what);
+        assert!(r.stderr.contains("--out"), "{what}: {}", r.stderr);
+    }
+    assert!(before(&guarded) == kept, "an input changed");
+}
+
+/// `synth --out ds --frames 8 --seed 3`, then `synth --out ds --frames 4 --seed 1`: `ds` holds
+/// exactly the files of a fresh `synth --frames 4 --seed 1`, byte for byte (the unfixed binary
+/// left frames 4–7 of the first dataset, which became ground truth). A second eval into one
+/// folder with fewer methods and no `--report` leaves none of the first run's method folders or
+/// `report.html`.
+#[test]
+fn a_reused_out_holds_only_the_last_runs_files() {
+    let c = Case::new("own-b");
+    let (ds, fresh) = (c.out("ds"), c.out("fresh"));
+    let synth_into = |out: &Path, frames: &str, seed: &str| {
+        relocbench(&["synth", "--out", s(out), "--size", "small", "--frames", frames, "--seed", seed])
+            .assert_code(0, "synth");
+    };
+    synth_into(&ds, "8", "3");
+    synth_into(&ds, "4", "1");
+    synth_into(&fresh, "4", "1");
+    let visible = |d: &Path| -> Vec<PathBuf> {
+        files_under(d).into_iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).collect()
+    };
+    assert_eq!(visible(&ds), visible(&fresh), "the reused folder holds other files");
+    for rel in visible(&fresh) {
+        assert!(
+            std::fs::read(ds.join(&rel)).unwrap() == std::fs::read(fresh.join(&rel)).unwrap(),
+            "{}",
+            rel.display()
+        );
+    }
+    // eval: two methods with --report, then one without.
+    let gt = c.read_text("GT_RIO10.txt");
+    let (a, b) = (c.file("a.txt", &gt), c.file("b.txt", &gt));
+    let out = c.out("eval");
+    c.eval(&[&a, &b], &out, &["--report", "--report-worst", "1"]).assert_code(0, "eval a b --report");
+    assert!(out.join("b").is_dir() && out.join("report.html").is_file());
+    c.eval(&[&a], &out, &[]).assert_code(0, "eval a");
+    assert!(!out.join("b").exists() && !out.join("report.html").exists(), "{:?}", files_under(&out));
+    assert!(out.join("a/errors.txt").is_file() && out.join("summary.json").is_file());
+}
+
+/// A non-empty `--out` that no relocbench run wrote is refused (exit 1, naming `--force`) before
+/// any work, and nothing is written into it; `--force` empties it and the run succeeds.
+#[test]
+fn a_foreign_non_empty_out_is_refused_unless_forced() {
+    let c = Case::new("own-c");
+    let p = c.perfect();
+    let out = c.out("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let r = c.eval(&[&p], &out, &[]);
+    r.assert_code(1, "eval into a foreign folder");
+    r.assert_stderr(&["--force", "notes.txt"], "says why and how");
+    assert_eq!(files_under(&out), vec![PathBuf::from("notes.txt")], "something was written");
+    c.eval(&[&p], &out, &["--force"]).assert_code(0, "eval --force");
+    assert!(!out.join("notes.txt").exists() && out.join("summary.json").is_file());
+}
+
+/// While another process holds an output's lock, a run on it is refused (exit 1, "another
+/// relocbench run"); once the lock is released it runs. Two concurrent `stats` runs writing
+/// different files of one folder both succeed (the docs/scale.md pattern). A run killed with
+/// SIGKILL leaves no lock that blocks the next run.
+#[test]
+fn one_run_per_output_and_a_killed_run_blocks_nothing() {
+    let c = Case::new("own-d");
+    let parts = c.out("parts");
+    std::fs::create_dir_all(&parts).unwrap();
+    let a = parts.join("a.txt");
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(parts.join(".a.txt.relocbench-lock"))
+        .unwrap();
+    lock.try_lock().unwrap();
+    let r = c.stats(&a, &[]);
+    r.assert_code(1, "stats while another run holds the output");
+    r.assert_stderr(&["another relocbench run"], "says so");
+    assert!(!a.exists());
+    drop(lock);
+    // Two runs into one folder, different files, at the same time.
+    let data = c.data();
+    let spawn = |out: &Path| {
+        Command::new(bin())
+            .args(["--quiet", "stats", "--data", s(&data), "--split", "val", "--out", s(out)])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (pa, pb) = (spawn(&a), spawn(&parts.join("b.txt")));
+    for (name, child) in [("a", pa), ("b", pb)] {
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(parts.join("b.txt")).unwrap());
+    // SIGKILL in the middle of an eval, then the same eval.
+    let p = c.perfect();
+    let out = c.out("killed");
+    let mut child = Command::new(bin())
+        .args(["--quiet", "eval", "--data", s(&data), "--predictions", s(&p), "--out", s(&out), "--report"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    c.eval(&[&p], &out, &["--report"]).assert_code(0, "eval after a killed eval");
+    assert!(out.join("report.html").is_file());
+}
+
+/// Output names are checked before the work: a prediction file `report.html.txt` with `--report`
+/// is renamed (`method-report.html`) and the report is written; a kept file `o/b` in the way of
+/// method `b` is refused before anything is written; a 251-character stem is refused (exit 2)
+/// before anything is written. The unfixed binary failed each after writing the other outputs.
+#[test]
+fn output_names_are_checked_before_the_work() {
+    let c = Case::new("own-e");
+    let gt = c.read_text("GT_RIO10.txt");
+    let r_html = c.file("report.html.txt", &gt);
+    let out = c.out("o1");
+    let r = c.eval(&[&r_html], &out, &["--report", "--report-worst", "1"]);
+    r.assert_code(0, "eval of report.html.txt --report");
+    assert!(out.join("report.html").is_file() && out.join("method-report.html/errors.txt").is_file());
+    // A kept file in the way: a user's file `b` added after a run into `o2`.
+    let (a, b) = (c.file("a.txt", &gt), c.file("b.txt", &gt));
+    let o2 = c.out("o2");
+    c.eval(&[&a], &o2, &[]).assert_code(0, "eval a");
+    std::fs::write(o2.join("b"), "mine").unwrap();
+    let r = c.eval(&[&a, &b], &o2, &[]);
+    r.assert_code(1, "eval a b with a file b in the way");
+    r.assert_stderr(&["in the way"], "names the clash");
+    assert_eq!(
+        files_under(&o2).iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).count(),
+        1
+    );
+    // A stem too long for a folder name after renaming.
+    let long = c.file(&format!("{}.txt", "m".repeat(251)), &gt);
+    let o3 = c.out("o3");
+    let r = c.eval(&[&long], &o3, &[]);
+    r.assert_code(2, "a 251-character stem");
+    r.assert_stderr(&["bytes"], "says the name is too long");
+    assert!(files_under(&o3).iter().all(|p| p.to_string_lossy().starts_with(".relocbench")));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Nothing written outside --out
+// ---------------------------------------------------------------------------------------------
+
+/// With `XDG_RUNTIME_DIR` unset, a GPU command prints no `XDG_RUNTIME_DIR` line, and neither a
+/// finished run nor one killed with SIGKILL right after start leaves a
+/// `relocbench-runtime-<pid>` folder in the temporary folder (the unfixed binary made one per run
+/// and removed it only on a normal exit).
+#[test]
+fn no_runtime_folder_is_left_behind_and_mesa_stays_quiet() {
+    let c = Case::new("rt-a");
+    let data = c.data();
+    let render = |out: &Path| {
+        Command::new(bin())
+            .args([
+                "--quiet",
+                "render",
+                "--data",
+                s(&data),
+                "--seq",
+                "seq01_02",
+                "--frames",
+                "0",
+                "--out",
+                s(out),
+            ])
+            .env_remove("XDG_RUNTIME_DIR")
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let leftover = |pid: u32| std::env::temp_dir().join(format!("relocbench-runtime-{pid}"));
+    let done = render(&c.out("r1"));
+    let pid = done.id();
+    let o = done.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("XDG_RUNTIME_DIR"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!leftover(pid).exists());
+    let mut killed = render(&c.out("r2"));
+    std::thread::sleep(std::time::Duration::from_millis(150));
+    killed.kill().unwrap();
+    killed.wait().unwrap();
+    assert!(!leftover(killed.id()).exists(), "{} left behind", leftover(killed.id()).display());
 }

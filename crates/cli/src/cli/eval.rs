@@ -5,8 +5,10 @@ use std::path::PathBuf;
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, Report};
 
-use super::common::{check_out_dir, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::common::{eprint_line, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
+use super::outputs::Claims;
 use super::protocols::{check_conventions, resolve_format, score_dataset, ProtocolArgs};
+use super::text::shown;
 
 /// Arguments of `eval`.
 #[derive(Debug, Clone)]
@@ -24,6 +26,8 @@ pub(crate) struct EvalArgs {
     pub(crate) report: Option<usize>,
     /// `--format`, `--protocol` and the protocols' options.
     pub(crate) protocol: ProtocolArgs,
+    /// `--force`: empty a non-empty `--out` no relocbench run wrote.
+    pub(crate) force: bool,
 }
 
 /// Reads one prediction file per method: in `format`, or detected, else RIO10's pose lines
@@ -72,7 +76,24 @@ fn read_predictions(
 /// Runs the command; returns the report. `--out` is checked first (exit 1 before any work).
 pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     let selection = super::selection(&args.split)?;
-    check_out_dir(&args.out)?;
+    let mut inputs: Vec<&std::path::Path> = args.predictions.iter().map(PathBuf::as_path).collect();
+    inputs.extend(args.stats.as_deref());
+    inputs.extend(args.scan_ids.as_deref());
+    let mut claims = Claims::new(&inputs, Some(&args.data));
+    // The names the run writes at the top of --out: the methods' folders (file stems) and the
+    // report's files, checked (length, a kept file in the way) before any work.
+    let mut names: Vec<String> = args
+        .predictions
+        .iter()
+        .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .collect();
+    names.extend(
+        ["summary.txt", "summary.md", "summary.csv", "summary.json", "problems.txt"].map(String::from),
+    );
+    if args.report.is_some() {
+        names.push("report.html".into());
+    }
+    claims.folder(&args.out, args.force, &names)?;
     let mut data = super::open_dataset(&args.data)?;
     super::report_problems(ui, &data, &selection, false);
     if let Some(path) = &args.scan_ids {
@@ -100,15 +121,22 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     check_conventions(&files, &eval);
     if !args.protocol.wants_rio10() {
         score_dataset(ui, &eval, &preds, &args.out, &args.protocol)?;
+        claims.finish()?;
         return Ok(None);
     }
-    let report = lib(eval.run(&preds, ui))?;
+    let mut report = lib(eval.run(&preds, ui))?;
     ui.note(format!("DCRE scored on the {} backend", report.dcre_backend));
-    print!("{}", report.table_text());
+    print!("{}", shown(&report.table_text()));
     let problems = report.problems_text();
     if !problems.is_empty() {
-        eprint!("{problems}");
+        for line in problems.lines() {
+            eprint_line(line);
+        }
     }
+    let stats = match (&args.stats, stats) {
+        (Some(path), Some(rows)) => Some(evaluated_rows(ui, path, rows, &eval, &mut report)),
+        _ => None,
+    };
     let written = lib(report.write_to(&args.out, stats.as_deref()))?;
     ui.note(format!("wrote {}", args.out.display()));
     for f in &written.plots {
@@ -117,7 +145,8 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     match (&args.stats, &written.filters) {
         (Some(_), Some(table)) => print!(
             "\nE_f(0.15) per filter (supplementary Table 7, {} frames with statistics):\n{}",
-            written.stats_frames, table
+            written.stats_frames,
+            shown(&table.to_string())
         ),
         (Some(path), None) => {
             ui.warn(format!("{}: no statistics for the evaluated sequences; no filter table", path.display()))
@@ -133,5 +162,49 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     if args.protocol.wants_others() {
         score_dataset(ui, &eval, &preds, &args.out, &args.protocol)?;
     }
+    claims.finish()?;
     Ok(Some(report))
+}
+
+/// The rows of a statistics file for the frames the evaluation scores: rows of other frames (of a
+/// larger dataset, another split, a frame without ground truth) are left out, and evaluated frames
+/// without a row are counted; both are warned about on stderr (naming the file) and listed in the
+/// report's dataset problems (`problems.txt`, `summary.json`). Table 7 and Fig. 7 are computed on
+/// the kept rows only, so their fractions are of evaluated frames.
+fn evaluated_rows(
+    ui: &Ui,
+    path: &std::path::Path,
+    rows: Vec<relocbench::stats::StatsRow>,
+    eval: &Evaluation<'_>,
+    report: &mut Report,
+) -> Vec<relocbench::stats::StatsRow> {
+    let ids: std::collections::HashSet<&str> = eval.frames().iter().map(|f| f.id.as_str()).collect();
+    let (kept, other): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| ids.contains(r.frame.as_str()));
+    let problems = &mut report.dataset_problems;
+    for r in &other {
+        problems.stats_rows_left_out.push(|| format!("{}: {}", path.display(), r.frame));
+    }
+    let with_row: std::collections::HashSet<&str> = kept.iter().map(|r| r.frame.as_str()).collect();
+    for f in eval.frames().iter().filter(|f| !with_row.contains(f.id.as_str())) {
+        problems.frames_without_stats.push(|| format!("{}: {}", path.display(), f.id));
+    }
+    if !other.is_empty() {
+        let first: Vec<&str> = other.iter().take(3).map(|r| r.frame.as_str()).collect();
+        ui.warn(format!(
+            "{}: {} row(s) for frames that are not evaluated ground-truth frames left out (first: {})",
+            path.display(),
+            other.len(),
+            first.join(", ")
+        ));
+    }
+    if kept.len() < ids.len() {
+        ui.warn(format!(
+            "{}: {} of the {} evaluated frames have no row; Table 7 and Fig. 7 use the {} that do",
+            path.display(),
+            ids.len() - kept.len(),
+            ids.len(),
+            kept.len()
+        ));
+    }
+    kept
 }

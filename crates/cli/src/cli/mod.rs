@@ -4,12 +4,14 @@ pub(crate) mod common;
 pub(crate) mod demo;
 pub(crate) mod eval;
 pub(crate) mod merge;
+pub(crate) mod outputs;
 pub(crate) mod protocols;
 pub(crate) mod relocalize;
 pub(crate) mod render;
 pub(crate) mod sequence;
 pub(crate) mod stats;
 pub(crate) mod synth;
+pub(crate) mod text;
 
 use relocbench::dataset::Selection;
 use relocbench::dataset::{Dataset, Split};

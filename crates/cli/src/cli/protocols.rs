@@ -15,7 +15,8 @@ use relocbench::protocols::{
 };
 use relocbench::Pose;
 
-use super::common::{check_out_dir, check_out_file, lib, writing, CliResult, Failure, Ui};
+use super::common::{lib, writing, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// The protocol arguments of `eval`.
 #[derive(Debug, Clone)]
@@ -38,6 +39,8 @@ pub(crate) struct ProtocolArgs {
     pub(crate) intrinsics: Option<PathBuf>,
     /// `--rgb-width` was given (it overrides a manifest's `image_width` and RIO10's width).
     pub(crate) rgb_width_given: bool,
+    /// `--force`: empty a non-empty `--out` no relocbench run wrote.
+    pub(crate) force: bool,
 }
 
 impl Default for ProtocolArgs {
@@ -53,6 +56,7 @@ impl Default for ProtocolArgs {
             manifest: None,
             intrinsics: None,
             rgb_width_given: false,
+            force: false,
         }
     }
 }
@@ -142,7 +146,12 @@ pub(crate) fn run_pose_only(
     lenient: bool,
     args: &ProtocolArgs,
 ) -> CliResult {
-    check_out_dir(out)?;
+    let mut inputs: Vec<&Path> = predictions.iter().map(PathBuf::as_path).collect();
+    inputs.extend(args.gt.iter().map(PathBuf::as_path));
+    inputs.extend(args.manifest.as_deref());
+    inputs.extend(args.intrinsics.as_deref());
+    let mut claims = Claims::new(&inputs, None);
+    claims.folder(out, args.force, &table_names(args))?;
     if args.wants_rio10() {
         return Err(Failure::Input(
             "--protocol rio10 needs --data (a RIO10 dataset: its depth gives DCRE); with --gt or --manifest \
@@ -218,7 +227,8 @@ pub(crate) fn run_pose_only(
     }
     let scores: Vec<MethodScores> =
         methods.iter().map(|(m, scenes)| score(m, scenes, &args.protocols, &options_used)).collect();
-    finish(ui, out, "summary", &scores, args)
+    finish(ui, out, "summary", &scores, args)?;
+    claims.finish()
 }
 
 /// The estimates of `scene` for a method given as `path`: a folder holds one file per scene
@@ -269,7 +279,10 @@ pub(crate) fn run_layout(
     lenient: bool,
     args: &ProtocolArgs,
 ) -> CliResult {
-    check_out_dir(out)?;
+    let mut inputs: Vec<&Path> = predictions.iter().map(PathBuf::as_path).collect();
+    inputs.extend(args.intrinsics.as_deref());
+    let mut claims = Claims::new(&inputs, Some(root));
+    claims.folder(out, args.force, &table_names(args))?;
     if args.wants_rio10() {
         return Err(Failure::Input(format!(
             "--protocol rio10 needs a RIO10 dataset; with --layout {} choose among pgt, ace, hloc, mapfree, ltvl",
@@ -315,7 +328,17 @@ pub(crate) fn run_layout(
         }
         scores.push(score(&method, &frames, &args.protocols, &args.options));
     }
-    finish(ui, out, "summary", &scores, args)
+    finish(ui, out, "summary", &scores, args)?;
+    claims.finish()
+}
+
+/// The table files a pose-only or layout run writes at the top of `--out`.
+fn table_names(args: &ProtocolArgs) -> Vec<String> {
+    let mut names: Vec<String> = ["summary.md", "summary.csv", "summary.json"].map(String::from).into();
+    if args.latex {
+        names.push("summary.tex".into());
+    }
+    names
 }
 
 /// `eval --data … --protocol …` with protocols beside RIO10's: the evaluation's ground-truth
@@ -382,12 +405,14 @@ pub(crate) fn convert(
     input: &Path,
     output: &Path,
 ) -> CliResult {
-    check_out_file(output)?;
+    let mut claims = Claims::new(&[input], None);
+    claims.file(output)?;
     if to == PoseFormat::Kapture {
-        check_out_file(&output.with_file_name("records_camera.txt"))?;
+        claims.file(&output.with_file_name("records_camera.txt"))?;
     }
     let file = read_pose_file(input, from, None, "--from", ParseOptions::default())?;
     lib(write_pose_file(output, to, &file.entries))?;
+    claims.finish()?;
     ui.note(format!(
         "{} ({}, {}) → {} ({}, {}): {} entries ({} with a pose)",
         input.display(),

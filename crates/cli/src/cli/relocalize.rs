@@ -8,7 +8,8 @@ use relocbench::progress::Progress;
 use relocbench::Gpu;
 use relocbench_ferns::{run_split, FernsOptions};
 
-use super::common::{check_out_dir, lib, CliResult, Failure, Ui};
+use super::common::{lib, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// `train`, `val` or `test` → the split.
 pub(crate) fn split_of(name: &str) -> CliResult<Split> {
@@ -44,15 +45,16 @@ pub(crate) fn relocalize(
     Ok(run.files)
 }
 
-/// `--out` is checked first (exit 1 before any work).
-pub(crate) fn run(ui: &Ui, data: &Path, split: &str, out: &Path) -> CliResult {
+/// `--out` is claimed first (exit 1 or 2 before any work).
+pub(crate) fn run(ui: &Ui, data: &Path, split: &str, out: &Path, force: bool) -> CliResult {
     let split = split_of(split)?;
-    check_out_dir(out)?;
+    let mut claims = Claims::new(&[], Some(data));
+    claims.folder(out, force, &relocbench_ferns::METHODS.map(|m| format!("{m}.txt")))?;
     let data = super::open_dataset(data)?;
     let gpu = lib(Gpu::new(&super::common::gpu_options()))?;
     let files = relocalize(ui, &gpu, &data, split, out)?;
     for f in &files {
         ui.note(format!("wrote {}", f.display()));
     }
-    Ok(())
+    claims.finish()
 }

@@ -7,6 +7,7 @@ use relocbench::progress::Progress;
 use relocbench::synth::{self, SynthConfig, SynthSize, SynthSummary};
 
 use super::common::{check_out_dir, gpu_options, lib, writing, CliResult, Failure, Ui};
+use super::outputs::Claims;
 
 /// Checks `out`, generates the dataset with a progress bar, prints its summary line and returns
 /// the summary with the device it rendered on (for more work on the same device). Every failure
@@ -52,6 +53,7 @@ pub(crate) fn run(
     frames: Option<usize>,
     splits: &[String],
     layouts: &[String],
+    force: bool,
 ) -> CliResult {
     let layouts = layouts
         .iter()
@@ -61,6 +63,8 @@ pub(crate) fn run(
             other => Err(Failure::Input(format!("--layout: unknown layout {other:?} (7scenes, mapfree)"))),
         })
         .collect::<CliResult<Vec<_>>>()?;
+    let mut claims = Claims::new(&[], None);
+    claims.folder(out, force, &[])?;
     let splits = if splits.is_empty() {
         None
     } else {
@@ -83,5 +87,5 @@ pub(crate) fn run(
         let scenes = lib(relocbench::synth::export_layout(&data, layout, &dir))?;
         ui.note(format!("wrote {} scene(s) in the {name} layout to {}", scenes.len(), dir.display()));
     }
-    Ok(())
+    claims.finish()
 }
