@@ -279,7 +279,7 @@ fn benches(c: &mut Criterion) {
     trajectory_novelty(c, &f);
 }
 
-/// A hand-held scan around the room: a loop with height and gaze wobble (as tests/measures_novelty.rs).
+/// A hand-held scan around the room: a loop with height and gaze wobble (as tests/suite/measures_novelty.rs).
 fn scan_pose(t: f64, wobble: f64) -> Pose {
     let eye = DVec3::new(2.0 * (t * 0.9).cos(), 2.0 * (t * 0.9).sin(), 1.0 + 0.3 * (t * 2.3 + wobble).sin());
     let target = DVec3::new(0.3 * (t * 1.7).sin(), 0.3 * (t * 1.3).cos(), 0.4 + wobble);

@@ -78,7 +78,7 @@ fn change_correlation_plot_svg_and_png() {
     assert!(plot_change_correlation(&dir.join("fig7"), &[("m".into(), vec![])]).is_err());
 }
 
-// Fig. 6 (`plot_cumulative`, internal: `eval::Report::write_to` draws it), moved from tests/analysis.rs.
+// Fig. 6 (`plot_cumulative`, internal: `eval::Report::write_to` draws it), moved from tests/suite/analysis.rs.
 
 #[test]
 fn cumulative_plot_svg_and_png() {

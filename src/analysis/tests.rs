@@ -1,6 +1,6 @@
 //! Unit tests of the analysis internals (filters, Table 7, change correlation, the Fig. 7 plot),
-//! moved here from `tests/analysis.rs` when these items left the public API; the front doors keep
-//! their tests in `tests/analysis.rs`.
+//! moved here from `tests/suite/analysis.rs` when these items left the public API; the front doors keep
+//! their tests in `tests/suite/analysis.rs`.
 
 use std::collections::HashMap;
 

@@ -236,31 +236,7 @@ fn fmt_norm(norm: f64) -> String {
     }
 }
 
-/// At most this many characters of an input string are quoted in a message ([`escaped`]).
-pub(crate) const QUOTE_CHARS: usize = 120;
-
-/// `s` with control and invisible characters (a BOM, zero-width spaces, direction marks) written
-/// as `\u{…}` escapes, for messages that quote input; a string of more than [`QUOTE_CHARS`]
-/// characters is cut there, with its length stated (`… (N bytes in all)`), so that a huge token
-/// does not make a huge message, `problems.txt` or `summary.json`.
-pub(crate) fn escaped(s: &str) -> String {
-    let mut out = String::with_capacity(s.len().min(4 * QUOTE_CHARS));
-    for (n, c) in s.chars().enumerate() {
-        if n == QUOTE_CHARS {
-            write!(out, "… ({} bytes in all)", s.len()).expect("string");
-            break;
-        }
-        let invisible = c.is_control()
-            || (c.is_whitespace() && c != ' ')
-            || matches!(c, '\u{200b}'..='\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2060}'..='\u{2064}' | '\u{feff}' | '\u{ad}');
-        if invisible {
-            write!(out, "\\u{{{:04x}}}", c as u32).expect("string");
-        } else {
-            out.push(c);
-        }
-    }
-    out
-}
+pub(crate) use crate::error::escaped;
 
 /// Reads a pose-line file: [`Predictions::read`], or with `strict` the rules of `GT_RIO10.txt`.
 fn read_pose_lines(path: &Path, options: ParseOptions, strict: bool) -> Result<Predictions> {

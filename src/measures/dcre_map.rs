@@ -5,7 +5,7 @@
 //! `e(u) = min(‖û − u‖ / √(w²+h²), 1)` (NaN and ±inf → 1; strict: `X̂z ≤ 0` → 1) where `û`
 //! projects `P̂⁻¹·P·X(u)`; pixels with `D(u) = 0` are invalid and hold NaN. The mean of the map
 //! over its valid pixels is the scalar DCRE of [`crate::measures::DcreScorer`] on the same
-//! backend (to ~1e-7; `tests/measures_dcre_map.rs` checks 1e-6).
+//! backend (to ~1e-7; `tests/suite/measures_dcre_map.rs` checks 1e-6).
 //!
 //! [`DcreMapper`] is the front door, on the same [`DcreBackend`]s as the scorer: the f64
 //! reference (its own formula below, not shared with the kernels it checks), the f32 CPU kernel

@@ -395,7 +395,7 @@ fn link_all(faces: &mut [Face], range: std::ops::Range<usize>) {
 /// depth points (every `stride`-th row and column; 1 = all pixels) together with the camera centre
 /// (the camera-frame origin). 0 when degenerate (flat, fewer than 4 points).
 ///
-/// `tests/measures_difficulty.rs` measures how far strides 2 and 4 are from stride 1.
+/// `tests/suite/measures_difficulty.rs` measures how far strides 2 and 4 are from stride 1.
 pub fn context_volume(depth: &DepthImage, k: &Intrinsics, stride: usize) -> f64 {
     let mut points = back_project_points(depth, k, stride);
     points.push(DVec3::ZERO);

@@ -138,7 +138,7 @@ impl Default for ApproxOptions {
 /// what keeps roll and off-axis rotations from hiding the true minimum: on 512 randomly perturbed
 /// training poses the distance-and-angle score gave 27.8 px against an exact 16.1 px.
 ///
-/// Error against the exact value is measured in `tests/measures_difficulty.rs`
+/// Error against the exact value is measured in `tests/suite/measures_difficulty.rs`
 /// (`approximate_pose_novelty_error`) and `benches/measures.rs`. With `refine` the result is `≥`
 /// the exact η (the f64 reference `pose_novelty`); it is larger when pruning dropped the true minimum.
 /// `f64::INFINITY` when `train` is empty or the depth has no valid pixel.

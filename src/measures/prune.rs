@@ -20,7 +20,7 @@
 //!
 //! The winner's value is therefore computed exactly as the brute force computes it, and no
 //! candidate whose brute-force sum could be below the best is ever dropped: the minimum is the
-//! brute force's, bit for bit (`tests/measures_novelty.rs`, with negative controls here).
+//! brute force's, bit for bit (`tests/suite/measures_novelty.rs`, with negative controls here).
 //!
 //! [`pose_novelty_pruned_gpu`] is the same search on the shader (`shaders/dcre.wgsl`): passes of
 //! interleaved rows, one dispatch of the brute force's own row pass per pass over the candidates

@@ -9,7 +9,7 @@
 //! | [`DcreBackend::Gpu`] | f32, `shaders/dcre.wgsl` | a texture stays on the GPU; only `(sum, count)` per pose comes back |
 //!
 //! The three agree per frame to about 1e-6 (the f32 backends differ from the reference by f32
-//! rounding of `e(u)`; `tests/measures_dcre.rs` states the tolerances).
+//! rounding of `e(u)`; `tests/suite/measures_dcre.rs` states the tolerances).
 
 use rayon::prelude::*;
 

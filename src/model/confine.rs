@@ -35,8 +35,8 @@ pub(crate) fn confined(root: &Path, referrer: &Path, line: Option<usize>, file: 
             format!(
                 "{} resolves to {}, outside {}: a model reads files inside its dataset (or, loaded on \
                  its own, its folder) only",
-                crate::dataset::poses::escaped(&file.display().to_string()),
-                crate::dataset::poses::escaped(&c.display().to_string()),
+                crate::error::escaped(&file.display().to_string()),
+                crate::error::escaped(&c.display().to_string()),
                 root.display()
             ),
         )),

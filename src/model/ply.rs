@@ -636,7 +636,7 @@ property uchar red\nend_header\n0 0 0\n0 0 0 9\n";
         );
     }
 
-    // Moved from tests/loaders.rs (PlyMesh is internal): labels, index types, unknown properties.
+    // Moved from tests/suite/loaders.rs (PlyMesh is internal): labels, index types, unknown properties.
 
     fn ply_header(format: &str, vertex_props: &str, n_v: usize, face_prop: &str, n_f: usize) -> String {
         format!(

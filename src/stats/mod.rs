@@ -88,7 +88,7 @@ pub struct StatsOptions {
     /// exactly. `None` (the default): exact.
     pub approx_novelty: Option<ApproxOptions>,
     /// Pixel stride of the context volume `ν` (default 2; strides 2 and 4 stay within 1% of the
-    /// full resolution, measured in `tests/measures_difficulty.rs`). At least 1.
+    /// full resolution, measured in `tests/suite/measures_difficulty.rs`). At least 1.
     pub context_stride: usize,
     /// Frames per pipeline chunk (default 16; at least 1): the GPU stage renders them in one
     /// batch per model, the CPU stage reduces them in parallel while the next chunk renders.

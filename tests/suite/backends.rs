@@ -7,7 +7,7 @@
 //! - `Fast` vs `Reference`: 1e-6 — the only difference is f32 vs f64 arithmetic of `e(u)` (sums
 //!   in f64 on both); observed ≈ 1e-8.
 //! - `Gpu` vs `Reference`: 1e-5 — f32 in the shader and its f32 partial sums, bounded by lavapipe
-//!   (the bound of `tests/measures_dcre.rs`).
+//!   (the bound of `tests/suite/measures_dcre.rs`).
 //! - `Δt`, `Δθ` do not depend on the backend: equal bits.
 //!
 //! Negative control: a perturbed prediction scores clearly differently (> 1e-3) from the exact one

@@ -2,11 +2,11 @@
 //! it writes), `stats.txt`, every text output of `eval` (the per-frame `errors.txt` of two methods,
 //! `summary.{md,csv,json}`, `filters.*`), a `sequence` output, a `render` output folder and the
 //! `merge` of per-sequence `stats` and `eval` shards, each hashed (FNV-1a 64) and compared with
-//! `tests/golden/outputs.txt`. Plots and the report are left out: their pixels depend on the
+//! `crates/cli/tests/golden/outputs.txt`. Plots and the report are left out: their pixels depend on the
 //! plotting code, not on the numbers.
 //!
 //! A change that alters an output on purpose (the generator's realism, a formula fix) regenerates
-//! the file with `UPDATE_GOLDEN=1 cargo test --release --test golden_outputs` and says why in its
+//! the file with `UPDATE_GOLDEN=1 cargo test --release -p relocbench-cli --test cli golden_outputs::` and says why in its
 //! commit. Any other difference is a regression: the test lists every file that changed.
 //!
 //! Bounded by: lavapipe (the renders that make the dataset and the statistics are lavapipe's; a
@@ -176,13 +176,13 @@ fn outputs_are_byte_identical_to_the_golden_hashes() {
         hashes.insert(format!("render/{}", f.display()), fnv1a(&std::fs::read(render.join(&f)).unwrap()));
     }
     let text: String = hashes.iter().map(|(k, v)| format!("{v:016x} {k}\n")).collect();
-    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/outputs.txt");
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/cli/tests/golden/outputs.txt");
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
         std::fs::write(&golden, &text).unwrap();
     }
-    let expected =
-        std::fs::read_to_string(&golden).expect("tests/golden/outputs.txt (UPDATE_GOLDEN=1 writes it)");
+    let expected = std::fs::read_to_string(&golden)
+        .expect("crates/cli/tests/golden/outputs.txt (UPDATE_GOLDEN=1 writes it)");
     let parse = |t: &str| -> BTreeMap<String, String> {
         t.lines().filter_map(|l| l.split_once(' ')).map(|(h, p)| (p.to_string(), h.to_string())).collect()
     };

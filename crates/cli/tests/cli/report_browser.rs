@@ -40,7 +40,7 @@ fn chromium() -> Option<PathBuf> {
             }
         }
     }
-    let msg = "tests/report_browser.rs needs Debian's `chromium` (apt-get install -y chromium; .ci/run \
+    let msg = "crates/cli/tests/cli/report_browser.rs needs Debian's `chromium` (apt-get install -y chromium; .ci/run \
                installs it), or RELOCBENCH_CHROMIUM=/path/to/chromium";
     if std::env::var("RELOCBENCH_REQUIRE_BROWSER").as_deref() == Ok("1") {
         panic!("{msg} (RELOCBENCH_REQUIRE_BROWSER=1)");

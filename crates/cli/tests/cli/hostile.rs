@@ -6,7 +6,7 @@
 //! Everything goes through the command line (whose arguments are stable) and nothing through the
 //! library API. The dataset is generated once per test binary run; each test works on its own
 //! hard-linked copy, and replaces a file by unlinking it first, so the shared copy never changes.
-//! `tests/hostile_data/README.md` lists each test, what it asserts, and what the unfixed binary did.
+//! `crates/cli/tests/hostile_data/README.md` lists each test, what it asserts, and what the unfixed binary did.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -8,7 +8,7 @@
 //! Not part of `cargo test` (it generates 30,000 frames; about 10 minutes on 2 cores):
 //!
 //! ```text
-//! cargo test --release --test soak -- --ignored --nocapture
+//! cargo test --release -p relocbench-cli --test cli soak:: -- --ignored --nocapture
 //! ```
 //!
 //! Images are 54×96 (RIO10's intrinsics scaled by 0.1) so that the generation stays short; the

@@ -1,5 +1,5 @@
 //! `relocbench eval --protocol …` and `relocbench convert` on the hand-written files of
-//! `tests/protocols_data/` (their README says what each holds) and on a tiny RIO10 dataset.
+//! `crates/cli/tests/protocols_data/` (their README says what each holds) and on a tiny RIO10 dataset.
 
 use relocbench_test_support::eval_data;
 
@@ -14,7 +14,11 @@ fn relocbench(args: &[&str]) -> Output {
 }
 
 fn data(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/protocols_data").join(name).display().to_string()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("crates/cli/tests/protocols_data")
+        .join(name)
+        .display()
+        .to_string()
 }
 
 fn ok(out: &Output) -> String {
