@@ -176,7 +176,7 @@ fn outputs_are_byte_identical_to_the_golden_hashes() {
         hashes.insert(format!("render/{}", f.display()), fnv1a(&std::fs::read(render.join(&f)).unwrap()));
     }
     let text: String = hashes.iter().map(|(k, v)| format!("{v:016x} {k}\n")).collect();
-    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/cli/tests/golden/outputs.txt");
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/outputs.txt");
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
         std::fs::write(&golden, &text).unwrap();

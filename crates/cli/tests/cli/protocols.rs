@@ -15,7 +15,7 @@ fn relocbench(args: &[&str]) -> Output {
 
 fn data(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("crates/cli/tests/protocols_data")
+        .join("tests/protocols_data")
         .join(name)
         .display()
         .to_string()
