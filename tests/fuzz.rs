@@ -94,6 +94,21 @@ mod adapter {
         relocbench::stats::merge_stats(&[path], None).map(drop)
     }
 
+    /// A pose file of another benchmark's format (hloc, pgt, ACE, kapture, map-free, Cambridge).
+    pub fn pose_file(path: &Path, format: relocbench::formats::PoseFormat) -> Result<()> {
+        relocbench::formats::PoseFile::read(path, format, ParseOptions { lenient: false }).map(drop)
+    }
+
+    /// The pseudo-ground-truth study's JSON config, as `eval --manifest` reads it.
+    pub fn manifest(path: &Path) -> Result<()> {
+        relocbench::protocols::Manifest::read(path).map(drop)
+    }
+
+    /// map-free's `intrinsics.txt`.
+    pub fn mapfree_intrinsics(path: &Path) -> Result<()> {
+        relocbench::protocols::read_mapfree_intrinsics(path).map(drop)
+    }
+
     /// `merge --kind errors` of one file, written beside it.
     pub fn merge_errors(path: &Path) -> Result<()> {
         let out = path.with_file_name("merged.txt");
@@ -703,6 +718,70 @@ const TARGETS: &[Target] = &[
         call: |_, f| adapter::merge_stats(f),
     },
     Target {
+        name: "pose_hloc",
+        seeds: &["hloc.txt"],
+        file: "poses.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Hloc),
+    },
+    Target {
+        name: "pose_pgt",
+        seeds: &["pgt.txt"],
+        file: "poses.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Pgt),
+    },
+    Target {
+        name: "pose_ace",
+        seeds: &["ace.txt"],
+        file: "poses.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Ace),
+    },
+    Target {
+        name: "pose_kapture",
+        seeds: &["trajectories.txt"],
+        file: "trajectories.txt",
+        kind: Kind::Text,
+        fixtures: &[("records_camera.txt", "records_camera.txt")],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Kapture),
+    },
+    Target {
+        name: "pose_mapfree",
+        seeds: &["mapfree_poses.txt"],
+        file: "pose_seq0.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Mapfree),
+    },
+    Target {
+        name: "pose_cambridge",
+        seeds: &["cambridge.txt"],
+        file: "dataset_test.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Cambridge),
+    },
+    Target {
+        name: "pgt_manifest",
+        seeds: &["pgt_config.json"],
+        file: "config.json",
+        kind: Kind::Json,
+        fixtures: &[],
+        call: |_, f| adapter::manifest(f),
+    },
+    Target {
+        name: "mapfree_intrinsics",
+        seeds: &["mapfree_intrinsics.txt"],
+        file: "intrinsics.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::mapfree_intrinsics(f),
+    },
+    Target {
         name: "merge_errors",
         seeds: &["errors.txt"],
         file: "errors.txt",
@@ -1030,6 +1109,14 @@ targets!(
     stats_txt,
     merge_stats,
     merge_errors,
+    pose_hloc,
+    pose_pgt,
+    pose_ace,
+    pose_kapture,
+    pose_mapfree,
+    pose_cambridge,
+    pgt_manifest,
+    mapfree_intrinsics,
 );
 
 /// The harness itself: the allocation counter sees an allocation, a caught panic is reported with
