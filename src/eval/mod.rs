@@ -31,6 +31,8 @@ mod depth;
 mod from_dataset;
 #[cfg(feature = "plot")]
 mod html;
+#[cfg(feature = "plot")]
+mod html_images;
 mod objects;
 mod outputs;
 mod rendering;
