@@ -14,6 +14,8 @@
 //!
 //! Every file written here goes through the crate's atomic writer: complete or absent.
 
+#[cfg(feature = "plot")]
+mod canvas;
 #[cfg(test)]
 mod departures;
 pub(crate) mod filters;
