@@ -1,5 +1,10 @@
+use std::collections::HashMap;
+
+use glam::{DMat3, DQuat, DVec3};
+
 use super::*;
-use glam::DMat3;
+use crate::dataset::ParseOptions;
+use crate::error::Result;
 
 /// Rotation matrix of the unit quaternion `(w, x, y, z)`, written out from its definition (the
 /// reference the conversions are checked against; glam is not used).
