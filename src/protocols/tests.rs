@@ -1,7 +1,8 @@
+use super::errors::{np_median, upper_median};
 use super::*;
 use crate::dataset::ParseOptions;
 use crate::formats::PoseFormat;
-use glam::DQuat;
+use glam::{DQuat, DVec3};
 
 /// A small deterministic generator (splitmix64), so the random cases need no dependency.
 struct Rng(u64);
