@@ -14,11 +14,7 @@ fn relocbench(args: &[&str]) -> Output {
 }
 
 fn data(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/protocols_data")
-        .join(name)
-        .display()
-        .to_string()
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/protocols_data").join(name).display().to_string()
 }
 
 fn ok(out: &Output) -> String {
