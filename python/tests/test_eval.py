@@ -116,3 +116,17 @@ def test_statistics_match_cli(dataset, cli, tmp_path, gpu):
     written = rb.statistics(dataset, split="val", out=tmp_path / "py-stats.txt", gpu=gpu)
     assert (tmp_path / "py-stats.txt").read_text() == (tmp_path / "stats.txt").read_text()
     np.testing.assert_array_equal(written["frame"], cli_rows["frame"])
+
+
+def test_relocalize_matches_cli(dataset, cli, tmp_path, gpu):
+    """The ferns baseline from Python writes the same prediction files as `relocbench relocalize`
+    and counts what it predicted; a bad split is a ValueError."""
+    run_cli(cli, "relocalize", "--data", dataset, "--split", "val", "--out", tmp_path / "cli")
+    got = rb.relocalize(dataset, tmp_path / "py", split="val", gpu=gpu)
+    assert got["frames"] == 6 and set(got["predicted"]) == {"ferns", "ferns_icp"}
+    assert 0 <= got["predicted"]["ferns_icp"] <= got["predicted"]["ferns"] <= 6
+    assert "ms per query" in got["report"]
+    for name in ("ferns.txt", "ferns_icp.txt"):
+        assert (tmp_path / "py" / name).read_text() == (tmp_path / "cli" / name).read_text(), name
+    with pytest.raises(ValueError):
+        rb.relocalize(dataset, tmp_path / "bad", split="nope")

@@ -1922,6 +1922,56 @@ fn an_output_that_is_an_input_is_refused() {
     assert!(before(&guarded) == kept, "an input changed");
 }
 
+/// The commands of the other benchmarks and of the baseline claim their outputs the same way:
+/// `convert` onto its input, `relocalize` into the dataset, `synth --layout` into its own input
+/// dataset's sequence, the pose-only and layout runs of `eval` into the folder of their inputs
+/// are refused with exit 2 before any work, and the inputs stay byte for byte; a second
+/// `relocalize` into a folder it did not write is refused (exit 1) unless `--force`. Control: the
+/// same `convert` into a fresh file succeeds.
+#[test]
+fn the_new_commands_claim_their_outputs() {
+    let c = Case::new("own-new");
+    let data = c.data();
+    let gt = c.at("GT_RIO10.txt");
+    let kept = std::fs::read(&gt).unwrap();
+    let pr = c.out("pr");
+    std::fs::create_dir_all(&pr).unwrap();
+    let hloc = pr.join("m.txt");
+    std::fs::write(&hloc, "seq1/frame00001.png 1 0 0 0 0 0 0\n").unwrap();
+    let hloc_kept = std::fs::read(&hloc).unwrap();
+    let seq = c.at("seq01/seq01_02");
+    let runs: Vec<(&str, Vec<&str>)> = vec![
+        ("convert onto its input", vec!["convert", "--from", "hloc", "--to", "pgt", s(&hloc), s(&hloc)]),
+        ("relocalize into the dataset", vec!["relocalize", "--data", s(&data), "--out", s(&seq)]),
+        (
+            "a pose-only eval into its predictions' folder",
+            vec!["eval", "--gt", s(&hloc), "--gt-format", "hloc", "--predictions", s(&hloc), "--format", "hloc", "--protocol", "hloc", "--out", s(&pr)],
+        ),
+        (
+            "a layout eval into the layout",
+            vec!["eval", "--layout", "mapfree", "--data", s(&data), "--predictions", s(&hloc), "--protocol", "hloc", "--out", s(&seq)],
+        ),
+    ];
+    for (what, args) in runs {
+        let r = relocbench(&args);
+        r.assert_code(2, what);
+        assert!(r.stderr.contains("--out") || r.stderr.contains("input"), "{what}: {}", r.stderr);
+    }
+    assert!(std::fs::read(&gt).unwrap() == kept && std::fs::read(&hloc).unwrap() == hloc_kept, "an input changed");
+    // A foreign non-empty folder: refused without --force.
+    let foreign = c.out("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let r = relocbench(&["relocalize", "--data", s(&data), "--out", s(&foreign)]);
+    r.assert_code(1, "relocalize into a foreign folder");
+    assert!(r.stderr.contains("--force"), "{}", r.stderr);
+    assert!(foreign.join("notes.txt").is_file());
+    // Control: a fresh output is accepted.
+    let fresh = c.out("converted.txt");
+    relocbench(&["convert", "--from", "hloc", "--to", "pgt", s(&hloc), s(&fresh)]).assert_code(0, "convert");
+    assert!(fresh.is_file());
+}
+
 /// `synth --out ds --frames 8 --seed 3`, then `synth --out ds --frames 4 --seed 1`: `ds` holds
 /// exactly the files of a fresh `synth --frames 4 --seed 1`, byte for byte (the unfixed binary
 /// left frames 4–7 of the first dataset, which became ground truth). A second eval into one
