@@ -93,7 +93,7 @@ pub struct EvalOptions {
     /// frame's task reads its depth PNG, and with the page cache cold those reads wait on the disk
     /// while the extra threads keep the cores busy (BENCHMARKS.md, "Evaluation").
     pub threads: Option<usize>,
-    /// Which DCRE implementation scores ([`DcreScorer`]). `None`: [`DcreBackend::auto`] on the
+    /// Which DCRE implementation scores ([`crate::measures::DcreScorer`]). `None`: [`DcreBackend::auto`] on the
     /// evaluation's GPU — the shader on a real GPU (rendered depth then stays on the GPU and only
     /// scalars come back), the f32 CPU kernel on a CPU adapter; when no adapter can be created and
     /// no depth must be rendered, [`DcreBackend::Fast`] (with a warning). The report says which

@@ -233,7 +233,7 @@ pub fn variance_of_laplacian(image: &ColorImage) -> f64 {
 /// η ("PoseNovelity", docs/measures.md#frame-difficulty (§7)), the exact f64 reference: `min_j DCRE(D, P, P'_j) · √(w²+h²)` in
 /// pixels over all training poses (non-strict DCRE). Slow (one full f64 DCRE per pose): meant for
 /// tests on small images. `f64::INFINITY` when `train` is empty or the depth has no valid pixel.
-#[cfg(test)]
+#[cfg(all(test, feature = "synth"))]
 pub(crate) fn pose_novelty(depth: &DepthImage, k: &Intrinsics, gt: &Pose, train: &[Pose]) -> f64 {
     train.iter().filter_map(|p| dcre(depth, k, gt, p, false)).fold(f64::INFINITY, f64::min) * k.diagonal()
 }

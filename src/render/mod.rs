@@ -227,6 +227,7 @@ enum Cull {
     Off,
     /// The central quarter of the image (the tests' negative control: border content is lost).
     #[cfg(test)]
+    #[cfg_attr(not(feature = "synth"), allow(dead_code))]
     Narrow,
 }
 

@@ -80,7 +80,7 @@ pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Res
 /// lines sorted by frame id. Written atomically; returns the number of lines.
 ///
 /// Errors: an unreadable input ([`Error::Io`]), a line that is not an `errors.txt` line
-/// ([`errors_line_frame`]) or a frame id found twice ([`Error::Parse`] naming the file and line,
+/// (each line parsed as an `errors.txt` line) or a frame id found twice ([`Error::Parse`] naming the file and line,
 /// and the other file), an unwritable `out` ([`Error::Output`]).
 pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
     let mut lines: Vec<(String, String)> = Vec::new();

@@ -45,6 +45,7 @@ pub(crate) fn generate(
 }
 
 /// `relocbench synth`; `splits`: `train`, `val`, `test` names (empty = all).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn run(
     ui: &Ui,
     out: &Path,

@@ -1945,11 +1945,37 @@ fn the_new_commands_claim_their_outputs() {
         ("relocalize into the dataset", vec!["relocalize", "--data", s(&data), "--out", s(&seq)]),
         (
             "a pose-only eval into its predictions' folder",
-            vec!["eval", "--gt", s(&hloc), "--gt-format", "hloc", "--predictions", s(&hloc), "--format", "hloc", "--protocol", "hloc", "--out", s(&pr)],
+            vec![
+                "eval",
+                "--gt",
+                s(&hloc),
+                "--gt-format",
+                "hloc",
+                "--predictions",
+                s(&hloc),
+                "--format",
+                "hloc",
+                "--protocol",
+                "hloc",
+                "--out",
+                s(&pr),
+            ],
         ),
         (
             "a layout eval into the layout",
-            vec!["eval", "--layout", "mapfree", "--data", s(&data), "--predictions", s(&hloc), "--protocol", "hloc", "--out", s(&seq)],
+            vec![
+                "eval",
+                "--layout",
+                "mapfree",
+                "--data",
+                s(&data),
+                "--predictions",
+                s(&hloc),
+                "--protocol",
+                "hloc",
+                "--out",
+                s(&seq),
+            ],
         ),
     ];
     for (what, args) in runs {
@@ -1957,7 +1983,10 @@ fn the_new_commands_claim_their_outputs() {
         r.assert_code(2, what);
         assert!(r.stderr.contains("--out") || r.stderr.contains("input"), "{what}: {}", r.stderr);
     }
-    assert!(std::fs::read(&gt).unwrap() == kept && std::fs::read(&hloc).unwrap() == hloc_kept, "an input changed");
+    assert!(
+        std::fs::read(&gt).unwrap() == kept && std::fs::read(&hloc).unwrap() == hloc_kept,
+        "an input changed"
+    );
     // A foreign non-empty folder: refused without --force.
     let foreign = c.out("foreign");
     std::fs::create_dir_all(&foreign).unwrap();
