@@ -24,15 +24,20 @@ impl Progress for StderrProgress {
     }
 }
 
+/// `"train"`, `"val"` or `"test"` → the split; anything else is a `ValueError`.
+pub(crate) fn split_of(name: &str) -> PyResult<Split> {
+    match name {
+        "train" => Ok(Split::Train),
+        "val" => Ok(Split::Val),
+        "test" => Ok(Split::Test),
+        other => Err(value_err(format!("split {other:?}: expected 'train', 'val' or 'test'"))),
+    }
+}
+
 pub(crate) fn selection(split: Option<String>, sequences: Option<Vec<String>>) -> PyResult<Selection> {
     match (split, sequences) {
         (_, Some(seqs)) => Ok(Selection::Sequences(seqs)),
-        (Some(s), None) => Ok(Selection::Split(match s.as_str() {
-            "train" => Split::Train,
-            "val" => Split::Val,
-            "test" => Split::Test,
-            other => return Err(value_err(format!("split {other:?}: expected 'train', 'val' or 'test'"))),
-        })),
+        (Some(s), None) => Ok(Selection::Split(split_of(&s)?)),
         (None, None) => Err(value_err("give a split or sequences")),
     }
 }
@@ -294,18 +299,7 @@ pub(crate) fn synth_generate(
     if let Some((w, h)) = image_size {
         intrinsics((100.0, 100.0, 0.0, 0.0, w, h))?;
     }
-    let splits = splits
-        .map(|v| {
-            v.iter()
-                .map(|s| match s.as_str() {
-                    "train" => Ok(Split::Train),
-                    "val" => Ok(Split::Val),
-                    "test" => Ok(Split::Test),
-                    o => Err(value_err(format!("split {o:?}: expected 'train', 'val' or 'test'"))),
-                })
-                .collect::<PyResult<Vec<_>>>()
-        })
-        .transpose()?;
+    let splits = splits.map(|v| v.iter().map(|s| split_of(s)).collect::<PyResult<Vec<_>>>()).transpose()?;
     let config = SynthConfig {
         seed,
         size,
@@ -389,12 +383,7 @@ pub(crate) fn relocalize(
     split: &str,
     gpu: Option<&PyGpu>,
 ) -> PyResult<(Vec<String>, usize, Vec<usize>, String)> {
-    let split = match split {
-        "train" => Split::Train,
-        "val" => Split::Val,
-        "test" => Split::Test,
-        other => return Err(value_err(format!("split {other:?}: expected 'train', 'val' or 'test'"))),
-    };
+    let split = split_of(split)?;
     let gpu = gpu.map(|g| g.gpu.clone());
     let run_ = run(py, move || {
         let gpu = match gpu {
