@@ -6,9 +6,17 @@
 //! | layout | scene folder | ground truth | names |
 //! |---|---|---|---|
 //! | [`Layout::SevenScenes`] | `<scene>/seq-XX/frame-NNNNNN.{color.png,depth.png,pose.txt}`, `TrainSplit.txt`, `TestSplit.txt` | `pose.txt`: 4×4 camera-to-world | `seq-XX/frame-NNNNNN.color.png` |
-//! | [`Layout::TwelveScenes`] | `<scene>/data/frame-NNNNNN.{color.jpg,depth.png,pose.txt}` | `pose.txt`; a pose with `inf`/`nan` entries is "no ground truth" (skipped, counted) | `frame-NNNNNN.color.jpg` |
+//! | [`Layout::TwelveScenes`] | `<scene>/data/frame-NNNNNN.{color.jpg,depth.png,pose.txt}`, `split.txt`, `info.txt` | `pose.txt`; a pose with `inf`/`nan` entries is "no ground truth" (skipped, counted) | `frame-NNNNNN.color.jpg` |
 //! | [`Layout::Cambridge`] | `<scene>/dataset_{train,test}.txt` | [`PoseFormat::Cambridge`] | as in the file (`seqN/frameNNNNN.png`) |
 //! | [`Layout::Mapfree`] | `<split>/<scene>/{poses.txt,intrinsics.txt}` | [`PoseFormat::Mapfree`] | as in the file (`seq1/frame_NNNNN.jpg`) |
+//!
+//! 12-Scenes' split is the one of its `split.txt` (first line `sequence0 [frames=N] …`): the
+//! first `N` frames of `data/` in name order are the test frames, the others the training frames,
+//! as DSAC*'s `setup_12scenes.py` splits them (frames with an invalid pose are skipped after the
+//! split, not before). Without `split.txt` every frame is a test frame and there are no training
+//! frames. Its `info.txt` gives the colour camera (`m_calibrationColorIntrinsic`, `m_colorWidth`,
+//! `m_colorHeight`): every frame's intrinsics, and the focal length of the pgt DCRE,
+//! `(f_x + f_y) / 2` as that script computes it.
 //!
 //! A root that is itself a scene folder is one scene; otherwise every sub-folder that is a scene
 //! of the layout is one, in name order.
@@ -71,10 +79,11 @@ impl Layout {
 /// Which frames of a scene: the test (query) frames or the training (mapping) frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LayoutSplit {
-    /// `TestSplit.txt`, `dataset_test.txt`; 12-Scenes and map-free: every frame of the folder.
+    /// `TestSplit.txt`, `dataset_test.txt`, the first frames of 12-Scenes' `split.txt`; map-free:
+    /// every frame of the folder.
     #[default]
     Test,
-    /// `TrainSplit.txt`, `dataset_train.txt`.
+    /// `TrainSplit.txt`, `dataset_train.txt`, the other frames of 12-Scenes' `split.txt`.
     Train,
 }
 
@@ -90,7 +99,7 @@ pub struct LayoutScene {
     /// Depth files by [`frame_key`] (7-Scenes, 12-Scenes: 16-bit millimetres; 7-Scenes marks
     /// invalid pixels 65535).
     pub depth: HashMap<String, PathBuf>,
-    /// Intrinsics by [`frame_key`] (map-free's `intrinsics.txt`).
+    /// Intrinsics by [`frame_key`] (map-free's `intrinsics.txt`, 12-Scenes' `info.txt`).
     pub intrinsics: HashMap<String, Intrinsics>,
     /// Frames without ground truth (12-Scenes' `inf` poses), skipped.
     pub skipped: Vec<String>,
@@ -157,10 +166,21 @@ fn open_scene(layout: Layout, dir: &Path, split: LayoutSplit) -> Result<LayoutSc
                         Error::parse(&file, Some(i + 1), format!("expected `sequenceN`, found `{line}`"))
                     })?;
                 let seq = format!("seq-{n:02}");
-                read_frames(&mut scene, &dir.join(&seq), &format!("{seq}/"), "color.png", false)?;
+                read_frames(&mut scene, &dir.join(&seq), &format!("{seq}/"), "color.png", false, ..)?;
             }
         }
-        Layout::TwelveScenes => read_frames(&mut scene, &dir.join("data"), "", "color.jpg", true)?,
+        Layout::TwelveScenes => {
+            let range = twelve_scenes_split(dir, split)?;
+            read_frames(&mut scene, &dir.join("data"), "", "color.jpg", true, range)?;
+            let info = dir.join("info.txt");
+            if info.is_file() {
+                let k = twelve_scenes_intrinsics(&info)?;
+                for e in &mut scene.ground_truth.entries {
+                    e.focal = Some((k.fx + k.fy) / 2.0);
+                    scene.intrinsics.insert(frame_key(&e.name), k);
+                }
+            }
+        }
         Layout::Cambridge => {
             let file =
                 dir.join(if split == LayoutSplit::Test { "dataset_test.txt" } else { "dataset_train.txt" });
@@ -178,15 +198,83 @@ fn open_scene(layout: Layout, dir: &Path, split: LayoutSplit) -> Result<LayoutSc
     Ok(scene)
 }
 
+/// The frame indices (in name order) of 12-Scenes' `split` of the scene in `dir`.
+fn twelve_scenes_split(dir: &Path, split: LayoutSplit) -> Result<std::ops::Range<usize>> {
+    let file = dir.join("split.txt");
+    if !file.is_file() {
+        return match split {
+            LayoutSplit::Test => Ok(0..usize::MAX),
+            LayoutSplit::Train => Err(Error::invalid(
+                file.display().to_string(),
+                "is missing: without it every frame is a test frame and there are no training frames",
+            )),
+        };
+    }
+    let text = std::fs::read_to_string(&file).map_err(|e| Error::io(&file, e))?;
+    let first = text.lines().next().unwrap_or("");
+    let n = first
+        .split_whitespace()
+        .find_map(|t| t.strip_prefix("[frames=").and_then(|t| t.strip_suffix(']')))
+        .and_then(|t| t.parse::<usize>().ok())
+        .ok_or_else(|| {
+            Error::parse(&file, Some(1), format!("expected `sequence0 [frames=N] …`, found `{first}`"))
+        })?;
+    Ok(match split {
+        LayoutSplit::Test => 0..n,
+        LayoutSplit::Train => n..usize::MAX,
+    })
+}
+
+/// The colour camera of a 12-Scenes `info.txt`: `m_calibrationColorIntrinsic` (a row-major 4×4
+/// matrix: `f_x 0 c_x 0 0 f_y c_y 0 …`), `m_colorWidth`, `m_colorHeight`.
+fn twelve_scenes_intrinsics(file: &Path) -> Result<Intrinsics> {
+    let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
+    let mut values: HashMap<&str, (usize, &str)> = HashMap::new();
+    for (i, line) in text.lines().enumerate() {
+        if let Some((key, value)) = line.split_once('=') {
+            values.insert(key.trim(), (i + 1, value.trim()));
+        }
+    }
+    let get = |key: &str| {
+        values.get(key).copied().ok_or_else(|| Error::parse(file, None, format!("no `{key} = …` line")))
+    };
+    let (line, k) = get("m_calibrationColorIntrinsic")?;
+    let m: Vec<f64> =
+        k.split_whitespace().map(str::parse).collect::<std::result::Result<_, _>>().map_err(|_| {
+            Error::parse(
+                file,
+                Some(line),
+                format!("m_calibrationColorIntrinsic: expected 16 numbers, found `{k}`"),
+            )
+        })?;
+    let size = |key: &str| -> Result<u32> {
+        let (line, v) = get(key)?;
+        v.parse().map_err(|_| {
+            Error::parse(file, Some(line), format!("{key}: expected a positive integer, found `{v}`"))
+        })
+    };
+    let (width, height) = (size("m_colorWidth")?, size("m_colorHeight")?);
+    let valid = m.len() == 16 && m[0] > 0.0 && m[5] > 0.0 && m.iter().all(|v| v.is_finite());
+    if !valid || width == 0 || height == 0 {
+        return Err(Error::parse(
+            file,
+            Some(line),
+            "m_calibrationColorIntrinsic: expected 16 finite numbers with f_x, f_y > 0 and a non-zero image size",
+        ));
+    }
+    Ok(Intrinsics { fx: m[0], fy: m[5], cx: m[2], cy: m[6], width, height })
+}
+
 /// The `frame-NNNNNN.pose.txt` files of `seq_dir` in frame order, as entries named
-/// `<prefix>frame-NNNNNN.<color>`, with their depth files. With `allow_invalid`, a pose with
-/// non-finite entries is a skipped frame.
+/// `<prefix>frame-NNNNNN.<color>`, with their depth files; only the frames whose index in that
+/// order lies in `range`. With `allow_invalid`, a pose with non-finite entries is a skipped frame.
 fn read_frames(
     scene: &mut LayoutScene,
     seq_dir: &Path,
     prefix: &str,
     color: &str,
     allow_invalid: bool,
+    range: impl std::ops::RangeBounds<usize>,
 ) -> Result<()> {
     let listing = std::fs::read_dir(seq_dir).map_err(|e| Error::io(seq_dir, e))?;
     let mut stems: Vec<String> = listing
@@ -195,7 +283,7 @@ fn read_frames(
         .filter(|s| s.starts_with("frame-"))
         .collect();
     stems.sort();
-    for stem in stems {
+    for (_, stem) in stems.into_iter().enumerate().filter(|(i, _)| range.contains(i)) {
         let pose_path = seq_dir.join(format!("{stem}.pose.txt"));
         let name = format!("{prefix}{stem}.{color}");
         if allow_invalid {
@@ -291,6 +379,50 @@ mod tests {
         std::fs::write(data.join("frame-000002.pose.txt"), "1 0 0 0\n0 1 0 0\n0 0 1 0\n").unwrap();
         let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
         assert!(e.contains("frame-000002.pose.txt:4: expected 4 rows"), "{e}");
+        std::fs::remove_dir_all(&root).ok();
+    }
+
+    #[test]
+    fn twelve_scenes_split_and_info() {
+        let root = tmp("12split");
+        let scene = root.join("apt2_bed");
+        let data = scene.join("data");
+        std::fs::create_dir_all(&data).unwrap();
+        for i in 0..5 {
+            let p = if i == 1 { "inf inf inf inf\n".repeat(4) } else { pose_txt(&Pose::IDENTITY) };
+            std::fs::write(data.join(format!("frame-{i:06}.pose.txt")), p).unwrap();
+        }
+        std::fs::write(scene.join("split.txt"), "sequence0 [frames=3]  [start=0 ; end=2]\n").unwrap();
+        let info = "m_versionNumber = 4\nm_sensorName = StructureSensor\nm_colorWidth = 1296\n\
+                    m_colorHeight = 968\nm_depthWidth = 640\nm_depthHeight = 480\nm_depthShift = 1000\n\
+                    m_calibrationColorIntrinsic = 1170.19 0 647.75 0 0 1170.5 483.75 0 0 0 1 0 0 0 0 1 \n";
+        std::fs::write(scene.join("info.txt"), info).unwrap();
+        let names = |split| {
+            let s = open_layout(Layout::TwelveScenes, &root, split).unwrap().remove(0);
+            let n: Vec<String> = s.ground_truth.entries.iter().map(|e| e.name.clone()).collect();
+            (n, s)
+        };
+        // The first three frames by name are the test frames; frame 1's invalid pose is skipped
+        // after the split.
+        let (test, s) = names(LayoutSplit::Test);
+        assert_eq!(test, ["frame-000000.color.jpg", "frame-000002.color.jpg"]);
+        assert_eq!(s.skipped, ["frame-000001.color.jpg"]);
+        assert_eq!(s.ground_truth.entries[0].focal, Some((1170.19 + 1170.5) / 2.0));
+        let k = s.intrinsics["frame-000002"];
+        assert_eq!((k.fx, k.fy, k.cx, k.cy, k.width, k.height), (1170.19, 1170.5, 647.75, 483.75, 1296, 968));
+        let (train, _) = names(LayoutSplit::Train);
+        assert_eq!(train, ["frame-000003.color.jpg", "frame-000004.color.jpg"]);
+        // Negative controls: a malformed split and a malformed intrinsic line name file and line.
+        std::fs::write(scene.join("split.txt"), "sequence0 frames=3\n").unwrap();
+        let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
+        assert!(e.contains("split.txt:1: expected `sequence0 [frames=N]"), "{e}");
+        std::fs::remove_file(scene.join("split.txt")).unwrap();
+        assert_eq!(names(LayoutSplit::Test).0.len(), 4);
+        let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Train).unwrap_err().to_string();
+        assert!(e.contains("split.txt: is missing"), "{e}");
+        std::fs::write(scene.join("info.txt"), info.replace("1170.5 483.75", "x 483.75")).unwrap();
+        let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
+        assert!(e.contains("info.txt:8: m_calibrationColorIntrinsic: expected 16 numbers"), "{e}");
         std::fs::remove_dir_all(&root).ok();
     }
 

@@ -25,6 +25,7 @@
 
 mod convention;
 mod read;
+mod submission;
 mod write;
 
 use std::path::PathBuf;
@@ -34,6 +35,7 @@ use crate::dataset::ParseIssues;
 
 pub use convention::{convention_check, convention_warning, ConventionCheck};
 pub use read::detect_format;
+pub use submission::{is_zip, read_mapfree_submission, SUBMISSION_ENTRY_LIMIT};
 pub use write::write_pose_file;
 
 /// Which way a file's poses map points.

@@ -267,7 +267,7 @@ fn layout_estimates(
 
 /// `eval --layout 7scenes|12scenes|cambridge|mapfree --data DIR`: the layout's scenes are the
 /// ground truth ([`relocbench::layouts`]); each prediction path is one method (a folder of
-/// per-scene files, or one file). `--out` is checked first.
+/// per-scene files, a map-free submission archive, or one file). `--out` is checked first.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_layout(
     ui: &Ui,
@@ -301,13 +301,47 @@ pub(crate) fn run_layout(
         }
         ui.note(format!("{}: {} ground-truth frames", s.name, s.ground_truth.entries.len()));
     }
+    let mut options_used = args.options.clone();
+    if let (relocbench::layouts::Layout::TwelveScenes, false) = (layout, args.rgb_width_given) {
+        // The focal length of `info.txt` is the colour camera's: its width scales it to depth.
+        let widths: std::collections::BTreeSet<u32> =
+            scenes.iter().flat_map(|s| s.intrinsics.values().map(|k| k.width)).collect();
+        match widths.len() {
+            0 => {}
+            1 => options_used.pgt_rgb_width = f64::from(*widths.first().expect("one")),
+            _ => ui.warn(format!(
+                "the scenes' info.txt give colour widths {widths:?}; the pgt DCRE uses --rgb-width {}",
+                options_used.pgt_rgb_width
+            )),
+        }
+    }
     let mut scores = Vec::with_capacity(predictions.len());
     for p in predictions {
         let method = method_name(p);
+        // A map-free submission archive: one `pose_<scene>.txt` per scene.
+        let mut submission = if p.is_file() && relocbench::formats::is_zip(p) {
+            let files = lib(relocbench::formats::read_mapfree_submission(p, options))?;
+            let outside: Vec<&str> =
+                files.iter().map(|f| f.0.as_str()).filter(|n| !scenes.iter().any(|s| s.name == *n)).collect();
+            if !outside.is_empty() {
+                ui.warn(format!(
+                    "{}: estimates for {} scene(s) outside the dataset ({}), ignored",
+                    p.display(),
+                    outside.len(),
+                    outside.join(", ")
+                ));
+            }
+            Some(files.into_iter().collect::<HashMap<String, PoseFile>>())
+        } else {
+            None
+        };
         let mut frames = Vec::with_capacity(scenes.len());
         for s in &scenes {
             let k = (!s.intrinsics.is_empty()).then_some(&s.intrinsics);
-            let est = layout_estimates(p, &s.name, scenes.len(), args.format, options)?;
+            let est = match &mut submission {
+                Some(files) => files.remove(&s.name),
+                None => layout_estimates(p, &s.name, scenes.len(), args.format, options)?,
+            };
             let est = match est {
                 Some(e) => e,
                 None => {
@@ -326,7 +360,7 @@ pub(crate) fn run_layout(
             convention_warning(&est, &truth_map(&pairs.frames));
             frames.push(pairs);
         }
-        scores.push(score(&method, &frames, &args.protocols, &args.options));
+        scores.push(score(&method, &frames, &args.protocols, &options_used));
     }
     finish(ui, out, "summary", &scores, args)?;
     claims.finish()

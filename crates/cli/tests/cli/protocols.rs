@@ -320,7 +320,7 @@ fn seven_scenes_layout_with_a_folder_of_per_scene_estimates() {
 }
 
 #[test]
-fn mapfree_layout_with_an_extracted_submission() {
+fn mapfree_layout_with_a_submission_folder_or_archive() {
     let root = dir("mapfree");
     let scene = root.join("val/s00001");
     std::fs::create_dir_all(&scene).unwrap();
@@ -363,6 +363,45 @@ fn mapfree_layout_with_an_extracted_submission() {
     // Two estimates, both accepted, distinct confidences: precision 1 at recall 1/2 and 1.
     assert!((m["auc_pose"].as_f64().unwrap() - 1.0).abs() < 1e-7, "{m}");
     assert!(m["avg_median_vcre_px"].as_f64().unwrap() < 1e-6, "{m}");
+
+    // The same estimates as a submission archive (deflated, as Python's zipfile writes it), with
+    // a scene outside the dataset: the same scores, and a warning.
+    use std::io::Write as _;
+    let zip_path = root.join("submission.zip");
+    let mut w = zip::ZipWriter::new(std::fs::File::create(&zip_path).unwrap());
+    let deflated =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for (name, bytes) in [
+        ("pose_s00001.txt", std::fs::read(sub.join("pose_s00001.txt")).unwrap()),
+        ("pose_s99999.txt", b"seq1/frame_00000.jpg 1 0 0 0 0 0 0 1\n".to_vec()),
+    ] {
+        w.start_file(name, deflated).unwrap();
+        w.write_all(&bytes).unwrap();
+    }
+    w.finish().unwrap();
+    let out_zip = root.join("o-zip");
+    let run = relocbench(&[
+        "eval",
+        "--layout",
+        "mapfree",
+        "--data",
+        &root.join("val").display().to_string(),
+        "--predictions",
+        &zip_path.display().to_string(),
+        "--protocol",
+        "mapfree",
+        "--out",
+        &out_zip.display().to_string(),
+    ]);
+    ok(&run);
+    assert!(
+        stderr(&run).contains("estimates for 1 scene(s) outside the dataset (s99999)"),
+        "{}",
+        stderr(&run)
+    );
+    let zipped: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_zip.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(zipped["methods"][0]["mapfree"], json["methods"][0]["mapfree"]);
     std::fs::remove_dir_all(&root).ok();
 }
 
