@@ -17,6 +17,7 @@
 mod errors;
 mod manifest;
 mod pgt_dcre;
+mod render_depth;
 mod scores;
 mod table;
 
@@ -31,6 +32,7 @@ pub use errors::{
 };
 pub use manifest::{read_mapfree_intrinsics, Manifest, ManifestScene};
 pub use pgt_dcre::{depth_file_of, pgt_dcre, read_depth_mm, PgtDcre, PGT_DEPTH_RANGE_M};
+pub use render_depth::{render_pgt_depth, DepthCamera};
 pub use scores::{
     ace, hloc, ltvl, mapfree, pgt, precision_recall_auc, AceScene, AceScores, HlocScene, HlocScores,
     LtvlScene, LtvlScores, MapfreeScores, PgtScene, PgtScores, ACE_THRESHOLDS, HLOC_THRESHOLDS_DEG,

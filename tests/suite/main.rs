@@ -16,6 +16,7 @@ mod measures_dcre_map;
 mod measures_difficulty;
 mod measures_novelty;
 mod measures_object_reloc;
+mod protocols_render_depth;
 mod render_analytic;
 mod render_reference;
 mod synth;
