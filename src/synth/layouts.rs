@@ -4,7 +4,8 @@
 //! * 7-Scenes: `<out>/<scene>/seq-01/` the training scan, `seq-02/` the validation rescan,
 //!   `frame-NNNNNN.{color.png, depth.png, pose.txt}` (colour re-encoded as PNG; depth in
 //!   millimetres with 65535 for "no depth", as the Kinect files mark it; the camera-to-world
-//!   `pose.txt` unchanged), `TrainSplit.txt` (`sequence1`), `TestSplit.txt` (`sequence2`).
+//!   `pose.txt` unchanged), `TrainSplit.txt` (`sequence1`), `TestSplit.txt` (`sequence2`), and the
+//!   validation rescan's mesh as `mesh.obj` (with its material and texture).
 //! * map-free: `<out>/<scene>/seq0/frame_00000.jpg` the reference (the training scan's first
 //!   frame), `seq1/frame_NNNNN.jpg` the validation frames, `poses.txt` (world-to-camera, in the
 //!   reference camera's frame, as map-free's ground truth is) and `intrinsics.txt`
@@ -44,12 +45,29 @@ pub fn export_layout(data: &Dataset, layout: ExportLayout, out: &Path) -> Result
                 }
                 crate::atomic_write::write_atomic_bytes(&dir.join("TrainSplit.txt"), b"sequence1\n")?;
                 crate::atomic_write::write_atomic_bytes(&dir.join("TestSplit.txt"), b"sequence2\n")?;
+                copy_mesh(val, &dir)?;
             }
             ExportLayout::Mapfree => mapfree_scene(train, val, &dir)?,
         }
         written.push(dir);
     }
     Ok(written)
+}
+
+/// Copies the mesh of `s` (`mesh.obj` with its material and textures: every `mesh*` file of the
+/// sequence folder) into `dir`, the scene's mesh for `eval --depth render` and the report's view
+/// from above.
+fn copy_mesh(s: &Sequence, dir: &Path) -> Result<()> {
+    let listing = std::fs::read_dir(&s.dir).map_err(|e| Error::io(&s.dir, e))?;
+    for entry in listing {
+        let entry = entry.map_err(|e| Error::io(&s.dir, e))?;
+        let name = entry.file_name();
+        if name.to_string_lossy().starts_with("mesh") && entry.path().is_file() {
+            let bytes = std::fs::read(entry.path()).map_err(|e| Error::io(entry.path(), e))?;
+            crate::atomic_write::write_atomic_bytes(&dir.join(&name), &bytes)?;
+        }
+    }
+    Ok(())
 }
 
 fn pose_of(s: &Sequence, f: &crate::dataset::FrameEntry) -> Result<Pose> {

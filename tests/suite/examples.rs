@@ -111,6 +111,18 @@ fn statistics() {
 }
 
 #[test]
+fn pgt_depth() {
+    // One scene, 8 frames per sequence: the DCRE from rendered depth within a few percent of the
+    // DCRE from the depth files (docs/protocols.md gives the full-preset figure).
+    let out = run_example_with("pgt_depth", &["--frames", "8", "--scenes", "1"]);
+    assert_eq!(numbers(line(&out, "frames:")), [8.0], "{out}");
+    for metric in ["dcre_max", "dcre_mean"] {
+        let v = numbers(line(&out, metric));
+        assert!(v.len() == 2 && v[0] < 0.02 && v[1] < 0.05, "{metric}: {v:?}\n{out}");
+    }
+}
+
+#[test]
 fn synth_realism() {
     // The trajectory table of REALISM.md on the small preset (no rendering): each motion row has
     // RIO10's three quantiles and the generated three, all finite, steps in millimetres > 0.

@@ -119,6 +119,10 @@ enum Command {
         /// `pose.txt`: 525 as the study's D-SLAM files).
         #[arg(long)]
         focal: Option<f64>,
+        /// pgt DCRE with --depth render: the mesh of a scene (`SCENE=PATH`, repeat the flag);
+        /// default `mesh.{obj,ply,glb,gltf}` in the scene's folder.
+        #[arg(long = "mesh", value_parser = parse_mesh, num_args = 1.., value_name = "SCENE=PATH")]
+        mesh: Vec<(String, PathBuf)>,
         /// hloc: skip frames without an estimate (only_localized) instead of (∞, 180°).
         #[arg(long)]
         only_localized: bool,
@@ -328,6 +332,13 @@ fn parse_layout(s: &str) -> Result<relocbench::layouts::Layout, String> {
     })
 }
 
+fn parse_mesh(s: &str) -> Result<(String, PathBuf), String> {
+    match s.split_once('=') {
+        Some((scene, path)) if !scene.is_empty() && !path.is_empty() => Ok((scene.to_string(), path.into())),
+        _ => Err(format!("`{s}`: expected SCENE=PATH")),
+    }
+}
+
 fn parse_pair(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s.split_once(',').ok_or_else(|| format!("`{s}`: expected METRES,DEGREES"))?;
     let num = |x: &str| x.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0);
@@ -381,6 +392,7 @@ fn run() -> ExitCode {
             pgt_error,
             rgb_width,
             focal,
+            mesh,
             only_localized,
             ltvl_threshold,
             mapfree_subsample,
@@ -419,6 +431,8 @@ fn run() -> ExitCode {
                 intrinsics,
                 rgb_width_given: rgb_width.is_some(),
                 force,
+                render_depth: matches!(depth, DepthArg::Render),
+                meshes: mesh,
             };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,

@@ -41,6 +41,10 @@ pub(crate) struct ProtocolArgs {
     pub(crate) rgb_width_given: bool,
     /// `--force`: empty a non-empty `--out` no relocbench run wrote.
     pub(crate) force: bool,
+    /// `--depth render`: the pgt DCRE's depth rendered from each scene's mesh.
+    pub(crate) render_depth: bool,
+    /// `--mesh SCENE=PATH`.
+    pub(crate) meshes: Vec<(String, PathBuf)>,
 }
 
 impl Default for ProtocolArgs {
@@ -57,6 +61,8 @@ impl Default for ProtocolArgs {
             intrinsics: None,
             rgb_width_given: false,
             force: false,
+            render_depth: false,
+            meshes: Vec::new(),
         }
     }
 }
@@ -70,6 +76,89 @@ impl ProtocolArgs {
     /// Whether any other protocol runs.
     pub(crate) fn wants_others(&self) -> bool {
         self.protocols.iter().any(|p| *p != Protocol::Rio10)
+    }
+}
+
+/// What `--depth render` needs of a pose-only or layout run: a GPU, and the meshes.
+struct DepthRender<'a> {
+    gpu: relocbench::Gpu,
+    args: &'a ProtocolArgs,
+    out: PathBuf,
+}
+
+impl<'a> DepthRender<'a> {
+    /// `Some` when the run renders depth: `--depth render` with a DCRE error (`--pgt-error
+    /// dcre_max|dcre_mean`) and the pgt protocol; a warning when `--depth render` has nothing to do.
+    fn new(ui: &Ui, args: &'a ProtocolArgs, out: &Path) -> CliResult<Option<DepthRender<'a>>> {
+        if !args.render_depth {
+            return Ok(None);
+        }
+        let dcre = args.options.pgt_error != relocbench::protocols::PgtError::Pose
+            && args.protocols.contains(&Protocol::Pgt);
+        if !dcre {
+            ui.warn("--depth render: only the pgt DCRE (--protocol pgt --pgt-error dcre_max|dcre_mean) uses depth; nothing rendered");
+            return Ok(None);
+        }
+        let gpu = lib(relocbench::Gpu::new(&super::common::gpu_options()))?;
+        Ok(Some(DepthRender { gpu, args, out: out.to_path_buf() }))
+    }
+
+    /// The mesh of `scene`: `--mesh scene=PATH`, else `mesh.{obj,ply,glb,gltf}` in `folder`.
+    fn mesh(&self, scene: &str, folder: Option<&Path>) -> CliResult<PathBuf> {
+        if let Some((_, p)) = self.args.meshes.iter().find(|(s, _)| s == scene) {
+            return Ok(p.clone());
+        }
+        let found = folder.and_then(|d| {
+            ["mesh.obj", "mesh.ply", "mesh.glb", "mesh.gltf"].iter().map(|n| d.join(n)).find(|p| p.is_file())
+        });
+        found.ok_or_else(|| {
+            Failure::Input(format!(
+                "--depth render: no mesh for scene {scene} (pass --mesh {scene}=PATH, or put mesh.obj in {})",
+                folder.map(|d| d.display().to_string()).unwrap_or_else(|| "the scene's folder".into())
+            ))
+        })
+    }
+
+    /// Renders `scene`'s depth at every pose of `ground_truth` into `<out>/depth/<scene>/`, at the
+    /// size of the scene's first depth file in `existing` (else 640 × 480); the files by frame key.
+    fn render(
+        &self,
+        ui: &Ui,
+        scene: &str,
+        folder: Option<&Path>,
+        ground_truth: &PoseFile,
+        existing: Option<&Path>,
+        rgb_width: f64,
+    ) -> CliResult<HashMap<String, PathBuf>> {
+        let mesh = self.mesh(scene, folder)?;
+        let (model, warnings) = lib(relocbench::Model::load_with_report(&mesh))?;
+        for w in warnings {
+            ui.warn(format!("{}: {w}", mesh.display()));
+        }
+        let (width, height) = match existing {
+            Some(p) => {
+                let (_, w, h) = lib(relocbench::protocols::read_depth_mm(p))?;
+                (w, h)
+            }
+            None => (640, 480),
+        };
+        let camera = relocbench::protocols::DepthCamera {
+            width,
+            height,
+            rgb_width,
+            focal: self.args.options.pgt_focal,
+        };
+        let dir = self.out.join("depth").join(scene);
+        let started = std::time::Instant::now();
+        let files =
+            lib(relocbench::protocols::render_pgt_depth(&self.gpu, &model, ground_truth, &camera, &dir, ui))?;
+        ui.note(format!(
+            "{scene}: depth of {} frames rendered from {} at {width}×{height} in {:.1} s",
+            files.len(),
+            mesh.display(),
+            started.elapsed().as_secs_f64()
+        ));
+        Ok(files)
     }
 }
 
@@ -187,6 +276,7 @@ pub(crate) fn run_pose_only(
             Ok(pairs)
         };
     let mut options_used = args.options.clone();
+    let render = DepthRender::new(ui, args, out)?;
     if let Some(path) = &args.manifest {
         let manifest = lib(Manifest::read(path))?;
         if let (Some(w), false) = (manifest.image_width, args.rgb_width_given) {
@@ -200,8 +290,31 @@ pub(crate) fn run_pose_only(
                 "--gt-format",
                 ParseOptions::default(),
             )?;
+            let rendered = match &render {
+                Some(r) => {
+                    let existing = gt.entries.first().and_then(|e| {
+                        let p = s.folder.as_ref()?.join(relocbench::protocols::depth_file_of(&e.name));
+                        p.is_file().then_some(p)
+                    });
+                    Some(r.render(
+                        ui,
+                        &s.name,
+                        s.folder.as_deref(),
+                        &gt,
+                        existing.as_deref(),
+                        options_used.pgt_rgb_width,
+                    )?)
+                }
+                None => None,
+            };
             for (algo, est) in &s.estimates {
-                add(algo, score_file(&s.name, &gt, est, s.folder.as_deref())?);
+                let mut pairs = score_file(&s.name, &gt, est, s.folder.as_deref())?;
+                if let Some(files) = &rendered {
+                    for f in &mut pairs.frames {
+                        f.depth = files.get(&frame_key(&f.name)).cloned();
+                    }
+                }
+                add(algo, pairs);
             }
         }
     } else {
@@ -212,6 +325,12 @@ pub(crate) fn run_pose_only(
         for gt_path in &args.gt {
             let gt = read_pose_file(gt_path, args.gt_format, None, "--gt-format", ParseOptions::default())?;
             let scene = method_name(gt_path);
+            let rendered = match &render {
+                Some(r) => {
+                    Some(r.render(ui, &scene, gt_path.parent(), &gt, None, options_used.pgt_rgb_width)?)
+                }
+                None => None,
+            };
             for p in predictions {
                 let method = method_name(p);
                 if seen.contains(&(scene.clone(), method.clone())) {
@@ -221,7 +340,13 @@ pub(crate) fn run_pose_only(
                     )));
                 }
                 seen.push((scene.clone(), method.clone()));
-                add(&method, score_file(&scene, &gt, p, None)?);
+                let mut pairs = score_file(&scene, &gt, p, None)?;
+                if let Some(files) = &rendered {
+                    for f in &mut pairs.frames {
+                        f.depth = files.get(&frame_key(&f.name)).cloned();
+                    }
+                }
+                add(&method, pairs);
             }
         }
     }
@@ -301,6 +426,7 @@ pub(crate) fn run_layout(
         }
         ui.note(format!("{}: {} ground-truth frames", s.name, s.ground_truth.entries.len()));
     }
+    let mut scenes = scenes;
     let mut options_used = args.options.clone();
     if let (relocbench::layouts::Layout::TwelveScenes, false) = (layout, args.rgb_width_given) {
         // The focal length of `info.txt` is the colour camera's: its width scales it to depth.
@@ -313,6 +439,19 @@ pub(crate) fn run_layout(
                 "the scenes' info.txt give colour widths {widths:?}; the pgt DCRE uses --rgb-width {}",
                 options_used.pgt_rgb_width
             )),
+        }
+    }
+    if let Some(render) = DepthRender::new(ui, args, out)? {
+        for s in &mut scenes {
+            let existing = s.depth.values().min().cloned();
+            s.depth = render.render(
+                ui,
+                &s.name,
+                Some(&s.dir),
+                &s.ground_truth,
+                existing.as_deref(),
+                options_used.pgt_rgb_width,
+            )?;
         }
     }
     let mut scores = Vec::with_capacity(predictions.len());
@@ -371,6 +510,9 @@ fn table_names(args: &ProtocolArgs) -> Vec<String> {
     let mut names: Vec<String> = ["summary.md", "summary.csv", "summary.json"].map(String::from).into();
     if args.latex {
         names.push("summary.tex".into());
+    }
+    if args.render_depth {
+        names.push("depth".into());
     }
     names
 }

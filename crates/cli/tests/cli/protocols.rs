@@ -467,6 +467,78 @@ fn pgt_dcre_from_the_seven_scenes_depth_files() {
 }
 
 #[test]
+fn pgt_dcre_from_depth_rendered_from_the_scene_mesh() {
+    use relocbench::glam::{DQuat, DVec3};
+    let root = dir("dcre-render");
+    let chess = root.join("chess");
+    let seq = chess.join("seq-01");
+    std::fs::create_dir_all(&seq).unwrap();
+    std::fs::write(chess.join("TestSplit.txt"), "sequence1\n").unwrap();
+    // No depth files: a wall z = 2 m in the world, as the scene's mesh.
+    std::fs::write(
+        chess.join("wall.obj"),
+        "v -20 -20 2\nv 20 -20 2\nv 20 20 2\nv -20 20 2\nf 1 2 3\nf 1 3 4\n",
+    )
+    .unwrap();
+    let mut est = Vec::new();
+    for i in 0..2u32 {
+        let p =
+            relocbench::Pose::from_quat_translation(DQuat::IDENTITY, DVec3::new(0.1 * i as f64, 0.0, 0.0));
+        std::fs::write(seq.join(format!("frame-{i:06}.pose.txt")), pose_txt(&p)).unwrap();
+        // Frame 0 exact; frame 1 moved 4 cm to the camera's right: f·0.04/2 = 10.5 px everywhere.
+        let moved =
+            relocbench::Pose::from_quat_translation(p.quat(), p.center() + DVec3::X * (0.04 * i as f64));
+        est.push(PoseEntry::new(format!("seq-01/frame-{i:06}.color.png"), Some(moved)));
+    }
+    write_pose_file(root.join("m.txt"), PoseFormat::Pgt, &est).unwrap();
+    let o = root.join("o").display().to_string();
+    let m = root.join("m.txt").display().to_string();
+    let args = |mesh: &[&str]| -> Vec<String> {
+        let base = [
+            "eval",
+            "--layout",
+            "7scenes",
+            "--data",
+            &chess.display().to_string(),
+            "--format",
+            "pgt",
+            "--protocol",
+            "pgt",
+            "--focal",
+            "525",
+            "--pgt-error",
+            "dcre_max",
+            "--depth",
+            "render",
+            "--predictions",
+            &m,
+            "--out",
+            &o,
+        ];
+        base.iter().chain(mesh).map(|s| s.to_string()).collect()
+    };
+    let run = |a: Vec<String>| relocbench(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    // Without a mesh: an input error that says how to give one.
+    let e = run(args(&[]));
+    assert_eq!(e.status.code(), Some(2), "{}", stderr(&e));
+    assert!(stderr(&e).contains("no mesh for scene chess (pass --mesh chess=PATH"), "{}", stderr(&e));
+    let wall = format!("chess={}", chess.join("wall.obj").display());
+    let out = run(args(&["--mesh", &wall]));
+    let md = ok(&out);
+    assert!(md.contains("| m | chess | 2 | 0 | 50.0 | 0 |"), "{md}");
+    assert!(stderr(&out).contains("chess: depth of 2 frames rendered from"), "{}", stderr(&out));
+    let (mm, w, h) =
+        relocbench::protocols::read_depth_mm(root.join("o/depth/chess/seq-01/frame-000001.depth.png"))
+            .unwrap();
+    assert_eq!((w, h), (640, 480));
+    assert!(mm.iter().all(|&d| d == 2000));
+    // The scene folder's mesh.obj is the default; a rerun into the same --out replaces its files.
+    std::fs::rename(chess.join("wall.obj"), chess.join("mesh.obj")).unwrap();
+    assert!(ok(&run(args(&[]))).contains("| m | chess | 2 | 0 | 50.0 | 0 |"));
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
 fn a_generated_dataset_exported_as_7scenes_and_mapfree_reads_back() {
     use relocbench::layouts::{open_layout, Layout, LayoutSplit};
     use relocbench::synth::{export_layout, ExportLayout};
