@@ -64,6 +64,7 @@ __all__ = [
     "relocalize",
     "set_log_level",
     "synth",
+    "protocols",
 ]
 
 #: Typical RIO10 intrinsics (portrait 540×960): ``fx=756.0 fy=756.8 cx=270.4 cy=492.9``.
@@ -806,3 +807,4 @@ def relocalize(
 
 
 from . import synth  # noqa: E402  (uses the names above)
+from . import protocols  # noqa: E402

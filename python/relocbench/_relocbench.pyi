@@ -2,7 +2,7 @@
 checks arguments and converts dtypes before calling these)."""
 
 from os import PathLike
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -137,5 +137,13 @@ def synth_simulate(
 def relocalize(
     data: _Path, out: _Path, split: str = "val", gpu: Optional[Gpu] = None
 ) -> Tuple[List[str], int, List[int], str]: ...
+def read_poses(
+    path: str, format: Optional[str] = None, lenient: bool = False
+) -> Tuple[str, str, List[str], npt.NDArray[np.float64], List[Optional[float]], List[Optional[float]], List[int]]: ...
+def score_protocols(
+    method: str, protocols: List[str], ground_truth: npt.NDArray[np.float64], estimates: npt.NDArray[np.float64],
+    scenes: List[str], confidence: Optional[List[float]], intrinsics: Optional[List[Tuple[float, float, float, float, int, int]]],
+    options: Any,
+) -> str: ...
 def set_log_level(level: str) -> None:
     """Which crate messages reach stderr: ``"off"``, ``"error"``, ``"warn"`` (default), ``"info"``, ``"debug"``."""

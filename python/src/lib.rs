@@ -12,6 +12,7 @@ mod logging;
 mod measures;
 mod model;
 mod pipeline;
+mod protocols;
 mod render;
 
 use common::*;
@@ -20,6 +21,7 @@ use logging::*;
 use measures::*;
 use model::*;
 use pipeline::*;
+use protocols::*;
 use render::*;
 
 #[pymodule]
@@ -50,6 +52,8 @@ fn _relocbench(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wrap_pyfunction!(synth_room_model, m)?,
         wrap_pyfunction!(synth_simulate, m)?,
         wrap_pyfunction!(relocalize, m)?,
+        wrap_pyfunction!(read_poses, m)?,
+        wrap_pyfunction!(score_protocols, m)?,
         wrap_pyfunction!(set_log_level, m)?,
     ] {
         m.add_function(f)?;
