@@ -50,30 +50,99 @@ pub fn pgt_dcre(
     let xs: Vec<f64> = (0..width).map(|c| (c as f64 - w / 2.0) / f).collect();
     // `mm / 1000 > 0.3` and `mm / 1000 < 10` in f64 hold exactly for 300 < mm < 10000.
     let (lo, hi) = ((PGT_DEPTH_RANGE_M.0 * 1000.0) as u16, (PGT_DEPTH_RANGE_M.1 * 1000.0) as u16);
-    let rows = depth_mm.par_chunks_exact(width as usize).enumerate().map(|(r, row)| {
+    let row_constants = |r: usize| {
         let y = (r as f64 - h / 2.0) / f;
-        let (bx, by, bz) = (a[4] * y + a[8], a[5] * y + a[9], a[6] * y + a[10]);
-        let (mut max, mut sum, mut n) = (f64::NEG_INFINITY, 0.0f64, 0usize);
-        for (c, (&mm, &x)) in row.iter().zip(&xs).enumerate() {
-            let d = mm as f64 / 1000.0;
-            let valid = mm > lo && mm < hi;
-            let px = d * (a[0] * x + bx) + a[12];
-            let py = d * (a[1] * x + by) + a[13];
-            let pz = d * (a[2] * x + bz) + a[14];
-            let g = f / pz;
-            let du = px * g + w / 2.0 - c as f64;
-            let dv = py * g + h / 2.0 - r as f64;
-            let e = (du * du + dv * dv).sqrt();
-            // Branch-free, so that the loop vectorises.
-            max = max.max(if valid { e } else { f64::NEG_INFINITY });
-            sum += if valid { e } else { 0.0 };
-            n += valid as usize;
+        Row {
+            b: [a[4] * y + a[8], a[5] * y + a[9], a[6] * y + a[10]],
+            a: [a[0], a[1], a[2]],
+            t: [a[12], a[13], a[14]],
+            f,
+            half: [w / 2.0, h / 2.0],
+            r: r as f64,
+            range: (lo, hi),
         }
-        (max, sum, n)
-    });
-    let (max, sum, n) =
-        rows.reduce(|| (f64::NEG_INFINITY, 0.0, 0), |p, q| (p.0.max(q.0), p.1 + q.1, p.2 + q.2));
+    };
+    let rows = depth_mm
+        .par_chunks_exact(width as usize)
+        .enumerate()
+        .map(|(r, row)| row_sums(row, &xs, &row_constants(r)));
+    let (max, sum, n) = rows.reduce(|| (0.0, 0.0, 0), |p, q| (p.0.max(q.0), p.1 + q.1, p.2 + q.2));
     (n > 0).then(|| PgtDcre { max_px: max / scale, mean_px: sum / n as f64 / scale, pixels: n })
+}
+
+/// What a row of [`pgt_dcre`] needs: `M·eye = d·(a·x + b) + t` for the column's `x`.
+struct Row {
+    a: [f64; 3],
+    b: [f64; 3],
+    t: [f64; 3],
+    f: f64,
+    half: [f64; 2],
+    r: f64,
+    range: (u16, u16),
+}
+
+/// Lanes of the row kernel's partial sums: the loop runs on `[f64; LANES]` blocks, so that it
+/// vectorises (an f64 sum in one accumulator is a serial dependency the compiler may not reorder).
+const LANES: usize = 8;
+
+/// `(max, sum, count)` of the errors of one row's pixels with depth in range. The AVX2 build of
+/// the same code where the CPU has it (the same operations in the same order: identical results).
+fn row_sums(row: &[u16], xs: &[f64], k: &Row) -> (f64, f64, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked above).
+        return unsafe { row_sums_avx2(row, xs, k) };
+    }
+    row_sums_portable(row, xs, k)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_sums_avx2(row: &[u16], xs: &[f64], k: &Row) -> (f64, f64, usize) {
+    row_sums_portable(row, xs, k)
+}
+
+#[inline(always)]
+fn row_sums_portable(row: &[u16], xs: &[f64], k: &Row) -> (f64, f64, usize) {
+    #[inline(always)]
+    fn pixel(mm: u16, x: f64, c: f64, k: &Row) -> (f64, bool) {
+        let d = mm as f64 / 1000.0;
+        let valid = mm > k.range.0 && mm < k.range.1;
+        let px = d * (k.a[0] * x + k.b[0]) + k.t[0];
+        let py = d * (k.a[1] * x + k.b[1]) + k.t[1];
+        let pz = d * (k.a[2] * x + k.b[2]) + k.t[2];
+        let g = k.f / pz;
+        let du = px * g + k.half[0] - c;
+        let dv = py * g + k.half[1] - k.r;
+        ((du * du + dv * dv).sqrt(), valid)
+    }
+    let (mut max, mut sum, mut n) = ([0.0f64; LANES], [0.0f64; LANES], [0u32; LANES]);
+    let blocks = row.len() / LANES;
+    for b in 0..blocks {
+        let (mm, x) = (&row[b * LANES..][..LANES], &xs[b * LANES..][..LANES]);
+        for l in 0..LANES {
+            let (e, valid) = pixel(mm[l], x[l], (b * LANES + l) as f64, k);
+            // Selects, not branches; `e > max` rather than `f64::max`, which has NaN rules.
+            let e = if valid { e } else { 0.0 };
+            max[l] = if e > max[l] { e } else { max[l] };
+            sum[l] += e;
+            n[l] += valid as u32;
+        }
+    }
+    let mut out = (
+        max.iter().fold(0.0f64, |m, &v| m.max(v)),
+        sum.iter().sum::<f64>(),
+        n.iter().map(|&v| v as usize).sum(),
+    );
+    for c in blocks * LANES..row.len() {
+        let (e, valid) = pixel(row[c], xs[c], c as f64, k);
+        if valid {
+            out.0 = out.0.max(e);
+            out.1 += e;
+            out.2 += 1;
+        }
+    }
+    out
 }
 
 /// Reads a 16-bit millimetre depth PNG as `(values, width, height)`.
@@ -149,8 +218,10 @@ mod tests {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
-        let (w, h) = (64u32, 48u32);
-        for _ in 0..20 {
+        // A width that is not a multiple of the kernel's lanes runs its remainder loop too.
+        for (w, h, _) in
+            [(64u32, 48u32, 0), (61, 45, 1)].into_iter().flat_map(|(w, h, _)| (0..10).map(move |i| (w, h, i)))
+        {
             let d: Vec<u16> = (0..w * h).map(|_| (200.0 + next() * 9000.0) as u16).collect();
             let gt = Pose::from_quat_translation(
                 DQuat::from_euler(glam::EulerRot::XYZ, next(), next(), next()),
@@ -161,7 +232,7 @@ mod tests {
                 gt.center() + DVec3::new(0.1 * next(), 0.0, 0.05),
             );
             let f = 80.0 + 40.0 * next();
-            let got = pgt_dcre(&d, w, h, &gt, &est, f * 2.0, 128.0).unwrap();
+            let got = pgt_dcre(&d, w, h, &gt, &est, f * 2.0, 2.0 * w as f64).unwrap();
             let inv = est.world_from_camera.inverse();
             let (mut mx, mut sum, mut n) = (0.0f64, 0.0, 0);
             for r in 0..h {
@@ -170,9 +241,13 @@ mod tests {
                     if z <= 0.3 || z >= 10.0 {
                         continue;
                     }
-                    let eye = DVec3::new((c as f64 - 32.0) * z / f, (r as f64 - 24.0) * z / f, z);
+                    let eye = DVec3::new(
+                        (c as f64 - w as f64 / 2.0) * z / f,
+                        (r as f64 - h as f64 / 2.0) * z / f,
+                        z,
+                    );
                     let q = inv.transform_point3(gt.world_from_camera.transform_point3(eye));
-                    let (u, v) = (q.x * f / q.z + 32.0, q.y * f / q.z + 24.0);
+                    let (u, v) = (q.x * f / q.z + w as f64 / 2.0, q.y * f / q.z + h as f64 / 2.0);
                     let e = ((u - c as f64).powi(2) + (v - r as f64).powi(2)).sqrt();
                     mx = mx.max(e);
                     sum += e;
