@@ -32,7 +32,11 @@ mod from_dataset;
 #[cfg(feature = "plot")]
 mod html;
 #[cfg(feature = "plot")]
+mod html_browser;
+#[cfg(feature = "plot")]
 mod html_images;
+#[cfg(feature = "plot")]
+mod html_panels;
 mod objects;
 mod outputs;
 mod rendering;
