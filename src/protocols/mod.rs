@@ -15,6 +15,7 @@
 //! (map-free), [`vcre_px`]. A missing estimate follows each protocol's own policy.
 
 mod errors;
+mod frame_errors;
 mod manifest;
 mod pgt_dcre;
 mod scores;
@@ -29,12 +30,14 @@ use crate::formats::{frame_key, PoseFile};
 pub use errors::{
     centre_distance_m, quat_sin_angle_deg, rodrigues_angle_deg, trace_angle_deg, vcre_grid, vcre_px,
 };
+pub use frame_errors::{frame_errors, ErrorSeries, FrameErrors};
 pub use manifest::{read_mapfree_intrinsics, Manifest, ManifestScene};
 pub use pgt_dcre::{depth_file_of, pgt_dcre, read_depth_mm, PgtDcre, PGT_DEPTH_RANGE_M};
 pub use scores::{
-    ace, hloc, ltvl, mapfree, pgt, precision_recall_auc, AceScene, AceScores, HlocScene, HlocScores,
-    LtvlScene, LtvlScores, MapfreeScores, PgtScene, PgtScores, ACE_THRESHOLDS, HLOC_THRESHOLDS_DEG,
-    HLOC_THRESHOLDS_M, LTVL_THRESHOLDS, MAPFREE_POSE_THRESHOLD, MAPFREE_VCRE_THRESHOLD_PX,
+    ace, hloc, ltvl, mapfree, mapfree_precision_recall, pgt, precision_recall_auc, precision_recall_curve,
+    AceScene, AceScores, HlocScene, HlocScores, LtvlScene, LtvlScores, MapfreeCurves, MapfreeScores,
+    PgtScene, PgtScores, ACE_THRESHOLDS, HLOC_THRESHOLDS_DEG, HLOC_THRESHOLDS_M, LTVL_THRESHOLDS,
+    MAPFREE_POSE_THRESHOLD, MAPFREE_VCRE_THRESHOLD_PX,
 };
 pub use table::{tables, write_tables, Table, Written};
 

@@ -51,6 +51,38 @@ pub struct PgtScores {
     pub mean_recall: f64,
 }
 
+/// The pgt error of each frame of `s` (∞ when missing, or without a usable depth file or focal
+/// length for the DCRE) and the count of estimated frames without depth.
+pub(super) fn pgt_frame_errors(s: &SceneFrames, options: &ProtocolOptions) -> (Vec<f64>, usize) {
+    let mut no_depth = 0;
+    let e = match options.pgt_error {
+        PgtError::Pose => errors(s, rodrigues_angle_deg)
+            .into_iter()
+            .map(|e| e.map_or(f64::INFINITY, |(t, r)| r.max(t * 100.0)))
+            .collect(),
+        kind => s
+            .frames
+            .iter()
+            .map(|f| {
+                let Some(est) = &f.estimate else { return f64::INFINITY };
+                let dcre = f.depth.as_ref().zip(f.focal.or(options.pgt_focal)).and_then(|(path, focal)| {
+                    let (d, w, h) = read_depth_mm(path).ok()?;
+                    pgt_dcre(&d, w, h, &f.ground_truth, est, focal, options.pgt_rgb_width)
+                });
+                match dcre {
+                    Some(d) if kind == PgtError::DcreMax => d.max_px,
+                    Some(d) => d.mean_px,
+                    None => {
+                        no_depth += 1;
+                        f64::INFINITY
+                    }
+                }
+            })
+            .collect(),
+    };
+    (e, no_depth)
+}
+
 /// Scores the pgt protocol: per frame `max(r_err, 100·t_err)` with [`rodrigues_angle_deg`] and
 /// [`centre_distance_m`] (or with [`PgtError::DcreMax`] / [`PgtError::DcreMean`] the frame's
 /// [`pgt_dcre`] from its depth file), ∞ when missing; recall `mean(errors < threshold)` per
@@ -59,33 +91,7 @@ pub struct PgtScores {
 pub fn pgt(scenes: &[SceneFrames], options: &ProtocolOptions) -> PgtScores {
     let mut out = Vec::with_capacity(scenes.len());
     for s in scenes {
-        let mut no_depth = 0;
-        let mut e: Vec<f64> = match options.pgt_error {
-            PgtError::Pose => errors(s, rodrigues_angle_deg)
-                .into_iter()
-                .map(|e| e.map_or(f64::INFINITY, |(t, r)| r.max(t * 100.0)))
-                .collect(),
-            kind => s
-                .frames
-                .iter()
-                .map(|f| {
-                    let Some(est) = &f.estimate else { return f64::INFINITY };
-                    let dcre =
-                        f.depth.as_ref().zip(f.focal.or(options.pgt_focal)).and_then(|(path, focal)| {
-                            let (d, w, h) = read_depth_mm(path).ok()?;
-                            pgt_dcre(&d, w, h, &f.ground_truth, est, focal, options.pgt_rgb_width)
-                        });
-                    match dcre {
-                        Some(d) if kind == PgtError::DcreMax => d.max_px,
-                        Some(d) => d.mean_px,
-                        None => {
-                            no_depth += 1;
-                            f64::INFINITY
-                        }
-                    }
-                })
-                .collect(),
-        };
+        let (mut e, no_depth) = pgt_frame_errors(s, options);
         let hits = e.iter().filter(|&&x| x < options.pgt_threshold).count();
         out.push(PgtScene {
             scene: s.scene.clone(),
@@ -318,6 +324,40 @@ pub struct MapfreeScores {
     pub median_all: Option<(f64, f64)>,
 }
 
+/// One frame map-free scores: its index in the scene, `(translation m, rotation °, VCRE px)`
+/// when estimated (VCRE `None` without intrinsics) and the estimate's confidence.
+pub(super) struct MapfreeFrame {
+    pub(super) index: usize,
+    pub(super) errors: Option<(f64, f64, Option<f64>)>,
+    pub(super) confidence: Option<f64>,
+}
+
+/// The frames of `s` map-free scores (every `step`-th, file order) with their errors:
+/// [`centre_distance_m`], [`quat_sin_angle_deg`], [`vcre_px`].
+pub(super) fn mapfree_frames(s: &SceneFrames, step: usize) -> Vec<MapfreeFrame> {
+    s.frames
+        .iter()
+        .enumerate()
+        .step_by(step.max(1))
+        .map(|(index, f)| MapfreeFrame {
+            index,
+            errors: f.estimate.as_ref().map(|e| {
+                (
+                    centre_distance_m(&f.ground_truth, e),
+                    quat_sin_angle_deg(&f.ground_truth, e),
+                    f.intrinsics.as_ref().map(|k| vcre_px(&f.ground_truth, e, k)),
+                )
+            }),
+            confidence: f.estimate.as_ref().and(f.confidence),
+        })
+        .collect()
+}
+
+/// Whether map-free accepts an estimate: `(t < 0.25 m and r < 5°, VCRE < 90 px)`.
+pub(super) fn mapfree_accepts(t: f64, r: f64, vcre: f64) -> (bool, bool) {
+    (t < MAPFREE_POSE_THRESHOLD.0 && r < MAPFREE_POSE_THRESHOLD.1, vcre < MAPFREE_VCRE_THRESHOLD_PX)
+}
+
 /// Scores `benchmark/mapfree.py`: per scene, every [`ProtocolOptions::mapfree_subsample`]-th
 /// ground-truth frame (file order, `i % n == 0`); per estimated frame [`centre_distance_m`],
 /// [`quat_sin_angle_deg`], [`vcre_px`]; aggregates as the module docs say.
@@ -336,29 +376,22 @@ pub fn mapfree(scenes: &[SceneFrames], options: &ProtocolOptions) -> MapfreeScor
     for s in scenes {
         let (mut t, mut r, mut v) = (Vec::new(), Vec::new(), Vec::new());
         let mut all = Vec::new();
-        for f in s.frames.iter().step_by(step) {
+        for f in mapfree_frames(s, step) {
             frames += 1;
-            let Some(e) = &f.estimate else {
+            let Some((te, re, ve)) = f.errors else {
                 failures += 1;
                 all.push(None);
                 continue;
             };
-            let te = centre_distance_m(&f.ground_truth, e);
-            let re = quat_sin_angle_deg(&f.ground_truth, e);
-            let ve = match &f.intrinsics {
-                Some(k) => vcre_px(&f.ground_truth, e, k),
-                None => {
-                    vcre_known = false;
-                    f64::NAN
-                }
-            };
+            vcre_known &= ve.is_some();
+            let ve = ve.unwrap_or(f64::NAN);
             conf_known &= f.confidence.is_some();
             all.push(Some((te, re)));
             t.push(te);
             r.push(re);
             v.push(ve);
-            let pose_ok = te < MAPFREE_POSE_THRESHOLD.0 && re < MAPFREE_POSE_THRESHOLD.1;
-            scored.push((f.confidence.unwrap_or(f64::NAN), pose_ok, ve < MAPFREE_VCRE_THRESHOLD_PX));
+            let (pose_ok, vcre_ok) = mapfree_accepts(te, re, ve);
+            scored.push((f.confidence.unwrap_or(f64::NAN), pose_ok, vcre_ok));
         }
         if !t.is_empty() {
             medians_t.push(np_median(&mut t));
@@ -400,9 +433,29 @@ pub fn mapfree(scenes: &[SceneFrames], options: &ProtocolOptions) -> MapfreeScor
 /// numpy computes it there; AUC = `Σ (rᵢ − rᵢ₋₁) · pᵢ` from `r₋₁ = 0` (the f32 differences
 /// multiplied by the f64 precisions). NaN without estimates.
 pub fn precision_recall_auc(estimates: &[(f64, bool)], failures: usize) -> f64 {
+    let points = precision_recall_curve(estimates, failures);
+    if points.is_empty() {
+        return f64::NAN;
+    }
+    let mut auc = 0.0;
+    let mut previous = 0.0f32;
+    for &(r, p) in &points {
+        // The recalls are f32 values: their differences are taken in f32, as numpy does.
+        let r = r as f32;
+        auc += (r - previous) as f64 * p;
+        previous = r;
+    }
+    auc.abs()
+}
+
+/// The points of [`precision_recall_auc`]'s curve, `(recall, precision)` in increasing recall
+/// (each recall an f32 value, widened): one per run of equal confidences, up to the first point
+/// with the last recall. The step curve that holds `pᵢ` over `(rᵢ₋₁, rᵢ]` (from `r₋₁ = 0`)
+/// integrates to the AUC. Empty without estimates.
+pub fn precision_recall_curve(estimates: &[(f64, bool)], failures: usize) -> Vec<(f64, f64)> {
     let n = estimates.len();
     if n == 0 {
-        return f64::NAN;
+        return Vec::new();
     }
     let mut sorted: Vec<(f64, bool)> = estimates.to_vec();
     sorted.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -420,11 +473,42 @@ pub fn precision_recall_auc(estimates: &[(f64, bool)], failures: usize) -> f64 {
     // `rec.searchsorted(rec[-1])`: points past the first one with the last recall are dropped.
     let last = points.last().expect("n ≥ 1").0;
     let keep = points.iter().position(|p| p.0 >= last).expect("the last point") + 1;
-    let mut auc = 0.0;
-    let mut previous = 0.0f32;
-    for &(r, p) in &points[..keep] {
-        auc += (r - previous) as f64 * p;
-        previous = r;
+    points.truncate(keep);
+    points.into_iter().map(|(r, p)| (r as f64, p)).collect()
+}
+
+/// map-free's precision–recall curves ([`precision_recall_curve`]) of the pose and VCRE
+/// thresholds over the frames [`mapfree`] scores: `None` unless every estimated frame has a
+/// confidence (the VCRE curve also needs every estimated frame's intrinsics).
+pub fn mapfree_precision_recall(scenes: &[SceneFrames], options: &ProtocolOptions) -> Option<MapfreeCurves> {
+    let mut failures = 0;
+    let mut pose = Vec::new();
+    let mut vcre = Vec::new();
+    let mut vcre_known = true;
+    for s in scenes {
+        for f in mapfree_frames(s, options.mapfree_subsample) {
+            let Some((t, r, v)) = f.errors else {
+                failures += 1;
+                continue;
+            };
+            let c = f.confidence?;
+            vcre_known &= v.is_some();
+            let (pose_ok, vcre_ok) = mapfree_accepts(t, r, v.unwrap_or(f64::NAN));
+            pose.push((c, pose_ok));
+            vcre.push((c, vcre_ok));
+        }
     }
-    auc.abs()
+    Some(MapfreeCurves {
+        pose: precision_recall_curve(&pose, failures),
+        vcre: vcre_known.then(|| precision_recall_curve(&vcre, failures)),
+    })
+}
+
+/// map-free's precision–recall curves, `(recall, precision)` points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapfreeCurves {
+    /// At the pose threshold (25 cm, 5°).
+    pub pose: Vec<(f64, f64)>,
+    /// At VCRE < 90 px (`None` without intrinsics for every estimated frame).
+    pub vcre: Option<Vec<(f64, f64)>>,
 }

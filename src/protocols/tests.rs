@@ -401,3 +401,109 @@ fn tables_print_the_public_digits() {
         assert_eq!(Protocol::from_name(p.name()), Some(p));
     }
 }
+
+/// A scene of 20 frames with random errors, every 7th frame missing, confidences and intrinsics.
+fn random_scene(seed: u64) -> SceneFrames {
+    let mut rng = Rng(seed);
+    let k = Intrinsics::new(500.0, 500.0, 320.0, 240.0, 640, 480);
+    let frames = (0..20)
+        .map(|i| {
+            let est = (i % 7 != 3).then(|| {
+                let t = rng.unit() * rng.range(0.0, 0.4);
+                offset(&gt_pose(i), t, rng.unit(), rng.range(0.0, 12.0))
+            });
+            ProtocolFrame {
+                confidence: Some((rng.next() * 5.0).floor()),
+                intrinsics: Some(k),
+                ..frame(i, est)
+            }
+        })
+        .collect();
+    scene("r", frames)
+}
+
+#[test]
+fn frame_errors_give_each_scorers_medians_and_recalls() {
+    let s = random_scene(11);
+    let o = ProtocolOptions::default();
+    let inf = |v: &[Option<f64>], missing: f64| v.iter().map(|x| x.unwrap_or(missing)).collect::<Vec<f64>>();
+    // pgt: the recall is the fraction below the threshold, missing = ∞.
+    let e = frame_errors(&s, Protocol::Pgt, &o).unwrap();
+    let below = e.series[0].values.iter().flatten().filter(|v| **v < o.pgt_threshold).count();
+    assert_eq!(below as f64 / 20.0, pgt(std::slice::from_ref(&s), &o).scenes[0].recall);
+    // ace: the upper medians, missing = ∞.
+    let e = frame_errors(&s, Protocol::Ace, &o).unwrap();
+    let a = &ace(std::slice::from_ref(&s), &o).scenes[0];
+    assert_eq!(upper_median(&mut inf(&e.series[0].values, f64::INFINITY)), a.median_translation_cm);
+    assert_eq!(upper_median(&mut inf(&e.series[1].values, f64::INFINITY)), a.median_rotation_deg);
+    // hloc: numpy medians, missing = (∞, 180°); with only_localized the estimated frames only.
+    let e = frame_errors(&s, Protocol::Hloc, &o).unwrap();
+    let h = &hloc(std::slice::from_ref(&s), &o).scenes[0];
+    assert_eq!(np_median(&mut inf(&e.series[0].values, f64::INFINITY)), h.median_translation_m);
+    assert_eq!(np_median(&mut inf(&e.series[1].values, 180.0)), h.median_rotation_deg);
+    let only = ProtocolOptions { hloc_only_localized: true, ..o.clone() };
+    let e = frame_errors(&s, Protocol::Hloc, &only).unwrap();
+    let h = &hloc(std::slice::from_ref(&s), &only).scenes[0];
+    assert_eq!((e.frames.len(), h.localized), (17, 17));
+    assert_eq!(np_median(&mut inf(&e.series[0].values, f64::NAN)), h.median_translation_m);
+    // ltvl: the percentages are the joint counts below each pair.
+    let e = frame_errors(&s, Protocol::Ltvl, &o).unwrap();
+    let l = ltvl(std::slice::from_ref(&s), &o);
+    for (k, (tt, tr)) in o.ltvl_thresholds.iter().enumerate() {
+        let hits = (0..20)
+            .filter(|&i| {
+                matches!((e.series[0].values[i], e.series[1].values[i]), (Some(t), Some(r)) if t < *tt && r < *tr)
+            })
+            .count();
+        assert_eq!(hits as f64 / 20.0 * 100.0, l.scenes[0].percent[k]);
+    }
+    // map-free: every 5th frame; the medians over the estimated ones.
+    let e = frame_errors(&s, Protocol::Mapfree, &o).unwrap();
+    let m = mapfree(std::slice::from_ref(&s), &o);
+    assert_eq!(e.frames, vec![0, 5, 10, 15]);
+    assert_eq!(e.series.len(), 3);
+    let med = |k: usize| np_median(&mut e.series[k].values.iter().flatten().copied().collect::<Vec<_>>());
+    assert_eq!(med(0), m.avg_median_translation_m);
+    assert_eq!(med(1), m.avg_median_rotation_deg);
+    assert_eq!(Some(med(2)), m.avg_median_vcre_px);
+    assert_eq!(frame_errors(&s, Protocol::Rio10, &o), None);
+    // Negative control: another protocol's angle gives another median.
+    let ace_r = frame_errors(&s, Protocol::Ace, &o).unwrap().series[1].values.clone();
+    let mapfree_like: Vec<Option<f64>> =
+        s.frames.iter().map(|f| f.estimate.map(|est| quat_sin_angle_deg(&f.ground_truth, &est))).collect();
+    assert_ne!(ace_r, mapfree_like);
+}
+
+#[test]
+fn the_precision_recall_curve_integrates_to_the_auc() {
+    let mut rng = Rng(5);
+    for _ in 0..50 {
+        let n = 1 + (rng.next() * 200.0) as usize;
+        let est: Vec<(f64, bool)> = (0..n).map(|_| ((rng.next() * 15.0).floor(), rng.next() < 0.5)).collect();
+        let failures = (rng.next() * 30.0) as usize;
+        let curve = precision_recall_curve(&est, failures);
+        // The step curve holding pᵢ over (rᵢ₋₁, rᵢ], integrated in f64.
+        let (mut area, mut prev) = (0.0, 0.0);
+        for &(r, p) in &curve {
+            area += (r - prev) * p;
+            prev = r;
+        }
+        assert!((area - precision_recall_auc(&est, failures)).abs() < 1e-6);
+        assert!((area - ref_auc(&est, failures)).abs() < 1e-6);
+        assert!(curve.windows(2).all(|w| w[0].0 < w[1].0), "increasing recall");
+    }
+    assert!(precision_recall_curve(&[], 3).is_empty());
+    // The map-free curves come from the scored frames; a missing confidence gives none.
+    let s = random_scene(2);
+    let o = ProtocolOptions::default();
+    let c = mapfree_precision_recall(std::slice::from_ref(&s), &o).unwrap();
+    let (mut area, mut prev) = (0.0, 0.0);
+    for &(r, p) in &c.pose {
+        area += (r - prev) * p;
+        prev = r;
+    }
+    assert!((area - mapfree(std::slice::from_ref(&s), &o).auc_pose.unwrap()).abs() < 1e-6);
+    let mut bare = s.clone();
+    bare.frames[0].confidence = None;
+    assert_eq!(mapfree_precision_recall(&[bare], &o), None);
+}
