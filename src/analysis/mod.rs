@@ -23,6 +23,8 @@ pub(crate) mod filters;
 mod plot;
 #[cfg(all(test, feature = "plot"))]
 mod plot_tests;
+#[cfg(feature = "plot")]
+mod protocol_plots;
 pub(crate) mod sequence;
 #[cfg(test)]
 mod tests;
@@ -34,6 +36,8 @@ pub use self::{
 
 #[cfg(feature = "plot")]
 pub use self::plot::{plot_cumulative, MethodCurves};
+#[cfg(feature = "plot")]
+pub use self::protocol_plots::{cumulative_curve, plot_panels, precision_recall_steps, CurvePanel};
 pub(crate) use crate::stats::StatsRow;
 #[cfg(feature = "plot")]
 pub(crate) use plot::{plot_change_correlation, MethodBins};

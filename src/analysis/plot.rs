@@ -29,7 +29,7 @@ pub struct MethodCurves {
 }
 
 /// `y(x) = #{e < x} / total` sampled at `n + 1` points over `[0, xmax]` (NaN errors never count).
-fn cumulative(errors: &[f64], total: usize, xmax: f64, n: usize) -> Vec<(f64, f64)> {
+pub(super) fn cumulative(errors: &[f64], total: usize, xmax: f64, n: usize) -> Vec<(f64, f64)> {
     let mut e: Vec<f64> = errors.iter().copied().filter(|v| !v.is_nan()).collect();
     e.sort_by(f64::total_cmp);
     (0..=n)
