@@ -66,7 +66,8 @@ pub fn plot_panels(
     if panels.is_empty() || names.is_empty() {
         return Err(Error::invalid(what, "no panels or no methods to plot"));
     }
-    if let Some(p) = panels.iter().find(|p| p.lines.len() != names.len() || !(p.xmax > 0.0)) {
+    if let Some(p) = panels.iter().find(|p| p.lines.len() != names.len() || p.xmax.is_nan() || p.xmax <= 0.0)
+    {
         return Err(Error::invalid(
             what,
             format!(
@@ -177,7 +178,7 @@ mod tests {
             markers: vec![0.25],
             lines: vec![cumulative_curve(&[0.1, 0.2], 4, 0.5), vec![]],
         };
-        let files = plot_panels(&dir.join("p"), "heading", &names, &[panel.clone()]).unwrap();
+        let files = plot_panels(&dir.join("p"), "heading", &names, std::slice::from_ref(&panel)).unwrap();
         let svg = std::fs::read_to_string(&files[0]).unwrap();
         assert!(svg.contains("a&lt;&amp;&gt;") && !svg.contains("a<&>"), "names are escaped");
         assert_eq!(svg.matches("class=\"curve\"").count(), 1, "the empty line is not drawn");

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use super::html_browser::browser_svg;
 use super::html_images::base64;
 use super::html_panels::Panel;
+use super::protocol_report::{section_html, write_protocol_plots, ProtocolRuns};
 use super::report::Report;
 use super::summary::{FrameError, Summary, TABLE3_COLUMNS};
 use super::{EvalFrame, Evaluation, Written};
@@ -31,11 +32,14 @@ pub struct HtmlOptions<'d> {
     pub dataset: Option<&'d Dataset>,
     /// Per-frame statistics (a `stats.txt`), for the change measures of each frame.
     pub stats: Option<&'d [StatsRow]>,
+    /// The other benchmarks' protocols scored on the same frames: a "Protocols" section (their
+    /// tables and plots, the plots also written into `out`).
+    pub protocols: Option<ProtocolRuns<'d>>,
 }
 
 impl Default for HtmlOptions<'_> {
     fn default() -> Self {
-        HtmlOptions { worst: 5, dataset: None, stats: None }
+        HtmlOptions { worst: 5, dataset: None, stats: None, protocols: None }
     }
 }
 
@@ -80,7 +84,17 @@ impl Evaluation<'_> {
             ));
         }
         let panels = self.worst_panels(report, predictions, options)?;
-        let html = page(self, report, written, options, &panels)?;
+        let mut extra = String::new();
+        let views = self.topdown_scenes(report, predictions);
+        if !views.is_empty() {
+            extra.push_str("<h2 id=\"topdown\">Seen from above</h2>\n");
+            extra.push_str(&super::topdown::views_html(Some(self.gpu()?), &views)?);
+        }
+        if let Some(runs) = &options.protocols {
+            let plots = write_protocol_plots(out, runs)?;
+            extra.push_str(&section_html(runs, &plots)?);
+        }
+        let html = page(self, report, written, options, &panels, &extra)?;
         let path = out.join("report.html");
         crate::atomic_write::write_atomic_bytes(&path, html.as_bytes())?;
         Ok(path)
@@ -118,7 +132,7 @@ fn table3_cells(s: &Summary) -> String {
 }
 
 /// An SVG file written by the plots, inlined (its XML prolog, if any, dropped).
-fn inline_svg(path: &Path) -> Result<String> {
+pub(super) fn inline_svg(path: &Path) -> Result<String> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let start = text.find("<svg").unwrap_or(0);
     Ok(text[start..].to_string())
@@ -136,7 +150,7 @@ pub(super) fn fmt_num(v: f64, digits: usize) -> String {
     }
 }
 
-const STYLE: &str = "body{font-family:DejaVu Sans,Verdana,Arial,sans-serif;margin:16px 24px;color:#222;background:#fff}\
+pub(super) const STYLE: &str = "body{font-family:DejaVu Sans,Verdana,Arial,sans-serif;margin:16px 24px;color:#222;background:#fff}\
 h1{font-size:22px}h2{font-size:18px;margin-top:28px;border-bottom:1px solid #ccc}h3{font-size:15px}\
 table{border-collapse:collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #ccc;padding:3px 7px}\
 td{text-align:right;font-variant-numeric:tabular-nums}td.l,th.l{text-align:left}th{background:#f0f0f0}\
@@ -184,7 +198,7 @@ for(var s in data.seqs){if(Object.prototype.hasOwnProperty.call(data.seqs,s)&&da
 /// The page's Content-Security-Policy: nothing is loaded (`default-src 'none'`), images only from
 /// `data:` URIs, inline styles, and only the one script whose SHA-256 is [`SCRIPT`]'s (no
 /// `'unsafe-inline'` for scripts, so inline event handlers never run).
-fn csp() -> String {
+pub(super) fn csp() -> String {
     format!(
         "default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'sha256-{}'",
         base64(&super::sha256::sha256(SCRIPT.as_bytes()))
@@ -218,6 +232,7 @@ fn page(
     written: &Written,
     options: &HtmlOptions,
     panels: &[Panel],
+    extra: &str,
 ) -> Result<String> {
     let mut h = String::with_capacity(1 << 20);
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
@@ -346,6 +361,7 @@ fn page(
             )
         })
     };
+    h.push_str(extra);
     let _ = writeln!(h, "<h2 id=\"worst\">Worst frames (top {} by DCRE per method)</h2>", options.worst);
     for (mi, m) in report.methods.iter().enumerate() {
         let _ = writeln!(h, "<h3>{}</h3>", esc(&m.summary.method));

@@ -39,12 +39,16 @@ mod html_images;
 mod html_panels;
 mod objects;
 mod outputs;
+#[cfg(feature = "plot")]
+mod protocol_report;
 mod rendering;
 mod report;
 mod run;
 #[cfg(feature = "plot")]
 mod sha256;
 mod summary;
+#[cfg(feature = "plot")]
+mod topdown;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -53,6 +57,12 @@ use glam::DMat4;
 
 #[cfg(feature = "plot")]
 pub use self::html::HtmlOptions;
+#[cfg(feature = "plot")]
+pub use self::protocol_report::{
+    protocol_plot_names, protocol_topdown, write_protocol_plots, write_protocol_report, ProtocolRuns,
+};
+#[cfg(feature = "plot")]
+pub use self::topdown::{up_from_cameras, TopDownCamera, TopDownMethod, TopDownScene};
 pub use self::{
     outputs::Written,
     report::{DatasetProblems, MethodProblems, MethodReport, ProblemList, Report},

@@ -33,7 +33,8 @@ impl Table {
         }
     }
 
-    fn cell(&self, k: usize, v: Option<f64>) -> String {
+    /// Column `k`'s text of `v`, with the public tool's digits (`n/a` for `None`).
+    pub fn cell(&self, k: usize, v: Option<f64>) -> String {
         match (v, self.digits[k]) {
             (None, _) => "n/a".into(),
             (Some(v), Some(d)) => format!("{v:.d$}"),
