@@ -11,7 +11,7 @@ use super::canvas::{
 use crate::error::{Error, Result};
 
 /// Samples of a cumulative curve over its panel's x range.
-const CURVE_SAMPLES: usize = 400;
+const CURVE_SAMPLES: usize = 200;
 
 /// One panel of [`plot_panels`].
 #[derive(Clone, Debug, PartialEq)]

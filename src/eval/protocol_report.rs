@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::html::{csp, esc, inline_svg, STYLE};
-use super::topdown::{scale_max, views_html, TopDownMethod, TopDownScene};
+use super::topdown::{nice_ceil, scale_max, views_html, TopDownMethod, TopDownScene};
 use crate::analysis::{cumulative_curve, plot_panels, precision_recall_steps, CurvePanel};
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
@@ -61,13 +61,27 @@ pub fn protocol_plot_names(protocols: &[Protocol]) -> Vec<String> {
     out
 }
 
-/// The x range of a panel: the smallest 1, 2, 2.5, 5 × 10ᵏ covering the 90th percentile of the
-/// finite errors of every method, and at least twice the smallest threshold.
+/// The x range of a panel: the smallest 1, 2, 2.5, 5 × 10ᵏ covering the median over methods of
+/// each method's 75th percentile of finite errors, clamped to twice the smallest and twice the
+/// largest of the protocol's thresholds (so that its thresholds are in view).
 fn x_range(lines: &[Vec<f64>], thresholds: &[f64]) -> f64 {
-    let floor = thresholds.iter().copied().filter(|t| *t > 0.0).fold(f64::INFINITY, f64::min);
-    let floor = if floor.is_finite() { 2.0 * floor } else { 1.0 };
-    let per_method = lines.iter().map(|l| scale_max(l.iter().copied(), 0.0));
-    per_method.fold(floor, f64::max)
+    let t: Vec<f64> = thresholds.iter().copied().filter(|t| *t > 0.0).collect();
+    let lo = 2.0 * t.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = 2.0 * t.iter().copied().fold(0.0, f64::max);
+    let mut p75: Vec<f64> = lines
+        .iter()
+        .filter_map(|l| {
+            let mut e: Vec<f64> = l.iter().copied().filter(|v| v.is_finite()).collect();
+            e.sort_by(f64::total_cmp);
+            (!e.is_empty()).then(|| e[((e.len() - 1) as f64 * 0.75).round() as usize])
+        })
+        .collect();
+    p75.sort_by(f64::total_cmp);
+    let typical = p75.get(p75.len() / 2).copied().map_or(0.0, nice_ceil);
+    if t.is_empty() {
+        return if typical > 0.0 { typical } else { 1.0 };
+    }
+    typical.clamp(nice_ceil(lo), nice_ceil(hi))
 }
 
 /// Writes `dir/cumulative_<protocol>.{svg,png}` for each protocol (one panel per error, one curve

@@ -243,7 +243,7 @@ pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<S
                 esc(&m.name)
             );
         }
-        let legend_h = 46.0;
+        let legend_h = 72.0;
         let _ = write!(
             h,
             "\n<svg class=\"topdown\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {w} {}\" width=\"{w}\" height=\"{}\">",
@@ -308,9 +308,8 @@ pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<S
             h.push_str(&dots);
             let _ = write!(
                 h,
-                "<text x=\"{}\" y=\"{:.1}\" font-size=\"12\" text-anchor=\"end\">{}: {missing} of {} frames without an estimate{}</text></g>",
-                w - 6.0,
-                ht + 40.0,
+                "<text x=\"10\" y=\"{:.1}\" font-size=\"12\">{}: {missing} of {} frames without an estimate{}</text></g>",
+                ht + 64.0,
                 esc(&m.name),
                 m.estimates.len(),
                 if outside > 0 { format!(", {outside} outside the view") } else { String::new() }
@@ -332,14 +331,15 @@ pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<S
         }
         let _ = write!(
             h,
-            "<text x=\"{x0}\" y=\"{:.1}\" font-size=\"11\">0</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"end\">{}+</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">{} (black line: ground truth)</text>",
-            ht + 32.0,
+            "<text x=\"{x0}\" y=\"{:.1}\" font-size=\"11\">0</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"end\">{}+</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">{}</text><text x=\"{x0}\" y=\"{:.1}\" font-size=\"12\">black line: ground truth</text>",
+            ht + 31.0,
             x0 + bar_w,
-            ht + 32.0,
+            ht + 31.0,
             s.error_max,
-            x0 + bar_w + 12.0,
-            ht + 18.0,
-            esc(&s.error_label)
+            x0 + bar_w + 10.0,
+            ht + 17.0,
+            esc(&s.error_label),
+            ht + 47.0
         );
         h.push_str("</svg></div>\n");
     }

@@ -152,7 +152,8 @@ enum Command {
         #[arg(long)]
         scan_ids: Option<PathBuf>,
         /// Also write `report.html` into `--out`: one self-contained page with the tables, plots,
-        /// the worst frames' renders and DCRE maps, and a frame browser (docs/report.md).
+        /// the worst frames' renders and DCRE maps, a frame browser, the other protocols' tables
+        /// and curves, and each scene seen from above (docs/report.md).
         #[arg(long)]
         report: bool,
         /// Worst frames per method shown in `report.html`.
@@ -419,6 +420,8 @@ fn run() -> ExitCode {
                 intrinsics,
                 rgb_width_given: rgb_width.is_some(),
                 force,
+                report,
+                quiet: false,
             };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,

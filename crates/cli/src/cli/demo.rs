@@ -7,7 +7,11 @@
 //! 3. computes the per-frame statistics → `OUT/stats.txt`,
 //! 4. evaluates all methods single-frame → `OUT/eval/` (tables, errors, plots, filter table,
 //!    `report.html`),
-//! 5. builds sequence-based predictions (window 10) and evaluates them → `OUT/eval-seq10/`.
+//! 5. builds sequence-based predictions (window 10) and evaluates them → `OUT/eval-seq10/`,
+//! 6. exports the dataset in the 7-Scenes and map-free layouts → `OUT/layouts/{7scenes,mapfree}`,
+//!    keys the single-frame predictions to their frame names → `OUT/layouts/predictions-*/`, and
+//!    scores them with pgt, ace, hloc, ltvl (7-Scenes) and mapfree (map-free), with their
+//!    reports → `OUT/eval-7scenes/`, `OUT/eval-mapfree/`.
 
 use std::path::Path;
 
@@ -20,6 +24,8 @@ use relocbench::synth::{SynthConfig, SynthSize};
 use super::common::{check_out_dir, lib, writing, CliResult, Ui};
 use super::eval::EvalArgs;
 use super::outputs::Claims;
+use super::protocols::ProtocolArgs;
+use relocbench::protocols::Protocol;
 
 /// The demo's fixed seed.
 const DEMO_SEED: u64 = 2020;
@@ -77,6 +83,83 @@ pub(crate) fn run(ui: &Ui, out: &Path, force: bool) -> CliResult {
         ui,
         &EvalArgs { predictions: seq_files, out: out.join("eval-seq10"), report: None, ..args },
     )?;
+    println!("\nThe other benchmarks' protocols on the dataset exported in their layouts:");
+    layouts(ui, &data, &files, out)?;
     ui.note(format!("demo outputs in {}", out.display()));
     claims.finish()
+}
+
+/// Step 6: the layouts, the predictions keyed to their frame names, and the protocol runs.
+fn layouts(
+    ui: &Ui,
+    data: &relocbench::dataset::Dataset,
+    files: &[std::path::PathBuf],
+    out: &Path,
+) -> CliResult {
+    use relocbench::formats::{write_pose_file, PoseEntry, PoseFormat};
+    use relocbench::layouts::{Layout, LayoutSplit};
+    use relocbench::synth::ExportLayout;
+    let root = out.join("layouts");
+    let runs = [
+        (ExportLayout::SevenScenes, Layout::SevenScenes, "7scenes", PoseFormat::Pgt, "pgt,ace,hloc,ltvl"),
+        (ExportLayout::Mapfree, Layout::Mapfree, "mapfree", PoseFormat::Mapfree, "mapfree"),
+    ];
+    let preds: Vec<Predictions> =
+        files.iter().map(|f| lib(Predictions::read(f, ParseOptions::default()))).collect::<CliResult<_>>()?;
+    for (export, layout, name, format, protocols) in runs {
+        let dir = root.join(name);
+        lib(relocbench::synth::export_layout(data, export, &dir))?;
+        let pred_root = root.join(format!("predictions-{name}"));
+        let mut methods = Vec::new();
+        for p in &preds {
+            let method_dir = pred_root.join(&p.method);
+            for val in data.split(Split::Val) {
+                let Some(train) = data.reference_of(&val.name) else { continue };
+                // The names the export gives the frames, and the frame the layout's poses are in.
+                let origin = match (layout, train.frames.first()) {
+                    (Layout::Mapfree, Some(f)) => lib(train.load_pose(f))?.world_from_camera.inverse(),
+                    _ => relocbench::glam::DMat4::IDENTITY,
+                };
+                let entries: Vec<PoseEntry> = val
+                    .frames
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(n, f)| {
+                        let pose = p.poses.get(&f.id).copied().flatten()?;
+                        let frame = match layout {
+                            Layout::Mapfree => format!("seq1/frame_{n:05}.jpg"),
+                            _ => format!("seq-02/frame-{:06}.color.png", f.index),
+                        };
+                        Some(PoseEntry::new(
+                            frame,
+                            Some(relocbench::Pose::new(origin * pose.world_from_camera)),
+                        ))
+                    })
+                    .collect();
+                let file = match layout {
+                    Layout::Mapfree => format!("pose_{}.txt", val.scene),
+                    _ => format!("{}.txt", val.scene),
+                };
+                writing(write_pose_file(method_dir.join(file), format, &entries))?;
+            }
+            methods.push(method_dir);
+        }
+        let started = std::time::Instant::now();
+        let eval_out = out.join(format!("eval-{name}"));
+        let args = ProtocolArgs {
+            format: Some(format),
+            protocols: protocols.split(',').filter_map(Protocol::from_name).collect(),
+            report: true,
+            quiet: true,
+            ..ProtocolArgs::default()
+        };
+        super::protocols::run_layout(ui, layout, &dir, LayoutSplit::Test, &methods, &eval_out, false, &args)?;
+        println!(
+            "{name}: {} methods scored with {protocols} in {:.1} s → {}",
+            methods.len(),
+            started.elapsed().as_secs_f64(),
+            eval_out.join("report.html").display()
+        );
+    }
+    Ok(())
 }

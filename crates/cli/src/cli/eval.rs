@@ -3,11 +3,13 @@
 use std::path::PathBuf;
 
 use relocbench::dataset::{ParseOptions, Predictions};
-use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, Report};
+use relocbench::eval::{DepthMode, EvalOptions, Evaluation, HtmlOptions, ProtocolRuns, Report};
 
 use super::common::{eprint_line, eval_threads, gpu_options, lib, CliResult, Failure, Ui};
 use super::outputs::Claims;
-use super::protocols::{check_conventions, resolve_format, score_dataset, ProtocolArgs};
+use super::protocols::{
+    check_conventions, resolve_format, score_dataset, write_dataset_tables, ProtocolArgs,
+};
 use super::text::shown;
 
 /// Arguments of `eval`.
@@ -92,6 +94,9 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     );
     if args.report.is_some() {
         names.push("report.html".into());
+        if args.protocol.wants_others() {
+            names.extend(relocbench::eval::protocol_plot_names(&args.protocol.protocols));
+        }
     }
     claims.folder(&args.out, args.force, &names)?;
     let mut data = super::open_dataset(&args.data)?;
@@ -120,7 +125,21 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     ui.note(format!("{} ground-truth frames in {} sequence(s)", eval.frames().len(), eval.sequences().len()));
     check_conventions(&files, &eval);
     if !args.protocol.wants_rio10() {
-        score_dataset(ui, &eval, &preds, &args.out, &args.protocol)?;
+        let runs = score_dataset(&eval, &preds, &args.protocol);
+        write_dataset_tables(ui, &runs, &args.out, &args.protocol)?;
+        if args.report.is_some() {
+            let started = std::time::Instant::now();
+            let runs = ProtocolRuns {
+                protocols: &args.protocol.protocols,
+                options: &runs.options,
+                scores: &runs.scores,
+                scenes: &runs.scenes,
+            };
+            // RIO10's world is z-up (docs/conventions.md); the trajectories are drawn alone.
+            let views = relocbench::eval::protocol_topdown(&runs, |_| (relocbench::glam::DVec3::Z, None));
+            let (path, _) = lib(relocbench::eval::write_protocol_report(&args.out, &runs, &views, None))?;
+            ui.note(format!("wrote {} in {:.2} s", path.display(), started.elapsed().as_secs_f64()));
+        }
         claims.finish()?;
         return Ok(None);
     }
@@ -153,14 +172,21 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
         }
         (None, _) => {}
     }
+    let others = args.protocol.wants_others().then(|| score_dataset(&eval, &preds, &args.protocol));
     if let Some(worst) = args.report {
         let started = std::time::Instant::now();
-        let options = HtmlOptions { worst, dataset: Some(&data), stats: stats.as_deref() };
+        let protocols = others.as_ref().map(|r| ProtocolRuns {
+            protocols: &args.protocol.protocols,
+            options: &r.options,
+            scores: &r.scores,
+            scenes: &r.scenes,
+        });
+        let options = HtmlOptions { worst, dataset: Some(&data), stats: stats.as_deref(), protocols };
         let path = lib(eval.write_html(&report, &preds, &written, &args.out, &options))?;
         ui.note(format!("wrote {} in {:.2} s", path.display(), started.elapsed().as_secs_f64()));
     }
-    if args.protocol.wants_others() {
-        score_dataset(ui, &eval, &preds, &args.out, &args.protocol)?;
+    if let Some(runs) = &others {
+        write_dataset_tables(ui, runs, &args.out, &args.protocol)?;
     }
     claims.finish()?;
     Ok(Some(report))

@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 
 use relocbench::dataset::{ParseOptions, Predictions};
 use relocbench::eval::Evaluation;
+use relocbench::eval::{
+    protocol_plot_names, protocol_topdown, up_from_cameras, write_protocol_report, ProtocolRuns,
+};
 use relocbench::formats::{
     convention_warning, detect_format, frame_key, write_pose_file, PoseFile, PoseFormat,
 };
@@ -15,7 +18,7 @@ use relocbench::protocols::{
 };
 use relocbench::Pose;
 
-use super::common::{lib, writing, CliResult, Failure, Ui};
+use super::common::{gpu_options, lib, writing, CliResult, Failure, Ui};
 use super::outputs::Claims;
 
 /// The protocol arguments of `eval`.
@@ -41,6 +44,10 @@ pub(crate) struct ProtocolArgs {
     pub(crate) rgb_width_given: bool,
     /// `--force`: empty a non-empty `--out` no relocbench run wrote.
     pub(crate) force: bool,
+    /// `--report`: also write `report.html` (tables, plots, the scenes seen from above).
+    pub(crate) report: bool,
+    /// Print no tables (the demo prints one line per run).
+    pub(crate) quiet: bool,
 }
 
 impl Default for ProtocolArgs {
@@ -57,6 +64,8 @@ impl Default for ProtocolArgs {
             intrinsics: None,
             rgb_width_given: false,
             force: false,
+            report: false,
+            quiet: false,
         }
     }
 }
@@ -120,7 +129,7 @@ fn method_name(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
-/// Scores and writes `<out>/<stem>.{md,csv,json[,tex]}`, prints the Markdown.
+/// Writes `<out>/<stem>.{md,csv,json[,tex]}`, prints the Markdown.
 fn finish(ui: &Ui, out: &Path, stem: &str, scores: &[MethodScores], args: &ProtocolArgs) -> CliResult {
     for s in scores {
         if s.unmatched_estimates > 0 {
@@ -131,7 +140,9 @@ fn finish(ui: &Ui, out: &Path, stem: &str, scores: &[MethodScores], args: &Proto
         }
     }
     let (md, written) = writing(write_tables(out, stem, scores, &args.options, args.latex))?;
-    print!("{md}");
+    if !args.quiet {
+        print!("{md}");
+    }
     for f in &written.files {
         ui.note(format!("wrote {}", f.display()));
     }
@@ -228,7 +239,53 @@ pub(crate) fn run_pose_only(
     let scores: Vec<MethodScores> =
         methods.iter().map(|(m, scenes)| score(m, scenes, &args.protocols, &options_used)).collect();
     finish(ui, out, "summary", &scores, args)?;
+    if args.report {
+        let scenes: Vec<Vec<SceneFrames>> = methods.into_iter().map(|(_, s)| s).collect();
+        let runs = ProtocolRuns {
+            protocols: &args.protocols,
+            options: &options_used,
+            scores: &scores,
+            scenes: &scenes,
+        };
+        let views = protocol_topdown(&runs, |s| (up_of(s), None));
+        write_report(ui, out, &runs, &views, None)?;
+    }
     claims.finish()
+}
+
+/// The up direction of a scene whose world frame documents none ([`up_from_cameras`]).
+fn up_of(scene: &SceneFrames) -> relocbench::glam::DVec3 {
+    up_from_cameras(&scene.frames.iter().map(|f| f.ground_truth).collect::<Vec<_>>())
+}
+
+/// Writes `<out>/report.html` and its plots; prints what it wrote and how long it took.
+fn write_report(
+    ui: &Ui,
+    out: &Path,
+    runs: &ProtocolRuns,
+    views: &[relocbench::eval::TopDownScene],
+    gpu: Option<&relocbench::Gpu>,
+) -> CliResult {
+    let started = std::time::Instant::now();
+    let (page, plots) = writing(write_protocol_report(out, runs, views, gpu))?;
+    for f in &plots {
+        ui.note(format!("wrote {}", f.display()));
+    }
+    ui.note(format!("wrote {} in {:.2} s", page.display(), started.elapsed().as_secs_f64()));
+    Ok(())
+}
+
+/// A layout scene's mesh: `<scene>/mesh.obj` or `<scene>/mesh.ply`, the first that exists (none:
+/// `None`; one that cannot be read is warned about and left out).
+fn layout_mesh(ui: &Ui, dir: &Path) -> Option<relocbench::model::Model> {
+    let path = ["mesh.obj", "mesh.ply"].iter().map(|n| dir.join(n)).find(|p| p.is_file())?;
+    match relocbench::model::Model::load(&path) {
+        Ok(m) => Some(m),
+        Err(e) => {
+            ui.warn(format!("{}: not drawn in the view from above: {e}", path.display()));
+            None
+        }
+    }
 }
 
 /// The estimates of `scene` for a method given as `path`: a folder holds one file per scene
@@ -302,6 +359,7 @@ pub(crate) fn run_layout(
         ui.note(format!("{}: {} ground-truth frames", s.name, s.ground_truth.entries.len()));
     }
     let mut scores = Vec::with_capacity(predictions.len());
+    let mut all_frames = Vec::with_capacity(predictions.len());
     for p in predictions {
         let method = method_name(p);
         let mut frames = Vec::with_capacity(scenes.len());
@@ -327,8 +385,26 @@ pub(crate) fn run_layout(
             frames.push(pairs);
         }
         scores.push(score(&method, &frames, &args.protocols, &args.options));
+        all_frames.push(frames);
     }
     finish(ui, out, "summary", &scores, args)?;
+    if args.report {
+        let runs = ProtocolRuns {
+            protocols: &args.protocols,
+            options: &args.options,
+            scores: &scores,
+            scenes: &all_frames,
+        };
+        let mut meshes: HashMap<String, relocbench::model::Model> = HashMap::new();
+        for s in &scenes {
+            if let Some(m) = layout_mesh(ui, &s.dir) {
+                meshes.insert(s.name.clone(), m);
+            }
+        }
+        let gpu = if meshes.is_empty() { None } else { Some(lib(relocbench::Gpu::new(&gpu_options()))?) };
+        let views = protocol_topdown(&runs, |s| (up_of(s), meshes.remove(&s.scene)));
+        write_report(ui, out, &runs, &views, gpu.as_ref())?;
+    }
     claims.finish()
 }
 
@@ -338,20 +414,29 @@ fn table_names(args: &ProtocolArgs) -> Vec<String> {
     if args.latex {
         names.push("summary.tex".into());
     }
+    if args.report {
+        names.push("report.html".into());
+        names.extend(protocol_plot_names(&args.protocols));
+    }
     names
 }
 
-/// `eval --data … --protocol …` with protocols beside RIO10's: the evaluation's ground-truth
-/// frames (one scene per sequence, intrinsics from the dataset) scored with each protocol,
-/// written to `<out>/protocols.{md,csv,json[,tex]}` (`summary.*` stays RIO10's Table 3), or to
-/// `summary.*` when RIO10 itself is not requested.
-pub(crate) fn score_dataset(
-    ui: &Ui,
-    eval: &Evaluation,
-    preds: &[Predictions],
-    out: &Path,
-    args: &ProtocolArgs,
-) -> CliResult {
+/// The evaluation's ground-truth frames as protocol scenes, one per sequence (intrinsics from
+/// the dataset), with each method's predictions; the options with RIO10's image width.
+pub(crate) struct DatasetRuns {
+    pub(crate) scenes: Vec<Vec<SceneFrames>>,
+    pub(crate) scores: Vec<MethodScores>,
+    pub(crate) options: ProtocolOptions,
+}
+
+/// Scores the evaluation's frames with each protocol of `args` (see [`DatasetRuns`]).
+pub(crate) fn score_dataset(eval: &Evaluation, preds: &[Predictions], args: &ProtocolArgs) -> DatasetRuns {
+    let mut options = args.options.clone();
+    if let (Some(f), false) = (eval.frames().first(), args.rgb_width_given) {
+        // RIO10: depth and colour share the resolution.
+        options.pgt_rgb_width = f.intrinsics.width as f64;
+    }
+    let mut all = Vec::with_capacity(preds.len());
     let mut scores = Vec::with_capacity(preds.len());
     for p in preds {
         let mut scenes: Vec<SceneFrames> = Vec::new();
@@ -372,11 +457,6 @@ pub(crate) fn score_dataset(
         }
         let known: std::collections::HashSet<&str> = eval.frames().iter().map(|f| f.id.as_str()).collect();
         let unmatched = p.poses.keys().filter(|k| !known.contains(k.as_str())).count();
-        let mut options = args.options.clone();
-        if let (Some(f), false) = (eval.frames().first(), args.rgb_width_given) {
-            // RIO10: depth and colour share the resolution.
-            options.pgt_rgb_width = f.intrinsics.width as f64;
-        }
         let mut s = score(&p.method, &scenes, &args.protocols, &options);
         // Predictions for sequences outside the selection are expected; only report them
         // when none of the method's predictions matched.
@@ -384,9 +464,23 @@ pub(crate) fn score_dataset(
             s.unmatched_estimates = unmatched;
         }
         scores.push(s);
+        all.push(scenes);
     }
+    DatasetRuns { scenes: all, scores, options }
+}
+
+/// `eval --data … --protocol …` with protocols beside RIO10's: `runs` written to
+/// `<out>/protocols.{md,csv,json[,tex]}` (`summary.*` stays RIO10's Table 3), or to `summary.*`
+/// when RIO10 itself is not requested.
+pub(crate) fn write_dataset_tables(
+    ui: &Ui,
+    runs: &DatasetRuns,
+    out: &Path,
+    args: &ProtocolArgs,
+) -> CliResult {
     let stem = if args.wants_rio10() { "protocols" } else { "summary" };
-    finish(ui, out, stem, &scores, args)
+    let args = ProtocolArgs { options: runs.options.clone(), ..args.clone() };
+    finish(ui, out, stem, &runs.scores, &args)
 }
 
 /// The convention check of every prediction file against the evaluation's ground truth.

@@ -466,3 +466,113 @@ fn a_generated_dataset_exported_as_7scenes_and_mapfree_reads_back() {
     assert!(root.join("mapfree/seq01/seq1/frame_00005.jpg").is_file());
     std::fs::remove_dir_all(&root).ok();
 }
+
+#[test]
+fn layout_reports_hold_the_tables_plots_and_views_and_escape_names() {
+    use relocbench::synth::{export_layout, ExportLayout};
+    let root = dir("report");
+    let tiny = write_tiny(&root.join("data"), 6);
+    let data = relocbench::dataset::Dataset::open(&tiny.root).unwrap();
+    // map-free, with confidences: tables, cumulative curves and the precision–recall curve.
+    export_layout(&data, ExportLayout::Mapfree, &root.join("mapfree")).unwrap();
+    let hostile = "<img src=x onerror=alert(1)>";
+    let method = root.join(hostile);
+    std::fs::create_dir_all(&method).unwrap();
+    let est: Vec<PoseEntry> = relocbench::layouts::open_layout(
+        relocbench::layouts::Layout::Mapfree,
+        root.join("mapfree"),
+        relocbench::layouts::LayoutSplit::Test,
+    )
+    .unwrap()[0]
+        .ground_truth
+        .entries
+        .iter()
+        .enumerate()
+        .map(|(i, e)| PoseEntry { confidence: Some(10.0 - i as f64), ..e.clone() })
+        .collect();
+    write_pose_file(method.join("pose_seq01.txt"), PoseFormat::Mapfree, &est).unwrap();
+    let out = root.join("o");
+    let run = |layout: &str, data: &Path, protocol: &str, format: &str, out: &Path| {
+        ok(&relocbench(&[
+            "eval",
+            "--layout",
+            layout,
+            "--data",
+            &data.display().to_string(),
+            "--split",
+            "test",
+            "--predictions",
+            &method.display().to_string(),
+            "--format",
+            format,
+            "--protocol",
+            protocol,
+            "--report",
+            "--out",
+            &out.display().to_string(),
+        ]))
+    };
+    run("mapfree", &root.join("mapfree"), "mapfree", "mapfree", &out);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<table class=\"protocol\" data-protocol=\"mapfree\">"), "the table");
+    for plot in ["cumulative_mapfree", "precision_recall_mapfree"] {
+        assert!(html.contains(&format!("<div class=\"plot\" id=\"{plot}\"><svg")), "{plot} inlined");
+        assert!(out.join(format!("{plot}.png")).is_file() && out.join(format!("{plot}.svg")).is_file());
+    }
+    assert!(html.contains("No mesh: the ground-truth trajectory alone."));
+    assert!(html.contains("&lt;img src=x onerror=alert(1)&gt;"), "the name is shown as text");
+    assert!(!html.contains(hostile), "the name never appears as markup");
+    assert!(html.contains("script-src 'sha256-") && !html.contains("<script"), "CSP, no script");
+    // 7-Scenes with a mesh in the scene folder: drawn under the trajectory. The tiny cameras'
+    // image-up is −y: a floor 1.5 m below them is y = 1.5 (both windings).
+    export_layout(&data, ExportLayout::SevenScenes, &root.join("7scenes")).unwrap();
+    let scene = std::fs::read_dir(root.join("7scenes")).unwrap().next().unwrap().unwrap().path();
+    std::fs::write(
+        scene.join("mesh.obj"),
+        "v -3 1.5 -3\nv 3 1.5 -3\nv 3 1.5 3\nv -3 1.5 3\nf 1 2 3\nf 1 3 4\nf 3 2 1\nf 4 3 1\n",
+    )
+    .unwrap();
+    let pgt: Vec<PoseEntry> = tiny
+        .val
+        .iter()
+        .map(|(id, p)| {
+            PoseEntry::new(format!("seq-02/{}.color.png", id.split('/').nth(1).unwrap()), Some(*p))
+        })
+        .collect();
+    std::fs::remove_dir_all(&method).unwrap();
+    std::fs::create_dir_all(&method).unwrap();
+    let name = scene.file_name().unwrap().to_string_lossy().into_owned();
+    write_pose_file(method.join(format!("{name}.txt")), PoseFormat::Pgt, &pgt).unwrap();
+    let out7 = root.join("o7");
+    run("7scenes", &root.join("7scenes"), "pgt,hloc", "pgt", &out7);
+    let html = std::fs::read_to_string(out7.join("report.html")).unwrap();
+    assert!(html.contains("Over a render of the scene's mesh"), "the mesh is drawn");
+    assert!(html.contains("<image href=\"data:image/"));
+    for p in ["pgt", "hloc"] {
+        assert!(
+            html.contains(&format!("data-protocol=\"{p}\""))
+                && out7.join(format!("cumulative_{p}.png")).is_file()
+        );
+    }
+    // Negative control: without --report no page is written.
+    let bare = root.join("o-bare");
+    ok(&relocbench(&[
+        "eval",
+        "--layout",
+        "7scenes",
+        "--data",
+        &root.join("7scenes").display().to_string(),
+        "--split",
+        "test",
+        "--predictions",
+        &method.display().to_string(),
+        "--format",
+        "pgt",
+        "--protocol",
+        "pgt",
+        "--out",
+        &bare.display().to_string(),
+    ]));
+    assert!(!bare.join("report.html").exists() && bare.join("summary.md").is_file());
+    std::fs::remove_dir_all(&root).ok();
+}
