@@ -1,5 +1,6 @@
 //! `report.html` (docs/report.md): one self-contained page per evaluation — Table 3, the
 //! per-sequence breakdown, the cumulative plots, Table 7 and Fig. 7 when statistics were given, the
+//! each sequence seen from above, the other protocols (with [`HtmlOptions::protocols`]), the
 //! worst frames of every method with their renders and DCRE maps, and a frame browser per
 //! sequence. Images are inlined as `data:` URIs, plots as inline SVG, one small inline script;
 //! a Content-Security-Policy forbids any request (`default-src 'none'`), so the page opens
@@ -63,8 +64,9 @@ impl Evaluation<'_> {
     /// on `predictions` (in the same order), whose other outputs [`Report::write_to`] already
     /// wrote into `out` (`written`: the plots and Table 7 are inlined from there). Renders the
     /// worst frames of every method at their ground-truth and predicted poses on the GPU, batched
-    /// per sequence, and maps their DCRE on the backend that scored ([`Report::dcre_backend`]).
-    /// Returns the page's path.
+    /// per sequence, and maps their DCRE on the backend that scored ([`Report::dcre_backend`]);
+    /// renders each sequence's model from above; with [`HtmlOptions::protocols`], writes their
+    /// plots into `out` too. Returns the page's path.
     ///
     /// A sequence whose model cannot be loaded gets panels without renders (warned); a missing
     /// query colour image is left out (warned). Errors: `predictions` do not match the report's
