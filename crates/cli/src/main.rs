@@ -156,7 +156,8 @@ enum Command {
         #[arg(long)]
         scan_ids: Option<PathBuf>,
         /// Also write `report.html` into `--out`: one self-contained page with the tables, plots,
-        /// the worst frames' renders and DCRE maps, and a frame browser (docs/report.md).
+        /// the worst frames' renders and DCRE maps, a frame browser, the other protocols' tables
+        /// and curves, and each scene seen from above (docs/report.md).
         #[arg(long)]
         report: bool,
         /// Worst frames per method shown in `report.html`.
@@ -433,6 +434,8 @@ fn run() -> ExitCode {
                 force,
                 render_depth: matches!(depth, DepthArg::Render),
                 meshes: mesh,
+                report,
+                quiet: false,
             };
             let depth = match depth {
                 DepthArg::Auto => relocbench::eval::DepthMode::Auto,
