@@ -97,10 +97,23 @@ impl PoseFile {
                     };
                     if let Some(&k) = index_of.get(&parsed.name) {
                         let first = out.entries[k].line;
-                        out.issues.duplicates.push(issue(format!(
-                            "name repeated (first on line {first}); this line replaces the earlier one"
-                        )));
-                        out.entries[k] = entry;
+                        // map-free's script skips a line without a pose before it keys it, so
+                        // such a line does not replace an earlier pose there.
+                        let keep = format == PoseFormat::Mapfree
+                            && entry.pose.is_none()
+                            && out.entries[k].pose.is_some();
+                        out.issues.duplicates.push(issue(if keep {
+                            format!(
+                                "name repeated (first on line {first}); this line has no pose and is ignored"
+                            )
+                        } else {
+                            format!(
+                                "name repeated (first on line {first}); this line replaces the earlier one"
+                            )
+                        }));
+                        if !keep {
+                            out.entries[k] = entry;
+                        }
                     } else {
                         index_of.insert(parsed.name.clone(), out.entries.len());
                         out.entries.push(entry);

@@ -124,12 +124,21 @@ pub struct SceneFrames {
 ///
 /// Errors: a ground-truth entry without a pose (NaN, zero quaternion) is an [`Error::Invalid`]
 /// naming the file and the line: ground truth is never dropped silently.
+///
+/// A map-free ground truth ([`PoseFormat::Mapfree`](crate::formats::PoseFormat::Mapfree)) is keyed
+/// as `benchmark/mapfree.py` keys it: by [`mapfree_frame_number`], both files read into a dict, so a
+/// later line with the same number replaces an earlier one in its place (`seq1/frame_00000.jpg`
+/// takes the place of the reference `seq0/frame_00000.jpg`), and an estimate whose name has no
+/// frame number is unmatched.
 pub fn pair_scene(
     scene: &str,
     ground_truth: &PoseFile,
     estimates: &PoseFile,
     intrinsics: Option<&HashMap<String, Intrinsics>>,
 ) -> Result<SceneFrames> {
+    if ground_truth.format == crate::formats::PoseFormat::Mapfree {
+        return pair_by_frame_number(scene, ground_truth, estimates, intrinsics);
+    }
     let by_key: HashMap<String, usize> =
         estimates.entries.iter().enumerate().map(|(i, e)| (frame_key(&e.name), i)).collect();
     let mut frames = Vec::with_capacity(ground_truth.entries.len());
@@ -155,6 +164,92 @@ pub fn pair_scene(
         });
     }
     Ok(SceneFrames { scene: scene.to_string(), frames, unmatched_estimates: estimates.entries.len() - used })
+}
+
+/// The frame number map-free's evaluator reads from an image name: `int(name[-9:-4])` (the five
+/// characters before a four-character extension, `seq1/frame_00042.jpg` → 42), with Python's
+/// slicing and `int` rules (surrounding whitespace, a sign, `_` between digits); `None` where
+/// `int` raises.
+pub fn mapfree_frame_number(name: &str) -> Option<i64> {
+    let chars: Vec<char> = name.chars().collect();
+    let n = chars.len();
+    let (start, end) = (n.saturating_sub(9), n.saturating_sub(4));
+    let slice: String = if start < end { chars[start..end].iter().collect() } else { String::new() };
+    let t = slice.trim();
+    let (sign, digits) = match t.strip_prefix('-') {
+        Some(d) => (-1, d),
+        None => (1, t.strip_prefix('+').unwrap_or(t)),
+    };
+    let ok = !digits.is_empty()
+        && !digits.starts_with('_')
+        && !digits.ends_with('_')
+        && !digits.contains("__")
+        && digits.chars().all(|c| c.is_ascii_digit() || c == '_');
+    if !ok {
+        return None;
+    }
+    digits.replace('_', "").parse::<i64>().ok().map(|v| sign * v)
+}
+
+/// [`pair_scene`] of a map-free ground truth: frames keyed by [`mapfree_frame_number`].
+fn pair_by_frame_number(
+    scene: &str,
+    ground_truth: &PoseFile,
+    estimates: &PoseFile,
+    intrinsics: Option<&HashMap<String, Intrinsics>>,
+) -> Result<SceneFrames> {
+    let mut order: Vec<i64> = Vec::new();
+    let mut truth: HashMap<i64, &crate::formats::PoseEntry> = HashMap::new();
+    for g in &ground_truth.entries {
+        let at = || format!("{}:{}", ground_truth.path.display(), g.line);
+        let number = mapfree_frame_number(&g.name).ok_or_else(|| {
+            Error::invalid(
+                at(),
+                format!("ground-truth entry `{}` has no frame number (`…frame_NNNNN.jpg`)", g.name),
+            )
+        })?;
+        if g.pose.is_none() {
+            return Err(Error::invalid(at(), format!("ground-truth entry `{}` has no pose", g.name)));
+        }
+        if truth.insert(number, g).is_none() {
+            order.push(number);
+        }
+    }
+    let mut by_number: HashMap<i64, &crate::formats::PoseEntry> = HashMap::new();
+    let mut unnumbered = 0;
+    for e in &estimates.entries {
+        // The script skips a line without a pose (NaN, a zero quaternion) before it keys it: such
+        // a line replaces no earlier estimate.
+        match mapfree_frame_number(&e.name) {
+            Some(n) if e.pose.is_some() || !by_number.contains_key(&n) => {
+                by_number.insert(n, e);
+            }
+            Some(_) => {}
+            None => unnumbered += 1,
+        }
+    }
+    let used = by_number.keys().filter(|n| truth.contains_key(n)).count();
+    let frames = order
+        .iter()
+        .map(|n| {
+            let g = truth[n];
+            let est = by_number.get(n);
+            ProtocolFrame {
+                name: g.name.clone(),
+                ground_truth: g.pose.expect("checked"),
+                estimate: est.and_then(|e| e.pose),
+                confidence: est.and_then(|e| e.confidence),
+                intrinsics: intrinsics.and_then(|m| m.get(&frame_key(&g.name)).copied()),
+                depth: None,
+                focal: g.focal,
+            }
+        })
+        .collect();
+    Ok(SceneFrames {
+        scene: scene.to_string(),
+        frames,
+        unmatched_estimates: unnumbered + by_number.len() - used,
+    })
 }
 
 /// Options of the protocols.

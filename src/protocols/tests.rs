@@ -507,3 +507,53 @@ fn the_precision_recall_curve_integrates_to_the_auc() {
     bare.frames[0].confidence = None;
     assert_eq!(mapfree_precision_recall(&[bare], &o), None);
 }
+
+#[test]
+fn mapfree_frame_numbers_follow_pythons_slice_and_int() {
+    assert_eq!(mapfree_frame_number("seq1/frame_00042.jpg"), Some(42));
+    assert_eq!(mapfree_frame_number("seq0/frame_00000.jpg"), Some(0));
+    // name[-9:-4] of a short name, signs, spaces and underscores as int() takes them.
+    assert_eq!(mapfree_frame_number("12.jpg"), Some(12));
+    assert_eq!(mapfree_frame_number("x/f -0012.png"), Some(-12));
+    assert_eq!(mapfree_frame_number("x/f_1_234.png"), Some(1234));
+    assert_eq!(mapfree_frame_number("abcd  42 .png"), Some(42));
+    // Negative controls: what int() refuses.
+    for bad in ["seq1/frame_0004a.jpg", "x/f__1_2.png", "x/f1__23.png", "jpg", "", "x/f_+-12.png"] {
+        assert_eq!(mapfree_frame_number(bad), None, "{bad}");
+    }
+}
+
+#[test]
+fn mapfree_ground_truth_is_keyed_by_frame_number_as_the_script_keys_it() {
+    let text = "seq0/frame_00000.jpg 1 0 0 0 0 0 0\nseq1/frame_00000.jpg 1 0 0 0 1 0 0\n\
+                seq1/frame_00001.jpg 1 0 0 0 2 0 0\nseq1/frame_00002.jpg 1 0 0 0 3 0 0\n";
+    let gt = PoseFile::parse(text, "poses.txt", PoseFormat::Mapfree, ParseOptions::default()).unwrap();
+    // Estimates named without the sequence folder still meet by number; a later NaN line for
+    // frame 2 does not replace its estimate; an unnumbered name and frame 9 are unmatched.
+    let est_text = "frame_00001.jpg 1 0 0 0 2 0 0 0.5\nseq1/frame_00002.jpg 1 0 0 0 3 0 0 0.7\n\
+                    seq1/frame_00002.jpg nan 0 0 0 0 0 0 0.1\nseq1/frame_00009.jpg 1 0 0 0 0 0 0 0.2\n\
+                    seq1/frame_x.jpg 1 0 0 0 0 0 0 0.2\n";
+    let est = PoseFile::parse(est_text, "pose_s1.txt", PoseFormat::Mapfree, ParseOptions::default()).unwrap();
+    let s = pair_scene("s1", &gt, &est, None).unwrap();
+    let names: Vec<&str> = s.frames.iter().map(|f| f.name.as_str()).collect();
+    // seq1/frame_00000 takes the reference's place (a dict updated in place).
+    assert_eq!(names, ["seq1/frame_00000.jpg", "seq1/frame_00001.jpg", "seq1/frame_00002.jpg"]);
+    assert_eq!(s.frames[0].ground_truth.center(), DVec3::new(-1.0, 0.0, 0.0));
+    assert!(s.frames[0].estimate.is_none());
+    assert_eq!(s.frames[1].confidence, Some(0.5));
+    assert_eq!(s.frames[2].confidence, Some(0.7));
+    assert!(s.frames[2].estimate.is_some());
+    assert_eq!(s.unmatched_estimates, 2);
+    // The same files keyed by name (another format's ground truth) keep the reference frame.
+    let by_name = PoseFile::parse(text, "poses.txt", PoseFormat::Hloc, ParseOptions::default()).unwrap();
+    assert_eq!(pair_scene("s1", &by_name, &est, None).unwrap().frames.len(), 4);
+    let bad = PoseFile::parse(
+        "seq1/frame.jpg 1 0 0 0 0 0 0\n",
+        "poses.txt",
+        PoseFormat::Mapfree,
+        ParseOptions::default(),
+    )
+    .unwrap();
+    let e = pair_scene("s1", &bad, &est, None).unwrap_err().to_string();
+    assert!(e.contains("poses.txt:1") && e.contains("has no frame number"), "{e}");
+}
