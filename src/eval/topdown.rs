@@ -368,12 +368,31 @@ pub(crate) fn nice_ceil(v: f64) -> f64 {
     m * mag
 }
 
-/// The up direction of a world frame whose up is not documented: the mean image-up direction
-/// (`−y` of the camera) of the ground-truth cameras (hand-held cameras are held upright),
-/// snapped to the nearest world axis when within 20° of it. Z without cameras.
+/// The up direction of a world frame whose up is not documented. Hand-held cameras are held
+/// without roll, so their image-right axes (`x`) are horizontal while they pitch and turn: up is
+/// the direction most nearly perpendicular to all of them (the eigenvector of `Σ x xᵀ` with the
+/// smallest eigenvalue, by power iteration on `tr·I − Σ x xᵀ` from the mean image-up `−y`), on
+/// the side of the mean image-up, and snapped to the nearest world axis when within 20° of it.
+/// Cameras that all face one way leave that direction undetermined; the mean image-up (tilted by
+/// their pitch) is then the answer. Z without cameras.
 pub fn up_from_cameras(poses: &[Pose]) -> DVec3 {
     let sum: DVec3 = poses.iter().map(|p| -p.world_from_camera.y_axis.truncate()).sum();
-    let Some(up) = sum.try_normalize() else { return DVec3::Z };
+    let Some(image_up) = sum.try_normalize() else { return DVec3::Z };
+    let mut m = glam::DMat3::ZERO;
+    for p in poses {
+        let x = p.world_from_camera.x_axis.truncate();
+        m += glam::DMat3::from_cols(x * x.x, x * x.y, x * x.z);
+    }
+    let trace = m.x_axis.x + m.y_axis.y + m.z_axis.z;
+    let shifted = glam::DMat3::from_diagonal(DVec3::splat(trace)) - m;
+    let mut v = image_up;
+    for _ in 0..200 {
+        match (shifted * v).try_normalize() {
+            Some(next) => v = next,
+            None => break,
+        }
+    }
+    let up = if v.dot(image_up) < 0.0 { -v } else { v };
     for axis in [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::X, -DVec3::Y, -DVec3::Z] {
         if up.dot(axis) > 20f64.to_radians().cos() {
             return axis;
@@ -490,6 +509,18 @@ mod tests {
             })
             .collect();
         assert_eq!(up_from_cameras(&poses), DVec3::Z);
+        // Pitched 40° down while turning 40°: the mean image-up is far off z, the level x axes are not.
+        let pitched: Vec<Pose> = (0..8)
+            .map(|i| {
+                let a = i as f64 * 0.1;
+                let eye = DVec3::new(a.cos(), a.sin(), 1.4);
+                let ahead = DVec3::new(-a.sin(), a.cos(), 0.0) * 40f64.to_radians().cos();
+                Pose::look_at(eye, eye + ahead - DVec3::Z * 40f64.to_radians().sin(), DVec3::Z).unwrap()
+            })
+            .collect();
+        let mean_up: DVec3 = pitched.iter().map(|p| -p.world_from_camera.y_axis.truncate()).sum();
+        assert!(mean_up.normalize().dot(DVec3::Z) < 30f64.to_radians().cos(), "the control is tilted");
+        assert_eq!(up_from_cameras(&pitched), DVec3::Z);
         let flipped: Vec<Pose> = poses
             .iter()
             .map(|p| p.transformed(DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2)))
