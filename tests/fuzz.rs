@@ -104,6 +104,12 @@ mod adapter {
         relocbench::protocols::Manifest::read(path).map(drop)
     }
 
+    /// A map-free submission archive, as `eval --layout mapfree --predictions submission.zip`
+    /// reads it.
+    pub fn mapfree_submission(path: &Path) -> Result<()> {
+        relocbench::formats::read_mapfree_submission(path, ParseOptions { lenient: false }).map(drop)
+    }
+
     /// map-free's `intrinsics.txt`.
     pub fn mapfree_intrinsics(path: &Path) -> Result<()> {
         relocbench::protocols::read_mapfree_intrinsics(path).map(drop)
@@ -782,6 +788,14 @@ const TARGETS: &[Target] = &[
         call: |_, f| adapter::mapfree_intrinsics(f),
     },
     Target {
+        name: "mapfree_submission",
+        seeds: &["submission.zip"],
+        file: "submission.zip",
+        kind: Kind::Binary,
+        fixtures: &[],
+        call: |_, f| adapter::mapfree_submission(f),
+    },
+    Target {
         name: "merge_errors",
         seeds: &["errors.txt"],
         file: "errors.txt",
@@ -1117,6 +1131,7 @@ targets!(
     pose_cambridge,
     pgt_manifest,
     mapfree_intrinsics,
+    mapfree_submission,
 );
 
 /// The harness itself: the allocation counter sees an allocation, a caught panic is reported with

@@ -57,7 +57,8 @@ pub fn read_mapfree_submission(
                 format!("is {} bytes uncompressed, over the limit of {SUBMISSION_ENTRY_LIMIT}", entry.size()),
             ));
         }
-        let mut bytes = Vec::with_capacity(entry.size() as usize);
+        // Grown as read: a header that claims a large size allocates nothing up front.
+        let mut bytes = Vec::with_capacity(entry.size().min(1 << 20) as usize);
         (&mut entry)
             .take(SUBMISSION_ENTRY_LIMIT + 1)
             .read_to_end(&mut bytes)
