@@ -1,4 +1,5 @@
-//! Readers and writers of RIO10's small text files (docs/formats.md (§11)).
+//! Readers and writers of RIO10's small text files (docs/formats.md (§11)): one format's files,
+//! kept together, hence the length.
 //!
 //! Front doors: [`read_camera_yaml`] and [`read_pose_txt`] (the per-sequence and per-frame files);
 //! the rest is read through [`crate::dataset::Dataset::open`].

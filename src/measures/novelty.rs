@@ -2,7 +2,7 @@
 //! DCRE (non-strict, in pixels: DCRE · √(w²+h²)) of the query's depth at its ground-truth pose `P`
 //! with a training pose in place of the prediction. Exact on any [`DcreBackend`]: on
 //! [`DcreBackend::Fast`] and [`DcreBackend::Gpu`] by lower-bound pruning ([`PoseNovelty::search`],
-//! bit-identical to that backend's brute force: `cpu::pose_novelty_f32`, the
+//! bit-identical to that backend's brute force: `novelty::pose_novelty_f32`, the
 //! shader over every pose), on [`DcreBackend::Reference`] by brute force through [`DcreScorer`]. The approximate CPU mode is [`crate::measures::pose_novelty_approx`],
 //! the exact f64 reference `cpu::pose_novelty`.
 
@@ -52,7 +52,7 @@ impl PoseNovelty {
     ///
     /// On [`DcreBackend::Fast`]: lower-bound pruning over the candidates in a stride-interleaved
     /// pixel order (docs/scale.md), the same value bit for bit as the brute force
-    /// `cpu::pose_novelty_f32`, about 7–17× fewer pixel evaluations on
+    /// `novelty::pose_novelty_f32`, about 7–17× fewer pixel evaluations on
     /// trajectory-shaped training sets of 5,000 poses. On [`DcreBackend::Gpu`]: the same pruning
     /// over batches of candidates and interleaved rows, one dispatch per pass, bit-identical to
     /// the shader's brute force. On [`DcreBackend::Reference`]: the brute force

@@ -1,6 +1,7 @@
 //! Exact pose novelty η by lower-bound pruning (docs/measures.md#frame-difficulty (§7),
 //! docs/scale.md): the same value, bit for bit, as the brute force
-//! `cpu::pose_novelty_f32`, with far fewer pixel evaluations.
+//! `novelty::pose_novelty_f32`, with far fewer pixel evaluations. One algorithm with its
+//! tests, hence the length.
 //!
 //! Every pixel error `e(u)` is in `[0, 1]`, so the sum of `e` over any subset of a candidate's
 //! pixels is a lower bound on the candidate's full sum, hence (divided by the valid count, which
@@ -53,7 +54,7 @@ const U64: f64 = f64::EPSILON / 2.0;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NoveltySearch {
     /// η in pixels: `min_j DCRE(D, P, P'_j) · √(w²+h²)`, bit-identical to
-    /// `cpu::pose_novelty_f32`. `f64::INFINITY` when there are no training
+    /// `novelty::pose_novelty_f32`. `f64::INFINITY` when there are no training
     /// poses or the depth has no valid pixel.
     pub eta: f64,
     /// Index in the training poses of a pose attaining the minimum (the lowest such index among
@@ -452,7 +453,7 @@ fn search_gpu(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::measures::novelty as cpu;
+    use crate::measures::novelty;
     use glam::{DQuat, DVec3};
 
     use relocbench_rng::Rng;
@@ -518,7 +519,7 @@ mod tests {
         let d = depth(135, 120, 9);
         for (n, spread, seed) in [(1usize, 0.1, 1u64), (7, 0.05, 2), (300, 0.2, 3), (300, 1.5, 4)] {
             let train = around(&gt, n, spread, seed);
-            let brute = cpu::pose_novelty_f32(&d, &k, &gt, &train);
+            let brute = novelty::pose_novelty_f32(&d, &k, &gt, &train);
             for hint in [None, Some(0), Some(n - 1), Some(n + 5)] {
                 let s = pose_novelty_pruned(&d, &k, &gt, &train, hint);
                 assert_eq!(
@@ -544,7 +545,7 @@ mod tests {
         let gt = Pose::IDENTITY;
         let d = depth(135, 120, 3);
         let train = around(&gt, 200, 0.05, 11);
-        let brute = cpu::pose_novelty_f32(&d, &k, &gt, &train);
+        let brute = novelty::pose_novelty_f32(&d, &k, &gt, &train);
         let worst = (0..train.len())
             .max_by(|&a, &b| {
                 let e = |j: usize| fast::dcre_metres_serial(&d, &k, &gt, &train[j], false).unwrap();

@@ -1,5 +1,5 @@
 //! Exact pose novelty η by lower-bound pruning ([`PoseNovelty::search`] on the fast CPU backend):
-//! bit-identical to the brute force [`cpu::pose_novelty_f32`] on trajectory-shaped and random
+//! bit-identical to the brute force `pose_novelty_f32` (`measures::novelty`) on trajectory-shaped and random
 //! training sets of rendered depth, with the previous frame's winner as hint or none, ≥ 10× fewer
 //! pixel evaluations than the brute force at 5,000 trajectory-shaped training poses, and negative
 //! controls (a perturbed value and a wrong winner are told apart by the same comparison).
