@@ -25,6 +25,7 @@
 
 mod convention;
 mod read;
+#[cfg(feature = "zip")]
 mod submission;
 mod write;
 
@@ -35,6 +36,7 @@ use crate::dataset::ParseIssues;
 
 pub use convention::{convention_check, convention_warning, ConventionCheck};
 pub use read::detect_format;
+#[cfg(feature = "zip")]
 pub use submission::{is_zip, read_mapfree_submission, SUBMISSION_ENTRY_LIMIT};
 pub use write::write_pose_file;
 
