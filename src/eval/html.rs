@@ -10,8 +10,9 @@
 //! serialises ([`Summary::row`]); each cell also carries the full-precision value in `data-v`.
 
 use std::collections::{BTreeMap, HashMap};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+use maud::{html, Markup, PreEscaped, DOCTYPE};
 
 use super::html_browser::browser_svg;
 use super::html_images::base64;
@@ -50,15 +51,6 @@ pub(super) const PALETTE: [&str; 10] = [
     "#bab0ac",
 ];
 
-/// HTML-escapes text and attribute values.
-pub(super) fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-        .replace('\'', "&#39;")
-}
-
 impl Evaluation<'_> {
     /// Writes `out/report.html` (atomically) for `report`, the result of running this evaluation
     /// on `predictions` (in the same order), whose other outputs [`Report::write_to`] already
@@ -86,29 +78,32 @@ impl Evaluation<'_> {
             ));
         }
         let panels = self.worst_panels(report, predictions, options)?;
-        let mut extra = String::new();
         let views = self.topdown_scenes(report, predictions);
-        if !views.is_empty() {
-            extra.push_str("<h2 id=\"topdown\">Seen from above</h2>\n");
-            extra.push_str(&super::topdown::views_html(Some(self.gpu()?), &views)?);
-        }
-        if let Some(runs) = &options.protocols {
-            let plots = write_protocol_plots(out, runs)?;
-            extra.push_str(&section_html(runs, &plots)?);
-        }
+        let views = if views.is_empty() {
+            None
+        } else {
+            Some(super::topdown::views_html(Some(self.gpu()?), &views)?)
+        };
+        let protocols = match &options.protocols {
+            Some(runs) => Some(section_html(runs, &write_protocol_plots(out, runs)?)?),
+            None => None,
+        };
+        let extra = html! {
+            @if let Some(v) = &views {
+                h2 id="topdown" { "Seen from above" }
+                (v)
+            }
+            @if let Some(p) = &protocols { (p) }
+        };
         let html = page(self, report, written, options, &panels, &extra)?;
         let path = out.join("report.html");
-        crate::atomic_write::write_atomic_bytes(&path, html.as_bytes())?;
+        crate::atomic_write::write_atomic_bytes(&path, html.into_string().as_bytes())?;
         Ok(path)
     }
 }
 
-fn th(cells: &[&str]) -> String {
-    cells.iter().map(|c| format!("<th>{}</th>", esc(c))).collect()
-}
-
 /// A Table 3 row's cells with `data-key`/`data-v` (the full-precision values of `summary.json`).
-fn table3_cells(s: &Summary) -> String {
+fn table3_cells(s: &Summary) -> Markup {
     let row = s.row();
     let keys: [(&str, Option<f64>); 8] = [
         ("e_a", Some(s.e_a)),
@@ -120,24 +115,29 @@ fn table3_cells(s: &Summary) -> String {
         ("outliers_f", Some(s.outliers_f)),
         ("obj", s.obj),
     ];
-    let mut out = String::new();
-    for (cell, (key, v)) in row.iter().zip(keys) {
-        let v = v.map_or("null".to_string(), |v| v.to_string());
-        let extra = if key == "median_translation_m" {
-            format!(" data-v2=\"{}\"", s.median_rotation_deg.map_or("null".to_string(), |v| v.to_string()))
-        } else {
-            String::new()
-        };
-        let _ = write!(out, "<td data-key=\"{key}\" data-v=\"{v}\"{extra}>{}</td>", esc(cell));
+    let full = |v: Option<f64>| v.map_or("null".to_string(), |v| v.to_string());
+    html! {
+        @for (cell, (key, v)) in row.iter().zip(keys) {
+            @if key == "median_translation_m" {
+                td data-key=(key) data-v=(full(v)) data-v2=(full(s.median_rotation_deg)) { (cell) }
+            } @else {
+                td data-key=(key) data-v=(full(v)) { (cell) }
+            }
+        }
     }
-    out
 }
 
-/// An SVG file written by the plots, inlined (its XML prolog, if any, dropped).
-pub(super) fn inline_svg(path: &Path) -> Result<String> {
+/// The header cells of the Table 3 columns.
+fn table3_heads() -> Markup {
+    html! { @for c in TABLE3_COLUMNS { th { (c) } } }
+}
+
+/// An SVG file written by the plots, inlined (its XML prolog, if any, dropped). The library wrote
+/// it (its texts escaped by the plot writer), so it goes into the page as it is.
+pub(super) fn inline_svg(path: &Path) -> Result<PreEscaped<String>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let start = text.find("<svg").unwrap_or(0);
-    Ok(text[start..].to_string())
+    Ok(PreEscaped(text[start..].to_string()))
 }
 
 pub(super) fn fmt_opt(v: Option<f64>, digits: usize) -> String {
@@ -227,125 +227,57 @@ pub(crate) fn json_data_block(value: &serde_json::Value) -> String {
     out
 }
 
-/// The whole page.
+/// The whole page. Every text and attribute value is escaped by the template; the raw parts are
+/// the style sheet, the JSON data block ([`json_data_block`]), the page's script (whose hash the
+/// CSP allows) and the SVG plots the library wrote.
 fn page(
     eval: &Evaluation<'_>,
     report: &Report,
     written: &Written,
     options: &HtmlOptions,
     panels: &[Panel],
-    extra: &str,
-) -> Result<String> {
-    let mut h = String::with_capacity(1 << 20);
-    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
-    let _ = writeln!(h, "<meta http-equiv=\"Content-Security-Policy\" content=\"{}\">", csp());
-    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>relocbench report</title>\n");
-    let _ = write!(h, "<style>{STYLE}</style></head><body>\n<h1>relocbench evaluation report</h1>\n");
-    let _ = writeln!(
-        h,
-        "<p class=\"meta\">{} ground-truth frames in {} sequence(s) ({}); depth: {}; DCRE backend: {}; Obj.: {}.</p>",
-        report.frames,
-        report.sequences.len(),
-        esc(&report.sequences.join(", ")),
-        esc(&report.depth_source),
-        report.dcre_backend,
-        if report.with_objects { "computed" } else { "no object motions" }
-    );
-    // Table 3.
-    h.push_str("<h2 id=\"table3\">Table 3</h2>\n<table id=\"table3-table\"><tr><th class=\"l\">method</th>");
-    h.push_str(&th(&TABLE3_COLUMNS));
-    h.push_str("</tr>\n");
-    for m in &report.methods {
-        let _ = writeln!(
-            h,
-            "<tr data-method=\"{}\"><td class=\"l\">{}</td>{}</tr>",
-            esc(&m.summary.method),
-            esc(&m.summary.method),
-            table3_cells(&m.summary)
-        );
-    }
-    h.push_str("</table>\n");
-    // Per-sequence breakdown.
-    h.push_str("<h2 id=\"sequences\">Per sequence (open a method)</h2>\n");
+    extra: &Markup,
+) -> Result<Markup> {
     let frames_of: BTreeMap<&str, Vec<&EvalFrame>> = eval.frames.iter().fold(BTreeMap::new(), |mut m, f| {
         m.entry(f.sequence.as_str()).or_insert_with(Vec::new).push(f);
         m
     });
-    for m in &report.methods {
-        let _ = writeln!(
-            h,
-            "<details><summary><b>{}</b></summary><table class=\"per-seq\"><tr><th class=\"l\">sequence</th><th>frames</th>{}</tr>",
-            esc(&m.summary.method),
-            th(&TABLE3_COLUMNS)
-        );
-        for (seq, frames) in &frames_of {
-            let errors: Vec<FrameError> = m
-                .errors
+    // Per method: per sequence, its summary over the sequence's frames.
+    let per_seq: Vec<Vec<(&str, usize, Summary)>> = report
+        .methods
+        .iter()
+        .map(|m| {
+            frames_of
                 .iter()
-                .filter(|e| e.frame.split_once('/').is_some_and(|(s, _)| s == *seq))
-                .cloned()
-                .collect();
-            let s = Summary::compute(
-                &m.summary.method,
-                frames.len(),
-                &errors,
-                report.with_objects,
-                Default::default(),
-            );
-            let _ = writeln!(
-                h,
-                "<tr><td class=\"l\">{}</td><td>{}</td>{}</tr>",
-                esc(seq),
-                frames.len(),
-                table3_cells(&s)
-            );
-        }
-        h.push_str("</table></details>\n");
-    }
+                .map(|(seq, frames)| {
+                    let errors: Vec<FrameError> = m
+                        .errors
+                        .iter()
+                        .filter(|e| e.frame.split_once('/').is_some_and(|(s, _)| s == *seq))
+                        .cloned()
+                        .collect();
+                    let s = Summary::compute(
+                        &m.summary.method,
+                        frames.len(),
+                        &errors,
+                        report.with_objects,
+                        Default::default(),
+                    );
+                    (*seq, frames.len(), s)
+                })
+                .collect()
+        })
+        .collect();
     // Plots.
-    let svgs: Vec<&PathBuf> =
-        written.plots.iter().filter(|p| p.extension().is_some_and(|e| e == "svg")).collect();
-    for p in &svgs {
+    let mut plots = Vec::new();
+    for p in written.plots.iter().filter(|p| p.extension().is_some_and(|e| e == "svg")) {
         let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let title = if name == "cumulative" {
             "Cumulative error distributions"
         } else {
             "Fig. 7: DCRE vs scene change"
         };
-        let _ =
-            writeln!(h, "<h2 id=\"{}\">{title}</h2><div class=\"plot\">{}</div>", esc(&name), inline_svg(p)?);
-    }
-    // Table 7.
-    if let Some(t) = &written.filters {
-        let _ = writeln!(
-            h,
-            "<h2 id=\"table7\">Table 7: E_f(0.15) per filter ({} frames with statistics)</h2>",
-            t.total
-        );
-        h.push_str("<table id=\"table7-table\"><tr><th>#</th><th class=\"l\">filter</th><th>frames</th>");
-        for name in &t.methods {
-            let _ = write!(h, "<th>{}</th>", esc(name));
-        }
-        h.push_str("</tr>\n");
-        for r in &t.rows {
-            let _ = write!(
-                h,
-                "<tr><td>{}</td><td class=\"l\">{}</td><td>{}</td>",
-                r.filter.id,
-                esc(r.filter.name),
-                r.kept
-            );
-            for v in &r.e_f {
-                let _ = write!(
-                    h,
-                    "<td data-v=\"{}\">{}</td>",
-                    v.map_or("null".to_string(), |v| v.to_string()),
-                    fmt_opt(*v, 3)
-                );
-            }
-            h.push_str("</tr>\n");
-        }
-        h.push_str("</table>\n");
+        plots.push((name, title, inline_svg(p)?));
     }
     // Worst frames.
     let stats: HashMap<&str, &StatsRow> =
@@ -363,60 +295,11 @@ fn page(
             )
         })
     };
-    h.push_str(extra);
-    let _ = writeln!(h, "<h2 id=\"worst\">Worst frames (top {} by DCRE per method)</h2>", options.worst);
-    for (mi, m) in report.methods.iter().enumerate() {
-        let _ = writeln!(h, "<h3>{}</h3>", esc(&m.summary.method));
-        for p in panels.iter().filter(|p| p.method == mi) {
-            let e = &p.error;
-            let _ = write!(
-                h,
-                "<div class=\"panel\" data-f=\"{}\" data-m=\"{mi}\"><b>{}</b> — {}: Δt {} m, Δθ {}°, DCRE {}{}{}",
-                esc(&e.frame),
-                esc(&m.summary.method),
-                esc(&e.frame),
-                fmt_num(e.translation_m, 3),
-                fmt_num(e.rotation_deg, 2),
-                fmt_opt(e.dcre, 4),
-                p.map_mean.map_or(String::new(), |v| format!(" (map mean {v:.4})")),
-                if e.object_relocalized { ", object re-localized" } else { "" }
-            );
-            if let Some(c) = change_line(&e.frame) {
-                let _ = write!(h, "<div class=\"meta\">{}</div>", esc(&c));
-            }
-            h.push_str("<div class=\"imgs\">");
-            for (caption, uri) in &p.images {
-                let _ = write!(
-                    h,
-                    "<figure><img src=\"{uri}\" alt=\"{c}\"><figcaption>{c}</figcaption></figure>",
-                    c = esc(caption)
-                );
-            }
-            h.push_str("</div></div>\n");
-        }
-    }
-    // Frame browsers and their data.
-    h.push_str("<h2 id=\"browser\">Frame browser</h2>\n<div class=\"legend\">");
-    for (mi, m) in report.methods.iter().enumerate() {
-        let _ = write!(
-            h,
-            "<span><i class=\"sw\" style=\"background:{}\"></i>{}</span>",
-            PALETTE[mi % PALETTE.len()],
-            esc(&m.summary.method)
-        );
-    }
-    h.push_str("</div>\n");
+    // The frame browsers' data.
     let mut seqs = serde_json::Map::new();
     let lookup: Vec<HashMap<&str, &FrameError>> =
         report.methods.iter().map(|m| m.errors.iter().map(|e| (e.frame.as_str(), e)).collect()).collect();
     for (seq, frames) in &frames_of {
-        let _ = writeln!(
-            h,
-            "<h3>{}</h3>{}<div class=\"fp\" id=\"fp-{}\"></div>",
-            esc(seq),
-            browser_svg(seq, frames, report),
-            esc(seq)
-        );
         let values: Vec<serde_json::Value> = lookup
             .iter()
             .map(|l| {
@@ -453,10 +336,119 @@ fn page(
         "methods": report.methods.iter().map(|m| m.summary.method.clone()).collect::<Vec<_>>(),
         "seqs": seqs,
     });
-    let _ =
-        writeln!(h, "<script type=\"application/json\" id=\"frames\">{}</script>", json_data_block(&data));
-    let _ = writeln!(h, "<script>{SCRIPT}</script>\n</body></html>");
-    Ok(h)
+    Ok(html! {
+        (DOCTYPE)
+        html lang="en" {
+            head {
+                meta charset="utf-8";
+                meta http-equiv="Content-Security-Policy" content=(csp());
+                meta name="viewport" content="width=device-width, initial-scale=1";
+                title { "relocbench report" }
+                style { (PreEscaped(STYLE)) }
+            }
+            body {
+                h1 { "relocbench evaluation report" }
+                p class="meta" {
+                    (report.frames) " ground-truth frames in " (report.sequences.len()) " sequence(s) ("
+                    (report.sequences.join(", ")) "); depth: " (report.depth_source) "; DCRE backend: "
+                    (report.dcre_backend.to_string()) "; Obj.: "
+                    (if report.with_objects { "computed" } else { "no object motions" }) "."
+                }
+                // Table 3.
+                h2 id="table3" { "Table 3" }
+                table id="table3-table" {
+                    tr { th class="l" { "method" } (table3_heads()) }
+                    @for m in &report.methods {
+                        tr data-method=(m.summary.method) {
+                            td class="l" { (m.summary.method) }
+                            (table3_cells(&m.summary))
+                        }
+                    }
+                }
+                // Per-sequence breakdown.
+                h2 id="sequences" { "Per sequence (open a method)" }
+                @for (m, rows) in report.methods.iter().zip(&per_seq) {
+                    details {
+                        summary { b { (m.summary.method) } }
+                        table class="per-seq" {
+                            tr { th class="l" { "sequence" } th { "frames" } (table3_heads()) }
+                            @for (seq, n, s) in rows {
+                                tr { td class="l" { (seq) } td { (n) } (table3_cells(s)) }
+                            }
+                        }
+                    }
+                }
+                @for (name, title, svg) in &plots {
+                    h2 id=(name) { (title) }
+                    div class="plot" { (svg) }
+                }
+                // Table 7.
+                @if let Some(t) = &written.filters {
+                    h2 id="table7" { "Table 7: E_f(0.15) per filter (" (t.total) " frames with statistics)" }
+                    table id="table7-table" {
+                        tr {
+                            th { "#" }
+                            th class="l" { "filter" }
+                            th { "frames" }
+                            @for name in &t.methods { th { (name) } }
+                        }
+                        @for r in &t.rows {
+                            tr {
+                                td { (r.filter.id) }
+                                td class="l" { (r.filter.name) }
+                                td { (r.kept) }
+                                @for v in &r.e_f {
+                                    td data-v=(v.map_or("null".to_string(), |v| v.to_string())) { (fmt_opt(*v, 3)) }
+                                }
+                            }
+                        }
+                    }
+                }
+                (extra)
+                h2 id="worst" { "Worst frames (top " (options.worst) " by DCRE per method)" }
+                @for (mi, m) in report.methods.iter().enumerate() {
+                    h3 { (m.summary.method) }
+                    @for p in panels.iter().filter(|p| p.method == mi) {
+                        div class="panel" data-f=(p.error.frame) data-m=(mi) {
+                            b { (m.summary.method) }
+                            " — " (p.error.frame) ": Δt " (fmt_num(p.error.translation_m, 3)) " m, Δθ "
+                            (fmt_num(p.error.rotation_deg, 2)) "°, DCRE " (fmt_opt(p.error.dcre, 4))
+                            @if let Some(v) = p.map_mean { " (map mean " (format!("{v:.4}")) ")" }
+                            @if p.error.object_relocalized { ", object re-localized" }
+                            @if let Some(c) = change_line(&p.error.frame) {
+                                div class="meta" { (c) }
+                            }
+                            div class="imgs" {
+                                @for (caption, uri) in &p.images {
+                                    figure {
+                                        img src=(uri) alt=(caption);
+                                        figcaption { (caption) }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                // Frame browsers and their data.
+                h2 id="browser" { "Frame browser" }
+                div class="legend" {
+                    @for (mi, m) in report.methods.iter().enumerate() {
+                        span {
+                            i class="sw" style=(format!("background:{}", PALETTE[mi % PALETTE.len()])) {}
+                            (m.summary.method)
+                        }
+                    }
+                }
+                @for (seq, frames) in &frames_of {
+                    h3 { (seq) }
+                    (browser_svg(seq, frames, report))
+                    div class="fp" id=(format!("fp-{seq}")) {}
+                }
+                script type="application/json" id="frames" { (PreEscaped(json_data_block(&data))) }
+                script { (PreEscaped(SCRIPT)) }
+            }
+        }
+    })
 }
 
 #[cfg(test)]
@@ -492,5 +484,117 @@ mod tests {
         assert_eq!(serde_json::from_str::<serde_json::Value>(&block).unwrap(), v);
         // Negative control: plain JSON text does hold the closing tag.
         assert!(v.to_string().contains("</script>"));
+    }
+
+    /// A hostile method name, scene name and frame id come out escaped from the page, the
+    /// protocol section and page, and the views from above.
+    #[test]
+    fn hostile_names_are_escaped_in_every_generator() {
+        use crate::camera::{Intrinsics, Pose};
+        use crate::protocols::{score, Protocol, ProtocolFrame, ProtocolOptions, SceneFrames};
+        use glam::{DMat4, DVec3};
+
+        let method = "M\"><img src=x onerror=alert(1)>";
+        let scene = "S\"><img src=x onerror=alert(2)>";
+        let frame = format!("{scene}/F\"><svg onload=alert(3)>");
+        let escaped = [
+            "M&quot;&gt;&lt;img src=x onerror=alert(1)&gt;",
+            "S&quot;&gt;&lt;img src=x onerror=alert(2)&gt;",
+            "F&quot;&gt;&lt;svg onload=alert(3)&gt;",
+        ];
+        let check = |what: &str, out: &str| {
+            assert!(
+                !out.contains("<img src=x") && !out.contains("<svg onload"),
+                "{what}: markup from a name"
+            );
+            for e in escaped {
+                assert!(out.contains(e), "{what}: {e} missing");
+            }
+        };
+        // Negative control: the same strings spliced raw would be markup.
+        let raw = html! { (PreEscaped(method)) (PreEscaped(scene)) (PreEscaped(&frame)) }.into_string();
+        assert!(raw.contains("<img src=x") && raw.contains("<svg onload"));
+        assert!(!escaped.iter().any(|e| raw.contains(e)));
+
+        // The evaluation page: Table 3, the per-sequence tables, a worst-frame panel, the browser.
+        let k = Intrinsics::new(100.0, 100.0, 50.0, 40.0, 100, 80);
+        let eval_frame = EvalFrame {
+            id: frame.clone(),
+            sequence: scene.to_string(),
+            intrinsics: k,
+            ground_truth: Pose::IDENTITY,
+            depth: None,
+            instances: None,
+        };
+        let eval = Evaluation::from_frames(
+            vec![eval_frame],
+            BTreeMap::new(),
+            Box::new(|_| Err(Error::invalid("model", "none"))),
+            Default::default(),
+        )
+        .unwrap();
+        let error = FrameError {
+            frame: frame.clone(),
+            translation_m: 0.1,
+            rotation_deg: 1.0,
+            dcre: Some(0.2),
+            object_relocalized: false,
+        };
+        let report = Report {
+            sequences: vec![scene.to_string()],
+            frames: 1,
+            with_objects: false,
+            depth_source: "rendered".into(),
+            dcre_backend: crate::measures::DcreBackend::Fast,
+            dataset_problems: Default::default(),
+            methods: vec![super::super::report::MethodReport {
+                summary: Summary::compute(method, 1, std::slice::from_ref(&error), false, Default::default()),
+                errors: vec![error.clone()],
+                problems: Default::default(),
+            }],
+        };
+        let panels = [Panel { method: 0, error, images: Vec::new(), map_mean: None }];
+        let written = Written { plots: Vec::new(), filters: None, stats_frames: 0 };
+        let out = page(&eval, &report, &written, &HtmlOptions::default(), &panels, &html! {})
+            .unwrap()
+            .into_string();
+        check("page", &out);
+        assert!(out.contains(&format!("<script>{SCRIPT}</script>")), "the script as hashed");
+
+        // The protocol section and the pose-only page (with its views from above).
+        let frames = SceneFrames {
+            scene: scene.to_string(),
+            frames: vec![ProtocolFrame {
+                name: frame.clone(),
+                ground_truth: Pose::IDENTITY,
+                estimate: Some(Pose::new(DMat4::from_translation(DVec3::new(0.1, 0.0, 0.0)))),
+                confidence: None,
+                intrinsics: None,
+                depth: None,
+                focal: None,
+            }],
+            unmatched_estimates: 0,
+        };
+        let options = ProtocolOptions::default();
+        let scenes = vec![vec![frames]];
+        let scores = vec![score(method, &scenes[0], &[Protocol::Ace], &options)];
+        let runs =
+            ProtocolRuns { protocols: &[Protocol::Ace], options: &options, scores: &scores, scenes: &scenes };
+        let section = section_html(&runs, &[]).unwrap().into_string();
+        assert!(
+            !section.contains("<img src=x") && section.contains(escaped[0]) && section.contains(escaped[1])
+        );
+        let views = super::super::protocol_report::protocol_topdown(&runs, |_| (DVec3::Z, None));
+        let dir = std::env::temp_dir().join(format!("relocbench-html-escape-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (path, _) =
+            super::super::protocol_report::write_protocol_report(&dir, &runs, &views, None).unwrap();
+        let protocol_page = std::fs::read_to_string(path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        check("protocol page", &protocol_page);
+
+        // The views from above alone.
+        let topdown = super::super::topdown::views_html(None, &views).unwrap().into_string();
+        check("views from above", &topdown);
     }
 }

@@ -4,10 +4,11 @@
 //! ([`super::topdown`]); as a section of the RIO10 report or as a page of its own for the runs
 //! without a RIO10 dataset.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::html::{csp, esc, inline_svg, STYLE};
+use maud::{html, Markup, PreEscaped, DOCTYPE};
+
+use super::html::{csp, inline_svg, STYLE};
 use super::topdown::{nice_ceil, scale_max, views_html, TopDownMethod, TopDownScene};
 use crate::analysis::{cumulative_curve, plot_panels, precision_recall_steps, CurvePanel};
 use crate::error::{Error, Result};
@@ -172,55 +173,53 @@ pub fn write_protocol_plots(dir: &Path, runs: &ProtocolRuns) -> Result<Vec<PathB
     Ok(written)
 }
 
-/// The protocols' tables as HTML, every string escaped; each cell carries its full-precision
-/// value in `data-v`.
-fn tables_html(runs: &ProtocolRuns) -> String {
-    let mut h = String::new();
-    for t in tables(runs.scores, runs.options) {
-        let _ = write!(
-            h,
-            "<h3>{}</h3>\n<table class=\"protocol\" data-protocol=\"{}\"><tr><th class=\"l\">method</th><th class=\"l\">scene</th>",
-            esc(&t.title),
-            esc(t.protocol)
-        );
-        for c in &t.columns {
-            let _ = write!(h, "<th>{}</th>", esc(c));
-        }
-        h.push_str("</tr>\n");
-        for (method, scene, values) in &t.rows {
-            let _ = write!(
-                h,
-                "<tr data-method=\"{}\"><td class=\"l\">{}</td><td class=\"l\">{}</td>",
-                esc(method),
-                esc(method),
-                esc(scene)
-            );
-            for (k, v) in values.iter().enumerate() {
-                let full = v.map_or("null".to_string(), |v| v.to_string());
-                let _ = write!(h, "<td data-v=\"{}\">{}</td>", esc(&full), esc(&t.cell(k, *v)));
+/// The protocols' tables as HTML, every string escaped by the template; each cell carries its
+/// full-precision value in `data-v`.
+fn tables_html(runs: &ProtocolRuns) -> Markup {
+    html! {
+        @for t in tables(runs.scores, runs.options) {
+            h3 { (t.title) }
+            table class="protocol" data-protocol=(t.protocol) {
+                tr {
+                    th class="l" { "method" }
+                    th class="l" { "scene" }
+                    @for c in &t.columns { th { (c) } }
+                }
+                @for (method, scene, values) in &t.rows {
+                    tr data-method=(method) {
+                        td class="l" { (method) }
+                        td class="l" { (scene) }
+                        @for (k, v) in values.iter().enumerate() {
+                            td data-v=(v.map_or("null".to_string(), |v| v.to_string())) { (t.cell(k, *v)) }
+                        }
+                    }
+                }
             }
-            h.push_str("</tr>\n");
         }
-        h.push_str("</table>\n");
     }
-    h
 }
 
-/// The "Protocols" section: tables, then the plots of `plots` (the SVGs inlined).
-pub(crate) fn section_html(runs: &ProtocolRuns, plots: &[PathBuf]) -> Result<String> {
+/// The "Protocols" section: tables, then the plots of `plots` (the SVGs the plots wrote,
+/// inlined as they are).
+pub(crate) fn section_html(runs: &ProtocolRuns, plots: &[PathBuf]) -> Result<Markup> {
     runs.check()?;
-    let mut h = String::from("<h2 id=\"protocols\">Protocols</h2>\n");
-    h.push_str(&tables_html(runs));
+    let mut svgs = Vec::new();
     for p in plots.iter().filter(|p| p.extension().is_some_and(|e| e == "svg")) {
         let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let _ = writeln!(h, "<div class=\"plot\" id=\"{}\">{}</div>", esc(&name), inline_svg(p)?);
+        svgs.push((name, inline_svg(p)?));
     }
-    if runs.protocols.contains(&Protocol::Mapfree)
-        && !plots.iter().any(|p| p.to_string_lossy().contains("precision_recall"))
-    {
-        h.push_str("<p class=\"meta\">mapfree: the estimates carry no confidences, so there is no precision–recall curve.</p>\n");
-    }
-    Ok(h)
+    let no_pr = runs.protocols.contains(&Protocol::Mapfree)
+        && !plots.iter().any(|p| p.to_string_lossy().contains("precision_recall"));
+    Ok(html! {
+        h2 id="protocols" { "Protocols" }
+        (tables_html(runs))
+        @for (name, svg) in &svgs {
+            div class="plot" id=(name) { (svg) }
+        }
+        @if no_pr {
+            p class="meta" { "mapfree: the estimates carry no confidences, so there is no precision–recall curve." }
+        }
+    })
 }
 
 /// The scenes of `runs` seen from above: per scene (of the first method's scenes), each
@@ -278,27 +277,35 @@ pub fn write_protocol_report(
     gpu: Option<&Gpu>,
 ) -> Result<(PathBuf, Vec<PathBuf>)> {
     let plots = write_protocol_plots(out, runs)?;
-    let mut h = String::with_capacity(1 << 18);
-    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n");
-    let _ = writeln!(h, "<meta http-equiv=\"Content-Security-Policy\" content=\"{}\">", csp());
-    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>relocbench report</title>\n");
-    let _ = write!(h, "<style>{STYLE}</style></head><body>\n<h1>relocbench protocol report</h1>\n");
     let frames: usize = runs.scenes.first().map_or(0, |s| s.iter().map(|s| s.frames.len()).sum());
-    let _ = writeln!(
-        h,
-        "<p class=\"meta\">{} method(s); {} ground-truth frames in {} scene(s); protocols: {}.</p>",
-        runs.scores.len(),
-        frames,
-        runs.scenes.first().map_or(0, Vec::len),
-        esc(&runs.others().map(Protocol::name).collect::<Vec<_>>().join(", "))
-    );
-    h.push_str(&section_html(runs, &plots)?);
-    if !views.is_empty() {
-        h.push_str("<h2 id=\"topdown\">Seen from above</h2>\n");
-        h.push_str(&views_html(gpu, views)?);
-    }
-    h.push_str("</body></html>\n");
+    let section = section_html(runs, &plots)?;
+    let views = if views.is_empty() { None } else { Some(views_html(gpu, views)?) };
+    let page = html! {
+        (DOCTYPE)
+        html lang="en" {
+            head {
+                meta charset="utf-8";
+                meta http-equiv="Content-Security-Policy" content=(csp());
+                meta name="viewport" content="width=device-width, initial-scale=1";
+                title { "relocbench report" }
+                style { (PreEscaped(STYLE)) }
+            }
+            body {
+                h1 { "relocbench protocol report" }
+                p class="meta" {
+                    (runs.scores.len()) " method(s); " (frames) " ground-truth frames in "
+                    (runs.scenes.first().map_or(0, Vec::len)) " scene(s); protocols: "
+                    (runs.others().map(Protocol::name).collect::<Vec<_>>().join(", ")) "."
+                }
+                (section)
+                @if let Some(v) = &views {
+                    h2 id="topdown" { "Seen from above" }
+                    (v)
+                }
+            }
+        }
+    };
     let path = out.join("report.html");
-    crate::atomic_write::write_atomic_bytes(&path, h.as_bytes())?;
+    crate::atomic_write::write_atomic_bytes(&path, page.into_string().as_bytes())?;
     Ok((path, plots))
 }

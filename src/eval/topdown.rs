@@ -9,11 +9,9 @@
 //! field of view keeps the parallax between heights at a few percent, and the overlay is
 //! projected with the same camera, so a dot lies exactly over the rendered point it stands for.
 
-use std::fmt::Write as _;
-
 use glam::{DMat4, DVec3};
+use maud::{html, Markup, PreEscaped};
 
-use super::html::esc;
 use super::html_images::{jpeg_uri, png_uri};
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
@@ -199,17 +197,31 @@ fn bounds(m: &Model) -> Option<(DVec3, DVec3)> {
     Some(it.fold((first, first), |(a, b), p| (a.min(p), b.max(p))))
 }
 
+/// A dot of a view: the ground-truth centre and the estimated centre (SVG coordinates), the
+/// frame's name, the error.
+type Dot<'a> = ((f64, f64), (f64, f64), &'a str, f64);
+
+/// One method's layer of a view: its estimates inside the view as dots (with the line from
+/// each dot's ground truth), and the counts of the frames without an estimate and outside it.
+struct Layer<'a> {
+    name: &'a str,
+    dots: Vec<Dot<'a>>,
+    missing: usize,
+    outside: usize,
+    frames: usize,
+}
+
 /// The HTML of the views of `scenes` (a heading each, the method selector, the SVG) and the CSS
 /// rules of the selector. A scene's mesh is rendered on `gpu`; without a GPU or when the render
-/// fails (warned), the trajectory is drawn alone.
-pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<String> {
-    let mut h = String::new();
+/// fails (warned), the trajectory is drawn alone. Every text and attribute value is escaped by
+/// the template; the CSS rules (built from indices only) are the one raw part.
+pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<Markup> {
     let methods = scenes.iter().map(|s| s.methods.len()).max().unwrap_or(0);
-    h.push_str("<style>.td g.tdm{display:none}.td label{margin-right:12px;font-size:13px}");
+    let mut css = String::from(".td g.tdm{display:none}.td label{margin-right:12px;font-size:13px}");
     for m in 0..methods {
-        let _ = write!(h, ".td input.r{m}:checked~svg g.tdm{m}{{display:inline}}");
+        css.push_str(&format!(".td input.r{m}:checked~svg g.tdm{m}{{display:inline}}"));
     }
-    h.push_str("</style>\n");
+    let mut views = Vec::with_capacity(scenes.len());
     for (si, s) in scenes.iter().enumerate() {
         let centres: Vec<DVec3> = s.ground_truth.iter().map(Pose::center).collect();
         let camera = TopDownCamera::frame(&centres, s.up, s.mesh.as_ref().and_then(bounds))?;
@@ -224,126 +236,112 @@ pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<S
             },
             _ => None,
         };
-        let _ = writeln!(
-            h,
-            "<div class=\"td\" data-scene=\"{}\"><h3>{}</h3><p class=\"meta\">{}</p>",
-            esc(&s.scene),
-            esc(&s.scene),
-            if base.is_some() {
-                "Over a render of the scene's mesh seen from above (the ceiling cut away)."
-            } else {
-                "No mesh: the ground-truth trajectory alone."
-            }
-        );
-        for (mi, m) in s.methods.iter().enumerate() {
-            let _ = write!(
-                h,
-                "<input type=\"radio\" class=\"r{mi}\" name=\"td{si}\" id=\"td{si}-{mi}\"{}><label for=\"td{si}-{mi}\">{}</label>",
-                if mi == 0 { " checked" } else { "" },
-                esc(&m.name)
-            );
-        }
-        let legend_h = 72.0;
-        let _ = write!(
-            h,
-            "\n<svg class=\"topdown\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {w} {}\" width=\"{w}\" height=\"{}\">",
-            ht + legend_h,
-            ht + legend_h
-        );
-        match &base {
-            Some(uri) => {
-                let _ = write!(h, "<image href=\"{uri}\" x=\"0\" y=\"0\" width=\"{w}\" height=\"{ht}\"/>");
-            }
-            None => {
-                let _ = write!(h, "<rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{ht}\" fill=\"#f4f4f4\"/>");
-            }
-        }
         // Pixel (u, v) covers [u − 0.5, u + 0.5): its centre is at u + 0.5 in the SVG.
         let xy = |p: DVec3| {
             let (u, v) = camera.project(p);
             (u + 0.5, v + 0.5)
         };
         let inside = |(x, y): (f64, f64)| x >= 0.0 && y >= 0.0 && x <= w && y <= ht;
-        let pts: String = centres
+        let trajectory: Vec<String> = centres
             .iter()
             .map(|c| {
                 let (x, y) = xy(*c);
-                format!("{x:.1},{y:.1} ")
+                format!("{x:.1},{y:.1}")
             })
             .collect();
-        let _ = write!(
-            h,
-            "<polyline points=\"{}\" fill=\"none\" stroke=\"#111\" stroke-width=\"1.6\" opacity=\"0.85\"/>",
-            pts.trim_end()
-        );
-        for (mi, m) in s.methods.iter().enumerate() {
-            let _ = write!(h, "<g class=\"tdm tdm{mi}\">");
-            let mut missing = 0;
-            let mut outside = 0;
-            let mut dots = String::new();
-            for (fi, e) in m.estimates.iter().enumerate() {
-                let Some((c, err)) = e else {
-                    missing += 1;
-                    continue;
+        let layers: Vec<Layer> = s
+            .methods
+            .iter()
+            .map(|m| {
+                let mut layer = Layer {
+                    name: &m.name,
+                    dots: Vec::new(),
+                    missing: 0,
+                    outside: 0,
+                    frames: m.estimates.len(),
                 };
-                let (x, y) = xy(*c);
-                if !inside((x, y)) {
-                    outside += 1;
-                    continue;
+                for (fi, e) in m.estimates.iter().enumerate() {
+                    let Some((c, err)) = e else {
+                        layer.missing += 1;
+                        continue;
+                    };
+                    let p = xy(*c);
+                    if !inside(p) {
+                        layer.outside += 1;
+                        continue;
+                    }
+                    layer.dots.push((xy(centres[fi]), p, &s.frames[fi], *err));
                 }
-                let (gx, gy) = xy(centres[fi]);
-                let _ = write!(
-                    h,
-                    "<line x1=\"{gx:.1}\" y1=\"{gy:.1}\" x2=\"{x:.1}\" y2=\"{y:.1}\" stroke=\"#555\" stroke-width=\"0.7\"/>"
-                );
-                let _ = write!(
-                    dots,
-                    "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"3.6\" fill=\"{}\" stroke=\"#222\" stroke-width=\"0.6\"><title>{}: {} {}</title></circle>",
-                    scale_color(*err, s.error_max),
-                    esc(&s.frames[fi]),
-                    esc(&s.error_label),
-                    if err.is_finite() { format!("{err:.3}") } else { "n/a".into() }
-                );
+                layer
+            })
+            .collect();
+        let legend_h = 72.0;
+        let (x0, bar_w, steps) = (10.0, 200.0, 20);
+        views.push(html! {
+            div class="td" data-scene=(s.scene) {
+                h3 { (s.scene) }
+                p class="meta" {
+                    @if base.is_some() {
+                        "Over a render of the scene's mesh seen from above (the ceiling cut away)."
+                    } @else {
+                        "No mesh: the ground-truth trajectory alone."
+                    }
+                }
+                @for (mi, m) in s.methods.iter().enumerate() {
+                    input type="radio" class=(format!("r{mi}")) name=(format!("td{si}")) id=(format!("td{si}-{mi}")) checked[mi == 0];
+                    label for=(format!("td{si}-{mi}")) { (m.name) }
+                }
+                // The view follows the selector on its line, a space apart.
+                " "
+                svg class="topdown" xmlns="http://www.w3.org/2000/svg" viewBox=(format!("0 0 {w} {}", ht + legend_h))
+                    width=(w) height=(ht + legend_h) {
+                    @if let Some(uri) = &base {
+                        image href=(uri) x="0" y="0" width=(w) height=(ht) {}
+                    } @else {
+                        rect x="0" y="0" width=(w) height=(ht) fill="#f4f4f4" {}
+                    }
+                    polyline points=(trajectory.join(" ")) fill="none" stroke="#111" stroke-width="1.6" opacity="0.85" {}
+                    @for (mi, l) in layers.iter().enumerate() {
+                        g class=(format!("tdm tdm{mi}")) {
+                            @for ((gx, gy), (x, y), _, _) in &l.dots {
+                                line x1=(format!("{gx:.1}")) y1=(format!("{gy:.1}")) x2=(format!("{x:.1}")) y2=(format!("{y:.1}"))
+                                    stroke="#555" stroke-width="0.7" {}
+                            }
+                            @for (_, (x, y), frame, err) in &l.dots {
+                                circle cx=(format!("{x:.1}")) cy=(format!("{y:.1}")) r="3.6" fill=(scale_color(*err, s.error_max))
+                                    stroke="#222" stroke-width="0.6" {
+                                    title {
+                                        (frame) ": " (s.error_label) " "
+                                        @if err.is_finite() { (format!("{err:.3}")) } @else { "n/a" }
+                                    }
+                                }
+                            }
+                            text x="10" y=(format!("{:.1}", ht + 64.0)) font-size="12" {
+                                (l.name) ": " (l.missing) " of " (l.frames) " frames without an estimate"
+                                @if l.outside > 0 { ", " (l.outside) " outside the view" }
+                            }
+                        }
+                    }
+                    // The colour scale.
+                    @for i in 0..steps {
+                        rect x=(format!("{:.1}", x0 + bar_w * i as f64 / steps as f64)) y=(ht + 8.0)
+                            width=(format!("{:.1}", bar_w / steps as f64 + 0.2)) height="10"
+                            fill=(scale_color(s.error_max * (i as f64 + 0.5) / steps as f64, s.error_max)) {}
+                    }
+                    text x=(x0) y=(format!("{:.1}", ht + 31.0)) font-size="11" { "0" }
+                    text x=(format!("{:.1}", x0 + bar_w)) y=(format!("{:.1}", ht + 31.0)) font-size="11" text-anchor="end" {
+                        (s.error_max) "+"
+                    }
+                    text x=(format!("{:.1}", x0 + bar_w + 10.0)) y=(format!("{:.1}", ht + 17.0)) font-size="12" { (s.error_label) }
+                    text x=(x0) y=(format!("{:.1}", ht + 47.0)) font-size="12" { "black line: ground truth" }
+                }
             }
-            h.push_str(&dots);
-            let _ = write!(
-                h,
-                "<text x=\"10\" y=\"{:.1}\" font-size=\"12\">{}: {missing} of {} frames without an estimate{}</text></g>",
-                ht + 64.0,
-                esc(&m.name),
-                m.estimates.len(),
-                if outside > 0 { format!(", {outside} outside the view") } else { String::new() }
-            );
-        }
-        // The colour scale.
-        let (x0, bar_w) = (10.0, 200.0);
-        let steps = 20;
-        for i in 0..steps {
-            let v = s.error_max * (i as f64 + 0.5) / steps as f64;
-            let _ = write!(
-                h,
-                "<rect x=\"{:.1}\" y=\"{}\" width=\"{:.1}\" height=\"10\" fill=\"{}\"/>",
-                x0 + bar_w * i as f64 / steps as f64,
-                ht + 8.0,
-                bar_w / steps as f64 + 0.2,
-                scale_color(v, s.error_max)
-            );
-        }
-        let _ = write!(
-            h,
-            "<text x=\"{x0}\" y=\"{:.1}\" font-size=\"11\">0</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"end\">{}+</text><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">{}</text><text x=\"{x0}\" y=\"{:.1}\" font-size=\"12\">black line: ground truth</text>",
-            ht + 31.0,
-            x0 + bar_w,
-            ht + 31.0,
-            s.error_max,
-            x0 + bar_w + 10.0,
-            ht + 17.0,
-            esc(&s.error_label),
-            ht + 47.0
-        );
-        h.push_str("</svg></div>\n");
+        });
     }
-    Ok(h)
+    Ok(html! {
+        style { (PreEscaped(css)) }
+        @for v in &views { (v) }
+    })
 }
 
 /// The scenes' errors collected into the colour scale's maximum: the smallest of 1, 2, 2.5, 5 ×
