@@ -87,7 +87,7 @@ fn horizontal(up: DVec3) -> DVec3 {
 impl TopDownCamera {
     /// The camera that sees `points` (the ground-truth camera centres; at least one) and, when
     /// given, the horizontal extent of `mesh_bounds` (min and max corners, clamped to 5 m
-    /// around the points), with a margin, from [`VIEW_HEIGHT_M`] above the clip height. The
+    /// around the points), with a margin, from 100 m above the clip height. The
     /// longer side of the image is 560 pixels. Errors: no points, a zero `up`.
     pub fn frame(points: &[DVec3], up: DVec3, mesh_bounds: Option<(DVec3, DVec3)>) -> Result<TopDownCamera> {
         let up = up.try_normalize().ok_or_else(|| Error::invalid("top-down view", "up direction is zero"))?;
