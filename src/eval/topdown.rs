@@ -217,7 +217,9 @@ struct Layer<'a> {
 /// the template; the CSS rules (built from indices only) are the one raw part.
 pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<Markup> {
     let methods = scenes.iter().map(|s| s.methods.len()).max().unwrap_or(0);
-    let mut css = String::from(".td g.tdm{display:none}.td label{margin-right:12px;font-size:13px}");
+    let mut css = String::from(
+        ".td g.tdm{display:none}.td label{margin-right:12px;font-size:13px}.td svg.topdown{display:block;margin-top:6px}",
+    );
     for m in 0..methods {
         css.push_str(&format!(".td input.r{m}:checked~svg g.tdm{m}{{display:inline}}"));
     }
@@ -291,8 +293,7 @@ pub(crate) fn views_html(gpu: Option<&Gpu>, scenes: &[TopDownScene]) -> Result<M
                     input type="radio" class=(format!("r{mi}")) name=(format!("td{si}")) id=(format!("td{si}-{mi}")) checked[mi == 0];
                     label for=(format!("td{si}-{mi}")) { (m.name) }
                 }
-                // The view follows the selector on its line, a space apart.
-                " "
+                // The view is a block under the selector row (`display:block`).
                 svg class="topdown" xmlns="http://www.w3.org/2000/svg" viewBox=(format!("0 0 {w} {}", ht + legend_h))
                     width=(w) height=(ht + legend_h) {
                     @if let Some(uri) = &base {
