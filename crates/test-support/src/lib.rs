@@ -177,21 +177,11 @@ impl std::ops::DerefMut for Rng {
     }
 }
 
-/// The `relocbench` binary of the build that runs the calling test: `target/<profile>/relocbench`,
-/// beside the test executable's `deps/` folder (Cargo builds a package's binaries before its
-/// integration tests).
-pub fn relocbench_bin() -> std::path::PathBuf {
-    let exe = std::env::current_exe().expect("the test executable's path");
-    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>/deps/<test>");
-    let bin = dir.join(format!("relocbench{}", std::env::consts::EXE_SUFFIX));
-    assert!(bin.is_file(), "{} is not built (run the tests of the relocbench-cli package)", bin.display());
-    bin
-}
-
-/// Runs the `relocbench` binary with `--quiet`, `args` and the extra environment `env`; panics with
-/// its stderr when it does not succeed.
-pub fn run_cli(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
-    let out = std::process::Command::new(relocbench_bin())
+/// Runs the `relocbench` binary `bin` (a test of the CLI package passes
+/// `env!("CARGO_BIN_EXE_relocbench")`) with `--quiet`, `args` and the extra environment `env`;
+/// panics with its stderr when it does not succeed.
+pub fn run_cli(bin: &str, args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let out = std::process::Command::new(bin)
         .arg("--quiet")
         .args(args)
         .envs(env.iter().copied())

@@ -9,7 +9,7 @@ use std::process::Output;
 use relocbench::dataset::{Dataset, Split};
 
 fn run(args: &[&str]) -> Output {
-    common::run_cli(args, &[])
+    common::run_cli(env!("CARGO_BIN_EXE_relocbench"), args, &[])
 }
 
 fn summary_value(dir: &Path, method: &str, field: &str) -> f64 {

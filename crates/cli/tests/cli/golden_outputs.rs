@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn run(args: &[&str]) {
-    common::run_cli(args, &[("RELOCBENCH_ADAPTER", "cpu")]);
+    common::run_cli(env!("CARGO_BIN_EXE_relocbench"), args, &[("RELOCBENCH_ADAPTER", "cpu")]);
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {

@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
-    common::run_cli(args, &[])
+    common::run_cli(env!("CARGO_BIN_EXE_relocbench"), args, &[])
 }
 
 /// The chromium binary, or None when the test may be skipped.
