@@ -236,3 +236,15 @@ pub(crate) fn set_runtime_dir() {
         std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
     }
 }
+
+/// The split called `name` for the flag `flag` (`--split`, `--splits`): `train`, `val` or `test`,
+/// else an input error naming the flag and the value.
+pub(crate) fn split_named(flag: &str, name: &str) -> CliResult<relocbench::dataset::Split> {
+    use relocbench::dataset::Split;
+    match name {
+        "train" => Ok(Split::Train),
+        "val" => Ok(Split::Val),
+        "test" => Ok(Split::Test),
+        other => Err(Failure::Input(format!("{flag}: unknown split {other:?} (train, val, test)"))),
+    }
+}

@@ -8,18 +8,8 @@ use relocbench::progress::Progress;
 use relocbench::Gpu;
 use relocbench_ferns::{run_split, FernsOptions};
 
-use super::common::{lib, CliResult, Failure, Ui};
+use super::common::{lib, CliResult, Ui};
 use super::outputs::Claims;
-
-/// `train`, `val` or `test` → the split.
-pub(crate) fn split_of(name: &str) -> CliResult<Split> {
-    match name {
-        "train" => Ok(Split::Train),
-        "val" => Ok(Split::Val),
-        "test" => Ok(Split::Test),
-        other => Err(Failure::Input(format!("--split: `{other}` is not train, val or test"))),
-    }
-}
 
 /// Runs both methods on `split` of `data` into `out`, with a progress bar and the ms per frame of
 /// each stage on stderr; returns the prediction files.
@@ -47,7 +37,7 @@ pub(crate) fn relocalize(
 
 /// `--out` is claimed first (exit 1 or 2 before any work).
 pub(crate) fn run(ui: &Ui, data: &Path, split: &str, out: &Path, force: bool) -> CliResult {
-    let split = split_of(split)?;
+    let split = super::common::split_named("--split", split)?;
     let mut claims = Claims::new(&[], Some(data));
     claims.folder(out, force, &relocbench_ferns::METHODS.map(|m| format!("{m}.txt")))?;
     let data = super::open_dataset(data)?;

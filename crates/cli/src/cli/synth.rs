@@ -69,13 +69,12 @@ pub(crate) fn run(
     let splits = if splits.is_empty() {
         None
     } else {
-        let parse = |s: &String| match s.as_str() {
-            "train" => Ok(Split::Train),
-            "val" => Ok(Split::Val),
-            "test" => Ok(Split::Test),
-            other => Err(Failure::Input(format!("--splits: unknown split {other:?} (train, val, test)"))),
-        };
-        Some(splits.iter().map(parse).collect::<CliResult<Vec<Split>>>()?)
+        Some(
+            splits
+                .iter()
+                .map(|s| super::common::split_named("--splits", s))
+                .collect::<CliResult<Vec<Split>>>()?,
+        )
     };
     let config = SynthConfig { seed, size, frames_per_sequence: frames, splits, ..Default::default() };
     generate(ui, out, &config)?;
