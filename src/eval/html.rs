@@ -152,7 +152,7 @@ pub(super) fn fmt_num(v: f64, digits: usize) -> String {
     }
 }
 
-pub(super) const STYLE: &str = "body{font-family:DejaVu Sans,Verdana,Arial,sans-serif;margin:16px 24px;color:#222;background:#fff}\
+const STYLE: &str = "body{font-family:DejaVu Sans,Verdana,Arial,sans-serif;margin:16px 24px;color:#222;background:#fff}\
 h1{font-size:22px}h2{font-size:18px;margin-top:28px;border-bottom:1px solid #ccc}h3{font-size:15px}\
 table{border-collapse:collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #ccc;padding:3px 7px}\
 td{text-align:right;font-variant-numeric:tabular-nums}td.l,th.l{text-align:left}th{background:#f0f0f0}\
@@ -196,6 +196,20 @@ function sizes(){var imgs=document.images;var ok=0;for(var i=0;i<imgs.length;i++
 if(document.readyState==='complete'){sizes();}else{window.addEventListener('load',sizes);}
 for(var s in data.seqs){if(Object.prototype.hasOwnProperty.call(data.seqs,s)&&data.seqs[s].first){show(s,data.seqs[s].first);}}
 })();"#;
+
+/// The `<head>` every report page shares: the charset, the CSP ([`csp`]), the viewport, the title
+/// and the style sheet.
+pub(super) fn head() -> Markup {
+    html! {
+        head {
+            meta charset="utf-8";
+            meta http-equiv="Content-Security-Policy" content=(csp());
+            meta name="viewport" content="width=device-width, initial-scale=1";
+            title { "relocbench report" }
+            style { (PreEscaped(STYLE)) }
+        }
+    }
+}
 
 /// The page's Content-Security-Policy: nothing is loaded (`default-src 'none'`), images only from
 /// `data:` URIs, inline styles, and only the one script whose SHA-256 is [`SCRIPT`]'s (no
@@ -339,13 +353,7 @@ fn page(
     Ok(html! {
         (DOCTYPE)
         html lang="en" {
-            head {
-                meta charset="utf-8";
-                meta http-equiv="Content-Security-Policy" content=(csp());
-                meta name="viewport" content="width=device-width, initial-scale=1";
-                title { "relocbench report" }
-                style { (PreEscaped(STYLE)) }
-            }
+            (head())
             body {
                 h1 { "relocbench evaluation report" }
                 p class="meta" {

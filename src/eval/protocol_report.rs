@@ -6,9 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use maud::{html, Markup, PreEscaped, DOCTYPE};
+use maud::{html, Markup, DOCTYPE};
 
-use super::html::{csp, inline_svg, STYLE};
+use super::html::{head, inline_svg};
 use super::topdown::{nice_ceil, scale_max, views_html, TopDownMethod, TopDownScene};
 use crate::analysis::{cumulative_curve, plot_panels, precision_recall_steps, CurvePanel};
 use crate::error::{Error, Result};
@@ -283,13 +283,7 @@ pub fn write_protocol_report(
     let page = html! {
         (DOCTYPE)
         html lang="en" {
-            head {
-                meta charset="utf-8";
-                meta http-equiv="Content-Security-Policy" content=(csp());
-                meta name="viewport" content="width=device-width, initial-scale=1";
-                title { "relocbench report" }
-                style { (PreEscaped(STYLE)) }
-            }
+            (head())
             body {
                 h1 { "relocbench protocol report" }
                 p class="meta" {

@@ -26,7 +26,7 @@ use std::collections::HashMap;
 
 use crate::camera::{Intrinsics, Pose};
 use crate::error::{Error, Result};
-use crate::formats::{frame_key, PoseFile};
+use crate::formats::{frame_key, PoseEntry, PoseFile};
 
 pub use errors::{
     centre_distance_m, quat_sin_angle_deg, rodrigues_angle_deg, trace_angle_deg, vcre_grid, vcre_px,
@@ -144,26 +144,41 @@ pub fn pair_scene(
     let mut frames = Vec::with_capacity(ground_truth.entries.len());
     let mut used = 0;
     for g in &ground_truth.entries {
-        let Some(gt) = g.pose else {
-            return Err(Error::invalid(
-                format!("{}:{}", ground_truth.path.display(), g.line),
-                format!("ground-truth entry `{}` has no pose", g.name),
-            ));
-        };
-        let key = frame_key(&g.name);
-        let est = by_key.get(&key).map(|&i| &estimates.entries[i]);
+        let gt = truth_pose(ground_truth, g)?;
+        let est = by_key.get(&frame_key(&g.name)).map(|&i| &estimates.entries[i]);
         used += est.is_some() as usize;
-        frames.push(ProtocolFrame {
-            name: g.name.clone(),
-            ground_truth: gt,
-            estimate: est.and_then(|e| e.pose),
-            confidence: est.and_then(|e| e.confidence),
-            intrinsics: intrinsics.and_then(|m| m.get(&key).copied()),
-            depth: None,
-            focal: g.focal,
-        });
+        frames.push(frame_of(g, gt, est, intrinsics));
     }
     Ok(SceneFrames { scene: scene.to_string(), frames, unmatched_estimates: estimates.entries.len() - used })
+}
+
+/// The pose of ground-truth entry `g` of `file`, or an error naming the file and the line.
+fn truth_pose(file: &PoseFile, g: &PoseEntry) -> Result<Pose> {
+    g.pose.ok_or_else(|| {
+        Error::invalid(
+            format!("{}:{}", file.path.display(), g.line),
+            format!("ground-truth entry `{}` has no pose", g.name),
+        )
+    })
+}
+
+/// The frame of ground-truth entry `g` (its pose `gt`) with the estimate `est`, and the
+/// intrinsics of its [`frame_key`].
+fn frame_of(
+    g: &PoseEntry,
+    gt: Pose,
+    est: Option<&PoseEntry>,
+    intrinsics: Option<&HashMap<String, Intrinsics>>,
+) -> ProtocolFrame {
+    ProtocolFrame {
+        name: g.name.clone(),
+        ground_truth: gt,
+        estimate: est.and_then(|e| e.pose),
+        confidence: est.and_then(|e| e.confidence),
+        intrinsics: intrinsics.and_then(|m| m.get(&frame_key(&g.name)).copied()),
+        depth: None,
+        focal: g.focal,
+    }
 }
 
 /// The frame number map-free's evaluator reads from an image name: `int(name[-9:-4])` (the five
@@ -199,23 +214,20 @@ fn pair_by_frame_number(
     intrinsics: Option<&HashMap<String, Intrinsics>>,
 ) -> Result<SceneFrames> {
     let mut order: Vec<i64> = Vec::new();
-    let mut truth: HashMap<i64, &crate::formats::PoseEntry> = HashMap::new();
+    let mut truth: HashMap<i64, (&PoseEntry, Pose)> = HashMap::new();
     for g in &ground_truth.entries {
-        let at = || format!("{}:{}", ground_truth.path.display(), g.line);
         let number = mapfree_frame_number(&g.name).ok_or_else(|| {
             Error::invalid(
-                at(),
+                format!("{}:{}", ground_truth.path.display(), g.line),
                 format!("ground-truth entry `{}` has no frame number (`…frame_NNNNN.jpg`)", g.name),
             )
         })?;
-        if g.pose.is_none() {
-            return Err(Error::invalid(at(), format!("ground-truth entry `{}` has no pose", g.name)));
-        }
-        if truth.insert(number, g).is_none() {
+        let gt = truth_pose(ground_truth, g)?;
+        if truth.insert(number, (g, gt)).is_none() {
             order.push(number);
         }
     }
-    let mut by_number: HashMap<i64, &crate::formats::PoseEntry> = HashMap::new();
+    let mut by_number: HashMap<i64, &PoseEntry> = HashMap::new();
     let mut unnumbered = 0;
     for e in &estimates.entries {
         // The script skips a line without a pose (NaN, a zero quaternion) before it keys it: such
@@ -232,17 +244,8 @@ fn pair_by_frame_number(
     let frames = order
         .iter()
         .map(|n| {
-            let g = truth[n];
-            let est = by_number.get(n);
-            ProtocolFrame {
-                name: g.name.clone(),
-                ground_truth: g.pose.expect("checked"),
-                estimate: est.and_then(|e| e.pose),
-                confidence: est.and_then(|e| e.confidence),
-                intrinsics: intrinsics.and_then(|m| m.get(&frame_key(&g.name)).copied()),
-                depth: None,
-                focal: g.focal,
-            }
+            let (g, gt) = truth[n];
+            frame_of(g, gt, by_number.get(n).copied(), intrinsics)
         })
         .collect();
     Ok(SceneFrames {

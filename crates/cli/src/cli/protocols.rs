@@ -261,25 +261,34 @@ pub(crate) fn run_pose_only(
         Some(m) => m.1.push(scene),
         None => methods.push((method.to_string(), vec![scene])),
     };
-    let score_file =
-        |scene: &str, gt: &PoseFile, est_path: &Path, folder: Option<&Path>| -> CliResult<SceneFrames> {
-            let est = read_pose_file(est_path, args.format, None, "--format", options)?;
-            let mut pairs = lib(pair_scene(scene, gt, &est, intrinsics.as_ref()))?;
-            if let Some(folder) = folder {
+    // Depth: the rendered files when `--depth render` made them, else the folder's depth files.
+    let score_file = |scene: &str,
+                      gt: &PoseFile,
+                      est_path: &Path,
+                      folder: Option<&Path>,
+                      rendered: Option<&HashMap<String, PathBuf>>|
+     -> CliResult<SceneFrames> {
+        let est = read_pose_file(est_path, args.format, None, "--format", options)?;
+        let mut pairs = lib(pair_scene(scene, gt, &est, intrinsics.as_ref()))?;
+        match (rendered, folder) {
+            (Some(files), _) => attach_depth(&mut pairs, files),
+            (None, Some(folder)) => {
                 for f in &mut pairs.frames {
                     f.depth = Some(folder.join(relocbench::protocols::depth_file_of(&f.name)));
                 }
             }
-            convention_warning(&est, &truth_map(&pairs.frames));
-            ui.note(format!(
-                "{}: {} entries ({} with a pose) against {} ground-truth frames of {scene}",
-                est_path.display(),
-                est.entries.len(),
-                est.valid_count(),
-                pairs.frames.len()
-            ));
-            Ok(pairs)
-        };
+            (None, None) => {}
+        }
+        convention_warning(&est, &truth_map(&pairs.frames));
+        ui.note(format!(
+            "{}: {} entries ({} with a pose) against {} ground-truth frames of {scene}",
+            est_path.display(),
+            est.entries.len(),
+            est.valid_count(),
+            pairs.frames.len()
+        ));
+        Ok(pairs)
+    };
     let mut options_used = args.options.clone();
     let render = DepthRender::new(ui, args, out)?;
     if let Some(path) = &args.manifest {
@@ -313,13 +322,7 @@ pub(crate) fn run_pose_only(
                 None => None,
             };
             for (algo, est) in &s.estimates {
-                let mut pairs = score_file(&s.name, &gt, est, s.folder.as_deref())?;
-                if let Some(files) = &rendered {
-                    for f in &mut pairs.frames {
-                        f.depth = files.get(&frame_key(&f.name)).cloned();
-                    }
-                }
-                add(algo, pairs);
+                add(algo, score_file(&s.name, &gt, est, s.folder.as_deref(), rendered.as_ref())?);
             }
         }
     } else {
@@ -345,13 +348,7 @@ pub(crate) fn run_pose_only(
                     )));
                 }
                 seen.push((scene.clone(), method.clone()));
-                let mut pairs = score_file(&scene, &gt, p, None)?;
-                if let Some(files) = &rendered {
-                    for f in &mut pairs.frames {
-                        f.depth = files.get(&frame_key(&f.name)).cloned();
-                    }
-                }
-                add(&method, pairs);
+                add(&method, score_file(&scene, &gt, p, None, rendered.as_ref())?);
             }
         }
     }
@@ -414,6 +411,13 @@ fn layout_mesh(ui: &Ui, args: &ProtocolArgs, scene: &str, dir: &Path) -> Option<
             ui.warn(format!("{}: not drawn in the view from above: {e}", path.display()));
             None
         }
+    }
+}
+
+/// Sets each frame's depth file from `files` (keyed by [`frame_key`]; a frame without one has none).
+fn attach_depth(pairs: &mut SceneFrames, files: &HashMap<String, PathBuf>) {
+    for f in &mut pairs.frames {
+        f.depth = files.get(&frame_key(&f.name)).cloned();
     }
 }
 
@@ -555,9 +559,7 @@ pub(crate) fn run_layout(
                 }
             };
             let mut pairs = lib(pair_scene(&s.name, &s.ground_truth, &est, k))?;
-            for f in &mut pairs.frames {
-                f.depth = s.depth.get(&frame_key(&f.name)).cloned();
-            }
+            attach_depth(&mut pairs, &s.depth);
             convention_warning(&est, &truth_map(&pairs.frames));
             frames.push(pairs);
         }
