@@ -115,6 +115,42 @@ mod adapter {
         relocbench::protocols::read_mapfree_intrinsics(path).map(drop)
     }
 
+    /// A pose file in the format [`relocbench::formats::detect_format`] finds in its text, as the
+    /// CLI reads a pose file given without `--format`. A file that is not UTF-8 text, or whose
+    /// format is not detected, is left to the CLI's own message (or its RIO10 fallback, the
+    /// `predictions_*` targets) and returns `Ok`.
+    pub fn detected_pose_file(path: &Path) -> Result<()> {
+        let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+        match relocbench::formats::detect_format(&text) {
+            Some(format) => pose_file(path, format),
+            None => Ok(()),
+        }
+    }
+
+    /// The scenes of `layout` under `root`, opened for each of `splits`.
+    pub fn layout(
+        root: &Path,
+        layout: relocbench::layouts::Layout,
+        splits: &[relocbench::layouts::LayoutSplit],
+    ) -> Result<()> {
+        for &split in splits {
+            relocbench::layouts::open_layout(layout, root, split)?;
+        }
+        Ok(())
+    }
+
+    /// `eval --scan-ids`: the dataset at `root` opened, then the sequence → 3RScan scan id map
+    /// read from `path`.
+    pub fn scan_ids(root: &Path, path: &Path) -> Result<()> {
+        relocbench::dataset::Dataset::open(root)?.with_scan_ids(path).map(drop)
+    }
+
+    /// A depth PNG as the pgt protocol reads it (`protocols::read_depth_mm`: the 16-bit values and
+    /// the size).
+    pub fn pgt_depth(path: &Path) -> Result<()> {
+        relocbench::protocols::read_depth_mm(path).map(drop)
+    }
+
     /// `merge --kind errors` of one file, written beside it.
     pub fn merge_errors(path: &Path) -> Result<()> {
         let out = path.with_file_name("merged.txt");
@@ -558,6 +594,50 @@ fn model(_: &Path, f: &Path) -> relocbench::Result<()> {
 const MODEL_FIXTURES: &[(&str, &str)] =
     &[("mesh.refined.mtl", "mesh.refined.mtl"), ("mesh.refined_0.png", "mesh.refined_0.png")];
 
+/// The pose-file seeds of every format, for format detection.
+const POSE_SEEDS: &[&str] = &[
+    "predictions.txt",
+    "hloc.txt",
+    "pgt.txt",
+    "ace.txt",
+    "trajectories.txt",
+    "mapfree_poses.txt",
+    "cambridge.txt",
+    "colmap_images.txt",
+];
+
+/// A 7-Scenes scene: the test split names `seq-02` (two frames), the training split `seq-01`.
+const SEVEN_SCENES: &[(&str, &str)] = &[
+    ("7scenes_TestSplit.txt", "TestSplit.txt"),
+    ("7scenes_TrainSplit.txt", "TrainSplit.txt"),
+    ("7scenes_pose.txt", "seq-01/frame-000000.pose.txt"),
+    ("7scenes_pose.txt", "seq-02/frame-000000.pose.txt"),
+    ("7scenes_pose.txt", "seq-02/frame-000001.pose.txt"),
+];
+
+/// A 12-Scenes scene of three frames: the split's first two are the test frames, the second of
+/// them without ground truth (`-inf`).
+const TWELVE_SCENES: &[(&str, &str)] = &[
+    ("12scenes_split.txt", "split.txt"),
+    ("12scenes_info.txt", "info.txt"),
+    ("12scenes_pose.txt", "data/frame-000000.pose.txt"),
+    ("12scenes_pose_inf.txt", "data/frame-000001.pose.txt"),
+    ("12scenes_pose.txt", "data/frame-000002.pose.txt"),
+];
+
+fn mapfree_scene(d: &Path, _: &Path) -> relocbench::Result<()> {
+    adapter::layout(d, relocbench::layouts::Layout::Mapfree, &[relocbench::layouts::LayoutSplit::Test])
+}
+
+fn seven_scenes(d: &Path, _: &Path) -> relocbench::Result<()> {
+    adapter::layout(d, relocbench::layouts::Layout::SevenScenes, &[relocbench::layouts::LayoutSplit::Test])
+}
+
+fn twelve_scenes(d: &Path, _: &Path) -> relocbench::Result<()> {
+    use relocbench::layouts::LayoutSplit;
+    adapter::layout(d, relocbench::layouts::Layout::TwelveScenes, &[LayoutSplit::Test, LayoutSplit::Train])
+}
+
 const TARGETS: &[Target] = &[
     Target {
         name: "predictions_lenient",
@@ -796,6 +876,105 @@ const TARGETS: &[Target] = &[
         call: |_, f| adapter::mapfree_submission(f),
     },
     Target {
+        name: "pose_colmap",
+        seeds: &["colmap_images.txt"],
+        file: "images.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |_, f| adapter::pose_file(f, relocbench::formats::PoseFormat::Colmap),
+    },
+    Target {
+        name: "detect_format",
+        seeds: POSE_SEEDS,
+        file: "poses.txt",
+        kind: Kind::Text,
+        fixtures: &[("records_camera.txt", "records_camera.txt")],
+        call: |_, f| adapter::detected_pose_file(f),
+    },
+    Target {
+        name: "layout_7scenes_split",
+        seeds: &["7scenes_TestSplit.txt"],
+        file: "TestSplit.txt",
+        kind: Kind::Text,
+        fixtures: SEVEN_SCENES,
+        call: seven_scenes,
+    },
+    Target {
+        name: "layout_7scenes_pose",
+        seeds: &["7scenes_pose.txt"],
+        file: "seq-02/frame-000001.pose.txt",
+        kind: Kind::Text,
+        fixtures: SEVEN_SCENES,
+        call: seven_scenes,
+    },
+    Target {
+        name: "layout_12scenes_split",
+        seeds: &["12scenes_split.txt"],
+        file: "split.txt",
+        kind: Kind::Text,
+        fixtures: TWELVE_SCENES,
+        call: twelve_scenes,
+    },
+    Target {
+        name: "layout_12scenes_info",
+        seeds: &["12scenes_info.txt"],
+        file: "info.txt",
+        kind: Kind::Text,
+        fixtures: TWELVE_SCENES,
+        call: twelve_scenes,
+    },
+    Target {
+        name: "layout_12scenes_pose",
+        seeds: &["12scenes_pose.txt", "12scenes_pose_inf.txt"],
+        file: "data/frame-000000.pose.txt",
+        kind: Kind::Text,
+        fixtures: TWELVE_SCENES,
+        call: twelve_scenes,
+    },
+    Target {
+        name: "layout_cambridge",
+        seeds: &["cambridge.txt"],
+        file: "dataset_test.txt",
+        kind: Kind::Text,
+        fixtures: &[],
+        call: |d, _| {
+            use relocbench::layouts::{Layout, LayoutSplit};
+            adapter::layout(d, Layout::Cambridge, &[LayoutSplit::Test])
+        },
+    },
+    Target {
+        name: "layout_mapfree",
+        seeds: &["mapfree_poses.txt"],
+        file: "poses.txt",
+        kind: Kind::Text,
+        fixtures: &[("mapfree_intrinsics.txt", "intrinsics.txt")],
+        call: mapfree_scene,
+    },
+    Target {
+        name: "layout_mapfree_intrinsics",
+        seeds: &["mapfree_intrinsics.txt"],
+        file: "intrinsics.txt",
+        kind: Kind::Text,
+        fixtures: &[("mapfree_poses.txt", "poses.txt")],
+        call: mapfree_scene,
+    },
+    Target {
+        name: "scan_ids",
+        seeds: &["scan_ids.txt"],
+        file: "eval_scan_ids.txt",
+        kind: Kind::Text,
+        fixtures: TINY_DATASET,
+        call: |d, f| adapter::scan_ids(d, f),
+    },
+    Target {
+        name: "pgt_depth",
+        seeds: &["depth.png"],
+        file: "frame-000000.depth.png",
+        kind: Kind::Image,
+        fixtures: &[],
+        call: |_, f| adapter::pgt_depth(f),
+    },
+    Target {
         name: "merge_errors",
         seeds: &["errors.txt"],
         file: "errors.txt",
@@ -826,7 +1005,7 @@ fn scratch_dir() -> PathBuf {
     if shm.is_dir() {
         shm.join(format!("relocbench-fuzz-{}", std::env::var("USER").unwrap_or_default()))
     } else {
-        scratch_dir()
+        target_dir().join("fuzz-scratch")
     }
 }
 
@@ -957,7 +1136,7 @@ fn run_child(t: &Target, iters: u64, seed: u64, skip: u64, progress: &Path) -> R
                 for _ in 0..1 + rng.below(4) {
                     mutate(&mut rng, &mut d, binary);
                 }
-                if t.name == "depth_png" && rng.chance(2) {
+                if matches!(t.name, "depth_png" | "pgt_depth") && rng.chance(2) {
                     fix_png_crcs(&mut d);
                 }
                 d
@@ -1132,6 +1311,18 @@ targets!(
     pgt_manifest,
     mapfree_intrinsics,
     mapfree_submission,
+    pose_colmap,
+    detect_format,
+    layout_7scenes_split,
+    layout_7scenes_pose,
+    layout_12scenes_split,
+    layout_12scenes_info,
+    layout_12scenes_pose,
+    layout_cambridge,
+    layout_mapfree,
+    layout_mapfree_intrinsics,
+    scan_ids,
+    pgt_depth,
 );
 
 /// The harness itself: the allocation counter sees an allocation, a caught panic is reported with
