@@ -1242,6 +1242,7 @@ fn fuzz(name: &str) {
     }
     if std::env::var_os("RELOCBENCH_FUZZ_ITERS").is_some() {
         use std::io::Write;
+        std::fs::create_dir_all(target_dir()).unwrap();
         let mut out = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
