@@ -163,9 +163,24 @@ fn open_scene(layout: Layout, dir: &Path, split: LayoutSplit) -> Result<LayoutSc
                     .strip_prefix("sequence")
                     .and_then(|d| d.trim().parse::<u32>().ok())
                     .ok_or_else(|| {
-                        Error::parse(&file, Some(i + 1), format!("expected `sequenceN`, found `{line}`"))
+                        Error::parse(
+                            &file,
+                            Some(i + 1),
+                            format!("expected `sequenceN`, found `{}`", crate::error::escaped(line)),
+                        )
                     })?;
                 let seq = format!("seq-{n:02}");
+                if !dir.join(&seq).is_dir() {
+                    return Err(Error::parse(
+                        &file,
+                        Some(i + 1),
+                        format!(
+                            "`{}` names the folder {seq}, which {} does not hold",
+                            crate::error::escaped(line),
+                            dir.display()
+                        ),
+                    ));
+                }
                 read_frames(&mut scene, &dir.join(&seq), &format!("{seq}/"), "color.png", false, ..)?;
             }
         }
@@ -217,7 +232,11 @@ fn twelve_scenes_split(dir: &Path, split: LayoutSplit) -> Result<std::ops::Range
         .find_map(|t| t.strip_prefix("[frames=").and_then(|t| t.strip_suffix(']')))
         .and_then(|t| t.parse::<usize>().ok())
         .ok_or_else(|| {
-            Error::parse(&file, Some(1), format!("expected `sequence0 [frames=N] …`, found `{first}`"))
+            Error::parse(
+                &file,
+                Some(1),
+                format!("expected `sequence0 [frames=N] …`, found `{}`", crate::error::escaped(first)),
+            )
         })?;
     Ok(match split {
         LayoutSplit::Test => 0..n,
@@ -236,7 +255,10 @@ fn twelve_scenes_intrinsics(file: &Path) -> Result<Intrinsics> {
         }
     }
     let get = |key: &str| {
-        values.get(key).copied().ok_or_else(|| Error::parse(file, None, format!("no `{key} = …` line")))
+        values
+            .get(key)
+            .copied()
+            .ok_or_else(|| Error::invalid(file.display().to_string(), format!("no `{key} = …` line")))
     };
     let (line, k) = get("m_calibrationColorIntrinsic")?;
     let m: Vec<f64> =
@@ -244,13 +266,20 @@ fn twelve_scenes_intrinsics(file: &Path) -> Result<Intrinsics> {
             Error::parse(
                 file,
                 Some(line),
-                format!("m_calibrationColorIntrinsic: expected 16 numbers, found `{k}`"),
+                format!(
+                    "m_calibrationColorIntrinsic: expected 16 numbers, found `{}`",
+                    crate::error::escaped(k)
+                ),
             )
         })?;
     let size = |key: &str| -> Result<u32> {
         let (line, v) = get(key)?;
         v.parse().map_err(|_| {
-            Error::parse(file, Some(line), format!("{key}: expected a positive integer, found `{v}`"))
+            Error::parse(
+                file,
+                Some(line),
+                format!("{key}: expected a positive integer, found `{}`", crate::error::escaped(v)),
+            )
         })
     };
     let (width, height) = (size("m_colorWidth")?, size("m_colorHeight")?);
@@ -356,6 +385,10 @@ mod tests {
         std::fs::write(chess.join("TestSplit.txt"), "sequence3\nseq4\n").unwrap();
         let e = open_layout(Layout::SevenScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
         assert!(e.contains("TestSplit.txt:2: expected `sequenceN`"), "{e}");
+        // A sequence the split names but the scene does not hold: the split's file and line.
+        std::fs::write(chess.join("TestSplit.txt"), "sequence3\nsequence9\n").unwrap();
+        let e = open_layout(Layout::SevenScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
+        assert!(e.contains("TestSplit.txt:2: `sequence9` names the folder seq-09"), "{e}");
         let e = open_layout(Layout::Cambridge, &root, LayoutSplit::Test).unwrap_err().to_string();
         assert!(e.contains("holds no cambridge scene"), "{e}");
         std::fs::remove_dir_all(&root).ok();
@@ -423,6 +456,16 @@ mod tests {
         std::fs::write(scene.join("info.txt"), info.replace("1170.5 483.75", "x 483.75")).unwrap();
         let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
         assert!(e.contains("info.txt:8: m_calibrationColorIntrinsic: expected 16 numbers"), "{e}");
+        // A missing key is about the whole file: Error::Invalid naming it.
+        std::fs::write(scene.join("info.txt"), info.replace("m_colorWidth = 1296\n", "")).unwrap();
+        let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Test).unwrap_err();
+        assert!(matches!(e, Error::Invalid { .. }), "{e:?}");
+        assert!(e.to_string().contains("info.txt: no `m_colorWidth = …` line"), "{e}");
+        // A huge token is quoted cut, with its length.
+        let long = "x".repeat(100_000);
+        std::fs::write(scene.join("info.txt"), info.replace("1170.5 483.75", &long)).unwrap();
+        let e = open_layout(Layout::TwelveScenes, &root, LayoutSplit::Test).unwrap_err().to_string();
+        assert!(e.len() < 600 && e.contains("bytes in all)"), "{}", e.len());
         std::fs::remove_dir_all(&root).ok();
     }
 
