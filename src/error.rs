@@ -103,13 +103,14 @@ impl Error {
 }
 
 /// At most this many characters of an input string are quoted in a message ([`escaped`]).
-pub(crate) const QUOTE_CHARS: usize = 120;
+pub const QUOTE_CHARS: usize = 120;
 
 /// `s` with control and invisible characters (a BOM, zero-width spaces, direction marks) written
 /// as `\u{…}` escapes, for messages that quote input; a string of more than [`QUOTE_CHARS`]
 /// characters is cut there, with its length stated (`… (N bytes in all)`), so that a huge token
-/// does not make a huge message, `problems.txt` or `summary.json`.
-pub(crate) fn escaped(s: &str) -> String {
+/// does not make a huge message, `problems.txt` or `summary.json`. Every message, warning and
+/// problem record that quotes input text (a token, a name, a frame id) quotes it through this.
+pub fn escaped(s: &str) -> String {
     let mut out = String::with_capacity(s.len().min(4 * QUOTE_CHARS));
     for (n, c) in s.chars().enumerate() {
         if n == QUOTE_CHARS {

@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Intrinsics;
 use crate::dataset::{ParseIssues, ParseOptions};
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::formats::{frame_key, PoseEntry, PoseFile, PoseFormat};
 
 /// A dataset layout.
@@ -163,7 +163,11 @@ fn open_scene(layout: Layout, dir: &Path, split: LayoutSplit) -> Result<LayoutSc
                     .strip_prefix("sequence")
                     .and_then(|d| d.trim().parse::<u32>().ok())
                     .ok_or_else(|| {
-                        Error::parse(&file, Some(i + 1), format!("expected `sequenceN`, found `{line}`"))
+                        Error::parse(
+                            &file,
+                            Some(i + 1),
+                            format!("expected `sequenceN`, found `{}`", escaped(line)),
+                        )
                     })?;
                 let seq = format!("seq-{n:02}");
                 read_frames(&mut scene, &dir.join(&seq), &format!("{seq}/"), "color.png", false, ..)?;
@@ -217,7 +221,11 @@ fn twelve_scenes_split(dir: &Path, split: LayoutSplit) -> Result<std::ops::Range
         .find_map(|t| t.strip_prefix("[frames=").and_then(|t| t.strip_suffix(']')))
         .and_then(|t| t.parse::<usize>().ok())
         .ok_or_else(|| {
-            Error::parse(&file, Some(1), format!("expected `sequence0 [frames=N] …`, found `{first}`"))
+            Error::parse(
+                &file,
+                Some(1),
+                format!("expected `sequence0 [frames=N] …`, found `{}`", escaped(first)),
+            )
         })?;
     Ok(match split {
         LayoutSplit::Test => 0..n,
@@ -244,13 +252,17 @@ fn twelve_scenes_intrinsics(file: &Path) -> Result<Intrinsics> {
             Error::parse(
                 file,
                 Some(line),
-                format!("m_calibrationColorIntrinsic: expected 16 numbers, found `{k}`"),
+                format!("m_calibrationColorIntrinsic: expected 16 numbers, found `{}`", escaped(k)),
             )
         })?;
     let size = |key: &str| -> Result<u32> {
         let (line, v) = get(key)?;
         v.parse().map_err(|_| {
-            Error::parse(file, Some(line), format!("{key}: expected a positive integer, found `{v}`"))
+            Error::parse(
+                file,
+                Some(line),
+                format!("{key}: expected a positive integer, found `{}`", escaped(v)),
+            )
         })
     };
     let (width, height) = (size("m_colorWidth")?, size("m_colorHeight")?);

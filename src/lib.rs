@@ -57,7 +57,7 @@ pub mod synth;
 
 pub use self::{
     camera::{Intrinsics, Pose},
-    error::{Error, Result},
+    error::{escaped, Error, Result, QUOTE_CHARS},
     gpu::{Gpu, GpuOptions},
     image::{ColorImage, DepthImage, IdImage, Image},
     model::Model,

@@ -180,7 +180,7 @@ fn parse_pose_lines(
                             Some(line_no),
                             format!(
                                 "frame {}: quaternion norm {} is not 1 (tolerance {QUATERNION_NORM_TOLERANCE:e}); ground truth must be exact",
-                                parsed.id,
+                                escaped(&parsed.id),
                                 fmt_norm(norm)
                             ),
                         ));
@@ -197,7 +197,10 @@ fn parse_pose_lines(
                         return Err(Error::parse(
                             path,
                             Some(line_no),
-                            format!("frame {} is listed twice (lines {first} and {line_no})", parsed.id),
+                            format!(
+                                "frame {} is listed twice (lines {first} and {line_no})",
+                                escaped(&parsed.id)
+                            ),
                         ));
                     }
                     issues.duplicates.push(issue(format!(
@@ -329,7 +332,7 @@ fn parse_line(line: &str) -> std::result::Result<ParsedLine, (String, String)> {
     for (k, token) in tokens[1..].iter().enumerate() {
         v[k] = parse_number(token).ok_or_else(|| {
             let field = ["qw", "qx", "qy", "qz", "tx", "ty", "tz"][k];
-            (id.clone(), format!("field {field} is not a number: `{token}`"))
+            (id.clone(), format!("field {field} is not a number: `{}`", escaped(token)))
         })?;
     }
     if v.iter().any(|x| !x.is_finite()) {

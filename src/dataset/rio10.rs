@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::{Intrinsics, Pose};
 use crate::dataset::{scene_name, DatasetProblem, FrameEntry, SceneInfo, Split};
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
@@ -32,7 +32,8 @@ fn line_of(text: &str, needle: &str) -> Option<usize> {
 }
 
 fn parse_f64(path: &Path, line: usize, tok: &str, what: &str) -> Result<f64> {
-    tok.parse::<f64>().map_err(|_| Error::parse(path, Some(line), format!("{what}: `{tok}` is not a number")))
+    tok.parse::<f64>()
+        .map_err(|_| Error::parse(path, Some(line), format!("{what}: `{}` is not a number", escaped(tok))))
 }
 
 /// Reads `metadata.json`: a JSON array of `{"train": name, "val": name, "test": [names]}`.
@@ -50,22 +51,25 @@ pub(crate) fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
     let mut scenes: Vec<SceneInfo> = Vec::new();
     let mut seen = std::collections::HashSet::new();
     for (i, entry) in entries.iter().enumerate() {
-        let obj = entry
-            .as_object()
-            .ok_or_else(|| Error::parse(path, None, format!("entry {i} is not an object: {entry}")))?;
+        let obj = entry.as_object().ok_or_else(|| {
+            Error::parse(path, None, format!("entry {i} is not an object: {}", escaped(&entry.to_string())))
+        })?;
         let mut name_at = |v: &serde_json::Value, key: &str| -> Result<String> {
             let s = v.as_str().ok_or_else(|| {
                 Error::parse(
                     path,
                     line_of(&text, &format!("\"{key}\"")),
-                    format!("entry {i}: \"{key}\" must be a sequence name string, found {v}"),
+                    format!(
+                        "entry {i}: \"{key}\" must be a sequence name string, found {}",
+                        escaped(&v.to_string())
+                    ),
                 )
             })?;
             if scene_name(s).is_none() {
                 return Err(Error::parse(
                     path,
                     line_of(&text, &format!("\"{s}\"")),
-                    format!("entry {i}: `{s}` is not a sequence name of the form seqXX_YY"),
+                    format!("entry {i}: `{}` is not a sequence name of the form seqXX_YY", escaped(s)),
                 ));
             }
             if !seen.insert(s.to_string()) {
@@ -97,7 +101,10 @@ pub(crate) fn read_metadata(path: &Path) -> Result<Vec<SceneInfo>> {
                 return Err(Error::parse(
                     path,
                     line_of(&text, "\"test\""),
-                    format!("entry {i}: \"test\" must be an array of sequence names, found {v}"),
+                    format!(
+                        "entry {i}: \"test\" must be an array of sequence names, found {}",
+                        escaped(&v.to_string())
+                    ),
                 ))
             }
         };
@@ -152,11 +159,19 @@ pub(crate) fn read_intrinsics(path: &Path) -> Result<BTreeMap<String, (Intrinsic
             return Err(Error::parse(
                 path,
                 Some(n),
-                format!("expected `seqXX_YY fx fy cx cy` (5 fields), found {} fields: `{t}`", toks.len()),
+                format!(
+                    "expected `seqXX_YY fx fy cx cy` (5 fields), found {} fields: `{}`",
+                    toks.len(),
+                    escaped(t)
+                ),
             ));
         }
         if scene_name(toks[0]).is_none() {
-            return Err(Error::parse(path, Some(n), format!("`{}` is not a sequence name", toks[0])));
+            return Err(Error::parse(
+                path,
+                Some(n),
+                format!("`{}` is not a sequence name", escaped(toks[0])),
+            ));
         }
         let mut v = [0.0; 4];
         for (j, name) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
@@ -204,11 +219,15 @@ pub(crate) fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
             continue;
         }
         let (key, value) = split_yaml_pair(line.trim_start()).ok_or_else(|| {
-            Error::parse(path, Some(n), format!("expected `key: value`, found `{}`", line.trim()))
+            Error::parse(path, Some(n), format!("expected `key: value`, found `{}`", escaped(line.trim())))
         })?;
         if let Some(inner) = value.strip_prefix('{') {
             let inner = inner.strip_suffix('}').ok_or_else(|| {
-                Error::parse(path, Some(n), format!("`{key}:` flow mapping must close with `}}` on its line"))
+                Error::parse(
+                    path,
+                    Some(n),
+                    format!("`{}:` flow mapping must close with `}}` on its line", escaped(key)),
+                )
             })?;
             pairs.push((n, key.to_string(), String::new()));
             for item in split_flow_items(inner) {
@@ -220,7 +239,11 @@ pub(crate) fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
                     Error::parse(
                         path,
                         Some(n),
-                        format!("expected `key: value` in `{key}: {{…}}`, found `{item}`"),
+                        format!(
+                            "expected `key: value` in `{}: {{…}}`, found `{}`",
+                            escaped(key),
+                            escaped(item)
+                        ),
                     )
                 })?;
                 pairs.push((n, k.to_string(), v.to_string()));
@@ -257,7 +280,8 @@ pub(crate) fn read_camera_yaml(path: &Path) -> Result<Intrinsics> {
                     path,
                     Some(n),
                     format!(
-                        "{key}: `{v}` is not a pixel count in 1..={} (the largest texture lavapipe and most GPUs render)",
+                        "{key}: `{}` is not a pixel count in 1..={} (the largest texture lavapipe and most GPUs render)",
+                        escaped(v),
                         crate::camera::MAX_IMAGE_SIDE
                     ),
                 )
@@ -358,7 +382,11 @@ pub(crate) fn read_instances_txt(path: &Path) -> Result<BTreeMap<u32, String>> {
         }
         let (id, label) = t.split_once(char::is_whitespace).unwrap_or((t, ""));
         let id: u32 = id.parse().map_err(|_| {
-            Error::parse(path, Some(n), format!("`{id}` is not an instance id (expected `<id> <label>`)"))
+            Error::parse(
+                path,
+                Some(n),
+                format!("`{}` is not an instance id (expected `<id> <label>`)", escaped(id)),
+            )
         })?;
         let label = label.trim();
         if label.is_empty() {
@@ -397,7 +425,7 @@ pub(crate) fn read_pose_txt(path: &Path) -> Result<Pose> {
             return Err(Error::parse(
                 path,
                 Some(n),
-                format!("expected 4 rows of 4 numbers, found a 5th: `{t}`"),
+                format!("expected 4 rows of 4 numbers, found a 5th: `{}`", escaped(t)),
             ));
         }
         let toks: Vec<&str> = t.split_whitespace().collect();
@@ -405,7 +433,7 @@ pub(crate) fn read_pose_txt(path: &Path) -> Result<Pose> {
             return Err(Error::parse(
                 path,
                 Some(n),
-                format!("row {} has {} numbers, expected 4: `{t}`", rows + 1, toks.len()),
+                format!("row {} has {} numbers, expected 4: `{}`", rows + 1, toks.len(), escaped(t)),
             ));
         }
         for (j, tok) in toks.iter().enumerate() {
@@ -414,7 +442,7 @@ pub(crate) fn read_pose_txt(path: &Path) -> Result<Pose> {
                 return Err(Error::parse(
                     path,
                     Some(n),
-                    format!("row {} entry {}: `{tok}` is not a finite number", rows + 1, j + 1),
+                    format!("row {} entry {}: `{}` is not a finite number", rows + 1, j + 1, escaped(tok)),
                 ));
             }
             m[rows * 4 + j] = x;

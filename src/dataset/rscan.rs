@@ -26,7 +26,7 @@ use glam::{DMat4, DVec4};
 use crate::camera::Intrinsics;
 use crate::dataset::rio10::read_text;
 use crate::dataset::ObjectMotion;
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 
 /// Reads a sequence → 3RScan scan id map: one `seqXX_YY <scan id>` pair per line, separated by
 /// whitespace; `#` starts a comment line. A line without exactly two fields, or a sequence listed
@@ -53,7 +53,7 @@ pub(crate) fn read_scan_ids(path: &Path) -> Result<std::collections::BTreeMap<St
             return Err(Error::parse(
                 path,
                 Some(line_no),
-                format!("sequence {seq} already mapped on line {first}"),
+                format!("sequence {} already mapped on line {first}", escaped(seq)),
             ));
         }
         map.insert(seq.to_string(), id.to_string());
@@ -284,8 +284,9 @@ pub fn read_info_txt(path: &Path) -> Result<Intrinsics> {
                 let v: Vec<f64> = value
                     .split_whitespace()
                     .map(|t| {
-                        t.parse::<f64>()
-                            .map_err(|_| Error::parse(path, Some(n), format!("{key}: `{t}` is not a number")))
+                        t.parse::<f64>().map_err(|_| {
+                            Error::parse(path, Some(n), format!("{key}: `{}` is not a number", escaped(t)))
+                        })
                     })
                     .collect::<Result<_>>()?;
                 if v.len() != 16 {

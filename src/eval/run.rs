@@ -170,7 +170,7 @@ impl Evaluation<'_> {
                             format!(
                                 "{}: {}: not a ground-truth frame of the selection",
                                 pred.path.display(),
-                                crate::dataset::poses::escaped(id)
+                                crate::error::escaped(id)
                             )
                         }),
                     }
@@ -178,9 +178,16 @@ impl Evaluation<'_> {
                 let list = |issues: &[LineIssue]| {
                     let mut l = ProblemList::default();
                     for i in issues {
-                        l.push(|| {
-                            let frame = crate::dataset::poses::escaped(&i.frame);
-                            format!("{}:{}: {frame}: {}", pred.path.display(), i.line, i.message)
+                        // A line that could not be split into fields has no frame id to name.
+                        l.push(|| match i.frame.as_str() {
+                            "" => format!("{}:{}: {}", pred.path.display(), i.line, i.message),
+                            frame => format!(
+                                "{}:{}: {}: {}",
+                                pred.path.display(),
+                                i.line,
+                                crate::error::escaped(frame),
+                                i.message
+                            ),
                         });
                     }
                     l

@@ -9,7 +9,7 @@ use glam::{DQuat, DVec3};
 use super::{frame_key, Convention, PoseEntry, PoseFile, PoseFormat};
 use crate::camera::Pose;
 use crate::dataset::{LineIssue, ParseIssues, ParseOptions, Predictions};
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 
 impl PoseFile {
     /// Reads `path` as `format`. Kapture reads `records_camera.txt` from the folder of `path` for
@@ -148,7 +148,7 @@ impl PoseFile {
                     format!("{}:{}", self.path.display(), e.line),
                     format!(
                         "name `{}` does not name a RIO10 frame (`seqXX_YY/frame-NNNNNN[.color.jpg]`)",
-                        e.name
+                        escaped(&e.name)
                     ),
                 ));
             }
@@ -281,7 +281,11 @@ fn parse_line(
             Some(r) => r.get(&key).cloned().ok_or_else(|| {
                 (
                     String::new(),
-                    format!("timestamp {} device {} has no image in records_camera.txt", key.0, key.1),
+                    format!(
+                        "timestamp `{}` device `{}` has no image in records_camera.txt",
+                        escaped(&key.0),
+                        escaped(&key.1)
+                    ),
                 )
             })?,
             None => format!("{}/{}", key.0, key.1),
@@ -327,9 +331,9 @@ fn parse_line(
         let field =
             FIELDS.get(k).copied().unwrap_or(if format == PoseFormat::Pgt { "focal" } else { "confidence" });
         v.push(
-            token
-                .parse::<f64>()
-                .map_err(|_| (name.clone(), format!("field {field} is not a number: `{token}`")))?,
+            token.parse::<f64>().map_err(|_| {
+                (name.clone(), format!("field {field} is not a number: `{}`", escaped(token)))
+            })?,
         );
     }
     let mut parsed =

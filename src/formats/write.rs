@@ -7,7 +7,7 @@ use glam::DQuat;
 
 use super::{frame_key, PoseEntry, PoseFormat};
 use crate::camera::Pose;
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 
 /// Writes `entries` (camera-to-world) to `path` in `format`, atomically. Entries without a pose
 /// are written as `NaN` fields (RIO10's "no prediction"; every reader here reads them as no pose);
@@ -23,7 +23,10 @@ pub fn write_pose_file(path: impl AsRef<Path>, format: PoseFormat, entries: &[Po
         if e.name.is_empty() || e.name.chars().any(char::is_whitespace) {
             return Err(Error::invalid(
                 path.display().to_string(),
-                format!("name `{}` is empty or holds whitespace; a pose line cannot hold it", e.name),
+                format!(
+                    "name `{}` is empty or holds whitespace; a pose line cannot hold it",
+                    escaped(&e.name)
+                ),
             ));
         }
     }
@@ -34,7 +37,7 @@ pub fn write_pose_file(path: impl AsRef<Path>, format: PoseFormat, entries: &[Po
             if !crate::dataset::is_frame_id(&key) {
                 return Err(Error::invalid(
                     path.display().to_string(),
-                    format!("name `{}` is not a RIO10 frame id (`seqXX_YY/frame-NNNNNN`)", e.name),
+                    format!("name `{}` is not a RIO10 frame id (`seqXX_YY/frame-NNNNNN`)", escaped(&e.name)),
                 ));
             }
             preds.push((key, e.pose));
@@ -58,7 +61,7 @@ pub fn write_pose_file(path: impl AsRef<Path>, format: PoseFormat, entries: &[Po
                 if e.name.contains(',') {
                     return Err(Error::invalid(
                         path.display().to_string(),
-                        format!("name `{}` holds a comma; kapture records cannot hold it", e.name),
+                        format!("name `{}` holds a comma; kapture records cannot hold it", escaped(&e.name)),
                     ));
                 }
                 match w2c(&e.pose) {

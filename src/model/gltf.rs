@@ -17,7 +17,7 @@ use std::path::Path;
 
 use glam::{Mat4, Vec2, Vec3};
 
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::image::ColorImage;
 use crate::model::{warn, LoadWarning, Model};
 
@@ -232,7 +232,9 @@ fn percent_decode(path: &Path, uri: &str) -> Result<String> {
         if b[i] == b'%' {
             let hex = b.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
             let v = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
-            let Some(v) = v else { return Err(invalid(path, format!("URI \"{uri}\" has a bad %-escape"))) };
+            let Some(v) = v else {
+                return Err(invalid(path, format!("URI \"{}\" has a bad %-escape", escaped(uri))));
+            };
             out.push(v);
             i += 3;
         } else {
@@ -240,7 +242,8 @@ fn percent_decode(path: &Path, uri: &str) -> Result<String> {
             i += 1;
         }
     }
-    String::from_utf8(out).map_err(|_| invalid(path, format!("URI \"{uri}\" is not UTF-8 after %-decoding")))
+    String::from_utf8(out)
+        .map_err(|_| invalid(path, format!("URI \"{}\" is not UTF-8 after %-decoding", escaped(uri))))
 }
 
 /// Standard base64 (with or without padding).
@@ -283,13 +286,19 @@ fn read_uri(path: &Path, root: &Path, uri: &str) -> Result<Vec<u8>> {
         return base64_decode(path, data);
     }
     if uri.contains(':') {
-        return Err(invalid(path, format!("URI \"{uri}\": only data: URIs and relative paths are read")));
+        return Err(invalid(
+            path,
+            format!("URI \"{}\": only data: URIs and relative paths are read", escaped(uri)),
+        ));
     }
     let rel = percent_decode(path, uri)?;
     let file = path.parent().unwrap_or(Path::new(".")).join(&rel);
     let file = crate::model::confine::confined(root, path, None, &file)?;
     if !file.is_file() {
-        return Err(invalid(path, format!("URI \"{uri}\": {} is not a file", file.display())));
+        return Err(invalid(
+            path,
+            format!("URI \"{}\": {} is not a file", escaped(uri), escaped(&file.display().to_string())),
+        ));
     }
     std::fs::read(&file).map_err(|e| Error::io(&file, e))
 }

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
 
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::image::ColorImage;
 use crate::model::confine::confined;
 use crate::model::labels::{join_labels_counted, LabelJoin};
@@ -91,13 +91,15 @@ pub(crate) fn load_obj_with_labels(
 /// Parses `s` as `f32`, or a parse error at `line`.
 fn num(path: &Path, line: usize, s: Option<&str>, what: &str) -> Result<f32> {
     let s = s.ok_or_else(|| Error::parse(path, Some(line), format!("missing {what}")))?;
-    s.parse::<f32>().map_err(|_| Error::parse(path, Some(line), format!("bad number \"{s}\" for {what}")))
+    s.parse::<f32>()
+        .map_err(|_| Error::parse(path, Some(line), format!("bad number \"{}\" for {what}", escaped(s))))
 }
 
 /// Resolves a 1-based (or negative, relative) OBJ index against `count` entries.
 fn resolve(path: &Path, line: usize, s: &str, count: usize, what: &str) -> Result<u32> {
-    let i: i64 =
-        s.parse().map_err(|_| Error::parse(path, Some(line), format!("bad {what} index \"{s}\"")))?;
+    let i: i64 = s
+        .parse()
+        .map_err(|_| Error::parse(path, Some(line), format!("bad {what} index \"{}\"", escaped(s))))?;
     let k = if i > 0 { i - 1 } else { count as i64 + i };
     if i == 0 || k < 0 || k >= count as i64 {
         return Err(Error::parse(
@@ -139,7 +141,7 @@ fn load_mtl(
         return Err(Error::parse(
             obj,
             Some(line),
-            format!("mtllib: material file {} does not exist", mtl.display()),
+            format!("mtllib: material file {} does not exist", escaped(&mtl.display().to_string())),
         ));
     }
     let text = read_text(mtl)?;
@@ -299,7 +301,8 @@ pub(crate) fn load_obj(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>
             "usemtl" => {
                 let name = rest.trim().to_string();
                 if !materials.contains_key(&name) {
-                    let msg = format!("{}:{line}: usemtl {name}: no such material", path.display());
+                    let msg =
+                        format!("{}:{line}: usemtl {}: no such material", path.display(), escaped(&name));
                     warn(warnings, LoadWarning::Other(msg));
                 }
                 current_material = Some(name);
@@ -321,7 +324,7 @@ pub(crate) fn load_obj(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>
             format!(
                 "the materials use {} different textures ({}); a model carries one texture",
                 textures.len(),
-                textures.iter().map(|t| t.0.display().to_string()).collect::<Vec<_>>().join(", ")
+                textures.iter().map(|t| escaped(&t.0.display().to_string())).collect::<Vec<_>>().join(", ")
             ),
         ));
     }
@@ -333,7 +336,7 @@ pub(crate) fn load_obj(path: &Path, root: &Path, warnings: &mut Vec<LoadWarning>
                     Some(*line),
                     format!(
                         "map_Kd: texture file {} (used by {}) does not exist",
-                        t.display(),
+                        escaped(&t.display().to_string()),
                         path.display()
                     ),
                 ));

@@ -13,7 +13,7 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::model::Model;
 
 /// A PLY mesh with its per-vertex labels, as read from the file.
@@ -166,11 +166,11 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                     "ascii" => Format::Ascii,
                     "binary_little_endian" => Format::BinaryLe,
                     "binary_big_endian" => Format::BinaryBe,
-                    _ => return Err(err(line_no, format!("unsupported PLY format \"{f}\""))),
+                    _ => return Err(err(line_no, format!("unsupported PLY format \"{}\"", escaped(f)))),
                 });
                 if let Some(v) = tok.next() {
                     if v != "1.0" {
-                        return Err(err(line_no, format!("unsupported PLY version \"{v}\"")));
+                        return Err(err(line_no, format!("unsupported PLY version \"{}\"", escaped(v))));
                     }
                 }
             }
@@ -180,7 +180,7 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                 };
                 let count = count
                     .parse::<usize>()
-                    .map_err(|_| err(line_no, format!("bad element count \"{count}\"")))?;
+                    .map_err(|_| err(line_no, format!("bad element count \"{}\"", escaped(count))))?;
                 if matches!(name, "vertex" | "face") {
                     if let Some(first) = elements.iter().find(|e| e.name == name) {
                         return Err(err(
@@ -201,14 +201,17 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                     return Err(err(line_no, "property before any element".into()));
                 };
                 let t = tok.next().unwrap_or("");
-                let bad_type = |t: &str| err(line_no, format!("unknown property type \"{t}\""));
+                let bad_type = |t: &str| err(line_no, format!("unknown property type \"{}\"", escaped(t)));
                 let kind = if t == "list" {
                     let c = tok.next().unwrap_or("");
                     let i = tok.next().unwrap_or("");
                     let count = Scalar::parse(c).ok_or_else(|| bad_type(c))?;
                     let item = Scalar::parse(i).ok_or_else(|| bad_type(i))?;
                     if count.is_float() {
-                        return Err(err(line_no, format!("list count type \"{c}\" is not an integer type")));
+                        return Err(err(
+                            line_no,
+                            format!("list count type \"{}\" is not an integer type", escaped(c)),
+                        ));
                     }
                     Kind::List { count, item }
                 } else {
@@ -220,7 +223,9 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                 el.properties.push(Property { name: name.to_string(), kind });
             }
             Some("end_header") => break,
-            Some(other) => return Err(err(line_no, format!("unexpected PLY header keyword \"{other}\""))),
+            Some(other) => {
+                return Err(err(line_no, format!("unexpected PLY header keyword \"{}\"", escaped(other))))
+            }
         }
     }
     let format = format.ok_or_else(|| err(line_no, "PLY header has no format line".into()))?;
@@ -334,7 +339,7 @@ impl<'a> Body<'a> {
                 _ => Err(Error::parse(
                     self.path,
                     Some(self.line),
-                    format!("bad number \"{tok}\" for a {t:?} value in {}", what()),
+                    format!("bad number \"{}\" for a {t:?} value in {}", escaped(tok), what()),
                 )),
             };
         }

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::camera::Intrinsics;
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::formats::frame_key;
 
 /// One scene of a [`Manifest`].
@@ -74,7 +74,7 @@ impl Manifest {
                 estimates.push((get("algo")?.to_string(), base.join(get("estimated_poses")?)));
             }
             if out.iter().any(|o: &ManifestScene| o.name == name) {
-                return Err(bad(format!("scene `{name}` is listed twice")));
+                return Err(bad(format!("scene `{}` is listed twice", escaped(&name))));
             }
             let folder =
                 s.get("folder").and_then(|f| f.as_str()).map(|f| dataset.as_deref().unwrap_or(base).join(f));
@@ -118,9 +118,9 @@ pub fn read_mapfree_intrinsics(path: impl AsRef<Path>) -> Result<HashMap<String,
         }
         let mut v = [0.0; 6];
         for (k, tok) in t[1..].iter().enumerate() {
-            v[k] = tok
-                .parse()
-                .map_err(|_| Error::parse(path, Some(i + 1), format!("`{tok}` is not a number")))?;
+            v[k] = tok.parse().map_err(|_| {
+                Error::parse(path, Some(i + 1), format!("`{}` is not a number", escaped(tok)))
+            })?;
         }
         let size = |x: f64| (x.fract() == 0.0 && x >= 1.0 && x <= u32::MAX as f64).then_some(x as u32);
         let (Some(w), Some(h)) = (size(v[4]), size(v[5])) else {

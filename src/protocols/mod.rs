@@ -25,7 +25,7 @@ mod table;
 use std::collections::HashMap;
 
 use crate::camera::{Intrinsics, Pose};
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::formats::{frame_key, PoseEntry, PoseFile};
 
 pub use errors::{
@@ -157,7 +157,7 @@ fn truth_pose(file: &PoseFile, g: &PoseEntry) -> Result<Pose> {
     g.pose.ok_or_else(|| {
         Error::invalid(
             format!("{}:{}", file.path.display(), g.line),
-            format!("ground-truth entry `{}` has no pose", g.name),
+            format!("ground-truth entry `{}` has no pose", escaped(&g.name)),
         )
     })
 }
@@ -219,7 +219,7 @@ fn pair_by_frame_number(
         let number = mapfree_frame_number(&g.name).ok_or_else(|| {
             Error::invalid(
                 format!("{}:{}", ground_truth.path.display(), g.line),
-                format!("ground-truth entry `{}` has no frame number (`…frame_NNNNN.jpg`)", g.name),
+                format!("ground-truth entry `{}` has no frame number (`…frame_NNNNN.jpg`)", escaped(&g.name)),
             )
         })?;
         let gt = truth_pose(ground_truth, g)?;

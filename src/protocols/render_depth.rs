@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::camera::Intrinsics;
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::formats::{frame_key, PoseFile};
 use crate::gpu::Gpu;
 use crate::model::Model;
@@ -68,10 +68,14 @@ pub fn render_pgt_depth(
     let mut jobs: Vec<(Intrinsics, Vec<(String, crate::camera::Pose)>)> = Vec::new();
     for e in &ground_truth.entries {
         let at = || format!("{}:{}", ground_truth.path.display(), e.line);
-        let pose =
-            e.pose.ok_or_else(|| Error::invalid(at(), format!("`{}` has no pose to render", e.name)))?;
+        let pose = e
+            .pose
+            .ok_or_else(|| Error::invalid(at(), format!("`{}` has no pose to render", escaped(&e.name))))?;
         let focal = e.focal.or(camera.focal).ok_or_else(|| {
-            Error::invalid(at(), format!("`{}`: no focal length to render depth with (pass --focal)", e.name))
+            Error::invalid(
+                at(),
+                format!("`{}`: no focal length to render depth with (pass --focal)", escaped(&e.name)),
+            )
         })?;
         let k = camera.intrinsics(focal);
         match jobs.last_mut() {
