@@ -18,10 +18,12 @@
 //!   Every one of the eight names must be present exactly once; an unknown name is an error
 //!   (`PoseNovelty`, the correct spelling, is accepted as an alias of the released `PoseNovelity`).
 //! - Undefined values (e.g. `ζ_s` of a frame where no pixel has an instance id in both renders) are
-//!   `f64::NAN` in memory and are **written as `nan`**. Reading accepts any spelling Rust's `f64`
-//!   parser accepts (`nan`, `NaN`, `-nan`, `inf`, `-Infinity`, …, case-insensitive) plus the tokens
+//!   `f64::NAN` in memory and are **written as `nan`**. Reading accepts any spelling of NaN Rust's
+//!   `f64` parser accepts (`nan`, `NaN`, `-nan`, case-insensitive) plus the tokens
 //!   `none`, `na` and `n/a` (case-insensitive) as NaN. An empty field is an error, and so is a
-//!   finite value beyond ±1e15 (no measure comes near it; binning and plotting it would overflow).
+//!   value beyond ±1e15, infinities included (`inf`, or `1e400`, which overflows f64): no measure
+//!   comes near it, and binning and plotting it would overflow. [`write_stats`] refuses such a
+//!   value too, so that every file it writes reads back.
 //! - Fields are separated by tabs; a file without a tab in its header is split on any whitespace
 //!   (frame ids contain no spaces). A trailing `\r` is ignored; blank lines are skipped. A last
 //!   line without a line break is read with a warning that the file may be cut.
@@ -36,7 +38,7 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 
 /// One frame's statistics: scene change (docs/measures.md#scene-change (§6)) and frame difficulty (docs/measures.md#frame-difficulty (§7)). NaN = undefined.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +66,8 @@ pub struct StatsRow {
 
 /// The largest magnitude of a finite value a statistics file may hold: far above any measure
 /// (millimetres, pixels, m³, gray levels²), far below where sums and differences of two values
-/// overflow f64. `inf` (an η without training poses) and `nan` stay as they are.
+/// overflow f64. An infinite value (`inf`, or a number such as `1e400` that overflows) is refused
+/// like a finite one beyond it; `nan` is the undefined value.
 pub(crate) const MAX_STATS_VALUE: f64 = 1e15;
 
 /// The header names, in the order [`write_stats`] writes them.
@@ -134,7 +137,11 @@ pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
             Some((n, l)) if l.starts_with('#') => {
                 if let Some(count) = l[1..].trim().strip_prefix("rows:") {
                     let count = count.trim().parse::<usize>().map_err(|_| {
-                        Error::parse(path, Some(n), format!("row count {:?} is not a number", count.trim()))
+                        Error::parse(
+                            path,
+                            Some(n),
+                            format!("row count `{}` is not a number", escaped(count.trim())),
+                        )
                     })?;
                     declared = Some((n, count));
                 }
@@ -152,14 +159,18 @@ pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
             return Err(Error::parse(
                 path,
                 Some(header_line),
-                format!("unknown header column {name:?} (expected the columns {})", STATS_COLUMNS.join(", ")),
+                format!(
+                    "unknown header column `{}` (expected the columns {})",
+                    escaped(name),
+                    STATS_COLUMNS.join(", ")
+                ),
             ));
         };
         if field_of[c].is_some() {
             return Err(Error::parse(
                 path,
                 Some(header_line),
-                format!("header column {name:?} appears twice"),
+                format!("header column `{}` appears twice", escaped(name)),
             ));
         }
         field_of[c] = Some(f);
@@ -202,19 +213,21 @@ pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
                     path,
                     Some(line_no),
                     format!(
-                        "column {}: {token:?} is not a number (undefined is written nan)",
-                        STATS_COLUMNS[c + 1]
+                        "column {}: `{}` is not a number (undefined is written nan)",
+                        STATS_COLUMNS[c + 1],
+                        escaped(token)
                     ),
                 )
             })?;
-            if slot.is_finite() && slot.abs() > MAX_STATS_VALUE {
+            if !slot.is_nan() && slot.abs() > MAX_STATS_VALUE {
                 return Err(Error::parse(
                     path,
                     Some(line_no),
                     format!(
-                        "column {}: {token} is beyond ±{MAX_STATS_VALUE:e}, which no measure reaches (binning \
-                         and plotting it would overflow)",
-                        STATS_COLUMNS[c + 1]
+                        "column {}: `{}` is beyond ±{MAX_STATS_VALUE:e}, which no measure reaches (binning \
+                         and plotting it would overflow; undefined is written nan)",
+                        STATS_COLUMNS[c + 1],
+                        escaped(token)
                     ),
                 ));
             }
@@ -223,7 +236,7 @@ pub(crate) fn parse_stats(path: &Path, text: &str) -> Result<Vec<StatsRow>> {
             return Err(Error::parse(
                 path,
                 Some(line_no),
-                format!("frame {frame:?} already appeared on line {first}"),
+                format!("frame `{}` already appeared on line {first}", escaped(frame)),
             ));
         }
         rows.push(StatsRow {
@@ -277,7 +290,8 @@ pub fn format_stats(rows: &[StatsRow]) -> String {
 
 /// Writes `rows` as a statistics file (columns in `STATS_COLUMNS` order, NaN as `nan`),
 /// atomically: complete or absent ([`Error::Output`] naming the file on failure). Frame ids must
-/// not be empty, start with `#` or contain tabs or line breaks ([`Error::Invalid`] otherwise).
+/// not be empty, start with `#` or contain tabs or line breaks, and values must be NaN or within
+/// ±1e15, as [`read_stats`] requires ([`Error::Invalid`] otherwise).
 pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
     let path = path.as_ref();
     if let Some(r) = rows
@@ -286,8 +300,27 @@ pub fn write_stats(path: impl AsRef<Path>, rows: &[StatsRow]) -> Result<()> {
     {
         return Err(Error::invalid(
             path.display().to_string(),
-            format!("frame id {:?} is empty, starts with # or contains a tab or line break", r.frame),
+            format!(
+                "frame id `{}` is empty, starts with # or contains a tab or line break",
+                escaped(&r.frame)
+            ),
         ));
+    }
+    for r in rows {
+        let values =
+            [r.nssd, r.nccoeff, r.semantic_change, r.geometric_change, r.vol, r.context, r.pose_novelty];
+        if let Some((c, v)) =
+            values.iter().enumerate().find(|(_, v)| !v.is_nan() && v.abs() > MAX_STATS_VALUE)
+        {
+            return Err(Error::invalid(
+                path.display().to_string(),
+                format!(
+                    "frame {}: column {} is {v}, beyond ±{MAX_STATS_VALUE:e} (undefined is NaN, written nan)",
+                    escaped(&r.frame),
+                    STATS_COLUMNS[c + 1]
+                ),
+            ));
+        }
     }
     crate::atomic_write::write_atomic_bytes(path, format_stats(rows).as_bytes())
 }
@@ -300,16 +333,21 @@ mod tests {
     fn extreme_finite_values_are_refused_with_line_and_column() {
         let text = format_stats(&[row("s/frame-0"), row("s/frame-1")]);
         let p = Path::new("st.txt");
-        for v in ["1e308", "-1e308", "1.5e15"] {
+        // Values that overflow f64 (1e309, 1e400) and literal infinities are refused too: they are
+        // not the undefined value `nan`.
+        for v in ["1e308", "-1e308", "1.5e15", "1e309", "1e400", "-1e400", "inf", "-inf", "Infinity"] {
             let bad = text.replacen("\t3\t", &format!("\t{v}\t"), 1);
             let e = parse_stats(p, &bad).unwrap_err().to_string();
             assert!(
-                e.contains("st.txt:2") && e.contains("GeometricChange") && e.contains("beyond"),
+                e.contains("st.txt:2")
+                    && e.contains("GeometricChange")
+                    && e.contains("beyond")
+                    && e.contains(&format!("`{v}`")),
                 "{v}: {e}"
             );
         }
-        // Controls: 1e15 itself, inf and nan are read.
-        for v in ["1e15", "inf", "-inf", "nan"] {
+        // Controls: ±1e15 itself and nan (undefined) are read.
+        for v in ["1e15", "-1e15", "nan", "NaN"] {
             assert!(parse_stats(p, &text.replacen("\t3\t", &format!("\t{v}\t"), 1)).is_ok(), "{v}");
         }
     }

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::file::{read_stats, StatsRow};
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 
 /// The sequence part of a frame id `seqXX_YY/frame-NNNNNN` (the whole id without a `/`).
 fn sequence_of(frame: &str) -> &str {
@@ -27,20 +27,113 @@ fn sequence_of(frame: &str) -> &str {
 /// Errors: an unreadable or malformed input ([`read_stats`]'s errors), a sequence found in two
 /// inputs ([`Error::Invalid`] naming both files).
 pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Result<Vec<StatsRow>> {
+    let paths: Vec<&Path> = inputs.iter().map(AsRef::as_ref).collect();
+    let read = paths.iter().map(read_stats).collect::<Result<Vec<_>>>()?;
+    merge_read(&paths, read, order)
+}
+
+/// [`merge_stats`] in the order of the selection `seqs` of `data`, checking that the inputs are the
+/// whole selection, as one `relocbench stats` run over it writes it. Errors
+/// ([`Error::Invalid`] naming the input file, or the inputs):
+///
+/// - a row of a frame that is not a ground-truth frame of `seqs`;
+/// - a sequence of `seqs` with ground truth and no row (a part is missing);
+/// - a ground-truth frame without a row, unless `stats` skips it: its depth PNG, read as `stats`
+///   reads it, has no valid pixel (then a warning names it). A cut or edited file is an error. For
+///   a frame without a depth PNG `stats` renders the depth, which `merge` cannot do: its missing row
+///   is warned about.
+///
+/// and [`merge_stats`]'s errors.
+pub fn merge_stats_complete(
+    inputs: &[impl AsRef<Path>],
+    data: &crate::dataset::Dataset,
+    seqs: &[&crate::dataset::Sequence],
+) -> Result<Vec<StatsRow>> {
+    use std::collections::HashSet;
+    let paths: Vec<&Path> = inputs.iter().map(AsRef::as_ref).collect();
+    let read = paths.iter().map(read_stats).collect::<Result<Vec<_>>>()?;
+    let gt = data.ground_truth(seqs)?;
+    // Frame id → the input holding it; sequence → the input holding its rows.
+    let mut seen: HashSet<&str> = HashSet::new();
+    let mut file_of_seq: HashMap<&str, usize> = HashMap::new();
+    for (i, rows) in read.iter().enumerate() {
+        for row in rows {
+            if !gt.poses.contains_key(&row.frame) {
+                return Err(Error::invalid(
+                    paths[i].display().to_string(),
+                    format!("frame {} is not a ground-truth frame of the selection", escaped(&row.frame)),
+                ));
+            }
+            seen.insert(row.frame.as_str());
+            file_of_seq.entry(sequence_of(&row.frame)).or_insert(i);
+        }
+    }
+    let inputs_named = || paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    let mut absent: Vec<&str> =
+        gt.poses.keys().map(|id| sequence_of(id)).filter(|s| !file_of_seq.contains_key(s)).collect();
+    absent.dedup();
+    if !absent.is_empty() {
+        return Err(Error::invalid(
+            inputs_named(),
+            format!(
+                "the inputs have no rows of {} sequence(s) of the selection ({}): a part is missing",
+                absent.len(),
+                absent.join(", ")
+            ),
+        ));
+    }
+    let mut rendered = Vec::new();
+    for id in gt.poses.keys().filter(|id| !seen.contains(id.as_str())) {
+        let holder = paths[file_of_seq[sequence_of(id)]].display().to_string();
+        let Some((seq, frame)) = data.frame(id) else {
+            return Err(Error::invalid(holder, format!("ground-truth frame {id} has no row")));
+        };
+        match &frame.depth {
+            Some(png) => {
+                if super::has_valid_depth(&super::depth_of_png(png, &seq.intrinsics)?) {
+                    return Err(Error::invalid(
+                        holder,
+                        format!(
+                            "ground-truth frame {id} has no row, though its depth {} has valid pixels \
+                             (stats skips only a frame without one): the file is cut or edited",
+                            png.display()
+                        ),
+                    ));
+                }
+                log::warn!("{holder}: frame {id} has no row: its depth {} has no valid pixel", png.display());
+            }
+            None => rendered.push(id.as_str()),
+        }
+    }
+    if !rendered.is_empty() {
+        log::warn!(
+            "{}: {} ground-truth frame(s) without a depth PNG have no row (first: {}); stats skips one \
+             whose rendered depth has no valid pixel, which merge cannot check",
+            inputs_named(),
+            rendered.len(),
+            rendered[0]
+        );
+    }
+    let order: Vec<String> = seqs.iter().map(|s| s.name.clone()).collect();
+    merge_read(&paths, read, Some(&order))
+}
+
+/// The rows `read` of the files `paths`, joined as [`merge_stats`] describes.
+fn merge_read(paths: &[&Path], read: Vec<Vec<StatsRow>>, order: Option<&[String]>) -> Result<Vec<StatsRow>> {
     // Sequence → (first input holding it, its rows in order).
     let mut blocks: Vec<(String, usize, Vec<StatsRow>)> = Vec::new();
     let mut at: HashMap<String, usize> = HashMap::new();
-    let paths: Vec<&Path> = inputs.iter().map(AsRef::as_ref).collect();
-    for (i, path) in paths.iter().enumerate() {
+    for (i, (path, rows)) in paths.iter().zip(read).enumerate() {
         let mut current: Option<String> = None;
-        for row in read_stats(path)? {
+        for row in rows {
             let seq = sequence_of(&row.frame).to_string();
             let b = match at.get(&seq) {
                 Some(&b) if blocks[b].1 != i => {
                     return Err(Error::invalid(
                         path.display().to_string(),
                         format!(
-                            "sequence {seq} is also in {}: each sequence must come from one file",
+                            "sequence {} is also in {}: each sequence must come from one file",
+                            escaped(&seq),
                             paths[blocks[b].1].display()
                         ),
                     ));
@@ -48,7 +141,10 @@ pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Res
                 Some(_) if current.as_deref() != Some(seq.as_str()) => {
                     return Err(Error::invalid(
                         path.display().to_string(),
-                        format!("the rows of sequence {seq} are not contiguous (not a file `relocbench stats` wrote)"),
+                        format!(
+                            "the rows of sequence {} are not contiguous (not a file `relocbench stats` wrote)",
+                            escaped(&seq)
+                        ),
                     ));
                 }
                 Some(&b) => b,
@@ -67,7 +163,7 @@ pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Res
         if let Some((seq, i, _)) = blocks.iter().find(|(s, _, _)| !rank.contains_key(s.as_str())) {
             return Err(Error::invalid(
                 paths[*i].display().to_string(),
-                format!("sequence {seq} is not in the selection ({})", order.join(", ")),
+                format!("sequence {} is not in the selection ({})", escaped(seq), order.join(", ")),
             ));
         }
         blocks.sort_by_key(|(s, _, _)| rank[s.as_str()]);
@@ -79,9 +175,13 @@ pub fn merge_stats(inputs: &[impl AsRef<Path>], order: Option<&[String]>) -> Res
 /// disjoint sequences, one method) joined into `out` as one run over all of them writes it: the
 /// lines sorted by frame id. Written atomically; returns the number of lines.
 ///
-/// Errors: an unreadable input ([`Error::Io`]), a line that is not an `errors.txt` line
-/// (each line parsed as an `errors.txt` line) or a frame id found twice ([`Error::Parse`] naming the file and line,
-/// and the other file), an unwritable `out` ([`Error::Output`]).
+/// Errors: an unreadable input ([`Error::Io`]), a line that is not an `errors.txt` line (each
+/// line is parsed, and its values checked against their domain: `Δt` ≥ 0, `Δθ` in `[0, 180]`,
+/// DCRE in `[0, 1]` or `nan`) or a frame id found twice ([`Error::Parse`] naming the file and
+/// line, and the other file), an unwritable `out` ([`Error::Output`]).
+///
+/// An input with no line is accepted: `eval` writes one line per *predicted* frame, so the
+/// `errors.txt` of a run over a sequence the method predicted no frame of is empty.
 pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
     let mut lines: Vec<(String, String)> = Vec::new();
     let mut seen: HashMap<String, (PathBuf, usize)> = HashMap::new();
@@ -94,7 +194,7 @@ pub fn merge_errors(inputs: &[impl AsRef<Path>], out: &Path) -> Result<usize> {
                 return Err(Error::parse(
                     path,
                     Some(n + 1),
-                    format!("frame {frame} is also in {} line {m}", other.display()),
+                    format!("frame {} is also in {} line {m}", escaped(frame), other.display()),
                 ));
             }
             lines.push((frame.to_string(), line.to_string()));
@@ -119,25 +219,45 @@ pub(crate) fn is_frame_id(id: &str) -> bool {
     seq_ok && frame.strip_prefix("frame-").is_some_and(digits)
 }
 
-/// The frame id of one line of `errors.txt` as `relocbench eval` writes it: exactly four fields
-/// separated by one space, a frame id `seqXX_YY/frame-NNNNNN`, then `Δt`, `Δθ` and DCRE as
-/// numbers (`nan` for an undefined DCRE). Otherwise why not, with the offending text quoted.
+/// The frame id of one line of `errors.txt` as `relocbench eval` writes it (docs/formats.md#errorstxt):
+/// exactly four fields separated by one space, a frame id `seqXX_YY/frame-NNNNNN`, then `Δt`
+/// (metres, finite, ≥ 0), `Δθ` (degrees, in `[0, 180]`) and DCRE (a fraction of the image diagonal
+/// in `[0, 1]`, or `nan` where it is undefined). Otherwise why not, with the offending text quoted
+/// ([`crate::error::escaped`]).
 pub(crate) fn errors_line_frame(line: &str) -> std::result::Result<&str, String> {
     let fields: Vec<&str> = line.split(' ').collect();
-    let quoted = crate::dataset::poses::escaped;
     if fields.len() != 4 {
         return Err(format!(
-            "expected 4 fields `frame Δt Δθ DCRE`, found {}: {:?}",
+            "expected 4 fields `frame Δt Δθ DCRE`, found {}: `{}`",
             fields.len(),
-            quoted(line)
+            escaped(line)
         ));
     }
     if !is_frame_id(fields[0]) {
-        return Err(format!("{:?} is not a frame id seqXX_YY/frame-NNNNNN", quoted(fields[0])));
+        return Err(format!("`{}` is not a frame id seqXX_YY/frame-NNNNNN", escaped(fields[0])));
     }
-    for (name, v) in ["Δt", "Δθ", "DCRE"].iter().zip(&fields[1..]) {
-        if v.parse::<f64>().is_err() {
-            return Err(format!("{name} {:?} is not a number", quoted(v)));
+    for (k, v) in fields[1..].iter().enumerate() {
+        let (name, domain) = [
+            ("Δt", "a distance in metres, finite and ≥ 0"),
+            ("Δθ", "an angle in degrees in [0, 180]"),
+            ("DCRE", "in [0, 1], or nan where undefined"),
+        ][k];
+        let Ok(x) = v.parse::<f64>() else {
+            return Err(format!("{name} `{}` is not a number", escaped(v)));
+        };
+        // `nan` is the undefined DCRE only; `-0` is refused with the negatives (eval writes no sign).
+        let ok = match k {
+            0 => x.is_finite() && x.is_sign_positive(),
+            1 => x.is_sign_positive() && x <= 180.0,
+            _ => (x.is_sign_positive() && x <= 1.0) || (x.is_nan() && v.eq_ignore_ascii_case("nan")),
+        };
+        if !ok {
+            let hint = if k == 2 && x == -1.0 {
+                " (the public code writes -1 for an undefined DCRE; relocbench writes nan)"
+            } else {
+                ""
+            };
+            return Err(format!("{name} `{}` is out of range: {name} is {domain}{hint}", escaped(v)));
         }
     }
     Ok(fields[0])
@@ -190,12 +310,12 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("relocbench-merge-errors-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let (pa, pb, out) = (dir.join("a.txt"), dir.join("b.txt"), dir.join("out.txt"));
-        std::fs::write(&pa, "seq02_01/frame-000000 0.1 0.2 nan\nseq02_01/frame-000003 1 2 3\n").unwrap();
+        std::fs::write(&pa, "seq02_01/frame-000000 0.1 0.2 nan\nseq02_01/frame-000003 1 2 0.3\n").unwrap();
         std::fs::write(&pb, "seq01_01/frame-000007 0.5 0.5 0.5\n").unwrap();
         assert_eq!(merge_errors(&[&pa, &pb], &out).unwrap(), 3);
         assert_eq!(
             std::fs::read_to_string(&out).unwrap(),
-            "seq01_01/frame-000007 0.5 0.5 0.5\nseq02_01/frame-000000 0.1 0.2 nan\nseq02_01/frame-000003 1 2 3\n"
+            "seq01_01/frame-000007 0.5 0.5 0.5\nseq02_01/frame-000000 0.1 0.2 nan\nseq02_01/frame-000003 1 2 0.3\n"
         );
         let e = merge_errors(&[&pa, &pa], &out).unwrap_err().to_string();
         assert!(e.contains("also in") && e.contains("seq02_01/frame-000000"), "{e}");

@@ -63,7 +63,7 @@ use rayon::prelude::*;
 
 pub use self::{
     file::{format_stats, read_stats, write_stats, StatsRow},
-    merge::{merge_errors, merge_stats},
+    merge::{merge_errors, merge_stats, merge_stats_complete},
 };
 
 use crate::camera::Pose;
@@ -299,25 +299,13 @@ impl<'d> Statistics<'d> {
             };
             let depth_png = entry.and_then(|f| f.depth.as_ref());
             let depth = match depth_png {
-                Some(path) => {
-                    let d = crate::image::png16::read_depth_png(path)?;
-                    if (d.width, d.height) != (k.width, k.height) {
-                        return Err(Error::invalid(
-                            path.display().to_string(),
-                            format!(
-                                "depth is {}×{}, the intrinsics say {}×{}",
-                                d.width, d.height, k.width, k.height
-                            ),
-                        ));
-                    }
-                    d
-                }
+                Some(path) => depth_of_png(path, &k)?,
                 None => match a {
                     Render::Images(a) => a.depth.expect("depth rendered"),
                     Render::Frame(a) => self.renderer.read(&a)?.depth.expect("depth rendered"),
                 },
             };
-            if !depth.data.iter().any(|&z| z > 0.0) {
+            if !has_valid_depth(&depth) {
                 let what =
                     depth_png.map_or_else(|| format!("{id}: rendered depth"), |p| p.display().to_string());
                 log::warn!("{what}: no valid depth pixel; frame {id} skipped (no Context, no PoseNovelity)");
@@ -399,6 +387,26 @@ impl<'d> Statistics<'d> {
             })
             .collect())
     }
+}
+
+/// The depth of a frame's PNG as `stats` measures it: read with
+/// [`crate::image::png16::read_depth_png`], and of the size the intrinsics `k` give
+/// ([`Error::Invalid`] naming the file otherwise).
+pub(crate) fn depth_of_png(path: &Path, k: &crate::camera::Intrinsics) -> Result<DepthImage> {
+    let d = crate::image::png16::read_depth_png(path)?;
+    if (d.width, d.height) != (k.width, k.height) {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            format!("depth is {}×{}, the intrinsics say {}×{}", d.width, d.height, k.width, k.height),
+        ));
+    }
+    Ok(d)
+}
+
+/// Whether a depth has a valid (positive) pixel: `stats` skips a frame whose depth has none (no
+/// Context, no PoseNovelity), and `merge --kind stats` accepts a missing row only for such a frame.
+pub(crate) fn has_valid_depth(depth: &DepthImage) -> bool {
+    depth.data.iter().any(|&z| z > 0.0)
 }
 
 /// A frame rendered with all targets: on the device, or read back.
