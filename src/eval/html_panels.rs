@@ -80,10 +80,32 @@ impl Evaluation<'_> {
             // prediction: one list of poses, rendered in batches.
             let frames: Vec<usize> =
                 idx.iter().map(|&i| picks[i].1).collect::<BTreeSet<_>>().into_iter().collect();
+            // A predicted pose the renderer cannot render at (an entry beyond f32) gets no render:
+            // its panel shows the rest, and a warning names the method and the frame.
+            let pred_rendered: Vec<bool> = idx
+                .iter()
+                .map(|&i| {
+                    let (mi, fi, _, pose) = &picks[i];
+                    let why = crate::render::unrenderable(pose);
+                    if let Some(why) = &why {
+                        log::warn!(
+                            "report: method {}: frame {}: no render at the predicted pose: {why}",
+                            crate::error::escaped(&report.methods[*mi].summary.method),
+                            self.frames[*fi].id
+                        );
+                    }
+                    why.is_none()
+                })
+                .collect();
             let jobs: Vec<(Pose, usize)> = frames
                 .iter()
                 .map(|&fi| (self.frames[fi].ground_truth, fi))
-                .chain(idx.iter().map(|&i| (picks[i].3, picks[i].1)))
+                .chain(
+                    idx.iter()
+                        .zip(&pred_rendered)
+                        .filter(|(_, ok)| **ok)
+                        .map(|(&i, _)| (picks[i].3, picks[i].1)),
+                )
                 .collect();
             // Colour and ids at display size; full-size depth only where the evaluation rendered
             // it (else the map reads the dataset's PNG, as the evaluation did).
@@ -113,11 +135,12 @@ impl Evaluation<'_> {
                 };
             let (gt_images, pred_images) = images.split_at(frames.len());
             let gt_of: HashMap<usize, &Option<FrameImages>> = frames.iter().copied().zip(gt_images).collect();
-            for (j, &i) in idx.iter().enumerate() {
+            let mut pred_images = pred_images.iter();
+            for (&i, &rendered) in idx.iter().zip(&pred_rendered) {
                 let (mi, fi, ref e, pose) = picks[i];
                 let f = &self.frames[fi];
-                let shown =
-                    Shown { gt: gt_of[&fi].as_ref(), pred: pred_images[j].as_ref(), depth: depths.get(&fi) };
+                let pred = if rendered { pred_images.next().and_then(Option::as_ref) } else { None };
+                let shown = Shown { gt: gt_of[&fi].as_ref(), pred, depth: depths.get(&fi) };
                 panels[i] = Some(self.panel(mi, e, f, shown, &pose, &mapper, &moved, options)?);
             }
         }

@@ -232,6 +232,36 @@ enum Cull {
     Narrow,
 }
 
+/// Why the renderer cannot render at `pose`, or `None` when it can: an entry that is not finite,
+/// a matrix that is not invertible (or whose determinant overflows f64), or an entry of the pose
+/// or of its inverse beyond the f32 range the GPU computes in (a translation of 1e39 m).
+pub fn unrenderable(pose: &Pose) -> Option<String> {
+    let m = pose.world_from_camera;
+    let t = pose.center();
+    if !m.is_finite() {
+        return Some("the pose has a non-finite entry".into());
+    }
+    if !m.as_mat4().is_finite() {
+        return Some(format!(
+            "the pose (translation ({:e}, {:e}, {:e}) m) has an entry beyond the f32 range the GPU renders in",
+            t.x, t.y, t.z
+        ));
+    }
+    if !pose.is_valid() {
+        return Some(format!(
+            "the pose (translation ({:e}, {:e}, {:e}) m) is not invertible (determinant {:e})",
+            t.x,
+            t.y,
+            t.z,
+            m.determinant()
+        ));
+    }
+    if !pose.camera_from_world().as_mat4().is_finite() {
+        return Some("the inverse of the pose has an entry beyond the f32 range the GPU renders in".into());
+    }
+    None
+}
+
 /// `clip_from_camera` for OpenCV intrinsics: pixel centre `(c, r)` lands on framebuffer coordinate
 /// `(c + 0.5, r + 0.5)`, y flips, depth maps `[near, far]` to `[0, 1]`.
 pub(crate) fn clip_from_camera(k: &Intrinsics, near: f64, far: f64) -> DMat4 {

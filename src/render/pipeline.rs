@@ -233,8 +233,11 @@ impl Renderer {
         let proj = clip_from_camera(k, self.options.near as f64, self.options.far as f64).as_mat4();
         let mut uniforms = vec![0u8; self.uniform_stride as usize * poses.len()];
         for (i, pose) in poses.iter().enumerate() {
-            if !pose.is_valid() {
-                return Err(Error::invalid(format!("pose {i}"), "not finite or not invertible"));
+            if let Some(why) = super::unrenderable(pose) {
+                return Err(Error::invalid(
+                    format!("render of pose {} of a batch of {}", i + 1, poses.len()),
+                    format!("cannot render: {why}"),
+                ));
             }
             let u = RenderUniforms {
                 camera_from_world: pose.camera_from_world().as_mat4().to_cols_array_2d(),
