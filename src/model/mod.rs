@@ -224,14 +224,18 @@ impl Model {
         Model::load_in(path, &confine::root_of(path, None)?)
     }
 
-    /// [`Model::load_with_report`] for a model of a dataset: the files it names may lie anywhere
-    /// inside `root` (the dataset root), and nowhere else.
+    /// [`Model::load_with_report`] for a model of a dataset: the model file itself and the files it
+    /// names must lie inside `root` (the dataset root; canonical paths, symlinks resolved), and
+    /// nowhere else: a `mesh.obj` that is a symlink out of the dataset is an [`Error::Parse`]
+    /// naming it and where it leads.
     pub fn load_within(
         path: impl AsRef<std::path::Path>,
         root: impl AsRef<std::path::Path>,
     ) -> Result<(Model, Vec<LoadWarning>)> {
         let path = path.as_ref();
-        Model::load_in(path, &confine::root_of(path, Some(root.as_ref()))?)
+        let root = confine::root_of(path, Some(root.as_ref()))?;
+        confine::confined(&root, path, None, path)?;
+        Model::load_in(path, &root)
     }
 
     /// Loads `path`, reading referenced files inside the canonical `root` only.
