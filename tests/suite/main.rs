@@ -8,6 +8,7 @@ mod backends;
 mod dataset;
 mod eval;
 mod examples;
+mod hostile_values;
 mod icp;
 mod loaders;
 mod measures_change;
