@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Intrinsics;
 use crate::dataset::{ParseIssues, ParseOptions};
-use crate::error::{Error, Result};
+use crate::error::{escaped, Error, Result};
 use crate::formats::{frame_key, PoseEntry, PoseFile, PoseFormat};
 
 /// A dataset layout.
@@ -166,7 +166,7 @@ fn open_scene(layout: Layout, dir: &Path, split: LayoutSplit) -> Result<LayoutSc
                         Error::parse(
                             &file,
                             Some(i + 1),
-                            format!("expected `sequenceN`, found `{}`", crate::error::escaped(line)),
+                            format!("expected `sequenceN`, found `{}`", escaped(line)),
                         )
                     })?;
                 let seq = format!("seq-{n:02}");
@@ -176,7 +176,7 @@ fn open_scene(layout: Layout, dir: &Path, split: LayoutSplit) -> Result<LayoutSc
                         Some(i + 1),
                         format!(
                             "`{}` names the folder {seq}, which {} does not hold",
-                            crate::error::escaped(line),
+                            escaped(line),
                             dir.display()
                         ),
                     ));
@@ -235,7 +235,7 @@ fn twelve_scenes_split(dir: &Path, split: LayoutSplit) -> Result<std::ops::Range
             Error::parse(
                 &file,
                 Some(1),
-                format!("expected `sequence0 [frames=N] …`, found `{}`", crate::error::escaped(first)),
+                format!("expected `sequence0 [frames=N] …`, found `{}`", escaped(first)),
             )
         })?;
     Ok(match split {
@@ -266,10 +266,7 @@ fn twelve_scenes_intrinsics(file: &Path) -> Result<Intrinsics> {
             Error::parse(
                 file,
                 Some(line),
-                format!(
-                    "m_calibrationColorIntrinsic: expected 16 numbers, found `{}`",
-                    crate::error::escaped(k)
-                ),
+                format!("m_calibrationColorIntrinsic: expected 16 numbers, found `{}`", escaped(k)),
             )
         })?;
     let size = |key: &str| -> Result<u32> {
@@ -278,7 +275,7 @@ fn twelve_scenes_intrinsics(file: &Path) -> Result<Intrinsics> {
             Error::parse(
                 file,
                 Some(line),
-                format!("{key}: expected a positive integer, found `{}`", crate::error::escaped(v)),
+                format!("{key}: expected a positive integer, found `{}`", escaped(v)),
             )
         })
     };
