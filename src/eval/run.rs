@@ -347,8 +347,21 @@ impl Evaluation<'_> {
     }
 }
 
-/// The report's own files and folders in `--out`, which a method's folder must not be or shadow.
-const RESERVED: [&str; 6] = ["summary", "cumulative", "problems", "filters", "change_correlation", "report"];
+/// The prefixes of every file a run writes at the top of `--out` beside the methods' folders
+/// (the tables, plots and report of RIO10 and of the other protocols: `summary.*`,
+/// `cumulative*.{svg,png}`, `problems.txt`, `filters.*`, `change_correlation*`, `report.html`,
+/// `protocols.{md,csv,json,tex}`, `precision_recall_mapfree.*`), which a method's folder must
+/// not be or shadow.
+const RESERVED: [&str; 8] = [
+    "summary",
+    "cumulative",
+    "problems",
+    "filters",
+    "change_correlation",
+    "report",
+    "protocols",
+    "precision_recall",
+];
 
 /// The methods' names (their folders in `--out`): the file stems, except that a name that would
 /// escape `--out` or collide with the report's files (empty, `.`, `..`, a path separator, a

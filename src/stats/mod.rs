@@ -18,7 +18,7 @@
 //! [`PoseNovelty`] on [`DcreBackend::auto`] — the shader on a real GPU, the vectorized CPU kernel
 //! on a CPU adapter (lavapipe: the same f32 arithmetic, ≈ 10× faster there) — or approximated on
 //! the CPU ([`StatsOptions::approx_novelty`]), which [`Statistics::write`] then states in a
-//! sidecar file `<out>.approx-novelty.txt`.
+//! sidecar file `<stem>.approx-novelty.txt` beside it ([`approx_note_path`]).
 //!
 //! Hostile input: a depth PNG whose size differs from the sequence's intrinsics is an
 //! [`Error::Invalid`] naming the file and both sizes. A frame whose depth has no valid pixel (all
@@ -133,6 +133,12 @@ pub struct Statistics<'d> {
     change_on_cpu: bool,
 }
 
+/// The sidecar note of an approximate statistics file `out`: `<stem>.approx-novelty.txt` in
+/// the folder of `out` (`stats.txt` → `stats.approx-novelty.txt`).
+pub fn approx_note_path(out: &Path) -> PathBuf {
+    out.with_extension("approx-novelty.txt")
+}
+
 /// What [`Statistics::write`] wrote.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct StatsWritten {
@@ -215,7 +221,7 @@ impl<'d> Statistics<'d> {
 
     /// Computes every row and writes them to `out` as a statistics file ([`write_stats`]). With
     /// [`StatsOptions::approx_novelty`] it also writes the sidecar note
-    /// `<out>.approx-novelty.txt` naming the approximation and its options. `out` is checked to
+    /// [`approx_note_path`]`(out)` naming the approximation and its options. `out` is checked to
     /// be writable before any frame is read ([`Error::Output`] naming it).
     pub fn write(&self, out: &Path, progress: &dyn Progress) -> Result<StatsWritten> {
         crate::atomic_write::check_writable(out)?;
@@ -224,7 +230,7 @@ impl<'d> Statistics<'d> {
         let approx_note = match &self.options.approx_novelty {
             None => None,
             Some(o) => {
-                let note = out.with_extension("approx-novelty.txt");
+                let note = approx_note_path(out);
                 let text = format!(
                     "PoseNovelity in {} is APPROXIMATE: {o:?} (relocbench::measures::pose_novelty_approx; never below the exact value)\n",
                     out.display(),

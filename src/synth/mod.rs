@@ -107,6 +107,17 @@ pub fn scene_models(config: &SynthConfig) -> Result<Vec<(String, Model)>> {
     Ok(jobs.iter().map(|j| (j.state.name.clone(), scenes[j.scene].build_model(&j.state))).collect())
 }
 
+/// The names of the sequences `config` writes (all of its `splits`), in the order
+/// [`generate_on`] writes them, without building or rendering anything: a sequence `seqXX_YY`
+/// lies in the scene folder `seqXX` of the dataset.
+///
+/// Fails only on an invalid `config`.
+pub fn sequence_names(config: &SynthConfig) -> Result<Vec<String>> {
+    let plan = plan::plan(config)?;
+    let wanted = |j: &plan::Job| config.splits.as_ref().is_none_or(|s| s.contains(&j.split));
+    Ok(plan.jobs.iter().filter(|j| wanted(j)).map(|j| j.state.name.clone()).collect())
+}
+
 /// The 30 Hz camera trajectory of every sequence `config` writes (all of its `splits`),
 /// `(sequence name, split, camera poses)`, without rendering anything. The sequence's frame `i` is
 /// pose `i · config.stride()` of its trajectory (docs/synthetic.md).
