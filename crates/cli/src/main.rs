@@ -6,7 +6,8 @@
 //! library error for which `relocbench::Error::is_input` holds (`Parse`, `Invalid`, `Io`); 1 = an
 //! output that cannot be written (`Output`; every `--out` is checked before the work starts, so
 //! this comes first), an output another run is writing, a non-empty `--out` folder no relocbench
-//! run wrote (without `--force`), or the GPU (`NoAdapter`, `Gpu`, `TooLarge`). An `--out` that is
+//! run wrote or another command wrote (without `--force`), an output inside another run's output
+//! folder, or the GPU (`NoAdapter`, `Gpu`, `TooLarge`). An `--out` that is
 //! an input of the run, or overlaps `--data`, is a usage error (2). Output ownership:
 //! `src/cli/outputs.rs`.
 //!

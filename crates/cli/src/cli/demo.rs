@@ -32,7 +32,7 @@ const DEMO_SEED: u64 = 2020;
 
 /// `--out` is checked first (exit 1 before any work).
 pub(crate) fn run(ui: &Ui, out: &Path, force: bool) -> CliResult {
-    let mut claims = Claims::new(&[], None);
+    let mut claims = Claims::new("demo", &[], None);
     claims.folder(out, force, &[])?;
     let data_dir = out.join("data");
     let config = SynthConfig { seed: DEMO_SEED, size: SynthSize::Small, ..Default::default() };
@@ -158,7 +158,7 @@ fn layouts(
             "{name}: {} methods scored with {protocols} in {:.1} s → {}",
             methods.len(),
             started.elapsed().as_secs_f64(),
-            eval_out.join("report.html").display()
+            super::text::shown(&eval_out.join("report.html").display().to_string())
         );
     }
     Ok(())

@@ -81,7 +81,7 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     let mut inputs: Vec<&std::path::Path> = args.predictions.iter().map(PathBuf::as_path).collect();
     inputs.extend(args.stats.as_deref());
     inputs.extend(args.scan_ids.as_deref());
-    let mut claims = Claims::new(&inputs, Some(&args.data));
+    let mut claims = Claims::new("eval", &inputs, Some(&args.data));
     // The names the run writes at the top of --out: the methods' folders (file stems) and the
     // report's files, checked (length, a kept file in the way) before any work.
     let mut names: Vec<String> = args
@@ -92,6 +92,13 @@ pub(crate) fn run(ui: &Ui, args: &EvalArgs) -> CliResult<Option<Report>> {
     names.extend(
         ["summary.txt", "summary.md", "summary.csv", "summary.json", "problems.txt"].map(String::from),
     );
+    names.extend(["cumulative.svg", "cumulative.png"].map(String::from));
+    if args.protocol.wants_others() && args.protocol.wants_rio10() {
+        names.extend(["protocols.md", "protocols.csv", "protocols.json"].map(String::from));
+        if args.protocol.latex {
+            names.push("protocols.tex".into());
+        }
+    }
     if args.report.is_some() {
         names.push("report.html".into());
         if args.protocol.wants_others() {

@@ -37,7 +37,7 @@ pub(crate) fn run(
         ));
     }
     let input_paths: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    let mut claims = Claims::new(&input_paths, data);
+    let mut claims = Claims::new("merge", &input_paths, data);
     claims.file(out)?;
     let written = match kind {
         MergeKind::Stats => {

@@ -11,15 +11,24 @@
 //!   `.relocbench.lock` inside an output folder. A second run on the same output is refused with
 //!   a message (exit 1); runs writing different files of one folder do not conflict.
 //! * **A run owns its folder.** An output folder keeps a manifest, `.relocbench-manifest`, of the
-//!   files the run wrote. A rerun deletes the files the manifest lists (every file not there
-//!   before, when the last run did not finish) before writing; other files are kept and may not
-//!   be names the run writes. A non-empty folder without a manifest is refused (exit 1) unless
-//!   `--force`, which empties it. So a reused `--out` never mixes two runs' files.
+//!   command that wrote it and the files it wrote. A rerun of the same command deletes the files
+//!   the manifest lists (every file not there before, when the last run did not finish) before
+//!   writing; other files are kept and may not be names the run writes. A non-empty folder
+//!   without a manifest, or whose manifest names another command (or none), is refused (exit 1)
+//!   unless `--force`, which empties it. So a reused `--out` never mixes two runs' files, and one
+//!   command never deletes another's.
+//! * **Nothing inside another run's folder.** An output (file or folder) that lies inside a
+//!   folder with a manifest, that is inside another run's output folder, is refused (exit 1,
+//!   naming that folder and its command): that run's rerun would delete it, or it would overwrite
+//!   that run's files. A folder this process claimed is the exception: a command that runs
+//!   another inside its own folder (the demo) nests its outputs there.
+//!   Likewise a folder holding a file that another run is writing (its live
+//!   `.NAME.relocbench-lock`) is refused, `--force` or not.
 //! * **Names first.** [`Claims::folder`] takes the names the run will write at the folder's top
 //!   level (method folders, `report.html`, …) and checks each (length, no clash with a kept file)
 //!   before the work starts.
 //!
-//! Use, in a command: `let mut claims = Claims::new(&inputs, data)?;` then `claims.file(out)?` or
+//! Use, in a command: `let mut claims = Claims::new("eval", &inputs, data);` then `claims.file(out)?` or
 //! `claims.folder(out, force, &names)?` for each output, the work, and `claims.finish()?` at the
 //! end (it writes the manifests; without it, the next run treats the folder as an unfinished
 //! run's). Commands that run another command inside their own folder (the demo) claim only their
@@ -28,6 +37,7 @@
 use std::collections::BTreeSet;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use super::common::{CliResult, Failure};
 
@@ -39,17 +49,34 @@ const FOLDER_LOCK: &str = ".relocbench.lock";
 const MANIFEST_HEAD: &str = "# relocbench: the files the last run wrote into this folder";
 /// The longest file name most file systems take, bytes.
 const MAX_NAME: usize = 255;
+/// The manifest line naming the command that wrote the folder.
+const COMMAND: &str = "command: ";
+/// The suffix of an output file's lock file (`.NAME.relocbench-lock`).
+const FILE_LOCK_SUFFIX: &str = ".relocbench-lock";
+
+/// The output folders this process holds (canonical paths): outputs inside them are this
+/// process's own (the demo's steps), not another run's.
+static HELD_FOLDERS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn held_folders() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    HELD_FOLDERS.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// A claimed output.
 enum Held {
     /// An output file, with its lock file (removed at the end).
     File { _lock: File, lock_path: PathBuf },
-    /// An output folder, with its lock and the files present when it was claimed (kept files).
-    Folder { _lock: File, dir: PathBuf, kept: BTreeSet<PathBuf> },
+    /// An output folder (as given, and canonical), with its lock and the files present when it
+    /// was claimed (kept files).
+    Folder { _lock: File, dir: PathBuf, canonical: PathBuf, kept: BTreeSet<PathBuf> },
 }
 
 /// The outputs one run has claimed (see the module docs).
 pub(crate) struct Claims {
+    /// The command (`eval`, `synth`, …), recorded in the manifests.
+    command: &'static str,
+    /// How messages name the output: the flag (`--out`) or the positional argument (`OUTPUT`).
+    flag: &'static str,
     inputs: Vec<PathBuf>,
     data: Option<PathBuf>,
     held: Vec<Held>,
@@ -87,6 +114,26 @@ fn runtime(path: &Path, why: impl std::fmt::Display) -> Failure {
     Failure::Runtime(format!("cannot write {}: {why}", path.display()))
 }
 
+/// The command a manifest's text names (`None`: it names none).
+fn manifest_command(text: &str) -> Option<&str> {
+    text.lines().find_map(|l| l.strip_prefix(COMMAND)).map(str::trim)
+}
+
+/// How a message names the command of a manifest.
+fn command_words(command: Option<&str>) -> String {
+    match command {
+        Some(c) => format!("`relocbench {c}`"),
+        None => "a relocbench run that did not record its command".into(),
+    }
+}
+
+/// Whether another process holds the OS lock of the existing file `path` (opened read-only:
+/// nothing is created).
+fn locked_by_another(path: &Path) -> bool {
+    let Ok(f) = File::open(path) else { return false };
+    matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock))
+}
+
 /// Every file under `dir` (relative), the folder's own lock and manifest left out.
 fn files_under(dir: &Path) -> BTreeSet<PathBuf> {
     fn walk(base: &Path, d: &Path, out: &mut BTreeSet<PathBuf>) {
@@ -108,6 +155,13 @@ fn files_under(dir: &Path) -> BTreeSet<PathBuf> {
     out
 }
 
+/// Whether `rel` is an output file's lock file (`.NAME.relocbench-lock`).
+fn is_file_lock(rel: &Path) -> bool {
+    rel.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('.') && n.ends_with(FILE_LOCK_SUFFIX))
+}
+
 /// Removes the empty folders under `dir` (deepest first), not `dir` itself.
 fn remove_empty_dirs(dir: &Path) {
     let Ok(rd) = std::fs::read_dir(dir) else { return };
@@ -126,51 +180,66 @@ fn safe_rel(entry: &str) -> Option<PathBuf> {
     ok.then_some(p)
 }
 
-/// Takes the OS lock on `path` (created if needed), or says which run holds it.
-fn lock(path: &Path, output: &Path) -> CliResult<File> {
+/// Takes the OS lock on `path` (created if needed) for the output `output` (named `flag` in
+/// messages), or says which run holds it. A lock file that cannot be made is named itself.
+fn lock(path: &Path, output: &Path, flag: &str) -> CliResult<File> {
+    let lock_failure = |e: std::io::Error| {
+        Failure::Runtime(format!(
+            "cannot write the lock file {} of {}: {e} (remove what is at that path)",
+            path.display(),
+            output.display()
+        ))
+    };
     let f = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .write(true)
         .open(path)
-        .map_err(|e| runtime(output, e))?;
+        .map_err(lock_failure)?;
     match f.try_lock() {
         Ok(()) => Ok(f),
         Err(std::fs::TryLockError::WouldBlock) => Err(Failure::Runtime(format!(
             "{} is being written by another relocbench run (it holds the lock {}); wait for it to end or \
-             choose another --out",
+             choose another {flag}",
             output.display(),
             path.display()
         ))),
-        Err(std::fs::TryLockError::Error(e)) => Err(runtime(output, e)),
+        Err(std::fs::TryLockError::Error(e)) => Err(lock_failure(e)),
     }
 }
 
 impl Claims {
-    /// The claims of a run whose input files are `inputs` and whose dataset root is `data`.
-    pub(crate) fn new(inputs: &[&Path], data: Option<&Path>) -> Claims {
+    /// The claims of a run of `command` whose input files are `inputs` and whose dataset root is
+    /// `data`.
+    pub(crate) fn new(command: &'static str, inputs: &[&Path], data: Option<&Path>) -> Claims {
         Claims {
+            command,
+            flag: "--out",
             inputs: inputs.iter().map(|p| canonical(p)).collect(),
             data: data.map(canonical),
             held: Vec::new(),
         }
     }
 
-    /// Refuses `out` (canonical) when it is an input, lies inside the data, or (`folder`) holds
-    /// the data or an input.
-    fn not_an_input(&self, shown: &Path, out: &Path, folder: bool) -> CliResult {
+    /// Names the output `flag` in messages (`OUTPUT` for a positional argument) instead of `--out`.
+    pub(crate) fn output_named(mut self, flag: &'static str) -> Claims {
+        self.flag = flag;
+        self
+    }
+
+    /// Refuses `out` (canonical; `shown` as the user wrote it, in the words `what`) when it is an
+    /// input, lies inside the data, or (`folder`) holds the data or an input.
+    fn not_an_input(&self, what: &str, out: &Path, folder: bool) -> CliResult {
         if let Some(i) = self.inputs.iter().find(|i| *i == out || (folder && i.starts_with(out))) {
             return Err(Failure::Input(format!(
-                "--out {} would overwrite the input {}: choose an output outside the inputs",
-                shown.display(),
+                "{what} would overwrite the input {}: choose an output outside the inputs",
                 i.display()
             )));
         }
         if let Some(d) = &self.data {
             if out.starts_with(d) || (folder && d.starts_with(out)) {
                 return Err(Failure::Input(format!(
-                    "--out {} overlaps the dataset {}: outputs go outside --data",
-                    shown.display(),
+                    "{what} overlaps the dataset {}: outputs go outside --data",
                     d.display()
                 )));
             }
@@ -178,27 +247,80 @@ impl Claims {
         Ok(())
     }
 
-    /// Claims the output file `out`: not an input, its folder writable, no other run on it.
+    /// Refuses `out` (canonical) when a folder above it is another run's output folder (it holds
+    /// a manifest), unless this process holds that folder: the nearest such folder decides.
+    fn not_inside_another_run(&self, what: &str, out: &Path) -> CliResult {
+        let held = held_folders().clone();
+        for dir in out.ancestors().skip(1) {
+            if held.iter().any(|h| h == dir) {
+                return Ok(());
+            }
+            let manifest = dir.join(MANIFEST);
+            if !manifest.is_file() {
+                continue;
+            }
+            let text = std::fs::read_to_string(&manifest).unwrap_or_default();
+            let by = command_words(manifest_command(&text));
+            let running = locked_by_another(&dir.join(FOLDER_LOCK));
+            return Err(Failure::Runtime(format!(
+                "{what} lies inside {}, the output folder of {by}{} (its manifest {} lists the files it \
+                 owns): a file there belongs to that run; choose a {} outside it",
+                dir.display(),
+                if running { ", which is running now" } else { "" },
+                manifest.display(),
+                self.flag
+            )));
+        }
+        Ok(())
+    }
+
+    /// Claims the output file `out`: not an input, not inside another run's folder, its folder
+    /// writable, no other run on it.
     pub(crate) fn file(&mut self, out: &Path) -> CliResult {
+        let what = format!("{} {}", self.flag, out.display());
+        self.file_as(out, &what)
+    }
+
+    /// [`Claims::file`] for a file the run writes beside its output (`what` names it in
+    /// messages: what it is and for which output).
+    pub(crate) fn file_as(&mut self, out: &Path, what: &str) -> CliResult {
         let c = canonical(out);
-        self.not_an_input(out, &c, false)?;
+        self.not_an_input(what, &c, false)?;
+        self.not_inside_another_run(what, &c)?;
         super::common::check_out_file(out)?;
         let name = out.file_name().ok_or_else(|| runtime(out, "no file name"))?;
         if name.len() + 24 > MAX_NAME {
             return Err(runtime(out, format!("the file name is longer than {} bytes", MAX_NAME - 24)));
         }
-        let lock_path = out.with_file_name(format!(".{}.relocbench-lock", name.to_string_lossy()));
-        let f = lock(&lock_path, out)?;
+        let lock_path = out.with_file_name(format!(".{}{FILE_LOCK_SUFFIX}", name.to_string_lossy()));
+        let f = lock(&lock_path, out, self.flag)?;
         self.held.push(Held::File { _lock: f, lock_path });
         Ok(())
     }
 
-    /// Claims the output folder `out`, whose top level will hold `names`: not an input, no other
-    /// run on it, emptied of the last run's files (or of everything, with `force`), and each of
-    /// `names` a possible file name that no kept file takes.
+    /// Claims the output folder `out`, whose top level will hold `names`: not an input, not
+    /// inside another run's folder, no other run on it or on a file in it, written last by this
+    /// command (or empty), emptied of the last run's files (or of everything, with `force`), and
+    /// each of `names` a possible file name that no kept file takes.
     pub(crate) fn folder(&mut self, out: &Path, force: bool, names: &[String]) -> CliResult {
+        self.folder_then(out, force, names, |_| Ok(Vec::new()))
+    }
+
+    /// [`Claims::folder`] with more top-level names that `more` gives from the kept files (a
+    /// costly list is only made when a file is kept), checked the same way before the manifest
+    /// says the run started.
+    pub(crate) fn folder_then(
+        &mut self,
+        out: &Path,
+        force: bool,
+        names: &[String],
+        more: impl FnOnce(&BTreeSet<PathBuf>) -> CliResult<Vec<String>>,
+    ) -> CliResult {
+        let flag = self.flag;
         let c = canonical(out);
-        self.not_an_input(out, &c, true)?;
+        let what = format!("{flag} {}", out.display());
+        self.not_an_input(&what, &c, true)?;
+        self.not_inside_another_run(&what, &c)?;
         super::common::check_out_dir(out)?;
         for n in names {
             if n.len() > MAX_NAME - 16 {
@@ -215,19 +337,46 @@ impl Claims {
         let manifest = out.join(MANIFEST);
         let foreign = |present: &BTreeSet<PathBuf>| {
             Failure::Runtime(format!(
-                "--out {} is not empty and no relocbench run wrote it ({} file(s), e.g. {}): choose an empty \
-                 folder, or pass --force to empty it",
+                "{flag} {} is not empty and no relocbench run wrote it ({} file(s), e.g. {}): choose an \
+                 empty folder, or pass --force to empty it",
                 out.display(),
                 present.len(),
                 present.iter().next().map(|p| p.display().to_string()).unwrap_or_default()
             ))
         };
-        // Refused before the lock file is made: nothing is written into a folder that is not ours.
         let present = files_under(out);
-        if !force && !manifest.is_file() && !present.is_empty() {
-            return Err(foreign(&present));
+        // A file of the folder that another run is writing (a single-file output inside it).
+        if let Some(l) = present.iter().find(|p| is_file_lock(p) && locked_by_another(&out.join(p))) {
+            return Err(Failure::Runtime(format!(
+                "{flag} {}: a file in it is being written by another relocbench run (it holds the lock \
+                 {}); wait for it to end or choose another {flag}",
+                out.display(),
+                out.join(l).display()
+            )));
         }
-        let f = lock(&out.join(FOLDER_LOCK), out)?;
+        // Refused before the lock file is made: nothing is written into a folder that is not ours.
+        let text = if manifest.is_file() {
+            Some(std::fs::read_to_string(&manifest).map_err(|e| runtime(&manifest, e))?)
+        } else {
+            None
+        };
+        if !force {
+            match &text {
+                None if !present.is_empty() => return Err(foreign(&present)),
+                Some(t) if manifest_command(t) != Some(self.command) => {
+                    return Err(Failure::Runtime(format!(
+                        "{flag} {} was written by {} (its manifest {}), and this `relocbench {}` run would \
+                         delete that run's files: choose another folder, or pass --force to empty it",
+                        out.display(),
+                        command_words(manifest_command(t)),
+                        manifest.display(),
+                        self.command
+                    )))
+                }
+                _ => {}
+            }
+        }
+        let f = lock(&out.join(FOLDER_LOCK), out, flag)?;
         let present = files_under(out);
         if force {
             for rel in &present {
@@ -235,6 +384,14 @@ impl Claims {
             }
         } else if manifest.is_file() {
             let text = std::fs::read_to_string(&manifest).map_err(|e| runtime(&manifest, e))?;
+            if manifest_command(&text) != Some(self.command) {
+                // Another command wrote it between the check above and the lock.
+                return Err(Failure::Runtime(format!(
+                    "{flag} {} was written by {}: choose another folder, or pass --force to empty it",
+                    out.display(),
+                    command_words(manifest_command(&text))
+                )));
+            }
             let complete = text.lines().any(|l| l == "state: complete");
             let listed = |prefix: &str| -> BTreeSet<PathBuf> {
                 text.lines().filter_map(|l| l.strip_prefix(prefix)).filter_map(safe_rel).collect()
@@ -255,24 +412,27 @@ impl Claims {
         }
         remove_empty_dirs(out);
         let kept = files_under(out);
-        for n in names {
+        let mut names = names.to_vec();
+        names.extend(more(&kept)?);
+        for n in &names {
             if let Some(k) =
                 kept.iter().find(|k| k.components().next().is_some_and(|c| c.as_os_str() == n.as_str()))
             {
                 return Err(Failure::Runtime(format!(
-                    "--out {}: the run writes {n}, and {} (not written by relocbench) is in the way",
+                    "{flag} {}: the run writes {n}, and {} (not written by relocbench) is in the way",
                     out.display(),
                     out.join(k).display()
                 )));
             }
         }
         // Until the run finishes, the manifest says which files were there before it.
-        let mut text = format!("{MANIFEST_HEAD}\nstate: running\n");
+        let mut text = format!("{MANIFEST_HEAD}\n{COMMAND}{}\nstate: running\n", self.command);
         for k in &kept {
             text.push_str(&format!("keep {}\n", k.display()));
         }
         relocbench_write(&manifest, &text)?;
-        self.held.push(Held::Folder { _lock: f, dir: out.to_path_buf(), kept });
+        held_folders().push(c.clone());
+        self.held.push(Held::Folder { _lock: f, dir: out.to_path_buf(), canonical: c, kept });
         Ok(())
     }
 
@@ -284,7 +444,7 @@ impl Claims {
             match h {
                 Held::File { .. } => {}
                 Held::Folder { dir, kept, .. } => {
-                    let mut text = format!("{MANIFEST_HEAD}\nstate: complete\n");
+                    let mut text = format!("{MANIFEST_HEAD}\n{COMMAND}{}\nstate: complete\n", self.command);
                     for f in files_under(dir).difference(kept) {
                         text.push_str(&format!("file {}\n", f.display()));
                     }
@@ -298,11 +458,20 @@ impl Claims {
 
 impl Drop for Claims {
     /// Removes the lock files of output files (finished or failed: an output file's folder keeps
-    /// no trace of the lock); a folder's lock file stays, beside its manifest.
+    /// no trace of the lock); a folder's lock file stays, beside its manifest, and the folder is
+    /// no longer this process's.
     fn drop(&mut self) {
         for h in &self.held {
-            if let Held::File { lock_path, .. } = h {
-                let _ = std::fs::remove_file(lock_path);
+            match h {
+                Held::File { lock_path, .. } => {
+                    let _ = std::fs::remove_file(lock_path);
+                }
+                Held::Folder { canonical, .. } => {
+                    let mut held = held_folders();
+                    if let Some(i) = held.iter().position(|p| p == canonical) {
+                        held.remove(i);
+                    }
+                }
             }
         }
     }
@@ -340,7 +509,7 @@ mod tests {
     fn a_rerun_removes_its_own_files_and_keeps_others() {
         let d = scratch("rerun");
         let out = d.join("out");
-        let mut c = Claims::new(&[], None);
+        let mut c = Claims::new("synth", &[], None);
         c.folder(&out, false, &[]).unwrap();
         std::fs::create_dir_all(out.join("m")).unwrap();
         std::fs::write(out.join("m/a.txt"), "1").unwrap();
@@ -348,13 +517,13 @@ mod tests {
         c.finish().unwrap();
         // A file the user adds afterwards is not the run's.
         std::fs::write(out.join("mine.txt"), "keep").unwrap();
-        let mut c = Claims::new(&[], None);
+        let mut c = Claims::new("synth", &[], None);
         c.folder(&out, false, &[]).unwrap();
         assert!(!out.join("m").exists() && !out.join("b.txt").exists());
         assert!(out.join("mine.txt").is_file());
         // ... but it may not take a name the run writes.
         drop(c);
-        let e = Claims::new(&[], None).folder(&out, false, &["mine.txt".into()]).err().unwrap();
+        let e = Claims::new("synth", &[], None).folder(&out, false, &["mine.txt".into()]).err().unwrap();
         assert!(e.message().contains("in the way"), "{}", e.message());
         std::fs::remove_dir_all(&d).unwrap();
     }
@@ -366,14 +535,14 @@ mod tests {
         std::fs::create_dir_all(&out).unwrap();
         std::fs::write(out.join("old.txt"), "1").unwrap();
         // A non-empty folder no run wrote: refused, then emptied with force.
-        let e = Claims::new(&[], None).folder(&out, false, &[]).err().unwrap();
+        let e = Claims::new("synth", &[], None).folder(&out, false, &[]).err().unwrap();
         assert!(e.message().contains("--force"), "{}", e.message());
-        let mut c = Claims::new(&[], None);
+        let mut c = Claims::new("synth", &[], None);
         c.folder(&out, true, &[]).unwrap();
         assert!(!out.join("old.txt").exists());
         std::fs::write(out.join("partial.txt"), "1").unwrap();
         drop(c); // no finish: the run "died"
-        let mut c = Claims::new(&[], None);
+        let mut c = Claims::new("synth", &[], None);
         c.folder(&out, false, &[]).unwrap();
         assert!(!out.join("partial.txt").exists());
         c.finish().unwrap();
@@ -387,7 +556,7 @@ mod tests {
         std::fs::create_dir_all(data.join("seq")).unwrap();
         let input = d.join("p.txt");
         std::fs::write(&input, "x").unwrap();
-        let c = Claims::new(&[&input], Some(&data));
+        let c = Claims::new("synth", &[&input], Some(&data));
         let mut c = c;
         for bad in [input.clone(), data.join("GT.txt")] {
             assert_eq!(c.file(&bad).err().unwrap().code(), 2, "{}", bad.display());
@@ -397,13 +566,41 @@ mod tests {
         }
         // Control: an output beside them is claimed; a second claim of it is refused.
         c.file(&d.join("o.txt")).unwrap();
-        let e = Claims::new(&[], None).file(&d.join("o.txt")).err().unwrap();
+        let e = Claims::new("synth", &[], None).file(&d.join("o.txt")).err().unwrap();
         assert!(e.code() == 1 && e.message().contains("another relocbench run"), "{}", e.message());
         // Another file of the same folder is not locked by it.
-        Claims::new(&[], None).file(&d.join("o2.txt")).unwrap();
+        Claims::new("synth", &[], None).file(&d.join("o2.txt")).unwrap();
         c.finish().unwrap();
         assert!(!d.join(".o.txt.relocbench-lock").exists());
-        Claims::new(&[], None).file(&d.join("o.txt")).unwrap();
+        Claims::new("synth", &[], None).file(&d.join("o.txt")).unwrap();
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn outputs_nest_only_in_this_processs_folders_and_commands_do_not_mix() {
+        let d = scratch("nest");
+        let out = d.join("out");
+        let mut outer = Claims::new("demo", &[], None);
+        outer.folder(&out, false, &[]).unwrap();
+        // The demo's own steps: a file and a folder inside its folder.
+        let mut inner = Claims::new("stats", &[], None);
+        inner.file(&out.join("stats.txt")).unwrap();
+        Claims::new("eval", &[], None).folder(&out.join("eval"), false, &[]).unwrap();
+        drop(inner);
+        outer.finish().unwrap();
+        // Another run's: refused, naming the owner.
+        let e = Claims::new("stats", &[], None).file(&out.join("stats.txt")).err().unwrap();
+        assert!(e.code() == 1 && e.message().contains("`relocbench demo`"), "{}", e.message());
+        let e = Claims::new("eval", &[], None).folder(&out.join("mine"), false, &[]).err().unwrap();
+        assert!(e.message().contains("output folder of"), "{}", e.message());
+        // Another command on the folder itself: refused; the same command: accepted.
+        let e = Claims::new("eval", &[], None).folder(&out, false, &[]).err().unwrap();
+        assert!(
+            e.message().contains("`relocbench demo`") && e.message().contains("--force"),
+            "{}",
+            e.message()
+        );
+        Claims::new("demo", &[], None).folder(&out, false, &[]).unwrap();
         std::fs::remove_dir_all(&d).unwrap();
     }
 }

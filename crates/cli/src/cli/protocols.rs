@@ -224,7 +224,7 @@ fn finish(ui: &Ui, out: &Path, stem: &str, scores: &[MethodScores], args: &Proto
     }
     let (md, written) = writing(write_tables(out, stem, scores, &args.options, args.latex))?;
     if !args.quiet {
-        print!("{md}");
+        print!("{}", super::text::shown(&md));
     }
     for f in &written.files {
         ui.note(format!("wrote {}", f.display()));
@@ -244,7 +244,7 @@ pub(crate) fn run_pose_only(
     inputs.extend(args.gt.iter().map(PathBuf::as_path));
     inputs.extend(args.manifest.as_deref());
     inputs.extend(args.intrinsics.as_deref());
-    let mut claims = Claims::new(&inputs, None);
+    let mut claims = Claims::new("eval", &inputs, None);
     claims.folder(out, args.force, &table_names(args))?;
     if args.wants_rio10() {
         return Err(Failure::Input(
@@ -471,7 +471,7 @@ pub(crate) fn run_layout(
 ) -> CliResult {
     let mut inputs: Vec<&Path> = predictions.iter().map(PathBuf::as_path).collect();
     inputs.extend(args.intrinsics.as_deref());
-    let mut claims = Claims::new(&inputs, Some(root));
+    let mut claims = Claims::new("eval", &inputs, Some(root));
     claims.folder(out, args.force, &table_names(args))?;
     if args.wants_rio10() {
         return Err(Failure::Input(format!(
@@ -673,7 +673,12 @@ pub(crate) fn check_conventions(files: &[PoseFile], eval: &Evaluation) {
     }
 }
 
-/// `relocbench convert --from F --to G IN OUT`. `OUT` is checked first.
+/// The file beside a kapture trajectory file that names its images.
+const KAPTURE_RECORDS: &str = "records_camera.txt";
+
+/// `relocbench convert --from F --to G INPUT OUTPUT`. `OUTPUT` (and, for kapture, the
+/// `records_camera.txt` written beside it) is claimed first: neither may be an input (a kapture
+/// input's own `records_camera.txt` included).
 pub(crate) fn convert(
     ui: &Ui,
     from: Option<PoseFormat>,
@@ -681,10 +686,35 @@ pub(crate) fn convert(
     input: &Path,
     output: &Path,
 ) -> CliResult {
-    let mut claims = Claims::new(&[input], None);
+    // A kapture input's image names come from `records_camera.txt` beside it: an input too.
+    let reads_records = match from {
+        Some(f) => f == PoseFormat::Kapture,
+        None => {
+            input.is_file() && resolve_format(input, None, None, "--from").ok() == Some(PoseFormat::Kapture)
+        }
+    };
+    let input_records = input.with_file_name(KAPTURE_RECORDS);
+    let mut inputs = vec![input];
+    if reads_records && input_records.is_file() {
+        inputs.push(&input_records);
+    }
+    let mut claims = Claims::new("convert", &inputs, None).output_named("OUTPUT");
+    if to == PoseFormat::Kapture && output.file_name().is_some_and(|n| n == KAPTURE_RECORDS) {
+        return Err(Failure::Input(format!(
+            "OUTPUT {}: kapture writes the image names to {KAPTURE_RECORDS} beside OUTPUT, so OUTPUT \
+             cannot be named {KAPTURE_RECORDS} (it would be both files): name it e.g. trajectories.txt",
+            output.display()
+        )));
+    }
     claims.file(output)?;
     if to == PoseFormat::Kapture {
-        claims.file(&output.with_file_name("records_camera.txt"))?;
+        let records = output.with_file_name(KAPTURE_RECORDS);
+        let what = format!(
+            "{} (the kapture image names written beside OUTPUT {})",
+            records.display(),
+            output.display()
+        );
+        claims.file_as(&records, &what)?;
     }
     let file = read_pose_file(input, from, None, "--from", ParseOptions::default())?;
     lib(write_pose_file(output, to, &file.entries))?;

@@ -38,7 +38,7 @@ pub(crate) fn relocalize(
 /// `--out` is claimed first (exit 1 or 2 before any work).
 pub(crate) fn run(ui: &Ui, data: &Path, split: &str, out: &Path, force: bool) -> CliResult {
     let split = super::common::split_named("--split", split)?;
-    let mut claims = Claims::new(&[], Some(data));
+    let mut claims = Claims::new("relocalize", &[], Some(data));
     claims.folder(out, force, &relocbench_ferns::METHODS.map(|m| format!("{m}.txt")))?;
     let data = super::open_dataset(data)?;
     let gpu = lib(Gpu::new(&super::common::gpu_options()))?;

@@ -36,7 +36,7 @@ pub(crate) fn run(
     force: bool,
 ) -> CliResult {
     let wanted = parse_frames(frames)?;
-    let mut claims = Claims::new(&[], Some(data));
+    let mut claims = Claims::new("render", &[], Some(data));
     claims.folder(out, force, &[])?;
     let data = super::open_dataset(data)?;
     let mut needed = vec![seq.to_string()];

@@ -15,7 +15,7 @@ pub(crate) fn run(ui: &Ui, data: &Path, predictions: &Path, window: usize, out: 
     if window == 0 {
         return Err(Failure::Input("--window must be at least 1".into()));
     }
-    let mut claims = Claims::new(&[predictions], Some(data));
+    let mut claims = Claims::new("sequence", &[predictions], Some(data));
     claims.file(out)?;
     let data = super::open_dataset(data)?;
     let preds = lib(Predictions::read(predictions, ParseOptions::default()))?;

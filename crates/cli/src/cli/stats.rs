@@ -10,11 +10,18 @@ use relocbench::Gpu;
 use super::common::{gpu_options, lib, CliResult, Ui};
 use super::outputs::Claims;
 
-/// `--out` is checked first (exit 1 before any frame is read).
+/// `--out` (and with `approx`, its sidecar note) is claimed first (exit 1 before any frame is
+/// read).
 pub(crate) fn run(ui: &Ui, data: &Path, split: &[String], out: &Path, approx: bool) -> CliResult {
     let selection = super::selection(split)?;
-    let mut claims = Claims::new(&[], Some(data));
+    let mut claims = Claims::new("stats", &[], Some(data));
     claims.file(out)?;
+    if approx {
+        let note = relocbench::stats::approx_note_path(out);
+        let what =
+            format!("{} (the --approx-novelty note written beside --out {})", note.display(), out.display());
+        claims.file_as(&note, &what)?;
+    }
     let data = super::open_dataset(data)?;
     // The statistics compare each sequence with its scene's reference scan.
     super::report_problems(ui, &data, &selection, true);

@@ -44,6 +44,22 @@ pub(crate) fn generate(
     Ok((summary, gpu))
 }
 
+/// The root files `synth` writes at the top of its folder.
+const ROOT_FILES: [&str; 5] =
+    ["metadata.json", "intrinsics.txt", "3RScan.json", "README.synth.txt", "GT_RIO10.txt"];
+
+/// The scene folders `synth` writes at the top of its folder (`seqXX` of each sequence `seqXX_YY`).
+fn scene_folders(config: &SynthConfig) -> CliResult<Vec<String>> {
+    let mut names: Vec<String> = Vec::new();
+    for sequence in lib(synth::sequence_names(config))? {
+        let scene = sequence.split('_').next().unwrap_or(&sequence).to_string();
+        if !names.contains(&scene) {
+            names.push(scene);
+        }
+    }
+    Ok(names)
+}
+
 /// `relocbench synth`; `splits`: `train`, `val`, `test` names (empty = all).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run(
@@ -64,8 +80,15 @@ pub(crate) fn run(
             other => Err(Failure::Input(format!("--layout: unknown layout {other:?} (7scenes, mapfree)"))),
         })
         .collect::<CliResult<Vec<_>>>()?;
-    let mut claims = Claims::new(&[], None);
-    claims.folder(out, force, &[])?;
+    // Each layout once, in the order given.
+    let layouts: Vec<_> = layouts
+        .iter()
+        .enumerate()
+        .filter(|(i, l)| !layouts[..*i].contains(l))
+        .map(|(_, l)| {
+            (*l, if *l == relocbench::synth::ExportLayout::SevenScenes { "7scenes" } else { "mapfree" })
+        })
+        .collect();
     let splits = if splits.is_empty() {
         None
     } else {
@@ -77,11 +100,22 @@ pub(crate) fn run(
         )
     };
     let config = SynthConfig { seed, size, frames_per_sequence: frames, splits, ..Default::default() };
+    if config.frames_per_sequence.is_some_and(|f| f < 2) {
+        return Err(Failure::Input("--frames must be at least 2".into()));
+    }
+    let mut claims = Claims::new("synth", &[], None);
+    // Every top-level name is checked before the work: a kept file in the way of one is refused.
+    let mut names: Vec<String> = ROOT_FILES.map(String::from).into();
+    names.extend(layouts.iter().map(|l| l.1.to_string()));
+    claims.folder_then(out, force, &names, |kept| {
+        if kept.is_empty() {
+            Ok(Vec::new())
+        } else {
+            scene_folders(&config)
+        }
+    })?;
     generate(ui, out, &config)?;
-    for (layout, name) in layouts
-        .iter()
-        .map(|l| (*l, if *l == relocbench::synth::ExportLayout::SevenScenes { "7scenes" } else { "mapfree" }))
-    {
+    for (layout, name) in layouts {
         let data = lib(relocbench::dataset::Dataset::open(out))?;
         let dir = out.join(name);
         let scenes = lib(relocbench::synth::export_layout(&data, layout, &dir))?;

@@ -5,6 +5,7 @@ mod cli_pipeline;
 mod golden_outputs;
 mod hostile;
 mod merge;
+mod owned_outputs;
 mod protocols;
 mod report_browser;
 mod soak;
