@@ -215,14 +215,16 @@ fn evaluated_rows(
     let (kept, other): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| ids.contains(r.frame.as_str()));
     let problems = &mut report.dataset_problems;
     for r in &other {
-        problems.stats_rows_left_out.push(|| format!("{}: {}", path.display(), r.frame));
+        problems
+            .stats_rows_left_out
+            .push(|| format!("{}: {}", path.display(), relocbench::escaped(&r.frame)));
     }
     let with_row: std::collections::HashSet<&str> = kept.iter().map(|r| r.frame.as_str()).collect();
     for f in eval.frames().iter().filter(|f| !with_row.contains(f.id.as_str())) {
         problems.frames_without_stats.push(|| format!("{}: {}", path.display(), f.id));
     }
     if !other.is_empty() {
-        let first: Vec<&str> = other.iter().take(3).map(|r| r.frame.as_str()).collect();
+        let first: Vec<String> = other.iter().take(3).map(|r| relocbench::escaped(&r.frame)).collect();
         ui.warn(format!(
             "{}: {} row(s) for frames that are not evaluated ground-truth frames left out (first: {})",
             path.display(),

@@ -17,11 +17,12 @@
 //!   without a manifest, or whose manifest names another command (or none), is refused (exit 1)
 //!   unless `--force`, which empties it. So a reused `--out` never mixes two runs' files, and one
 //!   command never deletes another's.
-//! * **Nothing inside another run's folder.** An output (file or folder) that lies inside a
-//!   folder with a manifest, that is inside another run's output folder, is refused (exit 1,
-//!   naming that folder and its command): that run's rerun would delete it, or it would overwrite
-//!   that run's files. A folder this process claimed is the exception: a command that runs
-//!   another inside its own folder (the demo) nests its outputs there.
+//! * **Nothing of another run's.** An output (file or folder) inside another run's output folder
+//!   (one with a manifest) is refused (exit 1, naming that folder and its command) when that run
+//!   is running, did not finish, or lists the output's files as its own; a new name inside a
+//!   finished run's folder is allowed, and that run's rerun keeps it. A folder this process
+//!   claimed is this run's own: a command that runs another inside its own folder (the demo)
+//!   nests its outputs there.
 //!   Likewise a folder holding a file that another run is writing (its live
 //!   `.NAME.relocbench-lock`) is refused, `--force` or not.
 //! * **Names first.** [`Claims::folder`] takes the names the run will write at the folder's top
@@ -247,8 +248,11 @@ impl Claims {
         Ok(())
     }
 
-    /// Refuses `out` (canonical) when a folder above it is another run's output folder (it holds
-    /// a manifest), unless this process holds that folder: the nearest such folder decides.
+    /// Refuses `out` (canonical) when it would take or mix with another run's files: the nearest
+    /// folder above it that holds a manifest (another run's output folder) is running now, did not
+    /// finish (its rerun removes every file that was not there before it), or lists `out` (or,
+    /// for a folder, a file inside `out`) as its own. A new name inside a finished run's folder is
+    /// allowed: that run's rerun keeps it. A folder this process holds is this run's own.
     fn not_inside_another_run(&self, what: &str, out: &Path) -> CliResult {
         let held = held_folders().clone();
         for dir in out.ancestors().skip(1) {
@@ -260,13 +264,28 @@ impl Claims {
                 continue;
             }
             let text = std::fs::read_to_string(&manifest).unwrap_or_default();
-            let by = command_words(manifest_command(&text));
             let running = locked_by_another(&dir.join(FOLDER_LOCK));
+            let complete = text.lines().any(|l| l == "state: complete");
+            let rel = out.strip_prefix(dir).unwrap_or(out);
+            let owned = text
+                .lines()
+                .filter_map(|l| l.strip_prefix("file "))
+                .filter_map(safe_rel)
+                .find(|f| f.starts_with(rel));
+            let why = if running {
+                "which is running now".to_string()
+            } else if !complete {
+                "which did not finish (its rerun removes every file it did not find there)".to_string()
+            } else if let Some(f) = owned {
+                format!("whose file {} this run would overwrite", dir.join(f).display())
+            } else {
+                return Ok(());
+            };
             return Err(Failure::Runtime(format!(
-                "{what} lies inside {}, the output folder of {by}{} (its manifest {} lists the files it \
-                 owns): a file there belongs to that run; choose a {} outside it",
+                "{what} lies inside {}, the output folder of {}, {why} (its manifest {} lists the files \
+                 it owns); choose a {} outside it",
                 dir.display(),
-                if running { ", which is running now" } else { "" },
+                command_words(manifest_command(&text)),
                 manifest.display(),
                 self.flag
             )));

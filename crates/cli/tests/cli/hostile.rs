@@ -1593,6 +1593,21 @@ fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
     r.assert_code(0, "eval --stats with a larger dataset's stats");
     r.assert_stderr(&["not evaluated ground-truth frames left out"], "warned");
     assert_eq!(filters_frames(&out2), evaluated);
+    // A row of a 1 MB frame id: quoted cut, with its length, in stderr, problems.txt, summary.json.
+    let huge = last.replacen(
+        last.split('\t').next().unwrap(),
+        &format!("seq01_02/frame-{}", "9".repeat(1 << 20)),
+        1,
+    );
+    let st = c.file("stats-huge.txt", format!("{text}{huge}\n"));
+    let out3 = c.out("out3");
+    let r = c.eval(&[&p], &out3, &["--stats", s(&st)]);
+    r.assert_code(0, "eval --stats with a huge frame id");
+    assert!(r.stderr.len() < 8192 && r.stderr.contains("bytes in all"), "{} bytes of stderr", r.stderr.len());
+    for name in ["problems.txt", "summary.json"] {
+        let text = std::fs::read_to_string(out3.join(name)).unwrap();
+        assert!(text.len() < 65536 && text.contains("bytes in all"), "{name}: {} bytes", text.len());
+    }
 }
 
 /// `stats --split A A` writes each row once (a repeated name counts once), the bytes of
@@ -1650,6 +1665,26 @@ fn merge_stats_with_a_selection_checks_completeness() {
     let r = merge(&with_bad);
     r.assert_code(2, "merge with a row of an unknown frame");
     r.assert_stderr(&[s(&bad), "frame-000999", "not a ground-truth frame"], "names the file and frame");
+    // A part cut at a line boundary: the frames it lost have valid depth, so it is refused.
+    let lines: Vec<&str> = text.lines().collect();
+    let cut = c.file("cut-part.txt", format!("{}\n", lines[..lines.len() - 1].join("\n")));
+    let mut with_cut: Vec<&Path> = vec![&cut];
+    with_cut.extend(&all[1..]);
+    let r = merge(&with_cut);
+    r.assert_code(2, "merge of a part cut at a line boundary");
+    r.assert_stderr(&["has no row", "valid pixels", "cut or edited"], "says the file is cut");
+    // A 1 MB frame id in a row: quoted cut, with its length.
+    let huge = last.replacen(
+        last.split('\t').next().unwrap(),
+        &format!("{}/frame-{}", vals[0], "1".repeat(1 << 20)),
+        1,
+    );
+    let bad = c.file("huge-part.txt", format!("{text}{huge}\n"));
+    let mut with_bad: Vec<&Path> = vec![&bad];
+    with_bad.extend(&all[1..]);
+    let r = merge(&with_bad);
+    assert_ne!(r.code, Some(0), "merge with a huge frame id");
+    assert!(r.stderr.len() < 4096 && r.stderr.contains("bytes in all"), "{} bytes of stderr", r.stderr.len());
 }
 
 /// `merge --kind errors` parses what it merges: free text with a space, a prediction file, and a

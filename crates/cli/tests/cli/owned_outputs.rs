@@ -119,12 +119,13 @@ fn eval(preds: &[&Path], out: &Path, extra: &[&str]) -> Run {
     relocbench(&args)
 }
 
-/// A file output inside a folder an `eval` run owns is refused before the work (exit 1, naming
-/// the folder and the command), after that run and while one runs (its manifest says `running`
-/// and it holds the folder's lock); the run's file keeps its bytes (a binary without this check let
-/// `stats` overwrite `summary.md`, which the manifest still listed as eval's). Controls: the same
-/// `stats` beside the folder succeeds, and two concurrent `stats` writing different files of
-/// one plain folder both succeed (docs/scale.md).
+/// An output that would take another run's files is refused before the work (exit 1, naming the
+/// folder and the command): `stats` onto a file a finished `eval` listed (a binary without this
+/// check let `stats` overwrite `summary.md`, which the manifest still listed as eval's), any
+/// output inside a folder whose run is running now (its lock held) or did not finish. Controls: a
+/// new file inside the finished eval's folder is written and kept by eval's rerun, the same
+/// `stats` beside the folder succeeds, and two concurrent `stats` writing different files of one
+/// plain folder both succeed (docs/scale.md).
 #[test]
 fn a_file_inside_another_runs_folder_is_refused() {
     let d = case("inside");
@@ -132,13 +133,41 @@ fn a_file_inside_another_runs_folder_is_refused() {
     let e = d.join("z/e");
     eval(&[&p], &e, &[]).assert_code(0, "eval");
     let summary = std::fs::read(e.join("summary.md")).unwrap();
-    for out in [e.join("summary.md"), e.join("sub/x.txt")] {
-        let r = stats(&out, &[]);
-        r.assert_code(1, "stats into eval's folder");
-        r.assert_stderr(&[s(&e), "`relocbench eval`", ".relocbench-manifest"], "names the owner");
-    }
+    let r = stats(&e.join("summary.md"), &[]);
+    r.assert_code(1, "stats onto eval's file");
+    r.assert_stderr(
+        &[s(&e), "`relocbench eval`", ".relocbench-manifest", "would overwrite"],
+        "names the owner",
+    );
     assert_eq!(std::fs::read(e.join("summary.md")).unwrap(), summary, "eval's file changed");
-    assert!(!e.join("sub").exists());
+    // A folder output holding eval's files is refused too.
+    let r = relocbench(&[
+        "render",
+        "--data",
+        s(data()),
+        "--model",
+        "seq01_01",
+        "--seq",
+        "seq01_02",
+        "--out",
+        s(&e),
+    ]);
+    r.assert_code(1, "render onto eval's folder");
+    // Control: a new name in the finished eval's folder is allowed, and eval's rerun keeps it.
+    stats(&e.join("sub/x.txt"), &[]).assert_code(0, "a new file in a finished run's folder");
+    eval(&[&p], &e, &[]).assert_code(0, "eval again");
+    assert!(e.join("sub/x.txt").is_file(), "eval's rerun removed another run's file");
+    // A folder whose last run did not finish: its rerun would remove the new file.
+    let unfinished = d.join("z/unfinished");
+    std::fs::create_dir_all(&unfinished).unwrap();
+    std::fs::write(
+        unfinished.join(".relocbench-manifest"),
+        "# relocbench: the files the last run wrote into this folder\ncommand: eval\nstate: running\n",
+    )
+    .unwrap();
+    let r = stats(&unfinished.join("x.txt"), &[]);
+    r.assert_code(1, "stats into an unfinished eval's folder");
+    r.assert_stderr(&["did not finish"], "says why");
     // A folder whose run is running now: its manifest and its held lock.
     let running = d.join("z/running");
     std::fs::create_dir_all(&running).unwrap();
