@@ -604,14 +604,22 @@ mod tests {
         // The demo's own steps: a file and a folder inside its folder.
         let mut inner = Claims::new("stats", &[], None);
         inner.file(&out.join("stats.txt")).unwrap();
-        Claims::new("eval", &[], None).folder(&out.join("eval"), false, &[]).unwrap();
+        std::fs::write(out.join("stats.txt"), "rows\n").unwrap();
+        let mut eval = Claims::new("eval", &[], None);
+        eval.folder(&out.join("eval"), false, &[]).unwrap();
+        std::fs::write(out.join("eval/summary.md"), "table\n").unwrap();
+        eval.finish().unwrap();
         drop(inner);
         outer.finish().unwrap();
-        // Another run's: refused, naming the owner.
+        // Another run's files: refused, naming the owner.
         let e = Claims::new("stats", &[], None).file(&out.join("stats.txt")).err().unwrap();
         assert!(e.code() == 1 && e.message().contains("`relocbench demo`"), "{}", e.message());
-        let e = Claims::new("eval", &[], None).folder(&out.join("mine"), false, &[]).err().unwrap();
+        let e = Claims::new("stats", &[], None).file(&out.join("eval/summary.md")).err().unwrap();
+        assert!(e.message().contains("`relocbench eval`"), "{}", e.message());
+        let e = Claims::new("render", &[], None).folder(&out.join("eval"), false, &[]).err().unwrap();
         assert!(e.message().contains("output folder of"), "{}", e.message());
+        // A new name inside the finished demo's folder is another run's to write.
+        Claims::new("eval", &[], None).folder(&out.join("mine"), false, &[]).unwrap();
         // Another command on the folder itself: refused; the same command: accepted.
         let e = Claims::new("eval", &[], None).folder(&out, false, &[]).err().unwrap();
         assert!(
