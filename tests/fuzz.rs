@@ -1000,12 +1000,19 @@ fn target_dir() -> PathBuf {
 
 /// Scratch folder for the fuzzed files: on tmpfs (`/dev/shm`) when there is one (a disk-backed
 /// folder makes the run IO-bound), else under `target/`.
+/// The run's id: the parent test process's pid, inherited by its children, so two fuzz runs at
+/// once (a long run beside `cargo test`) never share scratch files.
+fn run_id() -> String {
+    std::env::var("RELOCBENCH_FUZZ_RUN").unwrap_or_else(|_| std::process::id().to_string())
+}
+
 fn scratch_dir() -> PathBuf {
     let shm = Path::new("/dev/shm");
+    let name = format!("relocbench-fuzz-{}-{}", std::env::var("USER").unwrap_or_default(), run_id());
     if shm.is_dir() {
-        shm.join(format!("relocbench-fuzz-{}", std::env::var("USER").unwrap_or_default()))
+        shm.join(name)
     } else {
-        target_dir().join("fuzz-scratch")
+        target_dir().join("fuzz-scratch").join(name)
     }
 }
 
@@ -1182,6 +1189,7 @@ fn fuzz(name: &str) {
         let out = std::process::Command::new(std::env::current_exe().unwrap())
             .args([name, "--exact", "--nocapture", "--test-threads=1"])
             .env("RELOCBENCH_FUZZ_CHILD_SKIP", skip.to_string())
+            .env("RELOCBENCH_FUZZ_RUN", run_id())
             .output()
             .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
@@ -1225,6 +1233,9 @@ fn fuzz(name: &str) {
         }
     }
     let _ = std::fs::remove_dir_all(scratch_dir().join(name));
+    let _ = std::fs::remove_file(&progress);
+    // The run's folder goes with its last target (it is not empty while another target runs).
+    let _ = std::fs::remove_dir(scratch_dir());
     let line = format!(
         "{:<20} inputs {:>9}  ok {:>8}  errors {:>9}  findings {:>3}  peak alloc {:>9.1} KiB  slowest {:>6.3} s  wall {:>7.1} s  seed {seed}",
         t.name,
