@@ -6,7 +6,7 @@
 //! Everything goes through the command line (whose arguments are stable) and nothing through the
 //! library API. The dataset is generated once per test binary run; each test works on its own
 //! hard-linked copy, and replaces a file by unlinking it first, so the shared copy never changes.
-//! `crates/cli/tests/hostile_data/README.md` lists each test, what it asserts, and what the unfixed binary did.
+//! `crates/cli/tests/hostile_data/README.md` lists each test, what it asserts, and what a binary without this check did.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -1443,7 +1443,7 @@ const TERMINAL_ESCAPE: &str = "\u{1b}]0;PWNED\u{7}\u{1b}[2J";
 
 /// A prediction file whose name holds [`TERMINAL_ESCAPE`] (the method name is its stem), with one
 /// unknown frame so that a warning quotes it: stdout (Table 3) and stderr (notes, problem lines)
-/// show the name with `\u{001b}` escapes and hold no ESC or BEL byte. The unfixed binary printed
+/// show the name with `\u{001b}` escapes and hold no ESC or BEL byte. A binary without this check printed
 /// the name raw on both.
 #[test]
 fn control_characters_in_names_are_escaped_on_stdout_and_stderr() {
@@ -1477,7 +1477,7 @@ fn control_characters_in_names_are_escaped_on_stdout_and_stderr() {
 
 /// An unknown frame id of 200,000 characters: stderr, `problems.txt` and `summary.json` quote at
 /// most its first 120 characters and state its length (`… (200015 bytes in all)`); each stays
-/// under 16 KiB. The unfixed binary quoted the whole id in all three.
+/// under 16 KiB. A binary without this check quoted the whole id in all three.
 #[test]
 fn a_huge_unknown_frame_id_is_quoted_cut_with_its_length() {
     let c = Case::new("esc-b");
@@ -1550,7 +1550,7 @@ fn stats_txt_reads_in_the_released_plot_py_parsing() {
 
 /// Perfect predictions and a stats file with one extra row (a frame the dataset does not have):
 /// the row is left out with a warning naming the stats file, and Table 7's "no filter" row counts
-/// the evaluated frames only, with E_f 1 (the unfixed binary counted the extra row: 0.857 on this
+/// the evaluated frames only, with E_f 1 (a binary without this check counted the extra row: 0.857 on this
 /// data). A larger dataset's stats file (rows of the test split too) gives the same.
 #[test]
 fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
@@ -1611,7 +1611,7 @@ fn stats_rows_of_frames_not_evaluated_are_left_out_of_table_7() {
 }
 
 /// `stats --split A A` writes each row once (a repeated name counts once), the bytes of
-/// `stats --split A`; the unfixed binary wrote every row twice, a file `eval` then refused.
+/// `stats --split A`; a binary without this check wrote every row twice, a file `eval` then refused.
 #[test]
 fn stats_with_a_sequence_named_twice_writes_each_row_once() {
     let c = Case::new("st-b");
@@ -1628,8 +1628,8 @@ fn stats_with_a_sequence_named_twice_writes_each_row_once() {
 
 /// `merge --kind stats --data --split val` of one sequence's part is refused (exit 2, naming the
 /// missing sequence), and so is a part holding a row of a frame the dataset does not have (naming
-/// the file and frame). Control: both parts merge (exit 0) into the bytes of one run. The unfixed
-/// binary wrote half the rows and exited 0.
+/// the file and frame). Control: both parts merge (exit 0) into the bytes of one run. A binary without this
+/// check wrote half the rows and exited 0.
 #[test]
 fn merge_stats_with_a_selection_checks_completeness() {
     let c = Case::new("st-c");
@@ -1750,7 +1750,7 @@ fn with_map_kd(c: &Case, texture: &str) -> PathBuf {
 
 /// A texture named by an absolute path outside the dataset, by `../../../` out of it, or through
 /// a symlink that leads out of it is refused (exit 2) naming the MTL, its line and the path; the
-/// unfixed binary read and rendered it. Controls: the dataset as generated renders, and a texture
+/// binary without this check read and rendered it. Controls: the dataset as generated renders, and a texture
 /// of another sequence's folder (inside the dataset root) is read.
 #[test]
 fn a_texture_outside_the_dataset_is_refused() {
@@ -1780,7 +1780,7 @@ fn a_texture_outside_the_dataset_is_refused() {
 }
 
 /// `mtllib /etc/passwd` in the val model's OBJ is refused (exit 2) naming the OBJ, line 2 and the
-/// path, before the file is opened; the unfixed binary opened it.
+/// path, before the file is opened; a binary without this check opened it.
 #[test]
 fn an_mtllib_outside_the_dataset_is_refused() {
     let c = Case::new("conf-b");
@@ -1820,7 +1820,7 @@ fn nonfinite_tokens(dir: &Path) -> Vec<String> {
 
 /// The val ground truth with every quaternion scaled by 1e160 (frame 0's by 1e-160 instead), and
 /// frame 1 moved to (1.7e308, 1.7e308, −1.7e308): every rotation is exact (Δθ 0 on the other
-/// frames, which score E_f 1 apart from frame 1), and no output holds `nan` or `inf`. The unfixed
+/// frames, which score E_f 1 apart from frame 1), and no output holds `nan` or `inf`. A binary without this
 /// binary scored Δθ `nan` (norm overflow), counted 1e-160 as a zero quaternion and wrote Δt `nan`.
 #[test]
 fn extreme_quaternion_scales_and_translations_give_numbers() {
@@ -1864,7 +1864,7 @@ fn extreme_quaternion_scales_and_translations_give_numbers() {
 }
 
 /// A stats file with GeometricChange 1e308 and −1e308 in two rows is refused (exit 2) naming the
-/// file, line and column; the unfixed binary drew `<circle cx="inf">` in change_correlation.svg.
+/// file, line and column; a binary without this check drew `<circle cx="inf">` in change_correlation.svg.
 /// Control: the file as written is accepted (case 12's control).
 #[test]
 fn stats_values_beyond_any_measure_are_refused() {
@@ -1896,7 +1896,7 @@ fn stats_values_beyond_any_measure_are_refused() {
 
 /// An `--out` that is an input of the run or lies inside `--data` is refused (exit 2) and the
 /// input is left byte for byte: eval into the predictions' folder, render into a dataset
-/// sequence, stats onto the ground truth, sequence and merge onto their input. The unfixed binary
+/// sequence, stats onto the ground truth, sequence and merge onto their input. A binary without this check
 /// overwrote each.
 #[test]
 fn an_output_that_is_an_input_is_refused() {
@@ -2037,7 +2037,7 @@ fn the_new_commands_claim_their_outputs() {
 }
 
 /// `synth --out ds --frames 8 --seed 3`, then `synth --out ds --frames 4 --seed 1`: `ds` holds
-/// exactly the files of a fresh `synth --frames 4 --seed 1`, byte for byte (the unfixed binary
+/// exactly the files of a fresh `synth --frames 4 --seed 1`, byte for byte (a binary without this check
 /// left frames 4–7 of the first dataset, which became ground truth). A second eval into one
 /// folder with fewer methods and no `--report` leaves none of the first run's method folders or
 /// `report.html`.
@@ -2146,7 +2146,7 @@ fn one_run_per_output_and_a_killed_run_blocks_nothing() {
 /// Output names are checked before the work: a prediction file `report.html.txt` with `--report`
 /// is renamed (`method-report.html`) and the report is written; a kept file `o/b` in the way of
 /// method `b` is refused before anything is written; a 251-character stem is refused (exit 2)
-/// before anything is written. The unfixed binary failed each after writing the other outputs.
+/// before anything is written. A binary without this check failed each after writing the other outputs.
 #[test]
 fn output_names_are_checked_before_the_work() {
     let c = Case::new("own-e");
@@ -2183,7 +2183,7 @@ fn output_names_are_checked_before_the_work() {
 
 /// With `XDG_RUNTIME_DIR` unset, a GPU command prints no `XDG_RUNTIME_DIR` line, and neither a
 /// finished run nor one killed with SIGKILL right after start leaves a
-/// `relocbench-runtime-<pid>` folder in the temporary folder (the unfixed binary made one per run
+/// `relocbench-runtime-<pid>` folder in the temporary folder (a binary without this check made one per run
 /// and removed it only on a normal exit).
 #[test]
 fn no_runtime_folder_is_left_behind_and_mesa_stays_quiet() {
