@@ -11,12 +11,14 @@
 //!   `.relocbench.lock` inside an output folder. A second run on the same output is refused with
 //!   a message (exit 1); runs writing different files of one folder do not conflict.
 //! * **A run owns its folder.** An output folder keeps a manifest, `.relocbench-manifest`, of the
-//!   command that wrote it and the files it wrote. A rerun of the same command deletes the files
-//!   the manifest lists (every file not there before, when the last run did not finish) before
-//!   writing; other files are kept and may not be names the run writes. A non-empty folder
-//!   without a manifest, or whose manifest names another command (or none), is refused (exit 1)
-//!   unless `--force`, which empties it. So a reused `--out` never mixes two runs' files, and one
-//!   command never deletes another's.
+//!   command that wrote it and the files it wrote. A rerun of the same command replaces the files
+//!   the manifest lists (every file not there before, when the last run did not finish): when it
+//!   finishes, those it did not rewrite are deleted, so a run refused or failing before it writes
+//!   (a bad input, a name in the way) loses nothing. Other files are kept and may not be names the
+//!   run writes. A non-empty folder without a manifest, or whose manifest names another command
+//!   (or none), is refused (exit 1) unless `--force`, which replaces everything in it the same
+//!   way. So a finished run's `--out` holds its files only, and one command never deletes
+//!   another's.
 //! * **Nothing of another run's.** An output (file or folder) inside another run's output folder
 //!   (one with a manifest) is refused (exit 1, naming that folder and its command) when that run
 //!   is running, did not finish, or lists the output's files as its own; a new name inside a
@@ -67,9 +69,16 @@ fn held_folders() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 enum Held {
     /// An output file, with its lock file (removed at the end).
     File { _lock: File, lock_path: PathBuf },
-    /// An output folder (as given, and canonical), with its lock and the files present when it
-    /// was claimed (kept files).
-    Folder { _lock: File, dir: PathBuf, canonical: PathBuf, kept: BTreeSet<PathBuf> },
+    /// An output folder (as given, and canonical), with its lock, the files present when it was
+    /// claimed that are not the last run's (kept files), and the last run's files with their
+    /// stamps (removed at the end unless rewritten).
+    Folder {
+        _lock: File,
+        dir: PathBuf,
+        canonical: PathBuf,
+        kept: BTreeSet<PathBuf>,
+        stale: Vec<(PathBuf, Stamp)>,
+    },
 }
 
 /// The outputs one run has claimed (see the module docs).
@@ -397,10 +406,10 @@ impl Claims {
         }
         let f = lock(&out.join(FOLDER_LOCK), out, flag)?;
         let present = files_under(out);
-        if force {
-            for rel in &present {
-                std::fs::remove_file(out.join(rel)).map_err(|e| runtime(&out.join(rel), e))?;
-            }
+        // The files this run replaces: removed when it finishes, if it did not rewrite them, so a
+        // run refused or failing before it writes (a bad input, a name in the way) loses nothing.
+        let stale: BTreeSet<PathBuf> = if force {
+            present.clone()
         } else if manifest.is_file() {
             let text = std::fs::read_to_string(&manifest).map_err(|e| runtime(&manifest, e))?;
             if manifest_command(&text) != Some(self.command) {
@@ -415,22 +424,20 @@ impl Claims {
             let listed = |prefix: &str| -> BTreeSet<PathBuf> {
                 text.lines().filter_map(|l| l.strip_prefix(prefix)).filter_map(safe_rel).collect()
             };
-            let remove: Vec<&PathBuf> = if complete {
+            if complete {
                 let written = listed("file ");
-                present.iter().filter(|p| written.contains(*p)).collect()
+                present.iter().filter(|p| written.contains(*p)).cloned().collect()
             } else {
                 // The last run did not finish: every file that was not there before it is its.
                 let kept = listed("keep ");
-                present.iter().filter(|p| !kept.contains(*p)).collect()
-            };
-            for rel in remove {
-                std::fs::remove_file(out.join(rel)).map_err(|e| runtime(&out.join(rel), e))?;
+                present.iter().filter(|p| !kept.contains(*p)).cloned().collect()
             }
         } else if !present.is_empty() {
             return Err(foreign(&present));
-        }
-        remove_empty_dirs(out);
-        let kept = files_under(out);
+        } else {
+            BTreeSet::new()
+        };
+        let kept: BTreeSet<PathBuf> = present.difference(&stale).cloned().collect();
         let mut names = names.to_vec();
         names.extend(more(&kept)?);
         for n in &names {
@@ -444,6 +451,7 @@ impl Claims {
                 )));
             }
         }
+        let stale = stale.into_iter().filter_map(|rel| stamp(&out.join(&rel)).map(|st| (rel, st))).collect();
         // Until the run finishes, the manifest says which files were there before it.
         let mut text = format!("{MANIFEST_HEAD}\n{COMMAND}{}\nstate: running\n", self.command);
         for k in &kept {
@@ -451,18 +459,25 @@ impl Claims {
         }
         relocbench_write(&manifest, &text)?;
         held_folders().push(c.clone());
-        self.held.push(Held::Folder { _lock: f, dir: out.to_path_buf(), canonical: c, kept });
+        self.held.push(Held::Folder { _lock: f, dir: out.to_path_buf(), canonical: c, kept, stale });
         Ok(())
     }
 
-    /// Ends the run: each claimed folder's manifest lists the files the run wrote. The locks are
-    /// released, and the lock files of output files removed, when `self` drops (also when the run
-    /// fails).
+    /// Ends the run: each claimed folder loses the last run's files that this run did not
+    /// rewrite, and its manifest lists the files the run wrote. The locks are released, and the
+    /// lock files of output files removed, when `self` drops (also when the run fails).
     pub(crate) fn finish(self) -> CliResult {
         for h in &self.held {
             match h {
                 Held::File { .. } => {}
-                Held::Folder { dir, kept, .. } => {
+                Held::Folder { dir, kept, stale, .. } => {
+                    for (rel, st) in stale {
+                        let p = dir.join(rel);
+                        if stamp(&p).as_ref() == Some(st) {
+                            std::fs::remove_file(&p).map_err(|e| runtime(&p, e))?;
+                        }
+                    }
+                    remove_empty_dirs(dir);
                     let mut text = format!("{MANIFEST_HEAD}\n{COMMAND}{}\nstate: complete\n", self.command);
                     for f in files_under(dir).difference(kept) {
                         text.push_str(&format!("file {}\n", f.display()));
@@ -473,6 +488,28 @@ impl Claims {
         }
         Ok(())
     }
+}
+
+/// What tells a file apart from a rewrite of it: its device and inode (a rewrite through the
+/// atomic writer is a new file), modification time and length. `None` when it is gone.
+fn stamp(path: &Path) -> Option<Stamp> {
+    let m = std::fs::symlink_metadata(path).ok()?;
+    #[cfg(unix)]
+    let id = {
+        use std::os::unix::fs::MetadataExt;
+        (m.dev(), m.ino())
+    };
+    #[cfg(not(unix))]
+    let id = (0, 0);
+    Some(Stamp { id, modified: m.modified().ok(), len: m.len() })
+}
+
+/// See [`stamp`].
+#[derive(Debug, PartialEq, Eq)]
+struct Stamp {
+    id: (u64, u64),
+    modified: Option<std::time::SystemTime>,
+    len: u64,
 }
 
 impl Drop for Claims {
@@ -536,14 +573,24 @@ mod tests {
         c.finish().unwrap();
         // A file the user adds afterwards is not the run's.
         std::fs::write(out.join("mine.txt"), "keep").unwrap();
-        let mut c = Claims::new("synth", &[], None);
-        c.folder(&out, false, &[]).unwrap();
-        assert!(!out.join("m").exists() && !out.join("b.txt").exists());
-        assert!(out.join("mine.txt").is_file());
-        // ... but it may not take a name the run writes.
-        drop(c);
+        // ... but it may not take a name the run writes; refused before anything is removed.
         let e = Claims::new("synth", &[], None).folder(&out, false, &["mine.txt".into()]).err().unwrap();
         assert!(e.message().contains("in the way"), "{}", e.message());
+        assert!(out.join("m/a.txt").is_file() && out.join("b.txt").is_file());
+        // A rerun that fails before writing (a bad input) keeps the last run's files.
+        let mut c = Claims::new("synth", &[], None);
+        c.folder(&out, false, &[]).unwrap();
+        drop(c);
+        assert!(out.join("m/a.txt").is_file() && out.join("b.txt").is_file());
+        // A rerun that finishes holds its files only: b.txt rewritten (atomically), m/a.txt not.
+        let mut c = Claims::new("synth", &[], None);
+        c.folder(&out, false, &[]).unwrap();
+        std::fs::write(out.join(".b.tmp"), "2").unwrap();
+        std::fs::rename(out.join(".b.tmp"), out.join("b.txt")).unwrap();
+        c.finish().unwrap();
+        assert!(!out.join("m").exists(), "the last run's file the rerun did not write");
+        assert_eq!(std::fs::read_to_string(out.join("b.txt")).unwrap(), "2");
+        assert!(out.join("mine.txt").is_file());
         std::fs::remove_dir_all(&d).unwrap();
     }
 
@@ -558,13 +605,12 @@ mod tests {
         assert!(e.message().contains("--force"), "{}", e.message());
         let mut c = Claims::new("synth", &[], None);
         c.folder(&out, true, &[]).unwrap();
-        assert!(!out.join("old.txt").exists());
         std::fs::write(out.join("partial.txt"), "1").unwrap();
         drop(c); // no finish: the run "died"
         let mut c = Claims::new("synth", &[], None);
         c.folder(&out, false, &[]).unwrap();
-        assert!(!out.join("partial.txt").exists());
         c.finish().unwrap();
+        assert!(!out.join("partial.txt").exists() && !out.join("old.txt").exists());
         std::fs::remove_dir_all(&d).unwrap();
     }
 

@@ -333,6 +333,7 @@ fn synth_checks_its_layout_and_scene_folders_before_the_work() {
     assert_eq!(std::fs::read_to_string(out.join("7scenes")).unwrap(), "user");
     assert_eq!(std::fs::read(out.join(".relocbench-manifest")).unwrap(), manifest, "the manifest changed");
     assert!(String::from_utf8_lossy(&manifest).contains("state: complete"));
+    assert!(out.join("GT_RIO10.txt").is_file() && out.join("seq01").is_dir(), "the dataset was removed");
     // Control: the user's file gone, the rerun writes the layout.
     std::fs::remove_file(out.join("7scenes")).unwrap();
     synth(&["--layout", "7scenes"]).assert_code(0, "synth --layout again");
@@ -427,4 +428,32 @@ fn protocol_tables_on_stdout_are_escaped() {
     r.assert_code(0, "eval --gt");
     assert_eq!(controls(&r.raw_stdout), 0, "raw escapes on stdout:\n{}", r.stdout);
     assert!(r.stdout.contains("scm\\u{001b}"), "{}", r.stdout);
+}
+
+/// A rerun refused or failing before it writes loses none of the last run's files: `eval` into
+/// its own folder with a missing prediction file, or with a bad `--split`, exits 2 and the last
+/// run's tables stay (a binary that cleaned the folder when claiming it left 2 of 11 files), and
+/// `eval --force` into a dataset `synth` wrote, with a missing prediction file, leaves the
+/// dataset whole. Control: a rerun that finishes holds only its own files (the method it no
+/// longer scores is gone).
+#[test]
+fn a_run_that_fails_before_writing_keeps_the_last_runs_files() {
+    let d = case("keep");
+    let p = perfect(&d, "p.txt");
+    let q = perfect(&d, "q.txt");
+    let e = d.join("E");
+    eval(&[&p, &q], &e, &[]).assert_code(0, "eval");
+    let summary = std::fs::read(e.join("summary.md")).unwrap();
+    let missing = d.join("missing.txt");
+    eval(&[&missing], &e, &[]).assert_code(2, "eval with a missing prediction file");
+    eval(&[&p], &e, &["--split", "seq09_09"]).assert_code(2, "eval with a bad --split");
+    assert_eq!(std::fs::read(e.join("summary.md")).unwrap(), summary, "the last run's table is gone");
+    assert!(e.join("q/errors.txt").is_file());
+    let victim = d.join("victim");
+    relocbench(&["synth", "--out", s(&victim), "--frames", "2"]).assert_code(0, "synth");
+    eval(&[&missing], &victim, &["--force"]).assert_code(2, "eval --force with a missing file");
+    assert!(victim.join("GT_RIO10.txt").is_file() && victim.join("seq01").is_dir(), "the dataset is gone");
+    // Control: a finished rerun with one method holds that method only.
+    eval(&[&p], &e, &[]).assert_code(0, "eval again");
+    assert!(e.join("p/errors.txt").is_file() && !e.join("q").exists(), "q's folder stayed");
 }
