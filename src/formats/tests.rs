@@ -186,6 +186,36 @@ fn every_format_round_trips() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A pose whose world-to-camera numbers overflow is refused, never written as the `NaN` fields
+/// that mean "no pose"; a far but representable pose is written. RIO10 (camera-to-world, as read)
+/// takes both.
+#[test]
+fn a_pose_that_overflows_in_the_format_is_refused() {
+    let dir = tmp("overflow");
+    let q = DQuat::from_rotation_z(0.3) * DQuat::from_rotation_x(1.2);
+    let far = |t: f64| {
+        PoseEntry::new(
+            "s_01/frame-000001.color.jpg",
+            Some(Pose::from_quat_translation(q, DVec3::new(t, t, -t))),
+        )
+    };
+    for format in PoseFormat::ALL {
+        let path = dir.join(format!("{}.txt", format.name()));
+        let r = write_pose_file(&path, format, &[far(1.7e308)]);
+        if format == PoseFormat::Rio10 {
+            r.unwrap();
+            continue;
+        }
+        let e = r.unwrap_err().to_string();
+        assert!(e.contains("cannot be written") && e.contains("s_01/frame-000001"), "{format:?}: {e}");
+        // Control: 1e200 m is far, and finite in every convention.
+        write_pose_file(&path, format, &[far(1e200)]).unwrap();
+        let back = PoseFile::read(&path, format, ParseOptions::default()).unwrap();
+        assert!(back.entries[0].pose.is_some(), "{format:?}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn to_predictions_maps_names_to_frame_ids() {
     let f = parse("s_01/frame-000003.color.jpg 1 0 0 0 1 0 0\n", PoseFormat::Hloc).unwrap();

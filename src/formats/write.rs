@@ -51,6 +51,26 @@ pub fn write_pose_file(path: impl AsRef<Path>, format: PoseFormat, entries: &[Po
         let t = m.w_axis.truncate();
         Some([q.w, q.x, q.y, q.z, t.x, t.y, t.z])
     };
+    // A pose is written as numbers or refused: `NaN` fields mean "no pose" to every reader.
+    for e in entries {
+        let Some(p) = &e.pose else { continue };
+        let finite = p.is_valid()
+            && match format {
+                PoseFormat::Cambridge => p.center().is_finite() && p.quat().is_finite(),
+                _ => w2c(&e.pose).is_some_and(|v| v.iter().all(|x| x.is_finite())),
+            };
+        if !finite {
+            return Err(Error::invalid(
+                path.display().to_string(),
+                format!(
+                    "the pose of `{}` cannot be written in {}'s convention: its numbers overflow (a \
+                     translation near ±1.8e308 or a matrix that is not invertible)",
+                    escaped(&e.name),
+                    format.name()
+                ),
+            ));
+        }
+    }
     let nan7 = "NaN NaN NaN NaN NaN NaN NaN";
     let mut s = String::new();
     match format {
