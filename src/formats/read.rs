@@ -172,6 +172,11 @@ impl PoseFile {
         self.issues.skipped.len()
     }
 
+    /// The first line skipped in lenient mode, as `line N: what is wrong`.
+    pub fn first_skipped(&self) -> Option<String> {
+        self.issues.skipped.first().map(|i| format!("line {}: {}", i.line, i.message))
+    }
+
     /// Lines that said "no pose" (NaN, infinite, zero quaternion).
     pub fn no_pose_lines(&self) -> usize {
         self.issues.no_prediction.len()

@@ -35,7 +35,7 @@ struct Cli {
 }
 
 const EXIT_CODES: &str = "Exit codes: 0 ok, 1 runtime error (GPU, writing outputs), 2 usage or input error \
-                          (arguments, input files). Every --out is checked before the work starts.\n\
+                          (arguments, input files). Every output is checked before the work starts.\n\
                           Warnings go to stderr as `warning: …`, also with --quiet.";
 
 /// Where depth for DCRE comes from.

@@ -292,7 +292,7 @@ impl Claims {
             };
             return Err(Failure::Runtime(format!(
                 "{what} lies inside {}, the output folder of {}, {why} (its manifest {} lists the files \
-                 it owns); choose a {} outside it",
+                 it owns); choose {} outside it",
                 dir.display(),
                 command_words(manifest_command(&text)),
                 manifest.display(),

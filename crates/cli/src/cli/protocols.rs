@@ -200,7 +200,15 @@ pub(crate) fn read_pose_file(
         return lib(PoseFile::read(path, format.unwrap_or(PoseFormat::Hloc), options));
     }
     let format = resolve_format(path, format, fallback, flag)?;
-    lib(PoseFile::read(path, format, options))
+    let file = lib(PoseFile::read(path, format, options))?;
+    if let Some(first) = file.first_skipped() {
+        log::warn!(
+            "{}: {} malformed line(s) skipped (--lenient); the first, {first}",
+            path.display(),
+            file.skipped_lines()
+        );
+    }
+    Ok(file)
 }
 
 /// The ground truth of `frames` keyed by [`frame_key`], for [`convention_warning`].

@@ -198,6 +198,27 @@ fn bad_lines_name_the_file_and_line() {
     ]);
     assert_eq!(run.status.code(), Some(2));
     assert!(stderr(&run).contains("bad.txt:2: expected 8 fields"), "{}", stderr(&run));
+    // With --lenient the line is skipped, and said so on stderr with its line (no silent loss).
+    let run = relocbench(&[
+        "eval",
+        "--gt",
+        &data("cambridge_gt.txt"),
+        "--gt-format",
+        "hloc",
+        "--predictions",
+        &bad.display().to_string(),
+        "--format",
+        "hloc",
+        "--protocol",
+        "hloc",
+        "--lenient",
+        "--out",
+        &out.join("o").display().to_string(),
+    ]);
+    ok(&run);
+    let err = stderr(&run);
+    assert!(err.contains("warning:") && err.contains("1 malformed line(s) skipped"), "{err}");
+    assert!(err.contains("line 2: expected 8 fields"), "{err}");
     // rio10 needs a dataset.
     let run = relocbench(&[
         "eval",
