@@ -2145,7 +2145,7 @@ fn one_run_per_output_and_a_killed_run_blocks_nothing() {
 
 /// Output names are checked before the work: a prediction file `report.html.txt` with `--report`
 /// is renamed (`method-report.html`) and the report is written; a kept file `o/b` in the way of
-/// method `b` is refused before anything is written; a 251-character stem is refused (exit 2)
+/// method `b` is refused before anything is written or removed; a 251-character stem is refused (exit 2)
 /// before anything is written. A binary without this check failed each after writing the other outputs.
 #[test]
 fn output_names_are_checked_before_the_work() {
@@ -2161,13 +2161,13 @@ fn output_names_are_checked_before_the_work() {
     let o2 = c.out("o2");
     c.eval(&[&a], &o2, &[]).assert_code(0, "eval a");
     std::fs::write(o2.join("b"), "mine").unwrap();
+    let before = files_under(&o2);
     let r = c.eval(&[&a, &b], &o2, &[]);
     r.assert_code(1, "eval a b with a file b in the way");
     r.assert_stderr(&["in the way"], "names the clash");
-    assert_eq!(
-        files_under(&o2).iter().filter(|p| !p.to_string_lossy().starts_with(".relocbench")).count(),
-        1
-    );
+    // Nothing written, nothing removed: the last run's files and the user's file stay.
+    assert_eq!(files_under(&o2), before);
+    assert!(o2.join("a/errors.txt").is_file());
     // A stem too long for a folder name after renaming.
     let long = c.file(&format!("{}.txt", "m".repeat(251)), &gt);
     let o3 = c.out("o3");
