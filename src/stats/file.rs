@@ -18,12 +18,12 @@
 //!   Every one of the eight names must be present exactly once; an unknown name is an error
 //!   (`PoseNovelty`, the correct spelling, is accepted as an alias of the released `PoseNovelity`).
 //! - Undefined values (e.g. `ζ_s` of a frame where no pixel has an instance id in both renders) are
-//!   `f64::NAN` in memory and are **written as `nan`**. Reading accepts any spelling of NaN Rust's
-//!   `f64` parser accepts (`nan`, `NaN`, `-nan`, case-insensitive) plus the tokens
-//!   `none`, `na` and `n/a` (case-insensitive) as NaN. An empty field is an error, and so is a
-//!   value beyond ±1e15, infinities included (`inf`, or `1e400`, which overflows f64): no measure
-//!   comes near it, and binning and plotting it would overflow. [`write_stats`] refuses such a
-//!   value too, so that every file it writes reads back.
+//!   `f64::NAN` in memory and are **written as `nan`**. Reading takes `nan`, `none`, `na`, `n/a`
+//!   and a written infinity (`inf`, `-Infinity`: an η without training poses has no value), signed
+//!   or not, case-insensitive, as NaN. An empty field is an error, and so is a value beyond ±1e15,
+//!   a numeral that overflows f64 (`1e400`) included: no measure comes near it, and binning and
+//!   plotting it would overflow. [`write_stats`] refuses such a value (or an infinity) too, so that
+//!   every file it writes reads back.
 //! - Fields are separated by tabs; a file without a tab in its header is split on any whitespace
 //!   (frame ids contain no spaces). A trailing `\r` is ignored; blank lines are skipped. A last
 //!   line without a line break is read with a warning that the file may be cut.
@@ -66,8 +66,8 @@ pub struct StatsRow {
 
 /// The largest magnitude of a finite value a statistics file may hold: far above any measure
 /// (millimetres, pixels, m³, gray levels²), far below where sums and differences of two values
-/// overflow f64. An infinite value (`inf`, or a number such as `1e400` that overflows) is refused
-/// like a finite one beyond it; `nan` is the undefined value.
+/// overflow f64. A numeral that overflows (`1e400`) is refused like a finite one beyond it; `nan`
+/// and a written `inf` are the undefined value.
 pub(crate) const MAX_STATS_VALUE: f64 = 1e15;
 
 /// The header names, in the order [`write_stats`] writes them.
@@ -84,13 +84,14 @@ fn column_of(name: &str) -> Option<usize> {
 
 /// Parses one numeric field; see the module docs for the accepted spellings of "undefined".
 fn parse_value(token: &str) -> Option<f64> {
-    if let Ok(v) = token.parse::<f64>() {
-        return Some(v);
+    let lower = token.to_ascii_lowercase();
+    match lower.trim_start_matches(['+', '-']) {
+        // A written infinity (an η without training poses) has no value: undefined, like nan. A
+        // numeral that overflows (1e400) parses to an infinity and is refused by the range check.
+        "inf" | "infinity" | "nan" | "none" | "na" | "n/a" => return Some(f64::NAN),
+        _ => {}
     }
-    match token.to_ascii_lowercase().as_str() {
-        "none" | "na" | "n/a" | "+nan" | "-nan" => Some(f64::NAN),
-        _ => None,
-    }
+    token.parse::<f64>().ok()
 }
 
 /// Splits a line into `out`: on tabs (fields trimmed) or, for a tab-less file, on whitespace.
@@ -335,7 +336,7 @@ mod tests {
         let p = Path::new("st.txt");
         // Values that overflow f64 (1e309, 1e400) and literal infinities are refused too: they are
         // not the undefined value `nan`.
-        for v in ["1e308", "-1e308", "1.5e15", "1e309", "1e400", "-1e400", "inf", "-inf", "Infinity"] {
+        for v in ["1e308", "-1e308", "1.5e15", "1e309", "1e400", "-1e400"] {
             let bad = text.replacen("\t3\t", &format!("\t{v}\t"), 1);
             let e = parse_stats(p, &bad).unwrap_err().to_string();
             assert!(
@@ -357,8 +358,11 @@ mod tests {
         for t in ["nan", "NaN", "-nan", "+nan", "NAN", "none", "N/A"] {
             assert!(parse_value(t).unwrap().is_nan(), "{t}");
         }
-        assert_eq!(parse_value("inf"), Some(f64::INFINITY));
-        assert_eq!(parse_value("-Infinity"), Some(f64::NEG_INFINITY));
+        // Written infinities are undefined; an overflowing numeral is an infinity (refused later).
+        for t in ["inf", "-inf", "+Infinity", "INF"] {
+            assert!(parse_value(t).unwrap().is_nan(), "{t}");
+        }
+        assert_eq!(parse_value("1e400"), Some(f64::INFINITY));
         assert_eq!(parse_value("1e-3"), Some(1e-3));
         assert_eq!(parse_value(""), None);
         assert_eq!(parse_value("0.3.1"), None);

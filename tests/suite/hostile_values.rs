@@ -191,7 +191,7 @@ fn row(frame: &str) -> StatsRow {
 fn overflowing_stats_values_are_refused_with_line_and_column() {
     let d = dir("stats-overflow");
     let p = d.join("st.txt");
-    for v in ["1e309", "1e400", "-1e400", "inf", "-inf", "-Infinity"] {
+    for v in ["1e309", "1e400", "-1e400", "-1e15000"] {
         let text = format!(
             "{HEADER}{}{}",
             stats_line("seq01_02/frame-000000", "1"),
@@ -206,10 +206,17 @@ fn overflowing_stats_values_are_refused_with_line_and_column() {
         let e = merge_stats(&[&p], None).unwrap_err().to_string();
         assert!(e.contains("st.txt:3"), "merge of {v}: {e}");
     }
-    // Controls: nan (undefined) and ±1e15 are read.
-    for v in ["nan", "1e15", "-1e15"] {
+    // Controls: nan and a written infinity (undefined) and ±1e15 are read; merge writes the
+    // undefined value as `nan`, never `inf`.
+    for v in ["nan", "inf", "-Infinity", "1e15", "-1e15"] {
         std::fs::write(&p, format!("{HEADER}{}", stats_line("seq01_02/frame-000000", v))).unwrap();
-        assert_eq!(read_stats(&p).unwrap().len(), 1, "{v}");
+        let rows = read_stats(&p).unwrap();
+        assert_eq!(rows.len(), 1, "{v}");
+        assert_eq!(rows[0].geometric_change.is_nan(), !v.contains("1e15"), "{v}");
+        let merged = merge_stats(&[&p], None).unwrap();
+        write_stats(d.join("m.txt"), &merged).unwrap();
+        let text = std::fs::read_to_string(d.join("m.txt")).unwrap();
+        assert!(!text.to_ascii_lowercase().contains("inf"), "{v}: {text}");
     }
     // The writer refuses an infinite value, so that every file it writes reads back; NaN is
     // written `nan`.
