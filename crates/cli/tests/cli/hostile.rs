@@ -18,24 +18,27 @@ use std::time::Instant;
 // Running the binary
 // ---------------------------------------------------------------------------------------------
 
-/// A finished run: exit code (None when killed by a signal), stdout, stderr.
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
+/// A finished run: exit code (None when killed by a signal), stdout (as text and as bytes),
+/// stderr. Shared with the other modules that run the binary (`owned_outputs`).
+pub(super) struct Run {
+    pub(super) code: Option<i32>,
+    pub(super) stdout: String,
+    pub(super) stderr: String,
+    pub(super) raw_stdout: Vec<u8>,
 }
 
 impl Run {
-    fn from(o: Output) -> Run {
+    pub(super) fn from(o: Output) -> Run {
         Run {
             code: o.status.code(),
             stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
             stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+            raw_stdout: o.stdout,
         }
     }
 
     /// No panic (101), no abort (134 or a signal), no Rust panic message.
-    fn assert_no_crash(&self, what: &str) {
+    pub(super) fn assert_no_crash(&self, what: &str) {
         assert!(
             matches!(self.code, Some(c) if c != 101 && c != 134) && !self.stderr.contains("panicked"),
             "{what}: crashed (exit {:?}) instead of a clear error:\n{}",
@@ -44,7 +47,7 @@ impl Run {
         );
     }
 
-    fn assert_code(&self, code: i32, what: &str) {
+    pub(super) fn assert_code(&self, code: i32, what: &str) {
         self.assert_no_crash(what);
         assert_eq!(
             self.code,
@@ -56,7 +59,7 @@ impl Run {
     }
 
     /// stderr contains every needle.
-    fn assert_stderr(&self, needles: &[&str], what: &str) {
+    pub(super) fn assert_stderr(&self, needles: &[&str], what: &str) {
         for n in needles {
             assert!(self.stderr.contains(n), "{what}: stderr should contain `{n}`:\n{}", tail(&self.stderr));
         }
@@ -73,7 +76,7 @@ fn bin() -> &'static str {
 }
 
 /// `relocbench --quiet ARGS…`.
-fn relocbench(args: &[&str]) -> Run {
+pub(super) fn relocbench(args: &[&str]) -> Run {
     Run::from(Command::new(bin()).arg("--quiet").args(args).output().expect("binary runs"))
 }
 
@@ -97,7 +100,7 @@ fn relocbench_limited(args: &[&str]) -> Option<Run> {
     }
 }
 
-fn s(p: &Path) -> &str {
+pub(super) fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 temp path")
 }
 
@@ -105,24 +108,28 @@ fn s(p: &Path) -> &str {
 // The generated datasets and per-test copies
 // ---------------------------------------------------------------------------------------------
 
+/// A fresh scratch root `<target>/tmp/<prefix>-<pid>` for this run; older runs' roots of the
+/// same prefix are removed.
+pub(super) fn fresh_root(prefix: &str) -> PathBuf {
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let mine = format!("{prefix}-{}", std::process::id());
+    if let Ok(rd) = std::fs::read_dir(&tmp) {
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with(&format!("{prefix}-")) && name != mine {
+                std::fs::remove_dir_all(e.path()).ok();
+            }
+        }
+    }
+    let r = tmp.join(mine);
+    std::fs::create_dir_all(&r).unwrap();
+    r
+}
+
 /// This run's scratch root: `<target>/tmp/hostile-<pid>` (older runs' roots are removed).
 fn root() -> &'static Path {
     static ROOT: OnceLock<PathBuf> = OnceLock::new();
-    ROOT.get_or_init(|| {
-        let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-        let mine = format!("hostile-{}", std::process::id());
-        if let Ok(rd) = std::fs::read_dir(&tmp) {
-            for e in rd.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with("hostile-") && name != mine {
-                    std::fs::remove_dir_all(e.path()).ok();
-                }
-            }
-        }
-        let r = tmp.join(mine);
-        std::fs::create_dir_all(&r).unwrap();
-        r
-    })
+    ROOT.get_or_init(|| fresh_root("hostile"))
 }
 
 fn synth(out: &Path, seed: &str, extra: &[&str]) {

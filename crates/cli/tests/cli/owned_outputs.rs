@@ -8,74 +8,15 @@
 //! test works in its own folder beside it.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use std::sync::OnceLock;
 
-/// A finished run: exit code, stdout, stderr.
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-    raw_stdout: Vec<u8>,
-}
-
-impl Run {
-    fn from(o: Output) -> Run {
-        Run {
-            code: o.status.code(),
-            stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
-            stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
-            raw_stdout: o.stdout,
-        }
-    }
-
-    fn assert_code(&self, code: i32, what: &str) {
-        assert!(!self.stderr.contains("panicked"), "{what}: panicked:\n{}", self.stderr);
-        assert_eq!(
-            self.code,
-            Some(code),
-            "{what}: exit code\nstdout:\n{}\nstderr:\n{}",
-            self.stdout,
-            self.stderr
-        );
-    }
-
-    fn assert_stderr(&self, needles: &[&str], what: &str) {
-        for n in needles {
-            assert!(self.stderr.contains(n), "{what}: stderr should contain `{n}`:\n{}", self.stderr);
-        }
-    }
-}
-
-/// `relocbench --quiet ARGS…`.
-fn relocbench(args: &[&str]) -> Run {
-    Run::from(
-        Command::new(env!("CARGO_BIN_EXE_relocbench")).arg("--quiet").args(args).output().expect("runs"),
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 temp path")
-}
+use super::hostile::{fresh_root, relocbench, s, Run};
 
 /// This run's scratch root, `<target>/tmp/owned-<pid>` (older runs' roots are removed).
 fn root() -> &'static Path {
     static ROOT: OnceLock<PathBuf> = OnceLock::new();
-    ROOT.get_or_init(|| {
-        let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-        let mine = format!("owned-{}", std::process::id());
-        if let Ok(rd) = std::fs::read_dir(&tmp) {
-            for e in rd.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with("owned-") && name != mine {
-                    std::fs::remove_dir_all(e.path()).ok();
-                }
-            }
-        }
-        let r = tmp.join(mine);
-        std::fs::create_dir_all(&r).unwrap();
-        r
-    })
+    ROOT.get_or_init(|| fresh_root("owned"))
 }
 
 /// The generated dataset (two scenes, 3 frames per sequence).
